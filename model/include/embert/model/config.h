@@ -1,0 +1,75 @@
+// Model configuration: every size of the EmBERT model, read from a model
+// folder's config.json (DESIGN §3).
+#ifndef EMBERT_MODEL_CONFIG_H_
+#define EMBERT_MODEL_CONFIG_H_
+
+#include <array>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "absl/status/statusor.h"
+
+namespace embert::model {
+
+// Sizes of the encoder (BERT/OSCAR), the object embedding, the action decoder
+// and the heads. Defaults are the full-size model.
+struct ModelConfig {
+  // encoder
+  int vocab_size = 30522;
+  int hidden_size = 768;
+  int num_hidden_layers = 12;
+  int num_attention_heads = 12;
+  int intermediate_size = 3072;
+  int max_position_embeddings = 512;
+  int type_vocab_size = 2;
+  float layer_norm_eps = 1e-12f;
+
+  // object embedding: d_f = visual_feature_dim + 3 (angles) + 5 (box)
+  int visual_feature_dim = 2048;
+  int img_projection_dim = 1024;
+  std::array<int, 4> objects_per_view = {36, 18, 18, 18};
+  int image_width = 300;
+  int image_height = 300;
+
+  // segment-level recurrent action decoder
+  int decoder_layers = 2;
+  int decoder_heads = 8;
+  int decoder_head_dim = 64;
+  int decoder_inner_size = 512;
+  int decoder_mem_len = 200;
+  int action_embedding_dim = 100;
+  float decoder_layer_norm_eps = 1e-5f;
+
+  // heads
+  std::vector<std::string> actions;  // num_actions names; the last is "Stop"
+  int num_object_classes = 0;        // visual region classification; 0 = absent
+  bool has_receptacle_scorer = true;
+  float next_instruction_threshold = 0.75f;
+
+  // text
+  int max_text_length = 128;  // [CLS] goal [SEP] instruction [SEP], in tokens
+
+  int num_actions() const { return static_cast<int>(actions.size()); }
+  int total_objects() const {
+    return objects_per_view[0] + objects_per_view[1] + objects_per_view[2] + objects_per_view[3];
+  }
+  int object_feature_dim() const { return visual_feature_dim + 3 + 5; }
+
+  // The 12 ALFRED actions and Stop, in the order the released model uses.
+  static std::vector<std::string> AlfredActions();
+};
+
+// Parses config.json text. Unknown keys are refused, as are missing required
+// keys and out-of-range values; the error names the key and the limit.
+absl::StatusOr<ModelConfig> ParseModelConfig(std::string_view json_text);
+
+// Reads and parses `path`.
+absl::StatusOr<ModelConfig> LoadModelConfig(const std::string& path);
+
+// Serialises `config` to config.json text that ParseModelConfig accepts.
+std::string ModelConfigToJson(const ModelConfig& config);
+
+}  // namespace embert::model
+
+#endif  // EMBERT_MODEL_CONFIG_H_

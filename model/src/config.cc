@@ -1,0 +1,195 @@
+#include "embert/model/config.h"
+
+#include <fstream>
+#include <sstream>
+
+#include "absl/status/status.h"
+#include "absl/strings/str_cat.h"
+#include "nlohmann/json.hpp"
+
+namespace embert::model {
+namespace {
+
+using nlohmann::json;
+
+// reads one integer key into *out, checking [lo, hi]
+absl::Status ReadInt(const json& j, const char* key, int lo, int hi, int* out) {
+  auto it = j.find(key);
+  if (it == j.end()) return absl::OkStatus();  // keep the default
+  if (!it->is_number_integer()) {
+    return absl::InvalidArgumentError(absl::StrCat("config.json: key '", key, "' must be an integer"));
+  }
+  const auto v = it->get<long long>();
+  if (v < lo || v > hi) {
+    return absl::InvalidArgumentError(absl::StrCat("config.json: key '", key, "' is ", v,
+                                                   ", must be in [", lo, ", ", hi, "]"));
+  }
+  *out = static_cast<int>(v);
+  return absl::OkStatus();
+}
+
+absl::Status ReadFloat(const json& j, const char* key, float lo, float hi, float* out) {
+  auto it = j.find(key);
+  if (it == j.end()) return absl::OkStatus();
+  if (!it->is_number()) {
+    return absl::InvalidArgumentError(absl::StrCat("config.json: key '", key, "' must be a number"));
+  }
+  const double v = it->get<double>();
+  if (!(v >= lo && v <= hi)) {
+    return absl::InvalidArgumentError(absl::StrCat("config.json: key '", key, "' is ", v,
+                                                   ", must be in [", lo, ", ", hi, "]"));
+  }
+  *out = static_cast<float>(v);
+  return absl::OkStatus();
+}
+
+#define EMBERT_RETURN_IF_ERROR(expr)        \
+  do {                                      \
+    absl::Status _st = (expr);              \
+    if (!_st.ok()) return _st;              \
+  } while (0)
+
+const char* const kKnownKeys[] = {
+    "vocab_size", "hidden_size", "num_hidden_layers", "num_attention_heads",
+    "intermediate_size", "max_position_embeddings", "type_vocab_size", "layer_norm_eps",
+    "visual_feature_dim", "img_projection_dim", "objects_per_view", "image_width",
+    "image_height", "decoder_layers", "decoder_heads", "decoder_head_dim",
+    "decoder_inner_size", "decoder_mem_len", "action_embedding_dim",
+    "decoder_layer_norm_eps", "actions", "num_object_classes", "has_receptacle_scorer",
+    "next_instruction_threshold", "max_text_length", "model_type", "note"};
+
+}  // namespace
+
+std::vector<std::string> ModelConfig::AlfredActions() {
+  return {"MoveAhead",    "RotateLeft",     "RotateRight",     "LookUp",
+          "LookDown",     "PickupObject",   "PutObject",       "OpenObject",
+          "CloseObject",  "ToggleObjectOn", "ToggleObjectOff", "SliceObject",
+          "Stop"};
+}
+
+absl::StatusOr<ModelConfig> ParseModelConfig(std::string_view json_text) {
+  json j = json::parse(json_text, nullptr, /*allow_exceptions=*/false);
+  if (j.is_discarded()) return absl::InvalidArgumentError("config.json: not valid JSON");
+  if (!j.is_object()) return absl::InvalidArgumentError("config.json: top level must be an object");
+  for (const auto& [key, value] : j.items()) {
+    bool known = false;
+    for (const char* k : kKnownKeys) known = known || key == k;
+    if (!known) return absl::InvalidArgumentError(absl::StrCat("config.json: unknown key '", key, "'"));
+  }
+
+  ModelConfig c;
+  c.actions = ModelConfig::AlfredActions();
+  EMBERT_RETURN_IF_ERROR(ReadInt(j, "vocab_size", 5, 1 << 20, &c.vocab_size));
+  EMBERT_RETURN_IF_ERROR(ReadInt(j, "hidden_size", 1, 8192, &c.hidden_size));
+  EMBERT_RETURN_IF_ERROR(ReadInt(j, "num_hidden_layers", 1, 128, &c.num_hidden_layers));
+  EMBERT_RETURN_IF_ERROR(ReadInt(j, "num_attention_heads", 1, 128, &c.num_attention_heads));
+  EMBERT_RETURN_IF_ERROR(ReadInt(j, "intermediate_size", 1, 65536, &c.intermediate_size));
+  EMBERT_RETURN_IF_ERROR(ReadInt(j, "max_position_embeddings", 8, 8192, &c.max_position_embeddings));
+  EMBERT_RETURN_IF_ERROR(ReadInt(j, "type_vocab_size", 2, 16, &c.type_vocab_size));
+  EMBERT_RETURN_IF_ERROR(ReadFloat(j, "layer_norm_eps", 1e-20f, 1e-1f, &c.layer_norm_eps));
+  EMBERT_RETURN_IF_ERROR(ReadInt(j, "visual_feature_dim", 1, 65536, &c.visual_feature_dim));
+  EMBERT_RETURN_IF_ERROR(ReadInt(j, "img_projection_dim", 1, 65536, &c.img_projection_dim));
+  EMBERT_RETURN_IF_ERROR(ReadInt(j, "image_width", 1, 8192, &c.image_width));
+  EMBERT_RETURN_IF_ERROR(ReadInt(j, "image_height", 1, 8192, &c.image_height));
+  EMBERT_RETURN_IF_ERROR(ReadInt(j, "decoder_layers", 1, 64, &c.decoder_layers));
+  EMBERT_RETURN_IF_ERROR(ReadInt(j, "decoder_heads", 1, 128, &c.decoder_heads));
+  EMBERT_RETURN_IF_ERROR(ReadInt(j, "decoder_head_dim", 1, 1024, &c.decoder_head_dim));
+  EMBERT_RETURN_IF_ERROR(ReadInt(j, "decoder_inner_size", 1, 65536, &c.decoder_inner_size));
+  EMBERT_RETURN_IF_ERROR(ReadInt(j, "decoder_mem_len", 1, 4096, &c.decoder_mem_len));
+  EMBERT_RETURN_IF_ERROR(ReadInt(j, "action_embedding_dim", 1, 8192, &c.action_embedding_dim));
+  EMBERT_RETURN_IF_ERROR(ReadFloat(j, "decoder_layer_norm_eps", 1e-20f, 1e-1f, &c.decoder_layer_norm_eps));
+  EMBERT_RETURN_IF_ERROR(ReadInt(j, "num_object_classes", 0, 100000, &c.num_object_classes));
+  EMBERT_RETURN_IF_ERROR(ReadFloat(j, "next_instruction_threshold", 0.0f, 1.0f, &c.next_instruction_threshold));
+  EMBERT_RETURN_IF_ERROR(ReadInt(j, "max_text_length", 8, 8192, &c.max_text_length));
+
+  if (auto it = j.find("objects_per_view"); it != j.end()) {
+    if (!it->is_array() || it->size() != 4) {
+      return absl::InvalidArgumentError("config.json: key 'objects_per_view' must be an array of 4 integers");
+    }
+    for (int v = 0; v < 4; ++v) {
+      const json& n = (*it)[v];
+      if (!n.is_number_integer() || n.get<long long>() < 1 || n.get<long long>() > 1024) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            "config.json: key 'objects_per_view[", v, "]' must be an integer in [1, 1024]"));
+      }
+      c.objects_per_view[v] = n.get<int>();
+    }
+  }
+  if (auto it = j.find("actions"); it != j.end()) {
+    if (!it->is_array() || it->size() < 2) {
+      return absl::InvalidArgumentError("config.json: key 'actions' must be an array of at least 2 names");
+    }
+    c.actions.clear();
+    for (const json& n : *it) {
+      if (!n.is_string() || n.get<std::string>().empty()) {
+        return absl::InvalidArgumentError("config.json: key 'actions' must hold non-empty strings");
+      }
+      c.actions.push_back(n.get<std::string>());
+    }
+  }
+  if (auto it = j.find("has_receptacle_scorer"); it != j.end()) {
+    if (!it->is_boolean()) {
+      return absl::InvalidArgumentError("config.json: key 'has_receptacle_scorer' must be a boolean");
+    }
+    c.has_receptacle_scorer = it->get<bool>();
+  }
+
+  // cross-field rules
+  if (c.hidden_size % c.num_attention_heads != 0) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "config.json: 'hidden_size' (", c.hidden_size, ") must be divisible by 'num_attention_heads' (",
+        c.num_attention_heads, ")"));
+  }
+  if (c.max_text_length > c.max_position_embeddings) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "config.json: 'max_text_length' (", c.max_text_length, ") must not exceed 'max_position_embeddings' (",
+        c.max_position_embeddings, ")"));
+  }
+  return c;
+}
+
+absl::StatusOr<ModelConfig> LoadModelConfig(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return absl::NotFoundError(absl::StrCat("cannot open ", path));
+  std::ostringstream text;
+  text << in.rdbuf();
+  auto config = ParseModelConfig(text.str());
+  if (!config.ok()) {
+    return absl::Status(config.status().code(), absl::StrCat(path, ": ", config.status().message()));
+  }
+  return config;
+}
+
+std::string ModelConfigToJson(const ModelConfig& c) {
+  json j = {
+      {"model_type", "embert"},
+      {"vocab_size", c.vocab_size},
+      {"hidden_size", c.hidden_size},
+      {"num_hidden_layers", c.num_hidden_layers},
+      {"num_attention_heads", c.num_attention_heads},
+      {"intermediate_size", c.intermediate_size},
+      {"max_position_embeddings", c.max_position_embeddings},
+      {"type_vocab_size", c.type_vocab_size},
+      {"layer_norm_eps", c.layer_norm_eps},
+      {"visual_feature_dim", c.visual_feature_dim},
+      {"img_projection_dim", c.img_projection_dim},
+      {"objects_per_view", c.objects_per_view},
+      {"image_width", c.image_width},
+      {"image_height", c.image_height},
+      {"decoder_layers", c.decoder_layers},
+      {"decoder_heads", c.decoder_heads},
+      {"decoder_head_dim", c.decoder_head_dim},
+      {"decoder_inner_size", c.decoder_inner_size},
+      {"decoder_mem_len", c.decoder_mem_len},
+      {"action_embedding_dim", c.action_embedding_dim},
+      {"decoder_layer_norm_eps", c.decoder_layer_norm_eps},
+      {"actions", c.actions},
+      {"num_object_classes", c.num_object_classes},
+      {"has_receptacle_scorer", c.has_receptacle_scorer},
+      {"next_instruction_threshold", c.next_instruction_threshold},
+      {"max_text_length", c.max_text_length},
+  };
+  return j.dump(2) + "\n";
+}
+
+}  // namespace embert::model

@@ -1,0 +1,30 @@
+# embert_proto: C++ messages and gRPC stubs generated from proto/embert/v1/*.proto.
+file(GLOB EMBERT_PROTO_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/embert/v1/*.proto)
+
+set(EMBERT_PROTO_OUT ${CMAKE_CURRENT_BINARY_DIR}/gen)
+file(MAKE_DIRECTORY ${EMBERT_PROTO_OUT})
+
+set(generated)
+foreach(proto ${EMBERT_PROTO_FILES})
+  get_filename_component(stem ${proto} NAME_WE)
+  set(base ${EMBERT_PROTO_OUT}/embert/v1/${stem})
+  set(outs ${base}.pb.cc ${base}.pb.h ${base}.grpc.pb.cc ${base}.grpc.pb.h)
+  add_custom_command(
+    OUTPUT ${outs}
+    COMMAND ${EMBERT_PROTOC}
+      --proto_path=${CMAKE_CURRENT_SOURCE_DIR}
+      --cpp_out=${EMBERT_PROTO_OUT}
+      --grpc_out=${EMBERT_PROTO_OUT}
+      --plugin=protoc-gen-grpc=${EMBERT_GRPC_CPP_PLUGIN}
+      ${proto}
+    DEPENDS ${proto}
+    COMMENT "protoc ${stem}.proto"
+    VERBATIM)
+  list(APPEND generated ${outs})
+endforeach()
+
+add_library(embert_proto STATIC ${generated})
+target_include_directories(embert_proto PUBLIC ${EMBERT_PROTO_OUT})
+target_link_libraries(embert_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)
+# generated code is not ours to make warning-clean
+target_compile_options(embert_proto PRIVATE -w)

@@ -1,0 +1,14 @@
+// embert-sim: hosts simulator episodes; subcommands are added per feature.
+#include <cstdio>
+
+#include "CLI/CLI.hpp"
+#include "embert/version.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"embert-sim: headless household simulator with ALFRED task semantics"};
+  app.set_version_flag("--version", std::string("embert-sim ") + EMBERT_VERSION_STRING);
+  app.require_subcommand(0, 1);
+  CLI11_PARSE(app, argc, argv);
+  if (app.get_subcommands().empty()) std::fputs(app.help().c_str(), stdout);
+  return 0;
+}

@@ -1,0 +1,69 @@
+#include "embert/model/config.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+namespace embert::model {
+namespace {
+
+using ::testing::HasSubstr;
+
+TEST(ModelConfigTest, EmptyObjectGivesFullSizeDefaults) {
+  auto c = ParseModelConfig("{}");
+  ASSERT_TRUE(c.ok()) << c.status();
+  EXPECT_EQ(c->hidden_size, 768);
+  EXPECT_EQ(c->num_hidden_layers, 12);
+  EXPECT_EQ(c->total_objects(), 90);
+  EXPECT_EQ(c->num_actions(), 13);
+  EXPECT_EQ(c->actions.back(), "Stop");
+  EXPECT_EQ(c->object_feature_dim(), 2048 + 8);
+}
+
+TEST(ModelConfigTest, RoundTripsThroughJson) {
+  ModelConfig c;
+  c.actions = ModelConfig::AlfredActions();
+  c.hidden_size = 64;
+  c.num_attention_heads = 4;
+  c.objects_per_view = {8, 4, 4, 4};
+  c.decoder_mem_len = 8;
+  auto back = ParseModelConfig(ModelConfigToJson(c));
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->hidden_size, 64);
+  EXPECT_EQ(back->objects_per_view[1], 4);
+  EXPECT_EQ(back->decoder_mem_len, 8);
+  EXPECT_EQ(back->actions, c.actions);
+}
+
+TEST(ModelConfigTest, ErrorsNameTheKeyAndTheLimit) {
+  auto bad = ParseModelConfig(R"({"hidden_size": 0})");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_THAT(bad.status().message(), HasSubstr("'hidden_size'"));
+  EXPECT_THAT(bad.status().message(), HasSubstr("[1, 8192]"));
+
+  auto unknown = ParseModelConfig(R"({"hiden_size": 64})");
+  ASSERT_FALSE(unknown.ok());
+  EXPECT_THAT(unknown.status().message(), HasSubstr("unknown key 'hiden_size'"));
+
+  auto type = ParseModelConfig(R"({"decoder_mem_len": "200"})");
+  ASSERT_FALSE(type.ok());
+  EXPECT_THAT(type.status().message(), HasSubstr("must be an integer"));
+
+  auto views = ParseModelConfig(R"({"objects_per_view": [36, 18, 18]})");
+  ASSERT_FALSE(views.ok());
+  EXPECT_THAT(views.status().message(), HasSubstr("objects_per_view"));
+}
+
+TEST(ModelConfigTest, CrossFieldRules) {
+  auto heads = ParseModelConfig(R"({"hidden_size": 100, "num_attention_heads": 12})");
+  ASSERT_FALSE(heads.ok());
+  EXPECT_THAT(heads.status().message(), HasSubstr("divisible"));
+}
+
+TEST(ModelConfigTest, RejectsMalformedJson) {
+  EXPECT_FALSE(ParseModelConfig("{").ok());
+  EXPECT_FALSE(ParseModelConfig("[1,2]").ok());
+  EXPECT_EQ(LoadModelConfig("/nonexistent/config.json").status().code(), absl::StatusCode::kNotFound);
+}
+
+}  // namespace
+}  // namespace embert::model

@@ -1,0 +1,3 @@
+embert_add_gtest(embert_sim_tests
+  SOURCES npy_test.cc
+  LIBS embert_sim)
