@@ -1,0 +1,159 @@
+// The EmBERT model: load a model folder once, then step many sessions.
+//
+//   auto model = embert::model::Model::Load("models/embert-small");
+//   auto session = (*model)->NewSession(goal, instructions);
+//   embert::model::StepOutput out;
+//   absl::Status st = (*model)->Step(*session, input, &out);
+//
+// A Model is immutable after Load and safe to use from many threads at once.
+// A Session is not thread-safe: callers apply one session's steps in order.
+#ifndef EMBERT_MODEL_MODEL_H_
+#define EMBERT_MODEL_MODEL_H_
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "embert/model/config.h"
+
+namespace embert::model {
+
+// Views of a panorama, in this order (DESIGN §3).
+enum View : int { kFront = 0, kRight = 1, kBack = 2, kLeft = 3 };
+inline constexpr int kNumViews = 4;
+// Yaw of each view relative to the agent's heading, in degrees clockwise.
+inline constexpr std::array<float, kNumViews> kViewYawOffsetDeg = {0.0f, 90.0f, 180.0f, 270.0f};
+
+// One detection as the model sees it. Pixel coordinates in a
+// config.image_width x config.image_height frame.
+struct DetectionInput {
+  float x1 = 0, y1 = 0, x2 = 0, y2 = 0;  // box, x1 <= x2, y1 <= y2
+  float score = 0;                       // [0, 1]
+  const float* features = nullptr;       // config.visual_feature_dim floats, owned by the caller
+};
+
+// The detections of one view; at most config.objects_per_view[v].
+struct ViewInput {
+  std::span<const DetectionInput> detections;
+};
+
+// Everything the model reads at one step besides the session.
+struct StepInput {
+  std::array<ViewInput, kNumViews> views;  // front, right, back, left
+  float agent_yaw_deg = 0;                 // heading of the front view
+  float camera_horizon_deg = 30;           // positive looks down
+};
+
+// A chosen detection: which view and which detection in it, with its probability.
+// view == -1 when there was no candidate.
+struct ObjectChoice {
+  int view = -1;
+  int index = -1;
+  float prob = 0;
+};
+
+// What one step produced. Callers may reuse one StepOutput across steps; its
+// vectors keep their capacity so the step path does not allocate.
+struct StepOutput {
+  int step = 0;                      // 0-based index of this step in the session
+  int action = 0;                    // index into config.actions
+  std::vector<float> action_logits;  // [num_actions]
+  std::vector<float> action_probs;   // [num_actions], softmax of action_logits
+  ObjectChoice object;               // interaction target: front-view candidates only
+  ObjectChoice navigation_target;    // argmax over all real detections
+  ObjectChoice receptacle;           // parent receptacle of the target (if the model has the head)
+  std::vector<float> object_logits;      // [total_objects], slot order front..left, padded slots -inf
+  std::vector<float> receptacle_logits;  // [total_objects] or empty
+  float next_instruction_logit = 0;
+  float next_instruction_prob = 0;
+  int instruction_index = 0;  // instruction used for this step
+  bool advanced = false;      // true when the next step moves to instruction_index + 1
+  bool recovered = false;     // true when produced by Recover() rather than the network
+  std::vector<float> state;   // h_t [hidden], for parity checks
+};
+
+// Per-session state: instructions and their tokens, the instruction pointer,
+// the previous action, the language-pass cache, the decoder's state memory and
+// its cached keys/values, and the last step's probabilities (for recovery).
+class Session {
+ public:
+  Session();
+  ~Session();
+  Session(Session&&) noexcept;
+  Session& operator=(Session&&) noexcept;
+  Session(const Session&) = delete;
+  Session& operator=(const Session&) = delete;
+
+  int step() const;               // steps taken so far
+  int instruction_index() const;  // instruction the next step uses
+  int num_instructions() const;   // including the appended "stop."
+  size_t bytes() const;           // memory held by this session's state
+
+  // Serialises the whole state; Model::RestoreSession gives back a session
+  // whose future outputs are bit-identical to this one's.
+  std::string Serialize() const;
+
+  struct State;  // defined by the model implementation
+
+ private:
+  friend class Model;
+  std::unique_ptr<State> state_;
+};
+
+class Model {
+ public:
+  // Loads config.json, model.safetensors (memory-mapped and validated) and
+  // vocab.txt from `dir`. Returns a clear error naming the file, the tensor or
+  // the key on any problem.
+  static absl::StatusOr<std::unique_ptr<Model>> Load(const std::string& dir);
+
+  ~Model();
+  Model(const Model&) = delete;
+  Model& operator=(const Model&) = delete;
+
+  const ModelConfig& config() const;
+  int64_t parameter_count() const;
+  std::string weight_dtype() const;  // "F32", "F16" or "BF16" as stored on disk
+
+  // Tokenises `goal` and each instruction; appends the literal "stop." as the
+  // last instruction. INVALID_ARGUMENT if there are no instructions.
+  absl::StatusOr<Session> NewSession(const std::string& goal,
+                                     const std::vector<std::string>& instructions) const;
+
+  // Rebuilds a session from Session::Serialize() bytes; refuses bytes from a
+  // model with a different config.
+  absl::StatusOr<Session> RestoreSession(const std::string& bytes) const;
+
+  // Runs one step. INVALID_ARGUMENT (session untouched) if the input breaks a
+  // limit of the config. No heap allocation after the first step of a thread.
+  absl::Status Step(Session& session, const StepInput& input, StepOutput* out) const;
+
+  // Runs one step for each session, sharing each weight read across them.
+  // sessions, inputs and outputs have the same length; sessions are distinct.
+  // Outputs equal those of Step() on each session alone.
+  absl::Status StepBatch(std::span<Session* const> sessions, std::span<const StepInput> inputs,
+                         std::span<StepOutput> outputs) const;
+
+  // The action-recovery rule of DESIGN §3, applied when the client reports
+  // that the last action failed: no network run; the previous step's stored
+  // probabilities pick the next-best navigation action or the next-best
+  // untried front-view object. Counts as a step of the session.
+  absl::Status Recover(Session& session, StepOutput* out) const;
+
+ private:
+  Model();
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Sets the threads used for matrix products (OpenMP / Eigen) in this process.
+void SetModelThreads(int threads);
+
+}  // namespace embert::model
+
+#endif  // EMBERT_MODEL_MODEL_H_
