@@ -1,0 +1,14 @@
+// Subcommands of embert-sim. Each Add*Command registers one CLI11 subcommand
+// whose callback runs it and sets *exit_code.
+#ifndef EMBERT_SIM_WORKER_COMMANDS_H_
+#define EMBERT_SIM_WORKER_COMMANDS_H_
+
+#include "CLI/CLI.hpp"
+
+namespace embert::sim_worker {
+
+// (each command file adds its declaration here)
+
+}  // namespace embert::sim_worker
+
+#endif  // EMBERT_SIM_WORKER_COMMANDS_H_
