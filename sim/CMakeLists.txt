@@ -5,7 +5,7 @@ file(GLOB EMBERT_SIM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*
 add_library(embert_sim STATIC ${EMBERT_SIM_SOURCES})
 target_include_directories(embert_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(embert_sim
-  PUBLIC absl::status absl::statusor absl::strings
+  PUBLIC absl::status absl::statusor absl::strings absl::function_ref
   PRIVATE nlohmann_json::nlohmann_json box2d::box2d SUNDIALS::cvode)
 embert_target_defaults(embert_sim)
 
