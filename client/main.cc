@@ -1,14 +1,18 @@
-// embert: opens sessions, drives episodes, evaluates splits.
+// embert: opens sessions, drives episodes, evaluates splits, benchmarks.
 #include <cstdio>
 
 #include "CLI/CLI.hpp"
+#include "embert/client/command.h"
 #include "embert/version.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"embert: command-line client for embertd and embert-sim"};
   app.set_version_flag("--version", std::string("embert ") + EMBERT_VERSION_STRING);
   app.require_subcommand(0, 1);
+  embert::client::CommandRun run;
+  embert::client::AddBenchCommand(app, &run);
   CLI11_PARSE(app, argc, argv);
-  if (app.get_subcommands().empty()) std::fputs(app.help().c_str(), stdout);
+  if (run) return run();
+  std::fputs(app.help().c_str(), stdout);
   return 0;
 }

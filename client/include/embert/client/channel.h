@@ -1,0 +1,36 @@
+// A gRPC channel to embertd or embert-sim from an address as users write it.
+#ifndef EMBERT_CLIENT_CHANNEL_H_
+#define EMBERT_CLIENT_CHANNEL_H_
+
+#include <grpcpp/grpcpp.h>
+
+#include <memory>
+#include <string>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "absl/time/time.h"
+
+namespace embert::client {
+
+struct ChannelOptions {
+  int max_receive_message_bytes = 64 << 20;  // observations with PNG frames are large
+  int max_send_message_bytes = 64 << 20;
+};
+
+// Accepts "unix:/path" (also "unix:///path"), "host:port", "[v6]:port" and any
+// gRPC target URI ("dns:///host:port"). INVALID_ARGUMENT for an address with
+// neither a unix: prefix nor a port.
+absl::StatusOr<std::shared_ptr<grpc::Channel>> MakeChannel(const std::string& address,
+                                                           const ChannelOptions& options = {});
+
+// Waits until the channel is connected; UNAVAILABLE naming the address after `timeout`.
+absl::Status WaitConnected(const std::shared_ptr<grpc::Channel>& channel,
+                           const std::string& address, absl::Duration timeout);
+
+// grpc::Status -> absl::Status, code for code.
+absl::Status FromGrpcStatus(const grpc::Status& status);
+
+}  // namespace embert::client
+
+#endif  // EMBERT_CLIENT_CHANNEL_H_

@@ -1,0 +1,20 @@
+// How the embert binary's subcommands plug in: each Add*Command registers its
+// subcommand (with its own options) on the app; when parsing selects it, its
+// callback stores the function that main() then runs, whose value is the exit code.
+#ifndef EMBERT_CLIENT_COMMAND_H_
+#define EMBERT_CLIENT_COMMAND_H_
+
+#include <functional>
+
+#include "CLI/CLI.hpp"
+
+namespace embert::client {
+
+using CommandRun = std::function<int()>;
+
+// `embert bench server ...`: load generator for embertd (bench_server.cc).
+void AddBenchCommand(CLI::App& app, CommandRun* run);
+
+}  // namespace embert::client
+
+#endif  // EMBERT_CLIENT_COMMAND_H_
