@@ -1,7 +1,8 @@
 # embert_sim: the headless household simulator with ALFRED semantics (DESIGN §4, §5).
 # No gRPC here; the worker daemon in worker/ adapts it to the Simulator service.
-# Core sources are src/*.cc; rendering and perception add theirs in src/render/render.cmake.
-file(GLOB EMBERT_SIM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cc)
+# Core sources are src/*.cc, procedural generation src/procgen/*.cc; rendering and perception add theirs in src/render/render.cmake.
+file(GLOB EMBERT_SIM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cc
+     ${CMAKE_CURRENT_SOURCE_DIR}/src/procgen/*.cc)
 add_library(embert_sim STATIC ${EMBERT_SIM_SOURCES})
 target_include_directories(embert_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(embert_sim
