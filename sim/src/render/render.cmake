@@ -22,3 +22,7 @@ add_custom_command(
   COMMENT "Generating class meshes (glTF 2) in ${EMBERT_RENDER_ASSET_DIR}"
   VERBATIM)
 add_custom_target(embert_render_assets ALL DEPENDS ${EMBERT_RENDER_ASSET_DIR}/manifest.txt)
+
+# HOG lives in objdetect, which the project-wide find_package does not ask for
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs objdetect)
+target_link_libraries(embert_sim PRIVATE ${OpenCV_LIBS})

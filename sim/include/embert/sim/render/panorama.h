@@ -1,0 +1,41 @@
+// The panorama EmBERT sees at every step (DESIGN §5.3): front view at the
+// current horizon, then right, back and left, each 90 deg further clockwise,
+// all at the same horizon. Rendering the side views moves nothing.
+#ifndef EMBERT_SIM_RENDER_PANORAMA_H_
+#define EMBERT_SIM_RENDER_PANORAMA_H_
+
+#include <array>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "embert/sim/render/perception.h"
+#include "embert/sim/render/render_scene.h"
+#include "embert/sim/render/renderer.h"
+
+namespace embert::sim::render {
+
+inline constexpr int kPanoramaViews = 4;
+inline constexpr float kViewYawOffsetsDeg[kPanoramaViews] = {0, 90, 180, 270};
+inline constexpr int kViewMaxDetections[kPanoramaViews] = {
+    kMaxFrontDetections, kMaxSideDetections, kMaxSideDetections, kMaxSideDetections};
+
+struct PanoramaView {
+  float yaw_offset_deg = 0;
+  CameraPose camera;
+  RenderedView frame;
+  std::vector<Detection> detections;  // largest first; 36 front, 18 per side at most
+};
+
+struct Panorama {
+  std::array<PanoramaView, kPanoramaViews> views;
+};
+
+// Renders and perceives the four views around `camera` into *out, reusing its
+// buffers; detections get their label_class from `scene`. `scene` and
+// `camera` are not changed.
+absl::Status RenderPanorama(Renderer& renderer, Perception& perception, const RenderScene& scene,
+                            const CameraPose& camera, Panorama* out);
+
+}  // namespace embert::sim::render
+
+#endif  // EMBERT_SIM_RENDER_PANORAMA_H_
