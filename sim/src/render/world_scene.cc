@@ -1,0 +1,153 @@
+#include "embert/sim/render/world_scene.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace embert::sim::render {
+namespace {
+
+// ALFRED's agent: the camera stands this far above the floor
+constexpr double kEyeAboveFloor = 1.576;
+constexpr float kWallThickness = 0.1f;
+
+float SnapYaw(double yaw) {
+  double y = std::fmod(yaw, 360.0);
+  if (y < 0) y += 360.0;
+  return static_cast<float>(std::fmod(std::round(y / 90.0) * 90.0, 360.0));
+}
+
+RenderInstance Piece(const char* name, float x, float y, float z, float ex, float ey, float ez) {
+  RenderInstance r;
+  r.class_name = name;
+  r.center = {x, y, z};
+  r.extents = {ex, ey, ez};
+  return r;
+}
+
+}  // namespace
+
+RoomGeometry BuildRoomGeometry(const World& world, const std::vector<GridCell>& reachable) {
+  RoomGeometry room;
+  float lo_x = std::numeric_limits<float>::max(), hi_x = -lo_x;
+  float lo_z = lo_x, hi_z = hi_x;
+  auto grow = [&](double x0, double x1, double z0, double z1) {
+    lo_x = std::min(lo_x, static_cast<float>(x0));
+    hi_x = std::max(hi_x, static_cast<float>(x1));
+    lo_z = std::min(lo_z, static_cast<float>(z0));
+    hi_z = std::max(hi_z, static_cast<float>(z1));
+  };
+  const double half = kGridSize * 0.5;
+  for (const GridCell& c : reachable) {
+    grow(c.gx * kGridSize - half, c.gx * kGridSize + half, c.gz * kGridSize - half,
+         c.gz * kGridSize + half);
+  }
+  double floor_y = world.camera_height() - kEyeAboveFloor, top_y = floor_y + 2.6;
+  for (const Object& o : world.objects()) {
+    if (o.removed) continue;
+    grow(o.center.x - o.extents.x / 2, o.center.x + o.extents.x / 2,
+         o.center.z - o.extents.z / 2, o.center.z + o.extents.z / 2);
+    floor_y = std::min(floor_y, o.center.y - o.extents.y / 2);
+    top_y = std::max(top_y, o.center.y + o.extents.y / 2 + 0.05);
+  }
+  if (lo_x > hi_x) {  // nothing at all: a small room around the camera
+    const Vec3 cam = world.CameraPosition();
+    grow(cam.x - 1, cam.x + 1, cam.z - 1, cam.z + 1);
+  }
+  lo_x -= 0.02f;
+  lo_z -= 0.02f;
+  hi_x += 0.02f;
+  hi_z += 0.02f;
+  room.min_x = lo_x;
+  room.max_x = hi_x;
+  room.min_z = lo_z;
+  room.max_z = hi_z;
+  const float w = hi_x - lo_x + 2 * kWallThickness, d = hi_z - lo_z + 2 * kWallThickness;
+  const float cx = (lo_x + hi_x) / 2, cz = (lo_z + hi_z) / 2;
+  const auto fy = static_cast<float>(floor_y), ty = static_cast<float>(top_y);
+  const float h = ty - fy, cy = (fy + ty) / 2;
+  const float t = kWallThickness;
+  room.shell.push_back(Piece("Floor", cx, fy - t / 2, cz, w, t, d));
+  room.shell.push_back(Piece("Ceiling", cx, ty + t / 2, cz, w, t, d));
+  room.shell.push_back(Piece("Wall", lo_x - t / 2, cy, cz, t, h, d));
+  room.shell.push_back(Piece("Wall", hi_x + t / 2, cy, cz, t, h, d));
+  room.shell.push_back(Piece("Wall", cx, cy, lo_z - t / 2, w, h, t));
+  room.shell.push_back(Piece("Wall", cx, cy, hi_z + t / 2, w, h, t));
+
+  // furniture and fixtures face the nearest reachable cell
+  for (const Object& o : world.objects()) {
+    if (o.removed || o.Is(kPickupable) || reachable.empty()) continue;
+    double best = std::numeric_limits<double>::max(), dx = 0, dz = 1;
+    for (const GridCell& c : reachable) {
+      const double ex = c.gx * kGridSize - o.center.x, ez = c.gz * kGridSize - o.center.z;
+      const double dist = ex * ex + ez * ez;
+      if (dist < best) {
+        best = dist;
+        dx = ex;
+        dz = ez;
+      }
+    }
+    room.facing[o.handle] = SnapYaw(std::atan2(dx, dz) * 180.0 / 3.14159265358979323846);
+  }
+  return room;
+}
+
+void BuildRenderScene(const World& world, const RoomGeometry& room, RenderScene* out) {
+  out->instances.resize(room.shell.size());
+  std::copy(room.shell.begin(), room.shell.end(), out->instances.begin());
+  for (const Object& o : world.objects()) {
+    if (o.removed) continue;
+    RenderInstance r;
+    r.handle = o.handle;
+    r.class_name = ClassName(o.cls);
+    auto facing = room.facing.find(o.handle);
+    r.yaw_deg = facing != room.facing.end() ? facing->second : SnapYaw(o.yaw);
+    const bool swap = std::fmod(r.yaw_deg, 180.0f) != 0.0f;
+    const auto ex = static_cast<float>(o.extents.x), ey = static_cast<float>(o.extents.y),
+               ez = static_cast<float>(o.extents.z);
+    r.extents = swap ? std::array<float, 3>{ez, ey, ex} : std::array<float, 3>{ex, ey, ez};
+    r.center = {static_cast<float>(o.center.x), static_cast<float>(o.center.y),
+                static_cast<float>(o.center.z)};
+    r.open_fraction = o.open ? 1.0f : 0.0f;
+    // closed receptacles hide what they hold
+    r.visible = !world.IsEnclosed(o.handle);
+    if (o.held) {
+      // in the hand: ahead of the camera and below the line of sight
+      const float size = std::max({ex, ey, ez});
+      const float dist = std::max(0.45f, 1.3f * size);
+      r.camera_attached = true;
+      r.center = {0.0f, -0.3f * dist, dist};
+      r.yaw_deg = 0;
+      r.extents = {ex, ey, ez};
+      r.visible = true;
+    }
+    out->instances.push_back(std::move(r));
+  }
+}
+
+CameraPose CameraOf(const World& world) {
+  const Vec3 cam = world.CameraPosition();
+  CameraPose pose;
+  pose.x = static_cast<float>(cam.x);
+  pose.y = static_cast<float>(cam.y);
+  pose.z = static_cast<float>(cam.z);
+  pose.yaw_deg = static_cast<float>(world.agent().yaw);
+  pose.horizon_deg = static_cast<float>(world.agent().horizon);
+  return pose;
+}
+
+absl::StatusOr<ActionResult> ActWithMask(World& world, const RoomGeometry& room,
+                                         Renderer& renderer, ActionType type,
+                                         const PixelMask& mask, RenderedView* front) {
+  RenderScene scene;
+  BuildRenderScene(world, room, &scene);
+  absl::Status s = renderer.Render(scene, CameraOf(world), front);
+  if (!s.ok()) return s;
+  Action action;
+  action.type = type;
+  action.instances = &front->instances;
+  action.mask = &mask;
+  return world.Act(action);
+}
+
+}  // namespace embert::sim::render

@@ -1,0 +1,129 @@
+#include "embert/sim/render/world_scene.h"
+
+#include "embert/sim/render/panorama.h"
+#include "gtest/gtest.h"
+
+namespace embert::sim::render {
+namespace {
+
+Renderer& SharedRenderer() {
+  static Renderer* renderer = [] {
+    absl::StatusOr<std::unique_ptr<Renderer>> r = Renderer::Create(RendererOptions{});
+    EXPECT_TRUE(r.ok()) << r.status();
+    return r.ok() ? r->release() : nullptr;
+  }();
+  return *renderer;
+}
+
+// a small kitchen: a fridge ahead holding an apple, a counter with a mug to the right
+SceneSpec Kitchen() {
+  SceneSpec spec;
+  spec.name = "test_kitchen";
+  for (int gx = -4; gx <= 4; ++gx) {
+    for (int gz = -4; gz <= 2; ++gz) spec.reachable.push_back({gx, gz});
+  }
+  ObjectSpec fridge;
+  fridge.cls = ObjectClass::kFridge;
+  fridge.id = "Fridge|0|0.9|1.2";
+  fridge.center = {0, 0.9, 1.2};
+  ObjectSpec apple;
+  apple.cls = ObjectClass::kApple;
+  apple.id = "Apple|0|1.0|1.2";
+  apple.center = {0, 1.0, 1.2};
+  apple.parent_id = fridge.id;
+  ObjectSpec counter;
+  counter.cls = ObjectClass::kCounterTop;
+  counter.id = "CounterTop|1.6|0.9|0";
+  counter.center = {1.6, 0.9, 0};
+  counter.extents = {0.6, 0.06, 1.6};
+  ObjectSpec mug;
+  mug.cls = ObjectClass::kMug;
+  mug.id = "Mug|1.5|0.98|0";
+  mug.center = {1.5, 0.98, 0};
+  mug.parent_id = counter.id;
+  spec.objects = {fridge, apple, counter, mug};
+  spec.agent.cell = {0, 0};
+  spec.agent.yaw = 0;
+  spec.agent.horizon = 15;
+  return spec;
+}
+
+int64_t Pixels(const RenderedView& v, ObjectHandle h) {
+  return MaskOfObject(v.instances, h).Count();
+}
+
+TEST(WorldScene, ClosedFridgeHidesTheAppleOpeningThroughItsMaskShowsIt) {
+  auto world = World::Create(Kitchen());
+  ASSERT_TRUE(world.ok()) << world.status();
+  World& w = **world;
+  const RoomGeometry room = BuildRoomGeometry(w, Kitchen().reachable);
+  const ObjectHandle fridge = w.FindById("Fridge|0|0.9|1.2");
+  const ObjectHandle apple = w.FindById("Apple|0|1.0|1.2");
+  EXPECT_FLOAT_EQ(room.facing.at(fridge), 180.0f) << "faces the room";
+
+  RenderScene scene;
+  BuildRenderScene(w, room, &scene);
+  RenderedView front;
+  ASSERT_TRUE(SharedRenderer().Render(scene, CameraOf(w), &front).ok());
+  EXPECT_GT(Pixels(front, fridge), 5000);
+  EXPECT_EQ(Pixels(front, apple), 0);
+  EXPECT_FALSE(w.IsVisible(apple));
+
+  // open the fridge by its own rendered mask
+  const PixelMask fridge_mask = MaskOfObject(front.instances, fridge);
+  absl::StatusOr<ActionResult> opened =
+      ActWithMask(w, room, SharedRenderer(), ActionType::kOpenObject, fridge_mask, &front);
+  ASSERT_TRUE(opened.ok());
+  EXPECT_TRUE(opened->success) << opened->message;
+  EXPECT_EQ(opened->target, fridge);
+
+  BuildRenderScene(w, room, &scene);
+  ASSERT_TRUE(SharedRenderer().Render(scene, CameraOf(w), &front).ok());
+  EXPECT_GT(Pixels(front, apple), 30);
+  EXPECT_TRUE(w.IsVisible(apple)) << w.WhyNotVisible(apple);
+
+  // pick the apple up by its mask; it then shows in front of the camera
+  const PixelMask apple_mask = MaskOfObject(front.instances, apple);
+  absl::StatusOr<ActionResult> picked =
+      ActWithMask(w, room, SharedRenderer(), ActionType::kPickupObject, apple_mask, &front);
+  ASSERT_TRUE(picked.ok());
+  EXPECT_TRUE(picked->success) << picked->message;
+  EXPECT_EQ(w.held(), apple);
+  BuildRenderScene(w, room, &scene);
+  ASSERT_TRUE(SharedRenderer().Render(scene, CameraOf(w), &front).ok());
+  EXPECT_GT(Pixels(front, apple), 500);
+}
+
+TEST(WorldScene, PanoramaSeesTheSidesWithoutChangingTheWorld) {
+  auto world = World::Create(Kitchen());
+  ASSERT_TRUE(world.ok());
+  World& w = **world;
+  const RoomGeometry room = BuildRoomGeometry(w, Kitchen().reachable);
+  const uint64_t before = w.Hash();
+  RenderScene scene;
+  BuildRenderScene(w, room, &scene);
+  Perception perception;
+  Panorama pano;
+  ASSERT_TRUE(RenderPanorama(SharedRenderer(), perception, scene, CameraOf(w), &pano).ok());
+  EXPECT_EQ(w.Hash(), before);
+  const ObjectHandle counter = w.FindById("CounterTop|1.6|0.9|0");
+  const ObjectHandle fridge = w.FindById("Fridge|0|0.9|1.2");
+  auto has = [](const PanoramaView& v, ObjectHandle h) {
+    for (const Detection& d : v.detections) {
+      if (d.label_handle == h) return true;
+    }
+    return false;
+  };
+  EXPECT_TRUE(has(pano.views[0], fridge));
+  EXPECT_FALSE(has(pano.views[2], fridge)) << "behind";
+  EXPECT_TRUE(has(pano.views[1], counter)) << "to the right";
+  for (const PanoramaView& v : pano.views) {
+    EXPECT_LE(v.detections.size(), static_cast<size_t>(kMaxFrontDetections));
+    for (const Detection& d : v.detections) EXPECT_FALSE(d.label_class.empty());
+  }
+  EXPECT_FLOAT_EQ(pano.views[1].camera.yaw_deg, 90.0f);
+  EXPECT_FLOAT_EQ(pano.views[3].camera.horizon_deg, 15.0f);
+}
+
+}  // namespace
+}  // namespace embert::sim::render
