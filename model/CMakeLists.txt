@@ -1,9 +1,21 @@
 # embert_model: the EmBERT network in Eigen (DESIGN §3). No gRPC here.
 add_library(embert_model STATIC
+  src/attention.cc
   src/config.cc
+  src/decoder.cc
+  src/encoder.cc
+  src/gemm.cc
+  src/model.cc
+  src/ops.cc
+  src/safetensors.cc
+  src/session.cc
+  src/tokenizer.cc
+  src/weights.cc
 )
 target_include_directories(embert_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(embert_model
   PUBLIC absl::status absl::statusor absl::strings
-  PRIVATE nlohmann_json::nlohmann_json Eigen3::Eigen OpenMP::OpenMP_CXX)
+  PRIVATE absl::synchronization nlohmann_json::nlohmann_json Eigen3::Eigen OpenMP::OpenMP_CXX)
 embert_target_defaults(embert_model)
+# gcc 12 warns falsely inside its own AVX-512 intrinsics as Eigen's kernels use them
+set_source_files_properties(src/gemm.cc PROPERTIES COMPILE_OPTIONS "-Wno-maybe-uninitialized")

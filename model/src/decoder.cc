@@ -1,0 +1,138 @@
+// The segment-level recurrent action decoder (TransformerXL-style, DESIGN §3)
+// and the heads. Memory keys/values are cached per session in a ring, and the
+// relative-position projections are fixed per model, so a step costs
+// O(mem_len * heads * head_dim) per layer plus the small projections.
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+#include "model_impl.h"
+#include "ops.h"
+
+namespace embert::model {
+
+void Model::Impl::DecoderStep(std::span<Session::State* const> states, Workspace& ws) const {
+  const ModelConfig& c = config;
+  const int b = static_cast<int>(states.size());
+  const int h = c.hidden_size;
+  const int r = VisualRows(c);
+  const int nh = c.decoder_heads;
+  const int dh = c.decoder_head_dim;
+  const int hd = nh * dh;
+  const int m = c.decoder_mem_len;
+  const int de = c.action_embedding_dim;
+  const float scale = static_cast<float>(1.0 / std::sqrt(static_cast<double>(dh)));
+  const float emb_scale = static_cast<float>(std::sqrt(static_cast<double>(h)));
+
+  // h_t = H[CLS] * H[last SEP]; the previous action's embedding
+  for (int s = 0; s < b; ++s) {
+    const Session::State& st = *states[static_cast<size_t>(s)];
+    const float* cls = ws.x.data() + static_cast<size_t>(s) * r * h;
+    float* ht = ws.h_t.data() + static_cast<size_t>(s) * h;
+    for (int i = 0; i < h; ++i) ht[i] = cls[i] * st.sep_state[static_cast<size_t>(i)];
+    std::memcpy(ws.dec_tmp.data() + static_cast<size_t>(s) * de, w.action_table + static_cast<size_t>(st.prev_action) * de,
+                sizeof(float) * static_cast<size_t>(de));
+  }
+  // [B, d_embed] x [h, d_embed]^T -> [B, h]
+  Linear(b, h, de, ws.dec_tmp.data(), de, w.action_proj.w, nullptr, ws.dec_x.data(), h, &ws.gemm);
+  for (int i = 0; i < b * h; ++i) ws.dec_x[static_cast<size_t>(i)] *= emb_scale;
+
+  for (int l = 0; l < c.decoder_layers; ++l) {
+    const DecoderLayerW& d = w.decoder[static_cast<size_t>(l)];
+    // [B, h] x [2hd, h]^T -> [B, 2hd]: this step's key/value into the oldest slot
+    Linear(b, 2 * hd, h, ws.h_t.data(), h, d.kv.w, nullptr, ws.dec_kv.data(), 2 * hd, &ws.gemm);
+    for (int s = 0; s < b; ++s) {
+      Session::State& st = *states[static_cast<size_t>(s)];
+      float* layer = st.mem_kv.data() + static_cast<size_t>(l) * 2 * m * hd;
+      const float* kv = ws.dec_kv.data() + static_cast<size_t>(s) * 2 * hd;
+      std::memcpy(layer + static_cast<size_t>(st.mem_head) * hd, kv, sizeof(float) * static_cast<size_t>(hd));
+      std::memcpy(layer + static_cast<size_t>(m + st.mem_head) * hd, kv + hd, sizeof(float) * static_cast<size_t>(hd));
+    }
+    // [B, h] x [hd, h]^T -> [B, hd]
+    Linear(b, hd, h, ws.dec_x.data(), h, d.q.w, nullptr, ws.dec_q.data(), hd, &ws.gemm);
+    for (int job = 0; job < b * nh; ++job) {
+      const int s = job / nh;
+      const int n = job % nh;
+      const Session::State& st = *states[static_cast<size_t>(s)];
+      const float* keys = st.mem_kv.data() + static_cast<size_t>(l) * 2 * m * hd + static_cast<size_t>(n) * dh;
+      const float* vals = keys + static_cast<size_t>(m) * hd;
+      const float* rel = d.rel.data() + static_cast<size_t>(n) * dh;
+      const float* q = ws.dec_q.data() + static_cast<size_t>(s) * hd + static_cast<size_t>(n) * dh;
+      float* score = ws.dec_scores.data();
+      float* bd = score + m;
+      float qw[1024], qr[1024];
+      for (int i = 0; i < dh; ++i) {
+        qw[i] = q[i] + d.r_w_bias[n * dh + i];
+        qr[i] = q[i] + d.r_r_bias[n * dh + i];
+      }
+      // content term per slot, position term per distance
+      for (int j = 0; j < m; ++j) {
+        float ac = 0, pos = 0;
+        const float* kj = keys + static_cast<size_t>(j) * hd;
+        const float* rj = rel + static_cast<size_t>(j) * hd;
+        for (int i = 0; i < dh; ++i) {
+          ac += qw[i] * kj[i];
+          pos += qr[i] * rj[i];
+        }
+        score[j] = ac;
+        bd[j] = pos;
+      }
+      for (int j = 0; j < m; ++j) {
+        const int dist = (st.mem_head - j + m) % m;
+        score[j] = (score[j] + bd[dist]) * scale;
+      }
+      SoftmaxRows(1, m, score, m);
+      float* vec = ws.dec_vec.data() + static_cast<size_t>(s) * hd + static_cast<size_t>(n) * dh;
+      std::fill(vec, vec + dh, 0.0f);
+      for (int j = 0; j < m; ++j) {
+        const float p = score[j];
+        const float* vj = vals + static_cast<size_t>(j) * hd;
+        for (int i = 0; i < dh; ++i) vec[i] += p * vj[i];
+      }
+    }
+    // [B, hd] x [h, hd]^T -> [B, h], post-LN residuals
+    Linear(b, h, hd, ws.dec_vec.data(), hd, d.o.w, nullptr, ws.dec_tmp.data(), h, &ws.gemm);
+    AddLayerNorm(b, h, ws.dec_x.data(), h, ws.dec_tmp.data(), h, d.attn_ln.g, d.attn_ln.b, c.decoder_layer_norm_eps);
+    Linear(b, c.decoder_inner_size, h, ws.dec_x.data(), h, d.ff1.w, d.ff1.b, ws.dec_inner.data(), c.decoder_inner_size,
+           &ws.gemm);
+    ReluInPlace(b, c.decoder_inner_size, ws.dec_inner.data(), c.decoder_inner_size);
+    Linear(b, h, c.decoder_inner_size, ws.dec_inner.data(), c.decoder_inner_size, d.ff2.w, d.ff2.b, ws.dec_tmp.data(), h,
+           &ws.gemm);
+    AddLayerNorm(b, h, ws.dec_x.data(), h, ws.dec_tmp.data(), h, d.ff_ln.g, d.ff_ln.b, c.decoder_layer_norm_eps);
+  }
+  for (int s = 0; s < b; ++s) {
+    Session::State& st = *states[static_cast<size_t>(s)];
+    st.mem_head = (st.mem_head + 1) % m;
+  }
+}
+
+void Model::Impl::Heads(int b, Workspace& ws) const {
+  const ModelConfig& c = config;
+  const int h = c.hidden_size;
+  const int n = c.total_objects();
+  const int r = VisualRows(c);
+  auto head = [&](const HeadW& hw, int rows, const float* x, float* hidden, float* out) {
+    // [rows, h] -> GELU [rows, h] -> [rows, out]
+    Linear(rows, h, h, x, h, hw.l0.w, hw.l0.b, hidden, h, &ws.gemm);
+    GeluInPlace(rows, h, hidden, h);
+    Linear(rows, hw.l1.out, h, hidden, h, hw.l1.w, hw.l1.b, out, hw.l1.out, &ws.gemm);
+  };
+  head(w.actor, b, ws.dec_x.data(), ws.head_tmp.data(), ws.action_logits.data());
+  head(w.next_instruction, b, ws.dec_x.data(), ws.head_tmp.data(), ws.next_logit.data());
+  // conditional scaling of the object rows: [B, h] -> c, stateful = c * H_obj
+  Linear(b, h, h, ws.dec_x.data(), h, w.condition.w, w.condition.b, ws.cond.data(), h, &ws.gemm);
+  for (int s = 0; s < b; ++s) {
+    const float* cs = ws.cond.data() + static_cast<size_t>(s) * h;
+    for (int i = 0; i < n; ++i) {
+      const float* hrow = ws.x.data() + (static_cast<size_t>(s) * r + 1 + i) * h;
+      float* out = ws.stateful.data() + (static_cast<size_t>(s) * n + i) * h;
+      for (int j = 0; j < h; ++j) out[j] = cs[j] * hrow[j];
+    }
+  }
+  head(w.object, b * n, ws.stateful.data(), ws.obj_hidden.data(), ws.obj_logits.data());
+  if (w.has_receptacle) head(w.receptacle, b * n, ws.stateful.data(), ws.obj_hidden.data(), ws.recep_logits.data());
+}
+
+}  // namespace embert::model

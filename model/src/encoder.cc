@@ -1,0 +1,240 @@
+// The two-pass encoder (DESIGN §3): the language pass once per instruction,
+// the visual pass over [CLS; objects] every step.
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+#include "attention.h"
+#include "model_impl.h"
+#include "ops.h"
+
+namespace embert::model {
+namespace {
+
+void Resize(std::vector<float>& v, size_t n) {
+  if (v.size() < n) v.resize(n);
+}
+
+// runs body(job, thread) for job in [0, jobs) on the model threads
+template <typename F>
+void ParallelJobs(int jobs, F&& body) {
+  const int threads = std::min(ModelThreads(), jobs);
+  if (threads <= 1) {
+    for (int j = 0; j < jobs; ++j) body(j, 0);
+    return;
+  }
+#pragma omp parallel for num_threads(threads) schedule(static)
+  for (int j = 0; j < jobs; ++j) body(j, omp_get_thread_num());
+}
+
+// x = LN(x + FFN(x)) and x = LN(x + O ctx): the rest of a BERT layer after attention
+void FinishLayer(const EncoderLayerW& e, const ModelConfig& c, int rows, float* x, float* ctx, float* tmp,
+                 float* inter, GemmContext* g) {
+  const int h = c.hidden_size;
+  // [rows, h] x [h, h]^T -> [rows, h]
+  Linear(rows, h, h, ctx, h, e.o.w, e.o.b, tmp, h, g);
+  AddLayerNorm(rows, h, x, h, tmp, h, e.attn_ln.g, e.attn_ln.b, c.layer_norm_eps);
+  // [rows, h] -> [rows, inter] -> [rows, h]
+  Linear(rows, c.intermediate_size, h, x, h, e.inter.w, e.inter.b, inter, c.intermediate_size, g);
+  GeluInPlace(rows, c.intermediate_size, inter, c.intermediate_size);
+  Linear(rows, h, c.intermediate_size, inter, c.intermediate_size, e.out.w, e.out.b, tmp, h, g);
+  AddLayerNorm(rows, h, x, h, tmp, h, e.out_ln.g, e.out_ln.b, c.layer_norm_eps);
+}
+
+}  // namespace
+
+void Workspace::Ensure(const ModelConfig& c, int want_sessions) {
+  const int threads = ModelThreads();
+  gemm.EnsureThreads(threads);
+  const size_t h = static_cast<size_t>(c.hidden_size);
+  const size_t r = static_cast<size_t>(VisualRows(c));
+  const size_t n = static_cast<size_t>(c.total_objects());
+  const size_t max_text = static_cast<size_t>(c.max_text_length);
+  const size_t hd = static_cast<size_t>(c.decoder_heads * c.decoder_head_dim);
+  const size_t th = static_cast<size_t>(threads);
+  const size_t b = static_cast<size_t>(std::max(want_sessions, sessions));
+  const size_t vr = b * r;
+  const size_t tt = b * (max_text - 1);
+  Resize(x, (vr + tt) * h);
+  Resize(k, (vr + tt) * h);
+  Resize(v, (vr + tt) * h);
+  Resize(q, vr * h);
+  Resize(ctx, vr * h);
+  Resize(tmp, vr * h);
+  Resize(inter, vr * static_cast<size_t>(c.intermediate_size));
+  Resize(feats, b * n * static_cast<size_t>(c.object_feature_dim()));
+  Resize(proj, b * n * static_cast<size_t>(c.img_projection_dim));
+  Resize(mask, b * r);
+  Resize(scores, th * r * (r + max_text));
+  Resize(dec_x, b * h);
+  Resize(dec_q, b * hd);
+  Resize(dec_kv, b * 2 * hd);
+  Resize(dec_vec, b * hd);
+  Resize(dec_tmp, b * std::max<size_t>(h, static_cast<size_t>(c.action_embedding_dim)));
+  Resize(dec_inner, b * static_cast<size_t>(c.decoder_inner_size));
+  Resize(dec_scores, th * 2 * static_cast<size_t>(c.decoder_mem_len));
+  Resize(h_t, b * h);
+  Resize(head_tmp, b * h);
+  Resize(cond, b * h);
+  Resize(stateful, b * n * h);
+  Resize(obj_hidden, b * n * h);
+  Resize(action_logits, b * static_cast<size_t>(c.num_actions()));
+  Resize(next_logit, b);
+  Resize(obj_logits, b * n);
+  Resize(recep_logits, b * n);
+  if (text_offset.size() < b + 1) text_offset.resize(b + 1);
+  Resize(lx, max_text * h);
+  Resize(lq, max_text * h);
+  Resize(lk, max_text * h);
+  Resize(lv, max_text * h);
+  Resize(lctx, max_text * h);
+  Resize(ltmp, max_text * h);
+  Resize(linter, max_text * static_cast<size_t>(c.intermediate_size));
+  Resize(lscores, th * max_text * max_text);
+  sessions = static_cast<int>(b);
+  text_rows = static_cast<int>(tt);
+}
+
+void Model::Impl::LanguagePass(Session::State& s, Workspace& ws) const {
+  const ModelConfig& c = config;
+  const EncodedPair& p = s.tokens[static_cast<size_t>(s.instruction)];
+  const int len = static_cast<int>(p.ids.size());
+  const int h = c.hidden_size;
+  const int heads = c.num_attention_heads;
+  const int dh = h / heads;
+  const float scale = 1.0f / std::sqrt(static_cast<float>(dh));
+  // embeddings: [L, h]
+  for (int i = 0; i < len; ++i) {
+    float* xr = ws.lx.data() + static_cast<size_t>(i) * h;
+    const float* we = w.word_emb + static_cast<size_t>(p.ids[i]) * h;
+    const float* pe = w.pos_emb + static_cast<size_t>(i) * h;
+    const float* te = w.type_emb + static_cast<size_t>(p.type_ids[i]) * h;
+    for (int j = 0; j < h; ++j) xr[j] = (we[j] + pe[j]) + te[j];
+  }
+  AddLayerNorm(len, h, ws.lx.data(), h, nullptr, 0, w.emb_ln.g, w.emb_ln.b, c.layer_norm_eps);
+
+  s.text_rows = len - 1;
+  s.text_inputs.resize(static_cast<size_t>(c.num_hidden_layers) * (len - 1) * h);
+  for (int l = 0; l < c.num_hidden_layers; ++l) {
+    const EncoderLayerW& e = w.layers[static_cast<size_t>(l)];
+    // keep this layer's text-row inputs for the visual pass
+    std::memcpy(s.text_inputs.data() + static_cast<size_t>(l) * (len - 1) * h, ws.lx.data() + h,
+                sizeof(float) * static_cast<size_t>(len - 1) * h);
+    // [L, h] x [h, h]^T -> [L, h] for q, k, v
+    Linear(len, h, h, ws.lx.data(), h, e.q.w, e.q.b, ws.lq.data(), h, &ws.gemm);
+    Linear(len, h, h, ws.lx.data(), h, e.k.w, e.k.b, ws.lk.data(), h, &ws.gemm);
+    Linear(len, h, h, ws.lx.data(), h, e.v.w, e.v.b, ws.lv.data(), h, &ws.gemm);
+    const int lds = c.max_text_length;
+    ParallelJobs(heads, [&](int head, int t) {
+      const size_t off = static_cast<size_t>(head) * dh;
+      KeyBlock a{ws.lk.data() + off, ws.lv.data() + off, len, nullptr};
+      AttendHead(len, dh, scale, ws.lq.data() + off, h, a, KeyBlock{}, h,
+                 ws.lscores.data() + static_cast<size_t>(t) * lds * lds, lds, ws.lctx.data() + off, h,
+                 &ws.gemm.threads[static_cast<size_t>(t)]);
+    });
+    FinishLayer(e, c, len, ws.lx.data(), ws.lctx.data(), ws.ltmp.data(), ws.linter.data(), &ws.gemm);
+  }
+  s.sep_state.assign(ws.lx.data() + static_cast<size_t>(len - 1) * h, ws.lx.data() + static_cast<size_t>(len) * h);
+  s.cache_instruction = s.instruction;
+}
+
+void Model::Impl::ObjectInput(std::span<const StepInput> inputs, Workspace& ws) const {
+  const ModelConfig& c = config;
+  const int n = c.total_objects();
+  const int df = c.object_feature_dim();
+  const int dv = c.visual_feature_dim;
+  const int h = c.hidden_size;
+  const int r = VisualRows(c);
+  const double width = c.image_width, height = c.image_height;
+  const int b = static_cast<int>(inputs.size());
+  std::fill(ws.feats.begin(), ws.feats.begin() + static_cast<long>(b) * n * df, 0.0f);
+  for (int s = 0; s < b; ++s) {
+    const StepInput& in = inputs[static_cast<size_t>(s)];
+    float* mask_add = ws.mask.data() + static_cast<size_t>(s) * r;
+    std::fill(mask_add, mask_add + r, -10000.0f);
+    mask_add[0] = 0.0f;  // CLS
+    int slot = 0;
+    for (int view = 0; view < kNumViews; ++view) {
+      const auto& dets = in.views[static_cast<size_t>(view)].detections;
+      for (size_t i = 0; i < dets.size(); ++i) {
+        const DetectionInput& d = dets[i];
+        float* f = ws.feats.data() + (static_cast<size_t>(s) * n + slot + i) * df;
+        std::memcpy(f, d.features, sizeof(float) * static_cast<size_t>(dv));
+        const double cx = (static_cast<double>(d.x1) + d.x2) / 2.0;
+        const double cy = (static_cast<double>(d.y1) + d.y2) / 2.0;
+        constexpr double kDeg = M_PI / 180.0;
+        const double yaw = (static_cast<double>(in.agent_yaw_deg) + kViewYawOffsetDeg[static_cast<size_t>(view)]) * kDeg +
+                           std::atan((cx / width - 0.5) * 2.0);
+        const double pitch = -static_cast<double>(in.camera_horizon_deg) * kDeg + std::atan((0.5 - cy / height) * 2.0);
+        f[dv + 0] = static_cast<float>(std::sin(yaw));
+        f[dv + 1] = static_cast<float>(std::cos(yaw));
+        f[dv + 2] = static_cast<float>(std::sin(pitch));
+        double box[5] = {d.x1 / width, d.y1 / height, d.x2 / width, d.y2 / height,
+                         (static_cast<double>(d.x2) - d.x1) * (static_cast<double>(d.y2) - d.y1) / (width * height)};
+        double norm = 0;
+        for (double& v : box) {
+          v -= 0.5;
+          norm += v * v;
+        }
+        norm = std::max(std::sqrt(norm), 1e-12);
+        for (int j = 0; j < 5; ++j) f[dv + 3 + j] = static_cast<float>(box[j] / norm);
+        mask_add[1 + slot + i] = 0.0f;
+      }
+      slot += c.objects_per_view[static_cast<size_t>(view)];
+    }
+  }
+  // [B*N, d_f] -> [B*N, proj] -> [B*N, h]
+  Linear(b * n, c.img_projection_dim, df, ws.feats.data(), df, w.img_projection.w, w.img_projection.b, ws.proj.data(),
+         c.img_projection_dim, &ws.gemm);
+  Linear(b * n, h, c.img_projection_dim, ws.proj.data(), c.img_projection_dim, w.img_embedding.w, w.img_embedding.b,
+         ws.tmp.data(), h, &ws.gemm);
+  for (int s = 0; s < b; ++s) {
+    float* x = ws.x.data() + static_cast<size_t>(s) * r * h;
+    std::memcpy(x, w.cls_embedding.data(), sizeof(float) * static_cast<size_t>(h));
+    std::memcpy(x + h, ws.tmp.data() + static_cast<size_t>(s) * n * h, sizeof(float) * static_cast<size_t>(n) * h);
+  }
+}
+
+void Model::Impl::VisualPass(std::span<Session::State* const> states, Workspace& ws) const {
+  const ModelConfig& c = config;
+  const int b = static_cast<int>(states.size());
+  const int h = c.hidden_size;
+  const int r = VisualRows(c);
+  const int vr = b * r;
+  const int heads = c.num_attention_heads;
+  const int dh = h / heads;
+  const float scale = 1.0f / std::sqrt(static_cast<float>(dh));
+  // text rows of all sessions follow the visual rows
+  ws.text_offset[0] = 0;
+  for (int s = 0; s < b; ++s) ws.text_offset[s + 1] = ws.text_offset[s] + states[static_cast<size_t>(s)]->text_rows;
+  const int all = vr + ws.text_offset[b];
+  const int lds = r + c.max_text_length;
+  for (int l = 0; l < c.num_hidden_layers; ++l) {
+    const EncoderLayerW& e = w.layers[static_cast<size_t>(l)];
+    for (int s = 0; s < b; ++s) {
+      const Session::State& st = *states[static_cast<size_t>(s)];
+      std::memcpy(ws.x.data() + static_cast<size_t>(vr + ws.text_offset[s]) * h,
+                  st.text_inputs.data() + static_cast<size_t>(l) * st.text_rows * h,
+                  sizeof(float) * static_cast<size_t>(st.text_rows) * h);
+    }
+    // queries from [CLS; objects], keys/values also from the cached text rows
+    Linear(vr, h, h, ws.x.data(), h, e.q.w, e.q.b, ws.q.data(), h, &ws.gemm);
+    Linear(all, h, h, ws.x.data(), h, e.k.w, e.k.b, ws.k.data(), h, &ws.gemm);
+    Linear(all, h, h, ws.x.data(), h, e.v.w, e.v.b, ws.v.data(), h, &ws.gemm);
+    ParallelJobs(b * heads, [&](int job, int t) {
+      const int s = job / heads;
+      const size_t off = static_cast<size_t>(job % heads) * dh;
+      const size_t vis = static_cast<size_t>(s) * r * h + off;
+      const size_t txt = static_cast<size_t>(vr + ws.text_offset[s]) * h + off;
+      KeyBlock a{ws.k.data() + vis, ws.v.data() + vis, r, ws.mask.data() + static_cast<size_t>(s) * r};
+      KeyBlock tb{ws.k.data() + txt, ws.v.data() + txt, states[static_cast<size_t>(s)]->text_rows, nullptr};
+      AttendHead(r, dh, scale, ws.q.data() + vis, h, a, tb, h, ws.scores.data() + static_cast<size_t>(t) * r * lds,
+                 lds, ws.ctx.data() + vis, h, &ws.gemm.threads[static_cast<size_t>(t)]);
+    });
+    FinishLayer(e, c, vr, ws.x.data(), ws.ctx.data(), ws.tmp.data(), ws.inter.data(), &ws.gemm);
+  }
+}
+
+}  // namespace embert::model

@@ -1,0 +1,111 @@
+#include "gemm.h"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cstdint>
+#include <cstring>
+
+#include "Eigen/Core"
+#include "embert/model/model.h"
+
+namespace embert::model {
+namespace {
+
+using Eigen::Index;
+namespace ei = Eigen::internal;
+
+std::atomic<int> g_threads{1};
+
+// a 64-byte aligned span of n floats inside *buf (Eigen stores packed panels with aligned stores)
+float* Aligned(std::vector<float>* buf, size_t n) {
+  if (buf->size() < n + 16) buf->resize(n + 16);
+  const auto p = reinterpret_cast<uintptr_t>(buf->data());
+  return buf->data() + ((64 - p % 64) % 64) / sizeof(float);
+}
+
+// level3_blocking whose panels live in a GemmScratch
+class ScratchBlocking : public ei::level3_blocking<float, float> {
+ public:
+  ScratchBlocking(Index m, Index n, Index k, GemmScratch* s) {
+    m_mc = m;
+    m_nc = n;
+    m_kc = k;
+    ei::computeProductBlockingSizes<float, float, 1, Index>(m_kc, m_mc, m_nc, 1);
+    const size_t size_a = static_cast<size_t>(m_kc * std::min(m, m_mc));
+    const size_t size_b = static_cast<size_t>(m_kc * std::min(n, m_nc));
+    m_blockA = Aligned(&s->block_a, size_a);
+    m_blockB = Aligned(&s->block_b, size_b);
+  }
+};
+
+// col-major view: C^T[n, m] += op(B)[n, k] * A^T[k, m]
+template <int LhsOrder>
+void Run(int m, int n, int k, const float* a, int lda, const float* b, int ldb, float* c, int ldc, float alpha,
+         GemmScratch* s) {
+  if (m <= 0 || n <= 0 || k <= 0) return;
+  ScratchBlocking blocking(n, m, k, s);
+  ei::general_matrix_matrix_product<Index, float, LhsOrder, false, float, Eigen::ColMajor, false, Eigen::ColMajor,
+                                    1>::run(n, m, k, b, ldb, a, lda, c, 1, ldc, alpha, blocking, nullptr);
+}
+
+}  // namespace
+
+void GemmContext::EnsureThreads(int n) {
+  if (static_cast<int>(threads.size()) < n) threads.resize(static_cast<size_t>(n));
+}
+
+void GemmNT(int m, int n, int k, const float* a, int lda, const float* b, int ldb, float* c, int ldc, float alpha,
+            GemmScratch* s) {
+  Run<Eigen::RowMajor>(m, n, k, a, lda, b, ldb, c, ldc, alpha, s);
+}
+
+void GemmNN(int m, int n, int k, const float* a, int lda, const float* b, int ldb, float* c, int ldc, float alpha,
+            GemmScratch* s) {
+  Run<Eigen::ColMajor>(m, n, k, a, lda, b, ldb, c, ldc, alpha, s);
+}
+
+void Linear(int rows, int out, int in, const float* x, int ldx, const float* w, const float* bias, float* y, int ldy,
+            GemmContext* ctx) {
+  for (int r = 0; r < rows; ++r) {
+    float* yr = y + static_cast<size_t>(r) * ldy;
+    if (bias != nullptr) {
+      std::memcpy(yr, bias, sizeof(float) * static_cast<size_t>(out));
+    } else {
+      std::memset(yr, 0, sizeof(float) * static_cast<size_t>(out));
+    }
+  }
+  // split the output columns in chunks of 32 across threads
+  const long flops = 2L * rows * out * in;
+  int threads = std::min(ModelThreads(), std::max(1, out / 64));
+  if (flops < 4'000'000) threads = 1;
+  ctx->EnsureThreads(threads);
+  if (threads == 1) {
+    GemmNT(rows, out, in, x, ldx, w, in, y, ldy, 1.0f, &ctx->threads[0]);
+    return;
+  }
+#pragma omp parallel num_threads(threads)
+  {
+    const int t = omp_get_thread_num();
+    const int nt = omp_get_num_threads();
+    const int chunks = (out + 31) / 32;
+    const int c0 = chunks * t / nt * 32;
+    const int c1 = std::min(out, chunks * (t + 1) / nt * 32);
+    if (c1 > c0) {
+      GemmNT(rows, c1 - c0, in, x, ldx, w + static_cast<size_t>(c0) * in, in, y + c0, ldy, 1.0f,
+             &ctx->threads[static_cast<size_t>(t)]);
+    }
+  }
+}
+
+int ModelThreads() { return g_threads.load(std::memory_order_relaxed); }
+
+void SetModelThreads(int threads) {
+  threads = std::max(1, threads);
+  g_threads.store(threads, std::memory_order_relaxed);
+  omp_set_num_threads(threads);
+  Eigen::setNbThreads(1);
+}
+
+}  // namespace embert::model

@@ -1,0 +1,308 @@
+// Model::Load, sessions and the step logic (DESIGN §3).
+#include "embert/model/model.h"
+
+#include <algorithm>
+#include <cmath>
+#include <set>
+
+#include "absl/strings/str_cat.h"
+#include "model_impl.h"
+
+namespace embert::model {
+namespace {
+
+// index of the action called `name`, or -1
+int ActionIndex(const ModelConfig& c, const char* name) {
+  for (int i = 0; i < c.num_actions(); ++i) {
+    if (c.actions[static_cast<size_t>(i)] == name) return i;
+  }
+  return -1;
+}
+
+absl::Status ValidateInput(const ModelConfig& c, const StepInput& in, int which) {
+  const std::string where = which >= 0 ? absl::StrCat("inputs[", which, "].") : std::string();
+  if (!std::isfinite(in.agent_yaw_deg) || std::fabs(in.agent_yaw_deg) > 1e6f) {
+    return absl::InvalidArgumentError(absl::StrCat(where, "agent_yaw_deg must be finite and |.| <= 1e6"));
+  }
+  if (!std::isfinite(in.camera_horizon_deg) || std::fabs(in.camera_horizon_deg) > 90.0f) {
+    return absl::InvalidArgumentError(absl::StrCat(where, "camera_horizon_deg is ", in.camera_horizon_deg,
+                                                   ", must be in [-90, 90]"));
+  }
+  const float width = static_cast<float>(c.image_width), height = static_cast<float>(c.image_height);
+  for (int v = 0; v < kNumViews; ++v) {
+    const auto& dets = in.views[static_cast<size_t>(v)].detections;
+    if (dets.size() > static_cast<size_t>(c.objects_per_view[static_cast<size_t>(v)])) {
+      return absl::InvalidArgumentError(absl::StrCat(where, "views[", v, "] has ", dets.size(),
+                                                     " detections, the limit is ", c.objects_per_view[static_cast<size_t>(v)]));
+    }
+    for (size_t i = 0; i < dets.size(); ++i) {
+      const DetectionInput& d = dets[i];
+      const std::string det = absl::StrCat(where, "views[", v, "].detections[", i, "]");
+      if (!(d.x1 >= 0 && d.x1 <= d.x2 && d.x2 <= width && d.y1 >= 0 && d.y1 <= d.y2 && d.y2 <= height)) {
+        return absl::InvalidArgumentError(absl::StrCat(det, ": box [", d.x1, ", ", d.y1, ", ", d.x2, ", ", d.y2,
+                                                       "] must satisfy 0 <= x1 <= x2 <= ", c.image_width,
+                                                       " and 0 <= y1 <= y2 <= ", c.image_height));
+      }
+      if (!(d.score >= 0 && d.score <= 1)) {
+        return absl::InvalidArgumentError(absl::StrCat(det, ": score ", d.score, " must be in [0, 1]"));
+      }
+      if (d.features == nullptr) return absl::InvalidArgumentError(absl::StrCat(det, ": features is null"));
+      for (int k = 0; k < c.visual_feature_dim; ++k) {
+        if (!std::isfinite(d.features[k])) {
+          return absl::InvalidArgumentError(absl::StrCat(det, ": features[", k, "] is not finite"));
+        }
+      }
+    }
+  }
+  return absl::OkStatus();
+}
+
+// argmax and softmax probability over logits[i] for i in [begin, end) with finite logits
+ObjectChoice Choose(const ModelConfig& c, const float* logits, int begin, int end) {
+  ObjectChoice best;
+  int arg = -1;
+  for (int i = begin; i < end; ++i) {
+    if (std::isfinite(logits[i]) && (arg < 0 || logits[i] > logits[arg])) arg = i;
+  }
+  if (arg < 0) return best;
+  double sum = 0;
+  for (int i = begin; i < end; ++i) {
+    if (std::isfinite(logits[i])) sum += std::exp(static_cast<double>(logits[i]) - logits[arg]);
+  }
+  best.prob = static_cast<float>(1.0 / sum);
+  int slot = arg;
+  best.view = 0;
+  while (slot >= c.objects_per_view[static_cast<size_t>(best.view)]) slot -= c.objects_per_view[static_cast<size_t>(best.view++)];
+  best.index = slot;
+  return best;
+}
+
+}  // namespace
+
+Model::Model() : impl_(std::make_unique<Impl>()) {}
+Model::~Model() = default;
+
+const ModelConfig& Model::config() const { return impl_->config; }
+int64_t Model::parameter_count() const { return impl_->w.parameter_count; }
+std::string Model::weight_dtype() const { return impl_->w.dtype; }
+
+absl::StatusOr<std::unique_ptr<Model>> Model::Load(const std::string& dir) {
+  std::unique_ptr<Model> m(new Model());
+  Impl& impl = *m->impl_;
+  auto config = LoadModelConfig(dir + "/config.json");
+  if (!config.ok()) return config.status();
+  impl.config = std::move(*config);
+  const ModelConfig& c = impl.config;
+  if (c.hidden_size % 2 != 0) {
+    return absl::InvalidArgumentError(absl::StrCat(dir, "/config.json: 'hidden_size' (", c.hidden_size, ") must be even"));
+  }
+  auto tok = Tokenizer::FromVocabFile(dir + "/vocab.txt");
+  if (!tok.ok()) return tok.status();
+  if (tok->size() > c.vocab_size) {
+    return absl::InvalidArgumentError(absl::StrCat(dir, "/vocab.txt: ", tok->size(), " tokens exceed 'vocab_size' (",
+                                                   c.vocab_size, ")"));
+  }
+  impl.tokenizer = std::make_unique<Tokenizer>(std::move(*tok));
+  auto file = SafetensorsFile::Open(dir + "/model.safetensors");
+  if (!file.ok()) return file.status();
+  impl.file = std::move(*file);
+  auto w = BindWeights(*impl.file, c, impl.tokenizer->cls_id());
+  if (!w.ok()) return absl::InvalidArgumentError(absl::StrCat(dir, "/", w.status().message()));
+  impl.w = std::move(*w);
+  impl.fingerprint = ConfigFingerprint(c);
+  return m;
+}
+
+std::unique_ptr<Workspace> Model::Impl::Acquire() {
+  {
+    absl::MutexLock lock(&mu);
+    if (!pool.empty()) {
+      std::unique_ptr<Workspace> ws = std::move(pool.back());
+      pool.pop_back();
+      return ws;
+    }
+  }
+  return std::make_unique<Workspace>();
+}
+
+void Model::Impl::Release(std::unique_ptr<Workspace> ws) {
+  absl::MutexLock lock(&mu);
+  pool.push_back(std::move(ws));
+}
+
+absl::StatusOr<Session> Model::NewSession(const std::string& goal, const std::vector<std::string>& instructions) const {
+  if (instructions.empty()) return absl::InvalidArgumentError("instructions: at least one instruction is required");
+  const ModelConfig& c = impl_->config;
+  Session session;
+  Session::State& s = *session.state_;
+  s.config_fingerprint = impl_->fingerprint;
+  s.instructions = instructions;
+  s.instructions.push_back("stop.");
+  size_t max_len = 0;
+  for (const std::string& ins : s.instructions) {
+    s.tokens.push_back(impl_->tokenizer->EncodePair(goal, ins, c.max_text_length));
+    max_len = std::max(max_len, s.tokens.back().ids.size());
+  }
+  s.prev_action = c.num_actions();  // START
+  // reserve the language cache for the longest instruction so later passes do not allocate
+  s.text_inputs.reserve(static_cast<size_t>(c.num_hidden_layers) * (max_len - 1) * c.hidden_size);
+  s.sep_state.reserve(static_cast<size_t>(c.hidden_size));
+  s.mem_kv.assign(static_cast<size_t>(c.decoder_layers) * 2 * c.decoder_mem_len * c.decoder_heads * c.decoder_head_dim,
+                  0.0f);
+  s.tried.assign(static_cast<size_t>(c.objects_per_view[0]), 0);
+  return session;
+}
+
+absl::Status Model::Step(Session& session, const StepInput& input, StepOutput* out) const {
+  Session* sessions[1] = {&session};
+  return StepBatch(sessions, std::span<const StepInput>(&input, 1), std::span<StepOutput>(out, 1));
+}
+
+absl::Status Model::StepBatch(std::span<Session* const> sessions, std::span<const StepInput> inputs,
+                              std::span<StepOutput> outputs) const {
+  const ModelConfig& c = impl_->config;
+  if (sessions.size() != inputs.size() || sessions.size() != outputs.size()) {
+    return absl::InvalidArgumentError(absl::StrCat("StepBatch: ", sessions.size(), " sessions, ", inputs.size(),
+                                                   " inputs and ", outputs.size(), " outputs must match"));
+  }
+  if (sessions.empty()) return absl::OkStatus();
+  constexpr size_t kMaxBatch = 256;
+  if (sessions.size() > kMaxBatch) {
+    return absl::InvalidArgumentError(absl::StrCat("StepBatch: ", sessions.size(), " sessions exceed the limit of ", kMaxBatch));
+  }
+  std::array<Session::State*, kMaxBatch> states;
+  const int b = static_cast<int>(sessions.size());
+  for (int i = 0; i < b; ++i) {
+    Session* s = sessions[static_cast<size_t>(i)];
+    if (s == nullptr || s->state_ == nullptr) return absl::InvalidArgumentError(absl::StrCat("sessions[", i, "] is empty"));
+    if (s->state_->config_fingerprint != impl_->fingerprint) {
+      return absl::InvalidArgumentError(absl::StrCat("sessions[", i, "] belongs to a model with another config"));
+    }
+    for (int j = 0; j < i; ++j) {
+      if (states[static_cast<size_t>(j)] == s->state_.get()) {
+        return absl::InvalidArgumentError(absl::StrCat("sessions[", j, "] and sessions[", i, "] are the same session"));
+      }
+    }
+    states[static_cast<size_t>(i)] = s->state_.get();
+    if (absl::Status st = ValidateInput(c, inputs[static_cast<size_t>(i)], b > 1 ? i : -1); !st.ok()) return st;
+  }
+  std::span<Session::State* const> batch(states.data(), static_cast<size_t>(b));
+
+  std::unique_ptr<Workspace> ws = impl_->Acquire();
+  ws->Ensure(c, b);
+  for (Session::State* s : batch) {
+    if (s->cache_instruction != s->instruction) impl_->LanguagePass(*s, *ws);
+  }
+  impl_->ObjectInput(inputs, *ws);
+  impl_->VisualPass(batch, *ws);
+  impl_->DecoderStep(batch, *ws);
+  impl_->Heads(b, *ws);
+
+  const int n = c.total_objects();
+  const int h = c.hidden_size;
+  const int na = c.num_actions();
+  for (int i = 0; i < b; ++i) {
+    Session::State& s = *states[static_cast<size_t>(i)];
+    StepOutput& o = outputs[static_cast<size_t>(i)];
+    const StepInput& in = inputs[static_cast<size_t>(i)];
+    o.step = s.step;
+    o.recovered = false;
+    o.instruction_index = s.instruction;
+    const float* al = ws->action_logits.data() + static_cast<size_t>(i) * na;
+    o.action_logits.assign(al, al + na);
+    o.action_probs.resize(static_cast<size_t>(na));
+    const float mx = *std::max_element(al, al + na);
+    double sum = 0;
+    for (int a = 0; a < na; ++a) sum += std::exp(static_cast<double>(al[a]) - mx);
+    for (int a = 0; a < na; ++a) o.action_probs[static_cast<size_t>(a)] = static_cast<float>(std::exp(static_cast<double>(al[a]) - mx) / sum);
+    o.action = static_cast<int>(std::max_element(al, al + na) - al);
+
+    // padded slots get -inf
+    o.object_logits.resize(static_cast<size_t>(n));
+    o.receptacle_logits.resize(impl_->w.has_receptacle ? static_cast<size_t>(n) : 0);
+    int slot = 0;
+    for (int v = 0; v < kNumViews; ++v) {
+      const int count = static_cast<int>(in.views[static_cast<size_t>(v)].detections.size());
+      for (int k = 0; k < c.objects_per_view[static_cast<size_t>(v)]; ++k, ++slot) {
+        const bool real = k < count;
+        o.object_logits[static_cast<size_t>(slot)] = real ? ws->obj_logits[static_cast<size_t>(i) * n + slot] : -INFINITY;
+        if (impl_->w.has_receptacle) {
+          o.receptacle_logits[static_cast<size_t>(slot)] = real ? ws->recep_logits[static_cast<size_t>(i) * n + slot] : -INFINITY;
+        }
+      }
+    }
+    o.object = Choose(c, o.object_logits.data(), 0, c.objects_per_view[0]);
+    o.navigation_target = Choose(c, o.object_logits.data(), 0, n);
+    o.receptacle = impl_->w.has_receptacle ? Choose(c, o.receptacle_logits.data(), 0, n) : ObjectChoice{};
+
+    o.next_instruction_logit = ws->next_logit[static_cast<size_t>(i)];
+    o.next_instruction_prob = static_cast<float>(1.0 / (1.0 + std::exp(-static_cast<double>(o.next_instruction_logit))));
+    const bool last_instruction = s.instruction + 1 >= static_cast<int>(s.instructions.size());
+    o.advanced = o.next_instruction_prob > c.next_instruction_threshold && !last_instruction;
+    const float* ht = ws->h_t.data() + static_cast<size_t>(i) * h;
+    o.state.assign(ht, ht + h);
+
+    // session update
+    if (o.advanced) ++s.instruction;
+    s.prev_action = o.action;
+    ++s.step;
+    s.has_last = true;
+    s.last = o;
+    s.last_front_count = static_cast<int>(in.views[0].detections.size());
+    std::fill(s.tried.begin(), s.tried.end(), 0);
+    if (o.object.view == 0) s.tried[static_cast<size_t>(o.object.index)] = 1;
+  }
+  impl_->Release(std::move(ws));
+  return absl::OkStatus();
+}
+
+absl::Status Model::Recover(Session& session, StepOutput* out) const {
+  const ModelConfig& c = impl_->config;
+  if (session.state_ == nullptr) return absl::InvalidArgumentError("session is empty");
+  Session::State& s = *session.state_;
+  if (s.config_fingerprint != impl_->fingerprint) {
+    return absl::InvalidArgumentError("session belongs to a model with another config");
+  }
+  if (!s.has_last) return absl::FailedPreconditionError("Recover: the session has no step to recover from");
+  const int failed = s.prev_action;
+  const int nav[3] = {ActionIndex(c, "MoveAhead"), ActionIndex(c, "RotateLeft"), ActionIndex(c, "RotateRight")};
+  const bool navigation = failed == nav[0] || failed == nav[1] || failed == nav[2] ||
+                          failed == ActionIndex(c, "LookUp") || failed == ActionIndex(c, "LookDown") ||
+                          failed == ActionIndex(c, "Stop");
+  *out = s.last;
+  out->step = s.step;
+  out->recovered = true;
+  out->advanced = false;
+  int action = -1;
+  if (!navigation) {
+    // same interaction, next-best untried front-view object
+    int best = -1;
+    for (int i = 0; i < s.last_front_count; ++i) {
+      const float li = s.last.object_logits[static_cast<size_t>(i)];
+      if (!s.tried[static_cast<size_t>(i)] && (best < 0 || li > s.last.object_logits[static_cast<size_t>(best)])) best = i;
+    }
+    if (best >= 0) {
+      action = failed;
+      s.tried[static_cast<size_t>(best)] = 1;
+      out->object = Choose(c, s.last.object_logits.data(), 0, c.objects_per_view[0]);
+      out->object.index = best;
+      double sum = 0;
+      for (int i = 0; i < s.last_front_count; ++i) sum += std::exp(static_cast<double>(s.last.object_logits[static_cast<size_t>(i)]) - s.last.object_logits[static_cast<size_t>(best)]);
+      out->object.prob = static_cast<float>(1.0 / sum);
+    }
+  }
+  if (action < 0) {
+    // navigation (or no object left): best of MoveAhead/RotateLeft/RotateRight other than the failed one
+    for (int a : nav) {
+      if (a < 0 || a == failed) continue;
+      if (action < 0 || s.last.action_probs[static_cast<size_t>(a)] > s.last.action_probs[static_cast<size_t>(action)]) action = a;
+    }
+    if (action < 0) return absl::FailedPreconditionError("Recover: the config has no navigation action to fall back to");
+  }
+  out->action = action;
+  s.prev_action = action;
+  ++s.step;
+  return absl::OkStatus();
+}
+
+}  // namespace embert::model

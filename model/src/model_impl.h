@@ -1,0 +1,65 @@
+// Model::Impl and the passes of one step, shared by the model's .cc files.
+#ifndef EMBERT_MODEL_SRC_MODEL_IMPL_H_
+#define EMBERT_MODEL_SRC_MODEL_IMPL_H_
+
+#include <memory>
+#include <span>
+#include <vector>
+
+#include "absl/base/thread_annotations.h"
+#include "absl/synchronization/mutex.h"
+#include "embert/model/model.h"
+#include "embert/model/safetensors.h"
+#include "embert/model/tokenizer.h"
+#include "gemm.h"
+#include "session_state.h"
+#include "weights.h"
+
+namespace embert::model {
+
+// Buffers for one step of up to `sessions` sessions; grown on demand and reused.
+struct Workspace {
+  GemmContext gemm;
+  int sessions = 0;
+  int text_rows = 0;  // capacity in text rows over all sessions
+
+  std::vector<float> x, q, k, v, ctx, tmp, inter;  // encoder rows
+  std::vector<float> feats, proj, mask;            // object input
+  std::vector<float> scores;                       // per thread
+  std::vector<float> dec_x, dec_q, dec_kv, dec_vec, dec_tmp, dec_inner, dec_scores, h_t;
+  std::vector<float> head_tmp, cond, stateful, obj_hidden, action_logits, next_logit, obj_logits, recep_logits;
+  std::vector<int> text_offset;
+
+  // language pass (one session at a time)
+  std::vector<float> lx, lq, lk, lv, lctx, ltmp, linter, lscores;
+
+  void Ensure(const ModelConfig& c, int sessions);
+};
+
+struct Model::Impl {
+  ModelConfig config;
+  std::unique_ptr<SafetensorsFile> file;
+  std::unique_ptr<Tokenizer> tokenizer;
+  Weights w;
+  uint64_t fingerprint = 0;
+
+  absl::Mutex mu;
+  std::vector<std::unique_ptr<Workspace>> pool ABSL_GUARDED_BY(mu);
+
+  std::unique_ptr<Workspace> Acquire();
+  void Release(std::unique_ptr<Workspace> ws);
+
+  // passes (encoder.cc, decoder.cc, heads.cc)
+  void LanguagePass(Session::State& s, Workspace& ws) const;
+  void ObjectInput(std::span<const StepInput> inputs, Workspace& ws) const;
+  void VisualPass(std::span<Session::State* const> states, Workspace& ws) const;
+  void DecoderStep(std::span<Session::State* const> states, Workspace& ws) const;
+  void Heads(int sessions, Workspace& ws) const;
+};
+
+// rows of the visual pass per session: CLS and the object slots
+inline int VisualRows(const ModelConfig& c) { return 1 + c.total_objects(); }
+
+}  // namespace embert::model
+
+#endif  // EMBERT_MODEL_SRC_MODEL_IMPL_H_

@@ -1,0 +1,235 @@
+// Session accessors and the byte form of a session (Serialize / RestoreSession).
+//
+// Layout, little-endian: "EMBS", u32 version, u64 config fingerprint, then the
+// fields of Session::State in declaration order; vectors are u32 count + items,
+// strings u32 length + bytes.
+#include <cmath>
+#include <cstring>
+
+#include "absl/strings/str_cat.h"
+#include "model_impl.h"
+
+namespace embert::model {
+namespace {
+
+constexpr uint32_t kVersion = 1;
+
+class Writer {
+ public:
+  template <typename T>
+  void Put(T v) {
+    out_.append(reinterpret_cast<const char*>(&v), sizeof(T));
+  }
+  template <typename T>
+  void PutVec(const std::vector<T>& v) {
+    Put(static_cast<uint32_t>(v.size()));
+    out_.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
+  }
+  void PutStr(const std::string& s) {
+    Put(static_cast<uint32_t>(s.size()));
+    out_ += s;
+  }
+  std::string out_;
+};
+
+class Reader {
+ public:
+  explicit Reader(const std::string& in) : in_(in) {}
+  template <typename T>
+  bool Get(T* v) {
+    if (in_.size() - pos_ < sizeof(T)) return false;
+    std::memcpy(v, in_.data() + pos_, sizeof(T));
+    pos_ += sizeof(T);
+    return true;
+  }
+  template <typename T>
+  bool GetVec(std::vector<T>* v, size_t max) {
+    uint32_t n;
+    if (!Get(&n) || n > max || (in_.size() - pos_) / sizeof(T) < n) return false;
+    v->resize(n);
+    if (n > 0) std::memcpy(v->data(), in_.data() + pos_, n * sizeof(T));
+    pos_ += n * sizeof(T);
+    return true;
+  }
+  bool GetStr(std::string* s, size_t max) {
+    uint32_t n;
+    if (!Get(&n) || n > max || in_.size() - pos_ < n) return false;
+    s->assign(in_.data() + pos_, n);
+    pos_ += n;
+    return true;
+  }
+  bool done() const { return pos_ == in_.size(); }
+
+ private:
+  const std::string& in_;
+  size_t pos_ = 0;
+};
+
+void PutChoice(Writer& w, const ObjectChoice& c) {
+  w.Put(c.view);
+  w.Put(c.index);
+  w.Put(c.prob);
+}
+
+bool GetChoice(Reader& r, ObjectChoice* c) { return r.Get(&c->view) && r.Get(&c->index) && r.Get(&c->prob); }
+
+template <typename T>
+size_t VecBytes(const std::vector<T>& v) {
+  return v.capacity() * sizeof(T);
+}
+
+absl::Status Corrupt(const char* what) {
+  return absl::InvalidArgumentError(absl::StrCat("session bytes: ", what));
+}
+
+}  // namespace
+
+uint64_t ConfigFingerprint(const ModelConfig& config) {
+  uint64_t h = 1469598103934665603ull;
+  for (char ch : ModelConfigToJson(config)) {
+    h ^= static_cast<uint8_t>(ch);
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
+Session::Session() : state_(std::make_unique<State>()) {}
+Session::~Session() = default;
+Session::Session(Session&&) noexcept = default;
+Session& Session::operator=(Session&&) noexcept = default;
+
+int Session::step() const { return state_ ? state_->step : 0; }
+int Session::instruction_index() const { return state_ ? state_->instruction : 0; }
+int Session::num_instructions() const { return state_ ? static_cast<int>(state_->instructions.size()) : 0; }
+
+size_t Session::bytes() const {
+  if (!state_) return 0;
+  const State& s = *state_;
+  size_t n = sizeof(State);
+  for (const std::string& i : s.instructions) n += i.capacity();
+  for (const EncodedPair& p : s.tokens) n += VecBytes(p.ids) + VecBytes(p.type_ids);
+  n += VecBytes(s.text_inputs) + VecBytes(s.sep_state) + VecBytes(s.mem_kv) + VecBytes(s.tried);
+  n += VecBytes(s.last.action_logits) + VecBytes(s.last.action_probs) + VecBytes(s.last.object_logits) +
+       VecBytes(s.last.receptacle_logits) + VecBytes(s.last.state);
+  return n;
+}
+
+std::string Session::Serialize() const {
+  if (!state_) return {};
+  const State& s = *state_;
+  Writer w;
+  w.out_.reserve(64 + 4 * (s.text_inputs.size() + s.mem_kv.size()));
+  w.out_ += "EMBS";
+  w.Put(kVersion);
+  w.Put(s.config_fingerprint);
+  w.Put(static_cast<uint32_t>(s.instructions.size()));
+  for (size_t i = 0; i < s.instructions.size(); ++i) {
+    w.PutStr(s.instructions[i]);
+    w.PutVec(s.tokens[i].ids);
+    w.PutVec(s.tokens[i].type_ids);
+  }
+  w.Put(s.instruction);
+  w.Put(s.step);
+  w.Put(s.prev_action);
+  w.Put(s.cache_instruction);
+  w.Put(s.text_rows);
+  w.PutVec(s.text_inputs);
+  w.PutVec(s.sep_state);
+  w.Put(s.mem_head);
+  w.PutVec(s.mem_kv);
+  w.Put(static_cast<uint8_t>(s.has_last));
+  const StepOutput& o = s.last;
+  w.Put(o.step);
+  w.Put(o.action);
+  w.PutVec(o.action_logits);
+  w.PutVec(o.action_probs);
+  PutChoice(w, o.object);
+  PutChoice(w, o.navigation_target);
+  PutChoice(w, o.receptacle);
+  w.PutVec(o.object_logits);
+  w.PutVec(o.receptacle_logits);
+  w.Put(o.next_instruction_logit);
+  w.Put(o.next_instruction_prob);
+  w.Put(o.instruction_index);
+  w.Put(static_cast<uint8_t>(o.advanced));
+  w.Put(static_cast<uint8_t>(o.recovered));
+  w.PutVec(o.state);
+  w.Put(s.last_front_count);
+  w.PutVec(s.tried);
+  return std::move(w.out_);
+}
+
+absl::StatusOr<Session> Model::RestoreSession(const std::string& bytes) const {
+  const ModelConfig& c = impl_->config;
+  Reader r(bytes);
+  char magic[4];
+  uint32_t version = 0;
+  uint64_t fingerprint = 0;
+  if (!r.Get(&magic) || std::memcmp(magic, "EMBS", 4) != 0) return Corrupt("not a serialized session (bad magic)");
+  if (!r.Get(&version) || version != kVersion) return Corrupt("unsupported version");
+  if (!r.Get(&fingerprint)) return Corrupt("truncated");
+  if (fingerprint != impl_->fingerprint) {
+    return absl::InvalidArgumentError("session bytes: made by a model with a different config");
+  }
+  Session session;
+  Session::State& s = *session.state_;
+  s.config_fingerprint = fingerprint;
+  uint32_t count = 0;
+  if (!r.Get(&count) || count == 0 || count > 100000) return Corrupt("bad instruction count");
+  const size_t max_len = static_cast<size_t>(c.max_text_length);
+  size_t longest = 0;
+  for (uint32_t i = 0; i < count; ++i) {
+    std::string ins;
+    EncodedPair p;
+    if (!r.GetStr(&ins, 1 << 20) || !r.GetVec(&p.ids, max_len) || !r.GetVec(&p.type_ids, max_len)) {
+      return Corrupt("truncated instructions");
+    }
+    if (p.ids.size() < 3 || p.ids.size() != p.type_ids.size()) return Corrupt("bad token sequence");
+    for (size_t k = 0; k < p.ids.size(); ++k) {
+      if (p.ids[k] < 0 || p.ids[k] >= c.vocab_size || p.type_ids[k] < 0 || p.type_ids[k] >= c.type_vocab_size) {
+        return Corrupt("token id out of range");
+      }
+    }
+    longest = std::max(longest, p.ids.size());
+    s.instructions.push_back(std::move(ins));
+    s.tokens.push_back(std::move(p));
+  }
+  const size_t h = static_cast<size_t>(c.hidden_size);
+  const size_t mem = static_cast<size_t>(c.decoder_layers) * 2 * c.decoder_mem_len * c.decoder_heads * c.decoder_head_dim;
+  s.text_inputs.reserve(static_cast<size_t>(c.num_hidden_layers) * (longest - 1) * h);
+  uint8_t has_last = 0, advanced = 0, recovered = 0;
+  StepOutput& o = s.last;
+  const size_t n = static_cast<size_t>(c.total_objects());
+  const bool ok =
+      r.Get(&s.instruction) && r.Get(&s.step) && r.Get(&s.prev_action) && r.Get(&s.cache_instruction) &&
+      r.Get(&s.text_rows) && r.GetVec(&s.text_inputs, static_cast<size_t>(c.num_hidden_layers) * max_len * h) &&
+      r.GetVec(&s.sep_state, h) && r.Get(&s.mem_head) && r.GetVec(&s.mem_kv, mem) && r.Get(&has_last) &&
+      r.Get(&o.step) && r.Get(&o.action) && r.GetVec(&o.action_logits, 4096) && r.GetVec(&o.action_probs, 4096) &&
+      GetChoice(r, &o.object) && GetChoice(r, &o.navigation_target) && GetChoice(r, &o.receptacle) &&
+      r.GetVec(&o.object_logits, n) && r.GetVec(&o.receptacle_logits, n) && r.Get(&o.next_instruction_logit) &&
+      r.Get(&o.next_instruction_prob) && r.Get(&o.instruction_index) && r.Get(&advanced) && r.Get(&recovered) &&
+      r.GetVec(&o.state, h) && r.Get(&s.last_front_count) && r.GetVec(&s.tried, static_cast<size_t>(c.objects_per_view[0]));
+  if (!ok || !r.done()) return Corrupt("truncated or trailing bytes");
+  s.has_last = has_last != 0;
+  o.advanced = advanced != 0;
+  o.recovered = recovered != 0;
+  const int ni = static_cast<int>(count);
+  const bool cache_ok =
+      s.cache_instruction == -1 ||
+      (s.cache_instruction >= 0 && s.cache_instruction < ni &&
+       s.text_rows == static_cast<int>(s.tokens[static_cast<size_t>(s.cache_instruction)].ids.size()) - 1 &&
+       s.text_inputs.size() == static_cast<size_t>(c.num_hidden_layers) * s.text_rows * h && s.sep_state.size() == h);
+  const size_t na = static_cast<size_t>(c.num_actions());
+  const bool last_ok = !s.has_last || (o.action_logits.size() == na && o.action_probs.size() == na &&
+                                       o.object_logits.size() == n && o.state.size() == h &&
+                                       o.action >= 0 && o.action < c.num_actions() && s.last_front_count >= 0 &&
+                                       s.last_front_count <= c.objects_per_view[0]);
+  if (s.instruction < 0 || s.instruction >= ni || s.step < 0 || s.prev_action < 0 || s.prev_action > c.num_actions() ||
+      !cache_ok || s.mem_head < 0 || s.mem_head >= c.decoder_mem_len || s.mem_kv.size() != mem || !last_ok ||
+      s.tried.size() != static_cast<size_t>(c.objects_per_view[0])) {
+    return Corrupt("inconsistent state for this model");
+  }
+  return session;
+}
+
+}  // namespace embert::model

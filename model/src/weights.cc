@@ -1,0 +1,170 @@
+#include "weights.h"
+
+#include <cmath>
+#include <set>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
+#include "gemm.h"
+#include "ops.h"
+
+namespace embert::model {
+namespace {
+
+class Binder {
+ public:
+  Binder(const SafetensorsFile& f, Weights* w) : f_(f), w_(w) {}
+
+  const float* Get(const std::string& name, std::vector<int64_t> shape) {
+    if (!status_.ok()) return nullptr;
+    const TensorInfo* t = f_.Find(name);
+    if (t == nullptr) {
+      status_ = absl::InvalidArgumentError(
+          absl::StrCat("model.safetensors: tensor '", name, "' is missing (expected shape [", absl::StrJoin(shape, ", "), "])"));
+      return nullptr;
+    }
+    if (t->shape != shape) {
+      status_ = absl::InvalidArgumentError(absl::StrCat("model.safetensors: tensor '", name, "' has shape [",
+                                                        absl::StrJoin(t->shape, ", "), "], expected [",
+                                                        absl::StrJoin(shape, ", "), "]"));
+      return nullptr;
+    }
+    used_.insert(name);
+    w_->parameter_count += t->numel();
+    dtypes_.insert(DTypeName(t->dtype));
+    if (t->dtype == DType::kF32 && reinterpret_cast<uintptr_t>(t->data) % alignof(float) == 0) {
+      return reinterpret_cast<const float*>(t->data);
+    }
+    w_->owned.emplace_back(static_cast<size_t>(t->numel()));
+    SafetensorsFile::ToFloat(*t, w_->owned.back());
+    return w_->owned.back().data();
+  }
+
+  LinearW Lin(const std::string& prefix, int out, int in, bool bias = true) {
+    LinearW l;
+    l.out = out;
+    l.in = in;
+    l.w = Get(prefix + ".weight", {out, in});
+    if (bias) l.b = Get(prefix + ".bias", {out});
+    return l;
+  }
+
+  NormW Norm(const std::string& prefix, int n) {
+    return NormW{Get(prefix + ".weight", {n}), Get(prefix + ".bias", {n})};
+  }
+
+  HeadW Head(const std::string& prefix, int h, int out) {
+    return HeadW{Lin(prefix + "._linear_layers.0", h, h), Lin(prefix + "._linear_layers.1", out, h)};
+  }
+
+  absl::Status Finish() {
+    if (!status_.ok()) return status_;
+    for (const TensorInfo& t : f_.tensors()) {
+      if (!used_.contains(t.name)) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("model.safetensors: unexpected tensor '", t.name, "' for this config.json"));
+      }
+    }
+    w_->dtype = dtypes_.size() == 1 ? *dtypes_.begin() : "mixed";
+    return absl::OkStatus();
+  }
+
+ private:
+  const SafetensorsFile& f_;
+  Weights* w_;
+  absl::Status status_;
+  std::set<std::string> used_;
+  std::set<std::string> dtypes_;
+};
+
+// r_net applied to the sinusoids of distances 0..mem_len-1, as torch computes them in float32
+void RelativePositions(const ModelConfig& c, DecoderLayerW* d) {
+  const int h = c.hidden_size;
+  const int m = c.decoder_mem_len;
+  const int hd = c.decoder_heads * c.decoder_head_dim;
+  std::vector<float> sinusoid(static_cast<size_t>(m) * h);
+  for (int dist = 0; dist < m; ++dist) {
+    for (int i = 0; i < h / 2; ++i) {
+      const float e = static_cast<float>(2 * i) / static_cast<float>(h);
+      const float inv_freq = 1.0f / std::pow(10000.0f, e);
+      const float arg = static_cast<float>(dist) * inv_freq;
+      sinusoid[static_cast<size_t>(dist) * h + i] = std::sin(arg);
+      sinusoid[static_cast<size_t>(dist) * h + h / 2 + i] = std::cos(arg);
+    }
+  }
+  d->rel.assign(static_cast<size_t>(m) * hd, 0.0f);
+  GemmContext ctx;
+  ctx.EnsureThreads(1);
+  GemmNT(m, hd, h, sinusoid.data(), h, d->r.w, h, d->rel.data(), hd, 1.0f, &ctx.threads[0]);
+}
+
+}  // namespace
+
+absl::StatusOr<Weights> BindWeights(const SafetensorsFile& file, const ModelConfig& c, int cls_id) {
+  Weights w;
+  Binder b(file, &w);
+  const int h = c.hidden_size;
+  const std::string bert = "embert.bert.";
+  w.word_emb = b.Get(bert + "embeddings.word_embeddings.weight", {c.vocab_size, h});
+  w.pos_emb = b.Get(bert + "embeddings.position_embeddings.weight", {c.max_position_embeddings, h});
+  w.type_emb = b.Get(bert + "embeddings.token_type_embeddings.weight", {c.type_vocab_size, h});
+  w.emb_ln = b.Norm(bert + "embeddings.LayerNorm", h);
+  for (int l = 0; l < c.num_hidden_layers; ++l) {
+    const std::string p = absl::StrCat(bert, "encoder.layer.", l, ".");
+    EncoderLayerW e;
+    e.q = b.Lin(p + "attention.self.query", h, h);
+    e.k = b.Lin(p + "attention.self.key", h, h);
+    e.v = b.Lin(p + "attention.self.value", h, h);
+    e.o = b.Lin(p + "attention.output.dense", h, h);
+    e.attn_ln = b.Norm(p + "attention.output.LayerNorm", h);
+    e.inter = b.Lin(p + "intermediate.dense", c.intermediate_size, h);
+    e.out = b.Lin(p + "output.dense", h, c.intermediate_size);
+    e.out_ln = b.Norm(p + "output.LayerNorm", h);
+    w.layers.push_back(e);
+  }
+  w.img_projection = b.Lin(bert + "img_projection", c.img_projection_dim, c.object_feature_dim());
+  w.img_embedding = b.Lin(bert + "img_embedding", h, c.img_projection_dim);
+  if (c.num_object_classes > 0) {
+    // training-only head: validated, not used at inference
+    b.Lin("embert.visual_cls.transform.dense", h, h);
+    b.Norm("embert.visual_cls.transform.LayerNorm", h);
+    b.Lin("embert.visual_cls.decoder", c.num_object_classes, h);
+  }
+
+  const int hd = c.decoder_heads * c.decoder_head_dim;
+  w.action_table = b.Get("state_encoder.word_emb.emb_layers.0.weight", {c.num_actions() + 2, c.action_embedding_dim});
+  w.action_proj = b.Lin("state_encoder.word_emb.emb_layers.1", h, c.action_embedding_dim, false);
+  for (int l = 0; l < c.decoder_layers; ++l) {
+    const std::string p = absl::StrCat("state_encoder.layers.", l, ".");
+    DecoderLayerW d;
+    d.q = b.Lin(p + "dec_attn.q_net", hd, h, false);
+    d.kv = b.Lin(p + "dec_attn.kv_net", 2 * hd, h, false);
+    d.o = b.Lin(p + "dec_attn.o_net", h, hd, false);
+    d.r = b.Lin(p + "dec_attn.r_net", hd, h, false);
+    d.r_w_bias = b.Get(p + "dec_attn.r_w_bias", {c.decoder_heads, c.decoder_head_dim});
+    d.r_r_bias = b.Get(p + "dec_attn.r_r_bias", {c.decoder_heads, c.decoder_head_dim});
+    d.attn_ln = b.Norm(p + "dec_attn.layer_norm", h);
+    d.ff1 = b.Lin(p + "pos_ff.CoreNet.0", c.decoder_inner_size, h);
+    d.ff2 = b.Lin(p + "pos_ff.CoreNet.3", h, c.decoder_inner_size);
+    d.ff_ln = b.Norm(p + "pos_ff.layer_norm", h);
+    w.decoder.push_back(std::move(d));
+  }
+  w.condition = b.Lin("condition_hidden", h, h);
+  w.actor = b.Head("actor", h, c.num_actions());
+  w.next_instruction = b.Head("start_instr_predictor", h, 1);
+  w.object = b.Head("obj_scorer", h, 1);
+  w.has_receptacle = c.has_receptacle_scorer;
+  if (w.has_receptacle) w.receptacle = b.Head("nav_receptacle_scorer", h, 1);
+  if (absl::Status st = b.Finish(); !st.ok()) return st;
+
+  // derived constants
+  for (DecoderLayerW& d : w.decoder) RelativePositions(c, &d);
+  w.cls_embedding.resize(static_cast<size_t>(h));
+  for (int i = 0; i < h; ++i) {
+    w.cls_embedding[i] = (w.word_emb[static_cast<size_t>(cls_id) * h + i] + w.pos_emb[i]) + w.type_emb[i];
+  }
+  AddLayerNorm(1, h, w.cls_embedding.data(), h, nullptr, 0, w.emb_ln.g, w.emb_ln.b, c.layer_norm_eps);
+  return w;
+}
+
+}  // namespace embert::model

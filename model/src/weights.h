@@ -1,0 +1,71 @@
+// The model's tensors, bound by their released names (DESIGN §3) from a
+// safetensors file and checked against the config. F32 tensors point into the
+// mapped file; F16/BF16 ones are converted once into owned buffers.
+#ifndef EMBERT_MODEL_SRC_WEIGHTS_H_
+#define EMBERT_MODEL_SRC_WEIGHTS_H_
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "embert/model/config.h"
+#include "embert/model/safetensors.h"
+
+namespace embert::model {
+
+struct LinearW {
+  const float* w = nullptr;  // [out, in] row-major
+  const float* b = nullptr;  // [out] or null
+  int out = 0, in = 0;
+};
+
+struct NormW {
+  const float* g = nullptr;
+  const float* b = nullptr;
+};
+
+struct EncoderLayerW {
+  LinearW q, k, v, o, inter, out;
+  NormW attn_ln, out_ln;
+};
+
+struct DecoderLayerW {
+  LinearW q, kv, o, r, ff1, ff2;  // q, kv, o, r have no bias
+  const float* r_w_bias = nullptr;  // [heads, head_dim]
+  const float* r_r_bias = nullptr;
+  NormW attn_ln, ff_ln;
+  std::vector<float> rel;  // [mem_len, heads*head_dim]: r_net(sinusoid(d)) for distance d
+};
+
+struct HeadW {
+  LinearW l0, l1;  // Linear(h, h) -> GELU -> Linear(h, out)
+};
+
+struct Weights {
+  const float* word_emb = nullptr;  // [vocab, h]
+  const float* pos_emb = nullptr;   // [max_pos, h]
+  const float* type_emb = nullptr;  // [types, h]
+  NormW emb_ln;
+  std::vector<EncoderLayerW> layers;
+  LinearW img_projection, img_embedding;
+  const float* action_table = nullptr;  // [num_actions + 2, d_embed]
+  LinearW action_proj;                  // [h, d_embed], no bias
+  std::vector<DecoderLayerW> decoder;
+  LinearW condition;
+  HeadW actor, next_instruction, object, receptacle;
+  bool has_receptacle = false;
+
+  std::vector<float> cls_embedding;  // [h]: LN(word[CLS] + pos[0] + type[0])
+  int64_t parameter_count = 0;
+  std::string dtype;  // "F32", "F16", "BF16" or "mixed"
+  std::vector<std::vector<float>> owned;
+};
+
+// Binds every tensor the config implies; refuses missing, extra or mis-shaped
+// tensors with an error naming the tensor and the expected shape.
+absl::StatusOr<Weights> BindWeights(const SafetensorsFile& file, const ModelConfig& config, int cls_id);
+
+}  // namespace embert::model
+
+#endif  // EMBERT_MODEL_SRC_WEIGHTS_H_

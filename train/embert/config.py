@@ -1,0 +1,82 @@
+"""Model configuration, mirroring model/include/embert/model/config.h and config.json keys."""
+import dataclasses
+import json
+from typing import List
+
+ALFRED_ACTIONS = ["MoveAhead", "RotateLeft", "RotateRight", "LookUp", "LookDown", "PickupObject",
+                  "PutObject", "OpenObject", "CloseObject", "ToggleObjectOn", "ToggleObjectOff",
+                  "SliceObject", "Stop"]
+
+
+@dataclasses.dataclass
+class ModelConfig:
+    vocab_size: int = 30522
+    hidden_size: int = 768
+    num_hidden_layers: int = 12
+    num_attention_heads: int = 12
+    intermediate_size: int = 3072
+    max_position_embeddings: int = 512
+    type_vocab_size: int = 2
+    layer_norm_eps: float = 1e-12
+    visual_feature_dim: int = 2048
+    img_projection_dim: int = 1024
+    objects_per_view: List[int] = dataclasses.field(default_factory=lambda: [36, 18, 18, 18])
+    image_width: int = 300
+    image_height: int = 300
+    decoder_layers: int = 2
+    decoder_heads: int = 8
+    decoder_head_dim: int = 64
+    decoder_inner_size: int = 512
+    decoder_mem_len: int = 200
+    action_embedding_dim: int = 100
+    decoder_layer_norm_eps: float = 1e-5
+    actions: List[str] = dataclasses.field(default_factory=lambda: list(ALFRED_ACTIONS))
+    num_object_classes: int = 0
+    has_receptacle_scorer: bool = True
+    next_instruction_threshold: float = 0.75
+    max_text_length: int = 128
+
+    @property
+    def num_actions(self):
+        return len(self.actions)
+
+    @property
+    def total_objects(self):
+        return sum(self.objects_per_view)
+
+    @property
+    def object_feature_dim(self):
+        return self.visual_feature_dim + 8
+
+    def to_json(self):
+        d = dataclasses.asdict(self)
+        d["model_type"] = "embert"
+        return json.dumps(d, indent=2) + "\n"
+
+    @staticmethod
+    def from_json(text):
+        d = json.loads(text)
+        d.pop("model_type", None)
+        d.pop("note", None)
+        return ModelConfig(**d)
+
+
+def sized(size, vocab_size):
+    """Configs for scripts/make-random-model --size."""
+    if size == "full":
+        return ModelConfig(vocab_size=max(vocab_size, 30522))
+    if size == "small":
+        return ModelConfig(vocab_size=vocab_size, hidden_size=64, num_hidden_layers=2,
+                           num_attention_heads=4, intermediate_size=128,
+                           max_position_embeddings=128, visual_feature_dim=32,
+                           img_projection_dim=48, objects_per_view=[8, 4, 4, 4], decoder_layers=2,
+                           decoder_heads=4, decoder_head_dim=16, decoder_inner_size=64,
+                           decoder_mem_len=8, action_embedding_dim=16, max_text_length=96)
+    if size == "tiny":
+        return ModelConfig(vocab_size=vocab_size, hidden_size=32, num_hidden_layers=2,
+                           num_attention_heads=2, intermediate_size=64,
+                           max_position_embeddings=128, visual_feature_dim=16,
+                           img_projection_dim=24, objects_per_view=[4, 2, 2, 2], decoder_layers=1,
+                           decoder_heads=2, decoder_head_dim=8, decoder_inner_size=32,
+                           decoder_mem_len=4, action_embedding_dim=8, max_text_length=96)
+    raise ValueError(f"unknown size {size!r}: tiny, small or full")

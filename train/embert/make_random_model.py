@@ -1,0 +1,43 @@
+"""Writes a loadable model folder with deterministic random weights.
+
+usage: make_random_model.py DIR [--size tiny|small|full] [--seed S] [--dtype F32|F16|BF16]
+"""
+import argparse
+
+import torch
+
+from .config import sized
+from .model import EmBERT, random_init
+from .model_folder import build_vocab, write_folder
+
+DTYPES = {"F32": torch.float32, "F16": torch.float16, "BF16": torch.bfloat16}
+
+
+def make(out_dir, size="small", seed=0, dtype="F32", next_instr_bias=None):
+    vocab = build_vocab()
+    model = EmBERT(sized(size, len(vocab)))
+    random_init(model, seed)
+    if next_instr_bias is not None:
+        with torch.no_grad():
+            # a steeper next-instruction head so that the episode crosses the threshold
+            model.start_instr_predictor._linear_layers[1].weight.mul_(8.0)
+            model.start_instr_predictor._linear_layers[1].bias.fill_(next_instr_bias)
+    model.eval()
+    write_folder(model, vocab, out_dir, DTYPES[dtype])
+    return model
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("dir")
+    p.add_argument("--size", default="small", choices=["tiny", "small", "full"])
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--dtype", default="F32", choices=sorted(DTYPES))
+    a = p.parse_args()
+    torch.set_num_threads(1)
+    make(a.dir, a.size, a.seed, a.dtype)
+    print(f"wrote {a.dir} (size={a.size} seed={a.seed} dtype={a.dtype})")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,63 @@
+"""Reads and writes the safetensors format with the standard library and torch only.
+
+Layout: u64 little-endian header size N, N bytes of JSON header, then the data buffer.
+Header: {"name": {"dtype": "F32", "shape": [...], "data_offsets": [begin, end]}, ...,
+"__metadata__": {str: str}}; offsets are relative to the data buffer.
+"""
+import json
+import struct
+
+import torch
+
+_DTYPES = {torch.float32: ("F32", 4), torch.float16: ("F16", 2), torch.bfloat16: ("BF16", 2),
+           torch.int64: ("I64", 8), torch.int32: ("I32", 4)}
+_BY_NAME = {name: (dt, size) for dt, (name, size) in _DTYPES.items()}
+
+
+def save(tensors, path, metadata=None):
+    """Writes a dict name -> tensor to `path`; tensors are written in sorted name order."""
+    header = {}
+    if metadata:
+        header["__metadata__"] = {str(k): str(v) for k, v in metadata.items()}
+    blobs = []
+    offset = 0
+    for name in sorted(tensors):
+        t = tensors[name].detach().contiguous().cpu()
+        dtype_name, _ = _DTYPES[t.dtype]
+        if t.dtype == torch.bfloat16:
+            raw = t.view(torch.int16).numpy().tobytes()
+        else:
+            raw = t.numpy().tobytes()
+        header[name] = {"dtype": dtype_name, "shape": list(t.shape),
+                        "data_offsets": [offset, offset + len(raw)]}
+        blobs.append(raw)
+        offset += len(raw)
+    text = json.dumps(header, separators=(",", ":")).encode()
+    # pad so that the data buffer starts 8-byte aligned
+    text += b" " * ((8 - len(text) % 8) % 8)
+    with open(path, "wb") as f:
+        f.write(struct.pack("<Q", len(text)))
+        f.write(text)
+        for raw in blobs:
+            f.write(raw)
+
+
+def load(path):
+    """Returns (dict name -> tensor, metadata dict)."""
+    with open(path, "rb") as f:
+        data = f.read()
+    (n,) = struct.unpack("<Q", data[:8])
+    header = json.loads(data[8:8 + n])
+    base = 8 + n
+    metadata = header.pop("__metadata__", {})
+    out = {}
+    for name, info in header.items():
+        dt, _ = _BY_NAME[info["dtype"]]
+        begin, end = info["data_offsets"]
+        buf = bytearray(data[base + begin:base + end])
+        if dt == torch.bfloat16:
+            t = torch.frombuffer(buf, dtype=torch.int16).view(torch.bfloat16) if buf else torch.empty(0, dtype=dt)
+        else:
+            t = torch.frombuffer(buf, dtype=dt) if buf else torch.empty(0, dtype=dt)
+        out[name] = t.reshape(info["shape"])
+    return out, metadata
