@@ -738,9 +738,9 @@ ClassMesh BuildShellMesh(absl::string_view piece) {
   mesh.class_name = std::string(piece);
   MeshPart part;
   part.name = "body";
-  if (piece == "Floor") part.color = {0.55f, 0.5f, 0.45f};
+  if (piece == "Floor") part.color = {0.5f, 0.38f, 0.27f};
   else if (piece == "Ceiling") part.color = {0.92f, 0.92f, 0.92f};
-  else part.color = {0.8f, 0.78f, 0.74f};
+  else part.color = {0.86f, 0.85f, 0.8f};
   AddBox(&part, {-0.5f, -0.5f, -0.5f}, {0.5f, 0.5f, 0.5f});
   mesh.parts.push_back(std::move(part));
   return mesh;
