@@ -153,16 +153,16 @@ bool Layout::IsFree(GridCell cell) const {
   return !q.hit;
 }
 
-bool Layout::SegmentBlocked(const Vec3& a, const Vec3& b, double tolerance,
+ObjectHandle Layout::SegmentBlocked(const Vec3& a, const Vec3& b, double tolerance,
                             absl::FunctionRef<bool(ObjectHandle)> skip) const {
   const b2Vec2 p1 = Xz(a), p2 = Xz(b);
   if (b2DistanceSquared(p1, p2) < 1e-10f) {
     // vertical segment: test the boxes directly
     for (size_t i = 0; i < occluder_boxes_.size(); ++i) {
       if (!skip(occluder_handles_[i]) && SegmentInsideLength(a, b, occluder_boxes_[i]) > tolerance)
-        return true;
+        return occluder_handles_[i];
     }
-    return false;
+    return kNoObject;
   }
   struct Cast : b2RayCastCallback {
     const Layout* layout;
@@ -170,14 +170,14 @@ bool Layout::SegmentBlocked(const Vec3& a, const Vec3& b, double tolerance,
     const Vec3* b;
     double tolerance;
     absl::FunctionRef<bool(ObjectHandle)>* skip;
-    bool blocked = false;
+    ObjectHandle blocked = kNoObject;
     float ReportFixture(b2Fixture* f, const b2Vec2&, const b2Vec2&, float) override {
       const uintptr_t k = f->GetUserData().pointer;
       if (k == 0) return -1.0f;  // blocked cells do not hide anything
       const size_t i = k - 1;
       if ((*skip)(layout->occluder_handles_[i])) return -1.0f;
       if (SegmentInsideLength(*a, *b, layout->occluder_boxes_[i]) <= tolerance) return -1.0f;
-      blocked = true;
+      blocked = layout->occluder_handles_[i];
       return 0.0f;
     }
   } cast;
@@ -187,7 +187,7 @@ bool Layout::SegmentBlocked(const Vec3& a, const Vec3& b, double tolerance,
   cast.tolerance = tolerance;
   cast.skip = &skip;
   world_->RayCast(&cast, p1, p2);
-  if (cast.blocked) return true;
+  if (cast.blocked != kNoObject) return cast.blocked;
   // Box2D's raycast misses fixtures that contain the start point: test those
   struct Inside : b2QueryCallback {
     const Layout* layout;
@@ -195,7 +195,7 @@ bool Layout::SegmentBlocked(const Vec3& a, const Vec3& b, double tolerance,
     const Vec3* b;
     double tolerance;
     absl::FunctionRef<bool(ObjectHandle)>* skip;
-    bool blocked = false;
+    ObjectHandle blocked = kNoObject;
     bool ReportFixture(b2Fixture* f) override {
       const uintptr_t k = f->GetUserData().pointer;
       if (k == 0) return true;
@@ -203,7 +203,7 @@ bool Layout::SegmentBlocked(const Vec3& a, const Vec3& b, double tolerance,
       if ((*skip)(layout->occluder_handles_[i])) return true;
       if (!f->TestPoint(b2Vec2(static_cast<float>(a->x), static_cast<float>(a->z)))) return true;
       if (SegmentInsideLength(*a, *b, layout->occluder_boxes_[i]) <= tolerance) return true;
-      blocked = true;
+      blocked = layout->occluder_handles_[i];
       return false;
     }
   } inside;

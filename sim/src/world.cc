@@ -177,22 +177,34 @@ std::string World::WhyNotVisible(ObjectHandle h) const {
   const Vec3 cam = CameraPosition();
   const Box3 box = Box3::FromCenter(o->center, o->extents);
   const Vec3 nearest = box.Clamp(cam);
-  const double d = Dist(cam, nearest);
+  // THOR measures reach from the agent's vertical axis (a capsule), so horizontally
+  const double d = std::hypot(nearest.x - cam.x, nearest.z - cam.z);
   if (d > kVisibilityDistance) return absl::StrFormat("too far (%.2f m > 1.5 m)", d);
   const Basis basis = CameraBasis(agent_.yaw, agent_.horizon);
   if (!BoxInFrustum(box, cam, basis)) return "outside the field of view";
-  // an occluder may not be the target, hold it, sit on it or surround the camera
+  // an occluder may not be the target, hold it, sit on it, surround the camera
+  // or be a receptacle whose footprint holds the target (it rests on or in it)
   auto skip = [&](ObjectHandle k) {
     if (IsInside(h, k) || IsInside(k, h)) return true;
     const Object* occ = Get(k);
-    return occ == nullptr || Box3::FromCenter(occ->center, occ->extents).Contains(cam);
+    if (occ == nullptr) return true;
+    const Box3 ob = Box3::FromCenter(occ->center, occ->extents);
+    if (ob.Contains(cam)) return true;
+    const bool over = o->center.x >= ob.lo.x - 0.05 && o->center.x <= ob.hi.x + 0.05 &&
+                      o->center.z >= ob.lo.z - 0.05 && o->center.z <= ob.hi.z + 0.05;
+    return over && occ->Is(kReceptacle) && o->Is(kPickupable);
   };
-  // visible if the centre or the nearest point can be seen
-  const Vec3 targets[2] = {o->center, nearest};
+  // visible if its top, centre, nearest point or the middle of its facing side can be seen
+  const Vec3 targets[4] = {{o->center.x, box.hi.y, o->center.z},
+                           o->center,
+                           nearest,
+                           {nearest.x, o->center.y, nearest.z}};
+  ObjectHandle blocker = kNoObject;
   for (const Vec3& t : targets) {
-    if (!layout_->SegmentBlocked(cam, t, 0.05, skip)) return "";
+    blocker = layout_->SegmentBlocked(cam, t, 0.05, skip);
+    if (blocker == kNoObject) return "";
   }
-  return "line of sight blocked";
+  return absl::StrCat("line of sight blocked by ", Get(blocker)->id);
 }
 
 bool World::IsVisible(ObjectHandle h) const { return WhyNotVisible(h).empty(); }

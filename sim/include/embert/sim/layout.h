@@ -45,10 +45,10 @@ class Layout {
   // True if a circle of kAgentRadius centred on `cell` touches no blocked cell.
   bool IsFree(GridCell cell) const;
 
-  // True if segment a->b crosses, for more than `tolerance` metres, the 3-D
-  // box of an occluder for which skip(h) is false. Box2D finds the candidate
-  // footprints by a raycast; the height test is exact.
-  bool SegmentBlocked(const Vec3& a, const Vec3& b, double tolerance,
+  // The first-found occluder whose 3-D box segment a->b crosses for more than
+  // `tolerance` metres, skipping those with skip(h); kNoObject if none. Box2D
+  // finds the candidate footprints by a raycast; the height test is exact.
+  ObjectHandle SegmentBlocked(const Vec3& a, const Vec3& b, double tolerance,
                       absl::FunctionRef<bool(ObjectHandle)> skip) const;
 
   int num_blocked_fixtures() const { return num_blocked_; }

@@ -149,7 +149,7 @@ enum ClassFlag : uint32_t {
   X(TennisRacket, kPickupable, 0.30f, 0.04f, 0.68f)                                    \
   X(TissueBox, kPickupable, 0.24f, 0.10f, 0.12f)                                       \
   X(Toaster, kReceptacle | kToggleable, 0.28f, 0.20f, 0.18f)                           \
-  X(Toilet, kReceptacle | kOpenable, 0.45f, 0.75f, 0.70f)                              \
+  X(Toilet, kReceptacle, 0.45f, 0.75f, 0.70f)                                          \
   X(ToiletPaper, kPickupable, 0.11f, 0.11f, 0.11f)                                     \
   X(ToiletPaperHanger, kReceptacle, 0.18f, 0.08f, 0.10f)                               \
   X(Tomato, kPickupable | kSliceable | kHeatable | kCoolable | kCleanable, 0.09f,      \

@@ -81,7 +81,7 @@ class World {
   Vec3 CameraPosition() const;
 
   // true if the object is not removed or held, not inside a closed
-  // receptacle, within kVisibilityDistance of the camera, inside the 90°
+  // receptacle, within kVisibilityDistance of the camera (horizontally, as THOR), inside the 90°
   // frustum at the current horizon and in clear line of sight.
   bool IsVisible(ObjectHandle h) const;
   // the visible objects, in handle order.

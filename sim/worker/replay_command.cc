@@ -1,0 +1,115 @@
+// embert-sim replay: replays expert trajectories and reports SR/GC per task type.
+#include <cstdio>
+#include <fstream>
+#include <memory>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "absl/strings/str_format.h"
+#include "commands.h"
+#include "embert/sim/alfred.h"
+#include "embert/sim/replay.h"
+
+namespace embert::sim_worker {
+namespace {
+
+struct ReplayFlags {
+  std::string split = "valid_seen";
+  std::string alfred;
+  int limit = 0;
+  std::string json_path;
+  bool quiet = false;
+};
+
+nlohmann::json ToJson(const sim::ReplayReport& r) {
+  nlohmann::json j;
+  j["split"] = r.split;
+  j["episodes"] = r.overall.episodes;
+  j["success_rate"] = r.overall.success_rate;
+  j["gc_rate"] = r.overall.gc_rate;
+  j["plw_sr"] = r.overall.plw_sr;
+  j["plw_gc"] = r.overall.plw_gc;
+  j["actions"] = r.actions;
+  j["seconds"] = r.seconds;
+  nlohmann::json by = nlohmann::json::object();
+  for (int t = 0; t < sim::kNumTaskTypes; ++t) {
+    const sim::AggregateMetrics& m = r.by_type[t];
+    if (m.episodes == 0) continue;
+    by[sim::TaskTypeName(static_cast<sim::TaskType>(t))] = {
+        {"episodes", m.episodes}, {"success_rate", m.success_rate}, {"gc_rate", m.gc_rate},
+        {"plw_sr", m.plw_sr}};
+  }
+  j["by_task_type"] = by;
+  nlohmann::json failures = nlohmann::json::array();
+  for (const sim::ReplayFailure& f : r.failures) {
+    failures.push_back({{"task", f.task}, {"step", f.step}, {"action", f.action},
+                        {"reason", f.reason}});
+  }
+  j["failures"] = failures;
+  return j;
+}
+
+void PrintTable(const sim::ReplayReport& r) {
+  std::printf("%-36s %8s %8s %8s\n", "task type", "episodes", "SR", "GC");
+  for (int t = 0; t < sim::kNumTaskTypes; ++t) {
+    const sim::AggregateMetrics& m = r.by_type[t];
+    if (m.episodes == 0) continue;
+    std::printf("%-36s %8d %7.1f%% %7.1f%%\n", sim::TaskTypeName(static_cast<sim::TaskType>(t)),
+                m.episodes, 100 * m.success_rate, 100 * m.gc_rate);
+  }
+  std::printf("%-36s %8d %7.1f%% %7.1f%%   PLW-SR %.3f  PLW-GC %.3f\n", "all", r.overall.episodes,
+              100 * r.overall.success_rate, 100 * r.overall.gc_rate, r.overall.plw_sr,
+              r.overall.plw_gc);
+  std::printf("%ld actions in %.2f s (%.0f actions/s incl. scene building)\n", r.actions,
+              r.seconds, r.seconds > 0 ? r.actions / r.seconds : 0.0);
+}
+
+int RunReplayCommand(const ReplayFlags& f) {
+  const std::string root = f.alfred.empty() ? sim::DefaultAlfredRoot() : f.alfred;
+  auto source = sim::AlfredSource::Create(root, f.split);
+  if (!source.ok()) {
+    std::fprintf(stderr, "replay: %s\n", std::string(source.status().message()).c_str());
+    return 2;
+  }
+  auto progress = [&](int done, int total) {
+    if (!f.quiet && (done % 250 == 0 || done == total)) {
+      std::fprintf(stderr, "\rreplayed %d/%d", done, total);
+      if (done == total) std::fputc('\n', stderr);
+    }
+  };
+  const sim::ReplayReport report = sim::RunReplay(**source, f.limit, progress);
+  PrintTable(report);
+  for (const sim::ReplayFailure& fl : report.failures) {
+    if (!f.quiet) {
+      std::printf("  fail %s step %d %s: %s\n", fl.task.c_str(), fl.step, fl.action.c_str(),
+                  fl.reason.c_str());
+    }
+  }
+  if (!f.json_path.empty()) {
+    std::ofstream out(f.json_path);
+    out << ToJson(report).dump(2) << "\n";
+    if (!out) {
+      std::fprintf(stderr, "replay: cannot write %s\n", f.json_path.c_str());
+      return 2;
+    }
+  }
+  return 0;
+}
+
+}  // namespace
+
+void AddReplayCommand(CLI::App& app, int* exit_code) {
+  auto flags = std::make_shared<ReplayFlags>();
+  CLI::App* cmd = app.add_subcommand("replay", "replay expert trajectories and report SR/GC");
+  cmd->add_option("--split", flags->split, "ALFRED split folder under json_2.1.0")
+      ->capture_default_str();
+  cmd->add_option("--alfred", flags->alfred, "ALFRED root (default: $EMBERT_ALFRED_DIR or data/alfred)");
+  cmd->add_option("--limit", flags->limit, "replay only the first N trajectories")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--json", flags->json_path, "write the report as JSON to FILE");
+  cmd->add_flag("--quiet", flags->quiet, "print only the table");
+  cmd->callback([flags, exit_code] { *exit_code = RunReplayCommand(*flags); });
+}
+
+}  // namespace embert::sim_worker
