@@ -1,13 +1,96 @@
-// embertd: serves the EmBERT model over gRPC.
+// embertd: serves the EmBERT model over gRPC (DESIGN §1, §6).
+#include <pthread.h>
+#include <signal.h>
+
 #include <cstdio>
+#include <fstream>
+#include <string>
 
 #include "CLI/CLI.hpp"
+#include "embert/model/model.h"
+#include "embert/server/config.h"
+#include "embert/server/flags.h"
+#include "embert/server/server.h"
 #include "embert/version.h"
+#include "spdlog/sinks/stdout_sinks.h"
+#include "spdlog/spdlog.h"
+
+namespace {
+
+// operator logs: one line per event, key=value, UTC timestamps, on stderr
+void SetUpLogging(const std::string& level) {
+  auto logger = spdlog::stderr_logger_mt("embertd");
+  logger->set_pattern("%Y-%m-%dT%H:%M:%S.%fZ level=%l %v", spdlog::pattern_time_type::utc);
+  logger->set_level(spdlog::level::from_str(level));
+  logger->flush_on(spdlog::level::info);
+  spdlog::set_default_logger(logger);
+}
+
+// SIGTERM and SIGINT are taken by sigwait() only, never by other threads
+sigset_t BlockShutdownSignals() {
+  sigset_t set;
+  sigemptyset(&set);
+  sigaddset(&set, SIGTERM);
+  sigaddset(&set, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &set, nullptr);
+  return set;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
+  sigset_t signals = BlockShutdownSignals();
+
   CLI::App app{"embertd: EmBERT inference server"};
   app.set_version_flag("--version", std::string("embertd ") + EMBERT_VERSION_STRING);
+  embert::server::ServerFlags flags;
+  embert::server::AddServerFlags(app, &flags);
   CLI11_PARSE(app, argc, argv);
-  std::fputs(app.help().c_str(), stdout);
+
+  absl::StatusOr<embert::server::ServerConfig> config = embert::server::ResolveServerConfig(flags);
+  if (!config.ok()) {
+    std::fprintf(stderr, "embertd: %s\n", std::string(config.status().message()).c_str());
+    return 2;
+  }
+  SetUpLogging(config->log_level);
+  if (config->threads > 0) embert::model::SetModelThreads(config->threads);
+
+  absl::Time t0 = absl::Now();
+  auto model = embert::model::Model::Load(config->model_dir);
+  if (!model.ok()) {
+    spdlog::error("event=model_load_failed dir={} error=\"{}\"", config->model_dir,
+                  std::string(model.status().message()));
+    return 1;
+  }
+  spdlog::info("event=model_loaded dir={} parameters={} dtype={} hidden={} layers={} ms={:.1f}",
+               config->model_dir, (*model)->parameter_count(), (*model)->weight_dtype(),
+               (*model)->config().hidden_size, (*model)->config().num_hidden_layers,
+               absl::ToDoubleMilliseconds(absl::Now() - t0));
+
+  auto server = embert::server::EmbertServer::Start(*config, **model);
+  if (!server.ok()) {
+    spdlog::error("event=listen_failed error=\"{}\"", std::string(server.status().message()));
+    return 1;
+  }
+  for (const std::string& a : (*server)->addresses()) spdlog::info("event=listening address={}", a);
+  spdlog::info("event=serving max_batch={} max_queue_delay_us={} threads={} max_sessions={}",
+               config->max_batch, config->max_queue_delay_us, config->threads,
+               config->max_sessions);
+  if (!flags.ready_file.empty()) {
+    // written whole, then renamed, so a watcher never reads half a file
+    std::string tmp = flags.ready_file + ".tmp";
+    {
+      std::ofstream out(tmp);
+      for (const std::string& a : (*server)->addresses()) out << a << "\n";
+    }
+    std::rename(tmp.c_str(), flags.ready_file.c_str());
+  }
+
+  int sig = 0;
+  sigwait(&signals, &sig);
+  spdlog::info("event=shutdown_started signal={} grace_s={}", sig == SIGTERM ? "SIGTERM" : "SIGINT",
+               config->shutdown_grace_s);
+  (*server)->Shutdown(absl::Seconds(config->shutdown_grace_s));
+  spdlog::info("event=shutdown_done");
   return 0;
 }

@@ -29,6 +29,7 @@ double NearestRank(const std::vector<double>& sorted, double q) {
 struct SessionRun {
   std::vector<double> latencies_ms;
   int errors = 0;
+  std::string first_error;
   absl::Time first = absl::InfiniteFuture();  // start of the first timed step
   absl::Time last = absl::InfinitePast();     // end of the last timed step
 };
@@ -49,8 +50,10 @@ void RunSession(v1::Agent::Stub* stub, const PanoramaShape& shape, const BenchSe
   v1::CreateSessionResponse session;
   {
     grpc::ClientContext ctx;
-    if (!stub->CreateSession(&ctx, create, &session).ok()) {
+    grpc::Status s = stub->CreateSession(&ctx, create, &session);
+    if (!s.ok()) {
       out->errors += o.warmup + o.steps;
+      out->first_error = s.error_message();
       return;
     }
   }
@@ -68,7 +71,7 @@ void RunSession(v1::Agent::Stub* stub, const PanoramaShape& shape, const BenchSe
     grpc::Status s = stub->Step(&ctx, step, &response);
     absl::Time t1 = absl::Now();
     if (!s.ok()) {
-      out->errors++;
+      if (out->errors++ == 0) out->first_error = s.error_message();
       continue;
     }
     if (i >= o.warmup) {
@@ -116,6 +119,7 @@ absl::StatusOr<BenchServerResult> RunServerBench(const BenchServerOptions& o) {
   for (const SessionRun& run : runs) {
     all.insert(all.end(), run.latencies_ms.begin(), run.latencies_ms.end());
     r.errors += run.errors;
+    if (r.first_error.empty()) r.first_error = run.first_error;
     first = std::min(first, run.first);
     last = std::max(last, run.last);
   }
@@ -195,6 +199,7 @@ void AddBenchCommand(CLI::App& app, CommandRun* run) {
                   r->p50_ms, r->p95_ms, r->p99_ms, r->max_ms);
       std::printf("server     model p50 %.2f ms  step p50 %.2f ms  mean batch %.2f\n",
                   r->server_model_p50_ms, r->server_step_p50_ms, r->mean_batch);
+      if (r->errors > 0) std::printf("first error: %s\n", r->first_error.c_str());
       if (!json_path->empty()) {
         std::ofstream out(*json_path);
         out << BenchServerResultToJson(*r) << "\n";

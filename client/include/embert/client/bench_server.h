@@ -24,6 +24,7 @@ struct BenchServerResult {
   int sessions = 0;
   int steps = 0;   // timed steps that succeeded
   int errors = 0;  // failed RPCs of any kind
+  std::string first_error;
   double wall_s = 0;
   double steps_per_s = 0;
   double mean_ms = 0, p50_ms = 0, p95_ms = 0, p99_ms = 0, max_ms = 0;  // client-seen Step latency

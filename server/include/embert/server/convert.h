@@ -1,0 +1,39 @@
+// Conversion between the wire types (embert.v1) and the model's types.
+// Inputs must have passed ValidatePanorama.
+#ifndef EMBERT_SERVER_CONVERT_H_
+#define EMBERT_SERVER_CONVERT_H_
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include "embert/model/config.h"
+#include "embert/model/model.h"
+#include "embert/v1/agent.pb.h"
+
+namespace embert::server {
+
+// A model StepInput built from a Panorama. The feature pointers point into the
+// panorama, which must outlive this object and stay unmodified.
+struct PanoramaInput {
+  std::array<std::vector<model::DetectionInput>, model::kNumViews> detections;
+  model::StepInput input;
+};
+
+// Fills `out` from a validated panorama (no copy of the feature vectors).
+void PanoramaToStepInput(const v1::Panorama& panorama, PanoramaInput* out);
+
+// The wire enum for a model action name ("MoveAhead" -> ACTION_MOVE_AHEAD);
+// ACTION_UNSPECIFIED for a name with no enum value.
+v1::Action ActionFromName(const std::string& name);
+
+// Fills `response` from a model output. `panorama` is the request's (for the
+// boxes of chosen detections); `instructions` are the session's, "stop." included.
+void StepOutputToResponse(const model::StepOutput& out, const v1::Panorama& panorama,
+                          const model::ModelConfig& config,
+                          const std::vector<std::string>& instructions, bool include_tensors,
+                          v1::StepResponse* response);
+
+}  // namespace embert::server
+
+#endif  // EMBERT_SERVER_CONVERT_H_

@@ -1,0 +1,35 @@
+// embertd's command line: every ServerConfig field as a flag, plus --config
+// (a JSON file) and --ready-file. Flags given on the command line override the
+// file, which overrides the defaults.
+#ifndef EMBERT_SERVER_FLAGS_H_
+#define EMBERT_SERVER_FLAGS_H_
+
+#include <functional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "CLI/CLI.hpp"
+#include "absl/status/statusor.h"
+#include "embert/server/config.h"
+
+namespace embert::server {
+
+struct ServerFlags {
+  std::string config_file;
+  std::string ready_file;  // written with the bound addresses once serving
+  ServerConfig values;     // what the flags parsed into
+  // for each flag: copies its field from `values` when it was given
+  std::vector<std::pair<CLI::Option*, std::function<void(const ServerConfig&, ServerConfig*)>>>
+      overrides;
+};
+
+// Registers the flags on `app`; `flags` must outlive parsing.
+void AddServerFlags(CLI::App& app, ServerFlags* flags);
+
+// Defaults, then the --config file, then the flags given; validated.
+absl::StatusOr<ServerConfig> ResolveServerConfig(const ServerFlags& flags);
+
+}  // namespace embert::server
+
+#endif  // EMBERT_SERVER_FLAGS_H_

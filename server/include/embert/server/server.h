@@ -1,0 +1,58 @@
+// embertd's gRPC server: the Agent service, grpc.health.v1.Health and server
+// reflection on every listen address, plus the idle-session reaper.
+//
+//   auto server = EmbertServer::Start(config, *model);
+//   ...                       // serve
+//   (*server)->Shutdown(absl::Seconds(30));
+#ifndef EMBERT_SERVER_SERVER_H_
+#define EMBERT_SERVER_SERVER_H_
+
+#include <grpcpp/grpcpp.h>
+
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "absl/synchronization/notification.h"
+#include "absl/time/time.h"
+#include "embert/model/model.h"
+#include "embert/server/agent_service.h"
+#include "embert/server/config.h"
+
+namespace embert::server {
+
+class EmbertServer {
+ public:
+  // Binds every address of config.listen ("host:port", port 0 picks one;
+  // "unix:/path") and starts serving with health SERVING. `model` must
+  // outlive the server. UNAVAILABLE naming the address if one cannot be bound.
+  static absl::StatusOr<std::unique_ptr<EmbertServer>> Start(const ServerConfig& config,
+                                                             const model::Model& model);
+  ~EmbertServer();  // Shutdown(0) if not done
+
+  // The addresses actually bound, in config.listen order (TCP ports resolved).
+  const std::vector<std::string>& addresses() const { return addresses_; }
+
+  // Health NOT_SERVING, stop accepting calls, let in-flight calls finish
+  // (those still running after `grace` are cancelled), run queued steps,
+  // stop the reaper. Idempotent.
+  void Shutdown(absl::Duration grace);
+
+  AgentService& service() { return *service_; }
+
+ private:
+  EmbertServer() = default;
+
+  std::unique_ptr<AgentService> service_;
+  std::unique_ptr<grpc::Server> server_;
+  std::vector<std::string> addresses_;
+  std::thread reaper_;
+  absl::Notification stop_reaper_;
+  bool shut_down_ = false;
+};
+
+}  // namespace embert::server
+
+#endif  // EMBERT_SERVER_SERVER_H_

@@ -1,0 +1,89 @@
+// Dynamic batching of Step calls (issue 6, item 4): queued steps of different
+// sessions are gathered, up to max_batch and waiting at most max_queue_delay
+// after the oldest arrived, and handed to one executor call. Steps of one
+// session run one at a time, in the order they were submitted.
+#ifndef EMBERT_SERVER_STEP_BATCHER_H_
+#define EMBERT_SERVER_STEP_BATCHER_H_
+
+#include <deque>
+#include <functional>
+#include <memory>
+#include <span>
+#include <thread>
+#include <vector>
+
+#include "absl/base/thread_annotations.h"
+#include "absl/container/flat_hash_set.h"
+#include "absl/status/status.h"
+#include "absl/synchronization/mutex.h"
+#include "absl/time/time.h"
+#include "embert/model/model.h"
+#include "embert/server/convert.h"
+#include "embert/v1/agent.pb.h"
+
+namespace embert::server {
+
+struct SessionEntry;
+
+// One queued step. The executor fills `output` and `status`; `done` then runs
+// once, on a worker thread, outside the batcher's lock.
+struct StepJob {
+  std::shared_ptr<SessionEntry> session;  // the key: one job per session runs at a time
+  bool recover = false;                   // apply Model::Recover instead of the network
+  v1::Action reported_action = v1::ACTION_UNSPECIFIED;  // from last_action_result
+  PanoramaInput input;
+  model::StepOutput output;
+  absl::Status status;
+  int64_t session_bytes = 0;  // the session's bytes after the step
+  absl::Time enqueued;
+  absl::Time started;  // when its batch began
+  std::function<void(StepJob&)> done;
+};
+
+class StepBatcher {
+ public:
+  struct Options {
+    int max_batch = 8;
+    absl::Duration max_queue_delay = absl::Microseconds(2000);
+    int workers = 1;
+  };
+  // Runs jobs of distinct sessions; fills each job's status and output.
+  using Executor = std::function<void(std::span<StepJob* const> jobs)>;
+
+  StepBatcher(Options options, Executor executor);
+  ~StepBatcher();  // Stop()
+  StepBatcher(const StepBatcher&) = delete;
+  StepBatcher& operator=(const StepBatcher&) = delete;
+
+  // Queues a job. UNAVAILABLE once Stop() has begun (the job is not run and
+  // its `done` is not called).
+  absl::Status Submit(std::unique_ptr<StepJob> job);
+
+  // Runs every queued job, then joins the workers. Idempotent.
+  void Stop();
+
+  int queued() const;
+
+ private:
+  void WorkerLoop();
+  // Moves up to max_batch runnable jobs (first of their session in the queue,
+  // session not running) into `batch`; returns how many are runnable.
+  int CountRunnable() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void TakeBatch(std::vector<std::unique_ptr<StepJob>>* batch) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  bool HasRunnableOrStopping() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  bool BatchFullOrStopping() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  absl::Time OldestRunnable() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+
+  const Options options_;
+  const Executor executor_;
+  mutable absl::Mutex mu_;
+  std::deque<std::unique_ptr<StepJob>> queue_ ABSL_GUARDED_BY(mu_);
+  absl::flat_hash_set<const SessionEntry*> running_ ABSL_GUARDED_BY(mu_);
+  bool stopping_ ABSL_GUARDED_BY(mu_) = false;
+  std::vector<std::thread> workers_;
+  absl::Mutex stop_mu_;  // serialises Stop()
+};
+
+}  // namespace embert::server
+
+#endif  // EMBERT_SERVER_STEP_BATCHER_H_

@@ -1,0 +1,224 @@
+#include "embert/server/agent_service.h"
+
+#include <algorithm>
+
+#include "absl/strings/str_cat.h"
+#include "embert/server/convert.h"
+#include "embert/server/step_executor.h"
+#include "embert/server/validate.h"
+#include "embert/version.h"
+#include "spdlog/spdlog.h"
+
+namespace embert::server {
+
+grpc::Status ToGrpcStatus(const absl::Status& status) {
+  if (status.ok()) return grpc::Status::OK;
+  return grpc::Status(static_cast<grpc::StatusCode>(status.code()), std::string(status.message()));
+}
+
+AgentService::AgentService(const ServerConfig& config, const model::Model& model)
+    : config_(config),
+      model_(model),
+      stats_(config.max_batch),
+      registry_({config.max_sessions, config.max_session_bytes}),
+      batcher_({config.max_batch, absl::Microseconds(config.max_queue_delay_us),
+                config.batch_workers},
+               [this](std::span<StepJob* const> jobs) { RunStepJobs(model_, jobs, &stats_); }) {}
+
+AgentService::~AgentService() { batcher_.Stop(); }
+
+void AgentService::StopBatching() { batcher_.Stop(); }
+
+void AgentService::ExpireIdleSessions() {
+  for (const std::string& id : registry_.ExpireIdle()) {
+    stats_.sessions_expired++;
+    spdlog::info("event=session_expired session={}", id);
+  }
+}
+
+void AgentService::Finish(grpc::ServerUnaryReactor* reactor, const absl::Status& status,
+                          bool is_step) {
+  if (!status.ok()) {
+    stats_.RecordError(status.code(), is_step);
+    spdlog::debug("event=refused code={} message=\"{}\"", absl::StatusCodeToString(status.code()),
+                  std::string(status.message()));
+  }
+  reactor->Finish(ToGrpcStatus(status));
+}
+
+absl::Status AgentService::DoCreateSession(const v1::CreateSessionRequest& r,
+                                           v1::CreateSessionResponse* response) {
+  if (absl::Status s = ValidateCreateSession(r, config_); !s.ok()) return s;
+  std::vector<std::string> instructions(r.instructions().begin(), r.instructions().end());
+  absl::StatusOr<model::Session> session = model_.NewSession(r.goal(), instructions);
+  if (!session.ok()) return session.status();
+  instructions.push_back("stop.");
+  NewSessionSpec spec;
+  spec.session = std::move(*session);
+  spec.goal = r.goal();
+  spec.instructions = std::move(instructions);
+  spec.recovery = !r.options().disable_recovery();
+  int timeout_s = r.options().idle_timeout_s() == 0
+                      ? config_.idle_timeout_s
+                      : static_cast<int>(r.options().idle_timeout_s());
+  spec.idle_timeout = absl::Seconds(timeout_s);
+  absl::StatusOr<std::shared_ptr<SessionEntry>> entry = registry_.Create(std::move(spec));
+  if (!entry.ok()) {
+    spdlog::warn("event=session_refused reason=\"{}\"", std::string(entry.status().message()));
+    return entry.status();
+  }
+  const SessionEntry& e = **entry;
+  response->set_session_id(e.id);
+  for (const std::string& s : e.instructions) response->add_instructions(s);
+  response->set_idle_timeout_s(static_cast<uint32_t>(timeout_s));
+  {
+    absl::MutexLock l(&e.mu);
+    response->set_bytes(e.session.bytes());
+  }
+  stats_.sessions_created++;
+  spdlog::info("event=session_created session={} instructions={} bytes={} idle_timeout_s={}", e.id,
+               e.instructions.size(), response->bytes(), timeout_s);
+  return absl::OkStatus();
+}
+
+grpc::ServerUnaryReactor* AgentService::CreateSession(grpc::CallbackServerContext* context,
+                                                      const v1::CreateSessionRequest* request,
+                                                      v1::CreateSessionResponse* response) {
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  Finish(reactor, DoCreateSession(*request, response), false);
+  return reactor;
+}
+
+grpc::ServerUnaryReactor* AgentService::Step(grpc::CallbackServerContext* context,
+                                             const v1::StepRequest* request,
+                                             v1::StepResponse* response) {
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  absl::Time arrived = absl::Now();
+  if (absl::Status s = ValidateStepRequest(*request, config_, model_.config()); !s.ok()) {
+    Finish(reactor, s, true);
+    return reactor;
+  }
+  absl::StatusOr<std::shared_ptr<SessionEntry>> entry = registry_.Acquire(request->session_id());
+  if (!entry.ok()) {
+    Finish(reactor, entry.status(), true);
+    return reactor;
+  }
+  auto job = std::make_unique<StepJob>();
+  job->session = *entry;
+  const bool failed = request->has_last_action_result() && !request->last_action_result().success();
+  job->recover = failed && job->session->recovery;
+  job->reported_action = request->last_action_result().action();
+  PanoramaToStepInput(request->panorama(), &job->input);
+  job->done = [this, reactor, request, response, arrived](StepJob& j) {
+    registry_.Release(*j.session, j.session_bytes);
+    if (j.status.ok()) {
+      StepOutputToResponse(j.output, request->panorama(), model_.config(), j.session->instructions,
+                           request->include_tensors(), response);
+      if (j.output.recovered) stats_.steps_recovered++;
+      absl::Time now = absl::Now();
+      stats_.RecordStep(absl::ToDoubleMilliseconds(now - arrived),
+                        absl::ToDoubleMilliseconds(j.started - j.enqueued));
+    } else {
+      spdlog::warn("event=step_failed session={} code={} message=\"{}\"", j.session->id,
+                   absl::StatusCodeToString(j.status.code()), std::string(j.status.message()));
+    }
+    Finish(reactor, j.status, true);
+  };
+  SessionEntry& e = *job->session;
+  if (absl::Status s = batcher_.Submit(std::move(job)); !s.ok()) {
+    registry_.Release(e, static_cast<int64_t>(-1));
+    Finish(reactor, s, true);
+  }
+  return reactor;
+}
+
+grpc::ServerUnaryReactor* AgentService::CloseSession(grpc::CallbackServerContext* context,
+                                                     const v1::CloseSessionRequest* request,
+                                                     v1::CloseSessionResponse* response) {
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  absl::Status s = ValidateSessionId(request->session_id());
+  if (s.ok()) {
+    absl::StatusOr<std::shared_ptr<SessionEntry>> entry = registry_.Remove(request->session_id());
+    if (entry.ok()) {
+      absl::MutexLock l(&(*entry)->mu);
+      response->set_steps(static_cast<uint32_t>((*entry)->session.step()));
+      stats_.sessions_closed++;
+      spdlog::info("event=session_closed session={} steps={}", (*entry)->id, response->steps());
+    }
+    s = entry.status();
+  }
+  Finish(reactor, s, false);
+  return reactor;
+}
+
+grpc::ServerUnaryReactor* AgentService::GetSession(grpc::CallbackServerContext* context,
+                                                   const v1::GetSessionRequest* request,
+                                                   v1::SessionInfo* response) {
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  absl::Status s = ValidateSessionId(request->session_id());
+  if (s.ok()) {
+    absl::Time now = absl::Now();
+    absl::StatusOr<std::shared_ptr<SessionEntry>> entry = registry_.Find(request->session_id());
+    if (entry.ok()) {
+      const SessionEntry& e = **entry;
+      response->set_session_id(e.id);
+      response->set_age_s(absl::ToDoubleSeconds(now - e.created));
+      response->set_goal(e.goal);
+      for (const std::string& i : e.instructions) response->add_instructions(i);
+      response->set_idle_timeout_s(static_cast<uint32_t>(absl::ToInt64Seconds(e.idle_timeout)));
+      absl::MutexLock l(&e.mu);
+      response->set_steps(static_cast<uint32_t>(e.session.step()));
+      response->set_instruction_index(static_cast<uint32_t>(e.session.instruction_index()));
+      response->set_num_instructions(static_cast<uint32_t>(e.session.num_instructions()));
+      response->set_bytes(e.session.bytes());
+    }
+    s = entry.status();
+  }
+  Finish(reactor, s, false);
+  return reactor;
+}
+
+grpc::ServerUnaryReactor* AgentService::GetModelInfo(grpc::CallbackServerContext* context,
+                                                     const v1::GetModelInfoRequest*,
+                                                     v1::ModelInfo* r) {
+  const model::ModelConfig& c = model_.config();
+  r->set_config_json(model::ModelConfigToJson(c));
+  for (const std::string& a : c.actions) r->add_actions(a);
+  r->set_parameter_count(model_.parameter_count());
+  r->set_weight_dtype(model_.weight_dtype());
+  r->set_hidden_size(static_cast<uint32_t>(c.hidden_size));
+  r->set_visual_feature_dim(static_cast<uint32_t>(c.visual_feature_dim));
+  for (int n : c.objects_per_view) r->add_objects_per_view(static_cast<uint32_t>(n));
+  r->set_image_width(static_cast<uint32_t>(c.image_width));
+  r->set_image_height(static_cast<uint32_t>(c.image_height));
+  r->set_max_text_length(static_cast<uint32_t>(c.max_text_length));
+  r->set_model_dir(config_.model_dir);
+  r->set_server_version(EMBERT_VERSION_STRING);
+  r->set_threads(static_cast<uint32_t>(config_.threads));
+  v1::ServerLimits* l = r->mutable_limits();
+  l->set_max_sessions(static_cast<uint32_t>(config_.max_sessions));
+  l->set_max_session_bytes(static_cast<uint64_t>(config_.max_session_bytes));
+  l->set_idle_timeout_s(static_cast<uint32_t>(config_.idle_timeout_s));
+  l->set_max_batch(static_cast<uint32_t>(config_.max_batch));
+  l->set_max_queue_delay_us(static_cast<uint32_t>(config_.max_queue_delay_us));
+  l->set_max_message_bytes(static_cast<uint64_t>(config_.max_message_bytes));
+  l->set_max_goal_chars(static_cast<uint32_t>(config_.max_goal_chars));
+  l->set_max_instructions(static_cast<uint32_t>(config_.max_instructions));
+  l->set_max_instruction_chars(static_cast<uint32_t>(config_.max_instruction_chars));
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  reactor->Finish(grpc::Status::OK);
+  return reactor;
+}
+
+grpc::ServerUnaryReactor* AgentService::GetStats(grpc::CallbackServerContext* context,
+                                                 const v1::GetStatsRequest*,
+                                                 v1::ServerStats* response) {
+  stats_.Snapshot(response);
+  response->set_sessions_active(static_cast<uint64_t>(registry_.size()));
+  response->set_session_bytes(static_cast<uint64_t>(registry_.bytes()));
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  reactor->Finish(grpc::Status::OK);
+  return reactor;
+}
+
+}  // namespace embert::server

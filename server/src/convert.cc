@@ -1,0 +1,83 @@
+#include "embert/server/convert.h"
+
+#include <cctype>
+
+namespace embert::server {
+namespace {
+
+void FillChoice(const model::ObjectChoice& c, const v1::Panorama& p, v1::ObjectChoice* out) {
+  out->set_view(static_cast<uint32_t>(c.view));
+  out->set_detection(static_cast<uint32_t>(c.index));
+  out->set_prob(c.prob);
+  *out->mutable_box() = p.views(c.view).detections(c.index).box();
+}
+
+// a choice the model made that names a detection of this panorama
+bool Present(const model::ObjectChoice& c, const v1::Panorama& p) {
+  return c.view >= 0 && c.view < p.views_size() && c.index >= 0 &&
+         c.index < p.views(c.view).detections_size();
+}
+
+}  // namespace
+
+void PanoramaToStepInput(const v1::Panorama& p, PanoramaInput* out) {
+  for (int v = 0; v < model::kNumViews; ++v) {
+    const v1::PanoramaView& view = p.views(v);
+    std::vector<model::DetectionInput>& dets = out->detections[v];
+    dets.resize(view.detections_size());
+    for (int d = 0; d < view.detections_size(); ++d) {
+      const v1::Detection& src = view.detections(d);
+      dets[d] = {src.box().x1(), src.box().y1(), src.box().x2(), src.box().y2(), src.score(),
+                 src.features().data()};
+    }
+    out->input.views[v].detections = dets;
+  }
+  out->input.agent_yaw_deg = p.agent_yaw_deg();
+  out->input.camera_horizon_deg = p.camera_horizon_deg();
+}
+
+v1::Action ActionFromName(const std::string& name) {
+  // CamelCase -> ACTION_UPPER_SNAKE
+  std::string e = "ACTION";
+  for (char c : name) {
+    if (std::isupper(static_cast<unsigned char>(c))) e += '_';
+    e += static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  }
+  v1::Action a = v1::ACTION_UNSPECIFIED;
+  if (!v1::Action_Parse(e, &a)) return v1::ACTION_UNSPECIFIED;
+  return a;
+}
+
+void StepOutputToResponse(const model::StepOutput& out, const v1::Panorama& p,
+                          const model::ModelConfig& config,
+                          const std::vector<std::string>& instructions, bool include_tensors,
+                          v1::StepResponse* r) {
+  r->set_step(static_cast<uint32_t>(out.step));
+  const std::string name =
+      out.action >= 0 && out.action < config.num_actions() ? config.actions[out.action] : "";
+  r->set_action(ActionFromName(name));
+  r->set_action_name(name);
+  r->mutable_action_probs()->Assign(out.action_probs.begin(), out.action_probs.end());
+  if (Present(out.object, p)) FillChoice(out.object, p, r->mutable_object());
+  if (Present(out.navigation_target, p)) {
+    FillChoice(out.navigation_target, p, r->mutable_navigation_target());
+  }
+  if (Present(out.receptacle, p)) FillChoice(out.receptacle, p, r->mutable_receptacle());
+  r->set_instruction_index(static_cast<uint32_t>(out.instruction_index));
+  if (out.instruction_index >= 0 && out.instruction_index < static_cast<int>(instructions.size())) {
+    r->set_instruction(instructions[out.instruction_index]);
+  }
+  r->set_advanced(out.advanced);
+  r->set_next_instruction_prob(out.next_instruction_prob);
+  r->set_recovered(out.recovered);
+  if (include_tensors) {
+    r->mutable_action_logits()->Assign(out.action_logits.begin(), out.action_logits.end());
+    r->mutable_object_logits()->Assign(out.object_logits.begin(), out.object_logits.end());
+    r->mutable_receptacle_logits()->Assign(out.receptacle_logits.begin(),
+                                           out.receptacle_logits.end());
+    r->mutable_state()->Assign(out.state.begin(), out.state.end());
+    r->set_next_instruction_logit(out.next_instruction_logit);
+  }
+}
+
+}  // namespace embert::server

@@ -1,0 +1,74 @@
+#include "embert/server/server.h"
+
+#include <grpcpp/ext/proto_server_reflection_plugin.h>
+#include <grpcpp/health_check_service_interface.h>
+
+#include <climits>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
+#include "spdlog/spdlog.h"
+
+namespace embert::server {
+
+absl::StatusOr<std::unique_ptr<EmbertServer>> EmbertServer::Start(const ServerConfig& config,
+                                                                  const model::Model& model) {
+  if (absl::Status s = config.Validate(); !s.ok()) return s;
+  std::unique_ptr<EmbertServer> server(new EmbertServer());
+  server->service_ = std::make_unique<AgentService>(config, model);
+
+  grpc::EnableDefaultHealthCheckService(true);
+  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  grpc::ServerBuilder builder;
+  std::vector<int> ports(config.listen.size(), 0);
+  for (size_t i = 0; i < config.listen.size(); ++i) {
+    builder.AddListeningPort(config.listen[i], grpc::InsecureServerCredentials(), &ports[i]);
+  }
+  // the transport limit is above max_message_bytes so that the service can
+  // refuse oversized requests with INVALID_ARGUMENT and a clear message
+  int64_t transport_limit = std::min<int64_t>(2 * config.max_message_bytes + (1 << 16), INT_MAX);
+  builder.SetMaxReceiveMessageSize(static_cast<int>(transport_limit));
+  builder.RegisterService(server->service_.get());
+  server->server_ = builder.BuildAndStart();
+  if (server->server_ == nullptr) {
+    return absl::UnavailableError(absl::StrCat("cannot listen on every address of [",
+                                               absl::StrJoin(config.listen, ", "), "]"));
+  }
+  for (size_t i = 0; i < config.listen.size(); ++i) {
+    const std::string& a = config.listen[i];
+    if (ports[i] == 0) {
+      server->server_->Shutdown();
+      return absl::UnavailableError(absl::StrCat("cannot listen on '", a, "'"));
+    }
+    if (a.rfind("unix:", 0) == 0) {
+      server->addresses_.push_back(a);
+    } else {
+      server->addresses_.push_back(absl::StrCat(a.substr(0, a.rfind(':')), ":", ports[i]));
+    }
+  }
+  server->server_->GetHealthCheckService()->SetServingStatus(true);
+
+  // idle sessions are dropped within a quarter of a second of their deadline
+  EmbertServer* raw = server.get();
+  server->reaper_ = std::thread([raw] {
+    while (!raw->stop_reaper_.WaitForNotificationWithTimeout(absl::Milliseconds(250))) {
+      raw->service_->ExpireIdleSessions();
+    }
+  });
+  return server;
+}
+
+EmbertServer::~EmbertServer() { Shutdown(absl::ZeroDuration()); }
+
+void EmbertServer::Shutdown(absl::Duration grace) {
+  if (shut_down_) return;
+  shut_down_ = true;
+  server_->GetHealthCheckService()->SetServingStatus(false);
+  // waits for in-flight calls (their steps still run in the batcher) until the deadline
+  server_->Shutdown(absl::ToChronoTime(absl::Now() + grace));
+  service_->StopBatching();
+  stop_reaper_.Notify();
+  if (reaper_.joinable()) reaper_.join();
+}
+
+}  // namespace embert::server

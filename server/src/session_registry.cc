@@ -1,0 +1,161 @@
+#include "embert/server/session_registry.h"
+
+#include <sys/random.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+
+#include "absl/strings/str_cat.h"
+
+namespace embert::server {
+namespace {
+
+constexpr size_t kRememberExpired = 4096;
+
+}  // namespace
+
+std::string NewSessionId() {
+  unsigned char bytes[16];
+  size_t got = 0;
+  while (got < sizeof(bytes)) {
+    ssize_t n = getrandom(bytes + got, sizeof(bytes) - got, 0);
+    if (n < 0 && errno == EINTR) continue;
+    // getrandom on Linux >= 3.17 does not fail for 16 bytes once the pool is ready
+    if (n < 0) std::abort();
+    got += static_cast<size_t>(n);
+  }
+  static const char kHex[] = "0123456789abcdef";
+  std::string id(32, '0');
+  for (int i = 0; i < 16; ++i) {
+    id[2 * i] = kHex[bytes[i] >> 4];
+    id[2 * i + 1] = kHex[bytes[i] & 15];
+  }
+  return id;
+}
+
+SessionRegistry::SessionRegistry(Limits limits, Clock clock)
+    : limits_(limits), clock_(std::move(clock)) {}
+
+absl::StatusOr<std::shared_ptr<SessionEntry>> SessionRegistry::Create(NewSessionSpec spec) {
+  auto entry = std::make_shared<SessionEntry>();
+  int64_t bytes = static_cast<int64_t>(spec.session.bytes());
+  entry->goal = std::move(spec.goal);
+  entry->instructions = std::move(spec.instructions);
+  entry->recovery = spec.recovery;
+  entry->idle_timeout = spec.idle_timeout;
+  {
+    absl::MutexLock l(&entry->mu);
+    entry->session = std::move(spec.session);
+  }
+  absl::Time now = clock_();
+  entry->created = now;
+  entry->last_used = now;
+
+  absl::MutexLock l(&mu_);
+  if (static_cast<int>(sessions_.size()) >= limits_.max_sessions) {
+    return absl::ResourceExhaustedError(absl::StrCat(
+        "session limit reached: ", sessions_.size(), " open sessions, max_sessions = ",
+        limits_.max_sessions));
+  }
+  int64_t charge = std::max(bytes, largest_stepped_bytes_);
+  if (total_bytes_ + charge > limits_.max_bytes) {
+    return absl::ResourceExhaustedError(absl::StrCat(
+        "session memory limit reached: ", total_bytes_, " bytes held + ", charge,
+        " for a new session exceeds max_session_bytes = ", limits_.max_bytes));
+  }
+  do {
+    entry->id = NewSessionId();
+  } while (sessions_.contains(entry->id));
+  entry->accounted_bytes = charge;
+  total_bytes_ += charge;
+  sessions_[entry->id] = entry;
+  return entry;
+}
+
+absl::Status SessionRegistry::NotFound(const std::string& id) const {
+  if (expired_.contains(id)) {
+    return absl::NotFoundError(absl::StrCat("session ", id, " expired after its idle timeout"));
+  }
+  return absl::NotFoundError(absl::StrCat("session ", id, " not found (never created or closed)"));
+}
+
+absl::StatusOr<std::shared_ptr<SessionEntry>> SessionRegistry::Acquire(const std::string& id) {
+  absl::MutexLock l(&mu_);
+  auto it = sessions_.find(id);
+  if (it == sessions_.end()) return NotFound(id);
+  it->second->pending++;
+  it->second->last_used = clock_();
+  return it->second;
+}
+
+void SessionRegistry::Release(SessionEntry& entry, int64_t bytes) {
+  absl::MutexLock l(&mu_);
+  entry.pending--;
+  entry.last_used = clock_();
+  if (bytes < 0) return;
+  largest_stepped_bytes_ = std::max(largest_stepped_bytes_, bytes);
+  // only sessions still registered count towards the total
+  auto it = sessions_.find(entry.id);
+  if (it != sessions_.end() && it->second.get() == &entry) {
+    total_bytes_ += bytes - entry.accounted_bytes;
+    entry.accounted_bytes = bytes;
+  }
+}
+
+absl::StatusOr<std::shared_ptr<SessionEntry>> SessionRegistry::Find(const std::string& id) {
+  absl::MutexLock l(&mu_);
+  auto it = sessions_.find(id);
+  if (it == sessions_.end()) return NotFound(id);
+  it->second->last_used = clock_();
+  return it->second;
+}
+
+absl::StatusOr<std::shared_ptr<SessionEntry>> SessionRegistry::Remove(const std::string& id) {
+  absl::MutexLock l(&mu_);
+  auto it = sessions_.find(id);
+  if (it == sessions_.end()) return NotFound(id);
+  std::shared_ptr<SessionEntry> entry = std::move(it->second);
+  sessions_.erase(it);
+  total_bytes_ -= entry->accounted_bytes;
+  return entry;
+}
+
+void SessionRegistry::RememberExpired(const std::string& id) {
+  expired_order_.push_back(id);
+  expired_.insert(id);
+  if (expired_order_.size() > kRememberExpired) {
+    expired_.erase(expired_order_.front());
+    expired_order_.pop_front();
+  }
+}
+
+std::vector<std::string> SessionRegistry::ExpireIdle() {
+  std::vector<std::string> gone;
+  absl::MutexLock l(&mu_);
+  absl::Time now = clock_();
+  for (auto it = sessions_.begin(); it != sessions_.end();) {
+    const SessionEntry& e = *it->second;
+    if (e.pending == 0 && now - e.last_used >= e.idle_timeout) {
+      gone.push_back(it->first);
+      total_bytes_ -= e.accounted_bytes;
+      RememberExpired(it->first);
+      sessions_.erase(it++);
+    } else {
+      ++it;
+    }
+  }
+  return gone;
+}
+
+int SessionRegistry::size() const {
+  absl::MutexLock l(&mu_);
+  return static_cast<int>(sessions_.size());
+}
+
+int64_t SessionRegistry::bytes() const {
+  absl::MutexLock l(&mu_);
+  return total_bytes_;
+}
+
+}  // namespace embert::server

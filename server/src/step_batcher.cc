@@ -1,0 +1,116 @@
+#include "embert/server/step_batcher.h"
+
+namespace embert::server {
+
+StepBatcher::StepBatcher(Options options, Executor executor)
+    : options_(options), executor_(std::move(executor)) {
+  for (int i = 0; i < options_.workers; ++i) workers_.emplace_back([this] { WorkerLoop(); });
+}
+
+StepBatcher::~StepBatcher() { Stop(); }
+
+absl::Status StepBatcher::Submit(std::unique_ptr<StepJob> job) {
+  absl::MutexLock l(&mu_);
+  if (stopping_) return absl::UnavailableError("server is shutting down");
+  job->enqueued = absl::Now();
+  queue_.push_back(std::move(job));
+  return absl::OkStatus();
+}
+
+void StepBatcher::Stop() {
+  absl::MutexLock stop(&stop_mu_);
+  {
+    absl::MutexLock l(&mu_);
+    stopping_ = true;
+  }
+  for (std::thread& t : workers_) {
+    if (t.joinable()) t.join();
+  }
+}
+
+int StepBatcher::queued() const {
+  absl::MutexLock l(&mu_);
+  return static_cast<int>(queue_.size());
+}
+
+int StepBatcher::CountRunnable() const {
+  // a job is runnable if no earlier queued job and no running job has its session
+  absl::flat_hash_set<const SessionEntry*> seen;
+  int n = 0;
+  for (const auto& job : queue_) {
+    const SessionEntry* s = job->session.get();
+    if (!running_.contains(s) && seen.insert(s).second) ++n;
+    else seen.insert(s);
+    if (n >= options_.max_batch) break;
+  }
+  return n;
+}
+
+absl::Time StepBatcher::OldestRunnable() const {
+  absl::flat_hash_set<const SessionEntry*> seen;
+  for (const auto& job : queue_) {
+    const SessionEntry* s = job->session.get();
+    if (!running_.contains(s) && !seen.contains(s)) return job->enqueued;
+    seen.insert(s);
+  }
+  return absl::InfiniteFuture();
+}
+
+void StepBatcher::TakeBatch(std::vector<std::unique_ptr<StepJob>>* batch) {
+  absl::flat_hash_set<const SessionEntry*> seen;
+  for (auto it = queue_.begin(); it != queue_.end() &&
+                                 static_cast<int>(batch->size()) < options_.max_batch;) {
+    const SessionEntry* s = (*it)->session.get();
+    bool runnable = !running_.contains(s) && !seen.contains(s);
+    seen.insert(s);
+    if (runnable) {
+      running_.insert(s);
+      batch->push_back(std::move(*it));
+      it = queue_.erase(it);
+    } else {
+      ++it;
+    }
+  }
+}
+
+bool StepBatcher::HasRunnableOrStopping() const {
+  return (stopping_ && queue_.empty()) || CountRunnable() > 0;
+}
+
+bool StepBatcher::BatchFullOrStopping() const {
+  return stopping_ || CountRunnable() >= options_.max_batch;
+}
+
+void StepBatcher::WorkerLoop() {
+  std::vector<std::unique_ptr<StepJob>> batch;
+  std::vector<StepJob*> jobs;
+  for (;;) {
+    {
+      absl::MutexLock l(&mu_);
+      mu_.Await(absl::Condition(this, &StepBatcher::HasRunnableOrStopping));
+      if (stopping_ && queue_.empty()) return;
+      // wait for a full batch, but no longer than the oldest job's deadline
+      absl::Time deadline = OldestRunnable() + options_.max_queue_delay;
+      mu_.AwaitWithDeadline(absl::Condition(this, &StepBatcher::BatchFullOrStopping), deadline);
+      TakeBatch(&batch);
+    }
+    if (batch.empty()) continue;
+    jobs.clear();
+    absl::Time started = absl::Now();
+    for (auto& job : batch) {
+      job->started = started;
+      jobs.push_back(job.get());
+    }
+    executor_(jobs);
+    {
+      absl::MutexLock l(&mu_);
+      for (auto& job : batch) running_.erase(job->session.get());
+    }
+    for (auto& job : batch) {
+      if (job->done) job->done(*job);
+    }
+    batch.clear();
+  }
+}
+
+}  // namespace embert::server

@@ -1,0 +1,90 @@
+#include "embert/server/step_executor.h"
+
+#include <algorithm>
+#include <utility>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "embert/server/convert.h"
+#include "embert/server/session_registry.h"
+
+namespace embert::server {
+namespace {
+
+// FAILED_PRECONDITION when a reported failure does not fit the session.
+absl::Status CheckRecoverable(const model::Model& model, const StepJob& job,
+                              const SessionEntry& e) ABSL_EXCLUSIVE_LOCKS_REQUIRED(e.mu) {
+  if (e.session.step() == 0 || e.last_action < 0) {
+    return absl::FailedPreconditionError(
+        "last_action_result reports a failure, but the session has taken no step yet");
+  }
+  const std::string& name = model.config().actions[e.last_action];
+  v1::Action expected = ActionFromName(name);
+  if (job.reported_action != v1::ACTION_UNSPECIFIED && job.reported_action != expected) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        "last_action_result.action = ", v1::Action_Name(job.reported_action),
+        " is not the session's last action ", v1::Action_Name(expected), " (", name, ")"));
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+void RunStepJobs(const model::Model& model, std::span<StepJob* const> jobs,
+                 ServerStatsRecorder* stats) {
+  // reused across calls on this thread so that the step path does not allocate
+  thread_local std::vector<model::Session*> sessions;
+  thread_local std::vector<model::StepInput> inputs;
+  thread_local std::vector<model::StepOutput> outputs;
+  thread_local std::vector<StepJob*> network;
+  thread_local std::vector<SessionEntry*> locked;
+  sessions.clear();
+  inputs.clear();
+  network.clear();
+  locked.clear();
+
+  // one global lock order (by address) for the batch's distinct sessions
+  for (StepJob* job : jobs) locked.push_back(job->session.get());
+  std::sort(locked.begin(), locked.end());
+  for (SessionEntry* e : locked) e->mu.Lock();
+  for (StepJob* job : jobs) {
+    SessionEntry& e = *job->session;
+    e.mu.AssertHeld();
+    if (job->recover) {
+      job->status = CheckRecoverable(model, *job, e);
+      if (job->status.ok()) job->status = model.Recover(e.session, &job->output);
+      if (job->status.ok()) job->output.recovered = true;
+    } else {
+      network.push_back(job);
+      sessions.push_back(&e.session);
+      inputs.push_back(job->input.input);
+    }
+  }
+  if (!network.empty()) {
+    if (outputs.size() < network.size()) outputs.resize(network.size());
+    // hand each job's output buffers to the model, keeping their capacity
+    for (size_t i = 0; i < network.size(); ++i) std::swap(outputs[i], network[i]->output);
+    absl::Time t0 = absl::Now();
+    absl::Status s;
+    if (network.size() == 1) {
+      s = model.Step(*sessions[0], inputs[0], &outputs[0]);
+    } else {
+      s = model.StepBatch(sessions, inputs, std::span(outputs.data(), network.size()));
+    }
+    stats->RecordBatch(static_cast<int>(network.size()),
+                       absl::ToDoubleMilliseconds(absl::Now() - t0));
+    for (size_t i = 0; i < network.size(); ++i) {
+      std::swap(outputs[i], network[i]->output);
+      network[i]->status = s;
+    }
+  }
+  for (StepJob* job : jobs) {
+    SessionEntry& e = *job->session;
+    e.mu.AssertHeld();
+    if (job->status.ok()) e.last_action = job->output.action;
+    job->session_bytes = static_cast<int64_t>(e.session.bytes());
+  }
+  for (auto it = locked.rbegin(); it != locked.rend(); ++it) (*it)->mu.Unlock();
+}
+
+}  // namespace embert::server

@@ -1,0 +1,107 @@
+#include "embert/server/config.h"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "embert/server/flags.h"
+
+namespace embert::server {
+namespace {
+
+ServerConfig WithModel() {
+  ServerConfig c;
+  c.model_dir = "/models/tiny";
+  return c;
+}
+
+TEST(ServerConfigTest, DefaultsWithAModelDirAreValid) {
+  EXPECT_TRUE(WithModel().Validate().ok());
+  ServerConfig c;
+  absl::Status s = c.Validate();
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("model_dir"), absl::string_view::npos);
+}
+
+TEST(ServerConfigTest, JsonSetsEveryKeyAndRoundTrips) {
+  auto c = ParseServerConfigJson(R"({"listen": ["unix:/tmp/a.sock", "0.0.0.0:1234"],
+      "model_dir": "m", "threads": 2, "max_batch": 4, "max_queue_delay_us": 500,
+      "batch_workers": 2, "max_sessions": 10, "max_session_bytes": 1073741824,
+      "idle_timeout_s": 30, "max_message_bytes": 100000, "max_goal_chars": 10,
+      "max_instructions": 3, "max_instruction_chars": 20, "shutdown_grace_s": 5,
+      "log_level": "debug"})");
+  ASSERT_TRUE(c.ok()) << c.status();
+  EXPECT_EQ(c->listen.size(), 2u);
+  EXPECT_EQ(c->listen[0], "unix:/tmp/a.sock");
+  EXPECT_EQ(c->max_batch, 4);
+  EXPECT_EQ(c->max_session_bytes, int64_t{1} << 30);
+  EXPECT_EQ(c->log_level, "debug");
+  EXPECT_TRUE(c->Validate().ok());
+  auto back = ParseServerConfigJson(ServerConfigToJson(*c));
+  ASSERT_TRUE(back.ok());
+  EXPECT_EQ(ServerConfigToJson(*back), ServerConfigToJson(*c));
+}
+
+TEST(ServerConfigTest, RefusesUnknownKeysWrongTypesAndRanges) {
+  auto unknown = ParseServerConfigJson(R"({"max_btach": 4})");
+  ASSERT_FALSE(unknown.ok());
+  EXPECT_NE(unknown.status().message().find("max_btach"), absl::string_view::npos);
+
+  auto type = ParseServerConfigJson(R"({"max_batch": "4"})");
+  ASSERT_FALSE(type.ok());
+  EXPECT_NE(type.status().message().find("max_batch must be an integer"), absl::string_view::npos);
+
+  auto listen = ParseServerConfigJson(R"({"listen": "127.0.0.1:1"})");
+  EXPECT_FALSE(listen.ok());
+  EXPECT_FALSE(ParseServerConfigJson("[1, 2]").ok());
+  EXPECT_FALSE(ParseServerConfigJson("{not json").ok());
+
+  ServerConfig c = WithModel();
+  c.max_batch = 0;
+  absl::Status s = c.Validate();
+  EXPECT_NE(s.message().find("max_batch = 0 is outside [1, 256]"), absl::string_view::npos) << s;
+  c = WithModel();
+  c.listen = {"localhost"};
+  EXPECT_NE(c.Validate().message().find("'localhost'"), absl::string_view::npos);
+  c = WithModel();
+  c.log_level = "loud";
+  EXPECT_FALSE(c.Validate().ok());
+  c = WithModel();
+  c.max_session_bytes = 10;
+  EXPECT_NE(c.Validate().message().find("max_session_bytes"), absl::string_view::npos);
+}
+
+absl::StatusOr<ServerConfig> ParseArgs(std::vector<std::string> args) {
+  CLI::App app;
+  ServerFlags flags;
+  AddServerFlags(app, &flags);
+  std::vector<const char*> argv = {"embertd"};
+  for (const std::string& a : args) argv.push_back(a.c_str());
+  app.parse(static_cast<int>(argv.size()), const_cast<char**>(argv.data()));
+  return ResolveServerConfig(flags);
+}
+
+TEST(ServerFlagsTest, FlagsOverrideTheFileWhichOverridesDefaults) {
+  std::string path = ::testing::TempDir() + "/embertd_config_test.json";
+  {
+    std::ofstream out(path);
+    out << R"({"model_dir": "from-file", "max_batch": 3, "idle_timeout_s": 77})";
+  }
+  auto c = ParseArgs({"--config", path, "--max-batch", "5", "--listen", "unix:/tmp/x.sock",
+                      "--listen", "127.0.0.1:0"});
+  ASSERT_TRUE(c.ok()) << c.status();
+  EXPECT_EQ(c->model_dir, "from-file");
+  EXPECT_EQ(c->max_batch, 5);
+  EXPECT_EQ(c->idle_timeout_s, 77);
+  EXPECT_EQ(c->max_queue_delay_us, ServerConfig().max_queue_delay_us);
+  ASSERT_EQ(c->listen.size(), 2u);
+  EXPECT_EQ(c->listen[1], "127.0.0.1:0");
+
+  auto missing = ParseArgs({"--config", path + ".absent"});
+  EXPECT_EQ(missing.status().code(), absl::StatusCode::kNotFound);
+  auto invalid = ParseArgs({"--model-dir", "m", "--max-batch", "1000"});
+  EXPECT_NE(invalid.status().message().find("max_batch"), absl::string_view::npos);
+}
+
+}  // namespace
+}  // namespace embert::server

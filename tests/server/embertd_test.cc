@@ -1,0 +1,561 @@
+// Integration tests: the real embertd binary on a Unix socket and on TCP
+// loopback, against an in-process Model with the same random weights.
+#include <signal.h>
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <random>
+#include <thread>
+
+#include "embert/client/bench_server.h"
+#include "embert/client/channel.h"
+#include "embert/client/random_panorama.h"
+#include "embert/model/model.h"
+#include "embert/server/convert.h"
+#include "embert/v1/agent.grpc.pb.h"
+#include "embertd_process.h"
+
+namespace embert::server {
+namespace {
+
+using testing::EmbertdProcess;
+
+// bit-for-bit equality of two float arrays (so -inf == -inf and NaN payloads count)
+template <typename A, typename B>
+bool SameBits(const A& a, const B& b) {
+  return static_cast<size_t>(a.size()) == static_cast<size_t>(b.size()) &&
+         (a.size() == 0 || std::memcmp(&*a.begin(), &*b.begin(), sizeof(float) * a.size()) == 0);
+}
+
+bool SameBits(float a, float b) { return std::memcmp(&a, &b, sizeof(float)) == 0; }
+
+// largest absolute difference, for failure messages
+template <typename A, typename B>
+float MaxDiff(const A& a, const B& b) {
+  float d = 0;
+  auto ia = a.begin();
+  for (auto ib = b.begin(); ia != a.end() && ib != b.end(); ++ia, ++ib) {
+    if (std::isfinite(*ia) && std::isfinite(*ib)) d = std::max(d, std::abs(*ia - *ib));
+  }
+  return d;
+}
+
+// exact bits when tol == 0, else |a - b| <= tol with the same infinities
+template <typename A, typename B>
+bool Close(const A& a, const B& b, float tol) {
+  if (tol == 0) return SameBits(a, b);
+  if (static_cast<size_t>(a.size()) != static_cast<size_t>(b.size())) return false;
+  auto ib = b.begin();
+  for (auto ia = a.begin(); ia != a.end(); ++ia, ++ib) {
+    if (std::isfinite(*ia) != std::isfinite(*ib)) return false;
+    if (std::isfinite(*ia) ? std::abs(*ia - *ib) > tol : *ia != *ib) return false;
+  }
+  return true;
+}
+
+bool Close(float a, float b, float tol) {
+  return tol == 0 ? SameBits(a, b) : std::abs(a - b) <= tol;
+}
+
+void ExpectChoice(const model::ObjectChoice& c, bool present, const v1::ObjectChoice& r,
+                  const char* what, float tol) {
+  if (c.view < 0) {
+    EXPECT_FALSE(present) << what;
+    return;
+  }
+  ASSERT_TRUE(present) << what;
+  EXPECT_EQ(static_cast<int>(r.view()), c.view) << what;
+  EXPECT_EQ(static_cast<int>(r.detection()), c.index) << what;
+  EXPECT_TRUE(Close(r.prob(), c.prob, tol)) << what;
+}
+
+// the response carries what the in-process model produced: bit for bit when
+// tol == 0; decisions exactly and floats within tol otherwise
+void ExpectSameOutput(const model::StepOutput& ref, const v1::StepResponse& r,
+                      const model::ModelConfig& config, float tol = 0) {
+  EXPECT_EQ(static_cast<int>(r.step()), ref.step);
+  EXPECT_EQ(r.action_name(), config.actions[ref.action]);
+  EXPECT_EQ(r.action(), ActionFromName(config.actions[ref.action]));
+  EXPECT_TRUE(Close(r.action_probs(), ref.action_probs, tol))
+      << "action_probs, step " << ref.step << ", max diff "
+      << MaxDiff(r.action_probs(), ref.action_probs);
+  EXPECT_TRUE(Close(r.action_logits(), ref.action_logits, tol)) << "action_logits";
+  EXPECT_TRUE(Close(r.object_logits(), ref.object_logits, tol)) << "object_logits";
+  EXPECT_TRUE(Close(r.receptacle_logits(), ref.receptacle_logits, tol)) << "receptacle_logits";
+  EXPECT_TRUE(Close(r.state(), ref.state, tol)) << "state, max diff " << MaxDiff(r.state(), ref.state);
+  EXPECT_TRUE(Close(r.next_instruction_logit(), ref.next_instruction_logit, tol));
+  EXPECT_TRUE(Close(r.next_instruction_prob(), ref.next_instruction_prob, tol));
+  ExpectChoice(ref.object, r.has_object(), r.object(), "object", tol);
+  ExpectChoice(ref.navigation_target, r.has_navigation_target(), r.navigation_target(), "nav", tol);
+  ExpectChoice(ref.receptacle, r.has_receptacle(), r.receptacle(), "receptacle", tol);
+  EXPECT_EQ(static_cast<int>(r.instruction_index()), ref.instruction_index);
+  EXPECT_EQ(r.advanced(), ref.advanced);
+  EXPECT_EQ(r.recovered(), ref.recovered);
+}
+
+class EmbertdTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    absl::StatusOr<std::string> dir = testing::RandomModelDir("tiny", 3);
+    ASSERT_TRUE(dir.ok()) << dir.status();
+    model_dir_ = new std::string(*dir);
+    auto model = model::Model::Load(*dir);
+    ASSERT_TRUE(model.ok()) << model.status();
+    model_ = model->release();
+  }
+  static void TearDownTestSuite() {
+    delete model_;
+    delete model_dir_;
+  }
+
+  client::PanoramaShape Shape() const {
+    client::PanoramaShape s;
+    s.feature_dim = model_->config().visual_feature_dim;
+    s.max_per_view = model_->config().objects_per_view;
+    s.width = model_->config().image_width;
+    s.height = model_->config().image_height;
+    return s;
+  }
+
+  // embertd on a Unix socket and an ephemeral TCP port, plus `extra` flags
+  EmbertdProcess StartServer(std::vector<std::string> extra = {}) {
+    std::string sock = testing::FreshDir("sock") + "/embertd.sock";
+    std::vector<std::string> args = {"--model-dir", *model_dir_, "--threads", "1",
+                                     "--listen", "unix:" + sock, "--listen", "127.0.0.1:0",
+                                     "--log-level", "warn"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    absl::StatusOr<EmbertdProcess> p = EmbertdProcess::Start(args);
+    EXPECT_TRUE(p.ok()) << p.status();
+    if (!p.ok()) std::abort();
+    EXPECT_EQ(p->addresses().size(), 2u);
+    return std::move(*p);
+  }
+
+  static std::unique_ptr<v1::Agent::Stub> Connect(const std::string& address) {
+    auto channel = client::MakeChannel(address);
+    EXPECT_TRUE(channel.ok());
+    return v1::Agent::NewStub(*channel);
+  }
+
+  static v1::CreateSessionRequest CreateRequest(int variant) {
+    v1::CreateSessionRequest r;
+    r.set_goal(variant % 2 ? "put a clean apple in the fridge." : "slice the bread on the table.");
+    r.add_instructions("walk to the counter on your left.");
+    r.add_instructions(variant % 3 ? "pick up the apple." : "open the fridge and look inside.");
+    return r;
+  }
+
+  static std::string Create(v1::Agent::Stub* stub, const v1::CreateSessionRequest& r,
+                            grpc::Status* status = nullptr) {
+    grpc::ClientContext ctx;
+    v1::CreateSessionResponse response;
+    grpc::Status s = stub->CreateSession(&ctx, r, &response);
+    if (status != nullptr) *status = s;
+    else EXPECT_TRUE(s.ok()) << s.error_message();
+    return response.session_id();
+  }
+
+  static grpc::Status Step(v1::Agent::Stub* stub, const v1::StepRequest& r, v1::StepResponse* out) {
+    grpc::ClientContext ctx;
+    return stub->Step(&ctx, r, out);
+  }
+
+  // in-process reference for one session: the same requests through Model::Step
+  struct Reference {
+    model::Session session;
+    std::vector<std::string> instructions;
+  };
+  Reference NewReference(const v1::CreateSessionRequest& r) const {
+    std::vector<std::string> instructions(r.instructions().begin(), r.instructions().end());
+    auto s = model_->NewSession(r.goal(), instructions);
+    EXPECT_TRUE(s.ok());
+    return {std::move(*s), instructions};
+  }
+  model::StepOutput ReferenceStep(Reference* ref, const v1::Panorama& p) const {
+    PanoramaInput in;
+    PanoramaToStepInput(p, &in);
+    model::StepOutput out;
+    EXPECT_TRUE(model_->Step(ref->session, in.input, &out).ok());
+    return out;
+  }
+
+  // drives `sessions` sessions for `steps` steps each on `address`, all at
+  // once from separate threads, and compares every output with the reference
+  void RunAndCompare(const std::string& address, int sessions, int steps, uint64_t seed,
+                     float tol = 0) {
+    auto stub = Connect(address);
+    std::vector<std::thread> threads;
+    for (int i = 0; i < sessions; ++i) {
+      threads.emplace_back([&, i] {
+        std::mt19937_64 rng(seed + static_cast<uint64_t>(i));
+        v1::CreateSessionRequest create = CreateRequest(i);
+        Reference ref = NewReference(create);
+        v1::StepRequest step;
+        step.set_session_id(Create(stub.get(), create));
+        step.set_include_tensors(true);
+        for (int t = 0; t < steps; ++t) {
+          *step.mutable_panorama() = client::RandomPanorama(Shape(), rng);
+          v1::StepResponse response;
+          grpc::Status s = Step(stub.get(), step, &response);
+          ASSERT_TRUE(s.ok()) << s.error_message();
+          ExpectSameOutput(ReferenceStep(&ref, step.panorama()), response, model_->config(), tol);
+          step.mutable_last_action_result()->set_action(response.action());
+          step.mutable_last_action_result()->set_success(true);
+        }
+      });
+    }
+    for (std::thread& t : threads) t.join();
+  }
+
+  static std::string* model_dir_;
+  static model::Model* model_;
+};
+
+std::string* EmbertdTest::model_dir_ = nullptr;
+model::Model* EmbertdTest::model_ = nullptr;
+
+TEST_F(EmbertdTest, UnbatchedOutputsEqualInProcessStepOnUnixAndTcp) {
+  EmbertdProcess server = StartServer({"--max-batch", "1"});
+  EXPECT_EQ(server.addresses()[0].rfind("unix:", 0), 0u);
+  EXPECT_EQ(server.addresses()[1].rfind("127.0.0.1:", 0), 0u);
+  for (const std::string& address : server.addresses()) RunAndCompare(address, 3, 6, 11);
+  EXPECT_EQ(server.Stop(SIGTERM), 0) << server.Log();
+}
+
+TEST_F(EmbertdTest, BatchedConcurrentSessionsEqualInProcessStepAndStayIsolated) {
+  // a long queue delay makes concurrent steps share batches. Model::StepBatch
+  // rounds differently from Model::Step (its GEMMs have more rows), so floats
+  // are compared to 1e-5 here and decisions exactly; each session's reference
+  // runs alone, so any leak between sessions would show.
+  EmbertdProcess server = StartServer({"--max-batch", "8", "--max-queue-delay-us", "20000"});
+  RunAndCompare(server.addresses()[0], 8, 5, 101, 1e-5f);
+  RunAndCompare(server.addresses()[1], 8, 3, 202, 1e-5f);
+  auto stub = Connect(server.addresses()[1]);
+  grpc::ClientContext ctx;
+  v1::ServerStats stats;
+  ASSERT_TRUE(stub->GetStats(&ctx, {}, &stats).ok());
+  EXPECT_EQ(stats.steps(), 8u * 5 + 8u * 3);
+  uint64_t batched = 0;
+  for (int k = 1; k < stats.batch_size_counts_size(); ++k) batched += stats.batch_size_counts(k);
+  EXPECT_GT(batched, 0u) << "no step ran in a batch of two or more";
+  EXPECT_EQ(stats.sessions_created(), 16u);
+  EXPECT_EQ(server.Stop(SIGTERM), 0) << server.Log();
+}
+
+TEST_F(EmbertdTest, RecoveryOnReportedFailure) {
+  EmbertdProcess server = StartServer();
+  auto stub = Connect(server.addresses()[0]);
+  std::mt19937_64 rng(5);
+  v1::CreateSessionRequest create = CreateRequest(1);
+  Reference ref = NewReference(create);
+  v1::StepRequest step;
+  step.set_session_id(Create(stub.get(), create));
+  step.set_include_tensors(true);
+  *step.mutable_panorama() = client::RandomPanorama(Shape(), rng, /*full=*/true);
+
+  // a failure before any step has nothing to recover from
+  step.mutable_last_action_result()->set_success(false);
+  v1::StepResponse r;
+  EXPECT_EQ(Step(stub.get(), step, &r).error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  step.clear_last_action_result();
+  ASSERT_TRUE(Step(stub.get(), step, &r).ok());
+  ExpectSameOutput(ReferenceStep(&ref, step.panorama()), r, model_->config());
+
+  // reporting a different action than the one returned is refused
+  step.mutable_last_action_result()->set_success(false);
+  step.mutable_last_action_result()->set_action(
+      r.action() == v1::ACTION_STOP ? v1::ACTION_MOVE_AHEAD : v1::ACTION_STOP);
+  v1::StepResponse refused;
+  grpc::Status s = Step(stub.get(), step, &refused);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  EXPECT_NE(s.error_message().find("last action"), std::string::npos) << s.error_message();
+
+  step.mutable_last_action_result()->set_action(r.action());
+  for (int i = 0; i < 2; ++i) {
+    v1::StepResponse recovered;
+    s = Step(stub.get(), step, &recovered);
+    model::StepOutput expected;
+    absl::Status es = model_->Recover(ref.session, &expected);
+    if (!es.ok()) {
+      // e.g. no untried object left: the server says the same
+      EXPECT_EQ(static_cast<int>(s.error_code()), static_cast<int>(es.code()));
+      break;
+    }
+    ASSERT_TRUE(s.ok()) << s.error_message();
+    EXPECT_TRUE(recovered.recovered());
+    expected.recovered = true;
+    ExpectSameOutput(expected, recovered, model_->config());
+    step.mutable_last_action_result()->set_action(recovered.action());
+  }
+  EXPECT_EQ(server.Stop(SIGTERM), 0);
+}
+
+TEST_F(EmbertdTest, RecoveryCanBeDisabledPerSession) {
+  EmbertdProcess server = StartServer();
+  auto stub = Connect(server.addresses()[0]);
+  std::mt19937_64 rng(6);
+  v1::CreateSessionRequest create = CreateRequest(2);
+  create.mutable_options()->set_disable_recovery(true);
+  Reference ref = NewReference(create);
+  v1::StepRequest step;
+  step.set_session_id(Create(stub.get(), create));
+  step.set_include_tensors(true);
+  for (int t = 0; t < 3; ++t) {
+    *step.mutable_panorama() = client::RandomPanorama(Shape(), rng);
+    v1::StepResponse r;
+    ASSERT_TRUE(Step(stub.get(), step, &r).ok());
+    EXPECT_FALSE(r.recovered());
+    ExpectSameOutput(ReferenceStep(&ref, step.panorama()), r, model_->config());
+    step.mutable_last_action_result()->set_action(r.action());
+    step.mutable_last_action_result()->set_success(false);
+  }
+}
+
+TEST_F(EmbertdTest, InvalidStepsLeaveTheSessionUntouched) {
+  EmbertdProcess server = StartServer();
+  auto stub = Connect(server.addresses()[1]);
+  std::mt19937_64 rng(7);
+  v1::CreateSessionRequest create = CreateRequest(0);
+  Reference ref = NewReference(create);
+  v1::StepRequest good;
+  good.set_session_id(Create(stub.get(), create));
+  good.set_include_tensors(true);
+  const int fdim = model_->config().visual_feature_dim;
+  const int front_max = model_->config().objects_per_view[0];
+
+  // each edit breaks one rule; the message names the field and the limit
+  struct Case {
+    std::function<void(v1::StepRequest*)> edit;
+    std::string expect;
+  };
+  std::vector<Case> cases = {
+      {[](v1::StepRequest* r) { r->mutable_panorama()->mutable_views()->RemoveLast(); },
+       "panorama.views has 3 views"},
+      {[&](v1::StepRequest* r) {
+         auto* v = r->mutable_panorama()->mutable_views(0);
+         while (v->detections_size() <= front_max) *v->add_detections() = v->detections(0);
+       },
+       "limit for this view is " + std::to_string(front_max)},
+      {[](v1::StepRequest* r) {
+         r->mutable_panorama()->mutable_views(0)->mutable_detections(0)->add_features(1);
+       },
+       "visual_feature_dim is " + std::to_string(fdim)},
+      {[](v1::StepRequest* r) {
+         r->mutable_panorama()->mutable_views(0)->mutable_detections(0)->mutable_box()->set_x2(
+             1e9f);
+       },
+       "box.x2 = 1e+09 is outside"},
+      {[](v1::StepRequest* r) {
+         r->mutable_panorama()->mutable_views(0)->mutable_detections(0)->mutable_box()->set_y1(
+             std::nanf(""));
+       },
+       "box.y1 = nan is not finite"},
+      {[](v1::StepRequest* r) {
+         r->mutable_panorama()->mutable_views(0)->mutable_detections(0)->set_score(-0.5f);
+       },
+       "score = -0.5 is outside [0, 1]"},
+      {[](v1::StepRequest* r) { r->mutable_panorama()->set_width(640); }, "panorama.width = 640"},
+      {[](v1::StepRequest* r) {
+         v1::Box* b = r->mutable_panorama()->mutable_views(3)->mutable_detections(0)->mutable_box();
+         b->set_x1(1);
+         b->set_x2(0);
+       },
+       "box.x2 = 0 is outside [1, 300]"},
+      {[](v1::StepRequest* r) { r->clear_panorama(); }, "panorama is missing"},
+      {[](v1::StepRequest* r) { r->set_session_id("nope"); }, "session_id 'nope'"},
+  };
+  for (int t = 0; t < 2; ++t) {
+    *good.mutable_panorama() = client::RandomPanorama(Shape(), rng, /*full=*/true);
+    for (const Case& c : cases) {
+      v1::StepRequest bad = good;
+      c.edit(&bad);
+      v1::StepResponse r;
+      grpc::Status s = Step(stub.get(), bad, &r);
+      EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << c.expect;
+      EXPECT_NE(s.error_message().find(c.expect), std::string::npos)
+          << s.error_message() << " lacks " << c.expect;
+    }
+    v1::StepResponse r;
+    ASSERT_TRUE(Step(stub.get(), good, &r).ok());
+    ExpectSameOutput(ReferenceStep(&ref, good.panorama()), r, model_->config());
+  }
+  grpc::ClientContext ctx;
+  v1::GetSessionRequest get;
+  get.set_session_id(good.session_id());
+  v1::SessionInfo info;
+  ASSERT_TRUE(stub->GetSession(&ctx, get, &info).ok());
+  EXPECT_EQ(info.steps(), 2u);
+
+  // creation rules
+  v1::CreateSessionRequest empty = create;
+  empty.clear_instructions();
+  grpc::Status s;
+  Create(stub.get(), empty, &s);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(s.error_message().find("instructions has 0 entries"), std::string::npos);
+  v1::CreateSessionRequest huge = create;
+  huge.set_goal(std::string(5000, 'a'));
+  Create(stub.get(), huge, &s);
+  EXPECT_NE(s.error_message().find("goal has 5000 chars; the limit is 2000"), std::string::npos)
+      << s.error_message();
+}
+
+TEST_F(EmbertdTest, SessionsLifecycleIdleExpiryAndNotFound) {
+  EmbertdProcess server = StartServer({"--idle-timeout-s", "1"});
+  auto stub = Connect(server.addresses()[0]);
+  std::mt19937_64 rng(8);
+  std::string id = Create(stub.get(), CreateRequest(0));
+  std::string kept = Create(stub.get(), CreateRequest(1));
+  v1::StepRequest step;
+  step.set_session_id(kept);
+  *step.mutable_panorama() = client::RandomPanorama(Shape(), rng);
+
+  grpc::ClientContext ctx;
+  v1::GetSessionRequest get;
+  get.set_session_id(id);
+  v1::SessionInfo info;
+  ASSERT_TRUE(stub->GetSession(&ctx, get, &info).ok());
+  EXPECT_EQ(info.steps(), 0u);
+  EXPECT_EQ(info.num_instructions(), 3u);
+  EXPECT_EQ(info.instructions(2), "stop.");
+  EXPECT_GT(info.bytes(), 0u);
+  EXPECT_EQ(info.idle_timeout_s(), 1u);
+
+  // `kept` stays alive by stepping; `id` idles out
+  for (int i = 0; i < 4; ++i) {
+    absl::SleepFor(absl::Milliseconds(400));
+    v1::StepResponse r;
+    ASSERT_TRUE(Step(stub.get(), step, &r).ok()) << i;
+  }
+  grpc::ClientContext ctx2;
+  grpc::Status s = stub->GetSession(&ctx2, get, &info);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_NE(s.error_message().find("expired"), std::string::npos) << s.error_message();
+
+  v1::CloseSessionRequest close;
+  close.set_session_id(kept);
+  v1::CloseSessionResponse closed;
+  grpc::ClientContext ctx3;
+  ASSERT_TRUE(stub->CloseSession(&ctx3, close, &closed).ok());
+  EXPECT_EQ(closed.steps(), 4u);
+  v1::StepResponse r;
+  s = Step(stub.get(), step, &r);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::NOT_FOUND);
+  step.set_session_id(std::string(32, 'f'));
+  EXPECT_EQ(Step(stub.get(), step, &r).error_code(), grpc::StatusCode::NOT_FOUND);
+
+  grpc::ClientContext ctx4;
+  v1::ServerStats stats;
+  ASSERT_TRUE(stub->GetStats(&ctx4, {}, &stats).ok());
+  EXPECT_EQ(stats.sessions_expired(), 1u);
+  EXPECT_EQ(stats.sessions_closed(), 1u);
+  EXPECT_EQ(stats.sessions_active(), 0u);
+  EXPECT_EQ(stats.not_found(), 3u);
+  EXPECT_EQ(stats.steps(), 4u);
+  EXPECT_EQ(stats.step_latency().count(), 4u);
+}
+
+TEST_F(EmbertdTest, CapacityLimitsByCountAndBytes) {
+  {
+    EmbertdProcess server = StartServer({"--max-sessions", "3"});
+    auto stub = Connect(server.addresses()[0]);
+    for (int i = 0; i < 3; ++i) Create(stub.get(), CreateRequest(i));
+    grpc::Status s;
+    Create(stub.get(), CreateRequest(0), &s);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+    EXPECT_NE(s.error_message().find("max_sessions = 3"), std::string::npos) << s.error_message();
+  }
+  EmbertdProcess server = StartServer({"--max-session-bytes", "1048576"});
+  auto stub = Connect(server.addresses()[0]);
+  grpc::Status s;
+  int created = 0;
+  while (created < 100000) {
+    Create(stub.get(), CreateRequest(created), &s);
+    if (!s.ok()) break;
+    ++created;
+  }
+  EXPECT_GT(created, 0);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_NE(s.error_message().find("max_session_bytes = 1048576"), std::string::npos)
+      << s.error_message();
+}
+
+TEST_F(EmbertdTest, ModelInfo) {
+  EmbertdProcess server = StartServer({"--max-batch", "4"});
+  auto stub = Connect(server.addresses()[1]);
+  grpc::ClientContext ctx;
+  v1::ModelInfo info;
+  ASSERT_TRUE(stub->GetModelInfo(&ctx, {}, &info).ok());
+  EXPECT_EQ(info.parameter_count(), model_->parameter_count());
+  EXPECT_EQ(info.weight_dtype(), "F32");
+  EXPECT_EQ(info.actions_size(), 13);
+  EXPECT_EQ(info.actions(12), "Stop");
+  EXPECT_EQ(static_cast<int>(info.visual_feature_dim()), model_->config().visual_feature_dim);
+  EXPECT_EQ(info.config_json(), model::ModelConfigToJson(model_->config()));
+  EXPECT_EQ(info.limits().max_batch(), 4u);
+}
+
+TEST_F(EmbertdTest, GracefulShutdownFinishesStepsInFlight) {
+  // steps wait up to 400 ms for a batch, so SIGTERM lands while they are queued
+  EmbertdProcess server = StartServer({"--max-batch", "64", "--max-queue-delay-us", "400000"});
+  auto stub = Connect(server.addresses()[0]);
+  std::mt19937_64 rng(9);
+  const int n = 4;
+  std::vector<std::string> ids;
+  for (int i = 0; i < n; ++i) ids.push_back(Create(stub.get(), CreateRequest(i)));
+  std::vector<grpc::Status> results(n);
+  std::vector<std::thread> threads;
+  v1::Panorama p = client::RandomPanorama(Shape(), rng);
+  for (int i = 0; i < n; ++i) {
+    threads.emplace_back([&, i] {
+      v1::StepRequest step;
+      step.set_session_id(ids[i]);
+      *step.mutable_panorama() = p;
+      v1::StepResponse r;
+      results[i] = Step(stub.get(), step, &r);
+    });
+  }
+  absl::SleepFor(absl::Milliseconds(150));
+  absl::Time t0 = absl::Now();
+  int rc = server.Stop(SIGTERM);
+  for (std::thread& t : threads) t.join();
+  EXPECT_EQ(rc, 0) << server.Log();
+  EXPECT_LT(absl::Now() - t0, absl::Seconds(10));
+  for (int i = 0; i < n; ++i) EXPECT_TRUE(results[i].ok()) << results[i].error_message();
+  // nothing listens any more
+  v1::StepResponse r;
+  v1::StepRequest step;
+  grpc::ClientContext ctx;
+  ctx.set_deadline(absl::ToChronoTime(absl::Now() + absl::Milliseconds(500)));
+  EXPECT_FALSE(stub->Step(&ctx, step, &r).ok());
+}
+
+TEST_F(EmbertdTest, SigintAlsoShutsDownCleanly) {
+  EmbertdProcess server = StartServer();
+  EXPECT_EQ(server.Stop(SIGINT), 0) << server.Log();
+}
+
+TEST_F(EmbertdTest, BenchClientReportsEveryStep) {
+  EmbertdProcess server = StartServer();
+  client::BenchServerOptions o;
+  o.server = server.addresses()[0];
+  o.sessions = 3;
+  o.steps = 4;
+  absl::StatusOr<client::BenchServerResult> r = client::RunServerBench(o);
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_EQ(r->steps, 12);
+  EXPECT_EQ(r->errors, 0) << r->first_error;
+  EXPECT_GT(r->steps_per_s, 0);
+  EXPECT_LE(r->p50_ms, r->p95_ms);
+  EXPECT_LE(r->p95_ms, r->p99_ms);
+  std::string json = client::BenchServerResultToJson(*r);
+  for (const char* key : {"\"sessions\"", "\"steps\"", "\"errors\"", "\"steps_per_s\"",
+                          "\"p50_ms\"", "\"p95_ms\"", "\"p99_ms\""}) {
+    EXPECT_NE(json.find(key), std::string::npos) << key;
+  }
+}
+
+}  // namespace
+}  // namespace embert::server
