@@ -93,6 +93,23 @@ void Workspace::Ensure(const ModelConfig& c, int want_sessions) {
   Resize(ltmp, max_text * h);
   Resize(linter, max_text * static_cast<size_t>(c.intermediate_size));
   Resize(lscores, th * max_text * max_text);
+  if (static_cast<int>(b) > sessions || threads > reserved_threads) {
+    // packing buffers for the largest product of each kind, on every thread
+    const int rows = static_cast<int>(vr + tt), ih = c.hidden_size, keys = static_cast<int>(r + max_text);
+    const int hdi = c.decoder_heads * c.decoder_head_dim;
+    const int shapes[][3] = {
+        {rows, c.intermediate_size, ih}, {rows, ih, c.intermediate_size}, {rows, ih, ih},
+        {static_cast<int>(b * n), c.img_projection_dim, c.object_feature_dim()},
+        {static_cast<int>(b * n), ih, c.img_projection_dim}, {static_cast<int>(b * n), ih, ih},
+        {static_cast<int>(b), 2 * hdi, ih}, {static_cast<int>(b), c.decoder_inner_size, ih},
+        {static_cast<int>(b), ih, c.decoder_inner_size}, {static_cast<int>(b), ih, hdi},
+        {static_cast<int>(b), c.num_actions(), ih}, {static_cast<int>(b * n), 1, ih},
+        {keys, keys, ih / c.num_attention_heads}, {keys, ih / c.num_attention_heads, keys}};
+    for (GemmScratch& g : gemm.threads) {
+      for (const auto& s : shapes) ReserveGemm(s[0], s[1], s[2], &g);
+    }
+    reserved_threads = threads;
+  }
   sessions = static_cast<int>(b);
   text_rows = static_cast<int>(tt);
 }

@@ -52,6 +52,18 @@ void Run(int m, int n, int k, const float* a, int lda, const float* b, int ldb, 
 
 }  // namespace
 
+void ReserveGemm(int m, int n, int k, GemmScratch* s) {
+  if (m <= 0 || n <= 0 || k <= 0) return;
+  // the col-major product of Run has n rows and m columns
+  GemmScratch probe;
+  ScratchBlocking blocking(n, m, k, &probe);
+  // headroom: a slightly different shape may block a little larger
+  const size_t a = probe.block_a.size() + probe.block_a.size() / 4;
+  const size_t b = probe.block_b.size() + probe.block_b.size() / 4;
+  if (s->block_a.size() < a) s->block_a.resize(a);
+  if (s->block_b.size() < b) s->block_b.resize(b);
+}
+
 void GemmContext::EnsureThreads(int n) {
   if (static_cast<int>(threads.size()) < n) threads.resize(static_cast<size_t>(n));
 }

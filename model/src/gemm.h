@@ -28,6 +28,9 @@ void GemmNT(int m, int n, int k, const float* a, int lda, const float* b, int ld
 void GemmNN(int m, int n, int k, const float* a, int lda, const float* b, int ldb, float* c, int ldc,
             float alpha, GemmScratch* s);
 
+// Grows `s` so that GemmNT/GemmNN of up to [m, n] x k need no allocation.
+void ReserveGemm(int m, int n, int k, GemmScratch* s);
+
 // Y[rows, out] = X[rows, in] * W[out, in]^T + bias (bias may be null), the
 // output columns split across the threads of SetModelThreads().
 void Linear(int rows, int out, int in, const float* x, int ldx, const float* w, const float* bias, float* y,

@@ -20,36 +20,37 @@ int ActionIndex(const ModelConfig& c, const char* name) {
 }
 
 absl::Status ValidateInput(const ModelConfig& c, const StepInput& in, int which) {
-  const std::string where = which >= 0 ? absl::StrCat("inputs[", which, "].") : std::string();
+  // message prefixes are built only on error: the step path must not allocate
+  auto where = [which] { return which >= 0 ? absl::StrCat("inputs[", which, "].") : std::string(); };
   if (!std::isfinite(in.agent_yaw_deg) || std::fabs(in.agent_yaw_deg) > 1e6f) {
-    return absl::InvalidArgumentError(absl::StrCat(where, "agent_yaw_deg must be finite and |.| <= 1e6"));
+    return absl::InvalidArgumentError(absl::StrCat(where(), "agent_yaw_deg must be finite and |.| <= 1e6"));
   }
   if (!std::isfinite(in.camera_horizon_deg) || std::fabs(in.camera_horizon_deg) > 90.0f) {
-    return absl::InvalidArgumentError(absl::StrCat(where, "camera_horizon_deg is ", in.camera_horizon_deg,
+    return absl::InvalidArgumentError(absl::StrCat(where(), "camera_horizon_deg is ", in.camera_horizon_deg,
                                                    ", must be in [-90, 90]"));
   }
   const float width = static_cast<float>(c.image_width), height = static_cast<float>(c.image_height);
   for (int v = 0; v < kNumViews; ++v) {
     const auto& dets = in.views[static_cast<size_t>(v)].detections;
     if (dets.size() > static_cast<size_t>(c.objects_per_view[static_cast<size_t>(v)])) {
-      return absl::InvalidArgumentError(absl::StrCat(where, "views[", v, "] has ", dets.size(),
+      return absl::InvalidArgumentError(absl::StrCat(where(), "views[", v, "] has ", dets.size(),
                                                      " detections, the limit is ", c.objects_per_view[static_cast<size_t>(v)]));
     }
     for (size_t i = 0; i < dets.size(); ++i) {
       const DetectionInput& d = dets[i];
-      const std::string det = absl::StrCat(where, "views[", v, "].detections[", i, "]");
+      auto det = [&] { return absl::StrCat(where(), "views[", v, "].detections[", i, "]"); };
       if (!(d.x1 >= 0 && d.x1 <= d.x2 && d.x2 <= width && d.y1 >= 0 && d.y1 <= d.y2 && d.y2 <= height)) {
-        return absl::InvalidArgumentError(absl::StrCat(det, ": box [", d.x1, ", ", d.y1, ", ", d.x2, ", ", d.y2,
+        return absl::InvalidArgumentError(absl::StrCat(det(), ": box [", d.x1, ", ", d.y1, ", ", d.x2, ", ", d.y2,
                                                        "] must satisfy 0 <= x1 <= x2 <= ", c.image_width,
                                                        " and 0 <= y1 <= y2 <= ", c.image_height));
       }
       if (!(d.score >= 0 && d.score <= 1)) {
-        return absl::InvalidArgumentError(absl::StrCat(det, ": score ", d.score, " must be in [0, 1]"));
+        return absl::InvalidArgumentError(absl::StrCat(det(), ": score ", d.score, " must be in [0, 1]"));
       }
-      if (d.features == nullptr) return absl::InvalidArgumentError(absl::StrCat(det, ": features is null"));
+      if (d.features == nullptr) return absl::InvalidArgumentError(absl::StrCat(det(), ": features is null"));
       for (int k = 0; k < c.visual_feature_dim; ++k) {
         if (!std::isfinite(d.features[k])) {
-          return absl::InvalidArgumentError(absl::StrCat(det, ": features[", k, "] is not finite"));
+          return absl::InvalidArgumentError(absl::StrCat(det(), ": features[", k, "] is not finite"));
         }
       }
     }

@@ -22,6 +22,7 @@ struct Workspace {
   GemmContext gemm;
   int sessions = 0;
   int text_rows = 0;  // capacity in text rows over all sessions
+  int reserved_threads = 0;
 
   std::vector<float> x, q, k, v, ctx, tmp, inter;  // encoder rows
   std::vector<float> feats, proj, mask;            // object input

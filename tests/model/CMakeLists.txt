@@ -1,15 +1,28 @@
+# Unit tests that need no model folder.
 embert_add_gtest(embert_model_tests
-  SOURCES config_test.cc
-  LIBS embert_model)
+  SOURCES config_test.cc safetensors_test.cc tokenizer_test.cc
+  LIBS embert_model nlohmann_json::nlohmann_json)
 
-# Parity with the PyTorch reference. The reference model folder, episode and
+# Tests on a model folder: parity with the PyTorch reference, loader refusals,
+# sessions and the allocation check. The reference model folder, episode and
 # outputs are generated at test time into the build dir (ctest fixtures).
-add_executable(embert_model_parity_tests parity_test.cc)
-target_link_libraries(embert_model_parity_tests PRIVATE embert_model nlohmann_json::nlohmann_json
-                      GTest::gtest GTest::gtest_main)
-embert_target_defaults(embert_model_parity_tests)
+add_executable(embert_model_folder_tests parity_test.cc model_folder_test.cc)
+target_link_libraries(embert_model_folder_tests PRIVATE embert_model nlohmann_json::nlohmann_json
+                      GTest::gtest GTest::gmock GTest::gtest_main)
+embert_target_defaults(embert_model_folder_tests)
 
-set(parity_env "PYTHONPATH=${PROJECT_SOURCE_DIR}/train;OMP_NUM_THREADS=1")
+# replaces the allocation functions, so it is its own binary
+add_executable(embert_model_alloc_test alloc_test.cc)
+target_link_libraries(embert_model_alloc_test PRIVATE embert_model nlohmann_json::nlohmann_json
+                      GTest::gtest GTest::gtest_main ${CMAKE_DL_LIBS})
+embert_target_defaults(embert_model_alloc_test)
+
+add_executable(embert_model_fuzz fuzz_model_inputs.cc)
+target_link_libraries(embert_model_fuzz PRIVATE embert_model)
+embert_target_defaults(embert_model_fuzz)
+add_test(NAME model.fuzz_safetensors COMMAND embert_model_fuzz safetensors 5000)
+add_test(NAME model.fuzz_config COMMAND embert_model_fuzz config 5000)
+
 foreach(size small full)
   set(dir ${CMAKE_BINARY_DIR}/model_parity/${size})
   if(size STREQUAL "small")
@@ -23,10 +36,25 @@ foreach(size small full)
            COMMAND ${EMBERT_PYTHON} -m embert.parity ${dir} ${args}
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(model.parity_${size}.reference PROPERTIES
-    ENVIRONMENT "${parity_env}" FIXTURES_SETUP model_parity_${size})
-  add_test(NAME model.parity_${size} COMMAND embert_model_parity_tests
+    ENVIRONMENT "PYTHONPATH=${PROJECT_SOURCE_DIR}/train;OMP_NUM_THREADS=1"
+    FIXTURES_SETUP model_parity_${size})
+  add_test(NAME model.parity_${size} COMMAND embert_model_folder_tests --gtest_filter=ParityTest.*
            WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
   set_tests_properties(model.parity_${size} PROPERTIES
     ENVIRONMENT "EMBERT_PARITY_DIR=${dir};EMBERT_PARITY_TOL=${tol};OMP_NUM_THREADS=1"
     FIXTURES_REQUIRED model_parity_${size})
+endforeach()
+# the full-size pair writes ~390 MB of random weights and runs 12x768 steps
+set_tests_properties(model.parity_full.reference model.parity_full PROPERTIES LABELS slow)
+
+foreach(t folder alloc)
+  if(t STREQUAL "folder")
+    add_test(NAME model.folder COMMAND embert_model_folder_tests --gtest_filter=-ParityTest.*
+             WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+  else()
+    add_test(NAME model.alloc COMMAND embert_model_alloc_test WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+  endif()
+  set_tests_properties(model.${t} PROPERTIES
+    ENVIRONMENT "EMBERT_PARITY_DIR=${CMAKE_BINARY_DIR}/model_parity/small;OMP_NUM_THREADS=2"
+    FIXTURES_REQUIRED model_parity_small)
 endforeach()

@@ -7,15 +7,19 @@ import argparse
 import torch
 
 from .config import sized
-from .model import EmBERT, random_init
+from .model import build_uninitialized, random_init
 from .model_folder import build_vocab, write_folder
 
 DTYPES = {"F32": torch.float32, "F16": torch.float16, "BF16": torch.bfloat16}
 
 
-def make(out_dir, size="small", seed=0, dtype="F32", next_instr_bias=None):
+def make(out_dir, size="small", seed=0, dtype="F32", next_instr_bias=None, vocab_size=None):
+    """vocab_size: rows of the word embedding (default: 30522 at full size, else the vocabulary)."""
     vocab = build_vocab()
-    model = EmBERT(sized(size, len(vocab)))
+    c = sized(size, len(vocab))
+    if vocab_size is not None:
+        c.vocab_size = max(vocab_size, len(vocab))
+    model = build_uninitialized(c)
     random_init(model, seed)
     if next_instr_bias is not None:
         with torch.no_grad():
@@ -33,9 +37,11 @@ def main():
     p.add_argument("--size", default="small", choices=["tiny", "small", "full"])
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--dtype", default="F32", choices=sorted(DTYPES))
+    p.add_argument("--vocab-size", type=int, default=None,
+                   help="word-embedding rows (default 30522 at full size, else the vocabulary)")
     a = p.parse_args()
     torch.set_num_threads(1)
-    make(a.dir, a.size, a.seed, a.dtype)
+    make(a.dir, a.size, a.seed, a.dtype, vocab_size=a.vocab_size)
     print(f"wrote {a.dir} (size={a.size} seed={a.seed} dtype={a.dtype})")
 
 

@@ -308,20 +308,37 @@ class EmBERT(nn.Module):
         return out
 
 
+def build_uninitialized(c):
+    """EmBERT(c) without torch's default initialisation (slow at full size), for callers that
+    overwrite every parameter."""
+    saved = nn.Linear.reset_parameters, nn.Embedding.reset_parameters
+    nn.Linear.reset_parameters = lambda self: None
+    nn.Embedding.reset_parameters = lambda self: None
+    try:
+        return EmBERT(c)
+    finally:
+        nn.Linear.reset_parameters, nn.Embedding.reset_parameters = saved
+
+
 def random_init(model, seed):
-    """Deterministic random weights: N(0, 0.02) matrices, small random biases and LayerNorm
-    offsets so that every parameter matters in parity checks."""
+    """Deterministic random weights (uniform, which is fast, scaled to the std given): matrices
+    with std 1/sqrt(fan_in), small random biases and LayerNorm offsets so that every parameter
+    matters in parity checks."""
     g = torch.Generator().manual_seed(seed)
+
+    def uniform_(p, mean, std):
+        a = std * math.sqrt(3.0)
+        p.uniform_(-a, a, generator=g).add_(mean)
+
     with torch.no_grad():
         for name, p in sorted(model.named_parameters()):
             if name.endswith("LayerNorm.weight") or name.endswith("layer_norm.weight"):
-                p.copy_(1.0 + 0.1 * torch.randn(p.shape, generator=g))
+                uniform_(p, 1.0, 0.1)
             elif name.endswith("bias") and p.dim() == 1:
-                p.copy_(0.05 * torch.randn(p.shape, generator=g))
+                uniform_(p, 0.0, 0.05)
             elif "embeddings" in name or "emb_layers.0" in name:
-                p.copy_(0.5 * torch.randn(p.shape, generator=g))
+                uniform_(p, 0.0, 0.5)
             elif name.endswith("r_w_bias") or name.endswith("r_r_bias"):
-                p.copy_(0.1 * torch.randn(p.shape, generator=g))
+                uniform_(p, 0.0, 0.1)
             else:
-                fan_in = p.shape[-1]
-                p.copy_(torch.randn(p.shape, generator=g) / math.sqrt(fan_in))
+                uniform_(p, 0.0, 1.0 / math.sqrt(p.shape[-1]))

@@ -70,13 +70,20 @@ def choose_episode(model_dir, a):
     next-instruction logit within 1e-3 of the threshold (so both sides decide alike).
     Before the first change the trajectory does not depend on the bias, so one run with the
     head switched off gives the candidate biases."""
+    vs = 0  # word-embedding rows: just the vocabulary
     for seed in range(a.seed, a.seed + 50):
-        model = make(model_dir, a.size, seed, next_instr_bias=-100.0)
+        if a.min_advances == 0:
+            model = make(model_dir, a.size, seed, vocab_size=vs)
+            tok = Tokenizer(os.path.join(model_dir, "vocab.txt"), model.c.max_text_length)
+            inputs = make_inputs(model.c, a.steps, seed)
+            s, outs = run_episode(model, tok, inputs)
+            margin = min(abs(float(o["next_instruction_logit"]) - THRESHOLD_LOGIT) for o in outs)
+            if margin > 1e-3:
+                return model, tok, inputs, s, outs, None
+            continue
+        model = make(model_dir, a.size, seed, next_instr_bias=-100.0, vocab_size=vs)
         tok = Tokenizer(os.path.join(model_dir, "vocab.txt"), model.c.max_text_length)
         inputs = make_inputs(model.c, a.steps, seed)
-        if a.min_advances == 0:
-            s, outs = run_episode(model, tok, inputs)
-            return model, tok, inputs, s, outs, -100.0
         _, outs = run_episode(model, tok, inputs)
         base = [float(o["next_instruction_logit"]) + 100.0 for o in outs]
         for t1 in range(3, min(a.steps, 20)):
@@ -84,7 +91,7 @@ def choose_episode(model_dir, a):
             if base[t1] < before + 0.1:
                 continue
             bias = THRESHOLD_LOGIT - (base[t1] + before) / 2.0
-            model = make(model_dir, a.size, seed, next_instr_bias=bias)
+            model = make(model_dir, a.size, seed, next_instr_bias=bias, vocab_size=vs)
             s, outs = run_episode(model, tok, inputs)
             advances = sum(1 for o in outs if o["advanced"])
             margin = min(abs(float(o["next_instruction_logit"]) - THRESHOLD_LOGIT) for o in outs)

@@ -25,9 +25,9 @@ def save(tensors, path, metadata=None):
         t = tensors[name].detach().contiguous().cpu()
         dtype_name, _ = _DTYPES[t.dtype]
         if t.dtype == torch.bfloat16:
-            raw = t.view(torch.int16).numpy().tobytes()
+            raw = memoryview(t.view(torch.int16).numpy()).cast("B")
         else:
-            raw = t.numpy().tobytes()
+            raw = memoryview(t.numpy()).cast("B") if t.numel() else b""
         header[name] = {"dtype": dtype_name, "shape": list(t.shape),
                         "data_offsets": [offset, offset + len(raw)]}
         blobs.append(raw)

@@ -1,0 +1,191 @@
+// Proves that Model::Step does not touch the heap once warmed up: every
+// allocation function of this binary is replaced by a counting one.
+#include <dlfcn.h>
+#include <malloc.h>
+
+#include <atomic>
+#include <cstdio>
+#include <cstdlib>
+#include <new>
+
+#include <gtest/gtest.h>
+
+#include "embert/model/model.h"
+#include "embert/model/safetensors.h"
+#include "nlohmann/json.hpp"
+
+extern "C" void* __libc_malloc(size_t);
+extern "C" void* __libc_calloc(size_t, size_t);
+extern "C" void* __libc_realloc(void*, size_t);
+extern "C" void* __libc_memalign(size_t, size_t);
+extern "C" void __libc_free(void*);
+
+namespace {
+std::atomic<bool> g_counting{false};
+std::atomic<long> g_allocations{0};
+bool g_abort = false;  // EMBERT_ALLOC_ABORT=1: abort at the first counted allocation (for a debugger)
+void Count() {
+  if (!g_counting.load(std::memory_order_relaxed)) return;
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (g_abort) std::abort();
+}
+}  // namespace
+
+extern "C" {
+void* malloc(size_t n) {
+  Count();
+  return __libc_malloc(n);
+}
+void* calloc(size_t a, size_t b) {
+  Count();
+  return __libc_calloc(a, b);
+}
+void* realloc(void* p, size_t n) {
+  Count();
+  return __libc_realloc(p, n);
+}
+void free(void* p) { __libc_free(p); }
+int posix_memalign(void** out, size_t align, size_t n) {
+  Count();
+  *out = __libc_memalign(align, n);
+  return *out ? 0 : ENOMEM;
+}
+void* aligned_alloc(size_t align, size_t n) {
+  Count();
+  return __libc_memalign(align, n);
+}
+void* memalign(size_t align, size_t n) {
+  Count();
+  return __libc_memalign(align, n);
+}
+}
+
+void* operator new(size_t n) {
+  Count();
+  if (void* p = __libc_malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](size_t n) { return operator new(n); }
+void* operator new(size_t n, std::align_val_t a) {
+  Count();
+  if (void* p = __libc_memalign(static_cast<size_t>(a), n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](size_t n, std::align_val_t a) { return operator new(n, a); }
+void operator delete(void* p) noexcept { __libc_free(p); }
+void operator delete[](void* p) noexcept { __libc_free(p); }
+void operator delete(void* p, size_t) noexcept { __libc_free(p); }
+void operator delete[](void* p, size_t) noexcept { __libc_free(p); }
+void operator delete(void* p, std::align_val_t) noexcept { __libc_free(p); }
+void operator delete[](void* p, std::align_val_t) noexcept { __libc_free(p); }
+void operator delete(void* p, size_t, std::align_val_t) noexcept { __libc_free(p); }
+void operator delete[](void* p, size_t, std::align_val_t) noexcept { __libc_free(p); }
+
+namespace embert::model {
+namespace {
+
+struct Inputs {
+  std::vector<float> features;
+  std::vector<DetectionInput> dets[kNumViews];
+  StepInput in;
+};
+
+// step t of the parity episode (whose instruction changes are known)
+void EpisodeInputs(const SafetensorsFile& e, const ModelConfig& c, int t, Inputs* x) {
+  char key[64];
+  auto get = [&](const char* name) {
+    std::snprintf(key, sizeof(key), "step.%03d.%s", t, name);
+    return *e.ReadFloat(key);
+  };
+  x->features = get("features");
+  const std::vector<float> boxes = get("boxes"), counts = get("counts"), pose = get("pose");
+  int slot = 0;
+  for (int v = 0; v < kNumViews; ++v) {
+    x->dets[v].clear();
+    for (int i = 0; i < static_cast<int>(counts[v]); ++i) {
+      const int s = slot + i;
+      DetectionInput d;
+      d.x1 = boxes[4 * s], d.y1 = boxes[4 * s + 1], d.x2 = boxes[4 * s + 2], d.y2 = boxes[4 * s + 3];
+      d.score = 0.5f;
+      d.features = x->features.data() + static_cast<size_t>(s) * c.visual_feature_dim;
+      x->dets[v].push_back(d);
+    }
+    x->in.views[v].detections = x->dets[v];
+    slot += c.objects_per_view[v];
+  }
+  x->in.agent_yaw_deg = pose[0];
+  x->in.camera_horizon_deg = pose[1];
+}
+
+void CheckNoAllocation(int threads) {
+  const char* dir = std::getenv("EMBERT_PARITY_DIR");
+  ASSERT_NE(dir, nullptr);
+  SetModelThreads(threads);
+  g_abort = std::getenv("EMBERT_ALLOC_ABORT") != nullptr;
+  auto m = Model::Load(std::string(dir) + "/model");
+  ASSERT_TRUE(m.ok()) << m.status();
+  auto episode = SafetensorsFile::Open(std::string(dir) + "/episode.safetensors");
+  ASSERT_TRUE(episode.ok()) << episode.status();
+  const Model& model = **m;
+  const ModelConfig& c = model.config();
+  const auto& meta = (*episode)->metadata();
+  std::vector<std::string> instructions;
+  for (const auto& s : nlohmann::json::parse(meta.at("instructions"))) instructions.push_back(s);
+  const int steps = std::stoi(meta.at("steps"));
+  std::vector<Inputs> inputs(static_cast<size_t>(steps));
+  for (int t = 0; t < steps; ++t) EpisodeInputs(**episode, c, t, &inputs[t]);
+
+  // a: the episode (with its instruction changes); b: recoveries; c, d: batched steps
+  std::vector<Session> s;
+  for (int i = 0; i < 4; ++i) {
+    auto n = model.NewSession(meta.at("goal"), instructions);
+    ASSERT_TRUE(n.ok());
+    s.push_back(std::move(*n));
+  }
+  StepOutput out, recovered;
+  std::vector<StepOutput> batch_out(2);
+  Session* pair[2] = {&s[2], &s[3]};
+  StepInput batch_in[2];
+  // warm-up: one step of each kind
+  ASSERT_TRUE(model.Step(s[0], inputs[0].in, &out).ok());
+  ASSERT_TRUE(model.Step(s[1], inputs[0].in, &recovered).ok());
+  ASSERT_TRUE(model.Recover(s[1], &recovered).ok());
+  batch_in[0] = inputs[0].in, batch_in[1] = inputs[1].in;
+  ASSERT_TRUE(model.StepBatch(pair, batch_in, batch_out).ok());
+
+  int changes = 0;
+  bool ok = true;
+  g_allocations = 0;
+  g_counting = true;
+  for (int t = 1; t < steps && ok; ++t) {
+    ok = model.Step(s[0], inputs[t].in, &out).ok();
+    changes += out.advanced;
+    ok = ok && model.Recover(s[1], &recovered).ok();
+    batch_in[0] = inputs[t].in, batch_in[1] = inputs[(t + 5) % steps].in;
+    ok = ok && model.StepBatch(pair, batch_in, batch_out).ok();
+  }
+  g_counting = false;
+  ASSERT_TRUE(ok);
+  EXPECT_EQ(g_allocations.load(), 0) << "heap allocations in " << steps - 1 << " warmed-up steps at " << threads
+                                     << " threads";
+  EXPECT_GE(changes, 2) << "the episode should change instruction (re-running the language pass)";
+  std::printf("[alloc] threads=%d steps=%d instruction changes=%d allocations=%ld\n", threads, steps - 1, changes,
+              g_allocations.load());
+}
+
+TEST(StepAllocationTest, NoHeapAllocationAfterWarmUpOneThread) { CheckNoAllocation(1); }
+TEST(StepAllocationTest, NoHeapAllocationAfterWarmUpTwoThreads) { CheckNoAllocation(2); }
+
+TEST(StepAllocationTest, CounterSeesAllocations) {
+  g_allocations = 0;
+  g_counting = true;
+  auto* v = new std::vector<float>(100);
+  void* p = std::malloc(10);
+  g_counting = false;
+  delete v;
+  std::free(p);
+  EXPECT_EQ(g_allocations.load(), 3);
+}
+
+}  // namespace
+}  // namespace embert::model
