@@ -1,0 +1,60 @@
+// Navigation for the procedural expert: which poses see an object (the
+// core's visibility rule of World::WhyNotVisible, evaluated at a hypothetical
+// pose) and A* over (cell, yaw) on the reachable grid to the cheapest such
+// pose, followed by the LookUp/LookDown steps to its horizon.
+#ifndef EMBERT_SIM_PROCGEN_NAVIGATION_H_
+#define EMBERT_SIM_PROCGEN_NAVIGATION_H_
+
+#include <memory>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "embert/sim/action.h"
+#include "embert/sim/object_handle.h"
+#include "embert/sim/scene_spec.h"
+
+namespace embert::sim {
+class Layout;
+class World;
+}  // namespace embert::sim
+
+namespace embert::sim::procgen {
+
+class Navigator {
+ public:
+  // Mirrors the static geometry of `world` (its reachable cells, which must
+  // be the ones it was built from, and the furniture occluders, which never
+  // move). `world` is borrowed and must outlive this.
+  Navigator(const World& world, const std::vector<GridCell>& reachable);
+  ~Navigator();
+  Navigator(const Navigator&) = delete;
+  Navigator& operator=(const Navigator&) = delete;
+
+  // True if object h would be visible with the agent at `pose`, in the
+  // world's current state. ignore_enclosure: as if its closed receptacle were open.
+  bool VisibleFrom(const AgentPose& pose, ObjectHandle h, bool ignore_enclosure) const;
+
+  // The cheapest action sequence (MoveAhead, RotateLeft/Right, then
+  // LookUp/LookDown) from `from` to a pose that sees every target, skipping
+  // the poses in `exclude`. NotFound if no reachable pose sees them all.
+  absl::StatusOr<std::vector<ActionType>> PathToView(const AgentPose& from,
+                                                     const std::vector<ObjectHandle>& targets,
+                                                     bool ignore_enclosure,
+                                                     const std::vector<AgentPose>& exclude) const;
+
+  // The pose reached by applying `actions` from `from` (moves assumed to succeed).
+  static AgentPose Apply(const AgentPose& from, const std::vector<ActionType>& actions);
+
+ private:
+  bool SeesFromCell(GridCell cell, ObjectHandle h, bool ignore_enclosure) const;
+  bool InFrustum(const AgentPose& pose, ObjectHandle h) const;
+
+  const World& world_;
+  std::unique_ptr<Layout> layout_;
+  int x0_ = 0, z0_ = 0, w_ = 0, d_ = 0;  // grid bounding box of the free cells
+  std::vector<char> free_;               // [d_ * w_], World::IsFree per cell
+};
+
+}  // namespace embert::sim::procgen
+
+#endif  // EMBERT_SIM_PROCGEN_NAVIGATION_H_

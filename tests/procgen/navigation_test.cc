@@ -1,0 +1,113 @@
+// Navigator: the visibility mirror agrees with the World, and A* is optimal.
+#include "embert/sim/procgen/navigation.h"
+
+#include <deque>
+#include <map>
+#include <tuple>
+
+#include "embert/sim/procgen/scene_generator.h"
+#include "embert/sim/world.h"
+#include "gtest/gtest.h"
+
+namespace embert::sim::procgen {
+namespace {
+
+std::unique_ptr<World> Build(const SceneSpec& s) {
+  auto w = World::Create(s);
+  EXPECT_TRUE(w.ok()) << w.status();
+  return std::move(*w);
+}
+
+TEST(Navigator, VisibleFromAgreesWithTheWorldAlongARandomWalk) {
+  int checked = 0, visible = 0;
+  for (int k = 0; k < kNumRoomKinds; ++k) {
+    auto spec = GenerateScene({{static_cast<RoomKind>(k), 4 + k}, 77, {}, {}, {}});
+    ASSERT_TRUE(spec.ok());
+    auto world = Build(*spec);
+    Navigator nav(*world, spec->reachable);
+    uint64_t x = 12345 + k;
+    for (int step = 0; step < 150; ++step) {
+      x = x * 6364136223846793005ull + 1442695040888963407ull;
+      static constexpr ActionType kMoves[] = {ActionType::kMoveAhead, ActionType::kMoveAhead, ActionType::kRotateLeft,
+                                              ActionType::kRotateRight, ActionType::kLookUp, ActionType::kLookDown};
+      Action a;
+      a.type = kMoves[(x >> 33) % 6];
+      world->Act(a);
+      for (const Object& o : world->objects()) {
+        const bool want = world->IsVisible(o.handle);
+        ASSERT_EQ(nav.VisibleFrom(world->agent(), o.handle, false), want)
+            << o.id << " at (" << world->agent().cell.gx << ", " << world->agent().cell.gz << ") yaw "
+            << world->agent().yaw << " horizon " << world->agent().horizon;
+        ++checked;
+        visible += want;
+      }
+    }
+  }
+  EXPECT_GT(visible, 50);
+  EXPECT_GT(checked, 5000);
+}
+
+TEST(Navigator, PathToViewIsShortestAndEndsSeeingTheTarget) {
+  auto spec = GenerateScene({{RoomKind::kKitchen, 21}, 3, {}, {}, {}});
+  ASSERT_TRUE(spec.ok());
+  auto world = Build(*spec);
+  Navigator nav(*world, spec->reachable);
+  int tested = 0;
+  for (const Object& target : world->objects()) {
+    if (world->IsEnclosed(target.handle)) continue;
+    const AgentPose from = world->agent();
+    auto path = nav.PathToView(from, {target.handle}, false, {});
+    if (!path.ok()) continue;
+    // brute force: BFS over (cell, yaw), horizons costed separately
+    std::map<std::tuple<int, int, int>, int> dist;
+    std::deque<AgentPose> q{from};
+    dist[{from.cell.gx, from.cell.gz, from.yaw}] = 0;
+    int best = 1 << 30;
+    while (!q.empty()) {
+      const AgentPose p = q.front();
+      q.pop_front();
+      const int d = dist[{p.cell.gx, p.cell.gz, p.yaw}];
+      for (int h = kHorizonMin; h <= kHorizonMax; h += kHorizonStep) {
+        AgentPose v = p;
+        v.horizon = h;
+        if (nav.VisibleFrom(v, target.handle, false)) best = std::min(best, d + std::abs(h - from.horizon) / kHorizonStep);
+      }
+      for (ActionType a : {ActionType::kMoveAhead, ActionType::kRotateLeft, ActionType::kRotateRight}) {
+        const AgentPose n = Navigator::Apply(p, {a});
+        if (a == ActionType::kMoveAhead && !world->IsFree(n.cell)) continue;
+        bool reachable = false;
+        for (const GridCell& c : spec->reachable) reachable |= c == n.cell;
+        if (!reachable) continue;
+        if (dist.emplace(std::make_tuple(n.cell.gx, n.cell.gz, n.yaw), d + 1).second) q.push_back(n);
+      }
+    }
+    EXPECT_EQ(static_cast<int>(path->size()), best) << target.id;
+    const AgentPose end = Navigator::Apply(from, *path);
+    EXPECT_TRUE(nav.VisibleFrom(end, target.handle, false)) << target.id;
+    ++tested;
+  }
+  EXPECT_GE(tested, 10);
+}
+
+TEST(Navigator, ExcludedPosesAreAvoidedAndUnseeableTargetsFail) {
+  auto spec = GenerateScene({{RoomKind::kBedroom, 2}, 8, {}, {}, {}});
+  ASSERT_TRUE(spec.ok());
+  auto world = Build(*spec);
+  Navigator nav(*world, spec->reachable);
+  ObjectHandle target = kNoObject;
+  for (const Object& o : world->objects()) {
+    if (o.Is(kPickupable) && !world->IsEnclosed(o.handle)) target = o.handle;
+  }
+  ASSERT_NE(target, kNoObject);
+  auto first = nav.PathToView(world->agent(), {target}, false, {});
+  ASSERT_TRUE(first.ok());
+  const AgentPose end = Navigator::Apply(world->agent(), *first);
+  auto second = nav.PathToView(world->agent(), {target}, false, {end});
+  ASSERT_TRUE(second.ok());
+  const AgentPose end2 = Navigator::Apply(world->agent(), *second);
+  EXPECT_FALSE(end2.cell == end.cell && end2.yaw == end.yaw && end2.horizon == end.horizon);
+  EXPECT_FALSE(nav.PathToView(world->agent(), {kNoObject}, false, {}).ok());
+}
+
+}  // namespace
+}  // namespace embert::sim::procgen
