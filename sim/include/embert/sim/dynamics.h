@@ -26,7 +26,7 @@ struct DynamicsParams {
   double microwave_rate = 0.4;      // 1/s, closed and running
   double fridge_temperature = 4.0;
   double fridge_rate = 0.4;         // 1/s, closed
-  double wash_rate = 0.5;           // 1/s, under a running faucet
+  double wash_rate = 0.8;           // 1/s, under a running faucet
   double hot_threshold = 60.0;
   double cold_threshold = 8.0;
   double clean_threshold = 0.1;
