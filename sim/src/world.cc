@@ -192,7 +192,9 @@ std::string World::WhyNotVisible(ObjectHandle h) const {
     if (ob.Contains(cam)) return true;
     const bool over = o->center.x >= ob.lo.x - 0.05 && o->center.x <= ob.hi.x + 0.05 &&
                       o->center.z >= ob.lo.z - 0.05 && o->center.z <= ob.hi.z + 0.05;
-    return over && occ->Is(kReceptacle) && o->Is(kPickupable);
+    if (over && occ->Is(kReceptacle) && o->Is(kPickupable)) return true;
+    // furniture the target is part of (a drawer in a dresser) or tucked under (a counter slab)
+    return ob.Contains(o->center) || (over && ob.lo.y >= box.hi.y - 0.05);
   };
   // visible if its top, centre, nearest point or the middle of its facing side can be seen
   const Vec3 targets[4] = {{o->center.x, box.hi.y, o->center.z},
