@@ -36,13 +36,13 @@ void Model::Impl::DecoderStep(std::span<Session::State* const> states, Workspace
                 sizeof(float) * static_cast<size_t>(de));
   }
   // [B, d_embed] x [h, d_embed]^T -> [B, h]
-  Linear(b, h, de, ws.dec_tmp.data(), de, w.action_proj.w, nullptr, ws.dec_x.data(), h, &ws.gemm);
+  Linear(b, ws.dec_tmp.data(), de, w.action_proj.p, nullptr, ws.dec_x.data(), h, &ws.gemm);
   for (int i = 0; i < b * h; ++i) ws.dec_x[static_cast<size_t>(i)] *= emb_scale;
 
   for (int l = 0; l < c.decoder_layers; ++l) {
     const DecoderLayerW& d = w.decoder[static_cast<size_t>(l)];
     // [B, h] x [2hd, h]^T -> [B, 2hd]: this step's key/value into the oldest slot
-    Linear(b, 2 * hd, h, ws.h_t.data(), h, d.kv.w, nullptr, ws.dec_kv.data(), 2 * hd, &ws.gemm);
+    Linear(b, ws.h_t.data(), h, d.kv.p, nullptr, ws.dec_kv.data(), 2 * hd, &ws.gemm);
     for (int s = 0; s < b; ++s) {
       Session::State& st = *states[static_cast<size_t>(s)];
       float* layer = st.mem_kv.data() + static_cast<size_t>(l) * 2 * m * hd;
@@ -51,7 +51,7 @@ void Model::Impl::DecoderStep(std::span<Session::State* const> states, Workspace
       std::memcpy(layer + static_cast<size_t>(m + st.mem_head) * hd, kv + hd, sizeof(float) * static_cast<size_t>(hd));
     }
     // [B, h] x [hd, h]^T -> [B, hd]
-    Linear(b, hd, h, ws.dec_x.data(), h, d.q.w, nullptr, ws.dec_q.data(), hd, &ws.gemm);
+    Linear(b, ws.dec_x.data(), h, d.q.p, nullptr, ws.dec_q.data(), hd, &ws.gemm);
     for (int job = 0; job < b * nh; ++job) {
       const int s = job / nh;
       const int n = job % nh;
@@ -93,13 +93,11 @@ void Model::Impl::DecoderStep(std::span<Session::State* const> states, Workspace
       }
     }
     // [B, hd] x [h, hd]^T -> [B, h], post-LN residuals
-    Linear(b, h, hd, ws.dec_vec.data(), hd, d.o.w, nullptr, ws.dec_tmp.data(), h, &ws.gemm);
+    Linear(b, ws.dec_vec.data(), hd, d.o.p, nullptr, ws.dec_tmp.data(), h, &ws.gemm);
     AddLayerNorm(b, h, ws.dec_x.data(), h, ws.dec_tmp.data(), h, d.attn_ln.g, d.attn_ln.b, c.decoder_layer_norm_eps);
-    Linear(b, c.decoder_inner_size, h, ws.dec_x.data(), h, d.ff1.w, d.ff1.b, ws.dec_inner.data(), c.decoder_inner_size,
-           &ws.gemm);
+    Linear(b, ws.dec_x.data(), h, d.ff1.p, d.ff1.b, ws.dec_inner.data(), c.decoder_inner_size, &ws.gemm);
     ReluInPlace(b, c.decoder_inner_size, ws.dec_inner.data(), c.decoder_inner_size);
-    Linear(b, h, c.decoder_inner_size, ws.dec_inner.data(), c.decoder_inner_size, d.ff2.w, d.ff2.b, ws.dec_tmp.data(), h,
-           &ws.gemm);
+    Linear(b, ws.dec_inner.data(), c.decoder_inner_size, d.ff2.p, d.ff2.b, ws.dec_tmp.data(), h, &ws.gemm);
     AddLayerNorm(b, h, ws.dec_x.data(), h, ws.dec_tmp.data(), h, d.ff_ln.g, d.ff_ln.b, c.decoder_layer_norm_eps);
   }
   for (int s = 0; s < b; ++s) {
@@ -113,26 +111,30 @@ void Model::Impl::Heads(int b, Workspace& ws) const {
   const int h = c.hidden_size;
   const int n = c.total_objects();
   const int r = VisualRows(c);
-  auto head = [&](const HeadW& hw, int rows, const float* x, float* hidden, float* out) {
-    // [rows, h] -> GELU [rows, h] -> [rows, out]
-    Linear(rows, h, h, x, h, hw.l0.w, hw.l0.b, hidden, h, &ws.gemm);
-    GeluInPlace(rows, h, hidden, h);
-    Linear(rows, hw.l1.out, h, hidden, h, hw.l1.w, hw.l1.b, out, hw.l1.out, &ws.gemm);
-  };
-  head(w.actor, b, ws.dec_x.data(), ws.head_tmp.data(), ws.action_logits.data());
-  head(w.next_instruction, b, ws.dec_x.data(), ws.head_tmp.data(), ws.next_logit.data());
-  // conditional scaling of the object rows: [B, h] -> c, stateful = c * H_obj
-  Linear(b, h, h, ws.dec_x.data(), h, w.condition.w, w.condition.b, ws.cond.data(), h, &ws.gemm);
+  // [B, h] -> [B, 3h]: actor hidden | next-instruction hidden | conditional scale
+  Linear(b, ws.dec_x.data(), h, w.decoder_heads, w.decoder_heads_bias.data(), ws.head_tmp.data(), 3 * h, &ws.gemm);
+  GeluInPlace(b, 2 * h, ws.head_tmp.data(), 3 * h);
+  Linear(b, ws.head_tmp.data(), 3 * h, w.actor.l1.p, w.actor.l1.b, ws.action_logits.data(), c.num_actions(), &ws.gemm);
+  Linear(b, ws.head_tmp.data() + h, 3 * h, w.next_instruction.l1.p, w.next_instruction.l1.b, ws.next_logit.data(), 1,
+         &ws.gemm);
+  // stateful object rows: c * H_obj
   for (int s = 0; s < b; ++s) {
-    const float* cs = ws.cond.data() + static_cast<size_t>(s) * h;
+    const float* cs = ws.head_tmp.data() + static_cast<size_t>(s) * 3 * h + 2 * h;
     for (int i = 0; i < n; ++i) {
       const float* hrow = ws.x.data() + (static_cast<size_t>(s) * r + 1 + i) * h;
       float* out = ws.stateful.data() + (static_cast<size_t>(s) * n + i) * h;
       for (int j = 0; j < h; ++j) out[j] = cs[j] * hrow[j];
     }
   }
-  head(w.object, b * n, ws.stateful.data(), ws.obj_hidden.data(), ws.obj_logits.data());
-  if (w.has_receptacle) head(w.receptacle, b * n, ws.stateful.data(), ws.obj_hidden.data(), ws.recep_logits.data());
+  // [B*N, h] -> [B*N, 2h] (object | receptacle hidden) -> one logit each
+  const int wide = w.object_heads.out();
+  Linear(b * n, ws.stateful.data(), h, w.object_heads, w.object_heads_bias.data(), ws.obj_hidden.data(), wide, &ws.gemm);
+  GeluInPlace(b * n, wide, ws.obj_hidden.data(), wide);
+  Linear(b * n, ws.obj_hidden.data(), wide, w.object.l1.p, w.object.l1.b, ws.obj_logits.data(), 1, &ws.gemm);
+  if (w.has_receptacle) {
+    Linear(b * n, ws.obj_hidden.data() + h, wide, w.receptacle.l1.p, w.receptacle.l1.b, ws.recep_logits.data(), 1,
+           &ws.gemm);
+  }
 }
 
 }  // namespace embert::model

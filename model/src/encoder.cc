@@ -34,18 +34,18 @@ void FinishLayer(const EncoderLayerW& e, const ModelConfig& c, int rows, float* 
                  float* inter, GemmContext* g) {
   const int h = c.hidden_size;
   // [rows, h] x [h, h]^T -> [rows, h]
-  Linear(rows, h, h, ctx, h, e.o.w, e.o.b, tmp, h, g);
+  Linear(rows, ctx, h, e.o.p, e.o.b, tmp, h, g);
   AddLayerNorm(rows, h, x, h, tmp, h, e.attn_ln.g, e.attn_ln.b, c.layer_norm_eps);
   // [rows, h] -> [rows, inter] -> [rows, h]
-  Linear(rows, c.intermediate_size, h, x, h, e.inter.w, e.inter.b, inter, c.intermediate_size, g);
+  Linear(rows, x, h, e.inter.p, e.inter.b, inter, c.intermediate_size, g);
   GeluInPlace(rows, c.intermediate_size, inter, c.intermediate_size);
-  Linear(rows, h, c.intermediate_size, inter, c.intermediate_size, e.out.w, e.out.b, tmp, h, g);
+  Linear(rows, inter, c.intermediate_size, e.out.p, e.out.b, tmp, h, g);
   AddLayerNorm(rows, h, x, h, tmp, h, e.out_ln.g, e.out_ln.b, c.layer_norm_eps);
 }
 
 }  // namespace
 
-void Workspace::Ensure(const ModelConfig& c, int want_sessions) {
+void Workspace::Ensure(const ModelConfig& c, const PackedWeight* largest, int want_sessions) {
   const int threads = ModelThreads();
   gemm.EnsureThreads(threads);
   const size_t h = static_cast<size_t>(c.hidden_size);
@@ -58,8 +58,7 @@ void Workspace::Ensure(const ModelConfig& c, int want_sessions) {
   const size_t vr = b * r;
   const size_t tt = b * (max_text - 1);
   Resize(x, (vr + tt) * h);
-  Resize(k, (vr + tt) * h);
-  Resize(v, (vr + tt) * h);
+  Resize(k, (vr + tt) * 2 * h);
   Resize(q, vr * h);
   Resize(ctx, vr * h);
   Resize(tmp, vr * h);
@@ -76,10 +75,9 @@ void Workspace::Ensure(const ModelConfig& c, int want_sessions) {
   Resize(dec_inner, b * static_cast<size_t>(c.decoder_inner_size));
   Resize(dec_scores, th * 2 * static_cast<size_t>(c.decoder_mem_len));
   Resize(h_t, b * h);
-  Resize(head_tmp, b * h);
-  Resize(cond, b * h);
+  Resize(head_tmp, b * 3 * h);
   Resize(stateful, b * n * h);
-  Resize(obj_hidden, b * n * h);
+  Resize(obj_hidden, b * n * 2 * h);
   Resize(action_logits, b * static_cast<size_t>(c.num_actions()));
   Resize(next_logit, b);
   Resize(obj_logits, b * n);
@@ -87,27 +85,20 @@ void Workspace::Ensure(const ModelConfig& c, int want_sessions) {
   if (text_offset.size() < b + 1) text_offset.resize(b + 1);
   Resize(lx, max_text * h);
   Resize(lq, max_text * h);
-  Resize(lk, max_text * h);
-  Resize(lv, max_text * h);
+  Resize(lk, max_text * 2 * h);
   Resize(lctx, max_text * h);
   Resize(ltmp, max_text * h);
   Resize(linter, max_text * static_cast<size_t>(c.intermediate_size));
   Resize(lscores, th * max_text * max_text);
   if (static_cast<int>(b) > sessions || threads > reserved_threads) {
-    // packing buffers for the largest product of each kind, on every thread
-    const int rows = static_cast<int>(vr + tt), ih = c.hidden_size, keys = static_cast<int>(r + max_text);
-    const int hdi = c.decoder_heads * c.decoder_head_dim;
-    const int shapes[][3] = {
-        {rows, c.intermediate_size, ih}, {rows, ih, c.intermediate_size}, {rows, ih, ih},
-        {static_cast<int>(b * n), c.img_projection_dim, c.object_feature_dim()},
-        {static_cast<int>(b * n), ih, c.img_projection_dim}, {static_cast<int>(b * n), ih, ih},
-        {static_cast<int>(b), 2 * hdi, ih}, {static_cast<int>(b), c.decoder_inner_size, ih},
-        {static_cast<int>(b), ih, c.decoder_inner_size}, {static_cast<int>(b), ih, hdi},
-        {static_cast<int>(b), c.num_actions(), ih}, {static_cast<int>(b * n), 1, ih},
-        {keys, keys, ih / c.num_attention_heads}, {keys, ih / c.num_attention_heads, keys}};
+    // packing buffers for the largest products, on every thread
+    const int keys = static_cast<int>(r + max_text);
+    const int dh = c.hidden_size / c.num_attention_heads;
     for (GemmScratch& g : gemm.threads) {
-      for (const auto& s : shapes) ReserveGemm(s[0], s[1], s[2], &g);
+      ReserveGemm(keys, keys, dh, &g);
+      ReserveGemm(keys, dh, keys, &g);
     }
+    ReserveLinear(static_cast<int>(vr + tt), *largest, &gemm);
     reserved_threads = threads;
   }
   sessions = static_cast<int>(b);
@@ -139,15 +130,14 @@ void Model::Impl::LanguagePass(Session::State& s, Workspace& ws) const {
     // keep this layer's text-row inputs for the visual pass
     std::memcpy(s.text_inputs.data() + static_cast<size_t>(l) * (len - 1) * h, ws.lx.data() + h,
                 sizeof(float) * static_cast<size_t>(len - 1) * h);
-    // [L, h] x [h, h]^T -> [L, h] for q, k, v
-    Linear(len, h, h, ws.lx.data(), h, e.q.w, e.q.b, ws.lq.data(), h, &ws.gemm);
-    Linear(len, h, h, ws.lx.data(), h, e.k.w, e.k.b, ws.lk.data(), h, &ws.gemm);
-    Linear(len, h, h, ws.lx.data(), h, e.v.w, e.v.b, ws.lv.data(), h, &ws.gemm);
+    // [L, h] x [h, h]^T -> [L, h] for q; [L, h] x [2h, h]^T -> [L, 2h] for k | v
+    Linear(len, ws.lx.data(), h, e.q.p, e.q.b, ws.lq.data(), h, &ws.gemm);
+    Linear(len, ws.lx.data(), h, e.kv, e.kv_bias.data(), ws.lk.data(), 2 * h, &ws.gemm);
     const int lds = c.max_text_length;
     ParallelJobs(heads, [&](int head, int t) {
       const size_t off = static_cast<size_t>(head) * dh;
-      KeyBlock a{ws.lk.data() + off, ws.lv.data() + off, len, nullptr};
-      AttendHead(len, dh, scale, ws.lq.data() + off, h, a, KeyBlock{}, h,
+      KeyBlock a{ws.lk.data() + off, ws.lk.data() + h + off, len, nullptr};
+      AttendHead(len, dh, scale, ws.lq.data() + off, h, a, KeyBlock{}, 2 * h,
                  ws.lscores.data() + static_cast<size_t>(t) * lds * lds, lds, ws.lctx.data() + off, h,
                  &ws.gemm.threads[static_cast<size_t>(t)]);
     });
@@ -203,10 +193,10 @@ void Model::Impl::ObjectInput(std::span<const StepInput> inputs, Workspace& ws) 
     }
   }
   // [B*N, d_f] -> [B*N, proj] -> [B*N, h]
-  Linear(b * n, c.img_projection_dim, df, ws.feats.data(), df, w.img_projection.w, w.img_projection.b, ws.proj.data(),
-         c.img_projection_dim, &ws.gemm);
-  Linear(b * n, h, c.img_projection_dim, ws.proj.data(), c.img_projection_dim, w.img_embedding.w, w.img_embedding.b,
-         ws.tmp.data(), h, &ws.gemm);
+  Linear(b * n, ws.feats.data(), df, w.img_projection.p, w.img_projection.b, ws.proj.data(), c.img_projection_dim,
+         &ws.gemm);
+  Linear(b * n, ws.proj.data(), c.img_projection_dim, w.img_embedding.p, w.img_embedding.b, ws.tmp.data(), h,
+         &ws.gemm);
   for (int s = 0; s < b; ++s) {
     float* x = ws.x.data() + static_cast<size_t>(s) * r * h;
     std::memcpy(x, w.cls_embedding.data(), sizeof(float) * static_cast<size_t>(h));
@@ -237,17 +227,18 @@ void Model::Impl::VisualPass(std::span<Session::State* const> states, Workspace&
                   sizeof(float) * static_cast<size_t>(st.text_rows) * h);
     }
     // queries from [CLS; objects], keys/values also from the cached text rows
-    Linear(vr, h, h, ws.x.data(), h, e.q.w, e.q.b, ws.q.data(), h, &ws.gemm);
-    Linear(all, h, h, ws.x.data(), h, e.k.w, e.k.b, ws.k.data(), h, &ws.gemm);
-    Linear(all, h, h, ws.x.data(), h, e.v.w, e.v.b, ws.v.data(), h, &ws.gemm);
+    Linear(vr, ws.x.data(), h, e.q.p, e.q.b, ws.q.data(), h, &ws.gemm);
+    Linear(all, ws.x.data(), h, e.kv, e.kv_bias.data(), ws.k.data(), 2 * h, &ws.gemm);
     ParallelJobs(b * heads, [&](int job, int t) {
       const int s = job / heads;
       const size_t off = static_cast<size_t>(job % heads) * dh;
       const size_t vis = static_cast<size_t>(s) * r * h + off;
-      const size_t txt = static_cast<size_t>(vr + ws.text_offset[s]) * h + off;
-      KeyBlock a{ws.k.data() + vis, ws.v.data() + vis, r, ws.mask.data() + static_cast<size_t>(s) * r};
-      KeyBlock tb{ws.k.data() + txt, ws.v.data() + txt, states[static_cast<size_t>(s)]->text_rows, nullptr};
-      AttendHead(r, dh, scale, ws.q.data() + vis, h, a, tb, h, ws.scores.data() + static_cast<size_t>(t) * r * lds,
+      // keys | values rows: [rows, 2h]
+      const size_t kvis = static_cast<size_t>(s) * r * 2 * h + off;
+      const size_t ktxt = static_cast<size_t>(vr + ws.text_offset[s]) * 2 * h + off;
+      KeyBlock a{ws.k.data() + kvis, ws.k.data() + kvis + h, r, ws.mask.data() + static_cast<size_t>(s) * r};
+      KeyBlock tb{ws.k.data() + ktxt, ws.k.data() + ktxt + h, states[static_cast<size_t>(s)]->text_rows, nullptr};
+      AttendHead(r, dh, scale, ws.q.data() + vis, h, a, tb, 2 * h, ws.scores.data() + static_cast<size_t>(t) * r * lds,
                  lds, ws.ctx.data() + vis, h, &ws.gemm.threads[static_cast<size_t>(t)]);
     });
     FinishLayer(e, c, vr, ws.x.data(), ws.ctx.data(), ws.tmp.data(), ws.inter.data(), &ws.gemm);

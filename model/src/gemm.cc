@@ -78,39 +78,6 @@ void GemmNN(int m, int n, int k, const float* a, int lda, const float* b, int ld
   Run<Eigen::ColMajor>(m, n, k, a, lda, b, ldb, c, ldc, alpha, s);
 }
 
-void Linear(int rows, int out, int in, const float* x, int ldx, const float* w, const float* bias, float* y, int ldy,
-            GemmContext* ctx) {
-  for (int r = 0; r < rows; ++r) {
-    float* yr = y + static_cast<size_t>(r) * ldy;
-    if (bias != nullptr) {
-      std::memcpy(yr, bias, sizeof(float) * static_cast<size_t>(out));
-    } else {
-      std::memset(yr, 0, sizeof(float) * static_cast<size_t>(out));
-    }
-  }
-  // split the output columns in chunks of 32 across threads
-  const long flops = 2L * rows * out * in;
-  int threads = std::min(ModelThreads(), std::max(1, out / 64));
-  if (flops < 4'000'000) threads = 1;
-  ctx->EnsureThreads(threads);
-  if (threads == 1) {
-    GemmNT(rows, out, in, x, ldx, w, in, y, ldy, 1.0f, &ctx->threads[0]);
-    return;
-  }
-#pragma omp parallel num_threads(threads)
-  {
-    const int t = omp_get_thread_num();
-    const int nt = omp_get_num_threads();
-    const int chunks = (out + 31) / 32;
-    const int c0 = chunks * t / nt * 32;
-    const int c1 = std::min(out, chunks * (t + 1) / nt * 32);
-    if (c1 > c0) {
-      GemmNT(rows, c1 - c0, in, x, ldx, w + static_cast<size_t>(c0) * in, in, y + c0, ldy, 1.0f,
-             &ctx->threads[static_cast<size_t>(t)]);
-    }
-  }
-}
-
 int ModelThreads() { return g_threads.load(std::memory_order_relaxed); }
 
 void SetModelThreads(int threads) {

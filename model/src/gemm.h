@@ -31,10 +31,36 @@ void GemmNN(int m, int n, int k, const float* a, int lda, const float* b, int ld
 // Grows `s` so that GemmNT/GemmNN of up to [m, n] x k need no allocation.
 void ReserveGemm(int m, int n, int k, GemmScratch* s);
 
-// Y[rows, out] = X[rows, in] * W[out, in]^T + bias (bias may be null), the
-// output columns split across the threads of SetModelThreads().
-void Linear(int rows, int out, int in, const float* x, int ldx, const float* w, const float* bias, float* y,
-            int ldy, GemmContext* ctx);
+// A weight W[out, in] packed once, at load, into the GEBP kernel's panel
+// layout (blocks of mc rows by kc columns), so products do not re-pack it.
+class PackedWeight {
+ public:
+  PackedWeight() = default;
+  // w: row-major [out, in]; several weights may be stacked along out.
+  static PackedWeight Pack(const float* w, int out, int in);
+  static PackedWeight PackStacked(const std::vector<const float*>& ws, const std::vector<int>& outs, int in);
+
+  int out() const { return out_; }
+  int in() const { return in_; }
+  int kc() const { return kc_; }
+  int mc() const { return mc_; }
+  const float* block(int i_block, int k_block) const;  // packed [mc x kc] panel
+  size_t bytes() const { return data_.size() * sizeof(float); }
+
+ private:
+  int out_ = 0, in_ = 0, kc_ = 0, mc_ = 0, k_blocks_ = 0;
+  std::vector<float> data_;
+  size_t align_ = 0;
+  std::vector<size_t> offsets_;  // per (i_block, k_block)
+};
+
+// Y[rows, out] = X[rows, in] * W^T + bias (bias may be null); the weight's row
+// blocks are split across the threads of SetModelThreads().
+void Linear(int rows, const float* x, int ldx, const PackedWeight& w, const float* bias, float* y, int ldy,
+            GemmContext* ctx);
+
+// Grows each thread's scratch so that Linear on up to `rows` rows needs no allocation.
+void ReserveLinear(int rows, const PackedWeight& w, GemmContext* ctx);
 
 // Threads used by Linear and the parallel loops (>= 1).
 int ModelThreads();

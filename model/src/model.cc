@@ -78,6 +78,26 @@ ObjectChoice Choose(const ModelConfig& c, const float* logits, int begin, int en
   return best;
 }
 
+// the packed weight whose panels are deepest: it sizes the packing scratch
+const PackedWeight* LargestKc(const Weights& w) {
+  const PackedWeight* best = &w.img_projection.p;
+  auto consider = [&](const PackedWeight& p) {
+    if (p.kc() > best->kc()) best = &p;
+  };
+  for (const EncoderLayerW& e : w.layers) {
+    for (const PackedWeight* p : {&e.q.p, &e.o.p, &e.inter.p, &e.out.p, &e.kv}) consider(*p);
+  }
+  for (const DecoderLayerW& d : w.decoder) {
+    for (const PackedWeight* p : {&d.q.p, &d.kv.p, &d.o.p, &d.ff1.p, &d.ff2.p}) consider(*p);
+  }
+  for (const PackedWeight* p : {&w.img_embedding.p, &w.action_proj.p, &w.actor.l1.p, &w.next_instruction.l1.p,
+                                &w.object.l1.p, &w.decoder_heads, &w.object_heads}) {
+    consider(*p);
+  }
+  if (w.has_receptacle) consider(w.receptacle.l1.p);
+  return best;
+}
+
 }  // namespace
 
 Model::Model() : impl_(std::make_unique<Impl>()) {}
@@ -111,6 +131,7 @@ absl::StatusOr<std::unique_ptr<Model>> Model::Load(const std::string& dir) {
   if (!w.ok()) return absl::InvalidArgumentError(absl::StrCat(dir, "/", w.status().message()));
   impl.w = std::move(*w);
   impl.fingerprint = ConfigFingerprint(c);
+  impl.largest_kc = LargestKc(impl.w);
   return m;
 }
 
@@ -154,6 +175,19 @@ absl::StatusOr<Session> Model::NewSession(const std::string& goal, const std::ve
   return session;
 }
 
+absl::Status Model::Prefill(Session& session) const {
+  if (session.state_ == nullptr || session.state_->config_fingerprint != impl_->fingerprint) {
+    return absl::InvalidArgumentError("session is empty or belongs to a model with another config");
+  }
+  Session::State& s = *session.state_;
+  if (s.cache_instruction == s.instruction) return absl::OkStatus();
+  std::unique_ptr<Workspace> ws = impl_->Acquire();
+  ws->Ensure(impl_->config, impl_->largest_kc, 1);
+  impl_->LanguagePass(s, *ws);
+  impl_->Release(std::move(ws));
+  return absl::OkStatus();
+}
+
 absl::Status Model::Step(Session& session, const StepInput& input, StepOutput* out) const {
   Session* sessions[1] = {&session};
   return StepBatch(sessions, std::span<const StepInput>(&input, 1), std::span<StepOutput>(out, 1));
@@ -190,7 +224,7 @@ absl::Status Model::StepBatch(std::span<Session* const> sessions, std::span<cons
   std::span<Session::State* const> batch(states.data(), static_cast<size_t>(b));
 
   std::unique_ptr<Workspace> ws = impl_->Acquire();
-  ws->Ensure(c, b);
+  ws->Ensure(c, impl_->largest_kc, b);
   for (Session::State* s : batch) {
     if (s->cache_instruction != s->instruction) impl_->LanguagePass(*s, *ws);
   }

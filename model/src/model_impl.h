@@ -24,17 +24,18 @@ struct Workspace {
   int text_rows = 0;  // capacity in text rows over all sessions
   int reserved_threads = 0;
 
-  std::vector<float> x, q, k, v, ctx, tmp, inter;  // encoder rows
+  std::vector<float> x, q, k, ctx, tmp, inter;  // encoder rows; k holds keys | values
   std::vector<float> feats, proj, mask;            // object input
   std::vector<float> scores;                       // per thread
   std::vector<float> dec_x, dec_q, dec_kv, dec_vec, dec_tmp, dec_inner, dec_scores, h_t;
-  std::vector<float> head_tmp, cond, stateful, obj_hidden, action_logits, next_logit, obj_logits, recep_logits;
+  std::vector<float> head_tmp, stateful, obj_hidden, action_logits, next_logit, obj_logits, recep_logits;
   std::vector<int> text_offset;
 
   // language pass (one session at a time)
-  std::vector<float> lx, lq, lk, lv, lctx, ltmp, linter, lscores;
+  std::vector<float> lx, lq, lk, lctx, ltmp, linter, lscores;
 
-  void Ensure(const ModelConfig& c, int sessions);
+  // largest: the packed weight with the largest kc (sizes the packing buffers)
+  void Ensure(const ModelConfig& c, const PackedWeight* largest, int sessions);
 };
 
 struct Model::Impl {
@@ -43,6 +44,7 @@ struct Model::Impl {
   std::unique_ptr<Tokenizer> tokenizer;
   Weights w;
   uint64_t fingerprint = 0;
+  const PackedWeight* largest_kc = nullptr;
 
   absl::Mutex mu;
   std::vector<std::unique_ptr<Workspace>> pool ABSL_GUARDED_BY(mu);

@@ -98,6 +98,39 @@ void RelativePositions(const ModelConfig& c, DecoderLayerW* d) {
   GemmNT(m, hd, h, sinusoid.data(), h, d->r.w, h, d->rel.data(), hd, 1.0f, &ctx.threads[0]);
 }
 
+void Pack(LinearW* l) { l->p = PackedWeight::Pack(l->w, l->out, l->in); }
+
+std::vector<float> Concat(std::initializer_list<const LinearW*> ls) {
+  std::vector<float> out;
+  for (const LinearW* l : ls) out.insert(out.end(), l->b, l->b + l->out);
+  return out;
+}
+
+// packs every weight the step multiplies, stacking those that read the same rows
+void PackAll(Weights* w) {
+  for (EncoderLayerW& e : w->layers) {
+    for (LinearW* l : {&e.q, &e.o, &e.inter, &e.out}) Pack(l);
+    e.kv = PackedWeight::PackStacked({e.k.w, e.v.w}, {e.k.out, e.v.out}, e.k.in);
+    e.kv_bias = Concat({&e.k, &e.v});
+  }
+  for (LinearW* l : {&w->img_projection, &w->img_embedding, &w->action_proj}) Pack(l);
+  for (DecoderLayerW& d : w->decoder) {
+    for (LinearW* l : {&d.q, &d.kv, &d.o, &d.ff1, &d.ff2}) Pack(l);
+  }
+  for (LinearW* l : {&w->actor.l1, &w->next_instruction.l1, &w->object.l1}) Pack(l);
+  const int h = w->condition.in;
+  w->decoder_heads = PackedWeight::PackStacked({w->actor.l0.w, w->next_instruction.l0.w, w->condition.w}, {h, h, h}, h);
+  w->decoder_heads_bias = Concat({&w->actor.l0, &w->next_instruction.l0, &w->condition});
+  if (w->has_receptacle) {
+    Pack(&w->receptacle.l1);
+    w->object_heads = PackedWeight::PackStacked({w->object.l0.w, w->receptacle.l0.w}, {h, h}, h);
+    w->object_heads_bias = Concat({&w->object.l0, &w->receptacle.l0});
+  } else {
+    w->object_heads = PackedWeight::Pack(w->object.l0.w, h, h);
+    w->object_heads_bias = Concat({&w->object.l0});
+  }
+}
+
 }  // namespace
 
 absl::StatusOr<Weights> BindWeights(const SafetensorsFile& file, const ModelConfig& c, int cls_id) {
@@ -159,6 +192,7 @@ absl::StatusOr<Weights> BindWeights(const SafetensorsFile& file, const ModelConf
 
   // derived constants
   for (DecoderLayerW& d : w.decoder) RelativePositions(c, &d);
+  PackAll(&w);
   w.cls_embedding.resize(static_cast<size_t>(h));
   for (int i = 0; i < h; ++i) {
     w.cls_embedding[i] = (w.word_emb[static_cast<size_t>(cls_id) * h + i] + w.pos_emb[i]) + w.type_emb[i];

@@ -11,13 +11,15 @@
 #include "absl/status/statusor.h"
 #include "embert/model/config.h"
 #include "embert/model/safetensors.h"
+#include "gemm.h"
 
 namespace embert::model {
 
 struct LinearW {
-  const float* w = nullptr;  // [out, in] row-major
+  const float* w = nullptr;  // [out, in] row-major, as stored
   const float* b = nullptr;  // [out] or null
   int out = 0, in = 0;
+  PackedWeight p;  // w packed for the kernels
 };
 
 struct NormW {
@@ -28,6 +30,8 @@ struct NormW {
 struct EncoderLayerW {
   LinearW q, k, v, o, inter, out;
   NormW attn_ln, out_ln;
+  PackedWeight kv;             // [k; v] stacked: [2h, h]
+  std::vector<float> kv_bias;  // [2h]
 };
 
 struct DecoderLayerW {
@@ -55,6 +59,11 @@ struct Weights {
   LinearW condition;
   HeadW actor, next_instruction, object, receptacle;
   bool has_receptacle = false;
+  // first layers of the heads that read the same rows, stacked
+  PackedWeight decoder_heads;  // [actor.0; start_instr.0; condition]: [3h, h]
+  std::vector<float> decoder_heads_bias;
+  PackedWeight object_heads;   // [obj.0; receptacle.0]: [2h, h] (or [h, h])
+  std::vector<float> object_heads_bias;
 
   std::vector<float> cls_embedding;  // [h]: LN(word[CLS] + pos[0] + type[0])
   int64_t parameter_count = 0;

@@ -129,6 +129,11 @@ class Model {
   // model with a different config.
   absl::StatusOr<Session> RestoreSession(const std::string& bytes) const;
 
+  // Runs the language pass for the session's current instruction unless it is
+  // cached (Step does this on demand when the instruction changes); lets a
+  // caller take that cost at session creation instead of the first step.
+  absl::Status Prefill(Session& session) const;
+
   // Runs one step. INVALID_ARGUMENT (session untouched) if the input breaks a
   // limit of the config. No heap allocation after the first step of a thread.
   absl::Status Step(Session& session, const StepInput& input, StepOutput* out) const;

@@ -1,0 +1,169 @@
+// Times the model on a model folder: the step with the language pass cached,
+// the language pass alone, StepBatch at 1/4/8 sessions, and a plain sustained
+// Eigen GEMM for this machine. scripts/bench-model runs it beside the PyTorch
+// reference (train/embert/bench.py), which uses the same inputs.
+//   embert_model_bench --model DIR [--threads N] [--steps K] [--json FILE]
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "Eigen/Core"
+#include "embert/model/model.h"
+#include "embert/model/tokenizer.h"
+#include "nlohmann/json.hpp"
+
+namespace embert::model {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// the benchmark episode text, shared with train/embert/bench.py
+const char kGoal[] = "Put a clean apple in the fridge.";
+const char kInstruction[] = "Turn left, walk to the sink, pick up the apple and rinse it in the basin.";
+
+struct Inputs {
+  std::vector<float> features;
+  std::vector<DetectionInput> dets[kNumViews];
+  StepInput in;
+};
+
+// every slot filled; values and boxes follow the formula bench.py uses
+void MakeInputs(const ModelConfig& c, Inputs* x) {
+  const size_t n = static_cast<size_t>(c.total_objects());
+  x->features.resize(n * c.visual_feature_dim);
+  for (size_t i = 0; i < x->features.size(); ++i) x->features[i] = static_cast<float>((i * 7919) % 101) / 50.0f;
+  int slot = 0;
+  for (int v = 0; v < kNumViews; ++v) {
+    x->dets[v].clear();
+    for (int i = 0; i < c.objects_per_view[v]; ++i) {
+      const int s = slot + i;
+      DetectionInput d;
+      d.x1 = static_cast<float>((s * 37) % 200), d.y1 = static_cast<float>((s * 53) % 200);
+      d.x2 = d.x1 + 20 + (s % 7) * 10, d.y2 = d.y1 + 15 + (s % 5) * 12;
+      d.score = 0.9f;
+      d.features = x->features.data() + static_cast<size_t>(s) * c.visual_feature_dim;
+      x->dets[v].push_back(d);
+    }
+    x->in.views[v].detections = x->dets[v];
+    slot += c.objects_per_view[v];
+  }
+  x->in.agent_yaw_deg = 90;
+  x->in.camera_horizon_deg = 30;
+}
+
+double Ms(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double, std::milli>(b - a).count(); }
+
+// median of k timings of f()
+template <typename F>
+double MedianMs(int k, F&& f) {
+  std::vector<double> t;
+  for (int i = 0; i < k; ++i) {
+    const auto a = Clock::now();
+    f();
+    t.push_back(Ms(a, Clock::now()));
+  }
+  std::sort(t.begin(), t.end());
+  return t[t.size() / 2];
+}
+
+// FLOPs of one step with the language pass cached (matrix products only)
+double StepGflop(const ModelConfig& c, int text_rows) {
+  const double h = c.hidden_size, r = 1 + c.total_objects(), n = c.total_objects(), t = text_rows;
+  const double layer = 2 * r * h * h * 2 /*q, o*/ + 2 * (r + t) * h * h * 2 /*k, v*/ +
+                       2 * r * h * c.intermediate_size * 2 /*ffn*/ + 2 * r * (r + t) * h * 2 /*attention*/;
+  const double objects = 2 * n * (c.object_feature_dim() * c.img_projection_dim + c.img_projection_dim * h);
+  const double hd = c.decoder_heads * c.decoder_head_dim;
+  const double decoder = c.decoder_layers * (2 * h * 3 * hd + 2 * hd * h + 4 * h * c.decoder_inner_size +
+                                             4.0 * c.decoder_mem_len * hd);
+  const double heads = 2 * n * h * h * (c.has_receptacle_scorer ? 2 : 1) + 2 * 3 * h * h + 2 * h * c.num_actions();
+  return (c.num_hidden_layers * layer + objects + decoder + heads) / 1e9;
+}
+
+double GemmGflops(int threads) {
+  // a plain sustained product: 1024^3 fp32 with Eigen's own threading
+  Eigen::setNbThreads(threads);
+  const int n = 1024;
+  Eigen::MatrixXf a = Eigen::MatrixXf::Random(n, n), b = Eigen::MatrixXf::Random(n, n), c(n, n);
+  c.noalias() = a * b;
+  const double ms = MedianMs(7, [&] { c.noalias() = a * b; });
+  Eigen::setNbThreads(1);
+  return 2.0 * n * n * n / (ms * 1e6);
+}
+
+int Main(int argc, char** argv) {
+  std::string dir, json_path;
+  int threads = 1, steps = 20;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    if (!std::strcmp(argv[i], "--model")) dir = argv[i + 1];
+    else if (!std::strcmp(argv[i], "--threads")) threads = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--steps")) steps = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--json")) json_path = argv[i + 1];
+  }
+  if (dir.empty()) {
+    std::fprintf(stderr, "usage: %s --model DIR [--threads N] [--steps K] [--json FILE]\n", argv[0]);
+    return 2;
+  }
+  SetModelThreads(threads);
+  auto loaded = Model::Load(dir);
+  if (!loaded.ok()) {
+    std::fprintf(stderr, "%s\n", std::string(loaded.status().message()).c_str());
+    return 1;
+  }
+  const Model& model = **loaded;
+  const ModelConfig& c = model.config();
+  Inputs x;
+  MakeInputs(c, &x);
+
+  auto session = model.NewSession(kGoal, {kInstruction});
+  StepOutput out;
+  (void)model.Step(*session, x.in, &out);  // warm-up, language pass
+  (void)model.Step(*session, x.in, &out);
+  const double step_ms = MedianMs(steps, [&] { (void)model.Step(*session, x.in, &out); });
+  const double language_ms = MedianMs(std::max(3, steps / 4), [&] {
+    auto s = model.NewSession(kGoal, {kInstruction});
+    (void)model.Prefill(*s);
+  });
+  const size_t bytes = session->bytes();
+
+  nlohmann::json batch;
+  for (int b : {1, 4, 8}) {
+    std::vector<Session> ss;
+    std::vector<Session*> ptrs;
+    for (int i = 0; i < b; ++i) ss.push_back(std::move(*model.NewSession(kGoal, {kInstruction})));
+    for (Session& s : ss) ptrs.push_back(&s);
+    std::vector<StepInput> ins(b, x.in);
+    std::vector<StepOutput> outs(b);
+    (void)model.StepBatch(ptrs, ins, outs);
+    const double ms = MedianMs(std::max(3, steps / b), [&] { (void)model.StepBatch(ptrs, ins, outs); });
+    batch[std::to_string(b)] = b * 1000.0 / ms;
+  }
+  auto tok = Tokenizer::FromVocabFile(dir + "/vocab.txt");
+  const int text_rows = static_cast<int>(tok->EncodePair(kGoal, kInstruction, c.max_text_length).ids.size()) - 1;
+  const double gflop = StepGflop(c, text_rows);
+  const double gemm = GemmGflops(threads);
+  const double fraction = gflop / (step_ms / 1000.0) / gemm;
+  nlohmann::json j = {{"threads", threads},
+                      {"cpp_step_ms", step_ms},
+                      {"language_pass_ms", language_ms},
+                      {"batch_steps_per_s", batch},
+                      {"gemm_gflops", gemm},
+                      {"step_gflop", gflop},
+                      {"step_gemm_fraction", fraction},
+                      {"session_state_bytes", bytes},
+                      {"text_tokens", text_rows + 1},
+                      {"weight_dtype", model.weight_dtype()}};
+  std::printf("%s\n", j.dump().c_str());
+  if (!json_path.empty()) std::ofstream(json_path) << j.dump(2) << "\n";
+  return 0;
+}
+
+}  // namespace
+}  // namespace embert::model
+
+int main(int argc, char** argv) { return embert::model::Main(argc, argv); }
