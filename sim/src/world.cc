@@ -106,7 +106,10 @@ absl::Status World::Build(const SceneSpec& spec) {
   }
   layout_ = std::make_unique<Layout>(spec.reachable);
   for (const Object& o : objects_) {
-    if (!o.Is(kPickupable)) layout_->AddOccluder(o.handle, Box3::FromCenter(o.center, o.extents));
+    // furniture and structures hide things; small fixtures (faucets, knobs, lamps) do not
+    if (!o.Is(kPickupable) && (o.Is(kReceptacle) || o.Is(kStructure))) {
+      layout_->AddOccluder(o.handle, Box3::FromCenter(o.center, o.extents));
+    }
   }
   // each sink basin drains under its nearest faucet (as ALFRED pairs them)
   for (const Object& basin : objects_) {
@@ -187,7 +190,7 @@ std::string World::WhyNotVisible(ObjectHandle h) const {
   auto skip = [&](ObjectHandle k) {
     if (IsInside(h, k) || IsInside(k, h)) return true;
     const Object* occ = Get(k);
-    if (occ == nullptr) return true;
+    if (occ == nullptr || (occ->Is(kOpenable) && occ->open)) return true;  // an open door hides nothing
     const Box3 ob = Box3::FromCenter(occ->center, occ->extents);
     if (ob.Contains(cam)) return true;
     const bool over = o->center.x >= ob.lo.x - 0.05 && o->center.x <= ob.hi.x + 0.05 &&
