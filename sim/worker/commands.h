@@ -8,6 +8,7 @@
 namespace embert::sim_worker {
 
 // (each command file adds its declaration here)
+void AddRenderCommand(CLI::App& app, int* exit_code);  // render_command.cc
 
 }  // namespace embert::sim_worker
 

@@ -92,6 +92,15 @@ TEST(WorldScene, ClosedFridgeHidesTheAppleOpeningThroughItsMaskShowsIt) {
   BuildRenderScene(w, room, &scene);
   ASSERT_TRUE(SharedRenderer().Render(scene, CameraOf(w), &front).ok());
   EXPECT_GT(Pixels(front, apple), 500);
+  const PixelMask held = MaskOfObject(front.instances, apple);
+  int64_t sx = 0, sy = 0;
+  for (int y = 0; y < held.height; ++y) {
+    for (int x = 0; x < held.width; ++x) {
+      if (held.bits[static_cast<size_t>(y) * held.width + x]) sx += x, sy += y;
+    }
+  }
+  EXPECT_GT(sx / held.Count(), 180) << "right of the centre";
+  EXPECT_GT(sy / held.Count(), 180) << "below the centre";
 }
 
 TEST(WorldScene, PanoramaSeesTheSidesWithoutChangingTheWorld) {

@@ -92,6 +92,59 @@ RoomGeometry BuildRoomGeometry(const World& world, const std::vector<GridCell>& 
   return room;
 }
 
+namespace {
+
+// Surfaces whose boxes (class extents at the id's position) may reach above
+// what stands on them: they are drawn lower, so a mug on a table is drawn on
+// the table, not inside it (the World's boxes overlap).
+bool IsSolidSurface(ObjectClass c) {
+  switch (c) {
+    case ObjectClass::kCounterTop:
+    case ObjectClass::kDiningTable:
+    case ObjectClass::kCoffeeTable:
+    case ObjectClass::kSideTable:
+    case ObjectClass::kDesk:
+    case ObjectClass::kDresser:
+    case ObjectClass::kTVStand:
+    case ObjectClass::kBed:
+    case ObjectClass::kSofa:
+    case ObjectClass::kArmChair:
+    case ObjectClass::kOttoman:
+    case ObjectClass::kChair:
+    case ObjectClass::kFootstool:
+    case ObjectClass::kCart:
+    case ObjectClass::kShelf:
+      return true;
+    default:
+      return false;
+  }
+}
+
+// Hollow receptacles whose contents rest on an inner floor, and that floor's
+// height as a fraction of the box (the thickest floor of their meshes).
+constexpr double kContainerFloor = 0.13;
+bool IsContainer(ObjectClass c) {
+  switch (c) {
+    case ObjectClass::kFridge:
+    case ObjectClass::kCabinet:
+    case ObjectClass::kDrawer:
+    case ObjectClass::kMicrowave:
+    case ObjectClass::kSafe:
+    case ObjectClass::kSink:
+    case ObjectClass::kSinkBasin:
+    case ObjectClass::kBathtub:
+    case ObjectClass::kBathtubBasin:
+    case ObjectClass::kGarbageCan:
+    case ObjectClass::kLaundryHamper:
+    case ObjectClass::kBox:
+      return true;
+    default:
+      return false;
+  }
+}
+
+}  // namespace
+
 void BuildRenderScene(const World& world, const RoomGeometry& room, RenderScene* out) {
   out->instances.resize(room.shell.size());
   std::copy(room.shell.begin(), room.shell.end(), out->instances.begin());
@@ -108,15 +161,45 @@ void BuildRenderScene(const World& world, const RoomGeometry& room, RenderScene*
     r.extents = swap ? std::array<float, 3>{ez, ey, ex} : std::array<float, 3>{ex, ey, ez};
     r.center = {static_cast<float>(o.center.x), static_cast<float>(o.center.y),
                 static_cast<float>(o.center.z)};
+    if (IsSolidSurface(o.cls)) {
+      // what stands on it (its contents, or anything over its footprint
+      // whose bottom is near its top): the box moves down until its top is
+      // under all of them, keeping its height
+      const double top = o.center.y + o.extents.y / 2;
+      const double band = std::max(0.5 * o.extents.y, 0.15);
+      double lowest = top;
+      for (const Object& k : world.objects()) {
+        if (k.handle == o.handle || k.removed || k.held) continue;
+        const double kb = k.center.y - k.extents.y / 2;
+        const bool over = std::fabs(k.center.x - o.center.x) < o.extents.x / 2 &&
+                          std::fabs(k.center.z - o.center.z) < o.extents.z / 2;
+        if ((k.parent == o.handle || over) && kb < top && kb >= top - band) {
+          lowest = std::min(lowest, kb);
+        }
+      }
+      r.center[1] -= static_cast<float>(top - lowest);
+    } else if (IsContainer(o.cls) && !o.contents.empty()) {
+      // contents resting lower than its inner floor: the box moves down
+      const double floor = o.center.y - o.extents.y / 2 + kContainerFloor * o.extents.y;
+      double lowest = floor;
+      for (ObjectHandle c : o.contents) {
+        const Object* k = world.Get(c);
+        if (k != nullptr && !k->removed && !k->held) {
+          lowest = std::min(lowest, k->center.y - k->extents.y / 2);
+        }
+      }
+      r.center[1] -= static_cast<float>(floor - lowest);
+    }
     r.open_fraction = o.open ? 1.0f : 0.0f;
     // closed receptacles hide what they hold
     r.visible = !world.IsEnclosed(o.handle);
     if (o.held) {
-      // in the hand: ahead of the camera and below the line of sight
+      // in the hand: in the lower right of the view at about a fifth of its
+      // width, out of the way of what the agent looks at
       const float size = std::max({ex, ey, ez});
-      const float dist = std::max(0.45f, 1.3f * size);
+      const float dist = std::clamp(2.5f * size, 0.3f, 1.5f);
       r.camera_attached = true;
-      r.center = {0.0f, -0.3f * dist, dist};
+      r.center = {0.5f * dist, -0.55f * dist, dist};
       r.yaw_deg = 0;
       r.extents = {ex, ey, ez};
       r.visible = true;

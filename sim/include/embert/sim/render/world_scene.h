@@ -28,7 +28,7 @@ RoomGeometry BuildRoomGeometry(const World& world, const std::vector<GridCell>& 
 
 // Fills *out with the room shell and every object that is not removed:
 // contents of closed receptacles invisible, the held object attached to the
-// camera in front of it. Yaws snap to multiples of 90 deg with the extents
+// camera in the lower right of the view. Yaws snap to multiples of 90 deg with the extents
 // swapped so the rendered box is the world's axis-aligned box.
 void BuildRenderScene(const World& world, const RoomGeometry& room, RenderScene* out);
 
