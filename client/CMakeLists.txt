@@ -8,6 +8,9 @@ target_link_libraries(embert_client
   PUBLIC embert_proto gRPC::grpc++ CLI11::CLI11 absl::status absl::statusor absl::time
          absl::strings
   PRIVATE embert_version spdlog::spdlog nlohmann_json::nlohmann_json Threads::Threads)
+# recordings (recording.cc) draw and encode frames with OpenCV
+target_link_libraries(embert_client PRIVATE ${OpenCV_LIBS})
+target_include_directories(embert_client SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 embert_target_defaults(embert_client)
 
 add_executable(embert main.cc)

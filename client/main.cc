@@ -11,6 +11,9 @@ int main(int argc, char** argv) {
   app.require_subcommand(0, 1);
   embert::client::CommandRun run;
   embert::client::AddBenchCommand(app, &run);
+  embert::client::AddRunCommand(app, &run);
+  embert::client::AddEvalCommand(app, &run);
+  embert::client::AddSessionCommand(app, &run);
   CLI11_PARSE(app, argc, argv);
   if (run) return run();
   std::fputs(app.help().c_str(), stdout);

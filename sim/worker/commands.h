@@ -9,6 +9,7 @@ namespace embert::sim_worker {
 
 // (each command file adds its declaration here)
 void AddRenderCommand(CLI::App& app, int* exit_code);  // render_command.cc
+void AddServeCommand(CLI::App& app, int* exit_code);   // serve_command.cc
 
 }  // namespace embert::sim_worker
 

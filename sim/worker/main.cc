@@ -12,6 +12,7 @@ int main(int argc, char** argv) {
   int exit_code = 0;
   // register subcommands here: embert::sim_worker::AddXCommand(app, &exit_code);
   embert::sim_worker::AddRenderCommand(app, &exit_code);
+  embert::sim_worker::AddServeCommand(app, &exit_code);
   CLI11_PARSE(app, argc, argv);
   if (app.get_subcommands().empty()) std::fputs(app.help().c_str(), stdout);
   return exit_code;

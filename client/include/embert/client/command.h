@@ -14,6 +14,10 @@ using CommandRun = std::function<int()>;
 
 // `embert bench server ...`: load generator for embertd (bench_server.cc).
 void AddBenchCommand(CLI::App& app, CommandRun* run);
+// `embert run`, `embert eval`, `embert session ...` (run_command.cc, eval_command.cc, session_command.cc).
+void AddRunCommand(CLI::App& app, CommandRun* run);
+void AddEvalCommand(CLI::App& app, CommandRun* run);
+void AddSessionCommand(CLI::App& app, CommandRun* run);
 
 }  // namespace embert::client
 

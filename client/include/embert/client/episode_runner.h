@@ -1,0 +1,121 @@
+// The episode loop between embert-sim and embertd (DESIGN §1): observation
+// from the simulator -> Step on the agent -> Act on the simulator with the
+// chosen detection's mask -> next observation, with each failure reported back
+// through last_action_result so that embertd applies its recovery rule. The
+// simulator's expert can drive the same loop instead of the model.
+#ifndef EMBERT_CLIENT_EPISODE_RUNNER_H_
+#define EMBERT_CLIENT_EPISODE_RUNNER_H_
+
+#include <array>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "embert/v1/agent.grpc.pb.h"
+#include "embert/v1/sim.grpc.pb.h"
+
+namespace embert::client {
+
+enum class AgentKind { kModel, kExpert };
+
+// "model" or "expert"; INVALID_ARGUMENT otherwise.
+absl::StatusOr<AgentKind> ParseAgentKind(const std::string& name);
+const char* AgentKindName(AgentKind a);
+
+// What a model accepts, from GetModelInfo.
+struct ModelLimits {
+  int feature_dim = 0;
+  std::array<int, 4> objects_per_view = {36, 18, 18, 18};
+};
+
+// The two services; `agent` may be null for AgentKind::kExpert. Stubs are
+// thread-safe, so one Endpoints serves parallel episodes.
+struct Endpoints {
+  v1::Simulator::Stub* sim = nullptr;
+  v1::Agent::Stub* agent = nullptr;
+  ModelLimits model;
+  absl::Duration rpc_timeout = absl::Seconds(60);
+};
+
+// Reads the model's limits; FAILED_PRECONDITION when its visual_feature_dim
+// is not the simulator's perception size (256), naming both.
+absl::StatusOr<ModelLimits> FetchModelLimits(v1::Agent::Stub* agent);
+inline constexpr int kSimFeatureDim = 256;
+
+struct EpisodeRunOptions {
+  std::string task;  // ALFRED ref "<split>/<task>/<trial>"
+  int annotation = 0;
+  AgentKind agent = AgentKind::kModel;
+  int max_steps = 0;     // 0: the simulator's default (1000)
+  int max_failures = 0;  // 0: the simulator's default (10)
+  bool frames = false;   // ask for PNG frames (recording)
+};
+
+// One Act of the episode (the final Stop included).
+struct StepRecord {
+  int step = 0;             // 0-based
+  std::string action;       // "PickupObject"
+  bool interaction = false;
+  int view = -1, detection = -1;   // the chosen detection (model agent), -1 if none
+  std::array<float, 4> box = {0, 0, 0, 0};
+  float object_prob = 0;
+  int instruction_index = 0;
+  std::string instruction;
+  bool recovered = false;   // embertd's recovery rule produced the action
+  bool success = false;
+  std::string failure;      // failure reason and message when not successful
+  std::string target;       // the object the simulator resolved
+  std::string front_png, top_down_png;  // the observation the action was chosen on (frames only)
+};
+
+// Milliseconds spent, summed over the episode.
+struct TimeSplit {
+  double sim_call_ms = 0;    // client-observed CreateEpisode + Act + GetExpertAction
+  double sim_world_ms = 0;   // server: world build and action execution
+  double sim_render_ms = 0;  // server: rendering + perception (+ PNG)
+  double sim_queue_ms = 0;   // server: waiting for a render thread
+  double agent_call_ms = 0;  // client-observed CreateSession + Step
+};
+
+struct EpisodeRunResult {
+  std::string task;
+  int annotation = 0;
+  std::string task_type;
+  std::string goal;
+  std::vector<std::string> instructions;
+  bool success = false;
+  int gc_met = 0, gc_total = 0;
+  int steps = 0;          // path length (failed steps included, Stop excluded)
+  int expert_steps = 0;   // L*
+  int failures = 0;
+  std::string end_reason;  // "stop", "max_steps", "max_failures"
+  double plw_success = 0, plw_gc = 0;  // per-episode weights, see EpisodeMetrics
+  int recovered = 0;      // steps produced by the recovery rule
+  int acts = 0;           // Act calls, the final Stop included
+  TimeSplit time;
+  std::vector<StepRecord> trajectory;
+};
+
+// Runs one episode to its end and closes the session and the episode (also
+// on error). `on_step`, if set, is called after each Act. Errors: the RPC's
+// status with the service named ("embert-sim: ...", "embertd: ...").
+absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& endpoints,
+                                            const EpisodeRunOptions& options,
+                                            const std::function<void(const StepRecord&)>& on_step =
+                                                nullptr);
+
+// A channel to `what` ("embertd", "embert-sim") at `address`, connected
+// within `timeout_s`; UNAVAILABLE saying which daemon is not reachable where.
+absl::StatusOr<std::shared_ptr<grpc::Channel>> ConnectService(const std::string& what,
+                                                              const std::string& address,
+                                                              int timeout_s);
+
+// Drops detections past the model's per-view limits (they come largest
+// first, so the largest are kept).
+void FitPanorama(const ModelLimits& limits, v1::Panorama* panorama);
+
+}  // namespace embert::client
+
+#endif  // EMBERT_CLIENT_EPISODE_RUNNER_H_

@@ -1,0 +1,45 @@
+// Episode recordings (`--record DIR`): per step one frame with the front view,
+// the chosen box, the action and instruction text and the top-down map,
+// written as an MP4 (OpenCV VideoWriter, mp4v) or, where no MP4 encoder is
+// available or when asked, as numbered PNG frames; plus trajectory.json with
+// every step.
+//
+//   DIR/<episode>/episode.mp4 | frames/000000.png ...
+//   DIR/<episode>/trajectory.json
+#ifndef EMBERT_CLIENT_RECORDING_H_
+#define EMBERT_CLIENT_RECORDING_H_
+
+#include <string>
+
+#include "absl/status/statusor.h"
+#include "embert/client/episode_runner.h"
+
+namespace embert::client {
+
+enum class RecordFormat { kMp4, kPng };
+
+struct RecordingInfo {
+  std::string dir;         // the episode's folder
+  std::string video;       // the MP4 path, or "" for PNG frames
+  std::string frames_dir;  // the PNG folder, or ""
+  int frames = 0;
+};
+
+// A folder name for an episode: the ref with '/' turned into '__' plus the annotation.
+std::string EpisodeFolderName(const std::string& task, int annotation);
+
+// Writes the recording of `result` (run with frames) under `root`. The frame
+// of step k shows the observation the action of step k was chosen on.
+absl::StatusOr<RecordingInfo> WriteRecording(const std::string& root, const EpisodeRunResult& result,
+                                             const std::string& agent, RecordFormat format);
+
+// trajectory.json's text: {"task", "annotation", "agent", "task_type", "goal",
+// "instructions", "success", "gc_met", "gc_total", "steps", "expert_steps",
+// "failures", "end_reason", "trajectory": [{"step", "action", "view",
+// "detection", "box", "object_prob", "instruction_index", "instruction",
+// "recovered", "success", "failure", "target"}]}
+std::string TrajectoryJson(const EpisodeRunResult& result, const std::string& agent);
+
+}  // namespace embert::client
+
+#endif  // EMBERT_CLIENT_RECORDING_H_

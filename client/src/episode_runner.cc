@@ -1,0 +1,266 @@
+#include "embert/client/episode_runner.h"
+
+#include <algorithm>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "absl/time/clock.h"
+#include "embert/client/channel.h"
+
+namespace embert::client {
+namespace {
+
+// an RPC's status, prefixed with the service that gave it
+absl::Status Named(const char* service, const grpc::Status& s) {
+  absl::Status a = FromGrpcStatus(s);
+  if (a.code() == absl::StatusCode::kUnavailable || a.code() == absl::StatusCode::kDeadlineExceeded) {
+    return absl::Status(a.code(), absl::StrCat(service, " is unreachable or went away: ", a.message()));
+  }
+  return absl::Status(a.code(), absl::StrCat(service, ": ", a.message()));
+}
+
+void SetDeadline(grpc::ClientContext* ctx, absl::Duration timeout) {
+  ctx->set_deadline(absl::ToChronoTime(absl::Now() + timeout));
+}
+
+bool IsInteraction(v1::Action a) {
+  return a >= v1::ACTION_PICKUP_OBJECT && a <= v1::ACTION_SLICE_OBJECT;
+}
+
+// closes what was opened, whatever happens in between
+struct Cleanup {
+  const Endpoints& ep;
+  std::string episode_id, session_id;
+  ~Cleanup() {
+    if (!episode_id.empty()) {
+      grpc::ClientContext ctx;
+      SetDeadline(&ctx, absl::Seconds(5));
+      v1::CloseEpisodeRequest r;
+      r.set_episode_id(episode_id);
+      v1::CloseEpisodeResponse out;
+      ep.sim->CloseEpisode(&ctx, r, &out);
+    }
+    if (!session_id.empty() && ep.agent != nullptr) {
+      grpc::ClientContext ctx;
+      SetDeadline(&ctx, absl::Seconds(5));
+      v1::CloseSessionRequest r;
+      r.set_session_id(session_id);
+      v1::CloseSessionResponse out;
+      ep.agent->CloseSession(&ctx, r, &out);
+    }
+  }
+};
+
+void AddTiming(const v1::ServerTiming& t, TimeSplit* split) {
+  split->sim_world_ms += t.world_ms();
+  split->sim_render_ms += t.render_ms();
+  split->sim_queue_ms += t.queue_ms();
+}
+
+}  // namespace
+
+absl::StatusOr<AgentKind> ParseAgentKind(const std::string& name) {
+  if (name == "model") return AgentKind::kModel;
+  if (name == "expert") return AgentKind::kExpert;
+  return absl::InvalidArgumentError(
+      absl::StrCat("--agent = \"", name, "\" is neither \"model\" nor \"expert\""));
+}
+
+const char* AgentKindName(AgentKind a) { return a == AgentKind::kModel ? "model" : "expert"; }
+
+absl::StatusOr<ModelLimits> FetchModelLimits(v1::Agent::Stub* agent) {
+  grpc::ClientContext ctx;
+  SetDeadline(&ctx, absl::Seconds(30));
+  v1::ModelInfo info;
+  grpc::Status s = agent->GetModelInfo(&ctx, v1::GetModelInfoRequest(), &info);
+  if (!s.ok()) return Named("embertd", s);
+  ModelLimits limits;
+  limits.feature_dim = static_cast<int>(info.visual_feature_dim());
+  for (int v = 0; v < 4 && v < info.objects_per_view_size(); ++v) {
+    limits.objects_per_view[static_cast<size_t>(v)] = static_cast<int>(info.objects_per_view(v));
+  }
+  if (limits.feature_dim != kSimFeatureDim) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        "embertd's model (", info.model_dir(), ") has visual_feature_dim ", limits.feature_dim,
+        " but embert-sim's perception gives ", kSimFeatureDim,
+        "-float features: use a model made with visual_feature_dim ", kSimFeatureDim));
+  }
+  return limits;
+}
+
+void FitPanorama(const ModelLimits& limits, v1::Panorama* panorama) {
+  for (int v = 0; v < panorama->views_size() && v < 4; ++v) {
+    v1::PanoramaView* view = panorama->mutable_views(v);
+    view->clear_png();
+    auto* dets = view->mutable_detections();
+    const int keep = limits.objects_per_view[static_cast<size_t>(v)];
+    if (dets->size() > keep) dets->DeleteSubrange(keep, dets->size() - keep);
+    for (v1::Detection& d : *dets) d.clear_label();
+  }
+}
+
+absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRunOptions& o,
+                                            const std::function<void(const StepRecord&)>& on_step) {
+  if (o.agent == AgentKind::kModel && ep.agent == nullptr) {
+    return absl::InvalidArgumentError("the model agent needs an embertd address (--server)");
+  }
+  EpisodeRunResult result;
+  result.task = o.task;
+  result.annotation = o.annotation;
+  Cleanup cleanup{ep, "", ""};
+
+  v1::CreateEpisodeRequest create;
+  create.mutable_task()->set_alfred(o.task);
+  create.set_annotation(static_cast<uint32_t>(o.annotation));
+  create.mutable_options()->set_max_steps(static_cast<uint32_t>(o.max_steps));
+  create.mutable_options()->set_max_failures(static_cast<uint32_t>(o.max_failures));
+  create.set_include_frames(o.frames);
+  v1::CreateEpisodeResponse episode;
+  {
+    grpc::ClientContext ctx;
+    SetDeadline(&ctx, ep.rpc_timeout);
+    absl::Time t0 = absl::Now();
+    grpc::Status s = ep.sim->CreateEpisode(&ctx, create, &episode);
+    result.time.sim_call_ms += absl::ToDoubleMilliseconds(absl::Now() - t0);
+    if (!s.ok()) return Named("embert-sim", s);
+  }
+  cleanup.episode_id = episode.episode_id();
+  AddTiming(episode.timing(), &result.time);
+  result.task_type = episode.task_type();
+  result.goal = episode.goal();
+  result.instructions.assign(episode.instructions().begin(), episode.instructions().end());
+  result.expert_steps = static_cast<int>(episode.expert_steps());
+
+  if (o.agent == AgentKind::kModel) {
+    v1::CreateSessionRequest r;
+    r.set_goal(episode.goal());
+    for (const std::string& s : episode.instructions()) r.add_instructions(s);
+    v1::CreateSessionResponse session;
+    grpc::ClientContext ctx;
+    SetDeadline(&ctx, ep.rpc_timeout);
+    absl::Time t0 = absl::Now();
+    grpc::Status s = ep.agent->CreateSession(&ctx, r, &session);
+    result.time.agent_call_ms += absl::ToDoubleMilliseconds(absl::Now() - t0);
+    if (!s.ok()) return Named("embertd", s);
+    cleanup.session_id = session.session_id();
+  }
+
+  v1::Observation obs = std::move(*episode.mutable_observation());
+  v1::StepRequest step;
+  step.set_session_id(cleanup.session_id);
+  v1::ActResponse act;
+  for (int i = 0;; ++i) {
+    StepRecord rec;
+    rec.step = i;
+    v1::ActRequest req;
+    req.set_episode_id(cleanup.episode_id);
+    req.set_include_frames(o.frames);
+    if (o.frames && obs.panorama().views_size() > 0) {
+      rec.front_png = obs.panorama().views(0).png();
+      rec.top_down_png = obs.top_down_png();
+    }
+    if (o.agent == AgentKind::kModel) {
+      *step.mutable_panorama() = std::move(*obs.mutable_panorama());
+      FitPanorama(ep.model, step.mutable_panorama());
+      v1::StepResponse out;
+      grpc::ClientContext ctx;
+      SetDeadline(&ctx, ep.rpc_timeout);
+      absl::Time t0 = absl::Now();
+      grpc::Status s = ep.agent->Step(&ctx, step, &out);
+      result.time.agent_call_ms += absl::ToDoubleMilliseconds(absl::Now() - t0);
+      if (!s.ok()) return Named("embertd", s);
+      req.set_action(out.action() == v1::ACTION_UNSPECIFIED ? v1::ACTION_STOP : out.action());
+      rec.action = out.action_name();
+      rec.instruction_index = static_cast<int>(out.instruction_index());
+      rec.instruction = out.instruction();
+      rec.recovered = out.recovered();
+      result.recovered += out.recovered() ? 1 : 0;
+      if (IsInteraction(req.action()) && out.has_object()) {
+        rec.view = static_cast<int>(out.object().view());
+        rec.detection = static_cast<int>(out.object().detection());
+        rec.object_prob = out.object().prob();
+        rec.box = {out.object().box().x1(), out.object().box().y1(), out.object().box().x2(),
+                   out.object().box().y2()};
+        const v1::PanoramaView& front = step.panorama().views(0);
+        if (rec.view == 0 && rec.detection >= 0 && rec.detection < front.detections_size()) {
+          *req.mutable_mask() = front.detections(rec.detection).mask();
+        }
+      }
+    } else {
+      v1::GetExpertActionRequest r;
+      r.set_episode_id(cleanup.episode_id);
+      v1::GetExpertActionResponse out;
+      grpc::ClientContext ctx;
+      SetDeadline(&ctx, ep.rpc_timeout);
+      absl::Time t0 = absl::Now();
+      grpc::Status s = ep.sim->GetExpertAction(&ctx, r, &out);
+      result.time.sim_call_ms += absl::ToDoubleMilliseconds(absl::Now() - t0);
+      if (!s.ok()) return Named("embert-sim", s);
+      req.set_action(out.action());
+      rec.action = out.action_name();
+      rec.instruction_index = static_cast<int>(out.instruction_index());
+      if (rec.instruction_index < static_cast<int>(result.instructions.size())) {
+        rec.instruction = result.instructions[static_cast<size_t>(rec.instruction_index)];
+      }
+      // the expert interacts through masks too: its target's pixels in the front view
+      if (IsInteraction(out.action())) *req.mutable_mask() = out.mask();
+      if (out.mask().rle_size() >= 2) {
+        // box of the mask, for the recording
+        const int w = obs.panorama().width() > 0 ? static_cast<int>(obs.panorama().width()) : 300;
+        float x1 = 1e9f, y1 = 1e9f, x2 = -1, y2 = -1;
+        for (int k = 0; k + 1 < out.mask().rle_size(); k += 2) {
+          const uint32_t a = out.mask().rle(k), b = a + out.mask().rle(k + 1) - 1;
+          y1 = std::min(y1, static_cast<float>(a / w));
+          y2 = std::max(y2, static_cast<float>(b / w) + 1);
+          const bool one_row = a / w == b / w;
+          x1 = std::min(x1, one_row ? static_cast<float>(a % w) : 0.0f);
+          x2 = std::max(x2, one_row ? static_cast<float>(b % w) + 1 : static_cast<float>(w));
+        }
+        rec.view = 0;
+        rec.box = {x1, y1, x2, y2};
+      }
+    }
+    rec.interaction = IsInteraction(req.action());
+    if (rec.action.empty()) rec.action = v1::Action_Name(req.action());
+    {
+      grpc::ClientContext ctx;
+      SetDeadline(&ctx, ep.rpc_timeout);
+      absl::Time t0 = absl::Now();
+      act.Clear();
+      grpc::Status s = ep.sim->Act(&ctx, req, &act);
+      result.time.sim_call_ms += absl::ToDoubleMilliseconds(absl::Now() - t0);
+      if (!s.ok()) return Named("embert-sim", s);
+    }
+    AddTiming(act.timing(), &result.time);
+    rec.success = act.result().success();
+    if (!rec.success) {
+      rec.failure = absl::StrCat(act.failure_reason(), ": ", act.result().error_message());
+    }
+    rec.target = act.target_object_id();
+    if (on_step) on_step(rec);
+    result.trajectory.push_back(std::move(rec));
+    if (act.done()) break;
+    // the next step tells the agent what happened to this one
+    *step.mutable_last_action_result() = act.result();
+    obs = std::move(*act.mutable_observation());
+  }
+  result.acts = static_cast<int>(result.trajectory.size());
+  const v1::EpisodeMetrics& m = act.metrics();
+  result.success = m.success();
+  result.gc_met = static_cast<int>(m.goal_conditions_met());
+  result.gc_total = static_cast<int>(m.goal_conditions_total());
+  result.steps = static_cast<int>(m.path_length());
+  result.expert_steps = static_cast<int>(m.expert_length());
+  result.failures = static_cast<int>(act.observation().failures());
+  result.plw_success = m.path_weighted_success();
+  result.plw_gc = m.path_weighted_gc();
+  switch (act.end_reason()) {
+    case v1::END_REASON_STOP: result.end_reason = "stop"; break;
+    case v1::END_REASON_MAX_STEPS: result.end_reason = "max_steps"; break;
+    case v1::END_REASON_MAX_FAILURES: result.end_reason = "max_failures"; break;
+    default: result.end_reason = "unknown"; break;
+  }
+  return result;
+}
+
+}  // namespace embert::client

@@ -1,0 +1,299 @@
+// `embert eval`: many episodes of a split in parallel, a progress line, the
+// per-task-type table of the EmBERT paper (SR, GC, PLW-SR, PLW-GC) and JSON.
+#include <algorithm>
+#include <atomic>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/time/clock.h"
+#include "embert/client/channel.h"
+#include "embert/client/command.h"
+#include "embert/client/episode_runner.h"
+#include "embert/client/recording.h"
+#include "nlohmann/json.hpp"
+
+namespace embert::client {
+namespace {
+
+struct EvalFlags {
+  std::string split = "valid_seen";
+  std::string server = "unix:/run/embert/embertd.sock";
+  std::string sim = "unix:/run/embert/embert-sim.sock";
+  std::string agent = "model";
+  std::string task_type;
+  std::string json;
+  std::string record;
+  int limit = 0;
+  int offset = 0;
+  int jobs = 1;
+  int max_steps = 0;
+  int max_failures = 0;
+  int connect_timeout_s = 10;
+};
+
+struct Row {
+  int episodes = 0;
+  double success = 0, gc_met = 0, gc_total = 0, plw_sr_num = 0, plw_gc_num = 0, expert = 0,
+         steps = 0;
+  void Add(const EpisodeRunResult& r) {
+    episodes++;
+    success += r.success ? 1 : 0;
+    gc_met += r.gc_met;
+    gc_total += r.gc_total;
+    plw_sr_num += r.plw_success * r.expert_steps;
+    plw_gc_num += r.plw_gc * r.expert_steps;
+    expert += r.expert_steps;
+    steps += r.steps;
+  }
+  double sr() const { return episodes ? success / episodes : 0; }
+  double gc() const { return gc_total > 0 ? gc_met / gc_total : 0; }
+  double plw_sr() const { return expert > 0 ? plw_sr_num / expert : 0; }
+  double plw_gc() const { return expert > 0 ? plw_gc_num / expert : 0; }
+  double mean_steps() const { return episodes ? steps / episodes : 0; }
+  nlohmann::json Json() const {
+    return {{"episodes", episodes}, {"success_rate", sr()}, {"gc_rate", gc()},
+            {"plw_sr", plw_sr()},   {"plw_gc", plw_gc()},   {"mean_steps", mean_steps()}};
+  }
+};
+
+std::string FormatEta(double s) {
+  const int t = static_cast<int>(s + 0.5);
+  return absl::StrFormat("%d:%02d", t / 60, t % 60);
+}
+
+// embertd's model time so far: mean x count of its latency window (exact below 4096 batches)
+double ModelMs(v1::Agent::Stub* agent, uint64_t* count) {
+  grpc::ClientContext ctx;
+  ctx.set_deadline(absl::ToChronoTime(absl::Now() + absl::Seconds(10)));
+  v1::ServerStats stats;
+  if (!agent->GetStats(&ctx, v1::GetStatsRequest(), &stats).ok()) return 0;
+  *count = stats.model_latency().count();
+  return stats.model_latency().mean_ms() * static_cast<double>(stats.model_latency().count());
+}
+
+int RunEval(const EvalFlags& f) {
+  auto agent_kind = ParseAgentKind(f.agent);
+  if (!agent_kind.ok()) {
+    std::fprintf(stderr, "embert eval: %s\n", std::string(agent_kind.status().message()).c_str());
+    return 2;
+  }
+  auto sim_channel = ConnectService("embert-sim", f.sim, f.connect_timeout_s);
+  if (!sim_channel.ok()) {
+    std::fprintf(stderr, "embert eval: %s\n", std::string(sim_channel.status().message()).c_str());
+    return 1;
+  }
+  auto sim = v1::Simulator::NewStub(*sim_channel);
+  std::unique_ptr<v1::Agent::Stub> agent;
+  Endpoints ep;
+  ep.sim = sim.get();
+  if (*agent_kind == AgentKind::kModel) {
+    auto agent_channel = ConnectService("embertd", f.server, f.connect_timeout_s);
+    if (!agent_channel.ok()) {
+      std::fprintf(stderr, "embert eval: %s\n",
+                   std::string(agent_channel.status().message()).c_str());
+      return 1;
+    }
+    agent = v1::Agent::NewStub(*agent_channel);
+    ep.agent = agent.get();
+    auto limits = FetchModelLimits(ep.agent);
+    if (!limits.ok()) {
+      std::fprintf(stderr, "embert eval: %s\n", std::string(limits.status().message()).c_str());
+      return 1;
+    }
+    ep.model = *limits;
+  }
+
+  v1::ListTasksRequest list;
+  list.set_split(f.split);
+  list.set_task_type(f.task_type);
+  list.set_offset(static_cast<uint32_t>(f.offset));
+  list.set_limit(static_cast<uint32_t>(f.limit));
+  v1::ListTasksResponse tasks;
+  {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(absl::ToChronoTime(absl::Now() + absl::Seconds(120)));
+    grpc::Status s = sim->ListTasks(&ctx, list, &tasks);
+    if (!s.ok()) {
+      std::fprintf(stderr, "embert eval: embert-sim: ListTasks: %s\n", s.error_message().c_str());
+      return 1;
+    }
+  }
+  const int n = tasks.tasks_size();
+  if (n == 0) {
+    std::fprintf(stderr, "embert eval: no tasks in split %s%s\n", f.split.c_str(),
+                 f.task_type.empty() ? "" : (" of type " + f.task_type).c_str());
+    return 1;
+  }
+  uint64_t model_count0 = 0;
+  const double model_ms0 = ep.agent ? ModelMs(ep.agent, &model_count0) : 0;
+
+  std::vector<absl::StatusOr<EpisodeRunResult>> results(static_cast<size_t>(n),
+                                                        absl::UnknownError("not run"));
+  std::atomic<int> next{0};
+  std::mutex mu;
+  int done = 0, succeeded = 0, errors = 0;
+  std::string first_error;
+  const absl::Time t0 = absl::Now();
+  auto worker = [&] {
+    for (int i = next++; i < n; i = next++) {
+      EpisodeRunOptions o;
+      o.task = tasks.tasks(i).ref().alfred();
+      o.agent = *agent_kind;
+      o.max_steps = f.max_steps;
+      o.max_failures = f.max_failures;
+      o.frames = !f.record.empty();
+      absl::StatusOr<EpisodeRunResult> r = RunEpisode(ep, o);
+      if (r.ok() && !f.record.empty()) {
+        auto rec = WriteRecording(f.record, *r, f.agent, RecordFormat::kMp4);
+        if (!rec.ok()) r = rec.status();
+        if (r.ok()) r->trajectory.clear();  // frames are on disk now
+      } else if (r.ok()) {
+        r->trajectory.clear();
+      }
+      std::lock_guard<std::mutex> l(mu);
+      ++done;
+      if (r.ok()) {
+        succeeded += r->success ? 1 : 0;
+      } else {
+        ++errors;
+        if (first_error.empty()) first_error = std::string(r.status().message());
+      }
+      results[static_cast<size_t>(i)] = std::move(r);
+      const double elapsed = absl::ToDoubleSeconds(absl::Now() - t0);
+      std::fprintf(stderr, "\reval %s  %d/%d episodes  SR %.1f%%  errors %d  ETA %s   ",
+                   f.split.c_str(), done, n, 100.0 * succeeded / std::max(1, done - errors), errors,
+                   FormatEta(elapsed / done * (n - done)).c_str());
+      std::fflush(stderr);
+    }
+  };
+  std::vector<std::thread> threads;
+  for (int j = 0; j < std::min(f.jobs, n); ++j) threads.emplace_back(worker);
+  for (std::thread& t : threads) t.join();
+  std::fprintf(stderr, "\n");
+  const double wall_s = absl::ToDoubleSeconds(absl::Now() - t0);
+  uint64_t model_count1 = 0;
+  const double model_ms = ep.agent ? ModelMs(ep.agent, &model_count1) - model_ms0 : 0;
+
+  Row overall;
+  std::map<std::string, Row> by_type;
+  TimeSplit time;
+  int total_steps = 0;
+  nlohmann::json detail = nlohmann::json::array();
+  for (int i = 0; i < n; ++i) {
+    const auto& r = results[static_cast<size_t>(i)];
+    if (!r.ok()) {
+      detail.push_back({{"task", tasks.tasks(i).ref().alfred()},
+                        {"annotation", 0},
+                        {"error", std::string(r.status().message())}});
+      continue;
+    }
+    overall.Add(*r);
+    by_type[r->task_type].Add(*r);
+    time.sim_call_ms += r->time.sim_call_ms;
+    time.sim_world_ms += r->time.sim_world_ms;
+    time.sim_render_ms += r->time.sim_render_ms;
+    time.sim_queue_ms += r->time.sim_queue_ms;
+    time.agent_call_ms += r->time.agent_call_ms;
+    total_steps += r->acts;
+    detail.push_back({{"task", r->task},
+                      {"annotation", r->annotation},
+                      {"task_type", r->task_type},
+                      {"success", r->success},
+                      {"gc_met", r->gc_met},
+                      {"gc_total", r->gc_total},
+                      {"steps", r->steps},
+                      {"expert_steps", r->expert_steps},
+                      {"failures", r->failures},
+                      {"end_reason", r->end_reason},
+                      {"recovered", r->recovered}});
+  }
+
+  std::printf("\n%s, agent %s: %d episodes (%d errors), %.1f s\n\n", f.split.c_str(),
+              f.agent.c_str(), n, errors, wall_s);
+  std::printf("%-36s %8s %7s %7s %7s %7s %10s\n", "task type", "episodes", "SR", "GC", "PLW-SR",
+              "PLW-GC", "mean steps");
+  auto print_row = [](const std::string& name, const Row& r) {
+    std::printf("%-36s %8d %7.1f %7.1f %7.1f %7.1f %10.1f\n", name.c_str(), r.episodes,
+                100 * r.sr(), 100 * r.gc(), 100 * r.plw_sr(), 100 * r.plw_gc(), r.mean_steps());
+  };
+  for (const auto& [name, row] : by_type) print_row(name, row);
+  print_row("overall", overall);
+
+  // per-step time split; RPC = what the client saw minus what the servers did
+  const double steps = std::max(1, total_steps);
+  const double rpc_ms = std::max(0.0, time.sim_call_ms - time.sim_world_ms - time.sim_render_ms -
+                                          time.sim_queue_ms) +
+                        std::max(0.0, time.agent_call_ms - model_ms);
+  std::printf("\n%d steps, %.2f steps/s with %d jobs\n", total_steps, total_steps / wall_s, f.jobs);
+  std::printf("per step (ms): simulator %.2f  rendering+perception %.2f  render queue %.2f  model %.2f  RPC+client %.2f\n",
+              time.sim_world_ms / steps, time.sim_render_ms / steps, time.sim_queue_ms / steps,
+              model_ms / steps, rpc_ms / steps);
+  if (errors > 0) std::fprintf(stderr, "embert eval: %d episodes failed; first: %s\n", errors, first_error.c_str());
+
+  if (!f.json.empty()) {
+    nlohmann::json types = nlohmann::json::object();
+    for (const auto& [name, row] : by_type) types[name] = row.Json();
+    nlohmann::json j = {{"split", f.split},
+                        {"agent", f.agent},
+                        {"episodes", overall.episodes},
+                        {"errors", errors},
+                        {"success_rate", overall.sr()},
+                        {"gc_rate", overall.gc()},
+                        {"plw_sr", overall.plw_sr()},
+                        {"plw_gc", overall.plw_gc()},
+                        {"mean_steps", overall.mean_steps()},
+                        {"by_task_type", types},
+                        {"episodes_detail", detail},
+                        {"steps", total_steps},
+                        {"wall_s", wall_s},
+                        {"steps_per_s", total_steps / wall_s},
+                        {"jobs", f.jobs},
+                        {"time_ms_per_step",
+                         {{"simulator", time.sim_world_ms / steps},
+                          {"rendering_perception", time.sim_render_ms / steps},
+                          {"render_queue", time.sim_queue_ms / steps},
+                          {"model", model_ms / steps},
+                          {"rpc_client", rpc_ms / steps}}}};
+    std::ofstream out(f.json);
+    out << j.dump(2) << "\n";
+    if (!out) {
+      std::fprintf(stderr, "embert eval: cannot write %s\n", f.json.c_str());
+      return 1;
+    }
+  }
+  return errors == 0 ? 0 : 1;
+}
+
+}  // namespace
+
+void AddEvalCommand(CLI::App& app, CommandRun* run) {
+  auto f = std::make_shared<EvalFlags>();
+  CLI::App* cmd = app.add_subcommand("eval", "evaluate an agent on a split (SR, GC, PLW-SR, PLW-GC)");
+  cmd->add_option("--split", f->split, "ALFRED split folder, e.g. valid_seen")->capture_default_str();
+  cmd->add_option("--limit", f->limit, "at most this many tasks (0: all)")->check(CLI::Range(0, 10000));
+  cmd->add_option("--offset", f->offset, "skip this many tasks first")->check(CLI::Range(0, 1000000));
+  cmd->add_option("--task-type", f->task_type, "only tasks of this ALFRED type");
+  cmd->add_option("--jobs", f->jobs, "episodes run in parallel")->check(CLI::Range(1, 256))->capture_default_str();
+  cmd->add_option("--json", f->json, "write aggregate and per-episode results to this file");
+  cmd->add_option("--agent", f->agent, "model (embertd) or expert (the simulator's plan)")
+      ->check(CLI::IsMember({"model", "expert"}))
+      ->capture_default_str();
+  cmd->add_option("--server", f->server, "embertd address")->capture_default_str();
+  cmd->add_option("--sim", f->sim, "embert-sim address")->capture_default_str();
+  cmd->add_option("--max-steps", f->max_steps, "step limit per episode (0: 1000)")->check(CLI::Range(0, 1000));
+  cmd->add_option("--max-failures", f->max_failures, "failure limit (0: 10)")->check(CLI::Range(0, 1000));
+  cmd->add_option("--record", f->record, "write a recording of every episode under this folder");
+  cmd->add_option("--connect-timeout-s", f->connect_timeout_s, "seconds to wait for each daemon")
+      ->check(CLI::Range(1, 3600));
+  cmd->callback([run, f] { *run = [f] { return RunEval(*f); }; });
+}
+
+}  // namespace embert::client

@@ -1,0 +1,158 @@
+// `embert run`: one episode between embert-sim and embertd, step by step.
+#include <cstdio>
+#include <fstream>
+#include <memory>
+#include <string>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "embert/client/channel.h"
+#include "embert/client/command.h"
+#include "embert/client/episode_runner.h"
+#include "embert/client/recording.h"
+
+namespace embert::client {
+namespace {
+
+struct RunFlags {
+  std::string task;
+  std::string server = "unix:/run/embert/embertd.sock";
+  std::string sim = "unix:/run/embert/embert-sim.sock";
+  std::string agent = "model";
+  std::string record;
+  std::string record_format = "mp4";
+  std::string json;
+  int annotation = 0;
+  int max_steps = 0;
+  int max_failures = 0;
+  int connect_timeout_s = 10;
+  bool quiet = false;
+};
+
+}  // namespace
+
+absl::StatusOr<std::shared_ptr<grpc::Channel>> ConnectService(const std::string& what,
+                                                              const std::string& address,
+                                                              int timeout_s) {
+  auto channel = MakeChannel(address);
+  if (!channel.ok()) return channel.status();
+  absl::Status s = WaitConnected(*channel, address, absl::Seconds(timeout_s));
+  if (!s.ok()) {
+    return absl::UnavailableError(absl::StrCat(what, " is not reachable: ", s.message(),
+                                               " (is it running and listening there?)"));
+  }
+  return *channel;
+}
+
+namespace {
+
+void PrintStep(const StepRecord& s) {
+  std::string object;
+  if (s.interaction) {
+    object = s.detection >= 0 ? absl::StrFormat("front #%d (p=%.2f)", s.detection, s.object_prob)
+                              : std::string("mask");
+    if (!s.target.empty()) absl::StrAppend(&object, " -> ", s.target);
+  }
+  std::printf("%4d  %-15s %-48s instr %d  %s%s\n", s.step, s.action.c_str(), object.c_str(),
+              s.instruction_index, s.success ? "ok" : ("FAILED " + s.failure).c_str(),
+              s.recovered ? "  (recovered)" : "");
+  std::fflush(stdout);
+}
+
+int RunRun(const RunFlags& f) {
+  auto agent_kind = ParseAgentKind(f.agent);
+  if (!agent_kind.ok()) {
+    std::fprintf(stderr, "embert run: %s\n", std::string(agent_kind.status().message()).c_str());
+    return 2;
+  }
+  auto sim_channel = ConnectService("embert-sim", f.sim, f.connect_timeout_s);
+  if (!sim_channel.ok()) {
+    std::fprintf(stderr, "embert run: %s\n", std::string(sim_channel.status().message()).c_str());
+    return 1;
+  }
+  auto sim = v1::Simulator::NewStub(*sim_channel);
+  std::unique_ptr<v1::Agent::Stub> agent;
+  Endpoints ep;
+  ep.sim = sim.get();
+  if (*agent_kind == AgentKind::kModel) {
+    auto agent_channel = ConnectService("embertd", f.server, f.connect_timeout_s);
+    if (!agent_channel.ok()) {
+      std::fprintf(stderr, "embert run: %s\n",
+                   std::string(agent_channel.status().message()).c_str());
+      return 1;
+    }
+    agent = v1::Agent::NewStub(*agent_channel);
+    ep.agent = agent.get();
+    auto limits = FetchModelLimits(ep.agent);
+    if (!limits.ok()) {
+      std::fprintf(stderr, "embert run: %s\n", std::string(limits.status().message()).c_str());
+      return 1;
+    }
+    ep.model = *limits;
+  }
+  EpisodeRunOptions o;
+  o.task = f.task;
+  o.annotation = f.annotation;
+  o.agent = *agent_kind;
+  o.max_steps = f.max_steps;
+  o.max_failures = f.max_failures;
+  o.frames = !f.record.empty();
+  if (!f.quiet) std::printf("task %s (annotation %d), agent %s\n", f.task.c_str(), f.annotation, f.agent.c_str());
+  auto result = RunEpisode(ep, o, f.quiet ? nullptr : std::function<void(const StepRecord&)>(PrintStep));
+  if (!result.ok()) {
+    std::fprintf(stderr, "embert run: %s\n", std::string(result.status().message()).c_str());
+    return 1;
+  }
+  const EpisodeRunResult& r = *result;
+  std::printf("goal: %s\n", r.goal.c_str());
+  std::printf("result: %s  goal conditions %d/%d  steps %d (expert %d)  failures %d  end %s\n",
+              r.success ? "SUCCESS" : "failure", r.gc_met, r.gc_total, r.steps, r.expert_steps,
+              r.failures, r.end_reason.c_str());
+  std::printf("path-weighted: SR %.3f  GC %.3f\n", r.plw_success, r.plw_gc);
+  if (!f.record.empty()) {
+    auto rec = WriteRecording(f.record, r, f.agent,
+                              f.record_format == "png" ? RecordFormat::kPng : RecordFormat::kMp4);
+    if (!rec.ok()) {
+      std::fprintf(stderr, "embert run: recording: %s\n", std::string(rec.status().message()).c_str());
+      return 1;
+    }
+    std::printf("recording: %s (%d frames, %s)\n", rec->dir.c_str(), rec->frames,
+                rec->video.empty() ? "PNG frames" : "episode.mp4");
+  }
+  if (!f.json.empty()) {
+    std::ofstream out(f.json);
+    out << TrajectoryJson(r, f.agent) << "\n";
+    if (!out) {
+      std::fprintf(stderr, "embert run: cannot write %s\n", f.json.c_str());
+      return 1;
+    }
+  }
+  return 0;
+}
+
+}  // namespace
+
+void AddRunCommand(CLI::App& app, CommandRun* run) {
+  auto f = std::make_shared<RunFlags>();
+  CLI::App* cmd = app.add_subcommand("run", "run one episode: embert-sim observations, embertd actions");
+  cmd->add_option("--task", f->task, "ALFRED task <split>/<task>/<trial>")->required();
+  cmd->add_option("--annotation", f->annotation, "language annotation index")->check(CLI::Range(0, 100));
+  cmd->add_option("--server", f->server, "embertd address, unix:/path or host:port")->capture_default_str();
+  cmd->add_option("--sim", f->sim, "embert-sim address, unix:/path or host:port")->capture_default_str();
+  cmd->add_option("--agent", f->agent, "model (embertd) or expert (the simulator's plan)")
+      ->check(CLI::IsMember({"model", "expert"}))
+      ->capture_default_str();
+  cmd->add_option("--max-steps", f->max_steps, "step limit (0: 1000)")->check(CLI::Range(0, 1000));
+  cmd->add_option("--max-failures", f->max_failures, "failure limit (0: 10)")->check(CLI::Range(0, 1000));
+  cmd->add_option("--record", f->record, "write a recording of the episode under this folder");
+  cmd->add_option("--record-format", f->record_format, "mp4 or png")
+      ->check(CLI::IsMember({"mp4", "png"}))
+      ->capture_default_str();
+  cmd->add_option("--json", f->json, "write the trajectory and result as JSON to this file");
+  cmd->add_option("--connect-timeout-s", f->connect_timeout_s, "seconds to wait for each daemon")
+      ->check(CLI::Range(1, 3600));
+  cmd->add_flag("--quiet", f->quiet, "print only the result");
+  cmd->callback([run, f] { *run = [f] { return RunRun(*f); }; });
+}
+
+}  // namespace embert::client

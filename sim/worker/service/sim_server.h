@@ -1,0 +1,66 @@
+// embert-sim's gRPC server: the Simulator service, grpc.health.v1.Health and
+// server reflection on every listen address, the render pool and the
+// idle-episode reaper.
+#ifndef EMBERT_SIM_WORKER_SERVICE_SIM_SERVER_H_
+#define EMBERT_SIM_WORKER_SERVICE_SIM_SERVER_H_
+
+#include <grpcpp/grpcpp.h>
+
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "absl/synchronization/notification.h"
+#include "absl/time/time.h"
+#include "embert/sim/render/renderer.h"
+#include "service/render_pool.h"
+#include "service/simulator_service.h"
+
+namespace embert::sim_worker {
+
+struct SimServerConfig {
+  std::vector<std::string> listen;  // "unix:/path", "host:port" (port 0 picks one)
+  int render_threads = 1;
+  sim::render::RendererOptions renderer;
+  SimServiceConfig service;
+  int max_message_bytes = 64 << 20;
+
+  // InvalidArgument naming the field.
+  absl::Status Validate() const;
+};
+
+class SimServer {
+ public:
+  // Starts the render pool (one EGL context per thread), binds every address
+  // and serves with health SERVING. UNAVAILABLE naming the address if one
+  // cannot be bound; the renderer's error if rendering cannot start.
+  static absl::StatusOr<std::unique_ptr<SimServer>> Start(const SimServerConfig& config);
+  ~SimServer();  // Shutdown(0) if not done
+
+  // the addresses bound, in config order, TCP ports resolved
+  const std::vector<std::string>& addresses() const { return addresses_; }
+  const std::string& renderer_description() const { return pool_->description(); }
+
+  // Health NOT_SERVING, stop accepting, let in-flight calls finish until
+  // `grace`, drain the render pool, stop the reaper. Idempotent.
+  void Shutdown(absl::Duration grace);
+
+  SimulatorService& service() { return *service_; }
+
+ private:
+  SimServer() = default;
+
+  std::unique_ptr<RenderPool> pool_;
+  std::unique_ptr<SimulatorService> service_;
+  std::unique_ptr<grpc::Server> server_;
+  std::vector<std::string> addresses_;
+  std::thread reaper_;
+  absl::Notification stop_reaper_;
+  bool shut_down_ = false;
+};
+
+}  // namespace embert::sim_worker
+
+#endif  // EMBERT_SIM_WORKER_SERVICE_SIM_SERVER_H_

@@ -1,0 +1,310 @@
+#include "service/simulator_service.h"
+
+#include <algorithm>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "embert/sim/render/render_scene.h"
+#include "service/observation.h"
+#include "service/validate.h"
+#include "spdlog/spdlog.h"
+
+namespace embert::sim_worker {
+namespace {
+
+void FillMetrics(const sim::EpisodeMetrics& m, v1::EpisodeMetrics* out) {
+  out->set_success(m.success);
+  out->set_goal_conditions_met(static_cast<uint32_t>(m.goal_met));
+  out->set_goal_conditions_total(static_cast<uint32_t>(m.goal_total));
+  out->set_path_length(static_cast<uint32_t>(m.path_length));
+  out->set_expert_length(static_cast<uint32_t>(m.expert_length));
+  const double weight =
+      m.path_length > 0 ? std::min(1.0, static_cast<double>(m.expert_length) / m.path_length) : 1.0;
+  out->set_path_weighted_success(m.success ? weight : 0.0);
+  out->set_path_weighted_gc(m.goal_total > 0 ? weight * m.goal_met / m.goal_total : 0.0);
+}
+
+v1::EndReason ToProtoEnd(EndReason r) {
+  switch (r) {
+    case EndReason::kStop: return v1::END_REASON_STOP;
+    case EndReason::kMaxSteps: return v1::END_REASON_MAX_STEPS;
+    case EndReason::kMaxFailures: return v1::END_REASON_MAX_FAILURES;
+    case EndReason::kNone: break;
+  }
+  return v1::END_REASON_UNSPECIFIED;
+}
+
+// Acquire/Release around one call on an episode
+class EpisodeCall {
+ public:
+  EpisodeCall(EpisodeRegistry& registry, std::shared_ptr<EpisodeEntry> entry)
+      : registry_(registry), entry_(std::move(entry)) {}
+  ~EpisodeCall() { registry_.Release(*entry_); }
+  EpisodeEntry& entry() { return *entry_; }
+
+ private:
+  EpisodeRegistry& registry_;
+  std::shared_ptr<EpisodeEntry> entry_;
+};
+
+}  // namespace
+
+grpc::Status ToGrpcStatus(const absl::Status& status) {
+  if (status.ok()) return grpc::Status::OK;
+  return grpc::Status(static_cast<grpc::StatusCode>(status.code()), std::string(status.message()));
+}
+
+SimulatorService::SimulatorService(const SimServiceConfig& config, RenderPool* pool)
+    : config_(config), pool_(pool), catalog_(config.alfred_root), registry_(config.max_episodes) {}
+
+void SimulatorService::Finish(grpc::ServerUnaryReactor* reactor, const absl::Status& status) {
+  if (!status.ok()) {
+    if (status.code() == absl::StatusCode::kInvalidArgument) stats_.invalid_requests++;
+    spdlog::debug("event=refused code={} message=\"{}\"", absl::StatusCodeToString(status.code()),
+                  std::string(status.message()));
+  }
+  reactor->Finish(ToGrpcStatus(status));
+}
+
+void SimulatorService::ExpireIdleEpisodes() {
+  for (const std::string& id : registry_.ExpireIdle()) {
+    stats_.episodes_expired++;
+    spdlog::info("event=episode_expired episode={}", id);
+  }
+}
+
+absl::Status SimulatorService::DoListTasks(const v1::ListTasksRequest& r,
+                                           v1::ListTasksResponse* out) {
+  if (absl::Status s = ValidateListTasks(r); !s.ok()) return s;
+  if (r.split().rfind("generated/", 0) == 0) {
+    return absl::UnimplementedError(
+        "procedural task generation is not part of this build of embert-sim; list an ALFRED split");
+  }
+  int total = 0;
+  auto tasks = catalog_.List(r.split(), r.task_type(), static_cast<int>(r.offset()),
+                             static_cast<int>(r.limit()), &total);
+  if (!tasks.ok()) return tasks.status();
+  for (const TaskListing& t : *tasks) {
+    v1::TaskInfo* info = out->add_tasks();
+    info->mutable_ref()->set_alfred(t.ref);
+    info->set_task_type(t.task_type);
+    info->set_scene(t.scene);
+    info->set_num_annotations(static_cast<uint32_t>(t.num_annotations));
+    info->set_expert_steps(static_cast<uint32_t>(t.expert_steps));
+    info->set_goal(t.goal);
+  }
+  out->set_total(static_cast<uint32_t>(total));
+  return absl::OkStatus();
+}
+
+absl::Status SimulatorService::DoCreateEpisode(const v1::CreateEpisodeRequest& r, RenderSlot& slot,
+                                               v1::CreateEpisodeResponse* out) {
+  if (absl::Status s = ValidateCreateEpisode(r, config_.idle_timeout_s); !s.ok()) return s;
+  if (r.task().has_generated()) {
+    return absl::UnimplementedError(
+        "task.generated: procedural task generation is not part of this build of embert-sim");
+  }
+  auto task = catalog_.Load(r.task().alfred(), static_cast<int>(r.annotation()));
+  if (!task.ok()) return task.status();
+  if (absl::Status s = registry_.Reserve(); !s.ok()) return s;
+  EpisodeLimits limits;
+  if (r.options().max_steps() > 0) limits.max_steps = static_cast<int>(r.options().max_steps());
+  if (r.options().max_failures() > 0) {
+    limits.max_failures = static_cast<int>(r.options().max_failures());
+  }
+  const std::string name = task->name;
+  const absl::Time t0 = absl::Now();
+  auto episode = Episode::Create(std::move(*task), limits);
+  if (!episode.ok()) {
+    registry_.Unreserve();
+    return absl::Status(episode.status().code(),
+                        absl::StrCat("task ", name, ": ", episode.status().message()));
+  }
+  Episode& e = **episode;
+  const absl::Time t1 = absl::Now();
+  ObserveOptions observe{r.include_frames(), r.options().include_labels()};
+  if (absl::Status s = Observe(e, slot, observe, out->mutable_observation()); !s.ok()) {
+    registry_.Unreserve();
+    return s;
+  }
+  out->mutable_timing()->set_world_ms(absl::ToDoubleMilliseconds(t1 - t0));
+  out->mutable_timing()->set_render_ms(absl::ToDoubleMilliseconds(absl::Now() - t1));
+  const int idle_s = r.options().idle_timeout_s() > 0
+                         ? static_cast<int>(r.options().idle_timeout_s())
+                         : config_.idle_timeout_s;
+  out->set_goal(e.task().goal);
+  for (const std::string& s : e.task().instructions) out->add_instructions(s);
+  out->set_task_type(sim::TaskTypeName(e.task().task.type));
+  out->set_scene(e.task().scene.name);
+  out->set_expert_steps(static_cast<uint32_t>(e.task().expert.size()));
+  out->set_max_steps(static_cast<uint32_t>(limits.max_steps));
+  out->set_max_failures(static_cast<uint32_t>(limits.max_failures));
+  out->set_idle_timeout_s(static_cast<uint32_t>(idle_s));
+  std::shared_ptr<EpisodeEntry> entry =
+      registry_.Add(std::move(*episode), absl::Seconds(idle_s), r.options().include_labels());
+  out->set_episode_id(entry->id);
+  stats_.episodes_created++;
+  spdlog::info("event=episode_created episode={} task={} annotation={} max_steps={}", entry->id,
+               name, r.annotation(), limits.max_steps);
+  return absl::OkStatus();
+}
+
+absl::Status SimulatorService::DoAct(const v1::ActRequest& r, RenderSlot& slot,
+                                     v1::ActResponse* out) {
+  auto checked = ValidateAct(r, slot.renderer->width(), slot.renderer->height());
+  if (!checked.ok()) return checked.status();
+  auto acquired = registry_.Acquire(r.episode_id());
+  if (!acquired.ok()) return acquired.status();
+  EpisodeCall call(registry_, std::move(*acquired));
+  EpisodeEntry& entry = call.entry();
+  absl::MutexLock l(&entry.mu);
+  Episode& e = *entry.episode;
+  const sim::PixelMask* mask = checked->mask ? &*checked->mask : nullptr;
+  const absl::Time t0 = absl::Now();
+  auto outcome = e.Act(checked->type, r.object_id(), mask);
+  if (!outcome.ok()) return outcome.status();
+  const absl::Time t1 = absl::Now();
+  stats_.steps++;
+  if (!outcome->result.success) stats_.failed_steps++;
+  v1::ActionResult* result = out->mutable_result();
+  result->set_action(r.action());
+  result->set_success(outcome->result.success);
+  if (!outcome->result.success) {
+    result->set_error_message(outcome->result.message);
+    out->set_failure_reason(sim::FailureName(outcome->result.reason));
+  }
+  out->set_target_object_id(outcome->target_id);
+  out->set_target_class(outcome->target_class);
+  out->set_target_iou(outcome->target_iou);
+  ObserveOptions observe{r.include_frames(), entry.labels};
+  if (absl::Status s = Observe(e, slot, observe, out->mutable_observation()); !s.ok()) return s;
+  out->mutable_timing()->set_world_ms(absl::ToDoubleMilliseconds(t1 - t0));
+  out->mutable_timing()->set_render_ms(absl::ToDoubleMilliseconds(absl::Now() - t1));
+  out->set_done(outcome->done);
+  out->set_end_reason(ToProtoEnd(outcome->end_reason));
+  const sim::GoalStatus goal = e.Goal();
+  out->set_goal_conditions_met(static_cast<uint32_t>(goal.met));
+  out->set_goal_conditions_total(static_cast<uint32_t>(goal.total));
+  if (outcome->done) {
+    FillMetrics(e.Metrics(), out->mutable_metrics());
+    spdlog::info("event=episode_done episode={} end={} steps={} success={}", entry.id,
+                 EndReasonName(outcome->end_reason), e.steps(), goal.success());
+  }
+  return absl::OkStatus();
+}
+
+absl::Status SimulatorService::DoGetObservation(const v1::GetObservationRequest& r,
+                                                RenderSlot& slot, v1::Observation* out) {
+  if (absl::Status s = ValidateEpisodeId(r.episode_id()); !s.ok()) return s;
+  auto acquired = registry_.Acquire(r.episode_id());
+  if (!acquired.ok()) return acquired.status();
+  EpisodeCall call(registry_, std::move(*acquired));
+  absl::MutexLock l(&call.entry().mu);
+  return Observe(*call.entry().episode, slot, {r.include_frames(), call.entry().labels}, out);
+}
+
+absl::Status SimulatorService::DoGetExpertAction(const v1::GetExpertActionRequest& r,
+                                                 v1::GetExpertActionResponse* out) {
+  if (absl::Status s = ValidateEpisodeId(r.episode_id()); !s.ok()) return s;
+  auto acquired = registry_.Acquire(r.episode_id());
+  if (!acquired.ok()) return acquired.status();
+  EpisodeCall call(registry_, std::move(*acquired));
+  absl::MutexLock l(&call.entry().mu);
+  const Episode& e = *call.entry().episode;
+  auto step = e.ExpertAction();
+  if (!step.ok()) return step.status();
+  out->set_action(ToProtoAction(step->type));
+  out->set_action_name(sim::ActionName(step->type));
+  out->set_plan_index(static_cast<uint32_t>(e.steps()));
+  out->set_plan_length(static_cast<uint32_t>(e.task().expert.size()));
+  out->set_instruction_index(static_cast<uint32_t>(std::max(0, step->subgoal)));
+  if (sim::IsInteraction(step->type)) {
+    out->set_object_id(step->target_id);
+    const sim::ObjectHandle h = e.world().FindById(step->target_id);
+    if (h != sim::kNoObject) {
+      // the target's pixels in the front view the client last saw
+      for (const sim::MaskRun& run :
+           sim::EncodeMaskRuns(sim::MaskOfObject(e.front_instances(), h))) {
+        out->mutable_mask()->add_rle(static_cast<uint32_t>(run.start));
+        out->mutable_mask()->add_rle(static_cast<uint32_t>(run.length));
+      }
+    }
+  }
+  return absl::OkStatus();
+}
+
+grpc::ServerUnaryReactor* SimulatorService::ListTasks(grpc::CallbackServerContext* context,
+                                                      const v1::ListTasksRequest* request,
+                                                      v1::ListTasksResponse* response) {
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  Finish(reactor, DoListTasks(*request, response));
+  return reactor;
+}
+
+grpc::ServerUnaryReactor* SimulatorService::CreateEpisode(grpc::CallbackServerContext* context,
+                                                          const v1::CreateEpisodeRequest* request,
+                                                          v1::CreateEpisodeResponse* response) {
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  const absl::Time queued_at = absl::Now();
+  bool queued = pool_->Submit([this, reactor, request, response, queued_at](RenderSlot& slot) {
+    response->mutable_timing()->set_queue_ms(absl::ToDoubleMilliseconds(absl::Now() - queued_at));
+    Finish(reactor, DoCreateEpisode(*request, slot, response));
+  });
+  if (!queued) Finish(reactor, absl::UnavailableError("embert-sim is shutting down"));
+  return reactor;
+}
+
+grpc::ServerUnaryReactor* SimulatorService::Act(grpc::CallbackServerContext* context,
+                                                const v1::ActRequest* request,
+                                                v1::ActResponse* response) {
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  const absl::Time queued_at = absl::Now();
+  bool queued = pool_->Submit([this, reactor, request, response, queued_at](RenderSlot& slot) {
+    response->mutable_timing()->set_queue_ms(absl::ToDoubleMilliseconds(absl::Now() - queued_at));
+    Finish(reactor, DoAct(*request, slot, response));
+  });
+  if (!queued) Finish(reactor, absl::UnavailableError("embert-sim is shutting down"));
+  return reactor;
+}
+
+grpc::ServerUnaryReactor* SimulatorService::GetObservation(grpc::CallbackServerContext* context,
+                                                           const v1::GetObservationRequest* request,
+                                                           v1::Observation* response) {
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  bool queued = pool_->Submit([this, reactor, request, response](RenderSlot& slot) {
+    Finish(reactor, DoGetObservation(*request, slot, response));
+  });
+  if (!queued) Finish(reactor, absl::UnavailableError("embert-sim is shutting down"));
+  return reactor;
+}
+
+grpc::ServerUnaryReactor* SimulatorService::CloseEpisode(grpc::CallbackServerContext* context,
+                                                         const v1::CloseEpisodeRequest* request,
+                                                         v1::CloseEpisodeResponse* response) {
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  absl::Status s = ValidateEpisodeId(request->episode_id());
+  if (s.ok()) {
+    auto entry = registry_.Remove(request->episode_id());
+    if (entry.ok()) {
+      absl::MutexLock l(&(*entry)->mu);
+      const Episode& e = *(*entry)->episode;
+      response->set_steps(static_cast<uint32_t>(e.steps()));
+      FillMetrics(e.Metrics(), response->mutable_metrics());
+      stats_.episodes_closed++;
+      spdlog::info("event=episode_closed episode={} steps={}", (*entry)->id, e.steps());
+    }
+    s = entry.status();
+  }
+  Finish(reactor, s);
+  return reactor;
+}
+
+grpc::ServerUnaryReactor* SimulatorService::GetExpertAction(
+    grpc::CallbackServerContext* context, const v1::GetExpertActionRequest* request,
+    v1::GetExpertActionResponse* response) {
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  Finish(reactor, DoGetExpertAction(*request, response));
+  return reactor;
+}
+
+}  // namespace embert::sim_worker

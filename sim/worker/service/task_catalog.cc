@@ -1,0 +1,147 @@
+#include "service/task_catalog.h"
+
+#include <algorithm>
+#include <filesystem>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
+#include "nlohmann/json.hpp"
+
+namespace embert::sim_worker {
+namespace {
+
+struct Annotation {
+  std::string goal;
+  std::vector<std::string> instructions;
+};
+
+// turk_annotations.anns[*]: task_desc and high_descs (the importer keeps only the first)
+absl::StatusOr<std::vector<Annotation>> ReadAnnotations(const std::string& text,
+                                                        const std::string& path) {
+  nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+  if (j.is_discarded()) return absl::InvalidArgumentError(absl::StrCat(path, ": not JSON"));
+  std::vector<Annotation> out;
+  auto anns = j.find("turk_annotations");
+  if (anns == j.end() || !anns->is_object() || !anns->contains("anns") ||
+      !(*anns)["anns"].is_array()) {
+    return absl::InvalidArgumentError(absl::StrCat(path, ": turk_annotations.anns is missing"));
+  }
+  for (const auto& a : (*anns)["anns"]) {
+    Annotation x;
+    if (a.contains("task_desc") && a["task_desc"].is_string()) x.goal = a["task_desc"];
+    if (a.contains("high_descs") && a["high_descs"].is_array()) {
+      for (const auto& d : a["high_descs"]) {
+        if (d.is_string()) x.instructions.push_back(d.get<std::string>());
+      }
+    }
+    out.push_back(std::move(x));
+  }
+  return out;
+}
+
+}  // namespace
+
+absl::Status ValidateTaskRef(const std::string& ref, const std::string& field) {
+  std::vector<std::string> parts = absl::StrSplit(ref, '/');
+  bool ok = parts.size() == 3 && ref.find('\\') == std::string::npos;
+  for (const std::string& p : parts) ok = ok && !p.empty() && p != "." && p != "..";
+  if (!ok) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        field, " = \"", ref.substr(0, 200),
+        "\" is not <split>/<task>/<trial> (three non-empty components, no '..')"));
+  }
+  return absl::OkStatus();
+}
+
+TaskCatalog::TaskCatalog(std::string alfred_root) : root_(std::move(alfred_root)) {}
+
+absl::StatusOr<TaskCatalog::Split*> TaskCatalog::GetSplit(const std::string& split) {
+  if (split.empty() || split.find('/') != std::string::npos || split == "." || split == "..") {
+    return absl::InvalidArgumentError(
+        absl::StrCat("split = \"", split.substr(0, 200), "\" is not a split folder name"));
+  }
+  absl::MutexLock l(&mu_);
+  auto it = splits_.find(split);
+  if (it != splits_.end()) return it->second.get();
+  auto source = sim::AlfredSource::Create(root_, split);
+  if (!source.ok()) return absl::NotFoundError(std::string(source.status().message()));
+  auto s = std::make_unique<Split>();
+  s->source = std::move(*source);
+  for (int i = 0; i < s->source->size(); ++i) {
+    const std::filesystem::path p(s->source->path(i));
+    s->index[absl::StrCat(p.parent_path().parent_path().filename().string(), "/",
+                          p.parent_path().filename().string())] = i;
+  }
+  Split* raw = s.get();
+  splits_[split] = std::move(s);
+  return raw;
+}
+
+absl::StatusOr<std::vector<TaskListing>> TaskCatalog::List(const std::string& split,
+                                                           const std::string& task_type,
+                                                           int offset, int limit, int* total) {
+  absl::StatusOr<Split*> s = GetSplit(split);
+  if (!s.ok()) return s.status();
+  Split& sp = **s;
+  {
+    absl::MutexLock l(&mu_);
+    if (sp.listings.empty()) {
+      for (const auto& [name, i] : sp.index) {
+        const std::string& path = sp.source->path(i);
+        auto text = sim::ReadTextFile(path);
+        if (!text.ok()) return text.status();
+        auto traj = sim::ParseTrajData(*text);
+        if (!traj.ok()) {
+          return absl::DataLossError(absl::StrCat(path, ": ", traj.status().message()));
+        }
+        auto anns = ReadAnnotations(*text, path);
+        TaskListing t;
+        t.ref = absl::StrCat(split, "/", name);
+        t.task_type = traj->task_type;
+        t.scene = absl::StrCat("FloorPlan", traj->scene_num);
+        t.num_annotations = anns.ok() ? static_cast<int>(anns->size()) : 1;
+        t.expert_steps = static_cast<int>(traj->low_actions.size());
+        t.goal = traj->goal;
+        sp.listings.push_back(std::move(t));
+      }
+    }
+  }
+  std::vector<TaskListing> matching;
+  for (const TaskListing& t : sp.listings) {
+    if (task_type.empty() || t.task_type == task_type) matching.push_back(t);
+  }
+  *total = static_cast<int>(matching.size());
+  const int begin = std::min(offset, *total);
+  const int end = limit > 0 ? std::min(*total, begin + limit) : *total;
+  return std::vector<TaskListing>(matching.begin() + begin, matching.begin() + end);
+}
+
+absl::StatusOr<sim::ReplayEpisode> TaskCatalog::Load(const std::string& ref, int annotation) {
+  if (absl::Status v = ValidateTaskRef(ref, "task.alfred"); !v.ok()) return v;
+  const size_t slash = ref.find('/');
+  absl::StatusOr<Split*> s = GetSplit(ref.substr(0, slash));
+  if (!s.ok()) return s.status();
+  auto it = (*s)->index.find(ref.substr(slash + 1));
+  if (it == (*s)->index.end()) {
+    return absl::NotFoundError(absl::StrCat("task.alfred = \"", ref, "\" names no trajectory under ",
+                                            root_, "/json_2.1.0"));
+  }
+  auto episode = (*s)->source->Load(it->second);
+  if (!episode.ok()) return episode.status();
+  auto text = sim::ReadTextFile((*s)->source->path(it->second));
+  if (!text.ok()) return text.status();
+  auto anns = ReadAnnotations(*text, (*s)->source->path(it->second));
+  if (!anns.ok()) return anns.status();
+  if (annotation < 0 || annotation >= static_cast<int>(anns->size())) {
+    return absl::InvalidArgumentError(absl::StrCat("annotation = ", annotation,
+                                                   " is outside [0, ", anns->size(), ") for ",
+                                                   ref));
+  }
+  const Annotation& a = (*anns)[static_cast<size_t>(annotation)];
+  if (!a.goal.empty()) episode->goal = a.goal;
+  if (!a.instructions.empty()) episode->instructions = a.instructions;
+  return episode;
+}
+
+}  // namespace embert::sim_worker

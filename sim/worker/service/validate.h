@@ -1,0 +1,40 @@
+// Request checks of the Simulator service, run before any state changes.
+// Each failure is INVALID_ARGUMENT naming the field, the value and the limit.
+#ifndef EMBERT_SIM_WORKER_SERVICE_VALIDATE_H_
+#define EMBERT_SIM_WORKER_SERVICE_VALIDATE_H_
+
+#include <optional>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "embert/sim/action.h"
+#include "embert/sim/mask.h"
+#include "embert/v1/sim.pb.h"
+
+namespace embert::sim_worker {
+
+inline constexpr int kMaxStepsLimit = 1000;
+inline constexpr int kMaxFailuresLimit = 1000;
+inline constexpr int kMaxIdLength = 64;
+inline constexpr int kMaxObjectIdLength = 256;
+inline constexpr int kMaxListLimit = 10000;
+
+absl::Status ValidateEpisodeId(const std::string& id);
+absl::Status ValidateListTasks(const v1::ListTasksRequest& r);
+absl::Status ValidateCreateEpisode(const v1::CreateEpisodeRequest& r, int server_idle_timeout_s);
+
+// The checked Act: the simulator's action type and, for a mask, the decoded
+// mask (nullopt when none was sent).
+struct CheckedAct {
+  sim::ActionType type = sim::ActionType::kStop;
+  std::optional<sim::PixelMask> mask;
+};
+absl::StatusOr<CheckedAct> ValidateAct(const v1::ActRequest& r, int width, int height);
+
+// proto Action <-> simulator action (ACTION_UNSPECIFIED has no simulator action)
+std::optional<sim::ActionType> FromProtoAction(v1::Action a);
+v1::Action ToProtoAction(sim::ActionType a);
+
+}  // namespace embert::sim_worker
+
+#endif  // EMBERT_SIM_WORKER_SERVICE_VALIDATE_H_
