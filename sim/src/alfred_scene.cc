@@ -44,25 +44,28 @@ Vec3 FixedCenter(ObjectClass c, const Vec3& pivot, double floor_y) {
 }
 
 double Footprint(const ObjectSpec& o) { return o.extents.x * o.extents.z; }
+double Volume(const ObjectSpec& o) { return o.extents.x * o.extents.y * o.extents.z; }
 
 // the receptacle an object starts in or on: the smallest one whose box
 // (openables: strictly; others: with a margin and room above) holds its centre
 std::string InferParent(const std::vector<ObjectSpec>& objects, size_t self) {
   const ObjectSpec& o = objects[self];
-  const double own = Footprint(o);
+  const double own = Volume(o);
   std::string best;
   double best_area = 1e18;
   for (size_t i = 0; i < objects.size(); ++i) {
     const ObjectSpec& r = objects[i];
     if (i == self || !HasFlags(r.cls, kReceptacle)) continue;
     // movable receptacles hold only smaller things, so parents never cycle
-    if (HasFlags(r.cls, kPickupable) && Footprint(r) <= own) continue;
+    if (HasFlags(r.cls, kPickupable) && Volume(r) <= own) continue;
     const Box3 box = Box3::FromCenter(r.center, r.extents);
     const Vec3& p = o.center;
     bool holds;
     if (HasFlags(r.cls, kOpenable)) {
-      holds = p.x >= box.lo.x - 0.02 && p.x <= box.hi.x + 0.02 && p.z >= box.lo.z - 0.02 &&
-              p.z <= box.hi.z + 0.02 && p.y >= box.lo.y - 0.02 && p.y <= box.hi.y + 0.02;
+      // inside a closed one means hidden, so demand the inner half of its box
+      const Vec3 q{r.extents.x / 4, r.extents.y / 4, r.extents.z / 4};
+      holds = p.x >= box.lo.x + q.x && p.x <= box.hi.x - q.x && p.z >= box.lo.z + q.z &&
+              p.z <= box.hi.z - q.z && p.y >= box.lo.y + q.y && p.y <= box.hi.y - q.y;
     } else {
       holds = p.x >= box.lo.x - 0.1 && p.x <= box.hi.x + 0.1 && p.z >= box.lo.z - 0.1 &&
               p.z <= box.hi.z + 0.1 && p.y >= box.lo.y - 0.05 && p.y <= box.hi.y + 0.25;
@@ -170,6 +173,7 @@ absl::StatusOr<ReplayEpisode> BuildAlfredEpisode(const AlfredTrajectory& t,
   // fixed receptacles at their ids' positions; id_pos keeps the raw id positions
   std::vector<Vec3> id_pos;
   auto add = [&](ObjectSpec o, const Vec3& pos) {
+    o.extents = ClassExtents(o.cls);
     scene.objects.push_back(std::move(o));
     id_pos.push_back(pos);
   };

@@ -264,9 +264,9 @@ void World::PlaceHeld() {
 int World::Capacity(ObjectHandle receptacle) const {
   const Object* r = Get(receptacle);
   if (r == nullptr) return 0;
-  // one item per 10 cm x 10 cm of footprint, at least one, at most 64
+  // one item per 50 cm^2 of footprint, at least three (a cup of spoons), at most 64
   const double area = r->extents.x * r->extents.z;
-  return std::clamp(static_cast<int>(area / 0.01), 1, 64);
+  return std::clamp(static_cast<int>(area / 0.005), 3, 64);
 }
 
 absl::Status World::ResetDynamics() {

@@ -91,13 +91,16 @@ TEST_F(ActionsTest, PutRules) {
 }
 
 TEST_F(ActionsTest, ReceptacleCapacity) {
-  ASSERT_TRUE(Do(ActionType::kPickupObject, "Knife").success);
-  ASSERT_TRUE(Do(ActionType::kPutObject, "Cup").success);
-  ASSERT_TRUE(Do(ActionType::kPickupObject, "Fork").success);
+  // a cup holds three utensils
+  for (const char* id : {"Knife", "Fork", "Spoon"}) {
+    ASSERT_TRUE(Do(ActionType::kPickupObject, id).success) << id;
+    ASSERT_TRUE(Do(ActionType::kPutObject, "Cup").success) << id;
+  }
+  ASSERT_TRUE(Do(ActionType::kPickupObject, "Pen").success);
   const ActionResult r = Do(ActionType::kPutObject, "Cup");
   EXPECT_EQ(r.reason, FailureReason::kReceptacleFull);
   EXPECT_THAT(r.message, HasSubstr("full"));
-  EXPECT_EQ(world_->held(), H(*world_, "Fork"));
+  EXPECT_EQ(world_->held(), H(*world_, "Pen"));
 }
 
 TEST_F(ActionsTest, OpenCloseRules) {

@@ -36,6 +36,8 @@ SceneSpec KitchenScene() {
   s.objects.push_back(Obj(C::kBowl, "Bowl", {0.2, 0.97, 1.25}, "CounterTop"));
   s.objects.push_back(Obj(C::kCup, "Cup", {0.7, 0.98, 1.25}, "CounterTop"));
   s.objects.push_back(Obj(C::kFork, "Fork", {0.4, 0.94, 1.3}, "CounterTop"));
+  s.objects.push_back(Obj(C::kSpoon, "Spoon", {0.55, 0.94, 1.3}, "CounterTop"));
+  s.objects.push_back(Obj(C::kPen, "Pen", {0.65, 0.94, 1.3}, "CounterTop"));
   s.objects.push_back(Obj(C::kMicrowave, "Microwave", {1.1, 1.08, 1.2}));
   s.objects.push_back(Obj(C::kCabinet, "Cabinet", {0.9, 0.4, 1.25}));
   s.objects.push_back(Obj(C::kMug, "Mug", {0.9, 0.3, 1.25}, "Cabinet"));

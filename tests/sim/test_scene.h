@@ -1,7 +1,7 @@
 // A small hand-built kitchen for action, goal and dynamics tests.
 //
 //   agent at cell (2, 2) = (0.5, 0.5), facing +z, horizon 30; cells gx 0..6, gz 0..3 free
-//   +z (ahead):  CounterTop with Apple, Knife, Potato, Bowl, Cup, Fork; Microwave; Cabinet
+//   +z (ahead):  CounterTop with Apple, Knife, Potato, Bowl, Cup, Fork, Spoon, Pen; Microwave; Cabinet
 //                (closed) holding a Mug; CoffeeMachine
 //   -z (behind): Fridge (closed), a Statue behind it
 //   -x (left):   SinkBasin with its Faucet
