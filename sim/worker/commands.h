@@ -8,6 +8,7 @@
 namespace embert::sim_worker {
 
 // (each command file adds its declaration here)
+void AddReplayCommand(CLI::App& app, int* exit_code);  // replay_command.cc
 void AddRenderCommand(CLI::App& app, int* exit_code);  // render_command.cc
 void AddServeCommand(CLI::App& app, int* exit_code);   // serve_command.cc
 

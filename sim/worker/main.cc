@@ -11,6 +11,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(0, 1);
   int exit_code = 0;
   // register subcommands here: embert::sim_worker::AddXCommand(app, &exit_code);
+  embert::sim_worker::AddReplayCommand(app, &exit_code);
   embert::sim_worker::AddRenderCommand(app, &exit_code);
   embert::sim_worker::AddServeCommand(app, &exit_code);
   CLI11_PARSE(app, argc, argv);
