@@ -9,6 +9,7 @@
 #include "absl/strings/str_format.h"
 #include "commands.h"
 #include "embert/sim/alfred.h"
+#include "embert/sim/procgen/generate.h"
 #include "embert/sim/replay.h"
 
 namespace embert::sim_worker {
@@ -20,6 +21,8 @@ struct ReplayFlags {
   int limit = 0;
   std::string json_path;
   bool quiet = false;
+  int generated = 0;  // procgen: replay this many generated tasks of `split` instead
+  uint64_t seed = 0;
 };
 
 nlohmann::json ToJson(const sim::ReplayReport& r) {
@@ -67,10 +70,22 @@ void PrintTable(const sim::ReplayReport& r) {
 
 int RunReplayCommand(const ReplayFlags& f) {
   const std::string root = f.alfred.empty() ? sim::DefaultAlfredRoot() : f.alfred;
-  auto source = sim::AlfredSource::Create(root, f.split);
-  if (!source.ok()) {
-    std::fprintf(stderr, "replay: %s\n", std::string(source.status().message()).c_str());
-    return 2;
+  std::unique_ptr<sim::TrajectorySource> source;
+  if (f.generated > 0) {
+    // procgen: tasks generated from (split, seed), no files involved
+    auto split = sim::procgen::SplitFromName(f.split);
+    if (!split.ok()) {
+      std::fprintf(stderr, "replay: --split: %s\n", std::string(split.status().message()).c_str());
+      return 2;
+    }
+    source = std::make_unique<sim::procgen::GeneratedSource>(*split, f.generated, f.seed);
+  } else {
+    auto alfred = sim::AlfredSource::Create(root, f.split);
+    if (!alfred.ok()) {
+      std::fprintf(stderr, "replay: %s\n", std::string(alfred.status().message()).c_str());
+      return 2;
+    }
+    source = std::move(*alfred);
   }
   auto progress = [&](int done, int total) {
     if (!f.quiet && (done % 250 == 0 || done == total)) {
@@ -78,7 +93,7 @@ int RunReplayCommand(const ReplayFlags& f) {
       if (done == total) std::fputc('\n', stderr);
     }
   };
-  const sim::ReplayReport report = sim::RunReplay(**source, f.limit, progress);
+  const sim::ReplayReport report = sim::RunReplay(*source, f.limit, progress);
   PrintTable(report);
   for (const sim::ReplayFailure& fl : report.failures) {
     if (!f.quiet) {
@@ -109,6 +124,10 @@ void AddReplayCommand(CLI::App& app, int* exit_code) {
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--json", flags->json_path, "write the report as JSON to FILE");
   cmd->add_flag("--quiet", flags->quiet, "print only the table");
+  cmd->add_option("--generated", flags->generated,
+                  "replay N procedural tasks of --split (train, valid_seen, valid_unseen) instead")
+      ->check(CLI::Range(0, 1000000));
+  cmd->add_option("--seed", flags->seed, "generation seed of --generated")->capture_default_str();
   cmd->callback([flags, exit_code] { *exit_code = RunReplayCommand(*flags); });
 }
 

@@ -185,6 +185,20 @@ TEST(Generate, ExpertsReachTheGoalOnTwoThousandTasks) {
   }
 }
 
+TEST(Generate, SpecsNameOneTaskOfTheirType) {
+  for (int k = 0; k < kNumTaskTypes; ++k) {
+    const TaskType type = static_cast<TaskType>(k);
+    auto a = GenerateTaskFromSpec(Split::kValidSeen, 77, &type);
+    auto b = GenerateTaskFromSpec(Split::kValidSeen, 77, &type);
+    ASSERT_TRUE(a.ok() && b.ok());
+    EXPECT_EQ(a->task.type, type);
+    EXPECT_EQ(ToTrajJson(*a), ToTrajJson(*b));
+  }
+  auto any = GenerateTaskFromSpec(Split::kValidUnseen, 10, nullptr);
+  ASSERT_TRUE(any.ok());
+  EXPECT_EQ(static_cast<int>(any->task.type), 10 % kNumTaskTypes);
+}
+
 TEST(Generate, GeneratedSourceFeedsTheCoreReplay) {
   GeneratedSource source(Split::kValidUnseen, 14, 99);
   EXPECT_EQ(source.split(), "valid_unseen");

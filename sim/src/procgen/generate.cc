@@ -79,6 +79,12 @@ absl::StatusOr<GeneratedTask> GenerateTask(Split split, uint64_t seed, int index
                                           " after 64 tries; last: ", last.message()));
 }
 
+absl::StatusOr<GeneratedTask> GenerateTaskFromSpec(Split split, uint64_t seed, const TaskType* type) {
+  const int index = type != nullptr ? static_cast<int>(*type) : static_cast<int>(seed % kNumTaskTypes);
+  if (index < 0 || index >= kNumTaskTypes) return absl::InvalidArgumentError("task type is out of range");
+  return GenerateTask(split, seed, index);
+}
+
 absl::StatusOr<std::vector<GeneratedTask>> GenerateTasks(Split split, int count, uint64_t seed, GenerateStats* stats) {
   if (count < 0 || count > 1000000) {
     return absl::InvalidArgumentError(absl::StrCat("count ", count, " is outside [0, 1000000]"));

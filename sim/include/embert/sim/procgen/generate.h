@@ -31,6 +31,11 @@ struct GenerateStats {
 // The index-th task of `split` for `seed`. Internal if 64 tries fail.
 absl::StatusOr<GeneratedTask> GenerateTask(Split split, uint64_t seed, int index, GenerateStats* stats = nullptr);
 
+// The task a (split, seed, optional type) spec names, as the Simulator
+// service's GeneratedTaskSpec carries it: GenerateTask(split, seed, i) with
+// i = the type's index (0..6), or i = seed mod 7 when `type` is null.
+absl::StatusOr<GeneratedTask> GenerateTaskFromSpec(Split split, uint64_t seed, const TaskType* type);
+
 // Tasks 0 .. count-1. InvalidArgument if count is not in [0, 1000000].
 absl::StatusOr<std::vector<GeneratedTask>> GenerateTasks(Split split, int count, uint64_t seed,
                                                          GenerateStats* stats = nullptr);
