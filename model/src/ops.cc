@@ -1,5 +1,7 @@
 #include "ops.h"
 
+#include "gemm.h"
+
 #include <cmath>
 #include <cstddef>
 
@@ -28,11 +30,30 @@ void AddLayerNorm(int rows, int n, float* x, int ldx, const float* add, int ldad
   }
 }
 
-void GeluInPlace(int rows, int n, float* x, int ldx) {
-  for (int r = 0; r < rows; ++r) {
-    float* xr = x + static_cast<size_t>(r) * ldx;
-    for (int i = 0; i < n; ++i) xr[i] = 0.5f * xr[i] * (1.0f + std::erf(xr[i] * 0.70710678118654752f));
+namespace {
+
+void GeluRow(float* x, int n) {
+  for (int i = 0; i < n; ++i) {
+    const float v = x[i];
+    const float z = std::fabs(v) * 0.70710678118654752f;
+    const float t = 1.0f / (1.0f + 0.3275911f * z);
+    const float poly =
+        t * (0.254829592f + t * (-0.284496736f + t * (1.421413741f + t * (-1.453152027f + t * 1.061405429f))));
+    const float e = 1.0f - poly * FastExpNonPositive(-z * z);
+    x[i] = 0.5f * v * (1.0f + (v < 0 ? -e : e));
   }
+}
+
+}  // namespace
+
+void GeluInPlace(int rows, int n, float* x, int ldx) {
+  const int threads = static_cast<long>(rows) * n >= 65536 ? ModelThreads() : 1;
+  if (threads <= 1) {
+    for (int r = 0; r < rows; ++r) GeluRow(x + static_cast<size_t>(r) * ldx, n);
+    return;
+  }
+#pragma omp parallel for num_threads(threads) schedule(static)
+  for (int r = 0; r < rows; ++r) GeluRow(x + static_cast<size_t>(r) * ldx, n);
 }
 
 void ReluInPlace(int rows, int n, float* x, int ldx) {
@@ -48,10 +69,8 @@ void SoftmaxRows(int rows, int n, float* x, int ldx) {
     float mx = -INFINITY;
     for (int i = 0; i < n; ++i) mx = xr[i] > mx ? xr[i] : mx;
     float sum = 0;
-    for (int i = 0; i < n; ++i) {
-      xr[i] = std::exp(xr[i] - mx);
-      sum += xr[i];
-    }
+    for (int i = 0; i < n; ++i) xr[i] = FastExpNonPositive(xr[i] - mx);
+    for (int i = 0; i < n; ++i) sum += xr[i];
     const float inv = 1.0f / sum;
     for (int i = 0; i < n; ++i) xr[i] *= inv;
   }

@@ -2,12 +2,35 @@
 #ifndef EMBERT_MODEL_SRC_OPS_H_
 #define EMBERT_MODEL_SRC_OPS_H_
 
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+
 namespace embert::model {
+
+// exp(x) for x <= 0 (0 below -87), a few ulp; plain float arithmetic so loops vectorise
+inline float FastExpNonPositive(float x) {
+  const float xc = x < -87.0f ? -87.0f : x;
+  const float n = std::nearbyint(xc * 1.44269504088896341f);
+  const float r = xc - n * 0.693359375f - n * -2.12194440e-4f;
+  float p = 1.9875691500e-4f;
+  p = p * r + 1.3981999507e-3f;
+  p = p * r + 8.3334519073e-3f;
+  p = p * r + 4.1665795894e-2f;
+  p = p * r + 1.6666665459e-1f;
+  p = p * r + 5.0000001201e-1f;
+  p = p * r * r + r + 1.0f;
+  const int32_t bits = (static_cast<int32_t>(n) + 127) << 23;
+  float scale;
+  std::memcpy(&scale, &bits, sizeof(scale));
+  return x < -87.0f ? 0.0f : p * scale;
+}
 
 // x[r] = LN(x[r] + add[r]) * gamma + beta; add may be null.
 void AddLayerNorm(int rows, int n, float* x, int ldx, const float* add, int ldadd, const float* gamma,
                   const float* beta, float eps);
-// exact (erf) GELU in place
+// erf GELU in place (erf to ~5e-7 absolute, Abramowitz-Stegun 7.1.26, as
+// PyTorch's vectorised erf); rows split across the model threads
 void GeluInPlace(int rows, int n, float* x, int ldx);
 void ReluInPlace(int rows, int n, float* x, int ldx);
 // softmax of each row in place; -inf entries get probability 0
