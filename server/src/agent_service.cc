@@ -158,10 +158,13 @@ grpc::ServerUnaryReactor* AgentService::GetSession(grpc::CallbackServerContext* 
   absl::Status s = ValidateSessionId(request->session_id());
   if (s.ok()) {
     absl::Time now = absl::Now();
-    absl::StatusOr<std::shared_ptr<SessionEntry>> entry = registry_.Find(request->session_id());
+    absl::Duration idle;
+    absl::StatusOr<std::shared_ptr<SessionEntry>> entry =
+        registry_.Find(request->session_id(), &idle);
     if (entry.ok()) {
       const SessionEntry& e = **entry;
       response->set_session_id(e.id);
+      response->set_idle_s(absl::ToDoubleSeconds(idle));
       response->set_age_s(absl::ToDoubleSeconds(now - e.created));
       response->set_goal(e.goal);
       for (const std::string& i : e.instructions) response->add_instructions(i);

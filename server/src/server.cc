@@ -64,8 +64,11 @@ void EmbertServer::Shutdown(absl::Duration grace) {
   if (shut_down_) return;
   shut_down_ = true;
   server_->GetHealthCheckService()->SetServingStatus(false);
-  // waits for in-flight calls (their steps still run in the batcher) until the deadline
+  // waits for in-flight calls (their steps still run in the batcher) until the
+  // deadline; gRPC's graceful GOAWAY also waits up to ~5 s for idle clients
+  absl::Time t0 = absl::Now();
   server_->Shutdown(absl::ToChronoTime(absl::Now() + grace));
+  spdlog::info("event=calls_drained ms={:.1f}", absl::ToDoubleMilliseconds(absl::Now() - t0));
   service_->StopBatching();
   stop_reaper_.Notify();
   if (reaper_.joinable()) reaper_.join();

@@ -103,11 +103,12 @@ void SessionRegistry::Release(SessionEntry& entry, int64_t bytes) {
   }
 }
 
-absl::StatusOr<std::shared_ptr<SessionEntry>> SessionRegistry::Find(const std::string& id) {
+absl::StatusOr<std::shared_ptr<SessionEntry>> SessionRegistry::Find(const std::string& id,
+                                                                    absl::Duration* idle) {
   absl::MutexLock l(&mu_);
   auto it = sessions_.find(id);
   if (it == sessions_.end()) return NotFound(id);
-  it->second->last_used = clock_();
+  if (idle != nullptr) *idle = clock_() - it->second->last_used;
   return it->second;
 }
 

@@ -232,10 +232,12 @@ TEST_F(EmbertdTest, BatchedConcurrentSessionsEqualInProcessStepAndStayIsolated) 
   EmbertdProcess server = StartServer({"--max-batch", "8", "--max-queue-delay-us", "20000"});
   RunAndCompare(server.addresses()[0], 8, 5, 101, 1e-5f);
   RunAndCompare(server.addresses()[1], 8, 3, 202, 1e-5f);
-  auto stub = Connect(server.addresses()[1]);
-  grpc::ClientContext ctx;
   v1::ServerStats stats;
-  ASSERT_TRUE(stub->GetStats(&ctx, {}, &stats).ok());
+  {
+    auto stub = Connect(server.addresses()[1]);
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub->GetStats(&ctx, {}, &stats).ok());
+  }
   EXPECT_EQ(stats.steps(), 8u * 5 + 8u * 3);
   uint64_t batched = 0;
   for (int k = 1; k < stats.batch_size_counts_size(); ++k) batched += stats.batch_size_counts(k);
@@ -289,6 +291,8 @@ TEST_F(EmbertdTest, RecoveryOnReportedFailure) {
     ExpectSameOutput(expected, recovered, model_->config());
     step.mutable_last_action_result()->set_action(recovered.action());
   }
+  // an idle open connection would hold shutdown for gRPC's graceful GOAWAY
+  stub.reset();
   EXPECT_EQ(server.Stop(SIGTERM), 0);
 }
 
@@ -532,9 +536,16 @@ TEST_F(EmbertdTest, GracefulShutdownFinishesStepsInFlight) {
   EXPECT_FALSE(stub->Step(&ctx, step, &r).ok());
 }
 
-TEST_F(EmbertdTest, SigintAlsoShutsDownCleanly) {
+TEST_F(EmbertdTest, SigintShutsDownCleanlyWithAnIdleClientConnected) {
   EmbertdProcess server = StartServer();
+  auto stub = Connect(server.addresses()[1]);
+  grpc::ClientContext ctx;
+  v1::ModelInfo info;
+  ASSERT_TRUE(stub->GetModelInfo(&ctx, {}, &info).ok());
+  // gRPC's graceful GOAWAY waits a few seconds for the idle client's ping ack
+  absl::Time t0 = absl::Now();
   EXPECT_EQ(server.Stop(SIGINT), 0) << server.Log();
+  EXPECT_LT(absl::Now() - t0, absl::Seconds(15));
 }
 
 TEST_F(EmbertdTest, BenchClientReportsEveryStep) {

@@ -144,6 +144,8 @@ class PythonClientTest(unittest.TestCase):
         self.assertIn(b"grpc.health.v1.Health", replies[0])
 
     def test_zz_sigterm_exits_zero(self):
+        # an idle open channel would hold shutdown for gRPC's graceful GOAWAY
+        self.channel.close()
         self.server.send_signal(signal.SIGTERM)
         self.assertEqual(self.server.wait(timeout=30), 0)
 

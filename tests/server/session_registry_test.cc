@@ -49,12 +49,17 @@ TEST(SessionRegistryTest, CreateFindAcquireRemove) {
   ASSERT_TRUE(a.ok()) << a.status();
   EXPECT_EQ(r.size(), 1);
   EXPECT_EQ((*a)->goal, "goal");
-  auto found = r.Find((*a)->id);
+  clock.Advance(absl::Seconds(3));
+  absl::Duration idle;
+  auto found = r.Find((*a)->id, &idle);
   ASSERT_TRUE(found.ok());
+  EXPECT_EQ(idle, absl::Seconds(3));
   EXPECT_EQ(found->get(), a->get());
   auto acquired = r.Acquire((*a)->id);
   ASSERT_TRUE(acquired.ok());
   r.Release(**acquired, 1000);
+  ASSERT_TRUE(r.Find((*a)->id, &idle).ok());
+  EXPECT_EQ(idle, absl::ZeroDuration());
   EXPECT_EQ(r.bytes(), 1000);
   auto removed = r.Remove((*a)->id);
   ASSERT_TRUE(removed.ok());

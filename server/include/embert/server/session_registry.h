@@ -73,8 +73,10 @@ class SessionRegistry {
   // (bytes < 0: the step did not run, the charge stays).
   void Release(SessionEntry& entry, int64_t bytes);
 
-  // For reads: the entry, marked used now.
-  absl::StatusOr<std::shared_ptr<SessionEntry>> Find(const std::string& id);
+  // For reads: the entry and, in *idle, how long it has gone without a step
+  // or creation. Reading does not count as use.
+  absl::StatusOr<std::shared_ptr<SessionEntry>> Find(const std::string& id,
+                                                     absl::Duration* idle = nullptr);
 
   // Removes the session; steps already acquired still complete.
   absl::StatusOr<std::shared_ptr<SessionEntry>> Remove(const std::string& id);
