@@ -17,7 +17,6 @@ void Model::Impl::DecoderStep(std::span<Session::State* const> states, Workspace
   const ModelConfig& c = config;
   const int b = static_cast<int>(states.size());
   const int h = c.hidden_size;
-  const int r = VisualRows(c);
   const int nh = c.decoder_heads;
   const int dh = c.decoder_head_dim;
   const int hd = nh * dh;
@@ -29,7 +28,7 @@ void Model::Impl::DecoderStep(std::span<Session::State* const> states, Workspace
   // h_t = H[CLS] * H[last SEP]; the previous action's embedding
   for (int s = 0; s < b; ++s) {
     const Session::State& st = *states[static_cast<size_t>(s)];
-    const float* cls = ws.x.data() + static_cast<size_t>(s) * r * h;
+    const float* cls = ws.x.data() + static_cast<size_t>(ws.vis_offset[static_cast<size_t>(s)]) * h;
     float* ht = ws.h_t.data() + static_cast<size_t>(s) * h;
     for (int i = 0; i < h; ++i) ht[i] = cls[i] * st.sep_state[static_cast<size_t>(i)];
     std::memcpy(ws.dec_tmp.data() + static_cast<size_t>(s) * de, w.action_table + static_cast<size_t>(st.prev_action) * de,
@@ -109,30 +108,30 @@ void Model::Impl::DecoderStep(std::span<Session::State* const> states, Workspace
 void Model::Impl::Heads(int b, Workspace& ws) const {
   const ModelConfig& c = config;
   const int h = c.hidden_size;
-  const int n = c.total_objects();
-  const int r = VisualRows(c);
   // [B, h] -> [B, 3h]: actor hidden | next-instruction hidden | conditional scale
   Linear(b, ws.dec_x.data(), h, w.decoder_heads, w.decoder_heads_bias.data(), ws.head_tmp.data(), 3 * h, &ws.gemm);
   GeluInPlace(b, 2 * h, ws.head_tmp.data(), 3 * h);
   Linear(b, ws.head_tmp.data(), 3 * h, w.actor.l1.p, w.actor.l1.b, ws.action_logits.data(), c.num_actions(), &ws.gemm);
   Linear(b, ws.head_tmp.data() + h, 3 * h, w.next_instruction.l1.p, w.next_instruction.l1.b, ws.next_logit.data(), 1,
          &ws.gemm);
-  // stateful object rows: c * H_obj
+  // stateful object rows of the D real detections: c * H_obj
   for (int s = 0; s < b; ++s) {
     const float* cs = ws.head_tmp.data() + static_cast<size_t>(s) * 3 * h + 2 * h;
-    for (int i = 0; i < n; ++i) {
-      const float* hrow = ws.x.data() + (static_cast<size_t>(s) * r + 1 + i) * h;
-      float* out = ws.stateful.data() + (static_cast<size_t>(s) * n + i) * h;
+    const int d0 = ws.det_offset[static_cast<size_t>(s)], d1 = ws.det_offset[static_cast<size_t>(s) + 1];
+    for (int d = d0; d < d1; ++d) {
+      const float* hrow = ws.x.data() + static_cast<size_t>(ws.vis_offset[static_cast<size_t>(s)] + 1 + d - d0) * h;
+      float* out = ws.stateful.data() + static_cast<size_t>(d) * h;
       for (int j = 0; j < h; ++j) out[j] = cs[j] * hrow[j];
     }
   }
-  // [B*N, h] -> [B*N, 2h] (object | receptacle hidden) -> one logit each
+  // [D, h] -> [D, 2h] (object | receptacle hidden) -> one logit each
+  const int rows = ws.det_offset[static_cast<size_t>(b)];
   const int wide = w.object_heads.out();
-  Linear(b * n, ws.stateful.data(), h, w.object_heads, w.object_heads_bias.data(), ws.obj_hidden.data(), wide, &ws.gemm);
-  GeluInPlace(b * n, wide, ws.obj_hidden.data(), wide);
-  Linear(b * n, ws.obj_hidden.data(), wide, w.object.l1.p, w.object.l1.b, ws.obj_logits.data(), 1, &ws.gemm);
+  Linear(rows, ws.stateful.data(), h, w.object_heads, w.object_heads_bias.data(), ws.obj_hidden.data(), wide, &ws.gemm);
+  GeluInPlace(rows, wide, ws.obj_hidden.data(), wide);
+  Linear(rows, ws.obj_hidden.data(), wide, w.object.l1.p, w.object.l1.b, ws.obj_logits.data(), 1, &ws.gemm);
   if (w.has_receptacle) {
-    Linear(b * n, ws.obj_hidden.data() + h, wide, w.receptacle.l1.p, w.receptacle.l1.b, ws.recep_logits.data(), 1,
+    Linear(rows, ws.obj_hidden.data() + h, wide, w.receptacle.l1.p, w.receptacle.l1.b, ws.recep_logits.data(), 1,
            &ws.gemm);
   }
 }

@@ -65,7 +65,6 @@ void Workspace::Ensure(const ModelConfig& c, const PackedWeight* largest, int wa
   Resize(inter, vr * static_cast<size_t>(c.intermediate_size));
   Resize(feats, b * n * static_cast<size_t>(c.object_feature_dim()));
   Resize(proj, b * n * static_cast<size_t>(c.img_projection_dim));
-  Resize(mask, b * r);
   Resize(scores, th * r * (r + max_text));
   Resize(dec_x, b * h);
   Resize(dec_q, b * hd);
@@ -82,7 +81,10 @@ void Workspace::Ensure(const ModelConfig& c, const PackedWeight* largest, int wa
   Resize(next_logit, b);
   Resize(obj_logits, b * n);
   Resize(recep_logits, b * n);
-  if (text_offset.size() < b + 1) text_offset.resize(b + 1);
+  for (std::vector<int>* v : {&text_offset, &vis_offset, &det_offset}) {
+    if (v->size() < b + 1) v->resize(b + 1);
+  }
+  if (det_slot.size() < b * n) det_slot.resize(b * n);
   Resize(lx, max_text * h);
   Resize(lq, max_text * h);
   Resize(lk, max_text * 2 * h);
@@ -149,25 +151,25 @@ void Model::Impl::LanguagePass(Session::State& s, Workspace& ws) const {
 
 void Model::Impl::ObjectInput(std::span<const StepInput> inputs, Workspace& ws) const {
   const ModelConfig& c = config;
-  const int n = c.total_objects();
   const int df = c.object_feature_dim();
   const int dv = c.visual_feature_dim;
   const int h = c.hidden_size;
-  const int r = VisualRows(c);
   const double width = c.image_width, height = c.image_height;
   const int b = static_cast<int>(inputs.size());
-  std::fill(ws.feats.begin(), ws.feats.begin() + static_cast<long>(b) * n * df, 0.0f);
+  // only real detections become rows: an empty slot's key is masked to an exact zero weight and
+  // its own outputs are discarded, so leaving it out changes nothing
+  int d_total = 0;
   for (int s = 0; s < b; ++s) {
     const StepInput& in = inputs[static_cast<size_t>(s)];
-    float* mask_add = ws.mask.data() + static_cast<size_t>(s) * r;
-    std::fill(mask_add, mask_add + r, -10000.0f);
-    mask_add[0] = 0.0f;  // CLS
+    ws.det_offset[static_cast<size_t>(s)] = d_total;
+    ws.vis_offset[static_cast<size_t>(s)] = d_total + s;
     int slot = 0;
     for (int view = 0; view < kNumViews; ++view) {
       const auto& dets = in.views[static_cast<size_t>(view)].detections;
-      for (size_t i = 0; i < dets.size(); ++i) {
+      for (size_t i = 0; i < dets.size(); ++i, ++d_total) {
         const DetectionInput& d = dets[i];
-        float* f = ws.feats.data() + (static_cast<size_t>(s) * n + slot + i) * df;
+        ws.det_slot[static_cast<size_t>(d_total)] = slot + static_cast<int>(i);
+        float* f = ws.feats.data() + static_cast<size_t>(d_total) * df;
         std::memcpy(f, d.features, sizeof(float) * static_cast<size_t>(dv));
         const double cx = (static_cast<double>(d.x1) + d.x2) / 2.0;
         const double cy = (static_cast<double>(d.y1) + d.y2) / 2.0;
@@ -187,20 +189,24 @@ void Model::Impl::ObjectInput(std::span<const StepInput> inputs, Workspace& ws) 
         }
         norm = std::max(std::sqrt(norm), 1e-12);
         for (int j = 0; j < 5; ++j) f[dv + 3 + j] = static_cast<float>(box[j] / norm);
-        mask_add[1 + slot + i] = 0.0f;
       }
       slot += c.objects_per_view[static_cast<size_t>(view)];
     }
   }
-  // [B*N, d_f] -> [B*N, proj] -> [B*N, h]
-  Linear(b * n, ws.feats.data(), df, w.img_projection.p, w.img_projection.b, ws.proj.data(), c.img_projection_dim,
+  ws.det_offset[static_cast<size_t>(b)] = d_total;
+  ws.vis_offset[static_cast<size_t>(b)] = d_total + b;
+  // [D, d_f] -> [D, proj] -> [D, h] over the D real detections of all sessions
+  Linear(d_total, ws.feats.data(), df, w.img_projection.p, w.img_projection.b, ws.proj.data(), c.img_projection_dim,
          &ws.gemm);
-  Linear(b * n, ws.proj.data(), c.img_projection_dim, w.img_embedding.p, w.img_embedding.b, ws.tmp.data(), h,
+  Linear(d_total, ws.proj.data(), c.img_projection_dim, w.img_embedding.p, w.img_embedding.b, ws.tmp.data(), h,
          &ws.gemm);
+  // rows of session s: [CLS; its detections] from vis_offset[s]
   for (int s = 0; s < b; ++s) {
-    float* x = ws.x.data() + static_cast<size_t>(s) * r * h;
+    float* x = ws.x.data() + static_cast<size_t>(ws.vis_offset[static_cast<size_t>(s)]) * h;
+    const int count = ws.det_offset[static_cast<size_t>(s) + 1] - ws.det_offset[static_cast<size_t>(s)];
     std::memcpy(x, w.cls_embedding.data(), sizeof(float) * static_cast<size_t>(h));
-    std::memcpy(x + h, ws.tmp.data() + static_cast<size_t>(s) * n * h, sizeof(float) * static_cast<size_t>(n) * h);
+    std::memcpy(x + h, ws.tmp.data() + static_cast<size_t>(ws.det_offset[static_cast<size_t>(s)]) * h,
+                sizeof(float) * static_cast<size_t>(count) * h);
   }
 }
 
@@ -208,8 +214,7 @@ void Model::Impl::VisualPass(std::span<Session::State* const> states, Workspace&
   const ModelConfig& c = config;
   const int b = static_cast<int>(states.size());
   const int h = c.hidden_size;
-  const int r = VisualRows(c);
-  const int vr = b * r;
+  const int vr = ws.vis_offset[static_cast<size_t>(b)];
   const int heads = c.num_attention_heads;
   const int dh = h / heads;
   const float scale = 1.0f / std::sqrt(static_cast<float>(dh));
@@ -217,7 +222,7 @@ void Model::Impl::VisualPass(std::span<Session::State* const> states, Workspace&
   ws.text_offset[0] = 0;
   for (int s = 0; s < b; ++s) ws.text_offset[s + 1] = ws.text_offset[s] + states[static_cast<size_t>(s)]->text_rows;
   const int all = vr + ws.text_offset[b];
-  const int lds = r + c.max_text_length;
+  const int lds = VisualRows(c) + c.max_text_length;
   for (int l = 0; l < c.num_hidden_layers; ++l) {
     const EncoderLayerW& e = w.layers[static_cast<size_t>(l)];
     for (int s = 0; s < b; ++s) {
@@ -226,20 +231,22 @@ void Model::Impl::VisualPass(std::span<Session::State* const> states, Workspace&
                   st.text_inputs.data() + static_cast<size_t>(l) * st.text_rows * h,
                   sizeof(float) * static_cast<size_t>(st.text_rows) * h);
     }
-    // queries from [CLS; objects], keys/values also from the cached text rows
+    // queries from [CLS; objects] [vr, h]; keys | values also from the cached text rows [all, 2h]
     Linear(vr, ws.x.data(), h, e.q.p, e.q.b, ws.q.data(), h, &ws.gemm);
     Linear(all, ws.x.data(), h, e.kv, e.kv_bias.data(), ws.k.data(), 2 * h, &ws.gemm);
     ParallelJobs(b * heads, [&](int job, int t) {
       const int s = job / heads;
       const size_t off = static_cast<size_t>(job % heads) * dh;
-      const size_t vis = static_cast<size_t>(s) * r * h + off;
-      // keys | values rows: [rows, 2h]
-      const size_t kvis = static_cast<size_t>(s) * r * 2 * h + off;
+      const int row0 = ws.vis_offset[static_cast<size_t>(s)];
+      const int rows = ws.vis_offset[static_cast<size_t>(s) + 1] - row0;
+      const size_t vis = static_cast<size_t>(row0) * h + off;
+      const size_t kvis = static_cast<size_t>(row0) * 2 * h + off;
       const size_t ktxt = static_cast<size_t>(vr + ws.text_offset[s]) * 2 * h + off;
-      KeyBlock a{ws.k.data() + kvis, ws.k.data() + kvis + h, r, ws.mask.data() + static_cast<size_t>(s) * r};
+      KeyBlock a{ws.k.data() + kvis, ws.k.data() + kvis + h, rows, nullptr};
       KeyBlock tb{ws.k.data() + ktxt, ws.k.data() + ktxt + h, states[static_cast<size_t>(s)]->text_rows, nullptr};
-      AttendHead(r, dh, scale, ws.q.data() + vis, h, a, tb, 2 * h, ws.scores.data() + static_cast<size_t>(t) * r * lds,
-                 lds, ws.ctx.data() + vis, h, &ws.gemm.threads[static_cast<size_t>(t)]);
+      AttendHead(rows, dh, scale, ws.q.data() + vis, h, a, tb, 2 * h,
+                 ws.scores.data() + static_cast<size_t>(t) * VisualRows(c) * lds, lds, ws.ctx.data() + vis, h,
+                 &ws.gemm.threads[static_cast<size_t>(t)]);
     });
     FinishLayer(e, c, vr, ws.x.data(), ws.ctx.data(), ws.tmp.data(), ws.inter.data(), &ws.gemm);
   }

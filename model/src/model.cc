@@ -252,19 +252,13 @@ absl::Status Model::StepBatch(std::span<Session* const> sessions, std::span<cons
     for (int a = 0; a < na; ++a) o.action_probs[static_cast<size_t>(a)] = static_cast<float>(std::exp(static_cast<double>(al[a]) - mx) / sum);
     o.action = static_cast<int>(std::max_element(al, al + na) - al);
 
-    // padded slots get -inf
-    o.object_logits.resize(static_cast<size_t>(n));
-    o.receptacle_logits.resize(impl_->w.has_receptacle ? static_cast<size_t>(n) : 0);
-    int slot = 0;
-    for (int v = 0; v < kNumViews; ++v) {
-      const int count = static_cast<int>(in.views[static_cast<size_t>(v)].detections.size());
-      for (int k = 0; k < c.objects_per_view[static_cast<size_t>(v)]; ++k, ++slot) {
-        const bool real = k < count;
-        o.object_logits[static_cast<size_t>(slot)] = real ? ws->obj_logits[static_cast<size_t>(i) * n + slot] : -INFINITY;
-        if (impl_->w.has_receptacle) {
-          o.receptacle_logits[static_cast<size_t>(slot)] = real ? ws->recep_logits[static_cast<size_t>(i) * n + slot] : -INFINITY;
-        }
-      }
+    // padded slots get -inf; the real detections' logits go to their slots
+    o.object_logits.assign(static_cast<size_t>(n), -INFINITY);
+    o.receptacle_logits.assign(impl_->w.has_receptacle ? static_cast<size_t>(n) : 0, -INFINITY);
+    for (int d = ws->det_offset[static_cast<size_t>(i)]; d < ws->det_offset[static_cast<size_t>(i) + 1]; ++d) {
+      const size_t slot = static_cast<size_t>(ws->det_slot[static_cast<size_t>(d)]);
+      o.object_logits[slot] = ws->obj_logits[static_cast<size_t>(d)];
+      if (impl_->w.has_receptacle) o.receptacle_logits[slot] = ws->recep_logits[static_cast<size_t>(d)];
     }
     o.object = Choose(c, o.object_logits.data(), 0, c.objects_per_view[0]);
     o.navigation_target = Choose(c, o.object_logits.data(), 0, n);

@@ -25,11 +25,14 @@ struct Workspace {
   int reserved_threads = 0;
 
   std::vector<float> x, q, k, ctx, tmp, inter;  // encoder rows; k holds keys | values
-  std::vector<float> feats, proj, mask;            // object input
+  std::vector<float> feats, proj;                  // object input, real detections only
   std::vector<float> scores;                       // per thread
   std::vector<float> dec_x, dec_q, dec_kv, dec_vec, dec_tmp, dec_inner, dec_scores, h_t;
   std::vector<float> head_tmp, stateful, obj_hidden, action_logits, next_logit, obj_logits, recep_logits;
-  std::vector<int> text_offset;
+  std::vector<int> text_offset;  // [B + 1] text rows of session s start at vis rows + text_offset[s]
+  std::vector<int> vis_offset;   // [B + 1] first visual row (CLS) of session s
+  std::vector<int> det_offset;   // [B + 1] first detection of session s in the compact rows
+  std::vector<int> det_slot;     // [D] slot (front..left order) of each compact detection
 
   // language pass (one session at a time)
   std::vector<float> lx, lq, lk, lctx, ltmp, linter, lscores;

@@ -224,6 +224,40 @@ TEST_F(SessionTest, StepOutputsAreConsistent) {
   EXPECT_EQ(s.step(), 1);
 }
 
+TEST_F(SessionTest, EmptyPanoramaAndMixedBatch) {
+  Session a = NewSession(), b = NewSession();
+  StepInput empty;
+  StepOutput o;
+  ASSERT_TRUE(model_->Step(a, empty, &o).ok());
+  EXPECT_EQ(o.object.view, -1);
+  EXPECT_EQ(o.navigation_target.view, -1);
+  for (float l : o.object_logits) EXPECT_TRUE(std::isinf(l));
+  // a batch mixing an empty panorama with a full one equals the two run alone
+  Session c = NewSession(), d = NewSession();
+  StepOutput alone_c, alone_d;
+  ASSERT_TRUE(model_->Step(c, empty, &alone_c).ok());
+  ASSERT_TRUE(model_->Step(d, input_, &alone_d).ok());
+  std::vector<Session*> both = {&a, &b};
+  std::vector<StepInput> ins = {empty, input_};
+  std::vector<StepOutput> outs(2);
+  StepOutput first_b;
+  ASSERT_TRUE(model_->Step(b, input_, &first_b).ok());
+  ASSERT_TRUE(model_->Step(c, empty, &alone_c).ok());
+  ASSERT_TRUE(model_->Step(d, input_, &alone_d).ok());
+  ASSERT_TRUE(model_->StepBatch(both, ins, outs).ok());
+  for (size_t i = 0; i < alone_c.action_logits.size(); ++i) {
+    EXPECT_NEAR(outs[0].action_logits[i], alone_c.action_logits[i], 1e-5);
+    EXPECT_NEAR(outs[1].action_logits[i], alone_d.action_logits[i], 1e-5);
+  }
+  for (size_t i = 0; i < alone_d.object_logits.size(); ++i) {
+    if (std::isinf(alone_d.object_logits[i])) {
+      EXPECT_EQ(outs[1].object_logits[i], alone_d.object_logits[i]);
+    } else {
+      EXPECT_NEAR(outs[1].object_logits[i], alone_d.object_logits[i], 1e-5);
+    }
+  }
+}
+
 TEST_F(SessionTest, BadInputLeavesSessionUntouched) {
   Session s = NewSession();
   StepOutput o;
