@@ -100,6 +100,8 @@ absl::Status Dynamics::Init() {
   if (int f = CVodeSetRootDirection(mem, dir.data()); f != CV_SUCCESS)
     return CvodeError("CVodeSetRootDirection", f);
   CVodeSetNoInactiveRootWarn(mem);
+  // rates are ~0.4/s: a first step of 0.05 s skips most of CVODE's ramp-up after a restart
+  if (int f = CVodeSetInitStep(mem, 0.05); f != CV_SUCCESS) return CvodeError("CVodeSetInitStep", f);
   needs_reinit_ = false;
   return absl::OkStatus();
 }
@@ -198,10 +200,23 @@ absl::Status Dynamics::Advance(double dt, const std::vector<Environment>& env,
     }
     if (f < 0) return CvodeError("CVode", f);
   }
+  // a body within the snap distance of its set point is put on it, so it comes to rest
+  bool snapped = false;
   for (size_t i = 0; i < bodies_.size(); ++i) {
-    bodies_[i].temperature = v[2 * i];
-    bodies_[i].dirt = v[2 * i + 1];
+    double& temp = v[2 * i];
+    double& dirt = v[2 * i + 1];
+    if (temp != env_[i].temperature && std::abs(temp - env_[i].temperature) < params_.snap) {
+      temp = env_[i].temperature;
+      snapped = true;
+    }
+    if (dirt != 0.0 && env_[i].wash_rate > 0.0 && std::abs(dirt) < params_.snap) {
+      dirt = 0.0;
+      snapped = true;
+    }
+    bodies_[i].temperature = temp;
+    bodies_[i].dirt = dirt;
   }
+  needs_reinit_ |= snapped;
   t_ = t_end;
   return absl::OkStatus();
 }

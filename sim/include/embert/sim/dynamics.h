@@ -30,8 +30,9 @@ struct DynamicsParams {
   double hot_threshold = 60.0;
   double cold_threshold = 8.0;
   double clean_threshold = 0.1;
-  double rel_tol = 1e-8;
-  double abs_tol = 1e-10;
+  double rel_tol = 1e-7;
+  double abs_tol = 1e-9;
+  double snap = 1e-4;  // |T - T_env| (or dirt) below this is set to rest after a step
 };
 
 // Where a body is, as the ODE sees it.
