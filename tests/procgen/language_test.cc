@@ -29,13 +29,20 @@ TEST(Language, FirstTurnOfEveryWalkIsTheExpertsFirstTurn) {
   for (const GeneratedTask& t : *tasks) {
     for (size_t i = 0; i < t.expert.high.size(); ++i) {
       if (t.expert.high[i].type != SubgoalType::kGotoLocation) continue;
-      int turn = 0;
+      int turn = 0, pending = 0;
       bool moved = false;
+      std::string later;  // the first turn between two moves
       for (const LowAction& a : t.expert.low) {
-        if (a.high_idx != static_cast<int>(i) || moved) continue;
-        if (a.type == ActionType::kMoveAhead) moved = true;
-        if (a.type == ActionType::kRotateLeft) turn += 3;
-        if (a.type == ActionType::kRotateRight) turn += 1;
+        if (a.high_idx != static_cast<int>(i)) continue;
+        if (a.type == ActionType::kMoveAhead) {
+          if (moved && later.empty() && pending % 4 != 0) {
+            later = pending % 4 == 1 ? "then turn right" : pending % 4 == 3 ? "then turn left" : "then turn around";
+          }
+          moved = true;
+          pending = 0;
+        }
+        const int r = a.type == ActionType::kRotateLeft ? 3 : a.type == ActionType::kRotateRight ? 1 : 0;
+        (moved ? pending : turn) += r;
       }
       const std::string want = turn % 4 == 1 ? "Turn right" : turn % 4 == 3 ? "Turn left" : turn % 4 == 2 ? "Turn around" : "";
       for (const Annotation& a : t.annotations) {
@@ -44,6 +51,9 @@ TEST(Language, FirstTurnOfEveryWalkIsTheExpertsFirstTurn) {
           EXPECT_FALSE(StartsWith(d, "Turn")) << d;
         } else {
           EXPECT_TRUE(StartsWith(d, want)) << d << " (expected " << want << ")";
+        }
+        if (!later.empty()) {
+          EXPECT_NE(d.find(later), std::string::npos) << d << " (expected " << later << ")";
         }
         ++checked;
       }

@@ -72,12 +72,6 @@ class Writer {
     return nullptr;
   }
 
-  // the noun of an object id; slices ("Apple|...|AppleSliced_2") read "slice of apple"
-  std::string Noun(ObjectClass cls) const {
-    if (HasFlags(cls, kSlice)) return ClassWord(cls);
-    return ClassWord(cls);
-  }
-
   std::string Goal() {
     const std::string o = task_.sliced ? "slice of " + ClassWord(task_.object) : ClassWord(task_.object);
     const std::string p = ClassWord(task_.parent), in = Prep(task_.parent);
@@ -178,12 +172,21 @@ class Writer {
       if (out.empty()) return absl::StrCat(Pick({"look at ", "face ", "look towards "}), where);
       return absl::StrCat(out, " to face ", where);
     }
-    const std::string walk = moves > 8 ? Pick({"walk across the room", "head across the room"})
-                             : moves <= 2 ? Pick({"take a step", "step forward"})
-                                          : Pick({"walk", "go", "head"});
-    out = out.empty() ? walk : absl::StrCat(out, " and ", walk);
-    if (!later_dir.empty()) out += absl::StrCat(", then turn ", later_dir, later > 1 ? " and keep going" : "");
-    out += later_dir.empty() ? absl::StrCat(" to ", where) : absl::StrCat(" to reach ", where);
+    if (!later_dir.empty()) {
+      // walk, turn on the way, arrive
+      const std::string walk = Pick({"walk forward", "go ahead", "walk straight ahead"});
+      out = out.empty() ? walk : absl::StrCat(out, " and ", walk);
+      out += absl::StrCat(", then turn ", later_dir, " and ",
+                          later > 1 ? Pick({"make your way to ", "find your way to "})
+                                    : Pick({"walk to ", "go to ", "head to "}),
+                          where);
+    } else {
+      const std::string walk = moves > 8 ? Pick({"walk across the room", "head across the room"})
+                               : moves <= 2 ? Pick({"take a step", "step forward"})
+                                            : Pick({"walk", "go", "head"});
+      out = out.empty() ? walk : absl::StrCat(out, " and ", walk);
+      out += absl::StrCat(" to ", where);
+    }
     if (!final_turn.empty()) out += absl::StrCat(", then turn ", final_turn, " to face it");
     return out;
   }

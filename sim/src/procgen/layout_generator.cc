@@ -29,14 +29,14 @@ using C = ObjectClass;
 
 const std::vector<UnitDef>& UnitsOf(RoomKind kind) {
   static const std::vector<UnitDef> kKitchen = {
-      {C::kFridge, 3, 3, 3, 0.5, 1.8, 1, 1},
+      {C::kFridge, 3, 3, 3, 0.0, 1.8, 1, 1},
       {C::kSink, 3, 4, 3, 0.0, 0.75, 1, 1, false, {Extra::kSink}},
       {C::kCounterTop, 3, 3, 3, 0.0, 0.9, 1, 1, false, {Extra::kStove}},
       {C::kCounterTop, 4, 6, 3, 0.0, 0.92, 1, 1, false, {Extra::kMicrowave}, 0.6},
       {C::kCounterTop, 4, 7, 3, 0.0, 0.92, 1, 2, false,
        {Extra::kNone, Extra::kCoffeeMachine, Extra::kToaster}, 0.6},
       {C::kGarbageCan, 2, 2, 2, 0.0, 0.45, 0, 1},
-      {C::kDrawer, 2, 2, 2, 0.35, 0.75, 0, 1},
+      {C::kDrawer, 2, 2, 2, 0.0, 0.75, 0, 1},
       {C::kSideTable, 2, 3, 2, 0.0, 0.7, 0, 1},
       {C::kDiningTable, 6, 7, 4, 0.0, 0.75, 0, 1, true},
       {C::kCounterTop, 5, 6, 3, 0.0, 0.92, 0, 1, true},
@@ -49,9 +49,9 @@ const std::vector<UnitDef>& UnitsOf(RoomKind kind) {
       {C::kFloorLamp, 2, 2, 2, 0.0, 1.7, 0, 1},
       {C::kDresser, 5, 6, 2, 0.0, 0.9, 0, 1, false, {Extra::kNone, Extra::kDeskLamp}},
       {C::kShelf, 3, 4, 2, 0.0, 0.9, 0, 1},
-      {C::kDrawer, 2, 2, 2, 0.35, 0.75, 0, 1},
+      {C::kDrawer, 2, 2, 2, 0.0, 0.75, 0, 1},
       {C::kGarbageCan, 2, 2, 2, 0.0, 0.45, 0, 1},
-      {C::kCabinet, 3, 3, 2, 0.35, 0.9, 0, 1},
+      {C::kCabinet, 3, 3, 2, 0.0, 0.9, 0, 1},
       {C::kCoffeeTable, 5, 5, 3, 0.0, 0.45, 1, 1, true},
       {C::kOttoman, 3, 3, 3, 0.0, 0.45, 0, 1, true},
   };
@@ -65,7 +65,7 @@ const std::vector<UnitDef>& UnitsOf(RoomKind kind) {
       {C::kLaundryHamper, 2, 2, 2, 0.0, 0.6, 0, 1},
       {C::kArmChair, 4, 4, 4, 0.0, 0.55, 0, 1},
       {C::kFloorLamp, 2, 2, 2, 0.0, 1.7, 0, 1},
-      {C::kDrawer, 2, 2, 2, 0.35, 0.75, 0, 1},
+      {C::kDrawer, 2, 2, 2, 0.0, 0.75, 0, 1},
   };
   static const std::vector<UnitDef> kBathroom = {
       {C::kToilet, 2, 2, 3, 0.0, 0.75, 1, 1},
@@ -76,9 +76,9 @@ const std::vector<UnitDef>& UnitsOf(RoomKind kind) {
       {C::kHandTowelHolder, 2, 2, 1, 1.0, 1.1, 0, 1},
       {C::kToiletPaperHanger, 1, 1, 1, 0.65, 0.75, 0, 1},
       {C::kGarbageCan, 2, 2, 2, 0.0, 0.45, 0, 1},
-      {C::kDrawer, 2, 2, 2, 0.35, 0.75, 0, 1},
+      {C::kDrawer, 2, 2, 2, 0.0, 0.75, 0, 1},
       {C::kShelf, 2, 3, 1, 0.9, 1.0, 0, 1},
-      {C::kCabinet, 2, 2, 2, 0.35, 0.9, 0, 1},
+      {C::kCabinet, 2, 2, 2, 0.0, 0.9, 0, 1},
   };
   switch (kind) {
     case RoomKind::kKitchen: return kKitchen;

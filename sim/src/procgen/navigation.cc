@@ -54,7 +54,10 @@ bool SamePose(const AgentPose& a, const AgentPose& b) {
 Navigator::Navigator(const World& world, const std::vector<GridCell>& reachable)
     : world_(world), layout_(std::make_unique<Layout>(reachable)) {
   for (const Object& o : world.objects()) {
-    if (!o.Is(kPickupable)) layout_->AddOccluder(o.handle, Box3::FromCenter(o.center, o.extents));
+    // as the World: furniture and structures hide things, small fixtures do not
+    if (!o.Is(kPickupable) && (o.Is(kReceptacle) || o.Is(kStructure))) {
+      layout_->AddOccluder(o.handle, Box3::FromCenter(o.center, o.extents));
+    }
   }
   int x1 = INT_MIN, z1 = INT_MIN;
   x0_ = INT_MAX;
@@ -88,13 +91,15 @@ bool Navigator::SeesFromCell(GridCell cell, ObjectHandle h, bool ignore_enclosur
   auto skip = [&](ObjectHandle k) {
     if (world_.IsInside(h, k) || world_.IsInside(k, h)) return true;
     const Object* occ = world_.Get(k);
-    if (occ == nullptr) return true;
+    if (occ == nullptr || (occ->Is(kOpenable) && occ->open)) return true;  // an open door hides nothing
     const Box3 ob = Box3::FromCenter(occ->center, occ->extents);
     if (ob.Contains(cam)) return true;
     // a receptacle whose footprint holds the target does not hide it
     const bool over = o->center.x >= ob.lo.x - 0.05 && o->center.x <= ob.hi.x + 0.05 &&
                       o->center.z >= ob.lo.z - 0.05 && o->center.z <= ob.hi.z + 0.05;
-    return over && occ->Is(kReceptacle) && o->Is(kPickupable);
+    if (over && occ->Is(kReceptacle) && o->Is(kPickupable)) return true;
+    // nor furniture the target is part of or tucked under
+    return ob.Contains(o->center) || (over && ob.lo.y >= box.hi.y - 0.05);
   };
   const Vec3 targets[4] = {{o->center.x, box.hi.y, o->center.z}, o->center, nearest, {nearest.x, o->center.y, nearest.z}};
   for (const Vec3& t : targets) {

@@ -1,7 +1,9 @@
 // Navigation for the procedural expert: which poses see an object (the
-// core's visibility rule of World::WhyNotVisible, evaluated at a hypothetical
-// pose) and A* over (cell, yaw) on the reachable grid to the cheapest such
-// pose, followed by the LookUp/LookDown steps to its horizon.
+// core's visibility rule of World::WhyNotVisible, mirrored here so it can be
+// evaluated at a hypothetical pose, since the World has no way to ask "from
+// there?") and A* over (cell, yaw) on the reachable grid to the cheapest such
+// pose, followed by the LookUp/LookDown steps to its horizon. The mirror only
+// proposes poses: the expert acts only once the World itself sees the target.
 #ifndef EMBERT_SIM_PROCGEN_NAVIGATION_H_
 #define EMBERT_SIM_PROCGEN_NAVIGATION_H_
 
