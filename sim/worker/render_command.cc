@@ -9,16 +9,20 @@
 #include "absl/strings/str_cat.h"
 #include "commands.h"
 #include "embert/sim/alfred.h"
+#include "embert/sim/world.h"
+#ifdef EMBERT_WITH_RENDERING
 #include "embert/sim/render/debug_images.h"
 #include "embert/sim/render/panorama.h"
 #include "embert/sim/render/world_scene.h"
-#include "embert/sim/world.h"
+#endif
 
 namespace embert::sim_worker {
 namespace {
 
 namespace fs = std::filesystem;
+#ifdef EMBERT_WITH_RENDERING
 namespace render = embert::sim::render;
+#endif
 
 struct RenderArgs {
   std::string task;
@@ -59,6 +63,14 @@ absl::StatusOr<sim::ReplayEpisode> LoadTask(const RenderArgs& args) {
   return sim::BuildAlfredEpisode(*traj, *layout, name);
 }
 
+#ifndef EMBERT_WITH_RENDERING
+int RunRender(const RenderArgs& args) {
+  (void)LoadTask;
+  std::fprintf(stderr, "render %s: this embert-sim was built with EMBERT_WITH_RENDERING=OFF\n",
+               args.task.c_str());
+  return 2;
+}
+#else
 int RunRender(const RenderArgs& args) {
   absl::StatusOr<sim::ReplayEpisode> episode = LoadTask(args);
   if (!episode.ok()) {
@@ -139,6 +151,7 @@ int RunRender(const RenderArgs& args) {
   std::printf("wrote %zu PNGs to %s\n", files.size(), args.out.c_str());
   return 0;
 }
+#endif  // EMBERT_WITH_RENDERING
 
 }  // namespace
 

@@ -1,5 +1,7 @@
 // Panoramas per second (4 views rendered + read back + perception) on ALFRED
-// valid_seen scenes. llvmpipe runs on one thread unless LP_NUM_THREADS is set:
+// valid_seen scenes. llvmpipe runs on one thread unless LP_NUM_THREADS is set;
+// CPU time is the whole process (llvmpipe rasterises on its own thread), so
+// panoramas/s is per CPU-second of one core:
 //   LP_NUM_THREADS=1 taskset -c 0 build/bin/embert_render_benchmark
 #include <benchmark/benchmark.h>
 
@@ -78,7 +80,7 @@ void BM_Panorama(benchmark::State& state) {
       static_cast<double>(detections) / static_cast<double>(state.iterations());
   state.SetLabel(f.renderer->context().gl_renderer());
 }
-BENCHMARK(BM_Panorama)->Unit(benchmark::kMillisecond)->MinTime(3.0);
+BENCHMARK(BM_Panorama)->Unit(benchmark::kMillisecond)->MinTime(3.0)->MeasureProcessCPUTime();
 
 void BM_RenderAndReadBack(benchmark::State& state) {
   Fixture& f = Shared();
@@ -97,7 +99,7 @@ void BM_RenderAndReadBack(benchmark::State& state) {
   state.counters["views/s"] =
       benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
-BENCHMARK(BM_RenderAndReadBack)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_RenderAndReadBack)->Unit(benchmark::kMillisecond)->MinTime(2.0)->MeasureProcessCPUTime();
 
 void BM_PerceptionPerView(benchmark::State& state) {
   Fixture& f = Shared();
@@ -120,7 +122,7 @@ void BM_PerceptionPerView(benchmark::State& state) {
   state.counters["detections/view"] =
       static_cast<double>(n) / static_cast<double>(state.iterations());
 }
-BENCHMARK(BM_PerceptionPerView)->Unit(benchmark::kMicrosecond)->MinTime(2.0);
+BENCHMARK(BM_PerceptionPerView)->Unit(benchmark::kMicrosecond)->MinTime(2.0)->MeasureProcessCPUTime();
 
 }  // namespace
 
