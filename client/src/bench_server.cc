@@ -28,6 +28,8 @@ double NearestRank(const std::vector<double>& sorted, double q) {
 
 struct SessionRun {
   std::vector<double> latencies_ms;
+  std::vector<double> overhead_ms;   // latency - model time
+  std::vector<double> transport_ms;  // latency - server time
   int errors = 0;
   std::string first_error;
   absl::Time first = absl::InfiniteFuture();  // start of the first timed step
@@ -75,11 +77,15 @@ void RunSession(v1::Agent::Stub* stub, const PanoramaShape& shape, const BenchSe
       continue;
     }
     if (i >= o.warmup) {
-      out->latencies_ms.push_back(absl::ToDoubleMilliseconds(t1 - t0));
+      double ms = absl::ToDoubleMilliseconds(t1 - t0);
+      out->latencies_ms.push_back(ms);
+      out->overhead_ms.push_back(ms - response.timing().model_ms());
+      out->transport_ms.push_back(ms - response.timing().server_ms());
       out->first = std::min(out->first, t0);
       out->last = std::max(out->last, t1);
     }
   }
+  if (o.keep_sessions) return;
   v1::CloseSessionRequest close;
   close.set_session_id(session.session_id());
   v1::CloseSessionResponse closed;
@@ -114,16 +120,23 @@ absl::StatusOr<BenchServerResult> RunServerBench(const BenchServerOptions& o) {
 
   BenchServerResult r;
   r.sessions = o.sessions;
-  std::vector<double> all;
+  std::vector<double> all, overhead, transport;
   absl::Time first = absl::InfiniteFuture(), last = absl::InfinitePast();
   for (const SessionRun& run : runs) {
     all.insert(all.end(), run.latencies_ms.begin(), run.latencies_ms.end());
+    overhead.insert(overhead.end(), run.overhead_ms.begin(), run.overhead_ms.end());
+    transport.insert(transport.end(), run.transport_ms.begin(), run.transport_ms.end());
     r.errors += run.errors;
     if (r.first_error.empty()) r.first_error = run.first_error;
     first = std::min(first, run.first);
     last = std::max(last, run.last);
   }
   std::sort(all.begin(), all.end());
+  std::sort(overhead.begin(), overhead.end());
+  std::sort(transport.begin(), transport.end());
+  r.overhead_p50_ms = NearestRank(overhead, 50);
+  r.overhead_p95_ms = NearestRank(overhead, 95);
+  r.transport_p50_ms = NearestRank(transport, 50);
   r.steps = static_cast<int>(all.size());
   r.wall_s = wall_s;
   // throughput over the window from the first timed step's start to the last one's end
@@ -143,6 +156,7 @@ absl::StatusOr<BenchServerResult> RunServerBench(const BenchServerOptions& o) {
   if (stub->GetStats(&ctx, {}, &stats).ok()) {
     r.server_model_p50_ms = stats.model_latency().p50_ms();
     r.server_step_p50_ms = stats.step_latency().p50_ms();
+    r.server_session_bytes = stats.session_bytes();
     uint64_t batches = 0, steps = 0;
     for (int k = 0; k < stats.batch_size_counts_size(); ++k) {
       batches += stats.batch_size_counts(k);
@@ -164,9 +178,13 @@ std::string BenchServerResultToJson(const BenchServerResult& r) {
                       {"p95_ms", r.p95_ms},
                       {"p99_ms", r.p99_ms},
                       {"max_ms", r.max_ms},
+                      {"overhead_p50_ms", r.overhead_p50_ms},
+                      {"overhead_p95_ms", r.overhead_p95_ms},
+                      {"transport_p50_ms", r.transport_p50_ms},
                       {"server_model_p50_ms", r.server_model_p50_ms},
                       {"server_step_p50_ms", r.server_step_p50_ms},
-                      {"mean_batch", r.mean_batch}};
+                      {"mean_batch", r.mean_batch},
+                      {"server_session_bytes", r.server_session_bytes}};
   return j.dump(2);
 }
 
@@ -184,6 +202,7 @@ void AddBenchCommand(CLI::App& app, CommandRun* run) {
       ->check(CLI::Range(0, 1000));
   server->add_option("--seed", o->seed, "random seed of the panoramas");
   server->add_flag("--full", o->full, "fill every view with the most detections");
+  server->add_flag("--keep-sessions", o->keep_sessions, "leave the sessions open at the end");
   server->add_option("--json", *json_path, "also write the result as JSON to this file");
   server->callback([run, o, json_path] {
     *run = [o, json_path] {
@@ -197,8 +216,11 @@ void AddBenchCommand(CLI::App& app, CommandRun* run) {
       std::printf("steps/s %.2f\n", r->steps_per_s);
       std::printf("latency ms  mean %.2f  p50 %.2f  p95 %.2f  p99 %.2f  max %.2f\n", r->mean_ms,
                   r->p50_ms, r->p95_ms, r->p99_ms, r->max_ms);
-      std::printf("server     model p50 %.2f ms  step p50 %.2f ms  mean batch %.2f\n",
-                  r->server_model_p50_ms, r->server_step_p50_ms, r->mean_batch);
+      std::printf("server     model p50 %.2f ms  step p50 %.2f ms  mean batch %.2f  session bytes %llu\n",
+                  r->server_model_p50_ms, r->server_step_p50_ms, r->mean_batch,
+                  static_cast<unsigned long long>(r->server_session_bytes));
+      std::printf("overhead   p50 %.3f ms  p95 %.3f ms (latency - model time, per step); transport p50 %.3f ms\n",
+                  r->overhead_p50_ms, r->overhead_p95_ms, r->transport_p50_ms);
       if (r->errors > 0) std::printf("first error: %s\n", r->first_error.c_str());
       if (!json_path->empty()) {
         std::ofstream out(*json_path);

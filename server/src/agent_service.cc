@@ -115,9 +115,14 @@ grpc::ServerUnaryReactor* AgentService::Step(grpc::CallbackServerContext* contex
       StepOutputToResponse(j.output, request->panorama(), model_.config(), j.session->instructions,
                            request->include_tensors(), response);
       if (j.output.recovered) stats_.steps_recovered++;
-      absl::Time now = absl::Now();
-      stats_.RecordStep(absl::ToDoubleMilliseconds(now - arrived),
-                        absl::ToDoubleMilliseconds(j.started - j.enqueued));
+      double queue_ms = absl::ToDoubleMilliseconds(j.started - j.enqueued);
+      double server_ms = absl::ToDoubleMilliseconds(absl::Now() - arrived);
+      v1::StepTiming* t = response->mutable_timing();
+      t->set_queue_ms(queue_ms);
+      t->set_model_ms(j.model_ms);
+      t->set_server_ms(server_ms);
+      t->set_batch_size(static_cast<uint32_t>(j.batch_size));
+      stats_.RecordStep(server_ms, queue_ms);
     } else {
       spdlog::warn("event=step_failed session={} code={} message=\"{}\"", j.session->id,
                    absl::StatusCodeToString(j.status.code()), std::string(j.status.message()));

@@ -51,9 +51,12 @@ void RunStepJobs(const model::Model& model, std::span<StepJob* const> jobs,
     SessionEntry& e = *job->session;
     e.mu.AssertHeld();
     if (job->recover) {
+      absl::Time t0 = absl::Now();
       job->status = CheckRecoverable(model, *job, e);
       if (job->status.ok()) job->status = model.Recover(e.session, &job->output);
       if (job->status.ok()) job->output.recovered = true;
+      job->model_ms = absl::ToDoubleMilliseconds(absl::Now() - t0);
+      job->batch_size = 0;
     } else {
       network.push_back(job);
       sessions.push_back(&e.session);
@@ -71,11 +74,13 @@ void RunStepJobs(const model::Model& model, std::span<StepJob* const> jobs,
     } else {
       s = model.StepBatch(sessions, inputs, std::span(outputs.data(), network.size()));
     }
-    stats->RecordBatch(static_cast<int>(network.size()),
-                       absl::ToDoubleMilliseconds(absl::Now() - t0));
+    double model_ms = absl::ToDoubleMilliseconds(absl::Now() - t0);
+    stats->RecordBatch(static_cast<int>(network.size()), model_ms);
     for (size_t i = 0; i < network.size(); ++i) {
       std::swap(outputs[i], network[i]->output);
       network[i]->status = s;
+      network[i]->model_ms = model_ms;
+      network[i]->batch_size = static_cast<int>(network.size());
     }
   }
   for (StepJob* job : jobs) {

@@ -201,6 +201,10 @@ class EmbertdTest : public ::testing::Test {
           grpc::Status s = Step(stub.get(), step, &response);
           ASSERT_TRUE(s.ok()) << s.error_message();
           ExpectSameOutput(ReferenceStep(&ref, step.panorama()), response, model_->config(), tol);
+          const v1::StepTiming& timing = response.timing();
+          EXPECT_GE(timing.batch_size(), 1u);
+          EXPECT_GT(timing.model_ms(), 0.0);
+          EXPECT_GE(timing.server_ms(), timing.model_ms() + timing.queue_ms() - 1e-3);
           step.mutable_last_action_result()->set_action(response.action());
           step.mutable_last_action_result()->set_success(true);
         }
@@ -287,6 +291,7 @@ TEST_F(EmbertdTest, RecoveryOnReportedFailure) {
     }
     ASSERT_TRUE(s.ok()) << s.error_message();
     EXPECT_TRUE(recovered.recovered());
+    EXPECT_EQ(recovered.timing().batch_size(), 0u);
     expected.recovered = true;
     ExpectSameOutput(expected, recovered, model_->config());
     step.mutable_last_action_result()->set_action(recovered.action());

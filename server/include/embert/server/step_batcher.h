@@ -37,6 +37,8 @@ struct StepJob {
   int64_t session_bytes = 0;  // the session's bytes after the step
   absl::Time enqueued;
   absl::Time started;  // when its batch began
+  double model_ms = 0;  // time of the model call that produced it
+  int batch_size = 0;   // network steps in that call (0 for a recovery)
   std::function<void(StepJob&)> done;
 };
 
