@@ -7,6 +7,7 @@
 #include <set>
 #include <string>
 
+#include "embert/sim/alfred.h"
 #include "embert/sim/procgen/language.h"
 #include "embert/sim/replay.h"
 #include "gtest/gtest.h"
@@ -57,6 +58,34 @@ TEST(Generate, TrajJsonRoundTripsByteForByte) {
     ASSERT_TRUE(back.ok()) << back.status();
     EXPECT_EQ(ToTrajJson(*back), json);
     EXPECT_EQ(back->Name(), t->Name());
+  }
+}
+
+// the core's ALFRED reader takes the same files (it ignores the procgen block)
+TEST(Generate, TheCoresTrajDataParserReadsGeneratedFiles) {
+  for (int i = 0; i < 14; ++i) {
+    auto t = GenerateTask(Split::kTrain, 6, i);
+    ASSERT_TRUE(t.ok());
+    auto a = ParseTrajData(ToTrajJson(*t));
+    ASSERT_TRUE(a.ok()) << a.status();
+    EXPECT_EQ(a->task_type, TaskTypeName(t->task.type));
+    EXPECT_EQ(a->object_target, ClassName(t->task.object));
+    EXPECT_EQ(a->object_sliced, t->task.sliced);
+    EXPECT_EQ(a->scene_num, LayoutNumber(t->layout));
+    ASSERT_EQ(a->low_actions.size(), t->expert.low.size());
+    for (size_t k = 0; k < a->low_actions.size(); ++k) {
+      const LowAction& mine = t->expert.low[k];
+      EXPECT_EQ(a->low_actions[k].action, ActionName(mine.type));
+      EXPECT_EQ(a->low_actions[k].high_idx, mine.high_idx);
+      if (mine.type == ActionType::kPutObject) {
+        EXPECT_EQ(a->low_actions[k].receptacle_id, mine.object_id);
+      } else {
+        EXPECT_EQ(a->low_actions[k].object_id, mine.object_id);
+      }
+    }
+    EXPECT_EQ(a->goal, t->annotations[0].task_desc);
+    EXPECT_EQ(a->instructions, t->annotations[0].high_descs);
+    EXPECT_EQ(a->init_rotation, t->scene.agent.yaw);
   }
 }
 
