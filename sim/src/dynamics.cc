@@ -176,7 +176,8 @@ absl::Status Dynamics::Advance(double dt, const std::vector<Environment>& env,
   }
   // no stop time: CVODE may step past t_end and interpolate; a switch change re-inits
   double t = t_;
-  std::vector<int> info(3 * bodies_.size());
+  root_info_.resize(3 * bodies_.size());  // no allocation after the first step
+  std::vector<int>& info = root_info_;
   while (t < t_end) {
     const int f = CVode(cvode_, t_end, y, &t, CV_NORMAL);
     if (f == CV_ROOT_RETURN) {

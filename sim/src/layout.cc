@@ -71,6 +71,7 @@ Layout::Layout(const std::vector<GridCell>& reachable)
   x1 += 2;
   z0 -= 2;
   z1 += 2;
+  bounds_ = {x0, z0, x1, z1};
   b2BodyDef def;
   def.type = b2_staticBody;
   b2Body* body = world_->CreateBody(&def);
@@ -124,6 +125,9 @@ void Layout::AddOccluder(ObjectHandle h, const Box3& box) {
 }
 
 bool Layout::IsFree(GridCell cell) const {
+  // beyond the blocked margin there is nothing to stand on
+  if (cell.gx < bounds_[0] || cell.gz < bounds_[1] || cell.gx > bounds_[2] || cell.gz > bounds_[3])
+    return false;
   const b2Vec2 p(static_cast<float>(cell.gx * kGridSize), static_cast<float>(cell.gz * kGridSize));
   b2CircleShape agent;
   agent.m_radius = static_cast<float>(kAgentRadius);

@@ -43,6 +43,14 @@ TEST_F(ActionsTest, MoveAheadAndBlocked) {
   EXPECT_NE(world_->Hash(), before);  // only time moved
 }
 
+TEST_F(ActionsTest, FreeCells) {
+  EXPECT_TRUE(world_->IsFree({2, 2}));
+  EXPECT_TRUE(world_->IsFree({6, 0}));
+  EXPECT_FALSE(world_->IsFree({2, 4}));     // under the counter
+  EXPECT_FALSE(world_->IsFree({-1, 0}));    // the blocked margin
+  EXPECT_FALSE(world_->IsFree({100, 100}));  // beyond it
+}
+
 TEST_F(ActionsTest, RotateInNinetyDegreeSteps) {
   EXPECT_TRUE(Do(ActionType::kRotateRight).success);
   EXPECT_EQ(world_->agent().yaw, 90);

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "embert/sim/alfred.h"
+#include "embert/sim/replay.h"
 
 namespace {
 
@@ -57,7 +58,10 @@ int main(int argc, char** argv) {
     if (!t.ok()) continue;
     ++parsed;
     auto ep = embert::sim::BuildAlfredEpisode(*t, layout, "fuzz");
-    built += ep.ok();
+    if (!ep.ok()) continue;
+    ++built;
+    // whatever was built must replay without crashing (failures are fine)
+    embert::sim::ReplayExpert(*ep);
   }
   std::printf("traj_data_fuzz: %d inputs, %d parsed, %d built\n", iterations, parsed, built);
   return parsed > 0 ? 0 : 1;

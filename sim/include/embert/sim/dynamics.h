@@ -98,6 +98,7 @@ class Dynamics {
   DynamicsParams params_;
   std::vector<ThermalBody> bodies_;
   std::vector<Environment> env_;
+  std::vector<int> root_info_;  // CVodeGetRootInfo output, reused
   double t_ = 0.0;
   bool needs_reinit_ = true;
   long skipped_steps_ = 0;

@@ -5,6 +5,7 @@
 #ifndef EMBERT_SIM_LAYOUT_H_
 #define EMBERT_SIM_LAYOUT_H_
 
+#include <array>
 #include <memory>
 #include <vector>
 
@@ -42,7 +43,8 @@ class Layout {
   // Adds the footprint of a piece of furniture (an occluder for line of sight).
   void AddOccluder(ObjectHandle h, const Box3& box);
 
-  // True if a circle of kAgentRadius centred on `cell` touches no blocked cell.
+  // True if a circle of kAgentRadius centred on `cell` touches no blocked cell
+  // (cells outside the grid's bounding box plus margin are never free).
   bool IsFree(GridCell cell) const;
 
   // The first-found occluder whose 3-D box segment a->b crosses for more than
@@ -58,6 +60,7 @@ class Layout {
   std::vector<Box3> occluder_boxes_;  // indexed by fixture user data - 1
   std::vector<ObjectHandle> occluder_handles_;
   int num_blocked_ = 0;
+  std::array<int, 4> bounds_ = {0, 0, -1, -1};  // gx0, gz0, gx1, gz1 of the blocked margin
 };
 
 }  // namespace embert::sim
