@@ -33,6 +33,7 @@ struct EvalFlags {
   std::string record;
   int limit = 0;
   int offset = 0;
+  int stride = 1;
   int jobs = 1;
   int max_steps = 0;
   int max_failures = 0;
@@ -114,17 +115,21 @@ int RunEval(const EvalFlags& f) {
   v1::ListTasksRequest list;
   list.set_split(f.split);
   list.set_task_type(f.task_type);
-  list.set_offset(static_cast<uint32_t>(f.offset));
-  list.set_limit(static_cast<uint32_t>(f.limit));
-  v1::ListTasksResponse tasks;
+  v1::ListTasksResponse listed;
   {
     grpc::ClientContext ctx;
     ctx.set_deadline(absl::ToChronoTime(absl::Now() + absl::Seconds(120)));
-    grpc::Status s = sim->ListTasks(&ctx, list, &tasks);
+    grpc::Status s = sim->ListTasks(&ctx, list, &listed);
     if (!s.ok()) {
       std::fprintf(stderr, "embert eval: embert-sim: ListTasks: %s\n", s.error_message().c_str());
       return 1;
     }
+  }
+  // every stride-th task from offset, at most limit of them
+  v1::ListTasksResponse tasks;
+  for (int i = f.offset; i < listed.tasks_size(); i += f.stride) {
+    if (f.limit > 0 && tasks.tasks_size() >= f.limit) break;
+    *tasks.add_tasks() = listed.tasks(i);
   }
   const int n = tasks.tasks_size();
   if (n == 0) {
@@ -280,6 +285,8 @@ void AddEvalCommand(CLI::App& app, CommandRun* run) {
   cmd->add_option("--split", f->split, "ALFRED split folder, e.g. valid_seen")->capture_default_str();
   cmd->add_option("--limit", f->limit, "at most this many tasks (0: all)")->check(CLI::Range(0, 10000));
   cmd->add_option("--offset", f->offset, "skip this many tasks first")->check(CLI::Range(0, 1000000));
+  cmd->add_option("--stride", f->stride, "take every K-th task (a sample across task types)")
+      ->check(CLI::Range(1, 100000));
   cmd->add_option("--task-type", f->task_type, "only tasks of this ALFRED type");
   cmd->add_option("--jobs", f->jobs, "episodes run in parallel")->check(CLI::Range(1, 256))->capture_default_str();
   cmd->add_option("--json", f->json, "write aggregate and per-episode results to this file");

@@ -1,0 +1,119 @@
+#include "json_schema.h"
+
+#include <initializer_list>
+#include <utility>
+
+namespace embert::e2e {
+namespace {
+
+enum class T { kString, kInt, kNumber, kBool, kObject, kArray };
+
+bool Is(const nlohmann::json& v, T t) {
+  switch (t) {
+    case T::kString: return v.is_string();
+    case T::kInt: return v.is_number_integer();
+    case T::kNumber: return v.is_number();
+    case T::kBool: return v.is_boolean();
+    case T::kObject: return v.is_object();
+    case T::kArray: return v.is_array();
+  }
+  return false;
+}
+
+// every listed key present with its type
+std::string Require(const nlohmann::json& j, const std::string& where,
+                    std::initializer_list<std::pair<const char*, T>> fields) {
+  if (!j.is_object()) return where + " is not an object";
+  for (const auto& [key, type] : fields) {
+    if (!j.contains(key)) return where + "." + key + " is missing";
+    if (!Is(j[key], type)) return where + "." + key + " has the wrong type: " + j[key].dump();
+  }
+  return "";
+}
+
+std::string Rate(const nlohmann::json& j, const std::string& where, const char* key) {
+  const double v = j[key].get<double>();
+  if (v < 0 || v > 1) return where + "." + key + " is outside [0, 1]";
+  return "";
+}
+
+std::string Aggregate(const nlohmann::json& j, const std::string& where) {
+  std::string e = Require(j, where,
+                          {{"episodes", T::kInt}, {"success_rate", T::kNumber},
+                           {"gc_rate", T::kNumber}, {"plw_sr", T::kNumber},
+                           {"plw_gc", T::kNumber}, {"mean_steps", T::kNumber}});
+  for (const char* k : {"success_rate", "gc_rate", "plw_sr", "plw_gc"}) {
+    if (e.empty()) e = Rate(j, where, k);
+  }
+  return e;
+}
+
+}  // namespace
+
+std::string ValidateEvalJson(const nlohmann::json& j) {
+  std::string e = Require(j, "eval", {{"split", T::kString}, {"agent", T::kString},
+                                      {"by_task_type", T::kObject},
+                                      {"episodes_detail", T::kArray},
+                                      {"steps_per_s", T::kNumber},
+                                      {"time_ms_per_step", T::kObject}});
+  if (e.empty()) e = Aggregate(j, "eval");
+  if (!e.empty()) return e;
+  if (j["agent"] != "model" && j["agent"] != "expert") return "eval.agent is not model|expert";
+  int sum = 0;
+  for (const auto& [type, row] : j["by_task_type"].items()) {
+    if (e.empty()) e = Aggregate(row, "by_task_type." + type);
+    if (e.empty()) sum += row["episodes"].get<int>();
+  }
+  if (!e.empty()) return e;
+  if (sum != j["episodes"].get<int>()) return "by_task_type episodes do not add up to episodes";
+  for (const auto& d : j["episodes_detail"]) {
+    if (d.contains("error")) continue;
+    e = Require(d, "episodes_detail[]",
+                {{"task", T::kString}, {"annotation", T::kInt}, {"success", T::kBool},
+                 {"gc_met", T::kInt}, {"gc_total", T::kInt}, {"steps", T::kInt},
+                 {"expert_steps", T::kInt}, {"failures", T::kInt}, {"end_reason", T::kString}});
+    if (!e.empty()) return e;
+    const std::string end = d["end_reason"];
+    if (end != "stop" && end != "max_steps" && end != "max_failures") {
+      return "episodes_detail[].end_reason = " + end;
+    }
+    if (d["gc_met"].get<int>() > d["gc_total"].get<int>()) return "gc_met > gc_total";
+    if (d["success"].get<bool>() != (d["gc_met"] == d["gc_total"])) {
+      return "success disagrees with gc_met == gc_total for " + d["task"].get<std::string>();
+    }
+  }
+  for (const char* k : {"simulator", "rendering_perception", "model", "rpc_client"}) {
+    if (!j["time_ms_per_step"].contains(k)) return std::string("time_ms_per_step.") + k + " is missing";
+  }
+  return "";
+}
+
+std::string ValidateTrajectoryJson(const nlohmann::json& j) {
+  std::string e = Require(j, "trajectory.json",
+                          {{"task", T::kString}, {"annotation", T::kInt}, {"agent", T::kString},
+                           {"task_type", T::kString}, {"goal", T::kString},
+                           {"instructions", T::kArray}, {"success", T::kBool},
+                           {"gc_met", T::kInt}, {"gc_total", T::kInt}, {"steps", T::kInt},
+                           {"expert_steps", T::kInt}, {"failures", T::kInt},
+                           {"end_reason", T::kString}, {"trajectory", T::kArray}});
+  if (!e.empty()) return e;
+  int k = 0;
+  for (const auto& s : j["trajectory"]) {
+    e = Require(s, "trajectory[]",
+                {{"step", T::kInt}, {"action", T::kString}, {"view", T::kInt},
+                 {"detection", T::kInt}, {"box", T::kArray}, {"object_prob", T::kNumber},
+                 {"instruction_index", T::kInt}, {"instruction", T::kString},
+                 {"recovered", T::kBool}, {"success", T::kBool}, {"failure", T::kString},
+                 {"target", T::kString}});
+    if (!e.empty()) return e;
+    if (s["step"].get<int>() != k++) return "trajectory[].step is not 0, 1, 2, ...";
+    if (s["box"].size() != 4) return "trajectory[].box does not have 4 numbers";
+  }
+  // Acts = steps, plus the Stop when the agent stopped
+  const int acts = static_cast<int>(j["trajectory"].size());
+  const int expected = j["steps"].get<int>() + (j["end_reason"] == "stop" ? 1 : 0);
+  if (acts != expected) return "trajectory length does not match steps and end_reason";
+  return "";
+}
+
+}  // namespace embert::e2e

@@ -1,0 +1,6 @@
+# The Simulator service (sim/worker/service) in process; it renders.
+if(NOT EMBERT_WITH_RENDERING)
+  return()
+endif()
+embert_add_gtest(embert_worker_tests SOURCES service_test.cc LIBS embert_sim_service)
+add_dependencies(embert_worker_tests embert_render_assets)

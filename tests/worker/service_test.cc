@@ -1,0 +1,318 @@
+// The Simulator service in process: validation, registry limits and expiry,
+// episode limits and the expert path, and the gRPC surface over a Unix socket.
+#include <grpcpp/grpcpp.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <filesystem>
+#include <memory>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "absl/strings/str_cat.h"
+#include "embert/v1/sim.grpc.pb.h"
+#include "service/episode_registry.h"
+#include "service/sim_server.h"
+#include "service/task_catalog.h"
+#include "service/validate.h"
+
+namespace embert::sim_worker {
+namespace {
+
+constexpr const char* kLookAt =
+    "valid_seen/look_at_obj_in_light-AlarmClock-None-DeskLamp-323/trial_T20190909_044715_250790";
+
+TEST(Validate, ActionsMapOneToOne) {
+  for (int i = 1; i <= sim::kNumActionTypes; ++i) {
+    auto a = FromProtoAction(static_cast<v1::Action>(i));
+    ASSERT_TRUE(a.has_value());
+    EXPECT_EQ(ToProtoAction(*a), static_cast<v1::Action>(i));
+  }
+  EXPECT_FALSE(FromProtoAction(v1::ACTION_UNSPECIFIED).has_value());
+  EXPECT_EQ(*FromProtoAction(v1::ACTION_STOP), sim::ActionType::kStop);
+  EXPECT_EQ(*FromProtoAction(v1::ACTION_PICKUP_OBJECT), sim::ActionType::kPickupObject);
+}
+
+TEST(Validate, ActNamesTheField) {
+  v1::ActRequest r;
+  r.set_action(v1::ACTION_MOVE_AHEAD);
+  EXPECT_NE(ValidateAct(r, 300, 300).status().message().find("episode_id"), std::string::npos);
+  r.set_episode_id(std::string(100, 'a'));
+  EXPECT_NE(ValidateAct(r, 300, 300).status().message().find("limit is 64"), std::string::npos);
+  r.set_episode_id("abc");
+  r.set_action(v1::ACTION_UNSPECIFIED);
+  auto s = ValidateAct(r, 300, 300).status();
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("action = 0"), std::string::npos) << s;
+  r.set_action(v1::ACTION_PICKUP_OBJECT);
+  r.mutable_mask()->add_rle(89999);
+  r.mutable_mask()->add_rle(5);  // runs past the 300x300 frame
+  s = ValidateAct(r, 300, 300).status();
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("mask.rle"), std::string::npos) << s;
+  r.mutable_mask()->set_rle(1, 1);
+  auto ok = ValidateAct(r, 300, 300);
+  ASSERT_TRUE(ok.ok()) << ok.status();
+  EXPECT_EQ(ok->mask->Count(), 1);
+  r.mutable_mask()->add_rle(3);  // odd count
+  EXPECT_FALSE(ValidateAct(r, 300, 300).ok());
+}
+
+TEST(Validate, CreateEpisodeLimits) {
+  v1::CreateEpisodeRequest r;
+  EXPECT_NE(ValidateCreateEpisode(r, 600).message().find("task is not set"), std::string::npos);
+  r.mutable_task()->set_alfred(kLookAt);
+  EXPECT_TRUE(ValidateCreateEpisode(r, 600).ok());
+  r.mutable_options()->set_max_steps(1001);
+  EXPECT_NE(ValidateCreateEpisode(r, 600).message().find("options.max_steps = 1001"),
+            std::string::npos);
+  r.mutable_options()->set_max_steps(0);
+  r.mutable_options()->set_idle_timeout_s(601);
+  EXPECT_NE(ValidateCreateEpisode(r, 600).message().find("options.idle_timeout_s"),
+            std::string::npos);
+}
+
+TEST(TaskRef, RefusesEscapes) {
+  EXPECT_TRUE(ValidateTaskRef("valid_seen/a/b", "task.alfred").ok());
+  for (const char* bad : {"valid_seen/a", "valid_seen/../b", "/a/b/c", "a//b", "a/b/c/d", "a/b\\c/d"}) {
+    auto s = ValidateTaskRef(bad, "task.alfred");
+    EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << bad;
+    EXPECT_NE(s.message().find("task.alfred"), std::string::npos);
+  }
+}
+
+TEST(TaskCatalog, ListsAndLoadsAlfred) {
+  TaskCatalog catalog(EMBERT_ALFRED_DIR);
+  int total = 0;
+  auto all = catalog.List("valid_seen", "", 0, 0, &total);
+  ASSERT_TRUE(all.ok()) << all.status();
+  EXPECT_EQ(total, static_cast<int>(all->size()));
+  EXPECT_GT(total, 200);
+  EXPECT_TRUE(std::is_sorted(all->begin(), all->end(),
+                             [](const auto& a, const auto& b) { return a.ref < b.ref; }));
+  auto page = catalog.List("valid_seen", "pick_heat_then_place_in_recep", 2, 3, &total);
+  ASSERT_TRUE(page.ok());
+  EXPECT_EQ(page->size(), 3u);
+  for (const auto& t : *page) EXPECT_EQ(t.task_type, "pick_heat_then_place_in_recep");
+  EXPECT_EQ(catalog.List("no_such_split", "", 0, 0, &total).status().code(),
+            absl::StatusCode::kNotFound);
+
+  auto ep = catalog.Load(kLookAt, 1);
+  ASSERT_TRUE(ep.ok()) << ep.status();
+  auto ep0 = catalog.Load(kLookAt, 0);
+  ASSERT_TRUE(ep0.ok());
+  EXPECT_NE(ep->goal, ep0->goal);  // annotation 1 has its own language
+  EXPECT_EQ(ep->expert.size(), ep0->expert.size());
+  EXPECT_EQ(catalog.Load(kLookAt, 99).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(catalog.Load("valid_seen/nope/trial", 0).status().code(), absl::StatusCode::kNotFound);
+}
+
+TEST(EpisodeRegistry, CapacityExpiryAndNotFound) {
+  absl::Time now = absl::Now();
+  EpisodeRegistry registry(2, [&now] { return now; });
+  TaskCatalog catalog(EMBERT_ALFRED_DIR);
+  auto make = [&]() {
+    auto task = catalog.Load(kLookAt, 0);
+    return std::move(*Episode::Create(std::move(*task), {}));
+  };
+  ASSERT_TRUE(registry.Reserve().ok());
+  auto a = registry.Add(make(), absl::Seconds(10), false);
+  ASSERT_TRUE(registry.Reserve().ok());
+  auto b = registry.Add(make(), absl::Seconds(100), false);
+  auto full = registry.Reserve();
+  EXPECT_EQ(full.code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_NE(full.message().find("max_episodes = 2"), std::string::npos);
+  EXPECT_EQ(a->id.size(), 32u);
+  EXPECT_NE(a->id, b->id);
+
+  // a busy episode never expires; an idle one does, and says so afterwards
+  auto held = registry.Acquire(a->id);
+  ASSERT_TRUE(held.ok());
+  now += absl::Seconds(11);
+  EXPECT_TRUE(registry.ExpireIdle().empty());
+  registry.Release(**held);
+  now += absl::Seconds(11);
+  auto expired = registry.ExpireIdle();
+  ASSERT_EQ(expired.size(), 1u);
+  EXPECT_EQ(expired[0], a->id);
+  auto gone = registry.Acquire(a->id);
+  EXPECT_EQ(gone.status().code(), absl::StatusCode::kNotFound);
+  EXPECT_NE(gone.status().message().find("expired"), std::string::npos);
+  EXPECT_EQ(registry.Acquire("0123").status().code(), absl::StatusCode::kNotFound);
+  EXPECT_TRUE(registry.Remove(b->id).ok());
+  EXPECT_EQ(registry.size(), 0);
+}
+
+TEST(Episode, LimitsEndReasonsAndExpertPath) {
+  TaskCatalog catalog(EMBERT_ALFRED_DIR);
+  auto task = catalog.Load(kLookAt, 0);
+  ASSERT_TRUE(task.ok());
+  auto ep = Episode::Create(*task, {3, 10});
+  ASSERT_TRUE(ep.ok()) << ep.status();
+  Episode& e = **ep;
+  auto next = e.ExpertAction();
+  ASSERT_TRUE(next.ok());
+  // the expert's first step, then a step off the plan
+  ASSERT_TRUE(e.Act(next->type, next->target_id, nullptr).ok());
+  EXPECT_TRUE(e.ExpertAction().ok());
+  auto off = e.Act(sim::ActionType::kLookUp, "", nullptr);
+  ASSERT_TRUE(off.ok());
+  EXPECT_EQ(e.ExpertAction().status().code(), absl::StatusCode::kFailedPrecondition);
+  auto last = e.Act(sim::ActionType::kRotateLeft, "", nullptr);
+  ASSERT_TRUE(last.ok());
+  EXPECT_TRUE(last->done);
+  EXPECT_EQ(last->end_reason, EndReason::kMaxSteps);
+  EXPECT_EQ(e.steps(), 3);
+  EXPECT_EQ(e.Act(sim::ActionType::kStop, "", nullptr).status().code(),
+            absl::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(e.Metrics().path_length, 3);
+
+  // ten failures end an episode; Stop is not a step
+  auto ep2 = Episode::Create(*task, {1000, 10});
+  ASSERT_TRUE(ep2.ok());
+  StepOutcome o;
+  for (int i = 0; i < 10; ++i) {
+    auto r = (*ep2)->Act(sim::ActionType::kPutObject, "", nullptr);  // empty hand
+    ASSERT_TRUE(r.ok());
+    EXPECT_FALSE(r->result.success);
+    o = *r;
+  }
+  EXPECT_EQ(o.end_reason, EndReason::kMaxFailures);
+  auto ep3 = Episode::Create(*task, {});
+  auto stop = (*ep3)->Act(sim::ActionType::kStop, "", nullptr);
+  ASSERT_TRUE(stop.ok());
+  EXPECT_EQ(stop->end_reason, EndReason::kStop);
+  EXPECT_EQ((*ep3)->steps(), 0);
+  EXPECT_EQ((*ep3)->Act(sim::ActionType::kPickupObject, "NoSuch|1|2|3", nullptr).status().code(),
+            absl::StatusCode::kFailedPrecondition);
+}
+
+// the real server on a Unix socket
+class SimServerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    static std::atomic<int> n{0};
+    sock_ = absl::StrCat("/tmp/embert_worker_test_", getpid(), "_", n++, ".sock");
+    SimServerConfig config;
+    config.listen = {"unix:" + sock_};
+    config.render_threads = 2;
+    config.renderer.platform = sim::render::EglPlatform::kSurfaceless;
+    config.service.alfred_root = EMBERT_ALFRED_DIR;
+    config.service.max_episodes = 2;
+    config.service.idle_timeout_s = 1;
+    auto server = SimServer::Start(config);
+    ASSERT_TRUE(server.ok()) << server.status();
+    server_ = std::move(*server);
+    channel_ = grpc::CreateChannel("unix:" + sock_, grpc::InsecureChannelCredentials());
+    stub_ = v1::Simulator::NewStub(channel_);
+  }
+  void TearDown() override {
+    if (server_) server_->Shutdown(absl::Seconds(1));
+    std::filesystem::remove(sock_);
+  }
+  grpc::Status Create(v1::CreateEpisodeResponse* out, const std::string& task = kLookAt) {
+    grpc::ClientContext ctx;
+    v1::CreateEpisodeRequest r;
+    r.mutable_task()->set_alfred(task);
+    r.mutable_options()->set_include_labels(true);
+    return stub_->CreateEpisode(&ctx, r, out);
+  }
+
+  std::string sock_;
+  std::unique_ptr<SimServer> server_;
+  std::shared_ptr<grpc::Channel> channel_;
+  std::unique_ptr<v1::Simulator::Stub> stub_;
+};
+
+TEST_F(SimServerTest, EpisodeOverGrpc) {
+  v1::CreateEpisodeResponse ep;
+  ASSERT_TRUE(Create(&ep).ok());
+  EXPECT_EQ(ep.episode_id().size(), 32u);
+  EXPECT_FALSE(ep.goal().empty());
+  EXPECT_GT(ep.instructions_size(), 0);
+  EXPECT_EQ(ep.task_type(), "look_at_obj_in_light");
+  EXPECT_EQ(ep.max_steps(), 1000u);
+  const v1::Panorama& p = ep.observation().panorama();
+  ASSERT_EQ(p.views_size(), 4);
+  EXPECT_LE(p.views(0).detections_size(), 36);
+  for (int v = 1; v < 4; ++v) EXPECT_LE(p.views(v).detections_size(), 18);
+  ASSERT_GT(p.views(0).detections_size(), 0);
+  const v1::Detection& d = p.views(0).detections(0);
+  EXPECT_EQ(d.features_size(), 256);
+  EXPECT_FALSE(d.label().object_class().empty());
+  EXPECT_GE(d.box().x2(), d.box().x1());
+  EXPECT_LE(d.box().x2(), 300.0f);
+  EXPECT_GT(d.mask().rle_size(), 0);
+
+  // act on the front detection's mask: the simulator resolves the same object
+  grpc::ClientContext c1;
+  v1::ActRequest act;
+  act.set_episode_id(ep.episode_id());
+  act.set_action(v1::ACTION_OPEN_OBJECT);
+  *act.mutable_mask() = d.mask();
+  v1::ActResponse out;
+  ASSERT_TRUE(stub_->Act(&c1, act, &out).ok());
+  EXPECT_EQ(out.target_object_id(), d.label().object_id());
+  EXPECT_DOUBLE_EQ(out.target_iou(), 1.0);
+  EXPECT_EQ(out.observation().step(), 1u);
+
+  // the expert is off its plan now
+  grpc::ClientContext c2;
+  v1::GetExpertActionRequest er;
+  er.set_episode_id(ep.episode_id());
+  v1::GetExpertActionResponse eo;
+  EXPECT_EQ(stub_->GetExpertAction(&c2, er, &eo).error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+
+  // frames on request
+  grpc::ClientContext c3;
+  v1::GetObservationRequest gr;
+  gr.set_episode_id(ep.episode_id());
+  gr.set_include_frames(true);
+  v1::Observation obs;
+  ASSERT_TRUE(stub_->GetObservation(&c3, gr, &obs).ok());
+  EXPECT_EQ(obs.panorama().views(0).png().substr(1, 3), "PNG");
+  EXPECT_EQ(obs.top_down_png().substr(1, 3), "PNG");
+
+  grpc::ClientContext c4;
+  v1::CloseEpisodeRequest cr;
+  cr.set_episode_id(ep.episode_id());
+  v1::CloseEpisodeResponse co;
+  ASSERT_TRUE(stub_->CloseEpisode(&c4, cr, &co).ok());
+  EXPECT_EQ(co.steps(), 1u);
+  grpc::ClientContext c5;
+  EXPECT_EQ(stub_->Act(&c5, act, &out).error_code(), grpc::StatusCode::NOT_FOUND);
+}
+
+TEST_F(SimServerTest, ErrorsCapacityAndExpiry) {
+  v1::CreateEpisodeResponse e1, e2, e3;
+  ASSERT_TRUE(Create(&e1).ok());
+  ASSERT_TRUE(Create(&e2).ok());
+  grpc::Status full = Create(&e3);
+  EXPECT_EQ(full.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_NE(full.error_message().find("max_episodes"), std::string::npos);
+  EXPECT_EQ(Create(&e3, "valid_seen/nope/trial_x").error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_EQ(Create(&e3, "../../etc").error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+
+  grpc::ClientContext c1;
+  v1::ActRequest act;
+  act.set_episode_id(e1.episode_id());
+  act.set_action(static_cast<v1::Action>(42));
+  v1::ActResponse out;
+  grpc::Status bad = stub_->Act(&c1, act, &out);
+  EXPECT_EQ(bad.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(bad.error_message().find("action = 42"), std::string::npos);
+
+  // idle episodes (1 s here) are dropped by the reaper
+  absl::SleepFor(absl::Milliseconds(1600));
+  grpc::ClientContext c2;
+  act.set_action(v1::ACTION_MOVE_AHEAD);
+  grpc::Status expired = stub_->Act(&c2, act, &out);
+  EXPECT_EQ(expired.error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_NE(expired.error_message().find("expired"), std::string::npos) << expired.error_message();
+  EXPECT_EQ(server_->service().registry().size(), 0);
+  EXPECT_TRUE(Create(&e3).ok());
+}
+
+}  // namespace
+}  // namespace embert::sim_worker
