@@ -18,13 +18,13 @@ target_link_libraries(embert_model
   PUBLIC absl::status absl::statusor absl::strings
   PRIVATE absl::synchronization nlohmann_json::nlohmann_json Eigen3::Eigen OpenMP::OpenMP_CXX)
 embert_target_defaults(embert_model)
-# gcc 12 warns falsely inside its own AVX-512 intrinsics as Eigen's kernels use them
-set_source_files_properties(src/gemm.cc src/packed.cc PROPERTIES COMPILE_OPTIONS "-Wno-maybe-uninitialized")
+# gcc 12 warns falsely inside its own AVX-512 intrinsics (_mm512_undefined_ps) as Eigen uses them
+set_source_files_properties(src/gemm.cc src/packed.cc PROPERTIES COMPILE_OPTIONS "-Wno-maybe-uninitialized;-Wno-uninitialized")
 
 if(EMBERT_BUILD_BENCHMARKS)
   add_executable(embert_model_bench bench/bench_model.cc)
   target_link_libraries(embert_model_bench PRIVATE embert_model nlohmann_json::nlohmann_json Eigen3::Eigen
                         OpenMP::OpenMP_CXX)
   embert_target_defaults(embert_model_bench)
-  set_source_files_properties(bench/bench_model.cc PROPERTIES COMPILE_OPTIONS "-Wno-maybe-uninitialized")
+  set_source_files_properties(bench/bench_model.cc PROPERTIES COMPILE_OPTIONS "-Wno-maybe-uninitialized;-Wno-uninitialized")
 endif()
