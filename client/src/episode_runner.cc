@@ -169,6 +169,9 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
       grpc::Status s = ep.agent->Step(&ctx, step, &out);
       result.time.agent_call_ms += absl::ToDoubleMilliseconds(absl::Now() - t0);
       if (!s.ok()) return Named("embertd", s);
+      const v1::StepTiming& t = out.timing();
+      result.time.model_ms += t.batch_size() > 1 ? t.model_ms() / t.batch_size() : t.model_ms();
+      result.time.agent_server_ms += t.server_ms();
       req.set_action(out.action() == v1::ACTION_UNSPECIFIED ? v1::ACTION_STOP : out.action());
       rec.action = out.action_name();
       rec.instruction_index = static_cast<int>(out.instruction_index());

@@ -70,16 +70,6 @@ std::string FormatEta(double s) {
   return absl::StrFormat("%d:%02d", t / 60, t % 60);
 }
 
-// embertd's model time so far: mean x count of its latency window (exact below 4096 batches)
-double ModelMs(v1::Agent::Stub* agent, uint64_t* count) {
-  grpc::ClientContext ctx;
-  ctx.set_deadline(absl::ToChronoTime(absl::Now() + absl::Seconds(10)));
-  v1::ServerStats stats;
-  if (!agent->GetStats(&ctx, v1::GetStatsRequest(), &stats).ok()) return 0;
-  *count = stats.model_latency().count();
-  return stats.model_latency().mean_ms() * static_cast<double>(stats.model_latency().count());
-}
-
 int RunEval(const EvalFlags& f) {
   auto agent_kind = ParseAgentKind(f.agent);
   if (!agent_kind.ok()) {
@@ -137,8 +127,6 @@ int RunEval(const EvalFlags& f) {
                  f.task_type.empty() ? "" : (" of type " + f.task_type).c_str());
     return 1;
   }
-  uint64_t model_count0 = 0;
-  const double model_ms0 = ep.agent ? ModelMs(ep.agent, &model_count0) : 0;
 
   std::vector<absl::StatusOr<EpisodeRunResult>> results(static_cast<size_t>(n),
                                                         absl::UnknownError("not run"));
@@ -184,8 +172,6 @@ int RunEval(const EvalFlags& f) {
   for (std::thread& t : threads) t.join();
   std::fprintf(stderr, "\n");
   const double wall_s = absl::ToDoubleSeconds(absl::Now() - t0);
-  uint64_t model_count1 = 0;
-  const double model_ms = ep.agent ? ModelMs(ep.agent, &model_count1) - model_ms0 : 0;
 
   Row overall;
   std::map<std::string, Row> by_type;
@@ -207,6 +193,8 @@ int RunEval(const EvalFlags& f) {
     time.sim_render_ms += r->time.sim_render_ms;
     time.sim_queue_ms += r->time.sim_queue_ms;
     time.agent_call_ms += r->time.agent_call_ms;
+    time.model_ms += r->time.model_ms;
+    time.agent_server_ms += r->time.agent_server_ms;
     total_steps += r->acts;
     detail.push_back({{"task", r->task},
                       {"annotation", r->annotation},
@@ -236,11 +224,16 @@ int RunEval(const EvalFlags& f) {
   const double steps = std::max(1, total_steps);
   const double rpc_ms = std::max(0.0, time.sim_call_ms - time.sim_world_ms - time.sim_render_ms -
                                           time.sim_queue_ms) +
-                        std::max(0.0, time.agent_call_ms - model_ms);
+                        std::max(0.0, time.agent_call_ms - time.agent_server_ms);
+  const double model_ms = time.model_ms;
+  // inside embertd but outside the model: batching wait, validation, conversion
+  const double agent_other_ms = std::max(0.0, time.agent_server_ms - time.model_ms);
   std::printf("\n%d steps, %.2f steps/s with %d jobs\n", total_steps, total_steps / wall_s, f.jobs);
-  std::printf("per step (ms): simulator %.2f  rendering+perception %.2f  render queue %.2f  model %.2f  RPC+client %.2f\n",
-              time.sim_world_ms / steps, time.sim_render_ms / steps, time.sim_queue_ms / steps,
-              model_ms / steps, rpc_ms / steps);
+  std::printf(
+      "per step (ms): simulator %.2f  rendering+perception %.2f  render queue %.2f  model %.2f  "
+      "embertd other %.2f  RPC+client %.2f\n",
+      time.sim_world_ms / steps, time.sim_render_ms / steps, time.sim_queue_ms / steps,
+      model_ms / steps, agent_other_ms / steps, rpc_ms / steps);
   if (errors > 0) std::fprintf(stderr, "embert eval: %d episodes failed; first: %s\n", errors, first_error.c_str());
 
   if (!f.json.empty()) {
@@ -266,6 +259,7 @@ int RunEval(const EvalFlags& f) {
                           {"rendering_perception", time.sim_render_ms / steps},
                           {"render_queue", time.sim_queue_ms / steps},
                           {"model", model_ms / steps},
+                          {"embertd_other", agent_other_ms / steps},
                           {"rpc_client", rpc_ms / steps}}}};
     std::ofstream out(f.json);
     out << j.dump(2) << "\n";

@@ -77,6 +77,8 @@ struct TimeSplit {
   double sim_render_ms = 0;  // server: rendering + perception (+ PNG)
   double sim_queue_ms = 0;   // server: waiting for a render thread
   double agent_call_ms = 0;  // client-observed CreateSession + Step
+  double model_ms = 0;       // embertd: the model call, shared out over its batch
+  double agent_server_ms = 0;  // embertd: arrival to response
 };
 
 struct EpisodeRunResult {
