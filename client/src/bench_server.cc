@@ -36,9 +36,20 @@ struct SessionRun {
   absl::Time last = absl::InfinitePast();     // end of the last timed step
 };
 
-// one client thread: open a session, step it, close it
-void RunSession(v1::Agent::Stub* stub, const PanoramaShape& shape, const BenchServerOptions& o,
-                int index, SessionRun* out) {
+// one client thread with its own connection, as separate clients would have:
+// open a session, step it, close it
+void RunSession(const PanoramaShape& shape, const BenchServerOptions& o, int index,
+                SessionRun* out) {
+  ChannelOptions co;
+  co.own_connection = true;
+  absl::StatusOr<std::shared_ptr<grpc::Channel>> channel = MakeChannel(o.server, co);
+  if (!channel.ok()) {
+    out->errors += o.warmup + o.steps;
+    out->first_error = std::string(channel.status().message());
+    return;
+  }
+  std::unique_ptr<v1::Agent::Stub> owned = v1::Agent::NewStub(*channel);
+  v1::Agent::Stub* stub = owned.get();
   std::mt19937_64 rng(o.seed * 1000003 + static_cast<uint64_t>(index));
   // a few panoramas per thread so that generating them stays out of the timed loop
   std::vector<v1::Panorama> panoramas;
@@ -113,7 +124,7 @@ absl::StatusOr<BenchServerResult> RunServerBench(const BenchServerOptions& o) {
   std::vector<std::thread> threads;
   absl::Time t0 = absl::Now();
   for (int i = 0; i < o.sessions; ++i) {
-    threads.emplace_back(RunSession, stub.get(), std::cref(shape), std::cref(o), i, &runs[i]);
+    threads.emplace_back(RunSession, std::cref(shape), std::cref(o), i, &runs[i]);
   }
   for (std::thread& t : threads) t.join();
   double wall_s = absl::ToDoubleSeconds(absl::Now() - t0);

@@ -6,6 +6,8 @@ MODEL="$1"
 BUILD="${2:-build}"
 OUT="${3:-/tmp/embert-server-bench}"
 THREADS="${THREADS:-2}"
+# OpenMP threads sleep between steps instead of spinning (see docs/benchmarks.md)
+export OMP_WAIT_POLICY="${OMP_WAIT_POLICY:-passive}"
 mkdir -p "$OUT"
 EMBERTD="$BUILD/bin/embertd"
 EMBERT="$BUILD/bin/embert"

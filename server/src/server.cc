@@ -28,6 +28,8 @@ absl::StatusOr<std::unique_ptr<EmbertServer>> EmbertServer::Start(const ServerCo
   // refuse oversized requests with INVALID_ARGUMENT and a clear message
   int64_t transport_limit = std::min<int64_t>(2 * config.max_message_bytes + (1 << 16), INT_MAX);
   builder.SetMaxReceiveMessageSize(static_cast<int>(transport_limit));
+  // a full-size panorama (~0.75 MB) fits the first flow-control window
+  builder.AddChannelArgument(GRPC_ARG_HTTP2_STREAM_LOOKAHEAD_BYTES, 4 << 20);
   builder.RegisterService(server->service_.get());
   server->server_ = builder.BuildAndStart();
   if (server->server_ == nullptr) {

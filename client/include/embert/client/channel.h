@@ -16,6 +16,8 @@ namespace embert::client {
 struct ChannelOptions {
   int max_receive_message_bytes = 64 << 20;  // observations with PNG frames are large
   int max_send_message_bytes = 64 << 20;
+  // a connection of its own instead of one shared by equal channels in this process
+  bool own_connection = false;
 };
 
 // Accepts "unix:/path" (also "unix:///path"), "host:port", "[v6]:port" and any
