@@ -60,14 +60,30 @@ ActionResult World::Act(const Action& action) {
         break;
       }
       switch (action.type) {
-        case ActionType::kPickupObject: r = Pickup(target); break;
-        case ActionType::kPutObject: r = Put(target); break;
-        case ActionType::kOpenObject: r = OpenClose(target, true); break;
-        case ActionType::kCloseObject: r = OpenClose(target, false); break;
-        case ActionType::kToggleObjectOn: r = Toggle(target, true); break;
-        case ActionType::kToggleObjectOff: r = Toggle(target, false); break;
-        case ActionType::kSliceObject: r = Slice(target); break;
-        default: r = Fail(FailureReason::kNoTarget, "not an interaction"); break;
+        case ActionType::kPickupObject:
+          r = Pickup(target);
+          break;
+        case ActionType::kPutObject:
+          r = Put(target);
+          break;
+        case ActionType::kOpenObject:
+          r = OpenClose(target, true);
+          break;
+        case ActionType::kCloseObject:
+          r = OpenClose(target, false);
+          break;
+        case ActionType::kToggleObjectOn:
+          r = Toggle(target, true);
+          break;
+        case ActionType::kToggleObjectOff:
+          r = Toggle(target, false);
+          break;
+        case ActionType::kSliceObject:
+          r = Slice(target);
+          break;
+        default:
+          r = Fail(FailureReason::kNoTarget, "not an interaction");
+          break;
       }
       r.target = target;
     }
@@ -90,8 +106,7 @@ ActionResult World::Move() {
   const GridCell next{agent_.cell.gx + kDx[k], agent_.cell.gz + kDz[k]};
   if (!layout_->IsFree(next)) {
     return Fail(FailureReason::kBlocked,
-                absl::StrCat("cell (", next.gx * kGridSize, ", ", next.gz * kGridSize,
-                             ") is blocked"));
+                absl::StrCat("cell (", next.gx * kGridSize, ", ", next.gz * kGridSize, ") is blocked"));
   }
   agent_.cell = next;
   return Ok();
@@ -141,8 +156,7 @@ ActionResult World::Pickup(ObjectHandle target) {
     return Fail(FailureReason::kNotPickupable, absl::StrCat(Describe(o), " is not pickupable"));
   }
   if (held_ != kNoObject) {
-    return Fail(FailureReason::kHandFull,
-                absl::StrCat("already holding ", Describe(*Get(held_))));
+    return Fail(FailureReason::kHandFull, absl::StrCat("already holding ", Describe(*Get(held_))));
   }
   Detach(target);
   o.held = true;
@@ -167,8 +181,7 @@ ActionResult World::Put(ObjectHandle receptacle) {
   }
   const int n = static_cast<int>(r.contents.size());
   if (n >= Capacity(receptacle)) {
-    return Fail(FailureReason::kReceptacleFull,
-                absl::StrCat(Describe(r), " is full (", n, " objects)"));
+    return Fail(FailureReason::kReceptacleFull, absl::StrCat(Describe(r), " is full (", n, " objects)"));
   }
   // place on a grid of slots over the footprint; inside if it closes, on top otherwise
   const int cols = std::max(1, static_cast<int>(std::ceil(std::sqrt(Capacity(receptacle)))));
@@ -254,8 +267,8 @@ ActionResult World::Slice(ObjectHandle target) {
 
 const char* ActionName(ActionType a) {
   static constexpr const char* kNames[kNumActionTypes] = {
-      "MoveAhead",    "RotateLeft",  "RotateRight",    "LookUp",          "LookDown",
-      "PickupObject", "PutObject",   "OpenObject",     "CloseObject",     "ToggleObjectOn",
+      "MoveAhead",       "RotateLeft",  "RotateRight", "LookUp",      "LookDown",
+      "PickupObject",    "PutObject",   "OpenObject",  "CloseObject", "ToggleObjectOn",
       "ToggleObjectOff", "SliceObject", "Stop"};
   const int i = static_cast<int>(a);
   return (i >= 0 && i < kNumActionTypes) ? kNames[i] : "";
@@ -268,39 +281,59 @@ absl::StatusOr<ActionType> ActionFromName(absl::string_view name) {
   for (int i = 0; i < kNumActionTypes; ++i) {
     if (base == ActionName(static_cast<ActionType>(i))) return static_cast<ActionType>(i);
   }
-  return absl::NotFoundError(
-      absl::StrCat("unknown action \"", std::string(name.data(), name.size()), "\""));
+  return absl::NotFoundError(absl::StrCat("unknown action \"", std::string(name.data(), name.size()), "\""));
 }
 
-bool IsInteraction(ActionType a) {
-  return a >= ActionType::kPickupObject && a <= ActionType::kSliceObject;
-}
+bool IsInteraction(ActionType a) { return a >= ActionType::kPickupObject && a <= ActionType::kSliceObject; }
 
 const char* FailureName(FailureReason r) {
   switch (r) {
-    case FailureReason::kNone: return "none";
-    case FailureReason::kBlocked: return "blocked";
-    case FailureReason::kHorizonLimit: return "horizon_limit";
-    case FailureReason::kNoTarget: return "no_target";
-    case FailureReason::kUnknownObject: return "unknown_object";
-    case FailureReason::kNoObjectUnderMask: return "no_object_under_mask";
-    case FailureReason::kNotVisible: return "not_visible";
-    case FailureReason::kNotPickupable: return "not_pickupable";
-    case FailureReason::kHandFull: return "hand_full";
-    case FailureReason::kHandEmpty: return "hand_empty";
-    case FailureReason::kNotReceptacle: return "not_receptacle";
-    case FailureReason::kReceptacleClosed: return "receptacle_closed";
-    case FailureReason::kReceptacleFull: return "receptacle_full";
-    case FailureReason::kClassNotAllowed: return "class_not_allowed";
-    case FailureReason::kNotOpenable: return "not_openable";
-    case FailureReason::kAlreadyOpen: return "already_open";
-    case FailureReason::kAlreadyClosed: return "already_closed";
-    case FailureReason::kNotToggleable: return "not_toggleable";
-    case FailureReason::kAlreadyOn: return "already_on";
-    case FailureReason::kAlreadyOff: return "already_off";
-    case FailureReason::kNotSliceable: return "not_sliceable";
-    case FailureReason::kNoKnife: return "no_knife";
-    case FailureReason::kEpisodeOver: return "episode_over";
+    case FailureReason::kNone:
+      return "none";
+    case FailureReason::kBlocked:
+      return "blocked";
+    case FailureReason::kHorizonLimit:
+      return "horizon_limit";
+    case FailureReason::kNoTarget:
+      return "no_target";
+    case FailureReason::kUnknownObject:
+      return "unknown_object";
+    case FailureReason::kNoObjectUnderMask:
+      return "no_object_under_mask";
+    case FailureReason::kNotVisible:
+      return "not_visible";
+    case FailureReason::kNotPickupable:
+      return "not_pickupable";
+    case FailureReason::kHandFull:
+      return "hand_full";
+    case FailureReason::kHandEmpty:
+      return "hand_empty";
+    case FailureReason::kNotReceptacle:
+      return "not_receptacle";
+    case FailureReason::kReceptacleClosed:
+      return "receptacle_closed";
+    case FailureReason::kReceptacleFull:
+      return "receptacle_full";
+    case FailureReason::kClassNotAllowed:
+      return "class_not_allowed";
+    case FailureReason::kNotOpenable:
+      return "not_openable";
+    case FailureReason::kAlreadyOpen:
+      return "already_open";
+    case FailureReason::kAlreadyClosed:
+      return "already_closed";
+    case FailureReason::kNotToggleable:
+      return "not_toggleable";
+    case FailureReason::kAlreadyOn:
+      return "already_on";
+    case FailureReason::kAlreadyOff:
+      return "already_off";
+    case FailureReason::kNotSliceable:
+      return "not_sliceable";
+    case FailureReason::kNoKnife:
+      return "no_knife";
+    case FailureReason::kEpisodeOver:
+      return "episode_over";
   }
   return "unknown";
 }

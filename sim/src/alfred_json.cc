@@ -49,8 +49,8 @@ const json& List(const json& j, const char* key, const std::string& where) {
   const json& v = Field(j, key, where);
   if (!v.is_array()) throw std::invalid_argument(absl::StrCat(where, ".", key, " is not a list"));
   if (v.size() > kMaxListSize) {
-    throw std::invalid_argument(absl::StrCat(where, ".", key, " has ", v.size(),
-                                             " entries, more than ", kMaxListSize));
+    throw std::invalid_argument(
+        absl::StrCat(where, ".", key, " has ", v.size(), " entries, more than ", kMaxListSize));
   }
   return v;
 }
@@ -142,8 +142,8 @@ void ParseInto(const json& d, AlfredTrajectory* t) {
 
 absl::StatusOr<AlfredTrajectory> ParseTrajData(absl::string_view text) {
   if (text.size() > kMaxFileBytes) {
-    return absl::InvalidArgumentError(absl::StrCat("traj_data: ", text.size(),
-                                                   " bytes is more than ", kMaxFileBytes));
+    return absl::InvalidArgumentError(
+        absl::StrCat("traj_data: ", text.size(), " bytes is more than ", kMaxFileBytes));
   }
   json d = json::parse(text.begin(), text.end(), nullptr, /*allow_exceptions=*/false);
   if (d.is_discarded()) return absl::InvalidArgumentError("traj_data: not valid JSON");
@@ -178,8 +178,8 @@ absl::StatusOr<std::string> ReadTextFile(const std::string& path) {
 absl::StatusOr<AlfredId> ParseAlfredId(absl::string_view id) {
   std::vector<std::string> parts = absl::StrSplit(id, '|');
   if (parts.size() != 4 && parts.size() != 5) {
-    return absl::InvalidArgumentError(absl::StrCat("object id \"", std::string(id.data(), id.size()),
-                                                   "\" is not Type|x|y|z[|Part]"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("object id \"", std::string(id.data(), id.size()), "\" is not Type|x|y|z[|Part]"));
   }
   AlfredId out;
   double v[3];
@@ -213,8 +213,8 @@ absl::StatusOr<AlfredLayout> ReadAlfredLayout(const std::string& root, int scene
     if (!std::isfinite(x) || !std::isfinite(z) || std::abs(x) > 1e4 || std::abs(z) > 1e4) {
       return absl::InvalidArgumentError(absl::StrCat(base, "-layout.npy: row ", i, " is out of range"));
     }
-    layout.reachable.push_back({static_cast<int>(std::lround(x / kGridSize)),
-                                static_cast<int>(std::lround(z / kGridSize))});
+    layout.reachable.push_back(
+        {static_cast<int>(std::lround(x / kGridSize)), static_cast<int>(std::lround(z / kGridSize))});
   }
   auto text = ReadTextFile(base + "-openable.json");
   if (!text.ok()) return text.status();
@@ -224,13 +224,13 @@ absl::StatusOr<AlfredLayout> ReadAlfredLayout(const std::string& root, int scene
   }
   for (auto it = j.begin(); it != j.end(); ++it) {
     const json& v = it.value();
-    if (!v.is_array() || v.size() != 4 || !v[0].is_number() || !v[1].is_number() ||
-        !v[2].is_number() || !v[3].is_number()) {
-      return absl::InvalidArgumentError(absl::StrCat(base, "-openable.json: \"", it.key(),
-                                                     "\" must map to [x, z, rotation, horizon]"));
+    if (!v.is_array() || v.size() != 4 || !v[0].is_number() || !v[1].is_number() || !v[2].is_number() ||
+        !v[3].is_number()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(base, "-openable.json: \"", it.key(), "\" must map to [x, z, rotation, horizon]"));
     }
-    layout.receptacles.push_back({it.key(), v[0].get<double>(), v[1].get<double>(),
-                                  v[2].get<double>(), v[3].get<double>()});
+    layout.receptacles.push_back(
+        {it.key(), v[0].get<double>(), v[1].get<double>(), v[2].get<double>(), v[3].get<double>()});
   }
   std::sort(layout.receptacles.begin(), layout.receptacles.end(),
             [](const auto& a, const auto& b) { return a.id < b.id; });
@@ -238,13 +238,13 @@ absl::StatusOr<AlfredLayout> ReadAlfredLayout(const std::string& root, int scene
 }
 
 absl::StatusOr<std::unique_ptr<AlfredSource>> AlfredSource::Create(const std::string& root,
-                                                                    const std::string& split) {
+                                                                   const std::string& split) {
   namespace fs = std::filesystem;
   const fs::path dir = fs::path(root) / "json_2.1.0" / split;
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) {
-    return absl::NotFoundError(absl::StrCat("ALFRED split folder ", dir.string(),
-                                            " does not exist (is the dataset unpacked?)"));
+    return absl::NotFoundError(
+        absl::StrCat("ALFRED split folder ", dir.string(), " does not exist (is the dataset unpacked?)"));
   }
   std::unique_ptr<AlfredSource> s(new AlfredSource());
   s->root_ = root;
@@ -285,9 +285,8 @@ absl::StatusOr<ReplayEpisode> AlfredSource::Load(int i) const {
   }
   // the name is <task>/<trial>, as in splits.json
   const std::filesystem::path p(path);
-  const std::string name =
-      absl::StrCat(p.parent_path().parent_path().filename().string(), "/",
-                   p.parent_path().filename().string());
+  const std::string name = absl::StrCat(p.parent_path().parent_path().filename().string(), "/",
+                                        p.parent_path().filename().string());
   return BuildAlfredEpisode(*traj, *layout, name);
 }
 

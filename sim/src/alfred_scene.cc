@@ -134,10 +134,8 @@ absl::StatusOr<TaskSpec> BuildTask(const AlfredTrajectory& t) {
 
 }  // namespace
 
-absl::StatusOr<ReplayEpisode> BuildAlfredEpisode(const AlfredTrajectory& t,
-                                                 const AlfredLayout& layout,
-                                                 const std::string& name,
-                                                 AlfredImportStats* stats) {
+absl::StatusOr<ReplayEpisode> BuildAlfredEpisode(const AlfredTrajectory& t, const AlfredLayout& layout,
+                                                 const std::string& name, AlfredImportStats* stats) {
   AlfredImportStats local;
   AlfredImportStats& st = stats ? *stats : local;
   ReplayEpisode ep;
@@ -219,26 +217,26 @@ absl::StatusOr<ReplayEpisode> BuildAlfredEpisode(const AlfredTrajectory& t,
     if (raw.empty()) return std::string();
     auto id = ParseAlfredId(raw);
     if (!id.ok()) return id.status();
-    const std::string whole_type = id->part.empty() || id->part.find('_') == std::string::npos
-                                       ? id->type
-                                       : id->base.substr(0, id->base.find('|'));
-    const std::string lookup_type = id->part.find('_') != std::string::npos ? whole_type : id->type;
+    // a piece ("Apple|..|AppleSliced_1") is found through its whole ("Apple|..")
+    const bool piece = id->part.find('_') != std::string::npos;
+    const std::string lookup_type = piece ? id->base.substr(0, id->base.find('|')) : id->type;
     auto cls = ClassFromName(lookup_type);
-    if (!cls.ok()) return absl::InvalidArgumentError(absl::StrCat("expert id \"", raw, "\": ", cls.status().message()));
+    if (!cls.ok())
+      return absl::InvalidArgumentError(absl::StrCat("expert id \"", raw, "\": ", cls.status().message()));
     std::string found;
     double best = 0.02;
     for (size_t i = 0; i < scene.objects.size(); ++i) {
       if (scene.objects[i].cls != *cls) continue;
       const Vec3& q = id_pos[i];
-      const double d = std::max({std::abs(q.x - id->position.x), std::abs(q.y - id->position.y),
-                                 std::abs(q.z - id->position.z)});
+      const double d = std::max(
+          {std::abs(q.x - id->position.x), std::abs(q.y - id->position.y), std::abs(q.z - id->position.z)});
       if (d <= best) found = scene.objects[i].id, best = d;
     }
     if (found.empty()) {
       // known only from the expert (lamps, faucets): the id carries its position
       ObjectSpec o;
       o.cls = *cls;
-      o.id = id->part.find('_') != std::string::npos ? id->base : raw;
+      o.id = piece ? id->base : raw;
       o.center = HasFlags(*cls, kPickupable) ? id->position : FixedCenter(*cls, id->position, floor_y);
       o.dirty = HasFlags(*cls, kCleanable);
       found = o.id;
@@ -246,7 +244,7 @@ absl::StatusOr<ReplayEpisode> BuildAlfredEpisode(const AlfredTrajectory& t,
       ++st.added_objects;
     }
     // a slice keeps the ALFRED suffix, which World::Slice reproduces
-    if (id->part.find('_') != std::string::npos) return absl::StrCat(found, "|", id->part);
+    if (piece) return absl::StrCat(found, "|", id->part);
     return found;
   };
   for (const auto& a : t.low_actions) {

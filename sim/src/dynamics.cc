@@ -49,8 +49,7 @@ absl::Status CvodeError(const char* call, int flag) {
 
 }  // namespace
 
-absl::StatusOr<std::unique_ptr<Dynamics>> Dynamics::Create(const std::vector<ThermalBody>& bodies,
-                                                           double t0,
+absl::StatusOr<std::unique_ptr<Dynamics>> Dynamics::Create(const std::vector<ThermalBody>& bodies, double t0,
                                                            const DynamicsParams& params) {
   std::unique_ptr<Dynamics> d(new Dynamics());
   d->params_ = params;
@@ -85,8 +84,7 @@ absl::Status Dynamics::Init() {
   if (int f = CVodeSetUserData(mem, this); f != CV_SUCCESS) return CvodeError("CVodeSetUserData", f);
   // the system is diagonal, so CVDiag's Jacobian approximation is exact
   if (int f = CVDiag(mem); f != CV_SUCCESS) return CvodeError("CVDiag", f);
-  if (int f = CVodeSetMaxNumSteps(mem, 100000); f != CV_SUCCESS)
-    return CvodeError("CVodeSetMaxNumSteps", f);
+  if (int f = CVodeSetMaxNumSteps(mem, 100000); f != CV_SUCCESS) return CvodeError("CVodeSetMaxNumSteps", f);
   const int nroots = static_cast<int>(3 * bodies_.size());
   if (int f = CVodeRootInit(mem, nroots, DynamicsCallbacks::Roots); f != CV_SUCCESS)
     return CvodeError("CVodeRootInit", f);
@@ -138,9 +136,8 @@ double Dynamics::ClosedFormTemperature(double t0_temp, const Environment& env, d
 absl::Status Dynamics::Advance(double dt, const std::vector<Environment>& env,
                                std::vector<DynamicsEvent>* events) {
   if (env.size() != bodies_.size()) {
-    return absl::InvalidArgumentError(absl::StrCat("dynamics: ", env.size(),
-                                                   " environments for ", bodies_.size(),
-                                                   " bodies"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("dynamics: ", env.size(), " environments for ", bodies_.size(), " bodies"));
   }
   const double t_end = t_ + dt;
   if (bodies_.empty() || dt <= 0.0) {

@@ -5,8 +5,7 @@
 
 namespace embert::sim {
 
-absl::StatusOr<std::unique_ptr<Episode>> Episode::Create(const SceneSpec& scene,
-                                                         const TaskSpec& task,
+absl::StatusOr<std::unique_ptr<Episode>> Episode::Create(const SceneSpec& scene, const TaskSpec& task,
                                                          const EpisodeOptions& options) {
   if (absl::Status s = task.Validate(); !s.ok()) return s;
   if (options.max_steps <= 0 || options.max_failures <= 0) {

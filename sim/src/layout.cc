@@ -21,8 +21,7 @@ b2Vec2 Xz(const Vec3& p) { return b2Vec2(static_cast<float>(p.x), static_cast<fl
 }  // namespace
 
 Box3 Box3::FromCenter(const Vec3& c, const Vec3& e) {
-  return {{c.x - e.x / 2, c.y - e.y / 2, c.z - e.z / 2},
-          {c.x + e.x / 2, c.y + e.y / 2, c.z + e.z / 2}};
+  return {{c.x - e.x / 2, c.y - e.y / 2, c.z - e.z / 2}, {c.x + e.x / 2, c.y + e.y / 2, c.z + e.z / 2}};
 }
 
 bool Box3::Contains(const Vec3& p) const {
@@ -110,10 +109,10 @@ void Layout::AddOccluder(ObjectHandle h, const Box3& box) {
   b2PolygonShape shape;
   const float hx = static_cast<float>(std::max(0.01, (box.hi.x - box.lo.x) / 2));
   const float hz = static_cast<float>(std::max(0.01, (box.hi.z - box.lo.z) / 2));
-  shape.SetAsBox(hx, hz,
-                 b2Vec2(static_cast<float>((box.lo.x + box.hi.x) / 2),
-                        static_cast<float>((box.lo.z + box.hi.z) / 2)),
-                 0.0f);
+  shape.SetAsBox(
+      hx, hz,
+      b2Vec2(static_cast<float>((box.lo.x + box.hi.x) / 2), static_cast<float>((box.lo.z + box.hi.z) / 2)),
+      0.0f);
   b2FixtureDef fd;
   fd.shape = &shape;
   fd.isSensor = true;
@@ -158,7 +157,7 @@ bool Layout::IsFree(GridCell cell) const {
 }
 
 ObjectHandle Layout::SegmentBlocked(const Vec3& a, const Vec3& b, double tolerance,
-                            absl::FunctionRef<bool(ObjectHandle)> skip) const {
+                                    absl::FunctionRef<bool(ObjectHandle)> skip) const {
   const b2Vec2 p1 = Xz(a), p2 = Xz(b);
   if (b2DistanceSquared(p1, p2) < 1e-10f) {
     // vertical segment: test the boxes directly

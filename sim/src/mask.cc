@@ -12,12 +12,12 @@ namespace {
 
 absl::Status CheckSize(const char* what, int width, int height, size_t n) {
   if (width <= 0 || height <= 0 || width > 1 << 14 || height > 1 << 14) {
-    return absl::InvalidArgumentError(absl::StrCat(what, " size ", width, "x", height,
-                                                   " must be in 1..16384 on each side"));
+    return absl::InvalidArgumentError(
+        absl::StrCat(what, " size ", width, "x", height, " must be in 1..16384 on each side"));
   }
   if (n != static_cast<size_t>(width) * static_cast<size_t>(height)) {
-    return absl::InvalidArgumentError(absl::StrCat(what, " has ", n, " entries, expected ",
-                                                   width, "*", height));
+    return absl::InvalidArgumentError(
+        absl::StrCat(what, " has ", n, " entries, expected ", width, "*", height));
   }
   return absl::OkStatus();
 }
@@ -36,8 +36,7 @@ int64_t PixelMask::Count() const {
   return n;
 }
 
-absl::StatusOr<PixelMask> DecodeMaskRuns(const std::vector<MaskRun>& runs, int width,
-                                         int height) {
+absl::StatusOr<PixelMask> DecodeMaskRuns(const std::vector<MaskRun>& runs, int width, int height) {
   PixelMask mask;
   mask.width = width;
   mask.height = height;
@@ -51,19 +50,17 @@ absl::StatusOr<PixelMask> DecodeMaskRuns(const std::vector<MaskRun>& runs, int w
   for (size_t i = 0; i < runs.size(); ++i) {
     const MaskRun& r = runs[i];
     if (r.start < 0 || r.length <= 0) {
-      return absl::InvalidArgumentError(absl::StrCat("mask run ", i, " [", r.start, ", ",
-                                                     r.length,
+      return absl::InvalidArgumentError(absl::StrCat("mask run ", i, " [", r.start, ", ", r.length,
                                                      "]: start must be >= 0 and length > 0"));
     }
     if (r.start < end_prev) {
-      return absl::InvalidArgumentError(absl::StrCat("mask run ", i, " [", r.start, ", ",
-                                                     r.length, "] starts before the end ",
-                                                     end_prev, " of the previous run"));
+      return absl::InvalidArgumentError(absl::StrCat("mask run ", i, " [", r.start, ", ", r.length,
+                                                     "] starts before the end ", end_prev,
+                                                     " of the previous run"));
     }
     if (r.start >= total || r.length > total - r.start) {
-      return absl::InvalidArgumentError(absl::StrCat("mask run ", i, " [", r.start, ", ",
-                                                     r.length, "] ends past the image (",
-                                                     total, " pixels)"));
+      return absl::InvalidArgumentError(absl::StrCat("mask run ", i, " [", r.start, ", ", r.length,
+                                                     "] ends past the image (", total, " pixels)"));
     }
     end_prev = r.start + r.length;
   }
@@ -74,8 +71,7 @@ absl::StatusOr<PixelMask> DecodeMaskRuns(const std::vector<MaskRun>& runs, int w
   return mask;
 }
 
-absl::StatusOr<PixelMask> DecodeMaskPairs(const std::vector<int64_t>& flat, int width,
-                                          int height) {
+absl::StatusOr<PixelMask> DecodeMaskPairs(const std::vector<int64_t>& flat, int width, int height) {
   if (flat.size() % 2 != 0) {
     return absl::InvalidArgumentError(
         absl::StrCat("mask has ", flat.size(), " numbers; it needs [start, length] pairs"));
@@ -119,8 +115,8 @@ absl::StatusOr<MaskTarget> ResolveMaskTarget(const InstanceMap& instances, const
   if (absl::Status s = mask.Validate(); !s.ok()) return s;
   if (instances.width != mask.width || instances.height != mask.height) {
     return absl::InvalidArgumentError(absl::StrCat("mask is ", mask.width, "x", mask.height,
-                                                   " but the instance map is ", instances.width,
-                                                   "x", instances.height));
+                                                   " but the instance map is ", instances.width, "x",
+                                                   instances.height));
   }
   // per handle: (pixels of the instance, pixels of the instance inside the mask)
   struct Count {
@@ -139,8 +135,7 @@ absl::StatusOr<MaskTarget> ResolveMaskTarget(const InstanceMap& instances, const
     if (h == kNoObject) continue;
     if (h != last) {
       // instance maps are mostly long runs of one handle: cache the last slot
-      auto it = std::find_if(counts.begin(), counts.end(),
-                             [h](const Count& c) { return c.handle == h; });
+      auto it = std::find_if(counts.begin(), counts.end(), [h](const Count& c) { return c.handle == h; });
       if (it == counts.end()) {
         counts.push_back({h, 0, 0});
         it = counts.end() - 1;
@@ -154,13 +149,12 @@ absl::StatusOr<MaskTarget> ResolveMaskTarget(const InstanceMap& instances, const
   MaskTarget best;
   for (const Count& c : counts) {
     if (c.inter == 0 || !eligible(c.handle)) continue;
-    const double iou =
-        static_cast<double>(c.inter) / static_cast<double>(c.inst + mask_pixels - c.inter);
+    const double iou = static_cast<double>(c.inter) / static_cast<double>(c.inst + mask_pixels - c.inter);
     if (iou > best.iou || (iou == best.iou && c.handle < best.handle)) best = {c.handle, iou};
   }
   if (best.handle == kNoObject) {
-    return absl::NotFoundError(absl::StrCat("no interactable object under the mask (",
-                                            mask_pixels, " pixels)"));
+    return absl::NotFoundError(
+        absl::StrCat("no interactable object under the mask (", mask_pixels, " pixels)"));
   }
   return best;
 }

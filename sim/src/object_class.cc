@@ -13,10 +13,9 @@
 namespace embert::sim {
 namespace {
 
-constexpr ObjectClassInfo kTable[] = {
-    {"", 0, {0.0f, 0.0f, 0.0f}},
+constexpr ObjectClassInfo kTable[] = {{"", 0, {0.0f, 0.0f, 0.0f}},
 #define EMBERT_SIM_CLASS_ROW(name, flags, w, h, d) {#name, flags, {w, h, d}},
-    EMBERT_SIM_OBJECT_CLASSES(EMBERT_SIM_CLASS_ROW)
+                                      EMBERT_SIM_OBJECT_CLASSES(EMBERT_SIM_CLASS_ROW)
 #undef EMBERT_SIM_CLASS_ROW
 };
 static_assert(sizeof(kTable) / sizeof(kTable[0]) == kNumObjectClasses);
@@ -149,24 +148,36 @@ bool CanContain(ObjectClass receptacle, ObjectClass object) {
 
 ObjectClass SliceClassOf(ObjectClass whole) {
   switch (whole) {
-    case ObjectClass::kApple: return ObjectClass::kAppleSliced;
-    case ObjectClass::kBread: return ObjectClass::kBreadSliced;
-    case ObjectClass::kLettuce: return ObjectClass::kLettuceSliced;
-    case ObjectClass::kPotato: return ObjectClass::kPotatoSliced;
-    case ObjectClass::kTomato: return ObjectClass::kTomatoSliced;
-    default: return ObjectClass::kNone;
+    case ObjectClass::kApple:
+      return ObjectClass::kAppleSliced;
+    case ObjectClass::kBread:
+      return ObjectClass::kBreadSliced;
+    case ObjectClass::kLettuce:
+      return ObjectClass::kLettuceSliced;
+    case ObjectClass::kPotato:
+      return ObjectClass::kPotatoSliced;
+    case ObjectClass::kTomato:
+      return ObjectClass::kTomatoSliced;
+    default:
+      return ObjectClass::kNone;
   }
 }
 
 int SliceCount(ObjectClass whole) {
   // THOR's piece counts; ALFRED's expert names pieces up to these indices
   switch (whole) {
-    case ObjectClass::kApple: return 4;
-    case ObjectClass::kBread: return 10;
-    case ObjectClass::kLettuce: return 8;
-    case ObjectClass::kPotato: return 9;
-    case ObjectClass::kTomato: return 8;
-    default: return 0;
+    case ObjectClass::kApple:
+      return 4;
+    case ObjectClass::kBread:
+      return 10;
+    case ObjectClass::kLettuce:
+      return 8;
+    case ObjectClass::kPotato:
+      return 9;
+    case ObjectClass::kTomato:
+      return 8;
+    default:
+      return 0;
   }
 }
 

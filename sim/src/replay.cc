@@ -42,9 +42,9 @@ ReplayEpisodeResult ReplayExpert(const ReplayEpisode& episode) {
   e.Step(Action{ActionType::kStop});
   out.metrics = e.Metrics();
   if (!out.metrics.success) {
-    out.failures.push_back({episode.name, static_cast<int>(episode.expert.size()), "Stop",
-                            absl::StrCat("goal not met: ", out.metrics.goal_met, "/",
-                                         out.metrics.goal_total, " conditions")});
+    out.failures.push_back(
+        {episode.name, static_cast<int>(episode.expert.size()), "Stop",
+         absl::StrCat("goal not met: ", out.metrics.goal_met, "/", out.metrics.goal_total, " conditions")});
   }
   return out;
 }

@@ -22,16 +22,14 @@ absl::Status SceneSpec::Validate() const {
       return absl::InvalidArgumentError(absl::StrCat(where, ".id \"", o.id, "\" is a duplicate"));
     }
     if (o.extents.x < 0 || o.extents.y < 0 || o.extents.z < 0) {
-      return absl::InvalidArgumentError(absl::StrCat(where, ".extents of \"", o.id,
-                                                     "\" must be >= 0"));
+      return absl::InvalidArgumentError(absl::StrCat(where, ".extents of \"", o.id, "\" must be >= 0"));
     }
     if (o.open && !HasFlags(o.cls, kOpenable)) {
-      return absl::InvalidArgumentError(absl::StrCat(where, ".open: ", ClassName(o.cls),
-                                                     " is not openable"));
+      return absl::InvalidArgumentError(absl::StrCat(where, ".open: ", ClassName(o.cls), " is not openable"));
     }
     if (o.toggled && !HasFlags(o.cls, kToggleable)) {
-      return absl::InvalidArgumentError(absl::StrCat(where, ".toggled: ", ClassName(o.cls),
-                                                     " is not toggleable"));
+      return absl::InvalidArgumentError(
+          absl::StrCat(where, ".toggled: ", ClassName(o.cls), " is not toggleable"));
     }
   }
   for (size_t i = 0; i < objects.size(); ++i) {
@@ -39,12 +37,12 @@ absl::Status SceneSpec::Validate() const {
     if (o.parent_id.empty()) continue;
     auto it = index.find(o.parent_id);
     if (it == index.end()) {
-      return absl::InvalidArgumentError(absl::StrCat("objects[", i, "].parent_id \"", o.parent_id,
-                                                     "\" names no object"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("objects[", i, "].parent_id \"", o.parent_id, "\" names no object"));
     }
     if (!HasFlags(objects[it->second].cls, kReceptacle)) {
-      return absl::InvalidArgumentError(absl::StrCat("objects[", i, "].parent_id \"", o.parent_id,
-                                                     "\" is not a receptacle"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("objects[", i, "].parent_id \"", o.parent_id, "\" is not a receptacle"));
     }
     // walk up: a cycle would revisit i within objects.size() steps
     size_t j = it->second;
@@ -63,17 +61,15 @@ absl::Status SceneSpec::Validate() const {
   bool start_ok = false;
   for (const GridCell& c : reachable) start_ok |= c == agent.cell;
   if (!start_ok) {
-    return absl::InvalidArgumentError(absl::StrCat("agent.cell (", agent.cell.gx, ", ",
-                                                   agent.cell.gz, ") is not a reachable cell"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("agent.cell (", agent.cell.gx, ", ", agent.cell.gz, ") is not a reachable cell"));
   }
   if (agent.yaw % 90 != 0 || agent.yaw < 0 || agent.yaw >= 360) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("agent.yaw ", agent.yaw, " must be 0, 90, 180 or 270"));
+    return absl::InvalidArgumentError(absl::StrCat("agent.yaw ", agent.yaw, " must be 0, 90, 180 or 270"));
   }
-  if (agent.horizon % kHorizonStep != 0 || agent.horizon < kHorizonMin ||
-      agent.horizon > kHorizonMax) {
-    return absl::InvalidArgumentError(absl::StrCat("agent.horizon ", agent.horizon,
-                                                   " must be a multiple of 15 in [-30, 60]"));
+  if (agent.horizon % kHorizonStep != 0 || agent.horizon < kHorizonMin || agent.horizon > kHorizonMax) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("agent.horizon ", agent.horizon, " must be a multiple of 15 in [-30, 60]"));
   }
   if (!(std::abs(camera_height) < 10.0)) {
     return absl::InvalidArgumentError(

@@ -9,11 +9,13 @@
 namespace embert::sim {
 namespace {
 
-constexpr const char* kTaskNames[kNumTaskTypes] = {
-    "pick_and_place_simple",          "pick_two_obj_and_place",
-    "look_at_obj_in_light",           "pick_clean_then_place_in_recep",
-    "pick_heat_then_place_in_recep",  "pick_cool_then_place_in_recep",
-    "pick_and_place_with_movable_recep"};
+constexpr const char* kTaskNames[kNumTaskTypes] = {"pick_and_place_simple",
+                                                   "pick_two_obj_and_place",
+                                                   "look_at_obj_in_light",
+                                                   "pick_clean_then_place_in_recep",
+                                                   "pick_heat_then_place_in_recep",
+                                                   "pick_cool_then_place_in_recep",
+                                                   "pick_and_place_with_movable_recep"};
 
 std::vector<const Object*> OfClass(const World& w, ObjectClass c) {
   std::vector<const Object*> out;
@@ -97,7 +99,8 @@ GoalStatus EvaluateGoal(const TaskSpec& task, const World& world) {
       int best = 0;
       for (const Object* r : OfClass(world, task.parent)) {
         int n = 0;
-        for (const Object* o : OfClass(world, target)) n += !o->held && world.IsInside(o->handle, r->handle) && o != r;
+        for (const Object* o : OfClass(world, target))
+          n += !o->held && world.IsInside(o->handle, r->handle) && o != r;
         best = std::max(best, n);
       }
       met += std::min(best, 2);

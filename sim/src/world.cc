@@ -38,8 +38,7 @@ bool BoxInFrustum(const Box3& box, const Vec3& cam, const Basis& b) {
   if (box.Contains(cam)) return true;
   int out[5] = {0, 0, 0, 0, 0};
   for (int i = 0; i < 8; ++i) {
-    const Vec3 p{(i & 1) ? box.hi.x : box.lo.x, (i & 2) ? box.hi.y : box.lo.y,
-                 (i & 4) ? box.hi.z : box.lo.z};
+    const Vec3 p{(i & 1) ? box.hi.x : box.lo.x, (i & 2) ? box.hi.y : box.lo.y, (i & 4) ? box.hi.z : box.lo.z};
     const Vec3 rel{p.x - cam.x, p.y - cam.y, p.z - cam.z};
     const double zc = Dot(rel, b.f), xc = Dot(rel, b.r), yc = Dot(rel, b.u);
     out[0] += zc <= 1e-6;
@@ -200,10 +199,8 @@ std::string World::WhyNotVisible(ObjectHandle h) const {
     return ob.Contains(o->center) || (over && ob.lo.y >= box.hi.y - 0.05);
   };
   // visible if its top, centre, nearest point or the middle of its facing side can be seen
-  const Vec3 targets[4] = {{o->center.x, box.hi.y, o->center.z},
-                           o->center,
-                           nearest,
-                           {nearest.x, o->center.y, nearest.z}};
+  const Vec3 targets[4] = {
+      {o->center.x, box.hi.y, o->center.z}, o->center, nearest, {nearest.x, o->center.y, nearest.z}};
   ObjectHandle blocker = kNoObject;
   for (const Vec3& t : targets) {
     blocker = layout_->SegmentBlocked(cam, t, 0.05, skip);

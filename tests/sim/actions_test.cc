@@ -11,8 +11,8 @@
 namespace embert::sim {
 namespace {
 
-using ::testing::HasSubstr;
 using testing::H;
+using ::testing::HasSubstr;
 using testing::KitchenScene;
 
 class ActionsTest : public ::testing::Test {
@@ -46,8 +46,8 @@ TEST_F(ActionsTest, MoveAheadAndBlocked) {
 TEST_F(ActionsTest, FreeCells) {
   EXPECT_TRUE(world_->IsFree({2, 2}));
   EXPECT_TRUE(world_->IsFree({6, 0}));
-  EXPECT_FALSE(world_->IsFree({2, 4}));     // under the counter
-  EXPECT_FALSE(world_->IsFree({-1, 0}));    // the blocked margin
+  EXPECT_FALSE(world_->IsFree({2, 4}));      // under the counter
+  EXPECT_FALSE(world_->IsFree({-1, 0}));     // the blocked margin
   EXPECT_FALSE(world_->IsFree({100, 100}));  // beyond it
 }
 
@@ -240,7 +240,7 @@ TEST(SceneSpecTest, ValidateNamesTheField) {
   notrecep.objects[1].parent_id = "Knife";
   EXPECT_THAT(std::string(notrecep.Validate().message()), HasSubstr("not a receptacle"));
   SceneSpec cycle = s;
-  cycle.objects[4].parent_id = "Cup";  // Bowl in Cup
+  cycle.objects[4].parent_id = "Cup";   // Bowl in Cup
   cycle.objects[5].parent_id = "Bowl";  // Cup in Bowl
   EXPECT_THAT(std::string(cycle.Validate().message()), HasSubstr("cycle"));
   SceneSpec start = s;

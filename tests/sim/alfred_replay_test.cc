@@ -22,8 +22,7 @@ TEST(AlfredReplayTest, ValidSeenExpertsReachTheGoal) {
   std::map<std::string, const ReplayFailure*> first;
   for (const ReplayFailure& f : report.failures) first.emplace(f.task, &f);
   for (const auto& [task, f] : first) {
-    std::printf("fail %s step %d %s: %s\n", task.c_str(), f->step, f->action.c_str(),
-                f->reason.c_str());
+    std::printf("fail %s step %d %s: %s\n", task.c_str(), f->step, f->action.c_str(), f->reason.c_str());
   }
   std::printf("valid_seen: %d episodes, SR %.4f, GC %.4f, PLW-SR %.4f, %ld actions\n",
               report.overall.episodes, report.overall.success_rate, report.overall.gc_rate,

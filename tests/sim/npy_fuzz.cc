@@ -43,9 +43,15 @@ int main(int argc, char** argv) {
     for (int e = 0; e < edits && !s.empty(); ++e) {
       const size_t pos = rng() % s.size();
       switch (rng() % 3) {
-        case 0: s[pos] = static_cast<char>(rng() % 256); break;
-        case 1: s.resize(pos); break;
-        default: s.insert(pos, tokens[rng() % 10]); break;
+        case 0:
+          s[pos] = static_cast<char>(rng() % 256);
+          break;
+        case 1:
+          s.resize(pos);
+          break;
+        default:
+          s.insert(pos, tokens[rng() % 10]);
+          break;
       }
     }
     auto a = embert::sim::ParseNpy(s);

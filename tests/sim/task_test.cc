@@ -166,8 +166,7 @@ TEST(TaskSpecTest, ValidateAndNames) {
 
 TEST(MetricsTest, AlfredAggregates) {
   // success, met/total, path length t, expert length L*
-  const std::vector<EpisodeMetrics> eps = {
-      {true, 1, 1, 10, 10}, {false, 1, 3, 20, 10}, {true, 3, 3, 40, 20}};
+  const std::vector<EpisodeMetrics> eps = {{true, 1, 1, 10, 10}, {false, 1, 3, 20, 10}, {true, 3, 3, 40, 20}};
   const AggregateMetrics a = Aggregate(eps);
   EXPECT_EQ(a.episodes, 3);
   EXPECT_DOUBLE_EQ(a.success_rate, 2.0 / 3.0);

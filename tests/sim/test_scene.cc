@@ -1,7 +1,7 @@
 #include "test_scene.h"
 
-#include <cstdlib>
 #include <cstdio>
+#include <cstdlib>
 
 namespace embert::sim::testing {
 namespace {

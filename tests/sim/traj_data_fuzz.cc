@@ -32,8 +32,9 @@ int main(int argc, char** argv) {
     for (int z = -4; z <= 4; ++z) layout.reachable.push_back({x, z});
   layout.receptacles.push_back({"Fridge|+01.00|+00.00|+00.50", 0.5, 0.5, 90, 30});
   std::mt19937_64 rng(4321);
-  const char* tokens[] = {"1e308", "-1e308", "null", "[]", "{}", "\"\"", "NaN", "99999999999999999999",
-                          "\"Apple|x|y|z\"", "true", "\"|||\""};
+  const char* tokens[] = {
+      "1e308",           "-1e308", "null",   "[]", "{}", "\"\"", "NaN", "99999999999999999999",
+      "\"Apple|x|y|z\"", "true",   "\"|||\""};
   int parsed = 0, built = 0;
   const int iterations = 3000;
   for (int iter = 0; iter < iterations + static_cast<int>(seeds.size()); ++iter) {
@@ -43,9 +44,15 @@ int main(int argc, char** argv) {
       for (int e = 0; e < edits && !s.empty(); ++e) {
         const size_t pos = rng() % s.size();
         switch (rng() % 4) {
-          case 0: s[pos] = static_cast<char>(rng() % 256); break;
-          case 1: s.resize(pos); break;
-          case 2: s.insert(pos, tokens[rng() % 11]); break;
+          case 0:
+            s[pos] = static_cast<char>(rng() % 256);
+            break;
+          case 1:
+            s.resize(pos);
+            break;
+          case 2:
+            s.insert(pos, tokens[rng() % 11]);
+            break;
           default: {
             const std::string& other = seeds[rng() % seeds.size()];
             if (!other.empty()) s.insert(pos, other.substr(rng() % other.size(), 64));

@@ -40,19 +40,19 @@ bool IsInteraction(ActionType a);
 // Why a step failed; kNone on success.
 enum class FailureReason : uint8_t {
   kNone,
-  kBlocked,             // MoveAhead into an obstacle or off the reachable grid
-  kHorizonLimit,        // LookUp past -30° or LookDown past 60°
-  kNoTarget,            // an interaction with neither object nor mask
-  kUnknownObject,       // the object handle or id does not exist (or was sliced away)
-  kNoObjectUnderMask,   // no eligible object overlaps the mask
-  kNotVisible,          // target out of view, too far, occluded or enclosed
+  kBlocked,            // MoveAhead into an obstacle or off the reachable grid
+  kHorizonLimit,       // LookUp past -30° or LookDown past 60°
+  kNoTarget,           // an interaction with neither object nor mask
+  kUnknownObject,      // the object handle or id does not exist (or was sliced away)
+  kNoObjectUnderMask,  // no eligible object overlaps the mask
+  kNotVisible,         // target out of view, too far, occluded or enclosed
   kNotPickupable,
-  kHandFull,            // Pickup while holding something
-  kHandEmpty,           // Put with nothing in hand
+  kHandFull,   // Pickup while holding something
+  kHandEmpty,  // Put with nothing in hand
   kNotReceptacle,
-  kReceptacleClosed,    // Put into a closed openable
-  kReceptacleFull,      // Put beyond the receptacle's capacity
-  kClassNotAllowed,     // Put of a class the receptacle does not take
+  kReceptacleClosed,  // Put into a closed openable
+  kReceptacleFull,    // Put beyond the receptacle's capacity
+  kClassNotAllowed,   // Put of a class the receptacle does not take
   kNotOpenable,
   kAlreadyOpen,
   kAlreadyClosed,
@@ -60,8 +60,8 @@ enum class FailureReason : uint8_t {
   kAlreadyOn,
   kAlreadyOff,
   kNotSliceable,
-  kNoKnife,             // Slice without Knife/ButterKnife in hand
-  kEpisodeOver,         // a step after Stop or a limit
+  kNoKnife,      // Slice without Knife/ButterKnife in hand
+  kEpisodeOver,  // a step after Stop or a limit
 };
 // A short snake_case name ("hand_full").
 const char* FailureName(FailureReason r);

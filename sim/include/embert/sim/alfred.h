@@ -89,10 +89,8 @@ struct AlfredImportStats {
 // their ids' positions; parents inferred geometrically; toggles from
 // object_toggles; every cleanable object starts soiled. Expert ids are mapped
 // to the rebuilt objects by class and position.
-absl::StatusOr<ReplayEpisode> BuildAlfredEpisode(const AlfredTrajectory& traj,
-                                                 const AlfredLayout& layout,
-                                                 const std::string& name,
-                                                 AlfredImportStats* stats = nullptr);
+absl::StatusOr<ReplayEpisode> BuildAlfredEpisode(const AlfredTrajectory& traj, const AlfredLayout& layout,
+                                                 const std::string& name, AlfredImportStats* stats = nullptr);
 
 // The trajectories of one split under an ALFRED root, in sorted path order.
 // Layouts are read once per scene and cached (thread-safe).

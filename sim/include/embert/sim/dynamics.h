@@ -20,13 +20,13 @@ namespace embert::sim {
 // of kActionSeconds with the microwave on, the fridge closed or the faucet
 // running) cross the thresholds, and a shorter exposure not.
 struct DynamicsParams {
-  double room_temperature = 20.0;   // degrees C
-  double room_rate = 0.002;         // 1/s, relaxation in open air
+  double room_temperature = 20.0;  // degrees C
+  double room_rate = 0.002;        // 1/s, relaxation in open air
   double microwave_temperature = 100.0;
-  double microwave_rate = 0.4;      // 1/s, closed and running
+  double microwave_rate = 0.4;  // 1/s, closed and running
   double fridge_temperature = 4.0;
-  double fridge_rate = 0.4;         // 1/s, closed
-  double wash_rate = 0.8;           // 1/s, under a running faucet
+  double fridge_rate = 0.4;  // 1/s, closed
+  double wash_rate = 0.8;    // 1/s, under a running faucet
   double hot_threshold = 60.0;
   double cold_threshold = 8.0;
   double clean_threshold = 0.1;
@@ -64,8 +64,7 @@ struct DynamicsEvent {
 class Dynamics {
  public:
   // `bodies` gives the initial state at time `t0`. Fails if CVODE cannot be set up.
-  static absl::StatusOr<std::unique_ptr<Dynamics>> Create(const std::vector<ThermalBody>& bodies,
-                                                          double t0,
+  static absl::StatusOr<std::unique_ptr<Dynamics>> Create(const std::vector<ThermalBody>& bodies, double t0,
                                                           const DynamicsParams& params = {});
   ~Dynamics();
   Dynamics(const Dynamics&) = delete;
@@ -74,8 +73,7 @@ class Dynamics {
   // Integrates from time() to time() + dt with `env` (one per body) held
   // constant, appending crossings to *events (may be null). Skips CVODE when
   // every body is at rest. Returns CVODE's error, if any, with its flag.
-  absl::Status Advance(double dt, const std::vector<Environment>& env,
-                       std::vector<DynamicsEvent>* events);
+  absl::Status Advance(double dt, const std::vector<Environment>& env, std::vector<DynamicsEvent>* events);
 
   // Overwrites one body's state (e.g. a slice inheriting its whole).
   void SetBody(int i, const ThermalBody& body);

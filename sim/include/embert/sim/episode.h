@@ -27,8 +27,7 @@ struct StepOutcome {
 class Episode {
  public:
   // Builds the world and checks the task. Nothing is kept on error.
-  static absl::StatusOr<std::unique_ptr<Episode>> Create(const SceneSpec& scene,
-                                                         const TaskSpec& task,
+  static absl::StatusOr<std::unique_ptr<Episode>> Create(const SceneSpec& scene, const TaskSpec& task,
                                                          const EpisodeOptions& options = {});
 
   // Executes `action` unless the episode is over (then kEpisodeOver, no step

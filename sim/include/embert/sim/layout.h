@@ -51,7 +51,7 @@ class Layout {
   // `tolerance` metres, skipping those with skip(h); kNoObject if none. Box2D
   // finds the candidate footprints by a raycast; the height test is exact.
   ObjectHandle SegmentBlocked(const Vec3& a, const Vec3& b, double tolerance,
-                      absl::FunctionRef<bool(ObjectHandle)> skip) const;
+                              absl::FunctionRef<bool(ObjectHandle)> skip) const;
 
   int num_blocked_fixtures() const { return num_blocked_; }
 

@@ -56,8 +56,8 @@ absl::StatusOr<PixelMask> DecodeMaskRuns(const std::vector<MaskRun>& runs, int w
 
 // Decodes the flat form [start0, length0, start1, length1, ...] used in JSON
 // and protobuf; an odd count is InvalidArgument.
-absl::StatusOr<PixelMask> DecodeMaskPairs(const std::vector<int64_t>& flat,
-                                          int width = kFrameWidth, int height = kFrameHeight);
+absl::StatusOr<PixelMask> DecodeMaskPairs(const std::vector<int64_t>& flat, int width = kFrameWidth,
+                                          int height = kFrameHeight);
 
 // Encodes a mask as maximal runs, sorted (the inverse of DecodeMaskRuns).
 std::vector<MaskRun> EncodeMaskRuns(const PixelMask& mask);

@@ -29,6 +29,7 @@ enum ClassFlag : uint32_t {
   kStructure = 1u << 12,    // walls, windows and fixtures with no interaction
 };
 
+// clang-format off
 // X(name, flags, width x, height y, depth z in metres): typical axis-aligned
 // extents of one instance, used for footprints, visibility and rendering.
 #define EMBERT_SIM_OBJECT_CLASSES(X)                                                   \
@@ -163,6 +164,7 @@ enum ClassFlag : uint32_t {
   X(WateringCan, kPickupable, 0.30f, 0.25f, 0.15f)                                     \
   X(Window, kStructure, 1.20f, 1.20f, 0.05f)                                           \
   X(WineBottle, kPickupable | kCoolable, 0.08f, 0.32f, 0.08f)
+// clang-format on
 
 // The classes; kNone (0) means "no class" and is never a valid object's class.
 enum class ObjectClass : uint8_t {

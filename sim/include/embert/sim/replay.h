@@ -29,7 +29,7 @@ struct ReplayEpisode {
   std::string name;  // e.g. "pick_heat_then_place_in_recep-Apple-None-DiningTable-26/trial_..."
   SceneSpec scene;
   TaskSpec task;
-  std::vector<ExpertStep> expert;  // without the final Stop
+  std::vector<ExpertStep> expert;         // without the final Stop
   std::string goal;                       // goal text (ALFRED task_desc)
   std::vector<std::string> instructions;  // one per subgoal (ALFRED high_descs)
 };
@@ -70,7 +70,7 @@ struct ReplayReport {
   AggregateMetrics by_type[kNumTaskTypes];
   std::vector<ReplayFailure> failures;
   long actions = 0;
-  double seconds = 0.0;  // wall time of loading + replaying
+  double seconds = 0.0;         // wall time of loading + replaying
   double replay_seconds = 0.0;  // wall time of replaying only (world build excluded)
 };
 

@@ -32,9 +32,7 @@ struct Vec3 {
 struct GridCell {
   int gx = 0;
   int gz = 0;
-  friend bool operator==(const GridCell& a, const GridCell& b) {
-    return a.gx == b.gx && a.gz == b.gz;
-  }
+  friend bool operator==(const GridCell& a, const GridCell& b) { return a.gx == b.gx && a.gz == b.gz; }
 };
 
 // The agent's pose. yaw is 0, 90, 180 or 270 degrees (0 faces +z, 90 faces +x);
@@ -48,24 +46,24 @@ struct AgentPose {
 // One object instance of a scene.
 struct ObjectSpec {
   ObjectClass cls = ObjectClass::kNone;
-  std::string id;             // unique within the scene ("Apple|-00.14|+00.96|+02.93")
-  Vec3 center;                // centre of its axis-aligned box
-  Vec3 extents;               // full size; all zero = the class's typical extents
-  double yaw = 0.0;           // degrees about y (rendering only; boxes stay axis-aligned)
-  std::string parent_id;      // receptacle it starts in or on; "" = none (floor, fixed)
-  bool open = false;          // openable classes only
-  bool toggled = false;       // toggleable classes only
-  bool dirty = false;         // cleanable classes only: starts soiled
+  std::string id;         // unique within the scene ("Apple|-00.14|+00.96|+02.93")
+  Vec3 center;            // centre of its axis-aligned box
+  Vec3 extents;           // full size; all zero = the class's typical extents
+  double yaw = 0.0;       // degrees about y (rendering only; boxes stay axis-aligned)
+  std::string parent_id;  // receptacle it starts in or on; "" = none (floor, fixed)
+  bool open = false;      // openable classes only
+  bool toggled = false;   // toggleable classes only
+  bool dirty = false;     // cleanable classes only: starts soiled
 };
 
 // A complete scene: free space, objects and the agent's start.
 struct SceneSpec {
-  std::string name;                  // e.g. "FloorPlan26"
-  std::vector<GridCell> reachable;   // cells the agent may stand on; all others are blocked
-  std::vector<ObjectSpec> objects;   // parents must be listed (any order)
-  AgentPose agent;                   // start pose; its cell must be reachable
-  double camera_height = 1.576;      // world y of the camera (THOR: agent y + 0.675)
-  double room_temperature = 20.0;    // degrees C; every object starts at it
+  std::string name;                 // e.g. "FloorPlan26"
+  std::vector<GridCell> reachable;  // cells the agent may stand on; all others are blocked
+  std::vector<ObjectSpec> objects;  // parents must be listed (any order)
+  AgentPose agent;                  // start pose; its cell must be reachable
+  double camera_height = 1.576;     // world y of the camera (THOR: agent y + 0.675)
+  double room_temperature = 20.0;   // degrees C; every object starts at it
 
   // InvalidArgument naming the first offending field: empty or duplicate ids,
   // kNone classes, negative extents, unknown or cyclic parents, parents that

@@ -32,14 +32,14 @@ struct Object {
   double yaw = 0.0;
   ObjectHandle parent = kNoObject;     // the receptacle it is in or on
   std::vector<ObjectHandle> contents;  // direct contents, in placement order
-  bool removed = false;  // sliced away (the handle stays reserved)
-  bool held = false;     // in the agent's hand
+  bool removed = false;                // sliced away (the handle stays reserved)
+  bool held = false;                   // in the agent's hand
   bool open = false;
-  bool toggled = false;  // isToggled (on)
-  bool sliced = false;   // this is a piece made by slicing
-  bool heated = false;   // isHeated / isCooked: temperature crossed kHotThreshold once
-  bool cooled = false;   // isCooled: temperature crossed kColdThreshold once
-  bool clean = false;    // isClean: dirt crossed kCleanThreshold once
+  bool toggled = false;       // isToggled (on)
+  bool sliced = false;        // this is a piece made by slicing
+  bool heated = false;        // isHeated / isCooked: temperature crossed kHotThreshold once
+  bool cooled = false;        // isCooled: temperature crossed kColdThreshold once
+  bool clean = false;         // isClean: dirt crossed kCleanThreshold once
   double temperature = 20.0;  // degrees C (heatable/coolable classes)
   double dirt = 0.0;          // 0 clean .. 1 soiled (cleanable classes)
 
@@ -141,9 +141,9 @@ class World {
   std::unique_ptr<Layout> layout_;
   std::unique_ptr<Dynamics> dynamics_;
   DynamicsParams dynamics_params_;
-  std::vector<ObjectHandle> body_objects_;  // dynamics body i -> object
-  std::vector<Environment> env_;            // reused every step
-  std::vector<DynamicsEvent> events_;       // reused every step
+  std::vector<ObjectHandle> body_objects_;                      // dynamics body i -> object
+  std::vector<Environment> env_;                                // reused every step
+  std::vector<DynamicsEvent> events_;                           // reused every step
   std::unordered_map<ObjectHandle, ObjectHandle> sink_faucet_;  // SinkBasin -> its Faucet
 };
 
