@@ -284,7 +284,7 @@ const std::map<std::string, Builder>& Builders() {
        }},
       {"Sink",
        [](Maker& m) {
-         AddHollowBox(m.body(), {-0.5f, -0.5f, -0.5f}, {0.5f, 0.5f, 0.5f}, 0.12f, true);
+         AddHollowBox(m.body(), {-0.5f, -0.5f, -0.5f}, {0.5f, 0.5f, 0.5f}, 0.05f, true);
          AddBox(m.accent(), {-0.5f, 0.44f, -0.5f}, {0.5f, 0.5f, -0.38f});
        }},
       {"SinkBasin",

@@ -111,6 +111,7 @@ struct Renderer::Impl {
   GLint u_mvp = -1, u_normal = -1, u_id = -1;
   std::unordered_map<std::string, GpuClass> classes;
   std::vector<uint8_t> rgba;  // readback scratch [h, w, 4]
+  std::vector<const GpuClass*> resolved;  // per instance of the current scene
 
   absl::Status Init(const RendererOptions& options);
   absl::Status Upload(const AssetLibrary& library);
@@ -280,7 +281,8 @@ absl::Status Renderer::Render(const RenderScene& scene, const CameraPose& camera
                               RenderedView* view) {
   Impl& r = *impl_;
   // resolve every class first so a bad scene changes nothing
-  std::vector<const GpuClass*> gpu(scene.instances.size(), nullptr);
+  std::vector<const GpuClass*>& gpu = r.resolved;
+  gpu.assign(scene.instances.size(), nullptr);
   for (size_t i = 0; i < scene.instances.size(); ++i) {
     const RenderInstance& inst = scene.instances[i];
     if (!inst.visible) continue;

@@ -120,6 +120,18 @@ bool IsSolidSurface(ObjectClass c) {
   }
 }
 
+// Height of the surface things rest on, as a fraction of the box (the seat of
+// the chair and sofa meshes, the mattress of the bed); 1 for tops.
+double SurfaceFraction(ObjectClass c) {
+  switch (c) {
+    case ObjectClass::kSofa: return 0.4;
+    case ObjectClass::kArmChair: return 0.5;
+    case ObjectClass::kChair: return 0.55;
+    case ObjectClass::kBed: return 0.4;
+    default: return 1.0;
+  }
+}
+
 // Hollow receptacles whose contents rest on an inner floor, and that floor's
 // height as a fraction of the box (the thickest floor of their meshes).
 constexpr double kContainerFloor = 0.13;
@@ -143,11 +155,107 @@ bool IsContainer(ObjectClass c) {
   }
 }
 
+bool TypicalFurniture(const Object& o, const RoomGeometry& room) {
+  if (!room.facing.contains(o.handle)) return false;
+  const ObjectClassInfo& info = ClassInfo(o.cls);
+  return std::fabs(o.extents.x - info.extents[0]) < 1e-6 &&
+         std::fabs(o.extents.y - info.extents[1]) < 1e-6 &&
+         std::fabs(o.extents.z - info.extents[2]) < 1e-6;
+}
+
+// Half extents of the drawn box along world x and z.
+std::array<double, 2> DrawnHalfXZ(const Object& o, const RoomGeometry& room) {
+  auto f = room.facing.find(o.handle);
+  const bool quarter = f != room.facing.end() && std::fmod(f->second, 180.0f) != 0.0f;
+  if (quarter && TypicalFurniture(o, room)) return {o.extents.z / 2, o.extents.x / 2};
+  return {o.extents.x / 2, o.extents.z / 2};
+}
+
+// A counter slab with holes where sinks sit in it (THOR's counters are cut
+// around their basins): the drawn box minus each sink's footprint, as up to
+// four boxes per sink, all with the counter's handle.
+void AddCounterAroundSinks(const World& world, const RoomGeometry& room, const RenderInstance& r,
+                           RenderScene* out) {
+  struct Rect {
+    float x0, x1, z0, z1;
+  };
+  const float hx = std::fmod(r.yaw_deg, 180.0f) != 0.0f ? r.extents[2] / 2 : r.extents[0] / 2;
+  const float hz = std::fmod(r.yaw_deg, 180.0f) != 0.0f ? r.extents[0] / 2 : r.extents[2] / 2;
+  std::vector<Rect> pieces = {{r.center[0] - hx, r.center[0] + hx, r.center[2] - hz,
+                               r.center[2] + hz}};
+  const float top = r.center[1] + r.extents[1] / 2;
+  for (const Object& s : world.objects()) {
+    if (s.removed || (s.cls != ObjectClass::kSinkBasin && s.cls != ObjectClass::kSink)) continue;
+    if (s.center.y - s.extents.y / 2 > top) continue;  // a sink above the slab cuts nothing
+    const auto h = DrawnHalfXZ(s, room);
+    const Rect cut = {static_cast<float>(s.center.x - h[0]), static_cast<float>(s.center.x + h[0]),
+                      static_cast<float>(s.center.z - h[1]), static_cast<float>(s.center.z + h[1])};
+    std::vector<Rect> next;
+    for (const Rect& p : pieces) {
+      if (cut.x1 <= p.x0 || cut.x0 >= p.x1 || cut.z1 <= p.z0 || cut.z0 >= p.z1) {
+        next.push_back(p);
+        continue;
+      }
+      // left and right strips at full depth, front and back strips between them
+      if (cut.x0 > p.x0) next.push_back({p.x0, cut.x0, p.z0, p.z1});
+      if (cut.x1 < p.x1) next.push_back({cut.x1, p.x1, p.z0, p.z1});
+      const float mx0 = std::max(p.x0, cut.x0), mx1 = std::min(p.x1, cut.x1);
+      if (cut.z0 > p.z0) next.push_back({mx0, mx1, p.z0, cut.z0});
+      if (cut.z1 < p.z1) next.push_back({mx0, mx1, cut.z1, p.z1});
+    }
+    pieces = std::move(next);
+  }
+  for (const Rect& p : pieces) {
+    if (p.x1 - p.x0 < 0.01f || p.z1 - p.z0 < 0.01f) continue;
+    RenderInstance piece = r;
+    piece.yaw_deg = 0;
+    piece.center[0] = (p.x0 + p.x1) / 2;
+    piece.center[2] = (p.z0 + p.z1) / 2;
+    piece.extents = {p.x1 - p.x0, r.extents[1], p.z1 - p.z0};
+    out->instances.push_back(std::move(piece));
+  }
+}
+
+// How far each drawer or cabinet is drawn forward (along its facing) so its
+// front is not tucked under a counter slab above it, as THOR's fronts are
+// flush with the counter's edge; [objects + 1], indexed by handle.
+void FrontShifts(const World& world, const RoomGeometry& room,
+                 std::vector<std::array<float, 2>>* shift) {
+  const auto& objects = world.objects();
+  shift->assign(objects.size() + 1, {0.0f, 0.0f});
+  for (const Object& o : objects) {
+    if (o.removed || (o.cls != ObjectClass::kDrawer && o.cls != ObjectClass::kCabinet)) continue;
+    auto f = room.facing.find(o.handle);
+    if (f == room.facing.end()) continue;
+    const double t = f->second * 3.14159265358979323846 / 180.0;
+    const double dx = std::round(std::sin(t)), dz = std::round(std::cos(t));
+    auto front = [&](const Object& b) {
+      const auto half = DrawnHalfXZ(b, room);
+      return dx * b.center.x + dz * b.center.z + (dx != 0 ? half[0] : half[1]);
+    };
+    const double o_top = o.center.y + o.extents.y / 2;
+    double need = 0;
+    for (const Object& s : objects) {
+      if (s.removed || !IsSolidSurface(s.cls)) continue;
+      const bool above = s.center.y - s.extents.y / 2 >= o_top - 0.05;
+      const auto hs = DrawnHalfXZ(s, room), ho = DrawnHalfXZ(o, room);
+      const bool overlap = std::fabs(s.center.x - o.center.x) < hs[0] + ho[0] &&
+                           std::fabs(s.center.z - o.center.z) < hs[1] + ho[1];
+      if (above && overlap) need = std::max(need, front(s) + 0.01 - front(o));
+    }
+    if (need > 0 && need < 0.4) {
+      (*shift)[o.handle] = {static_cast<float>(dx * need), static_cast<float>(dz * need)};
+    }
+  }
+}
+
 }  // namespace
 
 void BuildRenderScene(const World& world, const RoomGeometry& room, RenderScene* out) {
   out->instances.resize(room.shell.size());
   std::copy(room.shell.begin(), room.shell.end(), out->instances.begin());
+  std::vector<std::array<float, 2>> shift;
+  FrontShifts(world, room, &shift);
   for (const Object& o : world.objects()) {
     if (o.removed) continue;
     RenderInstance r;
@@ -155,7 +263,10 @@ void BuildRenderScene(const World& world, const RoomGeometry& room, RenderScene*
     r.class_name = ClassName(o.cls);
     auto facing = room.facing.find(o.handle);
     r.yaw_deg = facing != room.facing.end() ? facing->second : SnapYaw(o.yaw);
-    const bool swap = std::fmod(r.yaw_deg, 180.0f) != 0.0f;
+    // a furniture box with the class's typical extents is width x depth in
+    // its own frame (a counter along a wall); any other box is the World's
+    // axis-aligned one, kept by swapping x and z under a quarter turn
+    const bool swap = std::fmod(r.yaw_deg, 180.0f) != 0.0f && !TypicalFurniture(o, room);
     const auto ex = static_cast<float>(o.extents.x), ey = static_cast<float>(o.extents.y),
                ez = static_cast<float>(o.extents.z);
     r.extents = swap ? std::array<float, 3>{ez, ey, ex} : std::array<float, 3>{ex, ey, ez};
@@ -165,14 +276,16 @@ void BuildRenderScene(const World& world, const RoomGeometry& room, RenderScene*
       // what stands on it (its contents, or anything over its footprint
       // whose bottom is near its top): the box moves down until its top is
       // under all of them, keeping its height
-      const double top = o.center.y + o.extents.y / 2;
+      // seats carry things on the seat, below the top of their backs
+      const double top = o.center.y - o.extents.y / 2 + SurfaceFraction(o.cls) * o.extents.y;
       const double band = std::max(0.5 * o.extents.y, 0.15);
       double lowest = top;
+      const auto half = DrawnHalfXZ(o, room);
       for (const Object& k : world.objects()) {
         if (k.handle == o.handle || k.removed || k.held) continue;
         const double kb = k.center.y - k.extents.y / 2;
-        const bool over = std::fabs(k.center.x - o.center.x) < o.extents.x / 2 &&
-                          std::fabs(k.center.z - o.center.z) < o.extents.z / 2;
+        const bool over = std::fabs(k.center.x - o.center.x) < half[0] &&
+                          std::fabs(k.center.z - o.center.z) < half[1];
         if ((k.parent == o.handle || over) && kb < top && kb >= top - band) {
           lowest = std::min(lowest, kb);
         }
@@ -190,6 +303,16 @@ void BuildRenderScene(const World& world, const RoomGeometry& room, RenderScene*
       }
       r.center[1] -= static_cast<float>(floor - lowest);
     }
+    // drawers pulled out from under a counter take their contents along
+    for (const Object* a = &o; a != nullptr; a = world.Get(a->parent)) {
+      const auto& d = shift[a->handle];
+      if (d[0] != 0.0f || d[1] != 0.0f) {
+        r.center[0] += d[0];
+        r.center[2] += d[1];
+        break;
+      }
+      if (a->parent == kNoObject) break;
+    }
     r.open_fraction = o.open ? 1.0f : 0.0f;
     // closed receptacles hide what they hold
     r.visible = !world.IsEnclosed(o.handle);
@@ -203,6 +326,10 @@ void BuildRenderScene(const World& world, const RoomGeometry& room, RenderScene*
       r.yaw_deg = 0;
       r.extents = {ex, ey, ez};
       r.visible = true;
+    }
+    if (o.cls == ObjectClass::kCounterTop && !o.held) {
+      AddCounterAroundSinks(world, room, r, out);
+      continue;
     }
     out->instances.push_back(std::move(r));
   }
