@@ -14,6 +14,11 @@ target_link_libraries(sim_world_hash PRIVATE embert_sim_test_scene)
 embert_target_defaults(sim_world_hash)
 add_dependencies(embert_sim_tests sim_world_hash)
 
+# counts allocations with its own global operator new
+embert_add_gtest(embert_sim_alloc_tests
+  SOURCES alloc_test.cc
+  LIBS embert_sim embert_sim_test_scene)
+
 # expert replay of ALFRED valid_seen (the dataset copy of scripts/setup)
 embert_add_gtest(embert_sim_alfred_tests
   SOURCES alfred_replay_test.cc
