@@ -58,8 +58,8 @@ int RunGenerateCommand(const GenerateFlags& f) {
   for (int t = 0; t < sim::kNumTaskTypes; ++t) {
     std::printf("%-36s %8d\n", sim::TaskTypeName(static_cast<sim::TaskType>(t)), by_type[t]);
   }
-  std::printf("%d tasks in %s (%d tries: %d discarded by the sampler, %d by the expert) in %.2f s\n", stats.tasks,
-              root.c_str(), stats.tries, stats.sample_failures, stats.expert_failures, secs);
+  std::printf("%d tasks in %s (%d tries: %d discarded by the sampler, %d by the expert) in %.2f s\n",
+              stats.tasks, root.c_str(), stats.tries, stats.sample_failures, stats.expert_failures, secs);
   return 0;
 }
 
@@ -70,9 +70,12 @@ void AddGenerateCommand(CLI::App& app, int* exit_code) {
   CLI::App* cmd = app.add_subcommand("generate", "write procedural tasks as ALFRED traj_data.json");
   cmd->add_option("--split", flags->split, "train, valid_seen or valid_unseen (held-out layouts)")
       ->capture_default_str();
-  cmd->add_option("--count", flags->count, "number of tasks")->check(CLI::Range(0, 1000000))->capture_default_str();
+  cmd->add_option("--count", flags->count, "number of tasks")
+      ->check(CLI::Range(0, 1000000))
+      ->capture_default_str();
   cmd->add_option("--seed", flags->seed, "generation seed")->capture_default_str();
-  cmd->add_option("--out", flags->out, "output folder (tasks go to OUT/<split>/<task>/<trial>/traj_data.json)")
+  cmd->add_option("--out", flags->out,
+                  "output folder (tasks go to OUT/<split>/<task>/<trial>/traj_data.json)")
       ->required();
   cmd->add_flag("--quiet", flags->quiet, "no progress line");
   cmd->callback([flags, exit_code] { *exit_code = RunGenerateCommand(*flags); });

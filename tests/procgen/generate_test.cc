@@ -169,8 +169,8 @@ TEST(Generate, InstructionsMentionTheRightObjects) {
         const std::string& d = a.high_descs[i];
         if (g.type == SubgoalType::kGotoLocation) continue;
         // the subgoal's object; a Put names its receptacle too
-        EXPECT_TRUE(Contains(d, ClassWord(g.args[0]))) << d << " / " << SubgoalName(g.type) << " "
-                                                       << ClassName(g.args[0]);
+        EXPECT_TRUE(Contains(d, ClassWord(g.args[0])))
+            << d << " / " << SubgoalName(g.type) << " " << ClassName(g.args[0]);
         if (g.type == SubgoalType::kPutObject) {
           EXPECT_TRUE(Contains(d, ClassWord(g.args[1]))) << d;
         }
@@ -206,8 +206,10 @@ TEST(Generate, ExpertsReachTheGoalOnTwoThousandTasks) {
     }
   }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::printf("procgen experts: %d / %d reach the goal (%.2f%%); tries %d, discarded %d (expert) + %d (sampler); %.1f s\n",
-              ok, total, 100.0 * ok / total, stats.tries, stats.expert_failures, stats.sample_failures, secs);
+  std::printf(
+      "procgen experts: %d / %d reach the goal (%.2f%%); tries %d, discarded %d (expert) + %d (sampler); "
+      "%.1f s\n",
+      ok, total, 100.0 * ok / total, stats.tries, stats.expert_failures, stats.sample_failures, secs);
   EXPECT_GE(ok, static_cast<int>(0.995 * total));
   for (int k = 0; k < kNumTaskTypes; ++k) {
     EXPECT_GT(by_type[k], 200) << TaskTypeName(static_cast<TaskType>(k));

@@ -36,7 +36,9 @@ TEST(Language, FirstTurnOfEveryWalkIsTheExpertsFirstTurn) {
         if (a.high_idx != static_cast<int>(i)) continue;
         if (a.type == ActionType::kMoveAhead) {
           if (moved && later.empty() && pending % 4 != 0) {
-            later = pending % 4 == 1 ? "then turn right" : pending % 4 == 3 ? "then turn left" : "then turn around";
+            later = pending % 4 == 1   ? "then turn right"
+                    : pending % 4 == 3 ? "then turn left"
+                                       : "then turn around";
           }
           moved = true;
           pending = 0;
@@ -44,7 +46,10 @@ TEST(Language, FirstTurnOfEveryWalkIsTheExpertsFirstTurn) {
         const int r = a.type == ActionType::kRotateLeft ? 3 : a.type == ActionType::kRotateRight ? 1 : 0;
         (moved ? pending : turn) += r;
       }
-      const std::string want = turn % 4 == 1 ? "Turn right" : turn % 4 == 3 ? "Turn left" : turn % 4 == 2 ? "Turn around" : "";
+      const std::string want = turn % 4 == 1   ? "Turn right"
+                               : turn % 4 == 3 ? "Turn left"
+                               : turn % 4 == 2 ? "Turn around"
+                                               : "";
       for (const Annotation& a : t.annotations) {
         const std::string& d = a.high_descs[i];
         if (want.empty()) {
@@ -97,7 +102,8 @@ TEST(Language, RelationsAreSeenFromTheAgentsPose) {
       if (d.find("of the fridge") == std::string::npos) continue;
       ++with_relation;
       // facing +z the fridge (at +x) is on the right: the counter is to its left
-      const std::string want = yaw == 0 ? "counter to the left of the fridge" : "counter to the right of the fridge";
+      const std::string want =
+          yaw == 0 ? "counter to the left of the fridge" : "counter to the right of the fridge";
       EXPECT_NE(d.find(want), std::string::npos) << d;
     }
     EXPECT_GT(with_relation, 10);

@@ -2,10 +2,10 @@
 #include "embert/sim/procgen/navigation.h"
 
 #include <deque>
-#include <string>
-#include <vector>
 #include <map>
+#include <string>
 #include <tuple>
+#include <vector>
 
 #include "embert/sim/procgen/scene_generator.h"
 #include "embert/sim/world.h"
@@ -31,8 +31,9 @@ TEST(Navigator, VisibleFromAgreesWithTheWorldAlongARandomWalk) {
     uint64_t x = 12345 + k;
     for (int step = 0; step < 150; ++step) {
       x = x * 6364136223846793005ull + 1442695040888963407ull;
-      static constexpr ActionType kMoves[] = {ActionType::kMoveAhead, ActionType::kMoveAhead, ActionType::kRotateLeft,
-                                              ActionType::kRotateRight, ActionType::kLookUp, ActionType::kLookDown};
+      static constexpr ActionType kMoves[] = {ActionType::kMoveAhead,  ActionType::kMoveAhead,
+                                              ActionType::kRotateLeft, ActionType::kRotateRight,
+                                              ActionType::kLookUp,     ActionType::kLookDown};
       Action a;
       a.type = kMoves[(x >> 33) % 6];
       world->Act(a);
@@ -49,7 +50,8 @@ TEST(Navigator, VisibleFromAgreesWithTheWorldAlongARandomWalk) {
     }
   }
   // the mirror only proposes poses (the World decides), but it must rarely be wrong
-  EXPECT_GE(agree, 0.99 * checked) << agree << " of " << checked << "; e.g. " << (disagreements.empty() ? "" : disagreements[0]);
+  EXPECT_GE(agree, 0.99 * checked) << agree << " of " << checked << "; e.g. "
+                                   << (disagreements.empty() ? "" : disagreements[0]);
   EXPECT_GT(visible, 50);
   EXPECT_GT(checked, 5000);
 }
@@ -77,7 +79,8 @@ TEST(Navigator, PathToViewIsShortestAndEndsSeeingTheTarget) {
       for (int h = kHorizonMin; h <= kHorizonMax; h += kHorizonStep) {
         AgentPose v = p;
         v.horizon = h;
-        if (nav.VisibleFrom(v, target.handle, false)) best = std::min(best, d + std::abs(h - from.horizon) / kHorizonStep);
+        if (nav.VisibleFrom(v, target.handle, false))
+          best = std::min(best, d + std::abs(h - from.horizon) / kHorizonStep);
       }
       for (ActionType a : {ActionType::kMoveAhead, ActionType::kRotateLeft, ActionType::kRotateRight}) {
         const AgentPose n = Navigator::Apply(p, {a});

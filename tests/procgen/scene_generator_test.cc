@@ -64,7 +64,8 @@ TEST(SceneGenerator, NoReachableCellLiesUnderFloorFurniture) {
         if (o.center.y - o.extents.y / 2 > 1.0) continue;  // wall cabinets hang above the floor
         for (const GridCell& c : spec->reachable) {
           const double x = c.gx * kGridSize, z = c.gz * kGridSize;
-          const bool under = std::abs(x - o.center.x) < o.extents.x / 2 && std::abs(z - o.center.z) < o.extents.z / 2;
+          const bool under =
+              std::abs(x - o.center.x) < o.extents.x / 2 && std::abs(z - o.center.z) < o.extents.z / 2;
           EXPECT_FALSE(under) << spec->name << ": cell (" << c.gx << ", " << c.gz << ") under " << o.id;
         }
       }
@@ -119,7 +120,8 @@ TEST(SceneGenerator, ObjectsComeFromTheKindsListsAndSitInReceptaclesThatTakeThem
 }
 
 TEST(SceneGenerator, RequiredObjectsAvoidTheGivenReceptacles) {
-  SceneRequest r{{RoomKind::kKitchen, 3}, 9, {C::kApple, C::kApple, C::kMug}, {C::kCounterTop, C::kFridge}, {C::kApple}};
+  SceneRequest r{
+      {RoomKind::kKitchen, 3}, 9, {C::kApple, C::kApple, C::kMug}, {C::kCounterTop, C::kFridge}, {C::kApple}};
   auto spec = GenerateScene(r);
   ASSERT_TRUE(spec.ok()) << spec.status();
   int apples = 0;
@@ -138,7 +140,8 @@ TEST(SceneGenerator, RequiredObjectsAvoidTheGivenReceptacles) {
   }
   EXPECT_GE(apples, 2);
   // a class nothing in the layout takes
-  SceneRequest bad{{RoomKind::kBathroom, 3}, 9, {C::kBasketBall}, {C::kCounterTop, C::kShelf, C::kCabinet}, {}};
+  SceneRequest bad{
+      {RoomKind::kBathroom, 3}, 9, {C::kBasketBall}, {C::kCounterTop, C::kShelf, C::kCabinet}, {}};
   auto none = GenerateScene(bad);
   ASSERT_FALSE(none.ok());
   EXPECT_EQ(none.status().code(), absl::StatusCode::kFailedPrecondition);

@@ -25,8 +25,12 @@ std::string Mutate(const std::vector<std::string>& corpus, uint64_t* s) {
   for (int e = 0; e < edits && !m.empty(); ++e) {
     const size_t at = Next(s) % m.size();
     switch (Next(s) % 6) {
-      case 0: m[at] = static_cast<char>(Next(s)); break;
-      case 1: m.resize(at); break;
+      case 0:
+        m[at] = static_cast<char>(Next(s));
+        break;
+      case 1:
+        m.resize(at);
+        break;
       case 2: {
         const std::string& other = corpus[Next(s) % corpus.size()];
         const size_t from = Next(s) % other.size();
@@ -35,12 +39,15 @@ std::string Mutate(const std::vector<std::string>& corpus, uint64_t* s) {
       }
       case 3: {
         // a number somewhere becomes huge, negative or fractional
-        static const char* kNums[] = {"1e308", "-99999999999", "18446744073709551616", "0.5", "-1", "2147483648"};
+        static const char* kNums[] = {"1e308", "-99999999999", "18446744073709551616",
+                                      "0.5",   "-1",           "2147483648"};
         const size_t d = m.find_first_of("0123456789", at);
         if (d != std::string::npos) m.replace(d, 1, kNums[Next(s) % 6]);
         break;
       }
-      case 4: m.erase(at, Next(s) % 64); break;
+      case 4:
+        m.erase(at, Next(s) % 64);
+        break;
       default: {
         static const char* kTokens[] = {"null", "[]", "{}", "\"\"", "true", "\"Apple\"", "\"PutObject\""};
         m.insert(at, kTokens[Next(s) % 7]);
@@ -68,7 +75,8 @@ int main() {
   uint64_t s = 0x5eed;
   int accepted = 0, rejected = 0, replayed = 0;
   for (int i = 0; i < 3000; ++i) {
-    const std::string input = i < static_cast<int>(corpus.size()) ? corpus[static_cast<size_t>(i)] : Mutate(corpus, &s);
+    const std::string input =
+        i < static_cast<int>(corpus.size()) ? corpus[static_cast<size_t>(i)] : Mutate(corpus, &s);
     auto t = FromTrajJson(input);
     if (!t.ok()) {
       ++rejected;

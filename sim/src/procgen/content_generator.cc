@@ -31,8 +31,8 @@ std::vector<Surface> Surfaces(const SceneSpec& spec) {
     a = {a.x0 + 0.02, a.z0 + 0.02, a.x1 - 0.02, a.z1 - 0.02};
     s.area = a;
     // inside if it closes, on top otherwise (the World's Put does the same)
-    s.y_floor = HasFlags(r.cls, kOpenable) ? r.center.y - r.extents.y / 2 + 0.01
-                                           : r.center.y + r.extents.y / 2;
+    s.y_floor =
+        HasFlags(r.cls, kOpenable) ? r.center.y - r.extents.y / 2 + 0.01 : r.center.y + r.extents.y / 2;
     // fixtures standing on it (appliances, lamps, burners) are not free area
     for (const ObjectSpec& f : spec.objects) {
       if (f.parent_id == r.id) {
@@ -99,28 +99,32 @@ bool Spawn(ObjectClass cls, const std::vector<ObjectClass>& avoid, bool dirty, s
 
 const std::vector<ObjectClass>& PickupableClasses(RoomKind kind) {
   static const std::vector<ObjectClass> kKitchen = {
-      C::kApple,     C::kBread,      C::kEgg,          C::kLettuce,      C::kPotato,    C::kTomato,
-      C::kKnife,     C::kButterKnife, C::kFork,        C::kSpoon,        C::kSpatula,   C::kLadle,
-      C::kBowl,      C::kCup,        C::kMug,          C::kPlate,        C::kPan,       C::kPot,
-      C::kKettle,    C::kDishSponge, C::kSaltShaker,   C::kPepperShaker, C::kSoapBottle, C::kWineBottle,
-      C::kPaperTowelRoll, C::kCellPhone, C::kCreditCard};
+      C::kApple,          C::kBread,       C::kEgg,        C::kLettuce,      C::kPotato,     C::kTomato,
+      C::kKnife,          C::kButterKnife, C::kFork,       C::kSpoon,        C::kSpatula,    C::kLadle,
+      C::kBowl,           C::kCup,         C::kMug,        C::kPlate,        C::kPan,        C::kPot,
+      C::kKettle,         C::kDishSponge,  C::kSaltShaker, C::kPepperShaker, C::kSoapBottle, C::kWineBottle,
+      C::kPaperTowelRoll, C::kCellPhone,   C::kCreditCard};
   static const std::vector<ObjectClass> kLiving = {
-      C::kRemoteControl, C::kKeyChain, C::kCreditCard, C::kCellPhone, C::kLaptop,      C::kPillow,
-      C::kNewspaper,     C::kBook,     C::kBox,        C::kVase,      C::kStatue,      C::kWatch,
-      C::kWateringCan,   C::kTissueBox, C::kBowl,      C::kPlate,     C::kCandle};
+      C::kRemoteControl, C::kKeyChain,  C::kCreditCard, C::kCellPhone, C::kLaptop, C::kPillow,
+      C::kNewspaper,     C::kBook,      C::kBox,        C::kVase,      C::kStatue, C::kWatch,
+      C::kWateringCan,   C::kTissueBox, C::kBowl,       C::kPlate,     C::kCandle};
   static const std::vector<ObjectClass> kBedroom = {
-      C::kAlarmClock, C::kBook,        C::kCD,           C::kCellPhone, C::kCreditCard, C::kKeyChain,
-      C::kLaptop,     C::kPen,         C::kPencil,       C::kPillow,    C::kBaseballBat, C::kBasketBall,
-      C::kTennisRacket, C::kTeddyBear, C::kMug,          C::kBowl,      C::kBox,        C::kWatch,
-      C::kTissueBox,  C::kCloth};
+      C::kAlarmClock,  C::kBook,       C::kCD,           C::kCellPhone, C::kCreditCard,
+      C::kKeyChain,    C::kLaptop,     C::kPen,          C::kPencil,    C::kPillow,
+      C::kBaseballBat, C::kBasketBall, C::kTennisRacket, C::kTeddyBear, C::kMug,
+      C::kBowl,        C::kBox,        C::kWatch,        C::kTissueBox, C::kCloth};
   static const std::vector<ObjectClass> kBathroom = {
-      C::kSoapBar, C::kSoapBottle, C::kToiletPaper, C::kTowel,      C::kHandTowel,  C::kCloth,
-      C::kSprayBottle, C::kCandle, C::kPlunger,     C::kScrubBrush, C::kTissueBox,  C::kDishSponge};
+      C::kSoapBar,     C::kSoapBottle, C::kToiletPaper, C::kTowel,      C::kHandTowel, C::kCloth,
+      C::kSprayBottle, C::kCandle,     C::kPlunger,     C::kScrubBrush, C::kTissueBox, C::kDishSponge};
   switch (kind) {
-    case RoomKind::kKitchen: return kKitchen;
-    case RoomKind::kLivingRoom: return kLiving;
-    case RoomKind::kBedroom: return kBedroom;
-    case RoomKind::kBathroom: return kBathroom;
+    case RoomKind::kKitchen:
+      return kKitchen;
+    case RoomKind::kLivingRoom:
+      return kLiving;
+    case RoomKind::kBedroom:
+      return kBedroom;
+    case RoomKind::kBathroom:
+      return kBathroom;
   }
   return kKitchen;
 }
@@ -139,8 +143,8 @@ absl::StatusOr<SceneSpec> GenerateScene(const SceneRequest& request) {
   // the required objects first, away from the avoided receptacle classes
   for (ObjectClass cls : request.required) {
     if (!Spawn(cls, request.avoid_parents, Contains(request.dirty, cls), &surfaces, &rng, &spec)) {
-      return absl::FailedPreconditionError(absl::StrCat("no receptacle of ", spec.name, " takes a ",
-                                                        ClassName(cls)));
+      return absl::FailedPreconditionError(
+          absl::StrCat("no receptacle of ", spec.name, " takes a ", ClassName(cls)));
     }
   }
   const std::vector<ObjectClass>& pool = PickupableClasses(request.layout.kind);

@@ -75,7 +75,8 @@ class Expert {
 
 absl::Status Expert::Act(ActionType type, ObjectHandle target) {
   if (static_cast<int>(plan_.low.size()) >= kMaxLowActions) {
-    return absl::FailedPreconditionError(absl::StrCat("the expert needs more than ", kMaxLowActions, " steps"));
+    return absl::FailedPreconditionError(
+        absl::StrCat("the expert needs more than ", kMaxLowActions, " steps"));
   }
   LowAction low;
   low.type = type;
@@ -111,10 +112,11 @@ absl::Status Expert::See(const std::vector<ObjectHandle>& targets, bool ignore_e
       rejected.push_back(w_.agent());
       ++plan_.replans;
     }
-    absl::StatusOr<std::vector<ActionType>> path = nav_.PathToView(w_.agent(), targets, ignore_enclosure, rejected);
+    absl::StatusOr<std::vector<ActionType>> path =
+        nav_.PathToView(w_.agent(), targets, ignore_enclosure, rejected);
     if (!path.ok()) {
-      return absl::FailedPreconditionError(absl::StrCat("cannot reach a view of ", O(targets[0]).id, ": ",
-                                                        path.status().message()));
+      return absl::FailedPreconditionError(
+          absl::StrCat("cannot reach a view of ", O(targets[0]).id, ": ", path.status().message()));
     }
     if (path->empty()) rejected.push_back(w_.agent());
     for (ActionType a : *path) {
@@ -124,7 +126,8 @@ absl::Status Expert::See(const std::vector<ObjectHandle>& targets, bool ignore_e
   return absl::FailedPreconditionError(absl::StrCat("no pose the World accepts sees ", O(targets[0]).id));
 }
 
-absl::Status Expert::Goto(const std::vector<ObjectHandle>& targets, bool ignore_enclosure, ObjectHandle place) {
+absl::Status Expert::Goto(const std::vector<ObjectHandle>& targets, bool ignore_enclosure,
+                          ObjectHandle place) {
   const size_t before = plan_.low.size();
   Begin(SubgoalType::kGotoLocation, {O(place).cls}, "", "", O(place).id);
   if (absl::Status s = See(targets, ignore_enclosure); !s.ok()) return s;
@@ -174,9 +177,9 @@ absl::Status Expert::Put(ObjectHandle r) {
 absl::Status Expert::Heat(ObjectHandle o, ObjectHandle m) {
   Begin(SubgoalType::kHeatObject, {O(o).cls}, O(o).id, O(m).id, O(m).id);
   const std::pair<ActionType, ObjectHandle> steps[] = {
-      {ActionType::kOpenObject, m},      {ActionType::kPutObject, m},      {ActionType::kCloseObject, m},
-      {ActionType::kToggleObjectOn, m},  {ActionType::kToggleObjectOff, m}, {ActionType::kOpenObject, m},
-      {ActionType::kPickupObject, o},    {ActionType::kCloseObject, m}};
+      {ActionType::kOpenObject, m},     {ActionType::kPutObject, m},       {ActionType::kCloseObject, m},
+      {ActionType::kToggleObjectOn, m}, {ActionType::kToggleObjectOff, m}, {ActionType::kOpenObject, m},
+      {ActionType::kPickupObject, o},   {ActionType::kCloseObject, m}};
   for (const auto& [type, target] : steps) {
     if (type == ActionType::kOpenObject && O(m).open) continue;
     if (absl::Status s = Interact(type, target); !s.ok()) return s;
@@ -292,7 +295,8 @@ absl::Status Expert::Run(const TaskSpec& task, const TaskBindings& b) {
   End();
   const GoalStatus g = EvaluateGoal(task, w_);
   if (!g.success()) {
-    return absl::InternalError(absl::StrCat("the expert ends with ", g.met, " of ", g.total, " goal conditions"));
+    return absl::InternalError(
+        absl::StrCat("the expert ends with ", g.met, " of ", g.total, " goal conditions"));
   }
   return absl::OkStatus();
 }
@@ -312,7 +316,8 @@ absl::StatusOr<SubgoalType> SubgoalFromName(absl::string_view name) {
       absl::StrCat("high-level action \"", std::string(name.data(), name.size()), "\" is not ALFRED's"));
 }
 
-absl::StatusOr<ExpertPlan> PlanExpert(const SceneSpec& scene, const TaskSpec& task, const TaskBindings& bindings) {
+absl::StatusOr<ExpertPlan> PlanExpert(const SceneSpec& scene, const TaskSpec& task,
+                                      const TaskBindings& bindings) {
   absl::StatusOr<std::unique_ptr<World>> world = World::Create(scene);
   if (!world.ok()) return world.status();
   Expert expert(world->get(), scene);

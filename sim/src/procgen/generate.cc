@@ -27,7 +27,8 @@ absl::StatusOr<GeneratedTask> GenerateTask(Split split, uint64_t seed, int index
   GenerateStats local;
   const TaskType type = static_cast<TaskType>(index % kNumTaskTypes);
   const std::vector<RoomKind> kinds = RoomKindsFor(type);
-  const uint64_t base = MixSeed(MixSeed(seed, static_cast<uint64_t>(split) + 0x73706c6974ull), static_cast<uint64_t>(index));
+  const uint64_t base =
+      MixSeed(MixSeed(seed, static_cast<uint64_t>(split) + 0x73706c6974ull), static_cast<uint64_t>(index));
   absl::Status last;
   for (int attempt = 0; attempt < 64; ++attempt) {
     ++local.tries;
@@ -37,8 +38,8 @@ absl::StatusOr<GeneratedTask> GenerateTask(Split split, uint64_t seed, int index
     layout.index = split == Split::kValidUnseen ? kTrainLayouts + rng.Int(0, kHeldOutLayouts - 1)
                                                 : rng.Int(0, kTrainLayouts - 1);
     absl::StatusOr<SceneSpec> furniture = GenerateLayout(layout);
-    absl::StatusOr<SampledTask> sampled =
-        furniture.ok() ? SampleTask(type, layout, *furniture, s) : absl::StatusOr<SampledTask>(furniture.status());
+    absl::StatusOr<SampledTask> sampled = furniture.ok() ? SampleTask(type, layout, *furniture, s)
+                                                         : absl::StatusOr<SampledTask>(furniture.status());
     absl::StatusOr<SceneSpec> scene =
         sampled.ok() ? GenerateScene(sampled->request) : absl::StatusOr<SceneSpec>(sampled.status());
     absl::StatusOr<TaskBindings> bindings =
@@ -52,13 +53,14 @@ absl::StatusOr<GeneratedTask> GenerateTask(Split split, uint64_t seed, int index
     if (!plan.ok()) {
       ++local.expert_failures;
       last = plan.status();
-      local.expert_errors.push_back(absl::StrCat(TaskTypeName(type), " ", LayoutName(layout), ": ", last.message()));
+      local.expert_errors.push_back(
+          absl::StrCat(TaskTypeName(type), " ", LayoutName(layout), ": ", last.message()));
       continue;
     }
     GeneratedTask t;
     char id[64];
-    std::snprintf(id, sizeof(id), "trial_proc_%s_%llu_%06d", SplitName(split), static_cast<unsigned long long>(seed),
-                  index);
+    std::snprintf(id, sizeof(id), "trial_proc_%s_%llu_%06d", SplitName(split),
+                  static_cast<unsigned long long>(seed), index);
     t.task_id = id;
     t.split = split;
     t.layout = layout;
@@ -75,8 +77,8 @@ absl::StatusOr<GeneratedTask> GenerateTask(Split split, uint64_t seed, int index
     return t;
   }
   if (stats != nullptr) stats->Add(local);
-  return absl::InternalError(absl::StrCat("no ", TaskTypeName(type), " task for ", SplitName(split), " index ", index,
-                                          " after 64 tries; last: ", last.message()));
+  return absl::InternalError(absl::StrCat("no ", TaskTypeName(type), " task for ", SplitName(split),
+                                          " index ", index, " after 64 tries; last: ", last.message()));
 }
 
 absl::StatusOr<GeneratedTask> GenerateTaskFromSpec(Split split, uint64_t seed, const TaskType* type) {
@@ -85,7 +87,8 @@ absl::StatusOr<GeneratedTask> GenerateTaskFromSpec(Split split, uint64_t seed, c
   return GenerateTask(split, seed, index);
 }
 
-absl::StatusOr<std::vector<GeneratedTask>> GenerateTasks(Split split, int count, uint64_t seed, GenerateStats* stats) {
+absl::StatusOr<std::vector<GeneratedTask>> GenerateTasks(Split split, int count, uint64_t seed,
+                                                         GenerateStats* stats) {
   if (count < 0 || count > 1000000) {
     return absl::InvalidArgumentError(absl::StrCat("count ", count, " is outside [0, 1000000]"));
   }
@@ -100,7 +103,8 @@ absl::StatusOr<std::vector<GeneratedTask>> GenerateTasks(Split split, int count,
 }
 
 absl::StatusOr<ReplayEpisode> GeneratedSource::Load(int i) const {
-  if (i < 0 || i >= count_) return absl::OutOfRangeError(absl::StrCat("episode ", i, " is outside [0, ", count_, ")"));
+  if (i < 0 || i >= count_)
+    return absl::OutOfRangeError(absl::StrCat("episode ", i, " is outside [0, ", count_, ")"));
   absl::StatusOr<GeneratedTask> t = GenerateTask(split_, seed_, i);
   if (!t.ok()) return t.status();
   return ToReplayEpisode(*t);

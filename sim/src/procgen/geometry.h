@@ -58,7 +58,9 @@ inline Rect FootprintOf(const ObjectSpec& o) {
 std::string MakeObjectId(ObjectClass cls, const Vec3& center, const std::vector<ObjectSpec>& taken);
 
 // round to millimetres so ids, JSON and worlds agree exactly
-inline double Mm(double v) { return static_cast<double>(static_cast<int64_t>(v * 1000.0 + (v < 0 ? -0.5 : 0.5))) / 1000.0; }
+inline double Mm(double v) {
+  return static_cast<double>(static_cast<int64_t>(v * 1000.0 + (v < 0 ? -0.5 : 0.5))) / 1000.0;
+}
 
 // The class's typical extents as a Vec3.
 inline Vec3 ClassExtents(ObjectClass c) {

@@ -24,7 +24,8 @@ std::string Plural(const std::string& w) {
   if (w.size() >= 5 && w.substr(w.size() - 5) == "knife") return w.substr(0, w.size() - 2) + "ves";
   if (w == "keys" || w == "toilet paper" || w == "lettuce" || w == "bread") return w;
   const char last = w.empty() ? ' ' : w.back();
-  if (last == 's' || last == 'x' || (w.size() > 1 && (w.substr(w.size() - 2) == "ch" || w.substr(w.size() - 2) == "sh"))) {
+  if (last == 's' || last == 'x' ||
+      (w.size() > 1 && (w.substr(w.size() - 2) == "ch" || w.substr(w.size() - 2) == "sh"))) {
     return w + "es";
   }
   return w + "s";
@@ -33,9 +34,22 @@ std::string Plural(const std::string& w) {
 // "in" for things with an inside, "on" for surfaces
 std::string Prep(ObjectClass r) {
   switch (r) {
-    case C::kFridge: case C::kMicrowave: case C::kCabinet: case C::kDrawer: case C::kSinkBasin:
-    case C::kBathtubBasin: case C::kGarbageCan: case C::kLaundryHamper: case C::kBowl: case C::kPot:
-    case C::kPan: case C::kCup: case C::kMug: case C::kBox: case C::kSafe: case C::kToilet:
+    case C::kFridge:
+    case C::kMicrowave:
+    case C::kCabinet:
+    case C::kDrawer:
+    case C::kSinkBasin:
+    case C::kBathtubBasin:
+    case C::kGarbageCan:
+    case C::kLaundryHamper:
+    case C::kBowl:
+    case C::kPot:
+    case C::kPan:
+    case C::kCup:
+    case C::kMug:
+    case C::kBox:
+    case C::kSafe:
+    case C::kToilet:
       return "in";
     default:
       return "on";
@@ -80,9 +94,9 @@ class Writer {
         return absl::StrReplaceAll(Pick({"put $ao $in the $p", "place $ao $in the $p", "move $ao to the $p"}),
                                    {{"$ao", Article(o)}, {"$in", in}, {"$p", p}});
       case TaskType::kPickTwoObjAndPlace:
-        return absl::StrReplaceAll(Pick({"put two $os $in the $p", "place both $os $in the $p",
-                                         "move two $os to the $p"}),
-                                   {{"$os", Plural(o)}, {"$in", in}, {"$p", p}});
+        return absl::StrReplaceAll(
+            Pick({"put two $os $in the $p", "place both $os $in the $p", "move two $os to the $p"}),
+            {{"$os", Plural(o)}, {"$in", in}, {"$p", p}});
       case TaskType::kLookAtObjInLight:
         return absl::StrReplaceAll(Pick({"look at $ao under the $l", "examine $ao by the light of the $l",
                                          "hold $ao and turn on the $l to look at it"}),
@@ -100,10 +114,10 @@ class Writer {
                                          "place a cold $o $in the $p"}),
                                    {{"$ao", Article(o)}, {"$o", o}, {"$in", in}, {"$p", p}});
       case TaskType::kPickAndPlaceWithMovableRecep:
-        return absl::StrReplaceAll(Pick({"put $am with $ao in it $in the $p", "move $ao in $am to the $p",
-                                         "place $ao in $am and put it $in the $p"}),
-                                   {{"$am", Article(ClassWord(task_.mrecep))}, {"$ao", Article(o)},
-                                    {"$in", in}, {"$p", p}});
+        return absl::StrReplaceAll(
+            Pick({"put $am with $ao in it $in the $p", "move $ao in $am to the $p",
+                  "place $ao in $am and put it $in the $p"}),
+            {{"$am", Article(ClassWord(task_.mrecep))}, {"$ao", Article(o)}, {"$in", in}, {"$p", p}});
     }
     return "";
   }
@@ -115,7 +129,8 @@ class Writer {
     const ObjectSpec* best = nullptr;
     double best_d = 1e9;
     for (const ObjectSpec& o : scene_.objects) {
-      if (HasFlags(o.cls, kPickupable) || o.parent_id == dest.id || dest.parent_id == o.id || &o == &dest) continue;
+      if (HasFlags(o.cls, kPickupable) || o.parent_id == dest.id || dest.parent_id == o.id || &o == &dest)
+        continue;
       if (ClassWord(o.cls) == ClassWord(dest.cls) || o.cls == C::kFaucet || o.cls == C::kStoveBurner ||
           o.cls == C::kCabinet || o.cls == C::kSink) {
         continue;
@@ -150,14 +165,18 @@ class Writer {
         ++moves;
         if (pending % 4 != 0) {
           ++later;
-          if (later_dir.empty()) later_dir = pending % 4 == 1 ? "right" : pending % 4 == 3 ? "left" : "around";
+          if (later_dir.empty())
+            later_dir = pending % 4 == 1 ? "right" : pending % 4 == 3 ? "left" : "around";
         }
         pending = 0;
       }
       if (nav[i] == ActionType::kRotateLeft) pending += 3;
       if (nav[i] == ActionType::kRotateRight) pending += 1;
     }
-    const std::string final_turn = pending % 4 == 1 ? "right" : pending % 4 == 3 ? "left" : pending % 4 == 2 ? "around" : "";
+    const std::string final_turn = pending % 4 == 1   ? "right"
+                                   : pending % 4 == 3 ? "left"
+                                   : pending % 4 == 2 ? "around"
+                                                      : "";
     const ObjectSpec* dest = Find(g.place_id);
     const std::string noun = dest != nullptr ? ClassWord(dest->cls) : "spot";
     std::string where = "the " + noun;
@@ -181,7 +200,7 @@ class Writer {
                                     : Pick({"walk to ", "go to ", "head to "}),
                           where);
     } else {
-      const std::string walk = moves > 8 ? Pick({"walk across the room", "head across the room"})
+      const std::string walk = moves > 8    ? Pick({"walk across the room", "head across the room"})
                                : moves <= 2 ? Pick({"take a step", "step forward"})
                                             : Pick({"walk", "go", "head"});
       out = out.empty() ? walk : absl::StrCat(out, " and ", walk);
@@ -209,28 +228,32 @@ class Writer {
       }
       case SubgoalType::kPutObject: {
         const std::string r = ClassWord(g.args[1]);
-        return absl::StrReplaceAll(Pick({"put the $o $in the $r", "place the $o $in the $r",
-                                         "set the $o down $in the $r"}),
-                                   {{"$o", o}, {"$in", Prep(g.args[1])}, {"$r", r}});
+        return absl::StrReplaceAll(
+            Pick({"put the $o $in the $r", "place the $o $in the $r", "set the $o down $in the $r"}),
+            {{"$o", o}, {"$in", Prep(g.args[1])}, {"$r", r}});
       }
       case SubgoalType::kHeatObject:
-        return absl::StrReplaceAll(Pick({"heat the $o in the microwave", "warm the $o up in the microwave, then take it out",
-                                         "cook the $o in the microwave and take it back out"}),
-                                   {{"$o", o}});
+        return absl::StrReplaceAll(
+            Pick({"heat the $o in the microwave", "warm the $o up in the microwave, then take it out",
+                  "cook the $o in the microwave and take it back out"}),
+            {{"$o", o}});
       case SubgoalType::kCoolObject:
-        return absl::StrReplaceAll(Pick({"chill the $o in the fridge", "cool the $o in the fridge, then take it out",
-                                         "put the $o in the fridge to cool it and take it back out"}),
-                                   {{"$o", o}});
+        return absl::StrReplaceAll(
+            Pick({"chill the $o in the fridge", "cool the $o in the fridge, then take it out",
+                  "put the $o in the fridge to cool it and take it back out"}),
+            {{"$o", o}});
       case SubgoalType::kCleanObject:
-        return absl::StrReplaceAll(Pick({"rinse the $o in the sink", "wash the $o in the sink and pick it back up",
-                                         "clean the $o under the faucet in the sink"}),
-                                   {{"$o", o}});
+        return absl::StrReplaceAll(
+            Pick({"rinse the $o in the sink", "wash the $o in the sink and pick it back up",
+                  "clean the $o under the faucet in the sink"}),
+            {{"$o", o}});
       case SubgoalType::kSliceObject:
-        return absl::StrReplaceAll(Pick({"slice the $o", "cut the $o into slices with the knife",
-                                         "use the knife to slice the $o"}),
-                                   {{"$o", o}});
+        return absl::StrReplaceAll(
+            Pick({"slice the $o", "cut the $o into slices with the knife", "use the knife to slice the $o"}),
+            {{"$o", o}});
       case SubgoalType::kToggleObject:
-        return absl::StrReplaceAll(Pick({"turn on the $o", "switch the $o on", "turn the $o on"}), {{"$o", o}});
+        return absl::StrReplaceAll(Pick({"turn on the $o", "switch the $o on", "turn the $o on"}),
+                                   {{"$o", o}});
       case SubgoalType::kNoOp:
         return "";
     }
@@ -247,24 +270,42 @@ class Writer {
 
 std::string ClassWord(ObjectClass cls) {
   switch (cls) {
-    case C::kAppleSliced: return "slice of apple";
-    case C::kBreadSliced: return "slice of bread";
-    case C::kLettuceSliced: return "slice of lettuce";
-    case C::kPotatoSliced: return "slice of potato";
-    case C::kTomatoSliced: return "slice of tomato";
-    case C::kBasketBall: return "basketball";
-    case C::kBathtubBasin: return "bathtub";
-    case C::kCD: return "cd";
-    case C::kCounterTop: return "counter";
-    case C::kDishSponge: return "sponge";
-    case C::kGarbageCan: return "garbage can";
-    case C::kKeyChain: return "keys";
-    case C::kSinkBasin: return "sink";
-    case C::kStoveBurner: return "stove";
-    case C::kTVStand: return "tv stand";
-    case C::kTelevision: return "television";
-    case C::kGlassbottle: return "glass bottle";
-    default: break;
+    case C::kAppleSliced:
+      return "slice of apple";
+    case C::kBreadSliced:
+      return "slice of bread";
+    case C::kLettuceSliced:
+      return "slice of lettuce";
+    case C::kPotatoSliced:
+      return "slice of potato";
+    case C::kTomatoSliced:
+      return "slice of tomato";
+    case C::kBasketBall:
+      return "basketball";
+    case C::kBathtubBasin:
+      return "bathtub";
+    case C::kCD:
+      return "cd";
+    case C::kCounterTop:
+      return "counter";
+    case C::kDishSponge:
+      return "sponge";
+    case C::kGarbageCan:
+      return "garbage can";
+    case C::kKeyChain:
+      return "keys";
+    case C::kSinkBasin:
+      return "sink";
+    case C::kStoveBurner:
+      return "stove";
+    case C::kTVStand:
+      return "tv stand";
+    case C::kTelevision:
+      return "television";
+    case C::kGlassbottle:
+      return "glass bottle";
+    default:
+      break;
   }
   // CamelCase -> "camel case"
   const std::string name = ClassName(cls);

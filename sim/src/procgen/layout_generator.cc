@@ -17,10 +17,10 @@ enum class Extra { kNone, kSink, kStove, kMicrowave, kCoffeeMachine, kToaster, k
 
 struct UnitDef {
   ObjectClass cls;
-  int w_min, w_max, depth;  // cells along the wall, cells from the wall
-  double y_lo, y_hi;        // vertical extent of the box
-  int n_min, n_max;         // how many of this unit a layout has
-  bool middle = false;      // stands free in the room instead of against a wall
+  int w_min, w_max, depth;                     // cells along the wall, cells from the wall
+  double y_lo, y_hi;                           // vertical extent of the box
+  int n_min, n_max;                            // how many of this unit a layout has
+  bool middle = false;                         // stands free in the room instead of against a wall
   std::vector<Extra> extras = {Extra::kNone};  // one is drawn per unit
   double upper_cabinets = 0.0;                 // chance of wall cabinets above it
 };
@@ -33,8 +33,17 @@ const std::vector<UnitDef>& UnitsOf(RoomKind kind) {
       {C::kSink, 3, 4, 3, 0.0, 0.75, 1, 1, false, {Extra::kSink}},
       {C::kCounterTop, 3, 3, 3, 0.0, 0.9, 1, 1, false, {Extra::kStove}},
       {C::kCounterTop, 4, 6, 3, 0.0, 0.92, 1, 1, false, {Extra::kMicrowave}, 0.6},
-      {C::kCounterTop, 4, 7, 3, 0.0, 0.92, 1, 2, false,
-       {Extra::kNone, Extra::kCoffeeMachine, Extra::kToaster}, 0.6},
+      {C::kCounterTop,
+       4,
+       7,
+       3,
+       0.0,
+       0.92,
+       1,
+       2,
+       false,
+       {Extra::kNone, Extra::kCoffeeMachine, Extra::kToaster},
+       0.6},
       {C::kGarbageCan, 2, 2, 2, 0.0, 0.45, 0, 1},
       {C::kDrawer, 2, 2, 2, 0.0, 0.75, 0, 1},
       {C::kSideTable, 2, 3, 2, 0.0, 0.7, 0, 1},
@@ -81,10 +90,14 @@ const std::vector<UnitDef>& UnitsOf(RoomKind kind) {
       {C::kCabinet, 2, 2, 2, 0.0, 0.9, 0, 1},
   };
   switch (kind) {
-    case RoomKind::kKitchen: return kKitchen;
-    case RoomKind::kLivingRoom: return kLiving;
-    case RoomKind::kBedroom: return kBedroom;
-    case RoomKind::kBathroom: return kBathroom;
+    case RoomKind::kKitchen:
+      return kKitchen;
+    case RoomKind::kLivingRoom:
+      return kLiving;
+    case RoomKind::kBedroom:
+      return kBedroom;
+    case RoomKind::kBathroom:
+      return kBathroom;
   }
   return kKitchen;
 }
@@ -117,10 +130,14 @@ class Grid {
 Placed WallPlacement(const UnitDef& u, int s, int t, int w, const Grid& g) {
   const int d = u.depth;
   switch (s) {
-    case 0: return {&u, t, 0, t + w - 1, d - 1, s, Extra::kNone, false};
-    case 1: return {&u, g.w() - d, t, g.w() - 1, t + w - 1, s, Extra::kNone, false};
-    case 2: return {&u, t, g.d() - d, t + w - 1, g.d() - 1, s, Extra::kNone, false};
-    default: return {&u, 0, t, d - 1, t + w - 1, s, Extra::kNone, false};
+    case 0:
+      return {&u, t, 0, t + w - 1, d - 1, s, Extra::kNone, false};
+    case 1:
+      return {&u, g.w() - d, t, g.w() - 1, t + w - 1, s, Extra::kNone, false};
+    case 2:
+      return {&u, t, g.d() - d, t + w - 1, g.d() - 1, s, Extra::kNone, false};
+    default:
+      return {&u, 0, t, d - 1, t + w - 1, s, Extra::kNone, false};
   }
 }
 
@@ -171,11 +188,16 @@ struct UnitFrame {
   double x0, z0, x1, z1;  // footprint bounds in metres
   Vec3 At(double u, double v, double y) const {
     switch (p.wall) {
-      case 0: return {x0 + u, y, z0 + v};
-      case 1: return {x1 - v, y, z0 + u};
-      case 2: return {x0 + u, y, z1 - v};
-      case 3: return {x0 + v, y, z0 + u};
-      default: return {x0 + u, y, z0 + v};
+      case 0:
+        return {x0 + u, y, z0 + v};
+      case 1:
+        return {x1 - v, y, z0 + u};
+      case 2:
+        return {x0 + u, y, z1 - v};
+      case 3:
+        return {x0 + v, y, z0 + u};
+      default:
+        return {x0 + u, y, z0 + v};
     }
   }
   // world extents of a local (along, out) size
@@ -209,7 +231,8 @@ void Materialize(const Placed& p, Rng* rng, SceneSpec* s) {
   Add(u.cls, center, {f.x1 - f.x0, u.y_hi - u.y_lo, f.z1 - f.z0}, yaw, "", s);
   const std::string base = s->objects.back().id;
   const double top = u.y_hi;
-  auto on_top = [&](ObjectClass cls, double at_u, double su, double sy, double sv, const std::string& parent) {
+  auto on_top = [&](ObjectClass cls, double at_u, double su, double sy, double sv,
+                    const std::string& parent) {
     // back against the wall, at along-position at_u (centre)
     Add(cls, f.At(at_u, 0.02 + sv / 2, top + sy / 2), f.Size(su, sy, sv), yaw, parent, s);
   };
@@ -341,7 +364,8 @@ bool TryLayout(const LayoutId& id, Rng* rng, SceneSpec* out) {
         ok = TryPlace(p, u.middle ? 2 : 1, &g);
         if (ok) {
           p.extra = rng->Pick(u.extras);
-          p.upper = (p.extra == Extra::kNone || p.extra == Extra::kMicrowave) && rng->Chance(u.upper_cabinets);
+          p.upper =
+              (p.extra == Extra::kNone || p.extra == Extra::kMicrowave) && rng->Chance(u.upper_cabinets);
           placed.push_back(p);
         }
       }
@@ -352,8 +376,10 @@ bool TryLayout(const LayoutId& id, Rng* rng, SceneSpec* out) {
   std::vector<GridCell> reachable = LargestComponent(g);
   std::vector<Placed> kept;
   for (const Placed& p : placed) {
-    if (Touches(p, reachable, g)) kept.push_back(p);
-    else if (p.def->n_min > 0) return false;
+    if (Touches(p, reachable, g))
+      kept.push_back(p);
+    else if (p.def->n_min > 0)
+      return false;
   }
   if (reachable.size() < 30) return false;
   std::sort(reachable.begin(), reachable.end(),

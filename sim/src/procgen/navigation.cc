@@ -101,7 +101,8 @@ bool Navigator::SeesFromCell(GridCell cell, ObjectHandle h, bool ignore_enclosur
     // nor furniture the target is part of or tucked under
     return ob.Contains(o->center) || (over && ob.lo.y >= box.hi.y - 0.05);
   };
-  const Vec3 targets[4] = {{o->center.x, box.hi.y, o->center.z}, o->center, nearest, {nearest.x, o->center.y, nearest.z}};
+  const Vec3 targets[4] = {
+      {o->center.x, box.hi.y, o->center.z}, o->center, nearest, {nearest.x, o->center.y, nearest.z}};
   for (const Vec3& t : targets) {
     if (layout_->SegmentBlocked(cam, t, 0.05, skip) == kNoObject) return true;
   }
@@ -126,11 +127,20 @@ AgentPose Navigator::Apply(const AgentPose& from, const std::vector<ActionType>&
       case ActionType::kMoveAhead:
         p.cell = {p.cell.gx + kDx[p.yaw / 90], p.cell.gz + kDz[p.yaw / 90]};
         break;
-      case ActionType::kRotateLeft: p.yaw = (p.yaw + 270) % 360; break;
-      case ActionType::kRotateRight: p.yaw = (p.yaw + 90) % 360; break;
-      case ActionType::kLookUp: p.horizon -= kHorizonStep; break;
-      case ActionType::kLookDown: p.horizon += kHorizonStep; break;
-      default: break;
+      case ActionType::kRotateLeft:
+        p.yaw = (p.yaw + 270) % 360;
+        break;
+      case ActionType::kRotateRight:
+        p.yaw = (p.yaw + 90) % 360;
+        break;
+      case ActionType::kLookUp:
+        p.horizon -= kHorizonStep;
+        break;
+      case ActionType::kLookDown:
+        p.horizon += kHorizonStep;
+        break;
+      default:
+        break;
     }
   }
   return p;
@@ -184,12 +194,14 @@ absl::StatusOr<std::vector<ActionType>> Navigator::PathToView(const AgentPose& f
   for (int i = 0; i < n; ++i) {
     const int x = i % w_ + x0_, z = i / w_ + z0_;
     for (const GridCell& g : goal_cells) {
-      heur[static_cast<size_t>(i)] = std::min(heur[static_cast<size_t>(i)], std::abs(g.gx - x) + std::abs(g.gz - z));
+      heur[static_cast<size_t>(i)] =
+          std::min(heur[static_cast<size_t>(i)], std::abs(g.gx - x) + std::abs(g.gz - z));
     }
   }
   // A* over states s = 4 * cell + yaw/90, plus one virtual terminal state 4n
   const int terminal = 4 * n;
-  std::vector<int> dist(static_cast<size_t>(terminal + 1), INT_MAX), prev(static_cast<size_t>(terminal + 1), -1);
+  std::vector<int> dist(static_cast<size_t>(terminal + 1), INT_MAX),
+      prev(static_cast<size_t>(terminal + 1), -1);
   std::vector<ActionType> via(static_cast<size_t>(terminal + 1), ActionType::kStop);
   using Entry = std::tuple<int, int, int>;  // f, g, state: ties break by state id
   std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> open;

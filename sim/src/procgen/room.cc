@@ -74,9 +74,7 @@ absl::StatusOr<LayoutId> LayoutFromName(absl::string_view name) {
                                                  kTrainLayouts + kHeldOutLayouts - 1, ")"));
 }
 
-int LayoutNumber(const LayoutId& layout) {
-  return 1000 * (static_cast<int>(layout.kind) + 1) + layout.index;
-}
+int LayoutNumber(const LayoutId& layout) { return 1000 * (static_cast<int>(layout.kind) + 1) + layout.index; }
 
 uint64_t MixSeed(uint64_t a, uint64_t b) {
   uint64_t z = a + 0x9e3779b97f4a7c15ull * (b + 1);

@@ -14,7 +14,9 @@ namespace {
 
 using C = ObjectClass;
 
-bool Has(const std::vector<ObjectClass>& v, ObjectClass c) { return std::find(v.begin(), v.end(), c) != v.end(); }
+bool Has(const std::vector<ObjectClass>& v, ObjectClass c) {
+  return std::find(v.begin(), v.end(), c) != v.end();
+}
 
 // the furniture classes of a layout (receptacles and fixtures), sorted and unique
 std::vector<ObjectClass> FurnitureClasses(const SceneSpec& layout) {
@@ -27,12 +29,14 @@ std::vector<ObjectClass> FurnitureClasses(const SceneSpec& layout) {
 }
 
 const std::vector<ObjectClass>& OpenableReceptacles() {
-  static const std::vector<ObjectClass> k = {C::kFridge, C::kCabinet, C::kDrawer, C::kMicrowave, C::kToilet, C::kSafe};
+  static const std::vector<ObjectClass> k = {C::kFridge,    C::kCabinet, C::kDrawer,
+                                             C::kMicrowave, C::kToilet,  C::kSafe};
   return k;
 }
 
 // true if some receptacle of the layout outside `avoid` may hold a spawned `cls`
-bool Spawnable(ObjectClass cls, const std::vector<ObjectClass>& furniture, const std::vector<ObjectClass>& avoid) {
+bool Spawnable(ObjectClass cls, const std::vector<ObjectClass>& furniture,
+               const std::vector<ObjectClass>& avoid) {
   for (ObjectClass r : furniture) {
     if (IsSpawnReceptacle(r) && CanContain(r, cls) && !Has(avoid, r)) return true;
   }
@@ -156,10 +160,13 @@ std::vector<const ObjectSpec*> Instances(const SceneSpec& s, ObjectClass cls, Ob
 
 std::vector<RoomKind> RoomKindsFor(TaskType type) {
   switch (type) {
-    case TaskType::kLookAtObjInLight: return {RoomKind::kLivingRoom, RoomKind::kBedroom};
-    case TaskType::kPickCleanThenPlaceInRecep: return {RoomKind::kKitchen, RoomKind::kBathroom};
+    case TaskType::kLookAtObjInLight:
+      return {RoomKind::kLivingRoom, RoomKind::kBedroom};
+    case TaskType::kPickCleanThenPlaceInRecep:
+      return {RoomKind::kKitchen, RoomKind::kBathroom};
     case TaskType::kPickHeatThenPlaceInRecep:
-    case TaskType::kPickCoolThenPlaceInRecep: return {RoomKind::kKitchen};
+    case TaskType::kPickCoolThenPlaceInRecep:
+      return {RoomKind::kKitchen};
     case TaskType::kPickAndPlaceWithMovableRecep:
       return {RoomKind::kKitchen, RoomKind::kLivingRoom, RoomKind::kBedroom};
     default:
@@ -178,7 +185,8 @@ absl::StatusOr<SampledTask> SampleTask(TaskType type, const LayoutId& layout_id,
   // sliced variants are a third of the tasks that have them
   std::vector<Candidate> sliced, whole;
   for (const Candidate& c : all) (c.task.sliced ? sliced : whole).push_back(c);
-  const Candidate& c = (!sliced.empty() && (whole.empty() || rng.Chance(0.35))) ? rng.Pick(sliced) : rng.Pick(whole);
+  const Candidate& c =
+      (!sliced.empty() && (whole.empty() || rng.Chance(0.35))) ? rng.Pick(sliced) : rng.Pick(whole);
   SampledTask out;
   out.task = c.task;
   out.request.layout = layout_id;
@@ -196,7 +204,8 @@ absl::StatusOr<TaskBindings> BindTask(const TaskSpec& task, const SceneSpec& sce
   Rng rng(MixSeed(seed, 0x62696e64ull));
   TaskBindings b;
   auto missing = [&](const char* what, ObjectClass cls) {
-    return absl::FailedPreconditionError(absl::StrCat(scene.name, " has no usable ", what, " ", ClassName(cls)));
+    return absl::FailedPreconditionError(
+        absl::StrCat(scene.name, " has no usable ", what, " ", ClassName(cls)));
   };
   std::vector<const ObjectSpec*> objs = Instances(scene, task.object, task.parent);
   if (task.sliced || task.type == TaskType::kPickAndPlaceWithMovableRecep) {
@@ -204,7 +213,8 @@ absl::StatusOr<TaskBindings> BindTask(const TaskSpec& task, const SceneSpec& sce
     std::vector<const ObjectSpec*> open;
     for (const ObjectSpec* o : objs) {
       bool enclosed = false;
-      for (const ObjectSpec& p : scene.objects) enclosed |= p.id == o->parent_id && HasFlags(p.cls, kOpenable);
+      for (const ObjectSpec& p : scene.objects)
+        enclosed |= p.id == o->parent_id && HasFlags(p.cls, kOpenable);
       if (!enclosed) open.push_back(o);
     }
     objs = open;

@@ -24,12 +24,18 @@ std::string ClassOrNone(ObjectClass c) { return c == ObjectClass::kNone ? "" : C
 
 const char* DiscreteName(ActionType a) {
   switch (a) {
-    case ActionType::kMoveAhead: return "MoveAhead_25";
-    case ActionType::kRotateLeft: return "RotateLeft_90";
-    case ActionType::kRotateRight: return "RotateRight_90";
-    case ActionType::kLookUp: return "LookUp_15";
-    case ActionType::kLookDown: return "LookDown_15";
-    default: return ActionName(a);
+    case ActionType::kMoveAhead:
+      return "MoveAhead_25";
+    case ActionType::kRotateLeft:
+      return "RotateLeft_90";
+    case ActionType::kRotateRight:
+      return "RotateRight_90";
+    case ActionType::kLookUp:
+      return "LookUp_15";
+    case ActionType::kLookDown:
+      return "LookDown_15";
+    default:
+      return ActionName(a);
   }
 }
 
@@ -140,7 +146,8 @@ absl::StatusOr<const Json*> Array(const Json& j, const char* key, const std::str
   auto f = Field(j, key, where);
   if (!f.ok()) return f.status();
   if (!(*f)->is_array()) return Bad(absl::StrCat(where, ".", key), "is not an array");
-  if ((*f)->size() > max) return Bad(absl::StrCat(where, ".", key), absl::StrCat("has more than ", max, " entries"));
+  if ((*f)->size() > max)
+    return Bad(absl::StrCat(where, ".", key), absl::StrCat("has more than ", max, " entries"));
   return *f;
 }
 
@@ -184,11 +191,11 @@ absl::StatusOr<AgentPose> Pose(const Json& j, const std::string& where) {
   return p;
 }
 
-#define EMBERT_ASSIGN(lhs, expr)              \
-  do {                                        \
-    auto _v = (expr);                         \
-    if (!_v.ok()) return _v.status();         \
-    lhs = *std::move(_v);                     \
+#define EMBERT_ASSIGN(lhs, expr)      \
+  do {                                \
+    auto _v = (expr);                 \
+    if (!_v.ok()) return _v.status(); \
+    lhs = *std::move(_v);             \
   } while (0)
 
 absl::StatusOr<SceneSpec> ReadScene(const Json& j) {
@@ -246,7 +253,8 @@ absl::Status ReadPlan(const Json& root, const Json& pg, GeneratedTask* t) {
   EMBERT_ASSIGN(high, Array(*plan, "high_pddl", "plan", 1000));
   const Json* poses;
   EMBERT_ASSIGN(poses, Array(pg, "subgoals", "procgen", 1000));
-  if (poses->size() != high->size()) return Bad("procgen.subgoals", "must have one entry per plan.high_pddl entry");
+  if (poses->size() != high->size())
+    return Bad("procgen.subgoals", "must have one entry per plan.high_pddl entry");
   for (size_t i = 0; i < high->size(); ++i) {
     const std::string w = absl::StrCat("plan.high_pddl[", i, "]");
     const Json& h = (*high)[i];
@@ -317,7 +325,8 @@ std::string GeneratedTask::Name() const {
   const std::string mrecep = task.mrecep == ObjectClass::kNone ? "None" : ClassName(task.mrecep);
   const ObjectClass p = task.type == TaskType::kLookAtObjInLight ? task.toggle : task.parent;
   return absl::StrCat(TaskTypeName(task.type), "-", obj, "-", mrecep, "-",
-                      p == ObjectClass::kNone ? "None" : ClassName(p), "-", LayoutNumber(layout), "/", task_id);
+                      p == ObjectClass::kNone ? "None" : ClassName(p), "-", LayoutNumber(layout), "/",
+                      task_id);
 }
 
 std::string ToTrajJson(const GeneratedTask& t) {
@@ -340,54 +349,52 @@ std::string ToTrajJson(const GeneratedTask& t) {
   for (const LowAction& a : t.expert.low) low.push_back(LowJson(a));
   Json anns = Json::array();
   for (const Annotation& a : t.annotations) {
-    anns.push_back({{"task_desc", a.task_desc},
-                    {"high_descs", a.high_descs},
-                    {"votes", Json::array({1, 1, 1})}});
+    anns.push_back(
+        {{"task_desc", a.task_desc}, {"high_descs", a.high_descs}, {"votes", Json::array({1, 1, 1})}});
   }
   const TaskBindings& b = t.bindings;
-  Json j = {
-      {"task_id", t.task_id},
-      {"task_type", TaskTypeName(t.task.type)},
-      {"pddl_params",
-       {{"object_target", ClassName(t.task.object)},
-        {"parent_target", ClassOrNone(t.task.parent)},
-        {"toggle_target", ClassOrNone(t.task.toggle)},
-        {"mrecep_target", ClassOrNone(t.task.mrecep)},
-        {"object_sliced", t.task.sliced}}},
-      {"scene",
-       {{"floor_plan", LayoutName(t.layout)},
-        {"scene_num", LayoutNumber(t.layout)},
-        {"init_action",
-         {{"action", "TeleportFull"},
-          {"horizon", t.scene.agent.horizon},
-          {"rotateOnTeleport", true},
-          {"rotation", t.scene.agent.yaw},
-          {"x", t.scene.agent.cell.gx * kGridSize},
-          {"y", 0.9009992},
-          {"z", t.scene.agent.cell.gz * kGridSize}}},
-        {"object_poses", poses},
-        {"object_toggles", toggles},
-        {"dirty_and_empty", false},
-        {"random_seed", static_cast<int64_t>(t.seed & 0x7fffffff)}}},
-      {"plan", {{"high_pddl", high}, {"low_actions", low}}},
-      {"turk_annotations", {{"anns", anns}}},
-      {"procgen",
-       {{"version", 1},
-        {"split", SplitName(t.split)},
-        {"room_kind", RoomKindName(t.layout.kind)},
-        {"layout_index", t.layout.index},
-        {"seed", std::to_string(t.seed)},
-        {"index", t.index},
-        {"scene", SceneJson(t.scene)},
-        {"subgoals", subgoals},
-        {"bindings",
-         {{"objects", b.objects},
-          {"parent", b.parent},
-          {"mrecep", b.mrecep},
-          {"toggle", b.toggle},
-          {"appliance", b.appliance},
-          {"faucet", b.faucet},
-          {"knife", b.knife}}}}}};
+  Json j = {{"task_id", t.task_id},
+            {"task_type", TaskTypeName(t.task.type)},
+            {"pddl_params",
+             {{"object_target", ClassName(t.task.object)},
+              {"parent_target", ClassOrNone(t.task.parent)},
+              {"toggle_target", ClassOrNone(t.task.toggle)},
+              {"mrecep_target", ClassOrNone(t.task.mrecep)},
+              {"object_sliced", t.task.sliced}}},
+            {"scene",
+             {{"floor_plan", LayoutName(t.layout)},
+              {"scene_num", LayoutNumber(t.layout)},
+              {"init_action",
+               {{"action", "TeleportFull"},
+                {"horizon", t.scene.agent.horizon},
+                {"rotateOnTeleport", true},
+                {"rotation", t.scene.agent.yaw},
+                {"x", t.scene.agent.cell.gx * kGridSize},
+                {"y", 0.9009992},
+                {"z", t.scene.agent.cell.gz * kGridSize}}},
+              {"object_poses", poses},
+              {"object_toggles", toggles},
+              {"dirty_and_empty", false},
+              {"random_seed", static_cast<int64_t>(t.seed & 0x7fffffff)}}},
+            {"plan", {{"high_pddl", high}, {"low_actions", low}}},
+            {"turk_annotations", {{"anns", anns}}},
+            {"procgen",
+             {{"version", 1},
+              {"split", SplitName(t.split)},
+              {"room_kind", RoomKindName(t.layout.kind)},
+              {"layout_index", t.layout.index},
+              {"seed", std::to_string(t.seed)},
+              {"index", t.index},
+              {"scene", SceneJson(t.scene)},
+              {"subgoals", subgoals},
+              {"bindings",
+               {{"objects", b.objects},
+                {"parent", b.parent},
+                {"mrecep", b.mrecep},
+                {"toggle", b.toggle},
+                {"appliance", b.appliance},
+                {"faucet", b.faucet},
+                {"knife", b.knife}}}}}};
   return j.dump(2) + "\n";
 }
 
@@ -453,7 +460,8 @@ absl::StatusOr<GeneratedTask> FromTrajJson(absl::string_view text) {
   auto known = [&](const std::string& id) {
     if (id.empty()) return true;
     for (const ObjectSpec& o : t.scene.objects) {
-      if (o.id == id || (id.size() > o.id.size() && id.compare(0, o.id.size() + 1, o.id + "|") == 0)) return true;
+      if (o.id == id || (id.size() > o.id.size() && id.compare(0, o.id.size() + 1, o.id + "|") == 0))
+        return true;
     }
     return false;
   };
@@ -467,7 +475,8 @@ absl::StatusOr<GeneratedTask> FromTrajJson(absl::string_view text) {
   for (size_t i = 0; i < t.expert.high.size(); ++i) {
     const Subgoal& g = t.expert.high[i];
     if (!known(g.object_id) || !known(g.receptacle_id) || !known(g.place_id)) {
-      return Bad(absl::StrCat("plan.high_pddl[", i, "].planner_action.objectId"), "names no object of the scene");
+      return Bad(absl::StrCat("plan.high_pddl[", i, "].planner_action.objectId"),
+                 "names no object of the scene");
     }
   }
   const Json* ta;

@@ -62,7 +62,8 @@ struct ExpertPlan {
 // Plans and executes the expert for `task` bound to `bindings` in a fresh
 // World of `scene`. FailedPrecondition naming the step if a target cannot be
 // reached or an action fails; Internal if the goal is not met at the end.
-absl::StatusOr<ExpertPlan> PlanExpert(const SceneSpec& scene, const TaskSpec& task, const TaskBindings& bindings);
+absl::StatusOr<ExpertPlan> PlanExpert(const SceneSpec& scene, const TaskSpec& task,
+                                      const TaskBindings& bindings);
 
 // The expert as the core's replay consumes it (one ExpertStep per low action).
 std::vector<ExpertStep> ToExpertSteps(const ExpertPlan& plan);

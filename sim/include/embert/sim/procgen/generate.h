@@ -21,15 +21,16 @@ namespace embert::sim::procgen {
 struct GenerateStats {
   int tasks = 0;
   int tries = 0;
-  int sample_failures = 0;  // layout could not host the task type or bind it
-  int expert_failures = 0;  // the expert could not reach the goal: the try is discarded
-  int replans = 0;          // viewing poses the World rejected and the expert replaced
+  int sample_failures = 0;                 // layout could not host the task type or bind it
+  int expert_failures = 0;                 // the expert could not reach the goal: the try is discarded
+  int replans = 0;                         // viewing poses the World rejected and the expert replaced
   std::vector<std::string> expert_errors;  // the expert's messages for failed tries, in order
   void Add(const GenerateStats& o);
 };
 
 // The index-th task of `split` for `seed`. Internal if 64 tries fail.
-absl::StatusOr<GeneratedTask> GenerateTask(Split split, uint64_t seed, int index, GenerateStats* stats = nullptr);
+absl::StatusOr<GeneratedTask> GenerateTask(Split split, uint64_t seed, int index,
+                                           GenerateStats* stats = nullptr);
 
 // The task a (split, seed, optional type) spec names, as the Simulator
 // service's GeneratedTaskSpec carries it: GenerateTask(split, seed, i) with
