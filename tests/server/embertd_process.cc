@@ -10,8 +10,6 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <map>
-#include <mutex>
 #include <sstream>
 
 #include <gtest/gtest.h>
@@ -31,18 +29,35 @@ std::string FreshDir(const std::string& name) {
 }
 
 absl::StatusOr<std::string> RandomModelDir(const std::string& size, int seed) {
-  static std::mutex mu;
-  static std::map<std::string, std::string> made;
-  std::lock_guard<std::mutex> l(mu);
-  std::string key = absl::StrCat(size, "/", seed);
-  if (auto it = made.find(key); it != made.end()) return it->second;
-  std::string dir = FreshDir("model_" + size);
-  std::string cmd = absl::StrCat(EMBERT_SOURCE_DIR, "/scripts/make-random-model ", dir,
-                                 " --size ", size, " --seed ", seed, " > ", dir, ".log 2>&1");
+  // shared by every test process of this build tree: written once, then renamed into
+  // place; the name changes when the generator's sources change
+  int64_t stamp = 0;
+  for (const char* f : {"make_random_model.py", "model_folder.py", "model.py", "config.py",
+                        "safetensors_io.py"}) {
+    std::error_code ec;
+    auto t = std::filesystem::last_write_time(
+        std::string(EMBERT_SOURCE_DIR) + "/train/embert/" + f, ec);
+    if (!ec) stamp ^= static_cast<int64_t>(t.time_since_epoch().count());
+  }
+  std::string dir = absl::StrCat(EMBERT_BINARY_DIR, "/test_models/", size, "_seed", seed, "_",
+                                 static_cast<uint64_t>(stamp) % 1000000007);
+  if (std::filesystem::exists(dir + "/config.json")) return dir;
+  std::filesystem::create_directories(std::string(EMBERT_BINARY_DIR) + "/test_models");
+  std::string tmp = absl::StrCat(dir, ".tmp", getpid());
+  std::filesystem::remove_all(tmp);
+  std::string cmd = absl::StrCat(EMBERT_SOURCE_DIR, "/scripts/make-random-model ", tmp,
+                                 " --size ", size, " --seed ", seed, " > ", tmp, ".log 2>&1");
   if (std::system(cmd.c_str()) != 0) {
     return absl::InternalError(absl::StrCat("'", cmd, "' failed"));
   }
-  made[key] = dir;
+  std::error_code ec;
+  std::filesystem::rename(tmp, dir, ec);
+  // another process may have won the race; its folder is identical (same seed)
+  if (ec) std::filesystem::remove_all(tmp);
+  std::filesystem::remove(tmp + ".log", ec);
+  if (!std::filesystem::exists(dir + "/config.json")) {
+    return absl::InternalError("random model folder missing after creation: " + dir);
+  }
   return dir;
 }
 

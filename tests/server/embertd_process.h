@@ -12,8 +12,8 @@
 
 namespace embert::server::testing {
 
-// Writes a random model of `size` (tiny|small|full) with scripts/make-random-model
-// into a fresh folder under the test temp dir, once per (size, seed) per process.
+// A random model of `size` (tiny|small|full) from scripts/make-random-model, in
+// <build>/test_models/, written once per (size, seed) for all test processes.
 absl::StatusOr<std::string> RandomModelDir(const std::string& size = "tiny", int seed = 0);
 
 // A fresh, empty folder under the test temp dir.
