@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <utility>
 
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
 #include "absl/time/clock.h"
 #include "embert/client/channel.h"
 
@@ -110,7 +112,20 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
   Cleanup cleanup{ep, "", ""};
 
   v1::CreateEpisodeRequest create;
-  create.mutable_task()->set_alfred(o.task);
+  if (o.task.rfind("generated/", 0) == 0) {
+    // generated/<split>/<seed>[/<task_type>]
+    std::vector<std::string> parts = absl::StrSplit(o.task, '/');
+    uint64_t seed = 0;
+    if (parts.size() < 3 || parts.size() > 4 || !absl::SimpleAtoi(parts[2], &seed)) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "--task = \"", o.task, "\" is not generated/<split>/<seed>[/<task_type>]"));
+    }
+    create.mutable_task()->mutable_generated()->set_split(parts[1]);
+    create.mutable_task()->mutable_generated()->set_seed(seed);
+    if (parts.size() == 4) create.mutable_task()->mutable_generated()->set_task_type(parts[3]);
+  } else {
+    create.mutable_task()->set_alfred(o.task);
+  }
   create.set_annotation(static_cast<uint32_t>(o.annotation));
   create.mutable_options()->set_max_steps(static_cast<uint32_t>(o.max_steps));
   create.mutable_options()->set_max_failures(static_cast<uint32_t>(o.max_failures));

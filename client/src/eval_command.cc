@@ -65,6 +65,12 @@ struct Row {
   }
 };
 
+// the --task form of a listed task
+std::string TaskRefString(const v1::TaskRef& ref) {
+  if (!ref.has_generated()) return ref.alfred();
+  return absl::StrCat("generated/", ref.generated().split(), "/", ref.generated().seed());
+}
+
 std::string FormatEta(double s) {
   const int t = static_cast<int>(s + 0.5);
   return absl::StrFormat("%d:%02d", t / 60, t % 60);
@@ -138,7 +144,7 @@ int RunEval(const EvalFlags& f) {
   auto worker = [&] {
     for (int i = next++; i < n; i = next++) {
       EpisodeRunOptions o;
-      o.task = tasks.tasks(i).ref().alfred();
+      o.task = TaskRefString(tasks.tasks(i).ref());
       o.agent = *agent_kind;
       o.max_steps = f.max_steps;
       o.max_failures = f.max_failures;
@@ -181,7 +187,7 @@ int RunEval(const EvalFlags& f) {
   for (int i = 0; i < n; ++i) {
     const auto& r = results[static_cast<size_t>(i)];
     if (!r.ok()) {
-      detail.push_back({{"task", tasks.tasks(i).ref().alfred()},
+      detail.push_back({{"task", TaskRefString(tasks.tasks(i).ref())},
                         {"annotation", 0},
                         {"error", std::string(r.status().message())}});
       continue;
@@ -276,7 +282,8 @@ int RunEval(const EvalFlags& f) {
 void AddEvalCommand(CLI::App& app, CommandRun* run) {
   auto f = std::make_shared<EvalFlags>();
   CLI::App* cmd = app.add_subcommand("eval", "evaluate an agent on a split (SR, GC, PLW-SR, PLW-GC)");
-  cmd->add_option("--split", f->split, "ALFRED split folder, e.g. valid_seen")->capture_default_str();
+  cmd->add_option("--split", f->split,
+                  "ALFRED split folder (valid_seen), or generated/<split> for procedural tasks")->capture_default_str();
   cmd->add_option("--limit", f->limit, "at most this many tasks (0: all)")->check(CLI::Range(0, 10000));
   cmd->add_option("--offset", f->offset, "skip this many tasks first")->check(CLI::Range(0, 1000000));
   cmd->add_option("--stride", f->stride, "take every K-th task (a sample across task types)")

@@ -135,7 +135,7 @@ int RunRun(const RunFlags& f) {
 void AddRunCommand(CLI::App& app, CommandRun* run) {
   auto f = std::make_shared<RunFlags>();
   CLI::App* cmd = app.add_subcommand("run", "run one episode: embert-sim observations, embertd actions");
-  cmd->add_option("--task", f->task, "ALFRED task <split>/<task>/<trial>")->required();
+  cmd->add_option("--task", f->task, "ALFRED task <split>/<task>/<trial> or generated/<split>/<seed>[/<task_type>]")->required();
   cmd->add_option("--annotation", f->annotation, "language annotation index")->check(CLI::Range(0, 100));
   cmd->add_option("--server", f->server, "embertd address, unix:/path or host:port")->capture_default_str();
   cmd->add_option("--sim", f->sim, "embert-sim address, unix:/path or host:port")->capture_default_str();

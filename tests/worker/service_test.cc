@@ -314,5 +314,51 @@ TEST_F(SimServerTest, ErrorsCapacityAndExpiry) {
   EXPECT_TRUE(Create(&e3).ok());
 }
 
+// procedural tasks through the same RPCs: listed, built, and solved by the expert through masks
+TEST_F(SimServerTest, GeneratedTasks) {
+  grpc::ClientContext c0;
+  v1::ListTasksRequest lr;
+  lr.set_split("generated/valid_seen");
+  lr.set_seed(7);
+  lr.set_limit(2);
+  v1::ListTasksResponse listed;
+  ASSERT_TRUE(stub_->ListTasks(&c0, lr, &listed).ok());
+  ASSERT_EQ(listed.tasks_size(), 2);
+  EXPECT_EQ(listed.tasks(1).ref().generated().seed(), 8u);
+  EXPECT_FALSE(listed.tasks(0).goal().empty());
+
+  grpc::ClientContext c1;
+  v1::CreateEpisodeRequest cr;
+  *cr.mutable_task() = listed.tasks(0).ref();
+  v1::CreateEpisodeResponse ep;
+  ASSERT_TRUE(stub_->CreateEpisode(&c1, cr, &ep).ok());
+  EXPECT_EQ(ep.task_type(), listed.tasks(0).task_type());
+  bool done = false, success = false;
+  for (int i = 0; i < 400 && !done; ++i) {
+    grpc::ClientContext ce;
+    v1::GetExpertActionRequest er;
+    er.set_episode_id(ep.episode_id());
+    v1::GetExpertActionResponse next;
+    ASSERT_TRUE(stub_->GetExpertAction(&ce, er, &next).ok());
+    grpc::ClientContext ca;
+    v1::ActRequest act;
+    act.set_episode_id(ep.episode_id());
+    act.set_action(next.action());
+    *act.mutable_mask() = next.mask();
+    v1::ActResponse out;
+    ASSERT_TRUE(stub_->Act(&ca, act, &out).ok());
+    done = out.done();
+    success = out.metrics().success();
+  }
+  EXPECT_TRUE(done);
+  EXPECT_TRUE(success);
+
+  grpc::ClientContext c2;
+  cr.mutable_task()->mutable_generated()->set_split("nowhere");
+  grpc::Status bad = stub_->CreateEpisode(&c2, cr, &ep);
+  EXPECT_EQ(bad.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(bad.error_message().find("task.generated.split"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace embert::sim_worker

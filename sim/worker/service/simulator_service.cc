@@ -77,8 +77,20 @@ absl::Status SimulatorService::DoListTasks(const v1::ListTasksRequest& r,
                                            v1::ListTasksResponse* out) {
   if (absl::Status s = ValidateListTasks(r); !s.ok()) return s;
   if (r.split().rfind("generated/", 0) == 0) {
-    return absl::UnimplementedError(
-        "procedural task generation is not part of this build of embert-sim; list an ALFRED split");
+    const int limit = r.limit() > 0 ? std::min<int>(static_cast<int>(r.limit()), 1000) : 20;
+    auto tasks = catalog_.ListGenerated(r.split().substr(10), r.seed(), limit);
+    if (!tasks.ok()) return tasks.status();
+    for (const TaskListing& t : *tasks) {
+      v1::TaskInfo* info = out->add_tasks();
+      info->mutable_ref()->mutable_generated()->set_split(t.generated_split);
+      info->mutable_ref()->mutable_generated()->set_seed(t.generated_seed);
+      info->set_task_type(t.task_type);
+      info->set_scene(t.scene);
+      info->set_num_annotations(static_cast<uint32_t>(t.num_annotations));
+      info->set_expert_steps(static_cast<uint32_t>(t.expert_steps));
+      info->set_goal(t.goal);
+    }
+    return absl::OkStatus();
   }
   int total = 0;
   auto tasks = catalog_.List(r.split(), r.task_type(), static_cast<int>(r.offset()),
@@ -100,11 +112,11 @@ absl::Status SimulatorService::DoListTasks(const v1::ListTasksRequest& r,
 absl::Status SimulatorService::DoCreateEpisode(const v1::CreateEpisodeRequest& r, RenderSlot& slot,
                                                v1::CreateEpisodeResponse* out) {
   if (absl::Status s = ValidateCreateEpisode(r, config_.idle_timeout_s); !s.ok()) return s;
-  if (r.task().has_generated()) {
-    return absl::UnimplementedError(
-        "task.generated: procedural task generation is not part of this build of embert-sim");
-  }
-  auto task = catalog_.Load(r.task().alfred(), static_cast<int>(r.annotation()));
+  auto task = r.task().has_generated()
+                  ? catalog_.LoadGenerated(r.task().generated().split(), r.task().generated().seed(),
+                                           r.task().generated().task_type(),
+                                           static_cast<int>(r.annotation()))
+                  : catalog_.Load(r.task().alfred(), static_cast<int>(r.annotation()));
   if (!task.ok()) return task.status();
   if (absl::Status s = registry_.Reserve(); !s.ok()) return s;
   EpisodeLimits limits;

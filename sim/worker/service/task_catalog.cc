@@ -2,10 +2,12 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <optional>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
+#include "embert/sim/procgen/generate.h"
 #include "nlohmann/json.hpp"
 
 namespace embert::sim_worker {
@@ -142,6 +144,64 @@ absl::StatusOr<sim::ReplayEpisode> TaskCatalog::Load(const std::string& ref, int
   if (!a.goal.empty()) episode->goal = a.goal;
   if (!a.instructions.empty()) episode->instructions = a.instructions;
   return episode;
+}
+
+absl::StatusOr<sim::ReplayEpisode> TaskCatalog::LoadGenerated(const std::string& split,
+                                                              uint64_t seed,
+                                                              const std::string& task_type,
+                                                              int annotation) {
+  auto s = sim::procgen::SplitFromName(split);
+  if (!s.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("task.generated.split = \"", split.substr(0, 64),
+                                                   "\" is not train, valid_seen or valid_unseen"));
+  }
+  std::optional<sim::TaskType> type;
+  if (!task_type.empty()) {
+    auto t = sim::TaskTypeFromName(task_type);
+    if (!t.ok()) {
+      return absl::InvalidArgumentError(absl::StrCat("task.generated.task_type = \"",
+                                                     task_type.substr(0, 64),
+                                                     "\" is not an ALFRED task type"));
+    }
+    type = *t;
+  }
+  auto task = sim::procgen::GenerateTaskFromSpec(*s, seed, type ? &*type : nullptr);
+  if (!task.ok()) return task.status();
+  if (annotation < 0 || annotation >= static_cast<int>(task->annotations.size())) {
+    return absl::InvalidArgumentError(absl::StrCat("annotation = ", annotation, " is outside [0, ",
+                                                   task->annotations.size(), ")"));
+  }
+  sim::ReplayEpisode episode = sim::procgen::ToReplayEpisode(*task);
+  const auto& a = task->annotations[static_cast<size_t>(annotation)];
+  episode.goal = a.task_desc;
+  episode.instructions = a.high_descs;
+  return episode;
+}
+
+absl::StatusOr<std::vector<TaskListing>> TaskCatalog::ListGenerated(const std::string& split,
+                                                                   uint64_t first_seed,
+                                                                   int limit) {
+  auto s = sim::procgen::SplitFromName(split);
+  if (!s.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "split = \"generated/", split.substr(0, 64), "\": train, valid_seen or valid_unseen"));
+  }
+  std::vector<TaskListing> out;
+  for (int k = 0; k < limit; ++k) {
+    const uint64_t seed = first_seed + static_cast<uint64_t>(k);
+    auto task = sim::procgen::GenerateTaskFromSpec(*s, seed, nullptr);
+    if (!task.ok()) return task.status();
+    TaskListing t;
+    t.generated_split = split;
+    t.generated_seed = seed;
+    t.task_type = sim::TaskTypeName(task->task.type);
+    t.scene = task->scene.name;
+    t.num_annotations = static_cast<int>(task->annotations.size());
+    t.expert_steps = static_cast<int>(sim::procgen::ToReplayEpisode(*task).expert.size());
+    if (!task->annotations.empty()) t.goal = task->annotations[0].task_desc;
+    out.push_back(std::move(t));
+  }
+  return out;
 }
 
 }  // namespace embert::sim_worker

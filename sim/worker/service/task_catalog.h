@@ -4,6 +4,7 @@
 #ifndef EMBERT_SIM_WORKER_SERVICE_TASK_CATALOG_H_
 #define EMBERT_SIM_WORKER_SERVICE_TASK_CATALOG_H_
 
+#include <cstdint>
 #include <map>
 #include <memory>
 #include <string>
@@ -19,7 +20,9 @@ namespace embert::sim_worker {
 
 // One listed task.
 struct TaskListing {
-  std::string ref;        // "<split>/<task>/<trial>"
+  std::string ref;        // "<split>/<task>/<trial>"; "" for generated tasks
+  std::string generated_split;  // generated tasks: split and seed
+  uint64_t generated_seed = 0;
   std::string task_type;  // ALFRED name
   std::string scene;      // "FloorPlanN"
   int num_annotations = 0;
@@ -42,6 +45,16 @@ class TaskCatalog {
   // INVALID_ARGUMENT for a malformed ref ("task.alfred") or an annotation
   // out of range; NOT_FOUND for a ref that names no trajectory.
   absl::StatusOr<sim::ReplayEpisode> Load(const std::string& ref, int annotation);
+
+  // A procedural task (DESIGN §4): the generator's task for (split, seed) of
+  // `task_type` ("" = seed mod 7). INVALID_ARGUMENT naming "task.generated.*"
+  // for an unknown split or type or an annotation out of range.
+  absl::StatusOr<sim::ReplayEpisode> LoadGenerated(const std::string& split, uint64_t seed,
+                                                   const std::string& task_type, int annotation);
+
+  // Listings of `limit` generated tasks of `split` for seeds first_seed, first_seed + 1, ...
+  absl::StatusOr<std::vector<TaskListing>> ListGenerated(const std::string& split,
+                                                         uint64_t first_seed, int limit);
 
   const std::string& root() const { return root_; }
 

@@ -45,7 +45,8 @@ absl::StatusOr<ModelLimits> FetchModelLimits(v1::Agent::Stub* agent);
 inline constexpr int kSimFeatureDim = 256;
 
 struct EpisodeRunOptions {
-  std::string task;  // ALFRED ref "<split>/<task>/<trial>"
+  // ALFRED ref "<split>/<task>/<trial>", or "generated/<split>/<seed>[/<task_type>]"
+  std::string task;
   int annotation = 0;
   AgentKind agent = AgentKind::kModel;
   int max_steps = 0;     // 0: the simulator's default (1000)
