@@ -2,6 +2,7 @@
 
 #include <fcntl.h>
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -80,6 +81,8 @@ absl::StatusOr<EmbertdProcess> EmbertdProcess::Start(const std::vector<std::stri
   pid_t pid = fork();
   if (pid < 0) return absl::InternalError("fork failed");
   if (pid == 0) {
+    // the server dies with the test process, even if the test crashes
+    prctl(PR_SET_PDEATHSIG, SIGKILL);
     dup2(fd, 2);
     dup2(fd, 1);
     execv(cargv[0], cargv.data());
