@@ -28,3 +28,9 @@ target_include_directories(embert_proto PUBLIC ${EMBERT_PROTO_OUT})
 target_link_libraries(embert_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)
 # generated code is not ours to make warning-clean
 target_compile_options(embert_proto PRIVATE -w)
+
+# embert_rpc: hand-written pieces both daemons share at the gRPC edge.
+add_library(embert_rpc STATIC rpc/src/server_support.cc)
+target_include_directories(embert_rpc PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/rpc/include)
+target_link_libraries(embert_rpc PUBLIC gRPC::grpc++ absl::status absl::statusor PRIVATE absl::strings)
+embert_target_defaults(embert_rpc)

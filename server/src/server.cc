@@ -4,9 +4,11 @@
 #include <grpcpp/health_check_service_interface.h>
 
 #include <climits>
+#include <utility>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "embert/rpc/server_support.h"
 #include "spdlog/spdlog.h"
 
 namespace embert::server {
@@ -20,10 +22,8 @@ absl::StatusOr<std::unique_ptr<EmbertServer>> EmbertServer::Start(const ServerCo
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
-  std::vector<int> ports(config.listen.size(), 0);
-  for (size_t i = 0; i < config.listen.size(); ++i) {
-    builder.AddListeningPort(config.listen[i], grpc::InsecureServerCredentials(), &ports[i]);
-  }
+  std::vector<int> ports;
+  rpc::AddListeningPorts(builder, config.listen, &ports);
   // the transport limit is above max_message_bytes so that the service can
   // refuse oversized requests with INVALID_ARGUMENT and a clear message
   int64_t transport_limit = std::min<int64_t>(2 * config.max_message_bytes + (1 << 16), INT_MAX);
@@ -36,18 +36,12 @@ absl::StatusOr<std::unique_ptr<EmbertServer>> EmbertServer::Start(const ServerCo
     return absl::UnavailableError(absl::StrCat("cannot listen on every address of [",
                                                absl::StrJoin(config.listen, ", "), "]"));
   }
-  for (size_t i = 0; i < config.listen.size(); ++i) {
-    const std::string& a = config.listen[i];
-    if (ports[i] == 0) {
-      server->server_->Shutdown();
-      return absl::UnavailableError(absl::StrCat("cannot listen on '", a, "'"));
-    }
-    if (a.rfind("unix:", 0) == 0) {
-      server->addresses_.push_back(a);
-    } else {
-      server->addresses_.push_back(absl::StrCat(a.substr(0, a.rfind(':')), ":", ports[i]));
-    }
+  auto bound = rpc::BoundAddresses(config.listen, ports);
+  if (!bound.ok()) {
+    server->server_->Shutdown();
+    return bound.status();
   }
+  server->addresses_ = std::move(*bound);
   server->server_->GetHealthCheckService()->SetServingStatus(true);
 
   // idle sessions are dropped within a quarter of a second of their deadline

@@ -1,12 +1,10 @@
 #include "embert/server/session_registry.h"
 
-#include <sys/random.h>
-
 #include <algorithm>
-#include <cerrno>
 #include <cstring>
 
 #include "absl/strings/str_cat.h"
+#include "embert/rpc/server_support.h"
 
 namespace embert::server {
 namespace {
@@ -14,25 +12,6 @@ namespace {
 constexpr size_t kRememberExpired = 4096;
 
 }  // namespace
-
-std::string NewSessionId() {
-  unsigned char bytes[16];
-  size_t got = 0;
-  while (got < sizeof(bytes)) {
-    ssize_t n = getrandom(bytes + got, sizeof(bytes) - got, 0);
-    if (n < 0 && errno == EINTR) continue;
-    // getrandom on Linux >= 3.17 does not fail for 16 bytes once the pool is ready
-    if (n < 0) std::abort();
-    got += static_cast<size_t>(n);
-  }
-  static const char kHex[] = "0123456789abcdef";
-  std::string id(32, '0');
-  for (int i = 0; i < 16; ++i) {
-    id[2 * i] = kHex[bytes[i] >> 4];
-    id[2 * i + 1] = kHex[bytes[i] & 15];
-  }
-  return id;
-}
 
 SessionRegistry::SessionRegistry(Limits limits, Clock clock)
     : limits_(limits), clock_(std::move(clock)) {}
@@ -65,7 +44,7 @@ absl::StatusOr<std::shared_ptr<SessionEntry>> SessionRegistry::Create(NewSession
         " for a new session exceeds max_session_bytes = ", limits_.max_bytes));
   }
   do {
-    entry->id = NewSessionId();
+    entry->id = rpc::NewRandomId();
   } while (sessions_.contains(entry->id));
   entry->accounted_bytes = charge;
   total_bytes_ += charge;

@@ -1,5 +1,7 @@
 #include "embert/server/session_registry.h"
 
+#include "embert/rpc/server_support.h"
+
 #include <gtest/gtest.h>
 
 #include <set>
@@ -28,7 +30,7 @@ TEST(SessionIdTest, IdsAre128RandomBitsInHex) {
   std::set<std::string> ids;
   int ones = 0;
   for (int i = 0; i < 1000; ++i) {
-    std::string id = NewSessionId();
+    std::string id = rpc::NewRandomId();
     ASSERT_EQ(id.size(), 32u);
     for (char c : id) {
       ASSERT_TRUE((c >= '0' && c <= '9') || (c >= 'a' && c <= 'f')) << id;

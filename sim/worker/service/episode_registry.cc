@@ -1,12 +1,10 @@
 #include "service/episode_registry.h"
 
-#include <sys/random.h>
-
-#include <cerrno>
 #include <cstdlib>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "embert/rpc/server_support.h"
 
 namespace embert::sim_worker {
 namespace {
@@ -14,24 +12,6 @@ namespace {
 constexpr size_t kRememberExpired = 4096;
 
 }  // namespace
-
-std::string NewEpisodeId() {
-  unsigned char bytes[16];
-  size_t got = 0;
-  while (got < sizeof(bytes)) {
-    ssize_t n = getrandom(bytes + got, sizeof(bytes) - got, 0);
-    if (n < 0 && errno == EINTR) continue;
-    if (n < 0) std::abort();  // cannot happen for 16 bytes on Linux >= 3.17
-    got += static_cast<size_t>(n);
-  }
-  static const char kHex[] = "0123456789abcdef";
-  std::string id(32, '0');
-  for (int i = 0; i < 16; ++i) {
-    id[2 * i] = kHex[bytes[i] >> 4];
-    id[2 * i + 1] = kHex[bytes[i] & 15];
-  }
-  return id;
-}
 
 EpisodeRegistry::EpisodeRegistry(int max_episodes, Clock clock)
     : max_episodes_(max_episodes), clock_(std::move(clock)) {}
@@ -56,7 +36,7 @@ void EpisodeRegistry::Unreserve() {
 std::shared_ptr<EpisodeEntry> EpisodeRegistry::Add(std::unique_ptr<Episode> episode,
                                                    absl::Duration idle_timeout, bool labels) {
   auto entry = std::make_shared<EpisodeEntry>();
-  entry->id = NewEpisodeId();
+  entry->id = rpc::NewRandomId();
   entry->idle_timeout = idle_timeout;
   entry->labels = labels;
   {

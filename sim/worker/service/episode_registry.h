@@ -73,9 +73,6 @@ class EpisodeRegistry {
   absl::flat_hash_set<std::string> expired_ ABSL_GUARDED_BY(mu_);
 };
 
-// 32 lower-case hex digits from 128 bits of getrandom().
-std::string NewEpisodeId();
-
 }  // namespace embert::sim_worker
 
 #endif  // EMBERT_SIM_WORKER_SERVICE_EPISODE_REGISTRY_H_

@@ -5,6 +5,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "embert/rpc/server_support.h"
 
 namespace embert::sim_worker {
 
@@ -43,10 +44,8 @@ absl::StatusOr<std::unique_ptr<SimServer>> SimServer::Start(const SimServerConfi
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
-  std::vector<int> ports(config.listen.size(), 0);
-  for (size_t i = 0; i < config.listen.size(); ++i) {
-    builder.AddListeningPort(config.listen[i], grpc::InsecureServerCredentials(), &ports[i]);
-  }
+  std::vector<int> ports;
+  rpc::AddListeningPorts(builder, config.listen, &ports);
   builder.SetMaxReceiveMessageSize(config.max_message_bytes);
   builder.SetMaxSendMessageSize(config.max_message_bytes);
   builder.RegisterService(server->service_.get());
@@ -55,16 +54,12 @@ absl::StatusOr<std::unique_ptr<SimServer>> SimServer::Start(const SimServerConfi
     return absl::UnavailableError(absl::StrCat("cannot listen on every address of [",
                                                absl::StrJoin(config.listen, ", "), "]"));
   }
-  for (size_t i = 0; i < config.listen.size(); ++i) {
-    const std::string& a = config.listen[i];
-    if (ports[i] == 0) {
-      server->server_->Shutdown();
-      return absl::UnavailableError(absl::StrCat("cannot listen on '", a, "'"));
-    }
-    server->addresses_.push_back(a.rfind("unix:", 0) == 0
-                                     ? a
-                                     : absl::StrCat(a.substr(0, a.rfind(':')), ":", ports[i]));
+  auto bound = rpc::BoundAddresses(config.listen, ports);
+  if (!bound.ok()) {
+    server->server_->Shutdown();
+    return bound.status();
   }
+  server->addresses_ = std::move(*bound);
   server->server_->GetHealthCheckService()->SetServingStatus(true);
 
   // idle episodes are dropped within a quarter of a second of their deadline

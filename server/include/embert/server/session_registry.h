@@ -103,9 +103,6 @@ class SessionRegistry {
   absl::flat_hash_set<std::string> expired_ ABSL_GUARDED_BY(mu_);
 };
 
-// 32 lower-case hex digits from 128 bits of the kernel's CSPRNG (getrandom).
-std::string NewSessionId();
-
 }  // namespace embert::server
 
 #endif  // EMBERT_SERVER_SESSION_REGISTRY_H_

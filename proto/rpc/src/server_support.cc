@@ -1,0 +1,51 @@
+#include "embert/rpc/server_support.h"
+
+#include <sys/random.h>
+
+#include <cerrno>
+#include <cstdlib>
+
+#include "absl/status/status.h"
+#include "absl/strings/str_cat.h"
+
+namespace embert::rpc {
+
+std::string NewRandomId() {
+  unsigned char bytes[16];
+  size_t got = 0;
+  while (got < sizeof(bytes)) {
+    ssize_t n = getrandom(bytes + got, sizeof(bytes) - got, 0);
+    if (n < 0 && errno == EINTR) continue;
+    // getrandom on Linux >= 3.17 does not fail for 16 bytes once the pool is ready
+    if (n < 0) std::abort();
+    got += static_cast<size_t>(n);
+  }
+  static const char kHex[] = "0123456789abcdef";
+  std::string id(32, '0');
+  for (int i = 0; i < 16; ++i) {
+    id[2 * i] = kHex[bytes[i] >> 4];
+    id[2 * i + 1] = kHex[bytes[i] & 15];
+  }
+  return id;
+}
+
+void AddListeningPorts(grpc::ServerBuilder& builder, const std::vector<std::string>& listen,
+                       std::vector<int>* ports) {
+  ports->assign(listen.size(), 0);
+  for (size_t i = 0; i < listen.size(); ++i) {
+    builder.AddListeningPort(listen[i], grpc::InsecureServerCredentials(), &(*ports)[i]);
+  }
+}
+
+absl::StatusOr<std::vector<std::string>> BoundAddresses(const std::vector<std::string>& listen,
+                                                        const std::vector<int>& ports) {
+  std::vector<std::string> bound;
+  for (size_t i = 0; i < listen.size(); ++i) {
+    const std::string& a = listen[i];
+    if (ports[i] == 0) return absl::UnavailableError(absl::StrCat("cannot listen on '", a, "'"));
+    bound.push_back(a.rfind("unix:", 0) == 0 ? a : absl::StrCat(a.substr(0, a.rfind(':')), ":", ports[i]));
+  }
+  return bound;
+}
+
+}  // namespace embert::rpc
