@@ -82,31 +82,12 @@ int RunEval(const EvalFlags& f) {
     std::fprintf(stderr, "embert eval: %s\n", std::string(agent_kind.status().message()).c_str());
     return 2;
   }
-  auto sim_channel = ConnectService("embert-sim", f.sim, f.connect_timeout_s);
-  if (!sim_channel.ok()) {
-    std::fprintf(stderr, "embert eval: %s\n", std::string(sim_channel.status().message()).c_str());
+  auto connection = ConnectEndpoints(*agent_kind, f.sim, f.server, f.connect_timeout_s);
+  if (!connection.ok()) {
+    std::fprintf(stderr, "embert eval: %s\n", std::string(connection.status().message()).c_str());
     return 1;
   }
-  auto sim = v1::Simulator::NewStub(*sim_channel);
-  std::unique_ptr<v1::Agent::Stub> agent;
-  Endpoints ep;
-  ep.sim = sim.get();
-  if (*agent_kind == AgentKind::kModel) {
-    auto agent_channel = ConnectService("embertd", f.server, f.connect_timeout_s);
-    if (!agent_channel.ok()) {
-      std::fprintf(stderr, "embert eval: %s\n",
-                   std::string(agent_channel.status().message()).c_str());
-      return 1;
-    }
-    agent = v1::Agent::NewStub(*agent_channel);
-    ep.agent = agent.get();
-    auto limits = FetchModelLimits(ep.agent);
-    if (!limits.ok()) {
-      std::fprintf(stderr, "embert eval: %s\n", std::string(limits.status().message()).c_str());
-      return 1;
-    }
-    ep.model = *limits;
-  }
+  const Endpoints& ep = connection->endpoints;
 
   v1::ListTasksRequest list;
   list.set_split(f.split);
@@ -115,7 +96,7 @@ int RunEval(const EvalFlags& f) {
   {
     grpc::ClientContext ctx;
     ctx.set_deadline(absl::ToChronoTime(absl::Now() + absl::Seconds(120)));
-    grpc::Status s = sim->ListTasks(&ctx, list, &listed);
+    grpc::Status s = connection->sim->ListTasks(&ctx, list, &listed);
     if (!s.ok()) {
       std::fprintf(stderr, "embert eval: embert-sim: ListTasks: %s\n", s.error_message().c_str());
       return 1;

@@ -44,6 +44,25 @@ absl::StatusOr<std::shared_ptr<grpc::Channel>> ConnectService(const std::string&
   return *channel;
 }
 
+absl::StatusOr<Connection> ConnectEndpoints(AgentKind agent, const std::string& sim_address,
+                                            const std::string& agent_address, int timeout_s) {
+  auto sim_channel = ConnectService("embert-sim", sim_address, timeout_s);
+  if (!sim_channel.ok()) return sim_channel.status();
+  Connection c;
+  c.sim = v1::Simulator::NewStub(*sim_channel);
+  c.endpoints.sim = c.sim.get();
+  if (agent == AgentKind::kModel) {
+    auto agent_channel = ConnectService("embertd", agent_address, timeout_s);
+    if (!agent_channel.ok()) return agent_channel.status();
+    c.agent = v1::Agent::NewStub(*agent_channel);
+    c.endpoints.agent = c.agent.get();
+    auto limits = FetchModelLimits(c.endpoints.agent);
+    if (!limits.ok()) return limits.status();
+    c.endpoints.model = *limits;
+  }
+  return c;
+}
+
 namespace {
 
 void PrintStep(const StepRecord& s) {
@@ -65,31 +84,12 @@ int RunRun(const RunFlags& f) {
     std::fprintf(stderr, "embert run: %s\n", std::string(agent_kind.status().message()).c_str());
     return 2;
   }
-  auto sim_channel = ConnectService("embert-sim", f.sim, f.connect_timeout_s);
-  if (!sim_channel.ok()) {
-    std::fprintf(stderr, "embert run: %s\n", std::string(sim_channel.status().message()).c_str());
+  auto connection = ConnectEndpoints(*agent_kind, f.sim, f.server, f.connect_timeout_s);
+  if (!connection.ok()) {
+    std::fprintf(stderr, "embert run: %s\n", std::string(connection.status().message()).c_str());
     return 1;
   }
-  auto sim = v1::Simulator::NewStub(*sim_channel);
-  std::unique_ptr<v1::Agent::Stub> agent;
-  Endpoints ep;
-  ep.sim = sim.get();
-  if (*agent_kind == AgentKind::kModel) {
-    auto agent_channel = ConnectService("embertd", f.server, f.connect_timeout_s);
-    if (!agent_channel.ok()) {
-      std::fprintf(stderr, "embert run: %s\n",
-                   std::string(agent_channel.status().message()).c_str());
-      return 1;
-    }
-    agent = v1::Agent::NewStub(*agent_channel);
-    ep.agent = agent.get();
-    auto limits = FetchModelLimits(ep.agent);
-    if (!limits.ok()) {
-      std::fprintf(stderr, "embert run: %s\n", std::string(limits.status().message()).c_str());
-      return 1;
-    }
-    ep.model = *limits;
-  }
+  const Endpoints& ep = connection->endpoints;
   EpisodeRunOptions o;
   o.task = f.task;
   o.annotation = f.annotation;

@@ -115,6 +115,19 @@ absl::StatusOr<std::shared_ptr<grpc::Channel>> ConnectService(const std::string&
                                                               const std::string& address,
                                                               int timeout_s);
 
+// The stubs that `run` and `eval` drive episodes with; `endpoints` points
+// into them (moving a Connection keeps those pointers valid).
+struct Connection {
+  std::unique_ptr<v1::Simulator::Stub> sim;
+  std::unique_ptr<v1::Agent::Stub> agent;  // null for the expert agent
+  Endpoints endpoints;
+};
+
+// Connects to embert-sim and, for the model agent, to embertd, whose model
+// limits it reads; errors as ConnectService and FetchModelLimits give them.
+absl::StatusOr<Connection> ConnectEndpoints(AgentKind agent, const std::string& sim_address,
+                                            const std::string& agent_address, int timeout_s);
+
 // Drops detections past the model's per-view limits (they come largest
 // first, so the largest are kept).
 void FitPanorama(const ModelLimits& limits, v1::Panorama* panorama);
