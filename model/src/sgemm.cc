@@ -7,8 +7,13 @@
 #include <new>
 #include <utility>
 
-#if defined(__AVX512F__)
+#if defined(__AVX512F__) || (defined(__AVX2__) && defined(__FMA__))
 #include <immintrin.h>
+#endif
+#if defined(__AVX512F__)
+#define EMBERT_SGEMM_AVX512 1
+#elif defined(__AVX2__) && defined(__FMA__)
+#define EMBERT_SGEMM_AVX2 1
 #endif
 
 namespace embert::model {
@@ -81,7 +86,7 @@ void PortableTile(const Tile& t) {
   }
 }
 
-#if defined(__AVX512F__)
+#if defined(EMBERT_SGEMM_AVX512)
 inline __mmask16 Mask(int lanes) { return static_cast<__mmask16>((1u << lanes) - 1u); }
 
 template <int MR, int NV>
@@ -126,17 +131,102 @@ void Avx512Tile(const Tile& t) {
 }
 #endif
 
+#if defined(EMBERT_SGEMM_AVX2)
+// lanes [0, n) of an AVX2 mask, from a table (a constant kept in a register for the mask
+// would be one register too many for the 6 x 16 tile)
+alignas(64) constexpr int kMaskTable[16] = {-1, -1, -1, -1, -1, -1, -1, -1, 0, 0, 0, 0, 0, 0, 0, 0};
+inline __m256i Mask8(int n) {
+  return _mm256_loadu_si256(reinterpret_cast<const __m256i*>(kMaskTable + 8 - std::clamp(n, 0, 8)));
+}
+
+template <int MR, int NH>
+struct Avx2Acc {
+  __m256 v[MR][NH];
+};
+
+// The k loop of an MR x 8NH block: NH panel vectors loaded per k, X broadcast per row,
+// one line of the next block prefetched every pf_every k from `next_pf` on. Its own
+// function taking and returning the accumulators by value: written inline in
+// Avx2Groups, gcc kept them in memory and stored all 12 on every k.
+template <int MR, int NH>
+__attribute__((always_inline)) inline Avx2Acc<MR, NH> Avx2Loop(Avx2Acc<MR, NH> a, const float* x, size_t ldx,
+                                                               const float* w, size_t width, int kc,
+                                                               const char* pf, int pf_every, int next_pf) {
+  for (int k = 0; k < kc; ++k, ++x, w += width) {
+    if (k == next_pf) {
+      _mm_prefetch(pf, _MM_HINT_T1);
+      pf += 64;
+      next_pf += pf_every;
+    }
+    __m256 wv[NH];
+    for (int h = 0; h < NH; ++h) wv[h] = _mm256_load_ps(w + h * 8);
+    for (int i = 0; i < MR; ++i) {
+      const __m256 xi = _mm256_broadcast_ss(x + static_cast<size_t>(i) * ldx);
+      for (int h = 0; h < NH; ++h) a.v[i][h] = _mm256_fmadd_ps(xi, wv[h], a.v[i][h]);
+    }
+  }
+  return a;
+}
+
+// Columns [16 g0, 16 (g0 + G)) of an MR-row tile: MR x 2G ymm accumulators (at most 12
+// of the 16 registers). Each output is the same fused chain over k, from the bias or y,
+// as the AVX-512 tile's, so both give the same bits.
+template <int MR, int G>
+void Avx2Groups(const Tile& t, int g0, bool prefetch) {
+  constexpr int NH = 2 * G;  // 8-float halves
+  static_assert(MR * NH <= 12, "accumulators must leave registers for W and X");
+  const int c0 = g0 * kLanes;
+  Avx2Acc<MR, NH> acc;
+  for (int i = 0; i < MR; ++i) {
+    for (int h = 0; h < NH; ++h) {
+      const int c = c0 + h * 8;
+      const float* from = t.first ? t.bias + c : t.y + static_cast<size_t>(i) * t.ldy + static_cast<size_t>(c);
+      acc.v[i][h] = t.first && t.bias == nullptr ? _mm256_setzero_ps()
+                                                 : _mm256_maskload_ps(from, Mask8(t.valid - c));
+    }
+  }
+  acc = Avx2Loop<MR, NH>(acc, t.x, t.ldx, t.w + c0, static_cast<size_t>(t.width), t.kc, t.pf, t.pf_every,
+                         prefetch ? 0 : t.kc);
+  for (int i = 0; i < MR; ++i) {
+    for (int h = 0; h < NH; ++h) {
+      const int c = c0 + h * 8;
+      _mm256_maskstore_ps(t.y + static_cast<size_t>(i) * t.ldy + static_cast<size_t>(c), Mask8(t.valid - c),
+                          acc.v[i][h]);
+    }
+  }
+}
+
+// An MR-row tile over NV 16-float column groups, G groups at a time: 6 x 16 for full
+// row tiles, wider for the short ones so that even a 1-row tile keeps 8 chains in flight.
+// The next block's prefetch rides on the first pass over k.
+template <int MR, int NV>
+void Avx2Tile(const Tile& t) {
+  constexpr int G = std::clamp(6 / MR, 1, NV);
+  constexpr int kFull = NV / G, kRest = NV % G;
+  for (int c = 0; c < kFull; ++c) Avx2Groups<MR, G>(t, c * G, c == 0);
+  if constexpr (kRest > 0) Avx2Groups<MR, kRest>(t, kFull * G, kFull == 0);
+}
+#endif
+
 using TileFn = void (*)(const Tile&);
 
 template <int MR, int NV>
 struct PortableK {
   static void Run(const Tile& t) { PortableTile<MR, NV>(t); }
 };
-#if defined(__AVX512F__)
+#if defined(EMBERT_SGEMM_AVX512)
 template <int MR, int NV>
-struct Avx512K {
+struct BestK {
   static void Run(const Tile& t) { Avx512Tile<MR, NV>(t); }
 };
+#elif defined(EMBERT_SGEMM_AVX2)
+template <int MR, int NV>
+struct BestK {
+  static void Run(const Tile& t) { Avx2Tile<MR, NV>(t); }
+};
+#else
+template <int MR, int NV>
+using BestK = PortableK<MR, NV>;
 #endif
 
 // fns[MR - 1][NV - 1]
@@ -153,8 +243,10 @@ struct Table {
 };
 
 const Table<PortableK> kPortable;
-#if defined(__AVX512F__)
-const Table<Avx512K> kAvx512;
+#if defined(EMBERT_SGEMM_AVX512) || defined(EMBERT_SGEMM_AVX2)
+const Table<BestK> kBest;
+#else
+const Table<PortableK>& kBest = kPortable;
 #endif
 
 }  // namespace
@@ -211,12 +303,7 @@ void SgemmPanels(int rows, const float* x, size_t ldx, const SgemmWeight& w, con
     }
     return;
   }
-#if defined(__AVX512F__)
-  const Table<Avx512K>& best = kAvx512;
-#else
-  const Table<PortableK>& best = kPortable;
-#endif
-  const TileFn(*fns)[4] = kernel == SgemmKernel::kPortable ? kPortable.fns : best.fns;
+  const TileFn(*fns)[4] = kernel == SgemmKernel::kPortable ? kPortable.fns : kBest.fns;
   // k-blocks of equal depth; each X slab [rows, kc] is used by every panel before the next
   const int blocks = (in + kMaxKc - 1) / kMaxKc, kc = (in + blocks - 1) / blocks;
   for (int k0 = 0; k0 < in; k0 += kc) {
@@ -250,8 +337,10 @@ void SgemmPanels(int rows, const float* x, size_t ldx, const SgemmWeight& w, con
 }
 
 const char* SgemmKernelName() {
-#if defined(__AVX512F__)
+#if defined(EMBERT_SGEMM_AVX512)
   return "avx512";
+#elif defined(EMBERT_SGEMM_AVX2)
+  return "avx2";
 #else
   return "portable";
 #endif

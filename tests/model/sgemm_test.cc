@@ -11,6 +11,7 @@
 #include <ostream>
 #include <random>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace embert::model {
@@ -148,6 +149,37 @@ TEST_P(SgemmTest, EmptyInnerDimensionGivesTheBias) {
   }
   const std::vector<float> z = Product(p, w, false, GetParam());
   EXPECT_EQ(z[0], 0.0f);
+}
+
+// The vector kernels (avx512, avx2) compute each output as std::fma(x[k], w[k], acc) for
+// k = 0 .. in-1 from the bias: bit for bit, so a model gives the same outputs on either.
+TEST(SgemmVectorKernelTest, EqualsTheFusedChainBitForBit) {
+  if (std::string(SgemmKernelName()) == "portable") GTEST_SKIP() << "no vector kernel in this build";
+  // rows 1..6 and 13 (every tile height), outputs across partial panels, two k-blocks
+  for (int rows : {1, 2, 3, 4, 5, 6, 13}) {
+    for (const auto& s : {std::pair{45, 37}, std::pair{1000, 200}, std::pair{96, 17}}) {
+      const int in = s.first, out = s.second;
+      const Problem p = Make(rows, in, out, static_cast<unsigned>(rows * 17 + out));
+      const SgemmWeight w = SgemmWeight::Pack(p.w.data(), out, in);
+      const std::vector<float> y = Product(p, w, true, SgemmKernel::kBest);
+      int bad = 0;
+      for (int r = 0; r < rows; ++r) {
+        for (int c = 0; c < out; ++c) {
+          float acc = p.bias[static_cast<size_t>(c)];
+          for (int k = 0; k < in; ++k) {
+            acc = std::fma(p.x[static_cast<size_t>(r) * p.ldx + static_cast<size_t>(k)],
+                           p.w[static_cast<size_t>(c) * in + static_cast<size_t>(k)], acc);
+          }
+          const float got = y[static_cast<size_t>(r) * p.ldy + static_cast<size_t>(c)];
+          if (std::memcmp(&got, &acc, sizeof(float)) != 0 && ++bad <= 3) {
+            ADD_FAILURE() << SgemmKernelName() << " rows " << rows << " in " << in << " out " << out
+                          << ": y[" << r << "][" << c << "] = " << got << ", fused chain " << acc;
+          }
+        }
+      }
+      EXPECT_EQ(bad, 0);
+    }
+  }
 }
 
 TEST(SgemmWeightTest, PanelsAndWidths) {
