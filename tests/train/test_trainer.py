@@ -130,6 +130,50 @@ class SegmentTest(Fixture):
                     self.assertTrue(torch.equal(fin, torch.isfinite(a)), f"{k} step {i}")
                     self.assertLess((a[fin] - b[fin]).abs().max().item(), 1e-5, f"{k} step {i}")
 
+    def test_own_actions_equal_reference_session(self):
+        """segment_forward_own_actions == ReferenceSession stepping with its own previous action
+        (as embertd), on the gold states and instructions, across segment boundaries; and the
+        teacher-forced pass differs from it (the previous action is an input)."""
+        m = self.model()
+        m.eval()
+        ds, c = self.ds, self.c
+        ex_i = max(range(len(ds.examples)), key=lambda i: ds.examples[i]["len"])
+        ex = ds.examples[ex_i]
+        with torch.no_grad():
+            outs, forced = [], []
+            mem, last = train.zero_memory(m, 1), None
+            for seg in ds.batch_tensors(c, [ex_i]):
+                forced.append(train.segment_forward(m, seg, mem, self.tok.cls)[0]["action_logits"])
+                o, mem, last = train.segment_forward_own_actions(m, seg, mem, self.tok.cls, last)
+                outs.append(o["action_logits"])
+            got, forced = torch.cat(outs), torch.cat(forced)
+            s = ReferenceSession(m, self.tok, ex["goal"], ex["instructions"][:-1])
+            r_ks = m.decoder_r_ks()
+            for i in range(ex["len"]):
+                t = ex["lo"] + i
+                s.instruction = ds.step_instruction(ex, t)
+                feats, mask, _ = ds.object_inputs(c, [t])
+                ref = s.step(feats[0], mask[0], r_ks)          # keeps its own argmax as prev
+                self.assertLess((got[i] - ref["action_logits"]).abs().max().item(), 1e-5, f"step {i}")
+            self.assertGreater((got - forced).abs().max().item(), 1e-4)
+
+    def test_previous_action_dropout(self):
+        seg = self.ds.batch_tensors(self.c, list(range(len(self.ds.examples))))[0]
+        start = self.c.num_actions
+        self.assertIs(train.drop_previous_actions(seg, 0.0, start), seg)
+        torch.manual_seed(5)
+        half = train.drop_previous_actions(seg, 0.5, start)["prev_action"]
+        torch.manual_seed(5)
+        self.assertTrue(torch.equal(half, train.drop_previous_actions(seg, 0.5, start)["prev_action"]))
+        kept = half == seg["prev_action"]
+        self.assertTrue(bool((half[~kept] == start).all()))
+        changed = int((~kept).sum())
+        self.assertGreater(changed, 0)
+        self.assertLess(changed, seg["prev_action"].numel())
+        self.assertTrue(bool((train.drop_previous_actions(seg, 1.0, start)["prev_action"] == start).all()))
+        dropped = train.drop_previous_actions(seg, 0.5, start)
+        self.assertTrue(all(dropped[k] is seg[k] for k in seg if k != "prev_action"))   # the rest untouched
+
     def test_no_gradient_crosses_a_segment_boundary(self):
         m = self.model()
         ds, c = self.ds, self.c
@@ -211,11 +255,13 @@ class TrainingTest(Fixture):
 
     def test_resume_equals_uninterrupted_run(self):
         with tempfile.TemporaryDirectory() as d:
-            full = train.run(args(self.data, os.path.join(d, "full"), epochs=3, valid=self.data), log=lambda s: None)
+            # with previous-action dropout, so that its random draws must resume exactly too
+            kw = dict(epochs=3, valid=self.data, prev_action_dropout=0.5)
+            full = train.run(args(self.data, os.path.join(d, "full"), **kw), log=lambda s: None)
             part = os.path.join(d, "part")
-            h1 = train.run(args(self.data, part, epochs=3, valid=self.data, stop_after=1), log=lambda s: None)
+            h1 = train.run(args(self.data, part, stop_after=1, **kw), log=lambda s: None)
             self.assertEqual(len(h1), 1)
-            res = train.run(args(self.data, part, epochs=3, valid=self.data, resume=True), log=lambda s: None)
+            res = train.run(args(self.data, part, resume=True, **kw), log=lambda s: None)
             a, b = load_folder(os.path.join(d, "full", "model-last")), load_folder(os.path.join(part, "model-last"))
             with self.assertRaises(SystemExit) as e:
                 train.run(args(self.data, os.path.join(d, "none"), epochs=3, resume=True), log=lambda s: None)
@@ -253,6 +299,17 @@ class TrainingTest(Fixture):
             with self.assertRaises(SystemExit) as e:
                 train.resolve_device("cuda")
             self.assertIn("--device cuda", str(e.exception))
+
+    def test_dropout_changes_training_and_bad_values_are_refused(self):
+        with tempfile.TemporaryDirectory() as d:
+            a = train.run(args(self.data, os.path.join(d, "a"), epochs=1), log=lambda s: None)
+            b = train.run(args(self.data, os.path.join(d, "b"), epochs=1, prev_action_dropout=0.5),
+                          log=lambda s: None)
+            with self.assertRaises(SystemExit) as e:
+                train.run(args(self.data, os.path.join(d, "c"), epochs=1, prev_action_dropout=1.5),
+                          log=lambda s: None)
+        self.assertNotEqual(a[0]["loss"]["action"], b[0]["loss"]["action"])
+        self.assertIn("--prev-action-dropout = 1.5", str(e.exception))
 
     def test_no_nav_drops_the_term(self):
         with tempfile.TemporaryDirectory() as d:

@@ -148,29 +148,74 @@ def visual_bucketed(m, cls_id, feats, obj_mask, kv, text_mask, lang, rows=48):
     return out[torch.argsort(order)]
 
 
-def segment_forward(m, seg, mem, cls_id):
-    """One segment of a batch (data.Dataset.batch_tensors). Object rows come compact (each step's
-    detections first, seg["slots"] their model slots); the outputs are on the valid rows in the
-    model's slot layout (empty slots -inf, as step-by-step inference). Returns (outputs, the
-    compact object states [n, K, h], the next memory)."""
+def segment_states(m, seg, cls_id):
+    """The language and visual passes of a segment, which do not depend on the previous actions:
+    (valid rows, object states [n, K, h] with the CLS state first, h_t [n, d], h [B, S, d])."""
     c = m.c
     B, S = seg["B"], seg["S"]
-    d, N = c.hidden_size, c.total_objects
     vrows = seg["valid"].nonzero().squeeze(1)
     kv, text_mask, sep = language_batch(m, seg["ids"], seg["types"], seg["lengths"])
     lang = seg["lang"][vrows]
     hs = visual_bucketed(m, cls_id, seg["feats"], seg["mask"], kv, text_mask, lang)
     h_t = hs[:, 0] * sep[lang]
-    h = torch.zeros(B * S, d, device=h_t.device).index_copy(0, vrows, h_t).view(B, S, d)
-    dec, mem = decoder_segment(m, seg["prev_action"].view(B, S), h, mem)
-    out = m.heads(dec.reshape(B * S, d)[vrows], hs[:, 1:], seg["mask"])
+    h = torch.zeros(B * S, c.hidden_size, device=h_t.device).index_copy(0, vrows, h_t).view(B, S, -1)
+    return vrows, hs, h_t, h
+
+
+def segment_heads(m, seg, vrows, dec, hs, h_t):
+    """The heads on the valid rows, object logits in the model's slot layout (empty slots -inf,
+    as step-by-step inference)."""
+    N = m.c.total_objects
+    out = m.heads(dec.reshape(-1, dec.shape[-1])[vrows], hs[:, 1:], seg["mask"])
     idx = seg["slots"].masked_fill(seg["slots"] < 0, N)          # empty rows to a dropped column
     for k in ("object_logits", "receptacle_logits"):
         if k in out:
             full = torch.full((idx.shape[0], N + 1), float("-inf"), device=out[k].device)
             out[k] = full.scatter(1, idx, out[k])[:, :N]
     out["state"] = h_t
-    return out, hs[:, 1:], mem
+    return out
+
+
+def segment_forward(m, seg, mem, cls_id):
+    """One segment of a batch (data.Dataset.batch_tensors), teacher-forced: each step's previous
+    action is seg["prev_action"]. Object rows come compact (each step's detections first,
+    seg["slots"] their model slots). Returns (outputs on the valid rows, the compact object
+    states [n, K, h], the next memory)."""
+    vrows, hs, h_t, h = segment_states(m, seg, cls_id)
+    dec, mem = decoder_segment(m, seg["prev_action"].view(seg["B"], seg["S"]), h, mem)
+    return segment_heads(m, seg, vrows, dec, hs, h_t), hs[:, 1:], mem
+
+
+def segment_forward_own_actions(m, seg, mem, cls_id, last):
+    """segment_forward on the same (expert) states, but with the previous action embertd feeds:
+    the model's own argmax of the step before (START at an example's first step). `last` [B]:
+    the argmax at the previous segment's final step (None for the first segment). The decoder
+    runs once per step of the segment; the language and visual passes once. Returns (outputs,
+    the next memory, this segment's final argmax [B])."""
+    B, S = seg["B"], seg["S"]
+    vrows, hs, h_t, h = segment_states(m, seg, cls_id)
+    prev = seg["prev_action"].view(B, S).clone()
+    if last is not None:
+        first = prev[:, 0] != m.c.num_actions           # examples that did not start here
+        prev[:, 0] = torch.where(first, last, prev[:, 0])
+    for i in range(S):
+        dec, next_mem = decoder_segment(m, prev, h, mem)
+        own = m.actor(dec[:, i]).argmax(-1)               # position i sees prev[:, :i + 1] only
+        if i + 1 < S:
+            prev[:, i + 1] = own
+    return segment_heads(m, seg, vrows, dec, hs, h_t), next_mem, own
+
+
+def drop_previous_actions(seg, p, num_actions):
+    """Previous-action dropout: each step's previous action becomes START with probability p
+    (torch's global generator, so seeded and restored on resume). A policy trained on gold
+    previous actions learns mostly "repeat the last action" (MoveAhead follows MoveAhead 77% of
+    the time in ALFRED's expert plans) and then ignores what it sees; see docs/training.md."""
+    if p <= 0:
+        return seg
+    prev = seg["prev_action"]
+    drop = torch.rand(prev.shape) < p
+    return dict(seg, prev_action=torch.where(drop, torch.full_like(prev, num_actions), prev))
 
 
 def _ce(logits, target):
@@ -221,15 +266,18 @@ def resolve_device(name):
 
 # --- training ---------------------------------------------------------------------------------
 
-def evaluate(m, data, batch, cls_id):
-    """Teacher-forced accuracy on gold trajectories: actions over all steps, objects (argmax of
-    the front-view object logits) over the interaction steps with a visible target."""
+def evaluate(m, data, batch, cls_id, own_actions=True):
+    """Accuracy on gold trajectories. Teacher-forced: actions over all steps, objects (argmax of
+    the front-view object logits) over the interaction steps with a visible target. With
+    own_actions, also the action accuracy when each step's previous action is the model's own
+    choice of the step before, as at run time (on the expert's states)."""
     m.eval()
-    act_ok = act_n = obj_ok = obj_n = 0
+    act_ok = act_n = obj_ok = obj_n = own_ok = 0
     instr_p, instr_y = [], []
     with torch.no_grad():
         for idx in data.batches(batch, 0, 0):
             mem = zero_memory(m, len(idx))
+            own_mem, last = mem, None
             for seg in data.batch_tensors(m.c, idx):
                 seg = on_device(seg, mem.device)
                 out, _, mem = segment_forward(m, seg, mem, cls_id)
@@ -237,6 +285,9 @@ def evaluate(m, data, batch, cls_id):
                 a = seg["action"][vrows]
                 act_ok += int((out["action_logits"].argmax(-1) == a).sum())
                 act_n += a.numel()
+                if own_actions:
+                    own, own_mem, last = segment_forward_own_actions(m, seg, own_mem, cls_id, last)
+                    own_ok += int((own["action_logits"].argmax(-1) == a).sum())
                 o = seg["object"][vrows]
                 keep = o >= 0
                 pred = out["object_logits"][:, :m.c.objects_per_view[0]].argmax(-1)
@@ -247,9 +298,12 @@ def evaluate(m, data, batch, cls_id):
     m.train()
     instr_p, instr_y = torch.cat(instr_p), torch.cat(instr_y)
     threshold, f1 = best_threshold(instr_p, instr_y)
-    return {"action_acc": act_ok / max(act_n, 1), "object_acc": obj_ok / max(obj_n, 1),
+    r = {"action_acc": act_ok / max(act_n, 1), "object_acc": obj_ok / max(obj_n, 1),
             "steps": act_n, "object_steps": obj_n, "instr_threshold": threshold, "instr_f1": f1,
             "instr_f1_at_0.75": threshold_f1(instr_p, instr_y, 0.75)}
+    if own_actions:
+        r["action_acc_own"] = own_ok / max(act_n, 1)
+    return r
 
 
 def threshold_f1(prob, label, threshold):
@@ -297,6 +351,8 @@ def build(args, data):
 
 def run(args, log=print):
     """Trains as the command line says; returns the list of per-epoch records."""
+    if not 0.0 <= args.prev_action_dropout <= 1.0:
+        raise SystemExit(f"--prev-action-dropout = {args.prev_action_dropout} is not in [0, 1]")
     torch.set_num_threads(args.threads)
     set_blas_threads(args.threads)
     os.makedirs(args.out, exist_ok=True)
@@ -351,7 +407,7 @@ def run(args, log=print):
         for bi, idx in enumerate(data.batches(args.batch, args.seed, epoch)[:n_batches]):
             mem = zero_memory(m, len(idx))
             for seg in data.batch_tensors(c, idx):
-                seg = on_device(seg, device)
+                seg = on_device(drop_previous_actions(seg, args.prev_action_dropout, c.num_actions), device)
                 out, obj_states, mem = segment_forward(m, seg, mem, cls_id)
                 L = segment_losses(m, seg, out, obj_states, nav=not args.no_nav)
                 loss = sum(L.values())
@@ -385,7 +441,8 @@ def run(args, log=print):
         if valid is not None and args.calibrate_threshold:
             c.next_instruction_threshold = rec["valid"]["instr_threshold"]
         write_folder(m, vocab, os.path.join(args.out, "model-last"))
-        score = rec["valid"]["action_acc"] if valid is not None else None
+        # the best model by the run-time kind of accuracy (own previous actions)
+        score = rec["valid"]["action_acc_own"] if valid is not None else None
         if valid is None or best is None or score > best:
             best = score
             write_folder(m, vocab, os.path.join(args.out, "model-best"))
@@ -443,6 +500,8 @@ def parser():
     p.add_argument("--lr", type=float, default=3e-4)
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--no-nav", action="store_true", help="no navigation-target loss")
+    p.add_argument("--prev-action-dropout", type=float, default=0.0,
+                   help="probability that a training step's previous action is replaced by START")
     p.add_argument("--object-heading", default="agent", choices=["agent", "world"],
                    help="frame of the objects' heading feature (config.json object_heading): agent "
                         "(relative to the agent's facing) or world (DESIGN §3, as released)")
