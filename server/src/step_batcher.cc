@@ -1,5 +1,7 @@
 #include "embert/server/step_batcher.h"
 
+#include <algorithm>
+
 namespace embert::server {
 
 StepBatcher::StepBatcher(Options options, Executor executor)
@@ -84,13 +86,18 @@ bool StepBatcher::BatchFullOrStopping() const {
 void StepBatcher::WorkerLoop() {
   std::vector<std::unique_ptr<StepJob>> batch;
   std::vector<StepJob*> jobs;
+  absl::Time free_since = absl::Now();  // when this worker finished its last batch
   for (;;) {
     {
       absl::MutexLock l(&mu_);
       mu_.Await(absl::Condition(this, &StepBatcher::HasRunnableOrStopping));
       if (stopping_ && queue_.empty()) return;
-      // wait for a full batch, but no longer than the oldest job's deadline
-      absl::Time deadline = OldestRunnable() + options_.max_queue_delay;
+      // Wait for a full batch, at most max_queue_delay after the oldest job arrived or after
+      // this worker became free, whichever is later. Counting from arrival alone, the jobs
+      // that queued up behind a long batch would be overdue the moment it ended and leave at
+      // once, without the sessions of that batch, whose next steps come a moment later: the
+      // sessions split into cohorts that alternate and never share a batch.
+      absl::Time deadline = std::max(OldestRunnable(), free_since) + options_.max_queue_delay;
       mu_.AwaitWithDeadline(absl::Condition(this, &StepBatcher::BatchFullOrStopping), deadline);
       TakeBatch(&batch);
     }
@@ -110,6 +117,7 @@ void StepBatcher::WorkerLoop() {
       if (job->done) job->done(*job);
     }
     batch.clear();
+    free_since = absl::Now();
   }
 }
 

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <functional>
+#include <thread>
 #include <map>
 
 #include "absl/synchronization/blocking_counter.h"
@@ -65,6 +67,50 @@ TEST(StepBatcherTest, WaitsAtMostTheQueueDelay) {
   EXPECT_GE(waited, absl::Milliseconds(29));
   EXPECT_LT(waited, absl::Seconds(2));
   EXPECT_EQ(rec.batches.size(), 1u);
+}
+
+// Closed-loop clients (each submits its next step as soon as its last is done) that start in
+// two groups: the second group's steps queue up behind the first group's batch. The delay
+// counts from when the worker is free, so the first group's next steps, which come a moment
+// after that batch, join the waiting ones: batches of all 8, not two alternating cohorts of 4.
+TEST(StepBatcherTest, CohortsMergeOnceTheWorkerIsFree) {
+  Recorder rec;
+  rec.delay = absl::Milliseconds(60);  // a batch's model time
+  constexpr int kClients = 8, kRounds = 8;
+  std::vector<std::shared_ptr<SessionEntry>> sessions;
+  for (int i = 0; i < kClients; ++i) sessions.push_back(std::make_shared<SessionEntry>());
+  absl::BlockingCounter finished(kClients);
+  StepBatcher b({kClients, absl::Milliseconds(20), 1}, rec.Executor());
+  // each client's loop lives in its jobs' done callbacks
+  std::vector<std::function<void(int)>> submit(kClients);
+  for (int i = 0; i < kClients; ++i) {
+    submit[i] = [&, i](int round) {
+      auto j = std::make_unique<StepJob>();
+      j->session = sessions[i];
+      j->output.step = round;
+      j->done = [&, i, round](StepJob&) {
+        if (round + 1 < kRounds) {
+          std::thread([&, i, round] { submit[i](round + 1); }).detach();  // the client's turnaround
+        } else {
+          finished.DecrementCount();
+        }
+      };
+      ASSERT_TRUE(b.Submit(std::move(j)).ok());
+    };
+  }
+  for (int i = 0; i < kClients / 2; ++i) submit[i](0);
+  // The first group's batch leaves at 20 ms and runs until 80 ms; the second group comes at
+  // 30 ms, so counted from its arrival its wait would be over at 50 ms.
+  absl::SleepFor(absl::Milliseconds(30));
+  for (int i = kClients / 2; i < kClients; ++i) submit[i](0);
+  finished.Wait();
+  b.Stop();
+  absl::MutexLock l(&rec.mu);
+  // [A0] [B0 A1] [B1 A2] ... [B6 A7] [B7]: 7 of 9 batches full (alternating cohorts: none)
+  int full = 0;
+  for (const auto& batch : rec.batches) full += batch.size() == kClients ? 1 : 0;
+  EXPECT_GE(full, kRounds - 2) << rec.batches.size() << " batches";
+  EXPECT_LE(rec.batches.size(), static_cast<size_t>(kRounds + 2));
 }
 
 TEST(StepBatcherTest, OneSessionsStepsRunAloneAndInOrder) {

@@ -1,7 +1,8 @@
 // Dynamic batching of Step calls (issue 6, item 4): queued steps of different
 // sessions are gathered, up to max_batch and waiting at most max_queue_delay
-// after the oldest arrived, and handed to one executor call. Steps of one
-// session run one at a time, in the order they were submitted.
+// after the oldest arrived or the worker became free (whichever is later), and
+// handed to one executor call. Steps of one session run one at a time, in the
+// order they were submitted.
 #ifndef EMBERT_SERVER_STEP_BATCHER_H_
 #define EMBERT_SERVER_STEP_BATCHER_H_
 
