@@ -271,6 +271,8 @@ class TrainingTest(Fixture):
             self.assertTrue(torch.equal(v, b.state_dict()[k]), k)
         self.assertEqual(full[-1]["loss"], res[-1]["loss"])
         self.assertEqual(full[-1]["valid"], res[-1]["valid"])
+        self.assertIn("action_acc_own", full[-1]["valid"])
+        self.assertIn("action_acc_bigram", full[-1]["valid"])
 
     def test_exported_threshold_is_the_validation_best(self):
         with tempfile.TemporaryDirectory() as d:
@@ -310,6 +312,22 @@ class TrainingTest(Fixture):
                           log=lambda s: None)
         self.assertNotEqual(a[0]["loss"]["action"], b[0]["loss"]["action"])
         self.assertIn("--prev-action-dropout = 1.5", str(e.exception))
+
+    def test_bigram_baseline(self):
+        ds, n = self.ds, self.c.num_actions
+        pol = train.previous_action_bigram(ds, n)
+        self.assertEqual(pol.shape, (n + 1,))
+        # brute force: the most frequent successor of each previous action
+        from collections import Counter
+        succ = {}
+        for e in ds.examples:
+            a = ds.steps["step_action"][e["lo"]:e["lo"] + e["len"]].tolist()
+            for p_, x in zip([n] + a[:-1], a):
+                succ.setdefault(p_, Counter())[x] += 1
+        ok = sum(cnt[int(pol[p_])] for p_, cnt in succ.items())
+        self.assertEqual(ok, sum(max(cnt.values()) for cnt in succ.values()))
+        total = sum(e["len"] for e in ds.examples)
+        self.assertAlmostEqual(train.bigram_accuracy(ds, pol, n), ok / total)
 
     def test_no_nav_drops_the_term(self):
         with tempfile.TemporaryDirectory() as d:

@@ -206,6 +206,30 @@ def segment_forward_own_actions(m, seg, mem, cls_id, last):
     return segment_heads(m, seg, vrows, dec, hs, h_t), next_mem, own
 
 
+def previous_action_bigram(data, num_actions):
+    """The previous-action-only policy: for each previous action (START = num_actions), the most
+    frequent next action over the examples' gold steps. A baseline for the action accuracy."""
+    counts = torch.zeros(num_actions + 1, num_actions, dtype=torch.long)
+    act = data.steps["step_action"].long()
+    for e in data.examples:
+        a = act[e["lo"]:e["lo"] + e["len"]]
+        prev = torch.cat([torch.tensor([num_actions]), a[:-1]])
+        counts.index_put_((prev, a), torch.ones_like(a), accumulate=True)
+    return counts.argmax(1)
+
+
+def bigram_accuracy(data, policy, num_actions):
+    """Accuracy of a previous_action_bigram policy on the gold steps of `data`."""
+    ok = n = 0
+    act = data.steps["step_action"].long()
+    for e in data.examples:
+        a = act[e["lo"]:e["lo"] + e["len"]]
+        prev = torch.cat([torch.tensor([num_actions]), a[:-1]])
+        ok += int((policy[prev] == a).sum())
+        n += a.numel()
+    return ok / max(n, 1)
+
+
 def drop_previous_actions(seg, p, num_actions):
     """Previous-action dropout: each step's previous action becomes START with probability p
     (torch's global generator, so seeded and restored on resume). A policy trained on gold
@@ -375,6 +399,7 @@ def run(args, log=print):
     valid = Dataset(args.valid, tok) if args.valid else None
     if valid is not None:
         valid.check_model(c)
+        valid_bigram = bigram_accuracy(valid, previous_action_bigram(data, c.num_actions), c.num_actions)
     torch.manual_seed(args.seed)
     random.seed(args.seed)
     m = EmBERT(c)          # torch's default initialisation, seeded (on the CPU, then moved)
@@ -433,6 +458,7 @@ def run(args, log=print):
                "loss": {k: v / max(count, 1) for k, v in sums.items()}}
         if valid is not None:
             rec["valid"] = evaluate(m, valid, args.batch, cls_id)
+            rec["valid"]["action_acc_bigram"] = valid_bigram   # the previous-action-only baseline
         history.append(rec)
         log(json.dumps(rec))
         with open(os.path.join(args.out, "log.jsonl"), "a") as f:
