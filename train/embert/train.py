@@ -467,8 +467,11 @@ def run(args, log=print):
         if valid is not None and args.calibrate_threshold:
             c.next_instruction_threshold = rec["valid"]["instr_threshold"]
         write_folder(m, vocab, os.path.join(args.out, "model-last"))
-        # the best model by the run-time kind of accuracy (own previous actions)
-        score = rec["valid"]["action_acc_own"] if valid is not None else None
+        # the best model by the run-time kind of accuracy (own previous actions), ties (a policy
+        # that always walks scores the same in every epoch) broken by the teacher-forced one
+        score = [rec["valid"]["action_acc_own"], rec["valid"]["action_acc"]] if valid is not None else None
+        if isinstance(best, float):       # a checkpoint from before the run-time accuracy
+            best = [float("-inf"), best]
         if valid is None or best is None or score > best:
             best = score
             write_folder(m, vocab, os.path.join(args.out, "model-best"))
