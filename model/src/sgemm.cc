@@ -224,9 +224,6 @@ template <int MR, int NV>
 struct BestK {
   static void Run(const Tile& t) { Avx2Tile<MR, NV>(t); }
 };
-#else
-template <int MR, int NV>
-using BestK = PortableK<MR, NV>;
 #endif
 
 // fns[MR - 1][NV - 1]

@@ -206,14 +206,19 @@ def segment_forward_own_actions(m, seg, mem, cls_id, last):
     return segment_heads(m, seg, vrows, dec, hs, h_t), next_mem, own
 
 
+def _gold_transitions(data, num_actions):
+    """Per example, (previous action, action) of its gold steps, START before the first."""
+    act = data.steps["step_action"].long()
+    for e in data.examples:
+        a = act[e["lo"]:e["lo"] + e["len"]]
+        yield torch.cat([torch.tensor([num_actions]), a[:-1]]), a
+
+
 def previous_action_bigram(data, num_actions):
     """The previous-action-only policy: for each previous action (START = num_actions), the most
     frequent next action over the examples' gold steps. A baseline for the action accuracy."""
     counts = torch.zeros(num_actions + 1, num_actions, dtype=torch.long)
-    act = data.steps["step_action"].long()
-    for e in data.examples:
-        a = act[e["lo"]:e["lo"] + e["len"]]
-        prev = torch.cat([torch.tensor([num_actions]), a[:-1]])
+    for prev, a in _gold_transitions(data, num_actions):
         counts.index_put_((prev, a), torch.ones_like(a), accumulate=True)
     return counts.argmax(1)
 
@@ -221,10 +226,7 @@ def previous_action_bigram(data, num_actions):
 def bigram_accuracy(data, policy, num_actions):
     """Accuracy of a previous_action_bigram policy on the gold steps of `data`."""
     ok = n = 0
-    act = data.steps["step_action"].long()
-    for e in data.examples:
-        a = act[e["lo"]:e["lo"] + e["len"]]
-        prev = torch.cat([torch.tensor([num_actions]), a[:-1]])
+    for prev, a in _gold_transitions(data, num_actions):
         ok += int((policy[prev] == a).sum())
         n += a.numel()
     return ok / max(n, 1)
