@@ -180,9 +180,10 @@ void Avx2Groups(const Tile& t, int g0, bool prefetch) {
   for (int i = 0; i < MR; ++i) {
     for (int h = 0; h < NH; ++h) {
       const int c = c0 + h * 8;
-      const float* from = t.first ? t.bias + c : t.y + static_cast<size_t>(i) * t.ldy + static_cast<size_t>(c);
-      acc.v[i][h] = t.first && t.bias == nullptr ? _mm256_setzero_ps()
-                                                 : _mm256_maskload_ps(from, Mask8(t.valid - c));
+      const float* from =
+          t.first ? t.bias + c : t.y + static_cast<size_t>(i) * t.ldy + static_cast<size_t>(c);
+      acc.v[i][h] =
+          t.first && t.bias == nullptr ? _mm256_setzero_ps() : _mm256_maskload_ps(from, Mask8(t.valid - c));
     }
   }
   acc = Avx2Loop<MR, NH>(acc, t.x, t.ldx, t.w + c0, static_cast<size_t>(t.width), t.kc, t.pf, t.pf_every,

@@ -172,8 +172,8 @@ TEST(SgemmVectorKernelTest, EqualsTheFusedChainBitForBit) {
           }
           const float got = y[static_cast<size_t>(r) * p.ldy + static_cast<size_t>(c)];
           if (std::memcmp(&got, &acc, sizeof(float)) != 0 && ++bad <= 3) {
-            ADD_FAILURE() << SgemmKernelName() << " rows " << rows << " in " << in << " out " << out
-                          << ": y[" << r << "][" << c << "] = " << got << ", fused chain " << acc;
+            ADD_FAILURE() << SgemmKernelName() << " rows " << rows << " in " << in << " out " << out << ": y["
+                          << r << "][" << c << "] = " << got << ", fused chain " << acc;
           }
         }
       }

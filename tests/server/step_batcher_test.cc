@@ -4,8 +4,8 @@
 
 #include <atomic>
 #include <functional>
-#include <thread>
 #include <map>
+#include <thread>
 
 #include "absl/synchronization/blocking_counter.h"
 #include "embert/server/session_registry.h"
