@@ -8,6 +8,7 @@ import struct
 import subprocess
 import sys
 import tempfile
+import time
 import unittest
 
 import numpy as np
@@ -162,6 +163,67 @@ class DatagenTest(unittest.TestCase):
                 self.assertTrue(np.all(np.mod(yaw, 90) == 0))
                 self.assertTrue(np.all((hor >= -30) & (hor <= 60)))
         self.assertEqual(kept + len(m["dropped"]), 3)
+
+    def test_served_observations_equal_the_shards(self):
+        """The panoramas `embert-sim serve` sends along the expert path (what embertd gets at run
+        time) hold the detections datagen stored for the same steps (what the trainer learns
+        from): the same counts per view, boxes (shard boxes inclusive, wire boxes exclusive),
+        features (stored as fp16), yaw and horizon, and the expert takes the stored actions."""
+        sys.path.insert(0, os.path.join(ROOT, "tests"))
+        from grpc_stubs import generate_stubs
+        import grpc
+        m = self.manifest
+        entry = m["shards"][0]
+        t, meta = read_shard(os.path.join(self.out, entry["file"]))
+        tr = json.loads(meta["trajectories"])[0]
+        ts, sd, vc = t["traj_steps"], t["step_dets"], t["step_view_counts"].astype(np.int64)
+        with tempfile.TemporaryDirectory(dir="/tmp") as tmp:
+            generate_stubs(tmp, "embert/v1/sim.proto")
+            from embert.v1 import sim_pb2, sim_pb2_grpc
+            sock, ready = os.path.join(tmp, "sim.sock"), os.path.join(tmp, "ready")
+            with open(os.path.join(tmp, "sim.log"), "w+") as log:
+                server = subprocess.Popen([SIM, "serve", "--listen", "unix:" + sock, "--alfred", ALFRED,
+                                           "--platform", "surfaceless", "--ready-file", ready],
+                                          stdout=log, stderr=subprocess.STDOUT)
+                try:
+                    for _ in range(1500):
+                        if os.path.exists(ready) or server.poll() is not None:
+                            break
+                        time.sleep(0.02)
+                    self.assertTrue(os.path.exists(ready), "embert-sim serve did not start")
+                    with grpc.insecure_channel("unix:" + sock) as channel:
+                        sim = sim_pb2_grpc.SimulatorStub(channel)
+                        ep = sim.CreateEpisode(sim_pb2.CreateEpisodeRequest(
+                            task=sim_pb2.TaskRef(alfred="valid_seen/" + tr["name"])))
+                        obs = ep.observation
+                        for s in range(int(ts[0]), int(ts[1])):
+                            k = s - int(ts[0])
+                            pano = obs.panorama
+                            self.assertEqual([len(v.detections) for v in pano.views], list(vc[s]), f"step {k}")
+                            served = [d for v in pano.views for d in v.detections]
+                            box = t["det_box"][int(sd[s]):int(sd[s + 1])].astype(np.float32) + [0, 0, 1, 1]
+                            got = np.array([[d.box.x1, d.box.y1, d.box.x2, d.box.y2] for d in served],
+                                           dtype=np.float32).reshape(-1, 4)
+                            np.testing.assert_array_equal(got, box, err_msg=f"boxes, step {k}")
+                            feat = np.array([list(d.features) for d in served], dtype=np.float32)
+                            stored = t["det_features"][int(sd[s]):int(sd[s + 1])]
+                            np.testing.assert_array_equal(feat.astype(np.float16).reshape(stored.shape), stored,
+                                                          err_msg=f"features, step {k}")
+                            self.assertEqual(pano.agent_yaw_deg, float(t["step_agent_yaw_deg"][s]), f"step {k}")
+                            self.assertEqual(pano.camera_horizon_deg, float(t["step_horizon_deg"][s]), f"step {k}")
+                            nxt = sim.GetExpertAction(sim_pb2.GetExpertActionRequest(episode_id=ep.episode_id))
+                            self.assertEqual(nxt.action_name, m["actions"][int(t["step_action"][s])], f"step {k}")
+                            out = sim.Act(sim_pb2.ActRequest(episode_id=ep.episode_id, action=nxt.action,
+                                                             object_id=nxt.object_id))
+                            self.assertTrue(out.result.success, f"step {k}: {out.result.error_message}")
+                            if out.done:
+                                self.assertEqual(s, int(ts[1]) - 1, "the episode ended early")
+                                break
+                            obs = out.observation
+                        self.assertTrue(out.done and out.metrics.success)
+                finally:
+                    server.terminate()
+                    server.wait(timeout=30)
 
     def test_resume_writes_nothing(self):
         before = {f: os.stat(os.path.join(self.out, f)).st_mtime_ns for f in os.listdir(self.out)}
