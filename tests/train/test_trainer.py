@@ -100,14 +100,31 @@ class DataTest(Fixture):
 
 
 class SegmentTest(Fixture):
+    def longest_example(self):
+        i = max(range(len(self.ds.examples)), key=lambda j: self.ds.examples[j]["len"])
+        return i, self.ds.examples[i]
+
+    def reference_steps(self, m, ex, gold_previous_action):
+        """ReferenceSession's outputs over an example's steps with the gold instruction; the
+        previous action is the gold one, or the session's own argmax (as embertd)."""
+        ds = self.ds
+        s = ReferenceSession(m, self.tok, ex["goal"], ex["instructions"][:-1])
+        r_ks = m.decoder_r_ks()
+        for i in range(ex["len"]):
+            t = ex["lo"] + i
+            s.instruction = ds.step_instruction(ex, t)
+            feats, mask, _ = ds.object_inputs(self.c, [t])
+            yield s.step(feats[0], mask[0], r_ks)
+            if gold_previous_action:
+                s.prev_action = int(ds.steps["step_action"][t])
+
     def test_segment_forward_equals_reference_session(self):
         """Teacher-forced segments == ReferenceSession step by step (gold instruction and previous
         action fed in), across segment boundaries and memory wrap (mem_len 4 < 10-step segments)."""
         m = self.model()
         m.eval()
         ds, c = self.ds, self.c
-        ex_i = max(range(len(ds.examples)), key=lambda i: ds.examples[i]["len"])
-        ex = ds.examples[ex_i]
+        ex_i, ex = self.longest_example()
         self.assertGreater(ex["len"], 20)
         with torch.no_grad():
             outs = []
@@ -116,14 +133,7 @@ class SegmentTest(Fixture):
                 o, _, mem = train.segment_forward(m, seg, mem, self.tok.cls)
                 outs.append(o)
             got = {k: torch.cat([o[k] for o in outs]) for k in outs[0]}
-            s = ReferenceSession(m, self.tok, ex["goal"], ex["instructions"][:-1])
-            r_ks = m.decoder_r_ks()
-            for i in range(ex["len"]):
-                t = ex["lo"] + i
-                s.instruction = ds.step_instruction(ex, t)
-                feats, mask, _ = ds.object_inputs(c, [t])
-                ref = s.step(feats[0], mask[0], r_ks)
-                s.prev_action = int(ds.steps["step_action"][t])
+            for i, ref in enumerate(self.reference_steps(m, ex, gold_previous_action=True)):
                 for k in ("action_logits", "object_logits", "receptacle_logits", "next_instruction_logit", "state"):
                     a, b = got[k][i], ref[k]
                     fin = torch.isfinite(b)
@@ -137,8 +147,7 @@ class SegmentTest(Fixture):
         m = self.model()
         m.eval()
         ds, c = self.ds, self.c
-        ex_i = max(range(len(ds.examples)), key=lambda i: ds.examples[i]["len"])
-        ex = ds.examples[ex_i]
+        ex_i, ex = self.longest_example()
         with torch.no_grad():
             outs, forced = [], []
             mem, last = train.zero_memory(m, 1), None
@@ -147,13 +156,7 @@ class SegmentTest(Fixture):
                 o, mem, last = train.segment_forward_own_actions(m, seg, mem, self.tok.cls, last)
                 outs.append(o["action_logits"])
             got, forced = torch.cat(outs), torch.cat(forced)
-            s = ReferenceSession(m, self.tok, ex["goal"], ex["instructions"][:-1])
-            r_ks = m.decoder_r_ks()
-            for i in range(ex["len"]):
-                t = ex["lo"] + i
-                s.instruction = ds.step_instruction(ex, t)
-                feats, mask, _ = ds.object_inputs(c, [t])
-                ref = s.step(feats[0], mask[0], r_ks)          # keeps its own argmax as prev
+            for i, ref in enumerate(self.reference_steps(m, ex, gold_previous_action=False)):
                 self.assertLess((got[i] - ref["action_logits"]).abs().max().item(), 1e-5, f"step {i}")
             self.assertGreater((got - forced).abs().max().item(), 1e-4)
 

@@ -186,14 +186,13 @@ def segment_forward(m, seg, mem, cls_id):
     return segment_heads(m, seg, vrows, dec, hs, h_t), hs[:, 1:], mem
 
 
-def segment_forward_own_actions(m, seg, mem, cls_id, last):
-    """segment_forward on the same (expert) states, but with the previous action embertd feeds:
+def decode_own_actions(m, seg, h, mem, last):
+    """The decoder over a segment's states h [B, S, d] with the previous action embertd feeds:
     the model's own argmax of the step before (START at an example's first step). `last` [B]:
-    the argmax at the previous segment's final step (None for the first segment). The decoder
-    runs once per step of the segment; the language and visual passes once. Returns (outputs,
-    the next memory, this segment's final argmax [B])."""
+    the argmax at the previous segment's final step (None for the first segment). Runs the
+    decoder once per step. Returns (decoder outputs [B, S, d], the next memory, this segment's
+    final argmax [B])."""
     B, S = seg["B"], seg["S"]
-    vrows, hs, h_t, h = segment_states(m, seg, cls_id)
     prev = seg["prev_action"].view(B, S).clone()
     if last is not None:
         first = prev[:, 0] != m.c.num_actions           # examples that did not start here
@@ -203,7 +202,15 @@ def segment_forward_own_actions(m, seg, mem, cls_id, last):
         own = m.actor(dec[:, i]).argmax(-1)               # position i sees prev[:, :i + 1] only
         if i + 1 < S:
             prev[:, i + 1] = own
-    return segment_heads(m, seg, vrows, dec, hs, h_t), next_mem, own
+    return dec, next_mem, own
+
+
+def segment_forward_own_actions(m, seg, mem, cls_id, last):
+    """segment_forward on the same (expert) states, with decode_own_actions' previous actions.
+    Returns (outputs, the next memory, this segment's final argmax [B])."""
+    vrows, hs, h_t, h = segment_states(m, seg, cls_id)
+    dec, mem, last = decode_own_actions(m, seg, h, mem, last)
+    return segment_heads(m, seg, vrows, dec, hs, h_t), mem, last
 
 
 def _gold_transitions(data, num_actions):
@@ -302,18 +309,22 @@ def evaluate(m, data, batch, cls_id, own_actions=True):
     instr_p, instr_y = [], []
     with torch.no_grad():
         for idx in data.batches(batch, 0, 0):
-            mem = zero_memory(m, len(idx))
-            own_mem, last = mem, None
+            mem, last = zero_memory(m, len(idx)), None
             for seg in data.batch_tensors(m.c, idx):
                 seg = on_device(seg, mem.device)
-                out, _, mem = segment_forward(m, seg, mem, cls_id)
-                vrows = seg["valid"].nonzero().squeeze(1)
+                # segment_forward, with the language and visual passes kept for the own-action
+                # decoder; the memory holds states only, so both decoders share it
+                vrows, hs, h_t, h = segment_states(m, seg, cls_id)
+                dec, next_mem = decoder_segment(m, seg["prev_action"].view(seg["B"], seg["S"]), h, mem)
+                out = segment_heads(m, seg, vrows, dec, hs, h_t)
                 a = seg["action"][vrows]
                 act_ok += int((out["action_logits"].argmax(-1) == a).sum())
                 act_n += a.numel()
                 if own_actions:
-                    own, own_mem, last = segment_forward_own_actions(m, seg, own_mem, cls_id, last)
-                    own_ok += int((own["action_logits"].argmax(-1) == a).sum())
+                    own_dec, _, last = decode_own_actions(m, seg, h, mem, last)
+                    own_logits = m.actor(own_dec.reshape(-1, own_dec.shape[-1])[vrows])
+                    own_ok += int((own_logits.argmax(-1) == a).sum())
+                mem = next_mem
                 o = seg["object"][vrows]
                 keep = o >= 0
                 pred = out["object_logits"][:, :m.c.objects_per_view[0]].argmax(-1)
