@@ -99,6 +99,54 @@ TEST(Navigator, PathToViewIsShortestAndEndsSeeingTheTarget) {
   EXPECT_GE(tested, 10);
 }
 
+TEST(Navigator, PathToPoseIsShortestAndArrivesExactly) {
+  auto spec = GenerateScene({{RoomKind::kLivingRoom, 5}, 11, {}, {}, {}});
+  ASSERT_TRUE(spec.ok());
+  auto world = Build(*spec);
+  Navigator nav(*world, spec->reachable);
+  std::vector<GridCell> free;
+  for (const GridCell& c : spec->reachable) {
+    if (world->IsFree(c)) free.push_back(c);
+  }
+  ASSERT_GE(free.size(), 10u);
+  const AgentPose from = world->agent();
+  // brute force: BFS over (cell, yaw) from the agent's pose
+  std::map<std::tuple<int, int, int>, int> dist;
+  std::deque<AgentPose> q{from};
+  dist[{from.cell.gx, from.cell.gz, from.yaw}] = 0;
+  while (!q.empty()) {
+    const AgentPose p = q.front();
+    q.pop_front();
+    const int d = dist[{p.cell.gx, p.cell.gz, p.yaw}];
+    for (ActionType a : {ActionType::kMoveAhead, ActionType::kRotateLeft, ActionType::kRotateRight}) {
+      const AgentPose n = Navigator::Apply(p, {a});
+      bool ok = false;
+      for (const GridCell& c : free) ok |= c == n.cell;
+      if (ok && dist.emplace(std::make_tuple(n.cell.gx, n.cell.gz, n.yaw), d + 1).second) q.push_back(n);
+    }
+  }
+  int tested = 0;
+  for (size_t i = 0; i < free.size(); i += 3) {
+    const AgentPose to{free[i], static_cast<int>(90 * (i % 4)), kHorizonMin + kHorizonStep * static_cast<int>(i % 5)};
+    auto path = nav.PathToPose(from, to);
+    auto it = dist.find({to.cell.gx, to.cell.gz, to.yaw});
+    if (it == dist.end()) {
+      EXPECT_FALSE(path.ok()) << "(" << to.cell.gx << ", " << to.cell.gz << ") is not reachable";
+      continue;
+    }
+    ASSERT_TRUE(path.ok()) << path.status();
+    EXPECT_EQ(static_cast<int>(path->size()), it->second + std::abs(to.horizon - from.horizon) / kHorizonStep);
+    const AgentPose end = Navigator::Apply(from, *path);
+    EXPECT_TRUE(end.cell == to.cell && end.yaw == to.yaw && end.horizon == to.horizon);
+    ++tested;
+  }
+  EXPECT_GE(tested, 3);
+  auto here = nav.PathToPose(from, from);
+  ASSERT_TRUE(here.ok());
+  EXPECT_TRUE(here->empty());
+  EXPECT_FALSE(nav.PathToPose(from, AgentPose{{from.cell.gx + 1000, from.cell.gz}, 0, 30}).ok());
+}
+
 TEST(Navigator, ExcludedPosesAreAvoidedAndUnseeableTargetsFail) {
   auto spec = GenerateScene({{RoomKind::kBedroom, 2}, 8, {}, {}, {}});
   ASSERT_TRUE(spec.ok());

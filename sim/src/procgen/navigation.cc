@@ -79,6 +79,13 @@ Navigator::Navigator(const World& world, const std::vector<GridCell>& reachable)
 
 Navigator::~Navigator() = default;
 
+int Navigator::CellIndex(GridCell c) const { return (c.gz - z0_) * w_ + (c.gx - x0_); }
+
+bool Navigator::IsFreeCell(GridCell c) const {
+  const int x = c.gx - x0_, z = c.gz - z0_;
+  return x >= 0 && z >= 0 && x < w_ && z < d_ && free_[static_cast<size_t>(z * w_ + x)];
+}
+
 bool Navigator::SeesFromCell(GridCell cell, ObjectHandle h, bool ignore_enclosure) const {
   const Object* o = world_.Get(h);
   if (o == nullptr || o->removed || o->held) return false;
@@ -146,16 +153,67 @@ AgentPose Navigator::Apply(const AgentPose& from, const std::vector<ActionType>&
   return p;
 }
 
+absl::StatusOr<std::vector<ActionType>> Navigator::Search(const AgentPose& from, const std::vector<int>& goal,
+                                                          const std::vector<GridCell>& goal_cells,
+                                                          int* last) const {
+  const int n = w_ * d_;
+  // admissible heuristic: Manhattan distance to the nearest goal cell
+  std::vector<int> heur(static_cast<size_t>(n), INT_MAX);
+  for (int i = 0; i < n; ++i) {
+    const int x = i % w_ + x0_, z = i / w_ + z0_;
+    for (const GridCell& g : goal_cells) {
+      heur[static_cast<size_t>(i)] =
+          std::min(heur[static_cast<size_t>(i)], std::abs(g.gx - x) + std::abs(g.gz - z));
+    }
+  }
+  // A* over states s = 4 * cell + yaw/90, plus one virtual terminal state 4n
+  const int terminal = 4 * n;
+  std::vector<int> dist(static_cast<size_t>(terminal + 1), INT_MAX),
+      prev(static_cast<size_t>(terminal + 1), -1);
+  std::vector<ActionType> via(static_cast<size_t>(terminal + 1), ActionType::kStop);
+  using Entry = std::tuple<int, int, int>;  // f, g, state: ties break by state id
+  std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> open;
+  const int s0 = 4 * CellIndex(from.cell) + from.yaw / 90;
+  dist[static_cast<size_t>(s0)] = 0;
+  open.push({heur[static_cast<size_t>(s0 / 4)], 0, s0});
+  while (!open.empty()) {
+    const auto [f, g, s] = open.top();
+    open.pop();
+    if (g != dist[static_cast<size_t>(s)]) continue;
+    if (s == terminal) break;
+    const int cell = s / 4, k = s % 4;
+    const GridCell c{cell % w_ + x0_, cell / w_ + z0_};
+    auto relax = [&](int t, int cost, ActionType a, int h) {
+      if (g + cost < dist[static_cast<size_t>(t)]) {
+        dist[static_cast<size_t>(t)] = g + cost;
+        prev[static_cast<size_t>(t)] = s;
+        via[static_cast<size_t>(t)] = a;
+        open.push({g + cost + h, g + cost, t});
+      }
+    };
+    const int gcost = goal[static_cast<size_t>(s)];
+    if (gcost >= 0) relax(terminal, gcost, ActionType::kStop, 0);
+    const GridCell next{c.gx + kDx[k], c.gz + kDz[k]};
+    if (IsFreeCell(next)) {
+      const int t = 4 * CellIndex(next) + k;
+      relax(t, 1, ActionType::kMoveAhead, heur[static_cast<size_t>(t / 4)]);
+    }
+    relax(4 * cell + (k + 3) % 4, 1, ActionType::kRotateLeft, heur[static_cast<size_t>(cell)]);
+    relax(4 * cell + (k + 1) % 4, 1, ActionType::kRotateRight, heur[static_cast<size_t>(cell)]);
+  }
+  if (dist[static_cast<size_t>(terminal)] == INT_MAX) return absl::NotFoundError("no path");
+  std::vector<ActionType> path;
+  *last = prev[static_cast<size_t>(terminal)];
+  for (int s = *last; s != s0; s = prev[static_cast<size_t>(s)]) path.push_back(via[static_cast<size_t>(s)]);
+  std::reverse(path.begin(), path.end());
+  return path;
+}
+
 absl::StatusOr<std::vector<ActionType>> Navigator::PathToView(const AgentPose& from,
                                                               const std::vector<ObjectHandle>& targets,
                                                               bool ignore_enclosure,
                                                               const std::vector<AgentPose>& exclude) const {
   const int n = w_ * d_;
-  auto index = [&](GridCell c) { return (c.gz - z0_) * w_ + (c.gx - x0_); };
-  auto is_free = [&](GridCell c) {
-    const int x = c.gx - x0_, z = c.gz - z0_;
-    return x >= 0 && z >= 0 && x < w_ && z < d_ && free_[static_cast<size_t>(z * w_ + x)];
-  };
   // goal[(cell, yaw)] = the horizon change to the nearest seeing horizon (-1: none)
   std::vector<int> goal(static_cast<size_t>(4 * n), -1);
   std::vector<GridCell> goal_cells;
@@ -180,66 +238,19 @@ absl::StatusOr<std::vector<ActionType>> Navigator::PathToView(const AgentPose& f
           const int cost = std::abs(p.horizon - from.horizon) / kHorizonStep;
           if (best < 0 || cost < best) best = cost;
         }
-        goal[static_cast<size_t>(4 * index(c) + k)] = best;
+        goal[static_cast<size_t>(4 * CellIndex(c) + k)] = best;
         any |= best >= 0;
       }
       if (any) goal_cells.push_back(c);
     }
   }
-  if (goal_cells.empty() || !is_free(from.cell)) {
+  if (goal_cells.empty() || !IsFreeCell(from.cell)) {
     return absl::NotFoundError(absl::StrCat("no reachable pose sees the ", targets.size(), " target(s)"));
   }
-  // admissible heuristic: Manhattan distance to the nearest goal cell
-  std::vector<int> heur(static_cast<size_t>(n), INT_MAX);
-  for (int i = 0; i < n; ++i) {
-    const int x = i % w_ + x0_, z = i / w_ + z0_;
-    for (const GridCell& g : goal_cells) {
-      heur[static_cast<size_t>(i)] =
-          std::min(heur[static_cast<size_t>(i)], std::abs(g.gx - x) + std::abs(g.gz - z));
-    }
-  }
-  // A* over states s = 4 * cell + yaw/90, plus one virtual terminal state 4n
-  const int terminal = 4 * n;
-  std::vector<int> dist(static_cast<size_t>(terminal + 1), INT_MAX),
-      prev(static_cast<size_t>(terminal + 1), -1);
-  std::vector<ActionType> via(static_cast<size_t>(terminal + 1), ActionType::kStop);
-  using Entry = std::tuple<int, int, int>;  // f, g, state: ties break by state id
-  std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> open;
-  const int s0 = 4 * index(from.cell) + from.yaw / 90;
-  dist[static_cast<size_t>(s0)] = 0;
-  open.push({heur[static_cast<size_t>(s0 / 4)], 0, s0});
-  while (!open.empty()) {
-    const auto [f, g, s] = open.top();
-    open.pop();
-    if (g != dist[static_cast<size_t>(s)]) continue;
-    if (s == terminal) break;
-    const int cell = s / 4, k = s % 4;
-    const GridCell c{cell % w_ + x0_, cell / w_ + z0_};
-    auto relax = [&](int t, int cost, ActionType a, int h) {
-      if (g + cost < dist[static_cast<size_t>(t)]) {
-        dist[static_cast<size_t>(t)] = g + cost;
-        prev[static_cast<size_t>(t)] = s;
-        via[static_cast<size_t>(t)] = a;
-        open.push({g + cost + h, g + cost, t});
-      }
-    };
-    const int gcost = goal[static_cast<size_t>(s)];
-    if (gcost >= 0) relax(terminal, gcost, ActionType::kStop, 0);
-    const GridCell next{c.gx + kDx[k], c.gz + kDz[k]};
-    if (is_free(next)) {
-      const int t = 4 * index(next) + k;
-      relax(t, 1, ActionType::kMoveAhead, heur[static_cast<size_t>(t / 4)]);
-    }
-    relax(4 * cell + (k + 3) % 4, 1, ActionType::kRotateLeft, heur[static_cast<size_t>(cell)]);
-    relax(4 * cell + (k + 1) % 4, 1, ActionType::kRotateRight, heur[static_cast<size_t>(cell)]);
-  }
-  if (dist[static_cast<size_t>(terminal)] == INT_MAX) {
-    return absl::NotFoundError("no path to a pose that sees the target(s)");
-  }
-  std::vector<ActionType> path;
-  const int last = prev[static_cast<size_t>(terminal)];
-  for (int s = last; s != s0; s = prev[static_cast<size_t>(s)]) path.push_back(via[static_cast<size_t>(s)]);
-  std::reverse(path.begin(), path.end());
+  int last = -1;
+  absl::StatusOr<std::vector<ActionType>> found = Search(from, goal, goal_cells, &last);
+  if (!found.ok()) return absl::NotFoundError("no path to a pose that sees the target(s)");
+  std::vector<ActionType> path = *std::move(found);
   // then the horizon: the nearest one from which every target is in view
   const GridCell c{(last / 4) % w_ + x0_, (last / 4) / w_ + z0_};
   const int yaw = 90 * (last % 4);
@@ -256,6 +267,25 @@ absl::StatusOr<std::vector<ActionType>> Navigator::PathToView(const AgentPose& f
   }
   for (int h = from.horizon; h != best_h; h += (best_h > h ? kHorizonStep : -kHorizonStep)) {
     path.push_back(best_h > h ? ActionType::kLookDown : ActionType::kLookUp);
+  }
+  return path;
+}
+
+absl::StatusOr<std::vector<ActionType>> Navigator::PathToPose(const AgentPose& from, const AgentPose& to) const {
+  if (!IsFreeCell(from.cell) || !IsFreeCell(to.cell) || from.yaw % 90 != 0 || to.yaw % 90 != 0) {
+    return absl::NotFoundError(absl::StrCat("pose (", to.cell.gx, ", ", to.cell.gz, ", yaw ", to.yaw,
+                                            ") is not a free cell at a right-angle heading"));
+  }
+  std::vector<int> goal(static_cast<size_t>(4 * w_ * d_), -1);
+  goal[static_cast<size_t>(4 * CellIndex(to.cell) + to.yaw / 90)] = 0;
+  int last = -1;
+  absl::StatusOr<std::vector<ActionType>> path = Search(from, goal, {to.cell}, &last);
+  if (!path.ok()) {
+    return absl::NotFoundError(
+        absl::StrCat("no path from (", from.cell.gx, ", ", from.cell.gz, ") to (", to.cell.gx, ", ", to.cell.gz, ")"));
+  }
+  for (int h = from.horizon; h != to.horizon; h += (to.horizon > h ? kHorizonStep : -kHorizonStep)) {
+    path->push_back(to.horizon > h ? ActionType::kLookDown : ActionType::kLookUp);
   }
   return path;
 }

@@ -44,10 +44,21 @@ class Navigator {
                                                      bool ignore_enclosure,
                                                      const std::vector<AgentPose>& exclude) const;
 
+  // The cheapest action sequence from `from` to exactly `to` (cell, yaw, then
+  // the LookUp/LookDown steps to its horizon); empty when already there.
+  // NotFound if either cell is not free or no path joins them.
+  absl::StatusOr<std::vector<ActionType>> PathToPose(const AgentPose& from, const AgentPose& to) const;
+
   // The pose reached by applying `actions` from `from` (moves assumed to succeed).
   static AgentPose Apply(const AgentPose& from, const std::vector<ActionType>& actions);
 
  private:
+  // A* over (cell, yaw) from `from` to the cheapest state s with goal[s] >= 0
+  // (goal[s]: the extra cost of ending there); *last = that state.
+  absl::StatusOr<std::vector<ActionType>> Search(const AgentPose& from, const std::vector<int>& goal,
+                                                 const std::vector<GridCell>& goal_cells, int* last) const;
+  int CellIndex(GridCell c) const;  // into free_, for a cell of the bounding box
+  bool IsFreeCell(GridCell c) const;
   bool SeesFromCell(GridCell cell, ObjectHandle h, bool ignore_enclosure) const;
   bool InFrustum(const AgentPose& pose, ObjectHandle h) const;
 
