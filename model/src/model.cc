@@ -285,6 +285,22 @@ absl::Status Model::StepBatch(std::span<Session* const> sessions, std::span<cons
   return absl::OkStatus();
 }
 
+absl::Status Model::OverridePreviousAction(Session& session, int action) const {
+  const ModelConfig& c = impl_->config;
+  if (session.state_ == nullptr) return absl::InvalidArgumentError("session is empty");
+  Session::State& s = *session.state_;
+  if (s.config_fingerprint != impl_->fingerprint) {
+    return absl::InvalidArgumentError("session belongs to a model with another config");
+  }
+  if (action < 0 || action >= c.num_actions()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("action = ", action, " is outside [0, ", c.num_actions(), ")"));
+  }
+  if (!s.has_last) return absl::FailedPreconditionError("OverridePreviousAction: the session has no step yet");
+  s.prev_action = action;
+  return absl::OkStatus();
+}
+
 absl::Status Model::Recover(Session& session, StepOutput* out) const {
   const ModelConfig& c = impl_->config;
   if (session.state_ == nullptr) return absl::InvalidArgumentError("session is empty");

@@ -331,6 +331,36 @@ TEST_F(SessionTest, RecoverPicksNextBestNavigationAction) {
   }
 }
 
+TEST_F(SessionTest, OverridePreviousActionChangesOnlyWhatTheNextStepReads) {
+  const ModelConfig& c = model_->config();
+  Session a = NewSession(), b = NewSession();
+  StepOutput oa, ob;
+  EXPECT_EQ(model_->OverridePreviousAction(a, 0).code(), absl::StatusCode::kFailedPrecondition);
+  ASSERT_TRUE(model_->Step(a, input_, &oa).ok());
+  ASSERT_TRUE(model_->Step(b, input_, &ob).ok());
+  const std::string before = a.Serialize();
+  for (int bad : {-1, c.num_actions()}) {
+    const absl::Status st = model_->OverridePreviousAction(a, bad);
+    EXPECT_EQ(st.code(), absl::StatusCode::kInvalidArgument);
+    EXPECT_THAT(std::string(st.message()), HasSubstr("action = " + std::to_string(bad) + " is outside [0, "));
+  }
+  EXPECT_EQ(a.Serialize(), before);
+  // the action the step chose: nothing changes
+  ASSERT_TRUE(model_->OverridePreviousAction(a, oa.action).ok());
+  EXPECT_EQ(a.Serialize(), before);
+  EXPECT_EQ(a.step(), 1);
+  // another action: the next step reads it (its action distribution moves), the step count does not
+  const int other = (oa.action + 1) % c.num_actions();
+  ASSERT_TRUE(model_->OverridePreviousAction(b, other).ok());
+  EXPECT_EQ(b.step(), 1);
+  ASSERT_TRUE(model_->Step(a, input_, &oa).ok());
+  ASSERT_TRUE(model_->Step(b, input_, &ob).ok());
+  EXPECT_EQ(oa.step, ob.step);
+  bool differs = false;
+  for (int k = 0; k < c.num_actions(); ++k) differs |= !SameBits(oa.action_logits[k], ob.action_logits[k]);
+  EXPECT_TRUE(differs);
+}
+
 TEST_F(SessionTest, RestoreRefusesBadBytes) {
   Session s = NewSession();
   StepOutput o;

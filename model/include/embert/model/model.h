@@ -144,6 +144,14 @@ class Model {
   absl::Status StepBatch(std::span<Session* const> sessions, std::span<const StepInput> inputs,
                          std::span<StepOutput> outputs) const;
 
+  // Tells the session that the action carried out after its last step was
+  // `action` (an index into config.actions), not the one the step chose: a
+  // mixed controller, such as an expert taking over (DAgger data collection),
+  // chose it. The next step reads it as the previous action. Not a step.
+  // INVALID_ARGUMENT if `action` is out of range; FAILED_PRECONDITION before
+  // the first step.
+  absl::Status OverridePreviousAction(Session& session, int action) const;
+
   // The action-recovery rule of DESIGN §3, applied when the client reports
   // that the last action failed: no network run; the previous step's stored
   // probabilities pick the next-best navigation action or the next-best
