@@ -26,6 +26,7 @@
 #include "embert/sim/procgen/generate.h"
 #ifdef EMBERT_WITH_RENDERING
 #include "datagen_shard.h"
+#include "embert/model/model.h"
 #endif
 
 namespace embert::sim_worker {
@@ -46,6 +47,8 @@ struct DatagenFlags {
   int shard_size = 32;
   std::string egl = "auto";
   bool quiet = false;
+  std::string policy;  // a model folder: DAgger rollouts instead of the expert's replay
+  double beta = 0.5;
 };
 
 // the flags' limits, checked before anything is read or written
@@ -70,6 +73,9 @@ absl::Status Validate(const DatagenFlags& f) {
   }
   if (f.generated < 0 || f.generated > 1000000) {
     return absl::InvalidArgumentError(absl::StrCat("--generated ", f.generated, " is outside [0, 1000000]"));
+  }
+  if (!(f.beta >= 0.0 && f.beta <= 1.0)) {
+    return absl::InvalidArgumentError(absl::StrCat("--beta ", f.beta, " is outside [0, 1]"));
   }
   if (f.generated > 0 && !f.alfred.empty()) {
     return absl::InvalidArgumentError("--alfred and --generated exclude each other");
@@ -121,6 +127,7 @@ class Manifest {
     for (int c = 0; c < sim::kNumObjectClasses; ++c)
       classes.push_back(sim::ClassName(static_cast<sim::ObjectClass>(c)));
     j_["classes"] = classes;
+    if (!f.policy.empty()) j_["policy"] = {{"model", f.policy}, {"beta", f.beta}, {"seed", f.seed}};
   }
 
   // takes over the finished shards of an existing manifest of the same run;
@@ -133,12 +140,13 @@ class Manifest {
           absl::StrCat(path.string(), " is not a JSON object; delete it or use another --out"));
     }
     for (const char* key : {"format", "split", "source", "shard_size", "total_trajectories_selected",
-                            "selection", "actions", "classes"}) {
-      if (!old.contains(key) || old[key] != j_[key]) {
+                            "selection", "actions", "classes", "policy"}) {
+      const json mine = j_.value(key, json()), theirs = old.value(key, json());
+      if (theirs != mine) {
         return absl::FailedPreconditionError(
             absl::StrCat(path.string(), " was written by another run: \"", key, "\" is ",
-                         old.contains(key) ? old[key].dump() : "missing", ", this run's is ", j_[key].dump(),
-                         "; use another --out or delete it"));
+                         old.contains(key) ? theirs.dump() : "missing", ", this run's is ",
+                         j_.contains(key) ? mine.dump() : "missing", "; use another --out or delete it"));
       }
     }
     for (const json& s : old.value("shards", json::array())) {
@@ -204,6 +212,7 @@ std::string Duration(double s) {
 // what the threads share
 struct Run {
   const DatagenFlags* flags = nullptr;
+  const model::Model* policy = nullptr;  // --policy
   const sim::TrajectorySource* source = nullptr;
   std::vector<int> selection;  // source indices
   std::vector<int> pending;    // shard indices to render
@@ -253,9 +262,20 @@ absl::Status RenderShard(Run& run, int k, DatagenRenderer& r) {
   TrajectoryRecord record;
   for (size_t i = begin; i < end && !run.failed; ++i) {
     auto episode = run.source->Load(run.selection[i]);
-    absl::Status st = episode.ok()
-                          ? RenderTrajectory(*episode, r, &record)
-                          : absl::FailedPreconditionError(absl::StrCat("load: ", episode.status().message()));
+    absl::Status st;
+    if (!episode.ok()) {
+      st = absl::FailedPreconditionError(absl::StrCat("load: ", episode.status().message()));
+    } else if (run.policy == nullptr) {
+      st = RenderTrajectory(*episode, r, &record);
+    } else {
+      // one annotation per trajectory, in turn; the coin flips seeded per trajectory
+      PolicyRollout p;
+      p.model = run.policy;
+      p.beta = run.flags->beta;
+      p.annotation = static_cast<int>(i % std::max<size_t>(1, episode->annotations.size()));
+      p.seed = run.flags->seed * 0x9E3779B97F4A7C15ull + static_cast<uint64_t>(run.selection[i]);
+      st = RenderPolicyTrajectory(*episode, p, r, &record);
+    }
     if (!st.ok() && st.code() != absl::StatusCode::kFailedPrecondition) return st;
     const std::string name =
         episode.ok() ? episode->name : absl::StrCat(run.source->split(), "#", run.selection[i]);
@@ -337,8 +357,24 @@ int RunDatagen(const DatagenFlags& f) {
     std::fprintf(stderr, "datagen: --egl: %s\n", std::string(platform.status().message()).c_str());
     return 2;
   }
+  std::unique_ptr<model::Model> policy;
+  if (!f.policy.empty()) {
+    auto loaded = model::Model::Load(f.policy);
+    if (!loaded.ok()) {
+      std::fprintf(stderr, "datagen: --policy: %s\n", std::string(loaded.status().message()).c_str());
+      return 2;
+    }
+    policy = std::move(*loaded);
+    if (policy->config().visual_feature_dim != sim::render::kVisualFeatureDim) {
+      std::fprintf(stderr, "datagen: --policy %s: visual_feature_dim %d, the perception gives %d\n", f.policy.c_str(),
+                   policy->config().visual_feature_dim, sim::render::kVisualFeatureDim);
+      return 2;
+    }
+    model::SetModelThreads(1);  // each job steps the model on its own thread
+  }
   Run run;
   run.flags = &f;
+  run.policy = policy.get();
   run.source = source.get();
   run.dir = f.out;
   for (int i = 0; i < source->size(); i += f.stride) {
@@ -420,7 +456,7 @@ void AddDatagenCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--split", f->split, "train or valid_seen (valid_unseen with --generated)")->required();
   cmd->add_option("--alfred", f->alfred, "ALFRED root (default: $EMBERT_ALFRED_DIR or data/alfred)");
   cmd->add_option("--generated", f->generated, "render N procedural tasks of --split instead of ALFRED's");
-  cmd->add_option("--seed", f->seed, "generation seed of --generated")->capture_default_str();
+  cmd->add_option("--seed", f->seed, "generation seed of --generated; with --policy, of the coin flips")->capture_default_str();
   cmd->add_option("--out", f->out, "output folder (manifest.json, shard-KKKKK.safetensors)")->required();
   cmd->add_option("--jobs", f->jobs, "render threads, each with its own renderer [1, 64]")
       ->capture_default_str();
@@ -430,6 +466,10 @@ void AddDatagenCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--shard-size", f->shard_size, "trajectories per shard")->capture_default_str();
   cmd->add_option("--egl", f->egl, "EGL platform: auto, surfaceless or device")->capture_default_str();
   cmd->add_flag("--quiet", f->quiet, "no progress line on stderr");
+  cmd->add_option("--policy", f->policy,
+                  "model folder: DAgger rollouts (the model drives, the corrective expert labels every state)");
+  cmd->add_option("--beta", f->beta, "with --policy: probability that a step carries out the expert's label")
+      ->capture_default_str();
   cmd->callback([f, exit_code] { *exit_code = RunDatagen(*f); });
 }
 

@@ -20,9 +20,35 @@ namespace {
 namespace render = embert::sim::render;
 using model::DType;
 
-// the target of the first interaction after each navigation subgoal, per
-// expert step ("" for steps of interaction subgoals); a subgoal is a
-// navigation subgoal (ALFRED GotoLocation) when it has no interaction step
+// the row of `handle` relative to the step's first detection: in the front
+// view only, or in any view; -1 if not detected
+int16_t RowOf(const render::Panorama& pano, sim::ObjectHandle handle, bool front_only) {
+  if (handle == sim::kNoObject) return -1;
+  int base = 0;
+  for (int v = 0; v < (front_only ? 1 : render::kPanoramaViews); ++v) {
+    const std::vector<render::Detection>& dets = pano.views[v].detections;
+    for (size_t i = 0; i < dets.size(); ++i) {
+      if (dets[i].label_handle == handle) return static_cast<int16_t>(base + static_cast<int>(i));
+    }
+    base += static_cast<int>(dets.size());
+  }
+  return -1;
+}
+
+template <typename T>
+std::string Bytes(const std::vector<T>& v) {
+  std::string s(v.size() * sizeof(T), '\0');
+  if (!v.empty()) std::memcpy(s.data(), v.data(), s.size());
+  return s;
+}
+
+template <typename T>
+void Append(std::vector<T>* to, const std::vector<T>& from) {
+  to->insert(to->end(), from.begin(), from.end());
+}
+
+}  // namespace
+
 std::vector<std::string> NavigationTargets(const std::vector<sim::ExpertStep>& expert) {
   std::vector<std::string> out(expert.size());
   size_t begin = 0;
@@ -48,21 +74,6 @@ std::vector<std::string> NavigationTargets(const std::vector<sim::ExpertStep>& e
   return out;
 }
 
-// the row of `handle` relative to the step's first detection: in the front
-// view only, or in any view; -1 if not detected
-int16_t RowOf(const render::Panorama& pano, sim::ObjectHandle handle, bool front_only) {
-  if (handle == sim::kNoObject) return -1;
-  int base = 0;
-  for (int v = 0; v < (front_only ? 1 : render::kPanoramaViews); ++v) {
-    const std::vector<render::Detection>& dets = pano.views[v].detections;
-    for (size_t i = 0; i < dets.size(); ++i) {
-      if (dets[i].label_handle == handle) return static_cast<int16_t>(base + static_cast<int>(i));
-    }
-    base += static_cast<int>(dets.size());
-  }
-  return -1;
-}
-
 int SceneNumber(const std::string& scene_name) {
   int n = -1;
   constexpr std::string_view kPrefix = "FloorPlan";
@@ -72,8 +83,6 @@ int SceneNumber(const std::string& scene_name) {
   return -1;
 }
 
-// renders the panorama of the current state and appends its detections and
-// the step's labels; `target`: interaction target, `nav`: navigation target
 absl::Status RecordStep(const sim::World& world, const render::RoomGeometry& room, sim::ActionType action,
                         sim::ObjectHandle target, sim::ObjectHandle nav, int instr, DatagenRenderer& r,
                         TrajectoryRecord* out) {
@@ -95,6 +104,7 @@ absl::Status RecordStep(const sim::World& world, const render::RoomGeometry& roo
     }
   }
   out->action.push_back(static_cast<uint8_t>(action));
+  out->executed.push_back(static_cast<uint8_t>(action));  // the policy renderer overwrites it
   out->object.push_back(RowOf(pano, target, /*front_only=*/true));
   out->nav_object.push_back(RowOf(pano, nav, /*front_only=*/false));
   const sim::Object* t = world.Get(target != sim::kNoObject ? target : nav);
@@ -105,21 +115,7 @@ absl::Status RecordStep(const sim::World& world, const render::RoomGeometry& roo
   return absl::OkStatus();
 }
 
-template <typename T>
-std::string Bytes(const std::vector<T>& v) {
-  std::string s(v.size() * sizeof(T), '\0');
-  if (!v.empty()) std::memcpy(s.data(), v.data(), s.size());
-  return s;
-}
-
-template <typename T>
-void Append(std::vector<T>* to, const std::vector<T>& from) {
-  to->insert(to->end(), from.begin(), from.end());
-}
-
-}  // namespace
-
-absl::Status RenderTrajectory(const sim::ReplayEpisode& episode, DatagenRenderer& r, TrajectoryRecord* out) {
+absl::Status BeginRecord(const sim::ReplayEpisode& episode, TrajectoryRecord* out) {
   *out = TrajectoryRecord();
   out->name = episode.name;
   out->task_type = sim::TaskTypeName(episode.task.type);
@@ -141,6 +137,37 @@ absl::Status RenderTrajectory(const sim::ReplayEpisode& episode, DatagenRenderer
                                                         " after ", episode.expert[i - 1].subgoal));
     }
   }
+  return absl::OkStatus();
+}
+
+absl::Status FinishRecord(const sim::Episode& e, TrajectoryRecord* out) {
+  const sim::EpisodeMetrics m = e.Metrics();
+  if (!m.success) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("goal not met: ", m.goal_met, "/", m.goal_total, " conditions"));
+  }
+  // the next-instruction label: the next step belongs to a later instruction
+  const int steps = out->steps();
+  out->instr_end.assign(static_cast<size_t>(steps), 0);
+  for (int t = 0; t + 1 < steps; ++t) {
+    out->instr_end[static_cast<size_t>(t)] =
+        out->instr[static_cast<size_t>(t) + 1] > out->instr[static_cast<size_t>(t)];
+  }
+  return absl::OkStatus();
+}
+
+std::string ExpertFailure(const sim::ExpertStep& s, size_t i, sim::ObjectHandle target, const sim::ActionResult& r) {
+  const bool interaction = sim::IsInteraction(s.type);
+  std::string why = interaction && target == sim::kNoObject
+                        ? absl::StrCat("unknown_object: no object has id \"", s.target_id, "\"")
+                        : std::string(sim::FailureName(r.reason));
+  if (!r.message.empty() && target != sim::kNoObject) absl::StrAppend(&why, ": ", r.message);
+  return absl::StrCat("step ", i, " ", sim::ActionName(s.type), ": ", why);
+}
+
+absl::Status RenderTrajectory(const sim::ReplayEpisode& episode, DatagenRenderer& r, TrajectoryRecord* out) {
+  if (absl::Status st = BeginRecord(episode, out); !st.ok()) return st;
+  const int subgoals = episode.expert.back().subgoal + 1;
   sim::EpisodeOptions options;
   options.expert_length = static_cast<int>(episode.expert.size());
   auto created = sim::Episode::Create(episode.scene, episode.task, options);
@@ -161,14 +188,7 @@ absl::Status RenderTrajectory(const sim::ReplayEpisode& episode, DatagenRenderer
     a.type = s.type;
     a.object = target;
     const sim::StepOutcome o = e.Step(a);
-    if (!o.result.success) {
-      std::string why = interaction && target == sim::kNoObject
-                            ? absl::StrCat("unknown_object: no object has id \"", s.target_id, "\"")
-                            : std::string(sim::FailureName(o.result.reason));
-      if (!o.result.message.empty() && target != sim::kNoObject)
-        absl::StrAppend(&why, ": ", o.result.message);
-      return absl::FailedPreconditionError(absl::StrCat("step ", i, " ", sim::ActionName(s.type), ": ", why));
-    }
+    if (!o.result.success) return absl::FailedPreconditionError(ExpertFailure(s, i, target, o.result));
   }
   if (absl::Status st = RecordStep(e.world(), room, sim::ActionType::kStop, sim::kNoObject, sim::kNoObject,
                                    subgoals, r, out);
@@ -176,19 +196,7 @@ absl::Status RenderTrajectory(const sim::ReplayEpisode& episode, DatagenRenderer
     return st;
   }
   e.Step(sim::Action{sim::ActionType::kStop});
-  const sim::EpisodeMetrics m = e.Metrics();
-  if (!m.success) {
-    return absl::FailedPreconditionError(
-        absl::StrCat("goal not met: ", m.goal_met, "/", m.goal_total, " conditions"));
-  }
-  // the next-instruction label: the next step belongs to a later instruction
-  const int steps = out->steps();
-  out->instr_end.assign(static_cast<size_t>(steps), 0);
-  for (int t = 0; t + 1 < steps; ++t) {
-    out->instr_end[static_cast<size_t>(t)] =
-        out->instr[static_cast<size_t>(t) + 1] > out->instr[static_cast<size_t>(t)];
-  }
-  return absl::OkStatus();
+  return FinishRecord(e, out);
 }
 
 void ShardBuilder::Add(const TrajectoryRecord& t) {
@@ -201,6 +209,7 @@ void ShardBuilder::Add(const TrajectoryRecord& t) {
   traj_steps_.push_back(traj_steps_.back() + t.steps());
   Append(&view_counts_, t.view_counts);
   Append(&action_, t.action);
+  Append(&executed_, t.executed);
   Append(&instr_end_, t.instr_end);
   Append(&object_, t.object);
   Append(&nav_object_, t.nav_object);
@@ -228,6 +237,7 @@ std::string ShardBuilder::Serialize() const {
   w.AddRaw("step_dets", DType::kI32, {steps + 1}, Bytes(step_dets_));
   w.AddRaw("step_view_counts", DType::kU8, {steps, render::kPanoramaViews}, Bytes(view_counts_));
   w.AddRaw("step_action", DType::kU8, {steps}, Bytes(action_));
+  w.AddRaw("step_executed_action", DType::kU8, {steps}, Bytes(executed_));
   w.AddRaw("step_object", DType::kI16, {steps}, Bytes(object_));
   w.AddRaw("step_nav_object", DType::kI16, {steps}, Bytes(nav_object_));
   w.AddRaw("step_receptacle", DType::kI16, {steps}, Bytes(receptacle_));

@@ -13,17 +13,19 @@ WORDS = ["walk", "to", "the", "counter", "pick", "up", "apple", "turn", "left", 
 
 
 def write_dataset(out, n_traj=6, shard_size=4, feature_dim=16, seed=0, min_len=5, max_len=24,
-                  n_classes=6, annotations=2, max_dets=(6, 3, 3, 3)):
+                  n_classes=6, annotations=2, max_dets=(6, 3, 3, 3), executed=False):
     """Trajectories whose gold actions follow from the inputs (the action is the index of the
     front view's first detection's largest feature, modulo the number of actions), so a model
-    can learn them. Returns the manifest."""
+    can learn them. executed=True also writes step_executed_action, as a DAgger rollout does: on
+    about a third of the steps another action than the label was carried out. Returns the
+    manifest."""
     g = torch.Generator().manual_seed(seed)
     os.makedirs(out, exist_ok=True)
     classes = [""] + [f"Class{i}" for i in range(1, n_classes)]
     shards = []
     for k, t0 in enumerate(range(0, n_traj, shard_size)):
         trajs, st = [], {n: [] for n in ["view_counts", "action", "object", "nav", "recp", "instr",
-                                         "instr_end", "yaw", "hor"]}
+                                         "instr_end", "yaw", "hor", "executed"]}
         feats, boxes, areas, cls = [], [], [], []
         traj_steps, step_dets = [0], [0]
         for ti in range(t0, min(n_traj, t0 + shard_size)):
@@ -56,6 +58,8 @@ def write_dataset(out, n_traj=6, shard_size=4, feature_dim=16, seed=0, min_len=5
                 action = 12 if last else int(f[0].argmax()) % 12
                 st["view_counts"].append(counts)
                 st["action"].append(action)
+                other = int(torch.randint(0, 12, (1,), generator=g))
+                st["executed"].append(other if executed and not last and t % 3 == 1 else action)
                 st["object"].append(int(torch.randint(0, counts[0], (1,), generator=g)) if 5 <= action < 12 else -1)
                 st["nav"].append(int(torch.randint(0, sum(counts), (1,), generator=g)) if action < 5 else -1)
                 st["recp"].append(int(torch.randint(-1, sum(counts), (1,), generator=g)))
@@ -80,6 +84,8 @@ def write_dataset(out, n_traj=6, shard_size=4, feature_dim=16, seed=0, min_len=5
              "det_box": torch.tensor(boxes, dtype=torch.int16).reshape(-1, 4),
              "det_area": torch.tensor(areas, dtype=torch.int32),
              "det_class": torch.tensor(cls, dtype=torch.uint8)}
+        if executed:
+            t["step_executed_action"] = torch.tensor(st["executed"], dtype=torch.uint8)
         name = f"shard-{k:05d}.safetensors"
         safetensors_io.save(t, os.path.join(out, name),
                             metadata={"format": "embert-datagen-1", "trajectories": json.dumps(trajs)})

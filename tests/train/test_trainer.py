@@ -93,6 +93,41 @@ class DataTest(Fixture):
         flat = [n for r in runs for n in r]
         self.assertEqual(flat, sorted(flat))
 
+    def test_several_directories_and_the_executed_previous_action(self):
+        """Dataset over two directories = their trajectories end to end; a step's previous action
+        is the one carried out at the step before (step_executed_action, DAgger rollouts), and the
+        label when a shard has no such tensor."""
+        d = os.path.join(self.tmp.name, "dagger")
+        write_dataset(d, n_traj=3, shard_size=2, seed=5, min_len=12, max_len=20, executed=True)
+        both = Dataset([self.data, d], self.tok)
+        alone = Dataset(d, self.tok)
+        self.assertEqual(len(both.trajectories), len(self.ds.trajectories) + len(alone.trajectories))
+        self.assertEqual(both.num_steps, self.ds.num_steps + alone.num_steps)
+        self.assertTrue(torch.equal(both.steps["step_action"][self.ds.num_steps:], alone.steps["step_action"]))
+        self.assertTrue(torch.equal(both.steps["step_executed_action"][:self.ds.num_steps],
+                                    self.ds.steps["step_action"]))
+        done = alone.steps["step_executed_action"].long()
+        self.assertGreater(int((done != alone.steps["step_action"].long()).sum()), 3)
+        idx = list(range(len(alone.examples)))
+        segs = alone.batch_tensors(self.c, idx)
+        S = segs[0]["S"]
+        for b, e in enumerate(alone.examples):
+            for i in range(1, min(e["len"], S)):
+                self.assertEqual(int(segs[0]["prev_action"][b * S + i]), int(done[e["lo"] + i - 1]))
+            self.assertEqual(int(segs[0]["prev_action"][b * S]), self.c.num_actions)   # START
+        # the bigram baseline reads the same previous actions
+        pol = train.previous_action_bigram(alone, self.c.num_actions)
+        prev, a = next(train._gold_transitions(alone, self.c.num_actions))
+        e = alone.examples[0]
+        self.assertTrue(torch.equal(prev[1:], done[e["lo"]:e["lo"] + e["len"] - 1]))
+        self.assertEqual(pol.shape, (self.c.num_actions + 1,))
+        # directories that disagree are refused by name
+        other = os.path.join(self.tmp.name, "other-features")
+        write_dataset(other, n_traj=2, feature_dim=8)
+        with self.assertRaises(SystemExit) as err:
+            Dataset([self.data, other])
+        self.assertIn("'feature_dim' is 8", str(err.exception))
+
     def test_bad_directory_is_refused_by_name(self):
         with self.assertRaises(SystemExit) as e:
             Dataset(os.path.join(self.tmp.name, "nowhere"))
@@ -331,6 +366,25 @@ class TrainingTest(Fixture):
         self.assertEqual(ok, sum(max(cnt.values()) for cnt in succ.values()))
         total = sum(e["len"] for e in ds.examples)
         self.assertAlmostEqual(train.bigram_accuracy(ds, pol, n), ok / total)
+
+    def test_init_starts_from_a_model_folder(self):
+        """--init: the folder's config, vocabulary and weights; with a vanishing learning rate the
+        fine-tuned model is the folder's model."""
+        with tempfile.TemporaryDirectory() as d:
+            train.run(args(self.data, os.path.join(d, "a"), epochs=1), log=lambda s: None)
+            src = os.path.join(d, "a", "model-best")
+            train.run(args(self.data, os.path.join(d, "b"), epochs=1, init=src, lr=1e-12, size="small"),
+                      log=lambda s: None)
+            a, b = load_folder(src), load_folder(os.path.join(d, "b", "model-last"))
+            fresh = train.run(args(self.data, os.path.join(d, "c"), epochs=1, lr=1e-12), log=lambda s: None)
+            c = load_folder(os.path.join(d, "c", "model-last"))
+            with open(os.path.join(src, "vocab.txt")) as f, open(os.path.join(d, "b", "model-last", "vocab.txt")) as g:
+                self.assertEqual(f.read(), g.read())
+        self.assertEqual(a.c.to_json(), b.c.to_json())      # not --size small
+        sa, sb, sc = a.state_dict(), b.state_dict(), c.state_dict()
+        self.assertLess(max((sa[k] - sb[k]).abs().max().item() for k in sa), 1e-6)
+        self.assertGreater(max((sa[k] - sc[k]).abs().max().item() for k in sa), 1e-2)
+        self.assertTrue(fresh)
 
     def test_no_nav_drops_the_term(self):
         with tempfile.TemporaryDirectory() as d:

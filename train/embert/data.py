@@ -1,5 +1,10 @@
-"""Training data: a datagen directory (format "embert-datagen-1", see docs/training.md) in memory,
-examples = (trajectory, annotation) pairs, bucketed batches of 10-step segments.
+"""Training data: one or more datagen directories (format "embert-datagen-1", see
+docs/training.md) in memory, examples = (trajectory, annotation) pairs, bucketed batches of
+10-step segments.
+
+A step's previous action is the action carried out at the step before (step_executed_action):
+the expert's own in expert shards, the policy's where a DAgger rollout (datagen --policy) let
+the model drive; shards from before that tensor existed carry out their labels.
 
 Object features are computed exactly as model/src/encoder.cc computes them from what the client
 sends embertd: the shard's det_box is inclusive pixel indices and the wire box (sim/worker/service/
@@ -48,24 +53,37 @@ _STEP_KEYS = ["step_view_counts", "step_action", "step_object", "step_nav_object
 _DET_KEYS = ["det_features", "det_box", "det_area", "det_class"]
 
 
-class Dataset:
-    """All shards of a datagen directory, concatenated. Step tensors are indexed by global step,
-    detection tensors by global detection row; features stay float16."""
+# what every directory of one Dataset must agree on
+_SHARED_MANIFEST_KEYS = ["feature_dim", "image_width", "image_height", "view_yaw_offsets_deg", "actions",
+                         "classes"]
 
-    def __init__(self, data_dir, tokenizer=None):
-        self.dir = data_dir
-        self.manifest = m = read_manifest(data_dir)
+
+class Dataset:
+    """All shards of one or more datagen directories, concatenated. Step tensors are indexed by
+    global step, detection tensors by global detection row; features stay float16."""
+
+    def __init__(self, data_dirs, tokenizer=None):
+        dirs = [data_dirs] if isinstance(data_dirs, str) else list(data_dirs)
+        if not dirs:
+            raise SystemExit("no datagen directory given")
+        self.dir = dirs[0] if len(dirs) == 1 else dirs
+        manifests = [read_manifest(d) for d in dirs]
+        self.manifest = m = manifests[0]
+        for d, other in zip(dirs[1:], manifests[1:]):
+            for k in _SHARED_MANIFEST_KEYS:
+                if other.get(k) != m.get(k):
+                    raise SystemExit(f"{d}: manifest {k!r} is {other.get(k)!r}, {dirs[0]}'s is {m.get(k)!r}")
         self.feature_dim = int(m["feature_dim"])
         self.width, self.height = float(m["image_width"]), float(m["image_height"])
         self.view_yaw = [float(v) for v in m["view_yaw_offsets_deg"]]
         self.actions = list(m["actions"])
         self.classes = list(m["classes"])
-        steps = {k: [] for k in _STEP_KEYS}
+        steps = {k: [] for k in _STEP_KEYS + ["step_executed_action"]}
         dets = {k: [] for k in _DET_KEYS}
-        step_dets, traj_steps = [], []
+        step_dets = []
         self.trajectories = []
         t_base = d_base = 0
-        for sh in m["shards"]:
+        for data_dir, sh in [(d, sh) for d, man in zip(dirs, manifests) for sh in man["shards"]]:
             path = os.path.join(data_dir, sh["file"])
             if not os.path.exists(path):
                 raise SystemExit(f"{path}: listed in manifest.json but missing")
@@ -86,6 +104,7 @@ class Dataset:
                 raise SystemExit(f"{path}: step_view_counts do not add up to step_dets")
             for k in _STEP_KEYS:
                 steps[k].append(t[k])
+            steps["step_executed_action"].append(t.get("step_executed_action", t["step_action"]))
             for k in _DET_KEYS:
                 dets[k].append(t[k])
             step_dets.append(sd[:-1] + d_base)
@@ -95,7 +114,7 @@ class Dataset:
             t_base += n_steps
             d_base += n_dets
         if not self.trajectories:
-            raise SystemExit(f"{data_dir}: no trajectories in its shards")
+            raise SystemExit(f"{', '.join(dirs)}: no trajectories in their shards")
         self.steps = {k: torch.cat(v) for k, v in steps.items()}
         self.dets = {k: torch.cat(v) for k, v in dets.items()}
         self.step_det_lo = torch.cat(step_dets)
@@ -250,6 +269,7 @@ class Dataset:
             ex_last = ex_lo + torch.tensor([e["len"] for e in exs], dtype=torch.long)[ex_of] - 1
             steps = self.steps
             act = steps["step_action"].long()
+            done = steps["step_executed_action"].long()
             n_dets = steps["step_view_counts"][st].long().sum(1)
             det_slot = self._layout(c)[0]
 
@@ -261,7 +281,7 @@ class Dataset:
             action = torch.full((B * S,), -100, dtype=torch.long)
             action[at] = act[st]
             prev = torch.full((B * S,), c.num_actions, dtype=torch.long)
-            prev[at] = torch.where(st > ex_lo, act[(st - 1).clamp_min(0)], prev[at])
+            prev[at] = torch.where(st > ex_lo, done[(st - 1).clamp_min(0)], prev[at])
             obj = torch.full((B * S,), -100, dtype=torch.long)
             o = steps["step_object"][st].long()
             front = steps["step_view_counts"][st, 0].long().clamp_max(c.objects_per_view[0])

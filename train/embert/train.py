@@ -27,7 +27,7 @@ from . import vocab as vocab_mod
 from .config import ModelConfig
 from .data import Dataset
 from .model import EmBERT
-from .model_folder import write_folder
+from .model_folder import load_folder, write_folder
 from .tokenizer import Tokenizer
 
 
@@ -214,11 +214,13 @@ def segment_forward_own_actions(m, seg, mem, cls_id, last):
 
 
 def _gold_transitions(data, num_actions):
-    """Per example, (previous action, action) of its gold steps, START before the first."""
+    """Per example, (previous action, action) of its gold steps, START before the first; the
+    previous action is the one carried out (data.py)."""
     act = data.steps["step_action"].long()
+    done = data.steps["step_executed_action"].long()
     for e in data.examples:
         a = act[e["lo"]:e["lo"] + e["len"]]
-        yield torch.cat([torch.tensor([num_actions]), a[:-1]]), a
+        yield torch.cat([torch.tensor([num_actions]), done[e["lo"]:e["lo"] + e["len"] - 1]]), a
 
 
 def previous_action_bigram(data, num_actions):
@@ -395,13 +397,19 @@ def run(args, log=print):
     os.makedirs(args.out, exist_ok=True)
     ckpt_path = os.path.join(args.out, "checkpoint.pt")
     data = Dataset(args.data)
-    state = None
+    state = init = None
     if args.resume:
         if not os.path.exists(ckpt_path):
             raise SystemExit(f"--resume: no {ckpt_path}")
         state = torch.load(ckpt_path, map_location="cpu")
         vocab = state["vocab"]
         c = ModelConfig.from_json(state["config"])
+    elif args.init:
+        # fine-tuning: the folder's config, vocabulary and weights (--size, --vocab, --object-heading unused)
+        init = load_folder(args.init)
+        c = init.c
+        with open(os.path.join(args.init, "vocab.txt"), encoding="utf-8") as f:
+            vocab = f.read().splitlines()
     else:
         vocab, c = build(args, data)
     vocab_path = os.path.join(args.out, "vocab.txt")
@@ -416,6 +424,8 @@ def run(args, log=print):
     torch.manual_seed(args.seed)
     random.seed(args.seed)
     m = EmBERT(c)          # torch's default initialisation, seeded (on the CPU, then moved)
+    if init is not None:
+        m.load_state_dict(init.state_dict())
     device = resolve_device(args.device)
     m.to(device)
     m.train()
@@ -533,7 +543,9 @@ def keep_freed_memory():
 
 def parser():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--data", required=True, help="datagen output directory (training split)")
+    p.add_argument("--data", required=True, action="append",
+                   help="datagen output directory (training split); repeat to train on several "
+                        "(e.g. the expert's and DAgger rollouts)")
     p.add_argument("--valid", help="datagen output directory of gold valid_seen trajectories")
     p.add_argument("--out", required=True)
     p.add_argument("--size", default="small", choices=["tiny", "small", "base", "full"])
@@ -551,6 +563,8 @@ def parser():
                    help="export the released next-instruction threshold 0.75 instead of the one "
                         "with the best F1 on --valid")
     p.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
+    p.add_argument("--init", help="start from this model folder's weights, config and vocabulary "
+                                  "(fine-tuning, e.g. on DAgger rollouts) instead of a fresh model")
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"],
                    help="where the model trains: auto = CUDA when PyTorch sees a GPU, else the CPU")
