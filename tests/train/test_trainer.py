@@ -128,6 +128,17 @@ class DataTest(Fixture):
             Dataset([self.data, other])
         self.assertIn("'feature_dim' is 8", str(err.exception))
 
+    def test_subset_of_shards(self):
+        from embert.subset import make_subset
+        sub = os.path.join(self.tmp.name, "sub")
+        kept = make_subset(self.data, sub, lambda k: k % 2 == 1)
+        self.assertEqual([s["index"] for s in kept], [1])
+        ds = Dataset(sub)
+        self.assertEqual([t["name"] for t in ds.trajectories], [t["name"] for t in self.ds.trajectories[2:4]])
+        with self.assertRaises(SystemExit) as e:
+            make_subset(self.data, os.path.join(self.tmp.name, "none"), lambda k: False)
+        self.assertIn("no shard is selected", str(e.exception))
+
     def test_bad_directory_is_refused_by_name(self):
         with self.assertRaises(SystemExit) as e:
             Dataset(os.path.join(self.tmp.name, "nowhere"))
