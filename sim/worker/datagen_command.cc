@@ -13,6 +13,8 @@
 #include <thread>
 #include <vector>
 
+#include <unistd.h>
+
 #include <nlohmann/json.hpp>
 
 #include "absl/status/status.h"
@@ -85,9 +87,11 @@ absl::Status Validate(const DatagenFlags& f) {
 
 std::string ShardFile(int k) { return absl::StrFormat("shard-%05d.safetensors", k); }
 
-// writes `text` to `path` through a temporary file and a rename
+// writes `text` to `path` through a temporary file and a rename; the
+// temporary name is the process's own, so two runs that resume one folder at
+// once cannot take each other's file away
 absl::Status WriteAtomically(const fs::path& path, const std::string& text) {
-  const fs::path tmp = path.string() + ".tmp";
+  const fs::path tmp = absl::StrCat(path.string(), ".tmp.", getpid());
   {
     std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
     if (!f) return absl::InternalError(absl::StrCat("cannot write ", tmp.string()));
