@@ -296,7 +296,8 @@ absl::Status Model::OverridePreviousAction(Session& session, int action) const {
     return absl::InvalidArgumentError(
         absl::StrCat("action = ", action, " is outside [0, ", c.num_actions(), ")"));
   }
-  if (!s.has_last) return absl::FailedPreconditionError("OverridePreviousAction: the session has no step yet");
+  if (!s.has_last)
+    return absl::FailedPreconditionError("OverridePreviousAction: the session has no step yet");
   s.prev_action = action;
   return absl::OkStatus();
 }

@@ -370,8 +370,8 @@ int RunDatagen(const DatagenFlags& f) {
     }
     policy = std::move(*loaded);
     if (policy->config().visual_feature_dim != sim::render::kVisualFeatureDim) {
-      std::fprintf(stderr, "datagen: --policy %s: visual_feature_dim %d, the perception gives %d\n", f.policy.c_str(),
-                   policy->config().visual_feature_dim, sim::render::kVisualFeatureDim);
+      std::fprintf(stderr, "datagen: --policy %s: visual_feature_dim %d, the perception gives %d\n",
+                   f.policy.c_str(), policy->config().visual_feature_dim, sim::render::kVisualFeatureDim);
       return 2;
     }
     model::SetModelThreads(1);  // each job steps the model on its own thread
@@ -460,7 +460,8 @@ void AddDatagenCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--split", f->split, "train or valid_seen (valid_unseen with --generated)")->required();
   cmd->add_option("--alfred", f->alfred, "ALFRED root (default: $EMBERT_ALFRED_DIR or data/alfred)");
   cmd->add_option("--generated", f->generated, "render N procedural tasks of --split instead of ALFRED's");
-  cmd->add_option("--seed", f->seed, "generation seed of --generated; with --policy, of the coin flips")->capture_default_str();
+  cmd->add_option("--seed", f->seed, "generation seed of --generated; with --policy, of the coin flips")
+      ->capture_default_str();
   cmd->add_option("--out", f->out, "output folder (manifest.json, shard-KKKKK.safetensors)")->required();
   cmd->add_option("--jobs", f->jobs, "render threads, each with its own renderer [1, 64]")
       ->capture_default_str();
@@ -470,8 +471,9 @@ void AddDatagenCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--shard-size", f->shard_size, "trajectories per shard")->capture_default_str();
   cmd->add_option("--egl", f->egl, "EGL platform: auto, surfaceless or device")->capture_default_str();
   cmd->add_flag("--quiet", f->quiet, "no progress line on stderr");
-  cmd->add_option("--policy", f->policy,
-                  "model folder: DAgger rollouts (the model drives, the corrective expert labels every state)");
+  cmd->add_option(
+      "--policy", f->policy,
+      "model folder: DAgger rollouts (the model drives, the corrective expert labels every state)");
   cmd->add_option("--beta", f->beta, "with --policy: probability that a step carries out the expert's label")
       ->capture_default_str();
   cmd->callback([f, exit_code] { *exit_code = RunDatagen(*f); });

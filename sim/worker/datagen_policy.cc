@@ -24,7 +24,8 @@ bool SamePose(const sim::AgentPose& a, const sim::AgentPose& b) {
 
 bool IsNavigation(sim::ActionType a) {
   return a == sim::ActionType::kMoveAhead || a == sim::ActionType::kRotateLeft ||
-         a == sim::ActionType::kRotateRight || a == sim::ActionType::kLookUp || a == sim::ActionType::kLookDown;
+         a == sim::ActionType::kRotateRight || a == sim::ActionType::kLookUp ||
+         a == sim::ActionType::kLookDown;
 }
 
 // the model's view of a rendered panorama, as embert run sends it: each view
@@ -36,12 +37,17 @@ struct ModelInput {
   void Fill(const render::Panorama& pano, const sim::World& world, const model::ModelConfig& c) {
     for (int v = 0; v < model::kNumViews; ++v) {
       const std::vector<render::Detection>& src = pano.views[static_cast<size_t>(v)].detections;
-      const size_t keep = std::min(src.size(), static_cast<size_t>(c.objects_per_view[static_cast<size_t>(v)]));
+      const size_t keep =
+          std::min(src.size(), static_cast<size_t>(c.objects_per_view[static_cast<size_t>(v)]));
       dets[v].resize(keep);
       for (size_t i = 0; i < keep; ++i) {
         const render::Detection& d = src[i];
-        dets[v][i] = {static_cast<float>(d.box[0]), static_cast<float>(d.box[1]), static_cast<float>(d.box[2] + 1),
-                      static_cast<float>(d.box[3] + 1), d.score, d.features.data()};
+        dets[v][i] = {static_cast<float>(d.box[0]),
+                      static_cast<float>(d.box[1]),
+                      static_cast<float>(d.box[2] + 1),
+                      static_cast<float>(d.box[3] + 1),
+                      d.score,
+                      d.features.data()};
       }
       input.views[static_cast<size_t>(v)].detections = dets[v];
     }
@@ -77,8 +83,8 @@ absl::Status RenderPolicyTrajectory(const sim::ReplayEpisode& episode, const Pol
                                     DatagenRenderer& r, TrajectoryRecord* out) {
   if (absl::Status st = BeginRecord(episode, out); !st.ok()) return st;
   if (policy.annotation < 0 || policy.annotation >= static_cast<int>(out->annotations.size())) {
-    return absl::InvalidArgumentError(absl::StrCat("annotation ", policy.annotation, " of ",
-                                                   out->annotations.size()));
+    return absl::InvalidArgumentError(
+        absl::StrCat("annotation ", policy.annotation, " of ", out->annotations.size()));
   }
   out->annotations = {out->annotations[static_cast<size_t>(policy.annotation)]};
   const std::vector<sim::ExpertStep>& expert = episode.expert;
@@ -101,7 +107,9 @@ absl::Status RenderPolicyTrajectory(const sim::ReplayEpisode& episode, const Pol
   std::vector<sim::ActionType> sim_of(static_cast<size_t>(c.num_actions()), sim::ActionType::kStop);
   for (int a = 0; a < c.num_actions(); ++a) {
     absl::StatusOr<sim::ActionType> t = sim::ActionFromName(c.actions[static_cast<size_t>(a)]);
-    if (!t.ok()) return absl::InvalidArgumentError(absl::StrCat("model action \"", c.actions[static_cast<size_t>(a)], "\" is not a simulator action"));
+    if (!t.ok())
+      return absl::InvalidArgumentError(
+          absl::StrCat("model action \"", c.actions[static_cast<size_t>(a)], "\" is not a simulator action"));
     sim_of[static_cast<size_t>(a)] = *t;
     model_of[static_cast<size_t>(*t)] = a;
   }
@@ -125,7 +133,8 @@ absl::Status RenderPolicyTrajectory(const sim::ReplayEpisode& episode, const Pol
   size_t i = 0;          // the expert's next step
   for (int t = 0;; ++t) {
     if (t >= max_steps) {
-      return absl::FailedPreconditionError(absl::StrCat("the rollout did not finish in ", max_steps, " steps"));
+      return absl::FailedPreconditionError(
+          absl::StrCat("the rollout did not finish in ", max_steps, " steps"));
     }
     const sim::AgentPose pose = e.world().agent();
     // on the expert's path of the current navigation run: take up the expert there
@@ -145,7 +154,8 @@ absl::Status RenderPolicyTrajectory(const sim::ReplayEpisode& episode, const Pol
       absl::StatusOr<std::vector<sim::ActionType>> path = nav.PathToPose(pose, goal);
       if (!path.ok() || path->empty()) {
         return absl::FailedPreconditionError(absl::StrCat(
-            "step ", t, ": no way back to the expert's pose: ", path.ok() ? "empty path" : path.status().message()));
+            "step ", t,
+            ": no way back to the expert's pose: ", path.ok() ? "empty path" : path.status().message()));
       }
       label = path->front();
     }
@@ -157,7 +167,8 @@ absl::Status RenderPolicyTrajectory(const sim::ReplayEpisode& episode, const Pol
       if (!id.empty()) nav_target = e.world().FindById(id);
     }
     const int instr = i < n ? expert[i].subgoal : subgoals;
-    if (absl::Status st = RecordStep(e.world(), room, label, target, nav_target, instr, r, out); !st.ok()) return st;
+    if (absl::Status st = RecordStep(e.world(), room, label, target, nav_target, instr, r, out); !st.ok())
+      return st;
 
     // the model's proposal, as embertd makes it: Recover after its own failed action
     absl::Status ms;
@@ -173,7 +184,8 @@ absl::Status RenderPolicyTrajectory(const sim::ReplayEpisode& episode, const Pol
     const sim::ActionType exec = use_model ? proposal : label;
     if (exec != proposal) {
       const int idx = model_of[static_cast<size_t>(exec)];
-      if (idx < 0) return absl::InvalidArgumentError(absl::StrCat("the model has no action ", sim::ActionName(exec)));
+      if (idx < 0)
+        return absl::InvalidArgumentError(absl::StrCat("the model has no action ", sim::ActionName(exec)));
       if (absl::Status st = m.OverridePreviousAction(*session, idx); !st.ok()) return st;
     }
     out->executed.back() = static_cast<uint8_t>(exec);
@@ -185,8 +197,9 @@ absl::Status RenderPolicyTrajectory(const sim::ReplayEpisode& episode, const Pol
     if (exec == sim::ActionType::kStop) break;
     if (!o.result.success) {
       if (!use_model) {
-        return absl::FailedPreconditionError(
-            absl::StrCat("step ", t, ": the expert's ", sim::ActionName(exec), " failed: ", sim::FailureName(o.result.reason)));
+        return absl::FailedPreconditionError(absl::StrCat("step ", t, ": the expert's ",
+                                                          sim::ActionName(exec),
+                                                          " failed: ", sim::FailureName(o.result.reason)));
       }
       recover = true;
       continue;

@@ -156,7 +156,8 @@ absl::Status FinishRecord(const sim::Episode& e, TrajectoryRecord* out) {
   return absl::OkStatus();
 }
 
-std::string ExpertFailure(const sim::ExpertStep& s, size_t i, sim::ObjectHandle target, const sim::ActionResult& r) {
+std::string ExpertFailure(const sim::ExpertStep& s, size_t i, sim::ObjectHandle target,
+                          const sim::ActionResult& r) {
   const bool interaction = sim::IsInteraction(s.type);
   std::string why = interaction && target == sim::kNoObject
                         ? absl::StrCat("unknown_object: no object has id \"", s.target_id, "\"")

@@ -70,9 +70,9 @@ absl::Status RenderTrajectory(const sim::ReplayEpisode& episode, DatagenRenderer
 struct PolicyRollout {
   const model::Model* model = nullptr;
   double beta = 0.5;
-  int annotation = 0;        // index into the episode's annotations
-  uint64_t seed = 0;         // of the coin flips
-  int free_steps = 0;        // after this many steps, the expert alone (0: 2 x expert length + 20)
+  int annotation = 0;  // index into the episode's annotations
+  uint64_t seed = 0;   // of the coin flips
+  int free_steps = 0;  // after this many steps, the expert alone (0: 2 x expert length + 20)
 };
 absl::Status RenderPolicyTrajectory(const sim::ReplayEpisode& episode, const PolicyRollout& policy,
                                     DatagenRenderer& r, TrajectoryRecord* out);
@@ -85,16 +85,17 @@ std::vector<std::string> NavigationTargets(const std::vector<sim::ExpertStep>& e
 // Renders the panorama of the current state into r.panorama and appends its
 // detections and the step's labels; `target`: interaction target, `nav`:
 // navigation target.
-absl::Status RecordStep(const sim::World& world, const sim::render::RoomGeometry& room, sim::ActionType action,
-                        sim::ObjectHandle target, sim::ObjectHandle nav, int instr, DatagenRenderer& r,
-                        TrajectoryRecord* out);
+absl::Status RecordStep(const sim::World& world, const sim::render::RoomGeometry& room,
+                        sim::ActionType action, sim::ObjectHandle target, sim::ObjectHandle nav, int instr,
+                        DatagenRenderer& r, TrajectoryRecord* out);
 // Clears *out and takes the episode's name, scene and annotations, checking
 // that every annotation has one instruction per subgoal.
 absl::Status BeginRecord(const sim::ReplayEpisode& episode, TrajectoryRecord* out);
 // Checks the goal is met and sets the next-instruction labels.
 absl::Status FinishRecord(const sim::Episode& e, TrajectoryRecord* out);
 // Why the expert's step i failed.
-std::string ExpertFailure(const sim::ExpertStep& s, size_t i, sim::ObjectHandle target, const sim::ActionResult& r);
+std::string ExpertFailure(const sim::ExpertStep& s, size_t i, sim::ObjectHandle target,
+                          const sim::ActionResult& r);
 
 // The trajectories of one shard, in selection order.
 class ShardBuilder {

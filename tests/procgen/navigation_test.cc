@@ -127,7 +127,8 @@ TEST(Navigator, PathToPoseIsShortestAndArrivesExactly) {
   }
   int tested = 0;
   for (size_t i = 0; i < free.size(); i += 3) {
-    const AgentPose to{free[i], static_cast<int>(90 * (i % 4)), kHorizonMin + kHorizonStep * static_cast<int>(i % 5)};
+    const AgentPose to{free[i], static_cast<int>(90 * (i % 4)),
+                       kHorizonMin + kHorizonStep * static_cast<int>(i % 5)};
     auto path = nav.PathToPose(from, to);
     auto it = dist.find({to.cell.gx, to.cell.gz, to.yaw});
     if (it == dist.end()) {
@@ -135,7 +136,8 @@ TEST(Navigator, PathToPoseIsShortestAndArrivesExactly) {
       continue;
     }
     ASSERT_TRUE(path.ok()) << path.status();
-    EXPECT_EQ(static_cast<int>(path->size()), it->second + std::abs(to.horizon - from.horizon) / kHorizonStep);
+    EXPECT_EQ(static_cast<int>(path->size()),
+              it->second + std::abs(to.horizon - from.horizon) / kHorizonStep);
     const AgentPose end = Navigator::Apply(from, *path);
     EXPECT_TRUE(end.cell == to.cell && end.yaw == to.yaw && end.horizon == to.horizon);
     ++tested;

@@ -271,7 +271,8 @@ absl::StatusOr<std::vector<ActionType>> Navigator::PathToView(const AgentPose& f
   return path;
 }
 
-absl::StatusOr<std::vector<ActionType>> Navigator::PathToPose(const AgentPose& from, const AgentPose& to) const {
+absl::StatusOr<std::vector<ActionType>> Navigator::PathToPose(const AgentPose& from,
+                                                              const AgentPose& to) const {
   if (!IsFreeCell(from.cell) || !IsFreeCell(to.cell) || from.yaw % 90 != 0 || to.yaw % 90 != 0) {
     return absl::NotFoundError(absl::StrCat("pose (", to.cell.gx, ", ", to.cell.gz, ", yaw ", to.yaw,
                                             ") is not a free cell at a right-angle heading"));
@@ -281,8 +282,8 @@ absl::StatusOr<std::vector<ActionType>> Navigator::PathToPose(const AgentPose& f
   int last = -1;
   absl::StatusOr<std::vector<ActionType>> path = Search(from, goal, {to.cell}, &last);
   if (!path.ok()) {
-    return absl::NotFoundError(
-        absl::StrCat("no path from (", from.cell.gx, ", ", from.cell.gz, ") to (", to.cell.gx, ", ", to.cell.gz, ")"));
+    return absl::NotFoundError(absl::StrCat("no path from (", from.cell.gx, ", ", from.cell.gz, ") to (",
+                                            to.cell.gx, ", ", to.cell.gz, ")"));
   }
   for (int h = from.horizon; h != to.horizon; h += (to.horizon > h ? kHorizonStep : -kHorizonStep)) {
     path->push_back(to.horizon > h ? ActionType::kLookDown : ActionType::kLookUp);
