@@ -55,7 +55,7 @@ const char* const kKnownKeys[] = {
     "visual_feature_dim", "img_projection_dim", "objects_per_view", "image_width",
     "image_height", "decoder_layers", "decoder_heads", "decoder_head_dim",
     "decoder_inner_size", "decoder_mem_len", "action_embedding_dim",
-    "decoder_layer_norm_eps", "actions", "num_object_classes", "has_receptacle_scorer",
+    "decoder_layer_norm_eps", "decoder_mask_empty_memory", "actions", "num_object_classes", "has_receptacle_scorer",
     "next_instruction_threshold", "max_text_length", "object_heading", "model_type", "note"};
 
 }  // namespace
@@ -127,11 +127,14 @@ absl::StatusOr<ModelConfig> ParseModelConfig(std::string_view json_text) {
       c.actions.push_back(n.get<std::string>());
     }
   }
-  if (auto it = j.find("has_receptacle_scorer"); it != j.end()) {
-    if (!it->is_boolean()) {
-      return absl::InvalidArgumentError("config.json: key 'has_receptacle_scorer' must be a boolean");
+  for (auto [key, out] : {std::pair<const char*, bool*>{"has_receptacle_scorer", &c.has_receptacle_scorer},
+                           {"decoder_mask_empty_memory", &c.decoder_mask_empty_memory}}) {
+    if (auto it = j.find(key); it != j.end()) {
+      if (!it->is_boolean()) {
+        return absl::InvalidArgumentError(absl::StrCat("config.json: key '", key, "' must be a boolean"));
+      }
+      *out = it->get<bool>();
     }
-    c.has_receptacle_scorer = it->get<bool>();
   }
 
   if (auto it = j.find("object_heading"); it != j.end()) {
@@ -196,6 +199,7 @@ std::string ModelConfigToJson(const ModelConfig& c) {
       {"decoder_mem_len", c.decoder_mem_len},
       {"action_embedding_dim", c.action_embedding_dim},
       {"decoder_layer_norm_eps", c.decoder_layer_norm_eps},
+      {"decoder_mask_empty_memory", c.decoder_mask_empty_memory},
       {"actions", c.actions},
       {"num_object_classes", c.num_object_classes},
       {"has_receptacle_scorer", c.has_receptacle_scorer},

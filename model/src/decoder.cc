@@ -78,9 +78,11 @@ void Model::Impl::DecoderStep(std::span<Session::State* const> states, Workspace
         score[j] = ac;
         bd[j] = pos;
       }
+      // slots at distance >= visible are the initial zeros (masked when configured)
+      const int visible = c.decoder_mask_empty_memory ? std::min(st.mem_filled + 1, m) : m;
       for (int j = 0; j < m; ++j) {
         const int dist = (st.mem_head - j + m) % m;
-        score[j] = (score[j] + bd[dist]) * scale;
+        score[j] = dist < visible ? (score[j] + bd[dist]) * scale : -INFINITY;
       }
       SoftmaxRows(1, m, score, m);
       float* vec = ws.dec_vec.data() + static_cast<size_t>(s) * hd + static_cast<size_t>(n) * dh;
@@ -102,6 +104,7 @@ void Model::Impl::DecoderStep(std::span<Session::State* const> states, Workspace
   for (int s = 0; s < b; ++s) {
     Session::State& st = *states[static_cast<size_t>(s)];
     st.mem_head = (st.mem_head + 1) % m;
+    st.mem_filled = std::min(st.mem_filled + 1, m);
   }
 }
 

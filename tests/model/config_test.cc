@@ -39,6 +39,21 @@ TEST(ModelConfigTest, ObjectHeadingIsWorldOrAgent) {
   }
 }
 
+TEST(ModelConfigTest, DecoderMaskEmptyMemoryIsABoolean) {
+  auto c = ParseModelConfig("{}");
+  ASSERT_TRUE(c.ok()) << c.status();
+  EXPECT_FALSE(c->decoder_mask_empty_memory);  // as released
+  auto on = ParseModelConfig(R"({"decoder_mask_empty_memory": true})");
+  ASSERT_TRUE(on.ok()) << on.status();
+  EXPECT_TRUE(on->decoder_mask_empty_memory);
+  auto back = ParseModelConfig(ModelConfigToJson(*on));
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_TRUE(back->decoder_mask_empty_memory);
+  auto bad = ParseModelConfig(R"({"decoder_mask_empty_memory": "yes"})");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_THAT(bad.status().message(), HasSubstr("'decoder_mask_empty_memory' must be a boolean"));
+}
+
 TEST(ModelConfigTest, RoundTripsThroughJson) {
   ModelConfig c;
   c.actions = ModelConfig::AlfredActions();

@@ -186,6 +186,32 @@ class SegmentTest(Fixture):
                     self.assertTrue(torch.equal(fin, torch.isfinite(a)), f"{k} step {i}")
                     self.assertLess((a[fin] - b[fin]).abs().max().item(), 1e-5, f"{k} step {i}")
 
+    def test_masked_empty_memory_equals_reference_session(self):
+        """decoder_mask_empty_memory: teacher-forced segments == ReferenceSession again (the mask
+        covers the zero memory of the first mem_len steps, then nothing), and the first steps
+        differ from the unmasked decoder's, the later ones do not."""
+        import copy
+        c = copy.deepcopy(self.c)
+        c.decoder_mask_empty_memory = True
+        masked, plain = EmBERT(c), self.model()
+        random_init(masked, 3)
+        masked.eval()
+        plain.eval()
+        ex_i, ex = self.longest_example()
+        with torch.no_grad():
+            got = {}
+            for name, m in (("masked", masked), ("plain", plain)):
+                outs, mem = [], train.zero_memory(m, 1)
+                for seg in self.ds.batch_tensors(c, [ex_i]):
+                    o, _, mem = train.segment_forward(m, seg, mem, self.tok.cls)
+                    outs.append(o["action_logits"])
+                got[name] = torch.cat(outs)
+            ref = torch.stack([o["action_logits"] for o in self.reference_steps(masked, ex, gold_previous_action=True)])
+        self.assertLess((got["masked"] - ref).abs().max().item(), 1e-5)
+        M = c.decoder_mem_len
+        self.assertGreater((got["masked"][:M - 1] - got["plain"][:M - 1]).abs().max().item(), 1e-4)
+        self.assertLess((got["masked"][2 * M:] - got["plain"][2 * M:]).abs().max().item(), 1e-5)
+
     def test_own_actions_equal_reference_session(self):
         """segment_forward_own_actions == ReferenceSession stepping with its own previous action
         (as embertd), on the gold states and instructions, across segment boundaries; and the

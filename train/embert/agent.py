@@ -32,7 +32,7 @@ class ReferenceSession:
         hs = m.visual_pass(self.cache, torch.tensor([[self.cls_id]]), feats[None], mask[None])
         h_t = hs[:, 0] * self.cache["sep"]                                  # [1, h]
         dec, self.mem_kv = m.state_encoder.step(torch.tensor([self.prev_action]), h_t,
-                                                 self.mem_kv, r_ks)
+                                                 self.mem_kv, r_ks, filled=min(self.step_count, c.decoder_mem_len))
         out = m.heads(dec, hs[:, 1:], mask[None])
         out = {k: v[0] for k, v in out.items()}
         out["state"] = h_t[0]

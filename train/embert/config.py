@@ -33,6 +33,9 @@ class ModelConfig:
     decoder_mem_len: int = 200
     action_embedding_dim: int = 100
     decoder_layer_norm_eps: float = 1e-5
+    # mask the decoder memory's empty slots (the zero states before an episode's first mem_len
+    # steps) instead of attending to them, as released (DESIGN §3 keeps them unmasked)
+    decoder_mask_empty_memory: bool = False
     actions: List[str] = dataclasses.field(default_factory=lambda: list(ALFRED_ACTIONS))
     num_object_classes: int = 0
     has_receptacle_scorer: bool = True

@@ -310,7 +310,7 @@ class Dataset:
                 ids[j, :len(a)] = torch.tensor(a)
                 types[j, :len(ty)] = torch.tensor(ty)
                 lengths[j] = len(a)
-            segs.append({"B": B, "S": S, "valid": valid.view(-1), "feats": feats, "mask": mask,
+            segs.append({"B": B, "S": S, "t0": s0, "valid": valid.view(-1), "feats": feats, "mask": mask,
                          "cls": cls, "slots": slots, "action": action, "prev_action": prev, "object": obj, "nav": nav,
                          "receptacle": recp, "instr_end": inst_end, "lang": lang, "ids": ids,
                          "types": types, "lengths": lengths})

@@ -14,11 +14,12 @@ DTYPES = {"F32": torch.float32, "F16": torch.float16, "BF16": torch.bfloat16}
 
 
 def make(out_dir, size="small", seed=0, dtype="F32", next_instr_bias=None, vocab_size=None,
-         object_heading="world"):
+         object_heading="world", mask_empty_memory=False):
     """vocab_size: rows of the word embedding (default: 30522 at full size, else the vocabulary)."""
     vocab = build_vocab()
     c = sized(size, len(vocab))
     c.object_heading = object_heading
+    c.decoder_mask_empty_memory = mask_empty_memory
     if vocab_size is not None:
         c.vocab_size = max(vocab_size, len(vocab))
     model = build_uninitialized(c)

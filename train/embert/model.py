@@ -211,14 +211,19 @@ class StateEncoder(nn.Module):
         inp = torch.outer(pos, self.inv_freq)
         return torch.cat([inp.sin(), inp.cos()], dim=-1)
 
-    def step(self, prev_action, h_t, mem_kv, r_ks):
+    def step(self, prev_action, h_t, mem_kv, r_ks, filled=None):
         """prev_action [B] long; h_t [B, d]; mem_kv: per layer (K, V) [B, mem_len, nh*dh], oldest
-        first; r_ks: per layer r_net(pos_emb(mem_len + 1)). Returns (output [B, d], new mem_kv)."""
+        first; r_ks: per layer r_net(pos_emb(mem_len + 1)); filled: how many of the memory's
+        newest slots hold states (the rest are the initial zeros), which
+        c.decoder_mask_empty_memory masks. Returns (output [B, d], new mem_kv)."""
         x = self.word_emb(prev_action)
         klen = self.c.decoder_mem_len + 1
         # same_length: the query sees the mem_len most recent of the klen keys
         mask_add = torch.zeros(klen)
-        mask_add[: klen - self.c.decoder_mem_len] = float("-inf")
+        first = klen - self.c.decoder_mem_len
+        if self.c.decoder_mask_empty_memory and filled is not None:
+            first = max(first, klen - 1 - filled)
+        mask_add[:first] = float("-inf")
         new_mem = []
         for layer, (km, vm), r_k in zip(self.layers, mem_kv, r_ks):
             k_new, v_new = layer.dec_attn.kv_net(h_t).chunk(2, dim=-1)   # [B, nh*dh] each

@@ -74,7 +74,8 @@ def choose_episode(model_dir, a):
     vs = 0  # word-embedding rows: just the vocabulary
     for seed in range(a.seed, a.seed + 50):
         if a.min_advances == 0:
-            model = make(model_dir, a.size, seed, vocab_size=vs, object_heading=a.object_heading)
+            model = make(model_dir, a.size, seed, vocab_size=vs, object_heading=a.object_heading,
+                         mask_empty_memory=a.mask_empty_memory)
             tok = Tokenizer(os.path.join(model_dir, "vocab.txt"), model.c.max_text_length)
             inputs = make_inputs(model.c, a.steps, seed)
             s, outs = run_episode(model, tok, inputs)
@@ -83,7 +84,7 @@ def choose_episode(model_dir, a):
                 return model, tok, inputs, s, outs, None
             continue
         model = make(model_dir, a.size, seed, next_instr_bias=-100.0, vocab_size=vs,
-                     object_heading=a.object_heading)
+                     object_heading=a.object_heading, mask_empty_memory=a.mask_empty_memory)
         tok = Tokenizer(os.path.join(model_dir, "vocab.txt"), model.c.max_text_length)
         inputs = make_inputs(model.c, a.steps, seed)
         _, outs = run_episode(model, tok, inputs)
@@ -94,7 +95,7 @@ def choose_episode(model_dir, a):
                 continue
             bias = THRESHOLD_LOGIT - (base[t1] + before) / 2.0
             model = make(model_dir, a.size, seed, next_instr_bias=bias, vocab_size=vs,
-                         object_heading=a.object_heading)
+                         object_heading=a.object_heading, mask_empty_memory=a.mask_empty_memory)
             s, outs = run_episode(model, tok, inputs)
             advances = sum(1 for o in outs if o["advanced"])
             margin = min(abs(float(o["next_instruction_logit"]) - THRESHOLD_LOGIT) for o in outs)
@@ -111,6 +112,8 @@ def main():
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--min-advances", type=int, default=2)
     p.add_argument("--object-heading", default="world", choices=["world", "agent"])
+    p.add_argument("--mask-empty-memory", action="store_true",
+                   help="config decoder_mask_empty_memory: the decoder does not attend to the empty memory")
     a = p.parse_args()
     torch.set_num_threads(1)
     model_dir = os.path.join(a.out, "model")
@@ -147,7 +150,8 @@ def main():
             "next_instruction_bias": str(chosen),
             "advances": str(sum(1 for o in outs if o["advanced"]))}
     safetensors_io.save(tensors, os.path.join(a.out, "episode.safetensors"), metadata=meta)
-    print(f"wrote {a.out}: size={a.size} object_heading={a.object_heading} steps={a.steps} bias={chosen} "
+    print(f"wrote {a.out}: size={a.size} object_heading={a.object_heading} "
+          f"mask_empty_memory={a.mask_empty_memory} steps={a.steps} bias={chosen} "
           f"advances={meta['advances']}")
 
 

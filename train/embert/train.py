@@ -92,11 +92,12 @@ def visual_batch(m, cls_id, feats, obj_mask, kv, text_mask, lang):
     return x
 
 
-def decoder_segment(m, prev_action, h, mem):
+def decoder_segment(m, prev_action, h, mem, filled=0):
     """prev_action [B, S] long, h [B, S, d] this segment's states, mem [B, M, d] the previous
-    M = mem_len states (zeros at the start, as agent.py). Query i sees exactly the M most recent
-    states, its own included, at relative distances M-1..0. Returns (out [B, S, d], next memory
-    [B, M, d] detached)."""
+    M = mem_len states (zeros at the start, as agent.py), of which the newest `filled` are states
+    (the segment's first step index, capped at M). Query i sees exactly the M most recent
+    states, its own included, at relative distances M-1..0; with c.decoder_mask_empty_memory,
+    not the zero ones. Returns (out [B, S, d], next memory [B, M, d] detached)."""
     se = m.state_encoder
     M = m.c.decoder_mem_len
     B, S, _ = h.shape
@@ -106,6 +107,8 @@ def decoder_segment(m, prev_action, h, mem):
     dev = h.device
     dist = M + torch.arange(S, device=dev)[:, None] - torch.arange(K, device=dev)[None, :]   # [S, K]
     visible = (dist >= 0) & (dist <= M - 1)
+    if m.c.decoder_mask_empty_memory:
+        visible = visible & (torch.arange(K, device=dev)[None, :] >= M - min(filled, M))
     ridx = (M - dist).clamp(0, M)                                        # r_k row of that distance
     mask_add = torch.zeros(S, K, device=dev).masked_fill(~visible, float("-inf"))
     pe = se.pos_emb(M + 1)
@@ -182,7 +185,7 @@ def segment_forward(m, seg, mem, cls_id):
     seg["slots"] their model slots). Returns (outputs on the valid rows, the compact object
     states [n, K, h], the next memory)."""
     vrows, hs, h_t, h = segment_states(m, seg, cls_id)
-    dec, mem = decoder_segment(m, seg["prev_action"].view(seg["B"], seg["S"]), h, mem)
+    dec, mem = decoder_segment(m, seg["prev_action"].view(seg["B"], seg["S"]), h, mem, seg["t0"])
     return segment_heads(m, seg, vrows, dec, hs, h_t), hs[:, 1:], mem
 
 
@@ -198,7 +201,7 @@ def decode_own_actions(m, seg, h, mem, last):
         first = prev[:, 0] != m.c.num_actions           # examples that did not start here
         prev[:, 0] = torch.where(first, last, prev[:, 0])
     for i in range(S):
-        dec, next_mem = decoder_segment(m, prev, h, mem)
+        dec, next_mem = decoder_segment(m, prev, h, mem, seg["t0"])
         own = m.actor(dec[:, i]).argmax(-1)               # position i sees prev[:, :i + 1] only
         if i + 1 < S:
             prev[:, i + 1] = own
@@ -317,7 +320,7 @@ def evaluate(m, data, batch, cls_id, own_actions=True):
                 # segment_forward, with the language and visual passes kept for the own-action
                 # decoder; the memory holds states only, so both decoders share it
                 vrows, hs, h_t, h = segment_states(m, seg, cls_id)
-                dec, next_mem = decoder_segment(m, seg["prev_action"].view(seg["B"], seg["S"]), h, mem)
+                dec, next_mem = decoder_segment(m, seg["prev_action"].view(seg["B"], seg["S"]), h, mem, seg["t0"])
                 out = segment_heads(m, seg, vrows, dec, hs, h_t)
                 a = seg["action"][vrows]
                 act_ok += int((out["action_logits"].argmax(-1) == a).sum())

@@ -50,6 +50,9 @@ struct ModelConfig {
   int decoder_mem_len = 200;
   int action_embedding_dim = 100;
   float decoder_layer_norm_eps = 1e-5f;
+  // true: the memory's empty slots (the zero states before a session's first
+  // decoder_mem_len steps) are masked; false: attended to, as released (DESIGN §3)
+  bool decoder_mask_empty_memory = false;
 
   // heads
   std::vector<std::string> actions;  // num_actions names; the last is "Stop"
