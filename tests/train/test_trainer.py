@@ -212,6 +212,24 @@ class SegmentTest(Fixture):
         self.assertGreater((got["masked"][:M - 1] - got["plain"][:M - 1]).abs().max().item(), 1e-4)
         self.assertLess((got["masked"][2 * M:] - got["plain"][2 * M:]).abs().max().item(), 1e-5)
 
+    def test_blind_accuracy_is_the_accuracy_without_detections(self):
+        """evaluate's action_acc_blind = the teacher-forced accuracy of the same batches with every
+        detection removed (features and mask zero), memory carried the same way."""
+        m = self.model()
+        r = train.evaluate(m, self.ds, 3, self.tok.cls, own_actions=False)
+        ok = n = 0
+        with torch.no_grad():
+            for idx in self.ds.batches(3, 0, 0):
+                mem = train.zero_memory(m, len(idx))
+                for seg in self.ds.batch_tensors(self.c, idx):
+                    seg = dict(seg, feats=torch.zeros_like(seg["feats"]), mask=torch.zeros_like(seg["mask"]))
+                    o, _, mem = train.segment_forward(m, seg, mem, self.tok.cls)
+                    a = seg["action"][seg["valid"]]
+                    ok += int((o["action_logits"].argmax(-1) == a).sum())
+                    n += a.numel()
+        self.assertEqual(r["steps"], n)
+        self.assertAlmostEqual(r["action_acc_blind"], ok / n)
+
     def test_own_actions_equal_reference_session(self):
         """segment_forward_own_actions == ReferenceSession stepping with its own previous action
         (as embertd), on the gold states and instructions, across segment boundaries; and the
@@ -317,7 +335,7 @@ class SegmentTest(Fixture):
 class TrainingTest(Fixture):
     def test_loss_falls_and_seed_determines_losses(self):
         with tempfile.TemporaryDirectory() as d:
-            h = train.run(args(self.data, os.path.join(d, "a"), epochs=8), log=lambda s: None)
+            h = train.run(args(self.data, os.path.join(d, "a"), epochs=8, valid=self.data), log=lambda s: None)
             h2 = train.run(args(self.data, os.path.join(d, "b"), epochs=8, stop_after=1), log=lambda s: None)
             h3 = train.run(args(self.data, os.path.join(d, "c"), epochs=8, stop_after=1, seed=2), log=lambda s: None)
         first, last = h[0]["loss"], h[-1]["loss"]
@@ -327,6 +345,7 @@ class TrainingTest(Fixture):
             self.assertAlmostEqual(v, h2[0]["loss"][k], delta=1e-4, msg=k)
         self.assertNotAlmostEqual(h3[0]["loss"]["loss"], h2[0]["loss"]["loss"], delta=1e-4)
         self.assertEqual(set(first), {"loss", "action", "object", "instr", "nav", "recp", "vrc"})
+        self.assertLessEqual(0.0, h[-1]["valid"]["action_acc_blind"])
 
     def test_resume_equals_uninterrupted_run(self):
         with tempfile.TemporaryDirectory() as d:

@@ -308,13 +308,16 @@ def evaluate(m, data, batch, cls_id, own_actions=True):
     """Accuracy on gold trajectories. Teacher-forced: actions over all steps, objects (argmax of
     the front-view object logits) over the interaction steps with a visible target. With
     own_actions, also the action accuracy when each step's previous action is the model's own
-    choice of the step before, as at run time (on the expert's states)."""
+    choice of the step before, as at run time (on the expert's states). action_acc_blind: the
+    teacher-forced accuracy with every detection removed, so action_acc - action_acc_blind is
+    what the policy takes from what it sees."""
     m.eval()
-    act_ok = act_n = obj_ok = obj_n = own_ok = 0
+    act_ok = act_n = obj_ok = obj_n = own_ok = blind_ok = 0
     instr_p, instr_y = [], []
     with torch.no_grad():
         for idx in data.batches(batch, 0, 0):
             mem, last = zero_memory(m, len(idx)), None
+            blind_mem = mem
             for seg in data.batch_tensors(m.c, idx):
                 seg = on_device(seg, mem.device)
                 # segment_forward, with the language and visual passes kept for the own-action
@@ -325,6 +328,13 @@ def evaluate(m, data, batch, cls_id, own_actions=True):
                 a = seg["action"][vrows]
                 act_ok += int((out["action_logits"].argmax(-1) == a).sum())
                 act_n += a.numel()
+                # the same with no detections: what the policy takes from vision
+                blind = dict(seg, feats=torch.zeros_like(seg["feats"][:, :1]),
+                             mask=torch.zeros_like(seg["mask"][:, :1]))
+                _, _, _, h_blind = segment_states(m, blind, cls_id)
+                dec_blind, blind_mem = decoder_segment(m, seg["prev_action"].view(seg["B"], seg["S"]), h_blind,
+                                                       blind_mem, seg["t0"])
+                blind_ok += int((m.actor(dec_blind.reshape(-1, dec_blind.shape[-1])[vrows]).argmax(-1) == a).sum())
                 if own_actions:
                     own_dec, _, last = decode_own_actions(m, seg, h, mem, last)
                     own_logits = m.actor(own_dec.reshape(-1, own_dec.shape[-1])[vrows])
@@ -340,7 +350,8 @@ def evaluate(m, data, batch, cls_id, own_actions=True):
     m.train()
     instr_p, instr_y = torch.cat(instr_p), torch.cat(instr_y)
     threshold, f1 = best_threshold(instr_p, instr_y)
-    r = {"action_acc": act_ok / max(act_n, 1), "object_acc": obj_ok / max(obj_n, 1),
+    r = {"action_acc": act_ok / max(act_n, 1), "action_acc_blind": blind_ok / max(act_n, 1),
+            "object_acc": obj_ok / max(obj_n, 1),
             "steps": act_n, "object_steps": obj_n, "instr_threshold": threshold, "instr_f1": f1,
             "instr_f1_at_0.75": threshold_f1(instr_p, instr_y, 0.75)}
     if own_actions:
@@ -388,6 +399,7 @@ def build(args, data):
     c.image_width, c.image_height = int(data.width), int(data.height)
     c.actions = list(data.actions)
     c.object_heading = args.object_heading
+    c.decoder_mask_empty_memory = args.mask_empty_memory
     return vocab, c
 
 
@@ -411,6 +423,7 @@ def run(args, log=print):
         # fine-tuning: the folder's config, vocabulary and weights (--size, --vocab, --object-heading unused)
         init = load_folder(args.init)
         c = init.c
+        c.decoder_mask_empty_memory = c.decoder_mask_empty_memory or args.mask_empty_memory
         with open(os.path.join(args.init, "vocab.txt"), encoding="utf-8") as f:
             vocab = f.read().splitlines()
     else:
@@ -562,6 +575,9 @@ def parser():
     p.add_argument("--object-heading", default="agent", choices=["agent", "world"],
                    help="frame of the objects' heading feature (config.json object_heading): agent "
                         "(relative to the agent's facing) or world (DESIGN §3, as released)")
+    p.add_argument("--mask-empty-memory", action="store_true",
+                   help="config decoder_mask_empty_memory: the decoder does not attend to the memory's "
+                        "empty slots (with --init, turns it on for the folder's model)")
     p.add_argument("--no-calibrate-threshold", dest="calibrate_threshold", action="store_false",
                    help="export the released next-instruction threshold 0.75 instead of the one "
                         "with the best F1 on --valid")
