@@ -216,19 +216,23 @@ class SegmentTest(Fixture):
         """evaluate's action_acc_blind = the teacher-forced accuracy of the same batches with every
         detection removed (features and mask zero), memory carried the same way."""
         m = self.model()
-        r = train.evaluate(m, self.ds, 3, self.tok.cls, own_actions=False)
-        ok = n = 0
+        r = train.evaluate(m, self.ds, 3, self.tok.cls)
+        ok = own_ok = n = 0
         with torch.no_grad():
             for idx in self.ds.batches(3, 0, 0):
-                mem = train.zero_memory(m, len(idx))
+                mem = own_mem = train.zero_memory(m, len(idx))
+                last = None
                 for seg in self.ds.batch_tensors(self.c, idx):
                     seg = dict(seg, feats=torch.zeros_like(seg["feats"]), mask=torch.zeros_like(seg["mask"]))
                     o, _, mem = train.segment_forward(m, seg, mem, self.tok.cls)
+                    own, own_mem, last = train.segment_forward_own_actions(m, seg, own_mem, self.tok.cls, last)
                     a = seg["action"][seg["valid"]]
                     ok += int((o["action_logits"].argmax(-1) == a).sum())
+                    own_ok += int((own["action_logits"].argmax(-1) == a).sum())
                     n += a.numel()
         self.assertEqual(r["steps"], n)
         self.assertAlmostEqual(r["action_acc_blind"], ok / n)
+        self.assertAlmostEqual(r["action_acc_own_blind"], own_ok / n)
 
     def test_own_actions_equal_reference_session(self):
         """segment_forward_own_actions == ReferenceSession stepping with its own previous action

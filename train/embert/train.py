@@ -308,16 +308,17 @@ def evaluate(m, data, batch, cls_id, own_actions=True):
     """Accuracy on gold trajectories. Teacher-forced: actions over all steps, objects (argmax of
     the front-view object logits) over the interaction steps with a visible target. With
     own_actions, also the action accuracy when each step's previous action is the model's own
-    choice of the step before, as at run time (on the expert's states). action_acc_blind: the
-    teacher-forced accuracy with every detection removed, so action_acc - action_acc_blind is
-    what the policy takes from what it sees."""
+    choice of the step before, as at run time (on the expert's states). action_acc_blind and
+    action_acc_own_blind: the same two with every detection removed. The gap between
+    action_acc_own and action_acc_own_blind is what the policy takes from what it sees (teacher
+    forced, the gold previous action alone predicts most steps)."""
     m.eval()
-    act_ok = act_n = obj_ok = obj_n = own_ok = blind_ok = 0
+    act_ok = act_n = obj_ok = obj_n = own_ok = blind_ok = own_blind_ok = 0
     instr_p, instr_y = [], []
     with torch.no_grad():
         for idx in data.batches(batch, 0, 0):
             mem, last = zero_memory(m, len(idx)), None
-            blind_mem = mem
+            blind_mem, last_blind = mem, None
             for seg in data.batch_tensors(m.c, idx):
                 seg = on_device(seg, mem.device)
                 # segment_forward, with the language and visual passes kept for the own-action
@@ -332,14 +333,18 @@ def evaluate(m, data, batch, cls_id, own_actions=True):
                 blind = dict(seg, feats=torch.zeros_like(seg["feats"][:, :1]),
                              mask=torch.zeros_like(seg["mask"][:, :1]))
                 _, _, _, h_blind = segment_states(m, blind, cls_id)
-                dec_blind, blind_mem = decoder_segment(m, seg["prev_action"].view(seg["B"], seg["S"]), h_blind,
-                                                       blind_mem, seg["t0"])
+                dec_blind, next_blind_mem = decoder_segment(m, seg["prev_action"].view(seg["B"], seg["S"]),
+                                                            h_blind, blind_mem, seg["t0"])
                 blind_ok += int((m.actor(dec_blind.reshape(-1, dec_blind.shape[-1])[vrows]).argmax(-1) == a).sum())
                 if own_actions:
                     own_dec, _, last = decode_own_actions(m, seg, h, mem, last)
                     own_logits = m.actor(own_dec.reshape(-1, own_dec.shape[-1])[vrows])
                     own_ok += int((own_logits.argmax(-1) == a).sum())
-                mem = next_mem
+                    # with its own previous actions the gold one no longer gives the answer away:
+                    # here the image matters if anywhere
+                    own_dec, _, last_blind = decode_own_actions(m, seg, h_blind, blind_mem, last_blind)
+                    own_blind_ok += int((m.actor(own_dec.reshape(-1, own_dec.shape[-1])[vrows]).argmax(-1) == a).sum())
+                mem, blind_mem = next_mem, next_blind_mem
                 o = seg["object"][vrows]
                 keep = o >= 0
                 pred = out["object_logits"][:, :m.c.objects_per_view[0]].argmax(-1)
@@ -356,6 +361,7 @@ def evaluate(m, data, batch, cls_id, own_actions=True):
             "instr_f1_at_0.75": threshold_f1(instr_p, instr_y, 0.75)}
     if own_actions:
         r["action_acc_own"] = own_ok / max(act_n, 1)
+        r["action_acc_own_blind"] = own_blind_ok / max(act_n, 1)
     return r
 
 
