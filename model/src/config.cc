@@ -55,8 +55,9 @@ const char* const kKnownKeys[] = {
     "visual_feature_dim", "img_projection_dim", "objects_per_view", "image_width",
     "image_height", "decoder_layers", "decoder_heads", "decoder_head_dim",
     "decoder_inner_size", "decoder_mem_len", "action_embedding_dim",
-    "decoder_layer_norm_eps", "decoder_mask_empty_memory", "actions", "num_object_classes", "has_receptacle_scorer",
-    "next_instruction_threshold", "max_text_length", "object_heading", "model_type", "note"};
+    "decoder_layer_norm_eps", "decoder_mask_empty_memory", "actions", "num_object_classes",
+    "has_receptacle_scorer", "next_instruction_threshold", "max_text_length", "object_heading",
+    "model_type", "note"};
 
 }  // namespace
 
@@ -128,7 +129,7 @@ absl::StatusOr<ModelConfig> ParseModelConfig(std::string_view json_text) {
     }
   }
   for (auto [key, out] : {std::pair<const char*, bool*>{"has_receptacle_scorer", &c.has_receptacle_scorer},
-                           {"decoder_mask_empty_memory", &c.decoder_mask_empty_memory}}) {
+                          {"decoder_mask_empty_memory", &c.decoder_mask_empty_memory}}) {
     if (auto it = j.find(key); it != j.end()) {
       if (!it->is_boolean()) {
         return absl::InvalidArgumentError(absl::StrCat("config.json: key '", key, "' must be a boolean"));

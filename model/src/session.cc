@@ -203,13 +203,15 @@ absl::StatusOr<Session> Model::RestoreSession(const std::string& bytes) const {
   const size_t n = static_cast<size_t>(c.total_objects());
   const bool ok =
       r.Get(&s.instruction) && r.Get(&s.step) && r.Get(&s.prev_action) && r.Get(&s.cache_instruction) &&
-      r.Get(&s.text_rows) && r.GetVec(&s.text_inputs, static_cast<size_t>(c.num_hidden_layers) * max_len * h) &&
-      r.GetVec(&s.sep_state, h) && r.Get(&s.mem_head) && r.Get(&s.mem_filled) && r.GetVec(&s.mem_kv, mem) && r.Get(&has_last) &&
-      r.Get(&o.step) && r.Get(&o.action) && r.GetVec(&o.action_logits, 4096) && r.GetVec(&o.action_probs, 4096) &&
-      GetChoice(r, &o.object) && GetChoice(r, &o.navigation_target) && GetChoice(r, &o.receptacle) &&
-      r.GetVec(&o.object_logits, n) && r.GetVec(&o.receptacle_logits, n) && r.Get(&o.next_instruction_logit) &&
-      r.Get(&o.next_instruction_prob) && r.Get(&o.instruction_index) && r.Get(&advanced) && r.Get(&recovered) &&
-      r.GetVec(&o.state, h) && r.Get(&s.last_front_count) && r.GetVec(&s.tried, static_cast<size_t>(c.objects_per_view[0]));
+      r.Get(&s.text_rows) &&
+      r.GetVec(&s.text_inputs, static_cast<size_t>(c.num_hidden_layers) * max_len * h) &&
+      r.GetVec(&s.sep_state, h) && r.Get(&s.mem_head) && r.Get(&s.mem_filled) && r.GetVec(&s.mem_kv, mem) &&
+      r.Get(&has_last) && r.Get(&o.step) && r.Get(&o.action) && r.GetVec(&o.action_logits, 4096) &&
+      r.GetVec(&o.action_probs, 4096) && GetChoice(r, &o.object) && GetChoice(r, &o.navigation_target) &&
+      GetChoice(r, &o.receptacle) && r.GetVec(&o.object_logits, n) && r.GetVec(&o.receptacle_logits, n) &&
+      r.Get(&o.next_instruction_logit) && r.Get(&o.next_instruction_prob) && r.Get(&o.instruction_index) &&
+      r.Get(&advanced) && r.Get(&recovered) && r.GetVec(&o.state, h) && r.Get(&s.last_front_count) &&
+      r.GetVec(&s.tried, static_cast<size_t>(c.objects_per_view[0]));
   if (!ok || !r.done()) return Corrupt("truncated or trailing bytes");
   s.has_last = has_last != 0;
   o.advanced = advanced != 0;
@@ -225,9 +227,9 @@ absl::StatusOr<Session> Model::RestoreSession(const std::string& bytes) const {
                                        o.object_logits.size() == n && o.state.size() == h &&
                                        o.action >= 0 && o.action < c.num_actions() && s.last_front_count >= 0 &&
                                        s.last_front_count <= c.objects_per_view[0]);
-  if (s.instruction < 0 || s.instruction >= ni || s.step < 0 || s.prev_action < 0 || s.prev_action > c.num_actions() ||
-      !cache_ok || s.mem_head < 0 || s.mem_head >= c.decoder_mem_len || s.mem_filled < 0 ||
-      s.mem_filled > c.decoder_mem_len || s.mem_kv.size() != mem || !last_ok ||
+  if (s.instruction < 0 || s.instruction >= ni || s.step < 0 || s.prev_action < 0 ||
+      s.prev_action > c.num_actions() || !cache_ok || s.mem_head < 0 || s.mem_head >= c.decoder_mem_len ||
+      s.mem_filled < 0 || s.mem_filled > c.decoder_mem_len || s.mem_kv.size() != mem || !last_ok ||
       s.tried.size() != static_cast<size_t>(c.objects_per_view[0])) {
     return Corrupt("inconsistent state for this model");
   }

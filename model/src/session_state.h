@@ -30,7 +30,7 @@ struct Session::State {
   // decoder memory as per-layer projected keys/values in a ring of mem_len slots;
   // slot `mem_head` holds the oldest entry and is overwritten by the next step
   int mem_head = 0;
-  int mem_filled = 0;  // slots that hold a state (the rest are the initial zeros)
+  int mem_filled = 0;         // slots that hold a state (the rest are the initial zeros)
   std::vector<float> mem_kv;  // [decoder_layers, 2 (k, v), mem_len, heads * head_dim]
 
   // the last step's output and the front-view objects tried since, for Recover
