@@ -18,10 +18,6 @@ namespace {
 
 namespace render = embert::sim::render;
 
-bool SamePose(const sim::AgentPose& a, const sim::AgentPose& b) {
-  return a.cell == b.cell && a.yaw == b.yaw && a.horizon == b.horizon;
-}
-
 bool IsNavigation(sim::ActionType a) {
   return a == sim::ActionType::kMoveAhead || a == sim::ActionType::kRotateLeft ||
          a == sim::ActionType::kRotateRight || a == sim::ActionType::kLookUp ||
@@ -140,16 +136,16 @@ absl::Status RenderPolicyTrajectory(const sim::ReplayEpisode& episode, const Pol
     // on the expert's path of the current navigation run: take up the expert there
     if (i < n && IsNavigation(expert[i].type)) {
       for (size_t k = i; k <= run_end[i]; ++k) {
-        if (SamePose(pose, P[k])) i = k;
+        if (pose == P[k]) i = k;
       }
     }
     // the label: the expert's step on its path, else the way back to it
     sim::ActionType label = sim::ActionType::kStop;
     bool expert_step = false;
-    if (i < n && SamePose(pose, P[i])) {
+    if (i < n && pose == P[i]) {
       label = expert[i].type;
       expert_step = true;
-    } else if (i < n || !SamePose(pose, P[n])) {
+    } else if (i < n || pose != P[n]) {
       const sim::AgentPose& goal = i < n && IsNavigation(expert[i].type) ? P[run_end[i]] : P[i];
       absl::StatusOr<std::vector<sim::ActionType>> path = nav.PathToPose(pose, goal);
       if (!path.ok() || path->empty()) {

@@ -139,7 +139,7 @@ TEST(Navigator, PathToPoseIsShortestAndArrivesExactly) {
     EXPECT_EQ(static_cast<int>(path->size()),
               it->second + std::abs(to.horizon - from.horizon) / kHorizonStep);
     const AgentPose end = Navigator::Apply(from, *path);
-    EXPECT_TRUE(end.cell == to.cell && end.yaw == to.yaw && end.horizon == to.horizon);
+    EXPECT_TRUE(end == to);
     ++tested;
   }
   EXPECT_GE(tested, 3);
@@ -165,7 +165,7 @@ TEST(Navigator, ExcludedPosesAreAvoidedAndUnseeableTargetsFail) {
   auto second = nav.PathToView(world->agent(), {target}, false, {end});
   ASSERT_TRUE(second.ok());
   const AgentPose end2 = Navigator::Apply(world->agent(), *second);
-  EXPECT_FALSE(end2.cell == end.cell && end2.yaw == end.yaw && end2.horizon == end.horizon);
+  EXPECT_FALSE(end2 == end);
   EXPECT_FALSE(nav.PathToView(world->agent(), {kNoObject}, false, {}).ok());
 }
 

@@ -151,13 +151,17 @@ def visual_bucketed(m, cls_id, feats, obj_mask, kv, text_mask, lang, rows=48):
     return out[torch.argsort(order)]
 
 
-def segment_states(m, seg, cls_id):
+def segment_states(m, seg, cls_id, language=None):
     """The language and visual passes of a segment, which do not depend on the previous actions:
-    (valid rows, object states [n, K, h] with the CLS state first, h_t [n, d], h [B, S, d])."""
+    (valid rows, object states [n, K, h] with the CLS state first, h_t [n, d], h [B, S, d]).
+    `language`: the segment's language_batch when the caller has it already (it does not depend
+    on the detections)."""
     c = m.c
     B, S = seg["B"], seg["S"]
     vrows = seg["valid"].nonzero().squeeze(1)
-    kv, text_mask, sep = language_batch(m, seg["ids"], seg["types"], seg["lengths"])
+    if language is None:
+        language = language_batch(m, seg["ids"], seg["types"], seg["lengths"])
+    kv, text_mask, sep = language
     lang = seg["lang"][vrows]
     hs = visual_bucketed(m, cls_id, seg["feats"], seg["mask"], kv, text_mask, lang)
     h_t = hs[:, 0] * sep[lang]
@@ -321,29 +325,34 @@ def evaluate(m, data, batch, cls_id, own_actions=True):
             blind_mem, last_blind = mem, None
             for seg in data.batch_tensors(m.c, idx):
                 seg = on_device(seg, mem.device)
-                # segment_forward, with the language and visual passes kept for the own-action
-                # decoder; the memory holds states only, so both decoders share it
-                vrows, hs, h_t, h = segment_states(m, seg, cls_id)
-                dec, next_mem = decoder_segment(m, seg["prev_action"].view(seg["B"], seg["S"]), h, mem, seg["t0"])
+                # segment_forward, with the language and visual passes kept for the other
+                # decoders; the memory holds states only, so the decoders of one input share it
+                prev = seg["prev_action"].view(seg["B"], seg["S"])
+                language = language_batch(m, seg["ids"], seg["types"], seg["lengths"])
+                vrows, hs, h_t, h = segment_states(m, seg, cls_id, language)
+                dec, next_mem = decoder_segment(m, prev, h, mem, seg["t0"])
                 out = segment_heads(m, seg, vrows, dec, hs, h_t)
                 a = seg["action"][vrows]
+
+                def hits(decoded):   # steps whose argmax action is the gold one
+                    logits = m.actor(decoded.reshape(-1, decoded.shape[-1])[vrows])
+                    return int((logits.argmax(-1) == a).sum())
+
                 act_ok += int((out["action_logits"].argmax(-1) == a).sum())
                 act_n += a.numel()
                 # the same with no detections: what the policy takes from vision
                 blind = dict(seg, feats=torch.zeros_like(seg["feats"][:, :1]),
                              mask=torch.zeros_like(seg["mask"][:, :1]))
-                _, _, _, h_blind = segment_states(m, blind, cls_id)
-                dec_blind, next_blind_mem = decoder_segment(m, seg["prev_action"].view(seg["B"], seg["S"]),
-                                                            h_blind, blind_mem, seg["t0"])
-                blind_ok += int((m.actor(dec_blind.reshape(-1, dec_blind.shape[-1])[vrows]).argmax(-1) == a).sum())
+                _, _, _, h_blind = segment_states(m, blind, cls_id, language)
+                dec_blind, next_blind_mem = decoder_segment(m, prev, h_blind, blind_mem, seg["t0"])
+                blind_ok += hits(dec_blind)
                 if own_actions:
                     own_dec, _, last = decode_own_actions(m, seg, h, mem, last)
-                    own_logits = m.actor(own_dec.reshape(-1, own_dec.shape[-1])[vrows])
-                    own_ok += int((own_logits.argmax(-1) == a).sum())
+                    own_ok += hits(own_dec)
                     # with its own previous actions the gold one no longer gives the answer away:
                     # here the image matters if anywhere
                     own_dec, _, last_blind = decode_own_actions(m, seg, h_blind, blind_mem, last_blind)
-                    own_blind_ok += int((m.actor(own_dec.reshape(-1, own_dec.shape[-1])[vrows]).argmax(-1) == a).sum())
+                    own_blind_ok += hits(own_dec)
                 mem, blind_mem = next_mem, next_blind_mem
                 o = seg["object"][vrows]
                 keep = o >= 0

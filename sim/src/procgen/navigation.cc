@@ -45,10 +45,6 @@ bool BoxInFrustum(const Box3& box, const Vec3& cam, int yaw, int horizon) {
   return true;
 }
 
-bool SamePose(const AgentPose& a, const AgentPose& b) {
-  return a.cell == b.cell && a.yaw == b.yaw && a.horizon == b.horizon;
-}
-
 }  // namespace
 
 Navigator::Navigator(const World& world, const std::vector<GridCell>& reachable)
@@ -233,7 +229,7 @@ absl::StatusOr<std::vector<ActionType>> Navigator::PathToView(const AgentPose& f
           for (ObjectHandle t : targets) all = all && InFrustum(p, t);
           if (!all) continue;
           bool excluded = false;
-          for (const AgentPose& e : exclude) excluded |= SamePose(e, p);
+          for (const AgentPose& e : exclude) excluded |= e == p;
           if (excluded) continue;
           const int cost = std::abs(p.horizon - from.horizon) / kHorizonStep;
           if (best < 0 || cost < best) best = cost;
@@ -261,7 +257,7 @@ absl::StatusOr<std::vector<ActionType>> Navigator::PathToView(const AgentPose& f
     bool all = true;
     for (ObjectHandle t : targets) all = all && InFrustum(p, t);
     bool excluded = false;
-    for (const AgentPose& e : exclude) excluded |= SamePose(e, p);
+    for (const AgentPose& e : exclude) excluded |= e == p;
     const int cost = std::abs(p.horizon - from.horizon);
     if (all && !excluded && cost < best_cost) best_cost = cost, best_h = p.horizon;
   }

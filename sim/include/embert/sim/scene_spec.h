@@ -41,6 +41,9 @@ struct AgentPose {
   GridCell cell;
   int yaw = 0;
   int horizon = 30;
+  friend bool operator==(const AgentPose& a, const AgentPose& b) {
+    return a.cell == b.cell && a.yaw == b.yaw && a.horizon == b.horizon;
+  }
 };
 
 // One object instance of a scene.
