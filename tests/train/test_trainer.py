@@ -139,6 +139,12 @@ class DataTest(Fixture):
             make_subset(self.data, os.path.join(self.tmp.name, "none"), lambda k: False)
         self.assertIn("no shard is selected", str(e.exception))
 
+    def test_tokenize_after_loading_equals_loading_with_the_tokenizer(self):
+        ds = Dataset(self.data)
+        self.assertNotIn("tokens", ds.examples[0])
+        ds.tokenize(self.tok)
+        self.assertEqual([e["tokens"] for e in ds.examples], [e["tokens"] for e in self.ds.examples])
+
     def test_bad_directory_is_refused_by_name(self):
         with self.assertRaises(SystemExit) as e:
             Dataset(os.path.join(self.tmp.name, "nowhere"))
@@ -445,6 +451,20 @@ class TrainingTest(Fixture):
         self.assertLess(max((sa[k] - sb[k]).abs().max().item() for k in sa), 1e-6)
         self.assertGreater(max((sa[k] - sc[k]).abs().max().item() for k in sa), 1e-2)
         self.assertTrue(fresh)
+
+    def test_mem_len_sets_the_new_models_decoder_memory(self):
+        with tempfile.TemporaryDirectory() as d:
+            train.run(args(self.data, os.path.join(d, "a"), epochs=1, mem_len=2), log=lambda s: None)
+            exported = load_folder(os.path.join(d, "a", "model-last"))
+            with self.assertRaises(SystemExit) as bad:
+                train.run(args(self.data, os.path.join(d, "b"), epochs=1, mem_len=5000), log=lambda s: None)
+            with self.assertRaises(SystemExit) as other:
+                train.run(args(self.data, os.path.join(d, "a"), epochs=2, mem_len=3, resume=True),
+                          log=lambda s: None)
+        self.assertEqual(exported.c.decoder_mem_len, 2)
+        self.assertNotEqual(self.c.decoder_mem_len, 2)
+        self.assertIn("--mem-len = 5000 is not in [1, 4096]", str(bad.exception))
+        self.assertIn("the checkpoint has mem_len 2, not --mem-len 3", str(other.exception))
 
     def test_no_nav_drops_the_term(self):
         with tempfile.TemporaryDirectory() as d:

@@ -120,15 +120,20 @@ class Dataset:
         self.step_det_lo = torch.cat(step_dets)
         self.num_steps, self.num_dets = t_base, d_base
         self.examples = []
-        self.tokenizer = tokenizer
         for ti, tr in enumerate(self.trajectories):
             for ai, ann in enumerate(tr["annotations"]):
                 ins = list(ann["instructions"]) + ["stop."]
-                ex = {"traj": ti, "ann": ai, "lo": tr["lo"], "len": tr["hi"] - tr["lo"],
-                      "goal": ann["goal"], "instructions": ins}
-                if tokenizer is not None:
-                    ex["tokens"] = [tokenizer.encode_pair(ann["goal"], s) for s in ins]
-                self.examples.append(ex)
+                self.examples.append({"traj": ti, "ann": ai, "lo": tr["lo"], "len": tr["hi"] - tr["lo"],
+                                      "goal": ann["goal"], "instructions": ins})
+        if tokenizer is not None:
+            self.tokenize(tokenizer)
+
+    def tokenize(self, tokenizer):
+        """Encodes every example's (goal, instruction) pairs with `tokenizer` (the batches need
+        them); a Dataset loaded without one, e.g. to build the vocabulary from texts(), gets them
+        here without reading its shards again."""
+        for ex in self.examples:
+            ex["tokens"] = [tokenizer.encode_pair(ex["goal"], s) for s in ex["instructions"]]
 
     def texts(self):
         out = []

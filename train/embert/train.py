@@ -415,6 +415,8 @@ def build(args, data):
     c.actions = list(data.actions)
     c.object_heading = args.object_heading
     c.decoder_mask_empty_memory = args.mask_empty_memory
+    if args.mem_len:
+        c.decoder_mem_len = args.mem_len
     return vocab, c
 
 
@@ -422,6 +424,10 @@ def run(args, log=print):
     """Trains as the command line says; returns the list of per-epoch records."""
     if not 0.0 <= args.prev_action_dropout <= 1.0:
         raise SystemExit(f"--prev-action-dropout = {args.prev_action_dropout} is not in [0, 1]")
+    if args.mem_len and not 1 <= args.mem_len <= 4096:
+        raise SystemExit(f"--mem-len = {args.mem_len} is not in [1, 4096]")
+    if args.mem_len and args.init:
+        raise SystemExit("--mem-len sets a new model's decoder memory; a --init model keeps its own")
     torch.set_num_threads(args.threads)
     set_blas_threads(args.threads)
     os.makedirs(args.out, exist_ok=True)
@@ -434,6 +440,8 @@ def run(args, log=print):
         state = torch.load(ckpt_path, map_location="cpu")
         vocab = state["vocab"]
         c = ModelConfig.from_json(state["config"])
+        if args.mem_len and args.mem_len != c.decoder_mem_len:
+            raise SystemExit(f"--resume: the checkpoint has mem_len {c.decoder_mem_len}, not --mem-len {args.mem_len}")
     elif args.init:
         # fine-tuning: the folder's config, vocabulary and weights (--size, --vocab, --object-heading unused)
         init = load_folder(args.init)
@@ -446,7 +454,7 @@ def run(args, log=print):
     vocab_path = os.path.join(args.out, "vocab.txt")
     vocab_mod.write(vocab, vocab_path)
     tok = Tokenizer(vocab_path, c.max_text_length)
-    data = Dataset(args.data, tok)
+    data.tokenize(tok)
     data.check_model(c)
     valid = Dataset(args.valid, tok) if args.valid else None
     if valid is not None:
@@ -593,6 +601,9 @@ def parser():
     p.add_argument("--mask-empty-memory", action="store_true",
                    help="config decoder_mask_empty_memory: the decoder does not attend to the memory's "
                         "empty slots (with --init, turns it on for the folder's model)")
+    p.add_argument("--mem-len", type=int, default=0,
+                   help="config decoder_mem_len of a new model: the states the action decoder attends to "
+                        "(0: the size's value, 200 for small)")
     p.add_argument("--no-calibrate-threshold", dest="calibrate_threshold", action="store_false",
                    help="export the released next-instruction threshold 0.75 instead of the one "
                         "with the best F1 on --valid")
