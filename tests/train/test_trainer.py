@@ -19,7 +19,7 @@ from embert import safetensors_io, train  # noqa: E402
 from embert.agent import ReferenceSession  # noqa: E402
 from embert.data import Dataset  # noqa: E402
 from embert.features import object_features  # noqa: E402
-from embert.model import EmBERT, random_init  # noqa: E402
+from embert.model import EmBERT, init_weights, random_init  # noqa: E402
 from embert.model_folder import load_folder  # noqa: E402
 from embert.tokenizer import Tokenizer  # noqa: E402
 from embert.vocab import build, write  # noqa: E402
@@ -349,7 +349,8 @@ class TrainingTest(Fixture):
             h2 = train.run(args(self.data, os.path.join(d, "b"), epochs=8, stop_after=1), log=lambda s: None)
             h3 = train.run(args(self.data, os.path.join(d, "c"), epochs=8, stop_after=1, seed=2), log=lambda s: None)
         first, last = h[0]["loss"], h[-1]["loss"]
-        self.assertLess(last["loss"], 0.8 * first["loss"])
+        # the released initialisation (std 0.02) starts slowly on this tiny set: 9.5 -> 8.3
+        self.assertLess(last["loss"], 0.9 * first["loss"])
         self.assertLess(last["action"], first["action"])
         for k, v in h[0]["loss"].items():   # same seed, same first epoch
             self.assertAlmostEqual(v, h2[0]["loss"][k], delta=1e-4, msg=k)
@@ -451,6 +452,40 @@ class TrainingTest(Fixture):
         self.assertLess(max((sa[k] - sb[k]).abs().max().item() for k in sa), 1e-6)
         self.assertGreater(max((sa[k] - sc[k]).abs().max().item() for k in sa), 1e-2)
         self.assertTrue(fresh)
+
+    def test_released_initialisation(self):
+        """init_weights: normal(0, 0.02) weights, zero biases, unit LayerNorms, and a
+        previous-action embedding that no longer drowns the attention over the states."""
+        torch.manual_seed(0)
+        c = train.sized("small", 300, 16, 10)
+        m = EmBERT(c)
+        init_weights(m)
+        for name, p in m.named_parameters():
+            if p.dim() == 2 and p.numel() >= 4096:
+                self.assertAlmostEqual(p.std().item(), 0.02, delta=0.002, msg=name)
+            elif name.endswith("LayerNorm.weight") or name.endswith("layer_norm.weight"):
+                self.assertTrue(torch.equal(p, torch.ones_like(p)), name)
+            elif name.endswith(".bias"):
+                self.assertTrue(torch.equal(p, torch.zeros_like(p)), name)
+            elif name.endswith("r_w_bias") or name.endswith("r_r_bias"):
+                self.assertLess(p.abs().max().item(), 0.2, name)
+                self.assertGreater(p.abs().max().item(), 0.0, name)
+        emb = m.state_encoder.word_emb(torch.arange(c.num_actions + 2)).std().item()
+        attn = m.state_encoder.layers[0].dec_attn
+        v = attn.kv_net(torch.randn(256, c.hidden_size)).chunk(2, -1)[1]
+        self.assertLess(emb, attn.o_net(v).std().item())
+        torch.manual_seed(0)
+        default = EmBERT(c).state_encoder.word_emb(torch.arange(c.num_actions + 2)).std().item()
+        self.assertGreater(default, 100 * emb)      # torch's N(0, 1) table: std ~6.5 at this size
+
+    def test_init_std_chooses_the_initialisation(self):
+        with tempfile.TemporaryDirectory() as d:
+            a = train.run(args(self.data, os.path.join(d, "a"), epochs=1), log=lambda s: None)
+            b = train.run(args(self.data, os.path.join(d, "b"), epochs=1, init_std=0.0), log=lambda s: None)
+            with self.assertRaises(SystemExit) as e:
+                train.run(args(self.data, os.path.join(d, "c"), epochs=1, init_std=-1.0), log=lambda s: None)
+        self.assertNotEqual(a[0]["loss"]["action"], b[0]["loss"]["action"])
+        self.assertIn("--init-std = -1.0 is not in [0, 1]", str(e.exception))
 
     def test_mem_len_sets_the_new_models_decoder_memory(self):
         with tempfile.TemporaryDirectory() as d:

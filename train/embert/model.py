@@ -325,6 +325,30 @@ def build_uninitialized(c):
         nn.Linear.reset_parameters, nn.Embedding.reset_parameters = saved
 
 
+def init_weights(model, std=0.02):
+    """The released implementation's initialisation, for training from scratch: BERT's
+    (every Linear and Embedding weight normal(0, std), biases 0, LayerNorm 1 and 0) and
+    TransformerXL's (the same, and r_w_bias / r_r_bias normal(0, std)), std 0.02 in both.
+    torch's defaults differ most in the previous-action table: nn.Embedding draws normal(0, 1),
+    and with the projection and the sqrt(hidden) scale the action embedding then has a standard
+    deviation near 6.5 in the decoder's residual stream, against about 0.3 for the attention
+    over the states, so after the post-LayerNorm the policy hears the previous action and
+    hardly the observation (docs/results.md, session 6). Draws from torch's global generator,
+    so torch.manual_seed decides them."""
+    with torch.no_grad():
+        for mod in model.modules():
+            if isinstance(mod, (nn.Linear, nn.Embedding)):
+                mod.weight.normal_(0.0, std)
+                if getattr(mod, "bias", None) is not None:
+                    mod.bias.zero_()
+            elif isinstance(mod, nn.LayerNorm):
+                mod.weight.fill_(1.0)
+                mod.bias.zero_()
+            elif isinstance(mod, RelPartialLearnableMultiHeadAttn):
+                mod.r_w_bias.normal_(0.0, std)
+                mod.r_r_bias.normal_(0.0, std)
+
+
 def random_init(model, seed):
     """Deterministic random weights (uniform, which is fast, scaled to the std given): matrices
     with std 1/sqrt(fan_in), small random biases and LayerNorm offsets so that every parameter

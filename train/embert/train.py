@@ -26,7 +26,7 @@ from torch.nn import functional as F
 from . import vocab as vocab_mod
 from .config import ModelConfig
 from .data import Dataset
-from .model import EmBERT
+from .model import EmBERT, init_weights
 from .model_folder import load_folder, write_folder
 from .tokenizer import Tokenizer
 
@@ -426,6 +426,8 @@ def run(args, log=print):
         raise SystemExit(f"--prev-action-dropout = {args.prev_action_dropout} is not in [0, 1]")
     if args.mem_len and not 1 <= args.mem_len <= 4096:
         raise SystemExit(f"--mem-len = {args.mem_len} is not in [1, 4096]")
+    if not 0.0 <= args.init_std <= 1.0:
+        raise SystemExit(f"--init-std = {args.init_std} is not in [0, 1]")
     if args.mem_len and args.init:
         raise SystemExit("--mem-len sets a new model's decoder memory; a --init model keeps its own")
     torch.set_num_threads(args.threads)
@@ -462,7 +464,9 @@ def run(args, log=print):
         valid_bigram = bigram_accuracy(valid, previous_action_bigram(data, c.num_actions), c.num_actions)
     torch.manual_seed(args.seed)
     random.seed(args.seed)
-    m = EmBERT(c)          # torch's default initialisation, seeded (on the CPU, then moved)
+    m = EmBERT(c)          # seeded, on the CPU, then moved
+    if args.init_std > 0 and init is None:
+        init_weights(m, args.init_std)
     if init is not None:
         m.load_state_dict(init.state_dict())
     device = resolve_device(args.device)
@@ -601,6 +605,9 @@ def parser():
     p.add_argument("--mask-empty-memory", action="store_true",
                    help="config decoder_mask_empty_memory: the decoder does not attend to the memory's "
                         "empty slots (with --init, turns it on for the folder's model)")
+    p.add_argument("--init-std", type=float, default=0.02,
+                   help="a new model's weights: normal(0, STD) as BERT and TransformerXL initialise "
+                        "(0: torch's default initialisation, which the models of sessions 2-5 had)")
     p.add_argument("--mem-len", type=int, default=0,
                    help="config decoder_mem_len of a new model: the states the action decoder attends to "
                         "(0: the size's value, 200 for small)")
