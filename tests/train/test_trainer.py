@@ -507,6 +507,24 @@ class TrainingTest(Fixture):
         self.assertNotIn("nav", h[0]["loss"])
 
 
+class ProbeTest(Fixture):
+    def test_probes_of_the_state(self):
+        from embert import probe
+        m = self.model()
+        out = probe.probe(m, self.tok, self.ds, self.ds, hidden=16, iters=300)
+        n = self.c.num_actions
+        steps = sum(e["len"] for e in self.ds.examples)
+        self.assertEqual((out["train_steps"], out["valid_steps"]), (steps, steps))
+        self.assertAlmostEqual(out["model_valid_acc"], train.evaluate(m, self.ds, 3, self.tok.cls, False)["action_acc"])
+        # a softmax over the one-hot previous action fits the bigram policy on its own data
+        bigram = train.bigram_accuracy(self.ds, train.previous_action_bigram(self.ds, n), n)
+        self.assertAlmostEqual(out["prev"]["train"], bigram, delta=1.0 / steps + 1e-9)
+        # the state (from a random model, not a constant) lets the MLP fit the training steps better
+        self.assertGreater(out["prev+state mlp16"]["train"], out["prev"]["train"])
+        self.assertEqual(set(out), {"train_steps", "valid_steps", "model_valid_acc", "prev", "prev+state",
+                                    "prev+blind", "prev mlp16", "prev+state mlp16", "prev+blind mlp16"})
+
+
 class ExportTest(Fixture):
     def test_export_loads_in_cpp_with_the_same_outputs(self):
         """The trained model folder and one synthetic episode through the existing C++ parity

@@ -1,0 +1,108 @@
+"""Linear probes of a model's state h_t: does it carry the action that the policy head misses?
+
+  python3 -m embert.probe MODEL_DIR --train DIR --valid DIR [--hidden 256] [--iters 400]
+
+Runs the model teacher-forced over the --train and --valid datagen directories, keeps each
+step's previous action (the one carried out), h_t and gold action, and fits softmax probes on
+--train, reporting their accuracy on both:
+
+  prev             one-hot previous action only (the bigram policy, as a probe)
+  prev+state       previous action and h_t
+  prev+blind       previous action and h_t computed with every detection removed
+
+next to the model's own teacher-forced action accuracy. prev+state well above the model's own
+accuracy says the decoder does not use what its state holds; prev+blind near prev+state says that
+what it holds comes from the language, not the image. With --hidden H the probes are also fitted
+as a one-hidden-layer MLP of width H.
+"""
+import argparse
+import json
+
+import torch
+import torch.nn.functional as F
+
+from . import train
+from .data import Dataset
+from .model_folder import load_folder
+from .tokenizer import Tokenizer
+
+
+def collect(m, ds, cls_id, blind=False):
+    """Teacher-forced pass over ds: (previous actions [n], h_t [n, d], gold actions [n], the
+    model's argmax actions [n])."""
+    prev, states, gold, pred = [], [], [], []
+    with torch.no_grad():
+        for idx in ds.batches(16, 0, 0):
+            mem = train.zero_memory(m, len(idx))
+            for seg in ds.batch_tensors(m.c, idx):
+                if blind:
+                    seg = dict(seg, mask=torch.zeros_like(seg["mask"]), feats=torch.zeros_like(seg["feats"]))
+                out, _, mem = train.segment_forward(m, seg, mem, cls_id)
+                valid = seg["valid"]
+                prev.append(seg["prev_action"].view(-1)[valid])
+                states.append(out["state"])
+                gold.append(seg["action"][valid])
+                pred.append(out["action_logits"].argmax(-1))
+    return torch.cat(prev), torch.cat(states), torch.cat(gold), torch.cat(pred)
+
+
+def _inputs(prev, states, num_actions, use_state):
+    x = F.one_hot(prev, num_actions + 2).float()       # actions, START, PAD
+    return torch.cat([x, states], 1) if use_state else x
+
+
+def fit(train_xy, valid_xy, num_actions, use_state, hidden=0, iters=400, seed=0):
+    """Fits a softmax probe (hidden 0) or a ReLU MLP on standardised inputs with Adam, full batch.
+    Returns (train accuracy, valid accuracy)."""
+    torch.manual_seed(seed)
+    xt, yt = _inputs(train_xy[0], train_xy[1], num_actions, use_state), train_xy[2]
+    xv, yv = _inputs(valid_xy[0], valid_xy[1], num_actions, use_state), valid_xy[2]
+    mu, sd = xt.mean(0), xt.std(0) + 1e-6
+    xt, xv = (xt - mu) / sd, (xv - mu) / sd
+    if hidden:
+        net = torch.nn.Sequential(torch.nn.Linear(xt.shape[1], hidden), torch.nn.ReLU(),
+                                  torch.nn.Linear(hidden, num_actions))
+    else:
+        net = torch.nn.Linear(xt.shape[1], num_actions)
+    opt = torch.optim.Adam(net.parameters(), 1e-2, weight_decay=1e-4)
+    for _ in range(iters):
+        opt.zero_grad()
+        F.cross_entropy(net(xt), yt).backward()
+        opt.step()
+    with torch.no_grad():
+        return (float((net(xt).argmax(1) == yt).float().mean()),
+                float((net(xv).argmax(1) == yv).float().mean()))
+
+
+def probe(m, tok, train_ds, valid_ds, hidden=0, iters=400):
+    m.eval()
+    n = m.c.num_actions
+    tr, va = collect(m, train_ds, tok.cls), collect(m, valid_ds, tok.cls)
+    trb, vab = collect(m, train_ds, tok.cls, True), collect(m, valid_ds, tok.cls, True)
+    out = {"train_steps": len(tr[2]), "valid_steps": len(va[2]),
+           "model_valid_acc": float((va[3] == va[2]).float().mean())}
+    for name, t, v, use_state in [("prev", tr, va, False), ("prev+state", tr, va, True),
+                                  ("prev+blind", trb, vab, True)]:
+        out[name] = dict(zip(("train", "valid"), fit(t, v, n, use_state, 0, iters)))
+        if hidden:
+            out[name + f" mlp{hidden}"] = dict(zip(("train", "valid"), fit(t, v, n, use_state, hidden, iters)))
+    return out
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("model")
+    p.add_argument("--train", required=True, help="datagen directory the probes are fitted on")
+    p.add_argument("--valid", required=True, help="datagen directory they are scored on")
+    p.add_argument("--hidden", type=int, default=0, help="also fit MLP probes of this width")
+    p.add_argument("--iters", type=int, default=400)
+    p.add_argument("--threads", type=int, default=1)
+    a = p.parse_args()
+    torch.set_num_threads(a.threads)
+    m = load_folder(a.model)
+    tok = Tokenizer(f"{a.model}/vocab.txt", m.c.max_text_length)
+    print(json.dumps(probe(m, tok, Dataset(a.train, tok), Dataset(a.valid, tok), a.hidden, a.iters), indent=1))
+
+
+if __name__ == "__main__":
+    main()
