@@ -522,7 +522,8 @@ class ProbeTest(Fixture):
         # the state (from a random model, not a constant) lets the MLP fit the training steps better
         self.assertGreater(out["prev+state mlp16"]["train"], out["prev"]["train"])
         self.assertEqual(set(out), {"train_steps", "valid_steps", "model_valid_acc", "prev", "prev+state",
-                                    "prev+blind", "prev mlp16", "prev+state mlp16", "prev+blind mlp16"})
+                                    "prev+blind", "prev+decoder", "prev mlp16", "prev+state mlp16", "prev+blind mlp16",
+                                    "prev+decoder mlp16"})
 
 
 class ExportTest(Fixture):

@@ -9,10 +9,12 @@ step's previous action (the one carried out), h_t and gold action, and fits soft
   prev             one-hot previous action only (the bigram policy, as a probe)
   prev+state       previous action and h_t
   prev+blind       previous action and h_t computed with every detection removed
+  prev+decoder     previous action and the decoder's output, the actor head's input
 
 next to the model's own teacher-forced action accuracy. prev+state well above the model's own
 accuracy says the decoder does not use what its state holds; prev+blind near prev+state says that
-what it holds comes from the language, not the image. With --hidden H the probes are also fitted
+what it holds comes from the language, not the image; prev+decoder near prev says the decoder
+loses it before the actor head. With --hidden H the probes are also fitted
 as a one-hidden-layer MLP of width H.
 """
 import argparse
@@ -28,22 +30,25 @@ from .tokenizer import Tokenizer
 
 
 def collect(m, ds, cls_id, blind=False):
-    """Teacher-forced pass over ds: (previous actions [n], h_t [n, d], gold actions [n], the
-    model's argmax actions [n])."""
-    prev, states, gold, pred = [], [], [], []
+    """Teacher-forced pass over ds (train.segment_forward's maths): (previous actions [n],
+    h_t [n, d], gold actions [n], the model's argmax actions [n], the decoder outputs [n, d]
+    that the actor head reads)."""
+    prev, states, gold, pred, decoded = [], [], [], [], []
     with torch.no_grad():
         for idx in ds.batches(16, 0, 0):
             mem = train.zero_memory(m, len(idx))
             for seg in ds.batch_tensors(m.c, idx):
                 if blind:
                     seg = dict(seg, mask=torch.zeros_like(seg["mask"]), feats=torch.zeros_like(seg["feats"]))
-                out, _, mem = train.segment_forward(m, seg, mem, cls_id)
-                valid = seg["valid"]
-                prev.append(seg["prev_action"].view(-1)[valid])
-                states.append(out["state"])
-                gold.append(seg["action"][valid])
-                pred.append(out["action_logits"].argmax(-1))
-    return torch.cat(prev), torch.cat(states), torch.cat(gold), torch.cat(pred)
+                vrows, hs, h_t, h = train.segment_states(m, seg, cls_id)
+                dec, mem = train.decoder_segment(m, seg["prev_action"].view(seg["B"], seg["S"]), h, mem, seg["t0"])
+                dec = dec.reshape(-1, dec.shape[-1])[vrows]
+                prev.append(seg["prev_action"].view(-1)[seg["valid"]])
+                states.append(h_t)
+                gold.append(seg["action"][seg["valid"]])
+                pred.append(m.actor(dec).argmax(-1))
+                decoded.append(dec)
+    return torch.cat(prev), torch.cat(states), torch.cat(gold), torch.cat(pred), torch.cat(decoded)
 
 
 def _inputs(prev, states, num_actions, use_state):
@@ -81,8 +86,9 @@ def probe(m, tok, train_ds, valid_ds, hidden=0, iters=400):
     trb, vab = collect(m, train_ds, tok.cls, True), collect(m, valid_ds, tok.cls, True)
     out = {"train_steps": len(tr[2]), "valid_steps": len(va[2]),
            "model_valid_acc": float((va[3] == va[2]).float().mean())}
+    dec_tr, dec_va = (tr[0], tr[4], tr[2]), (va[0], va[4], va[2])
     for name, t, v, use_state in [("prev", tr, va, False), ("prev+state", tr, va, True),
-                                  ("prev+blind", trb, vab, True)]:
+                                  ("prev+blind", trb, vab, True), ("prev+decoder", dec_tr, dec_va, True)]:
         out[name] = dict(zip(("train", "valid"), fit(t, v, n, use_state, 0, iters)))
         if hidden:
             out[name + f" mlp{hidden}"] = dict(zip(("train", "valid"), fit(t, v, n, use_state, hidden, iters)))
