@@ -501,6 +501,22 @@ class TrainingTest(Fixture):
         self.assertIn("--mem-len = 5000 is not in [1, 4096]", str(bad.exception))
         self.assertIn("the checkpoint has mem_len 2, not --mem-len 3", str(other.exception))
 
+    def test_freeze_encoder_trains_only_the_decoder_and_heads(self):
+        with tempfile.TemporaryDirectory() as d:
+            train.run(args(self.data, os.path.join(d, "a"), epochs=1), log=lambda s: None)
+            src = os.path.join(d, "a", "model-last")
+            train.run(args(self.data, os.path.join(d, "b"), epochs=1, init=src, freeze_encoder=True),
+                      log=lambda s: None)
+            with self.assertRaises(SystemExit) as e:
+                train.run(args(self.data, os.path.join(d, "c"), epochs=1, freeze_encoder=True), log=lambda s: None)
+            a, b = load_folder(src).state_dict(), load_folder(os.path.join(d, "b", "model-last")).state_dict()
+        moved = {k for k in a if not torch.equal(a[k], b[k])}
+        self.assertTrue(moved)
+        self.assertFalse({k for k in moved if k.startswith("embert.")})
+        self.assertTrue({k for k in moved if k.startswith("state_encoder.")})
+        self.assertTrue({k for k in moved if k.startswith("actor.")})
+        self.assertIn("--freeze-encoder needs --init", str(e.exception))
+
     def test_no_nav_drops_the_term(self):
         with tempfile.TemporaryDirectory() as d:
             h = train.run(args(self.data, d, epochs=1, no_nav=True), log=lambda s: None)

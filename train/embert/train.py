@@ -428,6 +428,8 @@ def run(args, log=print):
         raise SystemExit(f"--mem-len = {args.mem_len} is not in [1, 4096]")
     if not 0.0 <= args.init_std <= 1.0:
         raise SystemExit(f"--init-std = {args.init_std} is not in [0, 1]")
+    if args.freeze_encoder and not (args.init or args.resume):
+        raise SystemExit("--freeze-encoder needs --init MODEL_DIR (or --resume): a new model's encoder would stay random")
     if args.mem_len and args.init:
         raise SystemExit("--mem-len sets a new model's decoder memory; a --init model keeps its own")
     torch.set_num_threads(args.threads)
@@ -472,7 +474,12 @@ def run(args, log=print):
     device = resolve_device(args.device)
     m.to(device)
     m.train()
-    opt = torch.optim.AdamW(m.parameters(), lr=args.lr, weight_decay=0.01)
+    if args.freeze_encoder:
+        # the BERT encoder with its object embedding and region classifier (embert.*) stays as
+        # loaded: the decoder and the heads learn on fixed states
+        for p in m.embert.parameters():
+            p.requires_grad_(False)
+    opt = torch.optim.AdamW([p for p in m.parameters() if p.requires_grad], lr=args.lr, weight_decay=0.01)
     n_batches = len(data.batches(args.batch, args.seed, 0))
     if args.max_batches:
         n_batches = min(n_batches, args.max_batches)
@@ -608,6 +615,8 @@ def parser():
     p.add_argument("--init-std", type=float, default=0.02,
                    help="a new model's weights: normal(0, STD) as BERT and TransformerXL initialise "
                         "(0: torch's default initialisation, which the models of sessions 2-5 had)")
+    p.add_argument("--freeze-encoder", action="store_true",
+                   help="with --init: train only the decoder and the heads, on the folder's encoder")
     p.add_argument("--mem-len", type=int, default=0,
                    help="config decoder_mem_len of a new model: the states the action decoder attends to "
                         "(0: the size's value, 200 for small)")
