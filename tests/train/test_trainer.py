@@ -509,6 +509,8 @@ class TrainingTest(Fixture):
                       log=lambda s: None)
             with self.assertRaises(SystemExit) as e:
                 train.run(args(self.data, os.path.join(d, "c"), epochs=1, freeze_encoder=True), log=lambda s: None)
+            with self.assertRaises(SystemExit) as unfrozen:
+                train.run(args(self.data, os.path.join(d, "b"), epochs=2, resume=True), log=lambda s: None)
             a, b = load_folder(src).state_dict(), load_folder(os.path.join(d, "b", "model-last")).state_dict()
         moved = {k for k in a if not torch.equal(a[k], b[k])}
         self.assertTrue(moved)
@@ -516,6 +518,7 @@ class TrainingTest(Fixture):
         self.assertTrue({k for k in moved if k.startswith("state_encoder.")})
         self.assertTrue({k for k in moved if k.startswith("actor.")})
         self.assertIn("--freeze-encoder needs --init", str(e.exception))
+        self.assertIn("trained with --freeze-encoder; resume it the same way", str(unfrozen.exception))
 
     def test_no_nav_drops_the_term(self):
         with tempfile.TemporaryDirectory() as d:

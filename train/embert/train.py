@@ -446,6 +446,11 @@ def run(args, log=print):
         c = ModelConfig.from_json(state["config"])
         if args.mem_len and args.mem_len != c.decoder_mem_len:
             raise SystemExit(f"--resume: the checkpoint has mem_len {c.decoder_mem_len}, not --mem-len {args.mem_len}")
+        frozen = bool(state["args"].get("freeze_encoder", False))
+        if frozen != args.freeze_encoder:
+            # the optimizer holds the parameters it was built with
+            raise SystemExit(f"--resume: the checkpoint was trained {'with' if frozen else 'without'} "
+                             f"--freeze-encoder; resume it the same way")
     elif args.init:
         # fine-tuning: the folder's config, vocabulary and weights (--size, --vocab, --object-heading unused)
         init = load_folder(args.init)
