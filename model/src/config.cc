@@ -50,14 +50,36 @@ absl::Status ReadFloat(const json& j, const char* key, float lo, float hi, float
   } while (0)
 
 const char* const kKnownKeys[] = {
-    "vocab_size", "hidden_size", "num_hidden_layers", "num_attention_heads",
-    "intermediate_size", "max_position_embeddings", "type_vocab_size", "layer_norm_eps",
-    "visual_feature_dim", "img_projection_dim", "objects_per_view", "image_width",
-    "image_height", "decoder_layers", "decoder_heads", "decoder_head_dim",
-    "decoder_inner_size", "decoder_mem_len", "action_embedding_dim",
-    "decoder_layer_norm_eps", "decoder_mask_empty_memory", "actions", "num_object_classes",
-    "has_receptacle_scorer", "next_instruction_threshold", "max_text_length", "object_heading",
-    "model_type", "note"};
+    "vocab_size",
+    "hidden_size",
+    "num_hidden_layers",
+    "num_attention_heads",
+    "intermediate_size",
+    "max_position_embeddings",
+    "type_vocab_size",
+    "layer_norm_eps",
+    "visual_feature_dim",
+    "img_projection_dim",
+    "objects_per_view",
+    "image_width",
+    "image_height",
+    "decoder_layers",
+    "decoder_heads",
+    "decoder_head_dim",
+    "decoder_inner_size",
+    "decoder_mem_len",
+    "action_embedding_dim",
+    "decoder_layer_norm_eps",
+    "decoder_mask_empty_memory",
+    "actions",
+    "num_object_classes",
+    "has_receptacle_scorer",
+    "next_instruction_threshold",
+    "max_text_length",
+    "object_heading",
+    "model_type",
+    "note",
+};
 
 }  // namespace
 
