@@ -331,8 +331,8 @@ def init_weights(model, std=0.02):
     TransformerXL's (the same, and r_w_bias / r_r_bias normal(0, std)), std 0.02 in both.
     torch's defaults differ most in the previous-action table: nn.Embedding draws normal(0, 1),
     and with the projection and the sqrt(hidden) scale the action embedding then has a standard
-    deviation near 6.5 in the decoder's residual stream, against about 0.3 for the attention
-    over the states, so after the post-LayerNorm the policy hears the previous action and
+    deviation of 6.7 in the small model's decoder residual stream, against 0.34 for the
+    attention over unit-scale states, so after the post-LayerNorm the policy hears the previous action and
     hardly the observation (docs/results.md, session 6). Draws from torch's global generator,
     so torch.manual_seed decides them."""
     with torch.no_grad():

@@ -29,26 +29,27 @@ from .model_folder import load_folder
 from .tokenizer import Tokenizer
 
 
-def collect(m, ds, cls_id, blind=False):
-    """Teacher-forced pass over ds (train.segment_forward's maths): (previous actions [n],
-    h_t [n, d], gold actions [n], the model's argmax actions [n], the decoder outputs [n, d]
-    that the actor head reads)."""
-    prev, states, gold, pred, decoded = [], [], [], [], []
+def collect(m, ds, cls_id):
+    """Teacher-forced pass over ds (train.segment_forward's maths), once with the detections and
+    once without (train.blind_segment; the language pass is shared). Returns one tuple for each:
+    (previous actions [n], h_t [n, d], gold actions [n], the model's argmax actions [n], the
+    decoder outputs [n, d] that the actor head reads)."""
+    runs = {False: [[] for _ in range(5)], True: [[] for _ in range(5)]}
     with torch.no_grad():
         for idx in ds.batches(16, 0, 0):
-            mem = train.zero_memory(m, len(idx))
+            mems = dict.fromkeys(runs, train.zero_memory(m, len(idx)))
             for seg in ds.batch_tensors(m.c, idx):
-                if blind:
-                    seg = dict(seg, mask=torch.zeros_like(seg["mask"]), feats=torch.zeros_like(seg["feats"]))
-                vrows, hs, h_t, h = train.segment_states(m, seg, cls_id)
-                dec, mem = train.decoder_segment(m, seg["prev_action"].view(seg["B"], seg["S"]), h, mem, seg["t0"])
-                dec = dec.reshape(-1, dec.shape[-1])[vrows]
-                prev.append(seg["prev_action"].view(-1)[seg["valid"]])
-                states.append(h_t)
-                gold.append(seg["action"][seg["valid"]])
-                pred.append(m.actor(dec).argmax(-1))
-                decoded.append(dec)
-    return torch.cat(prev), torch.cat(states), torch.cat(gold), torch.cat(pred), torch.cat(decoded)
+                language = train.language_batch(m, seg["ids"], seg["types"], seg["lengths"])
+                prev = seg["prev_action"].view(seg["B"], seg["S"])
+                for blind, out in runs.items():
+                    vrows, _, h_t, h = train.segment_states(m, train.blind_segment(seg) if blind else seg,
+                                                            cls_id, language)
+                    dec, mems[blind] = train.decoder_segment(m, prev, h, mems[blind], seg["t0"])
+                    dec = dec.reshape(-1, dec.shape[-1])[vrows]
+                    for part, x in zip(out, (prev.reshape(-1)[vrows], h_t, seg["action"][vrows],
+                                             m.actor(dec).argmax(-1), dec)):
+                        part.append(x)
+    return tuple(tuple(torch.cat(part) for part in runs[blind]) for blind in (False, True))
 
 
 def _inputs(prev, states, num_actions, use_state):
@@ -82,8 +83,7 @@ def fit(train_xy, valid_xy, num_actions, use_state, hidden=0, iters=400, seed=0)
 def probe(m, tok, train_ds, valid_ds, hidden=0, iters=400):
     m.eval()
     n = m.c.num_actions
-    tr, va = collect(m, train_ds, tok.cls), collect(m, valid_ds, tok.cls)
-    trb, vab = collect(m, train_ds, tok.cls, True), collect(m, valid_ds, tok.cls, True)
+    (tr, trb), (va, vab) = collect(m, train_ds, tok.cls), collect(m, valid_ds, tok.cls)
     out = {"train_steps": len(tr[2]), "valid_steps": len(va[2]),
            "model_valid_acc": float((va[3] == va[2]).float().mean())}
     dec_tr, dec_va = (tr[0], tr[4], tr[2]), (va[0], va[4], va[2])

@@ -169,6 +169,12 @@ def segment_states(m, seg, cls_id, language=None):
     return vrows, hs, h_t, h
 
 
+def blind_segment(seg):
+    """seg with every detection removed, for segment_states (one empty object column per step,
+    so the visual pass costs little; the object heads' slot layout no longer applies)."""
+    return dict(seg, feats=torch.zeros_like(seg["feats"][:, :1]), mask=torch.zeros_like(seg["mask"][:, :1]))
+
+
 def segment_heads(m, seg, vrows, dec, hs, h_t):
     """The heads on the valid rows, object logits in the model's slot layout (empty slots -inf,
     as step-by-step inference)."""
@@ -341,9 +347,7 @@ def evaluate(m, data, batch, cls_id, own_actions=True):
                 act_ok += int((out["action_logits"].argmax(-1) == a).sum())
                 act_n += a.numel()
                 # the same with no detections: what the policy takes from vision
-                blind = dict(seg, feats=torch.zeros_like(seg["feats"][:, :1]),
-                             mask=torch.zeros_like(seg["mask"][:, :1]))
-                _, _, _, h_blind = segment_states(m, blind, cls_id, language)
+                _, _, _, h_blind = segment_states(m, blind_segment(seg), cls_id, language)
                 dec_blind, next_blind_mem = decoder_segment(m, prev, h_blind, blind_mem, seg["t0"])
                 blind_ok += hits(dec_blind)
                 if own_actions:
