@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <set>
+#include <utility>
 
 namespace embert::sim::render {
 namespace {
@@ -23,6 +25,52 @@ RenderInstance Piece(const char* name, float x, float y, float z, float ex, floa
   r.center = {x, y, z};
   r.extents = {ex, ey, ez};
   return r;
+}
+
+// A blocked cell farther than this from every object's footprint is blocked by
+// the building itself (an inner wall, the narrow end of an L-shaped room): the
+// scene has no object there, so the cell is drawn as wall. Cells that an object
+// blocks (AI2-THOR keeps the agent about a cell from furniture) stay open floor.
+constexpr double kStructuralMargin = 0.6;
+
+// Distance in the floor plane from (x, z) to the object's axis-aligned box.
+double FootprintDistance(const Object& o, double x, double z) {
+  const double dx = std::max(0.0, std::fabs(x - o.center.x) - o.extents.x / 2);
+  const double dz = std::max(0.0, std::fabs(z - o.center.z) - o.extents.z / 2);
+  return std::hypot(dx, dz);
+}
+
+// Wall columns, floor to ceiling, over every structural blocked cell inside the
+// room's rectangle: one box per run of such cells along x.
+void AddStructuralWalls(const World& world, const std::vector<GridCell>& reachable, float floor_y,
+                        float top_y, RoomGeometry* room) {
+  std::set<std::pair<int, int>> free;
+  for (const GridCell& c : reachable) free.insert({c.gz, c.gx});
+  auto structural = [&](int gx, int gz) {
+    if (free.count({gz, gx})) return false;
+    const double x = gx * kGridSize, z = gz * kGridSize;
+    for (const Object& o : world.objects()) {
+      if (!o.removed && FootprintDistance(o, x, z) <= kStructuralMargin) return false;
+    }
+    return true;
+  };
+  // cells whose centres lie inside the walls' inner faces
+  const int x0 = static_cast<int>(std::ceil(room->min_x / kGridSize));
+  const int x1 = static_cast<int>(std::floor(room->max_x / kGridSize));
+  const int z0 = static_cast<int>(std::ceil(room->min_z / kGridSize));
+  const int z1 = static_cast<int>(std::floor(room->max_z / kGridSize));
+  const float h = top_y - floor_y, cy = (floor_y + top_y) / 2, cell = static_cast<float>(kGridSize);
+  for (int gz = z0; gz <= z1; ++gz) {
+    for (int gx = x0; gx <= x1; ++gx) {
+      if (!structural(gx, gz)) continue;
+      int end = gx;
+      while (end + 1 <= x1 && structural(end + 1, gz)) ++end;
+      const float cx = static_cast<float>((gx + end) * kGridSize / 2);
+      room->shell.push_back(Piece("Wall", cx, cy, static_cast<float>(gz * kGridSize),
+                                  (end - gx + 1) * cell, h, cell));
+      gx = end;
+    }
+  }
 }
 
 }  // namespace
@@ -73,6 +121,7 @@ RoomGeometry BuildRoomGeometry(const World& world, const std::vector<GridCell>& 
   room.shell.push_back(Piece("Wall", hi_x + t / 2, cy, cz, t, h, d));
   room.shell.push_back(Piece("Wall", cx, cy, lo_z - t / 2, w, h, t));
   room.shell.push_back(Piece("Wall", cx, cy, hi_z + t / 2, w, h, t));
+  AddStructuralWalls(world, reachable, fy, ty, &room);
 
   // furniture and fixtures face the nearest reachable cell
   for (const Object& o : world.objects()) {

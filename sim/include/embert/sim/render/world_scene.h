@@ -15,8 +15,10 @@
 namespace embert::sim::render {
 
 // What does not change during an episode: floor, walls and ceiling around the
-// reachable grid and the objects, and the way each openable receptacle faces
-// (towards the nearest reachable cell, so its door opens into the room).
+// reachable grid and the objects, wall columns over the blocked cells that no
+// object explains (so what blocks a move is in view), and the way each
+// openable receptacle faces (towards the nearest reachable cell, so its door
+// opens into the room).
 struct RoomGeometry {
   std::vector<RenderInstance> shell;               // handle 0: never detected
   std::unordered_map<ObjectHandle, float> facing;  // yaw in degrees, multiples of 90
