@@ -236,6 +236,105 @@ TEST(WorldScene, AFridgeThroughACounterEndsItAndABasinEndsAtItsRim) {
   EXPECT_GE(pieces, 3) << "left of the basin, in front of and behind it";
 }
 
+// A room with a fridge 2 m ahead of the agent; `hole` leaves the cells
+// between them (0.25-0.75 m ahead, 0.75 m wide) out of the reachable grid.
+SceneSpec FridgeAcrossTheRoom(bool hole) {
+  SceneSpec spec;
+  spec.name = "test_hole";
+  for (int gx = -4; gx <= 4; ++gx) {
+    for (int gz = -4; gz <= 5; ++gz) {
+      if (hole && gx >= -1 && gx <= 1 && gz >= 1 && gz <= 3) continue;
+      spec.reachable.push_back({gx, gz});
+    }
+  }
+  ObjectSpec fridge;
+  fridge.cls = ObjectClass::kFridge;
+  fridge.id = "Fridge";
+  fridge.center = {0, 0.9, 2.0};
+  spec.objects = {fridge};
+  spec.agent.cell = {0, 0};
+  spec.agent.yaw = 0;
+  spec.agent.horizon = 0;
+  return spec;
+}
+
+bool Covers(const RenderInstance& r, double x, double z) {
+  return std::fabs(x - r.center[0]) < r.extents[0] / 2 && std::fabs(z - r.center[2]) < r.extents[2] / 2;
+}
+
+// The wall columns (shell pieces past the six of the room's box) over the
+// hole's cells, one per row of the hole.
+std::vector<RenderInstance> ColumnsOverTheHole(const RoomGeometry& room) {
+  std::vector<RenderInstance> out;
+  for (auto it = room.shell.begin() + 6; it != room.shell.end(); ++it) {
+    for (int gz = 1; gz <= 3; ++gz) {
+      if (Covers(*it, 0, gz * kGridSize)) out.push_back(*it);
+    }
+  }
+  return out;
+}
+
+TEST(WorldScene, ABlockedCellNoObjectExplainsIsAWallInView) {
+  for (bool hole : {false, true}) {
+    const SceneSpec spec = FridgeAcrossTheRoom(hole);
+    auto world = World::Create(spec);
+    ASSERT_TRUE(world.ok()) << world.status();
+    const RoomGeometry room = BuildRoomGeometry(**world, spec.reachable);
+    const std::vector<RenderInstance> columns = ColumnsOverTheHole(room);
+    for (const GridCell& c : spec.reachable) {
+      for (auto r = room.shell.begin() + 6; r != room.shell.end(); ++r) {
+        EXPECT_FALSE(Covers(*r, c.gx * kGridSize, c.gz * kGridSize)) << "a wall on a reachable cell";
+      }
+    }
+    RenderScene scene;
+    BuildRenderScene(**world, room, &scene);
+    RenderedView front;
+    ASSERT_TRUE(SharedRenderer().Render(scene, CameraOf(**world), &front).ok());
+    const int64_t fridge = Pixels(front, (*world)->FindById("Fridge"));
+    if (!hole) {
+      EXPECT_TRUE(columns.empty());
+      EXPECT_GT(fridge, 2000);
+      continue;
+    }
+    // one column per row of the hole, each 3 cells long, floor to ceiling
+    ASSERT_EQ(columns.size(), 3u);
+    for (int gz = 1; gz <= 3; ++gz) {
+      const RenderInstance& r = columns[gz - 1];
+      EXPECT_EQ(r.class_name, "Wall");
+      EXPECT_TRUE(Covers(r, 0, gz * kGridSize) && Covers(r, -0.25, gz * kGridSize) &&
+                  Covers(r, 0.25, gz * kGridSize));
+      EXPECT_FLOAT_EQ(r.extents[0], 0.75f);
+      const RenderInstance &floor = room.shell[0], &ceiling = room.shell[1];
+      EXPECT_NEAR(r.center[1] - r.extents[1] / 2, floor.center[1] + floor.extents[1] / 2, 1e-4f);
+      EXPECT_NEAR(r.center[1] + r.extents[1] / 2, ceiling.center[1] - ceiling.extents[1] / 2, 1e-4f);
+    }
+    EXPECT_EQ(fridge, 0) << "the wall ahead hides the fridge";
+    EXPECT_FALSE((*world)->Act({ActionType::kMoveAhead}).success) << "and it is what blocks";
+  }
+}
+
+TEST(WorldScene, ABlockedCellNextToAnObjectStaysOpenFloor) {
+  // the same hole, with an ottoman standing at its far side: the ottoman
+  // explains the blocked cells, so they are drawn as floor with the ottoman on it
+  SceneSpec spec = FridgeAcrossTheRoom(true);
+  spec.agent.horizon = 30;
+  ObjectSpec ottoman;
+  ottoman.cls = ObjectClass::kOttoman;
+  ottoman.id = "Ottoman";
+  ottoman.center = {0, 0.2, 0.75};
+  spec.objects.push_back(ottoman);
+  auto world = World::Create(spec);
+  ASSERT_TRUE(world.ok()) << world.status();
+  const RoomGeometry room = BuildRoomGeometry(**world, spec.reachable);
+  EXPECT_TRUE(ColumnsOverTheHole(room).empty());
+  RenderScene scene;
+  BuildRenderScene(**world, room, &scene);
+  RenderedView front;
+  ASSERT_TRUE(SharedRenderer().Render(scene, CameraOf(**world), &front).ok());
+  EXPECT_GT(Pixels(front, (*world)->FindById("Ottoman")), 1000);
+  EXPECT_GT(Pixels(front, (*world)->FindById("Fridge")), 500) << "seen over the ottoman";
+}
+
 TEST(WorldScene, PanoramaSeesTheSidesWithoutChangingTheWorld) {
   auto world = World::Create(Kitchen());
   ASSERT_TRUE(world.ok());
