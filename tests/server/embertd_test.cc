@@ -489,8 +489,11 @@ TEST_F(EmbertdTest, ModelInfo) {
 }
 
 TEST_F(EmbertdTest, GracefulShutdownFinishesStepsInFlight) {
-  // steps wait up to 400 ms for a batch, so SIGTERM lands while they are queued
-  EmbertdProcess server = StartServer({"--max-batch", "64", "--max-queue-delay-us", "400000"});
+  // steps wait up to 1 s (the limit) for a batch, so SIGTERM at 700 ms lands
+  // while they are queued; the 700 ms give every request time to arrive on a
+  // loaded machine (at 150 ms, one run under ctest -j2 signalled before a step
+  // was sent)
+  EmbertdProcess server = StartServer({"--max-batch", "64", "--max-queue-delay-us", "1000000"});
   auto stub = Connect(server.addresses()[0]);
   std::mt19937_64 rng(9);
   const int n = 4;
@@ -508,7 +511,7 @@ TEST_F(EmbertdTest, GracefulShutdownFinishesStepsInFlight) {
       results[i] = Step(stub.get(), step, &r);
     });
   }
-  absl::SleepFor(absl::Milliseconds(150));
+  absl::SleepFor(absl::Milliseconds(700));
   absl::Time t0 = absl::Now();
   int rc = server.Stop(SIGTERM);
   for (std::thread& t : threads) t.join();
