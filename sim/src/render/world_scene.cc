@@ -66,8 +66,8 @@ void AddStructuralWalls(const World& world, const std::vector<GridCell>& reachab
       int end = gx;
       while (end + 1 <= x1 && structural(end + 1, gz)) ++end;
       const float cx = static_cast<float>((gx + end) * kGridSize / 2);
-      room->shell.push_back(Piece("Wall", cx, cy, static_cast<float>(gz * kGridSize),
-                                  (end - gx + 1) * cell, h, cell));
+      room->shell.push_back(
+          Piece("Wall", cx, cy, static_cast<float>(gz * kGridSize), (end - gx + 1) * cell, h, cell));
       gx = end;
     }
   }
