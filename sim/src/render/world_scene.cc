@@ -6,6 +6,8 @@
 #include <set>
 #include <utility>
 
+#include "embert/sim/layout.h"
+
 namespace embert::sim::render {
 namespace {
 
@@ -35,9 +37,8 @@ constexpr double kStructuralMargin = 0.6;
 
 // Distance in the floor plane from (x, z) to the object's axis-aligned box.
 double FootprintDistance(const Object& o, double x, double z) {
-  const double dx = std::max(0.0, std::fabs(x - o.center.x) - o.extents.x / 2);
-  const double dz = std::max(0.0, std::fabs(z - o.center.z) - o.extents.z / 2);
-  return std::hypot(dx, dz);
+  const Vec3 nearest = Box3::FromCenter(o.center, o.extents).Clamp({x, o.center.y, z});
+  return std::hypot(nearest.x - x, nearest.z - z);
 }
 
 // Wall columns, floor to ceiling, over every structural blocked cell inside the
