@@ -76,28 +76,19 @@ Layout::Layout(const std::vector<GridCell>& reachable)
   b2Body* body = world_->CreateBody(&def);
   const float h = static_cast<float>(kGridSize / 2);
   // one box per maximal run of blocked cells along x keeps the fixture count low
-  for (int gz = z0; gz <= z1; ++gz) {
-    int gx = x0;
-    while (gx <= x1) {
-      if (free.count({gz, gx})) {
-        ++gx;
-        continue;
-      }
-      int end = gx;
-      while (end + 1 <= x1 && !free.count({gz, end + 1})) ++end;
-      b2PolygonShape box;
-      const float cx = static_cast<float>((gx + end) * kGridSize / 2);
-      const float half = static_cast<float>((end - gx + 1) * kGridSize / 2);
-      box.SetAsBox(half, h, b2Vec2(cx, static_cast<float>(gz * kGridSize)), 0.0f);
-      b2FixtureDef fd;
-      fd.shape = &box;
-      fd.filter.categoryBits = kBlockedBits;
-      fd.userData.pointer = 0;
-      body->CreateFixture(&fd);
-      ++num_blocked_;
-      gx = end + 1;
-    }
-  }
+  auto blocked = [&](int gx, int gz) { return free.count({gz, gx}) == 0; };
+  ForEachRunAlongX(x0, z0, x1, z1, blocked, [&](int gx, int end, int gz) {
+    b2PolygonShape box;
+    const float cx = static_cast<float>((gx + end) * kGridSize / 2);
+    const float half = static_cast<float>((end - gx + 1) * kGridSize / 2);
+    box.SetAsBox(half, h, b2Vec2(cx, static_cast<float>(gz * kGridSize)), 0.0f);
+    b2FixtureDef fd;
+    fd.shape = &box;
+    fd.filter.categoryBits = kBlockedBits;
+    fd.userData.pointer = 0;
+    body->CreateFixture(&fd);
+    ++num_blocked_;
+  });
 }
 
 Layout::~Layout() = default;

@@ -61,17 +61,11 @@ void AddStructuralWalls(const World& world, const std::vector<GridCell>& reachab
   const int z0 = static_cast<int>(std::ceil(room->min_z / kGridSize));
   const int z1 = static_cast<int>(std::floor(room->max_z / kGridSize));
   const float h = top_y - floor_y, cy = (floor_y + top_y) / 2, cell = static_cast<float>(kGridSize);
-  for (int gz = z0; gz <= z1; ++gz) {
-    for (int gx = x0; gx <= x1; ++gx) {
-      if (!structural(gx, gz)) continue;
-      int end = gx;
-      while (end + 1 <= x1 && structural(end + 1, gz)) ++end;
-      const float cx = static_cast<float>((gx + end) * kGridSize / 2);
-      room->shell.push_back(
-          Piece("Wall", cx, cy, static_cast<float>(gz * kGridSize), (end - gx + 1) * cell, h, cell));
-      gx = end;
-    }
-  }
+  ForEachRunAlongX(x0, z0, x1, z1, structural, [&](int gx, int end, int gz) {
+    const float cx = static_cast<float>((gx + end) * kGridSize / 2);
+    room->shell.push_back(
+        Piece("Wall", cx, cy, static_cast<float>(gz * kGridSize), (end - gx + 1) * cell, h, cell));
+  });
 }
 
 }  // namespace

@@ -29,6 +29,24 @@ struct Box3 {
 // Length of the part of segment a->b inside `box` (0 if it misses).
 double SegmentInsideLength(const Vec3& a, const Vec3& b, const Box3& box);
 
+// Calls run(gx0, gx1, gz) for every maximal run of cells gx0..gx1 along x, in
+// [x0, x1] x [z0, z1], row by row, whose cells all satisfy in_run(gx, gz);
+// each cell is tested once. Blocked cells become one box per run this way.
+template <typename InRun, typename Run>
+void ForEachRunAlongX(int x0, int z0, int x1, int z1, InRun in_run, Run run) {
+  for (int gz = z0; gz <= z1; ++gz) {
+    int begin = x0;
+    bool open = false;
+    for (int gx = x0; gx <= x1; ++gx) {
+      const bool in = in_run(gx, gz);
+      if (in && !open) begin = gx;
+      if (!in && open) run(begin, gx - 1, gz);
+      open = in;
+    }
+    if (open) run(begin, x1, gz);
+  }
+}
+
 class Layout {
  public:
   inline static constexpr double kAgentRadius = 0.1;
