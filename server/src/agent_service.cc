@@ -94,6 +94,7 @@ grpc::ServerUnaryReactor* AgentService::Step(grpc::CallbackServerContext* contex
                                              v1::StepResponse* response) {
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
   absl::Time arrived = absl::Now();
+  spdlog::debug("event=step_received session={}", request->session_id());
   if (absl::Status s = ValidateStepRequest(*request, config_, model_.config()); !s.ok()) {
     Finish(reactor, s, true);
     return reactor;

@@ -102,11 +102,12 @@ class EmbertdTest : public ::testing::Test {
   }
 
   // embertd on a Unix socket and an ephemeral TCP port, plus `extra` flags
-  EmbertdProcess StartServer(std::vector<std::string> extra = {}) {
+  EmbertdProcess StartServer(std::vector<std::string> extra = {},
+                             const std::string& log_level = "warn") {
     std::string sock = testing::FreshDir("sock") + "/embertd.sock";
     std::vector<std::string> args = {"--model-dir", *model_dir_, "--threads", "1",
                                      "--listen", "unix:" + sock, "--listen", "127.0.0.1:0",
-                                     "--log-level", "warn"};
+                                     "--log-level", log_level};
     args.insert(args.end(), extra.begin(), extra.end());
     absl::StatusOr<EmbertdProcess> p = EmbertdProcess::Start(args);
     EXPECT_TRUE(p.ok()) << p.status();
@@ -489,11 +490,12 @@ TEST_F(EmbertdTest, ModelInfo) {
 }
 
 TEST_F(EmbertdTest, GracefulShutdownFinishesStepsInFlight) {
-  // steps wait up to 1 s (the limit) for a batch, so SIGTERM at 700 ms lands
-  // while they are queued; the 700 ms give every request time to arrive on a
-  // loaded machine (at 150 ms, one run under ctest -j2 signalled before a step
-  // was sent)
-  EmbertdProcess server = StartServer({"--max-batch", "64", "--max-queue-delay-us", "1000000"});
+  // steps wait up to 1 s (the limit) for a batch, and SIGTERM goes out once the
+  // server has logged every one of them (debug event=step_received), so it
+  // lands while they are queued: on a loaded machine a fixed wait was not
+  // always enough for every request to arrive
+  EmbertdProcess server =
+      StartServer({"--max-batch", "64", "--max-queue-delay-us", "1000000"}, "debug");
   auto stub = Connect(server.addresses()[0]);
   std::mt19937_64 rng(9);
   const int n = 4;
@@ -511,7 +513,19 @@ TEST_F(EmbertdTest, GracefulShutdownFinishesStepsInFlight) {
       results[i] = Step(stub.get(), step, &r);
     });
   }
-  absl::SleepFor(absl::Milliseconds(700));
+  auto received = [&] {
+    const std::string log = server.Log();
+    int count = 0;
+    for (size_t at = log.find("event=step_received"); at != std::string::npos;
+         at = log.find("event=step_received", at + 1)) {
+      ++count;
+    }
+    return count;
+  };
+  for (absl::Time until = absl::Now() + absl::Seconds(10); received() < n && absl::Now() < until;) {
+    absl::SleepFor(absl::Milliseconds(5));
+  }
+  ASSERT_EQ(received(), n) << server.Log();
   absl::Time t0 = absl::Now();
   int rc = server.Stop(SIGTERM);
   for (std::thread& t : threads) t.join();
