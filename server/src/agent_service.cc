@@ -11,21 +11,18 @@
 
 namespace embert::server {
 
-grpc::Status ToGrpcStatus(const absl::Status& status) {
-  if (status.ok()) return grpc::Status::OK;
-  return grpc::Status(static_cast<grpc::StatusCode>(status.code()), std::string(status.message()));
-}
-
 AgentService::AgentService(const ServerConfig& config, const model::Model& model)
     : config_(config),
       model_(model),
+      calls_("embertd"),
       stats_(config.max_batch),
       registry_({config.max_sessions, config.max_session_bytes}),
-      batcher_({config.max_batch, absl::Microseconds(config.max_queue_delay_us),
-                config.batch_workers},
+      batcher_({config.max_batch, absl::Microseconds(config.max_queue_delay_us), config.batch_workers},
                [this](std::span<StepJob* const> jobs) { RunStepJobs(model_, jobs, &stats_); }) {}
 
 AgentService::~AgentService() { batcher_.Stop(); }
+
+bool AgentService::Drain(absl::Time deadline) { return calls_.Drain(deadline); }
 
 void AgentService::StopBatching() { batcher_.Stop(); }
 
@@ -43,7 +40,7 @@ void AgentService::Finish(grpc::ServerUnaryReactor* reactor, const absl::Status&
     spdlog::debug("event=refused code={} message=\"{}\"", absl::StatusCodeToString(status.code()),
                   std::string(status.message()));
   }
-  reactor->Finish(ToGrpcStatus(status));
+  reactor->Finish(rpc::ToGrpcStatus(status));
 }
 
 absl::Status AgentService::DoCreateSession(const v1::CreateSessionRequest& r,
@@ -81,20 +78,25 @@ absl::Status AgentService::DoCreateSession(const v1::CreateSessionRequest& r,
   return absl::OkStatus();
 }
 
-grpc::ServerUnaryReactor* AgentService::CreateSession(grpc::CallbackServerContext* context,
+grpc::ServerUnaryReactor* AgentService::CreateSession(grpc::CallbackServerContext*,
                                                       const v1::CreateSessionRequest* request,
                                                       v1::CreateSessionResponse* response) {
-  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-  Finish(reactor, DoCreateSession(*request, response), false);
+  absl::Status admitted;
+  grpc::ServerUnaryReactor* reactor = calls_.Open(&admitted);
+  Finish(reactor, admitted.ok() ? DoCreateSession(*request, response) : admitted, false);
   return reactor;
 }
 
-grpc::ServerUnaryReactor* AgentService::Step(grpc::CallbackServerContext* context,
-                                             const v1::StepRequest* request,
+grpc::ServerUnaryReactor* AgentService::Step(grpc::CallbackServerContext*, const v1::StepRequest* request,
                                              v1::StepResponse* response) {
-  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  absl::Status admitted;
+  grpc::ServerUnaryReactor* reactor = calls_.Open(&admitted);
   absl::Time arrived = absl::Now();
   spdlog::debug("event=step_received session={}", request->session_id());
+  if (!admitted.ok()) {
+    Finish(reactor, admitted, true);
+    return reactor;
+  }
   if (absl::Status s = ValidateStepRequest(*request, config_, model_.config()); !s.ok()) {
     Finish(reactor, s, true);
     return reactor;
@@ -138,11 +140,12 @@ grpc::ServerUnaryReactor* AgentService::Step(grpc::CallbackServerContext* contex
   return reactor;
 }
 
-grpc::ServerUnaryReactor* AgentService::CloseSession(grpc::CallbackServerContext* context,
+grpc::ServerUnaryReactor* AgentService::CloseSession(grpc::CallbackServerContext*,
                                                      const v1::CloseSessionRequest* request,
                                                      v1::CloseSessionResponse* response) {
-  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-  absl::Status s = ValidateSessionId(request->session_id());
+  absl::Status s;
+  grpc::ServerUnaryReactor* reactor = calls_.Open(&s);
+  if (s.ok()) s = ValidateSessionId(request->session_id());
   if (s.ok()) {
     absl::StatusOr<std::shared_ptr<SessionEntry>> entry = registry_.Remove(request->session_id());
     if (entry.ok()) {
@@ -157,11 +160,12 @@ grpc::ServerUnaryReactor* AgentService::CloseSession(grpc::CallbackServerContext
   return reactor;
 }
 
-grpc::ServerUnaryReactor* AgentService::GetSession(grpc::CallbackServerContext* context,
+grpc::ServerUnaryReactor* AgentService::GetSession(grpc::CallbackServerContext*,
                                                    const v1::GetSessionRequest* request,
                                                    v1::SessionInfo* response) {
-  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-  absl::Status s = ValidateSessionId(request->session_id());
+  absl::Status s;
+  grpc::ServerUnaryReactor* reactor = calls_.Open(&s);
+  if (s.ok()) s = ValidateSessionId(request->session_id());
   if (s.ok()) {
     absl::Time now = absl::Now();
     absl::Duration idle;
@@ -187,9 +191,14 @@ grpc::ServerUnaryReactor* AgentService::GetSession(grpc::CallbackServerContext* 
   return reactor;
 }
 
-grpc::ServerUnaryReactor* AgentService::GetModelInfo(grpc::CallbackServerContext* context,
-                                                     const v1::GetModelInfoRequest*,
-                                                     v1::ModelInfo* r) {
+grpc::ServerUnaryReactor* AgentService::GetModelInfo(grpc::CallbackServerContext*,
+                                                     const v1::GetModelInfoRequest*, v1::ModelInfo* r) {
+  absl::Status admitted;
+  grpc::ServerUnaryReactor* reactor = calls_.Open(&admitted);
+  if (!admitted.ok()) {
+    Finish(reactor, admitted, false);
+    return reactor;
+  }
   const model::ModelConfig& c = model_.config();
   r->set_config_json(model::ModelConfigToJson(c));
   for (const std::string& a : c.actions) r->add_actions(a);
@@ -214,19 +223,20 @@ grpc::ServerUnaryReactor* AgentService::GetModelInfo(grpc::CallbackServerContext
   l->set_max_goal_chars(static_cast<uint32_t>(config_.max_goal_chars));
   l->set_max_instructions(static_cast<uint32_t>(config_.max_instructions));
   l->set_max_instruction_chars(static_cast<uint32_t>(config_.max_instruction_chars));
-  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-  reactor->Finish(grpc::Status::OK);
+  Finish(reactor, absl::OkStatus(), false);
   return reactor;
 }
 
-grpc::ServerUnaryReactor* AgentService::GetStats(grpc::CallbackServerContext* context,
-                                                 const v1::GetStatsRequest*,
+grpc::ServerUnaryReactor* AgentService::GetStats(grpc::CallbackServerContext*, const v1::GetStatsRequest*,
                                                  v1::ServerStats* response) {
-  stats_.Snapshot(response);
-  response->set_sessions_active(static_cast<uint64_t>(registry_.size()));
-  response->set_session_bytes(static_cast<uint64_t>(registry_.bytes()));
-  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-  reactor->Finish(grpc::Status::OK);
+  absl::Status admitted;
+  grpc::ServerUnaryReactor* reactor = calls_.Open(&admitted);
+  if (admitted.ok()) {
+    stats_.Snapshot(response);
+    response->set_sessions_active(static_cast<uint64_t>(registry_.size()));
+    response->set_session_bytes(static_cast<uint64_t>(registry_.bytes()));
+  }
+  Finish(reactor, admitted, false);
   return reactor;
 }
 

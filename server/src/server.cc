@@ -42,11 +42,16 @@ void EmbertServer::Shutdown(absl::Duration grace) {
   if (shut_down_) return;
   shut_down_ = true;
   server_->GetHealthCheckService()->SetServingStatus(false);
-  // waits for in-flight calls (their steps still run in the batcher) until the
-  // deadline; gRPC's graceful GOAWAY also waits up to ~5 s for idle clients
-  absl::Time t0 = absl::Now();
-  server_->Shutdown(absl::ToChronoTime(absl::Now() + grace));
-  spdlog::info("event=calls_drained ms={:.1f}", absl::ToDoubleMilliseconds(absl::Now() - t0));
+  // first every call taken is answered (queued steps still run in the
+  // batcher) while the connections stay open, then gRPC sends GOAWAY and
+  // closes them; its graceful GOAWAY waits up to ~5 s for an idle client
+  const absl::Time t0 = absl::Now();
+  const absl::Time deadline = t0 + grace;
+  const bool answered = service_->Drain(deadline);
+  spdlog::info("event=calls_drained ms={:.1f} all_answered={}", absl::ToDoubleMilliseconds(absl::Now() - t0),
+               answered);
+  server_->Shutdown(absl::ToChronoTime(deadline));
+  spdlog::info("event=connections_closed ms={:.1f}", absl::ToDoubleMilliseconds(absl::Now() - t0));
   service_->StopBatching();
   if (reaper_ != nullptr) reaper_->Stop();
 }

@@ -124,8 +124,16 @@ EmbertdProcess::~EmbertdProcess() {
 }
 
 int EmbertdProcess::Stop(int signal, absl::Duration timeout) {
+  Signal(signal);
+  return Wait(timeout);
+}
+
+void EmbertdProcess::Signal(int signal) const {
+  if (pid_ > 0) kill(pid_, signal);
+}
+
+int EmbertdProcess::Wait(absl::Duration timeout) {
   if (pid_ <= 0) return -1;
-  kill(pid_, signal);
   absl::Time deadline = absl::Now() + timeout;
   while (absl::Now() < deadline) {
     int status = 0;

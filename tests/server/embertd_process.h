@@ -37,6 +37,10 @@ class EmbertdProcess {
   // or -1 after `timeout`.
   int Stop(int signal, absl::Duration timeout = absl::Seconds(30));
 
+  // Stop() in two halves: sends `signal` and returns at once; waits for the exit.
+  void Signal(int signal) const;
+  int Wait(absl::Duration timeout = absl::Seconds(30));
+
   // What the server wrote to stderr so far.
   std::string Log() const;
 

@@ -493,7 +493,9 @@ TEST_F(EmbertdTest, GracefulShutdownFinishesStepsInFlight) {
   // steps wait up to 1 s (the limit) for a batch, and SIGTERM goes out once the
   // server has logged every one of them (debug event=step_received), so it
   // lands while they are queued: on a loaded machine a fixed wait was not
-  // always enough for every request to arrive
+  // always enough for every request to arrive. Their replies must all arrive:
+  // closing the connection right after the last one once lost replies the
+  // client had not read yet ("Broken pipe"), which rpc::CallGate prevents
   EmbertdProcess server =
       StartServer({"--max-batch", "64", "--max-queue-delay-us", "1000000"}, "debug");
   auto stub = Connect(server.addresses()[0]);
@@ -513,25 +515,39 @@ TEST_F(EmbertdTest, GracefulShutdownFinishesStepsInFlight) {
       results[i] = Step(stub.get(), step, &r);
     });
   }
-  auto received = [&] {
+  auto logged = [&](const std::string& event) {
     const std::string log = server.Log();
     int count = 0;
-    for (size_t at = log.find("event=step_received"); at != std::string::npos;
-         at = log.find("event=step_received", at + 1)) {
+    for (size_t at = log.find(event); at != std::string::npos; at = log.find(event, at + 1)) {
       ++count;
     }
     return count;
   };
-  for (absl::Time until = absl::Now() + absl::Seconds(10); received() < n && absl::Now() < until;) {
-    absl::SleepFor(absl::Milliseconds(5));
-  }
-  ASSERT_EQ(received(), n) << server.Log();
+  auto await_logged = [&](const std::string& event, int count) {
+    for (absl::Time until = absl::Now() + absl::Seconds(10); logged(event) < count && absl::Now() < until;) {
+      absl::SleepFor(absl::Milliseconds(5));
+    }
+    return logged(event);
+  };
+  ASSERT_EQ(await_logged("event=step_received", n), n) << server.Log();
   absl::Time t0 = absl::Now();
-  int rc = server.Stop(SIGTERM);
+  server.Signal(SIGTERM);
+  ASSERT_EQ(await_logged("event=shutdown_started", 1), 1) << server.Log();
+  // a call after SIGTERM is turned away, by embertd while it drains or by gRPC
+  // once it has closed the connections
+  {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(absl::ToChronoTime(absl::Now() + absl::Seconds(5)));
+    v1::CreateSessionResponse created;
+    grpc::Status late = stub->CreateSession(&ctx, CreateRequest(n), &created);
+    EXPECT_EQ(late.error_code(), grpc::StatusCode::UNAVAILABLE) << late.error_message();
+  }
+  int rc = server.Wait();
   for (std::thread& t : threads) t.join();
   EXPECT_EQ(rc, 0) << server.Log();
   EXPECT_LT(absl::Now() - t0, absl::Seconds(10));
   for (int i = 0; i < n; ++i) EXPECT_TRUE(results[i].ok()) << results[i].error_message();
+  EXPECT_EQ(logged("all_answered=true"), 1) << server.Log();
   // nothing listens any more
   v1::StepResponse r;
   v1::StepRequest step;

@@ -34,6 +34,11 @@ std::string NewRandomId() {
   return id;
 }
 
+grpc::Status ToGrpcStatus(const absl::Status& status) {
+  if (status.ok()) return grpc::Status::OK;
+  return grpc::Status(static_cast<grpc::StatusCode>(status.code()), std::string(status.message()));
+}
+
 namespace {
 
 void AddListeningPorts(grpc::ServerBuilder& builder, const std::vector<std::string>& listen,
@@ -93,6 +98,48 @@ PeriodicThread::~PeriodicThread() { Stop(); }
 void PeriodicThread::Stop() {
   if (!stop_.HasBeenNotified()) stop_.Notify();
   if (thread_.joinable()) thread_.join();
+}
+
+class CallGate::Reactor final : public grpc::ServerUnaryReactor {
+ public:
+  explicit Reactor(CallGate* gate) : gate_(gate) {}
+  void OnDone() override {
+    gate_->Close();
+    delete this;
+  }
+
+ private:
+  CallGate* const gate_;
+};
+
+CallGate::CallGate(std::string server_name) : server_name_(std::move(server_name)) {}
+
+grpc::ServerUnaryReactor* CallGate::Open(absl::Status* admitted) {
+  absl::MutexLock l(&mu_);
+  ++in_flight_;
+  *admitted = absl::OkStatus();
+  if (draining_) {
+    *admitted =
+        absl::UnavailableError(absl::StrCat(server_name_, " is shutting down and takes no new calls"));
+  }
+  return new Reactor(this);
+}
+
+void CallGate::Close() {
+  absl::MutexLock l(&mu_);
+  --in_flight_;
+}
+
+bool CallGate::Drain(absl::Time deadline) {
+  absl::MutexLock l(&mu_);
+  draining_ = true;
+  auto idle = [this]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) { return in_flight_ == 0; };
+  return mu_.AwaitWithDeadline(absl::Condition(&idle), deadline);
+}
+
+int CallGate::in_flight() const {
+  absl::MutexLock l(&mu_);
+  return in_flight_;
 }
 
 }  // namespace embert::rpc

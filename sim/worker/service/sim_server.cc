@@ -63,8 +63,12 @@ void SimServer::Shutdown(absl::Duration grace) {
   shut_down_ = true;
   if (server_ != nullptr) {
     server_->GetHealthCheckService()->SetServingStatus(false);
-    // in-flight calls finish on the render pool, which is still running
-    server_->Shutdown(absl::ToChronoTime(absl::Now() + grace));
+    // first every call taken is answered on the render pool, which is still
+    // running, while the connections stay open (rpc::CallGate); then gRPC
+    // sends GOAWAY and closes them
+    const absl::Time deadline = absl::Now() + grace;
+    service_->Drain(deadline);
+    server_->Shutdown(absl::ToChronoTime(deadline));
   }
   if (pool_ != nullptr) pool_->Stop();
   if (reaper_ != nullptr) reaper_->Stop();

@@ -49,13 +49,12 @@ class EpisodeCall {
 
 }  // namespace
 
-grpc::Status ToGrpcStatus(const absl::Status& status) {
-  if (status.ok()) return grpc::Status::OK;
-  return grpc::Status(static_cast<grpc::StatusCode>(status.code()), std::string(status.message()));
-}
-
 SimulatorService::SimulatorService(const SimServiceConfig& config, RenderPool* pool)
-    : config_(config), pool_(pool), catalog_(config.alfred_root), registry_(config.max_episodes) {}
+    : config_(config),
+      pool_(pool),
+      calls_("embert-sim"),
+      catalog_(config.alfred_root),
+      registry_(config.max_episodes) {}
 
 void SimulatorService::Finish(grpc::ServerUnaryReactor* reactor, const absl::Status& status) {
   if (!status.ok()) {
@@ -63,7 +62,7 @@ void SimulatorService::Finish(grpc::ServerUnaryReactor* reactor, const absl::Sta
     spdlog::debug("event=refused code={} message=\"{}\"", absl::StatusCodeToString(status.code()),
                   std::string(status.message()));
   }
-  reactor->Finish(ToGrpcStatus(status));
+  reactor->Finish(rpc::ToGrpcStatus(status));
 }
 
 void SimulatorService::ExpireIdleEpisodes() {
@@ -245,18 +244,24 @@ absl::Status SimulatorService::DoGetExpertAction(const v1::GetExpertActionReques
   return absl::OkStatus();
 }
 
-grpc::ServerUnaryReactor* SimulatorService::ListTasks(grpc::CallbackServerContext* context,
+grpc::ServerUnaryReactor* SimulatorService::ListTasks(grpc::CallbackServerContext*,
                                                       const v1::ListTasksRequest* request,
                                                       v1::ListTasksResponse* response) {
-  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-  Finish(reactor, DoListTasks(*request, response));
+  absl::Status admitted;
+  grpc::ServerUnaryReactor* reactor = calls_.Open(&admitted);
+  Finish(reactor, admitted.ok() ? DoListTasks(*request, response) : admitted);
   return reactor;
 }
 
-grpc::ServerUnaryReactor* SimulatorService::CreateEpisode(grpc::CallbackServerContext* context,
+grpc::ServerUnaryReactor* SimulatorService::CreateEpisode(grpc::CallbackServerContext*,
                                                           const v1::CreateEpisodeRequest* request,
                                                           v1::CreateEpisodeResponse* response) {
-  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  absl::Status admitted;
+  grpc::ServerUnaryReactor* reactor = calls_.Open(&admitted);
+  if (!admitted.ok()) {
+    Finish(reactor, admitted);
+    return reactor;
+  }
   const absl::Time queued_at = absl::Now();
   bool queued = pool_->Submit([this, reactor, request, response, queued_at](RenderSlot& slot) {
     response->mutable_timing()->set_queue_ms(absl::ToDoubleMilliseconds(absl::Now() - queued_at));
@@ -266,10 +271,14 @@ grpc::ServerUnaryReactor* SimulatorService::CreateEpisode(grpc::CallbackServerCo
   return reactor;
 }
 
-grpc::ServerUnaryReactor* SimulatorService::Act(grpc::CallbackServerContext* context,
-                                                const v1::ActRequest* request,
+grpc::ServerUnaryReactor* SimulatorService::Act(grpc::CallbackServerContext*, const v1::ActRequest* request,
                                                 v1::ActResponse* response) {
-  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  absl::Status admitted;
+  grpc::ServerUnaryReactor* reactor = calls_.Open(&admitted);
+  if (!admitted.ok()) {
+    Finish(reactor, admitted);
+    return reactor;
+  }
   const absl::Time queued_at = absl::Now();
   bool queued = pool_->Submit([this, reactor, request, response, queued_at](RenderSlot& slot) {
     response->mutable_timing()->set_queue_ms(absl::ToDoubleMilliseconds(absl::Now() - queued_at));
@@ -279,10 +288,15 @@ grpc::ServerUnaryReactor* SimulatorService::Act(grpc::CallbackServerContext* con
   return reactor;
 }
 
-grpc::ServerUnaryReactor* SimulatorService::GetObservation(grpc::CallbackServerContext* context,
+grpc::ServerUnaryReactor* SimulatorService::GetObservation(grpc::CallbackServerContext*,
                                                            const v1::GetObservationRequest* request,
                                                            v1::Observation* response) {
-  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  absl::Status admitted;
+  grpc::ServerUnaryReactor* reactor = calls_.Open(&admitted);
+  if (!admitted.ok()) {
+    Finish(reactor, admitted);
+    return reactor;
+  }
   bool queued = pool_->Submit([this, reactor, request, response](RenderSlot& slot) {
     Finish(reactor, DoGetObservation(*request, slot, response));
   });
@@ -290,11 +304,12 @@ grpc::ServerUnaryReactor* SimulatorService::GetObservation(grpc::CallbackServerC
   return reactor;
 }
 
-grpc::ServerUnaryReactor* SimulatorService::CloseEpisode(grpc::CallbackServerContext* context,
+grpc::ServerUnaryReactor* SimulatorService::CloseEpisode(grpc::CallbackServerContext*,
                                                          const v1::CloseEpisodeRequest* request,
                                                          v1::CloseEpisodeResponse* response) {
-  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-  absl::Status s = ValidateEpisodeId(request->episode_id());
+  absl::Status s;
+  grpc::ServerUnaryReactor* reactor = calls_.Open(&s);
+  if (s.ok()) s = ValidateEpisodeId(request->episode_id());
   if (s.ok()) {
     auto entry = registry_.Remove(request->episode_id());
     if (entry.ok()) {
@@ -311,11 +326,12 @@ grpc::ServerUnaryReactor* SimulatorService::CloseEpisode(grpc::CallbackServerCon
   return reactor;
 }
 
-grpc::ServerUnaryReactor* SimulatorService::GetExpertAction(
-    grpc::CallbackServerContext* context, const v1::GetExpertActionRequest* request,
-    v1::GetExpertActionResponse* response) {
-  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-  Finish(reactor, DoGetExpertAction(*request, response));
+grpc::ServerUnaryReactor* SimulatorService::GetExpertAction(grpc::CallbackServerContext*,
+                                                            const v1::GetExpertActionRequest* request,
+                                                            v1::GetExpertActionResponse* response) {
+  absl::Status admitted;
+  grpc::ServerUnaryReactor* reactor = calls_.Open(&admitted);
+  Finish(reactor, admitted.ok() ? DoGetExpertAction(*request, response) : admitted);
   return reactor;
 }
 

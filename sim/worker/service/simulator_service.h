@@ -10,6 +10,7 @@
 #include <string>
 
 #include "absl/status/status.h"
+#include "embert/rpc/server_support.h"
 #include "embert/v1/sim.grpc.pb.h"
 #include "service/episode_registry.h"
 #include "service/render_pool.h"
@@ -56,6 +57,11 @@ class SimulatorService final : public v1::Simulator::CallbackService {
   // Drops idle episodes; the server's reaper calls it.
   void ExpireIdleEpisodes();
 
+  // Turns new calls away (UNAVAILABLE) and waits until every call taken has
+  // been answered, its reply sent, or `deadline`: the first phase of shutdown
+  // (rpc::CallGate). True when all were.
+  bool Drain(absl::Time deadline) { return calls_.Drain(deadline); }
+
   const SimServiceStats& stats() const { return stats_; }
   EpisodeRegistry& registry() { return registry_; }
 
@@ -72,12 +78,11 @@ class SimulatorService final : public v1::Simulator::CallbackService {
 
   const SimServiceConfig config_;
   RenderPool* const pool_;
+  rpc::CallGate calls_;
   TaskCatalog catalog_;
   EpisodeRegistry registry_;
   SimServiceStats stats_;
 };
-
-grpc::Status ToGrpcStatus(const absl::Status& status);
 
 }  // namespace embert::sim_worker
 

@@ -10,6 +10,7 @@
 
 #include "absl/status/status.h"
 #include "embert/model/model.h"
+#include "embert/rpc/server_support.h"
 #include "embert/server/config.h"
 #include "embert/server/session_registry.h"
 #include "embert/server/stats.h"
@@ -17,9 +18,6 @@
 #include "embert/v1/agent.grpc.pb.h"
 
 namespace embert::server {
-
-// absl::Status -> grpc::Status, code for code (the numbering is the same).
-grpc::Status ToGrpcStatus(const absl::Status& status);
 
 // Thread-safe; `model` must outlive it.
 class AgentService final : public v1::Agent::CallbackService {
@@ -29,6 +27,11 @@ class AgentService final : public v1::Agent::CallbackService {
 
   // Drops idle sessions; called periodically by the server.
   void ExpireIdleSessions();
+  // Turns new calls away (UNAVAILABLE) and waits until every call taken has
+  // been answered, its reply sent, or `deadline`: the first phase of shutdown
+  // (rpc::CallGate). True when all were.
+  bool Drain(absl::Time deadline);
+
   // Runs every queued step and stops the batch workers; later Steps get UNAVAILABLE.
   void StopBatching();
 
@@ -61,6 +64,7 @@ class AgentService final : public v1::Agent::CallbackService {
 
   const ServerConfig config_;
   const model::Model& model_;
+  rpc::CallGate calls_;
   ServerStatsRecorder stats_;
   SessionRegistry registry_;
   StepBatcher batcher_;

@@ -1,10 +1,12 @@
 // What embertd and embert-sim share at the gRPC edge: unguessable ids for the
-// sessions and episodes they hold, how their servers start listening, and the
-// thread that drops what has been idle too long.
+// sessions and episodes they hold, how their servers start listening, the
+// thread that drops what has been idle too long, and the gate their calls pass
+// so that shutdown answers every call it has taken.
 #ifndef EMBERT_RPC_SERVER_SUPPORT_H_
 #define EMBERT_RPC_SERVER_SUPPORT_H_
 
 #include <grpcpp/server_builder.h>
+#include <grpcpp/support/server_callback.h>
 
 #include <functional>
 #include <memory>
@@ -12,7 +14,10 @@
 #include <thread>
 #include <vector>
 
+#include "absl/base/thread_annotations.h"
+#include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
 #include "absl/synchronization/notification.h"
 #include "absl/time/time.h"
 
@@ -20,6 +25,9 @@ namespace embert::rpc {
 
 // 32 lower-case hex digits from 128 bits of the kernel's CSPRNG (getrandom).
 std::string NewRandomId();
+
+// absl::Status -> grpc::Status, code for code (the numbering is the same).
+grpc::Status ToGrpcStatus(const absl::Status& status);
 
 // Turns on gRPC's health service and server reflection for every server built
 // afterwards; call it before constructing the ServerBuilder (the reflection
@@ -55,6 +63,44 @@ class PeriodicThread {
  private:
   absl::Notification stop_;
   std::thread thread_;
+};
+
+// Counts a service's unary calls from arrival until gRPC reports the reply
+// sent (the reactor's OnDone), for a shutdown in two phases:
+//
+//   gate.Drain(deadline);                   // answer what was taken, take nothing new
+//   server->Shutdown(deadline);             // only then GOAWAY and close
+//
+// grpc::Server::Shutdown alone closes a connection as soon as its last call is
+// answered, and a client that still had replies to read then lost them
+// ("Broken pipe"). After Drain, gRPC's graceful GOAWAY waits for the client's
+// ping acknowledgement, which the client sends only after reading every reply
+// before it. Thread-safe; it must outlive the server's calls.
+class CallGate {
+ public:
+  explicit CallGate(std::string server_name);
+  CallGate(const CallGate&) = delete;
+  CallGate& operator=(const CallGate&) = delete;
+
+  // The reactor for a new call, counted until its OnDone. `*admitted` is OK,
+  // or UNAVAILABLE once Drain has begun: the caller then finishes the call
+  // with it instead of doing the work.
+  grpc::ServerUnaryReactor* Open(absl::Status* admitted);
+
+  // Turns new calls away from now on and waits until none is in flight or
+  // `deadline`. True when none is. Idempotent.
+  bool Drain(absl::Time deadline);
+
+  int in_flight() const;
+
+ private:
+  class Reactor;
+  void Close();
+
+  const std::string server_name_;
+  mutable absl::Mutex mu_;
+  int in_flight_ ABSL_GUARDED_BY(mu_) = 0;
+  bool draining_ ABSL_GUARDED_BY(mu_) = false;
 };
 
 }  // namespace embert::rpc
