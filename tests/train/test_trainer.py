@@ -240,6 +240,28 @@ class SegmentTest(Fixture):
         self.assertAlmostEqual(r["action_acc_blind"], ok / n)
         self.assertAlmostEqual(r["action_acc_own_blind"], own_ok / n)
 
+    def test_own_action_recall_and_share(self):
+        """evaluate's action_recall_own / action_share_own: per action, the share of its gold
+        steps the own-action policy gets right, and the share of all steps it chooses it."""
+        m = self.model()
+        r = train.evaluate(m, self.ds, 3, self.tok.cls)
+        gold, chosen, right = {}, {}, {}
+        with torch.no_grad():
+            for idx in self.ds.batches(3, 0, 0):
+                mem, last = train.zero_memory(m, len(idx)), None
+                for seg in self.ds.batch_tensors(self.c, idx):
+                    own, mem, last = train.segment_forward_own_actions(m, seg, mem, self.tok.cls, last)
+                    a = seg["action"][seg["valid"]]
+                    for g, x in zip(a.tolist(), own["action_logits"].argmax(-1).tolist()):
+                        gold[g] = gold.get(g, 0) + 1
+                        chosen[x] = chosen.get(x, 0) + 1
+                        right[g] = right.get(g, 0) + int(g == x)
+        n = sum(gold.values())
+        names = self.c.actions
+        self.assertEqual(r["action_recall_own"], {names[g]: round(right[g] / k, 4) for g, k in gold.items()})
+        self.assertEqual(r["action_share_own"], {names[x]: round(k / n, 4) for x, k in chosen.items()})
+        self.assertAlmostEqual(r["action_acc_own"], sum(right.values()) / n)
+
     def test_own_actions_equal_reference_session(self):
         """segment_forward_own_actions == ReferenceSession stepping with its own previous action
         (as embertd), on the gold states and instructions, across segment boundaries; and the
@@ -519,6 +541,40 @@ class TrainingTest(Fixture):
         self.assertTrue({k for k in moved if k.startswith("actor.")})
         self.assertIn("--freeze-encoder needs --init", str(e.exception))
         self.assertIn("trained with --freeze-encoder; resume it the same way", str(unfrozen.exception))
+
+    def test_action_balance_weighs_the_action_loss(self):
+        ds, n = self.ds, self.c.num_actions
+        counts = torch.zeros(n)
+        for e in ds.examples:
+            counts += torch.bincount(ds.steps["step_action"][e["lo"]:e["lo"] + e["len"]].long(),
+                                     minlength=n).float()
+        seen = counts > 0
+        self.assertGreater(int(seen.sum()), 2)
+        self.assertTrue(torch.equal(train.action_class_weights(ds, n, 0.0), seen.float()))
+        w = train.action_class_weights(ds, n, 1.0)
+        totals = (w * counts)[seen]    # power 1: every action the same total weight
+        self.assertLess(float((totals - totals[0]).abs().max()), 1e-4 * float(totals[0]))
+        self.assertTrue(bool((w[~seen] == 0).all()))
+        half = train.action_class_weights(ds, n, 0.5)
+        self.assertTrue(torch.allclose(half[seen], w[seen].sqrt()))
+        # the weighted L_A is the weighted mean of the steps' cross-entropies
+        m = self.model()
+        seg = ds.batch_tensors(self.c, [0, 1])[0]
+        out, st, _ = train.segment_forward(m, seg, train.zero_memory(m, 2), self.tok.cls)
+        got = train.segment_losses(m, seg, out, st, action_weight=w)["action"]
+        a = seg["action"][seg["valid"]]
+        ce = torch.nn.functional.cross_entropy(out["action_logits"], a, reduction="none")
+        self.assertAlmostEqual(float(got), float((w[a] * ce).sum() / w[a].sum()), places=5)
+        plain = train.segment_losses(m, seg, out, st)["action"]
+        self.assertAlmostEqual(float(plain), float(ce.mean()), places=5)
+        # and a run with it trains differently from one without
+        with tempfile.TemporaryDirectory() as d:
+            logged = []
+            a0 = train.run(args(self.data, os.path.join(d, "a"), epochs=1), log=lambda s: None)
+            a1 = train.run(args(self.data, os.path.join(d, "b"), epochs=1, action_balance=1.0),
+                           log=logged.append)
+        self.assertNotEqual(a0[0]["loss"]["action"], a1[0]["loss"]["action"])
+        self.assertTrue(any(s.startswith("action weights: ") for s in logged))
 
     def test_no_nav_drops_the_term(self):
         with tempfile.TemporaryDirectory() as d:

@@ -245,6 +245,21 @@ def previous_action_bigram(data, num_actions):
     return counts.argmax(1)
 
 
+def action_class_weights(data, num_actions, power):
+    """Per-action weights of L_A from the examples' gold steps: (mean count / count)^power,
+    0 for an action no step takes. power 0 is plain cross-entropy; 1 gives every action the same
+    total weight; 0.5 is between. MoveAhead is 57% of ALFRED's expert steps, and a policy trained
+    without weights learns to walk whatever it sees (docs/results.md). Cross-entropy with weights
+    divides by the batch's total weight, so L_A keeps its scale."""
+    counts = torch.zeros(num_actions, dtype=torch.float64)
+    for _, a in _gold_transitions(data, num_actions):
+        counts += torch.bincount(a[a >= 0], minlength=num_actions).double()
+    w = torch.zeros(num_actions, dtype=torch.float64)
+    seen = counts > 0
+    w[seen] = (counts[seen].mean() / counts[seen]) ** power
+    return w.float()
+
+
 def bigram_accuracy(data, policy, num_actions):
     """Accuracy of a previous_action_bigram policy on the gold steps of `data`."""
     ok = n = 0
@@ -266,18 +281,20 @@ def drop_previous_actions(seg, p, num_actions):
     return dict(seg, prev_action=torch.where(drop, torch.full_like(prev, num_actions), prev))
 
 
-def _ce(logits, target):
+def _ce(logits, target, weight=None):
     keep = target >= 0
     if not bool(keep.any()):
         return logits[keep].sum(), 0      # an empty sum: 0, in the graph
-    return F.cross_entropy(logits[keep], target[keep]), int(keep.sum())
+    return F.cross_entropy(logits[keep], target[keep], weight=weight), int(keep.sum())
 
 
-def segment_losses(m, seg, out, obj_states, nav=True):
+def segment_losses(m, seg, out, obj_states, nav=True, action_weight=None):
+    """The losses of one segment by name. action_weight: per-action weights of L_A
+    (action_class_weights), on the logits' device; None for plain cross-entropy."""
     c = m.c
     vrows = seg["valid"].nonzero().squeeze(1)
     L = {}
-    L["action"], _ = _ce(out["action_logits"], seg["action"][vrows])
+    L["action"], _ = _ce(out["action_logits"], seg["action"][vrows], action_weight)
     L["object"], _ = _ce(out["object_logits"][:, :c.objects_per_view[0]], seg["object"][vrows])
     L["instr"] = F.binary_cross_entropy_with_logits(out["next_instruction_logit"], seg["instr_end"][vrows])
     if nav:
@@ -321,9 +338,13 @@ def evaluate(m, data, batch, cls_id, own_actions=True):
     choice of the step before, as at run time (on the expert's states). action_acc_blind and
     action_acc_own_blind: the same two with every detection removed. The gap between
     action_acc_own and action_acc_own_blind is what the policy takes from what it sees (teacher
-    forced, the gold previous action alone predicts most steps)."""
+    forced, the gold previous action alone predicts most steps). action_recall_own and
+    action_share_own: per action, the share of its gold steps that the own-action policy gets
+    right, and the share of all steps on which it chooses that action."""
     m.eval()
     act_ok = act_n = obj_ok = obj_n = own_ok = blind_ok = own_blind_ok = 0
+    K = m.c.num_actions
+    own_confusion = torch.zeros(K, K, dtype=torch.long)   # [gold, chosen]
     instr_p, instr_y = [], []
     with torch.no_grad():
         for idx in data.batches(batch, 0, 0):
@@ -340,9 +361,11 @@ def evaluate(m, data, batch, cls_id, own_actions=True):
                 out = segment_heads(m, seg, vrows, dec, hs, h_t)
                 a = seg["action"][vrows]
 
+                def choices(decoded):   # the argmax action of each valid step
+                    return m.actor(decoded.reshape(-1, decoded.shape[-1])[vrows]).argmax(-1)
+
                 def hits(decoded):   # steps whose argmax action is the gold one
-                    logits = m.actor(decoded.reshape(-1, decoded.shape[-1])[vrows])
-                    return int((logits.argmax(-1) == a).sum())
+                    return int((choices(decoded) == a).sum())
 
                 act_ok += int((out["action_logits"].argmax(-1) == a).sum())
                 act_n += a.numel()
@@ -352,7 +375,10 @@ def evaluate(m, data, batch, cls_id, own_actions=True):
                 blind_ok += hits(dec_blind)
                 if own_actions:
                     own_dec, _, last = decode_own_actions(m, seg, h, mem, last)
-                    own_ok += hits(own_dec)
+                    chosen = choices(own_dec)
+                    own_ok += int((chosen == a).sum())
+                    own_confusion.index_put_((a.cpu(), chosen.cpu()), torch.ones_like(a.cpu()),
+                                             accumulate=True)
                     # with its own previous actions the gold one no longer gives the answer away:
                     # here the image matters if anywhere
                     own_dec, _, last_blind = decode_own_actions(m, seg, h_blind, blind_mem, last_blind)
@@ -375,6 +401,11 @@ def evaluate(m, data, batch, cls_id, own_actions=True):
     if own_actions:
         r["action_acc_own"] = own_ok / max(act_n, 1)
         r["action_acc_own_blind"] = own_blind_ok / max(act_n, 1)
+        gold, chosen = own_confusion.sum(1), own_confusion.sum(0)
+        r["action_recall_own"] = {m.c.actions[k]: round(int(own_confusion[k, k]) / int(gold[k]), 4)
+                                  for k in range(K) if gold[k] > 0}
+        r["action_share_own"] = {m.c.actions[k]: round(int(chosen[k]) / max(act_n, 1), 4)
+                                 for k in range(K) if chosen[k] > 0}
     return r
 
 
@@ -504,6 +535,11 @@ def run(args, log=print):
         _set_rng_state(state["rng"])
         epoch0, step, best, history = state["epoch"] + 1, state["step"], state["best"], state["history"]
     cls_id = tok.cls
+    action_weight = None
+    if args.action_balance > 0:
+        w = action_class_weights(data, c.num_actions, args.action_balance)
+        log("action weights: " + " ".join(f"{a}={float(x):.2f}" for a, x in zip(c.actions, w)))
+        action_weight = w.to(device)
     log(f"config: {args.size} hidden={c.hidden_size} layers={c.num_hidden_layers} vocab={c.vocab_size} "
         f"objects_per_view={c.objects_per_view} mem_len={c.decoder_mem_len} "
         f"params={sum(p.numel() for p in m.parameters())} examples={len(data.examples)} "
@@ -516,7 +552,7 @@ def run(args, log=print):
             for seg in data.batch_tensors(c, idx):
                 seg = on_device(drop_previous_actions(seg, args.prev_action_dropout, c.num_actions), device)
                 out, obj_states, mem = segment_forward(m, seg, mem, cls_id)
-                L = segment_losses(m, seg, out, obj_states, nav=not args.no_nav)
+                L = segment_losses(m, seg, out, obj_states, nav=not args.no_nav, action_weight=action_weight)
                 loss = sum(L.values())
                 opt.zero_grad()
                 loss.backward()
@@ -613,6 +649,9 @@ def parser():
     p.add_argument("--lr", type=float, default=3e-4)
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--no-nav", action="store_true", help="no navigation-target loss")
+    p.add_argument("--action-balance", type=float, default=0.0, metavar="POWER",
+                   help="weigh each action's L_A by (mean count / its count)^POWER over the training "
+                        "steps: 0 plain cross-entropy, 1 every action the same total weight")
     p.add_argument("--prev-action-dropout", type=float, default=0.0,
                    help="probability that a training step's previous action is replaced by START")
     p.add_argument("--object-heading", default="agent", choices=["agent", "world"],
