@@ -33,5 +33,5 @@ target_compile_options(embert_proto PRIVATE -w)
 add_library(embert_rpc STATIC rpc/src/server_support.cc rpc/src/socket_buffers.cc)
 target_include_directories(embert_rpc PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/rpc/include)
 target_link_libraries(embert_rpc PUBLIC gRPC::grpc++ absl::status absl::statusor absl::synchronization absl::time
-  PRIVATE gRPC::grpc++_reflection absl::strings)
+  PRIVATE gRPC::grpc++_reflection absl::strings spdlog::spdlog)
 embert_target_defaults(embert_rpc)

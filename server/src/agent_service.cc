@@ -22,8 +22,6 @@ AgentService::AgentService(const ServerConfig& config, const model::Model& model
 
 AgentService::~AgentService() { batcher_.Stop(); }
 
-bool AgentService::Drain(absl::Time deadline) { return calls_.Drain(deadline); }
-
 void AgentService::StopBatching() { batcher_.Stop(); }
 
 void AgentService::ExpireIdleSessions() {

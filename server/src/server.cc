@@ -5,7 +5,6 @@
 #include <utility>
 
 #include "embert/rpc/server_support.h"
-#include "spdlog/spdlog.h"
 
 namespace embert::server {
 
@@ -41,17 +40,11 @@ EmbertServer::~EmbertServer() { Shutdown(absl::ZeroDuration()); }
 void EmbertServer::Shutdown(absl::Duration grace) {
   if (shut_down_) return;
   shut_down_ = true;
-  server_->GetHealthCheckService()->SetServingStatus(false);
-  // first every call taken is answered (queued steps still run in the
-  // batcher) while the connections stay open, then gRPC sends GOAWAY and
-  // closes them; its graceful GOAWAY waits up to ~5 s for an idle client
-  const absl::Time t0 = absl::Now();
-  const absl::Time deadline = t0 + grace;
-  const bool answered = service_->Drain(deadline);
-  spdlog::info("event=calls_drained ms={:.1f} all_answered={}", absl::ToDoubleMilliseconds(absl::Now() - t0),
-               answered);
-  server_->Shutdown(absl::ToChronoTime(deadline));
-  spdlog::info("event=connections_closed ms={:.1f}", absl::ToDoubleMilliseconds(absl::Now() - t0));
+  // a server that never started listening (Start failed) has no calls
+  if (server_ != nullptr) {
+    // queued steps still run in the batcher while the calls drain
+    rpc::ShutdownInTwoPhases(*server_, service_->calls(), grace);
+  }
   service_->StopBatching();
   if (reaper_ != nullptr) reaper_->Stop();
 }

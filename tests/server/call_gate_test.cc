@@ -1,6 +1,7 @@
-// rpc::CallGate, the first phase of both daemons' shutdown: Drain waits for
-// every call taken until its reply is sent (OnDone) and turns new ones away.
-// gRPC calls OnDone on a served call; here the test calls it.
+// rpc::CallGate, the first phase of both daemons' shutdown: after Refuse()
+// new calls are turned away, and AwaitIdle waits for every call admitted
+// until its reply is sent (OnDone). gRPC calls OnDone on a served call; here
+// the test calls it.
 #include <thread>
 
 #include "absl/synchronization/notification.h"
@@ -11,7 +12,7 @@
 namespace embert::rpc {
 namespace {
 
-TEST(CallGateTest, DrainWaitsForEveryCallTakenUntilItsReplyIsSent) {
+TEST(CallGateTest, AwaitIdleWaitsForEveryAdmittedCallUntilItsReplyIsSent) {
   CallGate gate("embertd");
   absl::Status admitted;
   grpc::ServerUnaryReactor* a = gate.Open(&admitted);
@@ -20,32 +21,37 @@ TEST(CallGateTest, DrainWaitsForEveryCallTakenUntilItsReplyIsSent) {
   EXPECT_TRUE(admitted.ok()) << admitted;
   EXPECT_EQ(gate.in_flight(), 2);
 
-  // two calls in flight: a drain with a deadline gives up at it
+  // two calls in flight: the wait gives up at its deadline
+  gate.Refuse();
   absl::Time t0 = absl::Now();
-  EXPECT_FALSE(gate.Drain(t0 + absl::Milliseconds(20)));
-  EXPECT_GE(absl::Now() - t0, absl::Milliseconds(20));
+  EXPECT_FALSE(gate.AwaitIdle(t0 + absl::Milliseconds(20)));
+  EXPECT_GE(absl::Now() - t0, absl::Milliseconds(19));  // absl::Now and the kernel's clock differ a little
 
-  // draining turns a new call away, and that refusal is itself a call in flight
+  // a refused call is not counted, so a client that keeps calling cannot hold the wait up
   grpc::ServerUnaryReactor* late = gate.Open(&admitted);
   EXPECT_EQ(admitted.code(), absl::StatusCode::kUnavailable);
   EXPECT_EQ(admitted.message(), "embertd is shutting down and takes no new calls");
-  EXPECT_EQ(gate.in_flight(), 3);
-
-  absl::Notification drained;
-  bool all_answered = false;
-  std::thread drainer([&] {
-    all_answered = gate.Drain(absl::Now() + absl::Seconds(30));
-    drained.Notify();
-  });
-  a->OnDone();
+  EXPECT_EQ(gate.in_flight(), 2);
   late->OnDone();
-  EXPECT_FALSE(drained.WaitForNotificationWithTimeout(absl::Milliseconds(20)));
+  EXPECT_EQ(gate.in_flight(), 2);
+
+  absl::Notification started, idle;
+  bool all_answered = false;
+  std::thread waiter([&] {
+    started.Notify();
+    all_answered = gate.AwaitIdle(absl::Now() + absl::Seconds(30));
+    idle.Notify();
+  });
+  started.WaitForNotification();
+  a->OnDone();
+  EXPECT_FALSE(idle.WaitForNotificationWithTimeout(absl::Milliseconds(20)));  // b is still open
   b->OnDone();
-  EXPECT_TRUE(drained.WaitForNotificationWithTimeout(absl::Seconds(10)));
-  drainer.join();
+  EXPECT_TRUE(idle.WaitForNotificationWithTimeout(absl::Seconds(10)));
+  waiter.join();
   EXPECT_TRUE(all_answered);
   EXPECT_EQ(gate.in_flight(), 0);
-  EXPECT_TRUE(gate.Drain(absl::Now()));  // idempotent, and nothing is in flight
+  gate.Refuse();  // idempotent
+  EXPECT_TRUE(gate.AwaitIdle(absl::Now()));
 }
 
 TEST(CallGateTest, ToGrpcStatusKeepsCodeAndMessage) {

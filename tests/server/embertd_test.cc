@@ -532,9 +532,9 @@ TEST_F(EmbertdTest, GracefulShutdownFinishesStepsInFlight) {
   ASSERT_EQ(await_logged("event=step_received", n), n) << server.Log();
   absl::Time t0 = absl::Now();
   server.Signal(SIGTERM);
-  ASSERT_EQ(await_logged("event=shutdown_started", 1), 1) << server.Log();
-  // a call after SIGTERM is turned away, by embertd while it drains or by gRPC
-  // once it has closed the connections
+  ASSERT_EQ(await_logged("event=draining", 1), 1) << server.Log();
+  // a call after the gate has closed is turned away, by embertd while the
+  // calls drain or by gRPC once it has closed the connections
   {
     grpc::ClientContext ctx;
     ctx.set_deadline(absl::ToChronoTime(absl::Now() + absl::Seconds(5)));

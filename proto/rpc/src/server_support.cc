@@ -12,6 +12,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "embert/rpc/socket_buffers.h"
+#include "spdlog/spdlog.h"
 
 namespace embert::rpc {
 
@@ -102,9 +103,10 @@ void PeriodicThread::Stop() {
 
 class CallGate::Reactor final : public grpc::ServerUnaryReactor {
  public:
+  // `gate` is null for a refused call, which is not counted
   explicit Reactor(CallGate* gate) : gate_(gate) {}
   void OnDone() override {
-    gate_->Close();
+    if (gate_ != nullptr) gate_->Close();
     delete this;
   }
 
@@ -116,12 +118,13 @@ CallGate::CallGate(std::string server_name) : server_name_(std::move(server_name
 
 grpc::ServerUnaryReactor* CallGate::Open(absl::Status* admitted) {
   absl::MutexLock l(&mu_);
-  ++in_flight_;
-  *admitted = absl::OkStatus();
-  if (draining_) {
+  if (refusing_) {
     *admitted =
         absl::UnavailableError(absl::StrCat(server_name_, " is shutting down and takes no new calls"));
+    return new Reactor(nullptr);
   }
+  *admitted = absl::OkStatus();
+  ++in_flight_;
   return new Reactor(this);
 }
 
@@ -130,9 +133,13 @@ void CallGate::Close() {
   --in_flight_;
 }
 
-bool CallGate::Drain(absl::Time deadline) {
+void CallGate::Refuse() {
   absl::MutexLock l(&mu_);
-  draining_ = true;
+  refusing_ = true;
+}
+
+bool CallGate::AwaitIdle(absl::Time deadline) {
+  absl::MutexLock l(&mu_);
   auto idle = [this]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) { return in_flight_ == 0; };
   return mu_.AwaitWithDeadline(absl::Condition(&idle), deadline);
 }
@@ -140,6 +147,20 @@ bool CallGate::Drain(absl::Time deadline) {
 int CallGate::in_flight() const {
   absl::MutexLock l(&mu_);
   return in_flight_;
+}
+
+void ShutdownInTwoPhases(grpc::Server& server, CallGate& gate, absl::Duration grace) {
+  const absl::Time t0 = absl::Now();
+  const absl::Time deadline = t0 + grace;
+  auto ms = [t0] { return absl::ToDoubleMilliseconds(absl::Now() - t0); };
+  server.GetHealthCheckService()->SetServingStatus(false);
+  gate.Refuse();
+  spdlog::info("event=draining in_flight={}", gate.in_flight());
+  const bool answered = gate.AwaitIdle(deadline);
+  spdlog::info("event=calls_drained ms={:.1f} all_answered={}", ms(), answered);
+  // gRPC's graceful GOAWAY waits up to ~5 s for an idle client's ping ack
+  server.Shutdown(absl::ToChronoTime(deadline));
+  spdlog::info("event=connections_closed ms={:.1f}", ms());
 }
 
 }  // namespace embert::rpc

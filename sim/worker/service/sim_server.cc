@@ -62,13 +62,8 @@ void SimServer::Shutdown(absl::Duration grace) {
   if (shut_down_) return;
   shut_down_ = true;
   if (server_ != nullptr) {
-    server_->GetHealthCheckService()->SetServingStatus(false);
-    // first every call taken is answered on the render pool, which is still
-    // running, while the connections stay open (rpc::CallGate); then gRPC
-    // sends GOAWAY and closes them
-    const absl::Time deadline = absl::Now() + grace;
-    service_->Drain(deadline);
-    server_->Shutdown(absl::ToChronoTime(deadline));
+    // calls taken still run on the render pool while they drain
+    rpc::ShutdownInTwoPhases(*server_, service_->calls(), grace);
   }
   if (pool_ != nullptr) pool_->Stop();
   if (reaper_ != nullptr) reaper_->Stop();

@@ -57,10 +57,8 @@ class SimulatorService final : public v1::Simulator::CallbackService {
   // Drops idle episodes; the server's reaper calls it.
   void ExpireIdleEpisodes();
 
-  // Turns new calls away (UNAVAILABLE) and waits until every call taken has
-  // been answered, its reply sent, or `deadline`: the first phase of shutdown
-  // (rpc::CallGate). True when all were.
-  bool Drain(absl::Time deadline) { return calls_.Drain(deadline); }
+  // Every call passes it; shutdown closes it first (rpc::CallGate).
+  rpc::CallGate& calls() { return calls_; }
 
   const SimServiceStats& stats() const { return stats_; }
   EpisodeRegistry& registry() { return registry_; }

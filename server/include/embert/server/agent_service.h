@@ -27,10 +27,8 @@ class AgentService final : public v1::Agent::CallbackService {
 
   // Drops idle sessions; called periodically by the server.
   void ExpireIdleSessions();
-  // Turns new calls away (UNAVAILABLE) and waits until every call taken has
-  // been answered, its reply sent, or `deadline`: the first phase of shutdown
-  // (rpc::CallGate). True when all were.
-  bool Drain(absl::Time deadline);
+  // Every call passes it; shutdown closes it first (rpc::CallGate).
+  rpc::CallGate& calls() { return calls_; }
 
   // Runs every queued step and stops the batch workers; later Steps get UNAVAILABLE.
   void StopBatching();

@@ -65,31 +65,36 @@ class PeriodicThread {
   std::thread thread_;
 };
 
-// Counts a service's unary calls from arrival until gRPC reports the reply
-// sent (the reactor's OnDone), for a shutdown in two phases:
+// Counts the unary calls a service has taken from arrival until gRPC reports
+// the reply sent (the reactor's OnDone), for a shutdown in two phases:
 //
-//   gate.Drain(deadline);                   // answer what was taken, take nothing new
+//   gate.Refuse();                          // take nothing new ...
+//   gate.AwaitIdle(deadline);               // ... and answer what was taken
 //   server->Shutdown(deadline);             // only then GOAWAY and close
 //
 // grpc::Server::Shutdown alone closes a connection as soon as its last call is
 // answered, and a client that still had replies to read then lost them
-// ("Broken pipe"). After Drain, gRPC's graceful GOAWAY waits for the client's
-// ping acknowledgement, which the client sends only after reading every reply
-// before it. Thread-safe; it must outlive the server's calls.
+// ("Broken pipe"). After AwaitIdle, gRPC's graceful GOAWAY waits for the
+// client's ping acknowledgement, which the client sends only after reading
+// every reply before it. Thread-safe; it must outlive the server's calls.
 class CallGate {
  public:
   explicit CallGate(std::string server_name);
   CallGate(const CallGate&) = delete;
   CallGate& operator=(const CallGate&) = delete;
 
-  // The reactor for a new call, counted until its OnDone. `*admitted` is OK,
-  // or UNAVAILABLE once Drain has begun: the caller then finishes the call
-  // with it instead of doing the work.
+  // The reactor for a new call. `*admitted` is OK, and the call counts as in
+  // flight until its OnDone; or, after Refuse(), UNAVAILABLE ("<server> is
+  // shutting down ..."): the caller finishes the call with it instead of doing
+  // the work, and it is not counted (a client that keeps calling cannot hold
+  // the shutdown up).
   grpc::ServerUnaryReactor* Open(absl::Status* admitted);
 
-  // Turns new calls away from now on and waits until none is in flight or
-  // `deadline`. True when none is. Idempotent.
-  bool Drain(absl::Time deadline);
+  // Turns new calls away from now on. Idempotent.
+  void Refuse();
+
+  // Waits until no admitted call is in flight or `deadline`; true when none is.
+  bool AwaitIdle(absl::Time deadline);
 
   int in_flight() const;
 
@@ -100,8 +105,14 @@ class CallGate {
   const std::string server_name_;
   mutable absl::Mutex mu_;
   int in_flight_ ABSL_GUARDED_BY(mu_) = 0;
-  bool draining_ ABSL_GUARDED_BY(mu_) = false;
+  bool refusing_ ABSL_GUARDED_BY(mu_) = false;
 };
+
+// The two phases, logged: health NOT_SERVING, `gate` refuses new calls
+// (event=draining), the calls taken are answered (event=calls_drained
+// all_answered=...), then `server` sends GOAWAY and closes its connections
+// within what is left of `grace` (event=connections_closed).
+void ShutdownInTwoPhases(grpc::Server& server, CallGate& gate, absl::Duration grace);
 
 }  // namespace embert::rpc
 
