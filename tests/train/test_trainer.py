@@ -576,6 +576,47 @@ class TrainingTest(Fixture):
         self.assertNotEqual(a0[0]["loss"]["action"], a1[0]["loss"]["action"])
         self.assertTrue(any(s.startswith("action weights: ") for s in logged))
 
+    def test_nav_directions_from_the_targets_heading(self):
+        import math
+        c = train.sized("tiny", 50, 4, 3)
+        dv = c.visual_feature_dim
+        angles = [0.0, 60.0, 180.0, -90.0, -44.0, 135.0]     # degrees, clockwise from the facing
+        n, K = len(angles) + 2, 3
+        feats = torch.zeros(n, K, c.object_feature_dim)
+        slots = torch.full((n, K), -1, dtype=torch.long)
+        nav = torch.full((n,), -100, dtype=torch.long)
+        for i, a in enumerate(angles):
+            # the target sits in column 1 of its step, with a decoy in column 0
+            slots[i, 0], slots[i, 1] = 7, 20 + i
+            feats[i, 1, dv], feats[i, 1, dv + 1] = math.sin(math.radians(a)), math.cos(math.radians(a))
+            feats[i, 0, dv + 1] = -1.0
+            nav[i] = 20 + i
+        slots[n - 2, 0] = 5
+        nav[n - 2] = 6          # a target that is not among the step's kept detections
+        seg = {"valid": torch.ones(n, dtype=torch.bool), "nav": nav, "slots": slots, "feats": feats}
+        got = train.nav_directions(seg, c).tolist()
+        self.assertEqual(got, [0, 1, 2, 3, 0, 2, -100, -100])
+        self.assertEqual(train.NAV_DIRECTIONS[got[3]], "left")
+
+    def test_nav_direction_loss_trains_a_head_that_is_not_exported(self):
+        with tempfile.TemporaryDirectory() as d:
+            out = os.path.join(d, "run")
+            h = train.run(args(self.data, out, epochs=1, nav_direction_loss=0.5), log=lambda s: None)
+            self.assertIn("navdir", h[0]["loss"])
+            self.assertGreater(h[0]["loss"]["navdir"], 0.0)
+            ckpt = torch.load(os.path.join(out, "checkpoint.pt"), map_location="cpu")
+            self.assertEqual(set(ckpt["nav_direction_head"]), {"linear.weight", "linear.bias"})
+            load_folder(os.path.join(out, "model-last"))     # strict: the head is not in the folder
+            with self.assertRaises(SystemExit) as e:
+                train.run(args(self.data, out, epochs=2, resume=True), log=lambda s: None)
+            self.assertIn("trained with --nav-direction-loss; resume it the same way", str(e.exception))
+            h2 = train.run(args(self.data, out, epochs=2, resume=True, nav_direction_loss=0.5), log=lambda s: None)
+            self.assertEqual(len(h2), 2)
+            with self.assertRaises(SystemExit) as e:
+                train.run(args(self.data, os.path.join(d, "world"), epochs=1, nav_direction_loss=0.5,
+                               object_heading="world"), log=lambda s: None)
+            self.assertIn("--nav-direction-loss needs object_heading", str(e.exception))
+
     def test_no_nav_drops_the_term(self):
         with tempfile.TemporaryDirectory() as d:
             h = train.run(args(self.data, d, epochs=1, no_nav=True), log=lambda s: None)

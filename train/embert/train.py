@@ -186,6 +186,7 @@ def segment_heads(m, seg, vrows, dec, hs, h_t):
             full = torch.full((idx.shape[0], N + 1), float("-inf"), device=out[k].device)
             out[k] = full.scatter(1, idx, out[k])[:, :N]
     out["state"] = h_t
+    out["decoded"] = dec.reshape(-1, dec.shape[-1])[vrows]   # the actor's input
     return out
 
 
@@ -288,12 +289,49 @@ def _ce(logits, target, weight=None):
     return F.cross_entropy(logits[keep], target[keep], weight=weight), int(keep.sum())
 
 
-def segment_losses(m, seg, out, obj_states, nav=True, action_weight=None):
+NAV_DIRECTIONS = ("ahead", "right", "behind", "left")
+
+
+def nav_directions(seg, c):
+    """Per valid step of a segment, where its navigation target lies from the agent, from the
+    target detection's heading features (object_heading "agent": 0° is the agent's facing,
+    positive clockwise): 0 ahead (within 45°), 1 right, 2 behind, 3 left; -100 at steps with no
+    navigation target among the kept detections."""
+    vrows = seg["valid"].nonzero().squeeze(1)
+    nav = seg["nav"][vrows]
+    match = (seg["slots"] == nav[:, None]) & (nav[:, None] >= 0)      # [n, K]
+    col = match.float().argmax(1)
+    row = torch.arange(nav.shape[0], device=nav.device)
+    dv = c.visual_feature_dim
+    h = torch.rad2deg(torch.atan2(seg["feats"][row, col, dv], seg["feats"][row, col, dv + 1]))
+    bins = torch.div(torch.remainder(h + 45.0, 360.0), 90.0, rounding_mode="floor").long().clamp(0, 3)
+    return torch.where(match.any(1), bins, torch.full_like(bins, -100))
+
+
+class NavDirectionHead(torch.nn.Module):
+    """Training only (--nav-direction-loss): a linear read-out of the actor's input, the decoder
+    output, that predicts nav_directions. Its loss makes the decoder carry where the target is,
+    which the actor needs to turn the right way; the head itself is not exported."""
+
+    def __init__(self, hidden):
+        super().__init__()
+        self.linear = torch.nn.Linear(hidden, len(NAV_DIRECTIONS))
+
+    def forward(self, decoded):
+        return self.linear(decoded)
+
+
+def segment_losses(m, seg, out, obj_states, nav=True, action_weight=None, nav_direction=None):
     """The losses of one segment by name. action_weight: per-action weights of L_A
-    (action_class_weights), on the logits' device; None for plain cross-entropy."""
+    (action_class_weights), on the logits' device; None for plain cross-entropy. nav_direction:
+    (NavDirectionHead, weight) for the weighted auxiliary term "navdir", or None."""
     c = m.c
     vrows = seg["valid"].nonzero().squeeze(1)
     L = {}
+    if nav_direction is not None:
+        head, weight = nav_direction
+        ce, _ = _ce(head(out["decoded"]), nav_directions(seg, c))
+        L["navdir"] = weight * ce
     L["action"], _ = _ce(out["action_logits"], seg["action"][vrows], action_weight)
     L["object"], _ = _ce(out["object_logits"][:, :c.objects_per_view[0]], seg["object"][vrows])
     L["instr"] = F.binary_cross_entropy_with_logits(out["next_instruction_logit"], seg["instr_end"][vrows])
@@ -486,6 +524,11 @@ def run(args, log=print):
             # the optimizer holds the parameters it was built with
             raise SystemExit(f"--resume: the checkpoint was trained {'with' if frozen else 'without'} "
                              f"--freeze-encoder; resume it the same way")
+        directed = float(state["args"].get("nav_direction_loss", 0.0)) > 0
+        if directed != (args.nav_direction_loss > 0):
+            # the optimizer holds the auxiliary head's parameters, or not
+            raise SystemExit(f"--resume: the checkpoint was trained {'with' if directed else 'without'} "
+                             f"--nav-direction-loss; resume it the same way")
     elif args.init:
         # fine-tuning: the folder's config, vocabulary and weights (--size, --vocab, --object-heading unused)
         init = load_folder(args.init)
@@ -519,7 +562,18 @@ def run(args, log=print):
         # loaded: the decoder and the heads learn on fixed states
         for p in m.embert.parameters():
             p.requires_grad_(False)
-    opt = torch.optim.AdamW([p for p in m.parameters() if p.requires_grad], lr=args.lr, weight_decay=0.01)
+    nav_direction, trained = None, [p for p in m.parameters() if p.requires_grad]
+    if args.nav_direction_loss > 0:
+        if c.object_heading != "agent":
+            raise SystemExit("--nav-direction-loss needs object_heading \"agent\" (the model's is "
+                             f"{c.object_heading!r})")
+        head = NavDirectionHead(c.hidden_size)     # after the model's seeded initialisation
+        if state is not None and "nav_direction_head" in state:
+            head.load_state_dict(state["nav_direction_head"])
+        head.to(device)
+        nav_direction = (head, args.nav_direction_loss)
+        trained += list(head.parameters())
+    opt = torch.optim.AdamW(trained, lr=args.lr, weight_decay=0.01)
     n_batches = len(data.batches(args.batch, args.seed, 0))
     if args.max_batches:
         n_batches = min(n_batches, args.max_batches)
@@ -552,7 +606,8 @@ def run(args, log=print):
             for seg in data.batch_tensors(c, idx):
                 seg = on_device(drop_previous_actions(seg, args.prev_action_dropout, c.num_actions), device)
                 out, obj_states, mem = segment_forward(m, seg, mem, cls_id)
-                L = segment_losses(m, seg, out, obj_states, nav=not args.no_nav, action_weight=action_weight)
+                L = segment_losses(m, seg, out, obj_states, nav=not args.no_nav, action_weight=action_weight,
+                                   nav_direction=nav_direction)
                 loss = sum(L.values())
                 opt.zero_grad()
                 loss.backward()
@@ -597,7 +652,8 @@ def run(args, log=print):
         tmp = ckpt_path + ".tmp"
         torch.save({"model": m.state_dict(), "optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
                     "rng": _rng_state(), "epoch": epoch, "step": step, "best": best, "history": history,
-                    "config": c.to_json(), "vocab": vocab, "args": vars(args)}, tmp)
+                    "config": c.to_json(), "vocab": vocab, "args": vars(args),
+                    **({"nav_direction_head": nav_direction[0].state_dict()} if nav_direction else {})}, tmp)
         os.replace(tmp, ckpt_path)
     return history
 
@@ -652,6 +708,9 @@ def parser():
     p.add_argument("--action-balance", type=float, default=0.0, metavar="POWER",
                    help="weigh each action's L_A by (mean count / its count)^POWER over the training "
                         "steps: 0 plain cross-entropy, 1 every action the same total weight")
+    p.add_argument("--nav-direction-loss", type=float, default=0.0, metavar="WEIGHT",
+                   help="an auxiliary loss, this weight: the decoder output predicts where the "
+                        "navigation target lies (ahead, right, behind, left); needs object_heading agent")
     p.add_argument("--prev-action-dropout", type=float, default=0.0,
                    help="probability that a training step's previous action is replaced by START")
     p.add_argument("--object-heading", default="agent", choices=["agent", "world"],
