@@ -575,6 +575,11 @@ class TrainingTest(Fixture):
                            log=logged.append)
         self.assertNotEqual(a0[0]["loss"]["action"], a1[0]["loss"]["action"])
         self.assertTrue(any(s.startswith("action weights: ") for s in logged))
+        for bad, text in (({"action_balance": -1.0}, "--action-balance = -1.0 is not in [0, 2]"),
+                          ({"nav_direction_loss": -0.5}, "--nav-direction-loss = -0.5 is not in [0, 100]")):
+            with tempfile.TemporaryDirectory() as d, self.assertRaises(SystemExit) as e:
+                train.run(args(self.data, d, epochs=1, **bad), log=lambda s: None)
+            self.assertIn(text, str(e.exception))
 
     def test_nav_directions_from_the_targets_heading(self):
         import math

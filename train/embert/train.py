@@ -497,6 +497,10 @@ def run(args, log=print):
     """Trains as the command line says; returns the list of per-epoch records."""
     if not 0.0 <= args.prev_action_dropout <= 1.0:
         raise SystemExit(f"--prev-action-dropout = {args.prev_action_dropout} is not in [0, 1]")
+    if not 0.0 <= args.action_balance <= 2.0:
+        raise SystemExit(f"--action-balance = {args.action_balance} is not in [0, 2]")
+    if not 0.0 <= args.nav_direction_loss <= 100.0:
+        raise SystemExit(f"--nav-direction-loss = {args.nav_direction_loss} is not in [0, 100]")
     if args.mem_len and not 1 <= args.mem_len <= 4096:
         raise SystemExit(f"--mem-len = {args.mem_len} is not in [1, 4096]")
     if not 0.0 <= args.init_std <= 1.0:
