@@ -617,6 +617,10 @@ class TrainingTest(Fixture):
             self.assertIn("trained with --nav-direction-loss; resume it the same way", str(e.exception))
             h2 = train.run(args(self.data, out, epochs=2, resume=True, nav_direction_loss=0.5), log=lambda s: None)
             self.assertEqual(len(h2), 2)
+            # from the state h_t instead of the decoder output: a different term, the same model
+            hs = train.run(args(self.data, os.path.join(d, "state"), epochs=1, nav_direction_loss=0.5,
+                                nav_direction_from="state"), log=lambda s: None)
+            self.assertNotEqual(hs[0]["loss"]["navdir"], h[0]["loss"]["navdir"])
             with self.assertRaises(SystemExit) as e:
                 train.run(args(self.data, os.path.join(d, "world"), epochs=1, nav_direction_loss=0.5,
                                object_heading="world"), log=lambda s: None)

@@ -309,9 +309,10 @@ def nav_directions(seg, c):
 
 
 class NavDirectionHead(torch.nn.Module):
-    """Training only (--nav-direction-loss): a linear read-out of the actor's input, the decoder
-    output, that predicts nav_directions. Its loss makes the decoder carry where the target is,
-    which the actor needs to turn the right way; the head itself is not exported."""
+    """Training only (--nav-direction-loss): a linear read-out that predicts nav_directions from
+    the actor's input, the decoder output (--nav-direction-from decoded), or from the state h_t
+    (state). Its loss makes that vector carry where the target is, which the actor needs to turn
+    the right way; the head itself is not exported."""
 
     def __init__(self, hidden):
         super().__init__()
@@ -324,13 +325,14 @@ class NavDirectionHead(torch.nn.Module):
 def segment_losses(m, seg, out, obj_states, nav=True, action_weight=None, nav_direction=None):
     """The losses of one segment by name. action_weight: per-action weights of L_A
     (action_class_weights), on the logits' device; None for plain cross-entropy. nav_direction:
-    (NavDirectionHead, weight) for the weighted auxiliary term "navdir", or None."""
+    (NavDirectionHead, weight, "decoded" or "state": its input) for the weighted auxiliary term
+    "navdir", or None."""
     c = m.c
     vrows = seg["valid"].nonzero().squeeze(1)
     L = {}
     if nav_direction is not None:
-        head, weight = nav_direction
-        ce, _ = _ce(head(out["decoded"]), nav_directions(seg, c))
+        head, weight, source = nav_direction
+        ce, _ = _ce(head(out[source]), nav_directions(seg, c))
         L["navdir"] = weight * ce
     L["action"], _ = _ce(out["action_logits"], seg["action"][vrows], action_weight)
     L["object"], _ = _ce(out["object_logits"][:, :c.objects_per_view[0]], seg["object"][vrows])
@@ -575,7 +577,7 @@ def run(args, log=print):
         if state is not None and "nav_direction_head" in state:
             head.load_state_dict(state["nav_direction_head"])
         head.to(device)
-        nav_direction = (head, args.nav_direction_loss)
+        nav_direction = (head, args.nav_direction_loss, args.nav_direction_from)
         trained += list(head.parameters())
     opt = torch.optim.AdamW(trained, lr=args.lr, weight_decay=0.01)
     n_batches = len(data.batches(args.batch, args.seed, 0))
@@ -715,6 +717,9 @@ def parser():
     p.add_argument("--nav-direction-loss", type=float, default=0.0, metavar="WEIGHT",
                    help="an auxiliary loss, this weight: the decoder output predicts where the "
                         "navigation target lies (ahead, right, behind, left); needs object_heading agent")
+    p.add_argument("--nav-direction-from", default="decoded", choices=["decoded", "state"],
+                   help="the auxiliary direction head reads the decoder output (the actor's input) "
+                        "or the state h_t")
     p.add_argument("--prev-action-dropout", type=float, default=0.0,
                    help="probability that a training step's previous action is replaced by START")
     p.add_argument("--object-heading", default="agent", choices=["agent", "world"],
