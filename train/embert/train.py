@@ -179,14 +179,15 @@ def segment_heads(m, seg, vrows, dec, hs, h_t):
     """The heads on the valid rows, object logits in the model's slot layout (empty slots -inf,
     as step-by-step inference)."""
     N = m.c.total_objects
-    out = m.heads(dec.reshape(-1, dec.shape[-1])[vrows], hs[:, 1:], seg["mask"])
+    decoded = dec.reshape(-1, dec.shape[-1])[vrows]   # the actor's input
+    out = m.heads(decoded, hs[:, 1:], seg["mask"])
     idx = seg["slots"].masked_fill(seg["slots"] < 0, N)          # empty rows to a dropped column
     for k in ("object_logits", "receptacle_logits"):
         if k in out:
             full = torch.full((idx.shape[0], N + 1), float("-inf"), device=out[k].device)
             out[k] = full.scatter(1, idx, out[k])[:, :N]
     out["state"] = h_t
-    out["decoded"] = dec.reshape(-1, dec.shape[-1])[vrows]   # the actor's input
+    out["decoded"] = decoded
     return out
 
 
