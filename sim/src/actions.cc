@@ -286,6 +286,8 @@ absl::StatusOr<ActionType> ActionFromName(absl::string_view name) {
 
 bool IsInteraction(ActionType a) { return a >= ActionType::kPickupObject && a <= ActionType::kSliceObject; }
 
+bool IsNavigation(ActionType a) { return a <= ActionType::kLookDown; }
+
 const char* FailureName(FailureReason r) {
   switch (r) {
     case FailureReason::kNone:

@@ -9,6 +9,15 @@
 
 namespace embert::sim {
 
+std::string ExpertStepFailure(const ExpertStep& s, ObjectHandle target, const ActionResult& r) {
+  if (IsInteraction(s.type) && target == kNoObject) {
+    return absl::StrCat("unknown_object: no object has id \"", s.target_id, "\"");
+  }
+  std::string why = FailureName(r.reason);
+  if (!r.message.empty()) absl::StrAppend(&why, ": ", r.message);
+  return why;
+}
+
 ReplayEpisodeResult ReplayExpert(const ReplayEpisode& episode) {
   ReplayEpisodeResult out;
   out.name = episode.name;
@@ -30,13 +39,8 @@ ReplayEpisodeResult ReplayExpert(const ReplayEpisode& episode) {
     StepOutcome r = e.Step(a);
     ++out.actions;
     if (!r.result.success) {
-      std::string why = FailureName(r.result.reason);
-      if (a.object == kNoObject && IsInteraction(s.type)) {
-        why = absl::StrCat("unknown_object: no object has id \"", s.target_id, "\"");
-      } else if (!r.result.message.empty()) {
-        absl::StrAppend(&why, ": ", r.result.message);
-      }
-      out.failures.push_back({episode.name, static_cast<int>(i), ActionName(s.type), why});
+      out.failures.push_back(
+          {episode.name, static_cast<int>(i), ActionName(s.type), ExpertStepFailure(s, a.object, r.result)});
     }
   }
   e.Step(Action{ActionType::kStop});

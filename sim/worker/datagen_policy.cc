@@ -4,25 +4,20 @@
 // (built only with EMBERT_WITH_RENDERING: it renders)
 #ifdef EMBERT_WITH_RENDERING
 #include <algorithm>
+#include <memory>
 #include <random>
 #include <string>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "datagen_shard.h"
-#include "embert/sim/procgen/navigation.h"
+#include "embert/sim/corrective_expert.h"
 #include "embert/sim/render/world_scene.h"
 
 namespace embert::sim_worker {
 namespace {
 
 namespace render = embert::sim::render;
-
-bool IsNavigation(sim::ActionType a) {
-  return a == sim::ActionType::kMoveAhead || a == sim::ActionType::kRotateLeft ||
-         a == sim::ActionType::kRotateRight || a == sim::ActionType::kLookUp ||
-         a == sim::ActionType::kLookDown;
-}
 
 // the model's view of a rendered panorama, as embert run sends it: each view
 // cut to the model's objects_per_view, wire boxes (x2, y2 one past the pixels)
@@ -52,27 +47,6 @@ struct ModelInput {
   }
 };
 
-// the expert's pose before each of its steps, and after the last
-absl::StatusOr<std::vector<sim::AgentPose>> ExpertPoses(const sim::ReplayEpisode& episode) {
-  sim::EpisodeOptions options;
-  options.max_steps = static_cast<int>(episode.expert.size()) + 10;
-  auto created = sim::Episode::Create(episode.scene, episode.task, options);
-  if (!created.ok()) return absl::FailedPreconditionError(absl::StrCat("load: ", created.status().message()));
-  sim::Episode& e = **created;
-  std::vector<sim::AgentPose> poses;
-  for (size_t i = 0; i < episode.expert.size(); ++i) {
-    poses.push_back(e.world().agent());
-    const sim::ExpertStep& s = episode.expert[i];
-    sim::Action a;
-    a.type = s.type;
-    a.object = sim::IsInteraction(s.type) ? e.world().FindById(s.target_id) : sim::kNoObject;
-    const sim::StepOutcome o = e.Step(a);
-    if (!o.result.success) return absl::FailedPreconditionError(ExpertFailure(s, i, a.object, o.result));
-  }
-  poses.push_back(e.world().agent());
-  return poses;
-}
-
 }  // namespace
 
 absl::Status RenderPolicyTrajectory(const sim::ReplayEpisode& episode, const PolicyRollout& policy,
@@ -85,14 +59,12 @@ absl::Status RenderPolicyTrajectory(const sim::ReplayEpisode& episode, const Pol
   out->annotations = {out->annotations[static_cast<size_t>(policy.annotation)]};
   const std::vector<sim::ExpertStep>& expert = episode.expert;
   const size_t n = expert.size();
-  absl::StatusOr<std::vector<sim::AgentPose>> poses = ExpertPoses(episode);
-  if (!poses.ok()) return poses.status();
-  const std::vector<sim::AgentPose>& P = *poses;
-  // run_end[i]: for a navigation step, the first step after its run of navigation steps
-  std::vector<size_t> run_end(n + 1, n);
-  for (size_t i = n; i-- > 0;) run_end[i] = IsNavigation(expert[i].type) ? run_end[i + 1] : i;
+  absl::StatusOr<std::unique_ptr<sim::CorrectiveExpert>> corrective = sim::CorrectiveExpert::Create(episode);
+  if (!corrective.ok())
+    return absl::FailedPreconditionError(absl::StrCat("load: ", corrective.status().message()));
+  sim::CorrectiveExpert& teacher = **corrective;
+  if (!teacher.first_failure().empty()) return absl::FailedPreconditionError(teacher.first_failure());
   const std::vector<std::string> nav_targets = NavigationTargets(expert);
-  const int subgoals = expert.back().subgoal + 1;
 
   const model::Model& m = *policy.model;
   const model::ModelConfig& c = m.config();
@@ -118,7 +90,6 @@ absl::Status RenderPolicyTrajectory(const sim::ReplayEpisode& episode, const Pol
   if (!created.ok()) return absl::FailedPreconditionError(absl::StrCat("load: ", created.status().message()));
   sim::Episode& e = **created;
   const render::RoomGeometry room = render::BuildRoomGeometry(e.world(), episode.scene.reachable);
-  const sim::procgen::Navigator nav(e.world(), episode.scene.reachable);
   const int free_steps = policy.free_steps > 0 ? policy.free_steps : 2 * static_cast<int>(n) + 20;
   const int max_steps = free_steps + 4 * static_cast<int>(n) + 100;
   std::mt19937_64 rng(policy.seed);
@@ -126,44 +97,29 @@ absl::Status RenderPolicyTrajectory(const sim::ReplayEpisode& episode, const Pol
   ModelInput mi;
   model::StepOutput mo;
   bool recover = false;  // the model's own last action failed: the next proposal is Recover's
-  size_t i = 0;          // the expert's next step
   for (int t = 0;; ++t) {
     if (t >= max_steps) {
       return absl::FailedPreconditionError(
           absl::StrCat("the rollout did not finish in ", max_steps, " steps"));
     }
     const sim::AgentPose pose = e.world().agent();
-    // on the expert's path of the current navigation run: take up the expert there
-    if (i < n && IsNavigation(expert[i].type)) {
-      for (size_t k = i; k <= run_end[i]; ++k) {
-        if (pose == P[k]) i = k;
-      }
-    }
     // the label: the expert's step on its path, else the way back to it
-    sim::ActionType label = sim::ActionType::kStop;
-    bool expert_step = false;
-    if (i < n && pose == P[i]) {
-      label = expert[i].type;
-      expert_step = true;
-    } else if (i < n || pose != P[n]) {
-      const sim::AgentPose& goal = i < n && IsNavigation(expert[i].type) ? P[run_end[i]] : P[i];
-      absl::StatusOr<std::vector<sim::ActionType>> path = nav.PathToPose(pose, goal);
-      if (!path.ok() || path->empty()) {
-        return absl::FailedPreconditionError(absl::StrCat(
-            "step ", t,
-            ": no way back to the expert's pose: ", path.ok() ? "empty path" : path.status().message()));
-      }
-      label = path->front();
-    }
-    const bool interaction = expert_step && sim::IsInteraction(label);
-    const sim::ObjectHandle target = interaction ? e.world().FindById(expert[i].target_id) : sim::kNoObject;
+    absl::StatusOr<sim::CorrectiveExpert::Label> labelled = teacher.Next(pose);
+    if (!labelled.ok())
+      return absl::FailedPreconditionError(absl::StrCat("step ", t, ": ", labelled.status().message()));
+    const size_t i = static_cast<size_t>(labelled->plan_index);
+    const sim::ActionType label = labelled->step.type;
+    const bool interaction = labelled->on_plan && sim::IsInteraction(label);
+    const sim::ObjectHandle target =
+        interaction ? e.world().FindById(labelled->step.target_id) : sim::kNoObject;
     sim::ObjectHandle nav_target = sim::kNoObject;
     if (i < n && !interaction) {
       const std::string& id = nav_targets[i].empty() ? expert[i].target_id : nav_targets[i];
       if (!id.empty()) nav_target = e.world().FindById(id);
     }
-    const int instr = i < n ? expert[i].subgoal : subgoals;
-    if (absl::Status st = RecordStep(e.world(), room, label, target, nav_target, instr, r, out); !st.ok())
+    if (absl::Status st =
+            RecordStep(e.world(), room, label, target, nav_target, labelled->step.subgoal, r, out);
+        !st.ok())
       return st;
 
     // the model's proposal, as embertd makes it: Recover after its own failed action
@@ -176,7 +132,7 @@ absl::Status RenderPolicyTrajectory(const sim::ReplayEpisode& episode, const Pol
     }
     if (!ms.ok()) return absl::InternalError(absl::StrCat("step ", t, ": model: ", ms.message()));
     const sim::ActionType proposal = sim_of[static_cast<size_t>(mo.action)];
-    const bool use_model = t < free_steps && IsNavigation(proposal) && coin(rng) >= policy.beta;
+    const bool use_model = t < free_steps && sim::IsNavigation(proposal) && coin(rng) >= policy.beta;
     const sim::ActionType exec = use_model ? proposal : label;
     if (exec != proposal) {
       const int idx = model_of[static_cast<size_t>(exec)];
@@ -191,17 +147,13 @@ absl::Status RenderPolicyTrajectory(const sim::ReplayEpisode& episode, const Pol
     a.object = exec == label ? target : sim::kNoObject;
     const sim::StepOutcome o = e.Step(a);
     if (exec == sim::ActionType::kStop) break;
-    if (!o.result.success) {
-      if (!use_model) {
-        return absl::FailedPreconditionError(absl::StrCat("step ", t, ": the expert's ",
-                                                          sim::ActionName(exec),
-                                                          " failed: ", sim::FailureName(o.result.reason)));
-      }
-      recover = true;
-      continue;
+    if (!o.result.success && !use_model) {
+      return absl::FailedPreconditionError(absl::StrCat("step ", t, ": the expert's ", sim::ActionName(exec),
+                                                        " failed: ", sim::FailureName(o.result.reason)));
     }
-    recover = false;
-    if (expert_step && exec == label) ++i;
+    teacher.Observe(pose, exec, a.object != sim::kNoObject ? labelled->step.target_id : "", o.result.success,
+                    e.world().agent());
+    recover = !o.result.success;
   }
   return FinishRecord(e, out);
 }

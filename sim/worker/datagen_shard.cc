@@ -156,16 +156,6 @@ absl::Status FinishRecord(const sim::Episode& e, TrajectoryRecord* out) {
   return absl::OkStatus();
 }
 
-std::string ExpertFailure(const sim::ExpertStep& s, size_t i, sim::ObjectHandle target,
-                          const sim::ActionResult& r) {
-  const bool interaction = sim::IsInteraction(s.type);
-  std::string why = interaction && target == sim::kNoObject
-                        ? absl::StrCat("unknown_object: no object has id \"", s.target_id, "\"")
-                        : std::string(sim::FailureName(r.reason));
-  if (!r.message.empty() && target != sim::kNoObject) absl::StrAppend(&why, ": ", r.message);
-  return absl::StrCat("step ", i, " ", sim::ActionName(s.type), ": ", why);
-}
-
 absl::Status RenderTrajectory(const sim::ReplayEpisode& episode, DatagenRenderer& r, TrajectoryRecord* out) {
   if (absl::Status st = BeginRecord(episode, out); !st.ok()) return st;
   const int subgoals = episode.expert.back().subgoal + 1;
@@ -189,7 +179,10 @@ absl::Status RenderTrajectory(const sim::ReplayEpisode& episode, DatagenRenderer
     a.type = s.type;
     a.object = target;
     const sim::StepOutcome o = e.Step(a);
-    if (!o.result.success) return absl::FailedPreconditionError(ExpertFailure(s, i, target, o.result));
+    if (!o.result.success) {
+      return absl::FailedPreconditionError(absl::StrCat("step ", i, " ", sim::ActionName(s.type), ": ",
+                                                        sim::ExpertStepFailure(s, target, o.result)));
+    }
   }
   if (absl::Status st = RecordStep(e.world(), room, sim::ActionType::kStop, sim::kNoObject, sim::kNoObject,
                                    subgoals, r, out);

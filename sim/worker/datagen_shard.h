@@ -93,10 +93,6 @@ absl::Status RecordStep(const sim::World& world, const sim::render::RoomGeometry
 absl::Status BeginRecord(const sim::ReplayEpisode& episode, TrajectoryRecord* out);
 // Checks the goal is met and sets the next-instruction labels.
 absl::Status FinishRecord(const sim::Episode& e, TrajectoryRecord* out);
-// Why the expert's step i failed.
-std::string ExpertFailure(const sim::ExpertStep& s, size_t i, sim::ObjectHandle target,
-                          const sim::ActionResult& r);
-
 // The trajectories of one shard, in selection order.
 class ShardBuilder {
  public:

@@ -21,7 +21,7 @@ embert_add_gtest(embert_sim_alloc_tests
 
 # expert replay of ALFRED valid_seen (the dataset copy of scripts/setup)
 embert_add_gtest(embert_sim_alfred_tests
-  SOURCES alfred_replay_test.cc
+  SOURCES alfred_replay_test.cc corrective_expert_test.cc
   LIBS embert_sim)
 
 # fuzz targets: seed corpus + deterministic mutations, must not crash

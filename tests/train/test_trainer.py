@@ -621,6 +621,10 @@ class TrainingTest(Fixture):
             hs = train.run(args(self.data, os.path.join(d, "state"), epochs=1, nav_direction_loss=0.5,
                                 nav_direction_from="state"), log=lambda s: None)
             self.assertNotEqual(hs[0]["loss"]["navdir"], h[0]["loss"]["navdir"])
+            # and from the CLS row before the product with [SEP]: a third term
+            hc = train.run(args(self.data, os.path.join(d, "cls"), epochs=1, nav_direction_loss=0.5,
+                                nav_direction_from="cls"), log=lambda s: None)
+            self.assertNotIn(hc[0]["loss"]["navdir"], (h[0]["loss"]["navdir"], hs[0]["loss"]["navdir"]))
             with self.assertRaises(SystemExit) as e:
                 train.run(args(self.data, os.path.join(d, "world"), epochs=1, nav_direction_loss=0.5,
                                object_heading="world"), log=lambda s: None)

@@ -152,13 +152,25 @@ TEST(Episode, LimitsEndReasonsAndExpertPath) {
   ASSERT_TRUE(ep.ok()) << ep.status();
   Episode& e = **ep;
   auto next = e.ExpertAction();
-  ASSERT_TRUE(next.ok());
-  // the expert's first step, then a step off the plan
-  ASSERT_TRUE(e.Act(next->type, next->target_id, nullptr).ok());
-  EXPECT_TRUE(e.ExpertAction().ok());
+  ASSERT_TRUE(next.ok()) << next.status();
+  EXPECT_TRUE(next->on_plan);
+  EXPECT_EQ(next->step.type, task->expert[0].type);
+  // the expert's first step, then a step off the plan: the expert answers with the way back
+  ASSERT_TRUE(e.Act(next->step.type, next->step.target_id, nullptr).ok());
+  auto second = e.ExpertAction();
+  ASSERT_TRUE(second.ok());
+  EXPECT_EQ(second->plan_index, 1);
+  EXPECT_TRUE(second->on_plan);
+  const int horizon = e.world().agent().horizon;
   auto off = e.Act(sim::ActionType::kLookUp, "", nullptr);
   ASSERT_TRUE(off.ok());
-  EXPECT_EQ(e.ExpertAction().status().code(), absl::StatusCode::kFailedPrecondition);
+  ASSERT_TRUE(off->result.success);
+  ASSERT_NE(e.world().agent().horizon, horizon);
+  auto back = e.ExpertAction();
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_FALSE(back->on_plan);
+  EXPECT_EQ(back->plan_index, 1);
+  EXPECT_TRUE(sim::IsNavigation(back->step.type));
   auto last = e.Act(sim::ActionType::kRotateLeft, "", nullptr);
   ASSERT_TRUE(last.ok());
   EXPECT_TRUE(last->done);
@@ -219,6 +231,36 @@ class SimServerTest : public ::testing::Test {
     return stub_->CreateEpisode(&ctx, r, out);
   }
 
+  // Carries out `action` (with `mask` for an interaction); *done and *success from the reply.
+  void Act(const std::string& episode, v1::Action action, const v1::Mask& mask, bool* done, bool* success) {
+    grpc::ClientContext ctx;
+    v1::ActRequest act;
+    act.set_episode_id(episode);
+    act.set_action(action);
+    *act.mutable_mask() = mask;
+    v1::ActResponse out;
+    ASSERT_TRUE(stub_->Act(&ctx, act, &out).ok());
+    *done = out.done();
+    *success = out.metrics().success();
+  }
+
+  // Follows GetExpertAction through masks until the episode ends (at most `limit` steps);
+  // *off: how many answers were steps back to the plan.
+  void FollowExpert(const std::string& episode, int limit, bool* done, bool* success, int* off) {
+    *done = *success = false;
+    *off = 0;
+    for (int i = 0; i < limit && !*done; ++i) {
+      grpc::ClientContext ce;
+      v1::GetExpertActionRequest er;
+      er.set_episode_id(episode);
+      v1::GetExpertActionResponse next;
+      grpc::Status s = stub_->GetExpertAction(&ce, er, &next);
+      ASSERT_TRUE(s.ok()) << s.error_message();
+      *off += next.on_plan() ? 0 : 1;
+      Act(episode, next.action(), next.mask(), done, success);
+    }
+  }
+
   std::string sock_;
   std::unique_ptr<SimServer> server_;
   std::shared_ptr<grpc::Channel> channel_;
@@ -257,12 +299,20 @@ TEST_F(SimServerTest, EpisodeOverGrpc) {
   EXPECT_DOUBLE_EQ(out.target_iou(), 1.0);
   EXPECT_EQ(out.observation().step(), 1u);
 
-  // the expert is off its plan now
+  // an interaction the plan does not make at step 0: once it changed the world the expert has no
+  // answer and says why; while it failed the expert answers
   grpc::ClientContext c2;
   v1::GetExpertActionRequest er;
   er.set_episode_id(ep.episode_id());
   v1::GetExpertActionResponse eo;
-  EXPECT_EQ(stub_->GetExpertAction(&c2, er, &eo).error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  grpc::Status es = stub_->GetExpertAction(&c2, er, &eo);
+  if (out.failure_reason().empty()) {
+    EXPECT_EQ(es.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+    EXPECT_NE(es.error_message().find("OpenObject on \"" + d.label().object_id() + "\""), std::string::npos)
+        << es.error_message();
+  } else {
+    EXPECT_TRUE(es.ok()) << es.error_message();
+  }
 
   // frames on request
   grpc::ClientContext c3;
@@ -334,30 +384,34 @@ TEST_F(SimServerTest, GeneratedTasks) {
   ASSERT_TRUE(stub_->CreateEpisode(&c1, cr, &ep).ok());
   EXPECT_EQ(ep.task_type(), listed.tasks(0).task_type());
   bool done = false, success = false;
-  for (int i = 0; i < 400 && !done; ++i) {
-    grpc::ClientContext ce;
-    v1::GetExpertActionRequest er;
-    er.set_episode_id(ep.episode_id());
-    v1::GetExpertActionResponse next;
-    ASSERT_TRUE(stub_->GetExpertAction(&ce, er, &next).ok());
-    grpc::ClientContext ca;
-    v1::ActRequest act;
-    act.set_episode_id(ep.episode_id());
-    act.set_action(next.action());
-    *act.mutable_mask() = next.mask();
-    v1::ActResponse out;
-    ASSERT_TRUE(stub_->Act(&ca, act, &out).ok());
-    done = out.done();
-    success = out.metrics().success();
-  }
+  int off = 0;
+  FollowExpert(ep.episode_id(), 400, &done, &success, &off);
   EXPECT_TRUE(done);
   EXPECT_TRUE(success);
+  EXPECT_EQ(off, 0);
 
   grpc::ClientContext c2;
   cr.mutable_task()->mutable_generated()->set_split("nowhere");
   grpc::Status bad = stub_->CreateEpisode(&c2, cr, &ep);
   EXPECT_EQ(bad.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_NE(bad.error_message().find("task.generated.split"), std::string::npos);
+}
+
+// Turned away from the plan's start and walked off, the agent gets the way back from
+// GetExpertAction, and following it to the end meets the goal.
+TEST_F(SimServerTest, ExpertLeadsBackOntoItsPlan) {
+  v1::CreateEpisodeResponse ep;
+  ASSERT_TRUE(Create(&ep).ok());
+  bool done = false, success = false;
+  for (v1::Action a : {v1::ACTION_ROTATE_LEFT, v1::ACTION_MOVE_AHEAD, v1::ACTION_ROTATE_LEFT,
+                       v1::ACTION_MOVE_AHEAD, v1::ACTION_LOOK_UP}) {
+    Act(ep.episode_id(), a, v1::Mask(), &done, &success);
+  }
+  int off = 0;
+  FollowExpert(ep.episode_id(), 300, &done, &success, &off);
+  EXPECT_TRUE(done);
+  EXPECT_TRUE(success);
+  EXPECT_GE(off, 2);  // at least the LookDown and one turn back
 }
 
 }  // namespace

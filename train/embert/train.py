@@ -187,6 +187,7 @@ def segment_heads(m, seg, vrows, dec, hs, h_t):
             full = torch.full((idx.shape[0], N + 1), float("-inf"), device=out[k].device)
             out[k] = full.scatter(1, idx, out[k])[:, :N]
     out["state"] = h_t
+    out["cls"] = hs[:, 0]   # the visual pass's CLS row, before the product with [SEP]
     out["decoded"] = decoded
     return out
 
@@ -311,7 +312,8 @@ def nav_directions(seg, c):
 
 class NavDirectionHead(torch.nn.Module):
     """Training only (--nav-direction-loss): a linear read-out that predicts nav_directions from
-    the actor's input, the decoder output (--nav-direction-from decoded), or from the state h_t
+    the actor's input, the decoder output (--nav-direction-from decoded), from the state h_t
+    (state), or from the visual pass's CLS row before h_t = CLS * SEP (cls)
     (state). Its loss makes that vector carry where the target is, which the actor needs to turn
     the right way; the head itself is not exported."""
 
@@ -326,7 +328,7 @@ class NavDirectionHead(torch.nn.Module):
 def segment_losses(m, seg, out, obj_states, nav=True, action_weight=None, nav_direction=None):
     """The losses of one segment by name. action_weight: per-action weights of L_A
     (action_class_weights), on the logits' device; None for plain cross-entropy. nav_direction:
-    (NavDirectionHead, weight, "decoded" or "state": its input) for the weighted auxiliary term
+    (NavDirectionHead, weight, "decoded", "state" or "cls": its input) for the weighted auxiliary term
     "navdir", or None."""
     c = m.c
     vrows = seg["valid"].nonzero().squeeze(1)
@@ -718,9 +720,9 @@ def parser():
     p.add_argument("--nav-direction-loss", type=float, default=0.0, metavar="WEIGHT",
                    help="an auxiliary loss, this weight: the decoder output predicts where the "
                         "navigation target lies (ahead, right, behind, left); needs object_heading agent")
-    p.add_argument("--nav-direction-from", default="decoded", choices=["decoded", "state"],
-                   help="the auxiliary direction head reads the decoder output (the actor's input) "
-                        "or the state h_t")
+    p.add_argument("--nav-direction-from", default="decoded", choices=["decoded", "state", "cls"],
+                   help="the auxiliary direction head reads the decoder output (the actor's input), "
+                        "the state h_t, or the CLS row h_t is made from (before the product with [SEP])")
     p.add_argument("--prev-action-dropout", type=float, default=0.0,
                    help="probability that a training step's previous action is replaced by START")
     p.add_argument("--object-heading", default="agent", choices=["agent", "world"],

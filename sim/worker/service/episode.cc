@@ -45,17 +45,8 @@ absl::StatusOr<StepOutcome> Episode::Act(sim::ActionType type, const std::string
       action.mask = mask;
     }
   }
-  // following the plan: the expert's action (and target, when named) at every step
-  if (on_expert_path_ && type != sim::ActionType::kStop) {
-    sim::ExpertStep next = static_cast<size_t>(steps()) < task_.expert.size()
-                               ? task_.expert[static_cast<size_t>(steps())]
-                               : sim::ExpertStep{};
-    if (next.type != type || (!object_id.empty() && object_id != next.target_id)) {
-      on_expert_path_ = false;
-    }
-  }
-
   StepOutcome out;
+  const sim::AgentPose before = world.agent();
   sim::StepOutcome step = episode_->Step(action);
   out.result = step.result;
   if (out.result.target != sim::kNoObject) {
@@ -74,7 +65,10 @@ absl::StatusOr<StepOutcome> Episode::Act(sim::ActionType type, const std::string
       out.target_iou = uni > 0 ? static_cast<double>(inter) / static_cast<double>(uni) : 0.0;
     }
   }
-  if (type != sim::ActionType::kStop) path_.push_back(world.agent().cell);
+  if (type != sim::ActionType::kStop) {
+    path_.push_back(world.agent().cell);
+    carried_.push_back({before, world.agent(), type, out.target_id, out.result.success});
+  }
   if (step.done) {
     if (type == sim::ActionType::kStop) {
       end_ = EndReason::kStop;
@@ -89,13 +83,17 @@ absl::StatusOr<StepOutcome> Episode::Act(sim::ActionType type, const std::string
   return out;
 }
 
-absl::StatusOr<sim::ExpertStep> Episode::ExpertAction() const {
-  if (!on_expert_path_) {
-    return absl::FailedPreconditionError(
-        "the agent has left the expert's plan; the expert has no action for this state");
+absl::StatusOr<sim::CorrectiveExpert::Label> Episode::ExpertAction() {
+  if (expert_ == nullptr) {
+    absl::StatusOr<std::unique_ptr<sim::CorrectiveExpert>> made = sim::CorrectiveExpert::Create(task_);
+    if (!made.ok()) return made.status();
+    expert_ = std::move(*made);
   }
-  if (static_cast<size_t>(steps()) >= task_.expert.size()) return sim::ExpertStep{};
-  return task_.expert[static_cast<size_t>(steps())];
+  for (; followed_ < carried_.size(); ++followed_) {
+    const Carried& c = carried_[followed_];
+    expert_->Observe(c.before, c.type, c.target_id, c.success, c.after);
+  }
+  return expert_->Next(world().agent());
 }
 
 sim::GoalStatus Episode::Goal() const { return episode_->Goal(); }

@@ -1,7 +1,8 @@
 // One hosted episode: the simulator's Episode (world, task, limits) of a
 // ReplayEpisode (scene, task, language, expert plan), the room geometry the
-// renderer draws, whether the agent still follows the expert, and the front
-// view's instance map of the last observation (the frame masks refer to).
+// renderer draws, the steps carried out (which the corrective expert follows)
+// and the front view's instance map of the last observation (the frame masks
+// refer to).
 // Not thread-safe; the registry hands an episode to one call at a time.
 #ifndef EMBERT_SIM_WORKER_SERVICE_EPISODE_H_
 #define EMBERT_SIM_WORKER_SERVICE_EPISODE_H_
@@ -12,10 +13,11 @@
 
 #include "absl/status/statusor.h"
 #include "embert/sim/action.h"
+#include "embert/sim/corrective_expert.h"
 #include "embert/sim/episode.h"
 #include "embert/sim/mask.h"
-#include "embert/sim/replay.h"
 #include "embert/sim/render/world_scene.h"
+#include "embert/sim/replay.h"
 
 namespace embert::sim_worker {
 
@@ -49,10 +51,12 @@ class Episode {
   absl::StatusOr<StepOutcome> Act(sim::ActionType type, const std::string& object_id,
                                   const sim::PixelMask* mask);
 
-  // The expert's action for the current step: plan[step] while every step
-  // so far followed the plan; FAILED_PRECONDITION once the agent left it.
-  // kStop once the plan is exhausted.
-  absl::StatusOr<sim::ExpertStep> ExpertAction() const;
+  // The corrective expert's action for the current state
+  // (sim::CorrectiveExpert, built on the first call): the plan's step where
+  // the agent stands where the expert stood, else the first step of the way
+  // back to the plan; kStop once the plan is done. FAILED_PRECONDITION once an
+  // interaction off the plan has changed the world.
+  absl::StatusOr<sim::CorrectiveExpert::Label> ExpertAction();
 
   // ALFRED's metrics for the episode as it stands.
   sim::EpisodeMetrics Metrics() const;
@@ -80,7 +84,16 @@ class Episode {
   EpisodeLimits limits_;
   std::unique_ptr<sim::Episode> episode_;
   sim::render::RoomGeometry room_;
-  bool on_expert_path_ = true;
+  // every step carried out, and how many of them the expert has followed
+  struct Carried {
+    sim::AgentPose before, after;
+    sim::ActionType type;
+    std::string target_id;
+    bool success;
+  };
+  std::vector<Carried> carried_;
+  size_t followed_ = 0;
+  std::unique_ptr<sim::CorrectiveExpert> expert_;
   EndReason end_ = EndReason::kNone;
   std::vector<sim::GridCell> path_;
   sim::InstanceMap front_instances_;

@@ -221,12 +221,14 @@ absl::Status SimulatorService::DoGetExpertAction(const v1::GetExpertActionReques
   if (!acquired.ok()) return acquired.status();
   EpisodeCall call(registry_, std::move(*acquired));
   absl::MutexLock l(&call.entry().mu);
-  const Episode& e = *call.entry().episode;
-  auto step = e.ExpertAction();
-  if (!step.ok()) return step.status();
+  Episode& e = *call.entry().episode;
+  absl::StatusOr<sim::CorrectiveExpert::Label> label = e.ExpertAction();
+  if (!label.ok()) return label.status();
+  const sim::ExpertStep* step = &label->step;
   out->set_action(ToProtoAction(step->type));
   out->set_action_name(sim::ActionName(step->type));
-  out->set_plan_index(static_cast<uint32_t>(e.steps()));
+  out->set_on_plan(label->on_plan);
+  out->set_plan_index(static_cast<uint32_t>(label->plan_index));
   out->set_plan_length(static_cast<uint32_t>(e.task().expert.size()));
   out->set_instruction_index(static_cast<uint32_t>(std::max(0, step->subgoal)));
   if (sim::IsInteraction(step->type)) {

@@ -36,6 +36,9 @@ const char* ActionName(ActionType a);
 absl::StatusOr<ActionType> ActionFromName(absl::string_view name);
 // True for the seven actions that need a target object.
 bool IsInteraction(ActionType a);
+// True for the five that only move the agent or its camera (MoveAhead,
+// RotateLeft/Right, LookUp/Down).
+bool IsNavigation(ActionType a);
 
 // Why a step failed; kNone on success.
 enum class FailureReason : uint8_t {

@@ -72,6 +72,11 @@ struct ReplayEpisodeResult {
 // Replays one episode's expert, then Stop.
 ReplayEpisodeResult ReplayExpert(const ReplayEpisode& episode);
 
+// Why an expert step failed, as replays report it: the failure's name and
+// message, or that no object has the step's target id (an interaction whose
+// target resolved to kNoObject).
+std::string ExpertStepFailure(const ExpertStep& s, ObjectHandle target, const ActionResult& r);
+
 struct ReplayReport {
   std::string split;
   std::vector<ReplayEpisodeResult> episodes;
