@@ -1,6 +1,7 @@
 #include "service/simulator_service.h"
 
 #include <algorithm>
+#include <functional>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -255,9 +256,8 @@ grpc::ServerUnaryReactor* SimulatorService::ListTasks(grpc::CallbackServerContex
   return reactor;
 }
 
-grpc::ServerUnaryReactor* SimulatorService::CreateEpisode(grpc::CallbackServerContext*,
-                                                          const v1::CreateEpisodeRequest* request,
-                                                          v1::CreateEpisodeResponse* response) {
+grpc::ServerUnaryReactor* SimulatorService::OnRenderThread(
+    const std::function<absl::Status(RenderSlot&, absl::Duration queued)>& work) {
   absl::Status admitted;
   grpc::ServerUnaryReactor* reactor = calls_.Open(&admitted);
   if (!admitted.ok()) {
@@ -265,45 +265,36 @@ grpc::ServerUnaryReactor* SimulatorService::CreateEpisode(grpc::CallbackServerCo
     return reactor;
   }
   const absl::Time queued_at = absl::Now();
-  bool queued = pool_->Submit([this, reactor, request, response, queued_at](RenderSlot& slot) {
-    response->mutable_timing()->set_queue_ms(absl::ToDoubleMilliseconds(absl::Now() - queued_at));
-    Finish(reactor, DoCreateEpisode(*request, slot, response));
+  bool queued = pool_->Submit([this, reactor, work, queued_at](RenderSlot& slot) {
+    Finish(reactor, work(slot, absl::Now() - queued_at));
   });
   if (!queued) Finish(reactor, absl::UnavailableError("embert-sim is shutting down"));
   return reactor;
 }
 
+grpc::ServerUnaryReactor* SimulatorService::CreateEpisode(grpc::CallbackServerContext*,
+                                                          const v1::CreateEpisodeRequest* request,
+                                                          v1::CreateEpisodeResponse* response) {
+  return OnRenderThread([this, request, response](RenderSlot& slot, absl::Duration queued) {
+    response->mutable_timing()->set_queue_ms(absl::ToDoubleMilliseconds(queued));
+    return DoCreateEpisode(*request, slot, response);
+  });
+}
+
 grpc::ServerUnaryReactor* SimulatorService::Act(grpc::CallbackServerContext*, const v1::ActRequest* request,
                                                 v1::ActResponse* response) {
-  absl::Status admitted;
-  grpc::ServerUnaryReactor* reactor = calls_.Open(&admitted);
-  if (!admitted.ok()) {
-    Finish(reactor, admitted);
-    return reactor;
-  }
-  const absl::Time queued_at = absl::Now();
-  bool queued = pool_->Submit([this, reactor, request, response, queued_at](RenderSlot& slot) {
-    response->mutable_timing()->set_queue_ms(absl::ToDoubleMilliseconds(absl::Now() - queued_at));
-    Finish(reactor, DoAct(*request, slot, response));
+  return OnRenderThread([this, request, response](RenderSlot& slot, absl::Duration queued) {
+    response->mutable_timing()->set_queue_ms(absl::ToDoubleMilliseconds(queued));
+    return DoAct(*request, slot, response);
   });
-  if (!queued) Finish(reactor, absl::UnavailableError("embert-sim is shutting down"));
-  return reactor;
 }
 
 grpc::ServerUnaryReactor* SimulatorService::GetObservation(grpc::CallbackServerContext*,
                                                            const v1::GetObservationRequest* request,
                                                            v1::Observation* response) {
-  absl::Status admitted;
-  grpc::ServerUnaryReactor* reactor = calls_.Open(&admitted);
-  if (!admitted.ok()) {
-    Finish(reactor, admitted);
-    return reactor;
-  }
-  bool queued = pool_->Submit([this, reactor, request, response](RenderSlot& slot) {
-    Finish(reactor, DoGetObservation(*request, slot, response));
+  return OnRenderThread([this, request, response](RenderSlot& slot, absl::Duration) {
+    return DoGetObservation(*request, slot, response);
   });
-  if (!queued) Finish(reactor, absl::UnavailableError("embert-sim is shutting down"));
-  return reactor;
 }
 
 grpc::ServerUnaryReactor* SimulatorService::CloseEpisode(grpc::CallbackServerContext*,

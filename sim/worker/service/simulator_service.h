@@ -6,6 +6,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -65,6 +66,10 @@ class SimulatorService final : public v1::Simulator::CallbackService {
 
  private:
   void Finish(grpc::ServerUnaryReactor* reactor, const absl::Status& status);
+  // Admits the call (calls_) and queues `work` on the render pool, whose
+  // status finishes it; `queued`: the time it waited for a render thread.
+  grpc::ServerUnaryReactor* OnRenderThread(
+      const std::function<absl::Status(RenderSlot&, absl::Duration queued)>& work);
   absl::Status DoListTasks(const v1::ListTasksRequest& r, v1::ListTasksResponse* out);
   absl::Status DoCreateEpisode(const v1::CreateEpisodeRequest& r, RenderSlot& slot,
                                v1::CreateEpisodeResponse* out);
