@@ -86,8 +86,11 @@ void CorrectiveExpert::Observe(const AgentPose& before, ActionType type, const s
                                bool success, const AgentPose& after) {
   if (!off_plan_.empty() || type == ActionType::kStop) return;
   const size_t n = plan_.size();
+  // the plan's step at its pose: a navigation step even when it failed (the way on is then
+  // planned from where the agent stands), an interaction once it succeeded on the plan's target
+  // (one that failed changed nothing, and the plan's step is still the answer)
   const bool plan_step = next_ < n && before == poses_[next_] && type == plan_[next_].type &&
-                         (!IsInteraction(type) || target_id == plan_[next_].target_id);
+                         (IsNavigation(type) || (success && target_id == plan_[next_].target_id));
   if (plan_step) {
     ++next_;
   } else if (!IsNavigation(type) && success) {

@@ -121,7 +121,7 @@ TEST_F(CorrectiveExpertTest, PushedOffByRandomMovesItStillLeadsToTheGoal) {
   EXPECT_GT(back_steps, 20);  // the pushes were felt
 }
 
-// At the plan's first interaction a failed interaction changes nothing and the answers go on;
+// At the plan's first interaction a failed interaction changes nothing and the answer stays;
 // one that succeeds on an object the plan does not name leaves the plan's world, and the
 // expert then says why instead of answering.
 TEST_F(CorrectiveExpertTest, AnInteractionOffThePlanEndsItsAnswers) {
@@ -138,10 +138,19 @@ TEST_F(CorrectiveExpertTest, AnInteractionOffThePlanEndsItsAnswers) {
     if (step.type != ActionType::kPickupObject) continue;
     ++tried;
     ASSERT_FALSE(Carry(ActionType::kSliceObject, step.target_id).result.success);  // no knife in hand
+    // the plan's own action failing on another object (a receptacle that cannot be picked up)
+    // does not move the plan on either: the answer is still its step
+    std::string fixed;
+    for (const Object& o : episode_->world().objects()) {
+      if (!o.Is(kPickupable) && o.Is(kReceptacle)) fixed = o.id;
+    }
+    ASSERT_FALSE(Carry(ActionType::kPickupObject, fixed).result.success);
     auto still = expert_->Next(episode_->world().agent());
     ASSERT_TRUE(still.ok()) << still.status();
     EXPECT_TRUE(still->on_plan);
+    EXPECT_EQ(still->plan_index, static_cast<int>(i));
     EXPECT_EQ(still->step.type, ActionType::kPickupObject);
+    EXPECT_EQ(still->step.target_id, step.target_id);
     std::string other;
     for (const Object& o : episode_->world().objects()) {
       if (o.id == step.target_id) continue;

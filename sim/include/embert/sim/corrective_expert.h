@@ -5,11 +5,13 @@
 // answer is that step; elsewhere it is the first step of the shortest way
 // back onto the plan: to the end of the current run of navigation steps, or
 // to the pose of the next interaction. Observe follows the agent: the plan's
-// step carried out at the plan's pose advances the plan (as a replay does,
-// whether it succeeded or not), and walking onto a later pose of the current
-// navigation run takes the plan up there. Only the agent's pose may leave the
-// plan: an interaction the plan does not make that succeeds changes the
-// world, and from then on Next says so instead of guessing.
+// step carried out at the plan's pose advances the plan (a navigation step
+// even when it failed; an interaction once it succeeded on the plan's
+// target: a failed one changes nothing, so the answer stays that step), and
+// walking onto a later pose of the current navigation run takes the plan up
+// there. Only the agent's pose may leave the plan: an interaction the plan
+// does not make that succeeds changes the world, and from then on Next says
+// so instead of guessing.
 #ifndef EMBERT_SIM_CORRECTIVE_EXPERT_H_
 #define EMBERT_SIM_CORRECTIVE_EXPERT_H_
 
