@@ -655,6 +655,22 @@ class ProbeTest(Fixture):
                                     "prev+decoder mlp16"})
 
 
+    def test_cls_attention_shares(self):
+        from embert import probe
+        m = self.model()
+        out = probe.cls_attention(m, self.ds, self.tok.cls)
+        layers = self.c.num_hidden_layers
+        self.assertGreater(out["steps"], 0)
+        self.assertLessEqual(out["steps"], sum(e["len"] for e in self.ds.examples))
+        for li in range(layers):
+            # every key is [CLS], text or an object, and the target is one of the objects
+            self.assertAlmostEqual(out["cls"][li] + out["text"][li] + out["objects"][li], 1.0, places=5)
+            self.assertGreater(out["target"][li], 0.0)
+            self.assertLess(out["target"][li], out["objects"][li])
+        self.assertGreater(out["target_if_even"], 0.0)
+        self.assertLessEqual(out["target_if_even"], 1.0)
+
+
 class ExportTest(Fixture):
     def test_export_loads_in_cpp_with_the_same_outputs(self):
         """The trained model folder and one synthetic episode through the existing C++ parity

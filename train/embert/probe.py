@@ -1,6 +1,7 @@
 """Linear probes of a model's state h_t: does it carry the action that the policy head misses?
 
   python3 -m embert.probe MODEL_DIR --train DIR --valid DIR [--hidden 256] [--iters 400]
+  python3 -m embert.probe MODEL_DIR --train DIR --valid DIR --cls-attention
 
 Runs the model teacher-forced over the --train and --valid datagen directories, keeps each
 step's previous action (the one carried out), h_t and gold action, and fits softmax probes on
@@ -19,6 +20,7 @@ as a one-hidden-layer MLP of width H.
 """
 import argparse
 import json
+import math
 
 import torch
 import torch.nn.functional as F
@@ -95,6 +97,58 @@ def probe(m, tok, train_ds, valid_ds, hidden=0, iters=400):
     return out
 
 
+def cls_attention(m, ds, cls_id):
+    """Where the visual pass's CLS row attends, teacher-forced over ds (train.visual_batch's maths,
+    one unbucketed batch per segment): per layer, the mean share of its attention (averaged over
+    heads and steps) on [CLS] itself, on the text rows, on all object rows, and on the row of the
+    step's navigation target; and, for scale, the share a CLS attending evenly to the real object
+    rows would give that target. Only steps whose navigation target is among the kept detections
+    count. h_t = CLS * SEP can carry the target's place only if the CLS row attends to it."""
+    bert = m.embert.bert
+    layers = len(bert.encoder.layer)
+    sums = {k: [0.0] * layers for k in ("cls", "text", "objects", "target")}
+    even, steps = 0.0, 0
+    with torch.no_grad():
+        for idx in ds.batches(16, 0, 0):
+            for seg in ds.batch_tensors(m.c, idx):
+                vrows = seg["valid"].nonzero().squeeze(1)
+                nav = seg["nav"][vrows]
+                match = (seg["slots"] == nav[:, None]) & (nav[:, None] >= 0)
+                has = match.any(1)
+                if not bool(has.any()):
+                    continue
+                kv, text_mask, _ = train.language_batch(m, seg["ids"], seg["types"], seg["lengths"])
+                lang = seg["lang"][vrows][has]
+                feats, obj_mask, col = seg["feats"][has], seg["mask"][has], match[has].float().argmax(1)
+                n, n_text = feats.shape[0], kv[0][0].shape[1]
+                cls_ids = torch.full((n, 1), cls_id, dtype=torch.long)
+                x = torch.cat([bert.embeddings(cls_ids, torch.zeros_like(cls_ids)), m.embed_objects(feats)], dim=1)
+                mask = torch.cat([torch.ones(n, 1), text_mask[lang], obj_mask], dim=1)
+                mask_add = (1.0 - mask) * -10000.0
+                rows = torch.arange(n)
+                for li, (layer, (kt, vt)) in enumerate(zip(bert.encoder.layer, kv)):
+                    att = layer.attention.self
+                    kq, vq = att.key(x), att.value(x)
+                    k = torch.cat([kq[:, :1], kt[lang], kq[:, 1:]], dim=1)
+                    v = torch.cat([vq[:, :1], vt[lang], vq[:, 1:]], dim=1)
+                    nh, dh = att.heads, x.shape[-1] // att.heads
+                    q = att.query(x[:, :1]).view(n, 1, nh, dh).transpose(1, 2)
+                    kh = k.view(n, -1, nh, dh).transpose(1, 2)
+                    prob = torch.softmax(q @ kh.transpose(-1, -2) / math.sqrt(dh) + mask_add[:, None, None, :],
+                                         dim=-1).mean(1)[:, 0]            # [n, 1 + n_text + K]
+                    sums["cls"][li] += float(prob[:, 0].sum())
+                    sums["text"][li] += float(prob[:, 1:1 + n_text].sum())
+                    sums["objects"][li] += float(prob[:, 1 + n_text:].sum())
+                    sums["target"][li] += float(prob[rows, 1 + n_text + col].sum())
+                    x = layer(x, k, v, mask_add)
+                even += float((1.0 / obj_mask.sum(1)).sum())
+                steps += n
+    out = {k: [x / max(steps, 1) for x in v] for k, v in sums.items()}
+    out["target_if_even"] = even / max(steps, 1)
+    out["steps"] = steps
+    return out
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("model")
@@ -103,10 +157,17 @@ def main():
     p.add_argument("--hidden", type=int, default=0, help="also fit MLP probes of this width")
     p.add_argument("--iters", type=int, default=400)
     p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--cls-attention", action="store_true",
+                   help="instead of the probes: where the visual pass's CLS row attends on --valid "
+                        "(cls_attention); --train is not read")
     a = p.parse_args()
     torch.set_num_threads(a.threads)
     m = load_folder(a.model)
     tok = Tokenizer(f"{a.model}/vocab.txt", m.c.max_text_length)
+    if a.cls_attention:
+        m.eval()
+        print(json.dumps(cls_attention(m, Dataset(a.valid, tok), tok.cls), indent=1))
+        return
     print(json.dumps(probe(m, tok, Dataset(a.train, tok), Dataset(a.valid, tok), a.hidden, a.iters), indent=1))
 
 
