@@ -3,6 +3,10 @@
 //   BM_ReplayActions:     expert actions of valid_seen, worlds built outside the timing
 //   BM_ReplayWithBuild:   the same, building each episode's world inside the timing
 //   BM_Visibility:        IsVisible over every object of a scene
+//   BM_CorrectiveExpertCreate: CorrectiveExpert::Create (world build, plan replay,
+//                         navigator) for every valid_seen episode: GetExpertAction's first call
+//   BM_CorrectiveExpertWayBack: Next off the plan (an A* search back to it), the
+//                         agent turned away from the start of every valid_seen episode
 #include <benchmark/benchmark.h>
 
 #include <cstdio>
@@ -10,6 +14,7 @@
 #include <vector>
 
 #include "embert/sim/alfred.h"
+#include "embert/sim/corrective_expert.h"
 #include "embert/sim/episode.h"
 
 namespace embert::sim {
@@ -103,6 +108,50 @@ void BM_Visibility(benchmark::State& state) {
   state.counters["queries/s"] = benchmark::Counter(static_cast<double>(queries), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_Visibility);
+
+void BM_CorrectiveExpertCreate(benchmark::State& state) {
+  const auto& eps = Episodes();
+  if (eps.empty()) {
+    state.SkipWithError("no ALFRED valid_seen data");
+    return;
+  }
+  int64_t made = 0;
+  for (auto _ : state) {
+    for (const Prepared& p : eps) {
+      auto x = CorrectiveExpert::Create(p.episode);
+      benchmark::DoNotOptimize(x.ok());
+      ++made;
+    }
+  }
+  state.counters["experts/s"] = benchmark::Counter(static_cast<double>(made), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_CorrectiveExpertCreate)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_CorrectiveExpertWayBack(benchmark::State& state) {
+  const auto& eps = Episodes();
+  if (eps.empty()) {
+    state.SkipWithError("no ALFRED valid_seen data");
+    return;
+  }
+  // each episode's expert, and a pose off its plan: the start turned 180 degrees
+  std::vector<std::unique_ptr<CorrectiveExpert>> experts;
+  std::vector<AgentPose> poses;
+  for (const Prepared& p : eps) {
+    auto x = CorrectiveExpert::Create(p.episode);
+    if (!x.ok()) continue;
+    AgentPose pose = p.episode.scene.agent;
+    pose.yaw = (pose.yaw + 180) % 360;
+    experts.push_back(std::move(*x));
+    poses.push_back(pose);
+  }
+  int64_t answers = 0;
+  for (auto _ : state) {
+    for (size_t i = 0; i < experts.size(); ++i) benchmark::DoNotOptimize(experts[i]->Next(poses[i]).ok());
+    answers += static_cast<int64_t>(experts.size());
+  }
+  state.counters["answers/s"] = benchmark::Counter(static_cast<double>(answers), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_CorrectiveExpertWayBack)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 }  // namespace embert::sim
