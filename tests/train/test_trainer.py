@@ -630,6 +630,45 @@ class TrainingTest(Fixture):
                                object_heading="world"), log=lambda s: None)
             self.assertIn("--nav-direction-loss needs object_heading", str(e.exception))
 
+    def test_target_attention_matches_the_probe(self):
+        """The trainer's last-layer CLS attention on the navigation target (bucketed visual pass)
+        equals what probe.cls_attention computes layer by layer without buckets."""
+        from embert import probe
+        m = self.model()
+        m.eval()
+        masses = []
+        with torch.no_grad():
+            for idx in self.ds.batches(16, 0, 0):
+                mem = train.zero_memory(m, len(idx))
+                for seg in self.ds.batch_tensors(self.c, idx):
+                    out, _, mem = train.segment_forward(m, seg, mem, self.tok.cls, target_attention=True)
+                    has = train.nav_target_columns(seg) >= 0
+                    self.assertTrue(bool((out["cls_target_attention"][~has] == 0).all()))
+                    masses.append(out["cls_target_attention"][has])
+        mass = torch.cat(masses)
+        got = probe.cls_attention(m, self.ds, self.tok.cls)
+        self.assertEqual(got["steps"], len(mass))
+        self.assertGreater(len(mass), 0)
+        self.assertAlmostEqual(float(mass.mean()), got["target"][-1], places=5)
+
+    def test_cls_target_attention_loss_pulls_the_cls_row_to_the_target(self):
+        from embert import probe
+        with tempfile.TemporaryDirectory() as d:
+            share = {}
+            for w in (0.0, 5.0):
+                out = os.path.join(d, str(w))
+                h = train.run(args(self.data, out, epochs=4, cls_target_attention=w), log=lambda s: None)
+                self.assertEqual("clsatt" in h[0]["loss"], w > 0)
+                folder = os.path.join(out, "model-last")
+                m = load_folder(folder)
+                m.eval()
+                tok = Tokenizer(os.path.join(folder, "vocab.txt"), m.c.max_text_length)
+                share[w] = probe.cls_attention(m, Dataset(self.data, tok), tok.cls)["target"][-1]
+            self.assertGreater(share[5.0], 2 * share[0.0])
+            with self.assertRaises(SystemExit) as e:
+                train.run(args(self.data, os.path.join(d, "bad"), cls_target_attention=-1.0), log=lambda s: None)
+            self.assertIn("--cls-target-attention = -1.0 is not in [0, 100]", str(e.exception))
+
     def test_no_nav_drops_the_term(self):
         with tempfile.TemporaryDirectory() as d:
             h = train.run(args(self.data, d, epochs=1, no_nav=True), log=lambda s: None)

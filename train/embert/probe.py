@@ -20,7 +20,6 @@ as a one-hidden-layer MLP of width H.
 """
 import argparse
 import json
-import math
 
 import torch
 import torch.nn.functional as F
@@ -112,14 +111,13 @@ def cls_attention(m, ds, cls_id):
         for idx in ds.batches(16, 0, 0):
             for seg in ds.batch_tensors(m.c, idx):
                 vrows = seg["valid"].nonzero().squeeze(1)
-                nav = seg["nav"][vrows]
-                match = (seg["slots"] == nav[:, None]) & (nav[:, None] >= 0)
-                has = match.any(1)
+                cols = train.nav_target_columns(seg)
+                has = cols >= 0
                 if not bool(has.any()):
                     continue
                 kv, text_mask, _ = train.language_batch(m, seg["ids"], seg["types"], seg["lengths"])
                 lang = seg["lang"][vrows][has]
-                feats, obj_mask, col = seg["feats"][has], seg["mask"][has], match[has].float().argmax(1)
+                feats, obj_mask, col = seg["feats"][has], seg["mask"][has], cols[has]
                 n, n_text = feats.shape[0], kv[0][0].shape[1]
                 cls_ids = torch.full((n, 1), cls_id, dtype=torch.long)
                 x = torch.cat([bert.embeddings(cls_ids, torch.zeros_like(cls_ids)), m.embed_objects(feats)], dim=1)
@@ -131,11 +129,7 @@ def cls_attention(m, ds, cls_id):
                     kq, vq = att.key(x), att.value(x)
                     k = torch.cat([kq[:, :1], kt[lang], kq[:, 1:]], dim=1)
                     v = torch.cat([vq[:, :1], vt[lang], vq[:, 1:]], dim=1)
-                    nh, dh = att.heads, x.shape[-1] // att.heads
-                    q = att.query(x[:, :1]).view(n, 1, nh, dh).transpose(1, 2)
-                    kh = k.view(n, -1, nh, dh).transpose(1, 2)
-                    prob = torch.softmax(q @ kh.transpose(-1, -2) / math.sqrt(dh) + mask_add[:, None, None, :],
-                                         dim=-1).mean(1)[:, 0]            # [n, 1 + n_text + K]
+                    prob = train.cls_attention_probs(layer, x, k, mask_add)   # [n, 1 + n_text + K]
                     sums["cls"][li] += float(prob[:, 0].sum())
                     sums["text"][li] += float(prob[:, 1:1 + n_text].sum())
                     sums["objects"][li] += float(prob[:, 1 + n_text:].sum())

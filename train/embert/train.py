@@ -75,21 +75,41 @@ def language_batch(m, ids, types, lengths):
     return kv, valid[:, 1:].float(), sep
 
 
-def visual_batch(m, cls_id, feats, obj_mask, kv, text_mask, lang):
-    """feats [n, N, d_f], obj_mask [n, N]; lang [n] indexes the language batch. Returns [n, 1+N, h]."""
+def cls_attention_probs(layer, x, k, mask_add):
+    """The share of each key in the attention of row 0 (the CLS row) of one visual-pass layer,
+    averaged over its heads: x [n, Nq, h] the layer's input rows, k [n, Nk, h] its keys,
+    mask_add [n, Nk]. Returns [n, Nk] (each row sums to 1); BertLayer.forward's own maths."""
+    att = layer.attention.self
+    n, _, h = x.shape
+    nh = att.heads
+    dh = h // nh
+    q = att.query(x[:, 0]).view(n, nh, dh)
+    scores = torch.einsum("nhd,nkhd->nhk", q, k.view(n, -1, nh, dh)) / math.sqrt(dh) + mask_add[:, None, :]
+    return torch.softmax(scores, dim=-1).mean(1)
+
+
+def visual_batch(m, cls_id, feats, obj_mask, kv, text_mask, lang, target=None):
+    """feats [n, N, d_f], obj_mask [n, N]; lang [n] indexes the language batch. Returns [n, 1+N, h];
+    with target [n] (each step's object column, -1 for none) also the last layer's CLS attention
+    on that object's row [n] (0 where none)."""
     bert = m.embert.bert
     n = feats.shape[0]
     cls_ids = torch.full((n, 1), cls_id, dtype=torch.long, device=feats.device)
     x = torch.cat([bert.embeddings(cls_ids, torch.zeros_like(cls_ids)), m.embed_objects(feats)], dim=1)
     mask = torch.cat([torch.ones(n, 1, device=feats.device), text_mask[lang], obj_mask], dim=1)
     mask_add = (1.0 - mask) * -10000.0
-    for layer, (kt, vt) in zip(bert.encoder.layer, kv):
+    layers = bert.encoder.layer
+    for li, (layer, (kt, vt)) in enumerate(zip(layers, kv)):
         att = layer.attention.self
         kq, vq = att.key(x), att.value(x)
         k = torch.cat([kq[:, :1], kt[lang], kq[:, 1:]], dim=1)
         v = torch.cat([vq[:, :1], vt[lang], vq[:, 1:]], dim=1)
+        if target is not None and li == len(layers) - 1:
+            prob = cls_attention_probs(layer, x, k, mask_add)
+            key = 1 + kt.shape[1] + target.clamp_min(0)
+            mass = prob.gather(1, key[:, None]).squeeze(1) * (target >= 0)
         x = layer(x, k, v, mask_add)
-    return x
+    return x if target is None else (x, mass)
 
 
 def decoder_segment(m, prev_action, h, mem, filled=0):
@@ -130,32 +150,38 @@ def decoder_segment(m, prev_action, h, mem, filled=0):
     return x, hall[:, K - M:].detach()
 
 
-def visual_bucketed(m, cls_id, feats, obj_mask, kv, text_mask, lang, rows=48):
+def visual_bucketed(m, cls_id, feats, obj_mask, kv, text_mask, lang, rows=48, target=None):
     """visual_batch with less padding: steps sorted by their number of detections, in groups of
     about `rows` steps, each group only as wide as its widest step. A step's result does not
     depend on the padding (padded keys get an exact zero attention weight), so this equals
     visual_batch on every real row up to float rounding (the products have other shapes);
-    padded rows past a group's width are zero."""
+    padded rows past a group's width are zero. `target`: as visual_batch."""
     n, K = obj_mask.shape
     if n <= rows:
-        return visual_batch(m, cls_id, feats, obj_mask, kv, text_mask, lang)
+        return visual_batch(m, cls_id, feats, obj_mask, kv, text_mask, lang, target)
     kept = obj_mask.sum(1)
     order = torch.argsort(kept, stable=True)
     groups = torch.tensor_split(order, -(-n // rows))
-    parts = []
+    parts, masses = [], []
     for g in groups:
         w = max(int(kept[g].max()), 1)
-        hs = visual_batch(m, cls_id, feats[g, :w], obj_mask[g, :w], kv, text_mask, lang[g])
+        hs = visual_batch(m, cls_id, feats[g, :w], obj_mask[g, :w], kv, text_mask, lang[g],
+                          None if target is None else target[g])
+        if target is not None:
+            hs, mass = hs
+            masses.append(mass)
         parts.append(F.pad(hs, (0, 0, 0, K - w)))
-    out = torch.cat(parts)
-    return out[torch.argsort(order)]
+    back = torch.argsort(order)
+    out = torch.cat(parts)[back]
+    return out if target is None else (out, torch.cat(masses)[back])
 
 
-def segment_states(m, seg, cls_id, language=None):
+def segment_states(m, seg, cls_id, language=None, target_attention=False):
     """The language and visual passes of a segment, which do not depend on the previous actions:
     (valid rows, object states [n, K, h] with the CLS state first, h_t [n, d], h [B, S, d]).
     `language`: the segment's language_batch when the caller has it already (it does not depend
-    on the detections)."""
+    on the detections). target_attention: also the last layer's CLS attention on each step's
+    navigation target row [n] (0 at steps without one), a fifth element."""
     c = m.c
     B, S = seg["B"], seg["S"]
     vrows = seg["valid"].nonzero().squeeze(1)
@@ -163,10 +189,13 @@ def segment_states(m, seg, cls_id, language=None):
         language = language_batch(m, seg["ids"], seg["types"], seg["lengths"])
     kv, text_mask, sep = language
     lang = seg["lang"][vrows]
-    hs = visual_bucketed(m, cls_id, seg["feats"], seg["mask"], kv, text_mask, lang)
+    target = nav_target_columns(seg) if target_attention else None
+    hs = visual_bucketed(m, cls_id, seg["feats"], seg["mask"], kv, text_mask, lang, target=target)
+    if target_attention:
+        hs, mass = hs
     h_t = hs[:, 0] * sep[lang]
     h = torch.zeros(B * S, c.hidden_size, device=h_t.device).index_copy(0, vrows, h_t).view(B, S, -1)
-    return vrows, hs, h_t, h
+    return (vrows, hs, h_t, h, mass) if target_attention else (vrows, hs, h_t, h)
 
 
 def blind_segment(seg):
@@ -192,14 +221,19 @@ def segment_heads(m, seg, vrows, dec, hs, h_t):
     return out
 
 
-def segment_forward(m, seg, mem, cls_id):
+def segment_forward(m, seg, mem, cls_id, target_attention=False):
     """One segment of a batch (data.Dataset.batch_tensors), teacher-forced: each step's previous
     action is seg["prev_action"]. Object rows come compact (each step's detections first,
     seg["slots"] their model slots). Returns (outputs on the valid rows, the compact object
-    states [n, K, h], the next memory)."""
-    vrows, hs, h_t, h = segment_states(m, seg, cls_id)
+    states [n, K, h], the next memory); with target_attention the outputs also hold
+    "cls_target_attention" (segment_states)."""
+    states = segment_states(m, seg, cls_id, target_attention=target_attention)
+    vrows, hs, h_t, h = states[:4]
     dec, mem = decoder_segment(m, seg["prev_action"].view(seg["B"], seg["S"]), h, mem, seg["t0"])
-    return segment_heads(m, seg, vrows, dec, hs, h_t), hs[:, 1:], mem
+    out = segment_heads(m, seg, vrows, dec, hs, h_t)
+    if target_attention:
+        out["cls_target_attention"] = states[4]
+    return out, hs[:, 1:], mem
 
 
 def decode_own_actions(m, seg, h, mem, last):
@@ -294,20 +328,27 @@ def _ce(logits, target, weight=None):
 NAV_DIRECTIONS = ("ahead", "right", "behind", "left")
 
 
+def nav_target_columns(seg):
+    """Per valid step of a segment, the column of its navigation target among the step's kept
+    detections (the compact layout of seg["feats"]), -1 where it has none."""
+    vrows = seg["valid"].nonzero().squeeze(1)
+    nav = seg["nav"][vrows]
+    match = (seg["slots"] == nav[:, None]) & (nav[:, None] >= 0)      # [n, K]
+    return torch.where(match.any(1), match.float().argmax(1).long(), torch.full_like(nav, -1).long())
+
+
 def nav_directions(seg, c):
     """Per valid step of a segment, where its navigation target lies from the agent, from the
     target detection's heading features (object_heading "agent": 0° is the agent's facing,
     positive clockwise): 0 ahead (within 45°), 1 right, 2 behind, 3 left; -100 at steps with no
     navigation target among the kept detections."""
-    vrows = seg["valid"].nonzero().squeeze(1)
-    nav = seg["nav"][vrows]
-    match = (seg["slots"] == nav[:, None]) & (nav[:, None] >= 0)      # [n, K]
-    col = match.float().argmax(1)
-    row = torch.arange(nav.shape[0], device=nav.device)
+    col = nav_target_columns(seg)
+    row = torch.arange(col.shape[0], device=col.device)
     dv = c.visual_feature_dim
-    h = torch.rad2deg(torch.atan2(seg["feats"][row, col, dv], seg["feats"][row, col, dv + 1]))
+    f = seg["feats"][row, col.clamp_min(0)]
+    h = torch.rad2deg(torch.atan2(f[:, dv], f[:, dv + 1]))
     bins = torch.div(torch.remainder(h + 45.0, 360.0), 90.0, rounding_mode="floor").long().clamp(0, 3)
-    return torch.where(match.any(1), bins, torch.full_like(bins, -100))
+    return torch.where(col >= 0, bins, torch.full_like(bins, -100))
 
 
 class NavDirectionHead(torch.nn.Module):
@@ -325,14 +366,21 @@ class NavDirectionHead(torch.nn.Module):
         return self.linear(decoded)
 
 
-def segment_losses(m, seg, out, obj_states, nav=True, action_weight=None, nav_direction=None):
+def segment_losses(m, seg, out, obj_states, nav=True, action_weight=None, nav_direction=None,
+                   cls_attention=0.0):
     """The losses of one segment by name. action_weight: per-action weights of L_A
     (action_class_weights), on the logits' device; None for plain cross-entropy. nav_direction:
     (NavDirectionHead, weight, "decoded", "state" or "cls": its input) for the weighted auxiliary term
-    "navdir", or None."""
+    "navdir", or None. cls_attention: the weight of "clsatt", the mean over the steps with a
+    navigation target of -log(the last layer's CLS attention on its row), which needs the
+    outputs of segment_forward(..., target_attention=True)."""
     c = m.c
     vrows = seg["valid"].nonzero().squeeze(1)
     L = {}
+    if cls_attention > 0:
+        has = nav_target_columns(seg) >= 0
+        mass = out["cls_target_attention"][has]
+        L["clsatt"] = cls_attention * (-mass.clamp_min(1e-6).log().mean() if bool(has.any()) else mass.sum())
     if nav_direction is not None:
         head, weight, source = nav_direction
         ce, _ = _ce(head(out[source]), nav_directions(seg, c))
@@ -506,6 +554,8 @@ def run(args, log=print):
         raise SystemExit(f"--action-balance = {args.action_balance} is not in [0, 2]")
     if not 0.0 <= args.nav_direction_loss <= 100.0:
         raise SystemExit(f"--nav-direction-loss = {args.nav_direction_loss} is not in [0, 100]")
+    if not 0.0 <= args.cls_target_attention <= 100.0:
+        raise SystemExit(f"--cls-target-attention = {args.cls_target_attention} is not in [0, 100]")
     if args.mem_len and not 1 <= args.mem_len <= 4096:
         raise SystemExit(f"--mem-len = {args.mem_len} is not in [1, 4096]")
     if not 0.0 <= args.init_std <= 1.0:
@@ -614,9 +664,10 @@ def run(args, log=print):
             mem = zero_memory(m, len(idx))
             for seg in data.batch_tensors(c, idx):
                 seg = on_device(drop_previous_actions(seg, args.prev_action_dropout, c.num_actions), device)
-                out, obj_states, mem = segment_forward(m, seg, mem, cls_id)
+                out, obj_states, mem = segment_forward(m, seg, mem, cls_id,
+                                                       target_attention=args.cls_target_attention > 0)
                 L = segment_losses(m, seg, out, obj_states, nav=not args.no_nav, action_weight=action_weight,
-                                   nav_direction=nav_direction)
+                                   nav_direction=nav_direction, cls_attention=args.cls_target_attention)
                 loss = sum(L.values())
                 opt.zero_grad()
                 loss.backward()
@@ -723,6 +774,9 @@ def parser():
     p.add_argument("--nav-direction-from", default="decoded", choices=["decoded", "state", "cls"],
                    help="the auxiliary direction head reads the decoder output (the actor's input), "
                         "the state h_t, or the CLS row h_t is made from (before the product with [SEP])")
+    p.add_argument("--cls-target-attention", type=float, default=0.0, metavar="WEIGHT",
+                   help="an auxiliary loss, this weight: -log of the visual pass's last-layer CLS "
+                        "attention on the navigation target's row, so that h_t pools the target")
     p.add_argument("--prev-action-dropout", type=float, default=0.0,
                    help="probability that a training step's previous action is replaced by START")
     p.add_argument("--object-heading", default="agent", choices=["agent", "world"],
