@@ -708,6 +708,13 @@ class ProbeTest(Fixture):
             self.assertLess(out["target"][li], out["objects"][li])
         self.assertGreater(out["target_if_even"], 0.0)
         self.assertLessEqual(out["target_if_even"], 1.0)
+        # the direction probes, per layer input and output: the CLS row enters every step the same,
+        # so from it the probe can only guess the most frequent direction; the target's own
+        # embedding carries its heading features
+        self.assertEqual(len(out["direction_from_target_row"]), layers + 1)
+        self.assertEqual(len(out["direction_from_cls_row"]), layers + 1)
+        self.assertAlmostEqual(out["direction_from_cls_row"][0], out["direction_majority"])
+        self.assertGreater(out["direction_from_target_row"][0], out["direction_majority"] + 0.2)
 
 
 class ExportTest(Fixture):

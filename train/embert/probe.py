@@ -59,18 +59,22 @@ def _inputs(prev, states, num_actions, use_state):
 
 
 def fit(train_xy, valid_xy, num_actions, use_state, hidden=0, iters=400, seed=0):
-    """Fits a softmax probe (hidden 0) or a ReLU MLP on standardised inputs with Adam, full batch.
-    Returns (train accuracy, valid accuracy)."""
+    """Fits a softmax probe (hidden 0) or a ReLU MLP of the action on standardised inputs with
+    Adam, full batch. Returns (train accuracy, valid accuracy)."""
+    xt, xv = (_inputs(xy[0], xy[1], num_actions, use_state) for xy in (train_xy, valid_xy))
+    return fit_xy(xt, train_xy[2], xv, valid_xy[2], num_actions, hidden, iters, seed)
+
+
+def fit_xy(xt, yt, xv, yv, classes, hidden=0, iters=400, seed=0):
+    """fit on given inputs xt [n, d] / xv and labels yt [n] / yv in [0, classes)."""
     torch.manual_seed(seed)
-    xt, yt = _inputs(train_xy[0], train_xy[1], num_actions, use_state), train_xy[2]
-    xv, yv = _inputs(valid_xy[0], valid_xy[1], num_actions, use_state), valid_xy[2]
     mu, sd = xt.mean(0), xt.std(0) + 1e-6
     xt, xv = (xt - mu) / sd, (xv - mu) / sd
     if hidden:
         net = torch.nn.Sequential(torch.nn.Linear(xt.shape[1], hidden), torch.nn.ReLU(),
-                                  torch.nn.Linear(hidden, num_actions))
+                                  torch.nn.Linear(hidden, classes))
     else:
-        net = torch.nn.Linear(xt.shape[1], num_actions)
+        net = torch.nn.Linear(xt.shape[1], classes)
     opt = torch.optim.Adam(net.parameters(), 1e-2, weight_decay=1e-4)
     for _ in range(iters):
         opt.zero_grad()
@@ -102,11 +106,19 @@ def cls_attention(m, ds, cls_id):
     heads and steps) on [CLS] itself, on the text rows, on all object rows, and on the row of the
     step's navigation target; and, for scale, the share a CLS attending evenly to the real object
     rows would give that target. Only steps whose navigation target is among the kept detections
-    count. h_t = CLS * SEP can carry the target's place only if the CLS row attends to it."""
+    count. h_t = CLS * SEP can carry the target's place only if the CLS row attends to it.
+
+    Also, per layer (0: the object embedding, then each layer's output), how well a linear probe
+    reads the target's direction (train.nav_directions: ahead, right, behind, left) from the
+    target's own row and from the CLS row, fitted on the even-numbered steps and scored on the
+    others ("direction_from_target_row", "direction_from_cls_row"; the most frequent direction
+    scores "direction_majority")."""
     bert = m.embert.bert
     layers = len(bert.encoder.layer)
     sums = {k: [0.0] * layers for k in ("cls", "text", "objects", "target")}
     even, steps = 0.0, 0
+    rows_of = {"target": [[] for _ in range(layers + 1)], "cls": [[] for _ in range(layers + 1)]}
+    labels = []
     with torch.no_grad():
         for idx in ds.batches(16, 0, 0):
             for seg in ds.batch_tensors(m.c, idx):
@@ -124,6 +136,12 @@ def cls_attention(m, ds, cls_id):
                 mask = torch.cat([torch.ones(n, 1), text_mask[lang], obj_mask], dim=1)
                 mask_add = (1.0 - mask) * -10000.0
                 rows = torch.arange(n)
+                labels.append(train.nav_directions(seg, m.c)[has])
+
+                def keep(li):
+                    rows_of["target"][li].append(x[rows, 1 + col])
+                    rows_of["cls"][li].append(x[:, 0])
+                keep(0)
                 for li, (layer, (kt, vt)) in enumerate(zip(bert.encoder.layer, kv)):
                     att = layer.attention.self
                     kq, vq = att.key(x), att.value(x)
@@ -135,11 +153,20 @@ def cls_attention(m, ds, cls_id):
                     sums["objects"][li] += float(prob[:, 1 + n_text:].sum())
                     sums["target"][li] += float(prob[rows, 1 + n_text + col].sum())
                     x = layer(x, k, v, mask_add)
+                    keep(li + 1)
                 even += float((1.0 / obj_mask.sum(1)).sum())
                 steps += n
     out = {k: [x / max(steps, 1) for x in v] for k, v in sums.items()}
     out["target_if_even"] = even / max(steps, 1)
     out["steps"] = steps
+    if steps >= 2:
+        y = torch.cat(labels)
+        tr, va = torch.arange(steps) % 2 == 0, torch.arange(steps) % 2 == 1
+        for name in ("target", "cls"):
+            out[f"direction_from_{name}_row"] = [
+                fit_xy(x[tr], y[tr], x[va], y[va], len(train.NAV_DIRECTIONS), iters=300)[1]
+                for x in (torch.cat(part) for part in rows_of[name])]
+        out["direction_majority"] = float((y[va] == torch.bincount(y[tr]).argmax()).float().mean())
     return out
 
 
