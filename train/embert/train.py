@@ -354,8 +354,7 @@ def nav_directions(seg, c):
 class NavDirectionHead(torch.nn.Module):
     """Training only (--nav-direction-loss): a linear read-out that predicts nav_directions from
     the actor's input, the decoder output (--nav-direction-from decoded), from the state h_t
-    (state), or from the visual pass's CLS row before h_t = CLS * SEP (cls)
-    (state). Its loss makes that vector carry where the target is, which the actor needs to turn
+    (state), or from the visual pass's CLS row before h_t = CLS * SEP (cls). Its loss makes that vector carry where the target is, which the actor needs to turn
     the right way; the head itself is not exported."""
 
     def __init__(self, hidden):
