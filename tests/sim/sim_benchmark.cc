@@ -53,12 +53,15 @@ const std::vector<Prepared>& Episodes() {
   return *all;
 }
 
+// true (and the benchmark marked skipped) when the ALFRED copy is missing
+bool SkippedWithoutData(const std::vector<Prepared>& eps, benchmark::State& state) {
+  if (eps.empty()) state.SkipWithError("no ALFRED valid_seen data");
+  return eps.empty();
+}
+
 void BM_ReplayActions(benchmark::State& state) {
   const auto& eps = Episodes();
-  if (eps.empty()) {
-    state.SkipWithError("no ALFRED valid_seen data");
-    return;
-  }
+  if (SkippedWithoutData(eps, state)) return;
   std::vector<std::unique_ptr<World>> worlds(eps.size());
   int64_t actions = 0;
   for (auto _ : state) {
@@ -77,10 +80,7 @@ BENCHMARK(BM_ReplayActions)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_ReplayWithBuild(benchmark::State& state) {
   const auto& eps = Episodes();
-  if (eps.empty()) {
-    state.SkipWithError("no ALFRED valid_seen data");
-    return;
-  }
+  if (SkippedWithoutData(eps, state)) return;
   int64_t actions = 0;
   for (auto _ : state) {
     for (const Prepared& p : eps) {
@@ -95,10 +95,7 @@ BENCHMARK(BM_ReplayWithBuild)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_Visibility(benchmark::State& state) {
   const auto& eps = Episodes();
-  if (eps.empty()) {
-    state.SkipWithError("no ALFRED valid_seen data");
-    return;
-  }
+  if (SkippedWithoutData(eps, state)) return;
   auto w = World::Create(eps[0].episode.scene);
   int64_t queries = 0;
   for (auto _ : state) {
@@ -111,10 +108,7 @@ BENCHMARK(BM_Visibility);
 
 void BM_CorrectiveExpertCreate(benchmark::State& state) {
   const auto& eps = Episodes();
-  if (eps.empty()) {
-    state.SkipWithError("no ALFRED valid_seen data");
-    return;
-  }
+  if (SkippedWithoutData(eps, state)) return;
   int64_t made = 0;
   for (auto _ : state) {
     for (const Prepared& p : eps) {
@@ -129,10 +123,7 @@ BENCHMARK(BM_CorrectiveExpertCreate)->Unit(benchmark::kMillisecond)->UseRealTime
 
 void BM_CorrectiveExpertWayBack(benchmark::State& state) {
   const auto& eps = Episodes();
-  if (eps.empty()) {
-    state.SkipWithError("no ALFRED valid_seen data");
-    return;
-  }
+  if (SkippedWithoutData(eps, state)) return;
   // each episode's expert, and a pose off its plan: the start turned 180 degrees
   std::vector<std::unique_ptr<CorrectiveExpert>> experts;
   std::vector<AgentPose> poses;
