@@ -89,10 +89,8 @@ absl::StatusOr<sim::CorrectiveExpert::Label> Episode::ExpertAction() {
     if (!made.ok()) return made.status();
     expert_ = std::move(*made);
   }
-  for (; followed_ < carried_.size(); ++followed_) {
-    const Carried& c = carried_[followed_];
-    expert_->Observe(c.before, c.type, c.target_id, c.success, c.after);
-  }
+  for (const Carried& c : carried_) expert_->Observe(c.before, c.type, c.target_id, c.success, c.after);
+  carried_.clear();
   return expert_->Next(world().agent());
 }
 

@@ -84,7 +84,8 @@ class Episode {
   EpisodeLimits limits_;
   std::unique_ptr<sim::Episode> episode_;
   sim::render::RoomGeometry room_;
-  // every step carried out, and how many of them the expert has followed
+  // the steps carried out that the expert has not followed yet (ExpertAction
+  // hands them to it)
   struct Carried {
     sim::AgentPose before, after;
     sim::ActionType type;
@@ -92,7 +93,6 @@ class Episode {
     bool success;
   };
   std::vector<Carried> carried_;
-  size_t followed_ = 0;
   std::unique_ptr<sim::CorrectiveExpert> expert_;
   EndReason end_ = EndReason::kNone;
   std::vector<sim::GridCell> path_;
