@@ -101,8 +101,8 @@ def probe(m, tok, train_ds, valid_ds, hidden=0, iters=400):
 
 
 def cls_attention(m, ds, cls_id):
-    """Where the visual pass's CLS row attends, teacher-forced over ds (train.visual_batch's maths,
-    one unbucketed batch per segment): per layer, the mean share of its attention (averaged over
+    """Where the visual pass's CLS row attends, teacher-forced over ds (train.visual_batch, one
+    unbucketed batch per segment): per layer, the mean share of its attention (averaged over
     heads and steps) on [CLS] itself, on the text rows, on all object rows, and on the row of the
     step's navigation target; and, for scale, the share a CLS attending evenly to the real object
     rows would give that target. Only steps whose navigation target is among the kept detections
@@ -113,8 +113,7 @@ def cls_attention(m, ds, cls_id):
     target's own row and from the CLS row, fitted on the even-numbered steps and scored on the
     others ("direction_from_target_row", "direction_from_cls_row"; the most frequent direction
     scores "direction_majority")."""
-    bert = m.embert.bert
-    layers = len(bert.encoder.layer)
+    layers = len(m.embert.bert.encoder.layer)
     sums = {k: [0.0] * layers for k in ("cls", "text", "objects", "target")}
     even, steps = 0.0, 0
     rows_of = {"target": [[] for _ in range(layers + 1)], "cls": [[] for _ in range(layers + 1)]}
@@ -131,29 +130,22 @@ def cls_attention(m, ds, cls_id):
                 lang = seg["lang"][vrows][has]
                 feats, obj_mask, col = seg["feats"][has], seg["mask"][has], cols[has]
                 n, n_text = feats.shape[0], kv[0][0].shape[1]
-                cls_ids = torch.full((n, 1), cls_id, dtype=torch.long)
-                x = torch.cat([bert.embeddings(cls_ids, torch.zeros_like(cls_ids)), m.embed_objects(feats)], dim=1)
-                mask = torch.cat([torch.ones(n, 1), text_mask[lang], obj_mask], dim=1)
-                mask_add = (1.0 - mask) * -10000.0
                 rows = torch.arange(n)
                 labels.append(train.nav_directions(seg, m.c)[has])
 
-                def keep(li):
+                def keep(li, x):
                     rows_of["target"][li].append(x[rows, 1 + col])
                     rows_of["cls"][li].append(x[:, 0])
-                keep(0)
-                for li, (layer, (kt, vt)) in enumerate(zip(bert.encoder.layer, kv)):
-                    att = layer.attention.self
-                    kq, vq = att.key(x), att.value(x)
-                    k = torch.cat([kq[:, :1], kt[lang], kq[:, 1:]], dim=1)
-                    v = torch.cat([vq[:, :1], vt[lang], vq[:, 1:]], dim=1)
+
+                def inspect(li, layer, x, k, mask_add):
+                    keep(li, x)
                     prob = train.cls_attention_probs(layer, x, k, mask_add)   # [n, 1 + n_text + K]
                     sums["cls"][li] += float(prob[:, 0].sum())
                     sums["text"][li] += float(prob[:, 1:1 + n_text].sum())
                     sums["objects"][li] += float(prob[:, 1 + n_text:].sum())
                     sums["target"][li] += float(prob[rows, 1 + n_text + col].sum())
-                    x = layer(x, k, v, mask_add)
-                    keep(li + 1)
+                x = train.visual_batch(m, cls_id, feats, obj_mask, kv, text_mask, lang, inspect=inspect)
+                keep(layers, x)
                 even += float((1.0 / obj_mask.sum(1)).sum())
                 steps += n
     out = {k: [x / max(steps, 1) for x in v] for k, v in sums.items()}

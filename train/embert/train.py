@@ -88,10 +88,11 @@ def cls_attention_probs(layer, x, k, mask_add):
     return torch.softmax(scores, dim=-1).mean(1)
 
 
-def visual_batch(m, cls_id, feats, obj_mask, kv, text_mask, lang, target=None):
+def visual_batch(m, cls_id, feats, obj_mask, kv, text_mask, lang, target=None, inspect=None):
     """feats [n, N, d_f], obj_mask [n, N]; lang [n] indexes the language batch. Returns [n, 1+N, h];
     with target [n] (each step's object column, -1 for none) also the last layer's CLS attention
-    on that object's row [n] (0 where none)."""
+    on that object's row [n] (0 where none). inspect(li, layer, x, k, mask_add), when given, sees
+    each layer's input rows and keys before the layer runs (probe.cls_attention)."""
     bert = m.embert.bert
     n = feats.shape[0]
     cls_ids = torch.full((n, 1), cls_id, dtype=torch.long, device=feats.device)
@@ -104,6 +105,8 @@ def visual_batch(m, cls_id, feats, obj_mask, kv, text_mask, lang, target=None):
         kq, vq = att.key(x), att.value(x)
         k = torch.cat([kq[:, :1], kt[lang], kq[:, 1:]], dim=1)
         v = torch.cat([vq[:, :1], vt[lang], vq[:, 1:]], dim=1)
+        if inspect is not None:
+            inspect(li, layer, x, k, mask_add)
         if target is not None and li == len(layers) - 1:
             prob = cls_attention_probs(layer, x, k, mask_add)
             key = 1 + kt.shape[1] + target.clamp_min(0)
