@@ -74,6 +74,7 @@ const char* const kKnownKeys[] = {
     "actions",
     "num_object_classes",
     "has_receptacle_scorer",
+    "actor_reads_target",
     "next_instruction_threshold",
     "max_text_length",
     "object_heading",
@@ -151,7 +152,8 @@ absl::StatusOr<ModelConfig> ParseModelConfig(std::string_view json_text) {
     }
   }
   for (auto [key, out] : {std::pair<const char*, bool*>{"has_receptacle_scorer", &c.has_receptacle_scorer},
-                          {"decoder_mask_empty_memory", &c.decoder_mask_empty_memory}}) {
+                          {"decoder_mask_empty_memory", &c.decoder_mask_empty_memory},
+                          {"actor_reads_target", &c.actor_reads_target}}) {
     if (auto it = j.find(key); it != j.end()) {
       if (!it->is_boolean()) {
         return absl::InvalidArgumentError(absl::StrCat("config.json: key '", key, "' must be a boolean"));
@@ -226,6 +228,7 @@ std::string ModelConfigToJson(const ModelConfig& c) {
       {"actions", c.actions},
       {"num_object_classes", c.num_object_classes},
       {"has_receptacle_scorer", c.has_receptacle_scorer},
+      {"actor_reads_target", c.actor_reads_target},
       {"next_instruction_threshold", c.next_instruction_threshold},
       {"max_text_length", c.max_text_length},
   };

@@ -137,6 +137,35 @@ void Model::Impl::Heads(int b, Workspace& ws) const {
     Linear(rows, ws.obj_hidden.data() + h, wide, w.receptacle.l1.p, w.receptacle.l1.b, ws.recep_logits.data(), 1,
            &ws.gemm);
   }
+  if (w.has_target_actor) TargetActor(b, ws);
+}
+
+void Model::Impl::TargetActor(int b, Workspace& ws) const {
+  const ModelConfig& c = config;
+  const int h = c.hidden_size;
+  const int na = c.num_actions();
+  // the object scorer's choice as a soft pointer: t = sum_d softmax(obj logits)_d * H_obj_d
+  // over the session's real detections (t = 0 with none)
+  float* p = ws.target_prob.data();
+  for (int s = 0; s < b; ++s) {
+    float* t = ws.target_row.data() + static_cast<size_t>(s) * h;
+    std::fill(t, t + h, 0.0f);
+    const int d0 = ws.det_offset[static_cast<size_t>(s)], d1 = ws.det_offset[static_cast<size_t>(s) + 1];
+    if (d1 == d0) continue;
+    std::copy(ws.obj_logits.data() + d0, ws.obj_logits.data() + d1, p);
+    SoftmaxRows(1, d1 - d0, p, d1 - d0);
+    for (int d = d0; d < d1; ++d) {
+      const float* hrow = ws.x.data() + static_cast<size_t>(ws.vis_offset[static_cast<size_t>(s)] + 1 + d - d0) * h;
+      const float pd = p[static_cast<size_t>(d - d0)];
+      for (int j = 0; j < h; ++j) t[j] += pd * hrow[j];
+    }
+  }
+  // action_logits += target_actor(t): Linear(h, h) -> GELU -> Linear(h, A)
+  const HeadW& ta = w.target_actor;
+  Linear(b, ws.target_row.data(), h, ta.l0.p, ta.l0.b, ws.target_hidden.data(), h, &ws.gemm);
+  GeluInPlace(b, h, ws.target_hidden.data(), h);
+  Linear(b, ws.target_hidden.data(), h, ta.l1.p, ta.l1.b, ws.target_logits.data(), na, &ws.gemm);
+  for (int i = 0; i < b * na; ++i) ws.action_logits[static_cast<size_t>(i)] += ws.target_logits[static_cast<size_t>(i)];
 }
 
 }  // namespace embert::model

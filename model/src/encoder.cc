@@ -81,6 +81,10 @@ void Workspace::Ensure(const ModelConfig& c, const PackedWeight* largest, int wa
   Resize(next_logit, b);
   Resize(obj_logits, b * n);
   Resize(recep_logits, b * n);
+  Resize(target_prob, n);
+  Resize(target_row, b * h);
+  Resize(target_hidden, b * h);
+  Resize(target_logits, b * static_cast<size_t>(c.num_actions()));
   for (std::vector<int>* v : {&text_offset, &vis_offset, &det_offset}) {
     if (v->size() < b + 1) v->resize(b + 1);
   }

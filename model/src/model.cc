@@ -95,6 +95,10 @@ const PackedWeight* LargestKc(const Weights& w) {
     consider(*p);
   }
   if (w.has_receptacle) consider(w.receptacle.l1.p);
+  if (w.has_target_actor) {
+    consider(w.target_actor.l0.p);
+    consider(w.target_actor.l1.p);
+  }
   return best;
 }
 

@@ -29,6 +29,8 @@ struct Workspace {
   std::vector<float> scores;                       // per thread
   std::vector<float> dec_x, dec_q, dec_kv, dec_vec, dec_tmp, dec_inner, dec_scores, h_t;
   std::vector<float> head_tmp, stateful, obj_hidden, action_logits, next_logit, obj_logits, recep_logits;
+  // actor_reads_target: [N] one session's choice, [B, h] pooled rows, [B, h], [B, A]
+  std::vector<float> target_prob, target_row, target_hidden, target_logits;
   std::vector<int> text_offset;  // [B + 1] text rows of session s start at vis rows + text_offset[s]
   std::vector<int> vis_offset;   // [B + 1] first visual row (CLS) of session s
   std::vector<int> det_offset;   // [B + 1] first detection of session s in the compact rows
@@ -61,6 +63,8 @@ struct Model::Impl {
   void VisualPass(std::span<Session::State* const> states, Workspace& ws) const;
   void DecoderStep(std::span<Session::State* const> states, Workspace& ws) const;
   void Heads(int sessions, Workspace& ws) const;
+  // actor_reads_target: adds target_actor(the object scorer's soft choice) to the action logits
+  void TargetActor(int sessions, Workspace& ws) const;
 };
 
 // rows of the visual pass per session: CLS and the object slots

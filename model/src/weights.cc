@@ -129,6 +129,9 @@ void PackAll(Weights* w) {
     w->object_heads = PackedWeight::Pack(w->object.l0.w, h, h);
     w->object_heads_bias = Concat({&w->object.l0});
   }
+  if (w->has_target_actor) {
+    for (LinearW* l : {&w->target_actor.l0, &w->target_actor.l1}) Pack(l);
+  }
 }
 
 }  // namespace
@@ -188,6 +191,8 @@ absl::StatusOr<Weights> BindWeights(const SafetensorsFile& file, const ModelConf
   w.object = b.Head("obj_scorer", h, 1);
   w.has_receptacle = c.has_receptacle_scorer;
   if (w.has_receptacle) w.receptacle = b.Head("nav_receptacle_scorer", h, 1);
+  w.has_target_actor = c.actor_reads_target;
+  if (w.has_target_actor) w.target_actor = b.Head("target_actor", h, c.num_actions());
   if (absl::Status st = b.Finish(); !st.ok()) return st;
 
   // derived constants

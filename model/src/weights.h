@@ -59,6 +59,8 @@ struct Weights {
   LinearW condition;
   HeadW actor, next_instruction, object, receptacle;
   bool has_receptacle = false;
+  HeadW target_actor;  // config actor_reads_target: reads the pooled chosen object row
+  bool has_target_actor = false;
   // first layers of the heads that read the same rows, stacked
   PackedWeight decoder_heads;  // [actor.0; start_instr.0; condition]: [3h, h]
   std::vector<float> decoder_heads_bias;

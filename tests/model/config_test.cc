@@ -3,6 +3,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "absl/strings/str_cat.h"
+
 namespace embert::model {
 namespace {
 
@@ -39,19 +41,26 @@ TEST(ModelConfigTest, ObjectHeadingIsWorldOrAgent) {
   }
 }
 
-TEST(ModelConfigTest, DecoderMaskEmptyMemoryIsABoolean) {
-  auto c = ParseModelConfig("{}");
-  ASSERT_TRUE(c.ok()) << c.status();
-  EXPECT_FALSE(c->decoder_mask_empty_memory);  // as released
-  auto on = ParseModelConfig(R"({"decoder_mask_empty_memory": true})");
-  ASSERT_TRUE(on.ok()) << on.status();
-  EXPECT_TRUE(on->decoder_mask_empty_memory);
-  auto back = ParseModelConfig(ModelConfigToJson(*on));
-  ASSERT_TRUE(back.ok()) << back.status();
-  EXPECT_TRUE(back->decoder_mask_empty_memory);
-  auto bad = ParseModelConfig(R"({"decoder_mask_empty_memory": "yes"})");
-  ASSERT_FALSE(bad.ok());
-  EXPECT_THAT(bad.status().message(), HasSubstr("'decoder_mask_empty_memory' must be a boolean"));
+// the switches that change the model's maths: off as released, on by the key, kept through
+// ModelConfigToJson, refused by name when not a boolean
+TEST(ModelConfigTest, ModelSwitchesAreBooleans) {
+  for (auto [key, field] : {std::pair<const char*, bool ModelConfig::*>{"decoder_mask_empty_memory",
+                                                                         &ModelConfig::decoder_mask_empty_memory},
+                            {"actor_reads_target", &ModelConfig::actor_reads_target}}) {
+    SCOPED_TRACE(key);
+    auto c = ParseModelConfig("{}");
+    ASSERT_TRUE(c.ok()) << c.status();
+    EXPECT_FALSE((*c).*field);  // as released
+    auto on = ParseModelConfig(absl::StrCat(R"({")", key, R"(": true})"));
+    ASSERT_TRUE(on.ok()) << on.status();
+    EXPECT_TRUE((*on).*field);
+    auto back = ParseModelConfig(ModelConfigToJson(*on));
+    ASSERT_TRUE(back.ok()) << back.status();
+    EXPECT_TRUE((*back).*field);
+    auto bad = ParseModelConfig(absl::StrCat(R"({")", key, R"(": "yes"})"));
+    ASSERT_FALSE(bad.ok());
+    EXPECT_THAT(bad.status().message(), HasSubstr(absl::StrCat("'", key, "' must be a boolean")));
+  }
 }
 
 TEST(ModelConfigTest, RoundTripsThroughJson) {

@@ -218,6 +218,48 @@ class SegmentTest(Fixture):
         self.assertGreater((got["masked"][:M - 1] - got["plain"][:M - 1]).abs().max().item(), 1e-4)
         self.assertLess((got["masked"][2 * M:] - got["plain"][2 * M:]).abs().max().item(), 1e-5)
 
+    def test_actor_reading_the_target_equals_reference_session(self):
+        """actor_reads_target: teacher-forced and own-action segments == ReferenceSession (the
+        actor's extra input is the object rows pooled by the object scorer's softmax), and the
+        action logits differ from the actor's alone."""
+        import copy
+        c = copy.deepcopy(self.c)
+        c.actor_reads_target = True
+        m = EmBERT(c)
+        random_init(m, 3)
+        m.eval()
+        ex_i, ex = self.longest_example()
+        with torch.no_grad():
+            forced, own, alone = [], [], []
+            mem = own_mem = train.zero_memory(m, 1)
+            last = None
+            for seg in self.ds.batch_tensors(c, [ex_i]):
+                o, _, mem = train.segment_forward(m, seg, mem, self.tok.cls)
+                forced.append(o["action_logits"])
+                alone.append(m.actor(o["decoded"]))
+                o, own_mem, last = train.segment_forward_own_actions(m, seg, own_mem, self.tok.cls, last)
+                own.append(o["action_logits"])
+            forced, own, alone = torch.cat(forced), torch.cat(own), torch.cat(alone)
+            for gold, got in ((True, forced), (False, own)):
+                ref = torch.stack([o["action_logits"] for o in self.reference_steps(m, ex, gold_previous_action=gold)])
+                self.assertLess((got - ref).abs().max().item(), 1e-5, f"gold previous action: {gold}")
+        self.assertGreater((forced - alone).abs().max().item(), 1e-2)
+
+    def test_target_row_pools_the_chosen_detections(self):
+        """model.target_row: softmax over the real detections only, zeros for a step with none, and
+        no gradient into the object logits."""
+        from embert.model import target_row
+        logits = torch.tensor([[2.0, 0.0, float("-inf")], [float("-inf")] * 3], requires_grad=True)
+        rows = torch.arange(2 * 3 * 2, dtype=torch.float32).view(2, 3, 2).requires_grad_()
+        mask = torch.tensor([[1.0, 1.0, 0.0], [0.0, 0.0, 0.0]])
+        t = target_row(logits, rows, mask)
+        p = torch.softmax(torch.tensor([2.0, 0.0]), 0)
+        self.assertTrue(torch.allclose(t[0], p[0] * rows[0, 0] + p[1] * rows[0, 1]))
+        self.assertTrue(torch.equal(t[1], torch.zeros(2)))
+        t.sum().backward()
+        self.assertIsNone(logits.grad)
+        self.assertTrue(torch.allclose(rows.grad[0, :2, 0], p))
+
     def test_blind_accuracy_is_the_accuracy_without_detections(self):
         """evaluate's action_acc_blind = the teacher-forced accuracy of the same batches with every
         detection removed (features and mask zero), memory carried the same way."""
@@ -474,6 +516,25 @@ class TrainingTest(Fixture):
         self.assertLess(max((sa[k] - sb[k]).abs().max().item() for k in sa), 1e-6)
         self.assertGreater(max((sa[k] - sc[k]).abs().max().item() for k in sa), 1e-2)
         self.assertTrue(fresh)
+
+    def test_actor_reads_target_for_a_new_model_and_with_init(self):
+        """--actor-reads-target: a new model's config has it and its export loads; with --init it
+        adds a fresh target_actor to the folder's model and keeps every other weight."""
+        with tempfile.TemporaryDirectory() as d:
+            train.run(args(self.data, os.path.join(d, "a"), epochs=1), log=lambda s: None)
+            src = os.path.join(d, "a", "model-best")
+            train.run(args(self.data, os.path.join(d, "b"), epochs=1, init=src, lr=1e-12, actor_reads_target=True),
+                      log=lambda s: None)
+            train.run(args(self.data, os.path.join(d, "c"), epochs=1, actor_reads_target=True), log=lambda s: None)
+            a, b, c = (load_folder(os.path.join(d, *p)) for p in (("a", "model-best"), ("b", "model-last"),
+                                                                    ("c", "model-last")))
+        self.assertFalse(a.c.actor_reads_target)
+        self.assertTrue(b.c.actor_reads_target and c.c.actor_reads_target)
+        sa, sb = a.state_dict(), b.state_dict()
+        self.assertEqual(sorted(k for k in sb if k not in sa),
+                         sorted(f"target_actor._linear_layers.{i}.{p}" for i in (0, 1) for p in ("weight", "bias")))
+        self.assertLess(max((sa[k] - sb[k]).abs().max().item() for k in sa), 1e-6)
+        self.assertGreater(sb["target_actor._linear_layers.1.weight"].abs().max().item(), 0.0)
 
     def test_released_initialisation(self):
         """init_weights: normal(0, 0.02) weights, zero biases, unit LayerNorms, and a

@@ -39,6 +39,9 @@ class ModelConfig:
     actions: List[str] = dataclasses.field(default_factory=lambda: list(ALFRED_ACTIONS))
     num_object_classes: int = 0
     has_receptacle_scorer: bool = True
+    # the action logits also read the object scorer's choice: actor(dec) + target_actor(the
+    # detections' final rows pooled by softmax(object logits)); False as released (DESIGN §3)
+    actor_reads_target: bool = False
     next_instruction_threshold: float = 0.75
     max_text_length: int = 128
 

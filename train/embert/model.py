@@ -259,6 +259,8 @@ class EmBERT(nn.Module):
         self.obj_scorer = FeedForwardHead(h, 1)
         if c.has_receptacle_scorer:
             self.nav_receptacle_scorer = FeedForwardHead(h, 1)
+        if c.actor_reads_target:
+            self.target_actor = FeedForwardHead(h, c.num_actions)
 
     # language pass: once per instruction
     def language_pass(self, input_ids, token_type_ids):
@@ -305,12 +307,33 @@ class EmBERT(nn.Module):
         c = self.condition_hidden(dec_out)                               # [B, h]
         stateful = c[:, None, :] * obj_states                            # [B, N, h]
         neg = torch.where(obj_mask > 0, torch.zeros_like(obj_mask), torch.full_like(obj_mask, float("-inf")))
-        out = {"action_logits": self.actor(dec_out),
-               "object_logits": self.obj_scorer(stateful).squeeze(-1) + neg,
+        object_logits = self.obj_scorer(stateful).squeeze(-1) + neg
+        actions = self.actor(dec_out)
+        if self.c.actor_reads_target:
+            actions = actions + self.target_actor(target_row(object_logits, obj_states, obj_mask))
+        out = {"action_logits": actions,
+               "object_logits": object_logits,
                "next_instruction_logit": self.start_instr_predictor(dec_out).squeeze(-1)}
         if self.c.has_receptacle_scorer:
             out["receptacle_logits"] = self.nav_receptacle_scorer(stateful).squeeze(-1) + neg
         return out
+
+    def action_logits(self, dec_out, obj_states, obj_mask):
+        """heads(...)["action_logits"] alone: the actor, and with actor_reads_target the object
+        scorer too."""
+        if not self.c.actor_reads_target:
+            return self.actor(dec_out)
+        return self.heads(dec_out, obj_states, obj_mask)["action_logits"]
+
+
+def target_row(object_logits, obj_states, obj_mask):
+    """actor_reads_target's input: the object rows pooled by the object scorer's softmax over the
+    real detections, [B, h]; zeros for a step with none. The weights are detached, so the action
+    loss trains what the actor reads from the chosen row, not which row the scorer chooses (L_O
+    and L_NAV train that)."""
+    real = obj_mask > 0
+    p = torch.softmax(object_logits.masked_fill(~real, -1e30), dim=-1) * real
+    return torch.einsum("bn,bnh->bh", p.detach(), obj_states)
 
 
 def build_uninitialized(c):

@@ -72,10 +72,11 @@ def choose_episode(model_dir, a):
     Before the first change the trajectory does not depend on the bias, so one run with the
     head switched off gives the candidate biases."""
     vs = 0  # word-embedding rows: just the vocabulary
+    keys = dict(object_heading=a.object_heading, mask_empty_memory=a.mask_empty_memory,
+                actor_reads_target=a.actor_reads_target)
     for seed in range(a.seed, a.seed + 50):
         if a.min_advances == 0:
-            model = make(model_dir, a.size, seed, vocab_size=vs, object_heading=a.object_heading,
-                         mask_empty_memory=a.mask_empty_memory)
+            model = make(model_dir, a.size, seed, vocab_size=vs, **keys)
             tok = Tokenizer(os.path.join(model_dir, "vocab.txt"), model.c.max_text_length)
             inputs = make_inputs(model.c, a.steps, seed)
             s, outs = run_episode(model, tok, inputs)
@@ -83,8 +84,7 @@ def choose_episode(model_dir, a):
             if margin > 1e-3:
                 return model, tok, inputs, s, outs, None
             continue
-        model = make(model_dir, a.size, seed, next_instr_bias=-100.0, vocab_size=vs,
-                     object_heading=a.object_heading, mask_empty_memory=a.mask_empty_memory)
+        model = make(model_dir, a.size, seed, next_instr_bias=-100.0, vocab_size=vs, **keys)
         tok = Tokenizer(os.path.join(model_dir, "vocab.txt"), model.c.max_text_length)
         inputs = make_inputs(model.c, a.steps, seed)
         _, outs = run_episode(model, tok, inputs)
@@ -94,8 +94,7 @@ def choose_episode(model_dir, a):
             if base[t1] < before + 0.1:
                 continue
             bias = THRESHOLD_LOGIT - (base[t1] + before) / 2.0
-            model = make(model_dir, a.size, seed, next_instr_bias=bias, vocab_size=vs,
-                         object_heading=a.object_heading, mask_empty_memory=a.mask_empty_memory)
+            model = make(model_dir, a.size, seed, next_instr_bias=bias, vocab_size=vs, **keys)
             s, outs = run_episode(model, tok, inputs)
             advances = sum(1 for o in outs if o["advanced"])
             margin = min(abs(float(o["next_instruction_logit"]) - THRESHOLD_LOGIT) for o in outs)
@@ -114,6 +113,8 @@ def main():
     p.add_argument("--object-heading", default="world", choices=["world", "agent"])
     p.add_argument("--mask-empty-memory", action="store_true",
                    help="config decoder_mask_empty_memory: the decoder does not attend to the empty memory")
+    p.add_argument("--actor-reads-target", action="store_true",
+                   help="config actor_reads_target: the action logits also read the object scorer's choice")
     a = p.parse_args()
     torch.set_num_threads(1)
     model_dir = os.path.join(a.out, "model")
@@ -151,7 +152,8 @@ def main():
             "advances": str(sum(1 for o in outs if o["advanced"]))}
     safetensors_io.save(tensors, os.path.join(a.out, "episode.safetensors"), metadata=meta)
     print(f"wrote {a.out}: size={a.size} object_heading={a.object_heading} "
-          f"mask_empty_memory={a.mask_empty_memory} steps={a.steps} bias={chosen} "
+          f"mask_empty_memory={a.mask_empty_memory} actor_reads_target={a.actor_reads_target} "
+          f"steps={a.steps} bias={chosen} "
           f"advances={meta['advances']}")
 
 

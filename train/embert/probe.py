@@ -43,12 +43,13 @@ def collect(m, ds, cls_id):
                 language = train.language_batch(m, seg["ids"], seg["types"], seg["lengths"])
                 prev = seg["prev_action"].view(seg["B"], seg["S"])
                 for blind, out in runs.items():
-                    vrows, _, h_t, h = train.segment_states(m, train.blind_segment(seg) if blind else seg,
-                                                            cls_id, language)
+                    seen = train.blind_segment(seg) if blind else seg
+                    vrows, hs, h_t, h = train.segment_states(m, seen, cls_id, language)
                     dec, mems[blind] = train.decoder_segment(m, prev, h, mems[blind], seg["t0"])
                     dec = dec.reshape(-1, dec.shape[-1])[vrows]
+                    chosen = m.action_logits(dec, hs[:, 1:], seen["mask"]).argmax(-1)
                     for part, x in zip(out, (prev.reshape(-1)[vrows], h_t, seg["action"][vrows],
-                                             m.actor(dec).argmax(-1), dec)):
+                                             chosen, dec)):
                         part.append(x)
     return tuple(tuple(torch.cat(part) for part in runs[blind]) for blind in (False, True))
 

@@ -239,20 +239,25 @@ def segment_forward(m, seg, mem, cls_id, target_attention=False):
     return out, hs[:, 1:], mem
 
 
-def decode_own_actions(m, seg, h, mem, last):
-    """The decoder over a segment's states h [B, S, d] with the previous action embertd feeds:
-    the model's own argmax of the step before (START at an example's first step). `last` [B]:
-    the argmax at the previous segment's final step (None for the first segment). Runs the
-    decoder once per step. Returns (decoder outputs [B, S, d], the next memory, this segment's
-    final argmax [B])."""
+def decode_own_actions(m, seg, states, mem, last):
+    """The decoder over a segment's states with the previous action embertd feeds: the model's
+    own argmax of the step before (START at an example's first step). states: segment_states'
+    (valid rows, object states, h_t, h [B, S, d]) of seg. `last` [B]: the argmax at the previous
+    segment's final step (None for the first segment). Runs the decoder once per step. Returns
+    (decoder outputs [B, S, d], the next memory, this segment's final argmax [B])."""
     B, S = seg["B"], seg["S"]
+    vrows, hs, _, h = states
     prev = seg["prev_action"].view(B, S).clone()
     if last is not None:
         first = prev[:, 0] != m.c.num_actions           # examples that did not start here
         prev[:, 0] = torch.where(first, last, prev[:, 0])
     for i in range(S):
         dec, next_mem = decoder_segment(m, prev, h, mem, seg["t0"])
-        own = m.actor(dec[:, i]).argmax(-1)               # position i sees prev[:, :i + 1] only
+        # position i sees prev[:, :i + 1] only; examples that have ended keep their argmax
+        own = prev[:, i].clone() if i > 0 or last is None else last.clone()
+        at = (vrows % S == i).nonzero().squeeze(1)
+        b = vrows[at] // S
+        own[b] = m.action_logits(dec[b, i], hs[at, 1:], seg["mask"][at]).argmax(-1)
         if i + 1 < S:
             prev[:, i + 1] = own
     return dec, next_mem, own
@@ -261,8 +266,9 @@ def decode_own_actions(m, seg, h, mem, last):
 def segment_forward_own_actions(m, seg, mem, cls_id, last):
     """segment_forward on the same (expert) states, with decode_own_actions' previous actions.
     Returns (outputs, the next memory, this segment's final argmax [B])."""
-    vrows, hs, h_t, h = segment_states(m, seg, cls_id)
-    dec, mem, last = decode_own_actions(m, seg, h, mem, last)
+    states = segment_states(m, seg, cls_id)
+    dec, mem, last = decode_own_actions(m, seg, states, mem, last)
+    vrows, hs, h_t, _ = states
     return segment_heads(m, seg, vrows, dec, hs, h_t), mem, last
 
 
@@ -449,33 +455,33 @@ def evaluate(m, data, batch, cls_id, own_actions=True):
                 # decoders; the memory holds states only, so the decoders of one input share it
                 prev = seg["prev_action"].view(seg["B"], seg["S"])
                 language = language_batch(m, seg["ids"], seg["types"], seg["lengths"])
-                vrows, hs, h_t, h = segment_states(m, seg, cls_id, language)
+                states = segment_states(m, seg, cls_id, language)
+                vrows, hs, h_t, h = states
                 dec, next_mem = decoder_segment(m, prev, h, mem, seg["t0"])
                 out = segment_heads(m, seg, vrows, dec, hs, h_t)
                 a = seg["action"][vrows]
+                blind = blind_segment(seg)
 
-                def choices(decoded):   # the argmax action of each valid step
-                    return m.actor(decoded.reshape(-1, decoded.shape[-1])[vrows]).argmax(-1)
-
-                def hits(decoded):   # steps whose argmax action is the gold one
-                    return int((choices(decoded) == a).sum())
+                def choices(decoded, seen=seg, obj=hs):   # the argmax action of each valid step
+                    flat = decoded.reshape(-1, decoded.shape[-1])[vrows]
+                    return m.action_logits(flat, obj[:, 1:], seen["mask"]).argmax(-1)
 
                 act_ok += int((out["action_logits"].argmax(-1) == a).sum())
                 act_n += a.numel()
                 # the same with no detections: what the policy takes from vision
-                _, _, _, h_blind = segment_states(m, blind_segment(seg), cls_id, language)
-                dec_blind, next_blind_mem = decoder_segment(m, prev, h_blind, blind_mem, seg["t0"])
-                blind_ok += hits(dec_blind)
+                blind_states = segment_states(m, blind, cls_id, language)
+                dec_blind, next_blind_mem = decoder_segment(m, prev, blind_states[3], blind_mem, seg["t0"])
+                blind_ok += int((choices(dec_blind, blind, blind_states[1]) == a).sum())
                 if own_actions:
-                    own_dec, _, last = decode_own_actions(m, seg, h, mem, last)
+                    own_dec, _, last = decode_own_actions(m, seg, states, mem, last)
                     chosen = choices(own_dec)
                     own_ok += int((chosen == a).sum())
                     own_confusion.index_put_((a.cpu(), chosen.cpu()), torch.ones_like(a.cpu()),
                                              accumulate=True)
                     # with its own previous actions the gold one no longer gives the answer away:
                     # here the image matters if anywhere
-                    own_dec, _, last_blind = decode_own_actions(m, seg, h_blind, blind_mem, last_blind)
-                    own_blind_ok += hits(own_dec)
+                    own_dec, _, last_blind = decode_own_actions(m, blind, blind_states, blind_mem, last_blind)
+                    own_blind_ok += int((choices(own_dec, blind, blind_states[1]) == a).sum())
                 mem, blind_mem = next_mem, next_blind_mem
                 o = seg["object"][vrows]
                 keep = o >= 0
@@ -543,6 +549,7 @@ def build(args, data):
     c.actions = list(data.actions)
     c.object_heading = args.object_heading
     c.decoder_mask_empty_memory = args.mask_empty_memory
+    c.actor_reads_target = args.actor_reads_target
     if args.mem_len:
         c.decoder_mem_len = args.mem_len
     return vocab, c
@@ -595,6 +602,8 @@ def run(args, log=print):
         init = load_folder(args.init)
         c = init.c
         c.decoder_mask_empty_memory = c.decoder_mask_empty_memory or args.mask_empty_memory
+        added_target_actor = args.actor_reads_target and not c.actor_reads_target
+        c.actor_reads_target = c.actor_reads_target or args.actor_reads_target
         with open(os.path.join(args.init, "vocab.txt"), encoding="utf-8") as f:
             vocab = f.read().splitlines()
     else:
@@ -614,7 +623,11 @@ def run(args, log=print):
     if args.init_std > 0 and init is None:
         init_weights(m, args.init_std)
     if init is not None:
-        m.load_state_dict(init.state_dict())
+        missing, _ = m.load_state_dict(init.state_dict(), strict=not added_target_actor)
+        if added_target_actor:
+            # the new head starts as a fresh model's would; everything else is the folder's
+            assert all(k.startswith("target_actor.") for k in missing), missing
+            init_weights(m.target_actor, args.init_std or 0.02)
     device = resolve_device(args.device)
     m.to(device)
     m.train()
@@ -787,6 +800,10 @@ def parser():
     p.add_argument("--mask-empty-memory", action="store_true",
                    help="config decoder_mask_empty_memory: the decoder does not attend to the memory's "
                         "empty slots (with --init, turns it on for the folder's model)")
+    p.add_argument("--actor-reads-target", action="store_true",
+                   help="config actor_reads_target: the action logits also read the detections' rows "
+                        "pooled by the object scorer's softmax (with --init, adds that head to the "
+                        "folder's model)")
     p.add_argument("--init-std", type=float, default=0.02,
                    help="a new model's weights: normal(0, STD) as BERT and TransformerXL initialise "
                         "(0: torch's default initialisation, which the models of sessions 2-5 had)")

@@ -58,6 +58,10 @@ struct ModelConfig {
   std::vector<std::string> actions;  // num_actions names; the last is "Stop"
   int num_object_classes = 0;        // visual region classification; 0 = absent
   bool has_receptacle_scorer = true;
+  // true: the action logits also read the object scorer's choice, actor(dec) +
+  // target_actor(sum_i softmax(object logits)_i * H_obj_i) over the real detections
+  // (docs/model.md); false: actor(dec) only, as released (DESIGN §3)
+  bool actor_reads_target = false;
   float next_instruction_threshold = 0.75f;
 
   // text
