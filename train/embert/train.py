@@ -253,8 +253,8 @@ def decode_own_actions(m, seg, states, mem, last):
         prev[:, 0] = torch.where(first, last, prev[:, 0])
     for i in range(S):
         dec, next_mem = decoder_segment(m, prev, h, mem, seg["t0"])
-        # position i sees prev[:, :i + 1] only; examples that have ended keep their argmax
-        own = prev[:, i].clone() if i > 0 or last is None else last.clone()
+        # position i sees prev[:, :i + 1] only; examples that have ended keep their previous action
+        own = prev[:, i].clone()
         at = (vrows % S == i).nonzero().squeeze(1)
         b = vrows[at] // S
         own[b] = m.action_logits(dec[b, i], hs[at, 1:], seg["mask"][at]).argmax(-1)
