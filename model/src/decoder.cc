@@ -12,6 +12,15 @@
 #include "ops.h"
 
 namespace embert::model {
+namespace {
+
+// the final visual-pass row of session s's compact detection d (its CLS row comes first)
+const float* DetectionRow(const Workspace& ws, int s, int d, int h) {
+  const int d0 = ws.det_offset[static_cast<size_t>(s)];
+  return ws.x.data() + static_cast<size_t>(ws.vis_offset[static_cast<size_t>(s)] + 1 + d - d0) * h;
+}
+
+}  // namespace
 
 void Model::Impl::DecoderStep(std::span<Session::State* const> states, Workspace& ws) const {
   const ModelConfig& c = config;
@@ -122,7 +131,7 @@ void Model::Impl::Heads(int b, Workspace& ws) const {
     const float* cs = ws.head_tmp.data() + static_cast<size_t>(s) * 3 * h + 2 * h;
     const int d0 = ws.det_offset[static_cast<size_t>(s)], d1 = ws.det_offset[static_cast<size_t>(s) + 1];
     for (int d = d0; d < d1; ++d) {
-      const float* hrow = ws.x.data() + static_cast<size_t>(ws.vis_offset[static_cast<size_t>(s)] + 1 + d - d0) * h;
+      const float* hrow = DetectionRow(ws, s, d, h);
       float* out = ws.stateful.data() + static_cast<size_t>(d) * h;
       for (int j = 0; j < h; ++j) out[j] = cs[j] * hrow[j];
     }
@@ -155,7 +164,7 @@ void Model::Impl::TargetActor(int b, Workspace& ws) const {
     std::copy(ws.obj_logits.data() + d0, ws.obj_logits.data() + d1, p);
     SoftmaxRows(1, d1 - d0, p, d1 - d0);
     for (int d = d0; d < d1; ++d) {
-      const float* hrow = ws.x.data() + static_cast<size_t>(ws.vis_offset[static_cast<size_t>(s)] + 1 + d - d0) * h;
+      const float* hrow = DetectionRow(ws, s, d, h);
       const float pd = p[static_cast<size_t>(d - d0)];
       for (int j = 0; j < h; ++j) t[j] += pd * hrow[j];
     }
@@ -165,7 +174,9 @@ void Model::Impl::TargetActor(int b, Workspace& ws) const {
   Linear(b, ws.target_row.data(), h, ta.l0.p, ta.l0.b, ws.target_hidden.data(), h, &ws.gemm);
   GeluInPlace(b, h, ws.target_hidden.data(), h);
   Linear(b, ws.target_hidden.data(), h, ta.l1.p, ta.l1.b, ws.target_logits.data(), na, &ws.gemm);
-  for (int i = 0; i < b * na; ++i) ws.action_logits[static_cast<size_t>(i)] += ws.target_logits[static_cast<size_t>(i)];
+  for (int i = 0; i < b * na; ++i) {
+    ws.action_logits[static_cast<size_t>(i)] += ws.target_logits[static_cast<size_t>(i)];
+  }
 }
 
 }  // namespace embert::model

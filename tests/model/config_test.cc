@@ -44,8 +44,8 @@ TEST(ModelConfigTest, ObjectHeadingIsWorldOrAgent) {
 // the switches that change the model's maths: off as released, on by the key, kept through
 // ModelConfigToJson, refused by name when not a boolean
 TEST(ModelConfigTest, ModelSwitchesAreBooleans) {
-  for (auto [key, field] : {std::pair<const char*, bool ModelConfig::*>{"decoder_mask_empty_memory",
-                                                                         &ModelConfig::decoder_mask_empty_memory},
+  for (auto [key, field] : {std::pair<const char*, bool ModelConfig::*>{
+                                "decoder_mask_empty_memory", &ModelConfig::decoder_mask_empty_memory},
                             {"actor_reads_target", &ModelConfig::actor_reads_target}}) {
     SCOPED_TRACE(key);
     auto c = ParseModelConfig("{}");
