@@ -304,14 +304,8 @@ class EmBERT(nn.Module):
 
     def heads(self, dec_out, obj_states, obj_mask):
         """dec_out [B, h]; obj_states [B, N, h]. Padded slots get -inf object logits."""
-        c = self.condition_hidden(dec_out)                               # [B, h]
-        stateful = c[:, None, :] * obj_states                            # [B, N, h]
-        neg = torch.where(obj_mask > 0, torch.zeros_like(obj_mask), torch.full_like(obj_mask, float("-inf")))
-        object_logits = self.obj_scorer(stateful).squeeze(-1) + neg
-        actions = self.actor(dec_out)
-        if self.c.actor_reads_target:
-            actions = actions + self.target_actor(target_row(object_logits, obj_states, obj_mask))
-        out = {"action_logits": actions,
+        stateful, neg, object_logits = self._scored_objects(dec_out, obj_states, obj_mask)
+        out = {"action_logits": self._actions(dec_out, object_logits, obj_states, obj_mask),
                "object_logits": object_logits,
                "next_instruction_logit": self.start_instr_predictor(dec_out).squeeze(-1)}
         if self.c.has_receptacle_scorer:
@@ -320,10 +314,24 @@ class EmBERT(nn.Module):
 
     def action_logits(self, dec_out, obj_states, obj_mask):
         """heads(...)["action_logits"] alone: the actor, and with actor_reads_target the object
-        scorer too."""
+        scorer it reads (not the receptacle and next-instruction heads)."""
         if not self.c.actor_reads_target:
             return self.actor(dec_out)
-        return self.heads(dec_out, obj_states, obj_mask)["action_logits"]
+        _, _, object_logits = self._scored_objects(dec_out, obj_states, obj_mask)
+        return self._actions(dec_out, object_logits, obj_states, obj_mask)
+
+    def _scored_objects(self, dec_out, obj_states, obj_mask):
+        """(stateful rows c * H_obj [B, N, h], the padding's additive -inf [B, N], object logits)."""
+        c = self.condition_hidden(dec_out)                               # [B, h]
+        stateful = c[:, None, :] * obj_states                            # [B, N, h]
+        neg = torch.where(obj_mask > 0, torch.zeros_like(obj_mask), torch.full_like(obj_mask, float("-inf")))
+        return stateful, neg, self.obj_scorer(stateful).squeeze(-1) + neg
+
+    def _actions(self, dec_out, object_logits, obj_states, obj_mask):
+        actions = self.actor(dec_out)
+        if self.c.actor_reads_target:
+            actions = actions + self.target_actor(target_row(object_logits, obj_states, obj_mask))
+        return actions
 
 
 def target_row(object_logits, obj_states, obj_mask):
