@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <set>
 
 #include "absl/strings/str_cat.h"
@@ -306,7 +307,15 @@ absl::Status Model::OverridePreviousAction(Session& session, int action) const {
   return absl::OkStatus();
 }
 
-absl::Status Model::Recover(Session& session, StepOutput* out) const {
+bool FailureDependsOnObject(std::string_view failure_reason) {
+  // the simulator's reasons (sim/include/embert/sim/action.h) that no other target can change
+  static constexpr std::string_view kAboutTheAgent[] = {"hand_empty", "hand_full",     "no_knife",
+                                                        "blocked",    "horizon_limit", "episode_over"};
+  return std::find(std::begin(kAboutTheAgent), std::end(kAboutTheAgent), failure_reason) ==
+         std::end(kAboutTheAgent);
+}
+
+absl::Status Model::Recover(Session& session, StepOutput* out, const RecoveryRule& rule) const {
   const ModelConfig& c = impl_->config;
   if (session.state_ == nullptr) return absl::InvalidArgumentError("session is empty");
   Session::State& s = *session.state_;
@@ -324,7 +333,11 @@ absl::Status Model::Recover(Session& session, StepOutput* out) const {
   out->recovered = true;
   out->advanced = false;
   int action = -1;
-  if (!navigation) {
+  // other objects tried so far for this failed step (the step's own choice is marked too)
+  const int others = static_cast<int>(std::count(s.tried.begin(), s.tried.end(), 1)) -
+                     (s.last.object.view == 0 && s.last.object.index >= 0 ? 1 : 0);
+  if (!navigation && rule.try_other_objects &&
+      (rule.max_other_objects <= 0 || others < rule.max_other_objects)) {
     // same interaction, next-best untried front-view object
     int best = -1;
     for (int i = 0; i < s.last_front_count; ++i) {
@@ -342,7 +355,7 @@ absl::Status Model::Recover(Session& session, StepOutput* out) const {
     }
   }
   if (action < 0) {
-    // navigation (or no object left): best of MoveAhead/RotateLeft/RotateRight other than the failed one
+    // navigation (or no object left to try): the best other of MoveAhead/RotateLeft/RotateRight
     for (int a : nav) {
       if (a < 0 || a == failed) continue;
       if (action < 0 || s.last.action_probs[static_cast<size_t>(a)] > s.last.action_probs[static_cast<size_t>(action)]) action = a;

@@ -1,7 +1,8 @@
 # Sourced by scripts/demo and scripts/evaluate: starts embertd and embert-sim on Unix sockets in
 # a fresh run folder and waits until both serve; stops them on exit.
 #   start_daemons BIN MODEL ALFRED SIM_RENDER_THREADS
-# sets RUN_DIR, AGENT_SOCK, SIM_SOCK; EMBERT_AGENT_THREADS (default 1) sets embertd --threads;
+# sets RUN_DIR, AGENT_SOCK, SIM_SOCK; EMBERT_AGENT_THREADS (default 1) sets embertd --threads,
+# EMBERT_AGENT_FLAGS adds embertd flags (e.g. "--recovery-max-objects 2");
 # messages go to stderr, prefixed with $LOG_PREFIX.
 pids=()
 RUN_DIR=""
@@ -17,7 +18,9 @@ start_daemons() {
   AGENT_SOCK="unix:$RUN_DIR/embertd.sock"
   SIM_SOCK="unix:$RUN_DIR/embert-sim.sock"
   trap stop_daemons EXIT
-  "$bin/embertd" --model "$model" --listen "$AGENT_SOCK" --threads "${EMBERT_AGENT_THREADS:-1}" \
+  local agent_flags=()
+  read -r -a agent_flags <<<"${EMBERT_AGENT_FLAGS:-}"
+  "$bin/embertd" --model "$model" --listen "$AGENT_SOCK" --threads "${EMBERT_AGENT_THREADS:-1}" "${agent_flags[@]}" \
     --ready-file "$RUN_DIR/embertd.ready" 2>"$RUN_DIR/embertd.log" &
   pids+=($!)
   "$bin/embert-sim" serve --listen "$SIM_SOCK" --alfred "$alfred" --render-threads "$render_threads" \

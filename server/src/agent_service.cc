@@ -109,6 +109,9 @@ grpc::ServerUnaryReactor* AgentService::Step(grpc::CallbackServerContext*, const
   const bool failed = request->has_last_action_result() && !request->last_action_result().success();
   job->recover = failed && job->session->recovery;
   job->reported_action = request->last_action_result().action();
+  job->recovery.try_other_objects =
+      model::FailureDependsOnObject(request->last_action_result().failure_reason());
+  job->recovery.max_other_objects = config_.recovery_max_objects;
   PanoramaToStepInput(request->panorama(), &job->input);
   job->done = [this, reactor, request, response, arrived](StepJob& j) {
     registry_.Release(*j.session, j.session_bytes);
@@ -221,6 +224,7 @@ grpc::ServerUnaryReactor* AgentService::GetModelInfo(grpc::CallbackServerContext
   l->set_max_goal_chars(static_cast<uint32_t>(config_.max_goal_chars));
   l->set_max_instructions(static_cast<uint32_t>(config_.max_instructions));
   l->set_max_instruction_chars(static_cast<uint32_t>(config_.max_instruction_chars));
+  l->set_recovery_max_objects(static_cast<uint32_t>(config_.recovery_max_objects));
   Finish(reactor, absl::OkStatus(), false);
   return reactor;
 }

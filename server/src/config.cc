@@ -89,9 +89,9 @@ const std::vector<std::pair<std::string, Setter>>& Setters() {
       {"max_message_bytes", IntSetter("max_message_bytes", &ServerConfig::max_message_bytes)},
       {"max_goal_chars", IntSetter("max_goal_chars", &ServerConfig::max_goal_chars)},
       {"max_instructions", IntSetter("max_instructions", &ServerConfig::max_instructions)},
-      {"max_instruction_chars",
-       IntSetter("max_instruction_chars", &ServerConfig::max_instruction_chars)},
+      {"max_instruction_chars", IntSetter("max_instruction_chars", &ServerConfig::max_instruction_chars)},
       {"shutdown_grace_s", IntSetter("shutdown_grace_s", &ServerConfig::shutdown_grace_s)},
+      {"recovery_max_objects", IntSetter("recovery_max_objects", &ServerConfig::recovery_max_objects)},
       {"log_level", StringSetter("log_level", &ServerConfig::log_level)},
   };
   return *setters;
@@ -133,6 +133,9 @@ absl::Status ServerConfig::Validate() const {
     return s;
   }
   if (auto s = CheckRange("shutdown_grace_s", shutdown_grace_s, 0, 3600); !s.ok()) return s;
+  if (auto s = CheckRange("recovery_max_objects", recovery_max_objects, 0, 1024); !s.ok()) {
+    return s;
+  }
   static const char* kLevels[] = {"trace", "debug", "info", "warn", "error", "critical", "off"};
   bool known = false;
   for (const char* l : kLevels) known = known || log_level == l;
@@ -191,6 +194,7 @@ std::string ServerConfigToJson(const ServerConfig& c) {
             {"max_instructions", c.max_instructions},
             {"max_instruction_chars", c.max_instruction_chars},
             {"shutdown_grace_s", c.shutdown_grace_s},
+            {"recovery_max_objects", c.recovery_max_objects},
             {"log_level", c.log_level}};
   return j.dump(2);
 }

@@ -53,7 +53,7 @@ void RunStepJobs(const model::Model& model, std::span<StepJob* const> jobs,
     if (job->recover) {
       absl::Time t0 = absl::Now();
       job->status = CheckRecoverable(model, *job, e);
-      if (job->status.ok()) job->status = model.Recover(e.session, &job->output);
+      if (job->status.ok()) job->status = model.Recover(e.session, &job->output, job->recovery);
       if (job->status.ok()) job->output.recovered = true;
       job->model_ms = absl::ToDoubleMilliseconds(absl::Now() - t0);
       job->batch_size = 0;

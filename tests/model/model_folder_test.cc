@@ -523,6 +523,12 @@ class RecoverTest : public ModelFolderTest {
   std::vector<DetectionInput> dets_[kNumViews];
 };
 
+// the best of MoveAhead/RotateLeft/RotateRight, where a recovery moves to
+int BestMove(const StepOutput& o) {
+  return static_cast<int>(std::max_element(o.action_probs.begin(), o.action_probs.begin() + 3) -
+                          o.action_probs.begin());
+}
+
 TEST_F(RecoverTest, FailedInteractionTriesEachFrontObjectInOrderThenNavigates) {
   auto model = Forced(5);  // PickupObject
   ASSERT_NE(model, nullptr);
@@ -548,12 +554,68 @@ TEST_F(RecoverTest, FailedInteractionTriesEachFrontObjectInOrderThenNavigates) {
   }
   // every front object tried: the best of MoveAhead/RotateLeft/RotateRight
   ASSERT_TRUE(model->Recover(*s, &r).ok());
-  const int nav = static_cast<int>(std::max_element(o.action_probs.begin(), o.action_probs.begin() + 3) - o.action_probs.begin());
-  EXPECT_EQ(r.action, nav);
+  EXPECT_EQ(r.action, BestMove(o));
   EXPECT_EQ(s->step(), 6);
   // a fresh network step resets the tried set
   ASSERT_TRUE(model->Step(*s, Input(c), &o).ok());
   EXPECT_EQ(o.step, 6);
+}
+
+TEST_F(RecoverTest, FailureNoOtherObjectCanFixMovesAtOnce) {
+  auto model = Forced(6);  // PutObject
+  ASSERT_NE(model, nullptr);
+  const ModelConfig& c = model->config();
+  ASSERT_EQ(c.actions[6], "PutObject");
+  auto s = model->NewSession("Put the mug away.", {"Put the mug in the sink."});
+  ASSERT_TRUE(s.ok());
+  StepOutput o, r;
+  ASSERT_TRUE(model->Step(*s, Input(c), &o).ok());
+  ASSERT_EQ(o.action, 6);
+  // "hand_empty": every other target fails the same way
+  RecoveryRule rule;
+  rule.try_other_objects = FailureDependsOnObject("hand_empty");
+  ASSERT_TRUE(model->Recover(*s, &r, rule).ok());
+  EXPECT_TRUE(r.recovered);
+  EXPECT_EQ(r.action, BestMove(o));
+  EXPECT_EQ(s->step(), 2);
+}
+
+TEST_F(RecoverTest, ObjectTriesStopAtTheRulesLimit) {
+  auto model = Forced(5);  // PickupObject
+  ASSERT_NE(model, nullptr);
+  const ModelConfig& c = model->config();
+  auto s = model->NewSession("Pick up the mug.", {"Take the mug."});
+  ASSERT_TRUE(s.ok());
+  StepOutput o, r;
+  ASSERT_TRUE(model->Step(*s, Input(c), &o).ok());
+  ASSERT_EQ(o.action, 5);
+  RecoveryRule rule;
+  rule.max_other_objects = 2;
+  std::set<int> tried = {o.object.index};
+  for (int k = 0; k < 2; ++k) {
+    ASSERT_TRUE(model->Recover(*s, &r, rule).ok());
+    EXPECT_EQ(r.action, 5);
+    EXPECT_TRUE(tried.insert(r.object.index).second);
+  }
+  // two other objects failed too (five are in view): the rule moves
+  ASSERT_TRUE(model->Recover(*s, &r, rule).ok());
+  EXPECT_EQ(r.action, BestMove(o));
+  // the next failed interaction gets its own two tries
+  ASSERT_TRUE(model->Step(*s, Input(c), &o).ok());
+  ASSERT_TRUE(model->Recover(*s, &r, rule).ok());
+  EXPECT_EQ(r.action, 5);
+}
+
+TEST(FailureDependsOnObjectTest, OnlyTheAgentsOwnStateRulesOtherObjectsOut) {
+  for (const char* reason :
+       {"hand_empty", "hand_full", "no_knife", "blocked", "horizon_limit", "episode_over"}) {
+    EXPECT_FALSE(FailureDependsOnObject(reason)) << reason;
+  }
+  for (const char* reason :
+       {"not_visible", "not_pickupable", "not_openable", "already_open", "not_sliceable", "receptacle_full",
+        "class_not_allowed", "no_object_under_mask", "", "some_new_reason"}) {
+    EXPECT_TRUE(FailureDependsOnObject(reason)) << reason;
+  }
 }
 
 TEST_F(RecoverTest, FailedMoveAheadPicksBestRotation) {

@@ -30,13 +30,14 @@ TEST(ServerConfigTest, JsonSetsEveryKeyAndRoundTrips) {
       "batch_workers": 2, "max_sessions": 10, "max_session_bytes": 1073741824,
       "idle_timeout_s": 30, "max_message_bytes": 100000, "max_goal_chars": 10,
       "max_instructions": 3, "max_instruction_chars": 20, "shutdown_grace_s": 5,
-      "log_level": "debug"})");
+      "recovery_max_objects": 2, "log_level": "debug"})");
   ASSERT_TRUE(c.ok()) << c.status();
   EXPECT_EQ(c->listen.size(), 2u);
   EXPECT_EQ(c->listen[0], "unix:/tmp/a.sock");
   EXPECT_EQ(c->max_batch, 4);
   EXPECT_EQ(c->max_session_bytes, int64_t{1} << 30);
   EXPECT_EQ(c->log_level, "debug");
+  EXPECT_EQ(c->recovery_max_objects, 2);
   EXPECT_TRUE(c->Validate().ok());
   auto back = ParseServerConfigJson(ServerConfigToJson(*c));
   ASSERT_TRUE(back.ok());
@@ -61,6 +62,10 @@ TEST(ServerConfigTest, RefusesUnknownKeysWrongTypesAndRanges) {
   c.max_batch = 0;
   absl::Status s = c.Validate();
   EXPECT_NE(s.message().find("max_batch = 0 is outside [1, 256]"), absl::string_view::npos) << s;
+  c = WithModel();
+  c.recovery_max_objects = -1;
+  EXPECT_NE(c.Validate().message().find("recovery_max_objects = -1 is outside [0, 1024]"),
+            absl::string_view::npos);
   c = WithModel();
   c.listen = {"localhost"};
   EXPECT_NE(c.Validate().message().find("'localhost'"), absl::string_view::npos);

@@ -13,6 +13,7 @@
 #include "embert/client/channel.h"
 #include "embert/client/random_panorama.h"
 #include "embert/model/model.h"
+#include "embert/server/config.h"
 #include "embert/server/convert.h"
 #include "embert/v1/agent.grpc.pb.h"
 #include "embertd_process.h"
@@ -261,12 +262,27 @@ TEST_F(EmbertdTest, RecoveryOnReportedFailure) {
   EXPECT_EQ(s.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
   EXPECT_NE(s.error_message().find("last action"), std::string::npos) << s.error_message();
 
+  // step on until the model interacts, so that the failures below concern an object
+  auto interaction = [](v1::Action a) { return a >= v1::ACTION_PICKUP_OBJECT && a < v1::ACTION_STOP; };
+  step.clear_last_action_result();
+  for (int t = 0; t < 100 && !interaction(r.action()); ++t) {
+    *step.mutable_panorama() = client::RandomPanorama(Shape(), rng, /*full=*/true);
+    ASSERT_TRUE(Step(stub.get(), step, &r).ok());
+    ExpectSameOutput(ReferenceStep(&ref, step.panorama()), r, model_->config());
+  }
+  ASSERT_TRUE(interaction(r.action())) << "the model never chose an interaction";
+  step.mutable_last_action_result()->set_success(false);
   step.mutable_last_action_result()->set_action(r.action());
-  for (int i = 0; i < 2; ++i) {
+  model::RecoveryRule rule;
+  rule.max_other_objects = ServerConfig{}.recovery_max_objects;  // embertd's default
+  for (int i = 0; i < 3; ++i) {
+    // the third failure is one that no other object can fix: the rule moves
+    if (i == 2) step.mutable_last_action_result()->set_failure_reason("hand_empty");
+    rule.try_other_objects = i < 2;
     v1::StepResponse recovered;
     s = Step(stub.get(), step, &recovered);
     model::StepOutput expected;
-    absl::Status es = model_->Recover(ref.session, &expected);
+    absl::Status es = model_->Recover(ref.session, &expected, rule);
     if (!es.ok()) {
       // e.g. no untried object left: the server says the same
       EXPECT_EQ(static_cast<int>(s.error_code()), static_cast<int>(es.code()));
@@ -277,6 +293,7 @@ TEST_F(EmbertdTest, RecoveryOnReportedFailure) {
     EXPECT_EQ(recovered.timing().batch_size(), 0u);
     expected.recovered = true;
     ExpectSameOutput(expected, recovered, model_->config());
+    if (i == 2) EXPECT_LE(recovered.action(), v1::ACTION_ROTATE_RIGHT) << recovered.action_name();
     step.mutable_last_action_result()->set_action(recovered.action());
   }
   // an idle open connection would hold shutdown for gRPC's graceful GOAWAY

@@ -324,12 +324,20 @@ TEST_F(SimServerTest, EpisodeOverGrpc) {
   EXPECT_EQ(obs.panorama().views(0).png().substr(1, 3), "PNG");
   EXPECT_EQ(obs.top_down_png().substr(1, 3), "PNG");
 
+  // a Put with nothing in hand fails; the result carries the reason for the agent's recovery
+  grpc::ClientContext c_put;
+  act.set_action(v1::ACTION_PUT_OBJECT);
+  ASSERT_TRUE(stub_->Act(&c_put, act, &out).ok());
+  EXPECT_FALSE(out.result().success());
+  EXPECT_EQ(out.result().failure_reason(), "hand_empty");
+  EXPECT_EQ(out.failure_reason(), "hand_empty");
+
   grpc::ClientContext c4;
   v1::CloseEpisodeRequest cr;
   cr.set_episode_id(ep.episode_id());
   v1::CloseEpisodeResponse co;
   ASSERT_TRUE(stub_->CloseEpisode(&c4, cr, &co).ok());
-  EXPECT_EQ(co.steps(), 1u);
+  EXPECT_EQ(co.steps(), 2u);  // the Open and the failed Put
   grpc::ClientContext c5;
   EXPECT_EQ(stub_->Act(&c5, act, &out).error_code(), grpc::StatusCode::NOT_FOUND);
 }

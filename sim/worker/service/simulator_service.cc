@@ -183,6 +183,7 @@ absl::Status SimulatorService::DoAct(const v1::ActRequest& r, RenderSlot& slot,
   result->set_success(outcome->result.success);
   if (!outcome->result.success) {
     result->set_error_message(outcome->result.message);
+    result->set_failure_reason(sim::FailureName(outcome->result.reason));
     out->set_failure_reason(sim::FailureName(outcome->result.reason));
   }
   out->set_target_object_id(outcome->target_id);

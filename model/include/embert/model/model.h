@@ -15,6 +15,7 @@
 #include <memory>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "absl/status/status.h"
@@ -76,6 +77,25 @@ struct StepOutput {
   bool recovered = false;     // true when produced by Recover() rather than the network
   std::vector<float> state;   // h_t [hidden], for parity checks
 };
+
+// How Recover repairs a failed interaction. The default is DESIGN §3 as
+// written: every untried front-view object, then a navigation action.
+struct RecoveryRule {
+  // False when the failure does not depend on the object (see
+  // FailureDependsOnObject): no other object can succeed, so the rule moves
+  // at once.
+  bool try_other_objects = true;
+  // The most other front-view objects tried for one failed step before the
+  // rule moves; 0 means no limit.
+  int max_other_objects = 0;
+};
+
+// Whether another object could succeed where the simulator's `failure_reason`
+// (ActionResult.failure_reason: "hand_empty", "not_pickupable", ...) failed.
+// False for the failures about the agent itself (an empty or full hand, no
+// knife, the camera's horizon, a blocked move, the episode's end); true for
+// the rest and for an empty or unknown reason, which keeps DESIGN §3's rule.
+bool FailureDependsOnObject(std::string_view failure_reason);
 
 // Per-session state: instructions and their tokens, the instruction pointer,
 // the previous action, the language-pass cache, the decoder's state memory and
@@ -155,8 +175,8 @@ class Model {
   // The action-recovery rule of DESIGN §3, applied when the client reports
   // that the last action failed: no network run; the previous step's stored
   // probabilities pick the next-best navigation action or the next-best
-  // untried front-view object. Counts as a step of the session.
-  absl::Status Recover(Session& session, StepOutput* out) const;
+  // untried front-view object, within `rule`. Counts as a step of the session.
+  absl::Status Recover(Session& session, StepOutput* out, const RecoveryRule& rule = {}) const;
 
  private:
   Model();

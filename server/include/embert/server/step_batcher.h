@@ -32,6 +32,7 @@ struct StepJob {
   std::shared_ptr<SessionEntry> session;  // the key: one job per session runs at a time
   bool recover = false;                   // apply Model::Recover instead of the network
   v1::Action reported_action = v1::ACTION_UNSPECIFIED;  // from last_action_result
+  model::RecoveryRule recovery;                         // how, when `recover`
   PanoramaInput input;
   model::StepOutput output;
   absl::Status status;
