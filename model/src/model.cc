@@ -336,8 +336,7 @@ absl::Status Model::Recover(Session& session, StepOutput* out, const RecoveryRul
   // other objects tried so far for this failed step (the step's own choice is marked too)
   const int others = static_cast<int>(std::count(s.tried.begin(), s.tried.end(), 1)) -
                      (s.last.object.view == 0 && s.last.object.index >= 0 ? 1 : 0);
-  if (!navigation && rule.try_other_objects &&
-      (rule.max_other_objects <= 0 || others < rule.max_other_objects)) {
+  if (!navigation && rule.try_other_objects && others < rule.max_other_objects) {
     // same interaction, next-best untried front-view object
     int best = -1;
     for (int i = 0; i < s.last_front_count; ++i) {

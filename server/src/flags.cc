@@ -61,7 +61,7 @@ void AddServerFlags(CLI::App& app, ServerFlags* f) {
   Bind(app, f, "--shutdown-grace-s", &ServerConfig::shutdown_grace_s,
        "seconds in-flight calls get on SIGTERM/SIGINT");
   Bind(app, f, "--recovery-max-objects", &ServerConfig::recovery_max_objects,
-       "other objects a failed interaction's recovery tries before it moves (0: all; default " +
+       "other objects a failed interaction's recovery tries before it moves (default " +
            std::to_string(d.recovery_max_objects) + ")");
   Bind(app, f, "--log-level", &ServerConfig::log_level,
        "trace|debug|info|warn|error|critical|off");

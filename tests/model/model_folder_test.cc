@@ -604,6 +604,11 @@ TEST_F(RecoverTest, ObjectTriesStopAtTheRulesLimit) {
   ASSERT_TRUE(model->Step(*s, Input(c), &o).ok());
   ASSERT_TRUE(model->Recover(*s, &r, rule).ok());
   EXPECT_EQ(r.action, 5);
+  // with no tries it moves at once
+  rule.max_other_objects = 0;
+  ASSERT_TRUE(model->Step(*s, Input(c), &o).ok());
+  ASSERT_TRUE(model->Recover(*s, &r, rule).ok());
+  EXPECT_EQ(r.action, BestMove(o));
 }
 
 TEST(FailureDependsOnObjectTest, OnlyTheAgentsOwnStateRulesOtherObjectsOut) {

@@ -12,6 +12,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <span>
 #include <string>
@@ -86,8 +87,8 @@ struct RecoveryRule {
   // at once.
   bool try_other_objects = true;
   // The most other front-view objects tried for one failed step before the
-  // rule moves; 0 means no limit.
-  int max_other_objects = 0;
+  // rule moves (0: it moves at once).
+  int max_other_objects = std::numeric_limits<int>::max();
 };
 
 // Whether another object could succeed where the simulator's `failure_reason`

@@ -28,8 +28,8 @@ struct ServerConfig {
   int max_instruction_chars = 2000;
   int shutdown_grace_s = 30;  // in-flight calls get this long after SIGTERM
   // Recovery from a failed interaction tries at most this many other front-view
-  // objects before it moves (model::RecoveryRule); 0 means every untried one.
-  int recovery_max_objects = 0;
+  // objects before it moves (model::RecoveryRule); 0: it moves at once.
+  int recovery_max_objects = 1;
   std::string log_level = "info";
 
   // Checks every field; the error names the key, the value and the limit.
