@@ -7,6 +7,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -499,6 +500,21 @@ class RecoverTest : public ModelFolderTest {
     return m.ok() ? std::move(*m) : nullptr;
   }
 
+  // A model that always picks `action` (named `name` in its config), and a
+  // session that has taken one network step with it into first_.
+  void StartForced(int action, const char* name) {
+    model_ = Forced(action);
+    ASSERT_NE(model_, nullptr);
+    ASSERT_EQ(model_->config().actions[static_cast<size_t>(action)], name);
+    auto s = model_->NewSession("Pick up the mug.", {"Take the mug."});
+    ASSERT_TRUE(s.ok());
+    session_.emplace(std::move(*s));
+    StepOutput r;
+    EXPECT_EQ(model_->Recover(*session_, &r).code(), absl::StatusCode::kFailedPrecondition);
+    ASSERT_TRUE(model_->Step(*session_, Input(model_->config()), &first_).ok());
+    ASSERT_EQ(first_.action, action);
+  }
+
   StepInput Input(const ModelConfig& c) {
     features_.assign(static_cast<size_t>(c.total_objects()) * c.visual_feature_dim, 0.0f);
     for (size_t i = 0; i < features_.size(); ++i) features_[i] = static_cast<float>((i * 7919) % 101) / 50.0f;
@@ -521,6 +537,9 @@ class RecoverTest : public ModelFolderTest {
 
   std::vector<float> features_;
   std::vector<DetectionInput> dets_[kNumViews];
+  std::unique_ptr<Model> model_;
+  std::optional<Session> session_;
+  StepOutput first_;
 };
 
 // the best of MoveAhead/RotateLeft/RotateRight, where a recovery moves to
@@ -530,16 +549,10 @@ int BestMove(const StepOutput& o) {
 }
 
 TEST_F(RecoverTest, FailedInteractionTriesEachFrontObjectInOrderThenNavigates) {
-  auto model = Forced(5);  // PickupObject
-  ASSERT_NE(model, nullptr);
-  const ModelConfig& c = model->config();
-  ASSERT_EQ(c.actions[5], "PickupObject");
-  auto s = model->NewSession("Pick up the mug.", {"Take the mug."});
-  ASSERT_TRUE(s.ok());
-  StepOutput o, r;
-  EXPECT_EQ(model->Recover(*s, &r).code(), absl::StatusCode::kFailedPrecondition);
-  ASSERT_TRUE(model->Step(*s, Input(c), &o).ok());
-  ASSERT_EQ(o.action, 5);
+  ASSERT_NO_FATAL_FAILURE(StartForced(5, "PickupObject"));
+  Model* model = model_.get();
+  Session* s = &*session_;
+  StepOutput &o = first_, r;
   std::set<int> tried = {o.object.index};
   float prev = o.object_logits[static_cast<size_t>(o.object.index)];
   for (int k = 1; k < 5; ++k) {
@@ -557,38 +570,28 @@ TEST_F(RecoverTest, FailedInteractionTriesEachFrontObjectInOrderThenNavigates) {
   EXPECT_EQ(r.action, BestMove(o));
   EXPECT_EQ(s->step(), 6);
   // a fresh network step resets the tried set
-  ASSERT_TRUE(model->Step(*s, Input(c), &o).ok());
+  ASSERT_TRUE(model->Step(*s, Input(model->config()), &o).ok());
   EXPECT_EQ(o.step, 6);
 }
 
 TEST_F(RecoverTest, FailureNoOtherObjectCanFixMovesAtOnce) {
-  auto model = Forced(6);  // PutObject
-  ASSERT_NE(model, nullptr);
-  const ModelConfig& c = model->config();
-  ASSERT_EQ(c.actions[6], "PutObject");
-  auto s = model->NewSession("Put the mug away.", {"Put the mug in the sink."});
-  ASSERT_TRUE(s.ok());
-  StepOutput o, r;
-  ASSERT_TRUE(model->Step(*s, Input(c), &o).ok());
-  ASSERT_EQ(o.action, 6);
+  ASSERT_NO_FATAL_FAILURE(StartForced(6, "PutObject"));
   // "hand_empty": every other target fails the same way
   RecoveryRule rule;
   rule.try_other_objects = FailureDependsOnObject("hand_empty");
-  ASSERT_TRUE(model->Recover(*s, &r, rule).ok());
+  StepOutput r;
+  ASSERT_TRUE(model_->Recover(*session_, &r, rule).ok());
   EXPECT_TRUE(r.recovered);
-  EXPECT_EQ(r.action, BestMove(o));
-  EXPECT_EQ(s->step(), 2);
+  EXPECT_EQ(r.action, BestMove(first_));
+  EXPECT_EQ(session_->step(), 2);
 }
 
 TEST_F(RecoverTest, ObjectTriesStopAtTheRulesLimit) {
-  auto model = Forced(5);  // PickupObject
-  ASSERT_NE(model, nullptr);
+  ASSERT_NO_FATAL_FAILURE(StartForced(5, "PickupObject"));
+  Model* model = model_.get();
+  Session* s = &*session_;
   const ModelConfig& c = model->config();
-  auto s = model->NewSession("Pick up the mug.", {"Take the mug."});
-  ASSERT_TRUE(s.ok());
-  StepOutput o, r;
-  ASSERT_TRUE(model->Step(*s, Input(c), &o).ok());
-  ASSERT_EQ(o.action, 5);
+  StepOutput &o = first_, r;
   RecoveryRule rule;
   rule.max_other_objects = 2;
   std::set<int> tried = {o.object.index};
@@ -624,19 +627,14 @@ TEST(FailureDependsOnObjectTest, OnlyTheAgentsOwnStateRulesOtherObjectsOut) {
 }
 
 TEST_F(RecoverTest, FailedMoveAheadPicksBestRotation) {
-  auto model = Forced(0);  // MoveAhead
-  ASSERT_NE(model, nullptr);
-  const ModelConfig& c = model->config();
-  auto s = model->NewSession("Walk.", {"Go forward."});
-  ASSERT_TRUE(s.ok());
-  StepOutput o, r, r2;
-  ASSERT_TRUE(model->Step(*s, Input(c), &o).ok());
-  ASSERT_EQ(o.action, 0);
-  ASSERT_TRUE(model->Recover(*s, &r).ok());
+  ASSERT_NO_FATAL_FAILURE(StartForced(0, "MoveAhead"));
+  const StepOutput& o = first_;
+  StepOutput r, r2;
+  ASSERT_TRUE(model_->Recover(*session_, &r).ok());
   EXPECT_EQ(r.action, o.action_probs[1] >= o.action_probs[2] ? 1 : 2);
   EXPECT_EQ(r.action_probs, o.action_probs);  // no network run
   // the rotation fails too: the best of the other two (MoveAhead included again)
-  ASSERT_TRUE(model->Recover(*s, &r2).ok());
+  ASSERT_TRUE(model_->Recover(*session_, &r2).ok());
   EXPECT_EQ(r2.action, 0);
 }
 
