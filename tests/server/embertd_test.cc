@@ -293,7 +293,9 @@ TEST_F(EmbertdTest, RecoveryOnReportedFailure) {
     EXPECT_EQ(recovered.timing().batch_size(), 0u);
     expected.recovered = true;
     ExpectSameOutput(expected, recovered, model_->config());
-    if (i == 2) EXPECT_LE(recovered.action(), v1::ACTION_ROTATE_RIGHT) << recovered.action_name();
+    if (i == 2) {
+      EXPECT_LE(recovered.action(), v1::ACTION_ROTATE_RIGHT) << recovered.action_name();
+    }
     step.mutable_last_action_result()->set_action(recovered.action());
   }
   // an idle open connection would hold shutdown for gRPC's graceful GOAWAY
