@@ -253,6 +253,7 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
     rec.success = act.result().success();
     if (!rec.success) {
       rec.failure = absl::StrCat(act.failure_reason(), ": ", act.result().error_message());
+      ++result.failed_actions[absl::StrCat(rec.action, " ", act.failure_reason())];
     }
     rec.target = act.target_object_id();
     if (on_step) on_step(rec);

@@ -164,6 +164,7 @@ int RunEval(const EvalFlags& f) {
   std::map<std::string, Row> by_type;
   TimeSplit time;
   int total_steps = 0;
+  std::map<std::string, int> failed;  // "MoveAhead blocked" -> failed steps
   nlohmann::json detail = nlohmann::json::array();
   for (int i = 0; i < n; ++i) {
     const auto& r = results[static_cast<size_t>(i)];
@@ -183,6 +184,7 @@ int RunEval(const EvalFlags& f) {
     time.model_ms += r->time.model_ms;
     time.agent_server_ms += r->time.agent_server_ms;
     total_steps += r->acts;
+    for (const auto& [key, count] : r->failed_actions) failed[key] += count;
     detail.push_back({{"task", r->task},
                       {"annotation", r->annotation},
                       {"task_type", r->task_type},
@@ -215,6 +217,14 @@ int RunEval(const EvalFlags& f) {
   const double model_ms = time.model_ms;
   // inside embertd but outside the model: batching wait, validation, conversion
   const double agent_other_ms = std::max(0.0, time.agent_server_ms - time.model_ms);
+  std::vector<std::pair<std::string, int>> by_count(failed.begin(), failed.end());
+  std::stable_sort(by_count.begin(), by_count.end(),
+                   [](const auto& a, const auto& b) { return a.second > b.second; });
+  std::printf("\nfailed actions:");
+  for (size_t k = 0; k < by_count.size() && k < 8; ++k) {
+    std::printf("%s %s %d", k == 0 ? "" : ",", by_count[k].first.c_str(), by_count[k].second);
+  }
+  std::printf("%s\n", by_count.empty() ? " none" : by_count.size() > 8 ? ", ..." : "");
   std::printf("\n%d steps, %.2f steps/s with %d jobs\n", total_steps, total_steps / wall_s, f.jobs);
   std::printf(
       "per step (ms): simulator %.2f  rendering+perception %.2f  render queue %.2f  model %.2f  "
@@ -237,6 +247,7 @@ int RunEval(const EvalFlags& f) {
                         {"mean_steps", overall.mean_steps()},
                         {"by_task_type", types},
                         {"episodes_detail", detail},
+                        {"failed_actions", failed},
                         {"steps", total_steps},
                         {"wall_s", wall_s},
                         {"steps_per_s", total_steps / wall_s},

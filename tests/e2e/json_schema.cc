@@ -54,6 +54,7 @@ std::string ValidateEvalJson(const nlohmann::json& j) {
   std::string e = Require(j, "eval", {{"split", T::kString}, {"agent", T::kString},
                                       {"by_task_type", T::kObject},
                                       {"episodes_detail", T::kArray},
+                                      {"failed_actions", T::kObject},
                                       {"steps_per_s", T::kNumber},
                                       {"time_ms_per_step", T::kObject}});
   if (e.empty()) e = Aggregate(j, "eval");
@@ -66,6 +67,13 @@ std::string ValidateEvalJson(const nlohmann::json& j) {
   }
   if (!e.empty()) return e;
   if (sum != j["episodes"].get<int>()) return "by_task_type episodes do not add up to episodes";
+  int failures = 0, failed = 0;  // over the episodes, and by action and reason
+  for (const auto& [key, count] : j["failed_actions"].items()) {
+    if (!count.is_number_integer() || count.get<int>() <= 0) {
+      return "failed_actions." + key + " is not a positive count";
+    }
+    failed += count.get<int>();
+  }
   for (const auto& d : j["episodes_detail"]) {
     if (d.contains("error")) continue;
     e = Require(d, "episodes_detail[]",
@@ -81,6 +89,11 @@ std::string ValidateEvalJson(const nlohmann::json& j) {
     if (d["success"].get<bool>() != (d["gc_met"] == d["gc_total"])) {
       return "success disagrees with gc_met == gc_total for " + d["task"].get<std::string>();
     }
+    failures += d["failures"].get<int>();
+  }
+  if (failed != failures) {
+    return "failed_actions add up to " + std::to_string(failed) + ", episodes_detail[].failures to " +
+           std::to_string(failures);
   }
   for (const char* k : {"simulator", "rendering_perception", "model", "rpc_client"}) {
     if (!j["time_ms_per_step"].contains(k)) return std::string("time_ms_per_step.") + k + " is missing";

@@ -8,6 +8,7 @@
 
 #include <array>
 #include <functional>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -96,6 +97,7 @@ struct EpisodeRunResult {
   std::string end_reason;  // "stop", "max_steps", "max_failures"
   double plw_success = 0, plw_gc = 0;  // per-episode weights, see EpisodeMetrics
   int recovered = 0;      // steps produced by the recovery rule
+  std::map<std::string, int> failed_actions;  // "MoveAhead blocked" -> failed steps
   int acts = 0;           // Act calls, the final Stop included
   TimeSplit time;
   std::vector<StepRecord> trajectory;
