@@ -262,42 +262,52 @@ TEST_F(EmbertdTest, RecoveryOnReportedFailure) {
   EXPECT_EQ(s.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
   EXPECT_NE(s.error_message().find("last action"), std::string::npos) << s.error_message();
 
-  // step on until the model interacts, so that the failures below concern an object
+  // network steps until the model interacts, so that a failure concerns an object
   auto interaction = [](v1::Action a) { return a >= v1::ACTION_PICKUP_OBJECT && a < v1::ACTION_STOP; };
-  step.clear_last_action_result();
-  for (int t = 0; t < 100 && !interaction(r.action()); ++t) {
-    *step.mutable_panorama() = client::RandomPanorama(Shape(), rng, /*full=*/true);
-    ASSERT_TRUE(Step(stub.get(), step, &r).ok());
-    ExpectSameOutput(ReferenceStep(&ref, step.panorama()), r, model_->config());
-  }
-  ASSERT_TRUE(interaction(r.action())) << "the model never chose an interaction";
-  step.mutable_last_action_result()->set_success(false);
-  step.mutable_last_action_result()->set_action(r.action());
+  auto step_to_interaction = [&] {
+    step.clear_last_action_result();
+    for (int t = 0; t < 100 && !interaction(r.action()); ++t) {
+      *step.mutable_panorama() = client::RandomPanorama(Shape(), rng, /*full=*/true);
+      ASSERT_TRUE(Step(stub.get(), step, &r).ok());
+      ExpectSameOutput(ReferenceStep(&ref, step.panorama()), r, model_->config());
+    }
+    ASSERT_TRUE(interaction(r.action())) << "the model never chose an interaction";
+  };
+  // reports that r's action failed for `reason`: embertd answers as the in-process rule does
   model::RecoveryRule rule;
   rule.max_other_objects = ServerConfig{}.recovery_max_objects;  // embertd's default
-  for (int i = 0; i < 3; ++i) {
-    // the third failure is one that no other object can fix: the rule moves
-    if (i == 2) step.mutable_last_action_result()->set_failure_reason("hand_empty");
-    rule.try_other_objects = i < 2;
+  auto fail = [&](const std::string& reason) {
+    step.mutable_last_action_result()->set_success(false);
+    step.mutable_last_action_result()->set_action(r.action());
+    step.mutable_last_action_result()->set_failure_reason(reason);
+    rule.try_other_objects = model::FailureDependsOnObject(reason);
     v1::StepResponse recovered;
-    s = Step(stub.get(), step, &recovered);
+    grpc::Status gs = Step(stub.get(), step, &recovered);
     model::StepOutput expected;
-    absl::Status es = model_->Recover(ref.session, &expected, rule);
-    if (!es.ok()) {
-      // e.g. no untried object left: the server says the same
-      EXPECT_EQ(static_cast<int>(s.error_code()), static_cast<int>(es.code()));
-      break;
-    }
-    ASSERT_TRUE(s.ok()) << s.error_message();
+    ASSERT_TRUE(model_->Recover(ref.session, &expected, rule).ok());
+    ASSERT_TRUE(gs.ok()) << gs.error_message();
     EXPECT_TRUE(recovered.recovered());
     EXPECT_EQ(recovered.timing().batch_size(), 0u);
     expected.recovered = true;
     ExpectSameOutput(expected, recovered, model_->config());
-    if (i == 2) {
-      EXPECT_LE(recovered.action(), v1::ACTION_ROTATE_RIGHT) << recovered.action_name();
-    }
-    step.mutable_last_action_result()->set_action(recovered.action());
-  }
+    r = recovered;
+  };
+  auto moves = [](const v1::StepResponse& x) { return x.action() <= v1::ACTION_ROTATE_RIGHT; };
+
+  // a failure about the object: the next-best object, then (the default limit is 1) a move
+  ASSERT_EQ(rule.max_other_objects, 1);
+  ASSERT_NO_FATAL_FAILURE(step_to_interaction());
+  const v1::Action tried = r.action();
+  const uint32_t first_object = r.object().detection();
+  ASSERT_NO_FATAL_FAILURE(fail("not_pickupable"));
+  EXPECT_EQ(r.action(), tried);
+  EXPECT_NE(r.object().detection(), first_object);
+  ASSERT_NO_FATAL_FAILURE(fail("not_pickupable"));
+  EXPECT_TRUE(moves(r)) << r.action_name();
+  // a failure no other object can fix: a move at once
+  ASSERT_NO_FATAL_FAILURE(step_to_interaction());
+  ASSERT_NO_FATAL_FAILURE(fail("hand_empty"));
+  EXPECT_TRUE(moves(r)) << r.action_name();
   // an idle open connection would hold shutdown for gRPC's graceful GOAWAY
   stub.reset();
   EXPECT_EQ(server.Stop(SIGTERM), 0);
