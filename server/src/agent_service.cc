@@ -109,9 +109,11 @@ grpc::ServerUnaryReactor* AgentService::Step(grpc::CallbackServerContext*, const
   const bool failed = request->has_last_action_result() && !request->last_action_result().success();
   job->recover = failed && job->session->recovery;
   job->reported_action = request->last_action_result().action();
-  job->recovery.try_other_objects =
-      model::FailureDependsOnObject(request->last_action_result().failure_reason());
-  job->recovery.max_other_objects = config_.recovery_max_objects;
+  if (job->recover) {
+    job->recovery.try_other_objects =
+        model::FailureDependsOnObject(request->last_action_result().failure_reason());
+    job->recovery.max_other_objects = config_.recovery_max_objects;
+  }
   PanoramaToStepInput(request->panorama(), &job->input);
   job->done = [this, reactor, request, response, arrived](StepJob& j) {
     registry_.Release(*j.session, j.session_bytes);
