@@ -34,6 +34,15 @@ absl::Status ReadInteger(const json& v, const char* key, int64_t* out) {
   return absl::OkStatus();
 }
 
+absl::Status ReadBool(const json& v, const char* key, bool* out) {
+  if (!v.is_boolean()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("config: ", key, " must be true or false, got ", v.dump()));
+  }
+  *out = v.get<bool>();
+  return absl::OkStatus();
+}
+
 absl::Status ReadString(const json& v, const char* key, std::string* out) {
   if (!v.is_string()) {
     return absl::InvalidArgumentError(
@@ -57,6 +66,10 @@ Setter IntSetter(const char* key, T ServerConfig::*field) {
     c->*field = static_cast<T>(x);
     return absl::OkStatus();
   };
+}
+
+Setter BoolSetter(const char* key, bool ServerConfig::*field) {
+  return [key, field](const json& v, ServerConfig* c) { return ReadBool(v, key, &(c->*field)); };
 }
 
 Setter StringSetter(const char* key, std::string ServerConfig::*field) {
@@ -92,6 +105,7 @@ const std::vector<std::pair<std::string, Setter>>& Setters() {
       {"max_instruction_chars", IntSetter("max_instruction_chars", &ServerConfig::max_instruction_chars)},
       {"shutdown_grace_s", IntSetter("shutdown_grace_s", &ServerConfig::shutdown_grace_s)},
       {"recovery_max_objects", IntSetter("recovery_max_objects", &ServerConfig::recovery_max_objects)},
+      {"avoid_known_blocked", BoolSetter("avoid_known_blocked", &ServerConfig::avoid_known_blocked)},
       {"log_level", StringSetter("log_level", &ServerConfig::log_level)},
   };
   return *setters;
@@ -195,6 +209,7 @@ std::string ServerConfigToJson(const ServerConfig& c) {
             {"max_instruction_chars", c.max_instruction_chars},
             {"shutdown_grace_s", c.shutdown_grace_s},
             {"recovery_max_objects", c.recovery_max_objects},
+            {"avoid_known_blocked", c.avoid_known_blocked},
             {"log_level", c.log_level}};
   return j.dump(2);
 }

@@ -1,6 +1,7 @@
 #include "embert/server/step_executor.h"
 
 #include <algorithm>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -25,6 +26,46 @@ absl::Status CheckRecoverable(const model::Model& model, const StepJob& job,
         "last_action_result.action = ", v1::Action_Name(job.reported_action),
         " is not the session's last action ", v1::Action_Name(expected), " (", name, ")"));
   }
+  return absl::OkStatus();
+}
+
+int ActionIndex(const model::ModelConfig& config, std::string_view name) {
+  auto it = std::find(config.actions.begin(), config.actions.end(), name);
+  return it == config.actions.end() ? -1 : static_cast<int>(it - config.actions.begin());
+}
+
+// After a step that ran: brings the session's move memory up to the outcome
+// the request reported for the session's previous action, then turns a
+// MoveAhead into a cell known to be blocked into the likelier turn.
+absl::Status ApplyMoveMemory(const model::Model& model, StepJob& job, SessionEntry& e)
+    ABSL_EXCLUSIVE_LOCKS_REQUIRED(e.mu) {
+  const model::ModelConfig& c = model.config();
+  const int move_ahead = ActionIndex(c, "MoveAhead");
+  const float yaw = job.input.input.agent_yaw_deg;
+  if (e.last_action >= 0) {
+    // what the client carried out: its report when it names the action, else the session's choice
+    const bool moved = job.reported_action != v1::ACTION_UNSPECIFIED
+                           ? job.reported_action == v1::ACTION_MOVE_AHEAD
+                           : e.last_action == move_ahead;
+    if (!job.outcome_reported) {
+      e.moves.Forget();  // the agent may or may not have moved
+    } else if (moved) {
+      e.moves.RecordMoveAhead(e.last_yaw_deg, job.last_succeeded);
+    }
+  }
+  if (!e.avoid_known_blocked || job.output.action != move_ahead || !e.moves.IsKnownBlocked(yaw)) {
+    return absl::OkStatus();
+  }
+  int turn = -1;
+  for (int a : {ActionIndex(c, "RotateLeft"), ActionIndex(c, "RotateRight")}) {
+    if (a < 0) continue;
+    const auto p = [&](int i) { return job.output.action_probs[static_cast<size_t>(i)]; };
+    if (turn < 0 || p(a) > p(turn)) turn = a;
+  }
+  if (turn < 0) return absl::OkStatus();  // a config without turns: nothing to turn to
+  if (absl::Status s = model.OverridePreviousAction(e.session, turn); !s.ok()) return s;
+  job.output.action = turn;
+  job.avoided_blocked_move = true;
   return absl::OkStatus();
 }
 
@@ -86,8 +127,12 @@ void RunStepJobs(const model::Model& model, std::span<StepJob* const> jobs,
   for (StepJob* job : jobs) {
     SessionEntry& e = *job->session;
     e.mu.AssertHeld();
-    if (job->status.ok()) e.last_action = job->output.action;
-    job->session_bytes = static_cast<int64_t>(e.session.bytes());
+    if (job->status.ok()) job->status = ApplyMoveMemory(model, *job, e);
+    if (job->status.ok()) {
+      e.last_action = job->output.action;
+      e.last_yaw_deg = job->input.input.agent_yaw_deg;
+    }
+    job->session_bytes = static_cast<int64_t>(e.session.bytes() + e.moves.bytes());
   }
   for (auto it = locked.rbegin(); it != locked.rend(); ++it) (*it)->mu.Unlock();
 }

@@ -30,7 +30,7 @@ TEST(ServerConfigTest, JsonSetsEveryKeyAndRoundTrips) {
       "batch_workers": 2, "max_sessions": 10, "max_session_bytes": 1073741824,
       "idle_timeout_s": 30, "max_message_bytes": 100000, "max_goal_chars": 10,
       "max_instructions": 3, "max_instruction_chars": 20, "shutdown_grace_s": 5,
-      "recovery_max_objects": 2, "log_level": "debug"})");
+      "recovery_max_objects": 2, "avoid_known_blocked": false, "log_level": "debug"})");
   ASSERT_TRUE(c.ok()) << c.status();
   EXPECT_EQ(c->listen.size(), 2u);
   EXPECT_EQ(c->listen[0], "unix:/tmp/a.sock");
@@ -38,6 +38,7 @@ TEST(ServerConfigTest, JsonSetsEveryKeyAndRoundTrips) {
   EXPECT_EQ(c->max_session_bytes, int64_t{1} << 30);
   EXPECT_EQ(c->log_level, "debug");
   EXPECT_EQ(c->recovery_max_objects, 2);
+  EXPECT_FALSE(c->avoid_known_blocked);
   EXPECT_TRUE(c->Validate().ok());
   auto back = ParseServerConfigJson(ServerConfigToJson(*c));
   ASSERT_TRUE(back.ok());
@@ -52,6 +53,12 @@ TEST(ServerConfigTest, RefusesUnknownKeysWrongTypesAndRanges) {
   auto type = ParseServerConfigJson(R"({"max_batch": "4"})");
   ASSERT_FALSE(type.ok());
   EXPECT_NE(type.status().message().find("max_batch must be an integer"), absl::string_view::npos);
+
+  auto flag = ParseServerConfigJson(R"({"avoid_known_blocked": 1})");
+  ASSERT_FALSE(flag.ok());
+  EXPECT_NE(flag.status().message().find("avoid_known_blocked must be true or false, got 1"),
+            absl::string_view::npos)
+      << flag.status();
 
   auto listen = ParseServerConfigJson(R"({"listen": "127.0.0.1:1"})");
   EXPECT_FALSE(listen.ok());
@@ -102,6 +109,11 @@ TEST(ServerFlagsTest, FlagsOverrideTheFileWhichOverridesDefaults) {
   EXPECT_EQ(c->max_queue_delay_us, ServerConfig().max_queue_delay_us);
   ASSERT_EQ(c->listen.size(), 2u);
   EXPECT_EQ(c->listen[1], "127.0.0.1:0");
+
+  EXPECT_TRUE(c->avoid_known_blocked);
+  auto off = ParseArgs({"--config", path, "--avoid-known-blocked", "false"});
+  ASSERT_TRUE(off.ok()) << off.status();
+  EXPECT_FALSE(off->avoid_known_blocked);
 
   auto missing = ParseArgs({"--config", path + ".absent"});
   EXPECT_EQ(missing.status().code(), absl::StatusCode::kNotFound);

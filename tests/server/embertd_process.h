@@ -13,8 +13,10 @@
 namespace embert::server::testing {
 
 // A random model of `size` (tiny|small|full) from scripts/make-random-model, in
-// <build>/test_models/, written once per (size, seed) for all test processes.
-absl::StatusOr<std::string> RandomModelDir(const std::string& size = "tiny", int seed = 0);
+// <build>/test_models/, written once per (size, seed, action_bias) for all test
+// processes. action_bias: "" or the script's --action-bias NAME=LOGIT.
+absl::StatusOr<std::string> RandomModelDir(const std::string& size = "tiny", int seed = 0,
+                                           const std::string& action_bias = "");
 
 // A fresh, empty folder under the test temp dir.
 std::string FreshDir(const std::string& name);

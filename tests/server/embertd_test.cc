@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <random>
@@ -87,10 +88,19 @@ class EmbertdTest : public ::testing::Test {
     auto model = model::Model::Load(*dir);
     ASSERT_TRUE(model.ok()) << model.status();
     model_ = model->release();
+    // one that nearly always walks, for the tests of the move memory
+    dir = testing::RandomModelDir("tiny", 3, "MoveAhead=6");
+    ASSERT_TRUE(dir.ok()) << dir.status();
+    walker_dir_ = new std::string(*dir);
+    model = model::Model::Load(*dir);
+    ASSERT_TRUE(model.ok()) << model.status();
+    walker_ = model->release();
   }
   static void TearDownTestSuite() {
     delete model_;
     delete model_dir_;
+    delete walker_;
+    delete walker_dir_;
   }
 
   client::PanoramaShape Shape() const {
@@ -103,12 +113,13 @@ class EmbertdTest : public ::testing::Test {
   }
 
   // embertd on a Unix socket and an ephemeral TCP port, plus `extra` flags
-  EmbertdProcess StartServer(std::vector<std::string> extra = {},
-                             const std::string& log_level = "warn") {
+  EmbertdProcess StartServer(std::vector<std::string> extra = {}, const std::string& log_level = "warn",
+                             const std::string& model_dir = *model_dir_) {
     std::string sock = testing::FreshDir("sock") + "/embertd.sock";
-    std::vector<std::string> args = {"--model-dir", *model_dir_, "--threads", "1",
-                                     "--listen", "unix:" + sock, "--listen", "127.0.0.1:0",
-                                     "--log-level", log_level};
+    std::vector<std::string> args = {
+        "--model-dir",  model_dir,  "--threads",   "1",           "--listen",
+        "unix:" + sock, "--listen", "127.0.0.1:0", "--log-level", log_level,
+    };
     args.insert(args.end(), extra.begin(), extra.end());
     absl::StatusOr<EmbertdProcess> p = EmbertdProcess::Start(args);
     EXPECT_TRUE(p.ok()) << p.status();
@@ -150,18 +161,19 @@ class EmbertdTest : public ::testing::Test {
   struct Reference {
     model::Session session;
     std::vector<std::string> instructions;
+    const model::Model* model;
   };
-  Reference NewReference(const v1::CreateSessionRequest& r) const {
+  Reference NewReference(const v1::CreateSessionRequest& r, const model::Model* m = model_) const {
     std::vector<std::string> instructions(r.instructions().begin(), r.instructions().end());
-    auto s = model_->NewSession(r.goal(), instructions);
+    auto s = m->NewSession(r.goal(), instructions);
     EXPECT_TRUE(s.ok());
-    return {std::move(*s), instructions};
+    return {std::move(*s), instructions, m};
   }
   model::StepOutput ReferenceStep(Reference* ref, const v1::Panorama& p) const {
     PanoramaInput in;
     PanoramaToStepInput(p, &in);
     model::StepOutput out;
-    EXPECT_TRUE(model_->Step(ref->session, in.input, &out).ok());
+    EXPECT_TRUE(ref->model->Step(ref->session, in.input, &out).ok());
     return out;
   }
 
@@ -198,10 +210,14 @@ class EmbertdTest : public ::testing::Test {
 
   static std::string* model_dir_;
   static model::Model* model_;
+  static std::string* walker_dir_;  // MoveAhead's logit raised by 6
+  static model::Model* walker_;
 };
 
 std::string* EmbertdTest::model_dir_ = nullptr;
 model::Model* EmbertdTest::model_ = nullptr;
+std::string* EmbertdTest::walker_dir_ = nullptr;
+model::Model* EmbertdTest::walker_ = nullptr;
 
 TEST_F(EmbertdTest, UnbatchedOutputsEqualInProcessStepOnUnixAndTcp) {
   EmbertdProcess server = StartServer({"--max-batch", "1"});
@@ -309,6 +325,103 @@ TEST_F(EmbertdTest, RecoveryOnReportedFailure) {
   ASSERT_NO_FATAL_FAILURE(fail("hand_empty"));
   EXPECT_TRUE(moves(r)) << r.action_name();
   // an idle open connection would hold shutdown for gRPC's graceful GOAWAY
+  stub.reset();
+  EXPECT_EQ(server.Stop(SIGTERM), 0);
+}
+
+// A session is refused a MoveAhead and stays in its cell facing the same way
+// (every outcome reported; each MoveAhead that passes is refused too): from
+// then on each MoveAhead the session would take there is turned into the
+// likelier turn, and the session goes on exactly as an in-process one told
+// that the turn was taken. Facing another way, MoveAhead passes. With
+// --avoid-known-blocked false, or with recovery disabled for the session,
+// nothing is turned.
+TEST_F(EmbertdTest, KnownBlockedMoveAheadBecomesTheLikelierTurn) {
+  const model::ModelConfig& c = walker_->config();
+  auto index = [&](const char* name) {
+    return static_cast<int>(std::find(c.actions.begin(), c.actions.end(), name) - c.actions.begin());
+  };
+  // the session refuses MoveAheads facing east; facing west they pass
+  constexpr float kBlockedYaw = 90, kOtherYaw = 270;
+  const int move_ahead = index("MoveAhead"), left = index("RotateLeft"), right = index("RotateRight");
+  // drives one session; returns the MoveAheads turned aside
+  auto drive = [&](v1::Agent::Stub* stub, bool disable_recovery, bool avoid, uint64_t seed) {
+    std::mt19937_64 rng(seed);
+    v1::CreateSessionRequest create = CreateRequest(3);
+    create.mutable_options()->set_disable_recovery(disable_recovery);
+    Reference ref = NewReference(create, walker_);
+    v1::StepRequest step;
+    step.set_session_id(Create(stub, create));
+    step.set_include_tensors(true);
+    bool refused = false;  // the session's MoveAhead north from its first cell was refused
+    int avoided = 0;
+    v1::StepResponse r;
+    // one step facing `yaw`, checked against the reference; a MoveAhead is refused
+    auto step_once = [&](float yaw) {
+      const bool recover =
+          step.has_last_action_result() && !step.last_action_result().success() && !disable_recovery;
+      *step.mutable_panorama() = client::RandomPanorama(Shape(), rng, /*full=*/true);
+      step.mutable_panorama()->set_agent_yaw_deg(yaw);
+      grpc::Status gs = Step(stub, step, &r);
+      EXPECT_TRUE(gs.ok()) << gs.error_message();
+      model::StepOutput expected;
+      if (recover) {
+        EXPECT_TRUE(walker_->Recover(ref.session, &expected, {}).ok());
+        expected.recovered = true;
+      } else {
+        expected = ReferenceStep(&ref, step.panorama());
+      }
+      const bool turn_aside = avoid && refused && yaw == kBlockedYaw && expected.action == move_ahead;
+      if (turn_aside) {
+        const auto p = [&](int a) { return expected.action_probs[static_cast<size_t>(a)]; };
+        expected.action = p(right) > p(left) ? right : left;
+        EXPECT_TRUE(walker_->OverridePreviousAction(ref.session, expected.action).ok());
+        ++avoided;
+      }
+      EXPECT_EQ(r.avoided_blocked_move(), turn_aside);
+      ExpectSameOutput(expected, r, c);
+      // MoveAhead facing east is blocked; every other action succeeds
+      const bool blocked = r.action() == v1::ACTION_MOVE_AHEAD && yaw == kBlockedYaw;
+      refused = refused || blocked;
+      step.mutable_last_action_result()->set_action(r.action());
+      step.mutable_last_action_result()->set_success(!blocked);
+      step.mutable_last_action_result()->set_failure_reason(blocked ? "blocked" : "");
+    };
+    // facing north until a MoveAhead is refused, then until three more would have been
+    int tries = 0;
+    for (; tries < 200 && !refused; ++tries) step_once(kBlockedYaw);
+    EXPECT_TRUE(refused) << "the model never chose MoveAhead";
+    int again = 0;
+    for (int k = 0; k < 300 && again < 3; ++k) {
+      step_once(kBlockedYaw);
+      again += r.avoided_blocked_move() || r.action() == v1::ACTION_MOVE_AHEAD ? 1 : 0;
+    }
+    EXPECT_EQ(again, 3) << "the model never chose MoveAhead again";
+    // facing east the cell ahead is unknown: MoveAhead passes
+    for (int k = 0; k < 200 && r.action() != v1::ACTION_MOVE_AHEAD; ++k) step_once(kOtherYaw);
+    EXPECT_EQ(r.action(), v1::ACTION_MOVE_AHEAD);
+    return avoided;
+  };
+
+  {
+    EmbertdProcess server = StartServer({}, "warn", *walker_dir_);
+    auto stub = Connect(server.addresses()[0]);
+    EXPECT_EQ(drive(stub.get(), /*disable_recovery=*/false, /*avoid=*/true, 11), 3);
+    EXPECT_EQ(drive(stub.get(), /*disable_recovery=*/true, /*avoid=*/false, 12), 0);
+    grpc::ClientContext ctx;
+    v1::ServerStats stats;
+    ASSERT_TRUE(stub->GetStats(&ctx, {}, &stats).ok());
+    EXPECT_EQ(stats.steps_blocked_move_avoided(), 3u);
+    grpc::ClientContext info_ctx;
+    v1::ModelInfo info;
+    ASSERT_TRUE(stub->GetModelInfo(&info_ctx, {}, &info).ok());
+    EXPECT_TRUE(info.limits().avoid_known_blocked());
+    stub.reset();
+    EXPECT_EQ(server.Stop(SIGTERM), 0);
+  }
+  EmbertdProcess server = StartServer({"--avoid-known-blocked", "false"}, "warn", *walker_dir_);
+  auto stub = Connect(server.addresses()[0]);
+  EXPECT_EQ(drive(stub.get(), /*disable_recovery=*/false, /*avoid=*/false, 11), 0);
   stub.reset();
   EXPECT_EQ(server.Stop(SIGTERM), 0);
 }

@@ -1,6 +1,7 @@
 """Writes a loadable model folder with deterministic random weights.
 
 usage: make_random_model.py DIR [--size tiny|small|full] [--seed S] [--dtype F32|F16|BF16]
+                             [--action-bias NAME=LOGIT ...]
 """
 import argparse
 
@@ -14,10 +15,12 @@ DTYPES = {"F32": torch.float32, "F16": torch.float16, "BF16": torch.bfloat16}
 
 
 def make(out_dir, size="small", seed=0, dtype="F32", next_instr_bias=None, vocab_size=None,
-         object_heading="world", mask_empty_memory=False, actor_reads_target=False):
+         object_heading="world", mask_empty_memory=False, actor_reads_target=False,
+         action_bias=None):
     """vocab_size: rows of the word embedding (default: 30522 at full size, else the vocabulary).
     object_heading, mask_empty_memory, actor_reads_target: the config keys of those names
-    (decoder_mask_empty_memory for the second)."""
+    (decoder_mask_empty_memory for the second). action_bias: {action name: logit added to the
+    actor's output bias}, for tests that need a model that prefers one action."""
     vocab = build_vocab()
     c = sized(size, len(vocab))
     c.object_heading = object_heading
@@ -32,6 +35,11 @@ def make(out_dir, size="small", seed=0, dtype="F32", next_instr_bias=None, vocab
             # a steeper next-instruction head so that the episode crosses the threshold
             model.start_instr_predictor._linear_layers[1].weight.mul_(8.0)
             model.start_instr_predictor._linear_layers[1].bias.fill_(next_instr_bias)
+    for name, logit in (action_bias or {}).items():
+        if name not in c.actions:
+            raise ValueError(f"--action-bias: unknown action {name!r}; the actions are {c.actions}")
+        with torch.no_grad():
+            model.actor._linear_layers[1].bias[c.actions.index(name)] += logit
     model.eval()
     write_folder(model, vocab, out_dir, DTYPES[dtype])
     return model
@@ -45,9 +53,23 @@ def main():
     p.add_argument("--dtype", default="F32", choices=sorted(DTYPES))
     p.add_argument("--vocab-size", type=int, default=None,
                    help="word-embedding rows (default 30522 at full size, else the vocabulary)")
+    p.add_argument("--action-bias", action="append", default=[], metavar="NAME=LOGIT",
+                   help="add LOGIT to the actor's bias for action NAME (repeatable)")
     a = p.parse_args()
+    bias = {}
+    for item in a.action_bias:
+        name, sep, logit = item.partition("=")
+        try:
+            bias[name] = float(logit)
+        except ValueError:
+            sep = ""
+        if not sep:
+            p.error(f"--action-bias {item!r}: expected NAME=LOGIT, e.g. MoveAhead=6")
     torch.set_num_threads(1)
-    make(a.dir, a.size, a.seed, a.dtype, vocab_size=a.vocab_size)
+    try:
+        make(a.dir, a.size, a.seed, a.dtype, vocab_size=a.vocab_size, action_bias=bias)
+    except ValueError as e:
+        p.error(str(e))
     print(f"wrote {a.dir} (size={a.size} seed={a.seed} dtype={a.dtype})")
 
 

@@ -17,6 +17,7 @@
 #include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
 #include "embert/model/model.h"
+#include "embert/server/move_memory.h"
 
 namespace embert::server {
 
@@ -27,12 +28,15 @@ struct SessionEntry {
   std::string goal;
   std::vector<std::string> instructions;  // as the model uses them, "stop." included
   bool recovery = true;                   // apply the recovery rule on reported failures
+  bool avoid_known_blocked = true;        // turn instead of a MoveAhead into a known-blocked cell
   absl::Duration idle_timeout;
   absl::Time created;
 
   mutable absl::Mutex mu;
   model::Session session ABSL_GUARDED_BY(mu);
   int last_action ABSL_GUARDED_BY(mu) = -1;  // model action index returned last; -1 before any
+  float last_yaw_deg ABSL_GUARDED_BY(mu) = 0;  // the heading that action was taken at
+  MoveMemory moves ABSL_GUARDED_BY(mu);
 
   // guarded by the registry's mutex
   absl::Time last_used;
@@ -46,6 +50,7 @@ struct NewSessionSpec {
   std::string goal;
   std::vector<std::string> instructions;
   bool recovery = true;
+  bool avoid_known_blocked = true;
   absl::Duration idle_timeout;
 };
 

@@ -33,6 +33,11 @@ struct StepJob {
   bool recover = false;                   // apply Model::Recover instead of the network
   v1::Action reported_action = v1::ACTION_UNSPECIFIED;  // from last_action_result
   model::RecoveryRule recovery;                         // how, when `recover`
+  // whether the request reported the outcome of the session's last action
+  // (last_action_result), and that outcome
+  bool outcome_reported = false;
+  bool last_succeeded = false;
+  bool avoided_blocked_move = false;  // the executor turned instead of a known-blocked MoveAhead
   PanoramaInput input;
   model::StepOutput output;
   absl::Status status;
