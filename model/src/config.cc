@@ -75,6 +75,7 @@ const char* const kKnownKeys[] = {
     "num_object_classes",
     "has_receptacle_scorer",
     "actor_reads_target",
+    "object_tags",
     "next_instruction_threshold",
     "max_text_length",
     "object_heading",
@@ -123,6 +124,7 @@ absl::StatusOr<ModelConfig> ParseModelConfig(std::string_view json_text) {
   EMBERT_RETURN_IF_ERROR(ReadInt(j, "action_embedding_dim", 1, 8192, &c.action_embedding_dim));
   EMBERT_RETURN_IF_ERROR(ReadFloat(j, "decoder_layer_norm_eps", 1e-20f, 1e-1f, &c.decoder_layer_norm_eps));
   EMBERT_RETURN_IF_ERROR(ReadInt(j, "num_object_classes", 0, 100000, &c.num_object_classes));
+  EMBERT_RETURN_IF_ERROR(ReadInt(j, "object_tags", 0, 4096, &c.object_tags));
   EMBERT_RETURN_IF_ERROR(ReadFloat(j, "next_instruction_threshold", 0.0f, 1.0f, &c.next_instruction_threshold));
   EMBERT_RETURN_IF_ERROR(ReadInt(j, "max_text_length", 8, 8192, &c.max_text_length));
 
@@ -229,6 +231,7 @@ std::string ModelConfigToJson(const ModelConfig& c) {
       {"num_object_classes", c.num_object_classes},
       {"has_receptacle_scorer", c.has_receptacle_scorer},
       {"actor_reads_target", c.actor_reads_target},
+      {"object_tags", c.object_tags},
       {"next_instruction_threshold", c.next_instruction_threshold},
       {"max_text_length", c.max_text_length},
   };

@@ -65,6 +65,10 @@ void Workspace::Ensure(const ModelConfig& c, const PackedWeight* largest, int wa
   Resize(inter, vr * static_cast<size_t>(c.intermediate_size));
   Resize(feats, b * n * static_cast<size_t>(c.object_feature_dim()));
   Resize(proj, b * n * static_cast<size_t>(c.img_projection_dim));
+  if (c.object_tags > 0) {
+    Resize(tag_probs, b * n * static_cast<size_t>(c.object_tags));
+    Resize(tag_rows, b * n * h);
+  }
   Resize(scores, th * r * (r + max_text));
   Resize(dec_x, b * h);
   Resize(dec_q, b * hd);
@@ -206,6 +210,15 @@ void Model::Impl::ObjectInput(std::span<const StepInput> inputs, Workspace& ws) 
          &ws.gemm);
   Linear(d_total, ws.proj.data(), c.img_projection_dim, w.img_embedding.p, w.img_embedding.b, ws.tmp.data(), h,
          &ws.gemm);
+  if (c.object_tags > 0 && d_total > 0) {
+    // + tag_embedding(softmax(tag_classifier(features)))
+    const int k = c.object_tags;
+    Linear(d_total, ws.feats.data(), df, w.tag_classifier.p, w.tag_classifier.b, ws.tag_probs.data(), k, &ws.gemm);
+    SoftmaxRows(d_total, k, ws.tag_probs.data(), k);
+    Linear(d_total, ws.tag_probs.data(), k, w.tag_embedding.p, nullptr, ws.tag_rows.data(), h, &ws.gemm);
+    const size_t all = static_cast<size_t>(d_total) * h;
+    for (size_t i = 0; i < all; ++i) ws.tmp[i] += ws.tag_rows[i];
+  }
   // rows of session s: [CLS; its detections] from vis_offset[s]
   for (int s = 0; s < b; ++s) {
     float* x = ws.x.data() + static_cast<size_t>(ws.vis_offset[static_cast<size_t>(s)]) * h;

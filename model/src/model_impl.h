@@ -26,6 +26,7 @@ struct Workspace {
 
   std::vector<float> x, q, k, ctx, tmp, inter;  // encoder rows; k holds keys | values
   std::vector<float> feats, proj;                  // object input, real detections only
+  std::vector<float> tag_probs, tag_rows;          // object_tags: [D, tags], [D, h]
   std::vector<float> scores;                       // per thread
   std::vector<float> dec_x, dec_q, dec_kv, dec_vec, dec_tmp, dec_inner, dec_scores, h_t;
   std::vector<float> head_tmp, stateful, obj_hidden, action_logits, next_logit, obj_logits, recep_logits;

@@ -114,6 +114,9 @@ void PackAll(Weights* w) {
     e.kv_bias = Concat({&e.k, &e.v});
   }
   for (LinearW* l : {&w->img_projection, &w->img_embedding, &w->action_proj}) Pack(l);
+  if (w->tag_classifier.w != nullptr) {
+    for (LinearW* l : {&w->tag_classifier, &w->tag_embedding}) Pack(l);
+  }
   for (DecoderLayerW& d : w->decoder) {
     for (LinearW* l : {&d.q, &d.kv, &d.o, &d.ff1, &d.ff2}) Pack(l);
   }
@@ -160,6 +163,10 @@ absl::StatusOr<Weights> BindWeights(const SafetensorsFile& file, const ModelConf
   }
   w.img_projection = b.Lin(bert + "img_projection", c.img_projection_dim, c.object_feature_dim());
   w.img_embedding = b.Lin(bert + "img_embedding", h, c.img_projection_dim);
+  if (c.object_tags > 0) {
+    w.tag_classifier = b.Lin(bert + "tag_classifier", c.object_tags, c.object_feature_dim());
+    w.tag_embedding = b.Lin(bert + "tag_embedding", h, c.object_tags, false);
+  }
   if (c.num_object_classes > 0) {
     // training-only head: validated, not used at inference
     b.Lin("embert.visual_cls.transform.dense", h, h);

@@ -53,6 +53,8 @@ struct Weights {
   NormW emb_ln;
   std::vector<EncoderLayerW> layers;
   LinearW img_projection, img_embedding;
+  // config object_tags > 0: [tags, d_f] with bias, then [h, tags] without
+  LinearW tag_classifier, tag_embedding;
   const float* action_table = nullptr;  // [num_actions + 2, d_embed]
   LinearW action_proj;                  // [h, d_embed], no bias
   std::vector<DecoderLayerW> decoder;

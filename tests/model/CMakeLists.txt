@@ -29,8 +29,9 @@ add_test(NAME model.fuzz_config COMMAND embert_model_fuzz config 5000)
 
 # small_agent: the small model with object_heading "agent" (headings relative to the agent's facing);
 # small_masked: with decoder_mask_empty_memory (the decoder skips the empty memory slots);
-# small_target: with actor_reads_target (the actor also reads the object scorer's choice)
-foreach(size small small_agent small_masked small_target full)
+# small_target: with actor_reads_target (the actor also reads the object scorer's choice);
+# small_tags: and object_tags (each detection's embedding also reads a class distribution)
+foreach(size small small_agent small_masked small_target small_tags full)
   set(dir ${CMAKE_BINARY_DIR}/model_parity/${size})
   if(size STREQUAL "small")
     set(args --size small --steps 40 --min-advances 2)
@@ -43,6 +44,10 @@ foreach(size small small_agent small_masked small_target full)
     set(tol 1e-4)
   elseif(size STREQUAL "small_target")
     set(args --size small --steps 40 --min-advances 2 --object-heading agent --actor-reads-target)
+    set(tol 1e-4)
+  elseif(size STREQUAL "small_tags")
+    set(args --size small --steps 40 --min-advances 2 --object-heading agent --actor-reads-target
+             --object-tags 12)
     set(tol 1e-4)
   else()
     set(args --size full --steps 3 --min-advances 0)

@@ -42,6 +42,10 @@ class ModelConfig:
     # the action logits also read the object scorer's choice: actor(dec) + target_actor(the
     # detections' final rows pooled by softmax(object logits)); False as released (DESIGN §3)
     actor_reads_target: bool = False
+    # object tags (as OSCAR's): each detection's embedding also gets tag_embedding(softmax(
+    # tag_classifier(features))), a class distribution over object_tags classes from a fixed
+    # classifier fitted to the training detections, mapped to the hidden size; 0 = none (DESIGN §3)
+    object_tags: int = 0
     next_instruction_threshold: float = 0.75
     max_text_length: int = 128
 

@@ -16,16 +16,17 @@ DTYPES = {"F32": torch.float32, "F16": torch.float16, "BF16": torch.bfloat16}
 
 def make(out_dir, size="small", seed=0, dtype="F32", next_instr_bias=None, vocab_size=None,
          object_heading="world", mask_empty_memory=False, actor_reads_target=False,
-         action_bias=None):
+         action_bias=None, object_tags=0):
     """vocab_size: rows of the word embedding (default: 30522 at full size, else the vocabulary).
     object_heading, mask_empty_memory, actor_reads_target: the config keys of those names
-    (decoder_mask_empty_memory for the second). action_bias: {action name: logit added to the
+    (decoder_mask_empty_memory for the second); object_tags: that key. action_bias: {action name: logit added to the
     actor's output bias}, for tests that need a model that prefers one action."""
     vocab = build_vocab()
     c = sized(size, len(vocab))
     c.object_heading = object_heading
     c.decoder_mask_empty_memory = mask_empty_memory
     c.actor_reads_target = actor_reads_target
+    c.object_tags = object_tags
     if vocab_size is not None:
         c.vocab_size = max(vocab_size, len(vocab))
     model = build_uninitialized(c)

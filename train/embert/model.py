@@ -100,6 +100,10 @@ class EmbertBert(nn.Module):
         self.encoder = BertEncoder(c)
         self.img_projection = nn.Linear(c.object_feature_dim, c.img_projection_dim)
         self.img_embedding = nn.Linear(c.img_projection_dim, c.hidden_size)
+        if c.object_tags > 0:
+            # fixed after fitting (embert.tags): class logits from the detection's features
+            self.tag_classifier = nn.Linear(c.object_feature_dim, c.object_tags)
+            self.tag_embedding = nn.Linear(c.object_tags, c.hidden_size, bias=False)
 
 
 class BertPredictionHeadTransform(nn.Module):
@@ -280,7 +284,10 @@ class EmBERT(nn.Module):
     def embed_objects(self, feats):
         """[B, N, d_f] -> [B, N, h]"""
         bert = self.embert.bert
-        return bert.img_embedding(bert.img_projection(feats))
+        x = bert.img_embedding(bert.img_projection(feats))
+        if self.c.object_tags > 0:
+            x = x + bert.tag_embedding(torch.softmax(bert.tag_classifier(feats), dim=-1))
+        return x
 
     def visual_pass(self, cache, cls_ids, feats, obj_mask):
         """feats [1, N, d_f], obj_mask [1, N] (1 real, 0 empty). Returns [1, 1+N, h]."""

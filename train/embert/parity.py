@@ -73,7 +73,7 @@ def choose_episode(model_dir, a):
     head switched off gives the candidate biases."""
     vs = 0  # word-embedding rows: just the vocabulary
     keys = dict(object_heading=a.object_heading, mask_empty_memory=a.mask_empty_memory,
-                actor_reads_target=a.actor_reads_target)
+                actor_reads_target=a.actor_reads_target, object_tags=a.object_tags)
     for seed in range(a.seed, a.seed + 50):
         if a.min_advances == 0:
             model = make(model_dir, a.size, seed, vocab_size=vs, **keys)
@@ -115,6 +115,8 @@ def main():
                    help="config decoder_mask_empty_memory: the decoder does not attend to the empty memory")
     p.add_argument("--actor-reads-target", action="store_true",
                    help="config actor_reads_target: the action logits also read the object scorer's choice")
+    p.add_argument("--object-tags", type=int, default=0,
+                   help="config object_tags: each detection's embedding also reads a class distribution")
     a = p.parse_args()
     torch.set_num_threads(1)
     model_dir = os.path.join(a.out, "model")
@@ -153,6 +155,7 @@ def main():
     safetensors_io.save(tensors, os.path.join(a.out, "episode.safetensors"), metadata=meta)
     print(f"wrote {a.out}: size={a.size} object_heading={a.object_heading} "
           f"mask_empty_memory={a.mask_empty_memory} actor_reads_target={a.actor_reads_target} "
+          f"object_tags={a.object_tags} "
           f"steps={a.steps} bias={chosen} "
           f"advances={meta['advances']}")
 

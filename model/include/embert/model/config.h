@@ -62,6 +62,11 @@ struct ModelConfig {
   // target_actor(sum_i softmax(object logits)_i * H_obj_i) over the real detections
   // (docs/model.md); false: actor(dec) only, as released (DESIGN §3)
   bool actor_reads_target = false;
+  // > 0: object tags. Each detection's embedding also gets
+  // tag_embedding(softmax(tag_classifier(features))), a distribution over this
+  // many classes from a fixed classifier fitted to the training detections
+  // (train/embert/tags.py, docs/model.md); 0: none, as released (DESIGN §3)
+  int object_tags = 0;
   float next_instruction_threshold = 0.75f;
 
   // text
