@@ -15,7 +15,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 import torch  # noqa: E402
 
-from embert import safetensors_io, train  # noqa: E402
+from embert import safetensors_io, tags, train  # noqa: E402
 from embert.agent import ReferenceSession  # noqa: E402
 from embert.data import Dataset  # noqa: E402
 from embert.features import object_features  # noqa: E402
@@ -535,6 +535,65 @@ class TrainingTest(Fixture):
                          sorted(f"target_actor._linear_layers.{i}.{p}" for i in (0, 1) for p in ("weight", "bias")))
         self.assertLess(max((sa[k] - sb[k]).abs().max().item() for k in sa), 1e-6)
         self.assertGreater(sb["target_actor._linear_layers.1.weight"].abs().max().item(), 0.0)
+
+    def test_object_tags_classifier_is_the_nearest_centroid(self):
+        """tags.fit_classifier: one linear layer whose argmax is the nearest standardised centroid,
+        calibrated so the held-out confidence is near the held-out accuracy; a class without rows
+        is never chosen."""
+        g = torch.Generator().manual_seed(0)
+        k, d, n = 5, 12, 4000
+        centres = torch.randn(k, d, generator=g) * 3.0
+        cls = torch.randint(0, k - 1, (n,), generator=g)           # class k-1 has no rows
+        feats = centres[cls] + torch.randn(n, d, generator=g) * torch.linspace(0.5, 2.0, d)
+        w, b, t, acc = tags.fit_classifier(feats, cls, k)
+        half = n // 2
+        fit = feats[:half]
+        mean, std = fit.mean(0), fit.std(0).clamp_min(1e-3)
+        z = (feats[half:] - mean) / std
+        mu = torch.stack([((fit[cls[:half] == j] - mean) / std).mean(0) for j in range(k - 1)])
+        nearest = torch.cdist(z, mu).argmin(1)
+        logits = feats[half:] @ w.T + b
+        self.assertTrue(torch.equal(logits.argmax(1), nearest))
+        self.assertAlmostEqual(acc, float((nearest == cls[half:]).float().mean()), places=6)
+        self.assertGreater(acc, 0.8)
+        confidence = float(torch.softmax(logits, 1).max(1).values.mean())
+        self.assertLess(abs(confidence - acc), 0.1)
+        self.assertTrue(bool((torch.softmax(logits, 1)[:, k - 1] < 1e-6).all()))
+        self.assertGreater(t, 0)
+        self.assertEqual([tags.class_words(x) for x in ("TissueBox", "CD", "AppleSliced", "Mug", "")],
+                         ["tissue box", "cd", "apple sliced", "mug", ""])
+
+    def test_object_tags_for_a_new_model_and_with_init(self):
+        """--object-tags: a new model gets object_tags = the data's classes and the fitted
+        classifier, which training leaves as it is; with --init it adds the tag layers to the
+        folder's model and keeps every other weight; the tags change the outputs."""
+        with tempfile.TemporaryDirectory() as d:
+            train.run(args(self.data, os.path.join(d, "a"), epochs=1), log=lambda s: None)
+            src = os.path.join(d, "a", "model-best")
+            train.run(args(self.data, os.path.join(d, "b"), epochs=1, init=src, lr=1e-12, object_tags=True),
+                      log=lambda s: None)
+            train.run(args(self.data, os.path.join(d, "c"), epochs=2, object_tags=True), log=lambda s: None)
+            a, b, c = (load_folder(os.path.join(d, *p)) for p in (("a", "model-best"), ("b", "model-last"),
+                                                                    ("c", "model-last")))
+        self.assertEqual(a.c.object_tags, 0)
+        self.assertEqual(b.c.object_tags, len(self.ds.classes))
+        self.assertEqual(c.c.object_tags, len(self.ds.classes))
+        sa, sb, sc = a.state_dict(), b.state_dict(), c.state_dict()
+        self.assertEqual(sorted(k for k in sb if k not in sa),
+                         ["embert.bert.tag_classifier.bias", "embert.bert.tag_classifier.weight",
+                          "embert.bert.tag_embedding.weight"])
+        self.assertLess(max((sa[k] - sb[k]).abs().max().item() for k in sa), 1e-6)
+        # every detection row of the small data set is used, so the fit is the same in both runs
+        feats, cls = tags.sample_rows(self.ds, 400_000, 0)
+        w, bias, _, _ = tags.fit_classifier(feats, cls, len(self.ds.classes))
+        for m in (sb, sc):
+            self.assertTrue(torch.allclose(m["embert.bert.tag_classifier.weight"][:, :self.ds.feature_dim], w))
+            self.assertTrue(torch.allclose(m["embert.bert.tag_classifier.bias"], bias))
+            self.assertEqual(float(m["embert.bert.tag_classifier.weight"][:, self.ds.feature_dim:].abs().max()), 0.0)
+        self.assertGreater(float(sb["embert.bert.tag_embedding.weight"].abs().max()), 0.0)
+        feats_in, _, _ = self.ds.object_inputs(a.c, [0])
+        with torch.no_grad():
+            self.assertFalse(torch.allclose(a.embed_objects(feats_in), b.embed_objects(feats_in)))
 
     def test_released_initialisation(self):
         """init_weights: normal(0, 0.02) weights, zero biases, unit LayerNorms, and a

@@ -23,6 +23,7 @@ import time
 import torch
 from torch.nn import functional as F
 
+from . import tags
 from . import vocab as vocab_mod
 from .config import ModelConfig
 from .data import Dataset
@@ -550,6 +551,8 @@ def build(args, data):
     c.object_heading = args.object_heading
     c.decoder_mask_empty_memory = args.mask_empty_memory
     c.actor_reads_target = args.actor_reads_target
+    if args.object_tags:
+        c.object_tags = len(data.classes)
     if args.mem_len:
         c.decoder_mem_len = args.mem_len
     return vocab, c
@@ -579,6 +582,7 @@ def run(args, log=print):
     ckpt_path = os.path.join(args.out, "checkpoint.pt")
     data = Dataset(args.data)
     state = init = None
+    added_tags = False
     if args.resume:
         if not os.path.exists(ckpt_path):
             raise SystemExit(f"--resume: no {ckpt_path}")
@@ -604,6 +608,9 @@ def run(args, log=print):
         c.decoder_mask_empty_memory = c.decoder_mask_empty_memory or args.mask_empty_memory
         added_target_actor = args.actor_reads_target and not c.actor_reads_target
         c.actor_reads_target = c.actor_reads_target or args.actor_reads_target
+        added_tags = args.object_tags and c.object_tags == 0
+        if added_tags:
+            c.object_tags = len(data.classes)
         with open(os.path.join(args.init, "vocab.txt"), encoding="utf-8") as f:
             vocab = f.read().splitlines()
     else:
@@ -623,11 +630,16 @@ def run(args, log=print):
     if args.init_std > 0 and init is None:
         init_weights(m, args.init_std)
     if init is not None:
-        missing, _ = m.load_state_dict(init.state_dict(), strict=not added_target_actor)
+        missing, _ = m.load_state_dict(init.state_dict(), strict=not (added_target_actor or added_tags))
+        new = (("target_actor.",) if added_target_actor else ()) + \
+              (("embert.bert.tag_classifier.", "embert.bert.tag_embedding.") if added_tags else ())
+        assert all(k.startswith(new) for k in missing), missing
         if added_target_actor:
             # the new head starts as a fresh model's would; everything else is the folder's
-            assert all(k.startswith("target_actor.") for k in missing), missing
             init_weights(m.target_actor, args.init_std or 0.02)
+    if c.object_tags > 0 and state is None and (init is None or added_tags):
+        tags.setup(m, data, tok, log=log)
+    tags.freeze_classifier(m)
     device = resolve_device(args.device)
     m.to(device)
     m.train()
@@ -800,6 +812,10 @@ def parser():
     p.add_argument("--mask-empty-memory", action="store_true",
                    help="config decoder_mask_empty_memory: the decoder does not attend to the memory's "
                         "empty slots (with --init, turns it on for the folder's model)")
+    p.add_argument("--object-tags", action="store_true",
+                   help="config object_tags: each detection's embedding also reads a class distribution "
+                        "from a nearest-centroid classifier fitted to --data's detections (embert.tags; "
+                        "with --init, adds the tag layers to the folder's model)")
     p.add_argument("--actor-reads-target", action="store_true",
                    help="config actor_reads_target: the action logits also read the detections' rows "
                         "pooled by the object scorer's softmax (with --init, adds that head to the "
