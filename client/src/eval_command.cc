@@ -165,6 +165,7 @@ int RunEval(const EvalFlags& f) {
   TimeSplit time;
   int total_steps = 0;
   std::map<std::string, int> failed;  // "MoveAhead blocked" -> failed steps
+  int avoided = 0;                    // MoveAheads embertd turned aside
   nlohmann::json detail = nlohmann::json::array();
   for (int i = 0; i < n; ++i) {
     const auto& r = results[static_cast<size_t>(i)];
@@ -185,6 +186,7 @@ int RunEval(const EvalFlags& f) {
     time.agent_server_ms += r->time.agent_server_ms;
     total_steps += r->acts;
     for (const auto& [key, count] : r->failed_actions) failed[key] += count;
+    avoided += r->avoided_blocked_moves;
     detail.push_back({{"task", r->task},
                       {"annotation", r->annotation},
                       {"task_type", r->task_type},
@@ -195,7 +197,8 @@ int RunEval(const EvalFlags& f) {
                       {"expert_steps", r->expert_steps},
                       {"failures", r->failures},
                       {"end_reason", r->end_reason},
-                      {"recovered", r->recovered}});
+                      {"recovered", r->recovered},
+                      {"avoided_blocked_moves", r->avoided_blocked_moves}});
   }
 
   std::printf("\n%s, agent %s: %d episodes (%d errors), %.1f s\n\n", f.split.c_str(),
@@ -225,6 +228,7 @@ int RunEval(const EvalFlags& f) {
     std::printf("%s %s %d", k == 0 ? "" : ",", by_count[k].first.c_str(), by_count[k].second);
   }
   std::printf("%s\n", by_count.empty() ? " none" : by_count.size() > 8 ? ", ..." : "");
+  std::printf("MoveAheads turned aside before a known-blocked cell: %d\n", avoided);
   std::printf("\n%d steps, %.2f steps/s with %d jobs\n", total_steps, total_steps / wall_s, f.jobs);
   std::printf(
       "per step (ms): simulator %.2f  rendering+perception %.2f  render queue %.2f  model %.2f  "
@@ -248,6 +252,7 @@ int RunEval(const EvalFlags& f) {
                         {"by_task_type", types},
                         {"episodes_detail", detail},
                         {"failed_actions", failed},
+                        {"avoided_blocked_moves", avoided},
                         {"steps", total_steps},
                         {"wall_s", wall_s},
                         {"steps_per_s", total_steps / wall_s},

@@ -68,6 +68,7 @@ std::string ValidateEvalJson(const nlohmann::json& j) {
   if (!e.empty()) return e;
   if (sum != j["episodes"].get<int>()) return "by_task_type episodes do not add up to episodes";
   int failures = 0, failed = 0;  // over the episodes, and by action and reason
+  int avoided = 0;               // MoveAheads turned aside, over the episodes
   for (const auto& [key, count] : j["failed_actions"].items()) {
     if (!count.is_number_integer() || count.get<int>() <= 0) {
       return "failed_actions." + key + " is not a positive count";
@@ -77,9 +78,16 @@ std::string ValidateEvalJson(const nlohmann::json& j) {
   for (const auto& d : j["episodes_detail"]) {
     if (d.contains("error")) continue;
     e = Require(d, "episodes_detail[]",
-                {{"task", T::kString}, {"annotation", T::kInt}, {"success", T::kBool},
-                 {"gc_met", T::kInt}, {"gc_total", T::kInt}, {"steps", T::kInt},
-                 {"expert_steps", T::kInt}, {"failures", T::kInt}, {"end_reason", T::kString}});
+                {{"task", T::kString},
+                 {"annotation", T::kInt},
+                 {"success", T::kBool},
+                 {"gc_met", T::kInt},
+                 {"gc_total", T::kInt},
+                 {"steps", T::kInt},
+                 {"expert_steps", T::kInt},
+                 {"failures", T::kInt},
+                 {"end_reason", T::kString},
+                 {"avoided_blocked_moves", T::kInt}});
     if (!e.empty()) return e;
     const std::string end = d["end_reason"];
     if (end != "stop" && end != "max_steps" && end != "max_failures") {
@@ -90,6 +98,10 @@ std::string ValidateEvalJson(const nlohmann::json& j) {
       return "success disagrees with gc_met == gc_total for " + d["task"].get<std::string>();
     }
     failures += d["failures"].get<int>();
+    avoided += d["avoided_blocked_moves"].get<int>();
+  }
+  if (!j["avoided_blocked_moves"].is_number_integer() || j["avoided_blocked_moves"] != avoided) {
+    return "avoided_blocked_moves is not the sum of episodes_detail[].avoided_blocked_moves";
   }
   if (failed != failures) {
     return "failed_actions add up to " + std::to_string(failed) + ", episodes_detail[].failures to " +
@@ -113,10 +125,18 @@ std::string ValidateTrajectoryJson(const nlohmann::json& j) {
   int k = 0;
   for (const auto& s : j["trajectory"]) {
     e = Require(s, "trajectory[]",
-                {{"step", T::kInt}, {"action", T::kString}, {"view", T::kInt},
-                 {"detection", T::kInt}, {"box", T::kArray}, {"object_prob", T::kNumber},
-                 {"instruction_index", T::kInt}, {"instruction", T::kString},
-                 {"recovered", T::kBool}, {"success", T::kBool}, {"failure", T::kString},
+                {{"step", T::kInt},
+                 {"action", T::kString},
+                 {"view", T::kInt},
+                 {"detection", T::kInt},
+                 {"box", T::kArray},
+                 {"object_prob", T::kNumber},
+                 {"instruction_index", T::kInt},
+                 {"instruction", T::kString},
+                 {"recovered", T::kBool},
+                 {"avoided_blocked_move", T::kBool},
+                 {"success", T::kBool},
+                 {"failure", T::kString},
                  {"target", T::kString}});
     if (!e.empty()) return e;
     if (s["step"].get<int>() != k++) return "trajectory[].step is not 0, 1, 2, ...";
