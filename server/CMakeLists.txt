@@ -9,7 +9,7 @@ add_library(embert_server STATIC
   src/session_registry.cc
   src/stats.cc
   src/step_batcher.cc
-  src/move_memory.cc
+  src/outcome_memory.cc
   src/step_executor.cc
   src/validate.cc
 )

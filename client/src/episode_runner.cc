@@ -193,8 +193,8 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
       rec.instruction = out.instruction();
       rec.recovered = out.recovered();
       result.recovered += out.recovered() ? 1 : 0;
-      rec.avoided_blocked_move = out.avoided_blocked_move();
-      result.avoided_blocked_moves += out.avoided_blocked_move() ? 1 : 0;
+      rec.known_failure = out.known_failure();
+      if (!rec.known_failure.empty()) result.known_failures[rec.known_failure]++;
       if (IsInteraction(req.action()) && out.has_object()) {
         rec.view = static_cast<int>(out.object().view());
         rec.detection = static_cast<int>(out.object().detection());

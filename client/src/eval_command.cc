@@ -165,7 +165,7 @@ int RunEval(const EvalFlags& f) {
   TimeSplit time;
   int total_steps = 0;
   std::map<std::string, int> failed;  // "MoveAhead blocked" -> failed steps
-  int avoided = 0;                    // MoveAheads embertd turned aside
+  std::map<std::string, int> avoided;  // "blocked" -> actions embertd replaced
   nlohmann::json detail = nlohmann::json::array();
   for (int i = 0; i < n; ++i) {
     const auto& r = results[static_cast<size_t>(i)];
@@ -186,7 +186,11 @@ int RunEval(const EvalFlags& f) {
     time.agent_server_ms += r->time.agent_server_ms;
     total_steps += r->acts;
     for (const auto& [key, count] : r->failed_actions) failed[key] += count;
-    avoided += r->avoided_blocked_moves;
+    int replaced = 0;
+    for (const auto& [key, count] : r->known_failures) {
+      avoided[key] += count;
+      replaced += count;
+    }
     detail.push_back({{"task", r->task},
                       {"annotation", r->annotation},
                       {"task_type", r->task_type},
@@ -198,7 +202,7 @@ int RunEval(const EvalFlags& f) {
                       {"failures", r->failures},
                       {"end_reason", r->end_reason},
                       {"recovered", r->recovered},
-                      {"avoided_blocked_moves", r->avoided_blocked_moves}});
+                      {"known_failures_avoided", replaced}});
   }
 
   std::printf("\n%s, agent %s: %d episodes (%d errors), %.1f s\n\n", f.split.c_str(),
@@ -228,7 +232,9 @@ int RunEval(const EvalFlags& f) {
     std::printf("%s %s %d", k == 0 ? "" : ",", by_count[k].first.c_str(), by_count[k].second);
   }
   std::printf("%s\n", by_count.empty() ? " none" : by_count.size() > 8 ? ", ..." : "");
-  std::printf("MoveAheads turned aside before a known-blocked cell: %d\n", avoided);
+  std::printf("known failures avoided:");
+  for (const auto& [key, count] : avoided) std::printf(" %s %d", key.c_str(), count);
+  std::printf("%s\n", avoided.empty() ? " none" : "");
   std::printf("\n%d steps, %.2f steps/s with %d jobs\n", total_steps, total_steps / wall_s, f.jobs);
   std::printf(
       "per step (ms): simulator %.2f  rendering+perception %.2f  render queue %.2f  model %.2f  "
@@ -252,7 +258,7 @@ int RunEval(const EvalFlags& f) {
                         {"by_task_type", types},
                         {"episodes_detail", detail},
                         {"failed_actions", failed},
-                        {"avoided_blocked_moves", avoided},
+                        {"known_failures_avoided", avoided},
                         {"steps", total_steps},
                         {"wall_s", wall_s},
                         {"steps_per_s", total_steps / wall_s},

@@ -51,7 +51,7 @@ cv::Mat ComposeFrame(const EpisodeRunResult& r, const StepRecord& s) {
   std::string action = absl::StrCat("step ", s.step, "  ", s.action);
   if (!s.target.empty()) absl::StrAppend(&action, "  -> ", s.target.substr(0, s.target.find('|')));
   absl::StrAppend(&action, s.success ? "  ok" : "  FAILED", s.recovered ? "  (recovered)" : "",
-                  s.avoided_blocked_move ? "  (turned: blocked ahead)" : "");
+                  s.known_failure.empty() ? "" : "  (replaced: " + s.known_failure + ")");
   PutLine(frame, action, kPanel + 18, s.success ? cv::Scalar(230, 230, 230) : cv::Scalar(90, 90, 255));
   if (!s.failure.empty()) PutLine(frame, s.failure, kPanel + 36, cv::Scalar(90, 90, 255));
   const std::string instr =
@@ -82,7 +82,7 @@ std::string TrajectoryJson(const EpisodeRunResult& r, const std::string& agent) 
                      {"instruction_index", s.instruction_index},
                      {"instruction", s.instruction},
                      {"recovered", s.recovered},
-                     {"avoided_blocked_move", s.avoided_blocked_move},
+                     {"known_failure", s.known_failure},
                      {"success", s.success},
                      {"failure", s.failure},
                      {"target", s.target}});

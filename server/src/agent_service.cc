@@ -53,7 +53,7 @@ absl::Status AgentService::DoCreateSession(const v1::CreateSessionRequest& r,
   spec.goal = r.goal();
   spec.instructions = std::move(instructions);
   spec.recovery = !r.options().disable_recovery();
-  spec.avoid_known_blocked = spec.recovery && config_.avoid_known_blocked;
+  spec.avoid_known_failures = spec.recovery && config_.avoid_known_failures;
   int timeout_s = r.options().idle_timeout_s() == 0
                       ? config_.idle_timeout_s
                       : static_cast<int>(r.options().idle_timeout_s());
@@ -110,6 +110,7 @@ grpc::ServerUnaryReactor* AgentService::Step(grpc::CallbackServerContext*, const
   const bool failed = request->has_last_action_result() && !request->last_action_result().success();
   job->outcome_reported = request->has_last_action_result();
   job->last_succeeded = request->last_action_result().success();
+  job->last_failure_reason = request->last_action_result().failure_reason();
   job->recover = failed && job->session->recovery;
   job->reported_action = request->last_action_result().action();
   if (job->recover) {
@@ -123,9 +124,9 @@ grpc::ServerUnaryReactor* AgentService::Step(grpc::CallbackServerContext*, const
     if (j.status.ok()) {
       StepOutputToResponse(j.output, request->panorama(), model_.config(), j.session->instructions,
                            request->include_tensors(), response);
-      response->set_avoided_blocked_move(j.avoided_blocked_move);
+      response->set_known_failure(j.known_failure);
       if (j.output.recovered) stats_.steps_recovered++;
-      if (j.avoided_blocked_move) stats_.steps_blocked_move_avoided++;
+      if (!j.known_failure.empty()) stats_.steps_known_failure_avoided++;
       double queue_ms = absl::ToDoubleMilliseconds(j.started - j.enqueued);
       double server_ms = absl::ToDoubleMilliseconds(absl::Now() - arrived);
       v1::StepTiming* t = response->mutable_timing();
@@ -191,7 +192,7 @@ grpc::ServerUnaryReactor* AgentService::GetSession(grpc::CallbackServerContext*,
       response->set_steps(static_cast<uint32_t>(e.session.step()));
       response->set_instruction_index(static_cast<uint32_t>(e.session.instruction_index()));
       response->set_num_instructions(static_cast<uint32_t>(e.session.num_instructions()));
-      response->set_bytes(e.session.bytes() + e.moves.bytes());
+      response->set_bytes(e.session.bytes() + e.outcomes.bytes());
     }
     s = entry.status();
   }
@@ -232,7 +233,7 @@ grpc::ServerUnaryReactor* AgentService::GetModelInfo(grpc::CallbackServerContext
   l->set_max_instructions(static_cast<uint32_t>(config_.max_instructions));
   l->set_max_instruction_chars(static_cast<uint32_t>(config_.max_instruction_chars));
   l->set_recovery_max_objects(static_cast<uint32_t>(config_.recovery_max_objects));
-  l->set_avoid_known_blocked(config_.avoid_known_blocked);
+  l->set_avoid_known_failures(config_.avoid_known_failures);
   Finish(reactor, absl::OkStatus(), false);
   return reactor;
 }

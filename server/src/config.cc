@@ -105,7 +105,7 @@ const std::vector<std::pair<std::string, Setter>>& Setters() {
       {"max_instruction_chars", IntSetter("max_instruction_chars", &ServerConfig::max_instruction_chars)},
       {"shutdown_grace_s", IntSetter("shutdown_grace_s", &ServerConfig::shutdown_grace_s)},
       {"recovery_max_objects", IntSetter("recovery_max_objects", &ServerConfig::recovery_max_objects)},
-      {"avoid_known_blocked", BoolSetter("avoid_known_blocked", &ServerConfig::avoid_known_blocked)},
+      {"avoid_known_failures", BoolSetter("avoid_known_failures", &ServerConfig::avoid_known_failures)},
       {"log_level", StringSetter("log_level", &ServerConfig::log_level)},
   };
   return *setters;
@@ -209,7 +209,7 @@ std::string ServerConfigToJson(const ServerConfig& c) {
             {"max_instruction_chars", c.max_instruction_chars},
             {"shutdown_grace_s", c.shutdown_grace_s},
             {"recovery_max_objects", c.recovery_max_objects},
-            {"avoid_known_blocked", c.avoid_known_blocked},
+            {"avoid_known_failures", c.avoid_known_failures},
             {"log_level", c.log_level}};
   return j.dump(2);
 }

@@ -63,9 +63,10 @@ void AddServerFlags(CLI::App& app, ServerFlags* f) {
   Bind(app, f, "--recovery-max-objects", &ServerConfig::recovery_max_objects,
        "other objects a failed interaction's recovery tries before it moves (default " +
            std::to_string(d.recovery_max_objects) + ")");
-  Bind(app, f, "--avoid-known-blocked", &ServerConfig::avoid_known_blocked,
-       "true|false: turn instead of a MoveAhead into a cell where one was refused (default " +
-           std::string(d.avoid_known_blocked ? "true" : "false") + ")");
+  Bind(app, f, "--avoid-known-failures", &ServerConfig::avoid_known_failures,
+       "true|false: replace an action the session's outcomes show will fail, such as a MoveAhead "
+       "into a cell where one was refused (default " +
+           std::string(d.avoid_known_failures ? "true" : "false") + ")");
   Bind(app, f, "--log-level", &ServerConfig::log_level,
        "trace|debug|info|warn|error|critical|off");
 }

@@ -22,7 +22,7 @@ absl::StatusOr<std::shared_ptr<SessionEntry>> SessionRegistry::Create(NewSession
   entry->goal = std::move(spec.goal);
   entry->instructions = std::move(spec.instructions);
   entry->recovery = spec.recovery;
-  entry->avoid_known_blocked = spec.avoid_known_blocked;
+  entry->avoid_known_failures = spec.avoid_known_failures;
   entry->idle_timeout = spec.idle_timeout;
   {
     absl::MutexLock l(&entry->mu);

@@ -77,7 +77,7 @@ void ServerStatsRecorder::Snapshot(v1::ServerStats* out) const {
   out->set_sessions_expired(sessions_expired);
   out->set_steps(steps);
   out->set_steps_recovered(steps_recovered);
-  out->set_steps_blocked_move_avoided(steps_blocked_move_avoided);
+  out->set_steps_known_failure_avoided(steps_known_failure_avoided);
   out->set_invalid_requests(invalid_requests);
   out->set_not_found(not_found);
   out->set_capacity_refusals(capacity_refusals);

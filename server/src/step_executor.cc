@@ -29,43 +29,50 @@ absl::Status CheckRecoverable(const model::Model& model, const StepJob& job,
   return absl::OkStatus();
 }
 
-int ActionIndex(const model::ModelConfig& config, std::string_view name) {
-  auto it = std::find(config.actions.begin(), config.actions.end(), name);
-  return it == config.actions.end() ? -1 : static_cast<int>(it - config.actions.begin());
-}
-
-// After a step that ran: brings the session's move memory up to the outcome
-// the request reported for the session's previous action, then turns a
-// MoveAhead into a cell known to be blocked into the likelier turn.
-absl::Status ApplyMoveMemory(const model::Model& model, StepJob& job, SessionEntry& e)
+// After a step that ran: records in the session's outcome memory what the
+// request reports of the session's previous action; then, when the chosen
+// action is known to fail, replaces it (docs/api.md, "Known failures"): a
+// navigation action by the likeliest other of MoveAhead, RotateLeft and
+// RotateRight (the recovery rule's choice), an interaction by the likeliest
+// other action, in both cases among those not known to fail.
+absl::Status ApplyOutcomeMemory(const model::Model& model, StepJob& job, SessionEntry& e)
     ABSL_EXCLUSIVE_LOCKS_REQUIRED(e.mu) {
   const model::ModelConfig& c = model.config();
-  const int move_ahead = ActionIndex(c, "MoveAhead");
   const float yaw = job.input.input.agent_yaw_deg;
+  const float horizon = job.input.input.camera_horizon_deg;
   if (e.last_action >= 0) {
-    // what the client carried out: its report when it names the action, else the session's choice
-    const bool moved = job.reported_action != v1::ACTION_UNSPECIFIED
-                           ? job.reported_action == v1::ACTION_MOVE_AHEAD
-                           : e.last_action == move_ahead;
     if (!job.outcome_reported) {
-      e.moves.Forget();  // the agent may or may not have moved
-    } else if (moved) {
-      e.moves.RecordMoveAhead(e.last_yaw_deg, job.last_succeeded);
+      e.outcomes.Forget();  // the agent may or may not have moved or taken something
+    } else {
+      // what the client carried out: its report when it names the action, else the session's choice
+      int done = e.last_action;
+      for (int a = 0; a < c.num_actions() && job.reported_action != v1::ACTION_UNSPECIFIED; ++a) {
+        if (ActionFromName(c.actions[static_cast<size_t>(a)]) == job.reported_action) done = a;
+      }
+      e.outcomes.Record(c.actions[static_cast<size_t>(done)], e.last_yaw_deg, e.last_horizon_deg,
+                        job.last_succeeded, job.last_failure_reason);
     }
   }
-  if (!e.avoid_known_blocked || job.output.action != move_ahead || !e.moves.IsKnownBlocked(yaw)) {
-    return absl::OkStatus();
-  }
-  int turn = -1;
-  for (int a : {ActionIndex(c, "RotateLeft"), ActionIndex(c, "RotateRight")}) {
-    if (a < 0) continue;
+  if (!e.avoid_known_failures) return absl::OkStatus();
+  const std::string& chosen = c.actions[static_cast<size_t>(job.output.action)];
+  const std::string_view why = e.outcomes.KnownFailure(chosen, yaw, horizon);
+  if (why.empty()) return absl::OkStatus();
+  auto moves = [](std::string_view a) { return a == "MoveAhead" || a == "RotateLeft" || a == "RotateRight"; };
+  const bool navigation = moves(chosen) || chosen == "LookUp" || chosen == "LookDown";
+  int best = -1;
+  for (int a = 0; a < c.num_actions(); ++a) {
+    const std::string& name = c.actions[static_cast<size_t>(a)];
+    if (a == job.output.action || (navigation && !moves(name)) ||
+        !e.outcomes.KnownFailure(name, yaw, horizon).empty()) {
+      continue;
+    }
     const auto p = [&](int i) { return job.output.action_probs[static_cast<size_t>(i)]; };
-    if (turn < 0 || p(a) > p(turn)) turn = a;
+    if (best < 0 || p(a) > p(best)) best = a;
   }
-  if (turn < 0) return absl::OkStatus();  // a config without turns: nothing to turn to
-  if (absl::Status s = model.OverridePreviousAction(e.session, turn); !s.ok()) return s;
-  job.output.action = turn;
-  job.avoided_blocked_move = true;
+  if (best < 0) return absl::OkStatus();  // nothing else to take: the action stands
+  if (absl::Status s = model.OverridePreviousAction(e.session, best); !s.ok()) return s;
+  job.output.action = best;
+  job.known_failure = std::string(why);
   return absl::OkStatus();
 }
 
@@ -127,12 +134,13 @@ void RunStepJobs(const model::Model& model, std::span<StepJob* const> jobs,
   for (StepJob* job : jobs) {
     SessionEntry& e = *job->session;
     e.mu.AssertHeld();
-    if (job->status.ok()) job->status = ApplyMoveMemory(model, *job, e);
+    if (job->status.ok()) job->status = ApplyOutcomeMemory(model, *job, e);
     if (job->status.ok()) {
       e.last_action = job->output.action;
       e.last_yaw_deg = job->input.input.agent_yaw_deg;
+      e.last_horizon_deg = job->input.input.camera_horizon_deg;
     }
-    job->session_bytes = static_cast<int64_t>(e.session.bytes() + e.moves.bytes());
+    job->session_bytes = static_cast<int64_t>(e.session.bytes() + e.outcomes.bytes());
   }
   for (auto it = locked.rbegin(); it != locked.rend(); ++it) (*it)->mu.Unlock();
 }

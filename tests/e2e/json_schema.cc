@@ -68,7 +68,7 @@ std::string ValidateEvalJson(const nlohmann::json& j) {
   if (!e.empty()) return e;
   if (sum != j["episodes"].get<int>()) return "by_task_type episodes do not add up to episodes";
   int failures = 0, failed = 0;  // over the episodes, and by action and reason
-  int avoided = 0;               // MoveAheads turned aside, over the episodes
+  int avoided = 0;               // actions embertd replaced, over the episodes
   for (const auto& [key, count] : j["failed_actions"].items()) {
     if (!count.is_number_integer() || count.get<int>() <= 0) {
       return "failed_actions." + key + " is not a positive count";
@@ -87,7 +87,7 @@ std::string ValidateEvalJson(const nlohmann::json& j) {
                  {"expert_steps", T::kInt},
                  {"failures", T::kInt},
                  {"end_reason", T::kString},
-                 {"avoided_blocked_moves", T::kInt}});
+                 {"known_failures_avoided", T::kInt}});
     if (!e.empty()) return e;
     const std::string end = d["end_reason"];
     if (end != "stop" && end != "max_steps" && end != "max_failures") {
@@ -98,10 +98,18 @@ std::string ValidateEvalJson(const nlohmann::json& j) {
       return "success disagrees with gc_met == gc_total for " + d["task"].get<std::string>();
     }
     failures += d["failures"].get<int>();
-    avoided += d["avoided_blocked_moves"].get<int>();
+    avoided += d["known_failures_avoided"].get<int>();
   }
-  if (!j["avoided_blocked_moves"].is_number_integer() || j["avoided_blocked_moves"] != avoided) {
-    return "avoided_blocked_moves is not the sum of episodes_detail[].avoided_blocked_moves";
+  int by_reason = 0;
+  for (const auto& [key, count] : j["known_failures_avoided"].items()) {
+    if (!count.is_number_integer() || count.get<int>() <= 0) {
+      return "known_failures_avoided." + key + " is not a positive count";
+    }
+    by_reason += count.get<int>();
+  }
+  if (by_reason != avoided) {
+    return "known_failures_avoided add up to " + std::to_string(by_reason) +
+           ", episodes_detail[].known_failures_avoided to " + std::to_string(avoided);
   }
   if (failed != failures) {
     return "failed_actions add up to " + std::to_string(failed) + ", episodes_detail[].failures to " +
@@ -134,7 +142,7 @@ std::string ValidateTrajectoryJson(const nlohmann::json& j) {
                  {"instruction_index", T::kInt},
                  {"instruction", T::kString},
                  {"recovered", T::kBool},
-                 {"avoided_blocked_move", T::kBool},
+                 {"known_failure", T::kString},
                  {"success", T::kBool},
                  {"failure", T::kString},
                  {"target", T::kString}});

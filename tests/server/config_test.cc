@@ -30,7 +30,7 @@ TEST(ServerConfigTest, JsonSetsEveryKeyAndRoundTrips) {
       "batch_workers": 2, "max_sessions": 10, "max_session_bytes": 1073741824,
       "idle_timeout_s": 30, "max_message_bytes": 100000, "max_goal_chars": 10,
       "max_instructions": 3, "max_instruction_chars": 20, "shutdown_grace_s": 5,
-      "recovery_max_objects": 2, "avoid_known_blocked": false, "log_level": "debug"})");
+      "recovery_max_objects": 2, "avoid_known_failures": false, "log_level": "debug"})");
   ASSERT_TRUE(c.ok()) << c.status();
   EXPECT_EQ(c->listen.size(), 2u);
   EXPECT_EQ(c->listen[0], "unix:/tmp/a.sock");
@@ -38,7 +38,7 @@ TEST(ServerConfigTest, JsonSetsEveryKeyAndRoundTrips) {
   EXPECT_EQ(c->max_session_bytes, int64_t{1} << 30);
   EXPECT_EQ(c->log_level, "debug");
   EXPECT_EQ(c->recovery_max_objects, 2);
-  EXPECT_FALSE(c->avoid_known_blocked);
+  EXPECT_FALSE(c->avoid_known_failures);
   EXPECT_TRUE(c->Validate().ok());
   auto back = ParseServerConfigJson(ServerConfigToJson(*c));
   ASSERT_TRUE(back.ok());
@@ -54,9 +54,9 @@ TEST(ServerConfigTest, RefusesUnknownKeysWrongTypesAndRanges) {
   ASSERT_FALSE(type.ok());
   EXPECT_NE(type.status().message().find("max_batch must be an integer"), absl::string_view::npos);
 
-  auto flag = ParseServerConfigJson(R"({"avoid_known_blocked": 1})");
+  auto flag = ParseServerConfigJson(R"({"avoid_known_failures": 1})");
   ASSERT_FALSE(flag.ok());
-  EXPECT_NE(flag.status().message().find("avoid_known_blocked must be true or false, got 1"),
+  EXPECT_NE(flag.status().message().find("avoid_known_failures must be true or false, got 1"),
             absl::string_view::npos)
       << flag.status();
 
@@ -110,10 +110,10 @@ TEST(ServerFlagsTest, FlagsOverrideTheFileWhichOverridesDefaults) {
   ASSERT_EQ(c->listen.size(), 2u);
   EXPECT_EQ(c->listen[1], "127.0.0.1:0");
 
-  EXPECT_TRUE(c->avoid_known_blocked);
-  auto off = ParseArgs({"--config", path, "--avoid-known-blocked", "false"});
+  EXPECT_TRUE(c->avoid_known_failures);
+  auto off = ParseArgs({"--config", path, "--avoid-known-failures", "false"});
   ASSERT_TRUE(off.ok()) << off.status();
-  EXPECT_FALSE(off->avoid_known_blocked);
+  EXPECT_FALSE(off->avoid_known_failures);
 
   auto missing = ParseArgs({"--config", path + ".absent"});
   EXPECT_EQ(missing.status().code(), absl::StatusCode::kNotFound);

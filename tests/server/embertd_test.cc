@@ -334,7 +334,7 @@ TEST_F(EmbertdTest, RecoveryOnReportedFailure) {
 // then on each MoveAhead the session would take there is turned into the
 // likelier turn, and the session goes on exactly as an in-process one told
 // that the turn was taken. Facing another way, MoveAhead passes. With
-// --avoid-known-blocked false, or with recovery disabled for the session,
+// --avoid-known-failures false, or with recovery disabled for the session,
 // nothing is turned.
 TEST_F(EmbertdTest, KnownBlockedMoveAheadBecomesTheLikelierTurn) {
   const model::ModelConfig& c = walker_->config();
@@ -378,7 +378,7 @@ TEST_F(EmbertdTest, KnownBlockedMoveAheadBecomesTheLikelierTurn) {
         EXPECT_TRUE(walker_->OverridePreviousAction(ref.session, expected.action).ok());
         ++avoided;
       }
-      EXPECT_EQ(r.avoided_blocked_move(), turn_aside);
+      EXPECT_EQ(r.known_failure(), turn_aside ? "blocked" : "");
       ExpectSameOutput(expected, r, c);
       // MoveAhead facing east is blocked; every other action succeeds
       const bool blocked = r.action() == v1::ACTION_MOVE_AHEAD && yaw == kBlockedYaw;
@@ -394,7 +394,7 @@ TEST_F(EmbertdTest, KnownBlockedMoveAheadBecomesTheLikelierTurn) {
     int again = 0;
     for (int k = 0; k < 300 && again < 3; ++k) {
       step_once(kBlockedYaw);
-      again += r.avoided_blocked_move() || r.action() == v1::ACTION_MOVE_AHEAD ? 1 : 0;
+      again += !r.known_failure().empty() || r.action() == v1::ACTION_MOVE_AHEAD ? 1 : 0;
     }
     EXPECT_EQ(again, 3) << "the model never chose MoveAhead again";
     // facing east the cell ahead is unknown: MoveAhead passes
@@ -411,17 +411,74 @@ TEST_F(EmbertdTest, KnownBlockedMoveAheadBecomesTheLikelierTurn) {
     grpc::ClientContext ctx;
     v1::ServerStats stats;
     ASSERT_TRUE(stub->GetStats(&ctx, {}, &stats).ok());
-    EXPECT_EQ(stats.steps_blocked_move_avoided(), 3u);
+    EXPECT_EQ(stats.steps_known_failure_avoided(), 3u);
     grpc::ClientContext info_ctx;
     v1::ModelInfo info;
     ASSERT_TRUE(stub->GetModelInfo(&info_ctx, {}, &info).ok());
-    EXPECT_TRUE(info.limits().avoid_known_blocked());
+    EXPECT_TRUE(info.limits().avoid_known_failures());
     stub.reset();
     EXPECT_EQ(server.Stop(SIGTERM), 0);
   }
-  EmbertdProcess server = StartServer({"--avoid-known-blocked", "false"}, "warn", *walker_dir_);
+  EmbertdProcess server = StartServer({"--avoid-known-failures", "false"}, "warn", *walker_dir_);
   auto stub = Connect(server.addresses()[0]);
   EXPECT_EQ(drive(stub.get(), /*disable_recovery=*/false, /*avoid=*/false, 11), 0);
+  stub.reset();
+  EXPECT_EQ(server.Stop(SIGTERM), 0);
+}
+
+// A session starts empty-handed: a PutObject is known to fail until a
+// PickupObject succeeds, and again after a PutObject succeeds. embertd
+// replaces it by the likeliest other action (interactions included) and the
+// session goes on as an in-process one told of the replacement.
+TEST_F(EmbertdTest, PutWithAnEmptyHandBecomesTheNextChoice) {
+  absl::StatusOr<std::string> dir = testing::RandomModelDir("tiny", 3, "PutObject=6");
+  ASSERT_TRUE(dir.ok()) << dir.status();
+  absl::StatusOr<std::unique_ptr<model::Model>> putter = model::Model::Load(*dir);
+  ASSERT_TRUE(putter.ok()) << putter.status();
+  const model::ModelConfig& c = (*putter)->config();
+  const int put =
+      static_cast<int>(std::find(c.actions.begin(), c.actions.end(), "PutObject") - c.actions.begin());
+  EmbertdProcess server = StartServer({}, "warn", *dir);
+  auto stub = Connect(server.addresses()[0]);
+  std::mt19937_64 rng(21);
+  v1::CreateSessionRequest create = CreateRequest(1);
+  Reference ref = NewReference(create, putter->get());
+  v1::StepRequest step;
+  step.set_session_id(Create(stub.get(), create));
+  step.set_include_tensors(true);
+  // reports the last response's action as done, or `as` instead when given
+  auto report = [&](const v1::StepResponse& r, v1::Action as = v1::ACTION_UNSPECIFIED) {
+    step.mutable_last_action_result()->set_action(as == v1::ACTION_UNSPECIFIED ? r.action() : as);
+    step.mutable_last_action_result()->set_success(true);
+  };
+  // one step; `empty`: the hand is known empty, so the network's PutObject is replaced
+  auto step_once = [&](bool empty) {
+    *step.mutable_panorama() = client::RandomPanorama(Shape(), rng, /*full=*/true);
+    v1::StepResponse r;
+    grpc::Status gs = Step(stub.get(), step, &r);
+    EXPECT_TRUE(gs.ok()) << gs.error_message();
+    model::StepOutput expected = ReferenceStep(&ref, step.panorama());
+    EXPECT_EQ(expected.action, put) << "the biased model did not choose PutObject";
+    if (empty) {
+      int best = -1;
+      for (int a = 0; a < c.num_actions(); ++a) {
+        const auto p = [&](int i) { return expected.action_probs[static_cast<size_t>(i)]; };
+        if (a != put && (best < 0 || p(a) > p(best))) best = a;
+      }
+      expected.action = best;
+      EXPECT_TRUE((*putter)->OverridePreviousAction(ref.session, best).ok());
+    }
+    EXPECT_EQ(r.known_failure(), empty ? "hand_empty" : "");
+    ExpectSameOutput(expected, r, c);
+    return r;
+  };
+  v1::StepResponse r = step_once(/*empty=*/true);
+  EXPECT_NE(r.action(), v1::ACTION_PUT_OBJECT);
+  report(r, v1::ACTION_PICKUP_OBJECT);  // the client picked something up instead
+  r = step_once(/*empty=*/false);
+  EXPECT_EQ(r.action(), v1::ACTION_PUT_OBJECT);
+  report(r);  // the put succeeded: the hand is empty again
+  r = step_once(/*empty=*/true);
   stub.reset();
   EXPECT_EQ(server.Stop(SIGTERM), 0);
 }

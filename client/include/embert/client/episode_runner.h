@@ -66,7 +66,7 @@ struct StepRecord {
   int instruction_index = 0;
   std::string instruction;
   bool recovered = false;   // embertd's recovery rule produced the action
-  bool avoided_blocked_move = false;  // embertd turned instead of a MoveAhead into a known-blocked cell
+  std::string known_failure;  // embertd replaced the chosen action, known to fail for this reason
   bool success = false;
   std::string failure;      // failure reason and message when not successful
   std::string target;       // the object the simulator resolved
@@ -98,7 +98,8 @@ struct EpisodeRunResult {
   std::string end_reason;  // "stop", "max_steps", "max_failures"
   double plw_success = 0, plw_gc = 0;  // per-episode weights, see EpisodeMetrics
   int recovered = 0;      // steps produced by the recovery rule
-  int avoided_blocked_moves = 0;  // MoveAheads embertd turned aside (StepResponse.avoided_blocked_move)
+  std::map<std::string, int>
+      known_failures;  // "blocked" -> actions embertd replaced (StepResponse.known_failure)
   std::map<std::string, int> failed_actions;  // "MoveAhead blocked" -> failed steps
   int acts = 0;           // Act calls, the final Stop included
   TimeSplit time;

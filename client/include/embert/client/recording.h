@@ -37,7 +37,7 @@ absl::StatusOr<RecordingInfo> WriteRecording(const std::string& root, const Epis
 // "instructions", "success", "gc_met", "gc_total", "steps", "expert_steps",
 // "failures", "end_reason", "trajectory": [{"step", "action", "view",
 // "detection", "box", "object_prob", "instruction_index", "instruction",
-// "recovered", "avoided_blocked_move", "success", "failure", "target"}]}
+// "recovered", "known_failure", "success", "failure", "target"}]}
 std::string TrajectoryJson(const EpisodeRunResult& result, const std::string& agent);
 
 }  // namespace embert::client

@@ -30,9 +30,9 @@ struct ServerConfig {
   // Recovery from a failed interaction tries at most this many other front-view
   // objects before it moves (model::RecoveryRule); 0: it moves at once.
   int recovery_max_objects = 1;
-  // A MoveAhead into a cell where the session's MoveAhead was refused before
-  // becomes a turn (MoveMemory; StepResponse.avoided_blocked_move).
-  bool avoid_known_blocked = true;
+  // An action the session's earlier outcomes show will fail (OutcomeMemory)
+  // is replaced by the next choice (StepResponse.known_failure).
+  bool avoid_known_failures = true;
   std::string log_level = "info";
 
   // Checks every field; the error names the key, the value and the limit.

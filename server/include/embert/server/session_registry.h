@@ -17,7 +17,7 @@
 #include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
 #include "embert/model/model.h"
-#include "embert/server/move_memory.h"
+#include "embert/server/outcome_memory.h"
 
 namespace embert::server {
 
@@ -28,15 +28,16 @@ struct SessionEntry {
   std::string goal;
   std::vector<std::string> instructions;  // as the model uses them, "stop." included
   bool recovery = true;                   // apply the recovery rule on reported failures
-  bool avoid_known_blocked = true;        // turn instead of a MoveAhead into a known-blocked cell
+  bool avoid_known_failures = true;       // replace an action OutcomeMemory knows will fail
   absl::Duration idle_timeout;
   absl::Time created;
 
   mutable absl::Mutex mu;
   model::Session session ABSL_GUARDED_BY(mu);
   int last_action ABSL_GUARDED_BY(mu) = -1;  // model action index returned last; -1 before any
-  float last_yaw_deg ABSL_GUARDED_BY(mu) = 0;  // the heading that action was taken at
-  MoveMemory moves ABSL_GUARDED_BY(mu);
+  float last_yaw_deg ABSL_GUARDED_BY(mu) = 0;      // the heading and camera horizon
+  float last_horizon_deg ABSL_GUARDED_BY(mu) = 0;  // that action was taken at
+  OutcomeMemory outcomes ABSL_GUARDED_BY(mu);
 
   // guarded by the registry's mutex
   absl::Time last_used;
@@ -50,7 +51,7 @@ struct NewSessionSpec {
   std::string goal;
   std::vector<std::string> instructions;
   bool recovery = true;
-  bool avoid_known_blocked = true;
+  bool avoid_known_failures = true;
   absl::Duration idle_timeout;
 };
 

@@ -42,7 +42,7 @@ class ServerStatsRecorder {
   std::atomic<uint64_t> sessions_expired{0};
   std::atomic<uint64_t> steps{0};
   std::atomic<uint64_t> steps_recovered{0};
-  std::atomic<uint64_t> steps_blocked_move_avoided{0};
+  std::atomic<uint64_t> steps_known_failure_avoided{0};
   std::atomic<uint64_t> invalid_requests{0};
   std::atomic<uint64_t> not_found{0};
   std::atomic<uint64_t> capacity_refusals{0};

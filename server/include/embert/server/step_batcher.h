@@ -37,7 +37,9 @@ struct StepJob {
   // (last_action_result), and that outcome
   bool outcome_reported = false;
   bool last_succeeded = false;
-  bool avoided_blocked_move = false;  // the executor turned instead of a known-blocked MoveAhead
+  std::string last_failure_reason;
+  // set by the executor when it replaced the chosen action: the reason it was known to fail
+  std::string known_failure;
   PanoramaInput input;
   model::StepOutput output;
   absl::Status status;

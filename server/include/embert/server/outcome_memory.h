@@ -1,0 +1,76 @@
+// What a session knows from the outcomes of its own actions.
+//
+// embertd cannot see the simulator, but it sees every action the session
+// returned and, in the next request, whether it succeeded and why not. Some
+// failures follow from what the agent itself has done, as ALFRED's simulator
+// decides them:
+//   - "blocked": the agent moves on a grid, a MoveAhead that succeeds goes
+//     exactly one cell along the heading it was taken at, and a refused one
+//     leaves the agent in place. Dead reckoning gives the agent's cell
+//     relative to where the session started; the simulator refuses a move by
+//     its target cell alone, so a cell a MoveAhead was refused into is
+//     blocked from every side.
+//   - "hand_empty" / "hand_full": a PutObject needs an object in hand and a
+//     PickupObject an empty hand. A session starts empty-handed, as every
+//     ALFRED episode does; a successful PickupObject fills the hand, a
+//     successful PutObject empties it, and those two reasons say how it is.
+//   - "horizon_limit": the camera tilts within fixed limits; a LookDown
+//     refused at horizon h is refused at every horizon from h down, and a
+//     LookUp likewise upwards. The horizon is the panorama's.
+// KnownFailure names the reason an action is known to meet now.
+#ifndef EMBERT_SERVER_OUTCOME_MEMORY_H_
+#define EMBERT_SERVER_OUTCOME_MEMORY_H_
+
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <string_view>
+
+#include "absl/container/flat_hash_set.h"
+
+namespace embert::server {
+
+class OutcomeMemory {
+ public:
+  // The heading index (0..3) of a yaw in degrees: the nearest multiple of 90,
+  // clockwise from the session's own frame; any float, negative included.
+  static int HeadingOf(float yaw_deg);
+
+  // The outcome of `action` (a model action name) taken facing `yaw_deg` at
+  // camera horizon `horizon_deg`; `failure_reason` as in ActionResult.
+  void Record(std::string_view action, float yaw_deg, float horizon_deg, bool succeeded,
+              std::string_view failure_reason);
+
+  // The failure reason `action` is known to meet if taken now, facing
+  // `yaw_deg` at horizon `horizon_deg`: "blocked", "hand_empty", "hand_full",
+  // "horizon_limit", or "" when nothing is known against it.
+  std::string_view KnownFailure(std::string_view action, float yaw_deg, float horizon_deg) const;
+
+  // What the session knew of its position and hand is lost (a step whose
+  // outcome was not reported): starts over at a new origin with no cell known
+  // blocked and the hand unknown. The camera's limits stay known.
+  void Forget();
+
+  int blocked_cells() const { return static_cast<int>(blocked_.size()); }
+  size_t bytes() const;
+
+ private:
+  struct Cell {
+    int32_t x = 0, z = 0;
+    bool operator==(const Cell&) const = default;
+    template <typename H>
+    friend H AbslHashValue(H h, const Cell& c) {
+      return H::combine(std::move(h), c.x, c.z);
+    }
+  };
+  Cell Ahead(float yaw_deg) const;
+
+  Cell at_;                            // relative to the session's first cell
+  absl::flat_hash_set<Cell> blocked_;  // cells a MoveAhead was refused into
+  std::optional<bool> holding_ = false;
+  std::optional<float> down_refused_at_, up_refused_at_;  // horizons of refused looks
+};
+
+}  // namespace embert::server
+
+#endif  // EMBERT_SERVER_OUTCOME_MEMORY_H_

@@ -1,0 +1,130 @@
+#include "embert/server/outcome_memory.h"
+
+#include <limits>
+
+#include "gtest/gtest.h"
+
+namespace embert::server {
+namespace {
+
+TEST(OutcomeMemoryTest, HeadingIsTheNearestQuarterTurn) {
+  EXPECT_EQ(OutcomeMemory::HeadingOf(0), 0);
+  EXPECT_EQ(OutcomeMemory::HeadingOf(90), 1);
+  EXPECT_EQ(OutcomeMemory::HeadingOf(180), 2);
+  EXPECT_EQ(OutcomeMemory::HeadingOf(270), 3);
+  EXPECT_EQ(OutcomeMemory::HeadingOf(360), 0);
+  EXPECT_EQ(OutcomeMemory::HeadingOf(-90), 3);
+  EXPECT_EQ(OutcomeMemory::HeadingOf(-450), 3);
+  EXPECT_EQ(OutcomeMemory::HeadingOf(89.4f), 1);
+  EXPECT_EQ(OutcomeMemory::HeadingOf(719.9f), 0);
+  EXPECT_EQ(OutcomeMemory::HeadingOf(std::numeric_limits<float>::quiet_NaN()), 0);
+}
+
+// a MoveAhead facing `yaw`, with its outcome
+void Move(OutcomeMemory* m, float yaw, bool succeeded) {
+  m->Record("MoveAhead", yaw, 30, succeeded, succeeded ? "" : "blocked");
+}
+bool Blocked(const OutcomeMemory& m, float yaw) { return m.KnownFailure("MoveAhead", yaw, 30) == "blocked"; }
+
+TEST(OutcomeMemoryTest, ARefusedCellIsBlockedFromWhereItWasRefused) {
+  OutcomeMemory m;
+  EXPECT_FALSE(Blocked(m, 0));
+  Move(&m, 0, false);
+  EXPECT_TRUE(Blocked(m, 0));
+  EXPECT_TRUE(Blocked(m, 360));
+  EXPECT_FALSE(Blocked(m, 90));
+  EXPECT_FALSE(Blocked(m, 180));
+  EXPECT_FALSE(Blocked(m, 270));
+  EXPECT_EQ(m.blocked_cells(), 1);
+  Move(&m, 0, false);  // refused twice: still one cell
+  EXPECT_EQ(m.blocked_cells(), 1);
+  // turns and other actions do not move the agent
+  m.Record("RotateLeft", 0, 30, true, "");
+  m.Record("PickupObject", 270, 30, false, "not_visible");
+  EXPECT_TRUE(Blocked(m, 0));
+}
+
+TEST(OutcomeMemoryTest, DeadReckoningFindsTheCellFromAnotherSide) {
+  // blocked straight ahead (north); walk round it: east, north, north, then
+  // face west and south: the blocked cell is ahead only when it is adjacent
+  OutcomeMemory m;
+  Move(&m, 0, false);  // (0, 1) blocked
+  Move(&m, 90, true);  // at (1, 0)
+  EXPECT_FALSE(Blocked(m, 0));
+  Move(&m, 0, true);             // at (1, 1)
+  EXPECT_TRUE(Blocked(m, 270));  // west of here is (0, 1)
+  EXPECT_FALSE(Blocked(m, 0));
+  Move(&m, 0, true);  // at (1, 2)
+  EXPECT_FALSE(Blocked(m, 270));
+  Move(&m, 270, true);           // at (0, 2)
+  EXPECT_TRUE(Blocked(m, 180));  // south of here is (0, 1)
+  // a refused move leaves the agent where it was
+  Move(&m, 270, false);  // (-1, 2) blocked
+  EXPECT_TRUE(Blocked(m, 180));
+  EXPECT_TRUE(Blocked(m, 270));
+  EXPECT_EQ(m.blocked_cells(), 2);
+  // a MoveAhead refused for another reason (the episode's end) marks nothing
+  Move(&m, 0, true);  // at (0, 3)
+  m.Record("MoveAhead", 0, 30, false, "episode_over");
+  EXPECT_FALSE(Blocked(m, 0));
+}
+
+TEST(OutcomeMemoryTest, TheHandFollowsPickupsAndPuts) {
+  OutcomeMemory m;  // a session starts empty-handed
+  EXPECT_EQ(m.KnownFailure("PutObject", 0, 30), "hand_empty");
+  EXPECT_EQ(m.KnownFailure("PickupObject", 0, 30), "");
+  m.Record("PickupObject", 0, 30, false, "not_pickupable");  // still empty
+  EXPECT_EQ(m.KnownFailure("PutObject", 0, 30), "hand_empty");
+  m.Record("PickupObject", 0, 30, true, "");
+  EXPECT_EQ(m.KnownFailure("PutObject", 0, 30), "");
+  EXPECT_EQ(m.KnownFailure("PickupObject", 0, 30), "hand_full");
+  m.Record("PutObject", 0, 30, false, "not_visible");  // still holding
+  EXPECT_EQ(m.KnownFailure("PickupObject", 0, 30), "hand_full");
+  m.Record("PutObject", 0, 30, true, "");
+  EXPECT_EQ(m.KnownFailure("PutObject", 0, 30), "hand_empty");
+  // the simulator's own word: a full hand
+  m.Record("PickupObject", 0, 30, false, "hand_full");
+  EXPECT_EQ(m.KnownFailure("PickupObject", 0, 30), "hand_full");
+  m.Record("PutObject", 0, 30, false, "hand_empty");
+  EXPECT_EQ(m.KnownFailure("PutObject", 0, 30), "hand_empty");
+  for (const char* a : {"OpenObject", "SliceObject", "ToggleObjectOn", "Stop", "RotateLeft"}) {
+    EXPECT_EQ(m.KnownFailure(a, 0, 30), "") << a;
+  }
+}
+
+TEST(OutcomeMemoryTest, TheCameraLimitsHoldFromWhereALookWasRefused) {
+  OutcomeMemory m;
+  EXPECT_EQ(m.KnownFailure("LookDown", 0, 60), "");
+  m.Record("LookDown", 0, 60, false, "horizon_limit");
+  EXPECT_EQ(m.KnownFailure("LookDown", 0, 60), "horizon_limit");
+  EXPECT_EQ(m.KnownFailure("LookDown", 90, 75), "horizon_limit");
+  EXPECT_EQ(m.KnownFailure("LookDown", 0, 45), "");
+  EXPECT_EQ(m.KnownFailure("LookUp", 0, 60), "");
+  m.Record("LookUp", 0, -30, false, "horizon_limit");
+  EXPECT_EQ(m.KnownFailure("LookUp", 0, -30), "horizon_limit");
+  EXPECT_EQ(m.KnownFailure("LookUp", 0, -15), "");
+  // a successful look teaches nothing
+  m.Record("LookDown", 0, 0, true, "");
+  EXPECT_EQ(m.KnownFailure("LookDown", 0, 15), "");
+}
+
+TEST(OutcomeMemoryTest, ForgetDropsThePositionAndTheHandNotTheCamera) {
+  OutcomeMemory m;
+  Move(&m, 90, false);
+  Move(&m, 0, true);
+  m.Record("LookDown", 0, 60, false, "horizon_limit");
+  ASSERT_EQ(m.blocked_cells(), 1);
+  EXPECT_GE(m.bytes(), sizeof(OutcomeMemory));
+  m.Forget();
+  EXPECT_EQ(m.blocked_cells(), 0);
+  for (float yaw : {0.0f, 90.0f, 180.0f, 270.0f}) EXPECT_FALSE(Blocked(m, yaw)) << yaw;
+  EXPECT_EQ(m.KnownFailure("PutObject", 0, 30), "");  // the hand is unknown
+  EXPECT_EQ(m.KnownFailure("PickupObject", 0, 30), "");
+  EXPECT_EQ(m.KnownFailure("LookDown", 0, 60), "horizon_limit");
+  // the origin is the current cell again: a refusal east of here is new
+  Move(&m, 90, false);
+  EXPECT_TRUE(Blocked(m, 90));
+}
+
+}  // namespace
+}  // namespace embert::server
