@@ -37,6 +37,17 @@ std::string Rate(const nlohmann::json& j, const std::string& where, const char* 
   return "";
 }
 
+// Adds up a {"key": positive count} object into *sum; an error names the bad key.
+std::string SumCounts(const nlohmann::json& counts, const std::string& where, int* sum) {
+  *sum = 0;
+  for (const auto& [key, count] : counts.items()) {
+    if (!count.is_number_integer() || count.get<int>() <= 0)
+      return where + "." + key + " is not a positive count";
+    *sum += count.get<int>();
+  }
+  return "";
+}
+
 std::string Aggregate(const nlohmann::json& j, const std::string& where) {
   std::string e = Require(j, where,
                           {{"episodes", T::kInt}, {"success_rate", T::kNumber},
@@ -68,13 +79,9 @@ std::string ValidateEvalJson(const nlohmann::json& j) {
   if (!e.empty()) return e;
   if (sum != j["episodes"].get<int>()) return "by_task_type episodes do not add up to episodes";
   int failures = 0, failed = 0;  // over the episodes, and by action and reason
-  int avoided = 0;               // actions embertd replaced, over the episodes
-  for (const auto& [key, count] : j["failed_actions"].items()) {
-    if (!count.is_number_integer() || count.get<int>() <= 0) {
-      return "failed_actions." + key + " is not a positive count";
-    }
-    failed += count.get<int>();
-  }
+  int avoided = 0, by_reason = 0;  // actions embertd replaced: over the episodes, and by reason
+  if (e = SumCounts(j["failed_actions"], "failed_actions", &failed); !e.empty()) return e;
+  if (e = SumCounts(j["known_failures_avoided"], "known_failures_avoided", &by_reason); !e.empty()) return e;
   for (const auto& d : j["episodes_detail"]) {
     if (d.contains("error")) continue;
     e = Require(d, "episodes_detail[]",
@@ -99,13 +106,6 @@ std::string ValidateEvalJson(const nlohmann::json& j) {
     }
     failures += d["failures"].get<int>();
     avoided += d["known_failures_avoided"].get<int>();
-  }
-  int by_reason = 0;
-  for (const auto& [key, count] : j["known_failures_avoided"].items()) {
-    if (!count.is_number_integer() || count.get<int>() <= 0) {
-      return "known_failures_avoided." + key + " is not a positive count";
-    }
-    by_reason += count.get<int>();
   }
   if (by_reason != avoided) {
     return "known_failures_avoided add up to " + std::to_string(by_reason) +

@@ -517,17 +517,22 @@ class TrainingTest(Fixture):
         self.assertGreater(max((sa[k] - sc[k]).abs().max().item() for k in sa), 1e-2)
         self.assertTrue(fresh)
 
-    def test_actor_reads_target_for_a_new_model_and_with_init(self):
-        """--actor-reads-target: a new model's config has it and its export loads; with --init it
-        adds a fresh target_actor to the folder's model and keeps every other weight."""
+    def base_init_and_new(self, new_epochs=1, **option):
+        """A base model trained for an epoch, that model fine-tuned with the trainer `option` at
+        a vanishing learning rate, and a new model trained with it: the three exported models."""
         with tempfile.TemporaryDirectory() as d:
             train.run(args(self.data, os.path.join(d, "a"), epochs=1), log=lambda s: None)
             src = os.path.join(d, "a", "model-best")
-            train.run(args(self.data, os.path.join(d, "b"), epochs=1, init=src, lr=1e-12, actor_reads_target=True),
+            train.run(args(self.data, os.path.join(d, "b"), epochs=1, init=src, lr=1e-12, **option),
                       log=lambda s: None)
-            train.run(args(self.data, os.path.join(d, "c"), epochs=1, actor_reads_target=True), log=lambda s: None)
-            a, b, c = (load_folder(os.path.join(d, *p)) for p in (("a", "model-best"), ("b", "model-last"),
+            train.run(args(self.data, os.path.join(d, "c"), epochs=new_epochs, **option), log=lambda s: None)
+            return tuple(load_folder(os.path.join(d, *p)) for p in (("a", "model-best"), ("b", "model-last"),
                                                                     ("c", "model-last")))
+
+    def test_actor_reads_target_for_a_new_model_and_with_init(self):
+        """--actor-reads-target: a new model's config has it and its export loads; with --init it
+        adds a fresh target_actor to the folder's model and keeps every other weight."""
+        a, b, c = self.base_init_and_new(actor_reads_target=True)
         self.assertFalse(a.c.actor_reads_target)
         self.assertTrue(b.c.actor_reads_target and c.c.actor_reads_target)
         sa, sb = a.state_dict(), b.state_dict()
@@ -567,14 +572,7 @@ class TrainingTest(Fixture):
         """--object-tags: a new model gets object_tags = the data's classes and the fitted
         classifier, which training leaves as it is; with --init it adds the tag layers to the
         folder's model and keeps every other weight; the tags change the outputs."""
-        with tempfile.TemporaryDirectory() as d:
-            train.run(args(self.data, os.path.join(d, "a"), epochs=1), log=lambda s: None)
-            src = os.path.join(d, "a", "model-best")
-            train.run(args(self.data, os.path.join(d, "b"), epochs=1, init=src, lr=1e-12, object_tags=True),
-                      log=lambda s: None)
-            train.run(args(self.data, os.path.join(d, "c"), epochs=2, object_tags=True), log=lambda s: None)
-            a, b, c = (load_folder(os.path.join(d, *p)) for p in (("a", "model-best"), ("b", "model-last"),
-                                                                    ("c", "model-last")))
+        a, b, c = self.base_init_and_new(new_epochs=2, object_tags=True)
         self.assertEqual(a.c.object_tags, 0)
         self.assertEqual(b.c.object_tags, len(self.ds.classes))
         self.assertEqual(c.c.object_tags, len(self.ds.classes))
