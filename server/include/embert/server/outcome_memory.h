@@ -15,8 +15,9 @@
 //     ALFRED episode does; a successful PickupObject fills the hand, a
 //     successful PutObject empties it, and those two reasons say how it is.
 //   - "horizon_limit": the camera tilts within fixed limits; a LookDown
-//     refused at horizon h is refused at every horizon from h down, and a
-//     LookUp likewise upwards. The horizon is the panorama's.
+//     refused at horizon h is refused at h and at every horizon that looks
+//     further down (a larger camera_horizon_deg), a LookUp likewise upwards.
+//     The horizon is the panorama's.
 // KnownFailure names the reason an action is known to meet now.
 #ifndef EMBERT_SERVER_OUTCOME_MEMORY_H_
 #define EMBERT_SERVER_OUTCOME_MEMORY_H_
@@ -25,6 +26,7 @@
 #include <cstdint>
 #include <optional>
 #include <string_view>
+#include <utility>
 
 #include "absl/container/flat_hash_set.h"
 
