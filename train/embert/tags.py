@@ -11,12 +11,12 @@ written as one linear layer:
     logits_k = -|z - mu_k|^2 / T + const,   z = (f - mean) / std
              = (2/T) mu_k . z - |mu_k|^2 / T + const(z)
 
-(the softmax drops the term in |z|^2), with T the temperature at which the mean top probability
-on held-out rows equals the held-out accuracy. tag_embedding starts from the word embeddings of the class
-names ("TissueBox" -> "tissue box", the mean of its word pieces), scaled to a fraction of the
-detection rows' size, so that a region's tag starts near the words that name it.
+(the softmax drops the term in |z|^2), with T the temperature at which the mean top
+probability on held-out rows equals the held-out accuracy. tag_embedding starts from the word
+embeddings of the class names ("TissueBox" -> "tissue box", the mean of its word pieces),
+scaled to a fraction of the detection rows' size, so that a region's tag starts near the words
+that name it.
 """
-import math
 import re
 
 import torch
