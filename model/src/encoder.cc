@@ -213,7 +213,8 @@ void Model::Impl::ObjectInput(std::span<const StepInput> inputs, Workspace& ws) 
   if (c.object_tags > 0 && d_total > 0) {
     // + tag_embedding(softmax(tag_classifier(features)))
     const int k = c.object_tags;
-    Linear(d_total, ws.feats.data(), df, w.tag_classifier.p, w.tag_classifier.b, ws.tag_probs.data(), k, &ws.gemm);
+    Linear(d_total, ws.feats.data(), df, w.tag_classifier.p, w.tag_classifier.b, ws.tag_probs.data(), k,
+           &ws.gemm);
     SoftmaxRows(d_total, k, ws.tag_probs.data(), k);
     Linear(d_total, ws.tag_probs.data(), k, w.tag_embedding.p, nullptr, ws.tag_rows.data(), h, &ws.gemm);
     const size_t all = static_cast<size_t>(d_total) * h;

@@ -57,6 +57,11 @@ void ExpectChoice(const model::ObjectChoice& c, bool present, const v1::ObjectCh
 }
 
 // the response carries what the in-process model produced, every float bit for bit
+// the index of action `name` in the model's action table
+int ActionIndex(const model::ModelConfig& c, const std::string& name) {
+  return static_cast<int>(std::find(c.actions.begin(), c.actions.end(), name) - c.actions.begin());
+}
+
 void ExpectSameOutput(const model::StepOutput& ref, const v1::StepResponse& r,
                       const model::ModelConfig& config) {
   EXPECT_EQ(static_cast<int>(r.step()), ref.step);
@@ -338,12 +343,10 @@ TEST_F(EmbertdTest, RecoveryOnReportedFailure) {
 // nothing is turned.
 TEST_F(EmbertdTest, KnownBlockedMoveAheadBecomesTheLikelierTurn) {
   const model::ModelConfig& c = walker_->config();
-  auto index = [&](const char* name) {
-    return static_cast<int>(std::find(c.actions.begin(), c.actions.end(), name) - c.actions.begin());
-  };
   // the session refuses MoveAheads facing east; facing west they pass
   constexpr float kBlockedYaw = 90, kOtherYaw = 270;
-  const int move_ahead = index("MoveAhead"), left = index("RotateLeft"), right = index("RotateRight");
+  const int move_ahead = ActionIndex(c, "MoveAhead"), left = ActionIndex(c, "RotateLeft"),
+            right = ActionIndex(c, "RotateRight");
   // drives one session; returns the MoveAheads turned aside
   auto drive = [&](v1::Agent::Stub* stub, bool disable_recovery, bool avoid, uint64_t seed) {
     std::mt19937_64 rng(seed);
@@ -436,8 +439,7 @@ TEST_F(EmbertdTest, PutWithAnEmptyHandBecomesTheNextChoice) {
   absl::StatusOr<std::unique_ptr<model::Model>> putter = model::Model::Load(*dir);
   ASSERT_TRUE(putter.ok()) << putter.status();
   const model::ModelConfig& c = (*putter)->config();
-  const int put =
-      static_cast<int>(std::find(c.actions.begin(), c.actions.end(), "PutObject") - c.actions.begin());
+  const int put = ActionIndex(c, "PutObject");
   EmbertdProcess server = StartServer({}, "warn", *dir);
   auto stub = Connect(server.addresses()[0]);
   std::mt19937_64 rng(21);
