@@ -195,6 +195,8 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
       result.recovered += out.recovered() ? 1 : 0;
       rec.known_failure = out.known_failure();
       if (!rec.known_failure.empty()) result.known_failures[rec.known_failure]++;
+      rec.loop_escape = out.loop_escape();
+      result.loop_escapes += out.loop_escape() ? 1 : 0;
       if (IsInteraction(req.action()) && out.has_object()) {
         rec.view = static_cast<int>(out.object().view());
         rec.detection = static_cast<int>(out.object().detection());

@@ -166,6 +166,7 @@ int RunEval(const EvalFlags& f) {
   int total_steps = 0;
   std::map<std::string, int> failed;  // "MoveAhead blocked" -> failed steps
   std::map<std::string, int> avoided;  // "blocked" -> actions embertd replaced
+  int loop_escapes = 0;                // moves embertd replaced to leave a loop
   nlohmann::json detail = nlohmann::json::array();
   for (int i = 0; i < n; ++i) {
     const auto& r = results[static_cast<size_t>(i)];
@@ -202,7 +203,9 @@ int RunEval(const EvalFlags& f) {
                       {"failures", r->failures},
                       {"end_reason", r->end_reason},
                       {"recovered", r->recovered},
-                      {"known_failures_avoided", replaced}});
+                      {"known_failures_avoided", replaced},
+                      {"loop_escapes", r->loop_escapes}});
+    loop_escapes += r->loop_escapes;
   }
 
   std::printf("\n%s, agent %s: %d episodes (%d errors), %.1f s\n\n", f.split.c_str(),
@@ -235,6 +238,7 @@ int RunEval(const EvalFlags& f) {
   std::printf("known failures avoided:");
   for (const auto& [key, count] : avoided) std::printf(" %s %d", key.c_str(), count);
   std::printf("%s\n", avoided.empty() ? " none" : "");
+  std::printf("loop escapes: %d\n", loop_escapes);
   std::printf("\n%d steps, %.2f steps/s with %d jobs\n", total_steps, total_steps / wall_s, f.jobs);
   std::printf(
       "per step (ms): simulator %.2f  rendering+perception %.2f  render queue %.2f  model %.2f  "
@@ -259,6 +263,7 @@ int RunEval(const EvalFlags& f) {
                         {"episodes_detail", detail},
                         {"failed_actions", failed},
                         {"known_failures_avoided", avoided},
+                        {"loop_escapes", loop_escapes},
                         {"steps", total_steps},
                         {"wall_s", wall_s},
                         {"steps_per_s", total_steps / wall_s},

@@ -51,7 +51,8 @@ cv::Mat ComposeFrame(const EpisodeRunResult& r, const StepRecord& s) {
   std::string action = absl::StrCat("step ", s.step, "  ", s.action);
   if (!s.target.empty()) absl::StrAppend(&action, "  -> ", s.target.substr(0, s.target.find('|')));
   absl::StrAppend(&action, s.success ? "  ok" : "  FAILED", s.recovered ? "  (recovered)" : "",
-                  s.known_failure.empty() ? "" : "  (replaced: " + s.known_failure + ")");
+                  s.known_failure.empty() ? "" : "  (replaced: " + s.known_failure + ")",
+                  s.loop_escape ? "  (loop escape)" : "");
   PutLine(frame, action, kPanel + 18, s.success ? cv::Scalar(230, 230, 230) : cv::Scalar(90, 90, 255));
   if (!s.failure.empty()) PutLine(frame, s.failure, kPanel + 36, cv::Scalar(90, 90, 255));
   const std::string instr =
@@ -83,6 +84,7 @@ std::string TrajectoryJson(const EpisodeRunResult& r, const std::string& agent) 
                      {"instruction", s.instruction},
                      {"recovered", s.recovered},
                      {"known_failure", s.known_failure},
+                     {"loop_escape", s.loop_escape},
                      {"success", s.success},
                      {"failure", s.failure},
                      {"target", s.target}});

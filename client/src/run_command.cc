@@ -72,7 +72,8 @@ void PrintStep(const StepRecord& s) {
                               : std::string("mask");
     if (!s.target.empty()) absl::StrAppend(&object, " -> ", s.target);
   }
-  const std::string replaced = s.known_failure.empty() ? "" : "  (replaced: " + s.known_failure + ")";
+  const std::string replaced = s.known_failure.empty() ? (s.loop_escape ? "  (loop escape)" : "")
+                                                       : "  (replaced: " + s.known_failure + ")";
   std::printf("%4d  %-15s %-48s instr %d  %s%s%s\n", s.step, s.action.c_str(), object.c_str(),
               s.instruction_index, s.success ? "ok" : ("FAILED " + s.failure).c_str(),
               s.recovered ? "  (recovered)" : "", replaced.c_str());

@@ -54,6 +54,7 @@ absl::Status AgentService::DoCreateSession(const v1::CreateSessionRequest& r,
   spec.instructions = std::move(instructions);
   spec.recovery = !r.options().disable_recovery();
   spec.avoid_known_failures = spec.recovery && config_.avoid_known_failures;
+  spec.loop_escape_arrivals = spec.recovery ? config_.loop_escape_arrivals : 0;
   int timeout_s = r.options().idle_timeout_s() == 0
                       ? config_.idle_timeout_s
                       : static_cast<int>(r.options().idle_timeout_s());
@@ -125,8 +126,10 @@ grpc::ServerUnaryReactor* AgentService::Step(grpc::CallbackServerContext*, const
       StepOutputToResponse(j.output, request->panorama(), model_.config(), j.session->instructions,
                            request->include_tensors(), response);
       response->set_known_failure(j.known_failure);
+      response->set_loop_escape(j.loop_escape);
       if (j.output.recovered) stats_.steps_recovered++;
       if (!j.known_failure.empty()) stats_.steps_known_failure_avoided++;
+      if (j.loop_escape) stats_.steps_loop_escaped++;
       double queue_ms = absl::ToDoubleMilliseconds(j.started - j.enqueued);
       double server_ms = absl::ToDoubleMilliseconds(absl::Now() - arrived);
       v1::StepTiming* t = response->mutable_timing();
@@ -234,6 +237,7 @@ grpc::ServerUnaryReactor* AgentService::GetModelInfo(grpc::CallbackServerContext
   l->set_max_instruction_chars(static_cast<uint32_t>(config_.max_instruction_chars));
   l->set_recovery_max_objects(static_cast<uint32_t>(config_.recovery_max_objects));
   l->set_avoid_known_failures(config_.avoid_known_failures);
+  l->set_loop_escape_arrivals(config_.loop_escape_arrivals);
   Finish(reactor, absl::OkStatus(), false);
   return reactor;
 }

@@ -106,6 +106,7 @@ const std::vector<std::pair<std::string, Setter>>& Setters() {
       {"shutdown_grace_s", IntSetter("shutdown_grace_s", &ServerConfig::shutdown_grace_s)},
       {"recovery_max_objects", IntSetter("recovery_max_objects", &ServerConfig::recovery_max_objects)},
       {"avoid_known_failures", BoolSetter("avoid_known_failures", &ServerConfig::avoid_known_failures)},
+      {"loop_escape_arrivals", IntSetter("loop_escape_arrivals", &ServerConfig::loop_escape_arrivals)},
       {"log_level", StringSetter("log_level", &ServerConfig::log_level)},
   };
   return *setters;
@@ -148,6 +149,9 @@ absl::Status ServerConfig::Validate() const {
   }
   if (auto s = CheckRange("shutdown_grace_s", shutdown_grace_s, 0, 3600); !s.ok()) return s;
   if (auto s = CheckRange("recovery_max_objects", recovery_max_objects, 0, 1024); !s.ok()) {
+    return s;
+  }
+  if (auto s = CheckRange("loop_escape_arrivals", loop_escape_arrivals, 0, 1000); !s.ok()) {
     return s;
   }
   static const char* kLevels[] = {"trace", "debug", "info", "warn", "error", "critical", "off"};
@@ -210,6 +214,7 @@ std::string ServerConfigToJson(const ServerConfig& c) {
             {"shutdown_grace_s", c.shutdown_grace_s},
             {"recovery_max_objects", c.recovery_max_objects},
             {"avoid_known_failures", c.avoid_known_failures},
+            {"loop_escape_arrivals", c.loop_escape_arrivals},
             {"log_level", c.log_level}};
   return j.dump(2);
 }

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 namespace embert::server {
 
@@ -11,13 +12,12 @@ int OutcomeMemory::HeadingOf(float yaw_deg) {
   return (static_cast<int>(quarter) % 4 + 4) % 4;
 }
 
-OutcomeMemory::Cell OutcomeMemory::Ahead(float yaw_deg) const {
+OutcomeMemory::Cell OutcomeMemory::Step(Cell from, int heading) {
   // heading 0 is +z, 90 degrees clockwise is +x (the simulator's convention;
   // any fixed one would do, the frame is the session's own)
   static constexpr int32_t kDx[4] = {0, 1, 0, -1};
   static constexpr int32_t kDz[4] = {1, 0, -1, 0};
-  const int k = HeadingOf(yaw_deg);
-  return Cell{at_.x + kDx[k], at_.z + kDz[k]};
+  return Cell{from.x + kDx[heading], from.z + kDz[heading]};
 }
 
 void OutcomeMemory::Record(std::string_view action, float yaw_deg, float horizon_deg, bool succeeded,
@@ -51,13 +51,53 @@ std::string_view OutcomeMemory::KnownFailure(std::string_view action, float yaw_
   return "";
 }
 
+void OutcomeMemory::Arrive(float yaw_deg) {
+  const State now{at_, HeadingOf(yaw_deg)};
+  if (last_state_ == now) return;
+  last_state_ = now;
+  ++state_arrivals_[now];
+  ++cell_arrivals_[now.cell];
+}
+
+int OutcomeMemory::ArrivalsHere(float yaw_deg) const {
+  auto it = state_arrivals_.find(State{at_, HeadingOf(yaw_deg)});
+  return it == state_arrivals_.end() ? 0 : it->second;
+}
+
+std::optional<OutcomeMemory::Wear> OutcomeMemory::WearAfter(std::string_view action, float yaw_deg) const {
+  State next{at_, HeadingOf(yaw_deg)};
+  if (action == "MoveAhead") {
+    next.cell = Step(at_, next.heading);
+    if (blocked_.contains(next.cell)) return std::nullopt;
+  } else if (action == "RotateLeft") {
+    next.heading = (next.heading + 3) % 4;
+  } else if (action == "RotateRight") {
+    next.heading = (next.heading + 1) % 4;
+  } else {
+    return std::nullopt;
+  }
+  const Cell faced = Step(next.cell, next.heading);
+  const auto state = state_arrivals_.find(next);
+  const auto cell = cell_arrivals_.find(faced);
+  return Wear{blocked_.contains(faced), state == state_arrivals_.end() ? 0 : state->second,
+              cell == cell_arrivals_.end() ? 0 : cell->second};
+}
+
 void OutcomeMemory::Forget() {
   at_ = Cell{};
   blocked_.clear();
+  state_arrivals_.clear();
+  cell_arrivals_.clear();
+  last_state_.reset();
   holding_.reset();
   // the camera's limits do not depend on where the agent is
 }
 
-size_t OutcomeMemory::bytes() const { return sizeof(*this) + blocked_.capacity() * (sizeof(Cell) + 1); }
+size_t OutcomeMemory::bytes() const {
+  // each slot of a swiss table costs its value and one control byte
+  return sizeof(*this) + blocked_.capacity() * (sizeof(Cell) + 1) +
+         state_arrivals_.capacity() * (sizeof(std::pair<State, int>) + 1) +
+         cell_arrivals_.capacity() * (sizeof(std::pair<Cell, int>) + 1);
+}
 
 }  // namespace embert::server

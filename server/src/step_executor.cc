@@ -1,6 +1,7 @@
 #include "embert/server/step_executor.h"
 
 #include <algorithm>
+#include <cstdint>
 #include <string_view>
 #include <utility>
 #include <vector>
@@ -29,50 +30,77 @@ absl::Status CheckRecoverable(const model::Model& model, const StepJob& job,
   return absl::OkStatus();
 }
 
+// The moves a replacement of a navigation action chooses from.
+bool IsMove(std::string_view a) { return a == "MoveAhead" || a == "RotateLeft" || a == "RotateRight"; }
+
 // After a step that ran: records in the session's outcome memory what the
-// request reports of the session's previous action; then, when the chosen
-// action is known to fail, replaces it (docs/api.md, "Known failures"): a
-// navigation action by the likeliest other of MoveAhead, RotateLeft and
-// RotateRight (the recovery rule's choice), an interaction by the likeliest
-// other action, in both cases among those not known to fail.
+// request reports of the session's previous action and where the agent now
+// stands; then replaces the chosen action (docs/api.md, "Known failures" and
+// "Loop escape"):
+//   - when it is known to fail: a navigation action by another of MoveAhead,
+//     RotateLeft and RotateRight, an interaction by the likeliest other action,
+//     in both cases among those not known to fail. A MoveAhead into a known
+//     blocked cell becomes the less worn turn (OutcomeMemory::Wear; the
+//     likelier when they tie), a refused look the likeliest move.
+//   - when the agent has arrived at its cell and heading `loop_escape_arrivals`
+//     times and the choice is a move: the least worn move, the likeliest among
+//     those that tie.
+// The model is told of the replacement.
 absl::Status ApplyOutcomeMemory(const model::Model& model, StepJob& job, SessionEntry& e)
     ABSL_EXCLUSIVE_LOCKS_REQUIRED(e.mu) {
   const model::ModelConfig& c = model.config();
   const float yaw = job.input.input.agent_yaw_deg;
   const float horizon = job.input.input.camera_horizon_deg;
+  OutcomeMemory& memory = e.outcomes;
   if (e.last_action >= 0) {
     if (!job.outcome_reported) {
-      e.outcomes.Forget();  // the agent may or may not have moved or taken something
+      memory.Forget();  // the agent may or may not have moved or taken something
     } else {
       // what the client carried out: its report when it names the action, else the session's choice
       int done = e.last_action;
       for (int a = 0; a < c.num_actions() && job.reported_action != v1::ACTION_UNSPECIFIED; ++a) {
         if (ActionFromName(c.actions[static_cast<size_t>(a)]) == job.reported_action) done = a;
       }
-      e.outcomes.Record(c.actions[static_cast<size_t>(done)], e.last_yaw_deg, e.last_horizon_deg,
-                        job.last_succeeded, job.last_failure_reason);
+      memory.Record(c.actions[static_cast<size_t>(done)], e.last_yaw_deg, e.last_horizon_deg,
+                    job.last_succeeded, job.last_failure_reason);
     }
   }
-  if (!e.avoid_known_failures) return absl::OkStatus();
+  memory.Arrive(yaw);
+
   const std::string& chosen = c.actions[static_cast<size_t>(job.output.action)];
-  const std::string_view why = e.outcomes.KnownFailure(chosen, yaw, horizon);
-  if (why.empty()) return absl::OkStatus();
-  auto moves = [](std::string_view a) { return a == "MoveAhead" || a == "RotateLeft" || a == "RotateRight"; };
-  const bool navigation = moves(chosen) || chosen == "LookUp" || chosen == "LookDown";
-  int best = -1;
+  const std::string_view why =
+      e.avoid_known_failures ? memory.KnownFailure(chosen, yaw, horizon) : std::string_view();
+  const bool escape = why.empty() && e.loop_escape_arrivals > 0 && IsMove(chosen) &&
+                      memory.ArrivalsHere(yaw) >= e.loop_escape_arrivals;
+  if (why.empty() && !escape) return absl::OkStatus();
+  const bool navigation = IsMove(chosen) || chosen == "LookUp" || chosen == "LookDown";
+  // by where it leads (fewest arrivals first, a known blocked cell last) when
+  // replacing a MoveAhead or escaping a loop, then by the model's probability
+  const bool by_arrivals = escape || chosen == "MoveAhead";
+  const auto p = [&](int a) { return job.output.action_probs[static_cast<size_t>(a)]; };
+  const auto worn = [&](int a) {
+    return memory.WearAfter(c.actions[static_cast<size_t>(a)], yaw)
+        .value_or(OutcomeMemory::Wear{true, INT32_MAX, INT32_MAX});
+  };
+  const auto better = [&](int a, int b) {
+    if (by_arrivals && worn(a) != worn(b)) return worn(a) < worn(b);
+    return p(a) > p(b);
+  };
+  int best = escape ? job.output.action : -1;
   for (int a = 0; a < c.num_actions(); ++a) {
     const std::string& name = c.actions[static_cast<size_t>(a)];
-    if (a == job.output.action || (navigation && !moves(name)) ||
-        !e.outcomes.KnownFailure(name, yaw, horizon).empty()) {
+    if (a == job.output.action || (navigation && !IsMove(name)) ||
+        !memory.KnownFailure(name, yaw, horizon).empty()) {
       continue;
     }
-    const auto p = [&](int i) { return job.output.action_probs[static_cast<size_t>(i)]; };
-    if (best < 0 || p(a) > p(best)) best = a;
+    if (best < 0 || better(a, best)) best = a;
   }
-  if (best < 0) return absl::OkStatus();  // nothing else to take: the action stands
+  // nothing else to take, or the choice already leads where the escape would
+  if (best < 0 || best == job.output.action) return absl::OkStatus();
   if (absl::Status s = model.OverridePreviousAction(e.session, best); !s.ok()) return s;
   job.output.action = best;
   job.known_failure = std::string(why);
+  job.loop_escape = escape;
   return absl::OkStatus();
 }
 

@@ -62,12 +62,15 @@ std::string Aggregate(const nlohmann::json& j, const std::string& where) {
 }  // namespace
 
 std::string ValidateEvalJson(const nlohmann::json& j) {
-  std::string e = Require(j, "eval", {{"split", T::kString}, {"agent", T::kString},
-                                      {"by_task_type", T::kObject},
-                                      {"episodes_detail", T::kArray},
-                                      {"failed_actions", T::kObject},
-                                      {"steps_per_s", T::kNumber},
-                                      {"time_ms_per_step", T::kObject}});
+  std::string e = Require(j, "eval",
+                          {{"split", T::kString},
+                           {"agent", T::kString},
+                           {"by_task_type", T::kObject},
+                           {"episodes_detail", T::kArray},
+                           {"failed_actions", T::kObject},
+                           {"loop_escapes", T::kInt},
+                           {"steps_per_s", T::kNumber},
+                           {"time_ms_per_step", T::kObject}});
   if (e.empty()) e = Aggregate(j, "eval");
   if (!e.empty()) return e;
   if (j["agent"] != "model" && j["agent"] != "expert") return "eval.agent is not model|expert";
@@ -80,6 +83,7 @@ std::string ValidateEvalJson(const nlohmann::json& j) {
   if (sum != j["episodes"].get<int>()) return "by_task_type episodes do not add up to episodes";
   int failures = 0, failed = 0;  // over the episodes, and by action and reason
   int avoided = 0, by_reason = 0;  // actions embertd replaced: over the episodes, and by reason
+  int escapes = 0;                 // moves embertd replaced to leave a loop, over the episodes
   if (e = SumCounts(j["failed_actions"], "failed_actions", &failed); !e.empty()) return e;
   if (e = SumCounts(j["known_failures_avoided"], "known_failures_avoided", &by_reason); !e.empty()) return e;
   for (const auto& d : j["episodes_detail"]) {
@@ -94,7 +98,8 @@ std::string ValidateEvalJson(const nlohmann::json& j) {
                  {"expert_steps", T::kInt},
                  {"failures", T::kInt},
                  {"end_reason", T::kString},
-                 {"known_failures_avoided", T::kInt}});
+                 {"known_failures_avoided", T::kInt},
+                 {"loop_escapes", T::kInt}});
     if (!e.empty()) return e;
     const std::string end = d["end_reason"];
     if (end != "stop" && end != "max_steps" && end != "max_failures") {
@@ -106,6 +111,11 @@ std::string ValidateEvalJson(const nlohmann::json& j) {
     }
     failures += d["failures"].get<int>();
     avoided += d["known_failures_avoided"].get<int>();
+    escapes += d["loop_escapes"].get<int>();
+  }
+  if (escapes != j["loop_escapes"].get<int>()) {
+    return "loop_escapes = " + std::to_string(j["loop_escapes"].get<int>()) +
+           ", episodes_detail[].loop_escapes add up to " + std::to_string(escapes);
   }
   if (by_reason != avoided) {
     return "known_failures_avoided add up to " + std::to_string(by_reason) +
@@ -143,6 +153,7 @@ std::string ValidateTrajectoryJson(const nlohmann::json& j) {
                  {"instruction", T::kString},
                  {"recovered", T::kBool},
                  {"known_failure", T::kString},
+                 {"loop_escape", T::kBool},
                  {"success", T::kBool},
                  {"failure", T::kString},
                  {"target", T::kString}});

@@ -30,7 +30,8 @@ TEST(ServerConfigTest, JsonSetsEveryKeyAndRoundTrips) {
       "batch_workers": 2, "max_sessions": 10, "max_session_bytes": 1073741824,
       "idle_timeout_s": 30, "max_message_bytes": 100000, "max_goal_chars": 10,
       "max_instructions": 3, "max_instruction_chars": 20, "shutdown_grace_s": 5,
-      "recovery_max_objects": 2, "avoid_known_failures": false, "log_level": "debug"})");
+      "recovery_max_objects": 2, "avoid_known_failures": false, "loop_escape_arrivals": 6,
+      "log_level": "debug"})");
   ASSERT_TRUE(c.ok()) << c.status();
   EXPECT_EQ(c->listen.size(), 2u);
   EXPECT_EQ(c->listen[0], "unix:/tmp/a.sock");
@@ -39,6 +40,7 @@ TEST(ServerConfigTest, JsonSetsEveryKeyAndRoundTrips) {
   EXPECT_EQ(c->log_level, "debug");
   EXPECT_EQ(c->recovery_max_objects, 2);
   EXPECT_FALSE(c->avoid_known_failures);
+  EXPECT_EQ(c->loop_escape_arrivals, 6);
   EXPECT_TRUE(c->Validate().ok());
   auto back = ParseServerConfigJson(ServerConfigToJson(*c));
   ASSERT_TRUE(back.ok());
@@ -72,6 +74,10 @@ TEST(ServerConfigTest, RefusesUnknownKeysWrongTypesAndRanges) {
   c = WithModel();
   c.recovery_max_objects = -1;
   EXPECT_NE(c.Validate().message().find("recovery_max_objects = -1 is outside [0, 1024]"),
+            absl::string_view::npos);
+  c = WithModel();
+  c.loop_escape_arrivals = 1001;
+  EXPECT_NE(c.Validate().message().find("loop_escape_arrivals = 1001 is outside [0, 1000]"),
             absl::string_view::npos);
   c = WithModel();
   c.listen = {"localhost"};
@@ -114,6 +120,10 @@ TEST(ServerFlagsTest, FlagsOverrideTheFileWhichOverridesDefaults) {
   auto off = ParseArgs({"--config", path, "--avoid-known-failures", "false"});
   ASSERT_TRUE(off.ok()) << off.status();
   EXPECT_FALSE(off->avoid_known_failures);
+  EXPECT_EQ(c->loop_escape_arrivals, ServerConfig().loop_escape_arrivals);
+  auto escape = ParseArgs({"--config", path, "--loop-escape-arrivals", "0"});
+  ASSERT_TRUE(escape.ok()) << escape.status();
+  EXPECT_EQ(escape->loop_escape_arrivals, 0);
 
   auto missing = ParseArgs({"--config", path + ".absent"});
   EXPECT_EQ(missing.status().code(), absl::StatusCode::kNotFound);

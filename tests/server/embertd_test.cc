@@ -5,8 +5,10 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
+#include <map>
 #include <random>
 #include <thread>
 
@@ -481,6 +483,86 @@ TEST_F(EmbertdTest, PutWithAnEmptyHandBecomesTheNextChoice) {
   EXPECT_EQ(r.action(), v1::ACTION_PUT_OBJECT);
   report(r);  // the put succeeded: the hand is empty again
   r = step_once(/*empty=*/true);
+  stub.reset();
+  EXPECT_EQ(server.Stop(SIGTERM), 0);
+}
+
+// A model that prefers RotateRight spins in place. Once the agent has come to
+// the same cell and heading `loop_escape_arrivals` times, embertd replaces
+// the spin by the least worn move, here a MoveAhead into a cell it has never
+// been in, and the session goes on as an in-process one told of it. The test
+// tracks the agent's cells and arrivals itself, on a floor with no walls.
+TEST_F(EmbertdTest, ASpinInPlaceEscapesAheadAfterTheArrivalLimit) {
+  absl::StatusOr<std::string> dir = testing::RandomModelDir("tiny", 5, "RotateRight=6");
+  ASSERT_TRUE(dir.ok()) << dir.status();
+  absl::StatusOr<std::unique_ptr<model::Model>> spinner = model::Model::Load(*dir);
+  ASSERT_TRUE(spinner.ok()) << spinner.status();
+  const model::ModelConfig& c = (*spinner)->config();
+  const int move_ahead = ActionIndex(c, "MoveAhead");
+  // drives one session for `steps` steps; returns the escapes
+  auto drive = [&](v1::Agent::Stub* stub, int limit, int steps) {
+    std::mt19937_64 rng(31);
+    v1::CreateSessionRequest create = CreateRequest(1);
+    Reference ref = NewReference(create, spinner->get());
+    v1::StepRequest step;
+    step.set_session_id(Create(stub, create));
+    step.set_include_tensors(true);
+    int x = 0, z = 0, heading = 0, escapes = 0;
+    std::map<std::array<int, 3>, int> arrivals = {{{0, 0, 0}, 1}};
+    for (int t = 0; t < steps; ++t) {
+      *step.mutable_panorama() = client::RandomPanorama(Shape(), rng, /*full=*/true);
+      step.mutable_panorama()->set_agent_yaw_deg(90.0f * static_cast<float>(heading));
+      v1::StepResponse r;
+      grpc::Status gs = Step(stub, step, &r);
+      EXPECT_TRUE(gs.ok()) << gs.error_message();
+      if (!gs.ok()) return -1;
+      model::StepOutput expected = ReferenceStep(&ref, step.panorama());
+      const std::string& chosen = c.actions[static_cast<size_t>(expected.action)];
+      const bool move = chosen == "RotateRight" || chosen == "RotateLeft" || chosen == "MoveAhead";
+      // a spin's every turn leads to a state it has reached before, the cell
+      // ahead is new: the escape is the MoveAhead
+      const bool escape = limit > 0 && move && chosen != "MoveAhead" && arrivals[{x, z, heading}] >= limit;
+      if (escape) {
+        expected.action = move_ahead;
+        EXPECT_TRUE((*spinner)->OverridePreviousAction(ref.session, move_ahead).ok());
+        ++escapes;
+      }
+      EXPECT_EQ(r.loop_escape(), escape) << "step " << t;
+      EXPECT_EQ(r.known_failure(), "");
+      ExpectSameOutput(expected, r, c);
+      // every action succeeds; the floor has no walls
+      static constexpr int kDx[4] = {0, 1, 0, -1}, kDz[4] = {1, 0, -1, 0};
+      const int before[3] = {x, z, heading};
+      if (r.action() == v1::ACTION_ROTATE_RIGHT) heading = (heading + 1) % 4;
+      if (r.action() == v1::ACTION_ROTATE_LEFT) heading = (heading + 3) % 4;
+      if (r.action() == v1::ACTION_MOVE_AHEAD) x += kDx[heading], z += kDz[heading];
+      if (before[0] != x || before[1] != z || before[2] != heading) ++arrivals[{x, z, heading}];
+      step.mutable_last_action_result()->set_action(r.action());
+      step.mutable_last_action_result()->set_success(true);
+    }
+    return escapes;
+  };
+  {
+    EmbertdProcess server = StartServer({}, "warn", *dir);
+    auto stub = Connect(server.addresses()[0]);
+    grpc::ClientContext info_ctx;
+    v1::ModelInfo info;
+    ASSERT_TRUE(stub->GetModelInfo(&info_ctx, {}, &info).ok());
+    const int limit = static_cast<int>(info.limits().loop_escape_arrivals());
+    EXPECT_GT(limit, 0) << "loop escape is on by default";
+    // 13 steps are three full turns and the fourth arrival facing north
+    const int escapes = drive(stub.get(), limit, 40);
+    EXPECT_GE(escapes, 2);
+    grpc::ClientContext ctx;
+    v1::ServerStats stats;
+    ASSERT_TRUE(stub->GetStats(&ctx, {}, &stats).ok());
+    EXPECT_EQ(stats.steps_loop_escaped(), static_cast<uint64_t>(escapes));
+    stub.reset();
+    EXPECT_EQ(server.Stop(SIGTERM), 0);
+  }
+  EmbertdProcess server = StartServer({"--loop-escape-arrivals", "0"}, "warn", *dir);
+  auto stub = Connect(server.addresses()[0]);
+  EXPECT_EQ(drive(stub.get(), 0, 40), 0);
   stub.reset();
   EXPECT_EQ(server.Stop(SIGTERM), 0);
 }

@@ -126,5 +126,68 @@ TEST(OutcomeMemoryTest, ForgetDropsThePositionAndTheHandNotTheCamera) {
   EXPECT_TRUE(Blocked(m, 90));
 }
 
+TEST(OutcomeMemoryTest, ArrivalsCountComingBackNotStandingStill) {
+  OutcomeMemory m;
+  m.Arrive(0);  // the first state
+  EXPECT_EQ(m.ArrivalsHere(0), 1);
+  m.Arrive(0);  // an interaction or a look: still there
+  EXPECT_EQ(m.ArrivalsHere(0), 1);
+  EXPECT_EQ(m.ArrivalsHere(90), 0);
+  // a full turn in place comes back to heading 0
+  for (float yaw : {90.0f, 180.0f, 270.0f, 360.0f}) {
+    m.Record("RotateRight", yaw - 90, 30, true, "");
+    m.Arrive(yaw);
+  }
+  EXPECT_EQ(m.ArrivalsHere(0), 2);
+  EXPECT_EQ(m.ArrivalsHere(90), 1);
+  // out and back: the cell north, then home facing south, then north again
+  Move(&m, 0, true);
+  m.Arrive(0);
+  m.Record("RotateRight", 0, 30, true, "");
+  m.Arrive(180);  // the heading is the panorama's: a half-turn reads as one arrival
+  Move(&m, 180, true);
+  m.Arrive(180);
+  m.Record("RotateLeft", 180, 30, true, "");
+  m.Arrive(0);
+  EXPECT_EQ(m.ArrivalsHere(0), 3);
+  EXPECT_EQ(m.ArrivalsHere(180), 2);  // in the full turn and coming home
+}
+
+TEST(OutcomeMemoryTest, WearSaysHowWornTheWayEachMoveOpensIs) {
+  // home (0, 0) facing north; (0, 1) north visited twice, (1, 0) east blocked
+  using Wear = OutcomeMemory::Wear;
+  OutcomeMemory m;
+  m.Arrive(0);
+  for (int k = 0; k < 2; ++k) {
+    Move(&m, 0, true);
+    m.Arrive(0);
+    Move(&m, 180, true);
+    m.Arrive(180);
+  }
+  Move(&m, 90, false);
+  m.Arrive(0);
+  ASSERT_EQ(m.ArrivalsHere(0), 2);  // at the start and now
+  ASSERT_EQ(m.ArrivalsHere(180), 2);
+  // into (0, 1), twice reached facing north, then facing (0, 2), never seen
+  EXPECT_EQ(m.WearAfter("MoveAhead", 0), (Wear{false, 2, 0}));
+  // facing west (-1, 0): never there, never facing it
+  EXPECT_EQ(m.WearAfter("RotateLeft", 0), (Wear{false, 0, 0}));
+  // facing east: the blocked cell
+  EXPECT_EQ(m.WearAfter("RotateRight", 0), (Wear{true, 0, 0}));
+  EXPECT_EQ(m.WearAfter("MoveAhead", 90), std::nullopt);
+  // from east back to north: home facing north, facing (0, 1)
+  EXPECT_EQ(m.WearAfter("RotateLeft", 90), (Wear{false, 2, 2}));
+  EXPECT_EQ(m.WearAfter("RotateLeft", 270), (Wear{false, 2, 0}));  // to south
+  EXPECT_EQ(m.WearAfter("LookDown", 0), std::nullopt);
+  EXPECT_EQ(m.WearAfter("PickupObject", 0), std::nullopt);
+  // facing a blocked cell weighs more than any count
+  EXPECT_LT(*m.WearAfter("RotateLeft", 90), *m.WearAfter("RotateRight", 0));
+  // Forget starts the counts over
+  m.Forget();
+  EXPECT_EQ(m.ArrivalsHere(0), 0);
+  EXPECT_EQ(m.WearAfter("MoveAhead", 0), (Wear{false, 0, 0}));
+  EXPECT_EQ(m.WearAfter("RotateRight", 0), (Wear{false, 0, 0}));
+}
+
 }  // namespace
 }  // namespace embert::server

@@ -67,6 +67,7 @@ struct StepRecord {
   std::string instruction;
   bool recovered = false;   // embertd's recovery rule produced the action
   std::string known_failure;  // embertd replaced the chosen action, known to fail for this reason
+  bool loop_escape = false;   // embertd replaced the chosen move to leave a loop
   bool success = false;
   std::string failure;      // failure reason and message when not successful
   std::string target;       // the object the simulator resolved
@@ -100,6 +101,7 @@ struct EpisodeRunResult {
   int recovered = 0;      // steps produced by the recovery rule
   std::map<std::string, int>
       known_failures;  // "blocked" -> actions embertd replaced (StepResponse.known_failure)
+  int loop_escapes = 0;  // moves embertd replaced to leave a loop (StepResponse.loop_escape)
   std::map<std::string, int> failed_actions;  // "MoveAhead blocked" -> failed steps
   int acts = 0;           // Act calls, the final Stop included
   TimeSplit time;

@@ -33,6 +33,10 @@ struct ServerConfig {
   // An action the session's earlier outcomes show will fail (OutcomeMemory)
   // is replaced by the next choice (StepResponse.known_failure).
   bool avoid_known_failures = true;
+  // A move chosen where the agent has arrived this many times (the same cell
+  // and heading) is replaced by the move toward the least visited cell
+  // (StepResponse.loop_escape); 0: never.
+  int loop_escape_arrivals = 4;
   std::string log_level = "info";
 
   // Checks every field; the error names the key, the value and the limit.

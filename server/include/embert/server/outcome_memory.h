@@ -19,6 +19,12 @@
 //     further down (a larger camera_horizon_deg), a LookUp likewise upwards.
 //     The horizon is the panorama's.
 // KnownFailure names the reason an action is known to meet now.
+//
+// It also counts how often the agent has come to each cell and heading
+// (Arrive). A policy that keeps arriving at the same states is in a loop, and
+// WearAfter says how worn the way each navigation action opens is, so that
+// embertd can take the agent where it has been least (docs/api.md, "Loop
+// escape").
 #ifndef EMBERT_SERVER_OUTCOME_MEMORY_H_
 #define EMBERT_SERVER_OUTCOME_MEMORY_H_
 
@@ -28,6 +34,7 @@
 #include <string_view>
 #include <utility>
 
+#include "absl/container/flat_hash_map.h"
 #include "absl/container/flat_hash_set.h"
 
 namespace embert::server {
@@ -48,6 +55,29 @@ class OutcomeMemory {
   // "horizon_limit", or "" when nothing is known against it.
   std::string_view KnownFailure(std::string_view action, float yaw_deg, float horizon_deg) const;
 
+  // The agent stands where the outcomes so far put it, facing `yaw_deg`: an
+  // arrival at that cell and heading when either differs from the last
+  // call's (the first call is one).
+  void Arrive(float yaw_deg);
+
+  // Arrivals at the agent's cell facing `yaw_deg`.
+  int ArrivalsHere(float yaw_deg) const;
+
+  // How worn the way a move opens is, compared in this order: whether the
+  // agent then faces a cell known blocked, its arrivals so far at the cell and
+  // heading the move leads to, and the arrivals (in any heading) at the cell it
+  // then faces. Fewer is less worn.
+  struct Wear {
+    bool faces_blocked = false;
+    int arrivals = 0;
+    int faced_cell_arrivals = 0;
+    auto operator<=>(const Wear&) const = default;
+  };
+  // The Wear after `action` taken facing `yaw_deg` (RotateLeft and RotateRight
+  // as quarter-turns); nullopt for a MoveAhead into a cell known blocked and
+  // for any action but MoveAhead, RotateLeft and RotateRight.
+  std::optional<Wear> WearAfter(std::string_view action, float yaw_deg) const;
+
   // What the session knew of its position and hand is lost (a step whose
   // outcome was not reported): starts over at a new origin with no cell known
   // blocked and the hand unknown. The camera's limits stay known.
@@ -65,12 +95,25 @@ class OutcomeMemory {
       return H::combine(std::move(h), c.x, c.z);
     }
   };
-  Cell Ahead(float yaw_deg) const;
+  struct State {
+    Cell cell;
+    int heading = 0;
+    bool operator==(const State&) const = default;
+    template <typename H>
+    friend H AbslHashValue(H h, const State& s) {
+      return H::combine(std::move(h), s.cell, s.heading);
+    }
+  };
+  static Cell Step(Cell from, int heading);
+  Cell Ahead(float yaw_deg) const { return Step(at_, HeadingOf(yaw_deg)); }
 
   Cell at_;                            // relative to the session's first cell
   absl::flat_hash_set<Cell> blocked_;  // cells a MoveAhead was refused into
   std::optional<bool> holding_ = false;
   std::optional<float> down_refused_at_, up_refused_at_;  // horizons of refused looks
+  absl::flat_hash_map<State, int> state_arrivals_;
+  absl::flat_hash_map<Cell, int> cell_arrivals_;
+  std::optional<State> last_state_;  // where the last Arrive found the agent
 };
 
 }  // namespace embert::server

@@ -29,6 +29,7 @@ struct SessionEntry {
   std::vector<std::string> instructions;  // as the model uses them, "stop." included
   bool recovery = true;                   // apply the recovery rule on reported failures
   bool avoid_known_failures = true;       // replace an action OutcomeMemory knows will fail
+  int loop_escape_arrivals = 0;           // and a move this often arrived at already (0: never)
   absl::Duration idle_timeout;
   absl::Time created;
 
@@ -52,6 +53,7 @@ struct NewSessionSpec {
   std::vector<std::string> instructions;
   bool recovery = true;
   bool avoid_known_failures = true;
+  int loop_escape_arrivals = 0;
   absl::Duration idle_timeout;
 };
 

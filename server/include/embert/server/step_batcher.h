@@ -40,6 +40,7 @@ struct StepJob {
   std::string last_failure_reason;
   // set by the executor when it replaced the chosen action: the reason it was known to fail
   std::string known_failure;
+  bool loop_escape = false;  // set when it replaced the chosen action to leave a loop
   PanoramaInput input;
   model::StepOutput output;
   absl::Status status;
