@@ -58,11 +58,33 @@ void ExpectChoice(const model::ObjectChoice& c, bool present, const v1::ObjectCh
   EXPECT_TRUE(SameBits(r.prob(), c.prob)) << what;
 }
 
-// the response carries what the in-process model produced, every float bit for bit
 // the index of action `name` in the model's action table
 int ActionIndex(const model::ModelConfig& c, const std::string& name) {
   return static_cast<int>(std::find(c.actions.begin(), c.actions.end(), name) - c.actions.begin());
 }
+
+// a tiny random model that prefers one action (`bias` as make-random-model's
+// --action-bias NAME=LOGIT) and its folder; `model` is null when either
+// failed, and the failure is reported
+struct BiasedModel {
+  std::string dir;
+  std::unique_ptr<model::Model> model;
+};
+BiasedModel LoadBiasedModel(int seed, const std::string& bias) {
+  BiasedModel m;
+  absl::StatusOr<std::string> dir = testing::RandomModelDir("tiny", seed, bias);
+  absl::StatusOr<std::unique_ptr<model::Model>> loaded =
+      dir.ok() ? model::Model::Load(*dir) : absl::StatusOr<std::unique_ptr<model::Model>>(dir.status());
+  if (!loaded.ok()) {
+    ADD_FAILURE() << loaded.status();
+    return m;
+  }
+  m.dir = *dir;
+  m.model = std::move(*loaded);
+  return m;
+}
+
+// the response carries what the in-process model produced, every float bit for bit
 
 void ExpectSameOutput(const model::StepOutput& ref, const v1::StepResponse& r,
                       const model::ModelConfig& config) {
@@ -436,17 +458,15 @@ TEST_F(EmbertdTest, KnownBlockedMoveAheadBecomesTheLikelierTurn) {
 // replaces it by the likeliest other action (interactions included) and the
 // session goes on as an in-process one told of the replacement.
 TEST_F(EmbertdTest, PutWithAnEmptyHandBecomesTheNextChoice) {
-  absl::StatusOr<std::string> dir = testing::RandomModelDir("tiny", 3, "PutObject=6");
-  ASSERT_TRUE(dir.ok()) << dir.status();
-  absl::StatusOr<std::unique_ptr<model::Model>> putter = model::Model::Load(*dir);
-  ASSERT_TRUE(putter.ok()) << putter.status();
-  const model::ModelConfig& c = (*putter)->config();
+  BiasedModel putter = LoadBiasedModel(3, "PutObject=6");
+  ASSERT_NE(putter.model, nullptr);
+  const model::ModelConfig& c = putter.model->config();
   const int put = ActionIndex(c, "PutObject");
-  EmbertdProcess server = StartServer({}, "warn", *dir);
+  EmbertdProcess server = StartServer({}, "warn", putter.dir);
   auto stub = Connect(server.addresses()[0]);
   std::mt19937_64 rng(21);
   v1::CreateSessionRequest create = CreateRequest(1);
-  Reference ref = NewReference(create, putter->get());
+  Reference ref = NewReference(create, putter.model.get());
   v1::StepRequest step;
   step.set_session_id(Create(stub.get(), create));
   step.set_include_tensors(true);
@@ -470,7 +490,7 @@ TEST_F(EmbertdTest, PutWithAnEmptyHandBecomesTheNextChoice) {
         if (a != put && (best < 0 || p(a) > p(best))) best = a;
       }
       expected.action = best;
-      EXPECT_TRUE((*putter)->OverridePreviousAction(ref.session, best).ok());
+      EXPECT_TRUE(putter.model->OverridePreviousAction(ref.session, best).ok());
     }
     EXPECT_EQ(r.known_failure(), empty ? "hand_empty" : "");
     ExpectSameOutput(expected, r, c);
@@ -493,17 +513,15 @@ TEST_F(EmbertdTest, PutWithAnEmptyHandBecomesTheNextChoice) {
 // been in, and the session goes on as an in-process one told of it. The test
 // tracks the agent's cells and arrivals itself, on a floor with no walls.
 TEST_F(EmbertdTest, ASpinInPlaceEscapesAheadAfterTheArrivalLimit) {
-  absl::StatusOr<std::string> dir = testing::RandomModelDir("tiny", 5, "RotateRight=6");
-  ASSERT_TRUE(dir.ok()) << dir.status();
-  absl::StatusOr<std::unique_ptr<model::Model>> spinner = model::Model::Load(*dir);
-  ASSERT_TRUE(spinner.ok()) << spinner.status();
-  const model::ModelConfig& c = (*spinner)->config();
+  BiasedModel spinner = LoadBiasedModel(5, "RotateRight=6");
+  ASSERT_NE(spinner.model, nullptr);
+  const model::ModelConfig& c = spinner.model->config();
   const int move_ahead = ActionIndex(c, "MoveAhead");
   // drives one session for `steps` steps; returns the escapes
   auto drive = [&](v1::Agent::Stub* stub, int limit, int steps) {
     std::mt19937_64 rng(31);
     v1::CreateSessionRequest create = CreateRequest(1);
-    Reference ref = NewReference(create, spinner->get());
+    Reference ref = NewReference(create, spinner.model.get());
     v1::StepRequest step;
     step.set_session_id(Create(stub, create));
     step.set_include_tensors(true);
@@ -524,7 +542,7 @@ TEST_F(EmbertdTest, ASpinInPlaceEscapesAheadAfterTheArrivalLimit) {
       const bool escape = limit > 0 && move && chosen != "MoveAhead" && arrivals[{x, z, heading}] >= limit;
       if (escape) {
         expected.action = move_ahead;
-        EXPECT_TRUE((*spinner)->OverridePreviousAction(ref.session, move_ahead).ok());
+        EXPECT_TRUE(spinner.model->OverridePreviousAction(ref.session, move_ahead).ok());
         ++escapes;
       }
       EXPECT_EQ(r.loop_escape(), escape) << "step " << t;
@@ -543,7 +561,7 @@ TEST_F(EmbertdTest, ASpinInPlaceEscapesAheadAfterTheArrivalLimit) {
     return escapes;
   };
   {
-    EmbertdProcess server = StartServer({}, "warn", *dir);
+    EmbertdProcess server = StartServer({}, "warn", spinner.dir);
     auto stub = Connect(server.addresses()[0]);
     grpc::ClientContext info_ctx;
     v1::ModelInfo info;
@@ -560,7 +578,7 @@ TEST_F(EmbertdTest, ASpinInPlaceEscapesAheadAfterTheArrivalLimit) {
     stub.reset();
     EXPECT_EQ(server.Stop(SIGTERM), 0);
   }
-  EmbertdProcess server = StartServer({"--loop-escape-arrivals", "0"}, "warn", *dir);
+  EmbertdProcess server = StartServer({"--loop-escape-arrivals", "0"}, "warn", spinner.dir);
   auto stub = Connect(server.addresses()[0]);
   EXPECT_EQ(drive(stub.get(), 0, 40), 0);
   stub.reset();
