@@ -74,8 +74,8 @@ absl::Status ApplyOutcomeMemory(const model::Model& model, StepJob& job, Session
                       memory.ArrivalsHere(yaw) >= e.loop_escape_arrivals;
   if (why.empty() && !escape) return absl::OkStatus();
   const bool navigation = IsMove(chosen) || chosen == "LookUp" || chosen == "LookDown";
-  // by where it leads (fewest arrivals first, a known blocked cell last) when
-  // replacing a MoveAhead or escaping a loop, then by the model's probability
+  // the least worn first (OutcomeMemory::Wear; a MoveAhead known blocked is
+  // worn most) when replacing a MoveAhead or escaping a loop, then the likeliest
   const bool by_arrivals = escape || chosen == "MoveAhead";
   const auto p = [&](int a) { return job.output.action_probs[static_cast<size_t>(a)]; };
   const auto worn = [&](int a) {

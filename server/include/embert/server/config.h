@@ -34,8 +34,8 @@ struct ServerConfig {
   // is replaced by the next choice (StepResponse.known_failure).
   bool avoid_known_failures = true;
   // A move chosen where the agent has arrived this many times (the same cell
-  // and heading) is replaced by the move toward the least visited cell
-  // (StepResponse.loop_escape); 0: never.
+  // and heading) is replaced by the least worn move (OutcomeMemory::Wear,
+  // StepResponse.loop_escape); 0: never.
   int loop_escape_arrivals = 4;
   std::string log_level = "info";
 
