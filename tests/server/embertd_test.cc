@@ -85,7 +85,6 @@ BiasedModel LoadBiasedModel(int seed, const std::string& bias) {
 }
 
 // the response carries what the in-process model produced, every float bit for bit
-
 void ExpectSameOutput(const model::StepOutput& ref, const v1::StepResponse& r,
                       const model::ModelConfig& config) {
   EXPECT_EQ(static_cast<int>(r.step()), ref.step);
@@ -367,7 +366,9 @@ TEST_F(EmbertdTest, RecoveryOnReportedFailure) {
 // nothing is turned.
 TEST_F(EmbertdTest, KnownBlockedMoveAheadBecomesTheLikelierTurn) {
   const model::ModelConfig& c = walker_->config();
-  // the session refuses MoveAheads facing east; facing west they pass
+  // the session refuses MoveAheads facing east; facing west they pass. The
+  // agent never leaves its cell and the panorama keeps facing east, so the two
+  // turns are equally worn (OutcomeMemory::Wear) and the likelier is taken
   constexpr float kBlockedYaw = 90, kOtherYaw = 270;
   const int move_ahead = ActionIndex(c, "MoveAhead"), left = ActionIndex(c, "RotateLeft"),
             right = ActionIndex(c, "RotateRight");
