@@ -68,8 +68,8 @@ void AddServerFlags(CLI::App& app, ServerFlags* f) {
        "into a cell where one was refused (default " +
            std::string(d.avoid_known_failures ? "true" : "false") + ")");
   Bind(app, f, "--loop-escape-arrivals", &ServerConfig::loop_escape_arrivals,
-       "a move chosen at a cell and heading the agent has arrived at this often becomes the move "
-       "toward the least visited cell; 0: never (default " +
+       "a move chosen at a cell and heading the agent has arrived at this often becomes the least "
+       "worn move (docs/api.md, Loop escape); 0: never (default " +
            std::to_string(d.loop_escape_arrivals) + ")");
   Bind(app, f, "--log-level", &ServerConfig::log_level,
        "trace|debug|info|warn|error|critical|off");

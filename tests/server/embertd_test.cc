@@ -537,10 +537,10 @@ TEST_F(EmbertdTest, ASpinInPlaceEscapesAheadAfterTheArrivalLimit) {
       if (!gs.ok()) return -1;
       model::StepOutput expected = ReferenceStep(&ref, step.panorama());
       const std::string& chosen = c.actions[static_cast<size_t>(expected.action)];
-      const bool move = chosen == "RotateRight" || chosen == "RotateLeft" || chosen == "MoveAhead";
       // a spin's every turn leads to a state it has reached before, the cell
-      // ahead is new: the escape is the MoveAhead
-      const bool escape = limit > 0 && move && chosen != "MoveAhead" && arrivals[{x, z, heading}] >= limit;
+      // ahead is new: the escape is the MoveAhead, and a chosen MoveAhead stands
+      const bool turn = chosen == "RotateRight" || chosen == "RotateLeft";
+      const bool escape = limit > 0 && turn && arrivals[{x, z, heading}] >= limit;
       if (escape) {
         expected.action = move_ahead;
         EXPECT_TRUE(spinner.model->OverridePreviousAction(ref.session, move_ahead).ok());
