@@ -9,6 +9,7 @@ add_library(embert_server STATIC
   src/session_registry.cc
   src/stats.cc
   src/step_batcher.cc
+  src/class_words.cc
   src/outcome_memory.cc
   src/step_executor.cc
   src/validate.cc

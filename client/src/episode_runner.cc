@@ -1,6 +1,8 @@
 #include "embert/client/episode_runner.h"
 
 #include <algorithm>
+#include <array>
+#include <string>
 #include <utility>
 
 #include "absl/strings/numbers.h"
@@ -129,6 +131,7 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
   create.set_annotation(static_cast<uint32_t>(o.annotation));
   create.mutable_options()->set_max_steps(static_cast<uint32_t>(o.max_steps));
   create.mutable_options()->set_max_failures(static_cast<uint32_t>(o.max_failures));
+  create.mutable_options()->set_include_labels(o.details);
   create.set_include_frames(o.frames);
   v1::CreateEpisodeResponse episode;
   {
@@ -176,7 +179,17 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
     }
     if (o.agent == AgentKind::kModel) {
       *step.mutable_panorama() = std::move(*obs.mutable_panorama());
+      // the labels stay here: embertd gets none (FitPanorama drops them)
+      std::array<std::vector<std::string>, 4> labels;
+      for (int v = 0; o.details && v < step.panorama().views_size() && v < 4; ++v) {
+        const int keep = ep.model.objects_per_view[static_cast<size_t>(v)];
+        for (const v1::Detection& d : step.panorama().views(v).detections()) {
+          if (static_cast<int>(labels[static_cast<size_t>(v)].size()) == keep) break;
+          labels[static_cast<size_t>(v)].push_back(d.label().object_id());
+        }
+      }
       FitPanorama(ep.model, step.mutable_panorama());
+      step.set_include_tensors(o.details);
       v1::StepResponse out;
       grpc::ClientContext ctx;
       SetDeadline(&ctx, ep.rpc_timeout);
@@ -197,10 +210,26 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
       if (!rec.known_failure.empty()) result.known_failures[rec.known_failure]++;
       rec.loop_escape = out.loop_escape();
       result.loop_escapes += out.loop_escape() ? 1 : 0;
+      rec.pickup_grounding = out.pickup_grounding();
+      if (!rec.pickup_grounding.empty()) result.pickups_grounded[rec.pickup_grounding]++;
+      if (out.has_navigation_target() && out.navigation_target().view() < labels.size()) {
+        const v1::ObjectChoice& nav = out.navigation_target();
+        const std::vector<std::string>& in_view = labels[nav.view()];
+        rec.nav_view = static_cast<int>(nav.view());
+        if (nav.detection() < in_view.size()) rec.nav_target = in_view[nav.detection()];
+      }
+      if (IsInteraction(req.action())) {
+        for (const std::string& id : labels[0]) {
+          if (!id.empty()) rec.candidates.push_back(id);
+        }
+      }
       if (IsInteraction(req.action()) && out.has_object()) {
         rec.view = static_cast<int>(out.object().view());
         rec.detection = static_cast<int>(out.object().detection());
         rec.object_prob = out.object().prob();
+        if (rec.view == 0 && rec.detection >= 0 && rec.detection < out.object_logits_size()) {
+          rec.object_logit = out.object_logits(rec.detection);
+        }
         rec.box = {out.object().box().x1(), out.object().box().y1(), out.object().box().x2(),
                    out.object().box().y2()};
         const v1::PanoramaView& front = step.panorama().views(0);

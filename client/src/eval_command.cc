@@ -130,6 +130,7 @@ int RunEval(const EvalFlags& f) {
       o.max_steps = f.max_steps;
       o.max_failures = f.max_failures;
       o.frames = !f.record.empty();
+      o.details = o.frames;
       absl::StatusOr<EpisodeRunResult> r = RunEpisode(ep, o);
       if (r.ok() && !f.record.empty()) {
         auto rec = WriteRecording(f.record, *r, f.agent, RecordFormat::kMp4);
@@ -167,6 +168,7 @@ int RunEval(const EvalFlags& f) {
   std::map<std::string, int> failed;  // "MoveAhead blocked" -> failed steps
   std::map<std::string, int> avoided;  // "blocked" -> actions embertd replaced
   int loop_escapes = 0;                // moves embertd replaced to leave a loop
+  std::map<std::string, int> grounded;  // "search" -> PickupObjects embertd changed
   nlohmann::json detail = nlohmann::json::array();
   for (int i = 0; i < n; ++i) {
     const auto& r = results[static_cast<size_t>(i)];
@@ -192,19 +194,26 @@ int RunEval(const EvalFlags& f) {
       avoided[key] += count;
       replaced += count;
     }
-    detail.push_back({{"task", r->task},
-                      {"annotation", r->annotation},
-                      {"task_type", r->task_type},
-                      {"success", r->success},
-                      {"gc_met", r->gc_met},
-                      {"gc_total", r->gc_total},
-                      {"steps", r->steps},
-                      {"expert_steps", r->expert_steps},
-                      {"failures", r->failures},
-                      {"end_reason", r->end_reason},
-                      {"recovered", r->recovered},
-                      {"known_failures_avoided", replaced},
-                      {"loop_escapes", r->loop_escapes}});
+    int grounded_here = 0;
+    for (const auto& [key, count] : r->pickups_grounded) {
+      grounded[key] += count;
+      grounded_here += count;
+    }
+    detail.push_back(
+        {{"task", r->task},
+         {"annotation", r->annotation},
+         {"task_type", r->task_type},
+         {"success", r->success},
+         {"gc_met", r->gc_met},
+         {"gc_total", r->gc_total},
+         {"steps", r->steps},
+         {"expert_steps", r->expert_steps},
+         {"failures", r->failures},
+         {"end_reason", r->end_reason},
+         {"recovered", r->recovered},
+         {"known_failures_avoided", replaced},
+         {"loop_escapes", r->loop_escapes},
+         {"pickups_grounded", grounded_here}});
     loop_escapes += r->loop_escapes;
   }
 
@@ -239,6 +248,9 @@ int RunEval(const EvalFlags& f) {
   for (const auto& [key, count] : avoided) std::printf(" %s %d", key.c_str(), count);
   std::printf("%s\n", avoided.empty() ? " none" : "");
   std::printf("loop escapes: %d\n", loop_escapes);
+  std::printf("pickups grounded:");
+  for (const auto& [key, count] : grounded) std::printf(" %s %d", key.c_str(), count);
+  std::printf("%s\n", grounded.empty() ? " none" : "");
   std::printf("\n%d steps, %.2f steps/s with %d jobs\n", total_steps, total_steps / wall_s, f.jobs);
   std::printf(
       "per step (ms): simulator %.2f  rendering+perception %.2f  render queue %.2f  model %.2f  "
@@ -264,6 +276,7 @@ int RunEval(const EvalFlags& f) {
                         {"failed_actions", failed},
                         {"known_failures_avoided", avoided},
                         {"loop_escapes", loop_escapes},
+                        {"pickups_grounded", grounded},
                         {"steps", total_steps},
                         {"wall_s", wall_s},
                         {"steps_per_s", total_steps / wall_s},

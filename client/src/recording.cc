@@ -52,7 +52,8 @@ cv::Mat ComposeFrame(const EpisodeRunResult& r, const StepRecord& s) {
   if (!s.target.empty()) absl::StrAppend(&action, "  -> ", s.target.substr(0, s.target.find('|')));
   absl::StrAppend(&action, s.success ? "  ok" : "  FAILED", s.recovered ? "  (recovered)" : "",
                   s.known_failure.empty() ? "" : "  (replaced: " + s.known_failure + ")",
-                  s.loop_escape ? "  (loop escape)" : "");
+                  s.loop_escape ? "  (loop escape)" : "",
+                  s.pickup_grounding.empty() ? "" : "  (grounded: " + s.pickup_grounding + ")");
   PutLine(frame, action, kPanel + 18, s.success ? cv::Scalar(230, 230, 230) : cv::Scalar(90, 90, 255));
   if (!s.failure.empty()) PutLine(frame, s.failure, kPanel + 36, cv::Scalar(90, 90, 255));
   const std::string instr =
@@ -80,11 +81,16 @@ std::string TrajectoryJson(const EpisodeRunResult& r, const std::string& agent) 
                      {"detection", s.detection},
                      {"box", {s.box[0], s.box[1], s.box[2], s.box[3]}},
                      {"object_prob", s.object_prob},
+                     {"object_logit", s.object_logit},
+                     {"nav_view", s.nav_view},
+                     {"nav_target", s.nav_target},
+                     {"candidates", s.candidates},
                      {"instruction_index", s.instruction_index},
                      {"instruction", s.instruction},
                      {"recovered", s.recovered},
                      {"known_failure", s.known_failure},
                      {"loop_escape", s.loop_escape},
+                     {"pickup_grounding", s.pickup_grounding},
                      {"success", s.success},
                      {"failure", s.failure},
                      {"target", s.target}});

@@ -72,8 +72,9 @@ void PrintStep(const StepRecord& s) {
                               : std::string("mask");
     if (!s.target.empty()) absl::StrAppend(&object, " -> ", s.target);
   }
-  const std::string replaced = s.known_failure.empty() ? (s.loop_escape ? "  (loop escape)" : "")
-                                                       : "  (replaced: " + s.known_failure + ")";
+  std::string replaced = s.known_failure.empty() ? (s.loop_escape ? "  (loop escape)" : "")
+                                                 : "  (replaced: " + s.known_failure + ")";
+  if (!s.pickup_grounding.empty()) absl::StrAppend(&replaced, "  (grounded: ", s.pickup_grounding, ")");
   std::printf("%4d  %-15s %-48s instr %d  %s%s%s\n", s.step, s.action.c_str(), object.c_str(),
               s.instruction_index, s.success ? "ok" : ("FAILED " + s.failure).c_str(),
               s.recovered ? "  (recovered)" : "", replaced.c_str());
@@ -99,6 +100,7 @@ int RunRun(const RunFlags& f) {
   o.max_steps = f.max_steps;
   o.max_failures = f.max_failures;
   o.frames = !f.record.empty();
+  o.details = o.frames || !f.json.empty();
   if (!f.quiet) std::printf("task %s (annotation %d), agent %s\n", f.task.c_str(), f.annotation, f.agent.c_str());
   auto result = RunEpisode(ep, o, f.quiet ? nullptr : std::function<void(const StepRecord&)>(PrintStep));
   if (!result.ok()) {

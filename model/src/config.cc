@@ -1,5 +1,6 @@
 #include "embert/model/config.h"
 
+#include <algorithm>
 #include <fstream>
 #include <sstream>
 
@@ -76,6 +77,8 @@ const char* const kKnownKeys[] = {
     "has_receptacle_scorer",
     "actor_reads_target",
     "object_tags",
+    "object_tag_classes",
+    "object_tag_pickupable",
     "next_instruction_threshold",
     "max_text_length",
     "object_heading",
@@ -153,6 +156,23 @@ absl::StatusOr<ModelConfig> ParseModelConfig(std::string_view json_text) {
       c.actions.push_back(n.get<std::string>());
     }
   }
+  for (auto [key, out] :
+       {std::pair<const char*, std::vector<std::string>*>{"object_tag_classes", &c.object_tag_classes},
+        {"object_tag_pickupable", &c.object_tag_pickupable}}) {
+    if (auto it = j.find(key); it != j.end()) {
+      if (!it->is_array()) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("config.json: key '", key, "' must be an array of strings"));
+      }
+      for (const json& n : *it) {
+        if (!n.is_string() || n.get<std::string>().size() > 64) {
+          return absl::InvalidArgumentError(
+              absl::StrCat("config.json: key '", key, "' must hold strings of at most 64 bytes"));
+        }
+        out->push_back(n.get<std::string>());
+      }
+    }
+  }
   for (auto [key, out] : {std::pair<const char*, bool*>{"has_receptacle_scorer", &c.has_receptacle_scorer},
                           {"decoder_mask_empty_memory", &c.decoder_mask_empty_memory},
                           {"actor_reads_target", &c.actor_reads_target}}) {
@@ -181,6 +201,18 @@ absl::StatusOr<ModelConfig> ParseModelConfig(std::string_view json_text) {
     return absl::InvalidArgumentError(absl::StrCat(
         "config.json: 'hidden_size' (", c.hidden_size, ") must be divisible by 'num_attention_heads' (",
         c.num_attention_heads, ")"));
+  }
+  if (!c.object_tag_classes.empty() && static_cast<int>(c.object_tag_classes.size()) != c.object_tags) {
+    return absl::InvalidArgumentError(absl::StrCat("config.json: 'object_tag_classes' has ",
+                                                   c.object_tag_classes.size(), " names, 'object_tags' is ",
+                                                   c.object_tags));
+  }
+  for (const std::string& name : c.object_tag_pickupable) {
+    if (name.empty() || std::find(c.object_tag_classes.begin(), c.object_tag_classes.end(), name) ==
+                            c.object_tag_classes.end()) {
+      return absl::InvalidArgumentError(absl::StrCat("config.json: 'object_tag_pickupable' names '", name,
+                                                     "', which is not one of 'object_tag_classes'"));
+    }
   }
   if (c.max_text_length > c.max_position_embeddings) {
     return absl::InvalidArgumentError(absl::StrCat(
@@ -232,6 +264,8 @@ std::string ModelConfigToJson(const ModelConfig& c) {
       {"has_receptacle_scorer", c.has_receptacle_scorer},
       {"actor_reads_target", c.actor_reads_target},
       {"object_tags", c.object_tags},
+      {"object_tag_classes", c.object_tag_classes},
+      {"object_tag_pickupable", c.object_tag_pickupable},
       {"next_instruction_threshold", c.next_instruction_threshold},
       {"max_text_length", c.max_text_length},
   };

@@ -281,7 +281,15 @@ absl::Status Model::StepBatch(std::span<Session* const> sessions, std::span<cons
     s.prev_action = o.action;
     ++s.step;
     s.has_last = true;
+    o.object_tags.clear();  // the session keeps no tags: a recovery repeats none
     s.last = o;
+    o.object_tags.assign(c.object_tags > 0 ? static_cast<size_t>(n) : 0, -1);
+    for (int d = ws->det_offset[static_cast<size_t>(i)];
+         c.object_tags > 0 && d < ws->det_offset[static_cast<size_t>(i) + 1]; ++d) {
+      const float* p = ws->tag_probs.data() + static_cast<size_t>(d) * c.object_tags;
+      o.object_tags[static_cast<size_t>(ws->det_slot[static_cast<size_t>(d)])] =
+          static_cast<int>(std::max_element(p, p + c.object_tags) - p);
+    }
     s.last_front_count = static_cast<int>(in.views[0].detections.size());
     std::fill(s.tried.begin(), s.tried.end(), 0);
     if (o.object.view == 0) s.tried[static_cast<size_t>(o.object.index)] = 1;
@@ -307,6 +315,25 @@ absl::Status Model::OverridePreviousAction(Session& session, int action) const {
   return absl::OkStatus();
 }
 
+absl::Status Model::OverridePreviousObject(Session& session, int index) const {
+  if (session.state_ == nullptr) return absl::InvalidArgumentError("session is empty");
+  Session::State& s = *session.state_;
+  if (s.config_fingerprint != impl_->fingerprint) {
+    return absl::InvalidArgumentError("session belongs to a model with another config");
+  }
+  if (!s.has_last)
+    return absl::FailedPreconditionError("OverridePreviousObject: the session has no step yet");
+  if (index < 0 || index >= s.last_front_count) {
+    return absl::InvalidArgumentError(absl::StrCat("index = ", index, " is outside the last step's ",
+                                                   s.last_front_count, " front-view detections"));
+  }
+  std::fill(s.tried.begin(), s.tried.end(), 0);
+  s.tried[static_cast<size_t>(index)] = 1;
+  s.last.object.view = 0;
+  s.last.object.index = index;
+  return absl::OkStatus();
+}
+
 bool FailureDependsOnObject(std::string_view failure_reason) {
   // the simulator's reasons (sim/include/embert/sim/action.h) that no other target can change
   static constexpr std::string_view kAboutTheAgent[] = {"hand_empty", "hand_full",     "no_knife",
@@ -329,6 +356,7 @@ absl::Status Model::Recover(Session& session, StepOutput* out, const RecoveryRul
                           failed == ActionIndex(c, "LookUp") || failed == ActionIndex(c, "LookDown") ||
                           failed == ActionIndex(c, "Stop");
   *out = s.last;
+  out->object_tags.clear();
   out->step = s.step;
   out->recovered = true;
   out->advanced = false;

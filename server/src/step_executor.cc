@@ -1,6 +1,8 @@
 #include "embert/server/step_executor.h"
 
 #include <algorithm>
+#include <array>
+#include <cmath>
 #include <cstdint>
 #include <string_view>
 #include <utility>
@@ -32,6 +34,37 @@ absl::Status CheckRecoverable(const model::Model& model, const StepJob& job,
 
 // The moves a replacement of a navigation action chooses from.
 bool IsMove(std::string_view a) { return a == "MoveAhead" || a == "RotateLeft" || a == "RotateRight"; }
+
+// Whether action `a` is a better replacement than `b`: the less worn first
+// when `by_wear` (OutcomeMemory::Wear; a move into a known-blocked cell is worn
+// most, a non-move more), then the likelier.
+bool Better(const model::ModelConfig& c, const StepJob& job, const OutcomeMemory& memory, bool by_wear, int a,
+            int b) {
+  const float yaw = job.input.input.agent_yaw_deg;
+  const auto worn = [&](int x) {
+    return memory.WearAfter(c.actions[static_cast<size_t>(x)], yaw)
+        .value_or(OutcomeMemory::Wear{true, INT32_MAX, INT32_MAX});
+  };
+  if (by_wear && worn(a) != worn(b)) return worn(a) < worn(b);
+  return job.output.action_probs[static_cast<size_t>(a)] > job.output.action_probs[static_cast<size_t>(b)];
+}
+
+// The best action (Better) other than the chosen one that `allowed` admits by
+// name and that the outcome memory does not know to fail; -1 when none.
+template <typename Allowed>
+int BestReplacement(const model::ModelConfig& c, const StepJob& job, const OutcomeMemory& memory,
+                    bool by_wear, Allowed allowed) {
+  const float yaw = job.input.input.agent_yaw_deg;
+  const float horizon = job.input.input.camera_horizon_deg;
+  int best = -1;
+  for (int a = 0; a < c.num_actions(); ++a) {
+    const std::string& name = c.actions[static_cast<size_t>(a)];
+    if (a == job.output.action || !allowed(name) || !memory.KnownFailure(name, yaw, horizon).empty())
+      continue;
+    if (best < 0 || Better(c, job, memory, by_wear, a, best)) best = a;
+  }
+  return best;
+}
 
 // After a step that ran: records in the session's outcome memory what the
 // request reports of the session's previous action and where the agent now
@@ -76,27 +109,12 @@ absl::Status ApplyOutcomeMemory(const model::Model& model, StepJob& job, Session
   const bool navigation = IsMove(chosen) || chosen == "LookUp" || chosen == "LookDown";
   // the least worn first (OutcomeMemory::Wear; a MoveAhead known blocked is
   // worn most) when replacing a MoveAhead or escaping a loop, then the likeliest
-  const bool by_arrivals = escape || chosen == "MoveAhead";
-  const auto p = [&](int a) { return job.output.action_probs[static_cast<size_t>(a)]; };
-  const auto worn = [&](int a) {
-    return memory.WearAfter(c.actions[static_cast<size_t>(a)], yaw)
-        .value_or(OutcomeMemory::Wear{true, INT32_MAX, INT32_MAX});
-  };
-  const auto better = [&](int a, int b) {
-    if (by_arrivals && worn(a) != worn(b)) return worn(a) < worn(b);
-    return p(a) > p(b);
-  };
-  int best = escape ? job.output.action : -1;
-  for (int a = 0; a < c.num_actions(); ++a) {
-    const std::string& name = c.actions[static_cast<size_t>(a)];
-    if (a == job.output.action || (navigation && !IsMove(name)) ||
-        !memory.KnownFailure(name, yaw, horizon).empty()) {
-      continue;
-    }
-    if (best < 0 || better(a, best)) best = a;
-  }
+  const bool by_wear = escape || chosen == "MoveAhead";
+  int best = BestReplacement(c, job, memory, by_wear,
+                             [&](const std::string& name) { return !navigation || IsMove(name); });
+  if (escape && best >= 0 && !Better(c, job, memory, true, best, job.output.action)) best = -1;
   // nothing else to take, or the choice already leads where the escape would
-  if (best < 0 || best == job.output.action) return absl::OkStatus();
+  if (best < 0) return absl::OkStatus();
   if (absl::Status s = model.OverridePreviousAction(e.session, best); !s.ok()) return s;
   job.output.action = best;
   job.known_failure = std::string(why);
@@ -104,9 +122,79 @@ absl::Status ApplyOutcomeMemory(const model::Model& model, StepJob& job, Session
   return absl::OkStatus();
 }
 
+// Pickup grounding (docs/api.md): a PickupObject the network chose on an
+// object whose tag class neither the goal nor the present instruction names
+// (ClassWords), when they name some class that can be picked up, is changed
+//   - to the likeliest front detection of a named class ("other_object");
+//   - with none in front, to the turn toward the likeliest one in another
+//     view, the less worn turn for the back view ("turn_to_object");
+//   - with none in view, to the least worn move ("search").
+// The model is told of the change.
+absl::Status GroundPickup(const model::Model& model, const ClassWords& words, StepJob& job, SessionEntry& e)
+    ABSL_EXCLUSIVE_LOCKS_REQUIRED(e.mu) {
+  const model::ModelConfig& c = model.config();
+  model::StepOutput& o = job.output;
+  if (!e.ground_pickups || !words.has_pickupable() || o.recovered || o.object_tags.empty() ||
+      c.actions[static_cast<size_t>(o.action)] != "PickupObject") {
+    return absl::OkStatus();
+  }
+  ClassWords::WordSet named;
+  ClassWords::AddTextWords(e.goal, &named);
+  if (o.instruction_index >= 0 && o.instruction_index < static_cast<int>(e.instructions.size())) {
+    ClassWords::AddTextWords(e.instructions[static_cast<size_t>(o.instruction_index)], &named);
+  }
+  if (!words.NamesAnyPickupable(named)) return absl::OkStatus();  // nothing to ground it in
+  const auto is_named = [&](int slot) {
+    return words.NamesPickupable(o.object_tags[static_cast<size_t>(slot)], named);
+  };
+  if (o.object.view == 0 && o.object.index >= 0 && is_named(o.object.index)) return absl::OkStatus();
+  // the likeliest named detection in each view
+  std::array<int, model::kNumViews> best{-1, -1, -1, -1};
+  for (int v = 0, slot = 0; v < model::kNumViews; slot += c.objects_per_view[static_cast<size_t>(v)], ++v) {
+    for (int i = slot; i < slot + c.objects_per_view[static_cast<size_t>(v)]; ++i) {
+      int& b = best[static_cast<size_t>(v)];
+      if (is_named(i) &&
+          (b < 0 || o.object_logits[static_cast<size_t>(i)] > o.object_logits[static_cast<size_t>(b)]))
+        b = i;
+    }
+  }
+  if (best[0] >= 0) {
+    if (absl::Status s = model.OverridePreviousObject(e.session, best[0]); !s.ok()) return s;
+    // its probability among the front view's detections
+    double sum = 0;
+    for (int i = 0; i < c.objects_per_view[0]; ++i) {
+      sum += std::exp(static_cast<double>(o.object_logits[static_cast<size_t>(i)]) -
+                      o.object_logits[static_cast<size_t>(best[0])]);
+    }
+    o.object.index = best[0];
+    o.object.prob = static_cast<float>(1.0 / sum);
+    job.pickup_grounding = "other_object";
+    return absl::OkStatus();
+  }
+  int view = -1;
+  for (int v = 1; v < model::kNumViews; ++v) {
+    const int b = best[static_cast<size_t>(v)];
+    if (b >= 0 && (view < 0 || o.object_logits[static_cast<size_t>(b)] >
+                                   o.object_logits[static_cast<size_t>(best[static_cast<size_t>(view)])]))
+      view = v;
+  }
+  // views go clockwise: right, back, left
+  const int action = BestReplacement(c, job, e.outcomes, true, [&](const std::string& name) {
+    if (view == 1) return name == "RotateRight";
+    if (view == 3) return name == "RotateLeft";
+    if (view == 2) return name == "RotateRight" || name == "RotateLeft";
+    return IsMove(name);
+  });
+  if (action < 0) return absl::OkStatus();
+  if (absl::Status s = model.OverridePreviousAction(e.session, action); !s.ok()) return s;
+  o.action = action;
+  job.pickup_grounding = view > 0 ? "turn_to_object" : "search";
+  return absl::OkStatus();
+}
+
 }  // namespace
 
-void RunStepJobs(const model::Model& model, std::span<StepJob* const> jobs,
+void RunStepJobs(const model::Model& model, const ClassWords& words, std::span<StepJob* const> jobs,
                  ServerStatsRecorder* stats) {
   // reused across calls on this thread so that the step path does not allocate
   thread_local std::vector<model::Session*> sessions;
@@ -163,6 +251,7 @@ void RunStepJobs(const model::Model& model, std::span<StepJob* const> jobs,
     SessionEntry& e = *job->session;
     e.mu.AssertHeld();
     if (job->status.ok()) job->status = ApplyOutcomeMemory(model, *job, e);
+    if (job->status.ok()) job->status = GroundPickup(model, words, *job, e);
     if (job->status.ok()) {
       e.last_action = job->output.action;
       e.last_yaw_deg = job->input.input.agent_yaw_deg;

@@ -2,6 +2,7 @@
 // by the embert client binary (issue 7 checks).
 #include <signal.h>
 
+#include <cmath>
 #include <filesystem>
 #include <map>
 #include <memory>
@@ -117,6 +118,7 @@ TEST_F(EndToEnd, ExpertEvalMatchesReplayThroughMasks) {
 // a random model runs episodes to their end: the failure limit, and the step limit
 TEST_F(EndToEnd, RandomModelEpisodesReachTheLimits) {
   std::map<std::string, int> ends;
+  int chosen = 0;  // interactions on a chosen detection
   const std::vector<std::vector<std::string>> runs = {
       {"--task", kLookAt},
       {"--task", kLookAt, "--annotation", "1"},
@@ -134,7 +136,22 @@ TEST_F(EndToEnd, RandomModelEpisodesReachTheLimits) {
     const std::string end = j["end_reason"];
     ends[end]++;
     int failed = 0;
-    for (const auto& s : j["trajectory"]) failed += s["success"].get<bool>() ? 0 : 1;
+    for (const auto& s : j["trajectory"]) {
+      failed += s["success"].get<bool>() ? 0 : 1;
+      // --json names what the agent saw: the navigation target and the front view's objects
+      if (s["nav_view"].get<int>() >= 0) {
+        EXPECT_NE(s["nav_target"], "") << s.dump();
+      }
+      const int d = s["detection"].get<int>();
+      if (d < 0) continue;
+      ++chosen;
+      ASSERT_LT(d, static_cast<int>(s["candidates"].size())) << s.dump();
+      EXPECT_TRUE(std::isfinite(s["object_logit"].get<double>())) << s.dump();
+      // the simulator resolves the chosen detection's mask to that detection's object
+      if (s["success"].get<bool>()) {
+        EXPECT_EQ(s["target"], s["candidates"][d]) << s.dump();
+      }
+    }
     EXPECT_EQ(j["failures"].get<int>(), failed);
     if (end == "max_failures") {
       EXPECT_EQ(failed, 10);
@@ -147,6 +164,7 @@ TEST_F(EndToEnd, RandomModelEpisodesReachTheLimits) {
   // the random model fails interactions until the 10-failure limit ends the episode
   EXPECT_GE(ends["max_failures"], 1);
   EXPECT_GE(ends["max_steps"], 1);
+  EXPECT_GT(chosen, 0);
 }
 
 // one frame per Act (the final Stop included), MP4 that decodes, and trajectory.json

@@ -69,6 +69,7 @@ std::string ValidateEvalJson(const nlohmann::json& j) {
                            {"episodes_detail", T::kArray},
                            {"failed_actions", T::kObject},
                            {"loop_escapes", T::kInt},
+                           {"pickups_grounded", T::kObject},
                            {"steps_per_s", T::kNumber},
                            {"time_ms_per_step", T::kObject}});
   if (e.empty()) e = Aggregate(j, "eval");
@@ -84,6 +85,8 @@ std::string ValidateEvalJson(const nlohmann::json& j) {
   int failures = 0, failed = 0;  // over the episodes, and by action and reason
   int avoided = 0, by_reason = 0;  // actions embertd replaced: over the episodes, and by reason
   int escapes = 0;                 // moves embertd replaced to leave a loop, over the episodes
+  int grounded = 0, by_how = 0;    // PickupObjects embertd changed: over the episodes, and by how
+  if (e = SumCounts(j["pickups_grounded"], "pickups_grounded", &by_how); !e.empty()) return e;
   if (e = SumCounts(j["failed_actions"], "failed_actions", &failed); !e.empty()) return e;
   if (e = SumCounts(j["known_failures_avoided"], "known_failures_avoided", &by_reason); !e.empty()) return e;
   for (const auto& d : j["episodes_detail"]) {
@@ -99,7 +102,8 @@ std::string ValidateEvalJson(const nlohmann::json& j) {
                  {"failures", T::kInt},
                  {"end_reason", T::kString},
                  {"known_failures_avoided", T::kInt},
-                 {"loop_escapes", T::kInt}});
+                 {"loop_escapes", T::kInt},
+                 {"pickups_grounded", T::kInt}});
     if (!e.empty()) return e;
     const std::string end = d["end_reason"];
     if (end != "stop" && end != "max_steps" && end != "max_failures") {
@@ -112,6 +116,11 @@ std::string ValidateEvalJson(const nlohmann::json& j) {
     failures += d["failures"].get<int>();
     avoided += d["known_failures_avoided"].get<int>();
     escapes += d["loop_escapes"].get<int>();
+    grounded += d["pickups_grounded"].get<int>();
+  }
+  if (by_how != grounded) {
+    return "pickups_grounded add up to " + std::to_string(by_how) +
+           ", episodes_detail[].pickups_grounded to " + std::to_string(grounded);
   }
   if (escapes != j["loop_escapes"].get<int>()) {
     return "loop_escapes = " + std::to_string(j["loop_escapes"].get<int>()) +
@@ -149,11 +158,16 @@ std::string ValidateTrajectoryJson(const nlohmann::json& j) {
                  {"detection", T::kInt},
                  {"box", T::kArray},
                  {"object_prob", T::kNumber},
+                 {"object_logit", T::kNumber},
+                 {"nav_view", T::kInt},
+                 {"nav_target", T::kString},
+                 {"candidates", T::kArray},
                  {"instruction_index", T::kInt},
                  {"instruction", T::kString},
                  {"recovered", T::kBool},
                  {"known_failure", T::kString},
                  {"loop_escape", T::kBool},
+                 {"pickup_grounding", T::kString},
                  {"success", T::kBool},
                  {"failure", T::kString},
                  {"target", T::kString}});

@@ -103,6 +103,34 @@ TEST(ModelConfigTest, CrossFieldRules) {
   EXPECT_THAT(heads.status().message(), HasSubstr("divisible"));
 }
 
+TEST(ModelConfigTest, TagClassNamesMatchTheTagsAndThePickupableAreAmongThem) {
+  auto named = ParseModelConfig(R"({"object_tags": 3, "object_tag_classes": ["", "Apple", "Sink"],
+      "object_tag_pickupable": ["Apple"]})");
+  ASSERT_TRUE(named.ok()) << named.status();
+  EXPECT_EQ(named->object_tag_classes, (std::vector<std::string>{"", "Apple", "Sink"}));
+  EXPECT_EQ(named->object_tag_pickupable, (std::vector<std::string>{"Apple"}));
+  auto back = ParseModelConfig(ModelConfigToJson(*named));
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->object_tag_classes, named->object_tag_classes);
+  EXPECT_EQ(back->object_tag_pickupable, named->object_tag_pickupable);
+  EXPECT_TRUE(ParseModelConfig(R"({"object_tags": 3})")->object_tag_classes.empty());
+
+  auto count = ParseModelConfig(R"({"object_tags": 2, "object_tag_classes": ["Apple"]})");
+  ASSERT_FALSE(count.ok());
+  EXPECT_THAT(count.status().message(), HasSubstr("'object_tag_classes' has 1 names, 'object_tags' is 2"));
+  auto stranger = ParseModelConfig(R"({"object_tags": 1, "object_tag_classes": ["Apple"],
+      "object_tag_pickupable": ["Mug"]})");
+  ASSERT_FALSE(stranger.ok());
+  EXPECT_THAT(stranger.status().message(),
+              HasSubstr("names 'Mug', which is not one of 'object_tag_classes'"));
+  auto type = ParseModelConfig(R"({"object_tags": 1, "object_tag_classes": [1]})");
+  ASSERT_FALSE(type.ok());
+  EXPECT_THAT(type.status().message(), HasSubstr("'object_tag_classes' must hold strings"));
+  auto scalar = ParseModelConfig(R"({"object_tag_pickupable": "Apple"})");
+  ASSERT_FALSE(scalar.ok());
+  EXPECT_THAT(scalar.status().message(), HasSubstr("'object_tag_pickupable' must be an array of strings"));
+}
+
 TEST(ModelConfigTest, RejectsMalformedJson) {
   EXPECT_FALSE(ParseModelConfig("{").ok());
   EXPECT_FALSE(ParseModelConfig("[1,2]").ok());

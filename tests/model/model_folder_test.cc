@@ -574,6 +574,34 @@ TEST_F(RecoverTest, FailedInteractionTriesEachFrontObjectInOrderThenNavigates) {
   EXPECT_EQ(o.step, 6);
 }
 
+TEST_F(RecoverTest, AnOverriddenObjectIsTheOneTriedAndTheStepsChoiceIsNot) {
+  ASSERT_NO_FATAL_FAILURE(StartForced(5, "PickupObject"));
+  Model* model = model_.get();
+  Session* s = &*session_;
+  StepOutput &o = first_, r;
+  EXPECT_TRUE(o.object_tags.empty());  // the model has no tags
+  const int chosen = o.object.index, other = (chosen + 1) % 5;
+  EXPECT_EQ(model->OverridePreviousObject(*s, 5).code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(model->OverridePreviousObject(*s, -1).code(), absl::StatusCode::kInvalidArgument);
+  ASSERT_TRUE(model->OverridePreviousObject(*s, other).ok());
+  EXPECT_EQ(s->step(), 1);  // not a step
+  // the recovery tries the four others, the step's own choice among them, never `other`
+  std::set<int> tried;
+  for (int k = 0; k < 4; ++k) {
+    ASSERT_TRUE(model->Recover(*s, &r).ok());
+    EXPECT_EQ(r.action, 5);
+    EXPECT_TRUE(r.object_tags.empty());
+    EXPECT_NE(r.object.index, other);
+    EXPECT_TRUE(tried.insert(r.object.index).second) << "object " << r.object.index << " tried twice";
+  }
+  EXPECT_TRUE(tried.count(chosen));
+  ASSERT_TRUE(model->Recover(*s, &r).ok());
+  EXPECT_EQ(r.action, BestMove(o));
+  auto fresh = model->NewSession("goal", {"one"});
+  ASSERT_TRUE(fresh.ok());
+  EXPECT_EQ(model->OverridePreviousObject(*fresh, 0).code(), absl::StatusCode::kFailedPrecondition);
+}
+
 TEST_F(RecoverTest, FailureNoOtherObjectCanFixMovesAtOnce) {
   ASSERT_NO_FATAL_FAILURE(StartForced(6, "PutObject"));
   // "hand_empty": every other target fails the same way

@@ -115,6 +115,13 @@ void Compare(const Episode& e, int t, const StepOutput& o, Errors* err) {
   }
   err->next = std::max(err->next, MaxDiff({o.next_instruction_logit}, Get(e, t, "next_instruction_logit"), "next", t));
   err->state = std::max(err->state, MaxDiff(o.state, Get(e, t, "state"), "state", t));
+  // with tags: the likeliest tag class of each detection, -1 in empty slots
+  char key[64];
+  std::snprintf(key, sizeof(key), "step.%03d.object_tags", t);
+  auto tags = e.file->ReadFloat(key);
+  EXPECT_EQ(std::vector<float>(o.object_tags.begin(), o.object_tags.end()),
+            tags.ok() ? *tags : std::vector<float>())
+      << "object_tags at step " << t;
   EXPECT_LE(err->action, tol) << "step " << t;
   EXPECT_LE(err->object, tol) << "step " << t;
   EXPECT_LE(err->receptacle, tol) << "step " << t;

@@ -13,10 +13,13 @@
 namespace embert::server::testing {
 
 // A random model of `size` (tiny|small|full) from scripts/make-random-model, in
-// <build>/test_models/, written once per (size, seed, action_bias) for all test
-// processes. action_bias: "" or the script's --action-bias NAME=LOGIT.
+// <build>/test_models/, written once per (size, seed, action_bias, tag_classes)
+// for all test processes. action_bias: "" or the script's --action-bias
+// NAME=LOGIT; tag_classes: "" or its --tag-classes A,B,... --tag-pickupable A,...
 absl::StatusOr<std::string> RandomModelDir(const std::string& size = "tiny", int seed = 0,
-                                           const std::string& action_bias = "");
+                                           const std::string& action_bias = "",
+                                           const std::string& tag_classes = "",
+                                           const std::string& tag_pickupable = "");
 
 // A fresh, empty folder under the test temp dir.
 std::string FreshDir(const std::string& name);

@@ -586,6 +586,131 @@ TEST_F(EmbertdTest, ASpinInPlaceEscapesAheadAfterTheArrivalLimit) {
   EXPECT_EQ(server.Stop(SIGTERM), 0);
 }
 
+// Pickup grounding (docs/api.md): a PickupObject on an object whose tag class
+// the goal and the present instruction do not name takes the likeliest front
+// detection of a named class, else turns toward the likeliest named one in a
+// side view, else searches with a move. Texts that name no class that can be
+// picked up, and a server with the grounding off, leave the choice alone.
+TEST_F(EmbertdTest, PickupGroundingKeepsThePickupToANamedClass) {
+  absl::StatusOr<std::string> dir =
+      testing::RandomModelDir("tiny", 7, "PickupObject=8", "Apple,Sink,Mug,Cup", "Apple,Mug,Cup");
+  ASSERT_TRUE(dir.ok()) << dir.status();
+  absl::StatusOr<std::unique_ptr<model::Model>> loaded = model::Model::Load(*dir);
+  ASSERT_TRUE(loaded.ok()) << loaded.status();
+  const model::Model& m = **loaded;
+  const model::ModelConfig& c = m.config();
+  ASSERT_EQ(c.object_tags, 4);
+  const int pickup = ActionIndex(c, "PickupObject");
+  const int front = c.objects_per_view[0];
+  // the instruction names one class; Sink is named too but cannot be picked up
+  v1::CreateSessionRequest create;
+  create.set_goal("put the apple in the sink.");
+  create.add_instructions("pick up the apple.");
+  v1::CreateSessionRequest unnamed;
+  unnamed.set_goal("look at the sink.");
+  unnamed.add_instructions("go to the sink and look.");
+  // each detection's tag, from a fresh session of the same model
+  auto tags_of = [&](const v1::Panorama& p) {
+    auto s = m.NewSession(create.goal(), {create.instructions(0)});
+    PanoramaInput in;
+    PanoramaToStepInput(p, &in);
+    model::StepOutput out;
+    EXPECT_TRUE(s.ok() && m.Step(*s, in.input, &out).ok());
+    return out.object_tags;
+  };
+  const auto argmax = [](const auto& v, int lo, int hi, auto keep) {
+    int best = -1;
+    for (int i = lo; i < hi; ++i) {
+      if (keep(i) && std::isfinite(v[i]) && (best < 0 || v[i] > v[best])) best = i;
+    }
+    return best;
+  };
+  // drives a session of `r`; counts how each step was grounded
+  auto drive = [&](v1::Agent::Stub* stub, const v1::CreateSessionRequest& r, bool grounding) {
+    std::map<std::string, int> seen;
+    std::mt19937_64 rng(41);
+    v1::StepRequest step;
+    step.set_session_id(Create(stub, r));
+    step.set_include_tensors(true);
+    for (int t = 0; t < 80; ++t) {
+      // no outcome reported: the outcome memory knows nothing, no recovery runs
+      *step.mutable_panorama() = client::RandomPanorama(Shape(), rng);
+      v1::StepResponse resp;
+      grpc::Status gs = Step(stub, step, &resp);
+      EXPECT_TRUE(gs.ok()) << gs.error_message();
+      if (!gs.ok()) return seen;
+      const std::vector<int> tags = tags_of(step.panorama());
+      const auto& logits = resp.object_logits();
+      const auto named = [&](int slot) { return tags[static_cast<size_t>(slot)] == 0; };  // Apple
+      const int chosen_action = argmax(resp.action_logits(), 0, c.num_actions(), [](int) { return true; });
+      const int chosen = argmax(logits, 0, front, [](int) { return true; });
+      std::string expected;
+      if (grounding && chosen_action == pickup && !named(chosen)) {
+        const int other = argmax(logits, 0, front, named);
+        const int side = argmax(logits, front, c.total_objects(), named);
+        if (other >= 0) {
+          expected = "other_object";
+          EXPECT_EQ(resp.action(), v1::ACTION_PICKUP_OBJECT) << t;
+          EXPECT_EQ(static_cast<int>(resp.object().detection()), other) << t;
+        } else if (side >= 0) {
+          expected = "turn_to_object";
+          const int view = side < front + c.objects_per_view[1]                           ? 1
+                           : side < front + c.objects_per_view[1] + c.objects_per_view[2] ? 2
+                                                                                          : 3;
+          const bool right = resp.action() == v1::ACTION_ROTATE_RIGHT,
+                     left = resp.action() == v1::ACTION_ROTATE_LEFT;
+          EXPECT_TRUE(view == 1   ? right
+                      : view == 3 ? left
+                                  : right || left)
+              << "step " << t << ", view " << view;
+        } else {
+          expected = "search";
+          EXPECT_TRUE(resp.action() == v1::ACTION_MOVE_AHEAD || resp.action() == v1::ACTION_ROTATE_LEFT ||
+                      resp.action() == v1::ACTION_ROTATE_RIGHT)
+              << t;
+        }
+      } else {
+        EXPECT_EQ(static_cast<int>(resp.action()), static_cast<int>(ActionFromName(c.actions[chosen_action])))
+            << t;
+        if (chosen_action == pickup) {
+          EXPECT_EQ(static_cast<int>(resp.object().detection()), chosen) << t;
+        }
+      }
+      EXPECT_EQ(resp.pickup_grounding(), expected) << "step " << t;
+      ++seen[expected];
+    }
+    return seen;
+  };
+  {
+    EmbertdProcess server = StartServer({}, "warn", *dir);
+    auto stub = Connect(server.addresses()[0]);
+    std::map<std::string, int> seen = drive(stub.get(), create, true);
+    // the random panoramas meet every case, and named choices the network made itself
+    EXPECT_GE(seen["other_object"], 1);
+    EXPECT_GE(seen["turn_to_object"], 1);
+    EXPECT_GE(seen["search"], 1);
+    EXPECT_GE(seen[""], 1);
+    std::map<std::string, int> none = drive(stub.get(), unnamed, false);
+    EXPECT_EQ(none[""], 80);
+    grpc::ClientContext ctx;
+    v1::ServerStats stats;
+    ASSERT_TRUE(stub->GetStats(&ctx, {}, &stats).ok());
+    EXPECT_EQ(stats.steps_pickup_grounded(),
+              static_cast<uint64_t>(seen["other_object"] + seen["turn_to_object"] + seen["search"]));
+    grpc::ClientContext info_ctx;
+    v1::ModelInfo info;
+    ASSERT_TRUE(stub->GetModelInfo(&info_ctx, {}, &info).ok());
+    EXPECT_TRUE(info.limits().ground_pickups());
+    stub.reset();
+    EXPECT_EQ(server.Stop(SIGTERM), 0);
+  }
+  EmbertdProcess server = StartServer({"--ground-pickups", "false"}, "warn", *dir);
+  auto stub = Connect(server.addresses()[0]);
+  EXPECT_EQ(drive(stub.get(), create, false)[""], 80);
+  stub.reset();
+  EXPECT_EQ(server.Stop(SIGTERM), 0);
+}
+
 TEST_F(EmbertdTest, RecoveryCanBeDisabledPerSession) {
   EmbertdProcess server = StartServer();
   auto stub = Connect(server.addresses()[0]);

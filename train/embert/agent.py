@@ -36,6 +36,9 @@ class ReferenceSession:
         out = m.heads(dec, hs[:, 1:], mask[None])
         out = {k: v[0] for k, v in out.items()}
         out["state"] = h_t[0]
+        if c.object_tags > 0:  # each detection's likeliest tag class, -1 in empty slots (StepOutput.object_tags)
+            tags = torch.argmax(m.embert.bert.tag_classifier(feats), dim=-1)
+            out["object_tags"] = torch.where(mask > 0, tags, torch.full_like(tags, -1))
         out["instruction_index"] = self.instruction
         action = int(torch.argmax(out["action_logits"]))
         out["action"] = action

@@ -1,7 +1,8 @@
 """Writes a loadable model folder with deterministic random weights.
 
 usage: make_random_model.py DIR [--size tiny|small|full] [--seed S] [--dtype F32|F16|BF16]
-                             [--action-bias NAME=LOGIT ...]
+                             [--action-bias NAME=LOGIT ...] [--tag-classes A,B,...]
+                             [--tag-pickupable A,...]
 """
 import argparse
 
@@ -16,17 +17,23 @@ DTYPES = {"F32": torch.float32, "F16": torch.float16, "BF16": torch.bfloat16}
 
 def make(out_dir, size="small", seed=0, dtype="F32", next_instr_bias=None, vocab_size=None,
          object_heading="world", mask_empty_memory=False, actor_reads_target=False,
-         action_bias=None, object_tags=0):
+         action_bias=None, object_tags=0, tag_classes=None, tag_pickupable=None):
     """vocab_size: rows of the word embedding (default: 30522 at full size, else the vocabulary).
     object_heading, mask_empty_memory, actor_reads_target: the config keys of those names
     (decoder_mask_empty_memory for the second); object_tags: that key. action_bias: {action name: logit added to the
-    actor's output bias}, for tests that need a model that prefers one action."""
+    actor's output bias}, for tests that need a model that prefers one action. tag_classes: the
+    tag classes' names (object_tag_classes; sets object_tags to their number), tag_pickupable:
+    object_tag_pickupable."""
     vocab = build_vocab()
     c = sized(size, len(vocab))
     c.object_heading = object_heading
     c.decoder_mask_empty_memory = mask_empty_memory
     c.actor_reads_target = actor_reads_target
     c.object_tags = object_tags
+    if tag_classes:
+        c.object_tags = len(tag_classes)
+        c.object_tag_classes = list(tag_classes)
+        c.object_tag_pickupable = list(tag_pickupable or [])
     if vocab_size is not None:
         c.vocab_size = max(vocab_size, len(vocab))
     model = build_uninitialized(c)
@@ -56,6 +63,9 @@ def main():
                    help="word-embedding rows (default 30522 at full size, else the vocabulary)")
     p.add_argument("--action-bias", action="append", default=[], metavar="NAME=LOGIT",
                    help="add LOGIT to the actor's bias for action NAME (repeatable)")
+    p.add_argument("--tag-classes", default="",
+                   help="comma-separated tag class names: the model gets object tags, one per name")
+    p.add_argument("--tag-pickupable", default="", help="comma-separated: those of them that can be picked up")
     a = p.parse_args()
     bias = {}
     for item in a.action_bias:
@@ -68,7 +78,9 @@ def main():
             p.error(f"--action-bias {item!r}: expected NAME=LOGIT, e.g. MoveAhead=6")
     torch.set_num_threads(1)
     try:
-        make(a.dir, a.size, a.seed, a.dtype, vocab_size=a.vocab_size, action_bias=bias)
+        make(a.dir, a.size, a.seed, a.dtype, vocab_size=a.vocab_size, action_bias=bias,
+             tag_classes=a.tag_classes.split(",") if a.tag_classes else None,
+             tag_pickupable=a.tag_pickupable.split(",") if a.tag_pickupable else None)
     except ValueError as e:
         p.error(str(e))
     print(f"wrote {a.dir} (size={a.size} seed={a.seed} dtype={a.dtype})")

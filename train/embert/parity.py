@@ -5,7 +5,7 @@ usage: python -m embert.parity OUT_DIR [--size small|full] [--steps 40] [--seed 
 Writes OUT_DIR/model/ (config.json, model.safetensors, vocab.txt) and OUT_DIR/episode.safetensors:
 per step t the inputs step.T.{features [N, d_v], boxes [N, 4], counts [4], pose [2]} and the
 reference outputs step.T.{action_logits, object_logits, receptacle_logits, next_instruction_logit,
-state, decision [action, instruction_index, advanced]}, and instr.I.ids / instr.I.types; the goal and
+state, decision [action, instruction_index, advanced]} (and object_tags, with tags), and instr.I.ids / instr.I.types; the goal and
 instructions are in the metadata as JSON.
 """
 import argparse
@@ -148,6 +148,8 @@ def main():
             tensors[k + "receptacle_logits"] = o["receptacle_logits"]
         tensors[k + "next_instruction_logit"] = o["next_instruction_logit"].reshape(1)
         tensors[k + "state"] = o["state"]
+        if "object_tags" in o:
+            tensors[k + "object_tags"] = o["object_tags"].float()
         tensors[k + "decision"] = torch.tensor([o["action"], o["instruction_index"], float(o["advanced"])])
     meta = {"goal": GOAL, "instructions": json.dumps(INSTRUCTIONS), "steps": str(a.steps),
             "next_instruction_bias": str(chosen),

@@ -27,6 +27,22 @@ def class_words(name):
     return " ".join(w.lower() for w in re.findall(r"[A-Z]+(?![a-z])|[A-Z]?[a-z]+|\d+", name)) or name.lower()
 
 
+def pickup_classes(data):
+    """The names of the classes that some PickupObject step of `data` targets, in class order."""
+    pick = data.actions.index("PickupObject") if "PickupObject" in data.actions else -1
+    st = data.steps
+    at = (st["step_action"].long() == pick) & (st["step_object"].long() >= 0)
+    rows = data.step_det_lo[at] + st["step_object"].long()[at]
+    seen = set(data.dets["det_class"].long()[rows].tolist())
+    return [n for i, n in enumerate(data.classes) if i in seen and n]
+
+
+def name_classes(config, data):
+    """Writes the tag classes' names and the pickupable ones into `config`."""
+    config.object_tag_classes = list(data.classes)
+    config.object_tag_pickupable = pickup_classes(data)
+
+
 def sample_rows(data, max_rows, seed):
     """Up to max_rows detection rows of data, without replacement: (features float32, class)."""
     n = data.num_dets

@@ -553,6 +553,7 @@ def build(args, data):
     c.actor_reads_target = args.actor_reads_target
     if args.object_tags:
         c.object_tags = len(data.classes)
+        tags.name_classes(c, data)
     if args.mem_len:
         c.decoder_mem_len = args.mem_len
     return vocab, c
@@ -611,6 +612,8 @@ def run(args, log=print):
         added_tags = args.object_tags and c.object_tags == 0
         if added_tags:
             c.object_tags = len(data.classes)
+        if c.object_tags > 0 and not c.object_tag_classes:
+            tags.name_classes(c, data)
         with open(os.path.join(args.init, "vocab.txt"), encoding="utf-8") as f:
             vocab = f.read().splitlines()
     else:

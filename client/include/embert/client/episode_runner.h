@@ -53,6 +53,10 @@ struct EpisodeRunOptions {
   int max_steps = 0;     // 0: the simulator's default (1000)
   int max_failures = 0;  // 0: the simulator's default (10)
   bool frames = false;   // ask for PNG frames (recording)
+  // Ask the simulator for its ground-truth labels and embertd for the step's
+  // tensors, for StepRecord's nav_target, candidates and object_logit
+  // (recordings, `embert run --json`). embertd never sees the labels.
+  bool details = false;
 };
 
 // One Act of the episode (the final Stop included).
@@ -63,11 +67,21 @@ struct StepRecord {
   int view = -1, detection = -1;   // the chosen detection (model agent), -1 if none
   std::array<float, 4> box = {0, 0, 0, 0};
   float object_prob = 0;
+  float object_logit = 0;  // its logit (EpisodeRunOptions.details only)
+  // The model's navigation target (its likeliest detection over all four
+  // views): view -1 when there was none; the simulator's object id with
+  // EpisodeRunOptions.details.
+  int nav_view = -1;
+  std::string nav_target;
+  // At interaction steps, with EpisodeRunOptions.details: the object ids of
+  // the front view's detections, the candidates the object was chosen among.
+  std::vector<std::string> candidates;
   int instruction_index = 0;
   std::string instruction;
   bool recovered = false;   // embertd's recovery rule produced the action
   std::string known_failure;  // embertd replaced the chosen action, known to fail for this reason
   bool loop_escape = false;   // embertd replaced the chosen move to leave a loop
+  std::string pickup_grounding;  // how embertd changed a PickupObject (StepResponse.pickup_grounding)
   bool success = false;
   std::string failure;      // failure reason and message when not successful
   std::string target;       // the object the simulator resolved
@@ -102,6 +116,7 @@ struct EpisodeRunResult {
   std::map<std::string, int>
       known_failures;  // "blocked" -> actions embertd replaced (StepResponse.known_failure)
   int loop_escapes = 0;  // moves embertd replaced to leave a loop (StepResponse.loop_escape)
+  std::map<std::string, int> pickups_grounded;  // PickupObjects embertd changed, by how
   std::map<std::string, int> failed_actions;  // "MoveAhead blocked" -> failed steps
   int acts = 0;           // Act calls, the final Stop included
   TimeSplit time;

@@ -36,8 +36,11 @@ absl::StatusOr<RecordingInfo> WriteRecording(const std::string& root, const Epis
 // trajectory.json's text: {"task", "annotation", "agent", "task_type", "goal",
 // "instructions", "success", "gc_met", "gc_total", "steps", "expert_steps",
 // "failures", "end_reason", "trajectory": [{"step", "action", "view",
-// "detection", "box", "object_prob", "instruction_index", "instruction",
-// "recovered", "known_failure", "success", "failure", "target"}]}
+// "detection", "box", "object_prob", "object_logit",
+// "nav_view", "nav_target", "candidates",
+// "instruction_index", "instruction",
+// "recovered", "known_failure", "loop_escape", "pickup_grounding", "success",
+// "failure", "target"}]}
 std::string TrajectoryJson(const EpisodeRunResult& result, const std::string& agent);
 
 }  // namespace embert::client

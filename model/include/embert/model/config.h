@@ -67,6 +67,12 @@ struct ModelConfig {
   // many classes from a fixed classifier fitted to the training detections
   // (train/embert/tags.py, docs/model.md); 0: none, as released (DESIGN §3)
   int object_tags = 0;
+  // The tag classes' names in tag order (object_tags of them; "" for an
+  // unnamed class), and those of them picked up in the training data; both
+  // empty when unknown. Not used by the network: embertd's pickup grounding
+  // reads them (docs/api.md).
+  std::vector<std::string> object_tag_classes;
+  std::vector<std::string> object_tag_pickupable;
   float next_instruction_threshold = 0.75f;
 
   // text

@@ -71,6 +71,9 @@ struct StepOutput {
   ObjectChoice receptacle;           // parent receptacle of the target (if the model has the head)
   std::vector<float> object_logits;      // [total_objects], slot order front..left, padded slots -inf
   std::vector<float> receptacle_logits;  // [total_objects] or empty
+  // [total_objects]: each detection's likeliest tag class (config object_tags),
+  // -1 in padded slots; empty without tags and in Recover's outputs
+  std::vector<int> object_tags;
   float next_instruction_logit = 0;
   float next_instruction_prob = 0;
   int instruction_index = 0;  // instruction used for this step
@@ -172,6 +175,13 @@ class Model {
   // INVALID_ARGUMENT if `action` is out of range; FAILED_PRECONDITION before
   // the first step.
   absl::Status OverridePreviousAction(Session& session, int action) const;
+
+  // Tells the session that the interaction after its last step acted on
+  // front-view detection `index`, not on the step's choice (embertd's pickup
+  // grounding); Recover then counts that one as tried. Not a step.
+  // INVALID_ARGUMENT unless `index` is one of the last step's front-view
+  // detections; FAILED_PRECONDITION before the first step.
+  absl::Status OverridePreviousObject(Session& session, int index) const;
 
   // The action-recovery rule of DESIGN §3, applied when the client reports
   // that the last action failed: no network run; the previous step's stored

@@ -11,6 +11,7 @@
 #include "absl/status/status.h"
 #include "embert/model/model.h"
 #include "embert/rpc/server_support.h"
+#include "embert/server/class_words.h"
 #include "embert/server/config.h"
 #include "embert/server/session_registry.h"
 #include "embert/server/stats.h"
@@ -65,6 +66,7 @@ class AgentService final : public v1::Agent::CallbackService {
   rpc::CallGate calls_;
   ServerStatsRecorder stats_;
   SessionRegistry registry_;
+  const ClassWords class_words_;  // before batcher_, whose workers read it
   StepBatcher batcher_;
 };
 

@@ -6,6 +6,7 @@
 #include <span>
 
 #include "embert/model/model.h"
+#include "embert/server/class_words.h"
 #include "embert/server/stats.h"
 #include "embert/server/step_batcher.h"
 
@@ -14,7 +15,8 @@ namespace embert::server {
 // Fills each job's status, output and session_bytes. The jobs' sessions are
 // distinct (the batcher guarantees it). Safe to call from several threads
 // with disjoint sessions.
-void RunStepJobs(const model::Model& model, std::span<StepJob* const> jobs,
+// `words` names the model's tag classes (pickup grounding).
+void RunStepJobs(const model::Model& model, const ClassWords& words, std::span<StepJob* const> jobs,
                  ServerStatsRecorder* stats);
 
 }  // namespace embert::server

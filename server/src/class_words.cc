@@ -1,0 +1,92 @@
+#include "embert/server/class_words.h"
+
+#include <algorithm>
+
+namespace embert::server {
+namespace {
+
+bool Upper(char c) { return c >= 'A' && c <= 'Z'; }
+bool Lower(char c) { return c >= 'a' && c <= 'z'; }
+char ToLower(char c) { return Upper(c) ? static_cast<char>(c - 'A' + 'a') : c; }
+
+}  // namespace
+
+ClassWords::ClassWords(const std::vector<std::string>& classes, const std::vector<std::string>& pickupable) {
+  words_.reserve(classes.size());
+  pickupable_.reserve(classes.size());
+  for (const std::string& name : classes) {
+    words_.push_back(NameWords(name));
+    const bool can =
+        !name.empty() && std::find(pickupable.begin(), pickupable.end(), name) != pickupable.end();
+    pickupable_.push_back(can);
+    has_pickupable_ = has_pickupable_ || can;
+  }
+}
+
+std::vector<std::string> ClassWords::NameWords(std::string_view name) {
+  // an upper-case run is one word ("CD") but for its last letter when a
+  // lower-case letter follows ("TVStand": "TV", "Stand")
+  std::vector<std::string> out;
+  size_t i = 0;
+  while (i < name.size()) {
+    size_t end = i;
+    if (Upper(name[i])) {
+      while (end < name.size() && Upper(name[end])) ++end;
+      if (end < name.size() && Lower(name[end])) {
+        if (end - i > 1) {
+          --end;  // the run's last capital starts the next word
+        } else {
+          while (end < name.size() && Lower(name[end])) ++end;
+        }
+      }
+    } else if (Lower(name[i])) {
+      while (end < name.size() && Lower(name[end])) ++end;
+    } else {
+      ++i;  // digits and other characters name nothing
+      continue;
+    }
+    std::string w(name.substr(i, end - i));
+    std::transform(w.begin(), w.end(), w.begin(), ToLower);
+    out.push_back(std::move(w));
+    i = end;
+  }
+  return out;
+}
+
+void ClassWords::AddTextWords(std::string_view text, WordSet* words) {
+  size_t i = 0;
+  while (i < text.size()) {
+    if (!Upper(text[i]) && !Lower(text[i])) {
+      ++i;
+      continue;
+    }
+    size_t end = i;
+    while (end < text.size() && (Upper(text[end]) || Lower(text[end]))) ++end;
+    std::string w(text.substr(i, end - i));
+    std::transform(w.begin(), w.end(), w.begin(), ToLower);
+    i = end;
+    const size_t n = w.size();
+    if (n > 3 && w.ends_with("ies")) words->insert(w.substr(0, n - 3) + "y");
+    if (n > 3 && w.ends_with("ves")) words->insert(w.substr(0, n - 3) + "fe");
+    if (n > 2 && w.ends_with("es")) words->insert(w.substr(0, n - 2));
+    if (n > 1 && w.ends_with('s')) words->insert(w.substr(0, n - 1));
+    words->insert(std::move(w));
+  }
+}
+
+bool ClassWords::NamesPickupable(int k, const WordSet& words) const {
+  if (k < 0 || k >= static_cast<int>(words_.size()) || !pickupable_[static_cast<size_t>(k)]) return false;
+  for (const std::string& w : words_[static_cast<size_t>(k)]) {
+    if (words.contains(w)) return true;
+  }
+  return false;
+}
+
+bool ClassWords::NamesAnyPickupable(const WordSet& words) const {
+  for (int k = 0; k < static_cast<int>(words_.size()); ++k) {
+    if (NamesPickupable(k, words)) return true;
+  }
+  return false;
+}
+
+}  // namespace embert::server

@@ -1,0 +1,55 @@
+#include "embert/server/class_words.h"
+
+#include <gtest/gtest.h>
+
+namespace embert::server {
+namespace {
+
+using Words = std::vector<std::string>;
+
+TEST(ClassWordsTest, NameWordsSplitAtCapitalsAndKeepAcronyms) {
+  EXPECT_EQ(ClassWords::NameWords("AlarmClock"), (Words{"alarm", "clock"}));
+  EXPECT_EQ(ClassWords::NameWords("CD"), (Words{"cd"}));
+  EXPECT_EQ(ClassWords::NameWords("TVStand"), (Words{"tv", "stand"}));
+  EXPECT_EQ(ClassWords::NameWords("Glassbottle"), (Words{"glassbottle"}));
+  EXPECT_EQ(ClassWords::NameWords("AppleSliced"), (Words{"apple", "sliced"}));
+  EXPECT_EQ(ClassWords::NameWords("mug2"), (Words{"mug"}));
+  EXPECT_TRUE(ClassWords::NameWords("").empty());
+}
+
+TEST(ClassWordsTest, TextWordsAreLowerCaseWithTheirSingulars) {
+  ClassWords::WordSet w;
+  ClassWords::AddTextWords("Put two Apples, the knives and potatoes on the shelves.", &w);
+  for (const char* s :
+       {"put", "two", "apples", "apple", "knives", "knife", "potatoes", "potato", "shelves", "the", "on"}) {
+    EXPECT_TRUE(w.contains(s)) << s;
+  }
+  EXPECT_FALSE(w.contains("Apples"));
+  EXPECT_FALSE(w.contains(","));
+  ClassWords::WordSet b;
+  ClassWords::AddTextWords("boxes, cherries", &b);
+  EXPECT_TRUE(b.contains("box"));
+  EXPECT_TRUE(b.contains("cherry"));
+}
+
+TEST(ClassWordsTest, OnlyClassesThatCanBePickedUpAreNamedForAPickup) {
+  ClassWords cw({"", "AlarmClock", "CounterTop", "Mug"}, {"AlarmClock", "Mug"});
+  EXPECT_TRUE(cw.has_pickupable());
+  ClassWords::WordSet w;
+  ClassWords::AddTextWords("take the clock from the counter.", &w);
+  EXPECT_TRUE(cw.NamesPickupable(1, w));    // "clock"
+  EXPECT_FALSE(cw.NamesPickupable(2, w));   // named, but it cannot be picked up
+  EXPECT_FALSE(cw.NamesPickupable(3, w));   // not named
+  EXPECT_FALSE(cw.NamesPickupable(0, w));   // the unnamed class
+  EXPECT_FALSE(cw.NamesPickupable(-1, w));  // a padded slot
+  EXPECT_FALSE(cw.NamesPickupable(4, w));
+  EXPECT_TRUE(cw.NamesAnyPickupable(w));
+  ClassWords::WordSet counter;
+  ClassWords::AddTextWords("walk to the counter.", &counter);
+  EXPECT_FALSE(cw.NamesAnyPickupable(counter));
+  EXPECT_FALSE(ClassWords({"", "Mug"}, {}).has_pickupable());
+  EXPECT_FALSE(ClassWords({}, {}).has_pickupable());
+}
+
+}  // namespace
+}  // namespace embert::server
