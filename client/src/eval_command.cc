@@ -199,21 +199,20 @@ int RunEval(const EvalFlags& f) {
       grounded[key] += count;
       grounded_here += count;
     }
-    detail.push_back(
-        {{"task", r->task},
-         {"annotation", r->annotation},
-         {"task_type", r->task_type},
-         {"success", r->success},
-         {"gc_met", r->gc_met},
-         {"gc_total", r->gc_total},
-         {"steps", r->steps},
-         {"expert_steps", r->expert_steps},
-         {"failures", r->failures},
-         {"end_reason", r->end_reason},
-         {"recovered", r->recovered},
-         {"known_failures_avoided", replaced},
-         {"loop_escapes", r->loop_escapes},
-         {"pickups_grounded", grounded_here}});
+    detail.push_back({{"task", r->task},
+                      {"annotation", r->annotation},
+                      {"task_type", r->task_type},
+                      {"success", r->success},
+                      {"gc_met", r->gc_met},
+                      {"gc_total", r->gc_total},
+                      {"steps", r->steps},
+                      {"expert_steps", r->expert_steps},
+                      {"failures", r->failures},
+                      {"end_reason", r->end_reason},
+                      {"recovered", r->recovered},
+                      {"known_failures_avoided", replaced},
+                      {"loop_escapes", r->loop_escapes},
+                      {"pickups_grounded", grounded_here}});
     loop_escapes += r->loop_escapes;
   }
 
