@@ -210,8 +210,8 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
       if (!rec.known_failure.empty()) result.known_failures[rec.known_failure]++;
       rec.loop_escape = out.loop_escape();
       result.loop_escapes += out.loop_escape() ? 1 : 0;
-      rec.pickup_grounding = out.pickup_grounding();
-      if (!rec.pickup_grounding.empty()) result.pickups_grounded[rec.pickup_grounding]++;
+      rec.object_grounding = out.object_grounding();
+      if (!rec.object_grounding.empty()) result.objects_grounded[rec.object_grounding]++;
       if (out.has_navigation_target() && out.navigation_target().view() < labels.size()) {
         const v1::ObjectChoice& nav = out.navigation_target();
         const std::vector<std::string>& in_view = labels[nav.view()];

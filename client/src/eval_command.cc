@@ -195,7 +195,7 @@ int RunEval(const EvalFlags& f) {
       replaced += count;
     }
     int grounded_here = 0;
-    for (const auto& [key, count] : r->pickups_grounded) {
+    for (const auto& [key, count] : r->objects_grounded) {
       grounded[key] += count;
       grounded_here += count;
     }
@@ -212,7 +212,7 @@ int RunEval(const EvalFlags& f) {
                       {"recovered", r->recovered},
                       {"known_failures_avoided", replaced},
                       {"loop_escapes", r->loop_escapes},
-                      {"pickups_grounded", grounded_here}});
+                      {"objects_grounded", grounded_here}});
     loop_escapes += r->loop_escapes;
   }
 
@@ -247,7 +247,7 @@ int RunEval(const EvalFlags& f) {
   for (const auto& [key, count] : avoided) std::printf(" %s %d", key.c_str(), count);
   std::printf("%s\n", avoided.empty() ? " none" : "");
   std::printf("loop escapes: %d\n", loop_escapes);
-  std::printf("pickups grounded:");
+  std::printf("objects grounded:");
   for (const auto& [key, count] : grounded) std::printf(" %s %d", key.c_str(), count);
   std::printf("%s\n", grounded.empty() ? " none" : "");
   std::printf("\n%d steps, %.2f steps/s with %d jobs\n", total_steps, total_steps / wall_s, f.jobs);
@@ -275,7 +275,7 @@ int RunEval(const EvalFlags& f) {
                         {"failed_actions", failed},
                         {"known_failures_avoided", avoided},
                         {"loop_escapes", loop_escapes},
-                        {"pickups_grounded", grounded},
+                        {"objects_grounded", grounded},
                         {"steps", total_steps},
                         {"wall_s", wall_s},
                         {"steps_per_s", total_steps / wall_s},

@@ -53,7 +53,7 @@ cv::Mat ComposeFrame(const EpisodeRunResult& r, const StepRecord& s) {
   absl::StrAppend(&action, s.success ? "  ok" : "  FAILED", s.recovered ? "  (recovered)" : "",
                   s.known_failure.empty() ? "" : "  (replaced: " + s.known_failure + ")",
                   s.loop_escape ? "  (loop escape)" : "",
-                  s.pickup_grounding.empty() ? "" : "  (grounded: " + s.pickup_grounding + ")");
+                  s.object_grounding.empty() ? "" : "  (grounded: " + s.object_grounding + ")");
   PutLine(frame, action, kPanel + 18, s.success ? cv::Scalar(230, 230, 230) : cv::Scalar(90, 90, 255));
   if (!s.failure.empty()) PutLine(frame, s.failure, kPanel + 36, cv::Scalar(90, 90, 255));
   const std::string instr =
@@ -90,7 +90,7 @@ std::string TrajectoryJson(const EpisodeRunResult& r, const std::string& agent) 
                      {"recovered", s.recovered},
                      {"known_failure", s.known_failure},
                      {"loop_escape", s.loop_escape},
-                     {"pickup_grounding", s.pickup_grounding},
+                     {"object_grounding", s.object_grounding},
                      {"success", s.success},
                      {"failure", s.failure},
                      {"target", s.target}});

@@ -78,7 +78,7 @@ const char* const kKnownKeys[] = {
     "actor_reads_target",
     "object_tags",
     "object_tag_classes",
-    "object_tag_pickupable",
+    "object_tag_targets",
     "next_instruction_threshold",
     "max_text_length",
     "object_heading",
@@ -156,21 +156,31 @@ absl::StatusOr<ModelConfig> ParseModelConfig(std::string_view json_text) {
       c.actions.push_back(n.get<std::string>());
     }
   }
-  for (auto [key, out] :
-       {std::pair<const char*, std::vector<std::string>*>{"object_tag_classes", &c.object_tag_classes},
-        {"object_tag_pickupable", &c.object_tag_pickupable}}) {
-    if (auto it = j.find(key); it != j.end()) {
-      if (!it->is_array()) {
+  // an array of names of at most 64 bytes; `what` names it in errors
+  const auto read_names = [](const json& a, const std::string& what, std::vector<std::string>* out) {
+    if (!a.is_array())
+      return absl::InvalidArgumentError(absl::StrCat("config.json: ", what, " must be an array of strings"));
+    for (const json& n : a) {
+      if (!n.is_string() || n.get<std::string>().size() > 64) {
         return absl::InvalidArgumentError(
-            absl::StrCat("config.json: key '", key, "' must be an array of strings"));
+            absl::StrCat("config.json: ", what, " must hold strings of at most 64 bytes"));
       }
-      for (const json& n : *it) {
-        if (!n.is_string() || n.get<std::string>().size() > 64) {
-          return absl::InvalidArgumentError(
-              absl::StrCat("config.json: key '", key, "' must hold strings of at most 64 bytes"));
-        }
-        out->push_back(n.get<std::string>());
-      }
+      out->push_back(n.get<std::string>());
+    }
+    return absl::OkStatus();
+  };
+  if (auto it = j.find("object_tag_classes"); it != j.end()) {
+    EMBERT_RETURN_IF_ERROR(read_names(*it, "key 'object_tag_classes'", &c.object_tag_classes));
+  }
+  if (auto it = j.find("object_tag_targets"); it != j.end()) {
+    if (!it->is_object()) {
+      return absl::InvalidArgumentError(
+          "config.json: key 'object_tag_targets' must be an object from action names to arrays of class "
+          "names");
+    }
+    for (const auto& [action, names] : it->items()) {
+      EMBERT_RETURN_IF_ERROR(read_names(names, absl::StrCat("'object_tag_targets.", action, "'"),
+                                        &c.object_tag_targets[action]));
     }
   }
   for (auto [key, out] : {std::pair<const char*, bool*>{"has_receptacle_scorer", &c.has_receptacle_scorer},
@@ -207,11 +217,18 @@ absl::StatusOr<ModelConfig> ParseModelConfig(std::string_view json_text) {
                                                    c.object_tag_classes.size(), " names, 'object_tags' is ",
                                                    c.object_tags));
   }
-  for (const std::string& name : c.object_tag_pickupable) {
-    if (name.empty() || std::find(c.object_tag_classes.begin(), c.object_tag_classes.end(), name) ==
-                            c.object_tag_classes.end()) {
-      return absl::InvalidArgumentError(absl::StrCat("config.json: 'object_tag_pickupable' names '", name,
-                                                     "', which is not one of 'object_tag_classes'"));
+  for (const auto& [action, names] : c.object_tag_targets) {
+    if (std::find(c.actions.begin(), c.actions.end(), action) == c.actions.end()) {
+      return absl::InvalidArgumentError(absl::StrCat("config.json: 'object_tag_targets' has '", action,
+                                                     "', which is not one of 'actions'"));
+    }
+    for (const std::string& name : names) {
+      if (name.empty() || std::find(c.object_tag_classes.begin(), c.object_tag_classes.end(), name) ==
+                              c.object_tag_classes.end()) {
+        return absl::InvalidArgumentError(absl::StrCat("config.json: 'object_tag_targets.", action,
+                                                       "' names '", name,
+                                                       "', which is not one of 'object_tag_classes'"));
+      }
     }
   }
   if (c.max_text_length > c.max_position_embeddings) {
@@ -265,7 +282,7 @@ std::string ModelConfigToJson(const ModelConfig& c) {
       {"actor_reads_target", c.actor_reads_target},
       {"object_tags", c.object_tags},
       {"object_tag_classes", c.object_tag_classes},
-      {"object_tag_pickupable", c.object_tag_pickupable},
+      {"object_tag_targets", c.object_tag_targets},
       {"next_instruction_threshold", c.next_instruction_threshold},
       {"max_text_length", c.max_text_length},
   };

@@ -17,7 +17,7 @@ AgentService::AgentService(const ServerConfig& config, const model::Model& model
       calls_("embertd"),
       stats_(config.max_batch),
       registry_({config.max_sessions, config.max_session_bytes}),
-      class_words_(model.config().object_tag_classes, model.config().object_tag_pickupable),
+      class_words_(model.config().object_tag_classes, model.config().object_tag_targets),
       batcher_({config.max_batch, absl::Microseconds(config.max_queue_delay_us), config.batch_workers},
                [this](std::span<StepJob* const> jobs) { RunStepJobs(model_, class_words_, jobs, &stats_); }) {
 }
@@ -57,7 +57,7 @@ absl::Status AgentService::DoCreateSession(const v1::CreateSessionRequest& r,
   spec.recovery = !r.options().disable_recovery();
   spec.avoid_known_failures = spec.recovery && config_.avoid_known_failures;
   spec.loop_escape_arrivals = spec.recovery ? config_.loop_escape_arrivals : 0;
-  spec.ground_pickups = spec.recovery && config_.ground_pickups;
+  spec.ground_objects = spec.recovery && config_.ground_objects;
   int timeout_s = r.options().idle_timeout_s() == 0
                       ? config_.idle_timeout_s
                       : static_cast<int>(r.options().idle_timeout_s());
@@ -130,11 +130,11 @@ grpc::ServerUnaryReactor* AgentService::Step(grpc::CallbackServerContext*, const
                            request->include_tensors(), response);
       response->set_known_failure(j.known_failure);
       response->set_loop_escape(j.loop_escape);
-      response->set_pickup_grounding(j.pickup_grounding);
+      response->set_object_grounding(j.object_grounding);
       if (j.output.recovered) stats_.steps_recovered++;
       if (!j.known_failure.empty()) stats_.steps_known_failure_avoided++;
       if (j.loop_escape) stats_.steps_loop_escaped++;
-      if (!j.pickup_grounding.empty()) stats_.steps_pickup_grounded++;
+      if (!j.object_grounding.empty()) stats_.steps_object_grounded++;
       double queue_ms = absl::ToDoubleMilliseconds(j.started - j.enqueued);
       double server_ms = absl::ToDoubleMilliseconds(absl::Now() - arrived);
       v1::StepTiming* t = response->mutable_timing();
@@ -243,7 +243,7 @@ grpc::ServerUnaryReactor* AgentService::GetModelInfo(grpc::CallbackServerContext
   l->set_recovery_max_objects(static_cast<uint32_t>(config_.recovery_max_objects));
   l->set_avoid_known_failures(config_.avoid_known_failures);
   l->set_loop_escape_arrivals(config_.loop_escape_arrivals);
-  l->set_ground_pickups(config_.ground_pickups);
+  l->set_ground_objects(config_.ground_objects);
   Finish(reactor, absl::OkStatus(), false);
   return reactor;
 }

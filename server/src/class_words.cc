@@ -11,15 +11,18 @@ char ToLower(char c) { return Upper(c) ? static_cast<char>(c - 'A' + 'a') : c; }
 
 }  // namespace
 
-ClassWords::ClassWords(const std::vector<std::string>& classes, const std::vector<std::string>& pickupable) {
+ClassWords::ClassWords(const std::vector<std::string>& classes,
+                       const std::map<std::string, std::vector<std::string>>& targets) {
   words_.reserve(classes.size());
-  pickupable_.reserve(classes.size());
-  for (const std::string& name : classes) {
-    words_.push_back(NameWords(name));
-    const bool can =
-        !name.empty() && std::find(pickupable.begin(), pickupable.end(), name) != pickupable.end();
-    pickupable_.push_back(can);
-    has_pickupable_ = has_pickupable_ || can;
+  for (const std::string& name : classes) words_.push_back(NameWords(name));
+  for (const auto& [action, names] : targets) {
+    std::vector<bool> is(classes.size(), false);
+    bool any = false;
+    for (size_t k = 0; k < classes.size(); ++k) {
+      is[k] = !classes[k].empty() && std::find(names.begin(), names.end(), classes[k]) != names.end();
+      any = any || is[k];
+    }
+    if (any) targets_[action] = std::move(is);
   }
 }
 
@@ -74,17 +77,21 @@ void ClassWords::AddTextWords(std::string_view text, WordSet* words) {
   }
 }
 
-bool ClassWords::NamesPickupable(int k, const WordSet& words) const {
-  if (k < 0 || k >= static_cast<int>(words_.size()) || !pickupable_[static_cast<size_t>(k)]) return false;
+bool ClassWords::Names(const std::string& action, int k, const WordSet& words) const {
+  auto it = targets_.find(action);
+  if (it == targets_.end() || k < 0 || k >= static_cast<int>(words_.size()) ||
+      !it->second[static_cast<size_t>(k)]) {
+    return false;
+  }
   for (const std::string& w : words_[static_cast<size_t>(k)]) {
     if (words.contains(w)) return true;
   }
   return false;
 }
 
-bool ClassWords::NamesAnyPickupable(const WordSet& words) const {
+bool ClassWords::NamesAny(const std::string& action, const WordSet& words) const {
   for (int k = 0; k < static_cast<int>(words_.size()); ++k) {
-    if (NamesPickupable(k, words)) return true;
+    if (Names(action, k, words)) return true;
   }
   return false;
 }

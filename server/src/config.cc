@@ -107,7 +107,7 @@ const std::vector<std::pair<std::string, Setter>>& Setters() {
       {"recovery_max_objects", IntSetter("recovery_max_objects", &ServerConfig::recovery_max_objects)},
       {"avoid_known_failures", BoolSetter("avoid_known_failures", &ServerConfig::avoid_known_failures)},
       {"loop_escape_arrivals", IntSetter("loop_escape_arrivals", &ServerConfig::loop_escape_arrivals)},
-      {"ground_pickups", BoolSetter("ground_pickups", &ServerConfig::ground_pickups)},
+      {"ground_objects", BoolSetter("ground_objects", &ServerConfig::ground_objects)},
       {"log_level", StringSetter("log_level", &ServerConfig::log_level)},
   };
   return *setters;
@@ -216,7 +216,7 @@ std::string ServerConfigToJson(const ServerConfig& c) {
             {"recovery_max_objects", c.recovery_max_objects},
             {"avoid_known_failures", c.avoid_known_failures},
             {"loop_escape_arrivals", c.loop_escape_arrivals},
-            {"ground_pickups", c.ground_pickups},
+            {"ground_objects", c.ground_objects},
             {"log_level", c.log_level}};
   return j.dump(2);
 }

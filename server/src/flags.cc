@@ -71,10 +71,10 @@ void AddServerFlags(CLI::App& app, ServerFlags* f) {
        "a move chosen at a cell and heading the agent has arrived at this often becomes the least "
        "worn move (docs/api.md, Loop escape); 0: never (default " +
            std::to_string(d.loop_escape_arrivals) + ")");
-  Bind(app, f, "--ground-pickups", &ServerConfig::ground_pickups,
-       "true|false: keep a PickupObject to an object of a class the goal or the present "
-       "instruction names, or search for one (docs/api.md, Pickup grounding; default " +
-           std::string(d.ground_pickups ? "true" : "false") + ")");
+  Bind(app, f, "--ground-objects", &ServerConfig::ground_objects,
+       "true|false: keep an interaction to an object of a class the goal or the present "
+       "instruction names, or search for one (docs/api.md, Object grounding; default " +
+           std::string(d.ground_objects ? "true" : "false") + ")");
   Bind(app, f, "--log-level", &ServerConfig::log_level,
        "trace|debug|info|warn|error|critical|off");
 }

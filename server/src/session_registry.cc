@@ -24,7 +24,7 @@ absl::StatusOr<std::shared_ptr<SessionEntry>> SessionRegistry::Create(NewSession
   entry->recovery = spec.recovery;
   entry->avoid_known_failures = spec.avoid_known_failures;
   entry->loop_escape_arrivals = spec.loop_escape_arrivals;
-  entry->ground_pickups = spec.ground_pickups;
+  entry->ground_objects = spec.ground_objects;
   entry->idle_timeout = spec.idle_timeout;
   {
     absl::MutexLock l(&entry->mu);

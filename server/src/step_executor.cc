@@ -122,20 +122,23 @@ absl::Status ApplyOutcomeMemory(const model::Model& model, StepJob& job, Session
   return absl::OkStatus();
 }
 
-// Pickup grounding (docs/api.md): a PickupObject the network chose on an
+// Object grounding (docs/api.md): an interaction the network chose on an
 // object whose tag class neither the goal nor the present instruction names
-// (ClassWords), when they name some class that can be picked up, is changed
+// (ClassWords), when they name some class that the interaction targets, is
+// changed
 //   - to the likeliest front detection of a named class ("other_object");
 //   - with none in front, to the turn toward the likeliest one in another
 //     view, the less worn turn for the back view ("turn_to_object");
 //   - with none in view, to the least worn move ("search").
 // The model is told of the change.
-absl::Status GroundPickup(const model::Model& model, const ClassWords& words, StepJob& job, SessionEntry& e)
-    ABSL_EXCLUSIVE_LOCKS_REQUIRED(e.mu) {
+absl::Status GroundInteraction(const model::Model& model, const ClassWords& words, StepJob& job,
+                               SessionEntry& e) ABSL_EXCLUSIVE_LOCKS_REQUIRED(e.mu) {
   const model::ModelConfig& c = model.config();
   model::StepOutput& o = job.output;
-  if (!e.ground_pickups || !words.has_pickupable() || o.recovered || o.object_tags.empty() ||
-      c.actions[static_cast<size_t>(o.action)] != "PickupObject") {
+  const std::string& chosen = c.actions[static_cast<size_t>(o.action)];
+  const bool interaction = !IsMove(chosen) && chosen != "LookUp" && chosen != "LookDown" && chosen != "Stop";
+  if (!e.ground_objects || !interaction || o.recovered || o.object_tags.empty() ||
+      !words.has_targets(chosen)) {
     return absl::OkStatus();
   }
   ClassWords::WordSet named;
@@ -143,9 +146,9 @@ absl::Status GroundPickup(const model::Model& model, const ClassWords& words, St
   if (o.instruction_index >= 0 && o.instruction_index < static_cast<int>(e.instructions.size())) {
     ClassWords::AddTextWords(e.instructions[static_cast<size_t>(o.instruction_index)], &named);
   }
-  if (!words.NamesAnyPickupable(named)) return absl::OkStatus();  // nothing to ground it in
+  if (!words.NamesAny(chosen, named)) return absl::OkStatus();  // nothing to ground it in
   const auto is_named = [&](int slot) {
-    return words.NamesPickupable(o.object_tags[static_cast<size_t>(slot)], named);
+    return words.Names(chosen, o.object_tags[static_cast<size_t>(slot)], named);
   };
   if (o.object.view == 0 && o.object.index >= 0 && is_named(o.object.index)) return absl::OkStatus();
   // the likeliest named detection in each view
@@ -168,7 +171,7 @@ absl::Status GroundPickup(const model::Model& model, const ClassWords& words, St
     }
     o.object.index = best[0];
     o.object.prob = static_cast<float>(1.0 / sum);
-    job.pickup_grounding = "other_object";
+    job.object_grounding = "other_object";
     return absl::OkStatus();
   }
   int view = -1;
@@ -188,7 +191,7 @@ absl::Status GroundPickup(const model::Model& model, const ClassWords& words, St
   if (action < 0) return absl::OkStatus();
   if (absl::Status s = model.OverridePreviousAction(e.session, action); !s.ok()) return s;
   o.action = action;
-  job.pickup_grounding = view > 0 ? "turn_to_object" : "search";
+  job.object_grounding = view > 0 ? "turn_to_object" : "search";
   return absl::OkStatus();
 }
 
@@ -251,7 +254,7 @@ void RunStepJobs(const model::Model& model, const ClassWords& words, std::span<S
     SessionEntry& e = *job->session;
     e.mu.AssertHeld();
     if (job->status.ok()) job->status = ApplyOutcomeMemory(model, *job, e);
-    if (job->status.ok()) job->status = GroundPickup(model, words, *job, e);
+    if (job->status.ok()) job->status = GroundInteraction(model, words, *job, e);
     if (job->status.ok()) {
       e.last_action = job->output.action;
       e.last_yaw_deg = job->input.input.agent_yaw_deg;

@@ -69,7 +69,7 @@ std::string ValidateEvalJson(const nlohmann::json& j) {
                            {"episodes_detail", T::kArray},
                            {"failed_actions", T::kObject},
                            {"loop_escapes", T::kInt},
-                           {"pickups_grounded", T::kObject},
+                           {"objects_grounded", T::kObject},
                            {"steps_per_s", T::kNumber},
                            {"time_ms_per_step", T::kObject}});
   if (e.empty()) e = Aggregate(j, "eval");
@@ -86,7 +86,7 @@ std::string ValidateEvalJson(const nlohmann::json& j) {
   int avoided = 0, by_reason = 0;  // actions embertd replaced: over the episodes, and by reason
   int escapes = 0;                 // moves embertd replaced to leave a loop, over the episodes
   int grounded = 0, by_how = 0;    // PickupObjects embertd changed: over the episodes, and by how
-  if (e = SumCounts(j["pickups_grounded"], "pickups_grounded", &by_how); !e.empty()) return e;
+  if (e = SumCounts(j["objects_grounded"], "objects_grounded", &by_how); !e.empty()) return e;
   if (e = SumCounts(j["failed_actions"], "failed_actions", &failed); !e.empty()) return e;
   if (e = SumCounts(j["known_failures_avoided"], "known_failures_avoided", &by_reason); !e.empty()) return e;
   for (const auto& d : j["episodes_detail"]) {
@@ -103,7 +103,7 @@ std::string ValidateEvalJson(const nlohmann::json& j) {
                  {"end_reason", T::kString},
                  {"known_failures_avoided", T::kInt},
                  {"loop_escapes", T::kInt},
-                 {"pickups_grounded", T::kInt}});
+                 {"objects_grounded", T::kInt}});
     if (!e.empty()) return e;
     const std::string end = d["end_reason"];
     if (end != "stop" && end != "max_steps" && end != "max_failures") {
@@ -116,11 +116,11 @@ std::string ValidateEvalJson(const nlohmann::json& j) {
     failures += d["failures"].get<int>();
     avoided += d["known_failures_avoided"].get<int>();
     escapes += d["loop_escapes"].get<int>();
-    grounded += d["pickups_grounded"].get<int>();
+    grounded += d["objects_grounded"].get<int>();
   }
   if (by_how != grounded) {
-    return "pickups_grounded add up to " + std::to_string(by_how) +
-           ", episodes_detail[].pickups_grounded to " + std::to_string(grounded);
+    return "objects_grounded add up to " + std::to_string(by_how) +
+           ", episodes_detail[].objects_grounded to " + std::to_string(grounded);
   }
   if (escapes != j["loop_escapes"].get<int>()) {
     return "loop_escapes = " + std::to_string(j["loop_escapes"].get<int>()) +
@@ -167,7 +167,7 @@ std::string ValidateTrajectoryJson(const nlohmann::json& j) {
                  {"recovered", T::kBool},
                  {"known_failure", T::kString},
                  {"loop_escape", T::kBool},
-                 {"pickup_grounding", T::kString},
+                 {"object_grounding", T::kString},
                  {"success", T::kBool},
                  {"failure", T::kString},
                  {"target", T::kString}});

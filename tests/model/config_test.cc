@@ -103,32 +103,46 @@ TEST(ModelConfigTest, CrossFieldRules) {
   EXPECT_THAT(heads.status().message(), HasSubstr("divisible"));
 }
 
-TEST(ModelConfigTest, TagClassNamesMatchTheTagsAndThePickupableAreAmongThem) {
+TEST(ModelConfigTest, TagClassNamesMatchTheTagsAndTheTargetsAreAmongThem) {
   auto named = ParseModelConfig(R"({"object_tags": 3, "object_tag_classes": ["", "Apple", "Sink"],
-      "object_tag_pickupable": ["Apple"]})");
+      "object_tag_targets": {"PickupObject": ["Apple"], "PutObject": ["Sink"]}})");
   ASSERT_TRUE(named.ok()) << named.status();
   EXPECT_EQ(named->object_tag_classes, (std::vector<std::string>{"", "Apple", "Sink"}));
-  EXPECT_EQ(named->object_tag_pickupable, (std::vector<std::string>{"Apple"}));
+  EXPECT_EQ(named->object_tag_targets.at("PickupObject"), (std::vector<std::string>{"Apple"}));
+  EXPECT_EQ(named->object_tag_targets.at("PutObject"), (std::vector<std::string>{"Sink"}));
   auto back = ParseModelConfig(ModelConfigToJson(*named));
   ASSERT_TRUE(back.ok()) << back.status();
   EXPECT_EQ(back->object_tag_classes, named->object_tag_classes);
-  EXPECT_EQ(back->object_tag_pickupable, named->object_tag_pickupable);
-  EXPECT_TRUE(ParseModelConfig(R"({"object_tags": 3})")->object_tag_classes.empty());
+  EXPECT_EQ(back->object_tag_targets, named->object_tag_targets);
+  auto unnamed = ParseModelConfig(R"({"object_tags": 3})");
+  ASSERT_TRUE(unnamed.ok());
+  EXPECT_TRUE(unnamed->object_tag_classes.empty());
+  EXPECT_TRUE(ParseModelConfig(ModelConfigToJson(*unnamed)).ok());
 
   auto count = ParseModelConfig(R"({"object_tags": 2, "object_tag_classes": ["Apple"]})");
   ASSERT_FALSE(count.ok());
   EXPECT_THAT(count.status().message(), HasSubstr("'object_tag_classes' has 1 names, 'object_tags' is 2"));
   auto stranger = ParseModelConfig(R"({"object_tags": 1, "object_tag_classes": ["Apple"],
-      "object_tag_pickupable": ["Mug"]})");
+      "object_tag_targets": {"PickupObject": ["Mug"]}})");
   ASSERT_FALSE(stranger.ok());
-  EXPECT_THAT(stranger.status().message(),
-              HasSubstr("names 'Mug', which is not one of 'object_tag_classes'"));
+  EXPECT_THAT(
+      stranger.status().message(),
+      HasSubstr("'object_tag_targets.PickupObject' names 'Mug', which is not one of 'object_tag_classes'"));
+  auto action = ParseModelConfig(R"({"object_tags": 1, "object_tag_classes": ["Apple"],
+      "object_tag_targets": {"Eat": ["Apple"]}})");
+  ASSERT_FALSE(action.ok());
+  EXPECT_THAT(action.status().message(),
+              HasSubstr("'object_tag_targets' has 'Eat', which is not one of 'actions'"));
   auto type = ParseModelConfig(R"({"object_tags": 1, "object_tag_classes": [1]})");
   ASSERT_FALSE(type.ok());
   EXPECT_THAT(type.status().message(), HasSubstr("'object_tag_classes' must hold strings"));
-  auto scalar = ParseModelConfig(R"({"object_tag_pickupable": "Apple"})");
+  auto list = ParseModelConfig(R"({"object_tag_targets": ["Apple"]})");
+  ASSERT_FALSE(list.ok());
+  EXPECT_THAT(list.status().message(), HasSubstr("'object_tag_targets' must be an object"));
+  auto scalar = ParseModelConfig(R"({"object_tag_targets": {"PickupObject": "Apple"}})");
   ASSERT_FALSE(scalar.ok());
-  EXPECT_THAT(scalar.status().message(), HasSubstr("'object_tag_pickupable' must be an array of strings"));
+  EXPECT_THAT(scalar.status().message(),
+              HasSubstr("'object_tag_targets.PickupObject' must be an array of strings"));
 }
 
 TEST(ModelConfigTest, RejectsMalformedJson) {

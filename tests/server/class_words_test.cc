@@ -32,23 +32,30 @@ TEST(ClassWordsTest, TextWordsAreLowerCaseWithTheirSingulars) {
   EXPECT_TRUE(b.contains("cherry"));
 }
 
-TEST(ClassWordsTest, OnlyClassesThatCanBePickedUpAreNamedForAPickup) {
-  ClassWords cw({"", "AlarmClock", "CounterTop", "Mug"}, {"AlarmClock", "Mug"});
-  EXPECT_TRUE(cw.has_pickupable());
+TEST(ClassWordsTest, OnlyTheInteractionsTargetClassesAreNamedForIt) {
+  ClassWords cw(
+      {"", "AlarmClock", "CounterTop", "Mug"},
+      {{"PickupObject", {"AlarmClock", "Mug"}}, {"PutObject", {"CounterTop", "Mug"}}, {"OpenObject", {}}});
+  EXPECT_TRUE(cw.has_targets("PickupObject"));
+  EXPECT_TRUE(cw.has_targets("PutObject"));
+  EXPECT_FALSE(cw.has_targets("OpenObject"));  // no class to ground it in
+  EXPECT_FALSE(cw.has_targets("SliceObject"));
   ClassWords::WordSet w;
   ClassWords::AddTextWords("take the clock from the counter.", &w);
-  EXPECT_TRUE(cw.NamesPickupable(1, w));    // "clock"
-  EXPECT_FALSE(cw.NamesPickupable(2, w));   // named, but it cannot be picked up
-  EXPECT_FALSE(cw.NamesPickupable(3, w));   // not named
-  EXPECT_FALSE(cw.NamesPickupable(0, w));   // the unnamed class
-  EXPECT_FALSE(cw.NamesPickupable(-1, w));  // a padded slot
-  EXPECT_FALSE(cw.NamesPickupable(4, w));
-  EXPECT_TRUE(cw.NamesAnyPickupable(w));
+  EXPECT_TRUE(cw.Names("PickupObject", 1, w));    // "clock"
+  EXPECT_FALSE(cw.Names("PickupObject", 2, w));   // named, but no pickup's target
+  EXPECT_TRUE(cw.Names("PutObject", 2, w));       // "counter"
+  EXPECT_FALSE(cw.Names("PickupObject", 3, w));   // not named
+  EXPECT_FALSE(cw.Names("PickupObject", 0, w));   // the unnamed class
+  EXPECT_FALSE(cw.Names("PickupObject", -1, w));  // a padded slot
+  EXPECT_FALSE(cw.Names("PickupObject", 4, w));
+  EXPECT_FALSE(cw.Names("SliceObject", 1, w));
+  EXPECT_TRUE(cw.NamesAny("PickupObject", w));
   ClassWords::WordSet counter;
   ClassWords::AddTextWords("walk to the counter.", &counter);
-  EXPECT_FALSE(cw.NamesAnyPickupable(counter));
-  EXPECT_FALSE(ClassWords({"", "Mug"}, {}).has_pickupable());
-  EXPECT_FALSE(ClassWords({}, {}).has_pickupable());
+  EXPECT_FALSE(cw.NamesAny("PickupObject", counter));
+  EXPECT_TRUE(cw.NamesAny("PutObject", counter));
+  EXPECT_FALSE(ClassWords({}, {{"PickupObject", {"Mug"}}}).has_targets("PickupObject"));
 }
 
 }  // namespace

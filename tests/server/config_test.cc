@@ -31,7 +31,7 @@ TEST(ServerConfigTest, JsonSetsEveryKeyAndRoundTrips) {
       "idle_timeout_s": 30, "max_message_bytes": 100000, "max_goal_chars": 10,
       "max_instructions": 3, "max_instruction_chars": 20, "shutdown_grace_s": 5,
       "recovery_max_objects": 2, "avoid_known_failures": false, "loop_escape_arrivals": 6,
-      "ground_pickups": false, "log_level": "debug"})");
+      "ground_objects": false, "log_level": "debug"})");
   ASSERT_TRUE(c.ok()) << c.status();
   EXPECT_EQ(c->listen.size(), 2u);
   EXPECT_EQ(c->listen[0], "unix:/tmp/a.sock");
@@ -41,7 +41,7 @@ TEST(ServerConfigTest, JsonSetsEveryKeyAndRoundTrips) {
   EXPECT_EQ(c->recovery_max_objects, 2);
   EXPECT_FALSE(c->avoid_known_failures);
   EXPECT_EQ(c->loop_escape_arrivals, 6);
-  EXPECT_FALSE(c->ground_pickups);
+  EXPECT_FALSE(c->ground_objects);
   EXPECT_TRUE(c->Validate().ok());
   auto back = ParseServerConfigJson(ServerConfigToJson(*c));
   ASSERT_TRUE(back.ok());
@@ -125,10 +125,10 @@ TEST(ServerFlagsTest, FlagsOverrideTheFileWhichOverridesDefaults) {
   auto escape = ParseArgs({"--config", path, "--loop-escape-arrivals", "0"});
   ASSERT_TRUE(escape.ok()) << escape.status();
   EXPECT_EQ(escape->loop_escape_arrivals, 0);
-  EXPECT_TRUE(c->ground_pickups);
-  auto ungrounded = ParseArgs({"--config", path, "--ground-pickups", "false"});
+  EXPECT_TRUE(c->ground_objects);
+  auto ungrounded = ParseArgs({"--config", path, "--ground-objects", "false"});
   ASSERT_TRUE(ungrounded.ok()) << ungrounded.status();
-  EXPECT_FALSE(ungrounded->ground_pickups);
+  EXPECT_FALSE(ungrounded->ground_objects);
 
   auto missing = ParseArgs({"--config", path + ".absent"});
   EXPECT_EQ(missing.status().code(), absl::StatusCode::kNotFound);

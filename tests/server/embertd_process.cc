@@ -31,8 +31,7 @@ std::string FreshDir(const std::string& name) {
 }
 
 absl::StatusOr<std::string> RandomModelDir(const std::string& size, int seed, const std::string& action_bias,
-                                           const std::string& tag_classes,
-                                           const std::string& tag_pickupable) {
+                                           const std::string& tag_classes, const std::string& tag_targets) {
   // shared by every test process of this build tree: written once, then renamed into
   // place; the name changes when the generator's sources change
   int64_t stamp = 0;
@@ -44,7 +43,7 @@ absl::StatusOr<std::string> RandomModelDir(const std::string& size, int seed, co
     if (!ec) stamp ^= static_cast<int64_t>(t.time_since_epoch().count());
   }
   std::string bias_name = action_bias.empty() ? "" : "_bias_" + action_bias;
-  if (!tag_classes.empty()) absl::StrAppend(&bias_name, "_tags_", tag_classes, "_pick_", tag_pickupable);
+  if (!tag_classes.empty()) absl::StrAppend(&bias_name, "_tags_", tag_classes, "_targets_", tag_targets);
   std::replace(bias_name.begin(), bias_name.end(), '=', '_');
   std::replace(bias_name.begin(), bias_name.end(), ',', '-');
   std::string dir = absl::StrCat(EMBERT_BINARY_DIR, "/test_models/", size, "_seed", seed, bias_name, "_",
@@ -53,11 +52,11 @@ absl::StatusOr<std::string> RandomModelDir(const std::string& size, int seed, co
   std::filesystem::create_directories(std::string(EMBERT_BINARY_DIR) + "/test_models");
   std::string tmp = absl::StrCat(dir, ".tmp", getpid());
   std::filesystem::remove_all(tmp);
-  std::string cmd = absl::StrCat(EMBERT_SOURCE_DIR, "/scripts/make-random-model ", tmp, " --size ", size,
-                                 " --seed ", seed, action_bias.empty() ? "" : " --action-bias " + action_bias,
-                                 tag_classes.empty() ? "" : " --tag-classes " + tag_classes,
-                                 tag_pickupable.empty() ? "" : " --tag-pickupable " + tag_pickupable, " > ",
-                                 tmp, ".log 2>&1");
+  std::string cmd =
+      absl::StrCat(EMBERT_SOURCE_DIR, "/scripts/make-random-model ", tmp, " --size ", size, " --seed ", seed,
+                   action_bias.empty() ? "" : " --action-bias " + action_bias,
+                   tag_classes.empty() ? "" : " --tag-classes " + tag_classes,
+                   tag_targets.empty() ? "" : " --tag-targets " + tag_targets, " > ", tmp, ".log 2>&1");
   if (std::system(cmd.c_str()) != 0) {
     return absl::InternalError(absl::StrCat("'", cmd, "' failed"));
   }

@@ -15,11 +15,12 @@ namespace embert::server::testing {
 // A random model of `size` (tiny|small|full) from scripts/make-random-model, in
 // <build>/test_models/, written once per (size, seed, action_bias, tag_classes)
 // for all test processes. action_bias: "" or the script's --action-bias
-// NAME=LOGIT; tag_classes: "" or its --tag-classes A,B,... --tag-pickupable A,...
+// NAME=LOGIT; tag_classes: "" or its --tag-classes A,B,... and tag_targets its
+// --tag-targets ACTION=A+B
 absl::StatusOr<std::string> RandomModelDir(const std::string& size = "tiny", int seed = 0,
                                            const std::string& action_bias = "",
                                            const std::string& tag_classes = "",
-                                           const std::string& tag_pickupable = "");
+                                           const std::string& tag_targets = "");
 
 // A fresh, empty folder under the test temp dir.
 std::string FreshDir(const std::string& name);

@@ -586,14 +586,14 @@ TEST_F(EmbertdTest, ASpinInPlaceEscapesAheadAfterTheArrivalLimit) {
   EXPECT_EQ(server.Stop(SIGTERM), 0);
 }
 
-// Pickup grounding (docs/api.md): a PickupObject on an object whose tag class
+// Object grounding (docs/api.md): a PickupObject on an object whose tag class
 // the goal and the present instruction do not name takes the likeliest front
 // detection of a named class, else turns toward the likeliest named one in a
 // side view, else searches with a move. Texts that name no class that can be
 // picked up, and a server with the grounding off, leave the choice alone.
-TEST_F(EmbertdTest, PickupGroundingKeepsThePickupToANamedClass) {
-  absl::StatusOr<std::string> dir =
-      testing::RandomModelDir("tiny", 7, "PickupObject=8", "Apple,Sink,Mug,Cup", "Apple,Mug,Cup");
+TEST_F(EmbertdTest, ObjectGroundingKeepsAnInteractionToANamedClass) {
+  absl::StatusOr<std::string> dir = testing::RandomModelDir("tiny", 7, "PickupObject=8", "Apple,Sink,Mug,Cup",
+                                                            "PickupObject=Apple+Mug+Cup");
   ASSERT_TRUE(dir.ok()) << dir.status();
   absl::StatusOr<std::unique_ptr<model::Model>> loaded = model::Model::Load(*dir);
   ASSERT_TRUE(loaded.ok()) << loaded.status();
@@ -676,7 +676,7 @@ TEST_F(EmbertdTest, PickupGroundingKeepsThePickupToANamedClass) {
           EXPECT_EQ(static_cast<int>(resp.object().detection()), chosen) << t;
         }
       }
-      EXPECT_EQ(resp.pickup_grounding(), expected) << "step " << t;
+      EXPECT_EQ(resp.object_grounding(), expected) << "step " << t;
       ++seen[expected];
     }
     return seen;
@@ -695,16 +695,16 @@ TEST_F(EmbertdTest, PickupGroundingKeepsThePickupToANamedClass) {
     grpc::ClientContext ctx;
     v1::ServerStats stats;
     ASSERT_TRUE(stub->GetStats(&ctx, {}, &stats).ok());
-    EXPECT_EQ(stats.steps_pickup_grounded(),
+    EXPECT_EQ(stats.steps_object_grounded(),
               static_cast<uint64_t>(seen["other_object"] + seen["turn_to_object"] + seen["search"]));
     grpc::ClientContext info_ctx;
     v1::ModelInfo info;
     ASSERT_TRUE(stub->GetModelInfo(&info_ctx, {}, &info).ok());
-    EXPECT_TRUE(info.limits().ground_pickups());
+    EXPECT_TRUE(info.limits().ground_objects());
     stub.reset();
     EXPECT_EQ(server.Stop(SIGTERM), 0);
   }
-  EmbertdProcess server = StartServer({"--ground-pickups", "false"}, "warn", *dir);
+  EmbertdProcess server = StartServer({"--ground-objects", "false"}, "warn", *dir);
   auto stub = Connect(server.addresses()[0]);
   EXPECT_EQ(drive(stub.get(), create, false)[""], 80);
   stub.reset();

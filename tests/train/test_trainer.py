@@ -592,6 +592,19 @@ class TrainingTest(Fixture):
         feats_in, _, _ = self.ds.object_inputs(a.c, [0])
         with torch.no_grad():
             self.assertFalse(torch.allclose(a.embed_objects(feats_in), b.embed_objects(feats_in)))
+        # both name the classes, and each interaction's targets, for embertd's object grounding
+        st = self.ds.steps
+        for m in (b, c):
+            self.assertEqual(m.c.object_tag_classes, self.ds.classes)
+            self.assertEqual(m.c.object_tag_targets, tags.target_classes(self.ds))
+        self.assertTrue(b.c.object_tag_targets)
+        self.assertFalse(set(b.c.object_tag_targets) & set(tags.NAVIGATION))
+        for action, names in b.c.object_tag_targets.items():
+            a_idx = self.ds.actions.index(action)
+            at = (st["step_action"].long() == a_idx) & (st["step_object"].long() >= 0)
+            rows = self.ds.step_det_lo[at] + st["step_object"].long()[at]
+            want = {self.ds.classes[k] for k in self.ds.dets["det_class"].long()[rows].tolist()}
+            self.assertEqual(set(names), want - {""}, action)
 
     def test_released_initialisation(self):
         """init_weights: normal(0, 0.02) weights, zero biases, unit LayerNorms, and a

@@ -1,7 +1,7 @@
 """Model configuration, mirroring model/include/embert/model/config.h and config.json keys."""
 import dataclasses
 import json
-from typing import List
+from typing import Dict, List
 
 ALFRED_ACTIONS = ["MoveAhead", "RotateLeft", "RotateRight", "LookUp", "LookDown", "PickupObject",
                   "PutObject", "OpenObject", "CloseObject", "ToggleObjectOn", "ToggleObjectOff",
@@ -46,11 +46,11 @@ class ModelConfig:
     # tag_classifier(features))), a class distribution over object_tags classes from a fixed
     # classifier fitted to the training detections, mapped to the hidden size; 0 = none (DESIGN §3)
     object_tags: int = 0
-    # the tag classes' names, in tag order ("" for the unnamed class 0), and those of them that
-    # were picked up in the training data; empty when unknown. embertd's pickup grounding reads
-    # them (docs/api.md, "Pickup grounding")
+    # the tag classes' names, in tag order ("" for the unnamed class 0), and per interaction action
+    # the classes it targeted in the training data; empty when unknown. embertd's object
+    # grounding reads them (docs/api.md, "Object grounding")
     object_tag_classes: List[str] = dataclasses.field(default_factory=list)
-    object_tag_pickupable: List[str] = dataclasses.field(default_factory=list)
+    object_tag_targets: Dict[str, List[str]] = dataclasses.field(default_factory=dict)
     next_instruction_threshold: float = 0.75
     max_text_length: int = 128
 

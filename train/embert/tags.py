@@ -27,20 +27,31 @@ def class_words(name):
     return " ".join(w.lower() for w in re.findall(r"[A-Z]+(?![a-z])|[A-Z]?[a-z]+|\d+", name)) or name.lower()
 
 
-def pickup_classes(data):
-    """The names of the classes that some PickupObject step of `data` targets, in class order."""
-    pick = data.actions.index("PickupObject") if "PickupObject" in data.actions else -1
+# actions that take no object
+NAVIGATION = ("MoveAhead", "RotateLeft", "RotateRight", "LookUp", "LookDown", "Stop")
+
+
+def target_classes(data):
+    """{action name: the names of the classes its steps in `data` target, in class order}, for
+    every interaction (an action not in NAVIGATION) with an object target."""
     st = data.steps
-    at = (st["step_action"].long() == pick) & (st["step_object"].long() >= 0)
-    rows = data.step_det_lo[at] + st["step_object"].long()[at]
-    seen = set(data.dets["det_class"].long()[rows].tolist())
-    return [n for i, n in enumerate(data.classes) if i in seen and n]
+    has = st["step_object"].long() >= 0
+    rows = data.step_det_lo[has] + st["step_object"].long()[has]
+    pairs = set(zip(st["step_action"].long()[has].tolist(), data.dets["det_class"].long()[rows].tolist()))
+    out = {}
+    for a, name in enumerate(data.actions):
+        if name in NAVIGATION:
+            continue
+        names = [n for k, n in enumerate(data.classes) if n and (a, k) in pairs]
+        if names:
+            out[name] = names
+    return out
 
 
 def name_classes(config, data):
-    """Writes the tag classes' names and the pickupable ones into `config`."""
+    """Writes the tag classes' names and each interaction's target classes into `config`."""
     config.object_tag_classes = list(data.classes)
-    config.object_tag_pickupable = pickup_classes(data)
+    config.object_tag_targets = target_classes(data)
 
 
 def sample_rows(data, max_rows, seed):

@@ -4,6 +4,7 @@
 #define EMBERT_MODEL_CONFIG_H_
 
 #include <array>
+#include <map>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -68,11 +69,12 @@ struct ModelConfig {
   // (train/embert/tags.py, docs/model.md); 0: none, as released (DESIGN §3)
   int object_tags = 0;
   // The tag classes' names in tag order (object_tags of them; "" for an
-  // unnamed class), and those of them picked up in the training data; both
-  // empty when unknown. Not used by the network: embertd's pickup grounding
-  // reads them (docs/api.md).
+  // unnamed class), and per interaction action the classes it targeted in the
+  // training data ("PickupObject" -> {"Apple", ...}); both empty when
+  // unknown. Not used by the network: embertd's object grounding reads them
+  // (docs/api.md).
   std::vector<std::string> object_tag_classes;
-  std::vector<std::string> object_tag_pickupable;
+  std::map<std::string, std::vector<std::string>> object_tag_targets;
   float next_instruction_threshold = 0.75f;
 
   // text

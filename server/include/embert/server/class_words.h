@@ -1,19 +1,21 @@
 // Whether an instruction names an object's class.
 //
 // The model tags each detection with its likeliest class (StepOutput.
-// object_tags); the model folder names the classes and says which of them
-// can be picked up (config.json object_tag_classes, object_tag_pickupable).
-// A class is named by a text when one of the words of its name ("AlarmClock":
-// "alarm", "clock") is one of the text's words. embertd's pickup grounding
-// (docs/api.md) uses it to keep a PickupObject on an object the goal or the
-// present instruction names.
+// object_tags); the model folder names the classes and, per interaction, the
+// classes it targeted in the training data (config.json object_tag_classes,
+// object_tag_targets). A class is named by a text when one of the words of its
+// name ("AlarmClock": "alarm", "clock") is one of the text's words. embertd's
+// object grounding (docs/api.md) uses it to keep an interaction on an object
+// the goal or the present instruction names.
 #ifndef EMBERT_SERVER_CLASS_WORDS_H_
 #define EMBERT_SERVER_CLASS_WORDS_H_
 
+#include <map>
 #include <string>
 #include <string_view>
 #include <vector>
 
+#include "absl/container/flat_hash_map.h"
 #include "absl/container/flat_hash_set.h"
 
 namespace embert::server {
@@ -22,11 +24,13 @@ class ClassWords {
  public:
   using WordSet = absl::flat_hash_set<std::string>;
 
-  // `classes` in tag order ("" for an unnamed class); `pickupable`, a subset.
-  ClassWords(const std::vector<std::string>& classes, const std::vector<std::string>& pickupable);
+  // `classes` in tag order ("" for an unnamed class); `targets`, per action
+  // name, some of them.
+  ClassWords(const std::vector<std::string>& classes,
+             const std::map<std::string, std::vector<std::string>>& targets);
 
-  // False when the model names no pickupable class: there is nothing to ground.
-  bool has_pickupable() const { return has_pickupable_; }
+  // Whether `action` has target classes: without, there is nothing to ground it in.
+  bool has_targets(const std::string& action) const { return targets_.contains(action); }
 
   // The words of a class name, lower-cased: "AlarmClock" -> {"alarm", "clock"},
   // "TVStand" -> {"tv", "stand"}, "CD" -> {"cd"}.
@@ -37,15 +41,14 @@ class ClassWords {
   // ("apples" -> "apple", "potatoes" -> "potato", "knives" -> "knife").
   static void AddTextWords(std::string_view text, WordSet* words);
 
-  // Whether tag class `k` can be picked up and one of its name's words is in `words`.
-  bool NamesPickupable(int k, const WordSet& words) const;
-  // Whether some class that can be picked up has a word in `words`.
-  bool NamesAnyPickupable(const WordSet& words) const;
+  // Whether tag class `k` is a target of `action` and one of its name's words is in `words`.
+  bool Names(const std::string& action, int k, const WordSet& words) const;
+  // Whether some target class of `action` has a word in `words`.
+  bool NamesAny(const std::string& action, const WordSet& words) const;
 
  private:
   std::vector<std::vector<std::string>> words_;  // per class
-  std::vector<bool> pickupable_;
-  bool has_pickupable_ = false;
+  absl::flat_hash_map<std::string, std::vector<bool>> targets_;  // per action, per class
 };
 
 }  // namespace embert::server

@@ -37,11 +37,11 @@ struct ServerConfig {
   // and heading) is replaced by the least worn move (OutcomeMemory::Wear,
   // StepResponse.loop_escape); 0: never.
   int loop_escape_arrivals = 4;
-  // A PickupObject whose object's class the goal and the present instruction
-  // do not name is kept to a named object, or turned into a search for one
-  // (StepResponse.pickup_grounding). Needs a model folder that names its tag
-  // classes (config.json object_tag_classes, object_tag_pickupable).
-  bool ground_pickups = true;
+  // An interaction on an object whose class the goal and the present
+  // instruction do not name is kept to a named object, or turned into a search
+  // for one (StepResponse.object_grounding). Needs a model folder that names
+  // its tag classes (config.json object_tag_classes, object_tag_targets).
+  bool ground_objects = true;
   std::string log_level = "info";
 
   // Checks every field; the error names the key, the value and the limit.

@@ -30,7 +30,7 @@ struct SessionEntry {
   bool recovery = true;                   // apply the recovery rule on reported failures
   bool avoid_known_failures = true;       // replace an action OutcomeMemory knows will fail
   int loop_escape_arrivals = 0;           // and a move this often arrived at already (0: never)
-  bool ground_pickups = false;            // keep a PickupObject to a named class (ClassWords)
+  bool ground_objects = false;            // keep an interaction to a named class (ClassWords)
   absl::Duration idle_timeout;
   absl::Time created;
 
@@ -55,7 +55,7 @@ struct NewSessionSpec {
   bool recovery = true;
   bool avoid_known_failures = true;
   int loop_escape_arrivals = 0;
-  bool ground_pickups = false;
+  bool ground_objects = false;
   absl::Duration idle_timeout;
 };
 

@@ -41,7 +41,7 @@ struct StepJob {
   // set by the executor when it replaced the chosen action: the reason it was known to fail
   std::string known_failure;
   bool loop_escape = false;  // set when it replaced the chosen action to leave a loop
-  std::string pickup_grounding;  // set when it changed a PickupObject (StepResponse.pickup_grounding)
+  std::string object_grounding;  // set when it changed an interaction (StepResponse.object_grounding)
   PanoramaInput input;
   model::StepOutput output;
   absl::Status status;

@@ -15,7 +15,7 @@ namespace embert::server {
 // Fills each job's status, output and session_bytes. The jobs' sessions are
 // distinct (the batcher guarantees it). Safe to call from several threads
 // with disjoint sessions.
-// `words` names the model's tag classes (pickup grounding).
+// `words` names the model's tag classes (object grounding).
 void RunStepJobs(const model::Model& model, const ClassWords& words, std::span<StepJob* const> jobs,
                  ServerStatsRecorder* stats);
 
