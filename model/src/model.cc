@@ -369,7 +369,12 @@ absl::Status Model::Recover(Session& session, StepOutput* out, const RecoveryRul
     int best = -1;
     for (int i = 0; i < s.last_front_count; ++i) {
       const float li = s.last.object_logits[static_cast<size_t>(i)];
-      if (!s.tried[static_cast<size_t>(i)] && (best < 0 || li > s.last.object_logits[static_cast<size_t>(best)])) best = i;
+      const bool allowed =
+          rule.allowed_objects.empty() || (static_cast<size_t>(i) < rule.allowed_objects.size() &&
+                                           rule.allowed_objects[static_cast<size_t>(i)] != 0);
+      if (allowed && !s.tried[static_cast<size_t>(i)] &&
+          (best < 0 || li > s.last.object_logits[static_cast<size_t>(best)]))
+        best = i;
     }
     if (best >= 0) {
       action = failed;

@@ -122,6 +122,38 @@ absl::Status ApplyOutcomeMemory(const model::Model& model, StepJob& job, Session
   return absl::OkStatus();
 }
 
+// The words of the session's goal and of its instruction `instruction`.
+ClassWords::WordSet SessionWords(const SessionEntry& e, int instruction) {
+  ClassWords::WordSet named;
+  ClassWords::AddTextWords(e.goal, &named);
+  if (instruction >= 0 && instruction < static_cast<int>(e.instructions.size())) {
+    ClassWords::AddTextWords(e.instructions[static_cast<size_t>(instruction)], &named);
+  }
+  return named;
+}
+
+bool IsInteraction(std::string_view a) {
+  return !IsMove(a) && a != "LookUp" && a != "LookDown" && a != "Stop";
+}
+
+// For the recovery of a failed interaction that the texts ground (as
+// GroundInteraction would): 1 for the front-view objects of a named target
+// class, in `allowed`; empty `allowed` when the grounding does not apply.
+void GroundRecovery(const model::Model& model, const ClassWords& words, const SessionEntry& e,
+                    std::vector<uint8_t>* allowed) ABSL_EXCLUSIVE_LOCKS_REQUIRED(e.mu) {
+  allowed->clear();
+  const model::ModelConfig& c = model.config();
+  if (!e.ground_objects || e.last_action < 0 || e.last_tags.empty()) return;
+  const std::string& failed = c.actions[static_cast<size_t>(e.last_action)];
+  if (!IsInteraction(failed) || !words.has_targets(failed)) return;
+  const ClassWords::WordSet named = SessionWords(e, e.session.instruction_index());
+  if (!words.NamesAny(failed, named)) return;
+  allowed->resize(static_cast<size_t>(c.objects_per_view[0]));
+  for (int i = 0; i < c.objects_per_view[0]; ++i) {
+    (*allowed)[static_cast<size_t>(i)] = words.Names(failed, e.last_tags[static_cast<size_t>(i)], named);
+  }
+}
+
 // Object grounding (docs/api.md): an interaction the network chose on an
 // object whose tag class neither the goal nor the present instruction names
 // (ClassWords), when they name some class that the interaction targets, is
@@ -136,16 +168,11 @@ absl::Status GroundInteraction(const model::Model& model, const ClassWords& word
   const model::ModelConfig& c = model.config();
   model::StepOutput& o = job.output;
   const std::string& chosen = c.actions[static_cast<size_t>(o.action)];
-  const bool interaction = !IsMove(chosen) && chosen != "LookUp" && chosen != "LookDown" && chosen != "Stop";
-  if (!e.ground_objects || !interaction || o.recovered || o.object_tags.empty() ||
+  if (!e.ground_objects || !IsInteraction(chosen) || o.recovered || o.object_tags.empty() ||
       !words.has_targets(chosen)) {
     return absl::OkStatus();
   }
-  ClassWords::WordSet named;
-  ClassWords::AddTextWords(e.goal, &named);
-  if (o.instruction_index >= 0 && o.instruction_index < static_cast<int>(e.instructions.size())) {
-    ClassWords::AddTextWords(e.instructions[static_cast<size_t>(o.instruction_index)], &named);
-  }
+  const ClassWords::WordSet named = SessionWords(e, o.instruction_index);
   if (!words.NamesAny(chosen, named)) return absl::OkStatus();  // nothing to ground it in
   const auto is_named = [&](int slot) {
     return words.Names(chosen, o.object_tags[static_cast<size_t>(slot)], named);
@@ -157,8 +184,9 @@ absl::Status GroundInteraction(const model::Model& model, const ClassWords& word
     for (int i = slot; i < slot + c.objects_per_view[static_cast<size_t>(v)]; ++i) {
       int& b = best[static_cast<size_t>(v)];
       if (is_named(i) &&
-          (b < 0 || o.object_logits[static_cast<size_t>(i)] > o.object_logits[static_cast<size_t>(b)]))
+          (b < 0 || o.object_logits[static_cast<size_t>(i)] > o.object_logits[static_cast<size_t>(b)])) {
         b = i;
+      }
     }
   }
   if (best[0] >= 0) {
@@ -178,8 +206,9 @@ absl::Status GroundInteraction(const model::Model& model, const ClassWords& word
   for (int v = 1; v < model::kNumViews; ++v) {
     const int b = best[static_cast<size_t>(v)];
     if (b >= 0 && (view < 0 || o.object_logits[static_cast<size_t>(b)] >
-                                   o.object_logits[static_cast<size_t>(best[static_cast<size_t>(view)])]))
+                                   o.object_logits[static_cast<size_t>(best[static_cast<size_t>(view)])])) {
       view = v;
+    }
   }
   // views go clockwise: right, back, left
   const int action = BestReplacement(c, job, e.outcomes, true, [&](const std::string& name) {
@@ -205,6 +234,7 @@ void RunStepJobs(const model::Model& model, const ClassWords& words, std::span<S
   thread_local std::vector<model::StepOutput> outputs;
   thread_local std::vector<StepJob*> network;
   thread_local std::vector<SessionEntry*> locked;
+  thread_local std::vector<uint8_t> allowed;
   sessions.clear();
   inputs.clear();
   network.clear();
@@ -220,7 +250,10 @@ void RunStepJobs(const model::Model& model, const ClassWords& words, std::span<S
     if (job->recover) {
       absl::Time t0 = absl::Now();
       job->status = CheckRecoverable(model, *job, e);
+      GroundRecovery(model, words, e, &allowed);
+      job->recovery.allowed_objects = allowed;
       if (job->status.ok()) job->status = model.Recover(e.session, &job->output, job->recovery);
+      job->recovery.allowed_objects = {};
       if (job->status.ok()) job->output.recovered = true;
       job->model_ms = absl::ToDoubleMilliseconds(absl::Now() - t0);
       job->batch_size = 0;
@@ -255,6 +288,7 @@ void RunStepJobs(const model::Model& model, const ClassWords& words, std::span<S
     e.mu.AssertHeld();
     if (job->status.ok()) job->status = ApplyOutcomeMemory(model, *job, e);
     if (job->status.ok()) job->status = GroundInteraction(model, words, *job, e);
+    if (job->status.ok() && !job->recover) e.last_tags = job->output.object_tags;
     if (job->status.ok()) {
       e.last_action = job->output.action;
       e.last_yaw_deg = job->input.input.agent_yaw_deg;

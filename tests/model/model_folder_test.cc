@@ -602,6 +602,26 @@ TEST_F(RecoverTest, AnOverriddenObjectIsTheOneTriedAndTheStepsChoiceIsNot) {
   EXPECT_EQ(model->OverridePreviousObject(*fresh, 0).code(), absl::StatusCode::kFailedPrecondition);
 }
 
+TEST_F(RecoverTest, OnlyAllowedObjectsAreTriedThenTheRuleMoves) {
+  ASSERT_NO_FATAL_FAILURE(StartForced(5, "PickupObject"));
+  StepOutput r;
+  const int chosen = first_.object.index;
+  std::vector<uint8_t> allowed(static_cast<size_t>(model_->config().objects_per_view[0]), 0);
+  const int a = (chosen + 1) % 5, b = (chosen + 3) % 5;
+  allowed[static_cast<size_t>(a)] = allowed[static_cast<size_t>(b)] = 1;
+  RecoveryRule rule;
+  rule.allowed_objects = allowed;
+  std::set<int> tried;
+  for (int k = 0; k < 2; ++k) {
+    ASSERT_TRUE(model_->Recover(*session_, &r, rule).ok());
+    EXPECT_EQ(r.action, 5);
+    tried.insert(r.object.index);
+  }
+  EXPECT_EQ(tried, (std::set<int>{a, b}));
+  ASSERT_TRUE(model_->Recover(*session_, &r, rule).ok());
+  EXPECT_EQ(r.action, BestMove(first_));  // no allowed object left
+}
+
 TEST_F(RecoverTest, FailureNoOtherObjectCanFixMovesAtOnce) {
   ASSERT_NO_FATAL_FAILURE(StartForced(6, "PutObject"));
   // "hand_empty": every other target fails the same way

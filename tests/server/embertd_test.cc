@@ -701,6 +701,42 @@ TEST_F(EmbertdTest, ObjectGroundingKeepsAnInteractionToANamedClass) {
     v1::ModelInfo info;
     ASSERT_TRUE(stub->GetModelInfo(&info_ctx, {}, &info).ok());
     EXPECT_TRUE(info.limits().ground_objects());
+    // a failed pickup's recovery retries only named objects, then moves
+    {
+      std::mt19937_64 rng(43);
+      v1::StepRequest step;
+      step.set_session_id(Create(stub.get(), create));
+      int retried = 0, moved = 0;
+      for (int t = 0; t < 40; ++t) {
+        *step.mutable_panorama() = client::RandomPanorama(Shape(), rng);
+        step.clear_last_action_result();
+        v1::StepResponse first;
+        ASSERT_TRUE(Step(stub.get(), step, &first).ok());
+        if (first.action() != v1::ACTION_PICKUP_OBJECT) continue;
+        const std::vector<int> tags = tags_of(step.panorama());
+        std::vector<int> tried = {static_cast<int>(first.object().detection())};
+        // the same panorama: the agent has not moved
+        for (int k = 0; k < 3; ++k) {
+          step.mutable_last_action_result()->set_action(v1::ACTION_PICKUP_OBJECT);
+          step.mutable_last_action_result()->set_success(false);
+          step.mutable_last_action_result()->set_failure_reason("not_visible");
+          v1::StepResponse r;
+          ASSERT_TRUE(Step(stub.get(), step, &r).ok());
+          EXPECT_TRUE(r.recovered());
+          if (r.action() != v1::ACTION_PICKUP_OBJECT) {
+            ++moved;
+            break;
+          }
+          const int d = static_cast<int>(r.object().detection());
+          EXPECT_EQ(tags[static_cast<size_t>(d)], 0) << "step " << t << ": the retry takes an unnamed object";
+          EXPECT_EQ(std::count(tried.begin(), tried.end(), d), 0);
+          tried.push_back(d);
+          ++retried;
+        }
+      }
+      EXPECT_GE(retried, 1);
+      EXPECT_GE(moved, 1);
+    }
     stub.reset();
     EXPECT_EQ(server.Stop(SIGTERM), 0);
   }

@@ -92,6 +92,9 @@ struct RecoveryRule {
   // The most other front-view objects tried for one failed step before the
   // rule moves (0: it moves at once).
   int max_other_objects = std::numeric_limits<int>::max();
+  // When not empty, [front-view detection] 1 for the objects the rule may
+  // try; the others are skipped as if tried (embertd's object grounding).
+  std::span<const uint8_t> allowed_objects;
 };
 
 // Whether another object could succeed where the simulator's `failure_reason`

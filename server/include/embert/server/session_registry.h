@@ -40,6 +40,8 @@ struct SessionEntry {
   float last_yaw_deg ABSL_GUARDED_BY(mu) = 0;      // the heading and camera horizon
   float last_horizon_deg ABSL_GUARDED_BY(mu) = 0;  // that action was taken at
   OutcomeMemory outcomes ABSL_GUARDED_BY(mu);
+  // the last network step's StepOutput.object_tags, for grounding its recovery
+  std::vector<int> last_tags ABSL_GUARDED_BY(mu);
 
   // guarded by the registry's mutex
   absl::Time last_used;
