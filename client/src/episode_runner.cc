@@ -218,11 +218,7 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
         rec.nav_view = static_cast<int>(nav.view());
         if (nav.detection() < in_view.size()) rec.nav_target = in_view[nav.detection()];
       }
-      if (IsInteraction(req.action())) {
-        for (const std::string& id : labels[0]) {
-          if (!id.empty()) rec.candidates.push_back(id);
-        }
-      }
+      if (IsInteraction(req.action())) rec.candidates = labels[0];
       if (IsInteraction(req.action()) && out.has_object()) {
         rec.view = static_cast<int>(out.object().view());
         rec.detection = static_cast<int>(out.object().detection());

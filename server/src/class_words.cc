@@ -1,6 +1,8 @@
 #include "embert/server/class_words.h"
 
 #include <algorithm>
+#include <string_view>
+#include <utility>
 
 namespace embert::server {
 namespace {
@@ -9,12 +11,56 @@ bool Upper(char c) { return c >= 'A' && c <= 'Z'; }
 bool Lower(char c) { return c >= 'a' && c <= 'z'; }
 char ToLower(char c) { return Upper(c) ? static_cast<char>(c - 'A' + 'a') : c; }
 
+// Words ALFRED's annotators use for a class that its name's words miss:
+// other names ("refrigerator"), and names written as one word ("countertop").
+constexpr std::pair<std::string_view, std::string_view> kSynonyms[] = {
+    {"AlarmClock", "alarmclock"},
+    {"ArmChair", "armchair"},
+    {"BasketBall", "basketball"},
+    {"Bathtub", "tub"},
+    {"BathtubBasin", "tub"},
+    {"BathtubBasin", "bathtub"},
+    {"Bread", "loaf"},
+    {"ButterKnife", "butterknife"},
+    {"CD", "disc"},
+    {"CD", "disk"},
+    {"Cabinet", "cupboard"},
+    {"CellPhone", "cellphone"},
+    {"Cloth", "rag"},
+    {"CoffeeMachine", "coffeemaker"},
+    {"CounterTop", "countertop"},
+    {"DeskLamp", "light"},
+    {"FloorLamp", "light"},
+    {"Fridge", "refrigerator"},
+    {"GarbageCan", "trash"},
+    {"GarbageCan", "bin"},
+    {"GarbageCan", "trashcan"},
+    {"Glassbottle", "glass"},
+    {"Glassbottle", "bottle"},
+    {"Kettle", "teapot"},
+    {"KeyChain", "keychain"},
+    {"Laptop", "computer"},
+    {"Pan", "skillet"},
+    {"SaltShaker", "saltshaker"},
+    {"SideTable", "nightstand"},
+    {"Sofa", "couch"},
+    {"Statue", "figurine"},
+    {"Statue", "sculpture"},
+    {"TennisRacket", "racquet"},
+    {"Television", "tv"},
+};
+
 }  // namespace
 
 ClassWords::ClassWords(const std::vector<std::string>& classes,
                        const std::map<std::string, std::vector<std::string>>& targets) {
   words_.reserve(classes.size());
-  for (const std::string& name : classes) words_.push_back(NameWords(name));
+  for (const std::string& name : classes) {
+    words_.push_back(NameWords(name));
+    for (const auto& [cls, word] : kSynonyms) {
+      if (cls == name) words_.back().emplace_back(word);
+    }
+  }
   for (const auto& [action, names] : targets) {
     std::vector<bool> is(classes.size(), false);
     bool any = false;

@@ -58,5 +58,16 @@ TEST(ClassWordsTest, OnlyTheInteractionsTargetClassesAreNamedForIt) {
   EXPECT_FALSE(ClassWords({}, {{"PickupObject", {"Mug"}}}).has_targets("PickupObject"));
 }
 
+TEST(ClassWordsTest, TheAnnotatorsOtherWordsNameTheClassToo) {
+  ClassWords cw({"", "Fridge", "CounterTop", "Sofa", "Mug"},
+                {{"PutObject", {"Fridge", "CounterTop", "Sofa", "Mug"}}});
+  ClassWords::WordSet w;
+  ClassWords::AddTextWords("Put the mug in the refrigerator, not on the countertop.", &w);
+  EXPECT_TRUE(cw.Names("PutObject", 1, w));   // "refrigerator"
+  EXPECT_TRUE(cw.Names("PutObject", 2, w));   // "countertop"
+  EXPECT_FALSE(cw.Names("PutObject", 3, w));  // no "couch", no "sofa"
+  EXPECT_TRUE(cw.Names("PutObject", 4, w));
+}
+
 }  // namespace
 }  // namespace embert::server

@@ -74,7 +74,8 @@ struct StepRecord {
   int nav_view = -1;
   std::string nav_target;
   // At interaction steps, with EpisodeRunOptions.details: the object ids of
-  // the front view's detections, the candidates the object was chosen among.
+  // the front view's detections in their order, the candidates the object was
+  // chosen among.
   std::vector<std::string> candidates;
   int instruction_index = 0;
   std::string instruction;

@@ -4,7 +4,9 @@
 // object_tags); the model folder names the classes and, per interaction, the
 // classes it targeted in the training data (config.json object_tag_classes,
 // object_tag_targets). A class is named by a text when one of the words of its
-// name ("AlarmClock": "alarm", "clock") is one of the text's words. embertd's
+// name ("AlarmClock": "alarm", "clock"), or one of the few other words ALFRED's
+// annotators use for it ("refrigerator" for Fridge, "countertop" for
+// CounterTop), is one of the text's words. embertd's
 // object grounding (docs/api.md) uses it to keep an interaction on an object
 // the goal or the present instruction names.
 #ifndef EMBERT_SERVER_CLASS_WORDS_H_
