@@ -180,7 +180,7 @@ class Model {
   absl::Status OverridePreviousAction(Session& session, int action) const;
 
   // Tells the session that the interaction after its last step acted on
-  // front-view detection `index`, not on the step's choice (embertd's pickup
+  // front-view detection `index`, not on the step's choice (embertd's object
   // grounding); Recover then counts that one as tried. Not a step.
   // INVALID_ARGUMENT unless `index` is one of the last step's front-view
   // detections; FAILED_PRECONDITION before the first step.
