@@ -158,8 +158,9 @@ absl::StatusOr<ModelConfig> ParseModelConfig(std::string_view json_text) {
   }
   // an array of names of at most 64 bytes; `what` names it in errors
   const auto read_names = [](const json& a, const std::string& what, std::vector<std::string>* out) {
-    if (!a.is_array())
+    if (!a.is_array()) {
       return absl::InvalidArgumentError(absl::StrCat("config.json: ", what, " must be an array of strings"));
+    }
     for (const json& n : a) {
       if (!n.is_string() || n.get<std::string>().size() > 64) {
         return absl::InvalidArgumentError(

@@ -321,8 +321,9 @@ absl::Status Model::OverridePreviousObject(Session& session, int index) const {
   if (s.config_fingerprint != impl_->fingerprint) {
     return absl::InvalidArgumentError("session belongs to a model with another config");
   }
-  if (!s.has_last)
+  if (!s.has_last) {
     return absl::FailedPreconditionError("OverridePreviousObject: the session has no step yet");
+  }
   if (index < 0 || index >= s.last_front_count) {
     return absl::InvalidArgumentError(absl::StrCat("index = ", index, " is outside the last step's ",
                                                    s.last_front_count, " front-view detections"));
@@ -373,8 +374,9 @@ absl::Status Model::Recover(Session& session, StepOutput* out, const RecoveryRul
           rule.allowed_objects.empty() || (static_cast<size_t>(i) < rule.allowed_objects.size() &&
                                            rule.allowed_objects[static_cast<size_t>(i)] != 0);
       if (allowed && !s.tried[static_cast<size_t>(i)] &&
-          (best < 0 || li > s.last.object_logits[static_cast<size_t>(best)]))
+          (best < 0 || li > s.last.object_logits[static_cast<size_t>(best)])) {
         best = i;
+      }
     }
     if (best >= 0) {
       action = failed;
