@@ -168,7 +168,7 @@ int RunEval(const EvalFlags& f) {
   std::map<std::string, int> failed;  // "MoveAhead blocked" -> failed steps
   std::map<std::string, int> avoided;  // "blocked" -> actions embertd replaced
   int loop_escapes = 0;                // moves embertd replaced to leave a loop
-  std::map<std::string, int> grounded;  // "search" -> PickupObjects embertd changed
+  std::map<std::string, int> grounded;  // "search" -> interactions embertd changed
   nlohmann::json detail = nlohmann::json::array();
   for (int i = 0; i < n; ++i) {
     const auto& r = results[static_cast<size_t>(i)];

@@ -85,7 +85,7 @@ std::string ValidateEvalJson(const nlohmann::json& j) {
   int failures = 0, failed = 0;  // over the episodes, and by action and reason
   int avoided = 0, by_reason = 0;  // actions embertd replaced: over the episodes, and by reason
   int escapes = 0;                 // moves embertd replaced to leave a loop, over the episodes
-  int grounded = 0, by_how = 0;    // PickupObjects embertd changed: over the episodes, and by how
+  int grounded = 0, by_how = 0;    // interactions embertd changed: over the episodes, and by how
   if (e = SumCounts(j["objects_grounded"], "objects_grounded", &by_how); !e.empty()) return e;
   if (e = SumCounts(j["failed_actions"], "failed_actions", &failed); !e.empty()) return e;
   if (e = SumCounts(j["known_failures_avoided"], "known_failures_avoided", &by_reason); !e.empty()) return e;
