@@ -335,6 +335,16 @@ absl::Status Model::OverridePreviousObject(Session& session, int index) const {
   return absl::OkStatus();
 }
 
+float FrontObjectProb(const ModelConfig& c, const std::vector<float>& object_logits, int index) {
+  double sum = 0;
+  const float li = object_logits[static_cast<size_t>(index)];
+  for (int i = 0; i < c.objects_per_view[0]; ++i) {
+    const float l = object_logits[static_cast<size_t>(i)];
+    if (std::isfinite(l)) sum += std::exp(static_cast<double>(l) - li);
+  }
+  return static_cast<float>(1.0 / sum);
+}
+
 bool FailureDependsOnObject(std::string_view failure_reason) {
   // the simulator's reasons (sim/include/embert/sim/action.h) that no other target can change
   static constexpr std::string_view kAboutTheAgent[] = {"hand_empty", "hand_full",     "no_knife",
@@ -383,9 +393,7 @@ absl::Status Model::Recover(Session& session, StepOutput* out, const RecoveryRul
       s.tried[static_cast<size_t>(best)] = 1;
       out->object = Choose(c, s.last.object_logits.data(), 0, c.objects_per_view[0]);
       out->object.index = best;
-      double sum = 0;
-      for (int i = 0; i < s.last_front_count; ++i) sum += std::exp(static_cast<double>(s.last.object_logits[static_cast<size_t>(i)]) - s.last.object_logits[static_cast<size_t>(best)]);
-      out->object.prob = static_cast<float>(1.0 / sum);
+      out->object.prob = FrontObjectProb(c, s.last.object_logits, best);
     }
   }
   if (action < 0) {

@@ -34,6 +34,9 @@ absl::Status CheckRecoverable(const model::Model& model, const StepJob& job,
 
 // The moves a replacement of a navigation action chooses from.
 bool IsMove(std::string_view a) { return a == "MoveAhead" || a == "RotateLeft" || a == "RotateRight"; }
+// Navigation takes no object; every action but these and Stop is an interaction.
+bool IsNavigation(std::string_view a) { return IsMove(a) || a == "LookUp" || a == "LookDown"; }
+bool IsInteraction(std::string_view a) { return !IsNavigation(a) && a != "Stop"; }
 
 // Whether action `a` is a better replacement than `b`: the less worn first
 // when `by_wear` (OutcomeMemory::Wear; a move into a known-blocked cell is worn
@@ -45,7 +48,10 @@ bool Better(const model::ModelConfig& c, const StepJob& job, const OutcomeMemory
     return memory.WearAfter(c.actions[static_cast<size_t>(x)], yaw)
         .value_or(OutcomeMemory::Wear{true, INT32_MAX, INT32_MAX});
   };
-  if (by_wear && worn(a) != worn(b)) return worn(a) < worn(b);
+  if (by_wear) {
+    const OutcomeMemory::Wear wa = worn(a), wb = worn(b);
+    if (wa != wb) return wa < wb;
+  }
   return job.output.action_probs[static_cast<size_t>(a)] > job.output.action_probs[static_cast<size_t>(b)];
 }
 
@@ -106,7 +112,7 @@ absl::Status ApplyOutcomeMemory(const model::Model& model, StepJob& job, Session
   const bool escape = why.empty() && e.loop_escape_arrivals > 0 && IsMove(chosen) &&
                       memory.ArrivalsHere(yaw) >= e.loop_escape_arrivals;
   if (why.empty() && !escape) return absl::OkStatus();
-  const bool navigation = IsMove(chosen) || chosen == "LookUp" || chosen == "LookDown";
+  const bool navigation = IsNavigation(chosen);
   // the least worn first (OutcomeMemory::Wear; a MoveAhead known blocked is
   // worn most) when replacing a MoveAhead or escaping a loop, then the likeliest
   const bool by_wear = escape || chosen == "MoveAhead";
@@ -130,10 +136,6 @@ ClassWords::WordSet SessionWords(const SessionEntry& e, int instruction) {
     ClassWords::AddTextWords(e.instructions[static_cast<size_t>(instruction)], &named);
   }
   return named;
-}
-
-bool IsInteraction(std::string_view a) {
-  return !IsMove(a) && a != "LookUp" && a != "LookDown" && a != "Stop";
 }
 
 // For the recovery of a failed interaction that the texts ground (as
@@ -191,14 +193,8 @@ absl::Status GroundInteraction(const model::Model& model, const ClassWords& word
   }
   if (best[0] >= 0) {
     if (absl::Status s = model.OverridePreviousObject(e.session, best[0]); !s.ok()) return s;
-    // its probability among the front view's detections
-    double sum = 0;
-    for (int i = 0; i < c.objects_per_view[0]; ++i) {
-      sum += std::exp(static_cast<double>(o.object_logits[static_cast<size_t>(i)]) -
-                      o.object_logits[static_cast<size_t>(best[0])]);
-    }
     o.object.index = best[0];
-    o.object.prob = static_cast<float>(1.0 / sum);
+    o.object.prob = model::FrontObjectProb(c, o.object_logits, best[0]);
     job.object_grounding = "other_object";
     return absl::OkStatus();
   }

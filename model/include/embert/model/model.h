@@ -97,6 +97,10 @@ struct RecoveryRule {
   std::span<const uint8_t> allowed_objects;
 };
 
+// The probability of front-view detection `index` under the softmax over the
+// front view's real detections, from StepOutput.object_logits (slot order).
+float FrontObjectProb(const ModelConfig& config, const std::vector<float>& object_logits, int index);
+
 // Whether another object could succeed where the simulator's `failure_reason`
 // (ActionResult.failure_reason: "hand_empty", "not_pickupable", ...) failed.
 // False for the failures about the agent itself (an empty or full hand, no
