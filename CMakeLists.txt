@@ -36,6 +36,7 @@ set(EMBERT_ALFRED_DIR ${PROJECT_SOURCE_DIR}/data/alfred CACHE PATH
 
 add_subdirectory(proto)
 add_subdirectory(model)
+add_subdirectory(policy)
 add_subdirectory(sim)
 add_subdirectory(server)
 add_subdirectory(client)

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <string>
 #include <utility>
 
@@ -80,6 +81,7 @@ absl::StatusOr<ModelLimits> FetchModelLimits(v1::Agent::Stub* agent) {
   if (!s.ok()) return Named("embertd", s);
   ModelLimits limits;
   limits.feature_dim = static_cast<int>(info.visual_feature_dim());
+  limits.default_policy = info.default_policy();
   for (int v = 0; v < 4 && v < info.objects_per_view_size(); ++v) {
     limits.objects_per_view[static_cast<size_t>(v)] = static_cast<int>(info.objects_per_view(v));
   }
@@ -101,6 +103,15 @@ void FitPanorama(const ModelLimits& limits, v1::Panorama* panorama) {
     if (dets->size() > keep) dets->DeleteSubrange(keep, dets->size() - keep);
     for (v1::Detection& d : *dets) d.clear_label();
   }
+}
+
+std::string FailureReasonName(v1::FailureReason reason) {
+  if (reason == v1::FAILURE_REASON_UNSPECIFIED) return "";
+  const std::string& name = v1::FailureReason_Name(reason);  // FAILURE_REASON_HAND_EMPTY
+  if (name.empty()) return absl::StrCat("reason_", static_cast<int>(reason));
+  std::string out = name.substr(std::string("FAILURE_REASON_").size());
+  for (char& c : out) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return out;
 }
 
 absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRunOptions& o,
@@ -153,6 +164,8 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
     v1::CreateSessionRequest r;
     r.set_goal(episode.goal());
     for (const std::string& s : episode.instructions()) r.add_instructions(s);
+    r.mutable_options()->set_policy(o.policy);
+    for (const auto& [key, value] : o.policy_options) (*r.mutable_options()->mutable_policy_options())[key] = value;
     v1::CreateSessionResponse session;
     grpc::ClientContext ctx;
     SetDeadline(&ctx, ep.rpc_timeout);
@@ -204,16 +217,13 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
       rec.action = out.action_name();
       rec.instruction_index = static_cast<int>(out.instruction_index());
       rec.instruction = out.instruction();
-      rec.recovered = out.recovered();
-      result.recovered += out.recovered() ? 1 : 0;
-      rec.known_failure = out.known_failure();
-      if (!rec.known_failure.empty()) result.known_failures[rec.known_failure]++;
-      rec.loop_escape = out.loop_escape();
-      result.loop_escapes += out.loop_escape() ? 1 : 0;
-      rec.instruction_stalled = out.instruction_stalled();
-      result.instructions_stalled += out.instruction_stalled() ? 1 : 0;
-      rec.object_grounding = out.object_grounding();
-      if (!rec.object_grounding.empty()) result.objects_grounded[rec.object_grounding]++;
+      std::vector<std::string> rules;  // a step counts once per rule
+      for (const v1::StepRevision& rev : out.revisions()) {
+        rec.revisions.push_back(absl::StrCat(rev.rule(), ":", rev.detail()));
+        ++result.revision_details[rec.revisions.back()];
+        if (std::find(rules.begin(), rules.end(), rev.rule()) == rules.end()) rules.push_back(rev.rule());
+      }
+      for (const std::string& rule : rules) ++result.revisions[rule];
       if (out.has_navigation_target() && out.navigation_target().view() < labels.size()) {
         const v1::ObjectChoice& nav = out.navigation_target();
         const std::vector<std::string>& in_view = labels[nav.view()];
@@ -283,8 +293,9 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
     AddTiming(act.timing(), &result.time);
     rec.success = act.result().success();
     if (!rec.success) {
-      rec.failure = absl::StrCat(act.failure_reason(), ": ", act.result().error_message());
-      ++result.failed_actions[absl::StrCat(rec.action, " ", act.failure_reason())];
+      const std::string reason = FailureReasonName(act.result().failure_reason());
+      rec.failure = absl::StrCat(reason, ": ", act.result().error_message());
+      ++result.failed_actions[absl::StrCat(rec.action, " ", reason)];
     }
     rec.target = act.target_object_id();
     if (on_step) on_step(rec);

@@ -38,6 +38,15 @@ struct EvalFlags {
   int max_steps = 0;
   int max_failures = 0;
   int connect_timeout_s = 10;
+  std::string policy;                      // "" : the server's default
+  std::vector<std::string> policy_options;  // KEY=VALUE
+  std::string annotations = "all";         // all | first
+};
+
+// One episode of the evaluation: a task and one of its annotations.
+struct EvalItem {
+  std::string task;
+  int annotation = 0;
 };
 
 struct Row {
@@ -102,13 +111,27 @@ int RunEval(const EvalFlags& f) {
       return 1;
     }
   }
-  // every stride-th task from offset, at most limit of them
-  v1::ListTasksResponse tasks;
+  // every stride-th task from offset, at most limit of them; ALFRED's protocol
+  // runs each (trajectory, annotation) pair, --annotations first the first only
+  std::vector<EvalItem> items;
+  int num_tasks = 0;
   for (int i = f.offset; i < listed.tasks_size(); i += f.stride) {
-    if (f.limit > 0 && tasks.tasks_size() >= f.limit) break;
-    *tasks.add_tasks() = listed.tasks(i);
+    if (f.limit > 0 && num_tasks >= f.limit) break;
+    ++num_tasks;
+    const v1::TaskInfo& t = listed.tasks(i);
+    const int annotations = f.annotations == "first" ? 1 : std::max(1, static_cast<int>(t.num_annotations()));
+    for (int a = 0; a < annotations; ++a) items.push_back({TaskRefString(t.ref()), a});
   }
-  const int n = tasks.tasks_size();
+  std::map<std::string, std::string> policy_options;
+  for (const std::string& kv : f.policy_options) {
+    const size_t eq = kv.find('=');
+    if (eq == std::string::npos) {
+      std::fprintf(stderr, "embert eval: --policy-option '%s' is not KEY=VALUE\n", kv.c_str());
+      return 2;
+    }
+    policy_options[kv.substr(0, eq)] = kv.substr(eq + 1);
+  }
+  const int n = static_cast<int>(items.size());
   if (n == 0) {
     std::fprintf(stderr, "embert eval: no tasks in split %s%s\n", f.split.c_str(),
                  f.task_type.empty() ? "" : (" of type " + f.task_type).c_str());
@@ -125,7 +148,10 @@ int RunEval(const EvalFlags& f) {
   auto worker = [&] {
     for (int i = next++; i < n; i = next++) {
       EpisodeRunOptions o;
-      o.task = TaskRefString(tasks.tasks(i).ref());
+      o.task = items[static_cast<size_t>(i)].task;
+      o.annotation = items[static_cast<size_t>(i)].annotation;
+      o.policy = f.policy;
+      o.policy_options = policy_options;
       o.agent = *agent_kind;
       o.max_steps = f.max_steps;
       o.max_failures = f.max_failures;
@@ -166,16 +192,14 @@ int RunEval(const EvalFlags& f) {
   TimeSplit time;
   int total_steps = 0;
   std::map<std::string, int> failed;  // "MoveAhead blocked" -> failed steps
-  std::map<std::string, int> avoided;  // "blocked" -> actions embertd replaced
-  int loop_escapes = 0;                // moves embertd replaced to leave a loop
-  int stalled = 0;                     // instructions embertd gave up
-  std::map<std::string, int> grounded;  // "search" -> interactions embertd changed
+  std::map<std::string, int> revisions;  // steps each policy rule revised
+  std::map<std::string, int> revision_details;  // "object_grounding:search" -> steps
   nlohmann::json detail = nlohmann::json::array();
   for (int i = 0; i < n; ++i) {
     const auto& r = results[static_cast<size_t>(i)];
     if (!r.ok()) {
-      detail.push_back({{"task", TaskRefString(tasks.tasks(i).ref())},
-                        {"annotation", 0},
+      detail.push_back({{"task", items[static_cast<size_t>(i)].task},
+                        {"annotation", items[static_cast<size_t>(i)].annotation},
                         {"error", std::string(r.status().message())}});
       continue;
     }
@@ -190,16 +214,8 @@ int RunEval(const EvalFlags& f) {
     time.agent_server_ms += r->time.agent_server_ms;
     total_steps += r->acts;
     for (const auto& [key, count] : r->failed_actions) failed[key] += count;
-    int replaced = 0;
-    for (const auto& [key, count] : r->known_failures) {
-      avoided[key] += count;
-      replaced += count;
-    }
-    int grounded_here = 0;
-    for (const auto& [key, count] : r->objects_grounded) {
-      grounded[key] += count;
-      grounded_here += count;
-    }
+    for (const auto& [key, count] : r->revisions) revisions[key] += count;
+    for (const auto& [key, count] : r->revision_details) revision_details[key] += count;
     detail.push_back({{"task", r->task},
                       {"annotation", r->annotation},
                       {"task_type", r->task_type},
@@ -210,17 +226,15 @@ int RunEval(const EvalFlags& f) {
                       {"expert_steps", r->expert_steps},
                       {"failures", r->failures},
                       {"end_reason", r->end_reason},
-                      {"recovered", r->recovered},
-                      {"known_failures_avoided", replaced},
-                      {"loop_escapes", r->loop_escapes},
-                      {"objects_grounded", grounded_here},
-                      {"instructions_stalled", r->instructions_stalled}});
-    loop_escapes += r->loop_escapes;
-    stalled += r->instructions_stalled;
+                      {"revisions", r->revisions}});
   }
 
-  std::printf("\n%s, agent %s: %d episodes (%d errors), %.1f s\n\n", f.split.c_str(),
-              f.agent.c_str(), n, errors, wall_s);
+  const std::string policy_name = !f.policy.empty()                     ? f.policy
+                                  : *agent_kind == AgentKind::kExpert ? std::string("none")
+                                                                      : ep.model.default_policy;
+  std::printf("\n%s, agent %s, policy %s: %d tasks, %d episodes (annotations %s; %d errors), %.1f s\n\n",
+              f.split.c_str(), f.agent.c_str(), policy_name.c_str(), num_tasks, n, f.annotations.c_str(), errors,
+              wall_s);
   std::printf("%-36s %8s %7s %7s %7s %7s %10s\n", "task type", "episodes", "SR", "GC", "PLW-SR",
               "PLW-GC", "mean steps");
   auto print_row = [](const std::string& name, const Row& r) {
@@ -246,14 +260,12 @@ int RunEval(const EvalFlags& f) {
     std::printf("%s %s %d", k == 0 ? "" : ",", by_count[k].first.c_str(), by_count[k].second);
   }
   std::printf("%s\n", by_count.empty() ? " none" : by_count.size() > 8 ? ", ..." : "");
-  std::printf("known failures avoided:");
-  for (const auto& [key, count] : avoided) std::printf(" %s %d", key.c_str(), count);
-  std::printf("%s\n", avoided.empty() ? " none" : "");
-  std::printf("loop escapes: %d\n", loop_escapes);
-  std::printf("objects grounded:");
-  for (const auto& [key, count] : grounded) std::printf(" %s %d", key.c_str(), count);
-  std::printf("%s\n", grounded.empty() ? " none" : "");
-  std::printf("instructions stalled: %d\n", stalled);
+  std::printf("policy revisions (steps):");
+  for (const auto& [key, count] : revisions) std::printf(" %s %d", key.c_str(), count);
+  std::printf("%s\n", revisions.empty() ? " none" : "");
+  std::printf("by detail:");
+  for (const auto& [key, count] : revision_details) std::printf(" %s %d", key.c_str(), count);
+  std::printf("%s\n", revision_details.empty() ? " none" : "");
   std::printf("\n%d steps, %.2f steps/s with %d jobs\n", total_steps, total_steps / wall_s, f.jobs);
   std::printf(
       "per step (ms): simulator %.2f  rendering+perception %.2f  render queue %.2f  model %.2f  "
@@ -267,6 +279,9 @@ int RunEval(const EvalFlags& f) {
     for (const auto& [name, row] : by_type) types[name] = row.Json();
     nlohmann::json j = {{"split", f.split},
                         {"agent", f.agent},
+                        {"policy", policy_name},
+                        {"annotations", f.annotations},
+                        {"tasks", num_tasks},
                         {"episodes", overall.episodes},
                         {"errors", errors},
                         {"success_rate", overall.sr()},
@@ -277,10 +292,8 @@ int RunEval(const EvalFlags& f) {
                         {"by_task_type", types},
                         {"episodes_detail", detail},
                         {"failed_actions", failed},
-                        {"known_failures_avoided", avoided},
-                        {"loop_escapes", loop_escapes},
-                        {"objects_grounded", grounded},
-                        {"instructions_stalled", stalled},
+                        {"revisions", revisions},
+                        {"revision_details", revision_details},
                         {"steps", total_steps},
                         {"wall_s", wall_s},
                         {"steps_per_s", total_steps / wall_s},
@@ -326,6 +339,14 @@ void AddEvalCommand(CLI::App& app, CommandRun* run) {
   cmd->add_option("--record", f->record, "write a recording of every episode under this folder");
   cmd->add_option("--connect-timeout-s", f->connect_timeout_s, "seconds to wait for each daemon")
       ->check(CLI::Range(1, 3600));
+  cmd->add_option("--annotations", f->annotations,
+                  "all: every (trajectory, annotation) pair, ALFRED's protocol; first: annotation 0 of each")
+      ->check(CLI::IsMember({"all", "first"}))
+      ->capture_default_str();
+  cmd->add_option("--policy", f->policy,
+                  "the sessions' policy preset: embert, guided, network (default: the server's, embert)");
+  cmd->add_option("--policy-option", f->policy_options,
+                  "KEY=VALUE rule override for every session, repeatable (docs/api.md, Policies)");
   cmd->callback([run, f] { *run = [f] { return RunEval(*f); }; });
 }
 

@@ -50,11 +50,8 @@ cv::Mat ComposeFrame(const EpisodeRunResult& r, const StepRecord& s) {
   DecodeOr(s.top_down_png, cv::Scalar(40, 40, 40)).copyTo(frame(cv::Rect(kPanel, 0, kPanel, kPanel)));
   std::string action = absl::StrCat("step ", s.step, "  ", s.action);
   if (!s.target.empty()) absl::StrAppend(&action, "  -> ", s.target.substr(0, s.target.find('|')));
-  absl::StrAppend(&action, s.success ? "  ok" : "  FAILED", s.recovered ? "  (recovered)" : "",
-                  s.known_failure.empty() ? "" : "  (replaced: " + s.known_failure + ")",
-                  s.loop_escape ? "  (loop escape)" : "",
-                  s.object_grounding.empty() ? "" : "  (grounded: " + s.object_grounding + ")",
-                  s.instruction_stalled ? "  (instruction stalled)" : "");
+  absl::StrAppend(&action, s.success ? "  ok" : "  FAILED");
+  for (const std::string& rev : s.revisions) absl::StrAppend(&action, "  (", rev, ")");
   PutLine(frame, action, kPanel + 18, s.success ? cv::Scalar(230, 230, 230) : cv::Scalar(90, 90, 255));
   if (!s.failure.empty()) PutLine(frame, s.failure, kPanel + 36, cv::Scalar(90, 90, 255));
   const std::string instr =
@@ -88,11 +85,7 @@ std::string TrajectoryJson(const EpisodeRunResult& r, const std::string& agent) 
                      {"candidates", s.candidates},
                      {"instruction_index", s.instruction_index},
                      {"instruction", s.instruction},
-                     {"recovered", s.recovered},
-                     {"known_failure", s.known_failure},
-                     {"loop_escape", s.loop_escape},
-                     {"object_grounding", s.object_grounding},
-                     {"instruction_stalled", s.instruction_stalled},
+                     {"revisions", s.revisions},
                      {"success", s.success},
                      {"failure", s.failure},
                      {"target", s.target}});

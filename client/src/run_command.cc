@@ -23,6 +23,7 @@ struct RunFlags {
   std::string record_format = "mp4";
   std::string json;
   int annotation = 0;
+  std::string policy;
   int max_steps = 0;
   int max_failures = 0;
   int connect_timeout_s = 10;
@@ -72,13 +73,10 @@ void PrintStep(const StepRecord& s) {
                               : std::string("mask");
     if (!s.target.empty()) absl::StrAppend(&object, " -> ", s.target);
   }
-  std::string replaced = s.known_failure.empty() ? (s.loop_escape ? "  (loop escape)" : "")
-                                                 : "  (replaced: " + s.known_failure + ")";
-  if (!s.object_grounding.empty()) absl::StrAppend(&replaced, "  (grounded: ", s.object_grounding, ")");
-  if (s.instruction_stalled) absl::StrAppend(&replaced, "  (instruction stalled)");
-  std::printf("%4d  %-15s %-48s instr %d  %s%s%s\n", s.step, s.action.c_str(), object.c_str(),
-              s.instruction_index, s.success ? "ok" : ("FAILED " + s.failure).c_str(),
-              s.recovered ? "  (recovered)" : "", replaced.c_str());
+  std::string revised;
+  for (const std::string& rev : s.revisions) absl::StrAppend(&revised, "  (", rev, ")");
+  std::printf("%4d  %-15s %-48s instr %d  %s%s\n", s.step, s.action.c_str(), object.c_str(), s.instruction_index,
+              s.success ? "ok" : ("FAILED " + s.failure).c_str(), revised.c_str());
   std::fflush(stdout);
 }
 
@@ -97,6 +95,7 @@ int RunRun(const RunFlags& f) {
   EpisodeRunOptions o;
   o.task = f.task;
   o.annotation = f.annotation;
+  o.policy = f.policy;
   o.agent = *agent_kind;
   o.max_steps = f.max_steps;
   o.max_failures = f.max_failures;
@@ -157,6 +156,8 @@ void AddRunCommand(CLI::App& app, CommandRun* run) {
   cmd->add_option("--connect-timeout-s", f->connect_timeout_s, "seconds to wait for each daemon")
       ->check(CLI::Range(1, 3600));
   cmd->add_flag("--quiet", f->quiet, "print only the result");
+  cmd->add_option("--policy", f->policy,
+                  "the session's policy preset: embert, guided, network (default: the server's, embert)");
   cmd->callback([run, f] { *run = [f] { return RunRun(*f); }; });
 }
 

@@ -93,6 +93,23 @@ int ModelConfig::ActionIndex(std::string_view name) const {
   return it == actions.end() ? -1 : static_cast<int>(it - actions.begin());
 }
 
+ActionKind ActionKinds::KindOf(std::string_view name) {
+  if (name == "Stop") return ActionKind::kStop;
+  if (IsMoveName(name) || name == "LookUp" || name == "LookDown") return ActionKind::kNavigation;
+  return ActionKind::kInteraction;
+}
+
+bool ActionKinds::IsMoveName(std::string_view name) {
+  return name == "MoveAhead" || name == "RotateLeft" || name == "RotateRight";
+}
+
+ActionKinds::ActionKinds(const ModelConfig& config) {
+  for (const std::string& a : config.actions) {
+    kinds_.push_back(KindOf(a));
+    move_.push_back(IsMoveName(a) ? 1 : 0);
+  }
+}
+
 std::vector<std::string> ModelConfig::AlfredActions() {
   return {"MoveAhead",    "RotateLeft",     "RotateRight",     "LookUp",
           "LookDown",     "PickupObject",   "PutObject",       "OpenObject",

@@ -168,7 +168,6 @@ absl::StatusOr<Session> Model::NewSession(const std::string& goal, const std::ve
   s.sep_state.reserve(static_cast<size_t>(c.hidden_size));
   s.mem_kv.assign(static_cast<size_t>(c.decoder_layers) * 2 * c.decoder_mem_len * c.decoder_heads * c.decoder_head_dim,
                   0.0f);
-  s.tried.assign(static_cast<size_t>(c.objects_per_view[0]), 0);
   return session;
 }
 
@@ -236,9 +235,7 @@ absl::Status Model::StepBatch(std::span<Session* const> sessions, std::span<cons
   for (int i = 0; i < b; ++i) {
     Session::State& s = *states[static_cast<size_t>(i)];
     StepOutput& o = outputs[static_cast<size_t>(i)];
-    const StepInput& in = inputs[static_cast<size_t>(i)];
     o.step = s.step;
-    o.recovered = false;
     o.instruction_index = s.instruction;
     const float* al = ws->action_logits.data() + static_cast<size_t>(i) * na;
     o.action_logits.assign(al, al + na);
@@ -272,9 +269,6 @@ absl::Status Model::StepBatch(std::span<Session* const> sessions, std::span<cons
     if (o.advanced) ++s.instruction;
     s.prev_action = o.action;
     ++s.step;
-    s.has_last = true;
-    o.object_tags.clear();  // the session keeps no tags: a recovery repeats none
-    s.last = o;
     o.object_tags.assign(c.object_tags > 0 ? static_cast<size_t>(n) : 0, -1);
     for (int d = ws->det_offset[static_cast<size_t>(i)];
          c.object_tags > 0 && d < ws->det_offset[static_cast<size_t>(i) + 1]; ++d) {
@@ -282,136 +276,45 @@ absl::Status Model::StepBatch(std::span<Session* const> sessions, std::span<cons
       o.object_tags[static_cast<size_t>(ws->det_slot[static_cast<size_t>(d)])] =
           static_cast<int>(std::max_element(p, p + c.object_tags) - p);
     }
-    s.last_front_count = static_cast<int>(in.views[0].detections.size());
-    std::fill(s.tried.begin(), s.tried.end(), 0);
-    if (o.object.view == 0) s.tried[static_cast<size_t>(o.object.index)] = 1;
   }
   impl_->Release(std::move(ws));
   return absl::OkStatus();
 }
 
-absl::Status Model::OverridePreviousAction(Session& session, int action) const {
-  const ModelConfig& c = impl_->config;
-  if (session.state_ == nullptr) return absl::InvalidArgumentError("session is empty");
-  Session::State& s = *session.state_;
-  if (s.config_fingerprint != impl_->fingerprint) {
+namespace {
+
+// INVALID_ARGUMENT unless the session was made by this model.
+absl::Status CheckSession(const Session::State* s, uint64_t fingerprint) {
+  if (s == nullptr) return absl::InvalidArgumentError("session is empty");
+  if (s->config_fingerprint != fingerprint) {
     return absl::InvalidArgumentError("session belongs to a model with another config");
   }
-  if (action < 0 || action >= c.num_actions()) {
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::Status Model::SetPrevious(Session& session, int action) const {
+  if (absl::Status st = CheckSession(session.state_.get(), impl_->fingerprint); !st.ok()) return st;
+  Session::State& s = *session.state_;
+  const int na = impl_->config.num_actions();
+  if (action < 0 || action >= na) {
+    return absl::InvalidArgumentError(absl::StrCat("SetPrevious: action = ", action, " is outside [0, ", na, ")"));
+  }
+  if (s.step == 0) return absl::FailedPreconditionError("SetPrevious: the session has taken no step yet");
+  s.prev_action = action;
+  return absl::OkStatus();
+}
+
+absl::Status Model::SetInstruction(Session& session, int index) const {
+  if (absl::Status st = CheckSession(session.state_.get(), impl_->fingerprint); !st.ok()) return st;
+  Session::State& s = *session.state_;
+  const int n = static_cast<int>(s.instructions.size());
+  if (index < 0 || index >= n) {
     return absl::InvalidArgumentError(
-        absl::StrCat("action = ", action, " is outside [0, ", c.num_actions(), ")"));
+        absl::StrCat("SetInstruction: index = ", index, " is outside the session's [0, ", n, ") instructions"));
   }
-  if (!s.has_last)
-    return absl::FailedPreconditionError("OverridePreviousAction: the session has no step yet");
-  s.prev_action = action;
-  return absl::OkStatus();
-}
-
-absl::Status Model::OverridePreviousObject(Session& session, int index) const {
-  if (session.state_ == nullptr) return absl::InvalidArgumentError("session is empty");
-  Session::State& s = *session.state_;
-  if (s.config_fingerprint != impl_->fingerprint) {
-    return absl::InvalidArgumentError("session belongs to a model with another config");
-  }
-  if (!s.has_last) {
-    return absl::FailedPreconditionError("OverridePreviousObject: the session has no step yet");
-  }
-  if (index < 0 || index >= s.last_front_count) {
-    return absl::InvalidArgumentError(absl::StrCat("index = ", index, " is outside the last step's ",
-                                                   s.last_front_count, " front-view detections"));
-  }
-  std::fill(s.tried.begin(), s.tried.end(), 0);
-  s.tried[static_cast<size_t>(index)] = 1;
-  s.last.object.view = 0;
-  s.last.object.index = index;
-  return absl::OkStatus();
-}
-
-absl::Status Model::AdvanceInstruction(Session& session) const {
-  if (session.state_ == nullptr) return absl::InvalidArgumentError("session is empty");
-  Session::State& s = *session.state_;
-  if (s.config_fingerprint != impl_->fingerprint) {
-    return absl::InvalidArgumentError("session belongs to a model with another config");
-  }
-  if (s.instruction + 1 >= static_cast<int>(s.instructions.size())) {
-    return absl::FailedPreconditionError("AdvanceInstruction: the session is at its last instruction");
-  }
-  ++s.instruction;
-  return absl::OkStatus();
-}
-
-float FrontObjectProb(const ModelConfig& c, const std::vector<float>& object_logits, int index) {
-  double sum = 0;
-  const float li = object_logits[static_cast<size_t>(index)];
-  for (int i = 0; i < c.objects_per_view[0]; ++i) {
-    const float l = object_logits[static_cast<size_t>(i)];
-    if (std::isfinite(l)) sum += std::exp(static_cast<double>(l) - li);
-  }
-  return static_cast<float>(1.0 / sum);
-}
-
-bool FailureDependsOnObject(std::string_view failure_reason) {
-  // the simulator's reasons (sim/include/embert/sim/action.h) that no other target can change
-  static constexpr std::string_view kAboutTheAgent[] = {"hand_empty", "hand_full",     "no_knife",
-                                                        "blocked",    "horizon_limit", "episode_over"};
-  return std::find(std::begin(kAboutTheAgent), std::end(kAboutTheAgent), failure_reason) ==
-         std::end(kAboutTheAgent);
-}
-
-absl::Status Model::Recover(Session& session, StepOutput* out, const RecoveryRule& rule) const {
-  const ModelConfig& c = impl_->config;
-  if (session.state_ == nullptr) return absl::InvalidArgumentError("session is empty");
-  Session::State& s = *session.state_;
-  if (s.config_fingerprint != impl_->fingerprint) {
-    return absl::InvalidArgumentError("session belongs to a model with another config");
-  }
-  if (!s.has_last) return absl::FailedPreconditionError("Recover: the session has no step to recover from");
-  const int failed = s.prev_action;
-  const int nav[3] = {c.ActionIndex("MoveAhead"), c.ActionIndex("RotateLeft"), c.ActionIndex("RotateRight")};
-  const bool navigation = failed == nav[0] || failed == nav[1] || failed == nav[2] ||
-                          failed == c.ActionIndex("LookUp") || failed == c.ActionIndex("LookDown") ||
-                          failed == c.ActionIndex("Stop");
-  *out = s.last;
-  out->object_tags.clear();
-  out->step = s.step;
-  out->recovered = true;
-  out->advanced = false;
-  int action = -1;
-  // other objects tried so far for this failed step (the step's own choice is marked too)
-  const int others = static_cast<int>(std::count(s.tried.begin(), s.tried.end(), 1)) -
-                     (s.last.object.view == 0 && s.last.object.index >= 0 ? 1 : 0);
-  if (!navigation && rule.try_other_objects && others < rule.max_other_objects) {
-    // same interaction, next-best untried front-view object
-    int best = -1;
-    for (int i = 0; i < s.last_front_count; ++i) {
-      const float li = s.last.object_logits[static_cast<size_t>(i)];
-      const bool allowed =
-          rule.allowed_objects.empty() || (static_cast<size_t>(i) < rule.allowed_objects.size() &&
-                                           rule.allowed_objects[static_cast<size_t>(i)] != 0);
-      if (allowed && !s.tried[static_cast<size_t>(i)] &&
-          (best < 0 || li > s.last.object_logits[static_cast<size_t>(best)])) {
-        best = i;
-      }
-    }
-    if (best >= 0) {
-      action = failed;
-      s.tried[static_cast<size_t>(best)] = 1;
-      out->object = Choose(c, s.last.object_logits.data(), 0, c.objects_per_view[0]);
-      out->object.index = best;
-      out->object.prob = FrontObjectProb(c, s.last.object_logits, best);
-    }
-  }
-  if (action < 0) {
-    // navigation (or no object left to try): the best other of MoveAhead/RotateLeft/RotateRight
-    for (int a : nav) {
-      if (a < 0 || a == failed) continue;
-      if (action < 0 || s.last.action_probs[static_cast<size_t>(a)] > s.last.action_probs[static_cast<size_t>(action)]) action = a;
-    }
-    if (action < 0) return absl::FailedPreconditionError("Recover: the config has no navigation action to fall back to");
-  }
-  out->action = action;
-  s.prev_action = action;
-  ++s.step;
+  s.instruction = index;
   return absl::OkStatus();
 }
 

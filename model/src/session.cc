@@ -12,7 +12,7 @@
 namespace embert::model {
 namespace {
 
-constexpr uint32_t kVersion = 2;  // 2: mem_filled
+constexpr uint32_t kVersion = 3;  // 2: mem_filled; 3: no recovery state (the policy keeps it)
 
 class Writer {
  public:
@@ -65,14 +65,6 @@ class Reader {
   size_t pos_ = 0;
 };
 
-void PutChoice(Writer& w, const ObjectChoice& c) {
-  w.Put(c.view);
-  w.Put(c.index);
-  w.Put(c.prob);
-}
-
-bool GetChoice(Reader& r, ObjectChoice* c) { return r.Get(&c->view) && r.Get(&c->index) && r.Get(&c->prob); }
-
 template <typename T>
 size_t VecBytes(const std::vector<T>& v) {
   return v.capacity() * sizeof(T);
@@ -108,9 +100,7 @@ size_t Session::bytes() const {
   size_t n = sizeof(State);
   for (const std::string& i : s.instructions) n += i.capacity();
   for (const EncodedPair& p : s.tokens) n += VecBytes(p.ids) + VecBytes(p.type_ids);
-  n += VecBytes(s.text_inputs) + VecBytes(s.sep_state) + VecBytes(s.mem_kv) + VecBytes(s.tried);
-  n += VecBytes(s.last.action_logits) + VecBytes(s.last.action_probs) + VecBytes(s.last.object_logits) +
-       VecBytes(s.last.receptacle_logits) + VecBytes(s.last.state);
+  n += VecBytes(s.text_inputs) + VecBytes(s.sep_state) + VecBytes(s.mem_kv);
   return n;
 }
 
@@ -138,25 +128,6 @@ std::string Session::Serialize() const {
   w.Put(s.mem_head);
   w.Put(s.mem_filled);
   w.PutVec(s.mem_kv);
-  w.Put(static_cast<uint8_t>(s.has_last));
-  const StepOutput& o = s.last;
-  w.Put(o.step);
-  w.Put(o.action);
-  w.PutVec(o.action_logits);
-  w.PutVec(o.action_probs);
-  PutChoice(w, o.object);
-  PutChoice(w, o.navigation_target);
-  PutChoice(w, o.receptacle);
-  w.PutVec(o.object_logits);
-  w.PutVec(o.receptacle_logits);
-  w.Put(o.next_instruction_logit);
-  w.Put(o.next_instruction_prob);
-  w.Put(o.instruction_index);
-  w.Put(static_cast<uint8_t>(o.advanced));
-  w.Put(static_cast<uint8_t>(o.recovered));
-  w.PutVec(o.state);
-  w.Put(s.last_front_count);
-  w.PutVec(s.tried);
   return std::move(w.out_);
 }
 
@@ -198,39 +169,21 @@ absl::StatusOr<Session> Model::RestoreSession(const std::string& bytes) const {
   const size_t h = static_cast<size_t>(c.hidden_size);
   const size_t mem = static_cast<size_t>(c.decoder_layers) * 2 * c.decoder_mem_len * c.decoder_heads * c.decoder_head_dim;
   s.text_inputs.reserve(static_cast<size_t>(c.num_hidden_layers) * (longest - 1) * h);
-  uint8_t has_last = 0, advanced = 0, recovered = 0;
-  StepOutput& o = s.last;
-  const size_t n = static_cast<size_t>(c.total_objects());
   const bool ok =
       r.Get(&s.instruction) && r.Get(&s.step) && r.Get(&s.prev_action) && r.Get(&s.cache_instruction) &&
       r.Get(&s.text_rows) &&
       r.GetVec(&s.text_inputs, static_cast<size_t>(c.num_hidden_layers) * max_len * h) &&
-      r.GetVec(&s.sep_state, h) && r.Get(&s.mem_head) && r.Get(&s.mem_filled) && r.GetVec(&s.mem_kv, mem) &&
-      r.Get(&has_last) && r.Get(&o.step) && r.Get(&o.action) && r.GetVec(&o.action_logits, 4096) &&
-      r.GetVec(&o.action_probs, 4096) && GetChoice(r, &o.object) && GetChoice(r, &o.navigation_target) &&
-      GetChoice(r, &o.receptacle) && r.GetVec(&o.object_logits, n) && r.GetVec(&o.receptacle_logits, n) &&
-      r.Get(&o.next_instruction_logit) && r.Get(&o.next_instruction_prob) && r.Get(&o.instruction_index) &&
-      r.Get(&advanced) && r.Get(&recovered) && r.GetVec(&o.state, h) && r.Get(&s.last_front_count) &&
-      r.GetVec(&s.tried, static_cast<size_t>(c.objects_per_view[0]));
+      r.GetVec(&s.sep_state, h) && r.Get(&s.mem_head) && r.Get(&s.mem_filled) && r.GetVec(&s.mem_kv, mem);
   if (!ok || !r.done()) return Corrupt("truncated or trailing bytes");
-  s.has_last = has_last != 0;
-  o.advanced = advanced != 0;
-  o.recovered = recovered != 0;
   const int ni = static_cast<int>(count);
   const bool cache_ok =
       s.cache_instruction == -1 ||
       (s.cache_instruction >= 0 && s.cache_instruction < ni &&
        s.text_rows == static_cast<int>(s.tokens[static_cast<size_t>(s.cache_instruction)].ids.size()) - 1 &&
        s.text_inputs.size() == static_cast<size_t>(c.num_hidden_layers) * s.text_rows * h && s.sep_state.size() == h);
-  const size_t na = static_cast<size_t>(c.num_actions());
-  const bool last_ok = !s.has_last || (o.action_logits.size() == na && o.action_probs.size() == na &&
-                                       o.object_logits.size() == n && o.state.size() == h &&
-                                       o.action >= 0 && o.action < c.num_actions() && s.last_front_count >= 0 &&
-                                       s.last_front_count <= c.objects_per_view[0]);
   if (s.instruction < 0 || s.instruction >= ni || s.step < 0 || s.prev_action < 0 ||
       s.prev_action > c.num_actions() || !cache_ok || s.mem_head < 0 || s.mem_head >= c.decoder_mem_len ||
-      s.mem_filled < 0 || s.mem_filled > c.decoder_mem_len || s.mem_kv.size() != mem || !last_ok ||
-      s.tried.size() != static_cast<size_t>(c.objects_per_view[0])) {
+      s.mem_filled < 0 || s.mem_filled > c.decoder_mem_len || s.mem_kv.size() != mem) {
     return Corrupt("inconsistent state for this model");
   }
   return session;

@@ -32,12 +32,6 @@ struct Session::State {
   int mem_head = 0;
   int mem_filled = 0;         // slots that hold a state (the rest are the initial zeros)
   std::vector<float> mem_kv;  // [decoder_layers, 2 (k, v), mem_len, heads * head_dim]
-
-  // the last step's output and the front-view objects tried since, for Recover
-  bool has_last = false;
-  StepOutput last;
-  int last_front_count = 0;
-  std::vector<uint8_t> tried;  // [objects_per_view[0]]
 };
 
 // FNV-1a of the config's JSON form.

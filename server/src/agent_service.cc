@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
 #include "embert/server/convert.h"
 #include "embert/server/step_executor.h"
 #include "embert/server/validate.h"
@@ -17,9 +18,41 @@ AgentService::AgentService(const ServerConfig& config, const model::Model& model
       calls_("embertd"),
       stats_(config.max_batch),
       registry_({config.max_sessions, config.max_session_bytes}),
-      class_words_(model.config().object_tag_classes, model.config().object_tag_targets),
       batcher_({config.max_batch, absl::Microseconds(config.max_queue_delay_us), config.batch_workers},
-               [this](std::span<StepJob* const> jobs) { RunStepJobs(model_, class_words_, jobs, &stats_); }) {
+               [this](std::span<StepJob* const> jobs) { RunStepJobs(model_, jobs, &stats_); }) {
+  // ServerConfig::Validate() has checked the presets and options
+  for (const std::string& name : config.policies) {
+    presets_[name] = std::move(policy::StepPolicy::Create(model.config(), *policy::Preset(name))).value();
+  }
+  default_policy_ = std::move(policy::StepPolicy::Create(
+                                  model.config(), *policy::ResolveOptions(config.policy, config.PolicyOptionMap())))
+                        .value();
+}
+
+absl::StatusOr<std::shared_ptr<const policy::StepPolicy>> AgentService::SessionPolicy(
+    const v1::SessionOptions& o) const {
+  if (o.policy().empty() && o.policy_options().empty()) return default_policy_;
+  const std::string& name = o.policy().empty() ? config_.policy : o.policy();
+  if (!presets_.contains(name)) {
+    return absl::InvalidArgumentError(absl::StrCat("options.policy = '", name.substr(0, 64),
+                                                   "' is not one this server allows (",
+                                                   absl::StrJoin(config_.policies, ", "), ")"));
+  }
+  if (o.policy_options().empty()) return o.policy().empty() ? default_policy_ : presets_.at(name);
+  if (!config_.policy_overrides) {
+    return absl::InvalidArgumentError(
+        "options.policy_options: this server does not allow policy overrides (policy_overrides = false)");
+  }
+  std::map<std::string, std::string> overrides;
+  if (o.policy().empty()) overrides = config_.PolicyOptionMap();  // the server's default, then the session's
+  for (const auto& [k, v] : o.policy_options()) overrides[k] = v;
+  absl::StatusOr<policy::PolicyOptions> options = policy::ResolveOptions(name, overrides);
+  if (!options.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("options.policy_options: ", options.status().message()));
+  }
+  absl::StatusOr<std::unique_ptr<policy::StepPolicy>> p = policy::StepPolicy::Create(model_.config(), *options);
+  if (!p.ok()) return p.status();
+  return std::shared_ptr<const policy::StepPolicy>(std::move(*p));
 }
 
 AgentService::~AgentService() { batcher_.Stop(); }
@@ -46,6 +79,8 @@ void AgentService::Finish(grpc::ServerUnaryReactor* reactor, const absl::Status&
 absl::Status AgentService::DoCreateSession(const v1::CreateSessionRequest& r,
                                            v1::CreateSessionResponse* response) {
   if (absl::Status s = ValidateCreateSession(r, config_); !s.ok()) return s;
+  absl::StatusOr<std::shared_ptr<const policy::StepPolicy>> session_policy = SessionPolicy(r.options());
+  if (!session_policy.ok()) return session_policy.status();
   std::vector<std::string> instructions(r.instructions().begin(), r.instructions().end());
   absl::StatusOr<model::Session> session = model_.NewSession(r.goal(), instructions);
   if (!session.ok()) return session.status();
@@ -54,11 +89,7 @@ absl::Status AgentService::DoCreateSession(const v1::CreateSessionRequest& r,
   spec.session = std::move(*session);
   spec.goal = r.goal();
   spec.instructions = std::move(instructions);
-  spec.recovery = !r.options().disable_recovery();
-  spec.avoid_known_failures = spec.recovery && config_.avoid_known_failures;
-  spec.loop_escape_arrivals = spec.recovery ? config_.loop_escape_arrivals : 0;
-  spec.ground_objects = spec.recovery && config_.ground_objects;
-  spec.instruction_stall_steps = spec.recovery ? config_.instruction_stall_steps : 0;
+  spec.policy = *std::move(session_policy);
   int timeout_s = r.options().idle_timeout_s() == 0
                       ? config_.idle_timeout_s
                       : static_cast<int>(r.options().idle_timeout_s());
@@ -77,8 +108,8 @@ absl::Status AgentService::DoCreateSession(const v1::CreateSessionRequest& r,
     response->set_bytes(e.session.bytes());
   }
   stats_.sessions_created++;
-  spdlog::info("event=session_created session={} instructions={} bytes={} idle_timeout_s={}", e.id,
-               e.instructions.size(), response->bytes(), timeout_s);
+  spdlog::info("event=session_created session={} instructions={} bytes={} idle_timeout_s={} policy={}", e.id,
+               e.instructions.size(), response->bytes(), timeout_s, e.policy->options().preset);
   return absl::OkStatus();
 }
 
@@ -112,32 +143,28 @@ grpc::ServerUnaryReactor* AgentService::Step(grpc::CallbackServerContext*, const
   }
   auto job = std::make_unique<StepJob>();
   job->session = *entry;
-  const bool failed = request->has_last_action_result() && !request->last_action_result().success();
-  job->outcome_reported = request->has_last_action_result();
-  job->last_succeeded = request->last_action_result().success();
-  job->last_failure_reason = request->last_action_result().failure_reason();
-  job->recover = failed && job->session->recovery;
-  job->reported_action = request->last_action_result().action();
-  if (job->recover) {
-    job->recovery.try_other_objects =
-        model::FailureDependsOnObject(request->last_action_result().failure_reason());
-    job->recovery.max_other_objects = config_.recovery_max_objects;
+  if (absl::Status s = OutcomeFromRequest(*request, model_.config(), &job->outcome); !s.ok()) {
+    registry_.Release(*job->session, static_cast<int64_t>(-1));
+    Finish(reactor, s, true);
+    return reactor;
+  }
+  if (request->has_last_action_result()) {
+    bool known = true;
+    policy::FailureReasonFromNumber(request->last_action_result().failure_reason(), &known);
+    if (!known) stats_.unknown_failure_reasons++;
   }
   PanoramaToStepInput(request->panorama(), &job->input);
   job->done = [this, reactor, request, response, arrived](StepJob& j) {
     registry_.Release(*j.session, j.session_bytes);
     if (j.status.ok()) {
-      StepOutputToResponse(j.output, request->panorama(), model_.config(), j.session->instructions,
+      StepOutputToResponse(j.output, j.decision, request->panorama(), model_.config(), j.session->instructions,
                            request->include_tensors(), response);
-      response->set_known_failure(j.known_failure);
-      response->set_loop_escape(j.loop_escape);
-      response->set_object_grounding(j.object_grounding);
-      response->set_instruction_stalled(j.instruction_stalled);
-      if (j.output.recovered) stats_.steps_recovered++;
-      if (!j.known_failure.empty()) stats_.steps_known_failure_avoided++;
-      if (j.loop_escape) stats_.steps_loop_escaped++;
-      if (!j.object_grounding.empty()) stats_.steps_object_grounded++;
-      if (j.instruction_stalled) stats_.steps_instruction_stalled++;
+      for (size_t i = 0; i < j.decision.revisions.size(); ++i) {
+        const std::string_view rule = j.decision.revisions[i].rule;
+        bool first = true;  // a step counts once per rule
+        for (size_t k = 0; k < i; ++k) first = first && j.decision.revisions[k].rule != rule;
+        if (first) stats_.RecordRevision(rule);
+      }
       double queue_ms = absl::ToDoubleMilliseconds(j.started - j.enqueued);
       double server_ms = absl::ToDoubleMilliseconds(absl::Now() - arrived);
       v1::StepTiming* t = response->mutable_timing();
@@ -170,7 +197,7 @@ grpc::ServerUnaryReactor* AgentService::CloseSession(grpc::CallbackServerContext
     absl::StatusOr<std::shared_ptr<SessionEntry>> entry = registry_.Remove(request->session_id());
     if (entry.ok()) {
       absl::MutexLock l(&(*entry)->mu);
-      response->set_steps(static_cast<uint32_t>((*entry)->session.step()));
+      response->set_steps(static_cast<uint32_t>((*entry)->policy_state.steps));
       stats_.sessions_closed++;
       spdlog::info("event=session_closed session={} steps={}", (*entry)->id, response->steps());
     }
@@ -200,10 +227,10 @@ grpc::ServerUnaryReactor* AgentService::GetSession(grpc::CallbackServerContext*,
       for (const std::string& i : e.instructions) response->add_instructions(i);
       response->set_idle_timeout_s(static_cast<uint32_t>(absl::ToInt64Seconds(e.idle_timeout)));
       absl::MutexLock l(&e.mu);
-      response->set_steps(static_cast<uint32_t>(e.session.step()));
+      response->set_steps(static_cast<uint32_t>(e.policy_state.steps));
       response->set_instruction_index(static_cast<uint32_t>(e.session.instruction_index()));
       response->set_num_instructions(static_cast<uint32_t>(e.session.num_instructions()));
-      response->set_bytes(e.session.bytes() + e.outcomes.bytes());
+      response->set_bytes(e.session.bytes() + e.policy_state.bytes());
     }
     s = entry.status();
   }
@@ -243,11 +270,12 @@ grpc::ServerUnaryReactor* AgentService::GetModelInfo(grpc::CallbackServerContext
   l->set_max_goal_chars(static_cast<uint32_t>(config_.max_goal_chars));
   l->set_max_instructions(static_cast<uint32_t>(config_.max_instructions));
   l->set_max_instruction_chars(static_cast<uint32_t>(config_.max_instruction_chars));
-  l->set_recovery_max_objects(static_cast<uint32_t>(config_.recovery_max_objects));
-  l->set_avoid_known_failures(config_.avoid_known_failures);
-  l->set_loop_escape_arrivals(config_.loop_escape_arrivals);
-  l->set_ground_objects(config_.ground_objects);
-  l->set_instruction_stall_steps(static_cast<uint32_t>(config_.instruction_stall_steps));
+  l->set_policy_overrides_allowed(config_.policy_overrides);
+  r->set_default_policy(config_.policy);
+  for (const std::string& p : config_.policies) r->add_policies(p);
+  for (const auto& [key, value] : policy::OptionValues(default_policy_->options())) {
+    (*r->mutable_policy_options())[key] = value;
+  }
   Finish(reactor, absl::OkStatus(), false);
   return reactor;
 }

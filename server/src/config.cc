@@ -1,10 +1,13 @@
 #include "embert/server/config.h"
 
+#include <algorithm>
 #include <fstream>
 #include <functional>
 #include <sstream>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
+#include "embert/policy/options.h"
 #include "nlohmann/json.hpp"
 
 namespace embert::server {
@@ -76,21 +79,25 @@ Setter StringSetter(const char* key, std::string ServerConfig::*field) {
   return [key, field](const json& v, ServerConfig* c) { return ReadString(v, key, &(c->*field)); };
 }
 
+Setter StringListSetter(const char* key, std::vector<std::string> ServerConfig::*field) {
+  return [key, field](const json& v, ServerConfig* c) {
+    if (!v.is_array()) {
+      return absl::InvalidArgumentError(absl::StrCat("config: ", key, " must be an array of strings"));
+    }
+    std::vector<std::string> out;
+    for (const json& a : v) {
+      std::string s;
+      if (absl::Status st = ReadString(a, key, &s); !st.ok()) return st;
+      out.push_back(std::move(s));
+    }
+    c->*field = std::move(out);
+    return absl::OkStatus();
+  };
+}
+
 const std::vector<std::pair<std::string, Setter>>& Setters() {
   static const auto* setters = new std::vector<std::pair<std::string, Setter>>{
-      {"listen",
-       [](const json& v, ServerConfig* c) {
-         if (!v.is_array()) {
-           return absl::InvalidArgumentError("config: listen must be an array of addresses");
-         }
-         c->listen.clear();
-         for (const json& a : v) {
-           std::string s;
-           if (absl::Status st = ReadString(a, "listen[]", &s); !st.ok()) return st;
-           c->listen.push_back(s);
-         }
-         return absl::OkStatus();
-       }},
+      {"listen", StringListSetter("listen", &ServerConfig::listen)},
       {"model_dir", StringSetter("model_dir", &ServerConfig::model_dir)},
       {"threads", IntSetter("threads", &ServerConfig::threads)},
       {"max_batch", IntSetter("max_batch", &ServerConfig::max_batch)},
@@ -104,12 +111,10 @@ const std::vector<std::pair<std::string, Setter>>& Setters() {
       {"max_instructions", IntSetter("max_instructions", &ServerConfig::max_instructions)},
       {"max_instruction_chars", IntSetter("max_instruction_chars", &ServerConfig::max_instruction_chars)},
       {"shutdown_grace_s", IntSetter("shutdown_grace_s", &ServerConfig::shutdown_grace_s)},
-      {"recovery_max_objects", IntSetter("recovery_max_objects", &ServerConfig::recovery_max_objects)},
-      {"avoid_known_failures", BoolSetter("avoid_known_failures", &ServerConfig::avoid_known_failures)},
-      {"loop_escape_arrivals", IntSetter("loop_escape_arrivals", &ServerConfig::loop_escape_arrivals)},
-      {"ground_objects", BoolSetter("ground_objects", &ServerConfig::ground_objects)},
-      {"instruction_stall_steps",
-       IntSetter("instruction_stall_steps", &ServerConfig::instruction_stall_steps)},
+      {"policy", StringSetter("policy", &ServerConfig::policy)},
+      {"policy_options", StringListSetter("policy_options", &ServerConfig::policy_options)},
+      {"policies", StringListSetter("policies", &ServerConfig::policies)},
+      {"policy_overrides", BoolSetter("policy_overrides", &ServerConfig::policy_overrides)},
       {"log_level", StringSetter("log_level", &ServerConfig::log_level)},
   };
   return *setters;
@@ -151,14 +156,22 @@ absl::Status ServerConfig::Validate() const {
     return s;
   }
   if (auto s = CheckRange("shutdown_grace_s", shutdown_grace_s, 0, 3600); !s.ok()) return s;
-  if (auto s = CheckRange("recovery_max_objects", recovery_max_objects, 0, 1024); !s.ok()) {
-    return s;
+  if (absl::StatusOr<policy::PolicyOptions> p = policy::ResolveOptions(policy, PolicyOptionMap()); !p.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("config: policy: ", p.status().message()));
   }
-  if (auto s = CheckRange("loop_escape_arrivals", loop_escape_arrivals, 0, 1000); !s.ok()) {
-    return s;
+  for (const std::string& o : policy_options) {
+    if (o.find('=') == std::string::npos) {
+      return absl::InvalidArgumentError(absl::StrCat("config: policy_options entry '", o, "' is not KEY=VALUE"));
+    }
   }
-  if (auto s = CheckRange("instruction_stall_steps", instruction_stall_steps, 0, 1000); !s.ok()) {
-    return s;
+  for (const std::string& p : policies) {
+    if (absl::StatusOr<policy::PolicyOptions> o = policy::Preset(p); !o.ok()) {
+      return absl::InvalidArgumentError(absl::StrCat("config: policies: ", o.status().message()));
+    }
+  }
+  if (std::find(policies.begin(), policies.end(), policy) == policies.end()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("config: policy '", policy, "' is not among policies (", absl::StrJoin(policies, ", "), ")"));
   }
   static const char* kLevels[] = {"trace", "debug", "info", "warn", "error", "critical", "off"};
   bool known = false;
@@ -168,6 +181,15 @@ absl::Status ServerConfig::Validate() const {
         "config: log_level '", log_level, "' is not one of trace|debug|info|warn|error|critical|off"));
   }
   return absl::OkStatus();
+}
+
+std::map<std::string, std::string> ServerConfig::PolicyOptionMap() const {
+  std::map<std::string, std::string> m;
+  for (const std::string& o : policy_options) {
+    const size_t eq = o.find('=');
+    if (eq != std::string::npos) m[o.substr(0, eq)] = o.substr(eq + 1);
+  }
+  return m;
 }
 
 absl::StatusOr<ServerConfig> ParseServerConfigJson(const std::string& text,
@@ -218,11 +240,10 @@ std::string ServerConfigToJson(const ServerConfig& c) {
             {"max_instructions", c.max_instructions},
             {"max_instruction_chars", c.max_instruction_chars},
             {"shutdown_grace_s", c.shutdown_grace_s},
-            {"recovery_max_objects", c.recovery_max_objects},
-            {"avoid_known_failures", c.avoid_known_failures},
-            {"loop_escape_arrivals", c.loop_escape_arrivals},
-            {"ground_objects", c.ground_objects},
-            {"instruction_stall_steps", c.instruction_stall_steps},
+            {"policy", c.policy},
+            {"policy_options", c.policy_options},
+            {"policies", c.policies},
+            {"policy_overrides", c.policy_overrides},
             {"log_level", c.log_level}};
   return j.dump(2);
 }

@@ -60,26 +60,16 @@ void AddServerFlags(CLI::App& app, ServerFlags* f) {
        "longest instruction, in bytes");
   Bind(app, f, "--shutdown-grace-s", &ServerConfig::shutdown_grace_s,
        "seconds in-flight calls get on SIGTERM/SIGINT");
-  Bind(app, f, "--recovery-max-objects", &ServerConfig::recovery_max_objects,
-       "other objects a failed interaction's recovery tries before it moves (default " +
-           std::to_string(d.recovery_max_objects) + ")");
-  Bind(app, f, "--avoid-known-failures", &ServerConfig::avoid_known_failures,
-       "true|false: replace an action the session's outcomes show will fail, such as a MoveAhead "
-       "into a cell where one was refused (default " +
-           std::string(d.avoid_known_failures ? "true" : "false") + ")");
-  Bind(app, f, "--loop-escape-arrivals", &ServerConfig::loop_escape_arrivals,
-       "a move chosen at a cell and heading the agent has arrived at this often becomes the least "
-       "worn move (docs/api.md, Loop escape); 0: never (default " +
-           std::to_string(d.loop_escape_arrivals) + ")");
-  Bind(app, f, "--ground-objects", &ServerConfig::ground_objects,
-       "true|false: keep an interaction to an object of a class the goal or the present "
-       "instruction names, or search for one, and turn an early Stop into the put the goal asks "
-       "for (docs/api.md, Object grounding; default " +
-           std::string(d.ground_objects ? "true" : "false") + ")");
-  Bind(app, f, "--instruction-stall-steps", &ServerConfig::instruction_stall_steps,
-       "a step instruction used this many steps with no interaction chosen is given up for the "
-       "next one (docs/api.md, Stalled instructions); 0: never (default " +
-           std::to_string(d.instruction_stall_steps) + ")");
+  Bind(app, f, "--policy", &ServerConfig::policy,
+       "the policy preset of a session that names none: embert (the paper's procedure), guided "
+       "(every rule) or network (docs/api.md, Policies; default " + d.policy + ")");
+  Bind(app, f, "--policy-option", &ServerConfig::policy_options,
+       "KEY=VALUE on top of --policy, repeatable: a rule (loop_escape=on) or a rule's option "
+       "(loop_escape.arrivals=3); docs/api.md, Policies");
+  Bind(app, f, "--policies", &ServerConfig::policies,
+       "the presets a session may ask for (default embert guided network)");
+  Bind(app, f, "--policy-overrides", &ServerConfig::policy_overrides,
+       "true|false: sessions may override rules and options (default true)");
   Bind(app, f, "--log-level", &ServerConfig::log_level,
        "trace|debug|info|warn|error|critical|off");
 }

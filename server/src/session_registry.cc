@@ -21,15 +21,12 @@ absl::StatusOr<std::shared_ptr<SessionEntry>> SessionRegistry::Create(NewSession
   int64_t bytes = static_cast<int64_t>(spec.session.bytes());
   entry->goal = std::move(spec.goal);
   entry->instructions = std::move(spec.instructions);
-  entry->recovery = spec.recovery;
-  entry->avoid_known_failures = spec.avoid_known_failures;
-  entry->loop_escape_arrivals = spec.loop_escape_arrivals;
-  entry->ground_objects = spec.ground_objects;
-  entry->instruction_stall_steps = spec.instruction_stall_steps;
+  entry->policy = std::move(spec.policy);
   entry->idle_timeout = spec.idle_timeout;
   {
     absl::MutexLock l(&entry->mu);
     entry->session = std::move(spec.session);
+    if (entry->policy != nullptr) entry->policy_state = entry->policy->NewState(entry->goal, entry->instructions);
   }
   absl::Time now = clock_();
   entry->created = now;

@@ -59,6 +59,13 @@ void ServerStatsRecorder::RecordStep(double total_ms, double queue_ms) {
   queue_latency_.Add(queue_ms);
 }
 
+void ServerStatsRecorder::RecordRevision(std::string_view rule) {
+  absl::MutexLock l(&revisions_mu_);
+  auto it = revisions_.find(rule);
+  if (it == revisions_.end()) it = revisions_.emplace(std::string(rule), 0).first;
+  ++it->second;
+}
+
 void ServerStatsRecorder::RecordError(absl::StatusCode code, bool is_step) {
   switch (code) {
     case absl::StatusCode::kInvalidArgument: invalid_requests++; break;
@@ -76,11 +83,11 @@ void ServerStatsRecorder::Snapshot(v1::ServerStats* out) const {
   out->set_sessions_closed(sessions_closed);
   out->set_sessions_expired(sessions_expired);
   out->set_steps(steps);
-  out->set_steps_recovered(steps_recovered);
-  out->set_steps_known_failure_avoided(steps_known_failure_avoided);
-  out->set_steps_loop_escaped(steps_loop_escaped);
-  out->set_steps_object_grounded(steps_object_grounded);
-  out->set_steps_instruction_stalled(steps_instruction_stalled);
+  out->set_unknown_failure_reasons(unknown_failure_reasons);
+  {
+    absl::MutexLock l(&revisions_mu_);
+    for (const auto& [rule, n] : revisions_) (*out->mutable_revisions())[rule] = n;
+  }
   out->set_invalid_requests(invalid_requests);
   out->set_not_found(not_found);
   out->set_capacity_refusals(capacity_refusals);

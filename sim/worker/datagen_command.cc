@@ -51,6 +51,7 @@ struct DatagenFlags {
   bool quiet = false;
   std::string policy;  // a model folder: DAgger rollouts instead of the expert's replay
   double beta = 0.5;
+  std::string policy_preset = "embert";  // the rules over the model's choices (embert/policy)
 };
 
 // the flags' limits, checked before anything is read or written
@@ -131,7 +132,9 @@ class Manifest {
     for (int c = 0; c < sim::kNumObjectClasses; ++c)
       classes.push_back(sim::ClassName(static_cast<sim::ObjectClass>(c)));
     j_["classes"] = classes;
-    if (!f.policy.empty()) j_["policy"] = {{"model", f.policy}, {"beta", f.beta}, {"seed", f.seed}};
+    if (!f.policy.empty()) {
+      j_["policy"] = {{"model", f.policy}, {"beta", f.beta}, {"seed", f.seed}, {"preset", f.policy_preset}};
+    }
   }
 
   // takes over the finished shards of an existing manifest of the same run;
@@ -217,6 +220,7 @@ std::string Duration(double s) {
 struct Run {
   const DatagenFlags* flags = nullptr;
   const model::Model* policy = nullptr;  // --policy
+  const policy::StepPolicy* rules = nullptr;  // --policy-preset
   const sim::TrajectorySource* source = nullptr;
   std::vector<int> selection;  // source indices
   std::vector<int> pending;    // shard indices to render
@@ -275,6 +279,7 @@ absl::Status RenderShard(Run& run, int k, DatagenRenderer& r) {
       // one annotation per trajectory, in turn; the coin flips seeded per trajectory
       PolicyRollout p;
       p.model = run.policy;
+      p.policy = run.rules;
       p.beta = run.flags->beta;
       p.annotation = static_cast<int>(i % std::max<size_t>(1, episode->annotations.size()));
       p.seed = run.flags->seed * 0x9E3779B97F4A7C15ull + static_cast<uint64_t>(run.selection[i]);
@@ -376,9 +381,22 @@ int RunDatagen(const DatagenFlags& f) {
     }
     model::SetModelThreads(1);  // each job steps the model on its own thread
   }
+  std::unique_ptr<policy::StepPolicy> rules;
+  if (policy != nullptr) {
+    absl::StatusOr<policy::PolicyOptions> options = policy::Preset(f.policy_preset);
+    absl::StatusOr<std::unique_ptr<policy::StepPolicy>> made =
+        options.ok() ? policy::StepPolicy::Create(policy->config(), *options)
+                     : absl::StatusOr<std::unique_ptr<policy::StepPolicy>>(options.status());
+    if (!made.ok()) {
+      std::fprintf(stderr, "datagen: --policy-preset: %s\n", std::string(made.status().message()).c_str());
+      return 2;
+    }
+    rules = std::move(*made);
+  }
   Run run;
   run.flags = &f;
   run.policy = policy.get();
+  run.rules = rules.get();
   run.source = source.get();
   run.dir = f.out;
   for (int i = 0; i < source->size(); i += f.stride) {
@@ -475,6 +493,10 @@ void AddDatagenCommand(CLI::App& app, int* exit_code) {
       "--policy", f->policy,
       "model folder: DAgger rollouts (the model drives, the corrective expert labels every state)");
   cmd->add_option("--beta", f->beta, "with --policy: probability that a step carries out the expert's label")
+      ->capture_default_str();
+  cmd->add_option("--policy-preset", f->policy_preset,
+                  "with --policy: the rules over the model's choices, as embertd's sessions have them "
+                  "(embert, guided, network)")
       ->capture_default_str();
   cmd->callback([f, exit_code] { *exit_code = RunDatagen(*f); });
 }

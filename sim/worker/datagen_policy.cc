@@ -94,9 +94,16 @@ absl::Status RenderPolicyTrajectory(const sim::ReplayEpisode& episode, const Pol
   const int max_steps = free_steps + 4 * static_cast<int>(n) + 100;
   std::mt19937_64 rng(policy.seed);
   std::uniform_real_distribution<double> coin(0.0, 1.0);
+  const policy::StepPolicy& rules = *policy.policy;
+  policy::PolicyState state = rules.NewState(ann.goal, [&] {
+    std::vector<std::string> v = ann.instructions;
+    v.push_back("stop.");
+    return v;
+  }());
   ModelInput mi;
   model::StepOutput mo;
-  bool recover = false;  // the model's own last action failed: the next proposal is Recover's
+  policy::Decision decision;
+  policy::Outcome outcome;  // of the last action, as a client reports it to embertd
   for (int t = 0;; ++t) {
     if (t >= max_steps) {
       return absl::FailedPreconditionError(
@@ -122,23 +129,19 @@ absl::Status RenderPolicyTrajectory(const sim::ReplayEpisode& episode, const Pol
         !st.ok())
       return st;
 
-    // the model's proposal, as embertd makes it: Recover after its own failed action
-    absl::Status ms;
-    if (recover) {
-      ms = m.Recover(*session, &mo);
-    } else {
-      mi.Fill(r.panorama, e.world(), c);
-      ms = m.Step(*session, mi.input, &mo);
+    // the model's proposal, as embertd makes it: the network through the session's policy
+    mi.Fill(r.panorama, e.world(), c);
+    if (absl::Status ms = policy::RunStep(m, rules, *session, state, mi.input, outcome, &mo, &decision); !ms.ok()) {
+      return absl::InternalError(absl::StrCat("step ", t, ": model: ", ms.message()));
     }
-    if (!ms.ok()) return absl::InternalError(absl::StrCat("step ", t, ": model: ", ms.message()));
-    const sim::ActionType proposal = sim_of[static_cast<size_t>(mo.action)];
+    const sim::ActionType proposal = sim_of[static_cast<size_t>(decision.action)];
     const bool use_model = t < free_steps && sim::IsNavigation(proposal) && coin(rng) >= policy.beta;
     const sim::ActionType exec = use_model ? proposal : label;
     if (exec != proposal) {
       const int idx = model_of[static_cast<size_t>(exec)];
       if (idx < 0)
         return absl::InvalidArgumentError(absl::StrCat("the model has no action ", sim::ActionName(exec)));
-      if (absl::Status st = m.OverridePreviousAction(*session, idx); !st.ok()) return st;
+      if (absl::Status st = m.SetPrevious(*session, idx); !st.ok()) return st;
     }
     out->executed.back() = static_cast<uint8_t>(exec);
 
@@ -153,7 +156,12 @@ absl::Status RenderPolicyTrajectory(const sim::ReplayEpisode& episode, const Pol
     }
     teacher.Observe(pose, exec, a.object != sim::kNoObject ? labelled->step.target_id : "", o.result.success,
                     e.world().agent());
-    recover = !o.result.success;
+    outcome.reported = true;
+    outcome.succeeded = o.result.success;
+    outcome.action = model_of[static_cast<size_t>(exec)];
+    // the policy library's reasons have the simulator's numbers (embert/policy/failure.h)
+    bool known = true;
+    outcome.reason = policy::FailureReasonFromNumber(static_cast<int>(o.result.reason), &known);
   }
   return FinishRecord(e, out);
 }

@@ -12,6 +12,7 @@
 
 #include "absl/status/status.h"
 #include "embert/model/model.h"
+#include "embert/policy/policy.h"
 #include "embert/sim/episode.h"
 #include "embert/sim/render/panorama.h"
 #include "embert/sim/render/perception.h"
@@ -69,6 +70,8 @@ absl::Status RenderTrajectory(const sim::ReplayEpisode& episode, DatagenRenderer
 // expert fails, as RenderTrajectory.
 struct PolicyRollout {
   const model::Model* model = nullptr;
+  // the rules over the model's choices, as embertd applies them (embert/policy)
+  const policy::StepPolicy* policy = nullptr;
   double beta = 0.5;
   int annotation = 0;  // index into the episode's annotations
   uint64_t seed = 0;   // of the coin flips

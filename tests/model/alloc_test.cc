@@ -142,14 +142,14 @@ void CheckNoAllocation(int threads) {
     ASSERT_TRUE(n.ok());
     s.push_back(std::move(*n));
   }
-  StepOutput out, recovered;
+  StepOutput out, revised;
   std::vector<StepOutput> batch_out(2);
   Session* pair[2] = {&s[2], &s[3]};
   StepInput batch_in[2];
   // warm-up: one step of each kind
   ASSERT_TRUE(model.Step(s[0], inputs[0].in, &out).ok());
-  ASSERT_TRUE(model.Step(s[1], inputs[0].in, &recovered).ok());
-  ASSERT_TRUE(model.Recover(s[1], &recovered).ok());
+  ASSERT_TRUE(model.Step(s[1], inputs[0].in, &revised).ok());
+  ASSERT_TRUE(model.SetPrevious(s[1], 0).ok());  // a policy's revision
   batch_in[0] = inputs[0].in, batch_in[1] = inputs[1].in;
   ASSERT_TRUE(model.StepBatch(pair, batch_in, batch_out).ok());
 
@@ -160,7 +160,8 @@ void CheckNoAllocation(int threads) {
   for (int t = 1; t < steps && ok; ++t) {
     ok = model.Step(s[0], inputs[t].in, &out).ok();
     changes += out.advanced;
-    ok = ok && model.Recover(s[1], &recovered).ok();
+    ok = ok && model.Step(s[1], inputs[(t + 3) % steps].in, &revised).ok();
+    ok = ok && model.SetPrevious(s[1], t % model.config().num_actions()).ok();
     batch_in[0] = inputs[t].in, batch_in[1] = inputs[(t + 5) % steps].in;
     ok = ok && model.StepBatch(pair, batch_in, batch_out).ok();
   }

@@ -180,7 +180,6 @@ void ExpectSameBits(const StepOutput& a, const StepOutput& b, const std::string&
   EXPECT_TRUE(SameBits(a.next_instruction_prob, b.next_instruction_prob)) << what << ": next_instruction_prob";
   EXPECT_EQ(a.instruction_index, b.instruction_index) << what;
   EXPECT_EQ(a.advanced, b.advanced) << what;
-  EXPECT_EQ(a.recovered, b.recovered) << what;
   for (const auto& [x, y] : {std::pair(a.object, b.object), std::pair(a.navigation_target, b.navigation_target),
                              std::pair(a.receptacle, b.receptacle)}) {
     EXPECT_EQ(x.view, y.view) << what;
@@ -305,54 +304,27 @@ TEST_F(SessionTest, BadInputLeavesSessionUntouched) {
   EXPECT_EQ(s.Serialize(), before);
 }
 
-TEST_F(SessionTest, RecoverPicksNextBestNavigationAction) {
-  const ModelConfig& c = model_->config();
-  Session s = NewSession();
-  StepOutput o, r;
-  EXPECT_EQ(model_->Recover(s, &r).code(), absl::StatusCode::kFailedPrecondition);
-  ASSERT_TRUE(model_->Step(s, input_, &o).ok());
-  // the rule applied to whatever the network chose
-  ASSERT_TRUE(model_->Recover(s, &r).ok());
-  EXPECT_TRUE(r.recovered);
-  EXPECT_EQ(r.step, 1);
-  EXPECT_EQ(s.step(), 2);
-  const std::string failed = c.actions[o.action];
-  const bool interaction = failed.find("Object") != std::string::npos;
-  if (interaction) {
-    EXPECT_EQ(r.action, o.action);
-    EXPECT_NE(r.object.index, o.object.index);
-    EXPECT_EQ(r.object.view, 0);
-  } else {
-    int best = -1;
-    for (int a = 0; a < 3; ++a) {
-      if (a == o.action) continue;
-      if (best < 0 || o.action_probs[a] > o.action_probs[best]) best = a;
-    }
-    EXPECT_EQ(r.action, best);
-  }
-}
-
-TEST_F(SessionTest, OverridePreviousActionChangesOnlyWhatTheNextStepReads) {
+TEST_F(SessionTest, SetPreviousChangesOnlyWhatTheNextStepReads) {
   const ModelConfig& c = model_->config();
   Session a = NewSession(), b = NewSession();
   StepOutput oa, ob;
-  EXPECT_EQ(model_->OverridePreviousAction(a, 0).code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(model_->SetPrevious(a, 0).code(), absl::StatusCode::kFailedPrecondition);
   ASSERT_TRUE(model_->Step(a, input_, &oa).ok());
   ASSERT_TRUE(model_->Step(b, input_, &ob).ok());
   const std::string before = a.Serialize();
   for (int bad : {-1, c.num_actions()}) {
-    const absl::Status st = model_->OverridePreviousAction(a, bad);
+    const absl::Status st = model_->SetPrevious(a, bad);
     EXPECT_EQ(st.code(), absl::StatusCode::kInvalidArgument);
     EXPECT_THAT(std::string(st.message()), HasSubstr("action = " + std::to_string(bad) + " is outside [0, "));
   }
   EXPECT_EQ(a.Serialize(), before);
   // the action the step chose: nothing changes
-  ASSERT_TRUE(model_->OverridePreviousAction(a, oa.action).ok());
+  ASSERT_TRUE(model_->SetPrevious(a, oa.action).ok());
   EXPECT_EQ(a.Serialize(), before);
   EXPECT_EQ(a.step(), 1);
   // another action: the next step reads it (its action distribution moves), the step count does not
   const int other = (oa.action + 1) % c.num_actions();
-  ASSERT_TRUE(model_->OverridePreviousAction(b, other).ok());
+  ASSERT_TRUE(model_->SetPrevious(b, other).ok());
   EXPECT_EQ(b.step(), 1);
   ASSERT_TRUE(model_->Step(a, input_, &oa).ok());
   ASSERT_TRUE(model_->Step(b, input_, &ob).ok());
@@ -363,13 +335,14 @@ TEST_F(SessionTest, OverridePreviousActionChangesOnlyWhatTheNextStepReads) {
 }
 
 // Moving a fresh session on to its second instruction makes its first step
-// the one of a session that starts there; at "stop." it is refused.
-TEST_F(SessionTest, AdvanceInstructionMovesOnAsIfTheSessionStartedThere) {
+// the one of a session that starts there; an index outside the session's
+// instructions is refused.
+TEST_F(SessionTest, SetInstructionMovesOnAsIfTheSessionStartedThere) {
   const ModelConfig& c = model_->config();
   Session a = NewSession();
   auto b = model_->NewSession("Put a clean mug in the coffee machine.", {"Wash the mug."});
   ASSERT_TRUE(b.ok()) << b.status();
-  ASSERT_TRUE(model_->AdvanceInstruction(a).ok());
+  ASSERT_TRUE(model_->SetInstruction(a, 1).ok());
   EXPECT_EQ(a.instruction_index(), 1);
   EXPECT_EQ(a.step(), 0);  // not a step
   StepOutput oa, ob;
@@ -379,16 +352,19 @@ TEST_F(SessionTest, AdvanceInstructionMovesOnAsIfTheSessionStartedThere) {
   for (int k = 0; k < c.num_actions(); ++k) {
     EXPECT_TRUE(SameBits(oa.action_logits[k], ob.action_logits[k])) << k;
   }
-  // on to "stop.", and no further
+  // "stop." (index 2) is an instruction; 3 and -1 are not
   Session s = NewSession();
-  ASSERT_TRUE(model_->AdvanceInstruction(s).ok());
-  ASSERT_TRUE(model_->AdvanceInstruction(s).ok());
+  ASSERT_TRUE(model_->SetInstruction(s, 2).ok());
   const std::string before = s.Serialize();
-  EXPECT_EQ(model_->AdvanceInstruction(s).code(), absl::StatusCode::kFailedPrecondition);
+  for (int bad : {-1, 3}) {
+    const absl::Status st = model_->SetInstruction(s, bad);
+    EXPECT_EQ(st.code(), absl::StatusCode::kInvalidArgument);
+    EXPECT_THAT(std::string(st.message()), HasSubstr("is outside the session's [0, 3) instructions"));
+  }
   EXPECT_EQ(s.Serialize(), before);
   EXPECT_EQ(s.instruction_index(), 2);
   Session empty;
-  EXPECT_EQ(model_->AdvanceInstruction(empty).code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(model_->SetInstruction(empty, 0).code(), absl::StatusCode::kInvalidArgument);
 }
 
 TEST_F(SessionTest, RestoreRefusesBadBytes) {
@@ -513,207 +489,6 @@ TEST_F(SessionTest, SessionsFromAnotherModelAreRefused) {
   EXPECT_FALSE(model_->Step(empty, input_, &o).ok());
 }
 
-
-// models whose actor always prefers one action (its output bias raised by 50)
-class RecoverTest : public ModelFolderTest {
- protected:
-  std::unique_ptr<Model> Forced(int action) {
-    const std::string name = "actor._linear_layers.1.bias";
-    auto bias = original_->ReadFloat(name);
-    EXPECT_TRUE(bias.ok());
-    (*bias)[static_cast<size_t>(action)] += 50.0f;
-    const std::vector<int64_t> shape = original_->Find(name)->shape;
-    Rewrite(name, [&](SafetensorsWriter& w) { w.Add(name, shape, *bias); });
-    auto m = Model::Load(dir_);
-    EXPECT_TRUE(m.ok()) << m.status();
-    return m.ok() ? std::move(*m) : nullptr;
-  }
-
-  // A model that always picks `action` (named `name` in its config), and a
-  // session that has taken one network step with it into first_.
-  void StartForced(int action, const char* name) {
-    model_ = Forced(action);
-    ASSERT_NE(model_, nullptr);
-    ASSERT_EQ(model_->config().actions[static_cast<size_t>(action)], name);
-    auto s = model_->NewSession("Pick up the mug.", {"Take the mug."});
-    ASSERT_TRUE(s.ok());
-    session_.emplace(std::move(*s));
-    StepOutput r;
-    EXPECT_EQ(model_->Recover(*session_, &r).code(), absl::StatusCode::kFailedPrecondition);
-    ASSERT_TRUE(model_->Step(*session_, Input(model_->config()), &first_).ok());
-    ASSERT_EQ(first_.action, action);
-  }
-
-  StepInput Input(const ModelConfig& c) {
-    features_.assign(static_cast<size_t>(c.total_objects()) * c.visual_feature_dim, 0.0f);
-    for (size_t i = 0; i < features_.size(); ++i) features_[i] = static_cast<float>((i * 7919) % 101) / 50.0f;
-    StepInput in;
-    int slot = 0;
-    for (int v = 0; v < kNumViews; ++v) {
-      dets_[v].clear();
-      for (int i = 0; i < (v == 0 ? 5 : 1); ++i) {
-        DetectionInput d;
-        d.x1 = 30.0f * i, d.y1 = 10.0f, d.x2 = 30.0f * i + 40, d.y2 = 90.0f + 20 * i;
-        d.score = 0.5f;
-        d.features = features_.data() + static_cast<size_t>(slot + i) * c.visual_feature_dim;
-        dets_[v].push_back(d);
-      }
-      in.views[v].detections = dets_[v];
-      slot += c.objects_per_view[static_cast<size_t>(v)];
-    }
-    return in;
-  }
-
-  std::vector<float> features_;
-  std::vector<DetectionInput> dets_[kNumViews];
-  std::unique_ptr<Model> model_;
-  std::optional<Session> session_;
-  StepOutput first_;
-};
-
-// the best of MoveAhead/RotateLeft/RotateRight, where a recovery moves to
-int BestMove(const StepOutput& o) {
-  return static_cast<int>(std::max_element(o.action_probs.begin(), o.action_probs.begin() + 3) -
-                          o.action_probs.begin());
-}
-
-TEST_F(RecoverTest, FailedInteractionTriesEachFrontObjectInOrderThenNavigates) {
-  ASSERT_NO_FATAL_FAILURE(StartForced(5, "PickupObject"));
-  Model* model = model_.get();
-  Session* s = &*session_;
-  StepOutput &o = first_, r;
-  std::set<int> tried = {o.object.index};
-  float prev = o.object_logits[static_cast<size_t>(o.object.index)];
-  for (int k = 1; k < 5; ++k) {
-    ASSERT_TRUE(model->Recover(*s, &r).ok());
-    EXPECT_TRUE(r.recovered);
-    EXPECT_EQ(r.step, k);
-    EXPECT_EQ(r.action, 5);
-    EXPECT_EQ(r.object.view, 0);
-    EXPECT_TRUE(tried.insert(r.object.index).second) << "object " << r.object.index << " tried twice";
-    EXPECT_LE(o.object_logits[static_cast<size_t>(r.object.index)], prev);  // next best
-    prev = o.object_logits[static_cast<size_t>(r.object.index)];
-  }
-  // every front object tried: the best of MoveAhead/RotateLeft/RotateRight
-  ASSERT_TRUE(model->Recover(*s, &r).ok());
-  EXPECT_EQ(r.action, BestMove(o));
-  EXPECT_EQ(s->step(), 6);
-  // a fresh network step resets the tried set
-  ASSERT_TRUE(model->Step(*s, Input(model->config()), &o).ok());
-  EXPECT_EQ(o.step, 6);
-}
-
-TEST_F(RecoverTest, AnOverriddenObjectIsTheOneTriedAndTheStepsChoiceIsNot) {
-  ASSERT_NO_FATAL_FAILURE(StartForced(5, "PickupObject"));
-  Model* model = model_.get();
-  Session* s = &*session_;
-  StepOutput &o = first_, r;
-  EXPECT_TRUE(o.object_tags.empty());  // the model has no tags
-  const int chosen = o.object.index, other = (chosen + 1) % 5;
-  EXPECT_EQ(model->OverridePreviousObject(*s, 5).code(), absl::StatusCode::kInvalidArgument);
-  EXPECT_EQ(model->OverridePreviousObject(*s, -1).code(), absl::StatusCode::kInvalidArgument);
-  ASSERT_TRUE(model->OverridePreviousObject(*s, other).ok());
-  EXPECT_EQ(s->step(), 1);  // not a step
-  // the recovery tries the four others, the step's own choice among them, never `other`
-  std::set<int> tried;
-  for (int k = 0; k < 4; ++k) {
-    ASSERT_TRUE(model->Recover(*s, &r).ok());
-    EXPECT_EQ(r.action, 5);
-    EXPECT_TRUE(r.object_tags.empty());
-    EXPECT_NE(r.object.index, other);
-    EXPECT_TRUE(tried.insert(r.object.index).second) << "object " << r.object.index << " tried twice";
-  }
-  EXPECT_TRUE(tried.count(chosen));
-  ASSERT_TRUE(model->Recover(*s, &r).ok());
-  EXPECT_EQ(r.action, BestMove(o));
-  auto fresh = model->NewSession("goal", {"one"});
-  ASSERT_TRUE(fresh.ok());
-  EXPECT_EQ(model->OverridePreviousObject(*fresh, 0).code(), absl::StatusCode::kFailedPrecondition);
-}
-
-TEST_F(RecoverTest, OnlyAllowedObjectsAreTriedThenTheRuleMoves) {
-  ASSERT_NO_FATAL_FAILURE(StartForced(5, "PickupObject"));
-  StepOutput r;
-  const int chosen = first_.object.index;
-  std::vector<uint8_t> allowed(static_cast<size_t>(model_->config().objects_per_view[0]), 0);
-  const int a = (chosen + 1) % 5, b = (chosen + 3) % 5;
-  allowed[static_cast<size_t>(a)] = allowed[static_cast<size_t>(b)] = 1;
-  RecoveryRule rule;
-  rule.allowed_objects = allowed;
-  std::set<int> tried;
-  for (int k = 0; k < 2; ++k) {
-    ASSERT_TRUE(model_->Recover(*session_, &r, rule).ok());
-    EXPECT_EQ(r.action, 5);
-    tried.insert(r.object.index);
-  }
-  EXPECT_EQ(tried, (std::set<int>{a, b}));
-  ASSERT_TRUE(model_->Recover(*session_, &r, rule).ok());
-  EXPECT_EQ(r.action, BestMove(first_));  // no allowed object left
-}
-
-TEST_F(RecoverTest, FailureNoOtherObjectCanFixMovesAtOnce) {
-  ASSERT_NO_FATAL_FAILURE(StartForced(6, "PutObject"));
-  // "hand_empty": every other target fails the same way
-  RecoveryRule rule;
-  rule.try_other_objects = FailureDependsOnObject("hand_empty");
-  StepOutput r;
-  ASSERT_TRUE(model_->Recover(*session_, &r, rule).ok());
-  EXPECT_TRUE(r.recovered);
-  EXPECT_EQ(r.action, BestMove(first_));
-  EXPECT_EQ(session_->step(), 2);
-}
-
-TEST_F(RecoverTest, ObjectTriesStopAtTheRulesLimit) {
-  ASSERT_NO_FATAL_FAILURE(StartForced(5, "PickupObject"));
-  Model* model = model_.get();
-  Session* s = &*session_;
-  const ModelConfig& c = model->config();
-  StepOutput &o = first_, r;
-  RecoveryRule rule;
-  rule.max_other_objects = 2;
-  std::set<int> tried = {o.object.index};
-  for (int k = 0; k < 2; ++k) {
-    ASSERT_TRUE(model->Recover(*s, &r, rule).ok());
-    EXPECT_EQ(r.action, 5);
-    EXPECT_TRUE(tried.insert(r.object.index).second);
-  }
-  // two other objects failed too (five are in view): the rule moves
-  ASSERT_TRUE(model->Recover(*s, &r, rule).ok());
-  EXPECT_EQ(r.action, BestMove(o));
-  // the next failed interaction gets its own two tries
-  ASSERT_TRUE(model->Step(*s, Input(c), &o).ok());
-  ASSERT_TRUE(model->Recover(*s, &r, rule).ok());
-  EXPECT_EQ(r.action, 5);
-  // with no tries it moves at once
-  rule.max_other_objects = 0;
-  ASSERT_TRUE(model->Step(*s, Input(c), &o).ok());
-  ASSERT_TRUE(model->Recover(*s, &r, rule).ok());
-  EXPECT_EQ(r.action, BestMove(o));
-}
-
-TEST(FailureDependsOnObjectTest, OnlyTheAgentsOwnStateRulesOtherObjectsOut) {
-  for (const char* reason :
-       {"hand_empty", "hand_full", "no_knife", "blocked", "horizon_limit", "episode_over"}) {
-    EXPECT_FALSE(FailureDependsOnObject(reason)) << reason;
-  }
-  for (const char* reason :
-       {"not_visible", "not_pickupable", "not_openable", "already_open", "not_sliceable", "receptacle_full",
-        "class_not_allowed", "no_object_under_mask", "", "some_new_reason"}) {
-    EXPECT_TRUE(FailureDependsOnObject(reason)) << reason;
-  }
-}
-
-TEST_F(RecoverTest, FailedMoveAheadPicksBestRotation) {
-  ASSERT_NO_FATAL_FAILURE(StartForced(0, "MoveAhead"));
-  const StepOutput& o = first_;
-  StepOutput r, r2;
-  ASSERT_TRUE(model_->Recover(*session_, &r).ok());
-  EXPECT_EQ(r.action, o.action_probs[1] >= o.action_probs[2] ? 1 : 2);
-  EXPECT_EQ(r.action_probs, o.action_probs);  // no network run
-  // the rotation fails too: the best of the other two (MoveAhead included again)
-  ASSERT_TRUE(model_->Recover(*session_, &r2).ok());
-  EXPECT_EQ(r2.action, 0);
-}
 
 }  // namespace
 }  // namespace embert::model

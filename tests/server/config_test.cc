@@ -4,6 +4,9 @@
 
 #include <cstdlib>
 #include <fstream>
+#include <map>
+#include <string>
+#include <vector>
 
 #include "embert/server/flags.h"
 
@@ -30,19 +33,19 @@ TEST(ServerConfigTest, JsonSetsEveryKeyAndRoundTrips) {
       "batch_workers": 2, "max_sessions": 10, "max_session_bytes": 1073741824,
       "idle_timeout_s": 30, "max_message_bytes": 100000, "max_goal_chars": 10,
       "max_instructions": 3, "max_instruction_chars": 20, "shutdown_grace_s": 5,
-      "recovery_max_objects": 2, "avoid_known_failures": false, "loop_escape_arrivals": 6,
-      "ground_objects": false, "instruction_stall_steps": 25, "log_level": "debug"})");
+      "policy": "guided", "policy_options": ["loop_escape.arrivals=6", "early_stop=off"],
+      "policies": ["guided", "embert"], "policy_overrides": false, "log_level": "debug"})");
   ASSERT_TRUE(c.ok()) << c.status();
   EXPECT_EQ(c->listen.size(), 2u);
   EXPECT_EQ(c->listen[0], "unix:/tmp/a.sock");
   EXPECT_EQ(c->max_batch, 4);
   EXPECT_EQ(c->max_session_bytes, int64_t{1} << 30);
   EXPECT_EQ(c->log_level, "debug");
-  EXPECT_EQ(c->recovery_max_objects, 2);
-  EXPECT_FALSE(c->avoid_known_failures);
-  EXPECT_EQ(c->loop_escape_arrivals, 6);
-  EXPECT_FALSE(c->ground_objects);
-  EXPECT_EQ(c->instruction_stall_steps, 25);
+  EXPECT_EQ(c->policy, "guided");
+  EXPECT_EQ(c->PolicyOptionMap(),
+            (std::map<std::string, std::string>{{"loop_escape.arrivals", "6"}, {"early_stop", "off"}}));
+  EXPECT_EQ(c->policies, (std::vector<std::string>{"guided", "embert"}));
+  EXPECT_FALSE(c->policy_overrides);
   EXPECT_TRUE(c->Validate().ok());
   auto back = ParseServerConfigJson(ServerConfigToJson(*c));
   ASSERT_TRUE(back.ok());
@@ -58,9 +61,9 @@ TEST(ServerConfigTest, RefusesUnknownKeysWrongTypesAndRanges) {
   ASSERT_FALSE(type.ok());
   EXPECT_NE(type.status().message().find("max_batch must be an integer"), absl::string_view::npos);
 
-  auto flag = ParseServerConfigJson(R"({"avoid_known_failures": 1})");
+  auto flag = ParseServerConfigJson(R"({"policy_overrides": 1})");
   ASSERT_FALSE(flag.ok());
-  EXPECT_NE(flag.status().message().find("avoid_known_failures must be true or false, got 1"),
+  EXPECT_NE(flag.status().message().find("policy_overrides must be true or false, got 1"),
             absl::string_view::npos)
       << flag.status();
 
@@ -74,17 +77,23 @@ TEST(ServerConfigTest, RefusesUnknownKeysWrongTypesAndRanges) {
   absl::Status s = c.Validate();
   EXPECT_NE(s.message().find("max_batch = 0 is outside [1, 256]"), absl::string_view::npos) << s;
   c = WithModel();
-  c.recovery_max_objects = -1;
-  EXPECT_NE(c.Validate().message().find("recovery_max_objects = -1 is outside [0, 1024]"),
-            absl::string_view::npos);
+  c.policy = "clever";
+  EXPECT_NE(c.Validate().message().find("config: policy: policy 'clever' is not one of embert, guided, network"),
+            absl::string_view::npos)
+      << c.Validate();
   c = WithModel();
-  c.loop_escape_arrivals = 1001;
-  EXPECT_NE(c.Validate().message().find("loop_escape_arrivals = 1001 is outside [0, 1000]"),
-            absl::string_view::npos);
+  c.policy_options = {"loop_escape.arrivals=1001"};
+  EXPECT_NE(c.Validate().message().find("loop_escape.arrivals = 1001 is outside [1, 1000]"),
+            absl::string_view::npos)
+      << c.Validate();
   c = WithModel();
-  c.instruction_stall_steps = -1;
-  EXPECT_NE(c.Validate().message().find("instruction_stall_steps = -1 is outside [0, 1000]"),
-            absl::string_view::npos);
+  c.policy_options = {"loop_escape"};
+  EXPECT_NE(c.Validate().message().find("'loop_escape' is not KEY=VALUE"), absl::string_view::npos)
+      << c.Validate();
+  c = WithModel();
+  c.policies = {"guided"};
+  EXPECT_NE(c.Validate().message().find("policy 'embert' is not among policies (guided)"), absl::string_view::npos)
+      << c.Validate();
   c = WithModel();
   c.listen = {"localhost"};
   EXPECT_NE(c.Validate().message().find("'localhost'"), absl::string_view::npos);
@@ -122,22 +131,15 @@ TEST(ServerFlagsTest, FlagsOverrideTheFileWhichOverridesDefaults) {
   ASSERT_EQ(c->listen.size(), 2u);
   EXPECT_EQ(c->listen[1], "127.0.0.1:0");
 
-  EXPECT_TRUE(c->avoid_known_failures);
-  auto off = ParseArgs({"--config", path, "--avoid-known-failures", "false"});
-  ASSERT_TRUE(off.ok()) << off.status();
-  EXPECT_FALSE(off->avoid_known_failures);
-  EXPECT_EQ(c->loop_escape_arrivals, ServerConfig().loop_escape_arrivals);
-  auto escape = ParseArgs({"--config", path, "--loop-escape-arrivals", "0"});
-  ASSERT_TRUE(escape.ok()) << escape.status();
-  EXPECT_EQ(escape->loop_escape_arrivals, 0);
-  EXPECT_TRUE(c->ground_objects);
-  auto ungrounded = ParseArgs({"--config", path, "--ground-objects", "false"});
-  ASSERT_TRUE(ungrounded.ok()) << ungrounded.status();
-  EXPECT_FALSE(ungrounded->ground_objects);
-  EXPECT_EQ(c->instruction_stall_steps, ServerConfig().instruction_stall_steps);
-  auto patient = ParseArgs({"--config", path, "--instruction-stall-steps", "0"});
-  ASSERT_TRUE(patient.ok()) << patient.status();
-  EXPECT_EQ(patient->instruction_stall_steps, 0);
+  EXPECT_EQ(c->policy, "embert");  // EmBERT by default
+  auto guided = ParseArgs({"--config", path, "--policy", "guided", "--policy-option", "loop_escape=off",
+                           "--policy-option", "instruction_stall.steps=20"});
+  ASSERT_TRUE(guided.ok()) << guided.status();
+  EXPECT_EQ(guided->policy, "guided");
+  EXPECT_EQ(guided->policy_options, (std::vector<std::string>{"loop_escape=off", "instruction_stall.steps=20"}));
+  auto bad = ParseArgs({"--config", path, "--policy-option", "loop_escape.arrivals=x"});
+  EXPECT_NE(bad.status().message().find("loop_escape.arrivals = 'x' is not an integer"), absl::string_view::npos)
+      << bad.status();
 
   auto missing = ParseArgs({"--config", path + ".absent"});
   EXPECT_EQ(missing.status().code(), absl::StatusCode::kNotFound);

@@ -64,10 +64,24 @@ TEST(ConvertTest, StepOutputBecomesResponse) {
   out.next_instruction_prob = 0.9f;
   out.state.assign(4, 2.0f);
   std::vector<std::string> instructions = {"a", "b", "stop."};
+  // the policy's decision: the network's step, then a revision to another object
+  policy::Decision d;
+  d.step = 9;
+  d.action = 5;
+  d.object = {0, 3, 0.25f};
+  d.instruction_index = 1;
+  d.next_instruction = 2;
+  d.revisions.push_back({"object_grounding", "other_object", 5, {0, 1, 0.5f}});
 
   v1::StepResponse r;
-  StepOutputToResponse(out, p, config, instructions, /*include_tensors=*/false, &r);
-  EXPECT_EQ(r.step(), 7u);
+  StepOutputToResponse(out, d, p, config, instructions, /*include_tensors=*/false, &r);
+  EXPECT_EQ(r.step(), 9u);
+  ASSERT_EQ(r.revisions_size(), 1);
+  EXPECT_EQ(r.revisions(0).rule(), "object_grounding");
+  EXPECT_EQ(r.revisions(0).detail(), "other_object");
+  EXPECT_EQ(r.revisions(0).action(), v1::ACTION_PICKUP_OBJECT);
+  EXPECT_EQ(r.revisions(0).object().detection(), 1u);
+  EXPECT_EQ(r.revisions(0).object().box().x1(), p.views(0).detections(1).box().x1());
   EXPECT_EQ(r.action(), v1::ACTION_PICKUP_OBJECT);
   EXPECT_EQ(r.action_name(), "PickupObject");
   EXPECT_EQ(r.action_probs_size(), 13);
@@ -84,7 +98,7 @@ TEST(ConvertTest, StepOutputBecomesResponse) {
   EXPECT_EQ(r.state_size(), 0);
 
   v1::StepResponse t;
-  StepOutputToResponse(out, p, config, instructions, /*include_tensors=*/true, &t);
+  StepOutputToResponse(out, d, p, config, instructions, /*include_tensors=*/true, &t);
   EXPECT_EQ(t.action_logits_size(), 13);
   EXPECT_EQ(t.state_size(), 4);
 }

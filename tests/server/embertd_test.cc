@@ -10,12 +10,14 @@
 #include <cstring>
 #include <map>
 #include <random>
+#include <set>
 #include <thread>
 
 #include "embert/client/bench_server.h"
 #include "embert/client/channel.h"
 #include "embert/client/random_panorama.h"
 #include "embert/model/model.h"
+#include "embert/policy/policy.h"
 #include "embert/server/config.h"
 #include "embert/server/convert.h"
 #include "embert/v1/agent.grpc.pb.h"
@@ -58,27 +60,6 @@ void ExpectChoice(const model::ObjectChoice& c, bool present, const v1::ObjectCh
   EXPECT_TRUE(SameBits(r.prob(), c.prob)) << what;
 }
 
-// a tiny random model that prefers one action (`bias` as make-random-model's
-// --action-bias NAME=LOGIT) and its folder; `model` is null when either
-// failed, and the failure is reported
-struct BiasedModel {
-  std::string dir;
-  std::unique_ptr<model::Model> model;
-};
-BiasedModel LoadBiasedModel(int seed, const std::string& bias) {
-  BiasedModel m;
-  absl::StatusOr<std::string> dir = testing::RandomModelDir("tiny", seed, bias);
-  absl::StatusOr<std::unique_ptr<model::Model>> loaded =
-      dir.ok() ? model::Model::Load(*dir) : absl::StatusOr<std::unique_ptr<model::Model>>(dir.status());
-  if (!loaded.ok()) {
-    ADD_FAILURE() << loaded.status();
-    return m;
-  }
-  m.dir = *dir;
-  m.model = std::move(*loaded);
-  return m;
-}
-
 // the response carries what the in-process model produced, every float bit for bit
 void ExpectSameOutput(const model::StepOutput& ref, const v1::StepResponse& r,
                       const model::ModelConfig& config) {
@@ -99,7 +80,32 @@ void ExpectSameOutput(const model::StepOutput& ref, const v1::StepResponse& r,
   ExpectChoice(ref.receptacle, r.has_receptacle(), r.receptacle(), "receptacle");
   EXPECT_EQ(static_cast<int>(r.instruction_index()), ref.instruction_index);
   EXPECT_EQ(r.advanced(), ref.advanced);
-  EXPECT_EQ(r.recovered(), ref.recovered);
+  EXPECT_EQ(r.revisions_size(), 0);
+}
+
+// the response says what the in-process policy decided, and carries the
+// network's output it decided from, every float bit for bit
+void ExpectSameDecision(const policy::Decision& d, const model::StepOutput& out, const v1::StepResponse& r,
+                        const model::ModelConfig& config, const std::string& what) {
+  EXPECT_EQ(static_cast<int>(r.step()), d.step) << what;
+  EXPECT_EQ(r.action_name(), config.actions[static_cast<size_t>(d.action)]) << what;
+  EXPECT_TRUE(SameBits(r.action_probs(), out.action_probs)) << what << ": action_probs";
+  EXPECT_TRUE(SameBits(r.object_logits(), out.object_logits)) << what << ": object_logits";
+  EXPECT_TRUE(SameBits(r.state(), out.state)) << what << ": state";
+  ExpectChoice(d.object, r.has_object(), r.object(), "object");
+  ExpectChoice(out.navigation_target, r.has_navigation_target(), r.navigation_target(), "nav");
+  EXPECT_EQ(static_cast<int>(r.instruction_index()), d.instruction_index) << what;
+  EXPECT_EQ(r.advanced(), d.advanced()) << what;
+  EXPECT_EQ(r.timing().batch_size() == 0, !d.network) << what;
+  ASSERT_EQ(r.revisions_size(), static_cast<int>(d.revisions.size())) << what;
+  for (int k = 0; k < r.revisions_size(); ++k) {
+    const policy::Revision& e = d.revisions[static_cast<size_t>(k)];
+    const v1::StepRevision& g = r.revisions(k);
+    EXPECT_EQ(g.rule(), e.rule) << what;
+    EXPECT_EQ(g.detail(), e.detail) << what;
+    EXPECT_EQ(g.action_name(), config.actions[static_cast<size_t>(e.action)]) << what;
+    ExpectChoice(e.object, g.has_object(), g.object(), "revision object");
+  }
 }
 
 class EmbertdTest : public ::testing::Test {
@@ -111,19 +117,10 @@ class EmbertdTest : public ::testing::Test {
     auto model = model::Model::Load(*dir);
     ASSERT_TRUE(model.ok()) << model.status();
     model_ = model->release();
-    // one that nearly always walks, for the tests of the move memory
-    dir = testing::RandomModelDir("tiny", 3, "MoveAhead=6");
-    ASSERT_TRUE(dir.ok()) << dir.status();
-    walker_dir_ = new std::string(*dir);
-    model = model::Model::Load(*dir);
-    ASSERT_TRUE(model.ok()) << model.status();
-    walker_ = model->release();
   }
   static void TearDownTestSuite() {
     delete model_;
     delete model_dir_;
-    delete walker_;
-    delete walker_dir_;
   }
 
   client::PanoramaShape Shape() const {
@@ -233,14 +230,10 @@ class EmbertdTest : public ::testing::Test {
 
   static std::string* model_dir_;
   static model::Model* model_;
-  static std::string* walker_dir_;  // MoveAhead's logit raised by 6
-  static model::Model* walker_;
 };
 
 std::string* EmbertdTest::model_dir_ = nullptr;
 model::Model* EmbertdTest::model_ = nullptr;
-std::string* EmbertdTest::walker_dir_ = nullptr;
-model::Model* EmbertdTest::walker_ = nullptr;
 
 TEST_F(EmbertdTest, UnbatchedOutputsEqualInProcessStepOnUnixAndTcp) {
   EmbertdProcess server = StartServer({"--max-batch", "1"});
@@ -273,534 +266,183 @@ TEST_F(EmbertdTest, BatchedConcurrentSessionsEqualInProcessStepAndStayIsolated) 
   EXPECT_EQ(server.Stop(SIGTERM), 0) << server.Log();
 }
 
-TEST_F(EmbertdTest, RecoveryOnReportedFailure) {
-  EmbertdProcess server = StartServer();
-  auto stub = Connect(server.addresses()[0]);
-  std::mt19937_64 rng(5);
-  v1::CreateSessionRequest create = CreateRequest(1);
-  Reference ref = NewReference(create);
-  v1::StepRequest step;
-  step.set_session_id(Create(stub.get(), create));
-  step.set_include_tensors(true);
-  *step.mutable_panorama() = client::RandomPanorama(Shape(), rng, /*full=*/true);
-
-  // a failure before any step has nothing to recover from
-  step.mutable_last_action_result()->set_success(false);
-  v1::StepResponse r;
-  EXPECT_EQ(Step(stub.get(), step, &r).error_code(), grpc::StatusCode::FAILED_PRECONDITION);
-  step.clear_last_action_result();
-  ASSERT_TRUE(Step(stub.get(), step, &r).ok());
-  ExpectSameOutput(ReferenceStep(&ref, step.panorama()), r, model_->config());
-
-  // reporting a different action than the one returned is refused
-  step.mutable_last_action_result()->set_success(false);
-  step.mutable_last_action_result()->set_action(
-      r.action() == v1::ACTION_STOP ? v1::ACTION_MOVE_AHEAD : v1::ACTION_STOP);
-  v1::StepResponse refused;
-  grpc::Status s = Step(stub.get(), step, &refused);
-  EXPECT_EQ(s.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
-  EXPECT_NE(s.error_message().find("last action"), std::string::npos) << s.error_message();
-
-  // network steps until the model interacts, so that a failure concerns an object
-  auto interaction = [](v1::Action a) { return a >= v1::ACTION_PICKUP_OBJECT && a < v1::ACTION_STOP; };
-  auto step_to_interaction = [&] {
-    step.clear_last_action_result();
-    for (int t = 0; t < 100 && !interaction(r.action()); ++t) {
-      *step.mutable_panorama() = client::RandomPanorama(Shape(), rng, /*full=*/true);
-      ASSERT_TRUE(Step(stub.get(), step, &r).ok());
-      ExpectSameOutput(ReferenceStep(&ref, step.panorama()), r, model_->config());
-    }
-    ASSERT_TRUE(interaction(r.action())) << "the model never chose an interaction";
-  };
-  // reports that r's action failed for `reason`: embertd answers as the in-process rule does
-  model::RecoveryRule rule;
-  rule.max_other_objects = ServerConfig{}.recovery_max_objects;  // embertd's default
-  auto fail = [&](const std::string& reason) {
-    step.mutable_last_action_result()->set_success(false);
-    step.mutable_last_action_result()->set_action(r.action());
-    step.mutable_last_action_result()->set_failure_reason(reason);
-    rule.try_other_objects = model::FailureDependsOnObject(reason);
-    v1::StepResponse recovered;
-    grpc::Status gs = Step(stub.get(), step, &recovered);
-    model::StepOutput expected;
-    ASSERT_TRUE(model_->Recover(ref.session, &expected, rule).ok());
-    ASSERT_TRUE(gs.ok()) << gs.error_message();
-    EXPECT_TRUE(recovered.recovered());
-    EXPECT_EQ(recovered.timing().batch_size(), 0u);
-    expected.recovered = true;
-    ExpectSameOutput(expected, recovered, model_->config());
-    r = recovered;
-  };
-  auto moves = [](const v1::StepResponse& x) { return x.action() <= v1::ACTION_ROTATE_RIGHT; };
-
-  // a failure about the object: the next-best object, then (the default limit is 1) a move
-  ASSERT_EQ(rule.max_other_objects, 1);
-  ASSERT_NO_FATAL_FAILURE(step_to_interaction());
-  const v1::Action tried = r.action();
-  const uint32_t first_object = r.object().detection();
-  ASSERT_NO_FATAL_FAILURE(fail("not_pickupable"));
-  EXPECT_EQ(r.action(), tried);
-  EXPECT_NE(r.object().detection(), first_object);
-  ASSERT_NO_FATAL_FAILURE(fail("not_pickupable"));
-  EXPECT_TRUE(moves(r)) << r.action_name();
-  // a failure no other object can fix: a move at once
-  ASSERT_NO_FATAL_FAILURE(step_to_interaction());
-  ASSERT_NO_FATAL_FAILURE(fail("hand_empty"));
-  EXPECT_TRUE(moves(r)) << r.action_name();
-  // an idle open connection would hold shutdown for gRPC's graceful GOAWAY
-  stub.reset();
-  EXPECT_EQ(server.Stop(SIGTERM), 0);
-}
-
-// A session is refused a MoveAhead and stays in its cell facing the same way
-// (every outcome reported; each MoveAhead that passes is refused too): from
-// then on each MoveAhead the session would take there is turned into the
-// likelier turn, and the session goes on exactly as an in-process one told
-// that the turn was taken. Facing another way, MoveAhead passes. With
-// --avoid-known-failures false, or with recovery disabled for the session,
-// nothing is turned.
-TEST_F(EmbertdTest, KnownBlockedMoveAheadBecomesTheLikelierTurn) {
-  const model::ModelConfig& c = walker_->config();
-  // the session refuses MoveAheads facing east; facing west they pass. The
-  // agent never leaves its cell and the panorama keeps facing east, so the two
-  // turns are equally worn (OutcomeMemory::Wear) and the likelier is taken
-  constexpr float kBlockedYaw = 90, kOtherYaw = 270;
-  const int move_ahead = c.ActionIndex("MoveAhead"), left = c.ActionIndex("RotateLeft"),
-            right = c.ActionIndex("RotateRight");
-  // drives one session; returns the MoveAheads turned aside
-  auto drive = [&](v1::Agent::Stub* stub, bool disable_recovery, bool avoid, uint64_t seed) {
-    std::mt19937_64 rng(seed);
-    v1::CreateSessionRequest create = CreateRequest(3);
-    create.mutable_options()->set_disable_recovery(disable_recovery);
-    Reference ref = NewReference(create, walker_);
-    v1::StepRequest step;
-    step.set_session_id(Create(stub, create));
-    step.set_include_tensors(true);
-    bool refused = false;  // the session's MoveAhead north from its first cell was refused
-    int avoided = 0;
-    v1::StepResponse r;
-    // one step facing `yaw`, checked against the reference; a MoveAhead is refused
-    auto step_once = [&](float yaw) {
-      const bool recover =
-          step.has_last_action_result() && !step.last_action_result().success() && !disable_recovery;
-      *step.mutable_panorama() = client::RandomPanorama(Shape(), rng, /*full=*/true);
-      step.mutable_panorama()->set_agent_yaw_deg(yaw);
-      grpc::Status gs = Step(stub, step, &r);
-      EXPECT_TRUE(gs.ok()) << gs.error_message();
-      model::StepOutput expected;
-      if (recover) {
-        EXPECT_TRUE(walker_->Recover(ref.session, &expected, {}).ok());
-        expected.recovered = true;
-      } else {
-        expected = ReferenceStep(&ref, step.panorama());
-      }
-      const bool turn_aside = avoid && refused && yaw == kBlockedYaw && expected.action == move_ahead;
-      if (turn_aside) {
-        const auto p = [&](int a) { return expected.action_probs[static_cast<size_t>(a)]; };
-        expected.action = p(right) > p(left) ? right : left;
-        EXPECT_TRUE(walker_->OverridePreviousAction(ref.session, expected.action).ok());
-        ++avoided;
-      }
-      EXPECT_EQ(r.known_failure(), turn_aside ? "blocked" : "");
-      ExpectSameOutput(expected, r, c);
-      // MoveAhead facing east is blocked; every other action succeeds
-      const bool blocked = r.action() == v1::ACTION_MOVE_AHEAD && yaw == kBlockedYaw;
-      refused = refused || blocked;
-      step.mutable_last_action_result()->set_action(r.action());
-      step.mutable_last_action_result()->set_success(!blocked);
-      step.mutable_last_action_result()->set_failure_reason(blocked ? "blocked" : "");
-    };
-    // facing north until a MoveAhead is refused, then until three more would have been
-    int tries = 0;
-    for (; tries < 200 && !refused; ++tries) step_once(kBlockedYaw);
-    EXPECT_TRUE(refused) << "the model never chose MoveAhead";
-    int again = 0;
-    for (int k = 0; k < 300 && again < 3; ++k) {
-      step_once(kBlockedYaw);
-      again += !r.known_failure().empty() || r.action() == v1::ACTION_MOVE_AHEAD ? 1 : 0;
-    }
-    EXPECT_EQ(again, 3) << "the model never chose MoveAhead again";
-    // facing east the cell ahead is unknown: MoveAhead passes
-    for (int k = 0; k < 200 && r.action() != v1::ACTION_MOVE_AHEAD; ++k) step_once(kOtherYaw);
-    EXPECT_EQ(r.action(), v1::ACTION_MOVE_AHEAD);
-    return avoided;
-  };
-
-  {
-    EmbertdProcess server = StartServer({}, "warn", *walker_dir_);
-    auto stub = Connect(server.addresses()[0]);
-    EXPECT_EQ(drive(stub.get(), /*disable_recovery=*/false, /*avoid=*/true, 11), 3);
-    EXPECT_EQ(drive(stub.get(), /*disable_recovery=*/true, /*avoid=*/false, 12), 0);
-    grpc::ClientContext ctx;
-    v1::ServerStats stats;
-    ASSERT_TRUE(stub->GetStats(&ctx, {}, &stats).ok());
-    EXPECT_EQ(stats.steps_known_failure_avoided(), 3u);
-    grpc::ClientContext info_ctx;
-    v1::ModelInfo info;
-    ASSERT_TRUE(stub->GetModelInfo(&info_ctx, {}, &info).ok());
-    EXPECT_TRUE(info.limits().avoid_known_failures());
-    stub.reset();
-    EXPECT_EQ(server.Stop(SIGTERM), 0);
-  }
-  EmbertdProcess server = StartServer({"--avoid-known-failures", "false"}, "warn", *walker_dir_);
-  auto stub = Connect(server.addresses()[0]);
-  EXPECT_EQ(drive(stub.get(), /*disable_recovery=*/false, /*avoid=*/false, 11), 0);
-  stub.reset();
-  EXPECT_EQ(server.Stop(SIGTERM), 0);
-}
-
-// A session starts empty-handed: a PutObject is known to fail until a
-// PickupObject succeeds, and again after a PutObject succeeds. embertd
-// replaces it by the likeliest other action (interactions included) and the
-// session goes on as an in-process one told of the replacement.
-TEST_F(EmbertdTest, PutWithAnEmptyHandBecomesTheNextChoice) {
-  BiasedModel putter = LoadBiasedModel(3, "PutObject=6");
-  ASSERT_NE(putter.model, nullptr);
-  const model::ModelConfig& c = putter.model->config();
-  const int put = c.ActionIndex("PutObject");
-  EmbertdProcess server = StartServer({}, "warn", putter.dir);
-  auto stub = Connect(server.addresses()[0]);
-  std::mt19937_64 rng(21);
-  v1::CreateSessionRequest create = CreateRequest(1);
-  Reference ref = NewReference(create, putter.model.get());
-  v1::StepRequest step;
-  step.set_session_id(Create(stub.get(), create));
-  step.set_include_tensors(true);
-  // reports the last response's action as done, or `as` instead when given
-  auto report = [&](const v1::StepResponse& r, v1::Action as = v1::ACTION_UNSPECIFIED) {
-    step.mutable_last_action_result()->set_action(as == v1::ACTION_UNSPECIFIED ? r.action() : as);
-    step.mutable_last_action_result()->set_success(true);
-  };
-  // one step; `empty`: the hand is known empty, so the network's PutObject is replaced
-  auto step_once = [&](bool empty) {
-    *step.mutable_panorama() = client::RandomPanorama(Shape(), rng, /*full=*/true);
-    v1::StepResponse r;
-    grpc::Status gs = Step(stub.get(), step, &r);
-    EXPECT_TRUE(gs.ok()) << gs.error_message();
-    model::StepOutput expected = ReferenceStep(&ref, step.panorama());
-    EXPECT_EQ(expected.action, put) << "the biased model did not choose PutObject";
-    if (empty) {
-      int best = -1;
-      for (int a = 0; a < c.num_actions(); ++a) {
-        const auto p = [&](int i) { return expected.action_probs[static_cast<size_t>(i)]; };
-        if (a != put && (best < 0 || p(a) > p(best))) best = a;
-      }
-      expected.action = best;
-      EXPECT_TRUE(putter.model->OverridePreviousAction(ref.session, best).ok());
-    }
-    EXPECT_EQ(r.known_failure(), empty ? "hand_empty" : "");
-    ExpectSameOutput(expected, r, c);
-    return r;
-  };
-  v1::StepResponse r = step_once(/*empty=*/true);
-  EXPECT_NE(r.action(), v1::ACTION_PUT_OBJECT);
-  report(r, v1::ACTION_PICKUP_OBJECT);  // the client picked something up instead
-  r = step_once(/*empty=*/false);
-  EXPECT_EQ(r.action(), v1::ACTION_PUT_OBJECT);
-  report(r);  // the put succeeded: the hand is empty again
-  r = step_once(/*empty=*/true);
-  stub.reset();
-  EXPECT_EQ(server.Stop(SIGTERM), 0);
-}
-
-// A model that prefers RotateRight spins in place. Once the agent has come to
-// the same cell and heading `loop_escape_arrivals` times, embertd replaces
-// the spin by the least worn move, here a MoveAhead into a cell it has never
-// been in, and the session goes on as an in-process one told of it. The test
-// tracks the agent's cells and arrivals itself, on a floor with no walls.
-TEST_F(EmbertdTest, ASpinInPlaceEscapesAheadAfterTheArrivalLimit) {
-  BiasedModel spinner = LoadBiasedModel(5, "RotateRight=6");
-  ASSERT_NE(spinner.model, nullptr);
-  const model::ModelConfig& c = spinner.model->config();
-  const int move_ahead = c.ActionIndex("MoveAhead");
-  // drives one session for `steps` steps; returns the escapes
-  auto drive = [&](v1::Agent::Stub* stub, int limit, int steps) {
-    std::mt19937_64 rng(31);
-    v1::CreateSessionRequest create = CreateRequest(1);
-    Reference ref = NewReference(create, spinner.model.get());
-    v1::StepRequest step;
-    step.set_session_id(Create(stub, create));
-    step.set_include_tensors(true);
-    int x = 0, z = 0, heading = 0, escapes = 0;
-    std::map<std::array<int, 3>, int> arrivals = {{{0, 0, 0}, 1}};
-    for (int t = 0; t < steps; ++t) {
-      *step.mutable_panorama() = client::RandomPanorama(Shape(), rng, /*full=*/true);
-      step.mutable_panorama()->set_agent_yaw_deg(90.0f * static_cast<float>(heading));
-      v1::StepResponse r;
-      grpc::Status gs = Step(stub, step, &r);
-      EXPECT_TRUE(gs.ok()) << gs.error_message();
-      if (!gs.ok()) return -1;
-      model::StepOutput expected = ReferenceStep(&ref, step.panorama());
-      const std::string& chosen = c.actions[static_cast<size_t>(expected.action)];
-      // a spin's every turn leads to a state it has reached before, the cell
-      // ahead is new: the escape is the MoveAhead, and a chosen MoveAhead stands
-      const bool turn = chosen == "RotateRight" || chosen == "RotateLeft";
-      const bool escape = limit > 0 && turn && arrivals[{x, z, heading}] >= limit;
-      if (escape) {
-        expected.action = move_ahead;
-        EXPECT_TRUE(spinner.model->OverridePreviousAction(ref.session, move_ahead).ok());
-        ++escapes;
-      }
-      EXPECT_EQ(r.loop_escape(), escape) << "step " << t;
-      EXPECT_EQ(r.known_failure(), "");
-      ExpectSameOutput(expected, r, c);
-      // every action succeeds; the floor has no walls
-      static constexpr int kDx[4] = {0, 1, 0, -1}, kDz[4] = {1, 0, -1, 0};
-      const int before[3] = {x, z, heading};
-      if (r.action() == v1::ACTION_ROTATE_RIGHT) heading = (heading + 1) % 4;
-      if (r.action() == v1::ACTION_ROTATE_LEFT) heading = (heading + 3) % 4;
-      if (r.action() == v1::ACTION_MOVE_AHEAD) x += kDx[heading], z += kDz[heading];
-      if (before[0] != x || before[1] != z || before[2] != heading) ++arrivals[{x, z, heading}];
-      step.mutable_last_action_result()->set_action(r.action());
-      step.mutable_last_action_result()->set_success(true);
-    }
-    return escapes;
-  };
-  {
-    EmbertdProcess server = StartServer({}, "warn", spinner.dir);
-    auto stub = Connect(server.addresses()[0]);
-    grpc::ClientContext info_ctx;
-    v1::ModelInfo info;
-    ASSERT_TRUE(stub->GetModelInfo(&info_ctx, {}, &info).ok());
-    const int limit = static_cast<int>(info.limits().loop_escape_arrivals());
-    EXPECT_GT(limit, 0) << "loop escape is on by default";
-    // 13 steps are three full turns and the fourth arrival facing north
-    const int escapes = drive(stub.get(), limit, 40);
-    EXPECT_GE(escapes, 2);
-    grpc::ClientContext ctx;
-    v1::ServerStats stats;
-    ASSERT_TRUE(stub->GetStats(&ctx, {}, &stats).ok());
-    EXPECT_EQ(stats.steps_loop_escaped(), static_cast<uint64_t>(escapes));
-    stub.reset();
-    EXPECT_EQ(server.Stop(SIGTERM), 0);
-  }
-  EmbertdProcess server = StartServer({"--loop-escape-arrivals", "0"}, "warn", spinner.dir);
-  auto stub = Connect(server.addresses()[0]);
-  EXPECT_EQ(drive(stub.get(), 0, 40), 0);
-  stub.reset();
-  EXPECT_EQ(server.Stop(SIGTERM), 0);
-}
-
-// Stalled instructions (docs/api.md): a model that only walks never finishes
-// an instruction by itself; after --instruction-stall-steps steps embertd
-// moves the session on and says so, up to the last step instruction.
-TEST_F(EmbertdTest, AStalledInstructionIsGivenUpOverTheSocket) {
-  absl::StatusOr<std::string> dir = testing::RandomModelDir("tiny", 9, "MoveAhead=8");
-  ASSERT_TRUE(dir.ok()) << dir.status();
-  EmbertdProcess server = StartServer({"--instruction-stall-steps", "3"}, "warn", *dir);
-  auto stub = Connect(server.addresses()[0]);
-  grpc::ClientContext info_ctx;
-  v1::ModelInfo info;
-  ASSERT_TRUE(stub->GetModelInfo(&info_ctx, {}, &info).ok());
-  EXPECT_EQ(info.limits().instruction_stall_steps(), 3u);
-  v1::CreateSessionRequest create;
-  create.set_goal("go.");
-  for (const char* s : {"one.", "two.", "three."}) create.add_instructions(s);
-  v1::StepRequest step;
-  step.set_session_id(Create(stub.get(), create));
-  std::mt19937_64 rng(5);
-  std::vector<int> stalled;
-  for (int t = 0; t < 12; ++t) {
-    *step.mutable_panorama() = client::RandomPanorama(Shape(), rng);
-    v1::StepResponse r;
-    ASSERT_TRUE(Step(stub.get(), step, &r).ok());
-    EXPECT_EQ(static_cast<int>(r.instruction_index()), std::min(t / 3, 2)) << t;
-    if (r.instruction_stalled()) {
-      EXPECT_TRUE(r.advanced()) << t;
-      stalled.push_back(t);
-    }
-    step.mutable_last_action_result()->set_action(r.action());
-    step.mutable_last_action_result()->set_success(true);
-  }
-  EXPECT_EQ(stalled, (std::vector<int>{2, 5}));
-  grpc::ClientContext ctx;
-  v1::ServerStats stats;
-  ASSERT_TRUE(stub->GetStats(&ctx, {}, &stats).ok());
-  EXPECT_EQ(stats.steps_instruction_stalled(), 2u);
-  stub.reset();
-  EXPECT_EQ(server.Stop(SIGTERM), 0);
-}
-
-// Object grounding (docs/api.md): a PickupObject on an object whose tag class
-// the goal and the present instruction do not name takes the likeliest front
-// detection of a named class, else turns toward the likeliest named one in a
-// side view, else searches with a move. Texts that name no class that can be
-// picked up, and a server with the grounding off, leave the choice alone.
-TEST_F(EmbertdTest, ObjectGroundingKeepsAnInteractionToANamedClass) {
-  absl::StatusOr<std::string> dir = testing::RandomModelDir("tiny", 7, "PickupObject=8", "Apple,Sink,Mug,Cup",
-                                                            "PickupObject=Apple+Mug+Cup");
+// Every preset over the socket decides as the policy library does in
+// process, bit for bit: random panoramas, outcomes reported as a simulator
+// would (successes and failures with their reasons), a model with object tags
+// and goals that name its classes, so that every rule has work. A session
+// that names no policy runs the `embert` preset: its only revisions are the
+// obstacle rule's and the interaction recovery's.
+TEST_F(EmbertdTest, EveryPresetDecidesAsThePolicyLibraryInProcess) {
+  absl::StatusOr<std::string> dir = testing::RandomModelDir(
+      "tiny", 9, "PickupObject=1.5", "Apple,Sink,Fridge,DeskLamp",
+      "PickupObject=Apple;PutObject=Sink+Fridge;OpenObject=Fridge;ToggleObjectOn=DeskLamp");
   ASSERT_TRUE(dir.ok()) << dir.status();
   absl::StatusOr<std::unique_ptr<model::Model>> loaded = model::Model::Load(*dir);
   ASSERT_TRUE(loaded.ok()) << loaded.status();
   const model::Model& m = **loaded;
   const model::ModelConfig& c = m.config();
-  ASSERT_EQ(c.object_tags, 4);
-  const int pickup = c.ActionIndex("PickupObject");
-  const int front = c.objects_per_view[0];
-  // the instruction names one class; Sink is named too but cannot be picked up
-  v1::CreateSessionRequest create;
-  create.set_goal("put the apple in the sink.");
-  create.add_instructions("pick up the apple.");
-  v1::CreateSessionRequest unnamed;
-  unnamed.set_goal("look at the sink.");
-  unnamed.add_instructions("go to the sink and look.");
-  // each detection's tag, from a fresh session of the same model
-  auto tags_of = [&](const v1::Panorama& p) {
-    auto s = m.NewSession(create.goal(), {create.instructions(0)});
-    PanoramaInput in;
-    PanoramaToStepInput(p, &in);
-    model::StepOutput out;
-    EXPECT_TRUE(s.ok() && m.Step(*s, in.input, &out).ok());
-    return out.object_tags;
-  };
-  const auto argmax = [](const auto& v, int lo, int hi, auto keep) {
-    int best = -1;
-    for (int i = lo; i < hi; ++i) {
-      if (keep(i) && std::isfinite(v[i]) && (best < 0 || v[i] > v[best])) best = i;
-    }
-    return best;
-  };
-  // drives a session of `r`; counts how each step was grounded
-  auto drive = [&](v1::Agent::Stub* stub, const v1::CreateSessionRequest& r, bool grounding) {
-    std::map<std::string, int> seen;
-    std::mt19937_64 rng(41);
-    v1::StepRequest step;
-    step.set_session_id(Create(stub, r));
-    step.set_include_tensors(true);
-    for (int t = 0; t < 80; ++t) {
-      // no outcome reported: the outcome memory knows nothing, no recovery runs
-      *step.mutable_panorama() = client::RandomPanorama(Shape(), rng);
-      v1::StepResponse resp;
-      grpc::Status gs = Step(stub, step, &resp);
-      EXPECT_TRUE(gs.ok()) << gs.error_message();
-      if (!gs.ok()) return seen;
-      const std::vector<int> tags = tags_of(step.panorama());
-      const auto& logits = resp.object_logits();
-      const auto named = [&](int slot) { return tags[static_cast<size_t>(slot)] == 0; };  // Apple
-      const int chosen_action = argmax(resp.action_logits(), 0, c.num_actions(), [](int) { return true; });
-      const int chosen = argmax(logits, 0, front, [](int) { return true; });
-      std::string expected;
-      if (grounding && chosen_action == pickup && !named(chosen)) {
-        const int other = argmax(logits, 0, front, named);
-        const int side = argmax(logits, front, c.total_objects(), named);
-        if (other >= 0) {
-          expected = "other_object";
-          EXPECT_EQ(resp.action(), v1::ACTION_PICKUP_OBJECT) << t;
-          EXPECT_EQ(static_cast<int>(resp.object().detection()), other) << t;
-        } else if (side >= 0) {
-          expected = "turn_to_object";
-          const int view = side < front + c.objects_per_view[1]                           ? 1
-                           : side < front + c.objects_per_view[1] + c.objects_per_view[2] ? 2
-                                                                                          : 3;
-          const bool right = resp.action() == v1::ACTION_ROTATE_RIGHT,
-                     left = resp.action() == v1::ACTION_ROTATE_LEFT;
-          EXPECT_TRUE(view == 1   ? right
-                      : view == 3 ? left
-                                  : right || left)
-              << "step " << t << ", view " << view;
-        } else {
-          expected = "search";
-          EXPECT_TRUE(resp.action() == v1::ACTION_MOVE_AHEAD || resp.action() == v1::ACTION_ROTATE_LEFT ||
-                      resp.action() == v1::ACTION_ROTATE_RIGHT)
-              << t;
-        }
-      } else {
-        EXPECT_EQ(static_cast<int>(resp.action()), static_cast<int>(ActionFromName(c.actions[chosen_action])))
-            << t;
-        if (chosen_action == pickup) {
-          EXPECT_EQ(static_cast<int>(resp.object().detection()), chosen) << t;
-        }
-      }
-      EXPECT_EQ(resp.object_grounding(), expected) << "step " << t;
-      ++seen[expected];
-    }
-    return seen;
-  };
-  {
-    EmbertdProcess server = StartServer({}, "warn", *dir);
-    auto stub = Connect(server.addresses()[0]);
-    std::map<std::string, int> seen = drive(stub.get(), create, true);
-    // the random panoramas meet every case, and named choices the network made itself
-    EXPECT_GE(seen["other_object"], 1);
-    EXPECT_GE(seen["turn_to_object"], 1);
-    EXPECT_GE(seen["search"], 1);
-    EXPECT_GE(seen[""], 1);
-    std::map<std::string, int> none = drive(stub.get(), unnamed, false);
-    EXPECT_EQ(none[""], 80);
-    grpc::ClientContext ctx;
-    v1::ServerStats stats;
-    ASSERT_TRUE(stub->GetStats(&ctx, {}, &stats).ok());
-    EXPECT_EQ(stats.steps_object_grounded(),
-              static_cast<uint64_t>(seen["other_object"] + seen["turn_to_object"] + seen["search"]));
-    grpc::ClientContext info_ctx;
-    v1::ModelInfo info;
-    ASSERT_TRUE(stub->GetModelInfo(&info_ctx, {}, &info).ok());
-    EXPECT_TRUE(info.limits().ground_objects());
-    // a failed pickup's recovery retries only named objects, then moves
-    {
-      std::mt19937_64 rng(43);
+  EmbertdProcess server = StartServer({"--max-batch", "4", "--max-queue-delay-us", "3000"}, "warn", *dir);
+  auto stub = Connect(server.addresses()[0]);
+  const policy::FailureReason kReasons[] = {
+      policy::FailureReason::kBlocked,       policy::FailureReason::kNotVisible,
+      policy::FailureReason::kHandEmpty,     policy::FailureReason::kHandFull,
+      policy::FailureReason::kReceptacleClosed, policy::FailureReason::kAlreadyOpen};
+  std::map<std::string, uint64_t> counted;  // revisions by rule, from the responses
+  std::map<std::string, std::set<std::string>> rules_of;  // preset -> rules that revised
+  client::PanoramaShape shape;
+  shape.feature_dim = c.visual_feature_dim;
+  shape.max_per_view = c.objects_per_view;
+  shape.width = c.image_width;
+  shape.height = c.image_height;
+  int k = 0;
+  for (const std::string preset : {"", "embert", "guided", "network"}) {
+    for (int session = 0; session < 3; ++session, ++k) {
+      std::mt19937_64 rng(500 + static_cast<uint64_t>(k));
+      v1::CreateSessionRequest create;
+      create.set_goal(session % 2 ? "Put a washed apple in the fridge." : "Put the apple in the sink.");
+      create.add_instructions("Walk to the counter.");
+      create.add_instructions("Pick up the apple.");
+      create.add_instructions("Put the apple in the sink.");
+      create.mutable_options()->set_policy(preset);
+      const std::string what = "preset '" + preset + "' session " + std::to_string(session);
+      absl::StatusOr<std::unique_ptr<policy::StepPolicy>> rules =
+          policy::StepPolicy::Create(c, *policy::Preset(preset.empty() ? "embert" : preset));
+      ASSERT_TRUE(rules.ok()) << rules.status();
+      std::vector<std::string> instructions(create.instructions().begin(), create.instructions().end());
+      absl::StatusOr<model::Session> ref = m.NewSession(create.goal(), instructions);
+      ASSERT_TRUE(ref.ok());
+      instructions.push_back("stop.");
+      policy::PolicyState state = (*rules)->NewState(create.goal(), instructions);
       v1::StepRequest step;
       step.set_session_id(Create(stub.get(), create));
-      int retried = 0, moved = 0;
+      step.set_include_tensors(true);
+      policy::Outcome outcome;
       for (int t = 0; t < 40; ++t) {
-        *step.mutable_panorama() = client::RandomPanorama(Shape(), rng);
-        step.clear_last_action_result();
-        v1::StepResponse first;
-        ASSERT_TRUE(Step(stub.get(), step, &first).ok());
-        if (first.action() != v1::ACTION_PICKUP_OBJECT) continue;
-        const std::vector<int> tags = tags_of(step.panorama());
-        std::vector<int> tried = {static_cast<int>(first.object().detection())};
-        // the same panorama: the agent has not moved
-        for (int k = 0; k < 3; ++k) {
-          step.mutable_last_action_result()->set_action(v1::ACTION_PICKUP_OBJECT);
-          step.mutable_last_action_result()->set_success(false);
-          step.mutable_last_action_result()->set_failure_reason("not_visible");
-          v1::StepResponse r;
-          ASSERT_TRUE(Step(stub.get(), step, &r).ok());
-          EXPECT_TRUE(r.recovered());
-          if (r.action() != v1::ACTION_PICKUP_OBJECT) {
-            ++moved;
-            break;
-          }
-          const int d = static_cast<int>(r.object().detection());
-          EXPECT_EQ(tags[static_cast<size_t>(d)], 0) << "step " << t << ": the retry takes an unnamed object";
-          EXPECT_EQ(std::count(tried.begin(), tried.end(), d), 0);
-          tried.push_back(d);
-          ++retried;
+        // a failed action changes nothing: the simulator shows the same panorama again
+        if (!outcome.reported || outcome.succeeded) *step.mutable_panorama() = client::RandomPanorama(shape, rng);
+        v1::StepResponse r;
+        grpc::Status gs = Step(stub.get(), step, &r);
+        ASSERT_TRUE(gs.ok()) << what << " step " << t << ": " << gs.error_message();
+        PanoramaInput in;
+        PanoramaToStepInput(step.panorama(), &in);
+        model::StepOutput out;
+        policy::Decision d;
+        ASSERT_TRUE(policy::RunStep(m, **rules, *ref, state, in.input, outcome, &out, &d).ok());
+        ExpectSameDecision(d, out, r, c, what + " step " + std::to_string(t));
+        std::set<std::string> seen;
+        for (const v1::StepRevision& rev : r.revisions()) {
+          rules_of[preset].insert(rev.rule());
+          if (seen.insert(rev.rule()).second) ++counted[rev.rule()];
         }
+        // the simulator's answer: a third of the actions fail, for one of the reasons
+        const bool ok = std::uniform_int_distribution<int>(0, 2)(rng) > 0;
+        const policy::FailureReason why = kReasons[std::uniform_int_distribution<int>(0, 5)(rng)];
+        v1::ActionResult* result = step.mutable_last_action_result();
+        result->set_action(r.action());
+        result->set_success(ok);
+        result->set_failure_reason(ok ? v1::FAILURE_REASON_UNSPECIFIED : static_cast<v1::FailureReason>(why));
+        outcome = policy::Outcome{true, ok, d.action, ok ? policy::FailureReason::kNone : why};
       }
-      EXPECT_GE(retried, 1);
-      EXPECT_GE(moved, 1);
     }
-    stub.reset();
-    EXPECT_EQ(server.Stop(SIGTERM), 0);
   }
-  EmbertdProcess server = StartServer({"--ground-objects", "false"}, "warn", *dir);
-  auto stub = Connect(server.addresses()[0]);
-  EXPECT_EQ(drive(stub.get(), create, false)[""], 80);
+  const std::set<std::string> paper = {"obstacle", "interaction_recovery"};
+  for (const std::string preset : {"", "embert"}) {
+    EXPECT_EQ(rules_of[preset], paper) << "preset '" << preset << "'";
+  }
+  EXPECT_TRUE(rules_of["network"].empty());
+  EXPECT_GE(rules_of["guided"].size(), 4u) << "the guided sessions left most rules idle";
+  v1::ServerStats stats;
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub->GetStats(&ctx, {}, &stats).ok());
+  }
+  const std::map<std::string, uint64_t> served(stats.revisions().begin(), stats.revisions().end());
+  EXPECT_EQ(served, counted);
   stub.reset();
-  EXPECT_EQ(server.Stop(SIGTERM), 0);
+  EXPECT_EQ(server.Stop(SIGTERM), 0) << server.Log();
 }
 
-TEST_F(EmbertdTest, RecoveryCanBeDisabledPerSession) {
+// A session's policy is checked at CreateSession: an unknown preset or rule,
+// an option out of range, a preset or an override the server does not allow
+// is INVALID_ARGUMENT naming it, and no session is created.
+TEST_F(EmbertdTest, APolicyTheServerRefusesCreatesNoSession) {
+  EmbertdProcess server = StartServer({"--policies", "embert", "guided"});
+  auto stub = Connect(server.addresses()[0]);
+  const auto refused = [&](const std::string& preset, const std::map<std::string, std::string>& options,
+                           const std::string& says) {
+    v1::CreateSessionRequest r = CreateRequest(0);
+    r.mutable_options()->set_policy(preset);
+    for (const auto& [key, value] : options) (*r.mutable_options()->mutable_policy_options())[key] = value;
+    grpc::Status s;
+    Create(stub.get(), r, &s);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << preset;
+    EXPECT_NE(s.error_message().find(says), std::string::npos) << s.error_message();
+  };
+  refused("bogus", {}, "'bogus' is not one this server allows (embert, guided)");
+  refused("network", {}, "'network' is not one this server allows");
+  refused("", {{"nope", "on"}}, "'nope' is not a rule or rule option");
+  refused("guided", {{"loop_escape.arrivals", "0"}}, "loop_escape.arrivals = 0 is outside [1, 1000]");
+  refused("embert", {{"obstacle", "maybe"}}, "obstacle = 'maybe' is not on|off|true|false");
+  v1::ServerStats stats;
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub->GetStats(&ctx, {}, &stats).ok());
+  }
+  EXPECT_EQ(stats.sessions_created(), 0u);
+  EXPECT_EQ(stats.sessions_active(), 0u);
+  EXPECT_EQ(stats.invalid_requests(), 5u);
+  // an allowed preset with an override is fine
+  v1::CreateSessionRequest ok = CreateRequest(1);
+  ok.mutable_options()->set_policy("guided");
+  (*ok.mutable_options()->mutable_policy_options())["loop_escape.arrivals"] = "2";
+  grpc::Status s;
+  Create(stub.get(), ok, &s);
+  EXPECT_TRUE(s.ok()) << s.error_message();
+  stub.reset();
+  EXPECT_EQ(server.Stop(SIGTERM), 0) << server.Log();
+
+  EmbertdProcess strict = StartServer({"--policy", "guided", "--policy-overrides", "false"});
+  stub = Connect(strict.addresses()[0]);
+  refused("", {{"loop_escape", "off"}}, "does not allow policy overrides");
+  v1::ModelInfo info;
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub->GetModelInfo(&ctx, {}, &info).ok());
+  }
+  EXPECT_EQ(info.default_policy(), "guided");
+  EXPECT_FALSE(info.limits().policy_overrides_allowed());
+  EXPECT_EQ(info.policy_options().at("loop_escape"), "on");
+  EXPECT_EQ(info.policy_options().at("instruction_stall.steps"), "40");
+  EXPECT_EQ(info.policy_options().size(), policy::OptionKeys().size());
+  stub.reset();
+  EXPECT_EQ(strict.Stop(SIGTERM), 0) << strict.Log();
+}
+
+// A failure reason this server does not know (a newer simulator's) reads as
+// unspecified and is counted; the step is served.
+TEST_F(EmbertdTest, AnUnknownFailureReasonIsCountedNotFatal) {
   EmbertdProcess server = StartServer();
   auto stub = Connect(server.addresses()[0]);
-  std::mt19937_64 rng(6);
-  v1::CreateSessionRequest create = CreateRequest(2);
-  create.mutable_options()->set_disable_recovery(true);
-  Reference ref = NewReference(create);
+  std::mt19937_64 rng(77);
   v1::StepRequest step;
-  step.set_session_id(Create(stub.get(), create));
-  step.set_include_tensors(true);
-  for (int t = 0; t < 3; ++t) {
-    *step.mutable_panorama() = client::RandomPanorama(Shape(), rng);
-    v1::StepResponse r;
-    ASSERT_TRUE(Step(stub.get(), step, &r).ok());
-    EXPECT_FALSE(r.recovered());
-    ExpectSameOutput(ReferenceStep(&ref, step.panorama()), r, model_->config());
-    step.mutable_last_action_result()->set_action(r.action());
-    step.mutable_last_action_result()->set_success(false);
+  step.set_session_id(Create(stub.get(), CreateRequest(0)));
+  *step.mutable_panorama() = client::RandomPanorama(Shape(), rng);
+  v1::StepResponse r;
+  ASSERT_TRUE(Step(stub.get(), step, &r).ok());
+  step.mutable_last_action_result()->set_action(r.action());
+  step.mutable_last_action_result()->set_success(false);
+  step.mutable_last_action_result()->set_failure_reason(static_cast<v1::FailureReason>(999));
+  grpc::Status s = Step(stub.get(), step, &r);
+  EXPECT_TRUE(s.ok()) << s.error_message();
+  EXPECT_EQ(r.timing().batch_size(), 0u);  // the embert preset's recovery took it
+  v1::ServerStats stats;
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub->GetStats(&ctx, {}, &stats).ok());
   }
+  EXPECT_EQ(stats.unknown_failure_reasons(), 1u);
+  stub.reset();
+  EXPECT_EQ(server.Stop(SIGTERM), 0) << server.Log();
 }
 
 TEST_F(EmbertdTest, InvalidStepsLeaveTheSessionUntouched) {

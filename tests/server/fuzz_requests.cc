@@ -77,8 +77,14 @@ bool CheckStep(const std::string& bytes, const server::ServerConfig& sc, const M
   embert::model::StepOutput out;
   out.action = static_cast<int>(bytes.size() % 13);
   out.object = {0, static_cast<int>(in.input.views[0].detections.size()) - 1, 0.5f};
+  embert::policy::Decision d;
+  d.action = out.action;
+  d.object = out.object;
+  d.revisions.push_back({"obstacle", "next_move", out.action, out.object});
   v1::StepResponse resp;
-  server::StepOutputToResponse(out, r.panorama(), mc, {"a", "stop."}, true, &resp);
+  server::StepOutputToResponse(out, d, r.panorama(), mc, {"a", "stop."}, true, &resp);
+  embert::policy::Outcome outcome;
+  (void)server::OutcomeFromRequest(r, mc, &outcome);
   return true;
 }
 

@@ -306,7 +306,7 @@ TEST_F(SimServerTest, EpisodeOverGrpc) {
   er.set_episode_id(ep.episode_id());
   v1::GetExpertActionResponse eo;
   grpc::Status es = stub_->GetExpertAction(&c2, er, &eo);
-  if (out.failure_reason().empty()) {
+  if (out.result().failure_reason() == v1::FAILURE_REASON_UNSPECIFIED) {
     EXPECT_EQ(es.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
     EXPECT_NE(es.error_message().find("OpenObject on \"" + d.label().object_id() + "\""), std::string::npos)
         << es.error_message();
@@ -329,8 +329,7 @@ TEST_F(SimServerTest, EpisodeOverGrpc) {
   act.set_action(v1::ACTION_PUT_OBJECT);
   ASSERT_TRUE(stub_->Act(&c_put, act, &out).ok());
   EXPECT_FALSE(out.result().success());
-  EXPECT_EQ(out.result().failure_reason(), "hand_empty");
-  EXPECT_EQ(out.failure_reason(), "hand_empty");
+  EXPECT_EQ(out.result().failure_reason(), v1::FAILURE_REASON_HAND_EMPTY);
 
   grpc::ClientContext c4;
   v1::CloseEpisodeRequest cr;

@@ -10,6 +10,11 @@
 #include "service/validate.h"
 #include "spdlog/spdlog.h"
 
+// common.proto's FailureReason carries the simulator's numbers
+static_assert(static_cast<int>(embert::sim::FailureReason::kBlocked) == embert::v1::FAILURE_REASON_BLOCKED);
+static_assert(static_cast<int>(embert::sim::FailureReason::kNoKnife) == embert::v1::FAILURE_REASON_NO_KNIFE);
+static_assert(static_cast<int>(embert::sim::FailureReason::kEpisodeOver) == embert::v1::FAILURE_REASON_EPISODE_OVER);
+
 namespace embert::sim_worker {
 namespace {
 
@@ -183,8 +188,8 @@ absl::Status SimulatorService::DoAct(const v1::ActRequest& r, RenderSlot& slot,
   result->set_success(outcome->result.success);
   if (!outcome->result.success) {
     result->set_error_message(outcome->result.message);
-    result->set_failure_reason(sim::FailureName(outcome->result.reason));
-    out->set_failure_reason(sim::FailureName(outcome->result.reason));
+    // the wire enum has the simulator's numbers (common.proto FailureReason)
+    result->set_failure_reason(static_cast<v1::FailureReason>(outcome->result.reason));
   }
   out->set_target_object_id(outcome->target_id);
   out->set_target_class(outcome->target_class);

@@ -29,6 +29,7 @@ const char* AgentKindName(AgentKind a);
 struct ModelLimits {
   int feature_dim = 0;
   std::array<int, 4> objects_per_view = {36, 18, 18, 18};
+  std::string default_policy;  // ModelInfo.default_policy
 };
 
 // The two services; `agent` may be null for AgentKind::kExpert. Stubs are
@@ -57,7 +58,14 @@ struct EpisodeRunOptions {
   // tensors, for StepRecord's nav_target, candidates and object_logit
   // (recordings, `embert run --json`). embertd never sees the labels.
   bool details = false;
+  // The session's policy preset ("" for the server's default) and per-rule
+  // overrides (SessionOptions.policy, policy_options).
+  std::string policy;
+  std::map<std::string, std::string> policy_options;
 };
+
+// The simulator's snake_case name of a failure reason ("hand_empty"; "" for unspecified).
+std::string FailureReasonName(v1::FailureReason reason);
 
 // One Act of the episode (the final Stop included).
 struct StepRecord {
@@ -79,11 +87,8 @@ struct StepRecord {
   std::vector<std::string> candidates;
   int instruction_index = 0;
   std::string instruction;
-  bool recovered = false;   // embertd's recovery rule produced the action
-  std::string known_failure;  // embertd replaced the chosen action, known to fail for this reason
-  bool loop_escape = false;   // embertd replaced the chosen move to leave a loop
-  bool instruction_stalled = false;  // embertd gave up the instruction (StepResponse.instruction_stalled)
-  std::string object_grounding;  // how embertd changed an interaction (StepResponse.object_grounding)
+  // what the session's policy changed (StepResponse.revisions), "rule:detail" in order
+  std::vector<std::string> revisions;
   bool success = false;
   std::string failure;      // failure reason and message when not successful
   std::string target;       // the object the simulator resolved
@@ -114,12 +119,10 @@ struct EpisodeRunResult {
   int failures = 0;
   std::string end_reason;  // "stop", "max_steps", "max_failures"
   double plw_success = 0, plw_gc = 0;  // per-episode weights, see EpisodeMetrics
-  int recovered = 0;      // steps produced by the recovery rule
-  std::map<std::string, int>
-      known_failures;  // "blocked" -> actions embertd replaced (StepResponse.known_failure)
-  int loop_escapes = 0;  // moves embertd replaced to leave a loop (StepResponse.loop_escape)
-  int instructions_stalled = 0;  // instructions embertd gave up (StepResponse.instruction_stalled)
-  std::map<std::string, int> objects_grounded;  // interactions embertd changed, by how
+  // steps each policy rule revised, by rule ("obstacle" -> 12), and by
+  // "rule:detail" ("object_grounding:search" -> 3)
+  std::map<std::string, int> revisions;
+  std::map<std::string, int> revision_details;
   std::map<std::string, int> failed_actions;  // "MoveAhead blocked" -> failed steps
   int acts = 0;           // Act calls, the final Stop included
   TimeSplit time;

@@ -39,8 +39,7 @@ absl::StatusOr<RecordingInfo> WriteRecording(const std::string& root, const Epis
 // "detection", "box", "object_prob", "object_logit",
 // "nav_view", "nav_target", "candidates",
 // "instruction_index", "instruction",
-// "recovered", "known_failure", "loop_escape", "object_grounding",
-// "instruction_stalled", "success",
+// "revisions" (["rule:detail", ...]), "success",
 // "failure", "target"}]}
 std::string TrajectoryJson(const EpisodeRunResult& result, const std::string& agent);
 

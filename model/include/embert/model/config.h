@@ -4,6 +4,7 @@
 #define EMBERT_MODEL_CONFIG_H_
 
 #include <array>
+#include <cstdint>
 #include <map>
 #include <string>
 #include <string_view>
@@ -90,6 +91,33 @@ struct ModelConfig {
 
   // The 12 ALFRED actions and Stop, in the order the released model uses.
   static std::vector<std::string> AlfredActions();
+};
+
+// What an action does, by its name: navigation actions (MoveAhead,
+// RotateLeft, RotateRight, LookUp, LookDown) take no object; Stop ends the
+// episode; every other action is an interaction on a front-view object.
+enum class ActionKind : uint8_t { kNavigation, kInteraction, kStop };
+
+// The kind of each action of a config, computed once. `moves` are the
+// navigation actions that change the agent's cell or heading (MoveAhead,
+// RotateLeft, RotateRight): the choices of the obstacle rule (DESIGN §3).
+class ActionKinds {
+ public:
+  explicit ActionKinds(const ModelConfig& config);
+
+  static ActionKind KindOf(std::string_view name);
+  static bool IsMoveName(std::string_view name);
+
+  int size() const { return static_cast<int>(kinds_.size()); }
+  ActionKind kind(int action) const { return kinds_[static_cast<size_t>(action)]; }
+  bool navigation(int action) const { return kind(action) == ActionKind::kNavigation; }
+  bool interaction(int action) const { return kind(action) == ActionKind::kInteraction; }
+  bool stop(int action) const { return kind(action) == ActionKind::kStop; }
+  bool move(int action) const { return move_[static_cast<size_t>(action)] != 0; }
+
+ private:
+  std::vector<ActionKind> kinds_;
+  std::vector<uint8_t> move_;
 };
 
 // Parses config.json text. Unknown keys are refused, as are missing required

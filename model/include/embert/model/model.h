@@ -72,45 +72,19 @@ struct StepOutput {
   std::vector<float> object_logits;      // [total_objects], slot order front..left, padded slots -inf
   std::vector<float> receptacle_logits;  // [total_objects] or empty
   // [total_objects]: each detection's likeliest tag class (config object_tags),
-  // -1 in padded slots; empty without tags and in Recover's outputs
+  // -1 in padded slots; empty without tags
   std::vector<int> object_tags;
   float next_instruction_logit = 0;
   float next_instruction_prob = 0;
   int instruction_index = 0;  // instruction used for this step
   bool advanced = false;      // true when the next step moves to instruction_index + 1
-  bool recovered = false;     // true when produced by Recover() rather than the network
   std::vector<float> state;   // h_t [hidden], for parity checks
 };
 
-// How Recover repairs a failed interaction. The default is DESIGN §3 as
-// written: every untried front-view object, then a navigation action.
-struct RecoveryRule {
-  // False when the failure does not depend on the object (see
-  // FailureDependsOnObject): no other object can succeed, so the rule moves
-  // at once.
-  bool try_other_objects = true;
-  // The most other front-view objects tried for one failed step before the
-  // rule moves (0: it moves at once).
-  int max_other_objects = std::numeric_limits<int>::max();
-  // When not empty, [front-view detection] 1 for the objects the rule may
-  // try; the others are skipped as if tried (embertd's object grounding).
-  std::span<const uint8_t> allowed_objects;
-};
-
-// The probability of front-view detection `index` under the softmax over the
-// front view's real detections, from StepOutput.object_logits (slot order).
-float FrontObjectProb(const ModelConfig& config, const std::vector<float>& object_logits, int index);
-
-// Whether another object could succeed where the simulator's `failure_reason`
-// (ActionResult.failure_reason: "hand_empty", "not_pickupable", ...) failed.
-// False for the failures about the agent itself (an empty or full hand, no
-// knife, the camera's horizon, a blocked move, the episode's end); true for
-// the rest and for an empty or unknown reason, which keeps DESIGN §3's rule.
-bool FailureDependsOnObject(std::string_view failure_reason);
-
 // Per-session state: instructions and their tokens, the instruction pointer,
-// the previous action, the language-pass cache, the decoder's state memory and
-// its cached keys/values, and the last step's probabilities (for recovery).
+// the previous action, the language-pass cache, and the decoder's state memory
+// and its cached keys/values. What a policy keeps between steps (the last
+// probabilities, the objects tried) is the policy's (embert/policy).
 class Session {
  public:
   Session();
@@ -120,7 +94,7 @@ class Session {
   Session(const Session&) = delete;
   Session& operator=(const Session&) = delete;
 
-  int step() const;               // steps taken so far
+  int step() const;               // network steps taken so far
   int instruction_index() const;  // instruction the next step uses
   int num_instructions() const;   // including the appended "stop."
   size_t bytes() const;           // memory held by this session's state
@@ -177,30 +151,16 @@ class Model {
 
   // Tells the session that the action carried out after its last step was
   // `action` (an index into config.actions), not the one the step chose: a
-  // mixed controller, such as an expert taking over (DAgger data collection),
-  // chose it. The next step reads it as the previous action. Not a step.
-  // INVALID_ARGUMENT if `action` is out of range; FAILED_PRECONDITION before
-  // the first step.
-  absl::Status OverridePreviousAction(Session& session, int action) const;
+  // policy revised it, or another controller (an expert, in DAgger data
+  // collection) acted. The next step reads it as the previous action. Not a
+  // step. INVALID_ARGUMENT if `action` is out of range; FAILED_PRECONDITION
+  // before the first step.
+  absl::Status SetPrevious(Session& session, int action) const;
 
-  // Tells the session that the interaction after its last step acted on
-  // front-view detection `index`, not on the step's choice (embertd's object
-  // grounding); Recover then counts that one as tried. Not a step.
-  // INVALID_ARGUMENT unless `index` is one of the last step's front-view
-  // detections; FAILED_PRECONDITION before the first step.
-  absl::Status OverridePreviousObject(Session& session, int index) const;
-
-  // Moves the session on to its next instruction, as a step whose
-  // next-instruction probability passed the threshold would (embertd's
-  // stalled-instruction rule). Not a step. FAILED_PRECONDITION at the last
-  // instruction ("stop.").
-  absl::Status AdvanceInstruction(Session& session) const;
-
-  // The action-recovery rule of DESIGN §3, applied when the client reports
-  // that the last action failed: no network run; the previous step's stored
-  // probabilities pick the next-best navigation action or the next-best
-  // untried front-view object, within `rule`. Counts as a step of the session.
-  absl::Status Recover(Session& session, StepOutput* out, const RecoveryRule& rule = {}) const;
+  // Moves the session's instruction pointer to instruction `index` (0-based,
+  // "stop." included): the next step uses it, as if the session had advanced
+  // there by itself. Not a step. INVALID_ARGUMENT if out of range.
+  absl::Status SetInstruction(Session& session, int index) const;
 
  private:
   Model();

@@ -11,7 +11,10 @@
 #include "absl/status/status.h"
 #include "embert/model/model.h"
 #include "embert/rpc/server_support.h"
-#include "embert/server/class_words.h"
+#include <map>
+#include <memory>
+
+#include "embert/policy/policy.h"
 #include "embert/server/config.h"
 #include "embert/server/session_registry.h"
 #include "embert/server/stats.h"
@@ -58,6 +61,8 @@ class AgentService final : public v1::Agent::CallbackService {
  private:
   absl::Status DoCreateSession(const v1::CreateSessionRequest& request,
                                v1::CreateSessionResponse* response);
+  // The policy a CreateSession asks for; INVALID_ARGUMENT naming what the server refuses.
+  absl::StatusOr<std::shared_ptr<const policy::StepPolicy>> SessionPolicy(const v1::SessionOptions& options) const;
   // Finishes `reactor` with `status`, counting a refusal.
   void Finish(grpc::ServerUnaryReactor* reactor, const absl::Status& status, bool is_step);
 
@@ -66,7 +71,10 @@ class AgentService final : public v1::Agent::CallbackService {
   rpc::CallGate calls_;
   ServerStatsRecorder stats_;
   SessionRegistry registry_;
-  const ClassWords class_words_;  // before batcher_, whose workers read it
+  // the presets a session may ask for, built once; the default one with the
+  // config's policy_options
+  std::map<std::string, std::shared_ptr<const policy::StepPolicy>, std::less<>> presets_;
+  std::shared_ptr<const policy::StepPolicy> default_policy_;
   StepBatcher batcher_;
 };
 

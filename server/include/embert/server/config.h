@@ -3,6 +3,7 @@
 #define EMBERT_SERVER_CONFIG_H_
 
 #include <cstdint>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -27,31 +28,21 @@ struct ServerConfig {
   int max_instructions = 64;
   int max_instruction_chars = 2000;
   int shutdown_grace_s = 30;  // in-flight calls get this long after SIGTERM
-  // Recovery from a failed interaction tries at most this many other front-view
-  // objects before it moves (model::RecoveryRule); 0: it moves at once.
-  int recovery_max_objects = 1;
-  // An action the session's earlier outcomes show will fail (OutcomeMemory)
-  // is replaced by the next choice (StepResponse.known_failure).
-  bool avoid_known_failures = true;
-  // A move chosen where the agent has arrived this many times (the same cell
-  // and heading) is replaced by the least worn move (OutcomeMemory::Wear,
-  // StepResponse.loop_escape); 0: never.
-  int loop_escape_arrivals = 4;
-  // An interaction on an object whose class the goal and the present
-  // instruction do not name is kept to a named object, or turned into a search
-  // for one, and an early Stop puts the held object where the goal says or
-  // takes it back from where it does not (StepResponse.object_grounding).
-  // Needs a model folder that names its tag classes (config.json
-  // object_tag_classes, object_tag_targets).
-  bool ground_objects = true;
-  // A step instruction the session has used this many steps with no
-  // interaction chosen is given up: the session moves on to the next one,
-  // never to "stop." (StepResponse.instruction_stalled); 0: never.
-  int instruction_stall_steps = 40;
+  // The policy preset of a session that names none (embert/policy:
+  // "embert", "guided", "network"), with `policy_options` ("KEY=VALUE", the
+  // keys of policy::OptionKeys) applied to it.
+  std::string policy = "embert";
+  std::vector<std::string> policy_options;
+  // The presets a session may ask for (SessionOptions.policy); `policy` among them.
+  std::vector<std::string> policies = {"embert", "guided", "network"};
+  // Whether a session may override rules and options (SessionOptions.policy_options).
+  bool policy_overrides = true;
   std::string log_level = "info";
 
   // Checks every field; the error names the key, the value and the limit.
   absl::Status Validate() const;
+  // policy_options as a map (KEY=VALUE split at the first '='); Validate() checks them.
+  std::map<std::string, std::string> PolicyOptionMap() const;
 };
 
 // Parses a JSON object whose keys are ServerConfig field names, on top of

@@ -7,8 +7,10 @@
 #include <string>
 #include <vector>
 
+#include "absl/status/status.h"
 #include "embert/model/config.h"
 #include "embert/model/model.h"
+#include "embert/policy/policy.h"
 #include "embert/v1/agent.pb.h"
 
 namespace embert::server {
@@ -27,9 +29,19 @@ void PanoramaToStepInput(const v1::Panorama& panorama, PanoramaInput* out);
 // ACTION_UNSPECIFIED for a name with no enum value.
 v1::Action ActionFromName(const std::string& name);
 
-// Fills `response` from a model output. `panorama` is the request's (for the
-// boxes of chosen detections); `instructions` are the session's, "stop." included.
-void StepOutputToResponse(const model::StepOutput& out, const v1::Panorama& panorama,
+// What a StepRequest reports of the session's previous action. The action,
+// when set, becomes the model's index for it: INVALID_ARGUMENT when the model
+// has no such action. An unknown failure_reason number reads as kNone.
+absl::Status OutcomeFromRequest(const v1::StepRequest& request, const model::ModelConfig& config,
+                                policy::Outcome* out);
+
+// Fills `response` from the network's output and the policy's decision (the
+// step, action, object, instruction and revisions are the decision's; the
+// probabilities, targets and tensors the network's). `panorama` is the
+// request's (for the boxes of chosen detections); `instructions` are the
+// session's, "stop." included.
+void StepOutputToResponse(const model::StepOutput& out, const policy::Decision& decision,
+                          const v1::Panorama& panorama,
                           const model::ModelConfig& config,
                           const std::vector<std::string>& instructions, bool include_tensors,
                           v1::StepResponse* response);

@@ -17,7 +17,7 @@
 #include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
 #include "embert/model/model.h"
-#include "embert/server/outcome_memory.h"
+#include "embert/policy/policy.h"
 
 namespace embert::server {
 
@@ -27,31 +27,13 @@ struct SessionEntry {
   std::string id;
   std::string goal;
   std::vector<std::string> instructions;  // as the model uses them, "stop." included
-  bool recovery = true;                   // apply the recovery rule on reported failures
-  bool avoid_known_failures = true;       // replace an action OutcomeMemory knows will fail
-  int loop_escape_arrivals = 0;           // and a move this often arrived at already (0: never)
-  bool ground_objects = false;            // keep an interaction to a named class (ClassWords)
-  int instruction_stall_steps = 0;  // steps without an interaction that give up an instruction (0: never)
+  std::shared_ptr<const policy::StepPolicy> policy;  // the session's rules (its preset and overrides)
   absl::Duration idle_timeout;
   absl::Time created;
 
   mutable absl::Mutex mu;
   model::Session session ABSL_GUARDED_BY(mu);
-  int last_action ABSL_GUARDED_BY(mu) = -1;  // model action index returned last; -1 before any
-  float last_yaw_deg ABSL_GUARDED_BY(mu) = 0;      // the heading and camera horizon
-  float last_horizon_deg ABSL_GUARDED_BY(mu) = 0;  // that action was taken at
-  OutcomeMemory outcomes ABSL_GUARDED_BY(mu);
-  // the last network step's StepOutput.object_tags, for grounding its recovery
-  std::vector<int> last_tags ABSL_GUARDED_BY(mu);
-  // the front-view detection the last returned interaction acted on, and its
-  // tag class (-1: none, or not known)
-  int last_object_index ABSL_GUARDED_BY(mu) = -1;
-  int last_object_tag ABSL_GUARDED_BY(mu) = -1;
-  int stops_grounded ABSL_GUARDED_BY(mu) = 0;  // Stops the grounding replaced so far
-  // the instruction the last step used, the steps at it, and whether one of them was an interaction
-  int instruction_at ABSL_GUARDED_BY(mu) = 0;
-  int instruction_steps ABSL_GUARDED_BY(mu) = 0;
-  bool instruction_interacted ABSL_GUARDED_BY(mu) = false;
+  policy::PolicyState policy_state ABSL_GUARDED_BY(mu);  // steps taken: policy_state.steps
 
   // guarded by the registry's mutex
   absl::Time last_used;
@@ -64,11 +46,7 @@ struct NewSessionSpec {
   model::Session session;
   std::string goal;
   std::vector<std::string> instructions;
-  bool recovery = true;
-  bool avoid_known_failures = true;
-  int loop_escape_arrivals = 0;
-  bool ground_objects = false;
-  int instruction_stall_steps = 0;
+  std::shared_ptr<const policy::StepPolicy> policy;
   absl::Duration idle_timeout;
 };
 

@@ -4,6 +4,9 @@
 
 #include <atomic>
 #include <cstdint>
+#include <map>
+#include <string>
+#include <string_view>
 #include <vector>
 
 #include "absl/base/thread_annotations.h"
@@ -41,11 +44,7 @@ class ServerStatsRecorder {
   std::atomic<uint64_t> sessions_closed{0};
   std::atomic<uint64_t> sessions_expired{0};
   std::atomic<uint64_t> steps{0};
-  std::atomic<uint64_t> steps_recovered{0};
-  std::atomic<uint64_t> steps_known_failure_avoided{0};
-  std::atomic<uint64_t> steps_loop_escaped{0};
-  std::atomic<uint64_t> steps_object_grounded{0};
-  std::atomic<uint64_t> steps_instruction_stalled{0};
+  std::atomic<uint64_t> unknown_failure_reasons{0};
   std::atomic<uint64_t> invalid_requests{0};
   std::atomic<uint64_t> not_found{0};
   std::atomic<uint64_t> capacity_refusals{0};
@@ -54,6 +53,8 @@ class ServerStatsRecorder {
   // A batch of `network_steps` (recoveries excluded) that took `model_ms`.
   void RecordBatch(int network_steps, double model_ms);
   void RecordStep(double total_ms, double queue_ms);
+  // Counts a step that `rule` revised (once per rule and step).
+  void RecordRevision(std::string_view rule);
   // Counts a refusal by its code (INVALID_ARGUMENT, NOT_FOUND, ...).
   void RecordError(absl::StatusCode code, bool is_step);
 
@@ -67,6 +68,8 @@ class ServerStatsRecorder {
   LatencyWindow step_latency_;
   LatencyWindow model_latency_;
   LatencyWindow queue_latency_;
+  mutable absl::Mutex revisions_mu_;
+  std::map<std::string, uint64_t, std::less<>> revisions_ ABSL_GUARDED_BY(revisions_mu_);
 };
 
 }  // namespace embert::server

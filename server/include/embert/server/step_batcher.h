@@ -19,6 +19,7 @@
 #include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
 #include "embert/model/model.h"
+#include "embert/policy/policy.h"
 #include "embert/server/convert.h"
 #include "embert/v1/agent.pb.h"
 
@@ -30,19 +31,10 @@ struct SessionEntry;
 // once, on a worker thread, outside the batcher's lock.
 struct StepJob {
   std::shared_ptr<SessionEntry> session;  // the key: one job per session runs at a time
-  bool recover = false;                   // apply Model::Recover instead of the network
-  v1::Action reported_action = v1::ACTION_UNSPECIFIED;  // from last_action_result
-  model::RecoveryRule recovery;                         // how, when `recover`
-  // whether the request reported the outcome of the session's last action
-  // (last_action_result), and that outcome
-  bool outcome_reported = false;
-  bool last_succeeded = false;
-  std::string last_failure_reason;
-  // set by the executor when it replaced the chosen action: the reason it was known to fail
-  std::string known_failure;
-  bool loop_escape = false;  // set when it replaced the chosen action to leave a loop
-  std::string object_grounding;  // set when it changed an interaction (StepResponse.object_grounding)
-  bool instruction_stalled = false;  // set when it moved the session on from a stalled instruction
+  // what the request reports of the session's previous action
+  policy::Outcome outcome;
+  bool network = true;  // set by the executor: false when a policy rule decided the step alone
+  policy::Decision decision;  // set by the executor
   PanoramaInput input;
   model::StepOutput output;
   absl::Status status;

@@ -1,23 +1,22 @@
-// Runs a batch of StepJobs against the model: recoveries one by one, network
-// steps in one Model::StepBatch (Model::Step for a single one).
+// Runs a batch of StepJobs: each session's policy says whether its step needs
+// the network; those steps run in one Model::StepBatch (Model::Step for a
+// single one); then each policy decides its step and the decision is applied
+// to the model session.
 #ifndef EMBERT_SERVER_STEP_EXECUTOR_H_
 #define EMBERT_SERVER_STEP_EXECUTOR_H_
 
 #include <span>
 
 #include "embert/model/model.h"
-#include "embert/server/class_words.h"
 #include "embert/server/stats.h"
 #include "embert/server/step_batcher.h"
 
 namespace embert::server {
 
-// Fills each job's status, output and session_bytes. The jobs' sessions are
-// distinct (the batcher guarantees it). Safe to call from several threads
-// with disjoint sessions.
-// `words` names the model's tag classes (object grounding).
-void RunStepJobs(const model::Model& model, const ClassWords& words, std::span<StepJob* const> jobs,
-                 ServerStatsRecorder* stats);
+// Fills each job's status, network, output, decision and session_bytes. The
+// jobs' sessions are distinct (the batcher guarantees it). Safe to call from
+// several threads with disjoint sessions.
+void RunStepJobs(const model::Model& model, std::span<StepJob* const> jobs, ServerStatsRecorder* stats);
 
 }  // namespace embert::server
 

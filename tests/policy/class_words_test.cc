@@ -1,8 +1,8 @@
-#include "embert/server/class_words.h"
+#include "embert/policy/class_words.h"
 
 #include <gtest/gtest.h>
 
-namespace embert::server {
+namespace embert::policy {
 namespace {
 
 using Words = std::vector<std::string>;
@@ -89,4 +89,4 @@ TEST(ClassWordsTest, TheAnnotatorsOtherWordsNameTheClassToo) {
 }
 
 }  // namespace
-}  // namespace embert::server
+}  // namespace embert::policy

@@ -1,10 +1,10 @@
-#include "embert/server/class_words.h"
+#include "embert/policy/class_words.h"
 
 #include <algorithm>
 #include <string_view>
 #include <utility>
 
-namespace embert::server {
+namespace embert::policy {
 namespace {
 
 bool Upper(char c) { return c >= 'A' && c <= 'Z'; }
@@ -152,4 +152,4 @@ bool ClassWords::NamesAnyNotTargetOf(const std::string& action, const std::strin
   return false;
 }
 
-}  // namespace embert::server
+}  // namespace embert::policy

@@ -1,10 +1,13 @@
-#include "embert/server/outcome_memory.h"
+#include "embert/policy/outcome_memory.h"
 
 #include <algorithm>
 #include <cmath>
 #include <utility>
+#include <vector>
 
-namespace embert::server {
+#include "bytes.h"
+
+namespace embert::policy {
 
 int OutcomeMemory::HeadingOf(float yaw_deg) {
   if (!std::isfinite(yaw_deg)) return 0;
@@ -111,4 +114,111 @@ size_t OutcomeMemory::bytes() const {
          cell_arrivals_.capacity() * (sizeof(std::pair<Cell, int>) + 1);
 }
 
-}  // namespace embert::server
+namespace {
+
+// Cells, states and counts in a fixed order, so that equal memories give equal bytes.
+template <typename Map, typename KeyLess>
+auto Sorted(const Map& m, KeyLess less) {
+  std::vector<std::pair<typename Map::key_type, int>> v(m.begin(), m.end());
+  std::sort(v.begin(), v.end(), [&](const auto& a, const auto& b) { return less(a.first, b.first); });
+  return v;
+}
+
+}  // namespace
+
+bool OutcomeMemory::Less(const Cell& a, const Cell& b) { return a.x != b.x ? a.x < b.x : a.z < b.z; }
+bool OutcomeMemory::Less(const State& a, const State& b) {
+  return a.cell == b.cell ? a.heading < b.heading : Less(a.cell, b.cell);
+}
+
+std::string OutcomeMemory::Serialize() const {
+  internal::ByteWriter w;
+  const auto put_cell = [&](const Cell& c) {
+    w.Put(c.x);
+    w.Put(c.z);
+  };
+  const auto put_opt = [&](const std::optional<float>& f) {
+    w.Put(static_cast<uint8_t>(f.has_value()));
+    w.Put(f.value_or(0.0f));
+  };
+  put_cell(at_);
+  std::vector<Cell> blocked(blocked_.begin(), blocked_.end());
+  std::sort(blocked.begin(), blocked.end(), [](const Cell& a, const Cell& b) { return Less(a, b); });
+  w.Put(static_cast<uint32_t>(blocked.size()));
+  for (const Cell& c : blocked) put_cell(c);
+  w.Put(static_cast<uint8_t>(holding_.has_value() ? (*holding_ ? 2 : 1) : 0));
+  w.Put(hand_.held);
+  w.Put(hand_.put);
+  w.Put(hand_.put_into);
+  w.Put(static_cast<uint8_t>(hand_.put_into_closed));
+  put_opt(down_refused_at_);
+  put_opt(up_refused_at_);
+  const auto states = Sorted(state_arrivals_, [](const State& a, const State& b) { return Less(a, b); });
+  w.Put(static_cast<uint32_t>(states.size()));
+  for (const auto& [s, n] : states) {
+    put_cell(s.cell);
+    w.Put(s.heading);
+    w.Put(n);
+  }
+  const auto cells = Sorted(cell_arrivals_, [](const Cell& a, const Cell& b) { return Less(a, b); });
+  w.Put(static_cast<uint32_t>(cells.size()));
+  for (const auto& [c, n] : cells) {
+    put_cell(c);
+    w.Put(n);
+  }
+  w.Put(static_cast<uint8_t>(last_state_.has_value()));
+  put_cell(last_state_.value_or(State{}).cell);
+  w.Put(last_state_.value_or(State{}).heading);
+  return std::move(w.out());
+}
+
+bool OutcomeMemory::Parse(std::string_view bytes, OutcomeMemory* out) {
+  internal::ByteReader r(bytes);
+  OutcomeMemory m;
+  constexpr uint32_t kMaxEntries = 1u << 24;  // far beyond any episode's cells
+  const auto get_cell = [&](Cell* c) { return r.Get(&c->x) && r.Get(&c->z); };
+  const auto get_heading = [&](int* h) { return r.Get(h) && *h >= 0 && *h < 4; };
+  const auto get_opt = [&](std::optional<float>* f) {
+    bool has = false;
+    float v = 0;
+    if (!r.GetBool(&has) || !r.Get(&v)) return false;
+    if (has) *f = v;
+    return true;
+  };
+  uint32_t n = 0;
+  if (!get_cell(&m.at_) || !r.Get(&n) || n > kMaxEntries) return false;
+  for (uint32_t i = 0; i < n; ++i) {
+    Cell c;
+    if (!get_cell(&c)) return false;
+    m.blocked_.insert(c);
+  }
+  uint8_t holding = 0;
+  if (!r.Get(&holding) || holding > 2) return false;
+  m.holding_ = holding == 0 ? std::nullopt : std::optional<bool>(holding == 2);
+  if (!r.Get(&m.hand_.held) || !r.Get(&m.hand_.put) || !r.Get(&m.hand_.put_into) ||
+      !r.GetBool(&m.hand_.put_into_closed) || !get_opt(&m.down_refused_at_) || !get_opt(&m.up_refused_at_) ||
+      !r.Get(&n) || n > kMaxEntries) {
+    return false;
+  }
+  for (uint32_t i = 0; i < n; ++i) {
+    State s;
+    int count = 0;
+    if (!get_cell(&s.cell) || !get_heading(&s.heading) || !r.Get(&count) || count < 0) return false;
+    m.state_arrivals_[s] = count;
+  }
+  if (!r.Get(&n) || n > kMaxEntries) return false;
+  for (uint32_t i = 0; i < n; ++i) {
+    Cell c;
+    int count = 0;
+    if (!get_cell(&c) || !r.Get(&count) || count < 0) return false;
+    m.cell_arrivals_[c] = count;
+  }
+  bool has_last = false;
+  State last;
+  if (!r.GetBool(&has_last) || !get_cell(&last.cell) || !get_heading(&last.heading) || !r.done()) return false;
+  if (has_last) m.last_state_ = last;
+  *out = std::move(m);
+  return true;
+}
+
+}  // namespace embert::policy

@@ -6,11 +6,11 @@
 // object_tag_targets). A class is named by a text when one of the words of its
 // name ("AlarmClock": "alarm", "clock"), or one of the few other words ALFRED's
 // annotators use for it ("refrigerator" for Fridge, "countertop" for
-// CounterTop), is one of the text's words. embertd's
-// object grounding (docs/api.md) uses it to keep an interaction on an object
+// CounterTop), is one of the text's words. the object
+// grounding rule (docs/api.md, "Policies") uses it to keep an interaction on an object
 // the goal or the present instruction names.
-#ifndef EMBERT_SERVER_CLASS_WORDS_H_
-#define EMBERT_SERVER_CLASS_WORDS_H_
+#ifndef EMBERT_POLICY_CLASS_WORDS_H_
+#define EMBERT_POLICY_CLASS_WORDS_H_
 
 #include <map>
 #include <string>
@@ -20,7 +20,7 @@
 #include "absl/container/flat_hash_map.h"
 #include "absl/container/flat_hash_set.h"
 
-namespace embert::server {
+namespace embert::policy {
 
 class ClassWords {
  public:
@@ -55,6 +55,6 @@ class ClassWords {
   absl::flat_hash_map<std::string, std::vector<bool>> targets_;  // per action, per class
 };
 
-}  // namespace embert::server
+}  // namespace embert::policy
 
-#endif  // EMBERT_SERVER_CLASS_WORDS_H_
+#endif  // EMBERT_POLICY_CLASS_WORDS_H_

@@ -1,10 +1,10 @@
-#include "embert/server/outcome_memory.h"
+#include "embert/policy/outcome_memory.h"
 
 #include <limits>
 
 #include "gtest/gtest.h"
 
-namespace embert::server {
+namespace embert::policy {
 namespace {
 
 TEST(OutcomeMemoryTest, HeadingIsTheNearestQuarterTurn) {
@@ -228,4 +228,4 @@ TEST(OutcomeMemoryTest, WearSaysHowWornTheWayEachMoveOpensIs) {
 }
 
 }  // namespace
-}  // namespace embert::server
+}  // namespace embert::policy

@@ -1,6 +1,6 @@
 // What a session knows from the outcomes of its own actions.
 //
-// embertd cannot see the simulator, but it sees every action the session
+// A policy cannot see the simulator, but it sees every action the session
 // returned and, in the next request, whether it succeeded and why not. Some
 // failures follow from what the agent itself has done, as ALFRED's simulator
 // decides them:
@@ -27,21 +27,22 @@
 // It also counts how often the agent has come to each cell and heading
 // (Arrive). A policy that keeps arriving at the same states is in a loop, and
 // WearAfter says how worn the way each navigation action opens is, so that
-// embertd can take the agent where it has been least (docs/api.md, "Loop
-// escape").
-#ifndef EMBERT_SERVER_OUTCOME_MEMORY_H_
-#define EMBERT_SERVER_OUTCOME_MEMORY_H_
+// the loop escape can take the agent where it has been least (docs/api.md,
+// "Policies").
+#ifndef EMBERT_POLICY_OUTCOME_MEMORY_H_
+#define EMBERT_POLICY_OUTCOME_MEMORY_H_
 
 #include <cstddef>
 #include <cstdint>
 #include <optional>
+#include <string>
 #include <string_view>
 #include <utility>
 
 #include "absl/container/flat_hash_map.h"
 #include "absl/container/flat_hash_set.h"
 
-namespace embert::server {
+namespace embert::policy {
 
 class OutcomeMemory {
  public:
@@ -106,6 +107,12 @@ class OutcomeMemory {
   int blocked_cells() const { return static_cast<int>(blocked_.size()); }
   size_t bytes() const;
 
+  // The whole memory as bytes, and back: Parse of Serialize's bytes gives a
+  // memory that answers every query as this one does. Parse returns false
+  // (and leaves *out unspecified) on bytes it did not write.
+  std::string Serialize() const;
+  static bool Parse(std::string_view bytes, OutcomeMemory* out);
+
  private:
   struct Cell {
     int32_t x = 0, z = 0;
@@ -125,6 +132,8 @@ class OutcomeMemory {
     }
   };
   static Cell Step(Cell from, int heading);
+  static bool Less(const Cell& a, const Cell& b);
+  static bool Less(const State& a, const State& b);
   Cell Ahead(float yaw_deg) const { return Step(at_, HeadingOf(yaw_deg)); }
 
   Cell at_;                            // relative to the session's first cell
@@ -137,6 +146,6 @@ class OutcomeMemory {
   std::optional<State> last_state_;  // where the last Arrive found the agent
 };
 
-}  // namespace embert::server
+}  // namespace embert::policy
 
-#endif  // EMBERT_SERVER_OUTCOME_MEMORY_H_
+#endif  // EMBERT_POLICY_OUTCOME_MEMORY_H_

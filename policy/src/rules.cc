@@ -1,0 +1,371 @@
+#include "rules.h"
+
+#include <algorithm>
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+
+namespace embert::policy::internal {
+namespace {
+
+using model::ObjectChoice;
+
+const std::string& Name(const RuleContext& c, int action) { return c.config.actions[static_cast<size_t>(action)]; }
+
+// The front-view choice of detection `index`, with its probability.
+ObjectChoice FrontChoice(const RuleContext& c, int index) {
+  return ObjectChoice{0, index, FrontObjectProb(c.config, c.out.object_logits, index)};
+}
+
+// Whether action `a` is a better replacement than `b`: the less worn first
+// when `by_wear` (OutcomeMemory::Wear; a move into a known-blocked cell is worn
+// most, a non-move more), then the likelier.
+bool Better(const RuleContext& c, const OutcomeMemory& memory, bool by_wear, int a, int b) {
+  const float yaw = c.observation.agent_yaw_deg;
+  const auto worn = [&](int x) {
+    return memory.WearAfter(Name(c, x), yaw).value_or(OutcomeMemory::Wear{true, INT32_MAX, INT32_MAX});
+  };
+  if (by_wear) {
+    const OutcomeMemory::Wear wa = worn(a), wb = worn(b);
+    if (wa != wb) return wa < wb;
+  }
+  return c.out.action_probs[static_cast<size_t>(a)] > c.out.action_probs[static_cast<size_t>(b)];
+}
+
+// The best action (Better) other than `chosen` that `allowed` admits and that
+// the outcome memory does not know to fail; -1 when none.
+template <typename Allowed>
+int BestReplacement(const RuleContext& c, const OutcomeMemory& memory, int chosen, bool by_wear, Allowed allowed) {
+  int best = -1;
+  for (int a = 0; a < c.config.num_actions(); ++a) {
+    if (a == chosen || !allowed(a) ||
+        !memory.KnownFailure(Name(c, a), c.observation.agent_yaw_deg, c.observation.camera_horizon_deg).empty()) {
+      continue;
+    }
+    if (best < 0 || Better(c, memory, by_wear, a, best)) best = a;
+  }
+  return best;
+}
+
+// The likeliest move other than `failed` by the stored probabilities (DESIGN §3); -1 when none.
+int NextMove(const RuleContext& c, int failed) {
+  int best = -1;
+  for (int a = 0; a < c.config.num_actions(); ++a) {
+    if (!c.kinds.move(a) || a == failed) continue;
+    if (best < 0 || c.out.action_probs[static_cast<size_t>(a)] > c.out.action_probs[static_cast<size_t>(best)]) {
+      best = a;
+    }
+  }
+  return best;
+}
+
+// The words of the session's goal and of its instruction `instruction`.
+ClassWords::WordSet SessionWords(const PolicyState& s, int instruction) {
+  ClassWords::WordSet named;
+  ClassWords::AddTextWords(s.goal, &named);
+  if (instruction >= 0 && instruction < static_cast<int>(s.instructions.size())) {
+    ClassWords::AddTextWords(s.instructions[static_cast<size_t>(instruction)], &named);
+  }
+  return named;
+}
+
+// ---------------------------------------------------------------- recovery
+
+// Whether the failed action of `s` is an interaction of `kinds`.
+bool FailedInteraction(const model::ActionKinds& kinds, const PolicyState& s) {
+  return s.last_action >= 0 && kinds.interaction(s.last_action);
+}
+
+class ReceptacleRule : public Rule {
+ public:
+  std::string_view name() const override { return "receptacle"; }
+  bool Takes(const model::ModelConfig& c, const model::ActionKinds&, const PolicyState& s,
+             const Outcome& o) const override {
+    return Fix(c, s, o) >= 0;
+  }
+  // The agent has not moved, so the detection is the one the failed step chose.
+  void Recover(const RuleContext& c, PolicyState& s, const Outcome& o, Decision& d) const override {
+    const int action = Fix(c.config, s, o);
+    std::fill(s.tried.begin(), s.tried.end(), 0);
+    s.tried[static_cast<size_t>(s.last_object_index)] = 1;
+    s.last_network.object = ObjectChoice{0, s.last_object_index, 0};
+    Change(d, name(), action == c.config.ActionIndex("OpenObject") ? "open" : "put", action,
+           FrontChoice(c, s.last_object_index));
+  }
+
+ private:
+  // the action that does what the refusal asks for, or -1
+  static int Fix(const model::ModelConfig& c, const PolicyState& s, const Outcome& o) {
+    if (s.last_action < 0 || s.last_object_index < 0 || s.last_object_index >= s.last_front_count) return -1;
+    const std::string& failed = c.actions[static_cast<size_t>(s.last_action)];
+    if (failed == "PutObject" && o.reason == FailureReason::kReceptacleClosed) return c.ActionIndex("OpenObject");
+    if (failed == "OpenObject" && o.reason == FailureReason::kAlreadyOpen && s.memory.holding() == true) {
+      return c.ActionIndex("PutObject");
+    }
+    return -1;
+  }
+};
+
+class InteractionRecoveryRule : public Rule {
+ public:
+  explicit InteractionRecoveryRule(const InteractionRecoveryOptions& o) : o_(o) {}
+  std::string_view name() const override { return "interaction_recovery"; }
+  bool Takes(const model::ModelConfig&, const model::ActionKinds& kinds, const PolicyState& s,
+             const Outcome&) const override {
+    return FailedInteraction(kinds, s);
+  }
+  void Recover(const RuleContext& c, PolicyState& s, const Outcome& o, Decision& d) const override {
+    const ObjectChoice acted = s.last_network.object;
+    // other objects tried so far for this failed step (the step's own choice is marked too)
+    const int others = static_cast<int>(std::count(s.tried.begin(), s.tried.end(), 1)) -
+                       (acted.view == 0 && acted.index >= 0 ? 1 : 0);
+    const bool try_objects = !o_.by_reason || FailureDependsOnObject(o.reason);
+    if (try_objects && others < o_.max_other_objects) {
+      int best = -1;
+      for (int i = 0; i < s.last_front_count; ++i) {
+        const bool allowed = c.retry_allowed.empty() || c.retry_allowed[static_cast<size_t>(i)] != 0;
+        if (allowed && !s.tried[static_cast<size_t>(i)] &&
+            (best < 0 || c.out.object_logits[static_cast<size_t>(i)] >
+                             c.out.object_logits[static_cast<size_t>(best)])) {
+          best = i;
+        }
+      }
+      if (best >= 0) {
+        s.tried[static_cast<size_t>(best)] = 1;
+        Change(d, name(), "other_object", d.action, FrontChoice(c, best));
+        return;
+      }
+    }
+    const int move = NextMove(c, d.action);
+    if (move >= 0) Change(d, name(), "move", move, d.object);
+  }
+
+ private:
+  InteractionRecoveryOptions o_;
+};
+
+class ObstacleRule : public Rule {
+ public:
+  std::string_view name() const override { return "obstacle"; }
+  // a failed Stop (the episode is over) moves too
+  bool Takes(const model::ModelConfig&, const model::ActionKinds& kinds, const PolicyState& s,
+             const Outcome&) const override {
+    return s.last_action >= 0 && !kinds.interaction(s.last_action);
+  }
+  void Recover(const RuleContext& c, PolicyState&, const Outcome&, Decision& d) const override {
+    const int move = NextMove(c, d.action);
+    if (move >= 0) Change(d, name(), "next_move", move, d.object);
+  }
+};
+
+// ---------------------------------------------------------------- revision
+
+// An action the outcome memory knows will fail is replaced: a navigation
+// action by another of the moves, an interaction by the likeliest other
+// action, in both cases among those not known to fail. A MoveAhead into a
+// known blocked cell becomes the less worn turn (the likelier when they tie),
+// a refused look the likeliest move. Nothing changes when every way is known
+// to fail.
+class KnownFailureRule : public Rule {
+ public:
+  std::string_view name() const override { return "known_failure"; }
+  void Revise(const RuleContext& c, PolicyState& s, Decision& d) const override {
+    const std::string_view why =
+        s.memory.KnownFailure(Name(c, d.action), c.observation.agent_yaw_deg, c.observation.camera_horizon_deg);
+    if (why.empty()) return;
+    const bool navigation = c.kinds.navigation(d.action);
+    const bool by_wear = Name(c, d.action) == "MoveAhead";
+    const int best = BestReplacement(c, s.memory, d.action, by_wear, [&](int a) { return !navigation || c.kinds.move(a); });
+    if (best >= 0) Change(d, name(), why, best, d.object);
+  }
+};
+
+// A move chosen where the agent has arrived `arrivals` times (one cell and
+// heading) becomes the least worn move, the likeliest among those that tie,
+// unless the choice already leads where the escape would.
+class LoopEscapeRule : public Rule {
+ public:
+  explicit LoopEscapeRule(const LoopEscapeOptions& o) : o_(o) {}
+  std::string_view name() const override { return "loop_escape"; }
+  void Revise(const RuleContext& c, PolicyState& s, Decision& d) const override {
+    if (!c.kinds.move(d.action) || s.memory.ArrivalsHere(c.observation.agent_yaw_deg) < o_.arrivals) return;
+    const int best = BestReplacement(c, s.memory, d.action, true, [&](int a) { return c.kinds.move(a); });
+    if (best >= 0 && Better(c, s.memory, true, best, d.action)) Change(d, name(), "least_worn", best, d.object);
+  }
+
+ private:
+  LoopEscapeOptions o_;
+};
+
+// Changes the step to `action` on the likeliest front-view detection that
+// `named` admits, as `front_detail`; with none in front, to the turn toward
+// the likeliest one in another view, the less worn turn for the back view
+// ("turn_to_object"); with none in view, to the least worn move ("search").
+// Nothing changes when every way is known to fail.
+template <typename Named>
+void GroundTo(const RuleContext& c, const PolicyState& s, std::string_view rule, int action, Named named,
+              std::string_view front_detail, Decision& d) {
+  const model::StepOutput& o = c.out;
+  std::array<int, model::kNumViews> best{-1, -1, -1, -1};  // the likeliest named detection in each view
+  for (int v = 0, slot = 0; v < model::kNumViews; slot += c.config.objects_per_view[static_cast<size_t>(v)], ++v) {
+    for (int i = slot; i < slot + c.config.objects_per_view[static_cast<size_t>(v)]; ++i) {
+      int& b = best[static_cast<size_t>(v)];
+      if (named(i) && (b < 0 || o.object_logits[static_cast<size_t>(i)] > o.object_logits[static_cast<size_t>(b)])) {
+        b = i;
+      }
+    }
+  }
+  if (best[0] >= 0) {
+    Change(d, rule, front_detail, action, FrontChoice(c, best[0]));
+    return;
+  }
+  int view = -1;
+  for (int v = 1; v < model::kNumViews; ++v) {
+    const int b = best[static_cast<size_t>(v)];
+    if (b >= 0 && (view < 0 || o.object_logits[static_cast<size_t>(b)] >
+                                   o.object_logits[static_cast<size_t>(best[static_cast<size_t>(view)])])) {
+      view = v;
+    }
+  }
+  // views go clockwise: right, back, left
+  const int move = BestReplacement(c, s.memory, d.action, true, [&](int a) {
+    const std::string& n = Name(c, a);
+    if (view == 1) return n == "RotateRight";
+    if (view == 3) return n == "RotateLeft";
+    if (view == 2) return n == "RotateRight" || n == "RotateLeft";
+    return c.kinds.move(a);
+  });
+  if (move >= 0) Change(d, rule, view > 0 ? "turn_to_object" : "search", move, d.object);
+}
+
+// An interaction the network chose on an object whose tag class neither the
+// goal nor the present instruction names (ClassWords), when they name some
+// class the interaction targets, goes to the likeliest named front
+// detection ("other_object"), or toward one (GroundTo). A failed
+// interaction's retries keep to named objects.
+class ObjectGroundingRule : public Rule {
+ public:
+  std::string_view name() const override { return "object_grounding"; }
+  void Revise(const RuleContext& c, PolicyState& s, Decision& d) const override {
+    if (!d.network || c.out.object_tags.empty() || !c.kinds.interaction(d.action)) return;
+    const std::string& chosen = Name(c, d.action);
+    if (!c.words.has_targets(chosen)) return;
+    const ClassWords::WordSet named = SessionWords(s, d.instruction_index);
+    if (!c.words.NamesAny(chosen, named)) return;  // nothing to ground it in
+    const auto is_named = [&](int slot) {
+      return c.words.Names(chosen, c.out.object_tags[static_cast<size_t>(slot)], named);
+    };
+    if (d.object.view == 0 && d.object.index >= 0 && is_named(d.object.index)) return;
+    GroundTo(c, s, name(), d.action, is_named, "other_object", d);
+  }
+  bool LimitRetries(const RuleContext& c, const PolicyState& s, std::vector<uint8_t>* allowed) const override {
+    if (s.last_action < 0 || s.last_network.object_tags.empty() || !c.kinds.interaction(s.last_action)) return false;
+    const std::string& failed = Name(c, s.last_action);
+    if (!c.words.has_targets(failed)) return false;
+    const ClassWords::WordSet named = SessionWords(s, s.instruction);
+    if (!c.words.NamesAny(failed, named)) return false;
+    allowed->assign(static_cast<size_t>(c.config.objects_per_view[0]), 0);
+    for (int i = 0; i < c.config.objects_per_view[0]; ++i) {
+      (*allowed)[static_cast<size_t>(i)] = c.words.Names(failed, s.last_network.object_tags[static_cast<size_t>(i)], named);
+    }
+    return true;
+  }
+};
+
+// ALFRED's goals end with the object put down where the goal says, but for
+// looking at it under a lamp. A Stop under a goal that names a class
+// PutObject targets, other than the object's own, and no class that
+// ToggleObjectOn targets and PutObject does not (a lamp: a look-at goal), is
+// early (OutcomeMemory::Hand):
+//   - with an object in hand, it becomes a PutObject on a named class
+//     ("put_before_stop");
+//   - with the hand empty since the last put went into a class the goal does
+//     not name (a fridge, on the way to the table), it takes the object back:
+//     OpenObject on that receptacle when the agent closed it after, else
+//     PickupObject on the object's class ("undo_put").
+// Each goes to the likeliest such front detection, or toward one (GroundTo),
+// max_stops times at most in a session.
+class EarlyStopRule : public Rule {
+ public:
+  explicit EarlyStopRule(const EarlyStopOptions& o) : o_(o) {}
+  std::string_view name() const override { return "early_stop"; }
+  void Revise(const RuleContext& c, PolicyState& s, Decision& d) const override {
+    static const std::string kPut = "PutObject", kToggle = "ToggleObjectOn";
+    if (!d.network || c.out.object_tags.empty() || !c.kinds.stop(d.action)) return;
+    const OutcomeMemory::Hand& hand = s.memory.hand();
+    const std::optional<bool> holding = s.memory.holding();
+    if (s.stops_grounded >= o_.max_stops || !holding.has_value()) return;
+    const int object = *holding ? hand.held : hand.put;
+    const bool undo = !*holding && hand.put >= 0 && hand.put_into >= 0;
+    if (!*holding && !undo) return;
+    ClassWords::WordSet goal;
+    ClassWords::AddTextWords(s.goal, &goal);
+    if (!c.words.NamesAny(kPut, goal, object) || c.words.NamesAnyNotTargetOf(kToggle, kPut, goal)) return;
+    if (undo && c.words.Names(kPut, hand.put_into, goal)) return;  // it went where the goal says
+    const int action = c.config.ActionIndex(!undo ? "PutObject" : hand.put_into_closed ? "OpenObject" : "PickupObject");
+    if (action < 0) return;
+    const int wanted = hand.put_into_closed ? hand.put_into : hand.put;  // what an undo acts on
+    const auto named = [&](int slot) {
+      const int k = c.out.object_tags[static_cast<size_t>(slot)];
+      return undo ? k == wanted : k != object && c.words.Names(kPut, k, goal);
+    };
+    ++s.stops_grounded;
+    GroundTo(c, s, name(), action, named, undo ? "undo_put" : "put_before_stop", d);
+  }
+
+ private:
+  EarlyStopOptions o_;
+};
+
+// A step instruction the session has used for `steps` steps with no
+// interaction chosen is given up: the agent is lost, and the next instruction
+// may name what it can find. The session moves on to it, but never past the
+// last step instruction to "stop.".
+class InstructionStallRule : public Rule {
+ public:
+  explicit InstructionStallRule(const InstructionStallOptions& o) : o_(o) {}
+  std::string_view name() const override { return "instruction_stall"; }
+  void Revise(const RuleContext& c, PolicyState& s, Decision& d) const override {
+    const int at = d.instruction_index;
+    if (at != s.instruction_at) {
+      s.instruction_at = at;
+      s.instruction_steps = 0;
+      s.instruction_interacted = false;
+    }
+    ++s.instruction_steps;
+    if (c.kinds.interaction(d.action)) s.instruction_interacted = true;
+    if (d.advanced() || s.instruction_interacted || s.instruction_steps < o_.steps ||
+        at + 2 >= static_cast<int>(s.instructions.size())) {
+      return;
+    }
+    d.next_instruction = at + 1;
+    d.revisions.push_back(Revision{name(), "stalled", d.action, d.object});
+  }
+
+ private:
+  InstructionStallOptions o_;
+};
+
+}  // namespace
+
+void Change(Decision& d, std::string_view rule, std::string_view detail, int action, model::ObjectChoice object) {
+  d.revisions.push_back(Revision{rule, detail, d.action, d.object});
+  d.action = action;
+  d.object = object;
+}
+
+std::vector<std::unique_ptr<Rule>> MakeRules(const PolicyOptions& o) {
+  std::vector<std::unique_ptr<Rule>> rules;
+  if (o.receptacle.enabled) rules.push_back(std::make_unique<ReceptacleRule>());
+  if (o.interaction_recovery.enabled) rules.push_back(std::make_unique<InteractionRecoveryRule>(o.interaction_recovery));
+  if (o.obstacle.enabled) rules.push_back(std::make_unique<ObstacleRule>());
+  if (o.known_failure.enabled) rules.push_back(std::make_unique<KnownFailureRule>());
+  if (o.loop_escape.enabled) rules.push_back(std::make_unique<LoopEscapeRule>(o.loop_escape));
+  if (o.object_grounding.enabled) rules.push_back(std::make_unique<ObjectGroundingRule>());
+  if (o.early_stop.enabled) rules.push_back(std::make_unique<EarlyStopRule>(o.early_stop));
+  if (o.instruction_stall.enabled) rules.push_back(std::make_unique<InstructionStallRule>(o.instruction_stall));
+  return rules;
+}
+
+}  // namespace embert::policy::internal
