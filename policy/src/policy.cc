@@ -48,6 +48,10 @@ PolicyState StepPolicy::NewState(std::string goal, std::vector<std::string> inst
 }
 
 absl::StatusOr<bool> StepPolicy::NeedsNetwork(const PolicyState& state, const Outcome& outcome) const {
+  // before the failure's checks, which name the action
+  if (outcome.action < -1 || outcome.action >= config_.num_actions()) {
+    return absl::InvalidArgumentError(absl::StrCat("outcome action = ", outcome.action, " is not a model action"));
+  }
   if (outcome.reported && !outcome.succeeded) {
     if (state.last_action < 0) {
       return absl::FailedPreconditionError(
@@ -58,9 +62,6 @@ absl::StatusOr<bool> StepPolicy::NeedsNetwork(const PolicyState& state, const Ou
           "last_action_result reports a failure of ", config_.actions[static_cast<size_t>(outcome.action)],
           ", but the session's last action is ", config_.actions[static_cast<size_t>(state.last_action)]));
     }
-  }
-  if (outcome.action < -1 || outcome.action >= config_.num_actions()) {
-    return absl::InvalidArgumentError(absl::StrCat("outcome action = ", outcome.action, " is not a model action"));
   }
   return impl_->Taker(config_, state, outcome) == nullptr;
 }
@@ -99,7 +100,12 @@ absl::Status StepPolicy::Decide(PolicyState& s, const Outcome& outcome, const Ob
   } else {
     d->network = false;
     d->action = s.last_action;
-    d->object = s.last_network.object;
+    // the failed choice: the object the failed step acted on (a recovery's
+    // retry acts on another than the network step's)
+    d->object = s.last_object_index >= 0
+                    ? model::ObjectChoice{0, s.last_object_index,
+                                          FrontObjectProb(config_, s.last_network.object_logits, s.last_object_index)}
+                    : s.last_network.object;
     d->instruction_index = s.instruction;
     d->next_instruction = s.instruction;
   }

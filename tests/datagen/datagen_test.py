@@ -299,7 +299,7 @@ class PolicyTest(unittest.TestCase):
     def test_rollouts_are_labelled_by_the_expert(self):
         self.assertEqual(self.run1.returncode, 0, self.run1.stderr)
         m = self.manifest
-        self.assertEqual(m["policy"], {"model": MODEL, "beta": 0.5, "seed": 3})
+        self.assertEqual(m["policy"], {"model": MODEL, "beta": 0.5, "seed": 3, "preset": "embert"})
         actions = m["actions"]
         stop = actions.index("Stop")
         position, deviations = 0, 0

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <map>
 #include <memory>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -75,8 +76,8 @@ Daemon* EndToEnd::sim_ = nullptr;
 // replay through rendered masks does
 TEST_F(EndToEnd, ExpertEvalMatchesReplayThroughMasks) {
   const std::string json = *dir_ + "/eval_expert.json";
-  CommandResult r = RunCommand(Client({"eval", "--split", "valid_seen", "--agent", "expert",
-                                       "--limit", "20", "--stride", "12", "--jobs", "2", "--sim",
+  CommandResult r = RunCommand(Client({"eval", "--split", "valid_seen", "--agent", "expert", "--limit", "20",
+                                       "--stride", "12", "--jobs", "2", "--annotations", "first", "--sim",
                                        *sim_sock_, "--json", json}));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("overall"), std::string::npos) << r.out;
@@ -113,6 +114,38 @@ TEST_F(EndToEnd, ExpertEvalMatchesReplayThroughMasks) {
   EXPECT_EQ(same, 20);
   // the comparison is not vacuous: most of the sample succeeds through masks
   EXPECT_GE(successes, 10);
+}
+
+// ALFRED's protocol: by default every (trajectory, annotation) pair, under
+// the server's default policy (embert), or the one asked for
+TEST_F(EndToEnd, ModelEvalRunsEveryAnnotationUnderThePolicyAskedFor) {
+  for (const std::string policy : {"", "guided"}) {
+    const std::string json = *dir_ + "/eval_model" + policy + ".json";
+    std::vector<std::string> args = {"eval", "--split", "valid_seen", "--limit", "2", "--stride", "97", "--jobs",
+                                     "2", "--max-steps", "6", "--server", *agent_sock_, "--sim", *sim_sock_,
+                                     "--json", json};
+    if (!policy.empty()) args.insert(args.end(), {"--policy", policy});
+    CommandResult r = RunCommand(Client(args));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    nlohmann::json j = nlohmann::json::parse(ReadFile(json));
+    EXPECT_EQ(ValidateEvalJson(j), "") << j.dump(2);
+    EXPECT_EQ(j["policy"], policy.empty() ? "embert" : policy);
+    EXPECT_EQ(j["annotations"], "all");
+    EXPECT_EQ(j["tasks"], 2);
+    std::map<std::string, std::set<int>> annotations;  // task -> the annotations it ran with
+    for (const auto& e : j["episodes_detail"]) annotations[e["task"]].insert(e["annotation"].get<int>());
+    ASSERT_EQ(annotations.size(), 2u);
+    int episodes = 0;
+    for (const auto& [task, seen] : annotations) {
+      EXPECT_GE(seen.size(), 2u) << task << ": ALFRED's valid_seen tasks have several annotations";
+      EXPECT_EQ(*seen.rbegin(), static_cast<int>(seen.size()) - 1) << task;  // 0..n-1, each once
+      episodes += static_cast<int>(seen.size());
+    }
+    EXPECT_EQ(j["episodes"], episodes);
+    for (const auto& [rule, count] : j["revisions"].items()) {
+      if (policy.empty()) EXPECT_TRUE(rule == "obstacle" || rule == "interaction_recovery") << rule;
+    }
+  }
 }
 
 // a random model runs episodes to their end: the failure limit, and the step limit

@@ -1,6 +1,8 @@
 #include "json_schema.h"
 
 #include <initializer_list>
+#include <map>
+#include <string>
 #include <utility>
 
 namespace embert::e2e {
@@ -65,17 +67,21 @@ std::string ValidateEvalJson(const nlohmann::json& j) {
   std::string e = Require(j, "eval",
                           {{"split", T::kString},
                            {"agent", T::kString},
+                           {"policy", T::kString},
+                           {"annotations", T::kString},
+                           {"tasks", T::kInt},
                            {"by_task_type", T::kObject},
                            {"episodes_detail", T::kArray},
                            {"failed_actions", T::kObject},
-                           {"loop_escapes", T::kInt},
-                           {"objects_grounded", T::kObject},
-                           {"instructions_stalled", T::kInt},
+                           {"revisions", T::kObject},
+                           {"revision_details", T::kObject},
                            {"steps_per_s", T::kNumber},
                            {"time_ms_per_step", T::kObject}});
   if (e.empty()) e = Aggregate(j, "eval");
   if (!e.empty()) return e;
   if (j["agent"] != "model" && j["agent"] != "expert") return "eval.agent is not model|expert";
+  if (j["annotations"] != "all" && j["annotations"] != "first") return "eval.annotations is not all|first";
+  if (j["tasks"].get<int>() > j["episodes"].get<int>() + j["errors"].get<int>()) return "eval.tasks > episodes";
   int sum = 0;
   for (const auto& [type, row] : j["by_task_type"].items()) {
     if (e.empty()) e = Aggregate(row, "by_task_type." + type);
@@ -84,13 +90,13 @@ std::string ValidateEvalJson(const nlohmann::json& j) {
   if (!e.empty()) return e;
   if (sum != j["episodes"].get<int>()) return "by_task_type episodes do not add up to episodes";
   int failures = 0, failed = 0;  // over the episodes, and by action and reason
-  int avoided = 0, by_reason = 0;  // actions embertd replaced: over the episodes, and by reason
-  int escapes = 0;                 // moves embertd replaced to leave a loop, over the episodes
-  int stalled = 0;                 // instructions embertd gave up, over the episodes
-  int grounded = 0, by_how = 0;    // interactions embertd changed: over the episodes, and by how
-  if (e = SumCounts(j["objects_grounded"], "objects_grounded", &by_how); !e.empty()) return e;
+  std::map<std::string, int> revised;  // steps revised by each rule, over the episodes
+  int by_rule = 0, by_detail = 0;
   if (e = SumCounts(j["failed_actions"], "failed_actions", &failed); !e.empty()) return e;
-  if (e = SumCounts(j["known_failures_avoided"], "known_failures_avoided", &by_reason); !e.empty()) return e;
+  if (e = SumCounts(j["revisions"], "revisions", &by_rule); !e.empty()) return e;
+  if (e = SumCounts(j["revision_details"], "revision_details", &by_detail); !e.empty()) return e;
+  // a step a rule revised twice counts once by rule, twice by detail
+  if (by_detail < by_rule) return "revision_details add up to less than revisions";
   for (const auto& d : j["episodes_detail"]) {
     if (d.contains("error")) continue;
     e = Require(d, "episodes_detail[]",
@@ -103,10 +109,7 @@ std::string ValidateEvalJson(const nlohmann::json& j) {
                  {"expert_steps", T::kInt},
                  {"failures", T::kInt},
                  {"end_reason", T::kString},
-                 {"known_failures_avoided", T::kInt},
-                 {"loop_escapes", T::kInt},
-                 {"objects_grounded", T::kInt},
-                 {"instructions_stalled", T::kInt}});
+                 {"revisions", T::kObject}});
     if (!e.empty()) return e;
     const std::string end = d["end_reason"];
     if (end != "stop" && end != "max_steps" && end != "max_failures") {
@@ -117,26 +120,17 @@ std::string ValidateEvalJson(const nlohmann::json& j) {
       return "success disagrees with gc_met == gc_total for " + d["task"].get<std::string>();
     }
     failures += d["failures"].get<int>();
-    avoided += d["known_failures_avoided"].get<int>();
-    escapes += d["loop_escapes"].get<int>();
-    stalled += d["instructions_stalled"].get<int>();
-    grounded += d["objects_grounded"].get<int>();
+    for (const auto& [rule, count] : d["revisions"].items()) revised[rule] += count.get<int>();
   }
-  if (by_how != grounded) {
-    return "objects_grounded add up to " + std::to_string(by_how) +
-           ", episodes_detail[].objects_grounded to " + std::to_string(grounded);
+  for (const auto& [rule, count] : j["revisions"].items()) {
+    if (revised[rule] != count.get<int>()) {
+      return "revisions." + rule + " = " + std::to_string(count.get<int>()) +
+             ", episodes_detail[].revisions." + rule + " add up to " + std::to_string(revised[rule]);
+    }
+    revised.erase(rule);
   }
-  if (escapes != j["loop_escapes"].get<int>()) {
-    return "loop_escapes = " + std::to_string(j["loop_escapes"].get<int>()) +
-           ", episodes_detail[].loop_escapes add up to " + std::to_string(escapes);
-  }
-  if (stalled != j["instructions_stalled"].get<int>()) {
-    return "instructions_stalled = " + std::to_string(j["instructions_stalled"].get<int>()) +
-           ", episodes_detail[].instructions_stalled add up to " + std::to_string(stalled);
-  }
-  if (by_reason != avoided) {
-    return "known_failures_avoided add up to " + std::to_string(by_reason) +
-           ", episodes_detail[].known_failures_avoided to " + std::to_string(avoided);
+  for (const auto& [rule, count] : revised) {
+    if (count != 0) return "episodes_detail[].revisions." + rule + " is not in revisions";
   }
   if (failed != failures) {
     return "failed_actions add up to " + std::to_string(failed) + ", episodes_detail[].failures to " +
@@ -172,11 +166,7 @@ std::string ValidateTrajectoryJson(const nlohmann::json& j) {
                  {"candidates", T::kArray},
                  {"instruction_index", T::kInt},
                  {"instruction", T::kString},
-                 {"recovered", T::kBool},
-                 {"known_failure", T::kString},
-                 {"loop_escape", T::kBool},
-                 {"object_grounding", T::kString},
-                 {"instruction_stalled", T::kBool},
+                 {"revisions", T::kArray},
                  {"success", T::kBool},
                  {"failure", T::kString},
                  {"target", T::kString}});

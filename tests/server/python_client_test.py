@@ -89,7 +89,7 @@ class PythonClientTest(unittest.TestCase):
             self.assertAlmostEqual(sum(last.action_probs), 1.0, places=4)
             self.assertEqual(last.action_name, info.actions[list(last.action_probs).index(
                 max(last.action_probs))])
-            self.assertFalse(last.recovered)
+            self.assertEqual(len(last.revisions), 0)  # successes: the network's own choices
 
         # a field out of range is refused with a message naming it
         bad = agent_pb2.StepRequest(session_id=created.session_id, panorama=panorama())
