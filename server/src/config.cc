@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <fstream>
-#include <functional>
 #include <sstream>
 
 #include "absl/strings/str_cat.h"
@@ -14,121 +13,104 @@ namespace embert::server {
 namespace {
 
 using json = nlohmann::json;
+using C = ServerConfig;
 
-absl::Status OutOfRange(const char* key, int64_t value, int64_t lo, int64_t hi) {
-  return absl::InvalidArgumentError(
-      absl::StrCat("config: ", key, " = ", value, " is outside [", lo, ", ", hi, "]"));
+constexpr int64_t kInt32Max = INT32_MAX;
+
+const ServerConfigKey kKeys[] = {
+    {"listen", &C::listen, 0, 0, "address to serve on, host:port or unix:/path; repeatable"},
+    {"model_dir", &C::model_dir, 0, 0,
+     "model folder (config.json, model.safetensors, vocab.txt); default: $EMBERT_MODEL_DIR, else the shipped "
+     "models/embert-small",
+     "--model"},
+    {"threads", &C::threads, 0, 1024, "matrix-product threads (0: all cores)"},
+    {"max_batch", &C::max_batch, 1, 256, "most steps in one batch"},
+    {"max_queue_delay_us", &C::max_queue_delay_us, 0, 1000000, "longest wait for a batch to fill, in us"},
+    {"batch_workers", &C::batch_workers, 1, 64, "threads running batches"},
+    {"max_sessions", &C::max_sessions, 1, 1 << 20, "most open sessions"},
+    {"max_session_bytes", &C::max_session_bytes, 1 << 20, int64_t{1} << 42,
+     "most memory held by all sessions, in bytes"},
+    {"idle_timeout_s", &C::idle_timeout_s, 1, 7 * 24 * 3600, "idle seconds after which a session is dropped"},
+    {"max_message_bytes", &C::max_message_bytes, 4096, int64_t{1} << 30, "largest request, in bytes"},
+    {"max_goal_chars", &C::max_goal_chars, 1, 1 << 20, "longest goal, in bytes"},
+    {"max_instructions", &C::max_instructions, 1, 4096, "most instructions per session"},
+    {"max_instruction_chars", &C::max_instruction_chars, 1, 1 << 20, "longest instruction, in bytes"},
+    {"shutdown_grace_s", &C::shutdown_grace_s, 0, 3600, "seconds in-flight calls get on SIGTERM/SIGINT"},
+    {"policy", &C::policy, 0, 0,
+     "the policy preset of a session that names none: embert (the paper's procedure), guided (every rule) or "
+     "network (docs/api.md, Policies)"},
+    {"policy_options", &C::policy_options, 0, 0,
+     "KEY=VALUE on top of --policy, repeatable: a rule (loop_escape=on) or a rule's option "
+     "(loop_escape.arrivals=3); docs/api.md, Policies",
+     "--policy-option"},
+    {"policies", &C::policies, 0, 0, "the presets a session may ask for"},
+    {"policy_overrides", &C::policy_overrides, 0, 0, "true|false: sessions may override rules and options"},
+    {"log_level", &C::log_level, 0, 0, "trace|debug|info|warn|error|critical|off"},
+};
+
+absl::Status TypeError(const char* key, const char* what, const json& v) {
+  return absl::InvalidArgumentError(absl::StrCat("config: ", key, " must be ", what, ", got ", v.dump()));
 }
 
-template <typename T>
-absl::Status CheckRange(const char* key, T value, int64_t lo, int64_t hi) {
-  if (static_cast<int64_t>(value) < lo || static_cast<int64_t>(value) > hi) {
-    return OutOfRange(key, static_cast<int64_t>(value), lo, hi);
-  }
-  return absl::OkStatus();
+// Sets `key`'s member of *c from JSON value `v`; integers are range-checked by Validate().
+absl::Status Set(const ServerConfigKey& key, const json& v, ServerConfig* c) {
+  return std::visit(
+      [&](auto field) -> absl::Status {
+        using T = std::remove_reference_t<decltype(c->*field)>;
+        if constexpr (std::is_same_v<T, bool>) {
+          if (!v.is_boolean()) return TypeError(key.name, "true or false", v);
+          c->*field = v.get<bool>();
+        } else if constexpr (std::is_integral_v<T>) {
+          if (!v.is_number_integer()) return TypeError(key.name, "an integer", v);
+          const int64_t x = v.get<int64_t>();
+          if (sizeof(T) < sizeof(int64_t) && (x < -kInt32Max - 1 || x > kInt32Max)) {
+            return absl::InvalidArgumentError(
+                absl::StrCat("config: ", key.name, " = ", x, " is outside [", key.lo, ", ", key.hi, "]"));
+          }
+          c->*field = static_cast<T>(x);
+        } else if constexpr (std::is_same_v<T, std::string>) {
+          if (!v.is_string()) return TypeError(key.name, "a string", v);
+          c->*field = v.get<std::string>();
+        } else {
+          if (!v.is_array()) return TypeError(key.name, "an array of strings", v);
+          T out;
+          for (const json& a : v) {
+            if (!a.is_string()) return TypeError(key.name, "an array of strings", v);
+            out.push_back(a.get<std::string>());
+          }
+          c->*field = std::move(out);
+        }
+        return absl::OkStatus();
+      },
+      key.field);
 }
 
-absl::Status ReadInteger(const json& v, const char* key, int64_t* out) {
-  if (!v.is_number_integer()) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("config: ", key, " must be an integer, got ", v.dump()));
-  }
-  *out = v.get<int64_t>();
-  return absl::OkStatus();
-}
-
-absl::Status ReadBool(const json& v, const char* key, bool* out) {
-  if (!v.is_boolean()) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("config: ", key, " must be true or false, got ", v.dump()));
-  }
-  *out = v.get<bool>();
-  return absl::OkStatus();
-}
-
-absl::Status ReadString(const json& v, const char* key, std::string* out) {
-  if (!v.is_string()) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("config: ", key, " must be a string, got ", v.dump()));
-  }
-  *out = v.get<std::string>();
-  return absl::OkStatus();
-}
-
-// one setter per key; integers are range-checked later by Validate()
-using Setter = std::function<absl::Status(const json&, ServerConfig*)>;
-
-template <typename T>
-Setter IntSetter(const char* key, T ServerConfig::*field) {
-  return [key, field](const json& v, ServerConfig* c) {
-    int64_t x = 0;
-    if (absl::Status s = ReadInteger(v, key, &x); !s.ok()) return s;
-    if constexpr (sizeof(T) < sizeof(int64_t)) {
-      if (x < INT32_MIN || x > INT32_MAX) return OutOfRange(key, x, INT32_MIN, INT32_MAX);
-    }
-    c->*field = static_cast<T>(x);
-    return absl::OkStatus();
-  };
-}
-
-Setter BoolSetter(const char* key, bool ServerConfig::*field) {
-  return [key, field](const json& v, ServerConfig* c) { return ReadBool(v, key, &(c->*field)); };
-}
-
-Setter StringSetter(const char* key, std::string ServerConfig::*field) {
-  return [key, field](const json& v, ServerConfig* c) { return ReadString(v, key, &(c->*field)); };
-}
-
-Setter StringListSetter(const char* key, std::vector<std::string> ServerConfig::*field) {
-  return [key, field](const json& v, ServerConfig* c) {
-    if (!v.is_array()) {
-      return absl::InvalidArgumentError(absl::StrCat("config: ", key, " must be an array of strings"));
-    }
-    std::vector<std::string> out;
-    for (const json& a : v) {
-      std::string s;
-      if (absl::Status st = ReadString(a, key, &s); !st.ok()) return st;
-      out.push_back(std::move(s));
-    }
-    c->*field = std::move(out);
-    return absl::OkStatus();
-  };
-}
-
-const std::vector<std::pair<std::string, Setter>>& Setters() {
-  static const auto* setters = new std::vector<std::pair<std::string, Setter>>{
-      {"listen", StringListSetter("listen", &ServerConfig::listen)},
-      {"model_dir", StringSetter("model_dir", &ServerConfig::model_dir)},
-      {"threads", IntSetter("threads", &ServerConfig::threads)},
-      {"max_batch", IntSetter("max_batch", &ServerConfig::max_batch)},
-      {"max_queue_delay_us", IntSetter("max_queue_delay_us", &ServerConfig::max_queue_delay_us)},
-      {"batch_workers", IntSetter("batch_workers", &ServerConfig::batch_workers)},
-      {"max_sessions", IntSetter("max_sessions", &ServerConfig::max_sessions)},
-      {"max_session_bytes", IntSetter("max_session_bytes", &ServerConfig::max_session_bytes)},
-      {"idle_timeout_s", IntSetter("idle_timeout_s", &ServerConfig::idle_timeout_s)},
-      {"max_message_bytes", IntSetter("max_message_bytes", &ServerConfig::max_message_bytes)},
-      {"max_goal_chars", IntSetter("max_goal_chars", &ServerConfig::max_goal_chars)},
-      {"max_instructions", IntSetter("max_instructions", &ServerConfig::max_instructions)},
-      {"max_instruction_chars", IntSetter("max_instruction_chars", &ServerConfig::max_instruction_chars)},
-      {"shutdown_grace_s", IntSetter("shutdown_grace_s", &ServerConfig::shutdown_grace_s)},
-      {"policy", StringSetter("policy", &ServerConfig::policy)},
-      {"policy_options", StringListSetter("policy_options", &ServerConfig::policy_options)},
-      {"policies", StringListSetter("policies", &ServerConfig::policies)},
-      {"policy_overrides", BoolSetter("policy_overrides", &ServerConfig::policy_overrides)},
-      {"log_level", StringSetter("log_level", &ServerConfig::log_level)},
-  };
-  return *setters;
+json Get(const ServerConfig& c, const ServerConfigKey& key) {
+  return std::visit([&](auto field) { return json(c.*field); }, key.field);
 }
 
 }  // namespace
 
+std::span<const ServerConfigKey> ServerConfigKeys() { return kKeys; }
+
+std::string ServerConfigValue(const ServerConfig& config, const ServerConfigKey& key) {
+  return Get(config, key).dump();
+}
+
 absl::Status ServerConfig::Validate() const {
+  for (const ServerConfigKey& k : kKeys) {
+    const json v = Get(*this, k);
+    if (v.is_number_integer() && (v.get<int64_t>() < k.lo || v.get<int64_t>() > k.hi)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("config: ", k.name, " = ", v.get<int64_t>(), " is outside [", k.lo, ", ", k.hi, "]"));
+    }
+  }
   if (listen.empty()) return absl::InvalidArgumentError("config: listen needs at least one address");
   for (const std::string& a : listen) {
     bool unix_socket = a.rfind("unix:", 0) == 0;
     if (unix_socket ? a.size() <= 5 : a.find(':') == std::string::npos) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "config: listen address '", a, "' is neither host:port nor unix:/path"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("config: listen address '", a, "' is neither host:port nor unix:/path"));
     }
   }
   if (model_dir.empty()) {
@@ -136,33 +118,13 @@ absl::Status ServerConfig::Validate() const {
         "config: model_dir is required (no --model given, EMBERT_MODEL_DIR unset and no shipped "
         "models/embert-small found)");
   }
-  if (auto s = CheckRange("threads", threads, 0, 1024); !s.ok()) return s;
-  if (auto s = CheckRange("max_batch", max_batch, 1, 256); !s.ok()) return s;
-  if (auto s = CheckRange("max_queue_delay_us", max_queue_delay_us, 0, 1000000); !s.ok()) return s;
-  if (auto s = CheckRange("batch_workers", batch_workers, 1, 64); !s.ok()) return s;
-  if (auto s = CheckRange("max_sessions", max_sessions, 1, 1 << 20); !s.ok()) return s;
-  if (auto s = CheckRange("max_session_bytes", max_session_bytes, 1 << 20, int64_t{1} << 42);
-      !s.ok()) {
-    return s;
-  }
-  if (auto s = CheckRange("idle_timeout_s", idle_timeout_s, 1, 7 * 24 * 3600); !s.ok()) return s;
-  if (auto s = CheckRange("max_message_bytes", max_message_bytes, 4096, int64_t{1} << 30);
-      !s.ok()) {
-    return s;
-  }
-  if (auto s = CheckRange("max_goal_chars", max_goal_chars, 1, 1 << 20); !s.ok()) return s;
-  if (auto s = CheckRange("max_instructions", max_instructions, 1, 4096); !s.ok()) return s;
-  if (auto s = CheckRange("max_instruction_chars", max_instruction_chars, 1, 1 << 20); !s.ok()) {
-    return s;
-  }
-  if (auto s = CheckRange("shutdown_grace_s", shutdown_grace_s, 0, 3600); !s.ok()) return s;
-  if (absl::StatusOr<policy::PolicyOptions> p = policy::ResolveOptions(policy, PolicyOptionMap()); !p.ok()) {
-    return absl::InvalidArgumentError(absl::StrCat("config: policy: ", p.status().message()));
-  }
   for (const std::string& o : policy_options) {
     if (o.find('=') == std::string::npos) {
       return absl::InvalidArgumentError(absl::StrCat("config: policy_options entry '", o, "' is not KEY=VALUE"));
     }
+  }
+  if (absl::StatusOr<policy::PolicyOptions> p = policy::ResolveOptions(policy, PolicyOptionMap()); !p.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("config: policy: ", p.status().message()));
   }
   for (const std::string& p : policies) {
     if (absl::StatusOr<policy::PolicyOptions> o = policy::Preset(p); !o.ok()) {
@@ -174,9 +136,7 @@ absl::Status ServerConfig::Validate() const {
         absl::StrCat("config: policy '", policy, "' is not among policies (", absl::StrJoin(policies, ", "), ")"));
   }
   static const char* kLevels[] = {"trace", "debug", "info", "warn", "error", "critical", "off"};
-  bool known = false;
-  for (const char* l : kLevels) known = known || log_level == l;
-  if (!known) {
+  if (std::none_of(std::begin(kLevels), std::end(kLevels), [&](const char* l) { return log_level == l; })) {
     return absl::InvalidArgumentError(absl::StrCat(
         "config: log_level '", log_level, "' is not one of trace|debug|info|warn|error|critical|off"));
   }
@@ -192,59 +152,37 @@ std::map<std::string, std::string> ServerConfig::PolicyOptionMap() const {
   return m;
 }
 
-absl::StatusOr<ServerConfig> ParseServerConfigJson(const std::string& text,
-                                                   const ServerConfig& base) {
+absl::StatusOr<ServerConfig> ParseServerConfigJson(const std::string& text, const ServerConfig& base) {
   json j = json::parse(text, nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded()) return absl::InvalidArgumentError("config: not valid JSON");
   if (!j.is_object()) return absl::InvalidArgumentError("config: top level must be an object");
   ServerConfig c = base;
-  for (const auto& [key, value] : j.items()) {
-    const Setter* setter = nullptr;
-    for (const auto& [k, s] : Setters()) {
-      if (k == key) setter = &s;
+  for (const auto& [name, value] : j.items()) {
+    const ServerConfigKey* key = nullptr;
+    for (const ServerConfigKey& k : kKeys) {
+      if (name == k.name) key = &k;
     }
-    if (setter == nullptr) {
-      return absl::InvalidArgumentError(absl::StrCat("config: unknown key '", key, "'"));
-    }
-    if (absl::Status s = (*setter)(value, &c); !s.ok()) return s;
+    if (key == nullptr) return absl::InvalidArgumentError(absl::StrCat("config: unknown key '", name, "'"));
+    if (absl::Status s = Set(*key, value, &c); !s.ok()) return s;
   }
   return c;
 }
 
-absl::StatusOr<ServerConfig> LoadServerConfigFile(const std::string& path,
-                                                  const ServerConfig& base) {
+absl::StatusOr<ServerConfig> LoadServerConfigFile(const std::string& path, const ServerConfig& base) {
   std::ifstream in(path);
   if (!in) return absl::NotFoundError(absl::StrCat("config: cannot open '", path, "'"));
   std::stringstream ss;
   ss << in.rdbuf();
   absl::StatusOr<ServerConfig> c = ParseServerConfigJson(ss.str(), base);
   if (!c.ok()) {
-    return absl::Status(c.status().code(),
-                        absl::StrCat(path, ": ", std::string(c.status().message())));
+    return absl::Status(c.status().code(), absl::StrCat(path, ": ", std::string(c.status().message())));
   }
   return c;
 }
 
 std::string ServerConfigToJson(const ServerConfig& c) {
-  json j = {{"listen", c.listen},
-            {"model_dir", c.model_dir},
-            {"threads", c.threads},
-            {"max_batch", c.max_batch},
-            {"max_queue_delay_us", c.max_queue_delay_us},
-            {"batch_workers", c.batch_workers},
-            {"max_sessions", c.max_sessions},
-            {"max_session_bytes", c.max_session_bytes},
-            {"idle_timeout_s", c.idle_timeout_s},
-            {"max_message_bytes", c.max_message_bytes},
-            {"max_goal_chars", c.max_goal_chars},
-            {"max_instructions", c.max_instructions},
-            {"max_instruction_chars", c.max_instruction_chars},
-            {"shutdown_grace_s", c.shutdown_grace_s},
-            {"policy", c.policy},
-            {"policy_options", c.policy_options},
-            {"policies", c.policies},
-            {"policy_overrides", c.policy_overrides},
-            {"log_level", c.log_level}};
+  json j = json::object();
+  for (const ServerConfigKey& k : kKeys) j[k.name] = Get(c, k);
   return j.dump(2);
 }
 

@@ -1,8 +1,11 @@
 #include "embert/server/flags.h"
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <system_error>
+
+#include "absl/strings/str_cat.h"
 
 namespace embert::server {
 namespace {
@@ -19,13 +22,11 @@ bool IsModelFolder(const std::filesystem::path& dir) {
   return std::filesystem::is_regular_file(dir / "config.json", ec);
 }
 
-template <typename T>
-void Bind(CLI::App& app, ServerFlags* f, const std::string& name, T ServerConfig::*field,
-          const std::string& help) {
-  CLI::Option* opt = app.add_option(name, f->values.*field, help);
-  f->overrides.emplace_back(opt, [field](const ServerConfig& from, ServerConfig* to) {
-    to->*field = from.*field;
-  });
+// the flag of a config key: --max-batch for max_batch, with its alias
+std::string FlagName(const ServerConfigKey& k) {
+  std::string name = std::string("--") + k.name;
+  std::replace(name.begin(), name.end(), '_', '-');
+  return k.alias != nullptr ? name + "," + k.alias : name;
 }
 
 }  // namespace
@@ -35,43 +36,18 @@ void AddServerFlags(CLI::App& app, ServerFlags* f) {
   app.add_option("--config", f->config_file, "JSON config file (keys as the flags, with _)");
   app.add_option("--ready-file", f->ready_file,
                  "write the bound addresses to this file once serving");
-  Bind(app, f, "--listen", &ServerConfig::listen,
-       "address to serve on, host:port or unix:/path; repeatable (default 127.0.0.1:50051)");
-  Bind(app, f, "--model-dir,--model", &ServerConfig::model_dir,
-       "model folder (config.json, model.safetensors, vocab.txt); default: $EMBERT_MODEL_DIR, "
-       "else the shipped models/embert-small");
-  Bind(app, f, "--threads", &ServerConfig::threads, "matrix-product threads (0: all cores)");
-  Bind(app, f, "--max-batch", &ServerConfig::max_batch,
-       "most steps in one batch (default " + std::to_string(d.max_batch) + ")");
-  Bind(app, f, "--max-queue-delay-us", &ServerConfig::max_queue_delay_us,
-       "longest wait for a batch to fill, in us (default " +
-           std::to_string(d.max_queue_delay_us) + ")");
-  Bind(app, f, "--batch-workers", &ServerConfig::batch_workers, "threads running batches");
-  Bind(app, f, "--max-sessions", &ServerConfig::max_sessions, "most open sessions");
-  Bind(app, f, "--max-session-bytes", &ServerConfig::max_session_bytes,
-       "most memory held by all sessions, in bytes");
-  Bind(app, f, "--idle-timeout-s", &ServerConfig::idle_timeout_s,
-       "idle seconds after which a session is dropped");
-  Bind(app, f, "--max-message-bytes", &ServerConfig::max_message_bytes, "largest request");
-  Bind(app, f, "--max-goal-chars", &ServerConfig::max_goal_chars, "longest goal, in bytes");
-  Bind(app, f, "--max-instructions", &ServerConfig::max_instructions,
-       "most instructions per session");
-  Bind(app, f, "--max-instruction-chars", &ServerConfig::max_instruction_chars,
-       "longest instruction, in bytes");
-  Bind(app, f, "--shutdown-grace-s", &ServerConfig::shutdown_grace_s,
-       "seconds in-flight calls get on SIGTERM/SIGINT");
-  Bind(app, f, "--policy", &ServerConfig::policy,
-       "the policy preset of a session that names none: embert (the paper's procedure), guided "
-       "(every rule) or network (docs/api.md, Policies; default " + d.policy + ")");
-  Bind(app, f, "--policy-option", &ServerConfig::policy_options,
-       "KEY=VALUE on top of --policy, repeatable: a rule (loop_escape=on) or a rule's option "
-       "(loop_escape.arrivals=3); docs/api.md, Policies");
-  Bind(app, f, "--policies", &ServerConfig::policies,
-       "the presets a session may ask for (default embert guided network)");
-  Bind(app, f, "--policy-overrides", &ServerConfig::policy_overrides,
-       "true|false: sessions may override rules and options (default true)");
-  Bind(app, f, "--log-level", &ServerConfig::log_level,
-       "trace|debug|info|warn|error|critical|off");
+  for (const ServerConfigKey& k : ServerConfigKeys()) {
+    std::visit(
+        [&](auto field) {
+          const std::string shown = ServerConfigValue(d, k);
+          CLI::Option* opt = app.add_option(FlagName(k), f->values.*field,
+                                            absl::StrCat(k.help, shown == "\"\"" || shown == "[]" ? "" : " (default " + shown + ")"));
+          f->overrides.emplace_back(opt, [field](const ServerConfig& from, ServerConfig* to) {
+            to->*field = from.*field;
+          });
+        },
+        k.field);
+  }
 }
 
 absl::StatusOr<ServerConfig> ResolveServerConfig(const ServerFlags& f) {

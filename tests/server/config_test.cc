@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <fstream>
 #include <map>
@@ -9,6 +10,7 @@
 #include <vector>
 
 #include "embert/server/flags.h"
+#include "nlohmann/json.hpp"
 
 namespace embert::server {
 namespace {
@@ -103,6 +105,32 @@ TEST(ServerConfigTest, RefusesUnknownKeysWrongTypesAndRanges) {
   c = WithModel();
   c.max_session_bytes = 10;
   EXPECT_NE(c.Validate().message().find("max_session_bytes"), absl::string_view::npos);
+}
+
+// The key table is the one list of the settings: the dump has every key,
+// every integer key's range is what Validate() enforces, and every key is a flag.
+TEST(ServerConfigTest, OneTableDrivesTheJsonTheRangesAndTheFlags) {
+  const nlohmann::json dumped = nlohmann::json::parse(ServerConfigToJson(WithModel()));
+  EXPECT_EQ(dumped.size(), ServerConfigKeys().size());
+  CLI::App app;
+  ServerFlags flags;
+  AddServerFlags(app, &flags);
+  for (const ServerConfigKey& k : ServerConfigKeys()) {
+    EXPECT_TRUE(dumped.contains(k.name)) << k.name;
+    std::string flag = std::string("--") + k.name;
+    std::replace(flag.begin(), flag.end(), '_', '-');
+    EXPECT_NE(app.get_option_no_throw(flag), nullptr) << flag;
+    if (!dumped[k.name].is_number_integer()) continue;
+    for (const int64_t bad : {k.lo - 1, k.hi + 1}) {
+      nlohmann::json j = dumped;
+      j[k.name] = bad;
+      absl::StatusOr<ServerConfig> c = ParseServerConfigJson(j.dump());
+      const absl::Status s = c.ok() ? c->Validate() : c.status();
+      EXPECT_NE(s.message().find(std::string(k.name) + " = " + std::to_string(bad) + " is outside"),
+                absl::string_view::npos)
+          << s;
+    }
+  }
 }
 
 absl::StatusOr<ServerConfig> ParseArgs(std::vector<std::string> args) {

@@ -4,7 +4,9 @@
 
 #include <cstdint>
 #include <map>
+#include <span>
 #include <string>
+#include <variant>
 #include <vector>
 
 #include "absl/status/status.h"
@@ -56,6 +58,24 @@ absl::StatusOr<ServerConfig> LoadServerConfigFile(const std::string& path,
 
 // The config as a JSON object (what ParseServerConfigJson accepts).
 std::string ServerConfigToJson(const ServerConfig& config);
+
+// One key of ServerConfig: its JSON name (the flag is "--" + name with '-'
+// for '_'), the member, the range of an integer, and the help text. This
+// table is the only list of the keys: the JSON parser, Validate(), the dump
+// and the flags (flags.cc) all read it.
+struct ServerConfigKey {
+  using Field = std::variant<int ServerConfig::*, int64_t ServerConfig::*, bool ServerConfig::*,
+                             std::string ServerConfig::*, std::vector<std::string> ServerConfig::*>;
+  const char* name;
+  Field field;
+  int64_t lo = 0, hi = 0;  // integers: the range Validate() checks
+  const char* help = "";
+  const char* alias = nullptr;  // another flag name, e.g. "--model"
+};
+std::span<const ServerConfigKey> ServerConfigKeys();
+
+// A key's value in `config` as JSON text ("8", "true", "\"embert\"", "[...]").
+std::string ServerConfigValue(const ServerConfig& config, const ServerConfigKey& key);
 
 }  // namespace embert::server
 
