@@ -143,7 +143,9 @@ TEST_F(EndToEnd, ModelEvalRunsEveryAnnotationUnderThePolicyAskedFor) {
     }
     EXPECT_EQ(j["episodes"], episodes);
     for (const auto& [rule, count] : j["revisions"].items()) {
-      if (policy.empty()) EXPECT_TRUE(rule == "obstacle" || rule == "interaction_recovery") << rule;
+      if (policy.empty()) {
+        EXPECT_TRUE(rule == "obstacle" || rule == "interaction_recovery") << rule;
+      }
     }
   }
 }
