@@ -1,6 +1,6 @@
 cmake_minimum_required(VERSION 3.25)
 # C is enabled because SUNDIALS' package config asks for OpenMP_C.
-project(embert VERSION 0.1.0 LANGUAGES C CXX)
+project(embert VERSION 0.2.0 LANGUAGES C CXX)
 
 option(EMBERT_NATIVE "Compile with -march=native" ON)
 option(EMBERT_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
