@@ -91,6 +91,7 @@ absl::StatusOr<PolicyOptions> Preset(std::string_view name) {
     return o;
   }
   if (name == "guided") {
+    o.interaction_recovery.max_other_objects = 1;  // the failure budget is ALFRED's 10
     o.interaction_recovery.by_reason = true;
     o.receptacle.enabled = true;
     o.known_failure.enabled = true;

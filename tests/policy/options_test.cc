@@ -55,7 +55,7 @@ TEST(PresetTest, EmbertRunsTheObstacleRuleAndTheRecoveryOnly) {
   std::map<std::string, bool> want;
   for (const auto& [rule, on] : Enabled(o)) want[rule] = rule == "obstacle" || rule == "interaction_recovery";
   EXPECT_EQ(Enabled(o), want);
-  EXPECT_EQ(o.interaction_recovery.max_other_objects, 1);
+  EXPECT_EQ(o.interaction_recovery.max_other_objects, 1024);  // every object, as DESIGN §3
   EXPECT_FALSE(o.interaction_recovery.by_reason);
   EXPECT_TRUE(o.Validate().ok());
   // the default preset
@@ -67,6 +67,7 @@ TEST(PresetTest, EmbertRunsTheObstacleRuleAndTheRecoveryOnly) {
 TEST(PresetTest, GuidedRunsEveryRule) {
   const PolicyOptions o = MustPreset("guided");
   EXPECT_EQ(o.preset, "guided");
+  EXPECT_EQ(o.interaction_recovery.max_other_objects, 1);  // one retry: ALFRED's budget is 10 failures
   for (const auto& [rule, on] : Enabled(o)) EXPECT_TRUE(on) << rule;
   EXPECT_TRUE(o.interaction_recovery.by_reason);
   EXPECT_TRUE(o.Validate().ok());
@@ -235,7 +236,7 @@ TEST(OptionValuesTest, ListsEveryKeyInTableOrderAsSetOptionReadsIt) {
   const std::map<std::string, std::string> m(v.begin(), v.end());
   EXPECT_EQ(m.at("obstacle"), "on");
   EXPECT_EQ(m.at("interaction_recovery"), "on");
-  EXPECT_EQ(m.at("interaction_recovery.max_other_objects"), "1");
+  EXPECT_EQ(m.at("interaction_recovery.max_other_objects"), "1024");
   EXPECT_EQ(m.at("interaction_recovery.by_reason"), "false");
   EXPECT_EQ(m.at("receptacle"), "off");
   EXPECT_EQ(m.at("loop_escape.arrivals"), "4");

@@ -317,7 +317,7 @@ const std::map<std::string, float> kTurnLeftMost = {
     {"MoveAhead", 0.05f}, {"RotateLeft", 0.2f}, {"RotateRight", 0.1f}, {"PutObject", 0.15f}};
 
 TEST_F(PolicyTest, InteractionRecoveryTriesTheNextBestObjectThenMoves) {
-  auto p = Policy({{"interaction_recovery", "on"}});  // max_other_objects = 1
+  auto p = Policy({{"interaction_recovery", "on"}, {"interaction_recovery.max_other_objects", "1"}});
   const model::StepOutput net = Net("PickupObject", Ranked(), 1, kTurnLeftMost);
   PolicyState s = Started(*p, net);
 

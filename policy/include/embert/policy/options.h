@@ -24,11 +24,12 @@ struct ObstacleOptions {
 
 // "interaction_recovery" (DESIGN §3, the released code): a failed interaction
 // is retried on the next-best front-view object not yet tried, then the rule
-// moves (the obstacle rule's choice).
+// moves (the obstacle rule's choice). The default tries every front-view
+// object, as DESIGN §3 has it.
 struct InteractionRecoveryOptions {
   static constexpr int kMaxOtherObjects = 1024;
   bool enabled = true;
-  int max_other_objects = 1;  // other objects tried for one failed step, [0, 1024]
+  int max_other_objects = kMaxOtherObjects;  // other objects tried for one failed step, [0, 1024]
   // true: after a failure no other object can fix (FailureDependsOnObject:
   // an empty or full hand, no knife) the rule moves at once
   bool by_reason = false;
