@@ -1,5 +1,7 @@
 #include "embert/client/channel.h"
 
+#include <cstdlib>
+
 #include "absl/strings/str_cat.h"
 #include "embert/rpc/socket_buffers.h"
 
@@ -31,6 +33,16 @@ absl::Status WaitConnected(const std::shared_ptr<grpc::Channel>& channel,
   }
   return absl::UnavailableError(absl::StrCat("cannot connect to '", address, "' within ",
                                              absl::FormatDuration(timeout)));
+}
+
+std::string DefaultServerAddress() {
+  const char* env = std::getenv("EMBERT_SERVER");
+  return env != nullptr && *env != '\0' ? env : kDefaultServerAddress;
+}
+
+std::string DefaultSimAddress() {
+  const char* env = std::getenv("EMBERT_SIM");
+  return env != nullptr && *env != '\0' ? env : kDefaultSimAddress;
 }
 
 absl::Status FromGrpcStatus(const grpc::Status& status) {

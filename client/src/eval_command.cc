@@ -25,8 +25,8 @@ namespace {
 
 struct EvalFlags {
   std::string split = "valid_seen";
-  std::string server = "unix:/run/embert/embertd.sock";
-  std::string sim = "unix:/run/embert/embert-sim.sock";
+  std::string server = DefaultServerAddress();
+  std::string sim = DefaultSimAddress();
   std::string agent = "model";
   std::string task_type;
   std::string json;
@@ -332,8 +332,8 @@ void AddEvalCommand(CLI::App& app, CommandRun* run) {
   cmd->add_option("--agent", f->agent, "model (embertd) or expert (the simulator's plan)")
       ->check(CLI::IsMember({"model", "expert"}))
       ->capture_default_str();
-  cmd->add_option("--server", f->server, "embertd address")->capture_default_str();
-  cmd->add_option("--sim", f->sim, "embert-sim address")->capture_default_str();
+  cmd->add_option("--server", f->server, "embertd address (default $EMBERT_SERVER, else embertd's own default)")->capture_default_str();
+  cmd->add_option("--sim", f->sim, "embert-sim address (default $EMBERT_SIM, else embert-sim's own default)")->capture_default_str();
   cmd->add_option("--max-steps", f->max_steps, "step limit per episode (0: 1000)")->check(CLI::Range(0, 1000));
   cmd->add_option("--max-failures", f->max_failures, "failure limit (0: 10)")->check(CLI::Range(0, 1000));
   cmd->add_option("--record", f->record, "write a recording of every episode under this folder");

@@ -16,8 +16,8 @@ namespace {
 
 struct RunFlags {
   std::string task;
-  std::string server = "unix:/run/embert/embertd.sock";
-  std::string sim = "unix:/run/embert/embert-sim.sock";
+  std::string server = DefaultServerAddress();
+  std::string sim = DefaultSimAddress();
   std::string agent = "model";
   std::string record;
   std::string record_format = "mp4";
@@ -141,8 +141,8 @@ void AddRunCommand(CLI::App& app, CommandRun* run) {
   CLI::App* cmd = app.add_subcommand("run", "run one episode: embert-sim observations, embertd actions");
   cmd->add_option("--task", f->task, "ALFRED task <split>/<task>/<trial> or generated/<split>/<seed>[/<task_type>]")->required();
   cmd->add_option("--annotation", f->annotation, "language annotation index")->check(CLI::Range(0, 100));
-  cmd->add_option("--server", f->server, "embertd address, unix:/path or host:port")->capture_default_str();
-  cmd->add_option("--sim", f->sim, "embert-sim address, unix:/path or host:port")->capture_default_str();
+  cmd->add_option("--server", f->server, "embertd address, unix:/path or host:port (default $EMBERT_SERVER, else embertd's own default)")->capture_default_str();
+  cmd->add_option("--sim", f->sim, "embert-sim address, unix:/path or host:port (default $EMBERT_SIM, else embert-sim's own default)")->capture_default_str();
   cmd->add_option("--agent", f->agent, "model (embertd) or expert (the simulator's plan)")
       ->check(CLI::IsMember({"model", "expert"}))
       ->capture_default_str();

@@ -23,7 +23,7 @@ namespace embert::sim_worker {
 namespace {
 
 struct ServeFlags {
-  std::vector<std::string> listen;
+  std::vector<std::string> listen = {"127.0.0.1:50061"};  // the client's default sim address
   int render_threads = 1;
   int max_episodes = 64;
   int idle_timeout_s = 600;
@@ -104,7 +104,7 @@ void AddServeCommand(CLI::App& app, int* exit_code) {
   flags->alfred = env_alfred != nullptr ? env_alfred : "data/alfred";
   CLI::App* cmd = app.add_subcommand("serve", "Host simulator episodes over gRPC (embert.v1.Simulator)");
   cmd->add_option("--listen", flags->listen, "Address to serve on: unix:/path or host:port (repeatable)")
-      ->required();
+      ->capture_default_str();
   cmd->add_option("--render-threads", flags->render_threads,
                   "Render threads, each with its own EGL context")
       ->check(CLI::Range(1, 64))

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "embert/client/channel.h"
 #include "embert/server/flags.h"
 #include "nlohmann/json.hpp"
 
@@ -130,6 +131,24 @@ TEST(ServerConfigTest, OneTableDrivesTheJsonTheRangesAndTheFlags) {
                 absl::string_view::npos)
           << s;
     }
+  }
+}
+
+// `embertd &` then `embert run` with no address flags reach each other;
+// EMBERT_SERVER moves the client.
+TEST(ServerConfigTest, TheClientsDefaultAddressIsEmbertdsDefault) {
+  ASSERT_EQ(ServerConfig().listen.size(), 1u);
+  EXPECT_EQ(ServerConfig().listen[0], client::kDefaultServerAddress);
+  const char* saved = std::getenv("EMBERT_SERVER");
+  const std::string restore = saved != nullptr ? saved : "";
+  unsetenv("EMBERT_SERVER");
+  EXPECT_EQ(client::DefaultServerAddress(), ServerConfig().listen[0]);
+  setenv("EMBERT_SERVER", "unix:/tmp/elsewhere.sock", 1);
+  EXPECT_EQ(client::DefaultServerAddress(), "unix:/tmp/elsewhere.sock");
+  if (saved != nullptr) {
+    setenv("EMBERT_SERVER", restore.c_str(), 1);
+  } else {
+    unsetenv("EMBERT_SERVER");
   }
 }
 

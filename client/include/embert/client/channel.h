@@ -30,6 +30,14 @@ absl::StatusOr<std::shared_ptr<grpc::Channel>> MakeChannel(const std::string& ad
 absl::Status WaitConnected(const std::shared_ptr<grpc::Channel>& channel,
                            const std::string& address, absl::Duration timeout);
 
+// The daemons' own default addresses, so that `embertd &` and `embert-sim serve &`
+// started with no address flags are what the client reaches: $EMBERT_SERVER
+// (else embertd's 127.0.0.1:50051) and $EMBERT_SIM (else embert-sim's 127.0.0.1:50061).
+inline constexpr char kDefaultServerAddress[] = "127.0.0.1:50051";
+inline constexpr char kDefaultSimAddress[] = "127.0.0.1:50061";
+std::string DefaultServerAddress();
+std::string DefaultSimAddress();
+
 // grpc::Status -> absl::Status, code for code.
 absl::Status FromGrpcStatus(const grpc::Status& status);
 
