@@ -7,6 +7,7 @@
 #include <cstring>
 
 #include "absl/strings/str_cat.h"
+#include "embert/model/byte_codec.h"
 #include "model_impl.h"
 
 namespace embert::model {
@@ -14,56 +15,8 @@ namespace {
 
 constexpr uint32_t kVersion = 3;  // 2: mem_filled; 3: no recovery state (the policy keeps it)
 
-class Writer {
- public:
-  template <typename T>
-  void Put(T v) {
-    out_.append(reinterpret_cast<const char*>(&v), sizeof(T));
-  }
-  template <typename T>
-  void PutVec(const std::vector<T>& v) {
-    Put(static_cast<uint32_t>(v.size()));
-    out_.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
-  }
-  void PutStr(const std::string& s) {
-    Put(static_cast<uint32_t>(s.size()));
-    out_ += s;
-  }
-  std::string out_;
-};
-
-class Reader {
- public:
-  explicit Reader(const std::string& in) : in_(in) {}
-  template <typename T>
-  bool Get(T* v) {
-    if (in_.size() - pos_ < sizeof(T)) return false;
-    std::memcpy(v, in_.data() + pos_, sizeof(T));
-    pos_ += sizeof(T);
-    return true;
-  }
-  template <typename T>
-  bool GetVec(std::vector<T>* v, size_t max) {
-    uint32_t n;
-    if (!Get(&n) || n > max || (in_.size() - pos_) / sizeof(T) < n) return false;
-    v->resize(n);
-    if (n > 0) std::memcpy(v->data(), in_.data() + pos_, n * sizeof(T));
-    pos_ += n * sizeof(T);
-    return true;
-  }
-  bool GetStr(std::string* s, size_t max) {
-    uint32_t n;
-    if (!Get(&n) || n > max || in_.size() - pos_ < n) return false;
-    s->assign(in_.data() + pos_, n);
-    pos_ += n;
-    return true;
-  }
-  bool done() const { return pos_ == in_.size(); }
-
- private:
-  const std::string& in_;
-  size_t pos_ = 0;
-};
+using Writer = ByteWriter;
+using Reader = ByteReader;
 
 template <typename T>
 size_t VecBytes(const std::vector<T>& v) {
@@ -108,8 +61,8 @@ std::string Session::Serialize() const {
   if (!state_) return {};
   const State& s = *state_;
   Writer w;
-  w.out_.reserve(64 + 4 * (s.text_inputs.size() + s.mem_kv.size()));
-  w.out_ += "EMBS";
+  w.out().reserve(64 + 4 * (s.text_inputs.size() + s.mem_kv.size()));
+  w.out() += "EMBS";
   w.Put(kVersion);
   w.Put(s.config_fingerprint);
   w.Put(static_cast<uint32_t>(s.instructions.size()));
@@ -128,7 +81,7 @@ std::string Session::Serialize() const {
   w.Put(s.mem_head);
   w.Put(s.mem_filled);
   w.PutVec(s.mem_kv);
-  return std::move(w.out_);
+  return std::move(w.out());
 }
 
 absl::StatusOr<Session> Model::RestoreSession(const std::string& bytes) const {

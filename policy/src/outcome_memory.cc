@@ -5,7 +5,7 @@
 #include <utility>
 #include <vector>
 
-#include "bytes.h"
+#include "embert/model/byte_codec.h"
 
 namespace embert::policy {
 
@@ -132,7 +132,7 @@ bool OutcomeMemory::Less(const State& a, const State& b) {
 }
 
 std::string OutcomeMemory::Serialize() const {
-  internal::ByteWriter w;
+  model::ByteWriter w;
   const auto put_cell = [&](const Cell& c) {
     w.Put(c.x);
     w.Put(c.z);
@@ -173,7 +173,7 @@ std::string OutcomeMemory::Serialize() const {
 }
 
 bool OutcomeMemory::Parse(std::string_view bytes, OutcomeMemory* out) {
-  internal::ByteReader r(bytes);
+  model::ByteReader r(bytes);
   OutcomeMemory m;
   constexpr uint32_t kMaxEntries = 1u << 24;  // far beyond any episode's cells
   const auto get_cell = [&](Cell* c) { return r.Get(&c->x) && r.Get(&c->z); };

@@ -5,7 +5,7 @@
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
-#include "bytes.h"
+#include "embert/model/byte_codec.h"
 #include "embert/policy/policy.h"
 
 namespace embert::policy {
@@ -13,13 +13,13 @@ namespace {
 
 constexpr uint32_t kVersion = 1;
 
-void PutChoice(internal::ByteWriter& w, const model::ObjectChoice& c) {
+void PutChoice(model::ByteWriter& w, const model::ObjectChoice& c) {
   w.Put(c.view);
   w.Put(c.index);
   w.Put(c.prob);
 }
 
-bool GetChoice(internal::ByteReader& r, const model::ModelConfig& c, model::ObjectChoice* o) {
+bool GetChoice(model::ByteReader& r, const model::ModelConfig& c, model::ObjectChoice* o) {
   if (!r.Get(&o->view) || !r.Get(&o->index) || !r.Get(&o->prob)) return false;
   if (o->view == -1) return true;
   return o->view >= 0 && o->view < model::kNumViews && o->index >= 0 && o->index < c.total_objects();
@@ -44,7 +44,7 @@ size_t PolicyState::bytes() const {
 }
 
 std::string PolicyState::Serialize() const {
-  internal::ByteWriter w;
+  model::ByteWriter w;
   w.out() += "EMBP";
   w.Put(kVersion);
   w.PutStr(goal);
@@ -84,7 +84,7 @@ std::string PolicyState::Serialize() const {
 }
 
 absl::StatusOr<PolicyState> PolicyState::Parse(std::string_view bytes, const model::ModelConfig& c) {
-  internal::ByteReader r(bytes);
+  model::ByteReader r(bytes);
   char magic[4];
   uint32_t version = 0;
   if (!r.Get(&magic) || std::string_view(magic, 4) != "EMBP") return Corrupt("not a policy state (bad magic)");

@@ -1,8 +1,8 @@
-// A little-endian byte writer and a bounds-checked reader for the policy's
-// serialised state (PolicyState::Serialize). Vectors are a u32 count and the
-// items, strings a u32 length and the bytes.
-#ifndef EMBERT_POLICY_SRC_BYTES_H_
-#define EMBERT_POLICY_SRC_BYTES_H_
+// A little-endian byte writer and a bounds-checked reader for serialised state
+// (model::Session::Serialize, policy::PolicyState::Serialize). Vectors are a
+// u32 count and the items, strings a u32 length and the bytes.
+#ifndef EMBERT_MODEL_BYTE_CODEC_H_
+#define EMBERT_MODEL_BYTE_CODEC_H_
 
 #include <cstdint>
 #include <cstring>
@@ -11,7 +11,7 @@
 #include <type_traits>
 #include <vector>
 
-namespace embert::policy::internal {
+namespace embert::model {
 
 class ByteWriter {
  public:
@@ -77,6 +77,6 @@ class ByteReader {
   size_t pos_ = 0;
 };
 
-}  // namespace embert::policy::internal
+}  // namespace embert::model
 
-#endif  // EMBERT_POLICY_SRC_BYTES_H_
+#endif  // EMBERT_MODEL_BYTE_CODEC_H_
