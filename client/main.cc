@@ -14,7 +14,13 @@ int main(int argc, char** argv) {
   embert::client::AddRunCommand(app, &run);
   embert::client::AddEvalCommand(app, &run);
   embert::client::AddSessionCommand(app, &run);
-  CLI11_PARSE(app, argc, argv);
+  embert::client::AddAdminCommands(app, &run);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    // --help and --version exit 0; every usage error exits 2 (docs/operations.md, exit codes)
+    return app.exit(e) == 0 ? 0 : 2;
+  }
   if (run) return run();
   std::fputs(app.help().c_str(), stdout);
   return 0;

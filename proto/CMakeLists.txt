@@ -1,5 +1,7 @@
-# embert_proto: C++ messages and gRPC stubs generated from proto/embert/v1/*.proto.
-file(GLOB EMBERT_PROTO_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/embert/v1/*.proto)
+# embert_proto: C++ messages and gRPC stubs generated from proto/embert/v1/*.proto, and the
+# standard health service's (proto/grpc/health/v1/health.proto) for the client.
+file(GLOB EMBERT_PROTO_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/embert/v1/*.proto
+     ${CMAKE_CURRENT_SOURCE_DIR}/grpc/health/v1/*.proto)
 
 set(EMBERT_PROTO_OUT ${CMAKE_CURRENT_BINARY_DIR}/gen)
 file(MAKE_DIRECTORY ${EMBERT_PROTO_OUT})
@@ -7,7 +9,9 @@ file(MAKE_DIRECTORY ${EMBERT_PROTO_OUT})
 set(generated)
 foreach(proto ${EMBERT_PROTO_FILES})
   get_filename_component(stem ${proto} NAME_WE)
-  set(base ${EMBERT_PROTO_OUT}/embert/v1/${stem})
+  get_filename_component(dir ${proto} DIRECTORY)
+  file(RELATIVE_PATH rel ${CMAKE_CURRENT_SOURCE_DIR} ${dir})
+  set(base ${EMBERT_PROTO_OUT}/${rel}/${stem})
   set(outs ${base}.pb.cc ${base}.pb.h ${base}.grpc.pb.cc ${base}.grpc.pb.h)
   add_custom_command(
     OUTPUT ${outs}

@@ -17,7 +17,7 @@ def generate_stubs(out_dir, service_proto):
         (os.path.join(ROOT, "proto"), "embert/v1/common.proto"),
         (os.path.join(ROOT, "proto"), service_proto),
         # top-level module health_pb2: a grpc.health package would clash with grpcio's
-        (os.path.join(ROOT, "tests", "server", "protos", "grpc", "health", "v1"), "health.proto"),
+        (os.path.join(ROOT, "proto", "grpc", "health", "v1"), "health.proto"),
     ]
     for path, proto in sources:
         rc = protoc.main(["protoc", f"-I{path}", f"-I{include}", f"--python_out={out_dir}",

@@ -150,6 +150,42 @@ TEST_F(EndToEnd, ModelEvalRunsEveryAnnotationUnderThePolicyAskedFor) {
   }
 }
 
+// embert health, info and stats: tables, JSON on stdout, and the exit codes
+TEST_F(EndToEnd, HealthInfoAndStatsSayWhatTheDaemonsServe) {
+  CommandResult health = RunCommand(Client({"health", "--server", *agent_sock_, "--sim", *sim_sock_}));
+  EXPECT_EQ(health.exit_code, 0) << health.err << health.out;
+  EXPECT_NE(health.out.find("embertd"), std::string::npos) << health.out;
+  EXPECT_NE(health.out.find("SERVING"), std::string::npos) << health.out;
+  CommandResult json = RunCommand(Client({"health", "--server", *agent_sock_, "--sim", *sim_sock_, "--json", "-"}));
+  ASSERT_EQ(json.exit_code, 0) << json.err;
+  nlohmann::json h = nlohmann::json::parse(json.out);
+  EXPECT_EQ(h["embertd"]["status"], "SERVING");
+  EXPECT_EQ(h["embert-sim"]["status"], "SERVING");
+  // a daemon that is not there: exit 1, and the message says where it was looked for
+  const std::string nowhere = "unix:" + *dir_ + "/nobody.sock";
+  CommandResult down =
+      RunCommand(Client({"health", "--server", nowhere, "--sim", "", "--connect-timeout-s", "1"}));
+  EXPECT_EQ(down.exit_code, 1);
+  EXPECT_NE(down.out.find("UNREACHABLE"), std::string::npos) << down.out;
+
+  CommandResult info = RunCommand(Client({"info", "--server", *agent_sock_, "--json", "-"}));
+  ASSERT_EQ(info.exit_code, 0) << info.err;
+  nlohmann::json i = nlohmann::json::parse(info.out);
+  EXPECT_EQ(i["default_policy"], "embert");
+  EXPECT_EQ(i["actions"].size(), 13u);
+  EXPECT_EQ(i["policy_options"]["obstacle"], "on");
+  CommandResult table = RunCommand(Client({"info", "--server", *agent_sock_}));
+  ASSERT_EQ(table.exit_code, 0) << table.err;
+  EXPECT_NE(table.out.find("default policy         embert"), std::string::npos) << table.out;
+
+  CommandResult stats = RunCommand(Client({"stats", "--server", *agent_sock_, "--json", "-"}));
+  ASSERT_EQ(stats.exit_code, 0) << stats.err;
+  EXPECT_TRUE(nlohmann::json::parse(stats.out).contains("step_latency"));
+  // a usage error exits 2
+  EXPECT_EQ(RunCommand(Client({"stats", "--no-such-flag"})).exit_code, 2);
+  EXPECT_EQ(RunCommand(Client({"eval", "--annotations", "some"})).exit_code, 2);
+}
+
 // a random model runs episodes to their end: the failure limit, and the step limit
 TEST_F(EndToEnd, RandomModelEpisodesReachTheLimits) {
   std::map<std::string, int> ends;

@@ -18,6 +18,8 @@ void AddBenchCommand(CLI::App& app, CommandRun* run);
 void AddRunCommand(CLI::App& app, CommandRun* run);
 void AddEvalCommand(CLI::App& app, CommandRun* run);
 void AddSessionCommand(CLI::App& app, CommandRun* run);
+// `embert health`, `embert info`, `embert stats` (admin_command.cc).
+void AddAdminCommands(CLI::App& app, CommandRun* run);
 
 }  // namespace embert::client
 
