@@ -2,6 +2,8 @@
 // per-task-type table of the EmBERT paper (SR, GC, PLW-SR, PLW-GC) and JSON.
 #include <algorithm>
 #include <atomic>
+#include <unistd.h>
+
 #include <cstdio>
 #include <fstream>
 #include <map>
@@ -86,6 +88,9 @@ std::string FormatEta(double s) {
 }
 
 int RunEval(const EvalFlags& f) {
+  // with --json - the JSON goes to stdout and the table to stderr; the progress line only to a terminal
+  FILE* report = f.json == "-" ? stderr : stdout;
+  const bool progress = isatty(fileno(stderr)) != 0;
   auto agent_kind = ParseAgentKind(f.agent);
   if (!agent_kind.ok()) {
     std::fprintf(stderr, "embert eval: %s\n", std::string(agent_kind.status().message()).c_str());
@@ -175,6 +180,7 @@ int RunEval(const EvalFlags& f) {
       }
       results[static_cast<size_t>(i)] = std::move(r);
       const double elapsed = absl::ToDoubleSeconds(absl::Now() - t0);
+      if (!progress) continue;
       std::fprintf(stderr, "\reval %s  %d/%d episodes  SR %.1f%%  errors %d  ETA %s   ",
                    f.split.c_str(), done, n, 100.0 * succeeded / std::max(1, done - errors), errors,
                    FormatEta(elapsed / done * (n - done)).c_str());
@@ -184,7 +190,7 @@ int RunEval(const EvalFlags& f) {
   std::vector<std::thread> threads;
   for (int j = 0; j < std::min(f.jobs, n); ++j) threads.emplace_back(worker);
   for (std::thread& t : threads) t.join();
-  std::fprintf(stderr, "\n");
+  if (progress) std::fprintf(stderr, "\n");
   const double wall_s = absl::ToDoubleSeconds(absl::Now() - t0);
 
   Row overall;
@@ -232,13 +238,13 @@ int RunEval(const EvalFlags& f) {
   const std::string policy_name = !f.policy.empty()                     ? f.policy
                                   : *agent_kind == AgentKind::kExpert ? std::string("none")
                                                                       : ep.model.default_policy;
-  std::printf("\n%s, agent %s, policy %s: %d tasks, %d episodes (annotations %s; %d errors), %.1f s\n\n",
+  std::fprintf(report, "\n%s, agent %s, policy %s: %d tasks, %d episodes (annotations %s; %d errors), %.1f s\n\n",
               f.split.c_str(), f.agent.c_str(), policy_name.c_str(), num_tasks, n, f.annotations.c_str(), errors,
               wall_s);
-  std::printf("%-36s %8s %7s %7s %7s %7s %10s\n", "task type", "episodes", "SR", "GC", "PLW-SR",
+  std::fprintf(report, "%-36s %8s %7s %7s %7s %7s %10s\n", "task type", "episodes", "SR", "GC", "PLW-SR",
               "PLW-GC", "mean steps");
-  auto print_row = [](const std::string& name, const Row& r) {
-    std::printf("%-36s %8d %7.1f %7.1f %7.1f %7.1f %10.1f\n", name.c_str(), r.episodes,
+  auto print_row = [report](const std::string& name, const Row& r) {
+    std::fprintf(report, "%-36s %8d %7.1f %7.1f %7.1f %7.1f %10.1f\n", name.c_str(), r.episodes,
                 100 * r.sr(), 100 * r.gc(), 100 * r.plw_sr(), 100 * r.plw_gc(), r.mean_steps());
   };
   for (const auto& [name, row] : by_type) print_row(name, row);
@@ -255,19 +261,19 @@ int RunEval(const EvalFlags& f) {
   std::vector<std::pair<std::string, int>> by_count(failed.begin(), failed.end());
   std::stable_sort(by_count.begin(), by_count.end(),
                    [](const auto& a, const auto& b) { return a.second > b.second; });
-  std::printf("\nfailed actions:");
+  std::fprintf(report, "\nfailed actions:");
   for (size_t k = 0; k < by_count.size() && k < 8; ++k) {
-    std::printf("%s %s %d", k == 0 ? "" : ",", by_count[k].first.c_str(), by_count[k].second);
+    std::fprintf(report, "%s %s %d", k == 0 ? "" : ",", by_count[k].first.c_str(), by_count[k].second);
   }
-  std::printf("%s\n", by_count.empty() ? " none" : by_count.size() > 8 ? ", ..." : "");
-  std::printf("policy revisions (steps):");
-  for (const auto& [key, count] : revisions) std::printf(" %s %d", key.c_str(), count);
-  std::printf("%s\n", revisions.empty() ? " none" : "");
-  std::printf("by detail:");
-  for (const auto& [key, count] : revision_details) std::printf(" %s %d", key.c_str(), count);
-  std::printf("%s\n", revision_details.empty() ? " none" : "");
-  std::printf("\n%d steps, %.2f steps/s with %d jobs\n", total_steps, total_steps / wall_s, f.jobs);
-  std::printf(
+  std::fprintf(report, "%s\n", by_count.empty() ? " none" : by_count.size() > 8 ? ", ..." : "");
+  std::fprintf(report, "policy revisions (steps):");
+  for (const auto& [key, count] : revisions) std::fprintf(report, " %s %d", key.c_str(), count);
+  std::fprintf(report, "%s\n", revisions.empty() ? " none" : "");
+  std::fprintf(report, "by detail:");
+  for (const auto& [key, count] : revision_details) std::fprintf(report, " %s %d", key.c_str(), count);
+  std::fprintf(report, "%s\n", revision_details.empty() ? " none" : "");
+  std::fprintf(report, "\n%d steps, %.2f steps/s with %d jobs\n", total_steps, total_steps / wall_s, f.jobs);
+  std::fprintf(report, 
       "per step (ms): simulator %.2f  rendering+perception %.2f  render queue %.2f  model %.2f  "
       "embertd other %.2f  RPC+client %.2f\n",
       time.sim_world_ms / steps, time.sim_render_ms / steps, time.sim_queue_ms / steps,
@@ -305,6 +311,10 @@ int RunEval(const EvalFlags& f) {
                           {"model", model_ms / steps},
                           {"embertd_other", agent_other_ms / steps},
                           {"rpc_client", rpc_ms / steps}}}};
+    if (f.json == "-") {
+      std::printf("%s\n", j.dump(2).c_str());
+      return errors == 0 ? 0 : 1;
+    }
     std::ofstream out(f.json);
     out << j.dump(2) << "\n";
     if (!out) {
@@ -328,7 +338,7 @@ void AddEvalCommand(CLI::App& app, CommandRun* run) {
       ->check(CLI::Range(1, 100000));
   cmd->add_option("--task-type", f->task_type, "only tasks of this ALFRED type");
   cmd->add_option("--jobs", f->jobs, "episodes run in parallel")->check(CLI::Range(1, 256))->capture_default_str();
-  cmd->add_option("--json", f->json, "write aggregate and per-episode results to this file");
+  cmd->add_option("--json", f->json, "write aggregate and per-episode results to this file (- for stdout)");
   cmd->add_option("--agent", f->agent, "model (embertd) or expert (the simulator's plan)")
       ->check(CLI::IsMember({"model", "expert"}))
       ->capture_default_str();

@@ -66,6 +66,9 @@ absl::StatusOr<Connection> ConnectEndpoints(AgentKind agent, const std::string& 
 
 namespace {
 
+// where the step lines and the result go: stderr when the JSON takes stdout (--json -)
+FILE* g_report = stdout;
+
 void PrintStep(const StepRecord& s) {
   std::string object;
   if (s.interaction) {
@@ -75,12 +78,13 @@ void PrintStep(const StepRecord& s) {
   }
   std::string revised;
   for (const std::string& rev : s.revisions) absl::StrAppend(&revised, "  (", rev, ")");
-  std::printf("%4d  %-15s %-48s instr %d  %s%s\n", s.step, s.action.c_str(), object.c_str(), s.instruction_index,
+  std::fprintf(g_report, "%4d  %-15s %-48s instr %d  %s%s\n", s.step, s.action.c_str(), object.c_str(), s.instruction_index,
               s.success ? "ok" : ("FAILED " + s.failure).c_str(), revised.c_str());
-  std::fflush(stdout);
+  std::fflush(g_report);
 }
 
 int RunRun(const RunFlags& f) {
+  g_report = f.json == "-" ? stderr : stdout;
   auto agent_kind = ParseAgentKind(f.agent);
   if (!agent_kind.ok()) {
     std::fprintf(stderr, "embert run: %s\n", std::string(agent_kind.status().message()).c_str());
@@ -101,18 +105,18 @@ int RunRun(const RunFlags& f) {
   o.max_failures = f.max_failures;
   o.frames = !f.record.empty();
   o.details = o.frames || !f.json.empty();
-  if (!f.quiet) std::printf("task %s (annotation %d), agent %s\n", f.task.c_str(), f.annotation, f.agent.c_str());
+  if (!f.quiet) std::fprintf(g_report, "task %s (annotation %d), agent %s\n", f.task.c_str(), f.annotation, f.agent.c_str());
   auto result = RunEpisode(ep, o, f.quiet ? nullptr : std::function<void(const StepRecord&)>(PrintStep));
   if (!result.ok()) {
     std::fprintf(stderr, "embert run: %s\n", std::string(result.status().message()).c_str());
     return 1;
   }
   const EpisodeRunResult& r = *result;
-  std::printf("goal: %s\n", r.goal.c_str());
-  std::printf("result: %s  goal conditions %d/%d  steps %d (expert %d)  failures %d  end %s\n",
+  std::fprintf(g_report, "goal: %s\n", r.goal.c_str());
+  std::fprintf(g_report, "result: %s  goal conditions %d/%d  steps %d (expert %d)  failures %d  end %s\n",
               r.success ? "SUCCESS" : "failure", r.gc_met, r.gc_total, r.steps, r.expert_steps,
               r.failures, r.end_reason.c_str());
-  std::printf("path-weighted: SR %.3f  GC %.3f\n", r.plw_success, r.plw_gc);
+  std::fprintf(g_report, "path-weighted: SR %.3f  GC %.3f\n", r.plw_success, r.plw_gc);
   if (!f.record.empty()) {
     auto rec = WriteRecording(f.record, r, f.agent,
                               f.record_format == "png" ? RecordFormat::kPng : RecordFormat::kMp4);
@@ -120,10 +124,12 @@ int RunRun(const RunFlags& f) {
       std::fprintf(stderr, "embert run: recording: %s\n", std::string(rec.status().message()).c_str());
       return 1;
     }
-    std::printf("recording: %s (%d frames, %s)\n", rec->dir.c_str(), rec->frames,
+    std::fprintf(g_report, "recording: %s (%d frames, %s)\n", rec->dir.c_str(), rec->frames,
                 rec->video.empty() ? "PNG frames" : "episode.mp4");
   }
-  if (!f.json.empty()) {
+  if (f.json == "-") {
+    std::printf("%s\n", TrajectoryJson(r, f.agent).c_str());
+  } else if (!f.json.empty()) {
     std::ofstream out(f.json);
     out << TrajectoryJson(r, f.agent) << "\n";
     if (!out) {
@@ -152,7 +158,7 @@ void AddRunCommand(CLI::App& app, CommandRun* run) {
   cmd->add_option("--record-format", f->record_format, "mp4 or png")
       ->check(CLI::IsMember({"mp4", "png"}))
       ->capture_default_str();
-  cmd->add_option("--json", f->json, "write the trajectory and result as JSON to this file");
+  cmd->add_option("--json", f->json, "write the trajectory and result as JSON to this file (- for stdout)");
   cmd->add_option("--connect-timeout-s", f->connect_timeout_s, "seconds to wait for each daemon")
       ->check(CLI::Range(1, 3600));
   cmd->add_flag("--quiet", f->quiet, "print only the result");

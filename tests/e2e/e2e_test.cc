@@ -120,14 +120,18 @@ TEST_F(EndToEnd, ExpertEvalMatchesReplayThroughMasks) {
 // the server's default policy (embert), or the one asked for
 TEST_F(EndToEnd, ModelEvalRunsEveryAnnotationUnderThePolicyAskedFor) {
   for (const std::string policy : {"", "guided"}) {
-    const std::string json = *dir_ + "/eval_model" + policy + ".json";
+    // the default run writes a file; the guided one writes the JSON to stdout (--json -)
+    const std::string json = policy.empty() ? *dir_ + "/eval_model.json" : "-";
     std::vector<std::string> args = {"eval", "--split", "valid_seen", "--limit", "2", "--stride", "97", "--jobs",
                                      "2", "--max-steps", "6", "--server", *agent_sock_, "--sim", *sim_sock_,
                                      "--json", json};
     if (!policy.empty()) args.insert(args.end(), {"--policy", policy});
     CommandResult r = RunCommand(Client(args));
     ASSERT_EQ(r.exit_code, 0) << r.err;
-    nlohmann::json j = nlohmann::json::parse(ReadFile(json));
+    nlohmann::json j = nlohmann::json::parse(json == "-" ? r.out : ReadFile(json));
+    if (json == "-") {
+      EXPECT_NE(r.err.find("overall"), std::string::npos) << "the table goes to stderr";
+    }
     EXPECT_EQ(ValidateEvalJson(j), "") << j.dump(2);
     EXPECT_EQ(j["policy"], policy.empty() ? "embert" : policy);
     EXPECT_EQ(j["annotations"], "all");
