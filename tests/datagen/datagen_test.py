@@ -296,6 +296,18 @@ class PolicyTest(unittest.TestCase):
         for entry in entries:
             yield read_shard(os.path.join(folder, entry["file"]))
 
+    def test_guided_rollouts_run_and_an_unknown_preset_is_refused(self):
+        out = os.path.join(self.tmp.name, "guided")
+        run = datagen(out, "--limit", "1", "--jobs", "1", "--policy", MODEL, "--policy-preset", "guided",
+                      "--beta", "0.5", "--seed", "3")
+        self.assertEqual(run.returncode, 0, run.stderr)
+        with open(os.path.join(out, "manifest.json")) as f:
+            self.assertEqual(json.load(f)["policy"]["preset"], "guided")
+        bad = datagen(os.path.join(self.tmp.name, "bad"), "--limit", "1", "--policy", MODEL,
+                      "--policy-preset", "clever")
+        self.assertEqual(bad.returncode, 2)
+        self.assertIn("policy 'clever' is not one of embert, guided, network", bad.stderr)
+
     def test_rollouts_are_labelled_by_the_expert(self):
         self.assertEqual(self.run1.returncode, 0, self.run1.stderr)
         m = self.manifest
