@@ -122,9 +122,10 @@ int RunInfo(const AdminFlags& f) {
   std::printf("%-22s %s (sessions may ask for %s%s)\n", "default policy", info.default_policy().c_str(),
               absl::StrJoin(policies, ", ").c_str(), l.policy_overrides_allowed() ? ", with overrides" : "");
   std::printf("%-22s %s\n", "policy options", absl::StrJoin(options, " ").c_str());
-  std::printf("%-22s %u sessions, %llu bytes, idle %u s, batch %u within %u us, messages %llu bytes\n", "limits",
-              l.max_sessions(), static_cast<unsigned long long>(l.max_session_bytes()), l.idle_timeout_s(),
-              l.max_batch(), l.max_queue_delay_us(), static_cast<unsigned long long>(l.max_message_bytes()));
+  std::printf("%-22s %u sessions, %llu bytes, idle %u s, batch %u within %u us, messages %llu bytes\n",
+              "limits", l.max_sessions(), static_cast<unsigned long long>(l.max_session_bytes()),
+              l.idle_timeout_s(), l.max_batch(), l.max_queue_delay_us(),
+              static_cast<unsigned long long>(l.max_message_bytes()));
   return 0;
 }
 
@@ -152,17 +153,20 @@ int RunStats(const AdminFlags& f) {
   std::vector<std::string> revisions;
   for (const auto& [rule, n] : st.revisions()) revisions.push_back(absl::StrCat(rule, " ", n));
   std::sort(revisions.begin(), revisions.end());
-  std::printf("%-22s %s\n", "policy revisions", revisions.empty() ? "none" : absl::StrJoin(revisions, ", ").c_str());
+  std::printf("%-22s %s\n", "policy revisions",
+              revisions.empty() ? "none" : absl::StrJoin(revisions, ", ").c_str());
   std::printf("%-22s %llu invalid, %llu not found, %llu over capacity, %llu other step errors\n", "refusals",
-              static_cast<unsigned long long>(st.invalid_requests()), static_cast<unsigned long long>(st.not_found()),
+              static_cast<unsigned long long>(st.invalid_requests()),
+              static_cast<unsigned long long>(st.not_found()),
               static_cast<unsigned long long>(st.capacity_refusals()),
               static_cast<unsigned long long>(st.step_errors()));
-  for (const auto& [name, l] : {std::pair<const char*, const v1::LatencySummary*>("step latency", &st.step_latency()),
-                                std::pair<const char*, const v1::LatencySummary*>("model latency", &st.model_latency()),
-                                std::pair<const char*, const v1::LatencySummary*>("queue latency", &st.queue_latency())}) {
+  for (const auto& [name, l] :
+       {std::pair<const char*, const v1::LatencySummary*>("step latency", &st.step_latency()),
+        std::pair<const char*, const v1::LatencySummary*>("model latency", &st.model_latency()),
+        std::pair<const char*, const v1::LatencySummary*>("queue latency", &st.queue_latency())}) {
     std::printf("%-22s n %llu  mean %.2f  p50 %.2f  p95 %.2f  p99 %.2f  max %.2f ms\n", name,
-                static_cast<unsigned long long>(l->count()), l->mean_ms(), l->p50_ms(), l->p95_ms(), l->p99_ms(),
-                l->max_ms());
+                static_cast<unsigned long long>(l->count()), l->mean_ms(), l->p50_ms(), l->p95_ms(),
+                l->p99_ms(), l->max_ms());
   }
   return 0;
 }
@@ -173,11 +177,13 @@ void AddAdminCommands(CLI::App& app, CommandRun* run) {
   const auto add = [&](const char* name, const char* help, int (*body)(const AdminFlags&), bool sim) {
     auto f = std::make_shared<AdminFlags>();
     CLI::App* cmd = app.add_subcommand(name, help);
-    cmd->add_option("--server", f->server, "embertd address (default $EMBERT_SERVER, else embertd's own default)")
+    cmd->add_option("--server", f->server,
+                    "embertd address (default $EMBERT_SERVER, else embertd's own default)")
         ->capture_default_str();
     if (sim) {
-      cmd->add_option("--sim", f->sim,
-                      "embert-sim address (default $EMBERT_SIM, else embert-sim's own default; \"\" skips it)")
+      cmd->add_option(
+             "--sim", f->sim,
+             "embert-sim address (default $EMBERT_SIM, else embert-sim's own default; \"\" skips it)")
           ->capture_default_str();
     }
     cmd->add_option("--json", f->json, "write JSON to this file (- for stdout) instead of the table");

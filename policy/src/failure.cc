@@ -5,12 +5,29 @@
 namespace embert::policy {
 namespace {
 
-constexpr std::array<std::string_view, kNumFailureReasons> kNames = {
-    "none",           "blocked",        "horizon_limit",     "no_target",       "unknown_object",
-    "no_object_under_mask", "not_visible", "not_pickupable", "hand_full",       "hand_empty",
-    "not_receptacle", "receptacle_closed", "receptacle_full", "class_not_allowed", "not_openable",
-    "already_open",   "already_closed", "not_toggleable",    "already_on",      "already_off",
-    "not_sliceable",  "no_knife",       "episode_over"};
+constexpr std::array<std::string_view, kNumFailureReasons> kNames = {"none",
+                                                                     "blocked",
+                                                                     "horizon_limit",
+                                                                     "no_target",
+                                                                     "unknown_object",
+                                                                     "no_object_under_mask",
+                                                                     "not_visible",
+                                                                     "not_pickupable",
+                                                                     "hand_full",
+                                                                     "hand_empty",
+                                                                     "not_receptacle",
+                                                                     "receptacle_closed",
+                                                                     "receptacle_full",
+                                                                     "class_not_allowed",
+                                                                     "not_openable",
+                                                                     "already_open",
+                                                                     "already_closed",
+                                                                     "not_toggleable",
+                                                                     "already_on",
+                                                                     "already_off",
+                                                                     "not_sliceable",
+                                                                     "no_knife",
+                                                                     "episode_over"};
 
 }  // namespace
 

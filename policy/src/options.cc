@@ -16,22 +16,23 @@ absl::Status CheckRange(std::string_view key, int value, int lo, int hi) {
   return absl::OkStatus();
 }
 
-#define EMBERT_RULE_KEY(rule, help)                                                             \
-  OptionKey {                                                                                   \
-    #rule, true, 0, 1, help, [](PolicyOptions& o) -> bool* { return &o.rule.enabled; }, nullptr \
+#define EMBERT_RULE_KEY(rule, help)                                                              \
+  OptionKey {                                                                                    \
+#rule, true, 0, 1, help, [](PolicyOptions & o) -> bool* { return &o.rule.enabled; }, nullptr \
   }
-#define EMBERT_BOOL_KEY(rule, field, help)                                                            \
-  OptionKey {                                                                                         \
-    #rule "." #field, true, 0, 1, help, [](PolicyOptions& o) -> bool* { return &o.rule.field; }, nullptr \
+#define EMBERT_BOOL_KEY(rule, field, help)                                                                \
+  OptionKey {                                                                                             \
+#rule "." #field, true, 0, 1, help, [](PolicyOptions & o) -> bool* { return &o.rule.field; }, nullptr \
   }
-#define EMBERT_INT_KEY(rule, field, lo, hi, help)                                               \
-  OptionKey {                                                                                   \
-    #rule "." #field, false, lo, hi, help, nullptr, [](PolicyOptions& o) -> int* { return &o.rule.field; } \
+#define EMBERT_INT_KEY(rule, field, lo, hi, help)                                                           \
+  OptionKey {                                                                                               \
+#rule "." #field, false, lo, hi, help, nullptr, [](PolicyOptions & o) -> int* { return &o.rule.field; } \
   }
 
 const OptionKey kKeys[] = {
     EMBERT_RULE_KEY(obstacle, "a failed navigation action becomes the likeliest other move"),
-    EMBERT_RULE_KEY(interaction_recovery, "a failed interaction is retried on the next-best object, then moves"),
+    EMBERT_RULE_KEY(interaction_recovery,
+                    "a failed interaction is retried on the next-best object, then moves"),
     EMBERT_INT_KEY(interaction_recovery, max_other_objects, 0, InteractionRecoveryOptions::kMaxOtherObjects,
                    "other objects tried for one failed interaction"),
     EMBERT_BOOL_KEY(interaction_recovery, by_reason,
@@ -43,7 +44,8 @@ const OptionKey kKeys[] = {
                    "arrivals at one cell and heading that start an escape"),
     EMBERT_RULE_KEY(object_grounding, "an interaction keeps to an object of a class the texts name"),
     EMBERT_RULE_KEY(early_stop, "a Stop puts the held object where the goal says first"),
-    EMBERT_INT_KEY(early_stop, max_stops, 1, EarlyStopOptions::kMaxStops, "Stops revised per session, at most"),
+    EMBERT_INT_KEY(early_stop, max_stops, 1, EarlyStopOptions::kMaxStops,
+                   "Stops revised per session, at most"),
     EMBERT_RULE_KEY(instruction_stall, "an instruction used too long with no interaction is given up"),
     EMBERT_INT_KEY(instruction_stall, steps, 1, InstructionStallOptions::kMaxSteps,
                    "steps without an interaction that give an instruction up"),
@@ -113,9 +115,9 @@ absl::Status SetOption(PolicyOptions* options, std::string_view key, std::string
     if (k.boolean) {
       const bool on = value == "on" || value == "true";
       if (!on && value != "off" && value != "false") {
-        return absl::InvalidArgumentError(
-            absl::StrCat("policy option ", std::string(key), " = '", std::string(value.substr(0, 64)),
-                         "' is not on|off|true|false"));
+        return absl::InvalidArgumentError(absl::StrCat("policy option ", std::string(key), " = '",
+                                                       std::string(value.substr(0, 64)),
+                                                       "' is not on|off|true|false"));
       }
       *k.bool_field(*options) = on;
       return absl::OkStatus();
@@ -123,7 +125,8 @@ absl::Status SetOption(PolicyOptions* options, std::string_view key, std::string
     int v = 0;
     const auto [end, ec] = std::from_chars(value.data(), value.data() + value.size(), v);
     if (ec != std::errc() || end != value.data() + value.size() || value.empty()) {
-      return absl::InvalidArgumentError(absl::StrCat("policy option ", std::string(key), " = '", std::string(value.substr(0, 64)),
+      return absl::InvalidArgumentError(absl::StrCat("policy option ", std::string(key), " = '",
+                                                     std::string(value.substr(0, 64)),
                                                      "' is not an integer in [", k.lo, ", ", k.hi, "]"));
     }
     if (absl::Status s = CheckRange(key, v, k.lo, k.hi); !s.ok()) return s;
@@ -131,7 +134,8 @@ absl::Status SetOption(PolicyOptions* options, std::string_view key, std::string
     return absl::OkStatus();
   }
   return absl::InvalidArgumentError(
-      absl::StrCat("policy option '", std::string(key.substr(0, 64)), "' is not a rule or rule option (docs/api.md, \"Policies\")"));
+      absl::StrCat("policy option '", std::string(key.substr(0, 64)),
+                   "' is not a rule or rule option (docs/api.md, \"Policies\")"));
 }
 
 std::vector<std::pair<std::string, std::string>> OptionValues(const PolicyOptions& options) {

@@ -215,7 +215,8 @@ bool OutcomeMemory::Parse(std::string_view bytes, OutcomeMemory* out) {
   }
   bool has_last = false;
   State last;
-  if (!r.GetBool(&has_last) || !get_cell(&last.cell) || !get_heading(&last.heading) || !r.done()) return false;
+  if (!r.GetBool(&has_last) || !get_cell(&last.cell) || !get_heading(&last.heading) || !r.done())
+    return false;
   if (has_last) m.last_state_ = last;
   *out = std::move(m);
   return true;

@@ -50,7 +50,8 @@ PolicyState StepPolicy::NewState(std::string goal, std::vector<std::string> inst
 absl::StatusOr<bool> StepPolicy::NeedsNetwork(const PolicyState& state, const Outcome& outcome) const {
   // before the failure's checks, which name the action
   if (outcome.action < -1 || outcome.action >= config_.num_actions()) {
-    return absl::InvalidArgumentError(absl::StrCat("outcome action = ", outcome.action, " is not a model action"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("outcome action = ", outcome.action, " is not a model action"));
   }
   if (outcome.reported && !outcome.succeeded) {
     if (state.last_action < 0) {
@@ -70,8 +71,9 @@ absl::Status StepPolicy::Decide(PolicyState& s, const Outcome& outcome, const Ob
                                 const model::StepOutput* network, Decision* d) const {
   const internal::Rule* taker = impl_->Taker(config_, s, outcome);
   if ((taker == nullptr) != (network != nullptr)) {
-    return absl::FailedPreconditionError(network == nullptr ? "Decide: the step needs the network's output"
-                                                            : "Decide: a rule decides this step without the network");
+    return absl::FailedPreconditionError(network == nullptr
+                                             ? "Decide: the step needs the network's output"
+                                             : "Decide: a rule decides this step without the network");
   }
   // what happened to the last action, and where the agent now stands
   if (s.last_action >= 0) {
@@ -102,10 +104,11 @@ absl::Status StepPolicy::Decide(PolicyState& s, const Outcome& outcome, const Ob
     d->action = s.last_action;
     // the failed choice: the object the failed step acted on (a recovery's
     // retry acts on another than the network step's)
-    d->object = s.last_object_index >= 0
-                    ? model::ObjectChoice{0, s.last_object_index,
-                                          FrontObjectProb(config_, s.last_network.object_logits, s.last_object_index)}
-                    : s.last_network.object;
+    d->object =
+        s.last_object_index >= 0
+            ? model::ObjectChoice{0, s.last_object_index,
+                                  FrontObjectProb(config_, s.last_network.object_logits, s.last_object_index)}
+            : s.last_network.object;
     d->instruction_index = s.instruction;
     d->next_instruction = s.instruction;
   }
@@ -146,7 +149,8 @@ absl::Status StepPolicy::Decide(PolicyState& s, const Outcome& outcome, const Ob
 
 absl::Status ApplyDecision(const model::Model& model, model::Session& session, const Decision& d) {
   if (absl::Status s = model.SetPrevious(session, d.action); !s.ok()) return s;
-  if (session.instruction_index() != d.next_instruction) return model.SetInstruction(session, d.next_instruction);
+  if (session.instruction_index() != d.next_instruction)
+    return model.SetInstruction(session, d.next_instruction);
   return absl::OkStatus();
 }
 
@@ -162,7 +166,8 @@ absl::Status RunStep(const model::Model& model, const StepPolicy& policy, model:
   }
   const Observation obs{input.agent_yaw_deg, input.camera_horizon_deg,
                         static_cast<int>(input.views[0].detections.size())};
-  if (absl::Status s = policy.Decide(state, outcome, obs, *network ? out : nullptr, decision); !s.ok()) return s;
+  if (absl::Status s = policy.Decide(state, outcome, obs, *network ? out : nullptr, decision); !s.ok())
+    return s;
   return ApplyDecision(model, session, *decision);
 }
 

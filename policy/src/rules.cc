@@ -11,7 +11,9 @@ namespace {
 
 using model::ObjectChoice;
 
-const std::string& Name(const RuleContext& c, int action) { return c.config.actions[static_cast<size_t>(action)]; }
+const std::string& Name(const RuleContext& c, int action) {
+  return c.config.actions[static_cast<size_t>(action)];
+}
 
 // The front-view choice of detection `index`, with its probability.
 ObjectChoice FrontChoice(const RuleContext& c, int index) {
@@ -36,11 +38,13 @@ bool Better(const RuleContext& c, const OutcomeMemory& memory, bool by_wear, int
 // The best action (Better) other than `chosen` that `allowed` admits and that
 // the outcome memory does not know to fail; -1 when none.
 template <typename Allowed>
-int BestReplacement(const RuleContext& c, const OutcomeMemory& memory, int chosen, bool by_wear, Allowed allowed) {
+int BestReplacement(const RuleContext& c, const OutcomeMemory& memory, int chosen, bool by_wear,
+                    Allowed allowed) {
   int best = -1;
   for (int a = 0; a < c.config.num_actions(); ++a) {
     if (a == chosen || !allowed(a) ||
-        !memory.KnownFailure(Name(c, a), c.observation.agent_yaw_deg, c.observation.camera_horizon_deg).empty()) {
+        !memory.KnownFailure(Name(c, a), c.observation.agent_yaw_deg, c.observation.camera_horizon_deg)
+             .empty()) {
       continue;
     }
     if (best < 0 || Better(c, memory, by_wear, a, best)) best = a;
@@ -53,7 +57,8 @@ int NextMove(const RuleContext& c, int failed) {
   int best = -1;
   for (int a = 0; a < c.config.num_actions(); ++a) {
     if (!c.kinds.move(a) || a == failed) continue;
-    if (best < 0 || c.out.action_probs[static_cast<size_t>(a)] > c.out.action_probs[static_cast<size_t>(best)]) {
+    if (best < 0 ||
+        c.out.action_probs[static_cast<size_t>(a)] > c.out.action_probs[static_cast<size_t>(best)]) {
       best = a;
     }
   }
@@ -99,7 +104,8 @@ class ReceptacleRule : public Rule {
   static int Fix(const model::ModelConfig& c, const PolicyState& s, const Outcome& o) {
     if (s.last_action < 0 || s.last_object_index < 0 || s.last_object_index >= s.last_front_count) return -1;
     const std::string& failed = c.actions[static_cast<size_t>(s.last_action)];
-    if (failed == "PutObject" && o.reason == FailureReason::kReceptacleClosed) return c.ActionIndex("OpenObject");
+    if (failed == "PutObject" && o.reason == FailureReason::kReceptacleClosed)
+      return c.ActionIndex("OpenObject");
     if (failed == "OpenObject" && o.reason == FailureReason::kAlreadyOpen && s.memory.holding() == true) {
       return c.ActionIndex("PutObject");
     }
@@ -126,8 +132,8 @@ class InteractionRecoveryRule : public Rule {
       for (int i = 0; i < s.last_front_count; ++i) {
         const bool allowed = c.retry_allowed.empty() || c.retry_allowed[static_cast<size_t>(i)] != 0;
         if (allowed && !s.tried[static_cast<size_t>(i)] &&
-            (best < 0 || c.out.object_logits[static_cast<size_t>(i)] >
-                             c.out.object_logits[static_cast<size_t>(best)])) {
+            (best < 0 ||
+             c.out.object_logits[static_cast<size_t>(i)] > c.out.object_logits[static_cast<size_t>(best)])) {
           best = i;
         }
       }
@@ -171,12 +177,13 @@ class KnownFailureRule : public Rule {
  public:
   std::string_view name() const override { return "known_failure"; }
   void Revise(const RuleContext& c, PolicyState& s, Decision& d) const override {
-    const std::string_view why =
-        s.memory.KnownFailure(Name(c, d.action), c.observation.agent_yaw_deg, c.observation.camera_horizon_deg);
+    const std::string_view why = s.memory.KnownFailure(Name(c, d.action), c.observation.agent_yaw_deg,
+                                                       c.observation.camera_horizon_deg);
     if (why.empty()) return;
     const bool navigation = c.kinds.navigation(d.action);
     const bool by_wear = Name(c, d.action) == "MoveAhead";
-    const int best = BestReplacement(c, s.memory, d.action, by_wear, [&](int a) { return !navigation || c.kinds.move(a); });
+    const int best = BestReplacement(c, s.memory, d.action, by_wear,
+                                     [&](int a) { return !navigation || c.kinds.move(a); });
     if (best >= 0) Change(d, name(), why, best, d.object);
   }
 };
@@ -191,7 +198,8 @@ class LoopEscapeRule : public Rule {
   void Revise(const RuleContext& c, PolicyState& s, Decision& d) const override {
     if (!c.kinds.move(d.action) || s.memory.ArrivalsHere(c.observation.agent_yaw_deg) < o_.arrivals) return;
     const int best = BestReplacement(c, s.memory, d.action, true, [&](int a) { return c.kinds.move(a); });
-    if (best >= 0 && Better(c, s.memory, true, best, d.action)) Change(d, name(), "least_worn", best, d.object);
+    if (best >= 0 && Better(c, s.memory, true, best, d.action))
+      Change(d, name(), "least_worn", best, d.object);
   }
 
  private:
@@ -208,10 +216,12 @@ void GroundTo(const RuleContext& c, const PolicyState& s, std::string_view rule,
               std::string_view front_detail, Decision& d) {
   const model::StepOutput& o = c.out;
   std::array<int, model::kNumViews> best{-1, -1, -1, -1};  // the likeliest named detection in each view
-  for (int v = 0, slot = 0; v < model::kNumViews; slot += c.config.objects_per_view[static_cast<size_t>(v)], ++v) {
+  for (int v = 0, slot = 0; v < model::kNumViews;
+       slot += c.config.objects_per_view[static_cast<size_t>(v)], ++v) {
     for (int i = slot; i < slot + c.config.objects_per_view[static_cast<size_t>(v)]; ++i) {
       int& b = best[static_cast<size_t>(v)];
-      if (named(i) && (b < 0 || o.object_logits[static_cast<size_t>(i)] > o.object_logits[static_cast<size_t>(b)])) {
+      if (named(i) &&
+          (b < 0 || o.object_logits[static_cast<size_t>(i)] > o.object_logits[static_cast<size_t>(b)])) {
         b = i;
       }
     }
@@ -259,15 +269,18 @@ class ObjectGroundingRule : public Rule {
     if (d.object.view == 0 && d.object.index >= 0 && is_named(d.object.index)) return;
     GroundTo(c, s, name(), d.action, is_named, "other_object", d);
   }
-  bool LimitRetries(const RuleContext& c, const PolicyState& s, std::vector<uint8_t>* allowed) const override {
-    if (s.last_action < 0 || s.last_network.object_tags.empty() || !c.kinds.interaction(s.last_action)) return false;
+  bool LimitRetries(const RuleContext& c, const PolicyState& s,
+                    std::vector<uint8_t>* allowed) const override {
+    if (s.last_action < 0 || s.last_network.object_tags.empty() || !c.kinds.interaction(s.last_action))
+      return false;
     const std::string& failed = Name(c, s.last_action);
     if (!c.words.has_targets(failed)) return false;
     const ClassWords::WordSet named = SessionWords(s, s.instruction);
     if (!c.words.NamesAny(failed, named)) return false;
     allowed->assign(static_cast<size_t>(c.config.objects_per_view[0]), 0);
     for (int i = 0; i < c.config.objects_per_view[0]; ++i) {
-      (*allowed)[static_cast<size_t>(i)] = c.words.Names(failed, s.last_network.object_tags[static_cast<size_t>(i)], named);
+      (*allowed)[static_cast<size_t>(i)] =
+          c.words.Names(failed, s.last_network.object_tags[static_cast<size_t>(i)], named);
     }
     return true;
   }
@@ -303,7 +316,9 @@ class EarlyStopRule : public Rule {
     ClassWords::AddTextWords(s.goal, &goal);
     if (!c.words.NamesAny(kPut, goal, object) || c.words.NamesAnyNotTargetOf(kToggle, kPut, goal)) return;
     if (undo && c.words.Names(kPut, hand.put_into, goal)) return;  // it went where the goal says
-    const int action = c.config.ActionIndex(!undo ? "PutObject" : hand.put_into_closed ? "OpenObject" : "PickupObject");
+    const int action = c.config.ActionIndex(!undo                  ? "PutObject"
+                                            : hand.put_into_closed ? "OpenObject"
+                                                                   : "PickupObject");
     if (action < 0) return;
     const int wanted = hand.put_into_closed ? hand.put_into : hand.put;  // what an undo acts on
     const auto named = [&](int slot) {
@@ -349,7 +364,8 @@ class InstructionStallRule : public Rule {
 
 }  // namespace
 
-void Change(Decision& d, std::string_view rule, std::string_view detail, int action, model::ObjectChoice object) {
+void Change(Decision& d, std::string_view rule, std::string_view detail, int action,
+            model::ObjectChoice object) {
   d.revisions.push_back(Revision{rule, detail, d.action, d.object});
   d.action = action;
   d.object = object;
@@ -358,13 +374,15 @@ void Change(Decision& d, std::string_view rule, std::string_view detail, int act
 std::vector<std::unique_ptr<Rule>> MakeRules(const PolicyOptions& o) {
   std::vector<std::unique_ptr<Rule>> rules;
   if (o.receptacle.enabled) rules.push_back(std::make_unique<ReceptacleRule>());
-  if (o.interaction_recovery.enabled) rules.push_back(std::make_unique<InteractionRecoveryRule>(o.interaction_recovery));
+  if (o.interaction_recovery.enabled)
+    rules.push_back(std::make_unique<InteractionRecoveryRule>(o.interaction_recovery));
   if (o.obstacle.enabled) rules.push_back(std::make_unique<ObstacleRule>());
   if (o.known_failure.enabled) rules.push_back(std::make_unique<KnownFailureRule>());
   if (o.loop_escape.enabled) rules.push_back(std::make_unique<LoopEscapeRule>(o.loop_escape));
   if (o.object_grounding.enabled) rules.push_back(std::make_unique<ObjectGroundingRule>());
   if (o.early_stop.enabled) rules.push_back(std::make_unique<EarlyStopRule>(o.early_stop));
-  if (o.instruction_stall.enabled) rules.push_back(std::make_unique<InstructionStallRule>(o.instruction_stall));
+  if (o.instruction_stall.enabled)
+    rules.push_back(std::make_unique<InstructionStallRule>(o.instruction_stall));
   return rules;
 }
 

@@ -49,14 +49,17 @@ class Rule {
   virtual void Revise(const RuleContext&, PolicyState&, Decision&) const {}
   // Restricts the front-view objects a failed interaction's retries may take:
   // true with (*allowed)[i] = 1 for those allowed; false when it does not.
-  virtual bool LimitRetries(const RuleContext&, const PolicyState&, std::vector<uint8_t>*) const { return false; }
+  virtual bool LimitRetries(const RuleContext&, const PolicyState&, std::vector<uint8_t>*) const {
+    return false;
+  }
 };
 
 // The enabled rules of `options`, in the order above.
 std::vector<std::unique_ptr<Rule>> MakeRules(const PolicyOptions& options);
 
 // Sets the decision to `action` on `object`, recording the change as `rule`'s `detail`.
-void Change(Decision& d, std::string_view rule, std::string_view detail, int action, model::ObjectChoice object);
+void Change(Decision& d, std::string_view rule, std::string_view detail, int action,
+            model::ObjectChoice object);
 
 }  // namespace embert::policy::internal
 

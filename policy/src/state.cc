@@ -30,7 +30,9 @@ size_t VecBytes(const std::vector<T>& v) {
   return v.capacity() * sizeof(T);
 }
 
-absl::Status Corrupt(const char* what) { return absl::InvalidArgumentError(absl::StrCat("policy state: ", what)); }
+absl::Status Corrupt(const char* what) {
+  return absl::InvalidArgumentError(absl::StrCat("policy state: ", what));
+}
 
 }  // namespace
 
@@ -87,7 +89,8 @@ absl::StatusOr<PolicyState> PolicyState::Parse(std::string_view bytes, const mod
   model::ByteReader r(bytes);
   char magic[4];
   uint32_t version = 0;
-  if (!r.Get(&magic) || std::string_view(magic, 4) != "EMBP") return Corrupt("not a policy state (bad magic)");
+  if (!r.Get(&magic) || std::string_view(magic, 4) != "EMBP")
+    return Corrupt("not a policy state (bad magic)");
   if (!r.Get(&version) || version != kVersion) return Corrupt("unsupported version");
   PolicyState s;
   uint32_t count = 0;
@@ -106,8 +109,8 @@ absl::StatusOr<PolicyState> PolicyState::Parse(std::string_view bytes, const mod
   bool advanced = false;
   const bool ok =
       r.Get(&s.steps) && r.Get(&s.instruction) && r.Get(&s.last_action) && r.Get(&s.last_yaw_deg) &&
-      r.Get(&s.last_horizon_deg) && r.Get(&s.last_object_index) && r.Get(&s.last_object_tag) && r.Get(&o.step) &&
-      r.Get(&o.action) && r.GetVec(&o.action_logits, na) && r.GetVec(&o.action_probs, na) &&
+      r.Get(&s.last_horizon_deg) && r.Get(&s.last_object_index) && r.Get(&s.last_object_tag) &&
+      r.Get(&o.step) && r.Get(&o.action) && r.GetVec(&o.action_logits, na) && r.GetVec(&o.action_probs, na) &&
       GetChoice(r, c, &o.object) && GetChoice(r, c, &o.navigation_target) && GetChoice(r, c, &o.receptacle) &&
       r.GetVec(&o.object_logits, n) && r.GetVec(&o.receptacle_logits, n) && r.GetVec(&o.object_tags, n) &&
       r.Get(&o.next_instruction_logit) && r.Get(&o.next_instruction_prob) && r.Get(&o.instruction_index) &&
@@ -123,7 +126,8 @@ absl::StatusOr<PolicyState> PolicyState::Parse(std::string_view bytes, const mod
   const bool network_ok = !stepped || (o.action_probs.size() == na && o.object_logits.size() == n &&
                                        o.action >= 0 && o.action < c.num_actions());
   if (s.steps < 0 || s.instruction < 0 || s.instruction >= ni || s.last_action < -1 ||
-      s.last_action >= c.num_actions() || s.last_front_count < 0 || s.last_front_count > c.objects_per_view[0] ||
+      s.last_action >= c.num_actions() || s.last_front_count < 0 ||
+      s.last_front_count > c.objects_per_view[0] ||
       s.tried.size() != static_cast<size_t>(c.objects_per_view[0]) || s.last_object_index < -1 ||
       s.last_object_index >= c.objects_per_view[0] || !network_ok || s.stops_grounded < 0 ||
       s.instruction_steps < 0 || !std::isfinite(s.last_yaw_deg) || !std::isfinite(s.last_horizon_deg)) {

@@ -120,7 +120,8 @@ absl::Status ServerConfig::Validate() const {
   }
   for (const std::string& o : policy_options) {
     if (o.find('=') == std::string::npos) {
-      return absl::InvalidArgumentError(absl::StrCat("config: policy_options entry '", o, "' is not KEY=VALUE"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("config: policy_options entry '", o, "' is not KEY=VALUE"));
     }
   }
   if (absl::StatusOr<policy::PolicyOptions> p = policy::ResolveOptions(policy, PolicyOptionMap()); !p.ok()) {
@@ -132,8 +133,8 @@ absl::Status ServerConfig::Validate() const {
     }
   }
   if (std::find(policies.begin(), policies.end(), policy) == policies.end()) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("config: policy '", policy, "' is not among policies (", absl::StrJoin(policies, ", "), ")"));
+    return absl::InvalidArgumentError(absl::StrCat("config: policy '", policy, "' is not among policies (",
+                                                   absl::StrJoin(policies, ", "), ")"));
   }
   static const char* kLevels[] = {"trace", "debug", "info", "warn", "error", "critical", "off"};
   if (std::none_of(std::begin(kLevels), std::end(kLevels), [&](const char* l) { return log_level == l; })) {

@@ -51,7 +51,7 @@ class ClassWords {
   bool NamesAnyNotTargetOf(const std::string& action, const std::string& other, const WordSet& words) const;
 
  private:
-  std::vector<std::vector<std::string>> words_;  // per class
+  std::vector<std::vector<std::string>> words_;                  // per class
   absl::flat_hash_map<std::string, std::vector<bool>> targets_;  // per action, per class
 };
 

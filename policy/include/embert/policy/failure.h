@@ -37,8 +37,8 @@ enum class FailureReason : uint8_t {
 };
 inline constexpr int kNumFailureReasons = 23;
 
-// The reason with wire number `value`; nullopt-like kNone with *known = false
-// for a number this library does not know (a newer simulator).
+// The reason with wire number `value`; kNone, with *known set to false, for a
+// number this library does not know (a newer simulator's).
 FailureReason FailureReasonFromNumber(int value, bool* known);
 
 // The simulator's snake_case name ("hand_full"; "none" for kNone).

@@ -67,12 +67,12 @@ struct Revision {
 
 // The step as the policy decided it.
 struct Decision {
-  int step = 0;          // 0-based index among the session's steps (recoveries included)
-  bool network = true;   // false: a rule decided it without the network
-  int action = 0;        // index into the model's actions
+  int step = 0;         // 0-based index among the session's steps (recoveries included)
+  bool network = true;  // false: a rule decided it without the network
+  int action = 0;       // index into the model's actions
   model::ObjectChoice object;
-  int instruction_index = 0;  // the instruction this step used
-  int next_instruction = 0;   // the instruction the next step uses
+  int instruction_index = 0;        // the instruction this step used
+  int next_instruction = 0;         // the instruction the next step uses
   std::vector<Revision> revisions;  // in the order the rules ran
 
   bool advanced() const { return next_instruction != instruction_index; }
@@ -85,8 +85,8 @@ struct Decision {
 struct PolicyState {
   std::string goal;
   std::vector<std::string> instructions;  // "stop." included
-  int steps = 0;        // decisions made so far
-  int instruction = 0;  // the instruction the next step uses
+  int steps = 0;                          // decisions made so far
+  int instruction = 0;                    // the instruction the next step uses
 
   // the last decision
   int last_action = -1;  // -1 before the first step
@@ -101,9 +101,9 @@ struct PolicyState {
   std::vector<uint8_t> tried;  // [front] 1: an interaction since that step acted on it
 
   OutcomeMemory memory;
-  int stops_grounded = 0;  // early_stop
-  int instruction_at = 0;  // instruction_stall: the instruction of the last step,
-  int instruction_steps = 0;          // the steps at it,
+  int stops_grounded = 0;               // early_stop
+  int instruction_at = 0;               // instruction_stall: the instruction of the last step,
+  int instruction_steps = 0;            // the steps at it,
   bool instruction_interacted = false;  // and whether one was an interaction
 
   size_t bytes() const;
