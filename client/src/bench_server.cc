@@ -206,8 +206,10 @@ void AddBenchCommand(CLI::App& app, CommandRun* run) {
   o->server = DefaultServerAddress();
   auto json_path = std::make_shared<std::string>();
   CLI::App* server = bench->add_subcommand("server", "load generator for embertd");
-  server->add_option("--server", o->server,
-                     "embertd address, unix:/path or host:port (default $EMBERT_SERVER, else embertd's own default)")
+  server
+      ->add_option(
+          "--server", o->server,
+          "embertd address, unix:/path or host:port (default $EMBERT_SERVER, else embertd's own default)")
       ->capture_default_str();
   server->add_option("--sessions", o->sessions, "concurrent sessions")->check(CLI::Range(1, 4096));
   server->add_option("--steps", o->steps, "timed steps per session")->check(CLI::Range(1, 1000000));

@@ -165,7 +165,9 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
     r.set_goal(episode.goal());
     for (const std::string& s : episode.instructions()) r.add_instructions(s);
     r.mutable_options()->set_policy(o.policy);
-    for (const auto& [key, value] : o.policy_options) (*r.mutable_options()->mutable_policy_options())[key] = value;
+    for (const auto& [key, value] : o.policy_options) {
+      (*r.mutable_options()->mutable_policy_options())[key] = value;
+    }
     v1::CreateSessionResponse session;
     grpc::ClientContext ctx;
     SetDeadline(&ctx, ep.rpc_timeout);

@@ -1,9 +1,9 @@
 // `embert eval`: many episodes of a split in parallel, a progress line, the
 // per-task-type table of the EmBERT paper (SR, GC, PLW-SR, PLW-GC) and JSON.
-#include <algorithm>
-#include <atomic>
 #include <unistd.h>
 
+#include <algorithm>
+#include <atomic>
 #include <cstdio>
 #include <fstream>
 #include <map>
@@ -40,9 +40,9 @@ struct EvalFlags {
   int max_steps = 0;
   int max_failures = 0;
   int connect_timeout_s = 10;
-  std::string policy;                      // "" : the server's default
+  std::string policy;                       // "" : the server's default
   std::vector<std::string> policy_options;  // KEY=VALUE
-  std::string annotations = "all";         // all | first
+  std::string annotations = "all";          // all | first
 };
 
 // One episode of the evaluation: a task and one of its annotations.
@@ -198,7 +198,7 @@ int RunEval(const EvalFlags& f) {
   TimeSplit time;
   int total_steps = 0;
   std::map<std::string, int> failed;  // "MoveAhead blocked" -> failed steps
-  std::map<std::string, int> revisions;  // steps each policy rule revised
+  std::map<std::string, int> revisions;         // steps each policy rule revised
   std::map<std::string, int> revision_details;  // "object_grounding:search" -> steps
   nlohmann::json detail = nlohmann::json::array();
   for (int i = 0; i < n; ++i) {
@@ -235,17 +235,18 @@ int RunEval(const EvalFlags& f) {
                       {"revisions", r->revisions}});
   }
 
-  const std::string policy_name = !f.policy.empty()                     ? f.policy
+  const std::string policy_name = !f.policy.empty()                   ? f.policy
                                   : *agent_kind == AgentKind::kExpert ? std::string("none")
                                                                       : ep.model.default_policy;
-  std::fprintf(report, "\n%s, agent %s, policy %s: %d tasks, %d episodes (annotations %s; %d errors), %.1f s\n\n",
-              f.split.c_str(), f.agent.c_str(), policy_name.c_str(), num_tasks, n, f.annotations.c_str(), errors,
-              wall_s);
+  std::fprintf(report,
+               "\n%s, agent %s, policy %s: %d tasks, %d episodes (annotations %s; %d errors), %.1f s\n\n",
+               f.split.c_str(), f.agent.c_str(), policy_name.c_str(), num_tasks, n, f.annotations.c_str(),
+               errors, wall_s);
   std::fprintf(report, "%-36s %8s %7s %7s %7s %7s %10s\n", "task type", "episodes", "SR", "GC", "PLW-SR",
-              "PLW-GC", "mean steps");
+               "PLW-GC", "mean steps");
   auto print_row = [report](const std::string& name, const Row& r) {
-    std::fprintf(report, "%-36s %8d %7.1f %7.1f %7.1f %7.1f %10.1f\n", name.c_str(), r.episodes,
-                100 * r.sr(), 100 * r.gc(), 100 * r.plw_sr(), 100 * r.plw_gc(), r.mean_steps());
+    std::fprintf(report, "%-36s %8d %7.1f %7.1f %7.1f %7.1f %10.1f\n", name.c_str(), r.episodes, 100 * r.sr(),
+                 100 * r.gc(), 100 * r.plw_sr(), 100 * r.plw_gc(), r.mean_steps());
   };
   for (const auto& [name, row] : by_type) print_row(name, row);
   print_row("overall", overall);
@@ -273,11 +274,11 @@ int RunEval(const EvalFlags& f) {
   for (const auto& [key, count] : revision_details) std::fprintf(report, " %s %d", key.c_str(), count);
   std::fprintf(report, "%s\n", revision_details.empty() ? " none" : "");
   std::fprintf(report, "\n%d steps, %.2f steps/s with %d jobs\n", total_steps, total_steps / wall_s, f.jobs);
-  std::fprintf(report, 
-      "per step (ms): simulator %.2f  rendering+perception %.2f  render queue %.2f  model %.2f  "
-      "embertd other %.2f  RPC+client %.2f\n",
-      time.sim_world_ms / steps, time.sim_render_ms / steps, time.sim_queue_ms / steps,
-      model_ms / steps, agent_other_ms / steps, rpc_ms / steps);
+  std::fprintf(report,
+               "per step (ms): simulator %.2f  rendering+perception %.2f  render queue %.2f  model %.2f  "
+               "embertd other %.2f  RPC+client %.2f\n",
+               time.sim_world_ms / steps, time.sim_render_ms / steps, time.sim_queue_ms / steps,
+               model_ms / steps, agent_other_ms / steps, rpc_ms / steps);
   if (errors > 0) std::fprintf(stderr, "embert eval: %d episodes failed; first: %s\n", errors, first_error.c_str());
 
   if (!f.json.empty()) {
@@ -342,8 +343,11 @@ void AddEvalCommand(CLI::App& app, CommandRun* run) {
   cmd->add_option("--agent", f->agent, "model (embertd) or expert (the simulator's plan)")
       ->check(CLI::IsMember({"model", "expert"}))
       ->capture_default_str();
-  cmd->add_option("--server", f->server, "embertd address (default $EMBERT_SERVER, else embertd's own default)")->capture_default_str();
-  cmd->add_option("--sim", f->sim, "embert-sim address (default $EMBERT_SIM, else embert-sim's own default)")->capture_default_str();
+  cmd->add_option("--server", f->server,
+                  "embertd address (default $EMBERT_SERVER, else embertd's own default)")
+      ->capture_default_str();
+  cmd->add_option("--sim", f->sim, "embert-sim address (default $EMBERT_SIM, else embert-sim's own default)")
+      ->capture_default_str();
   cmd->add_option("--max-steps", f->max_steps, "step limit per episode (0: 1000)")->check(CLI::Range(0, 1000));
   cmd->add_option("--max-failures", f->max_failures, "failure limit (0: 10)")->check(CLI::Range(0, 1000));
   cmd->add_option("--record", f->record, "write a recording of every episode under this folder");

@@ -78,8 +78,8 @@ void PrintStep(const StepRecord& s) {
   }
   std::string revised;
   for (const std::string& rev : s.revisions) absl::StrAppend(&revised, "  (", rev, ")");
-  std::fprintf(g_report, "%4d  %-15s %-48s instr %d  %s%s\n", s.step, s.action.c_str(), object.c_str(), s.instruction_index,
-              s.success ? "ok" : ("FAILED " + s.failure).c_str(), revised.c_str());
+  std::fprintf(g_report, "%4d  %-15s %-48s instr %d  %s%s\n", s.step, s.action.c_str(), object.c_str(),
+               s.instruction_index, s.success ? "ok" : ("FAILED " + s.failure).c_str(), revised.c_str());
   std::fflush(g_report);
 }
 
@@ -105,7 +105,10 @@ int RunRun(const RunFlags& f) {
   o.max_failures = f.max_failures;
   o.frames = !f.record.empty();
   o.details = o.frames || !f.json.empty();
-  if (!f.quiet) std::fprintf(g_report, "task %s (annotation %d), agent %s\n", f.task.c_str(), f.annotation, f.agent.c_str());
+  if (!f.quiet) {
+    std::fprintf(g_report, "task %s (annotation %d), agent %s\n", f.task.c_str(), f.annotation,
+                 f.agent.c_str());
+  }
   auto result = RunEpisode(ep, o, f.quiet ? nullptr : std::function<void(const StepRecord&)>(PrintStep));
   if (!result.ok()) {
     std::fprintf(stderr, "embert run: %s\n", std::string(result.status().message()).c_str());
@@ -114,8 +117,8 @@ int RunRun(const RunFlags& f) {
   const EpisodeRunResult& r = *result;
   std::fprintf(g_report, "goal: %s\n", r.goal.c_str());
   std::fprintf(g_report, "result: %s  goal conditions %d/%d  steps %d (expert %d)  failures %d  end %s\n",
-              r.success ? "SUCCESS" : "failure", r.gc_met, r.gc_total, r.steps, r.expert_steps,
-              r.failures, r.end_reason.c_str());
+               r.success ? "SUCCESS" : "failure", r.gc_met, r.gc_total, r.steps, r.expert_steps, r.failures,
+               r.end_reason.c_str());
   std::fprintf(g_report, "path-weighted: SR %.3f  GC %.3f\n", r.plw_success, r.plw_gc);
   if (!f.record.empty()) {
     auto rec = WriteRecording(f.record, r, f.agent,
@@ -125,7 +128,7 @@ int RunRun(const RunFlags& f) {
       return 1;
     }
     std::fprintf(g_report, "recording: %s (%d frames, %s)\n", rec->dir.c_str(), rec->frames,
-                rec->video.empty() ? "PNG frames" : "episode.mp4");
+                 rec->video.empty() ? "PNG frames" : "episode.mp4");
   }
   if (f.json == "-") {
     std::printf("%s\n", TrajectoryJson(r, f.agent).c_str());
@@ -147,8 +150,14 @@ void AddRunCommand(CLI::App& app, CommandRun* run) {
   CLI::App* cmd = app.add_subcommand("run", "run one episode: embert-sim observations, embertd actions");
   cmd->add_option("--task", f->task, "ALFRED task <split>/<task>/<trial> or generated/<split>/<seed>[/<task_type>]")->required();
   cmd->add_option("--annotation", f->annotation, "language annotation index")->check(CLI::Range(0, 100));
-  cmd->add_option("--server", f->server, "embertd address, unix:/path or host:port (default $EMBERT_SERVER, else embertd's own default)")->capture_default_str();
-  cmd->add_option("--sim", f->sim, "embert-sim address, unix:/path or host:port (default $EMBERT_SIM, else embert-sim's own default)")->capture_default_str();
+  cmd->add_option(
+         "--server", f->server,
+         "embertd address, unix:/path or host:port (default $EMBERT_SERVER, else embertd's own default)")
+      ->capture_default_str();
+  cmd->add_option(
+         "--sim", f->sim,
+         "embert-sim address, unix:/path or host:port (default $EMBERT_SIM, else embert-sim's own default)")
+      ->capture_default_str();
   cmd->add_option("--agent", f->agent, "model (embertd) or expert (the simulator's plan)")
       ->check(CLI::IsMember({"model", "expert"}))
       ->capture_default_str();

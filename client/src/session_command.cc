@@ -98,7 +98,9 @@ absl::Status LoadRequest(const SessionFlags& f, Req* req) {
 }
 
 void AddCommon(CLI::App* cmd, SessionFlags* f, bool request, bool session) {
-  cmd->add_option("--server", f->server, "embertd address (default $EMBERT_SERVER, else embertd's own default)")->capture_default_str();
+  cmd->add_option("--server", f->server,
+                  "embertd address (default $EMBERT_SERVER, else embertd's own default)")
+      ->capture_default_str();
   if (request) cmd->add_option("--request", f->request, "request JSON file ('-' for stdin)");
   if (session) cmd->add_option("--session", f->session, "session id (overrides the file's)");
   cmd->add_option("--out", f->out, "also write the response JSON to this file");

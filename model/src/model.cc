@@ -166,8 +166,9 @@ absl::StatusOr<Session> Model::NewSession(const std::string& goal, const std::ve
   // reserve the language cache for the longest instruction so later passes do not allocate
   s.text_inputs.reserve(static_cast<size_t>(c.num_hidden_layers) * (max_len - 1) * c.hidden_size);
   s.sep_state.reserve(static_cast<size_t>(c.hidden_size));
-  s.mem_kv.assign(static_cast<size_t>(c.decoder_layers) * 2 * c.decoder_mem_len * c.decoder_heads * c.decoder_head_dim,
-                  0.0f);
+  s.mem_kv.assign(
+      static_cast<size_t>(c.decoder_layers) * 2 * c.decoder_mem_len * c.decoder_heads * c.decoder_head_dim,
+      0.0f);
   return session;
 }
 
@@ -299,7 +300,8 @@ absl::Status Model::SetPrevious(Session& session, int action) const {
   Session::State& s = *session.state_;
   const int na = impl_->config.num_actions();
   if (action < 0 || action >= na) {
-    return absl::InvalidArgumentError(absl::StrCat("SetPrevious: action = ", action, " is outside [0, ", na, ")"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("SetPrevious: action = ", action, " is outside [0, ", na, ")"));
   }
   if (s.step == 0) return absl::FailedPreconditionError("SetPrevious: the session has taken no step yet");
   s.prev_action = action;
@@ -311,8 +313,8 @@ absl::Status Model::SetInstruction(Session& session, int index) const {
   Session::State& s = *session.state_;
   const int n = static_cast<int>(s.instructions.size());
   if (index < 0 || index >= n) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("SetInstruction: index = ", index, " is outside the session's [0, ", n, ") instructions"));
+    return absl::InvalidArgumentError(absl::StrCat("SetInstruction: index = ", index,
+                                                   " is outside the session's [0, ", n, ") instructions"));
   }
   s.instruction = index;
   return absl::OkStatus();

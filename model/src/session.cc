@@ -122,18 +122,19 @@ absl::StatusOr<Session> Model::RestoreSession(const std::string& bytes) const {
   const size_t h = static_cast<size_t>(c.hidden_size);
   const size_t mem = static_cast<size_t>(c.decoder_layers) * 2 * c.decoder_mem_len * c.decoder_heads * c.decoder_head_dim;
   s.text_inputs.reserve(static_cast<size_t>(c.num_hidden_layers) * (longest - 1) * h);
-  const bool ok =
-      r.Get(&s.instruction) && r.Get(&s.step) && r.Get(&s.prev_action) && r.Get(&s.cache_instruction) &&
-      r.Get(&s.text_rows) &&
-      r.GetVec(&s.text_inputs, static_cast<size_t>(c.num_hidden_layers) * max_len * h) &&
-      r.GetVec(&s.sep_state, h) && r.Get(&s.mem_head) && r.Get(&s.mem_filled) && r.GetVec(&s.mem_kv, mem);
+  const bool ok = r.Get(&s.instruction) && r.Get(&s.step) && r.Get(&s.prev_action) &&
+                  r.Get(&s.cache_instruction) && r.Get(&s.text_rows) &&
+                  r.GetVec(&s.text_inputs, static_cast<size_t>(c.num_hidden_layers) * max_len * h) &&
+                  r.GetVec(&s.sep_state, h) && r.Get(&s.mem_head) && r.Get(&s.mem_filled) &&
+                  r.GetVec(&s.mem_kv, mem);
   if (!ok || !r.done()) return Corrupt("truncated or trailing bytes");
   const int ni = static_cast<int>(count);
   const bool cache_ok =
       s.cache_instruction == -1 ||
       (s.cache_instruction >= 0 && s.cache_instruction < ni &&
        s.text_rows == static_cast<int>(s.tokens[static_cast<size_t>(s.cache_instruction)].ids.size()) - 1 &&
-       s.text_inputs.size() == static_cast<size_t>(c.num_hidden_layers) * s.text_rows * h && s.sep_state.size() == h);
+       s.text_inputs.size() == static_cast<size_t>(c.num_hidden_layers) * s.text_rows * h &&
+       s.sep_state.size() == h);
   if (s.instruction < 0 || s.instruction >= ni || s.step < 0 || s.prev_action < 0 ||
       s.prev_action > c.num_actions() || !cache_ok || s.mem_head < 0 || s.mem_head >= c.decoder_mem_len ||
       s.mem_filled < 0 || s.mem_filled > c.decoder_mem_len || s.mem_kv.size() != mem) {

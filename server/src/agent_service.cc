@@ -24,9 +24,10 @@ AgentService::AgentService(const ServerConfig& config, const model::Model& model
   for (const std::string& name : config.policies) {
     presets_[name] = std::move(policy::StepPolicy::Create(model.config(), *policy::Preset(name))).value();
   }
-  default_policy_ = std::move(policy::StepPolicy::Create(
-                                  model.config(), *policy::ResolveOptions(config.policy, config.PolicyOptionMap())))
-                        .value();
+  default_policy_ =
+      std::move(policy::StepPolicy::Create(model.config(),
+                                           *policy::ResolveOptions(config.policy, config.PolicyOptionMap())))
+          .value();
 }
 
 absl::StatusOr<std::shared_ptr<const policy::StepPolicy>> AgentService::SessionPolicy(
@@ -50,7 +51,8 @@ absl::StatusOr<std::shared_ptr<const policy::StepPolicy>> AgentService::SessionP
   if (!options.ok()) {
     return absl::InvalidArgumentError(absl::StrCat("options.policy_options: ", options.status().message()));
   }
-  absl::StatusOr<std::unique_ptr<policy::StepPolicy>> p = policy::StepPolicy::Create(model_.config(), *options);
+  absl::StatusOr<std::unique_ptr<policy::StepPolicy>> p =
+      policy::StepPolicy::Create(model_.config(), *options);
   if (!p.ok()) return p.status();
   return std::shared_ptr<const policy::StepPolicy>(std::move(*p));
 }
@@ -157,8 +159,8 @@ grpc::ServerUnaryReactor* AgentService::Step(grpc::CallbackServerContext*, const
   job->done = [this, reactor, request, response, arrived](StepJob& j) {
     registry_.Release(*j.session, j.session_bytes);
     if (j.status.ok()) {
-      StepOutputToResponse(j.output, j.decision, request->panorama(), model_.config(), j.session->instructions,
-                           request->include_tensors(), response);
+      StepOutputToResponse(j.output, j.decision, request->panorama(), model_.config(),
+                           j.session->instructions, request->include_tensors(), response);
       for (size_t i = 0; i < j.decision.revisions.size(); ++i) {
         const std::string_view rule = j.decision.revisions[i].rule;
         bool first = true;  // a step counts once per rule

@@ -5,8 +5,10 @@
 #include "absl/strings/str_cat.h"
 
 // the policy library's FailureReason has the wire numbers (common.proto)
-static_assert(static_cast<int>(embert::policy::FailureReason::kBlocked) == embert::v1::FAILURE_REASON_BLOCKED);
-static_assert(static_cast<int>(embert::policy::FailureReason::kNoKnife) == embert::v1::FAILURE_REASON_NO_KNIFE);
+static_assert(static_cast<int>(embert::policy::FailureReason::kBlocked) ==
+              embert::v1::FAILURE_REASON_BLOCKED);
+static_assert(static_cast<int>(embert::policy::FailureReason::kNoKnife) ==
+              embert::v1::FAILURE_REASON_NO_KNIFE);
 static_assert(static_cast<int>(embert::policy::FailureReason::kEpisodeOver) ==
               embert::v1::FAILURE_REASON_EPISODE_OVER);
 static_assert(embert::policy::kNumFailureReasons == embert::v1::FailureReason_ARRAYSIZE);
@@ -53,14 +55,15 @@ absl::Status OutcomeFromRequest(const v1::StepRequest& request, const model::Mod
   out->reported = true;
   out->succeeded = r.success();
   bool known = true;
-  out->reason = r.success() ? policy::FailureReason::kNone : policy::FailureReasonFromNumber(r.failure_reason(), &known);
+  out->reason = r.success() ? policy::FailureReason::kNone
+                            : policy::FailureReasonFromNumber(r.failure_reason(), &known);
   if (r.action() == v1::ACTION_UNSPECIFIED) return absl::OkStatus();
   for (int a = 0; a < config.num_actions(); ++a) {
     if (ActionFromName(config.actions[static_cast<size_t>(a)]) == r.action()) out->action = a;
   }
   if (out->action < 0) {
-    return absl::InvalidArgumentError(absl::StrCat("last_action_result.action = ", static_cast<int>(r.action()),
-                                                   " is not one of the model's actions"));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "last_action_result.action = ", static_cast<int>(r.action()), " is not one of the model's actions"));
   }
   return absl::OkStatus();
 }
@@ -78,9 +81,8 @@ v1::Action ActionFromName(const std::string& name) {
 }
 
 void StepOutputToResponse(const model::StepOutput& out, const policy::Decision& d, const v1::Panorama& p,
-                          const model::ModelConfig& config,
-                          const std::vector<std::string>& instructions, bool include_tensors,
-                          v1::StepResponse* r) {
+                          const model::ModelConfig& config, const std::vector<std::string>& instructions,
+                          bool include_tensors, v1::StepResponse* r) {
   const auto name_of = [&](int a) {
     return a >= 0 && a < config.num_actions() ? config.actions[static_cast<size_t>(a)] : std::string();
   };

@@ -40,11 +40,11 @@ void AddServerFlags(CLI::App& app, ServerFlags* f) {
     std::visit(
         [&](auto field) {
           const std::string shown = ServerConfigValue(d, k);
-          CLI::Option* opt = app.add_option(FlagName(k), f->values.*field,
-                                            absl::StrCat(k.help, shown == "\"\"" || shown == "[]" ? "" : " (default " + shown + ")"));
-          f->overrides.emplace_back(opt, [field](const ServerConfig& from, ServerConfig* to) {
-            to->*field = from.*field;
-          });
+          CLI::Option* opt = app.add_option(
+              FlagName(k), f->values.*field,
+              absl::StrCat(k.help, shown == "\"\"" || shown == "[]" ? "" : " (default " + shown + ")"));
+          f->overrides.emplace_back(
+              opt, [field](const ServerConfig& from, ServerConfig* to) { to->*field = from.*field; });
         },
         k.field);
   }

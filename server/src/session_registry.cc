@@ -26,7 +26,9 @@ absl::StatusOr<std::shared_ptr<SessionEntry>> SessionRegistry::Create(NewSession
   {
     absl::MutexLock l(&entry->mu);
     entry->session = std::move(spec.session);
-    if (entry->policy != nullptr) entry->policy_state = entry->policy->NewState(entry->goal, entry->instructions);
+    if (entry->policy != nullptr) {
+      entry->policy_state = entry->policy->NewState(entry->goal, entry->instructions);
+    }
   }
   absl::Time now = clock_();
   entry->created = now;

@@ -131,7 +131,8 @@ absl::Status RenderPolicyTrajectory(const sim::ReplayEpisode& episode, const Pol
 
     // the model's proposal, as embertd makes it: the network through the session's policy
     mi.Fill(r.panorama, e.world(), c);
-    if (absl::Status ms = policy::RunStep(m, rules, *session, state, mi.input, outcome, &mo, &decision); !ms.ok()) {
+    if (absl::Status ms = policy::RunStep(m, rules, *session, state, mi.input, outcome, &mo, &decision);
+        !ms.ok()) {
       return absl::InternalError(absl::StrCat("step ", t, ": model: ", ms.message()));
     }
     const sim::ActionType proposal = sim_of[static_cast<size_t>(decision.action)];

@@ -76,9 +76,9 @@ Daemon* EndToEnd::sim_ = nullptr;
 // replay through rendered masks does
 TEST_F(EndToEnd, ExpertEvalMatchesReplayThroughMasks) {
   const std::string json = *dir_ + "/eval_expert.json";
-  CommandResult r = RunCommand(Client({"eval", "--split", "valid_seen", "--agent", "expert", "--limit", "20",
-                                       "--stride", "12", "--jobs", "2", "--annotations", "first", "--sim",
-                                       *sim_sock_, "--json", json}));
+  CommandResult r = RunCommand(
+      Client({"eval", "--split", "valid_seen", "--agent", "expert", "--limit", "20", "--stride", "12",
+              "--jobs", "2", "--annotations", "first", "--sim", *sim_sock_, "--json", json}));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("overall"), std::string::npos) << r.out;
   nlohmann::json j = nlohmann::json::parse(ReadFile(json));
@@ -122,9 +122,9 @@ TEST_F(EndToEnd, ModelEvalRunsEveryAnnotationUnderThePolicyAskedFor) {
   for (const std::string policy : {"", "guided"}) {
     // the default run writes a file; the guided one writes the JSON to stdout (--json -)
     const std::string json = policy.empty() ? *dir_ + "/eval_model.json" : "-";
-    std::vector<std::string> args = {"eval", "--split", "valid_seen", "--limit", "2", "--stride", "97", "--jobs",
-                                     "2", "--max-steps", "6", "--server", *agent_sock_, "--sim", *sim_sock_,
-                                     "--json", json};
+    std::vector<std::string> args = {"eval",       "--split", "valid_seen", "--limit",     "2", "--stride",
+                                     "97",         "--jobs",  "2",          "--max-steps", "6", "--server",
+                                     *agent_sock_, "--sim",   *sim_sock_,   "--json",      json};
     if (!policy.empty()) args.insert(args.end(), {"--policy", policy});
     CommandResult r = RunCommand(Client(args));
     ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -160,7 +160,8 @@ TEST_F(EndToEnd, HealthInfoAndStatsSayWhatTheDaemonsServe) {
   EXPECT_EQ(health.exit_code, 0) << health.err << health.out;
   EXPECT_NE(health.out.find("embertd"), std::string::npos) << health.out;
   EXPECT_NE(health.out.find("SERVING"), std::string::npos) << health.out;
-  CommandResult json = RunCommand(Client({"health", "--server", *agent_sock_, "--sim", *sim_sock_, "--json", "-"}));
+  CommandResult json =
+      RunCommand(Client({"health", "--server", *agent_sock_, "--sim", *sim_sock_, "--json", "-"}));
   ASSERT_EQ(json.exit_code, 0) << json.err;
   nlohmann::json h = nlohmann::json::parse(json.out);
   EXPECT_EQ(h["embertd"]["status"], "SERVING");

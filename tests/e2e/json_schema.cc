@@ -81,7 +81,9 @@ std::string ValidateEvalJson(const nlohmann::json& j) {
   if (!e.empty()) return e;
   if (j["agent"] != "model" && j["agent"] != "expert") return "eval.agent is not model|expert";
   if (j["annotations"] != "all" && j["annotations"] != "first") return "eval.annotations is not all|first";
-  if (j["tasks"].get<int>() > j["episodes"].get<int>() + j["errors"].get<int>()) return "eval.tasks > episodes";
+  if (j["tasks"].get<int>() > j["episodes"].get<int>() + j["errors"].get<int>()) {
+    return "eval.tasks > episodes";
+  }
   int sum = 0;
   for (const auto& [type, row] : j["by_task_type"].items()) {
     if (e.empty()) e = Aggregate(row, "by_task_type." + type);

@@ -489,6 +489,5 @@ TEST_F(SessionTest, SessionsFromAnotherModelAreRefused) {
   EXPECT_FALSE(model_->Step(empty, input_, &o).ok());
 }
 
-
 }  // namespace
 }  // namespace embert::model

@@ -81,8 +81,9 @@ TEST(ServerConfigTest, RefusesUnknownKeysWrongTypesAndRanges) {
   EXPECT_NE(s.message().find("max_batch = 0 is outside [1, 256]"), absl::string_view::npos) << s;
   c = WithModel();
   c.policy = "clever";
-  EXPECT_NE(c.Validate().message().find("config: policy: policy 'clever' is not one of embert, guided, network"),
-            absl::string_view::npos)
+  EXPECT_NE(
+      c.Validate().message().find("config: policy: policy 'clever' is not one of embert, guided, network"),
+      absl::string_view::npos)
       << c.Validate();
   c = WithModel();
   c.policy_options = {"loop_escape.arrivals=1001"};
@@ -95,7 +96,8 @@ TEST(ServerConfigTest, RefusesUnknownKeysWrongTypesAndRanges) {
       << c.Validate();
   c = WithModel();
   c.policies = {"guided"};
-  EXPECT_NE(c.Validate().message().find("policy 'embert' is not among policies (guided)"), absl::string_view::npos)
+  EXPECT_NE(c.Validate().message().find("policy 'embert' is not among policies (guided)"),
+            absl::string_view::npos)
       << c.Validate();
   c = WithModel();
   c.listen = {"localhost"};
@@ -183,9 +185,11 @@ TEST(ServerFlagsTest, FlagsOverrideTheFileWhichOverridesDefaults) {
                            "--policy-option", "instruction_stall.steps=20"});
   ASSERT_TRUE(guided.ok()) << guided.status();
   EXPECT_EQ(guided->policy, "guided");
-  EXPECT_EQ(guided->policy_options, (std::vector<std::string>{"loop_escape=off", "instruction_stall.steps=20"}));
+  EXPECT_EQ(guided->policy_options,
+            (std::vector<std::string>{"loop_escape=off", "instruction_stall.steps=20"}));
   auto bad = ParseArgs({"--config", path, "--policy-option", "loop_escape.arrivals=x"});
-  EXPECT_NE(bad.status().message().find("loop_escape.arrivals = 'x' is not an integer"), absl::string_view::npos)
+  EXPECT_NE(bad.status().message().find("loop_escape.arrivals = 'x' is not an integer"),
+            absl::string_view::npos)
       << bad.status();
 
   auto missing = ParseArgs({"--config", path + ".absent"});

@@ -284,10 +284,10 @@ TEST_F(EmbertdTest, EveryPresetDecidesAsThePolicyLibraryInProcess) {
   EmbertdProcess server = StartServer({"--max-batch", "4", "--max-queue-delay-us", "3000"}, "warn", *dir);
   auto stub = Connect(server.addresses()[0]);
   const policy::FailureReason kReasons[] = {
-      policy::FailureReason::kBlocked,       policy::FailureReason::kNotVisible,
-      policy::FailureReason::kHandEmpty,     policy::FailureReason::kHandFull,
+      policy::FailureReason::kBlocked,          policy::FailureReason::kNotVisible,
+      policy::FailureReason::kHandEmpty,        policy::FailureReason::kHandFull,
       policy::FailureReason::kReceptacleClosed, policy::FailureReason::kAlreadyOpen};
-  std::map<std::string, uint64_t> counted;  // revisions by rule, from the responses
+  std::map<std::string, uint64_t> counted;                // revisions by rule, from the responses
   std::map<std::string, std::set<std::string>> rules_of;  // preset -> rules that revised
   client::PanoramaShape shape;
   shape.feature_dim = c.visual_feature_dim;
@@ -319,7 +319,9 @@ TEST_F(EmbertdTest, EveryPresetDecidesAsThePolicyLibraryInProcess) {
       policy::Outcome outcome;
       for (int t = 0; t < 40; ++t) {
         // a failed action changes nothing: the simulator shows the same panorama again
-        if (!outcome.reported || outcome.succeeded) *step.mutable_panorama() = client::RandomPanorama(shape, rng);
+        if (!outcome.reported || outcome.succeeded) {
+          *step.mutable_panorama() = client::RandomPanorama(shape, rng);
+        }
         v1::StepResponse r;
         grpc::Status gs = Step(stub.get(), step, &r);
         ASSERT_TRUE(gs.ok()) << what << " step " << t << ": " << gs.error_message();

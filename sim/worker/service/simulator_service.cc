@@ -13,7 +13,8 @@
 // common.proto's FailureReason carries the simulator's numbers
 static_assert(static_cast<int>(embert::sim::FailureReason::kBlocked) == embert::v1::FAILURE_REASON_BLOCKED);
 static_assert(static_cast<int>(embert::sim::FailureReason::kNoKnife) == embert::v1::FAILURE_REASON_NO_KNIFE);
-static_assert(static_cast<int>(embert::sim::FailureReason::kEpisodeOver) == embert::v1::FAILURE_REASON_EPISODE_OVER);
+static_assert(static_cast<int>(embert::sim::FailureReason::kEpisodeOver) ==
+              embert::v1::FAILURE_REASON_EPISODE_OVER);
 
 namespace embert::sim_worker {
 namespace {

@@ -8,11 +8,11 @@
 #include <memory>
 #include <string>
 
+#include <map>
+#include <memory>
 #include "absl/status/status.h"
 #include "embert/model/model.h"
 #include "embert/rpc/server_support.h"
-#include <map>
-#include <memory>
 
 #include "embert/policy/policy.h"
 #include "embert/server/config.h"
@@ -62,7 +62,8 @@ class AgentService final : public v1::Agent::CallbackService {
   absl::Status DoCreateSession(const v1::CreateSessionRequest& request,
                                v1::CreateSessionResponse* response);
   // The policy a CreateSession asks for; INVALID_ARGUMENT naming what the server refuses.
-  absl::StatusOr<std::shared_ptr<const policy::StepPolicy>> SessionPolicy(const v1::SessionOptions& options) const;
+  absl::StatusOr<std::shared_ptr<const policy::StepPolicy>> SessionPolicy(
+      const v1::SessionOptions& options) const;
   // Finishes `reactor` with `status`, counting a refusal.
   void Finish(grpc::ServerUnaryReactor* reactor, const absl::Status& status, bool is_step);
 

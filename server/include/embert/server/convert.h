@@ -41,8 +41,7 @@ absl::Status OutcomeFromRequest(const v1::StepRequest& request, const model::Mod
 // request's (for the boxes of chosen detections); `instructions` are the
 // session's, "stop." included.
 void StepOutputToResponse(const model::StepOutput& out, const policy::Decision& decision,
-                          const v1::Panorama& panorama,
-                          const model::ModelConfig& config,
+                          const v1::Panorama& panorama, const model::ModelConfig& config,
                           const std::vector<std::string>& instructions, bool include_tensors,
                           v1::StepResponse* response);
 

@@ -33,7 +33,7 @@ struct StepJob {
   std::shared_ptr<SessionEntry> session;  // the key: one job per session runs at a time
   // what the request reports of the session's previous action
   policy::Outcome outcome;
-  bool network = true;  // set by the executor: false when a policy rule decided the step alone
+  bool network = true;        // set by the executor: false when a policy rule decided the step alone
   policy::Decision decision;  // set by the executor
   PanoramaInput input;
   model::StepOutput output;
