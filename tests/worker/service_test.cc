@@ -108,6 +108,65 @@ TEST(TaskCatalog, ListsAndLoadsAlfred) {
   EXPECT_EQ(catalog.Load("valid_seen/nope/trial", 0).status().code(), absl::StatusCode::kNotFound);
 }
 
+// offsets and annotations are uint32 on the wire: the largest ones page past the end or are
+// refused by their unsigned value, never read as negative indexes
+TEST(TaskCatalog, LargeOffsetsAndAnnotationsStayUnsigned) {
+  TaskCatalog catalog(EMBERT_ALFRED_DIR);
+  int total = 0;
+  auto all = catalog.List("valid_seen", "", 0, 0, &total);
+  ASSERT_TRUE(all.ok()) << all.status();
+  const int n = total;
+  for (uint32_t offset : {static_cast<uint32_t>(n), 1u << 31, 4294967295u}) {
+    for (uint32_t limit : {0u, 5u, 10000u}) {
+      auto page = catalog.List("valid_seen", "", offset, limit, &total);
+      ASSERT_TRUE(page.ok()) << page.status();
+      EXPECT_TRUE(page->empty()) << offset << " " << limit;
+      EXPECT_EQ(total, n);
+    }
+  }
+  auto last = catalog.List("valid_seen", "", static_cast<uint32_t>(n - 1), 10000, &total);
+  ASSERT_TRUE(last.ok());
+  ASSERT_EQ(last->size(), 1u);
+  EXPECT_EQ(last->front().ref, all->back().ref);
+  auto bad = catalog.Load(kLookAt, 4294967295u);
+  EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(bad.status().message().find("annotation = 4294967295 is outside [0, 3)"), std::string::npos)
+      << bad.status();
+  auto generated = catalog.LoadGenerated("valid_seen", 1, "", 4294967295u);
+  EXPECT_NE(generated.status().message().find("annotation = 4294967295 is outside"), std::string::npos)
+      << generated.status();
+}
+
+TEST(Validate, ListTasksLimitsOffsetsAndSeeds) {
+  v1::ListTasksRequest r;
+  r.set_split("valid_seen");
+  r.set_offset(4294967295u);
+  r.set_limit(10000);
+  EXPECT_TRUE(ValidateListTasks(r).ok());
+  r.set_limit(10001);
+  EXPECT_NE(ValidateListTasks(r).message().find("limit = 10001 is above 10000"), std::string::npos);
+  r.set_split("generated/valid_seen");
+  r.set_offset(0);
+  r.set_limit(1000);
+  EXPECT_TRUE(ValidateListTasks(r).ok());
+  r.set_limit(1001);  // was silently listed as 1000
+  auto s = ValidateListTasks(r);
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("limit = 1001 is above 1000"), std::string::npos) << s;
+  r.set_limit(4294967295u);
+  EXPECT_NE(ValidateListTasks(r).message().find("limit = 4294967295 is above 1000"), std::string::npos);
+  r.set_limit(0);
+  r.set_offset(3);
+  EXPECT_NE(ValidateListTasks(r).message().find("offset = 3 must be 0"), std::string::npos);
+  r.set_offset(0);
+  r.set_seed(18446744073709551615u - 19);  // the 20 default tasks end at the largest seed
+  EXPECT_TRUE(ValidateListTasks(r).ok());
+  r.set_seed(18446744073709551615u - 18);
+  EXPECT_NE(ValidateListTasks(r).message().find("seed = 18446744073709551597 with 20 tasks passes"),
+            std::string::npos)
+      << ValidateListTasks(r);
+}
+
 TEST(EpisodeRegistry, CapacityExpiryAndNotFound) {
   absl::Time now = absl::Now();
   EpisodeRegistry registry(2, [&now] { return now; });
@@ -369,6 +428,41 @@ TEST_F(SimServerTest, ErrorsCapacityAndExpiry) {
   EXPECT_NE(expired.error_message().find("expired"), std::string::npos) << expired.error_message();
   EXPECT_EQ(server_->service().registry().size(), 0);
   EXPECT_TRUE(Create(&e3).ok());
+}
+
+// ListTasks with offset >= 2^31 once killed embert-sim (the offset was cast to int), and just
+// below that built its response from memory outside the task list; CreateEpisode said
+// "annotation = -1" for 4294967295
+TEST_F(SimServerTest, LargeOffsetsAndAnnotationsOverGrpc) {
+  v1::ListTasksRequest lr;
+  lr.set_split("valid_seen");
+  v1::ListTasksResponse all;
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub_->ListTasks(&ctx, lr, &all).ok());
+  }
+  ASSERT_GT(all.total(), 0u);
+  for (uint32_t offset : {all.total(), 1u << 31, (1u << 31) + 1, 4294967295u}) {
+    for (uint32_t limit : {0u, 1u, 10000u}) {
+      grpc::ClientContext ctx;
+      lr.set_offset(offset);
+      lr.set_limit(limit);
+      v1::ListTasksResponse page;
+      grpc::Status s = stub_->ListTasks(&ctx, lr, &page);
+      ASSERT_TRUE(s.ok()) << offset << ": " << s.error_message();
+      EXPECT_EQ(page.tasks_size(), 0) << offset;
+      EXPECT_EQ(page.total(), all.total());
+    }
+  }
+  grpc::ClientContext ctx;
+  v1::CreateEpisodeRequest cr;
+  cr.mutable_task()->set_alfred(kLookAt);
+  cr.set_annotation(4294967295u);
+  v1::CreateEpisodeResponse ep;
+  grpc::Status s = stub_->CreateEpisode(&ctx, cr, &ep);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(s.error_message().find("annotation = 4294967295 is outside [0, 3)"), std::string::npos)
+      << s.error_message();
 }
 
 // procedural tasks through the same RPCs: listed, built, and solved by the expert through masks

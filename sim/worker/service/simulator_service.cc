@@ -82,8 +82,9 @@ absl::Status SimulatorService::DoListTasks(const v1::ListTasksRequest& r,
                                            v1::ListTasksResponse* out) {
   if (absl::Status s = ValidateListTasks(r); !s.ok()) return s;
   if (r.split().rfind("generated/", 0) == 0) {
-    const int limit = r.limit() > 0 ? std::min<int>(static_cast<int>(r.limit()), 1000) : 20;
-    auto tasks = catalog_.ListGenerated(r.split().substr(10), r.seed(), limit);
+    // ValidateListTasks has bounded the limit and seed + limit
+    const uint32_t count = r.limit() > 0 ? r.limit() : kDefaultGeneratedListLimit;
+    auto tasks = catalog_.ListGenerated(r.split().substr(10), r.seed(), count);
     if (!tasks.ok()) return tasks.status();
     for (const TaskListing& t : *tasks) {
       v1::TaskInfo* info = out->add_tasks();
@@ -98,8 +99,7 @@ absl::Status SimulatorService::DoListTasks(const v1::ListTasksRequest& r,
     return absl::OkStatus();
   }
   int total = 0;
-  auto tasks = catalog_.List(r.split(), r.task_type(), static_cast<int>(r.offset()),
-                             static_cast<int>(r.limit()), &total);
+  auto tasks = catalog_.List(r.split(), r.task_type(), r.offset(), r.limit(), &total);
   if (!tasks.ok()) return tasks.status();
   for (const TaskListing& t : *tasks) {
     v1::TaskInfo* info = out->add_tasks();
@@ -119,9 +119,8 @@ absl::Status SimulatorService::DoCreateEpisode(const v1::CreateEpisodeRequest& r
   if (absl::Status s = ValidateCreateEpisode(r, config_.idle_timeout_s); !s.ok()) return s;
   auto task = r.task().has_generated()
                   ? catalog_.LoadGenerated(r.task().generated().split(), r.task().generated().seed(),
-                                           r.task().generated().task_type(),
-                                           static_cast<int>(r.annotation()))
-                  : catalog_.Load(r.task().alfred(), static_cast<int>(r.annotation()));
+                                           r.task().generated().task_type(), r.annotation())
+                  : catalog_.Load(r.task().alfred(), r.annotation());
   if (!task.ok()) return task.status();
   if (absl::Status s = registry_.Reserve(); !s.ok()) return s;
   EpisodeLimits limits;

@@ -81,8 +81,8 @@ absl::StatusOr<TaskCatalog::Split*> TaskCatalog::GetSplit(const std::string& spl
 }
 
 absl::StatusOr<std::vector<TaskListing>> TaskCatalog::List(const std::string& split,
-                                                           const std::string& task_type,
-                                                           int offset, int limit, int* total) {
+                                                           const std::string& task_type, uint32_t offset,
+                                                           uint32_t limit, int* total) {
   absl::StatusOr<Split*> s = GetSplit(split);
   if (!s.ok()) return s.status();
   Split& sp = **s;
@@ -114,12 +114,14 @@ absl::StatusOr<std::vector<TaskListing>> TaskCatalog::List(const std::string& sp
     if (task_type.empty() || t.task_type == task_type) matching.push_back(t);
   }
   *total = static_cast<int>(matching.size());
-  const int begin = std::min(offset, *total);
-  const int end = limit > 0 ? std::min(*total, begin + limit) : *total;
-  return std::vector<TaskListing>(matching.begin() + begin, matching.begin() + end);
+  // unsigned throughout: an offset past the end is an empty page, never a negative index
+  const size_t begin = std::min<size_t>(offset, matching.size());
+  const size_t end = limit > 0 ? std::min<size_t>(matching.size(), begin + limit) : matching.size();
+  return std::vector<TaskListing>(matching.begin() + static_cast<std::ptrdiff_t>(begin),
+                                  matching.begin() + static_cast<std::ptrdiff_t>(end));
 }
 
-absl::StatusOr<sim::ReplayEpisode> TaskCatalog::Load(const std::string& ref, int annotation) {
+absl::StatusOr<sim::ReplayEpisode> TaskCatalog::Load(const std::string& ref, uint32_t annotation) {
   if (absl::Status v = ValidateTaskRef(ref, "task.alfred"); !v.ok()) return v;
   const size_t slash = ref.find('/');
   absl::StatusOr<Split*> s = GetSplit(ref.substr(0, slash));
@@ -135,21 +137,20 @@ absl::StatusOr<sim::ReplayEpisode> TaskCatalog::Load(const std::string& ref, int
   if (!text.ok()) return text.status();
   auto anns = ReadAnnotations(*text, (*s)->source->path(it->second));
   if (!anns.ok()) return anns.status();
-  if (annotation < 0 || annotation >= static_cast<int>(anns->size())) {
+  if (annotation >= anns->size()) {
     return absl::InvalidArgumentError(absl::StrCat("annotation = ", annotation,
                                                    " is outside [0, ", anns->size(), ") for ",
                                                    ref));
   }
-  const Annotation& a = (*anns)[static_cast<size_t>(annotation)];
+  const Annotation& a = (*anns)[annotation];
   if (!a.goal.empty()) episode->goal = a.goal;
   if (!a.instructions.empty()) episode->instructions = a.instructions;
   return episode;
 }
 
-absl::StatusOr<sim::ReplayEpisode> TaskCatalog::LoadGenerated(const std::string& split,
-                                                              uint64_t seed,
+absl::StatusOr<sim::ReplayEpisode> TaskCatalog::LoadGenerated(const std::string& split, uint64_t seed,
                                                               const std::string& task_type,
-                                                              int annotation) {
+                                                              uint32_t annotation) {
   auto s = sim::procgen::SplitFromName(split);
   if (!s.ok()) {
     return absl::InvalidArgumentError(absl::StrCat("task.generated.split = \"", split.substr(0, 64),
@@ -167,28 +168,27 @@ absl::StatusOr<sim::ReplayEpisode> TaskCatalog::LoadGenerated(const std::string&
   }
   auto task = sim::procgen::GenerateTaskFromSpec(*s, seed, type ? &*type : nullptr);
   if (!task.ok()) return task.status();
-  if (annotation < 0 || annotation >= static_cast<int>(task->annotations.size())) {
+  if (annotation >= task->annotations.size()) {
     return absl::InvalidArgumentError(absl::StrCat("annotation = ", annotation, " is outside [0, ",
                                                    task->annotations.size(), ")"));
   }
   sim::ReplayEpisode episode = sim::procgen::ToReplayEpisode(*task);
-  const auto& a = task->annotations[static_cast<size_t>(annotation)];
+  const auto& a = task->annotations[annotation];
   episode.goal = a.task_desc;
   episode.instructions = a.high_descs;
   return episode;
 }
 
 absl::StatusOr<std::vector<TaskListing>> TaskCatalog::ListGenerated(const std::string& split,
-                                                                   uint64_t first_seed,
-                                                                   int limit) {
+                                                                    uint64_t first_seed, uint32_t count) {
   auto s = sim::procgen::SplitFromName(split);
   if (!s.ok()) {
     return absl::InvalidArgumentError(absl::StrCat(
         "split = \"generated/", split.substr(0, 64), "\": train, valid_seen or valid_unseen"));
   }
   std::vector<TaskListing> out;
-  for (int k = 0; k < limit; ++k) {
-    const uint64_t seed = first_seed + static_cast<uint64_t>(k);
+  for (uint32_t k = 0; k < count; ++k) {
+    const uint64_t seed = first_seed + k;
     auto task = sim::procgen::GenerateTaskFromSpec(*s, seed, nullptr);
     if (!task.ok()) return task.status();
     TaskListing t;

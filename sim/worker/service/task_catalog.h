@@ -35,26 +35,28 @@ class TaskCatalog {
   explicit TaskCatalog(std::string alfred_root);
 
   // The tasks of `split` (a folder under json_2.1.0), sorted by ref, filtered
-  // by task type when `task_type` is not empty; `*total` gets the count
-  // before paging. NOT_FOUND for a missing split.
-  absl::StatusOr<std::vector<TaskListing>> List(const std::string& split,
-                                                const std::string& task_type, int offset,
-                                                int limit, int* total);
+  // by task type when `task_type` is not empty, from the `offset`-th on (an
+  // offset at or past the end gives none), at most `limit` of them (0: all);
+  // `*total` gets the count before paging. NOT_FOUND for a missing split.
+  absl::StatusOr<std::vector<TaskListing>> List(const std::string& split, const std::string& task_type,
+                                                uint32_t offset, uint32_t limit, int* total);
 
   // The episode of `ref` with the language of annotation `annotation`.
   // INVALID_ARGUMENT for a malformed ref ("task.alfred") or an annotation
   // out of range; NOT_FOUND for a ref that names no trajectory.
-  absl::StatusOr<sim::ReplayEpisode> Load(const std::string& ref, int annotation);
+  absl::StatusOr<sim::ReplayEpisode> Load(const std::string& ref, uint32_t annotation);
 
   // A procedural task (DESIGN §4): the generator's task for (split, seed) of
   // `task_type` ("" = seed mod 7). INVALID_ARGUMENT naming "task.generated.*"
   // for an unknown split or type or an annotation out of range.
   absl::StatusOr<sim::ReplayEpisode> LoadGenerated(const std::string& split, uint64_t seed,
-                                                   const std::string& task_type, int annotation);
+                                                   const std::string& task_type, uint32_t annotation);
 
-  // Listings of `limit` generated tasks of `split` for seeds first_seed, first_seed + 1, ...
-  absl::StatusOr<std::vector<TaskListing>> ListGenerated(const std::string& split,
-                                                         uint64_t first_seed, int limit);
+  // Listings of `count` generated tasks of `split` for seeds first_seed,
+  // first_seed + 1, ... (the caller keeps first_seed + count - 1 within
+  // uint64, ValidateListTasks).
+  absl::StatusOr<std::vector<TaskListing>> ListGenerated(const std::string& split, uint64_t first_seed,
+                                                         uint32_t count);
 
   const std::string& root() const { return root_; }
 

@@ -1,5 +1,6 @@
 #include "service/validate.h"
 
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -29,9 +30,25 @@ absl::Status ValidateEpisodeId(const std::string& id) {
 
 absl::Status ValidateListTasks(const v1::ListTasksRequest& r) {
   if (r.split().empty()) return absl::InvalidArgumentError("split is empty");
-  if (r.limit() > kMaxListLimit) {
+  if (r.split().rfind("generated/", 0) != 0) {
+    if (r.limit() > kMaxListLimit) {
+      return absl::InvalidArgumentError(absl::StrCat("limit = ", r.limit(), " is above ", kMaxListLimit));
+    }
+    return absl::OkStatus();
+  }
+  if (r.limit() > kMaxGeneratedListLimit) {
     return absl::InvalidArgumentError(
-        absl::StrCat("limit = ", r.limit(), " is above ", kMaxListLimit));
+        absl::StrCat("limit = ", r.limit(), " is above ", kMaxGeneratedListLimit, " for a generated split"));
+  }
+  if (r.offset() != 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("offset = ", r.offset(), " must be 0 for a generated split (it pages by seed)"));
+  }
+  const uint64_t count = r.limit() > 0 ? r.limit() : kDefaultGeneratedListLimit;
+  if (r.seed() > std::numeric_limits<uint64_t>::max() - (count - 1)) {
+    return absl::InvalidArgumentError(absl::StrCat("seed = ", r.seed(), " with ", count,
+                                                   " tasks passes the largest seed ",
+                                                   std::numeric_limits<uint64_t>::max()));
   }
   return absl::OkStatus();
 }

@@ -3,6 +3,7 @@
 #ifndef EMBERT_SIM_WORKER_SERVICE_VALIDATE_H_
 #define EMBERT_SIM_WORKER_SERVICE_VALIDATE_H_
 
+#include <cstdint>
 #include <optional>
 
 #include "absl/status/status.h"
@@ -17,9 +18,14 @@ inline constexpr int kMaxStepsLimit = 1000;
 inline constexpr int kMaxFailuresLimit = 1000;
 inline constexpr int kMaxIdLength = 64;
 inline constexpr int kMaxObjectIdLength = 256;
-inline constexpr int kMaxListLimit = 10000;
+inline constexpr uint32_t kMaxListLimit = 10000;            // ListTasks of an ALFRED split
+inline constexpr uint32_t kMaxGeneratedListLimit = 1000;    // ListTasks of "generated/<split>"
+inline constexpr uint32_t kDefaultGeneratedListLimit = 20;  // its limit 0
 
 absl::Status ValidateEpisodeId(const std::string& id);
+// split non-empty; an ALFRED split's limit at most kMaxListLimit; a generated
+// split's limit at most kMaxGeneratedListLimit, offset 0 (it pages by seed)
+// and its last seed, seed + limit - 1, within uint64.
 absl::Status ValidateListTasks(const v1::ListTasksRequest& r);
 absl::Status ValidateCreateEpisode(const v1::CreateEpisodeRequest& r, int server_idle_timeout_s);
 
