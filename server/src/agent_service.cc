@@ -4,6 +4,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "embert/rpc/quoted_value.h"
 #include "embert/server/convert.h"
 #include "embert/server/step_executor.h"
 #include "embert/server/validate.h"
@@ -34,8 +35,8 @@ absl::StatusOr<std::shared_ptr<const policy::StepPolicy>> AgentService::SessionP
   if (o.policy().empty() && o.policy_options().empty()) return default_policy_;
   const std::string& name = o.policy().empty() ? config_.policy : o.policy();
   if (!presets_.contains(name)) {
-    return absl::InvalidArgumentError(absl::StrCat("options.policy = '", name.substr(0, 64),
-                                                   "' is not one this server allows (",
+    return absl::InvalidArgumentError(absl::StrCat("options.policy = ", rpc::QuotedValue(name),
+                                                   " is not one this server allows (",
                                                    absl::StrJoin(config_.policies, ", "), ")"));
   }
   if (o.policy_options().empty()) return o.policy().empty() ? default_policy_ : presets_.at(name);

@@ -4,6 +4,7 @@
 #include <cstdint>
 
 #include "absl/strings/str_cat.h"
+#include "embert/rpc/quoted_value.h"
 
 namespace embert::server {
 namespace {
@@ -11,6 +12,15 @@ namespace {
 constexpr int kDefaultFrame = 300;
 
 absl::Status Invalid(const std::string& message) { return absl::InvalidArgumentError(message); }
+
+// 1 to kMaxPolicyOptionBytes bytes of printable ASCII: a policy name, option key or value
+bool IsShortPrintable(const std::string& s) {
+  if (s.empty() || s.size() > kMaxPolicyOptionBytes) return false;
+  for (char c : s) {
+    if (c < 0x20 || c > 0x7e) return false;
+  }
+  return true;
+}
 
 std::string DetectionPath(int v, int d) {
   return absl::StrCat("panorama.views[", v, "].detections[", d, "]");
@@ -83,9 +93,7 @@ absl::Status ValidateSessionId(const std::string& id) {
   bool ok = id.size() == 32;
   for (char c : id) ok = ok && ((c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'));
   if (!ok) {
-    std::string shown = id.size() > 40 ? id.substr(0, 40) + "..." : id;
-    return Invalid(absl::StrCat("session_id '", shown, "' (", id.size(),
-                                " chars) is not 32 lower-case hex digits"));
+    return Invalid(absl::StrCat("session_id = ", rpc::QuotedValue(id), " is not 32 lower-case hex digits"));
   }
   return absl::OkStatus();
 }
@@ -112,6 +120,20 @@ absl::Status ValidateCreateSession(const v1::CreateSessionRequest& r, const Serv
       return Invalid(absl::StrCat("instructions[", i, "] has ", s.size(),
                                   " chars; it must have 1 to ", c.max_instruction_chars));
     }
+  }
+  for (const auto& [key, value] : r.options().policy_options()) {
+    if (!IsShortPrintable(key)) {
+      return Invalid(absl::StrCat("options.policy_options key ", rpc::QuotedValue(key), " is not 1 to ",
+                                  kMaxPolicyOptionBytes, " printable ASCII bytes"));
+    }
+    if (!IsShortPrintable(value)) {
+      return Invalid(absl::StrCat("options.policy_options[", key, "] = ", rpc::QuotedValue(value),
+                                  " is not 1 to ", kMaxPolicyOptionBytes, " printable ASCII bytes"));
+    }
+  }
+  if (!r.options().policy().empty() && !IsShortPrintable(r.options().policy())) {
+    return Invalid(absl::StrCat("options.policy = ", rpc::QuotedValue(r.options().policy()), " is not 1 to ",
+                                kMaxPolicyOptionBytes, " printable ASCII bytes"));
   }
   if (r.options().idle_timeout_s() > static_cast<uint32_t>(c.idle_timeout_s)) {
     return Invalid(absl::StrCat("options.idle_timeout_s = ", r.options().idle_timeout_s(),

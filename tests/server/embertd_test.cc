@@ -378,8 +378,8 @@ TEST_F(EmbertdTest, APolicyTheServerRefusesCreatesNoSession) {
     EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << preset;
     EXPECT_NE(s.error_message().find(says), std::string::npos) << s.error_message();
   };
-  refused("bogus", {}, "'bogus' is not one this server allows (embert, guided)");
-  refused("network", {}, "'network' is not one this server allows");
+  refused("bogus", {}, "\"bogus\" is not one this server allows (embert, guided)");
+  refused("network", {}, "\"network\" is not one this server allows");
   refused("", {{"nope", "on"}}, "'nope' is not a rule or rule option");
   refused("guided", {{"loop_escape.arrivals", "0"}}, "loop_escape.arrivals = 0 is outside [1, 1000]");
   refused("embert", {{"obstacle", "maybe"}}, "obstacle = 'maybe' is not on|off|true|false");
@@ -496,7 +496,7 @@ TEST_F(EmbertdTest, InvalidStepsLeaveTheSessionUntouched) {
        },
        "box.x2 = 0 is outside [1, 300]"},
       {[](v1::StepRequest* r) { r->clear_panorama(); }, "panorama is missing"},
-      {[](v1::StepRequest* r) { r->set_session_id("nope"); }, "session_id 'nope'"},
+      {[](v1::StepRequest* r) { r->set_session_id("nope"); }, "session_id = \"nope\""},
   };
   for (int t = 0; t < 2; ++t) {
     *good.mutable_panorama() = client::RandomPanorama(Shape(), rng, /*full=*/true);

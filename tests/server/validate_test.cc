@@ -63,9 +63,37 @@ TEST_F(ValidateTest, SessionId) {
   request_.set_session_id("0123456789ABCDEF0123456789abcdef");
   ExpectInvalid({"session_id", "32 lower-case hex digits"});
   request_.set_session_id("abc");
-  ExpectInvalid({"session_id 'abc' (3 chars)"});
-  request_.set_session_id(std::string(1000, 'a'));
-  ExpectInvalid({"(1000 chars)"});
+  ExpectInvalid({"session_id = \"abc\" is not 32"});
+  // a long or NUL-laden id is cut and escaped, never echoed whole
+  request_.set_session_id(std::string(1 << 20, 'a'));
+  const std::string cut = "session_id = \"" + std::string(64, 'a') + "...\" (1048576 bytes)";
+  ExpectInvalid({cut.c_str()});
+  request_.set_session_id(std::string("ab\0\n\xff", 5));
+  ExpectInvalid({"session_id = \"ab\\x00\\n\\xff\""});
+  EXPECT_LT(ValidateStepRequest(request_, config_, model_).message().size(), 200u);
+}
+
+TEST_F(ValidateTest, PolicyNamesAndOptionsAreShortPrintableAscii) {
+  v1::CreateSessionRequest r;
+  r.set_goal("put the apple in the fridge.");
+  r.add_instructions("go to the fridge.");
+  (*r.mutable_options()->mutable_policy_options())["loop_escape"] = "off";
+  r.mutable_options()->set_policy("guided");
+  EXPECT_TRUE(ValidateCreateSession(r, config_).ok());
+  auto expect = [&](const std::string& says) {
+    absl::Status s = ValidateCreateSession(r, config_);
+    EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << says;
+    EXPECT_NE(s.message().find(says), absl::string_view::npos) << s.message() << " lacks " << says;
+    EXPECT_LT(s.message().size(), 200u) << s.message();
+  };
+  r.mutable_options()->set_policy(std::string(1 << 20, 'p'));
+  expect("options.policy = \"pppp");
+  r.mutable_options()->set_policy("guided");
+  (*r.mutable_options()->mutable_policy_options())["loop_escape"] = std::string("o\0ff", 4);
+  expect("options.policy_options[loop_escape] = \"o\\x00ff\" is not 1 to 64 printable ASCII bytes");
+  r.mutable_options()->mutable_policy_options()->clear();
+  (*r.mutable_options()->mutable_policy_options())[std::string(100000, 'k')] = "on";
+  expect("(100000 bytes) is not 1 to 64 printable ASCII bytes");
 }
 
 TEST_F(ValidateTest, ViewCountAndDetectionsPerView) {

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -75,11 +76,37 @@ TEST(Validate, CreateEpisodeLimits) {
 
 TEST(TaskRef, RefusesEscapes) {
   EXPECT_TRUE(ValidateTaskRef("valid_seen/a/b", "task.alfred").ok());
-  for (const char* bad : {"valid_seen/a", "valid_seen/../b", "/a/b/c", "a//b", "a/b/c/d", "a/b\\c/d"}) {
+  for (const std::string& bad :
+       std::vector<std::string>{"valid_seen/a", "valid_seen/../b", "/a/b/c", "a//b", "a/b/c/d", "a/b\\c/d",
+                                std::string("a/b\0/c", 6), "a/b\n/c"}) {
     auto s = ValidateTaskRef(bad, "task.alfred");
     EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << bad;
     EXPECT_NE(s.message().find("task.alfred"), std::string::npos);
   }
+}
+
+// errors show at most 64 bytes of a request's string, escaped, and its length when cut
+TEST(TaskRef, ErrorsNeverEchoLongOrNulLadenValues) {
+  std::string big(1 << 20, 'a');
+  big[10] = '\0';
+  auto s = ValidateTaskRef(big, "task.alfred");
+  EXPECT_NE(s.message().find("task.alfred = \"aaaaaaaaaa\\x00aaa"), std::string::npos) << s;
+  EXPECT_NE(s.message().find("...\" (1048576 bytes) is not"), std::string::npos) << s;
+  EXPECT_LT(s.message().size(), 250u);
+  TaskCatalog catalog(EMBERT_ALFRED_DIR);
+  int total = 0;
+  auto listed = catalog.List(std::string("valid\0seen", 10), "", 0, 0, &total);
+  EXPECT_EQ(listed.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(listed.status().message().find("split = \"valid\\x00seen\" is not a split folder name"),
+            std::string::npos)
+      << listed.status();
+  auto generated = catalog.LoadGenerated(std::string(100000, 's'), 0, "", 0);
+  EXPECT_NE(generated.status().message().find("(100000 bytes) is not train"), std::string::npos)
+      << generated.status();
+  EXPECT_LT(generated.status().message().size(), 250u);
+  EpisodeRegistry registry(1);
+  auto gone = registry.Acquire(std::string(64, '\x01'));
+  EXPECT_NE(gone.status().message().find("episode_id \"\\x01\\x01"), std::string::npos) << gone.status();
 }
 
 TEST(TaskCatalog, ListsAndLoadsAlfred) {

@@ -3,6 +3,7 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "embert/rpc/quoted_value.h"
 
 namespace embert::sim_worker {
 
@@ -38,7 +39,7 @@ absl::StatusOr<StepOutcome> Episode::Act(sim::ActionType type, const std::string
       action.object = world.FindById(object_id);
       if (action.object == sim::kNoObject) {
         return absl::NotFoundError(
-            absl::StrCat("object_id \"", object_id, "\" is not in the scene"));
+            absl::StrCat("object_id ", rpc::QuotedValue(object_id), " is not in the scene"));
       }
     } else if (mask != nullptr) {
       action.instances = &front_instances_;

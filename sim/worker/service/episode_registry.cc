@@ -4,6 +4,7 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "embert/rpc/quoted_value.h"
 #include "embert/rpc/server_support.h"
 
 namespace embert::sim_worker {
@@ -51,7 +52,7 @@ std::shared_ptr<EpisodeEntry> EpisodeRegistry::Add(std::unique_ptr<Episode> epis
 }
 
 absl::Status EpisodeRegistry::NotFound(const std::string& id) const {
-  const std::string shown = id.substr(0, 64);
+  const std::string shown = rpc::QuotedValue(id);
   if (expired_.contains(id)) {
     return absl::NotFoundError(absl::StrCat("episode_id ", shown, " expired (idle timeout)"));
   }

@@ -7,6 +7,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
+#include "embert/rpc/quoted_value.h"
 #include "embert/sim/procgen/generate.h"
 #include "nlohmann/json.hpp"
 
@@ -44,14 +45,24 @@ absl::StatusOr<std::vector<Annotation>> ReadAnnotations(const std::string& text,
 
 }  // namespace
 
+bool IsFolderName(const std::string& name) {
+  if (name.empty() || name.size() > 255 || name == "." || name == "..") return false;
+  for (char c : name) {
+    if (c < 0x20 || c > 0x7e || c == '/' || c == '\\') return false;
+  }
+  return true;
+}
+
 absl::Status ValidateTaskRef(const std::string& ref, const std::string& field) {
-  std::vector<std::string> parts = absl::StrSplit(ref, '/');
-  bool ok = parts.size() == 3 && ref.find('\\') == std::string::npos;
-  for (const std::string& p : parts) ok = ok && !p.empty() && p != "." && p != "..";
+  bool ok = ref.size() <= 3 * 256;
+  std::vector<std::string> parts;
+  if (ok) parts = absl::StrSplit(ref, '/');
+  ok = ok && parts.size() == 3;
+  for (const std::string& p : parts) ok = ok && IsFolderName(p);
   if (!ok) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        field, " = \"", ref.substr(0, 200),
-        "\" is not <split>/<task>/<trial> (three non-empty components, no '..')"));
+    return absl::InvalidArgumentError(
+        absl::StrCat(field, " = ", rpc::QuotedValue(ref),
+                     " is not <split>/<task>/<trial> (three folder names of printable ASCII, no '..')"));
   }
   return absl::OkStatus();
 }
@@ -59,9 +70,9 @@ absl::Status ValidateTaskRef(const std::string& ref, const std::string& field) {
 TaskCatalog::TaskCatalog(std::string alfred_root) : root_(std::move(alfred_root)) {}
 
 absl::StatusOr<TaskCatalog::Split*> TaskCatalog::GetSplit(const std::string& split) {
-  if (split.empty() || split.find('/') != std::string::npos || split == "." || split == "..") {
+  if (!IsFolderName(split)) {
     return absl::InvalidArgumentError(
-        absl::StrCat("split = \"", split.substr(0, 200), "\" is not a split folder name"));
+        absl::StrCat("split = ", rpc::QuotedValue(split), " is not a split folder name"));
   }
   absl::MutexLock l(&mu_);
   auto it = splits_.find(split);
@@ -128,8 +139,8 @@ absl::StatusOr<sim::ReplayEpisode> TaskCatalog::Load(const std::string& ref, uin
   if (!s.ok()) return s.status();
   auto it = (*s)->index.find(ref.substr(slash + 1));
   if (it == (*s)->index.end()) {
-    return absl::NotFoundError(absl::StrCat("task.alfred = \"", ref, "\" names no trajectory under ",
-                                            root_, "/json_2.1.0"));
+    return absl::NotFoundError(absl::StrCat("task.alfred = ", rpc::QuotedValue(ref),
+                                            " names no trajectory under ", root_, "/json_2.1.0"));
   }
   auto episode = (*s)->source->Load(it->second);
   if (!episode.ok()) return episode.status();
@@ -153,16 +164,15 @@ absl::StatusOr<sim::ReplayEpisode> TaskCatalog::LoadGenerated(const std::string&
                                                               uint32_t annotation) {
   auto s = sim::procgen::SplitFromName(split);
   if (!s.ok()) {
-    return absl::InvalidArgumentError(absl::StrCat("task.generated.split = \"", split.substr(0, 64),
-                                                   "\" is not train, valid_seen or valid_unseen"));
+    return absl::InvalidArgumentError(absl::StrCat("task.generated.split = ", rpc::QuotedValue(split),
+                                                   " is not train, valid_seen or valid_unseen"));
   }
   std::optional<sim::TaskType> type;
   if (!task_type.empty()) {
     auto t = sim::TaskTypeFromName(task_type);
     if (!t.ok()) {
-      return absl::InvalidArgumentError(absl::StrCat("task.generated.task_type = \"",
-                                                     task_type.substr(0, 64),
-                                                     "\" is not an ALFRED task type"));
+      return absl::InvalidArgumentError(absl::StrCat(
+          "task.generated.task_type = ", rpc::QuotedValue(task_type), " is not an ALFRED task type"));
     }
     type = *t;
   }
@@ -183,8 +193,9 @@ absl::StatusOr<std::vector<TaskListing>> TaskCatalog::ListGenerated(const std::s
                                                                     uint64_t first_seed, uint32_t count) {
   auto s = sim::procgen::SplitFromName(split);
   if (!s.ok()) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "split = \"generated/", split.substr(0, 64), "\": train, valid_seen or valid_unseen"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("split = ", rpc::QuotedValue("generated/" + split),
+                     " is not generated/train, generated/valid_seen or generated/valid_unseen"));
   }
   std::vector<TaskListing> out;
   for (uint32_t k = 0; k < count; ++k) {

@@ -73,8 +73,12 @@ class TaskCatalog {
   std::map<std::string, std::unique_ptr<Split>> splits_ ABSL_GUARDED_BY(mu_);
 };
 
-// Validates a ref "<split>/<task>/<trial>": three non-empty components, none
-// "." or "..", no backslash. INVALID_ARGUMENT naming `field`.
+// A folder name a request may use: 1 to 255 bytes of printable ASCII, no '/'
+// or '\\', not "." or "..".
+bool IsFolderName(const std::string& name);
+
+// Validates a ref "<split>/<task>/<trial>": three folder names (IsFolderName).
+// INVALID_ARGUMENT naming `field`.
 absl::Status ValidateTaskRef(const std::string& ref, const std::string& field);
 
 }  // namespace embert::sim_worker

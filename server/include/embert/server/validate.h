@@ -13,11 +13,15 @@
 
 namespace embert::server {
 
+// The longest policy name, policy option key or value a CreateSession may send.
+inline constexpr size_t kMaxPolicyOptionBytes = 64;
+
 // A session id is 32 lower-case hex digits.
 absl::Status ValidateSessionId(const std::string& id);
 
 // Goal and instruction counts and lengths, the options' idle timeout, the
-// request size.
+// policy name and option keys and values (1 to kMaxPolicyOptionBytes
+// printable ASCII bytes), the request size.
 absl::Status ValidateCreateSession(const v1::CreateSessionRequest& request,
                                    const ServerConfig& config);
 
