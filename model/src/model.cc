@@ -157,6 +157,19 @@ absl::StatusOr<Session> Model::NewSession(const std::string& goal, const std::ve
   s.config_fingerprint = impl_->fingerprint;
   s.instructions = instructions;
   s.instructions.push_back("stop.");
+  // [CLS] goal [SEP] instruction [SEP] must fit whole: the tokenizer would cut it
+  const size_t limit = static_cast<size_t>(c.max_text_length);
+  const size_t goal_tokens = impl_->tokenizer->Encode(goal).size();
+  for (size_t i = 0; i < s.instructions.size(); ++i) {
+    const size_t instruction_tokens = impl_->tokenizer->Encode(s.instructions[i]).size();
+    const size_t tokens = goal_tokens + instruction_tokens + 3;
+    if (tokens <= limit) continue;
+    const std::string which =
+        i + 1 == s.instructions.size() ? std::string("\"stop.\"") : absl::StrCat("instructions[", i, "]");
+    return absl::InvalidArgumentError(
+        absl::StrCat("[CLS] goal [SEP] ", which, " [SEP] is ", tokens, " tokens (goal ", goal_tokens,
+                     ", instruction ", instruction_tokens, "); the model's max_text_length is ", limit));
+  }
   size_t max_len = 0;
   for (const std::string& ins : s.instructions) {
     s.tokens.push_back(impl_->tokenizer->EncodePair(goal, ins, c.max_text_length));

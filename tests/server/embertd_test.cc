@@ -17,6 +17,7 @@
 #include "embert/client/channel.h"
 #include "embert/client/random_panorama.h"
 #include "embert/model/model.h"
+#include "embert/model/tokenizer.h"
 #include "embert/policy/policy.h"
 #include "embert/server/config.h"
 #include "embert/server/convert.h"
@@ -532,6 +533,56 @@ TEST_F(EmbertdTest, InvalidStepsLeaveTheSessionUntouched) {
   Create(stub.get(), huge, &s);
   EXPECT_NE(s.error_message().find("goal has 5000 chars; the limit is 2000"), std::string::npos)
       << s.error_message();
+}
+
+// [CLS] goal [SEP] instruction [SEP] must fit the model's max_text_length: a text that does
+// not is refused with the limit and the count, never cut (it was, silently)
+TEST_F(EmbertdTest, TextLongerThanTheModelsLimitIsRefusedNotCut) {
+  EmbertdProcess server = StartServer();
+  auto stub = Connect(server.addresses()[0]);
+  const int limit = model_->config().max_text_length;
+  auto words = [](int n, const std::string& w) {
+    std::string s;
+    for (int i = 0; i < n; ++i) s += (i ? " " : "") + w;
+    return s;
+  };
+  // "a" and "b" are one token each (a word piece or [UNK])
+  ASSERT_EQ(model::Tokenizer::BasicTokenize(words(5, "a")).size(), 5u);
+  v1::CreateSessionRequest r;
+  r.set_goal(words(limit - 3 - 1, "a"));
+  r.add_instructions("b");
+  r.add_instructions(words(2, "b"));
+  grpc::Status s;
+  Create(stub.get(), r, &s);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(
+      s.error_message().find("[CLS] goal [SEP] instructions[1] [SEP] is " + std::to_string(limit + 1) +
+                             " tokens (goal " + std::to_string(limit - 4) +
+                             ", instruction 2); the model's max_text_length is " + std::to_string(limit)),
+      std::string::npos)
+      << s.error_message();
+  // the appended "stop." counts too (two tokens)
+  r.clear_instructions();
+  r.add_instructions("b");
+  r.set_goal(words(limit - 4, "a"));
+  Create(stub.get(), r, &s);
+  EXPECT_NE(s.error_message().find("[CLS] goal [SEP] \"stop.\" [SEP] is " + std::to_string(limit + 1)),
+            std::string::npos)
+      << s.error_message();
+  // exactly the limit fits
+  r.set_goal(words(limit - 5, "a"));
+  std::string id = Create(stub.get(), r, &s);
+  EXPECT_TRUE(s.ok()) << s.error_message();
+  EXPECT_EQ(id.size(), 32u);
+  v1::ServerStats stats;
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub->GetStats(&ctx, {}, &stats).ok());
+  }
+  EXPECT_EQ(stats.sessions_created(), 1u);
+  EXPECT_EQ(stats.invalid_requests(), 2u);
+  stub.reset();
+  EXPECT_EQ(server.Stop(SIGTERM), 0) << server.Log();
 }
 
 TEST_F(EmbertdTest, SessionsLifecycleIdleExpiryAndNotFound) {

@@ -126,7 +126,9 @@ class Model {
   std::string weight_dtype() const;  // "F32", "F16" or "BF16" as stored on disk
 
   // Tokenises `goal` and each instruction; appends the literal "stop." as the
-  // last instruction. INVALID_ARGUMENT if there are no instructions.
+  // last instruction. INVALID_ARGUMENT if there are no instructions, or if
+  // [CLS] goal [SEP] instruction [SEP] of some instruction is longer than
+  // config.max_text_length tokens (the message says which and how long).
   absl::StatusOr<Session> NewSession(const std::string& goal,
                                      const std::vector<std::string>& instructions) const;
 
