@@ -178,8 +178,10 @@ int Main(int argc, char** argv) {
     for (Session& s : ss) ptrs.push_back(&s);
     std::vector<StepInput> ins(b, x.in);
     std::vector<StepOutput> outs(b);
-    (void)model.StepBatch(ptrs, ins, outs);
-    const double ms = MedianMs(std::max(3, steps / b), [&] { (void)model.StepBatch(ptrs, ins, outs); });
+    std::vector<absl::Status> statuses(b);
+    (void)model.StepBatch(ptrs, ins, outs, statuses);
+    const double ms =
+        MedianMs(std::max(3, steps / b), [&] { (void)model.StepBatch(ptrs, ins, outs, statuses); });
     batch[std::to_string(b)] = b * 1000.0 / ms;
   }
   auto tok = Tokenizer::FromVocabFile(dir + "/vocab.txt");

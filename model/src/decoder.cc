@@ -55,8 +55,14 @@ void Model::Impl::DecoderStep(std::span<Session::State* const> states, Workspace
       Session::State& st = *states[static_cast<size_t>(s)];
       float* layer = st.mem_kv.data() + static_cast<size_t>(l) * 2 * m * hd;
       const float* kv = ws.dec_kv.data() + static_cast<size_t>(s) * 2 * hd;
-      std::memcpy(layer + static_cast<size_t>(st.mem_head) * hd, kv, sizeof(float) * static_cast<size_t>(hd));
-      std::memcpy(layer + static_cast<size_t>(m + st.mem_head) * hd, kv + hd, sizeof(float) * static_cast<size_t>(hd));
+      float* key = layer + static_cast<size_t>(st.mem_head) * hd;
+      float* value = layer + static_cast<size_t>(m + st.mem_head) * hd;
+      // the slot's old entry, in case the step is undone (UndoDecoderStep)
+      float* undo = ws.mem_undo.data() + (static_cast<size_t>(s) * c.decoder_layers + l) * 2 * hd;
+      std::memcpy(undo, key, sizeof(float) * static_cast<size_t>(hd));
+      std::memcpy(undo + hd, value, sizeof(float) * static_cast<size_t>(hd));
+      std::memcpy(key, kv, sizeof(float) * static_cast<size_t>(hd));
+      std::memcpy(value, kv + hd, sizeof(float) * static_cast<size_t>(hd));
     }
     // [B, h] x [hd, h]^T -> [B, hd]
     Linear(b, ws.dec_x.data(), h, d.q.p, nullptr, ws.dec_q.data(), hd, &ws.gemm);
@@ -112,8 +118,39 @@ void Model::Impl::DecoderStep(std::span<Session::State* const> states, Workspace
   }
   for (int s = 0; s < b; ++s) {
     Session::State& st = *states[static_cast<size_t>(s)];
+    ws.mem_filled_undo[static_cast<size_t>(s)] = st.mem_filled;
     st.mem_head = (st.mem_head + 1) % m;
     st.mem_filled = std::min(st.mem_filled + 1, m);
+  }
+}
+
+bool Model::Impl::NewMemoryIsFinite(const Session::State& st) const {
+  const ModelConfig& c = config;
+  const int m = c.decoder_mem_len;
+  const size_t hd = static_cast<size_t>(c.decoder_heads * c.decoder_head_dim);
+  const size_t slot = static_cast<size_t>((st.mem_head - 1 + m) % m);  // the slot DecoderStep wrote
+  for (int l = 0; l < c.decoder_layers; ++l) {
+    for (size_t kv = 0; kv < 2; ++kv) {
+      const float* e = st.mem_kv.data() + (static_cast<size_t>(l) * 2 + kv) * m * hd + slot * hd;
+      for (size_t i = 0; i < hd; ++i) {
+        if (!std::isfinite(e[i])) return false;
+      }
+    }
+  }
+  return true;
+}
+
+void Model::Impl::UndoDecoderStep(Session::State& st, int s, const Workspace& ws) const {
+  const ModelConfig& c = config;
+  const int m = c.decoder_mem_len;
+  const size_t hd = static_cast<size_t>(c.decoder_heads * c.decoder_head_dim);
+  st.mem_head = (st.mem_head - 1 + m) % m;
+  st.mem_filled = ws.mem_filled_undo[static_cast<size_t>(s)];
+  for (int l = 0; l < c.decoder_layers; ++l) {
+    const float* undo = ws.mem_undo.data() + (static_cast<size_t>(s) * c.decoder_layers + l) * 2 * hd;
+    float* layer = st.mem_kv.data() + static_cast<size_t>(l) * 2 * m * hd;
+    std::memcpy(layer + static_cast<size_t>(st.mem_head) * hd, undo, sizeof(float) * hd);
+    std::memcpy(layer + static_cast<size_t>(m + st.mem_head) * hd, undo + hd, sizeof(float) * hd);
   }
 }
 

@@ -78,6 +78,8 @@ void Workspace::Ensure(const ModelConfig& c, const PackedWeight* largest, int wa
   Resize(dec_inner, b * static_cast<size_t>(c.decoder_inner_size));
   Resize(dec_scores, th * 2 * static_cast<size_t>(c.decoder_mem_len));
   Resize(h_t, b * h);
+  Resize(mem_undo, b * static_cast<size_t>(c.decoder_layers) * 2 * hd);
+  if (mem_filled_undo.size() < b) mem_filled_undo.resize(b);
   Resize(head_tmp, b * 3 * h);
   Resize(stateful, b * n * h);
   Resize(obj_hidden, b * n * 2 * h);

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <iterator>
 #include <set>
+#include <utility>
 
 #include "absl/strings/str_cat.h"
 #include "model_impl.h"
@@ -199,15 +200,51 @@ absl::Status Model::Prefill(Session& session) const {
 
 absl::Status Model::Step(Session& session, const StepInput& input, StepOutput* out) const {
   Session* sessions[1] = {&session};
-  return StepBatch(sessions, std::span<const StepInput>(&input, 1), std::span<StepOutput>(out, 1));
+  absl::Status status;
+  absl::Status batch = StepBatch(sessions, std::span<const StepInput>(&input, 1),
+                                 std::span<StepOutput>(out, 1), std::span<absl::Status>(&status, 1));
+  return batch.ok() ? status : batch;
 }
 
+namespace {
+
+// The first value of batch session i's step that is not finite, as (what, index; -1 for a
+// scalar), or (nullptr, -1): the outputs a caller reads and the state h_t.
+std::pair<const char*, int> FirstNonFinite(const ModelConfig& c, const Workspace& ws, int i,
+                                           bool receptacle) {
+  const int na = c.num_actions();
+  const float* al = ws.action_logits.data() + static_cast<size_t>(i) * na;
+  for (int a = 0; a < na; ++a) {
+    if (!std::isfinite(al[a])) return {"action_logits", a};
+  }
+  if (!std::isfinite(ws.next_logit[static_cast<size_t>(i)])) return {"next_instruction_logit", -1};
+  const float* ht = ws.h_t.data() + static_cast<size_t>(i) * c.hidden_size;
+  for (int k = 0; k < c.hidden_size; ++k) {
+    if (!std::isfinite(ht[k])) return {"state", k};
+  }
+  for (int d = ws.det_offset[static_cast<size_t>(i)]; d < ws.det_offset[static_cast<size_t>(i) + 1]; ++d) {
+    const int slot = ws.det_slot[static_cast<size_t>(d)];
+    if (!std::isfinite(ws.obj_logits[static_cast<size_t>(d)])) return {"object_logits", slot};
+    if (receptacle && !std::isfinite(ws.recep_logits[static_cast<size_t>(d)]))
+      return {"receptacle_logits", slot};
+    for (int t = 0; t < c.object_tags; ++t) {
+      if (!std::isfinite(ws.tag_probs[static_cast<size_t>(d) * c.object_tags + t]))
+        return {"object tags", slot};
+    }
+  }
+  return {nullptr, -1};
+}
+
+}  // namespace
+
 absl::Status Model::StepBatch(std::span<Session* const> sessions, std::span<const StepInput> inputs,
-                              std::span<StepOutput> outputs) const {
+                              std::span<StepOutput> outputs, std::span<absl::Status> statuses) const {
   const ModelConfig& c = impl_->config;
-  if (sessions.size() != inputs.size() || sessions.size() != outputs.size()) {
-    return absl::InvalidArgumentError(absl::StrCat("StepBatch: ", sessions.size(), " sessions, ", inputs.size(),
-                                                   " inputs and ", outputs.size(), " outputs must match"));
+  if (sessions.size() != inputs.size() || sessions.size() != outputs.size() ||
+      sessions.size() != statuses.size()) {
+    return absl::InvalidArgumentError(absl::StrCat("StepBatch: ", sessions.size(), " sessions, ",
+                                                   inputs.size(), " inputs, ", outputs.size(),
+                                                   " outputs and ", statuses.size(), " statuses must match"));
   }
   if (sessions.empty()) return absl::OkStatus();
   constexpr size_t kMaxBatch = 256;
@@ -248,6 +285,17 @@ absl::Status Model::StepBatch(std::span<Session* const> sessions, std::span<cons
   for (int i = 0; i < b; ++i) {
     Session::State& s = *states[static_cast<size_t>(i)];
     StepOutput& o = outputs[static_cast<size_t>(i)];
+    // a value that is not finite never leaves the model nor stays in the session's memory
+    auto [what, index] = FirstNonFinite(c, *ws, i, impl_->w.has_receptacle);
+    if (what == nullptr && !impl_->NewMemoryIsFinite(s)) what = "new memory entry";
+    if (what != nullptr) {
+      impl_->UndoDecoderStep(s, i, *ws);
+      statuses[static_cast<size_t>(i)] = absl::InternalError(
+          absl::StrCat("the step's ", what, index >= 0 ? absl::StrCat("[", index, "]") : std::string(),
+                       " is not finite; the session is left as it was before the step"));
+      continue;
+    }
+    statuses[static_cast<size_t>(i)] = absl::OkStatus();
     o.step = s.step;
     o.instruction_index = s.instruction;
     const float* al = ws->action_logits.data() + static_cast<size_t>(i) * na;

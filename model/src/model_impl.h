@@ -30,6 +30,10 @@ struct Workspace {
   std::vector<float> scores;                       // per thread
   std::vector<float> dec_x, dec_q, dec_kv, dec_vec, dec_tmp, dec_inner, dec_scores, h_t;
   std::vector<float> head_tmp, stateful, obj_hidden, action_logits, next_logit, obj_logits, recep_logits;
+  // what DecoderStep overwrote, to undo a session's step whose values were not finite:
+  // [B, decoder_layers, 2 (k, v), hd] the memory slot's old keys/values, [B] the old mem_filled
+  std::vector<float> mem_undo;
+  std::vector<int> mem_filled_undo;
   // actor_reads_target: [N] one session's choice, [B, h] pooled rows, [B, h], [B, A]
   std::vector<float> target_prob, target_row, target_hidden, target_logits;
   std::vector<int> text_offset;  // [B + 1] text rows of session s start at vis rows + text_offset[s]
@@ -62,7 +66,13 @@ struct Model::Impl {
   void LanguagePass(Session::State& s, Workspace& ws) const;
   void ObjectInput(std::span<const StepInput> inputs, Workspace& ws) const;
   void VisualPass(std::span<Session::State* const> states, Workspace& ws) const;
+  // Writes each session's new memory entry into its oldest slot (keeping the old
+  // one in ws.mem_undo) and advances its ring.
   void DecoderStep(std::span<Session::State* const> states, Workspace& ws) const;
+  // Whether every key and value DecoderStep just wrote for `state` is finite.
+  bool NewMemoryIsFinite(const Session::State& state) const;
+  // Puts back what DecoderStep overwrote for batch session s: its ring as before the step.
+  void UndoDecoderStep(Session::State& state, int s, const Workspace& ws) const;
   void Heads(int sessions, Workspace& ws) const;
   // actor_reads_target: adds target_actor(the object scorer's soft choice) to the action logits
   void TargetActor(int sessions, Workspace& ws) const;

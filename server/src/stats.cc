@@ -92,6 +92,7 @@ void ServerStatsRecorder::Snapshot(v1::ServerStats* out) const {
   out->set_not_found(not_found);
   out->set_capacity_refusals(capacity_refusals);
   out->set_step_errors(step_errors);
+  out->set_nonfinite_steps(nonfinite_steps);
   out->set_batches(batches_);
   out->clear_batch_size_counts();
   for (const auto& c : batch_sizes_) out->add_batch_size_counts(c.load());

@@ -13,6 +13,7 @@ void RunStepJobs(const model::Model& model, std::span<StepJob* const> jobs, Serv
   thread_local std::vector<model::Session*> sessions;
   thread_local std::vector<model::StepInput> inputs;
   thread_local std::vector<model::StepOutput> outputs;
+  thread_local std::vector<absl::Status> statuses;
   thread_local std::vector<StepJob*> network;
   thread_local std::vector<SessionEntry*> locked;
   sessions.clear();
@@ -41,20 +42,19 @@ void RunStepJobs(const model::Model& model, std::span<StepJob* const> jobs, Serv
   }
   if (!network.empty()) {
     if (outputs.size() < network.size()) outputs.resize(network.size());
+    statuses.assign(network.size(), absl::OkStatus());
     // hand each job's output buffers to the model, keeping their capacity
     for (size_t i = 0; i < network.size(); ++i) std::swap(outputs[i], network[i]->output);
     absl::Time t0 = absl::Now();
-    absl::Status s;
-    if (network.size() == 1) {
-      s = model.Step(*sessions[0], inputs[0], &outputs[0]);
-    } else {
-      s = model.StepBatch(sessions, inputs, std::span(outputs.data(), network.size()));
-    }
+    // a step whose values are not finite fails alone, its session as before the step (the
+    // model undoes it), before the policy decides anything on it
+    absl::Status s = model.StepBatch(sessions, inputs, std::span(outputs.data(), network.size()), statuses);
     double model_ms = absl::ToDoubleMilliseconds(absl::Now() - t0);
     stats->RecordBatch(static_cast<int>(network.size()), model_ms);
     for (size_t i = 0; i < network.size(); ++i) {
       std::swap(outputs[i], network[i]->output);
-      network[i]->status = s;
+      network[i]->status = s.ok() ? statuses[i] : s;
+      if (s.ok() && !statuses[i].ok()) stats->nonfinite_steps++;
       network[i]->model_ms = model_ms;
       network[i]->batch_size = static_cast<int>(network.size());
     }

@@ -75,9 +75,13 @@ absl::Status CheckDetection(int v, int d, const v1::Detection& det, const model:
   }
   const float* f = det.features().data();
   for (int i = 0; i < det.features_size(); ++i) {
-    if (!std::isfinite(f[i])) {
-      return Invalid(
-          absl::StrCat(DetectionPath(v, d), ".features[", i, "] = ", f[i], " is not finite"));
+    // a finite but huge feature overflows the network (1e20 gave NaN outputs)
+    if (!std::isfinite(f[i]) || std::fabs(f[i]) > kMaxFeatureMagnitude) {
+      if (auto s = CheckFloat(absl::StrCat(DetectionPath(v, d), ".features[", i, "]"), f[i],
+                              -kMaxFeatureMagnitude, kMaxFeatureMagnitude);
+          !s.ok()) {
+        return s;
+      }
     }
   }
   if (det.has_mask()) {

@@ -151,7 +151,8 @@ void CheckNoAllocation(int threads) {
   ASSERT_TRUE(model.Step(s[1], inputs[0].in, &revised).ok());
   ASSERT_TRUE(model.SetPrevious(s[1], 0).ok());  // a policy's revision
   batch_in[0] = inputs[0].in, batch_in[1] = inputs[1].in;
-  ASSERT_TRUE(model.StepBatch(pair, batch_in, batch_out).ok());
+  absl::Status batch_status[2];
+  ASSERT_TRUE(model.StepBatch(pair, batch_in, batch_out, batch_status).ok());
 
   int changes = 0;
   bool ok = true;
@@ -163,7 +164,8 @@ void CheckNoAllocation(int threads) {
     ok = ok && model.Step(s[1], inputs[(t + 3) % steps].in, &revised).ok();
     ok = ok && model.SetPrevious(s[1], t % model.config().num_actions()).ok();
     batch_in[0] = inputs[t].in, batch_in[1] = inputs[(t + 5) % steps].in;
-    ok = ok && model.StepBatch(pair, batch_in, batch_out).ok();
+    ok = ok && model.StepBatch(pair, batch_in, batch_out, batch_status).ok() && batch_status[0].ok() &&
+         batch_status[1].ok();
   }
   g_counting = false;
   ASSERT_TRUE(ok);

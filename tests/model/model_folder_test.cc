@@ -273,7 +273,9 @@ TEST_F(SessionTest, EmptyPanoramaAndMixedBatch) {
   ASSERT_TRUE(model_->Step(b, input_, &first_b).ok());
   ASSERT_TRUE(model_->Step(c, empty, &alone_c).ok());
   ASSERT_TRUE(model_->Step(d, input_, &alone_d).ok());
-  ASSERT_TRUE(model_->StepBatch(both, ins, outs).ok());
+  std::vector<absl::Status> statuses(2);
+  ASSERT_TRUE(model_->StepBatch(both, ins, outs, statuses).ok());
+  ASSERT_TRUE(statuses[0].ok() && statuses[1].ok());
   ExpectSameBits(outs[0], alone_c, "empty panorama in a batch");
   ExpectSameBits(outs[1], alone_d, "full panorama in a batch");
 }
@@ -388,15 +390,65 @@ TEST_F(SessionTest, RestoreRefusesBadBytes) {
   }
 }
 
+// A finite but huge feature makes the network overflow. The step is refused, the session
+// keeps exactly its state from before (its memory ring full, so the step overwrote a real
+// entry), and its next steps equal those of a session that never took the bad one, alone
+// and in a batch, where the other session's step is applied.
+TEST_F(SessionTest, ANonFiniteStepIsRefusedAndLeavesTheSessionAsItWas) {
+  const ModelConfig& c = model_->config();
+  Session s = NewSession(), ref = NewSession(), other = NewSession(), other_ref = NewSession();
+  StepOutput o, r;
+  for (int t = 0; t < c.decoder_mem_len + 2; ++t) {
+    ASSERT_TRUE(model_->Step(s, input_, &o).ok());
+    ASSERT_TRUE(model_->Step(ref, input_, &r).ok());
+    ASSERT_TRUE(model_->Step(other, input_, &o).ok());
+    ASSERT_TRUE(model_->Step(other_ref, input_, &r).ok());
+  }
+  std::vector<float> huge(features_);
+  std::fill(huge.begin(), huge.begin() + c.visual_feature_dim, 3e38f);
+  std::vector<DetectionInput> front = dets_[0];
+  front[0].features = huge.data();
+  StepInput bad = input_;
+  bad.views[0].detections = front;
+
+  const std::string before = s.Serialize();
+  absl::Status st = model_->Step(s, bad, &o);
+  EXPECT_EQ(st.code(), absl::StatusCode::kInternal) << st;
+  EXPECT_THAT(std::string(st.message()),
+              HasSubstr("is not finite; the session is left as it was before the step"));
+  EXPECT_EQ(s.Serialize(), before);
+
+  std::vector<Session*> both = {&s, &other};
+  std::vector<StepInput> ins = {bad, input_};
+  std::vector<StepOutput> outs(2);
+  std::vector<absl::Status> statuses(2);
+  ASSERT_TRUE(model_->StepBatch(both, ins, outs, statuses).ok());
+  EXPECT_EQ(statuses[0].code(), absl::StatusCode::kInternal) << statuses[0];
+  ASSERT_TRUE(statuses[1].ok()) << statuses[1];
+  EXPECT_EQ(s.Serialize(), before);
+  ASSERT_TRUE(model_->Step(other_ref, input_, &r).ok());
+  ExpectSameBits(outs[1], r, "the batch's other session");
+
+  for (int t = 0; t < c.decoder_mem_len + 1; ++t) {
+    ASSERT_TRUE(model_->Step(s, input_, &o).ok());
+    ASSERT_TRUE(model_->Step(ref, input_, &r).ok());
+    ExpectSameBits(o, r, "clean step " + std::to_string(t) + " after the refused one");
+    for (float p : o.action_probs) ASSERT_TRUE(std::isfinite(p));
+  }
+}
+
 TEST_F(SessionTest, StepBatchChecksItsArguments) {
   Session a = NewSession(), b = NewSession();
   std::vector<Session*> two = {&a, &b};
   std::vector<Session*> same = {&a, &a};
   std::vector<StepInput> ins = {input_, input_};
   std::vector<StepOutput> outs(2), one(1);
-  EXPECT_THAT(std::string(model_->StepBatch(two, ins, one).message()), HasSubstr("must match"));
-  EXPECT_THAT(std::string(model_->StepBatch(same, ins, outs).message()), HasSubstr("same session"));
-  ASSERT_TRUE(model_->StepBatch(two, ins, outs).ok());
+  std::vector<absl::Status> statuses(2), one_status(1);
+  EXPECT_THAT(std::string(model_->StepBatch(two, ins, one, one_status).message()), HasSubstr("must match"));
+  EXPECT_THAT(std::string(model_->StepBatch(two, ins, outs, one_status).message()), HasSubstr("must match"));
+  EXPECT_THAT(std::string(model_->StepBatch(same, ins, outs, statuses).message()), HasSubstr("same session"));
+  ASSERT_TRUE(model_->StepBatch(two, ins, outs, statuses).ok());
+  ASSERT_TRUE(statuses[0].ok() && statuses[1].ok());
   // batched equals one at a time
   Session c = NewSession();
   StepOutput single;
@@ -463,7 +515,9 @@ TEST_F(SessionTest, StepBatchIsBitIdenticalToStep) {
       order[static_cast<size_t>(k)] = &batched[static_cast<size_t>(s)];
       ordered_ins[static_cast<size_t>(k)] = ins[static_cast<size_t>(s)];
     }
-    ASSERT_TRUE(model_->StepBatch(order, ordered_ins, outs).ok());
+    std::vector<absl::Status> statuses(kSessions);
+    ASSERT_TRUE(model_->StepBatch(order, ordered_ins, outs, statuses).ok());
+    for (const absl::Status& s : statuses) ASSERT_TRUE(s.ok()) << s;
     for (int k = 0; k < kSessions; ++k) {
       const int s = (k * 5 + t) % kSessions;
       StepOutput single;

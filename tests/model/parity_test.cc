@@ -233,7 +233,9 @@ TEST_F(ParityTest, StepBatchMatchesReference) {
       MakeInput(episode_, c, t, &x[i]);
       ins[i] = x[i].in;
     }
-    ASSERT_TRUE(model_->StepBatch(ptrs, ins, outs).ok());
+    std::vector<absl::Status> statuses(ptrs.size());
+    ASSERT_TRUE(model_->StepBatch(ptrs, ins, outs, statuses).ok());
+    for (const absl::Status& s : statuses) ASSERT_TRUE(s.ok()) << s;
     ASSERT_TRUE(model_->Step(*alone, ins[0], &single).ok());
     for (int i = 0; i < kSessions; ++i) {
       Compare(episode_, t, outs[i], &err);

@@ -8,6 +8,7 @@
 #include <array>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <map>
 #include <random>
 #include <set>
@@ -17,6 +18,7 @@
 #include "embert/client/channel.h"
 #include "embert/client/random_panorama.h"
 #include "embert/model/model.h"
+#include "embert/model/safetensors.h"
 #include "embert/model/tokenizer.h"
 #include "embert/policy/policy.h"
 #include "embert/server/config.h"
@@ -581,6 +583,125 @@ TEST_F(EmbertdTest, TextLongerThanTheModelsLimitIsRefusedNotCut) {
   }
   EXPECT_EQ(stats.sessions_created(), 1u);
   EXPECT_EQ(stats.invalid_requests(), 2u);
+  stub.reset();
+  EXPECT_EQ(server.Stop(SIGTERM), 0) << server.Log();
+}
+
+// A finite but huge feature (1e20) once passed validation; the step answered OK with NaN
+// probabilities and state, and the session's next clean steps were NaN too. It is refused,
+// and the session's next steps are those of a session that never saw it.
+TEST_F(EmbertdTest, HugeFeaturesAreRefusedAndTheSessionStaysClean) {
+  EmbertdProcess server = StartServer();
+  auto stub = Connect(server.addresses()[0]);
+  std::mt19937_64 rng(21);
+  v1::CreateSessionRequest create = CreateRequest(1);
+  Reference ref = NewReference(create);
+  v1::StepRequest step;
+  step.set_session_id(Create(stub.get(), create));
+  step.set_include_tensors(true);
+  for (int t = 0; t < 10; ++t) {
+    *step.mutable_panorama() = client::RandomPanorama(Shape(), rng, /*full=*/true);
+    v1::StepResponse r;
+    if (t == 1) {
+      v1::StepRequest bad = step;
+      bad.mutable_panorama()->mutable_views(0)->mutable_detections(0)->set_features(0, 1e20f);
+      grpc::Status s = Step(stub.get(), bad, &r);
+      EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << s.error_message();
+      EXPECT_NE(s.error_message().find("panorama.views[0].detections[0].features[0] = 1e+20 is outside "
+                                       "[-10000, 10000]"),
+                std::string::npos)
+          << s.error_message();
+    }
+    grpc::Status s = Step(stub.get(), step, &r);
+    ASSERT_TRUE(s.ok()) << s.error_message();
+    for (float p : r.action_probs()) ASSERT_TRUE(std::isfinite(p)) << "step " << t;
+    for (float h : r.state()) ASSERT_TRUE(std::isfinite(h)) << "step " << t;
+    ExpectSameOutput(ReferenceStep(&ref, step.panorama()), r, model_->config());
+    step.mutable_last_action_result()->set_action(r.action());
+    step.mutable_last_action_result()->set_success(true);
+  }
+  stub.reset();
+  EXPECT_EQ(server.Stop(SIGTERM), 0) << server.Log();
+}
+
+// A copy of the test model whose object projection is scaled by 1e30: any detection
+// overflows the network (the visual pass's layer norms give NaN), a panorama without
+// detections does not.
+std::string OverflowingModelDir(const std::string& source) {
+  const std::string dir = testing::FreshDir("overflowing_model");
+  for (const char* f : {"config.json", "vocab.txt"}) {
+    std::filesystem::copy_file(source + "/" + f, dir + "/" + f);
+  }
+  auto file = model::SafetensorsFile::Open(source + "/model.safetensors");
+  EXPECT_TRUE(file.ok()) << file.status();
+  model::SafetensorsWriter out;
+  int scaled = 0;
+  for (const model::TensorInfo& t : (*file)->tensors()) {
+    std::vector<float> values = *(*file)->ReadFloat(t.name);
+    if (t.name.find("img_projection.weight") != std::string::npos) {
+      for (float& v : values) v *= 1e30f;
+      ++scaled;
+    }
+    out.Add(t.name, t.shape, values);
+  }
+  EXPECT_EQ(scaled, 1);
+  EXPECT_TRUE(out.Write(dir + "/model.safetensors").ok());
+  return dir;
+}
+
+// When the network's output of a step is not finite anyway, the step fails with INTERNAL
+// naming it, the session is left as it was before the step (memory, instruction, previous
+// action, policy state and step count), the counter says so, and the session's later
+// steps are bit for bit those of a session that never took the failed one.
+TEST_F(EmbertdTest, ANonFiniteStepFailsAndLeavesTheSessionAsItWas) {
+  const std::string dir = OverflowingModelDir(*model_dir_);
+  auto loaded = model::Model::Load(dir);
+  ASSERT_TRUE(loaded.ok()) << loaded.status();
+  const model::Model& m = **loaded;
+  EmbertdProcess server = StartServer({"--max-batch", "1"}, "warn", dir);
+  auto stub = Connect(server.addresses()[0]);
+  std::mt19937_64 rng(22);
+  v1::CreateSessionRequest create = CreateRequest(0);
+  Reference ref = NewReference(create, &m);
+  v1::StepRequest step;
+  step.set_session_id(Create(stub.get(), create));
+  step.set_include_tensors(true);
+  v1::Panorama empty;
+  for (int v = 0; v < 4; ++v) empty.add_views();
+  const int steps = m.config().decoder_mem_len + 3;  // the failed step comes with the memory ring full
+  for (int t = 0; t < steps; ++t) {
+    v1::StepResponse r;
+    if (t == steps - 3) {
+      v1::StepRequest bad = step;
+      *bad.mutable_panorama() = client::RandomPanorama(Shape(), rng, /*full=*/true);
+      grpc::Status s = Step(stub.get(), bad, &r);
+      EXPECT_EQ(s.error_code(), grpc::StatusCode::INTERNAL) << s.error_message();
+      EXPECT_NE(s.error_message().find("is not finite; the session is left as it was before the step"),
+                std::string::npos)
+          << s.error_message();
+      grpc::ClientContext ctx;
+      v1::GetSessionRequest get;
+      get.set_session_id(step.session_id());
+      v1::SessionInfo info;
+      ASSERT_TRUE(stub->GetSession(&ctx, get, &info).ok());
+      EXPECT_EQ(info.steps(), static_cast<uint32_t>(t));
+    }
+    *step.mutable_panorama() = empty;
+    grpc::Status s = Step(stub.get(), step, &r);
+    ASSERT_TRUE(s.ok()) << "step " << t << ": " << s.error_message();
+    for (float p : r.action_probs()) ASSERT_TRUE(std::isfinite(p)) << "step " << t;
+    ExpectSameOutput(ReferenceStep(&ref, step.panorama()), r, m.config());
+    step.mutable_last_action_result()->set_action(r.action());
+    step.mutable_last_action_result()->set_success(true);
+  }
+  v1::ServerStats stats;
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub->GetStats(&ctx, {}, &stats).ok());
+  }
+  EXPECT_EQ(stats.nonfinite_steps(), 1u);
+  EXPECT_EQ(stats.step_errors(), 1u);
+  EXPECT_EQ(stats.steps(), static_cast<uint64_t>(steps));
   stub.reset();
   EXPECT_EQ(server.Stop(SIGTERM), 0) << server.Log();
 }

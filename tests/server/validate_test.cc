@@ -149,6 +149,13 @@ TEST_F(ValidateTest, ScoresFeaturesAndMasks) {
   Det(1, 0)->mutable_features()->RemoveLast();
   Det(1, 0)->set_features(3, std::nanf(""));
   ExpectInvalid({"detections[0].features[3] = nan is not finite"});
+  // finite but huge: it overflowed the network into NaN outputs and memory
+  Det(1, 0)->set_features(3, 1e20f);
+  ExpectInvalid({"detections[0].features[3] = 1e+20 is outside [-10000, 10000]"});
+  Det(1, 0)->set_features(3, -10000.5f);
+  ExpectInvalid({"detections[0].features[3] = -10000.5 is outside [-10000, 10000]"});
+  Det(1, 0)->set_features(3, -10000.0f);
+  EXPECT_TRUE(ValidateStepRequest(request_, config_, model_).ok());
   Det(1, 0)->set_features(3, 0.0f);
   EXPECT_TRUE(ValidateStepRequest(request_, config_, model_).ok());
   Det(0, 0)->mutable_mask()->add_rle(5);

@@ -142,14 +142,23 @@ class Model {
   absl::Status Prefill(Session& session) const;
 
   // Runs one step. INVALID_ARGUMENT (session untouched) if the input breaks a
-  // limit of the config. No heap allocation after the first step of a thread.
+  // limit of the config. INTERNAL naming the value (session untouched: its
+  // memory, instruction pointer, previous action and step count are as before
+  // the call; `*out` unspecified) when a value of the step is not finite (NaN
+  // or infinite): an output, the state h_t or the memory entry the step would
+  // keep. No heap allocation after the first step of a thread, unless the
+  // step fails.
   absl::Status Step(Session& session, const StepInput& input, StepOutput* out) const;
 
   // Runs one step for each session, sharing each weight read across them.
-  // sessions, inputs and outputs have the same length; sessions are distinct.
-  // Outputs equal those of Step() on each session alone.
+  // sessions, inputs, outputs and statuses have the same length; sessions are
+  // distinct. The returned status is the batch's: INVALID_ARGUMENT, with no
+  // session touched, for mismatched lengths or an input that breaks a limit.
+  // Otherwise statuses[i] is what Step() on session i alone would return
+  // (OK, or INTERNAL for a value that is not finite, that session untouched)
+  // and each OK output equals Step()'s.
   absl::Status StepBatch(std::span<Session* const> sessions, std::span<const StepInput> inputs,
-                         std::span<StepOutput> outputs) const;
+                         std::span<StepOutput> outputs, std::span<absl::Status> statuses) const;
 
   // Tells the session that the action carried out after its last step was
   // `action` (an index into config.actions), not the one the step chose: a

@@ -49,6 +49,8 @@ class ServerStatsRecorder {
   std::atomic<uint64_t> not_found{0};
   std::atomic<uint64_t> capacity_refusals{0};
   std::atomic<uint64_t> step_errors{0};
+  // network steps refused because a value was not finite (also step_errors)
+  std::atomic<uint64_t> nonfinite_steps{0};
 
   // A batch of `network_steps` (recoveries excluded) that took `model_ms`.
   void RecordBatch(int network_steps, double model_ms);

@@ -1,7 +1,9 @@
 // Runs a batch of StepJobs: each session's policy says whether its step needs
-// the network; those steps run in one Model::StepBatch (Model::Step for a
-// single one); then each policy decides its step and the decision is applied
-// to the model session.
+// the network; those steps run in one Model::StepBatch; then each policy
+// decides its step and the decision is applied to the model session. A
+// network step whose values are not finite fails with the model's INTERNAL
+// status before its policy decides: the model leaves that session as it was,
+// and the policy state is not touched either.
 #ifndef EMBERT_SERVER_STEP_EXECUTOR_H_
 #define EMBERT_SERVER_STEP_EXECUTOR_H_
 

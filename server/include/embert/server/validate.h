@@ -13,6 +13,11 @@
 
 namespace embert::server {
 
+// The largest |value| of a detection feature a Step may send: generous for any
+// detector's features (embert-sim's are in [-1, 1]), far below what overflows
+// the network.
+inline constexpr float kMaxFeatureMagnitude = 1e4f;
+
 // The longest policy name, policy option key or value a CreateSession may send.
 inline constexpr size_t kMaxPolicyOptionBytes = 64;
 
@@ -25,9 +30,9 @@ absl::Status ValidateSessionId(const std::string& id);
 absl::Status ValidateCreateSession(const v1::CreateSessionRequest& request,
                                    const ServerConfig& config);
 
-// Four views in order, detections per view, feature length, boxes finite,
-// ordered and inside the frame, scores in [0, 1], masks inside the frame,
-// pose angles in range.
+// Four views in order, detections per view, feature length, features finite
+// with |f| <= kMaxFeatureMagnitude, boxes finite, ordered and inside the
+// frame, scores in [0, 1], masks inside the frame, pose angles in range.
 absl::Status ValidatePanorama(const v1::Panorama& panorama, const model::ModelConfig& model);
 
 // The whole Step request: size, session id, panorama, last_action_result.
