@@ -123,8 +123,8 @@ grpc::ServerUnaryReactor* AgentService::CreateSession(grpc::CallbackServerContex
   return reactor;
 }
 
-grpc::ServerUnaryReactor* AgentService::Step(grpc::CallbackServerContext*, const v1::StepRequest* request,
-                                             v1::StepResponse* response) {
+grpc::ServerUnaryReactor* AgentService::Step(grpc::CallbackServerContext* context,
+                                             const v1::StepRequest* request, v1::StepResponse* response) {
   absl::Status admitted;
   grpc::ServerUnaryReactor* reactor = calls_.Open(&admitted);
   absl::Time arrived = absl::Now();
@@ -144,6 +144,9 @@ grpc::ServerUnaryReactor* AgentService::Step(grpc::CallbackServerContext*, const
   }
   auto job = std::make_unique<StepJob>();
   job->session = *entry;
+  // the context lives until the reactor's OnDone, after the job's answer
+  job->deadline = absl::FromChrono(context->deadline());
+  job->cancelled = [context] { return context->IsCancelled(); };
   if (absl::Status s = OutcomeFromRequest(*request, model_.config(), &job->outcome); !s.ok()) {
     registry_.Release(*job->session, static_cast<int64_t>(-1));
     Finish(reactor, s, true);

@@ -4,9 +4,27 @@
 #include <utility>
 #include <vector>
 
+#include "absl/strings/str_cat.h"
 #include "embert/server/session_registry.h"
 
 namespace embert::server {
+namespace {
+
+// DEADLINE_EXCEEDED or CANCELLED when `job`'s call no longer waits for its step at `now`
+absl::Status Abandoned(const StepJob& job, absl::Time now) {
+  if (now >= job.deadline) {
+    return absl::DeadlineExceededError(
+        absl::StrCat("the call's deadline passed ", absl::FormatDuration(now - job.deadline),
+                     " before its step started (queued ", absl::FormatDuration(now - job.enqueued),
+                     "); the step was not applied"));
+  }
+  if (job.cancelled && job.cancelled()) {
+    return absl::CancelledError("the call was cancelled before its step started; the step was not applied");
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
 
 void RunStepJobs(const model::Model& model, std::span<StepJob* const> jobs, ServerStatsRecorder* stats) {
   // reused across calls on this thread so that the step path does not allocate
@@ -26,14 +44,19 @@ void RunStepJobs(const model::Model& model, std::span<StepJob* const> jobs, Serv
   std::sort(locked.begin(), locked.end());
   for (SessionEntry* e : locked) e->mu.Lock();
   // which steps need the network: the session's policy may decide a reported failure alone
+  const absl::Time now = absl::Now();
   for (StepJob* job : jobs) {
     SessionEntry& e = *job->session;
     e.mu.AssertHeld();
+    job->model_ms = 0;
+    job->batch_size = 0;
+    job->network = false;
+    // a call nobody waits for any more is not applied: a retry would apply it a second time
+    job->status = Abandoned(*job, now);
+    if (!job->status.ok()) continue;
     absl::StatusOr<bool> needs = e.policy->NeedsNetwork(e.policy_state, job->outcome);
     job->status = needs.status();
     job->network = needs.ok() && *needs;
-    job->model_ms = 0;
-    job->batch_size = 0;
     if (job->status.ok() && job->network) {
       network.push_back(job);
       sessions.push_back(&e.session);

@@ -706,6 +706,75 @@ TEST_F(EmbertdTest, ANonFiniteStepFailsAndLeavesTheSessionAsItWas) {
   EXPECT_EQ(server.Stop(SIGTERM), 0) << server.Log();
 }
 
+// A Step whose deadline passed, or whose client cancelled it, while it waited for its batch
+// was still applied, and a retry applied it again. It is answered DEADLINE_EXCEEDED or
+// CANCELLED and never applied: the retry is the session's first step.
+TEST_F(EmbertdTest, StepsPastTheirDeadlineOrCancelledAreNotApplied) {
+  // a batch of up to 4 waits 1 s for companions: the three steps below share one
+  EmbertdProcess server = StartServer({"--max-batch", "4", "--max-queue-delay-us", "1000000"});
+  auto stub = Connect(server.addresses()[0]);
+  std::mt19937_64 rng(31);
+  std::vector<v1::CreateSessionRequest> creates = {CreateRequest(0), CreateRequest(1), CreateRequest(2)};
+  std::vector<v1::StepRequest> steps(3);
+  for (int i = 0; i < 3; ++i) {
+    steps[i].set_session_id(Create(stub.get(), creates[i]));
+    steps[i].set_include_tensors(true);
+    *steps[i].mutable_panorama() = client::RandomPanorama(Shape(), rng);
+  }
+  grpc::Status late, cancelled, kept;
+  v1::StepResponse late_r, cancelled_r, kept_r;
+  grpc::ClientContext cancel_ctx;
+  std::thread a([&] {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(absl::ToChronoTime(absl::Now() + absl::Milliseconds(200)));
+    late = stub->Step(&ctx, steps[0], &late_r);
+  });
+  std::thread b([&] { cancelled = stub->Step(&cancel_ctx, steps[1], &cancelled_r); });
+  std::thread c([&] {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(absl::ToChronoTime(absl::Now() + absl::Seconds(20)));
+    kept = stub->Step(&ctx, steps[2], &kept_r);
+  });
+  absl::SleepFor(absl::Milliseconds(300));
+  cancel_ctx.TryCancel();
+  a.join();
+  b.join();
+  c.join();  // the batch has run: the other two were in it
+  EXPECT_EQ(late.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED) << late.error_message();
+  EXPECT_EQ(cancelled.error_code(), grpc::StatusCode::CANCELLED) << cancelled.error_message();
+  ASSERT_TRUE(kept.ok()) << kept.error_message();
+  auto steps_of = [&](const std::string& id) {
+    grpc::ClientContext ctx;
+    v1::GetSessionRequest get;
+    get.set_session_id(id);
+    v1::SessionInfo info;
+    EXPECT_TRUE(stub->GetSession(&ctx, get, &info).ok());
+    return info.steps();
+  };
+  EXPECT_EQ(steps_of(steps[0].session_id()), 0u);
+  EXPECT_EQ(steps_of(steps[1].session_id()), 0u);
+  EXPECT_EQ(steps_of(steps[2].session_id()), 1u);
+  // the retries are each session's first step, bit for bit
+  for (int i = 0; i < 2; ++i) {
+    Reference ref = NewReference(creates[i]);
+    v1::StepResponse r;
+    grpc::Status s = Step(stub.get(), steps[i], &r);
+    ASSERT_TRUE(s.ok()) << s.error_message();
+    EXPECT_EQ(r.step(), 0u);
+    ExpectSameOutput(ReferenceStep(&ref, steps[i].panorama()), r, model_->config());
+    EXPECT_EQ(steps_of(steps[i].session_id()), 1u);
+  }
+  v1::ServerStats stats;
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub->GetStats(&ctx, {}, &stats).ok());
+  }
+  EXPECT_EQ(stats.steps(), 3u);
+  EXPECT_EQ(stats.step_errors(), 2u);
+  stub.reset();
+  EXPECT_EQ(server.Stop(SIGTERM), 0) << server.Log();
+}
+
 TEST_F(EmbertdTest, SessionsLifecycleIdleExpiryAndNotFound) {
   EmbertdProcess server = StartServer({"--idle-timeout-s", "1"});
   auto stub = Connect(server.addresses()[0]);

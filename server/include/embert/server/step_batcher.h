@@ -41,6 +41,11 @@ struct StepJob {
   int64_t session_bytes = 0;  // the session's bytes after the step
   absl::Time enqueued;
   absl::Time started;  // when its batch began
+  // The call's deadline, and whether its client has cancelled it (null: never).
+  // The executor does not run a job whose deadline has passed or whose call was
+  // cancelled when its batch begins: nobody waits for its answer.
+  absl::Time deadline = absl::InfiniteFuture();
+  std::function<bool()> cancelled;
   double model_ms = 0;  // time of the model call that produced it
   int batch_size = 0;   // network steps in that call (0 for a recovery)
   std::function<void(StepJob&)> done;

@@ -15,9 +15,11 @@
 
 namespace embert::server {
 
-// Fills each job's status, network, output, decision and session_bytes. The
-// jobs' sessions are distinct (the batcher guarantees it). Safe to call from
-// several threads with disjoint sessions.
+// Fills each job's status, network, output, decision and session_bytes. A job
+// whose deadline has passed or whose call was cancelled gets DEADLINE_EXCEEDED
+// or CANCELLED and leaves its session untouched. The jobs' sessions are
+// distinct (the batcher guarantees it). Safe to call from several threads with
+// disjoint sessions.
 void RunStepJobs(const model::Model& model, std::span<StepJob* const> jobs, ServerStatsRecorder* stats);
 
 }  // namespace embert::server
