@@ -5,6 +5,7 @@ embert_add_gtest(embert_server_tests
           periodic_thread_test.cc quoted_value_test.cc session_registry_test.cc socket_buffers_test.cc
           stats_test.cc step_batcher_test.cc validate_test.cc
   LIBS embert_server embert_client)
+target_include_directories(embert_server_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 add_dependencies(embert_server_tests embertd)
 
 embert_add_python_test(embert_server_python_client tests/server/python_client_test.py)

@@ -25,6 +25,7 @@
 #include "embert/server/convert.h"
 #include "embert/v1/agent.grpc.pb.h"
 #include "embertd_process.h"
+#include "rpc/raw_call.h"
 
 namespace embert::server {
 namespace {
@@ -771,6 +772,37 @@ TEST_F(EmbertdTest, StepsPastTheirDeadlineOrCancelledAreNotApplied) {
   }
   EXPECT_EQ(stats.steps(), 3u);
   EXPECT_EQ(stats.step_errors(), 2u);
+  stub.reset();
+  EXPECT_EQ(server.Stop(SIGTERM), 0) << server.Log();
+}
+
+// A gzip-compressed request was inflated whole before any size check: 128 KB on the wire
+// made embertd hold the 128 MB it inflates to (and parse it). Compressed requests are refused
+// before they are inflated; the same request uncompressed is served.
+TEST_F(EmbertdTest, CompressedRequestsAreRefusedBeforeTheyAreInflated) {
+  EmbertdProcess server = StartServer();
+  // the client's own limit would stop the request first
+  auto stub = v1::Agent::NewStub(embert::testing::UnlimitedChannel(server.addresses()[0]));
+  v1::CreateSessionRequest small = CreateRequest(0);
+  Create(stub.get(), small);  // warm: the first calls' allocations are not the request's
+  ASSERT_TRUE(embert::testing::ResetPeakResident(server.pid()));
+  const int64_t before = embert::testing::PeakResidentBytes(server.pid());
+  ASSERT_GT(before, 0);
+  v1::CreateSessionRequest bomb = small;
+  bomb.set_goal(std::string(128 << 20, 'a'));  // deflates to about 128 KB
+  for (const v1::CreateSessionRequest* r : {&bomb, &small}) {
+    grpc::ClientContext ctx;
+    ctx.set_compression_algorithm(GRPC_COMPRESS_GZIP);
+    v1::CreateSessionResponse response;
+    grpc::Status s = stub->CreateSession(&ctx, *r, &response);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::UNIMPLEMENTED) << s.error_message();
+    EXPECT_NE(s.error_message().find("'gzip' is disabled"), std::string::npos) << s.error_message();
+  }
+  const int64_t grown = embert::testing::PeakResidentBytes(server.pid()) - before;
+  EXPECT_LT(grown, 16 << 20) << "embertd's peak memory grew by " << grown / (1 << 20) << " MB";
+  grpc::Status s;
+  Create(stub.get(), small, &s);
+  EXPECT_TRUE(s.ok()) << s.error_message();
   stub.reset();
   EXPECT_EQ(server.Stop(SIGTERM), 0) << server.Log();
 }

@@ -13,6 +13,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "embert/v1/sim.grpc.pb.h"
+#include "rpc/raw_call.h"
 #include "service/episode_registry.h"
 #include "service/sim_server.h"
 #include "service/task_catalog.h"
@@ -490,6 +491,33 @@ TEST_F(SimServerTest, LargeOffsetsAndAnnotationsOverGrpc) {
   EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_NE(s.error_message().find("annotation = 4294967295 is outside [0, 3)"), std::string::npos)
       << s.error_message();
+}
+
+// A gzip-compressed request was inflated whole before any size check (gRPC 1.51 applies the
+// receive limit after inflating): 128 KB on the wire held 128 MB. Compressed requests are
+// refused before they are inflated. The request bytes are built before measuring.
+TEST_F(SimServerTest, CompressedRequestsAreRefusedBeforeTheyAreInflated) {
+  auto channel = embert::testing::UnlimitedChannel("unix:" + sock_);
+  v1::ListTasksRequest small;
+  small.set_split("valid_seen");
+  small.set_limit(1);
+  v1::ListTasksRequest bomb = small;
+  bomb.set_task_type(std::string(128 << 20, 'a'));  // deflates to about 128 KB
+  const grpc::ByteBuffer small_bytes = embert::testing::BytesToBuffer(small.SerializeAsString());
+  const grpc::ByteBuffer bomb_bytes = embert::testing::BytesToBuffer(bomb.SerializeAsString());
+  bomb.Clear();
+  ASSERT_TRUE(embert::testing::RawUnaryCall(channel, "/embert.v1.Simulator/ListTasks", small_bytes).ok());
+  ASSERT_TRUE(embert::testing::ResetPeakResident());
+  const int64_t before = embert::testing::PeakResidentBytes();
+  for (const grpc::ByteBuffer* request : {&bomb_bytes, &small_bytes}) {
+    grpc::Status s = embert::testing::RawUnaryCall(channel, "/embert.v1.Simulator/ListTasks", *request,
+                                                   GRPC_COMPRESS_GZIP);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::UNIMPLEMENTED) << s.error_message();
+    EXPECT_NE(s.error_message().find("'gzip' is disabled"), std::string::npos) << s.error_message();
+  }
+  const int64_t grown = embert::testing::PeakResidentBytes() - before;
+  EXPECT_LT(grown, 32 << 20) << "peak memory grew by " << grown / (1 << 20) << " MB";
+  EXPECT_TRUE(embert::testing::RawUnaryCall(channel, "/embert.v1.Simulator/ListTasks", small_bytes).ok());
 }
 
 // procedural tasks through the same RPCs: listed, built, and solved by the expert through masks

@@ -73,6 +73,10 @@ absl::StatusOr<StartedServer> StartServer(grpc::ServerBuilder& builder,
   std::vector<int> ports;
   AddListeningPorts(builder, listen, &ports);
   builder.SetOption(UnixSendBufferOption());
+  // gRPC 1.51 inflates a compressed message whole before its receive limit applies (128 KB of
+  // gzip held 128 MB): compressed requests are refused (UNIMPLEMENTED) before inflating
+  builder.SetCompressionAlgorithmSupportStatus(GRPC_COMPRESS_DEFLATE, false);
+  builder.SetCompressionAlgorithmSupportStatus(GRPC_COMPRESS_GZIP, false);
   StartedServer started;
   started.server = builder.BuildAndStart();
   if (started.server == nullptr) {

@@ -43,7 +43,10 @@ struct StartedServer {
 
 // Adds every `listen` address ("host:port" or "unix:/path") and the large Unix
 // send buffer (socket_buffers.h) to `builder`, which already holds the caller's
-// services and limits, builds and starts it and reports health SERVING.
+// services and limits, turns off the compressed encodings (gzip, deflate: a
+// compressed request is refused with UNIMPLEMENTED before gRPC inflates it,
+// which 1.51 does whole before the receive limit applies), builds and starts
+// it and reports health SERVING.
 // UNAVAILABLE naming the address when one does not bind (nothing keeps serving).
 absl::StatusOr<StartedServer> StartServer(grpc::ServerBuilder& builder,
                                           const std::vector<std::string>& listen);
