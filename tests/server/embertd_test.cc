@@ -1,6 +1,9 @@
 // Integration tests: the real embertd binary on a Unix socket and on TCP
 // loopback, against an in-process Model with the same random weights.
 #include <signal.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <unistd.h>
 
 #include <gtest/gtest.h>
 
@@ -805,6 +808,59 @@ TEST_F(EmbertdTest, CompressedRequestsAreRefusedBeforeTheyAreInflated) {
   EXPECT_TRUE(s.ok()) << s.error_message();
   stub.reset();
   EXPECT_EQ(server.Stop(SIGTERM), 0) << server.Log();
+}
+
+// A second embertd on the same Unix socket path once took it over and deleted it on exit,
+// leaving the first unreachable there; on the same TCP port it shared the port
+// (SO_REUSEPORT). It refuses to start, and the first keeps serving. A stale socket file
+// (nothing answers) is replaced.
+TEST_F(EmbertdTest, ASecondServerOnTheSameAddressRefusesToStart) {
+  const std::string sock = testing::FreshDir("shared_sock") + "/embertd.sock";
+  std::vector<std::string> base = {"--model-dir", *model_dir_, "--threads", "1", "--log-level", "warn"};
+  auto with = [&](std::vector<std::string> listen) {
+    std::vector<std::string> args = base;
+    for (const std::string& a : listen) args.insert(args.end(), {"--listen", a});
+    return args;
+  };
+  absl::StatusOr<EmbertdProcess> first = EmbertdProcess::Start(with({"unix:" + sock, "127.0.0.1:0"}));
+  ASSERT_TRUE(first.ok()) << first.status();
+  auto stub = Connect("unix:" + sock);
+  auto serves = [&] {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(absl::ToChronoTime(absl::Now() + absl::Seconds(5)));
+    v1::ModelInfo info;
+    return stub->GetModelInfo(&ctx, {}, &info).ok();
+  };
+  ASSERT_TRUE(serves());
+  for (const std::string& taken : {"unix:" + sock, first->addresses()[1]}) {
+    absl::StatusOr<EmbertdProcess> second = EmbertdProcess::Start(with({taken}));
+    ASSERT_FALSE(second.ok()) << taken << " was taken over";
+    const std::string says(second.status().message());
+    EXPECT_NE(says.find("exited (status 256)"), std::string::npos) << says;  // exit code 1
+    EXPECT_NE(says.find("event=listen_failed"), std::string::npos) << says;
+    EXPECT_NE(says.find(taken), std::string::npos) << says;
+    EXPECT_TRUE(std::filesystem::exists(sock));
+    EXPECT_TRUE(serves()) << "the first server is unreachable after " << taken;
+  }
+  stub.reset();
+  EXPECT_EQ(first->Stop(SIGTERM), 0) << first->Log();
+  // a socket file nobody listens on is stale: it is replaced
+  {
+    int fd = socket(AF_UNIX, SOCK_STREAM, 0);
+    sockaddr_un addr{};
+    addr.sun_family = AF_UNIX;
+    std::strncpy(addr.sun_path, sock.c_str(), sizeof(addr.sun_path) - 1);
+    std::filesystem::remove(sock);
+    ASSERT_EQ(bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)), 0);
+    close(fd);
+  }
+  ASSERT_TRUE(std::filesystem::is_socket(sock));
+  absl::StatusOr<EmbertdProcess> third = EmbertdProcess::Start(with({"unix:" + sock}));
+  ASSERT_TRUE(third.ok()) << third.status();
+  stub = Connect("unix:" + sock);
+  EXPECT_TRUE(serves());
+  stub.reset();
+  EXPECT_EQ(third->Stop(SIGTERM), 0) << third->Log();
 }
 
 TEST_F(EmbertdTest, SessionsLifecycleIdleExpiryAndNotFound) {

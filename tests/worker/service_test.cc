@@ -520,6 +520,29 @@ TEST_F(SimServerTest, CompressedRequestsAreRefusedBeforeTheyAreInflated) {
   EXPECT_TRUE(embert::testing::RawUnaryCall(channel, "/embert.v1.Simulator/ListTasks", small_bytes).ok());
 }
 
+// A second server on the same Unix socket path once took it over and deleted it when it
+// stopped, leaving the first unreachable there. It refuses to start; the first keeps serving.
+TEST_F(SimServerTest, ASecondServerOnTheSameSocketRefusesToStart) {
+  SimServerConfig config;
+  config.listen = {"unix:" + sock_};
+  config.render_threads = 1;
+  config.renderer.platform = sim::render::EglPlatform::kSurfaceless;
+  config.service.alfred_root = EMBERT_ALFRED_DIR;
+  auto second = SimServer::Start(config);
+  ASSERT_FALSE(second.ok()) << "the socket was taken over";
+  EXPECT_NE(second.status().message().find("another server is listening on that socket"), std::string::npos)
+      << second.status();
+  EXPECT_NE(second.status().message().find(sock_), std::string::npos) << second.status();
+  EXPECT_TRUE(std::filesystem::exists(sock_));
+  grpc::ClientContext ctx;
+  v1::ListTasksRequest lr;
+  lr.set_split("valid_seen");
+  lr.set_limit(1);
+  v1::ListTasksResponse listed;
+  grpc::Status s = stub_->ListTasks(&ctx, lr, &listed);
+  EXPECT_TRUE(s.ok()) << s.error_message();
+}
+
 // procedural tasks through the same RPCs: listed, built, and solved by the expert through masks
 TEST_F(SimServerTest, GeneratedTasks) {
   grpc::ClientContext c0;

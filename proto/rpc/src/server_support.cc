@@ -3,9 +3,14 @@
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/health_check_service_interface.h>
 #include <sys/random.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/un.h>
+#include <unistd.h>
 
 #include <cerrno>
 #include <cstdlib>
+#include <cstring>
 #include <utility>
 
 #include "absl/status/status.h"
@@ -42,6 +47,46 @@ grpc::Status ToGrpcStatus(const absl::Status& status) {
 
 namespace {
 
+// The file of a "unix:" address ("unix:/p" and "unix:///p" are /p); "" for others.
+std::string UnixSocketPath(const std::string& address) {
+  if (address.rfind("unix:", 0) != 0) return "";
+  std::string path = address.substr(5);
+  if (path.rfind("//", 0) == 0) path = path.substr(2);
+  return path;
+}
+
+// gRPC removes whatever socket file is at a unix: address before it binds, and the file again
+// when it stops: a second server took a live one's path over and then deleted it. Refuses a
+// path where a server answers; removes a socket file where none does (a stale one).
+absl::Status ClaimUnixSocketPath(const std::string& address) {
+  const std::string path = UnixSocketPath(address);
+  struct stat st;
+  if (path.empty() || lstat(path.c_str(), &st) != 0 || !S_ISSOCK(st.st_mode)) return absl::OkStatus();
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  if (path.size() >= sizeof(addr.sun_path)) return absl::OkStatus();  // gRPC refuses it itself
+  std::memcpy(addr.sun_path, path.c_str(), path.size() + 1);
+  const int fd = socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  if (fd < 0)
+    return absl::UnavailableError(absl::StrCat("cannot check '", address, "': ", std::strerror(errno)));
+  const int rc = connect(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof(addr));
+  const int err = errno;
+  close(fd);
+  if (rc == 0 || err != ECONNREFUSED) {
+    // connected, or a listener whose backlog is full (EAGAIN), or one we may not reach
+    return absl::UnavailableError(
+        absl::StrCat("cannot listen on '", address, "': another server is listening on that socket (",
+                     rc == 0 ? std::string("a connection to it succeeded") : std::string(std::strerror(err)),
+                     "); stop it or choose another path"));
+  }
+  if (unlink(path.c_str()) != 0 && errno != ENOENT) {
+    return absl::UnavailableError(
+        absl::StrCat("cannot remove the stale socket of '", address, "': ", std::strerror(errno)));
+  }
+  spdlog::info("event=stale_socket_removed path={}", path);
+  return absl::OkStatus();
+}
+
 void AddListeningPorts(grpc::ServerBuilder& builder, const std::vector<std::string>& listen,
                        std::vector<int>* ports) {
   ports->assign(listen.size(), 0);
@@ -70,6 +115,11 @@ void EnableHealthAndReflection() {
 
 absl::StatusOr<StartedServer> StartServer(grpc::ServerBuilder& builder,
                                           const std::vector<std::string>& listen) {
+  for (const std::string& address : listen) {
+    if (absl::Status s = ClaimUnixSocketPath(address); !s.ok()) return s;
+  }
+  // without SO_REUSEPORT a second server on a TCP port fails to bind instead of sharing it
+  builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
   std::vector<int> ports;
   AddListeningPorts(builder, listen, &ports);
   builder.SetOption(UnixSendBufferOption());

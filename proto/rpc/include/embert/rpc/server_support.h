@@ -46,8 +46,11 @@ struct StartedServer {
 // services and limits, turns off the compressed encodings (gzip, deflate: a
 // compressed request is refused with UNIMPLEMENTED before gRPC inflates it,
 // which 1.51 does whole before the receive limit applies), builds and starts
-// it and reports health SERVING.
-// UNAVAILABLE naming the address when one does not bind (nothing keeps serving).
+// it and reports health SERVING. A unix: path where another server answers is
+// refused, a socket file there that nobody answers on (a stale one) removed;
+// TCP ports are bound without SO_REUSEPORT, so a port another server holds is
+// refused too. UNAVAILABLE naming the address when one does not bind or is
+// held (nothing keeps serving).
 absl::StatusOr<StartedServer> StartServer(grpc::ServerBuilder& builder,
                                           const std::vector<std::string>& listen);
 
