@@ -90,7 +90,12 @@ int main(int argc, char** argv) {
   sigwait(&signals, &sig);
   spdlog::info("event=shutdown_started signal={} grace_s={}", sig == SIGTERM ? "SIGTERM" : "SIGINT",
                config->shutdown_grace_s);
-  (*server)->Shutdown(absl::Seconds(config->shutdown_grace_s));
-  spdlog::info("event=shutdown_done");
+  const int unanswered = (*server)->Shutdown(absl::Seconds(config->shutdown_grace_s));
+  if (unanswered > 0) {
+    // the grace ran out: their clients got CANCELLED, not an answer
+    spdlog::error("event=shutdown_done unanswered={} grace_s={}", unanswered, config->shutdown_grace_s);
+    return 3;
+  }
+  spdlog::info("event=shutdown_done unanswered=0");
   return 0;
 }

@@ -37,16 +37,18 @@ absl::StatusOr<std::unique_ptr<EmbertServer>> EmbertServer::Start(const ServerCo
 
 EmbertServer::~EmbertServer() { Shutdown(absl::ZeroDuration()); }
 
-void EmbertServer::Shutdown(absl::Duration grace) {
-  if (shut_down_) return;
+int EmbertServer::Shutdown(absl::Duration grace) {
+  if (shut_down_) return 0;
   shut_down_ = true;
+  int unanswered = 0;
   // a server that never started listening (Start failed) has no calls
   if (server_ != nullptr) {
     // queued steps still run in the batcher while the calls drain
-    rpc::ShutdownInTwoPhases(*server_, service_->calls(), grace);
+    unanswered = rpc::ShutdownInTwoPhases(*server_, service_->calls(), grace);
   }
   service_->StopBatching();
   if (reaper_ != nullptr) reaper_->Stop();
+  return unanswered;
 }
 
 }  // namespace embert::server

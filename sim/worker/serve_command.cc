@@ -91,8 +91,13 @@ int RunServe(const ServeFlags& f) {
   sigwait(&signals, &sig);
   spdlog::info("event=shutdown_started signal={} grace_s={}", sig == SIGTERM ? "SIGTERM" : "SIGINT",
                f.shutdown_grace_s);
-  (*server)->Shutdown(absl::Seconds(f.shutdown_grace_s));
-  spdlog::info("event=shutdown_done");
+  const int unanswered = (*server)->Shutdown(absl::Seconds(f.shutdown_grace_s));
+  if (unanswered > 0) {
+    // the grace ran out: their clients got CANCELLED, not an answer
+    spdlog::error("event=shutdown_done unanswered={} grace_s={}", unanswered, f.shutdown_grace_s);
+    return 3;
+  }
+  spdlog::info("event=shutdown_done unanswered=0");
   return 0;
 }
 

@@ -9,10 +9,12 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <map>
+#include <mutex>
 #include <random>
 #include <set>
 #include <thread>
@@ -1026,6 +1028,86 @@ TEST_F(EmbertdTest, GracefulShutdownFinishesStepsInFlight) {
   grpc::ClientContext ctx;
   ctx.set_deadline(absl::ToChronoTime(absl::Now() + absl::Milliseconds(500)));
   EXPECT_FALSE(stub->Step(&ctx, step, &r).ok());
+}
+
+// Calls that arrive while embertd shuts down were answered CANCELLED (gRPC 1.51 drops a call
+// that reaches it once its own shutdown has begun, and embertd began it the moment the calls
+// in flight were answered). Clients calling as fast as they can, on open connections and on
+// a fresh one each call, are turned away with UNAVAILABLE ("shutting down", or no server to
+// connect to), never CANCELLED: each stops at its first refusal, as a client that goes
+// elsewhere does, and gRPC's shutdown begins once they have.
+TEST_F(EmbertdTest, CallsDuringShutdownAreUnavailableNeverCancelled) {
+  EmbertdProcess server = StartServer({}, "info");
+  std::mutex mu;
+  std::map<int, int> codes;  // a client's first refusal's code -> clients
+  std::map<int, std::string> messages;
+  std::atomic<int> ok_calls{0};
+  std::vector<std::thread> clients;
+  for (int i = 0; i < 8; ++i) {
+    clients.emplace_back([&, i] {
+      const std::string& address = server.addresses()[i % 2];
+      auto stub = Connect(address);
+      for (;;) {
+        if (i >= 4) stub = Connect(address);  // a fresh connection each call
+        grpc::ClientContext ctx;
+        ctx.set_deadline(absl::ToChronoTime(absl::Now() + absl::Seconds(10)));
+        v1::ServerStats stats;
+        grpc::Status s = stub->GetStats(&ctx, {}, &stats);
+        if (s.ok()) {
+          ++ok_calls;
+          continue;
+        }
+        std::lock_guard<std::mutex> l(mu);
+        ++codes[s.error_code()];
+        messages[s.error_code()] = s.error_message();
+        return;
+      }
+    });
+  }
+  absl::SleepFor(absl::Milliseconds(200));
+  server.Signal(SIGTERM);
+  const int rc = server.Wait();
+  for (std::thread& t : clients) t.join();
+  EXPECT_EQ(rc, 0) << server.Log();
+  EXPECT_GT(ok_calls.load(), 0);
+  EXPECT_EQ(codes[grpc::StatusCode::UNAVAILABLE], 8) << server.Log();
+  for (const auto& [code, n] : codes) {
+    EXPECT_EQ(code, grpc::StatusCode::UNAVAILABLE)
+        << n << " clients got code " << code << ": " << messages[code];
+  }
+  const std::string log = server.Log();
+  EXPECT_NE(log.find("event=quiet"), std::string::npos) << log;
+  EXPECT_NE(log.find("quiet=true"), std::string::npos) << log;
+}
+
+// Calls still unanswered when the shutdown grace runs out are cancelled; the exit code was 0
+// all the same. It is 3, and the log says how many.
+TEST_F(EmbertdTest, ExitCodeSaysWhenTheGraceRanOutWithCallsUnanswered) {
+  // the step waits up to 1 s for a batch; the grace is 0
+  EmbertdProcess server = StartServer(
+      {"--max-batch", "8", "--max-queue-delay-us", "1000000", "--shutdown-grace-s", "0"}, "debug");
+  auto stub = Connect(server.addresses()[0]);
+  std::mt19937_64 rng(41);
+  v1::StepRequest step;
+  step.set_session_id(Create(stub.get(), CreateRequest(0)));
+  *step.mutable_panorama() = client::RandomPanorama(Shape(), rng);
+  grpc::Status result;
+  std::thread call([&] {
+    v1::StepResponse r;
+    result = Step(stub.get(), step, &r);
+  });
+  for (absl::Time until = absl::Now() + absl::Seconds(10);
+       server.Log().find("event=step_received") == std::string::npos && absl::Now() < until;) {
+    absl::SleepFor(absl::Milliseconds(5));
+  }
+  server.Signal(SIGTERM);
+  const int rc = server.Wait();
+  call.join();
+  const std::string log = server.Log();
+  EXPECT_EQ(rc, 3) << log;
+  EXPECT_FALSE(result.ok());
+  EXPECT_NE(log.find("all_answered=false unanswered=1"), std::string::npos) << log;
+  EXPECT_NE(log.find("level=error event=shutdown_done unanswered=1"), std::string::npos) << log;
 }
 
 TEST_F(EmbertdTest, SigintShutsDownCleanlyWithAnIdleClientConnected) {

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -541,6 +542,25 @@ TEST_F(SimServerTest, ASecondServerOnTheSameSocketRefusesToStart) {
   v1::ListTasksResponse listed;
   grpc::Status s = stub_->ListTasks(&ctx, lr, &listed);
   EXPECT_TRUE(s.ok()) << s.error_message();
+}
+
+// A shutdown whose grace runs out with calls unanswered says how many (embert-sim serve exits
+// 3 then; it exited 0).
+TEST_F(SimServerTest, ShutdownCountsTheCallsTheGraceLeftUnanswered) {
+  grpc::Status created;
+  std::thread call([&] {
+    v1::CreateEpisodeResponse ep;
+    created = Create(&ep);
+  });
+  for (absl::Time until = absl::Now() + absl::Seconds(10);
+       server_->service().calls().in_flight() == 0 && absl::Now() < until;) {
+    absl::SleepFor(absl::Microseconds(200));
+  }
+  ASSERT_EQ(server_->service().calls().in_flight(), 1);
+  EXPECT_EQ(server_->Shutdown(absl::ZeroDuration()), 1);
+  call.join();
+  EXPECT_FALSE(created.ok());
+  EXPECT_EQ(server_->Shutdown(absl::Seconds(1)), 0);  // idempotent
 }
 
 // procedural tasks through the same RPCs: listed, built, and solved by the expert through masks

@@ -8,6 +8,7 @@
 #include <sys/un.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdlib>
 #include <cstring>
@@ -175,6 +176,8 @@ grpc::ServerUnaryReactor* CallGate::Open(absl::Status* admitted) {
   if (refusing_) {
     *admitted =
         absl::UnavailableError(absl::StrCat(server_name_, " is shutting down and takes no new calls"));
+    last_refusal_ = absl::Now();
+    ++refused_;
     return new Reactor(nullptr);
   }
   *admitted = absl::OkStatus();
@@ -189,7 +192,28 @@ void CallGate::Close() {
 
 void CallGate::Refuse() {
   absl::MutexLock l(&mu_);
+  if (refusing_) return;
   refusing_ = true;
+  last_refusal_ = absl::Now();
+}
+
+bool CallGate::AwaitQuiet(absl::Duration quiet, absl::Time deadline) {
+  for (;;) {
+    absl::Time quiet_at;
+    {
+      absl::MutexLock l(&mu_);
+      quiet_at = last_refusal_ + quiet;
+    }
+    const absl::Time now = absl::Now();
+    if (now >= quiet_at) return true;
+    if (now >= deadline) return false;
+    absl::SleepFor(std::min(quiet_at, deadline) - now);
+  }
+}
+
+int64_t CallGate::refused() const {
+  absl::MutexLock l(&mu_);
+  return refused_;
 }
 
 bool CallGate::AwaitIdle(absl::Time deadline) {
@@ -203,7 +227,7 @@ int CallGate::in_flight() const {
   return in_flight_;
 }
 
-void ShutdownInTwoPhases(grpc::Server& server, CallGate& gate, absl::Duration grace) {
+int ShutdownInTwoPhases(grpc::Server& server, CallGate& gate, absl::Duration grace) {
   const absl::Time t0 = absl::Now();
   const absl::Time deadline = t0 + grace;
   auto ms = [t0] { return absl::ToDoubleMilliseconds(absl::Now() - t0); };
@@ -211,10 +235,16 @@ void ShutdownInTwoPhases(grpc::Server& server, CallGate& gate, absl::Duration gr
   gate.Refuse();
   spdlog::info("event=draining in_flight={}", gate.in_flight());
   const bool answered = gate.AwaitIdle(deadline);
-  spdlog::info("event=calls_drained ms={:.1f} all_answered={}", ms(), answered);
+  const int unanswered = answered ? 0 : gate.in_flight();
+  spdlog::info("event=calls_drained ms={:.1f} all_answered={} unanswered={}", ms(), answered, unanswered);
+  // calls that reach gRPC once its shutdown has begun get CANCELLED from it: the gate turns
+  // clients away with UNAVAILABLE until they have stopped calling
+  const bool quiet = gate.AwaitQuiet(kShutdownQuiet, std::min(deadline, absl::Now() + kShutdownQuietMax));
+  spdlog::info("event=quiet ms={:.1f} quiet={} refused={}", ms(), quiet, gate.refused());
   // gRPC's graceful GOAWAY waits up to ~5 s for an idle client's ping ack
   server.Shutdown(absl::ToChronoTime(deadline));
   spdlog::info("event=connections_closed ms={:.1f}", ms());
+  return unanswered;
 }
 
 }  // namespace embert::rpc

@@ -58,15 +58,17 @@ absl::StatusOr<std::unique_ptr<SimServer>> SimServer::Start(const SimServerConfi
 
 SimServer::~SimServer() { Shutdown(absl::ZeroDuration()); }
 
-void SimServer::Shutdown(absl::Duration grace) {
-  if (shut_down_) return;
+int SimServer::Shutdown(absl::Duration grace) {
+  if (shut_down_) return 0;
   shut_down_ = true;
+  int unanswered = 0;
   if (server_ != nullptr) {
     // calls taken still run on the render pool while they drain
-    rpc::ShutdownInTwoPhases(*server_, service_->calls(), grace);
+    unanswered = rpc::ShutdownInTwoPhases(*server_, service_->calls(), grace);
   }
   if (pool_ != nullptr) pool_->Stop();
   if (reaper_ != nullptr) reaper_->Stop();
+  return unanswered;
 }
 
 }  // namespace embert::sim_worker

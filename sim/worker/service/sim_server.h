@@ -43,8 +43,10 @@ class SimServer {
   const std::string& renderer_description() const { return pool_->description(); }
 
   // Health NOT_SERVING, stop accepting, let in-flight calls finish until
-  // `grace`, drain the render pool, stop the reaper. Idempotent.
-  void Shutdown(absl::Duration grace);
+  // `grace`, drain the render pool, stop the reaper (rpc::ShutdownInTwoPhases).
+  // Returns how many calls were still unanswered when `grace` ran out (0:
+  // every call was answered; a second call returns 0). Idempotent.
+  int Shutdown(absl::Duration grace);
 
   SimulatorService& service() { return *service_; }
 

@@ -36,8 +36,10 @@ class EmbertServer {
 
   // Health NOT_SERVING, stop accepting calls, let in-flight calls finish
   // (those still running after `grace` are cancelled), run queued steps,
-  // stop the reaper. Idempotent.
-  void Shutdown(absl::Duration grace);
+  // stop the reaper (rpc::ShutdownInTwoPhases). Returns how many calls were
+  // still unanswered when `grace` ran out (0: every call was answered; a
+  // second call returns 0). Idempotent.
+  int Shutdown(absl::Duration grace);
 
   AgentService& service() { return *service_; }
 

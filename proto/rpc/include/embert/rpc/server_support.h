@@ -8,6 +8,7 @@
 #include <grpcpp/server_builder.h>
 #include <grpcpp/support/server_callback.h>
 
+#include <cstdint>
 #include <functional>
 #include <memory>
 #include <string>
@@ -102,7 +103,12 @@ class CallGate {
   // Waits until no admitted call is in flight or `deadline`; true when none is.
   bool AwaitIdle(absl::Time deadline);
 
+  // After Refuse(): waits until no call has been turned away for `quiet` (or
+  // since Refuse()), or `deadline`; true when it was quiet.
+  bool AwaitQuiet(absl::Duration quiet, absl::Time deadline);
+
   int in_flight() const;
+  int64_t refused() const;  // calls turned away since Refuse()
 
  private:
   class Reactor;
@@ -112,13 +118,22 @@ class CallGate {
   mutable absl::Mutex mu_;
   int in_flight_ ABSL_GUARDED_BY(mu_) = 0;
   bool refusing_ ABSL_GUARDED_BY(mu_) = false;
+  absl::Time last_refusal_ ABSL_GUARDED_BY(mu_);  // Refuse() or the latest call turned away
+  int64_t refused_ ABSL_GUARDED_BY(mu_) = 0;
 };
 
-// The two phases, logged: health NOT_SERVING, `gate` refuses new calls
-// (event=draining), the calls taken are answered (event=calls_drained
-// all_answered=...), then `server` sends GOAWAY and closes its connections
-// within what is left of `grace` (event=connections_closed).
-void ShutdownInTwoPhases(grpc::Server& server, CallGate& gate, absl::Duration grace);
+// The two phases, logged: health NOT_SERVING, `gate` refuses new calls with
+// UNAVAILABLE (event=draining), the calls taken are answered
+// (event=calls_drained all_answered=...) and the gate keeps refusing until no
+// call has come for kShutdownQuiet, at most kShutdownQuietMax (event=quiet):
+// gRPC 1.51 answers a call that reaches it once its own shutdown has begun
+// with CANCELLED, so clients are turned away with UNAVAILABLE first. Then
+// `server` sends GOAWAY and closes its connections within what is left of
+// `grace` (event=connections_closed). Returns how many calls taken were still
+// unanswered when `grace` ran out (0: all were answered); gRPC cancels them.
+inline constexpr absl::Duration kShutdownQuiet = absl::Milliseconds(100);
+inline constexpr absl::Duration kShutdownQuietMax = absl::Seconds(1);
+int ShutdownInTwoPhases(grpc::Server& server, CallGate& gate, absl::Duration grace);
 
 }  // namespace embert::rpc
 
