@@ -2,6 +2,7 @@
 // new calls are turned away, and AwaitIdle waits for every call admitted
 // until its reply is sent (OnDone). gRPC calls OnDone on a served call; here
 // the test calls it.
+#include <atomic>
 #include <thread>
 
 #include "absl/synchronization/notification.h"
@@ -52,6 +53,32 @@ TEST(CallGateTest, AwaitIdleWaitsForEveryAdmittedCallUntilItsReplyIsSent) {
   EXPECT_EQ(gate.in_flight(), 0);
   gate.Refuse();  // idempotent
   EXPECT_TRUE(gate.AwaitIdle(absl::Now()));
+}
+
+// after the drain the gate keeps turning calls away until none has come for the quiet time
+TEST(CallGateTest, AwaitQuietWaitsUntilNoCallHasBeenRefusedForAWhile) {
+  CallGate gate("embert-sim");
+  gate.Refuse();
+  absl::Time t0 = absl::Now();
+  EXPECT_TRUE(gate.AwaitQuiet(absl::Milliseconds(30), t0 + absl::Seconds(10)));
+  EXPECT_GE(absl::Now() - t0, absl::Milliseconds(25));  // counted from Refuse()
+  std::atomic<bool> stop{false};
+  std::thread caller([&] {
+    while (!stop) {
+      absl::Status refused;
+      gate.Open(&refused)->OnDone();
+      absl::SleepFor(absl::Milliseconds(5));
+    }
+  });
+  while (gate.refused() == 0) absl::SleepFor(absl::Milliseconds(1));
+  t0 = absl::Now();
+  EXPECT_FALSE(gate.AwaitQuiet(absl::Milliseconds(30), t0 + absl::Milliseconds(100)));  // never quiet
+  EXPECT_GE(absl::Now() - t0, absl::Milliseconds(95));
+  stop = true;
+  caller.join();
+  EXPECT_GT(gate.refused(), 5);
+  EXPECT_TRUE(gate.AwaitQuiet(absl::Milliseconds(30), absl::Now() + absl::Seconds(10)));
+  EXPECT_EQ(gate.in_flight(), 0);
 }
 
 TEST(CallGateTest, ToGrpcStatusKeepsCodeAndMessage) {
