@@ -67,14 +67,11 @@ void AgentService::ExpireIdleSessions() {
   }
 }
 
-void AgentService::Finish(grpc::ServerUnaryReactor* reactor, const absl::Status& status,
-                          bool is_step) {
-  if (!status.ok()) {
-    stats_.RecordError(status.code(), is_step);
-    spdlog::debug("event=refused code={} message=\"{}\"", absl::StatusCodeToString(status.code()),
-                  std::string(status.message()));
-  }
-  reactor->Finish(rpc::ToGrpcStatus(status));
+void AgentService::RecordRefusal(const absl::Status& status, bool is_step) {
+  if (status.ok()) return;
+  stats_.RecordError(status.code(), is_step);
+  spdlog::debug("event=refused code={} message=\"{}\"", absl::StatusCodeToString(status.code()),
+                std::string(status.message()));
 }
 
 absl::Status AgentService::DoCreateSession(const v1::CreateSessionRequest& r,
@@ -115,31 +112,36 @@ absl::Status AgentService::DoCreateSession(const v1::CreateSessionRequest& r,
 }
 
 grpc::ServerUnaryReactor* AgentService::CreateSession(grpc::CallbackServerContext*,
-                                                      const v1::CreateSessionRequest* request,
-                                                      v1::CreateSessionResponse* response) {
-  absl::Status admitted;
-  grpc::ServerUnaryReactor* reactor = calls_.Open(&admitted);
-  Finish(reactor, admitted.ok() ? DoCreateSession(*request, response) : admitted, false);
+                                                      const grpc::ByteBuffer* raw,
+                                                      grpc::ByteBuffer* raw_response) {
+  rpc::ParsedCall<v1::CreateSessionRequest, v1::CreateSessionResponse>* call;
+  absl::Status s;
+  grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, raw, raw_response, &call, &s);
+  if (s.ok()) s = DoCreateSession(call->request(), &call->response());
+  Finish(reactor, call, s, false);
   return reactor;
 }
 
 grpc::ServerUnaryReactor* AgentService::Step(grpc::CallbackServerContext* context,
-                                             const v1::StepRequest* request, v1::StepResponse* response) {
+                                             const grpc::ByteBuffer* raw, grpc::ByteBuffer* raw_response) {
+  rpc::ParsedCall<v1::StepRequest, v1::StepResponse>* call;
   absl::Status admitted;
-  grpc::ServerUnaryReactor* reactor = calls_.Open(&admitted);
+  grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, raw, raw_response, &call, &admitted);
   absl::Time arrived = absl::Now();
-  spdlog::debug("event=step_received session={}", request->session_id());
   if (!admitted.ok()) {
-    Finish(reactor, admitted, true);
+    Finish(reactor, call, admitted, true);
     return reactor;
   }
+  const v1::StepRequest* request = &call->request();
+  v1::StepResponse* response = &call->response();
+  spdlog::debug("event=step_received session={}", rpc::QuotedValue(request->session_id()));
   if (absl::Status s = ValidateStepRequest(*request, config_, model_.config()); !s.ok()) {
-    Finish(reactor, s, true);
+    Finish(reactor, call, s, true);
     return reactor;
   }
   absl::StatusOr<std::shared_ptr<SessionEntry>> entry = registry_.Acquire(request->session_id());
   if (!entry.ok()) {
-    Finish(reactor, entry.status(), true);
+    Finish(reactor, call, entry.status(), true);
     return reactor;
   }
   auto job = std::make_unique<StepJob>();
@@ -149,7 +151,7 @@ grpc::ServerUnaryReactor* AgentService::Step(grpc::CallbackServerContext* contex
   job->cancelled = [context] { return context->IsCancelled(); };
   if (absl::Status s = OutcomeFromRequest(*request, model_.config(), &job->outcome); !s.ok()) {
     registry_.Release(*job->session, static_cast<int64_t>(-1));
-    Finish(reactor, s, true);
+    Finish(reactor, call, s, true);
     return reactor;
   }
   if (request->has_last_action_result()) {
@@ -158,7 +160,7 @@ grpc::ServerUnaryReactor* AgentService::Step(grpc::CallbackServerContext* contex
     if (!known) stats_.unknown_failure_reasons++;
   }
   PanoramaToStepInput(request->panorama(), &job->input);
-  job->done = [this, reactor, request, response, arrived](StepJob& j) {
+  job->done = [this, reactor, call, request, response, arrived](StepJob& j) {
     registry_.Release(*j.session, j.session_bytes);
     if (j.status.ok()) {
       StepOutputToResponse(j.output, j.decision, request->panorama(), model_.config(), j.session->instructions,
@@ -181,75 +183,71 @@ grpc::ServerUnaryReactor* AgentService::Step(grpc::CallbackServerContext* contex
       spdlog::warn("event=step_failed session={} code={} message=\"{}\"", j.session->id,
                    absl::StatusCodeToString(j.status.code()), std::string(j.status.message()));
     }
-    Finish(reactor, j.status, true);
+    Finish(reactor, call, j.status, true);
   };
   SessionEntry& e = *job->session;
   if (absl::Status s = batcher_.Submit(std::move(job)); !s.ok()) {
     registry_.Release(e, static_cast<int64_t>(-1));
-    Finish(reactor, s, true);
+    Finish(reactor, call, s, true);
   }
   return reactor;
+}
+
+absl::Status AgentService::DoCloseSession(const v1::CloseSessionRequest& request,
+                                          v1::CloseSessionResponse* response) {
+  if (absl::Status s = ValidateSessionId(request.session_id()); !s.ok()) return s;
+  absl::StatusOr<std::shared_ptr<SessionEntry>> entry = registry_.Remove(request.session_id());
+  if (!entry.ok()) return entry.status();
+  absl::MutexLock l(&(*entry)->mu);
+  response->set_steps(static_cast<uint32_t>((*entry)->policy_state.steps));
+  stats_.sessions_closed++;
+  spdlog::info("event=session_closed session={} steps={}", (*entry)->id, response->steps());
+  return absl::OkStatus();
 }
 
 grpc::ServerUnaryReactor* AgentService::CloseSession(grpc::CallbackServerContext*,
-                                                     const v1::CloseSessionRequest* request,
-                                                     v1::CloseSessionResponse* response) {
+                                                     const grpc::ByteBuffer* raw,
+                                                     grpc::ByteBuffer* raw_response) {
+  rpc::ParsedCall<v1::CloseSessionRequest, v1::CloseSessionResponse>* call;
   absl::Status s;
-  grpc::ServerUnaryReactor* reactor = calls_.Open(&s);
-  if (s.ok()) s = ValidateSessionId(request->session_id());
-  if (s.ok()) {
-    absl::StatusOr<std::shared_ptr<SessionEntry>> entry = registry_.Remove(request->session_id());
-    if (entry.ok()) {
-      absl::MutexLock l(&(*entry)->mu);
-      response->set_steps(static_cast<uint32_t>((*entry)->policy_state.steps));
-      stats_.sessions_closed++;
-      spdlog::info("event=session_closed session={} steps={}", (*entry)->id, response->steps());
-    }
-    s = entry.status();
-  }
-  Finish(reactor, s, false);
+  grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, raw, raw_response, &call, &s);
+  if (s.ok()) s = DoCloseSession(call->request(), &call->response());
+  Finish(reactor, call, s, false);
   return reactor;
 }
 
-grpc::ServerUnaryReactor* AgentService::GetSession(grpc::CallbackServerContext*,
-                                                   const v1::GetSessionRequest* request,
-                                                   v1::SessionInfo* response) {
+absl::Status AgentService::DoGetSession(const v1::GetSessionRequest& request, v1::SessionInfo* response) {
+  if (absl::Status s = ValidateSessionId(request.session_id()); !s.ok()) return s;
+  absl::Time now = absl::Now();
+  absl::Duration idle;
+  absl::StatusOr<std::shared_ptr<SessionEntry>> entry = registry_.Find(request.session_id(), &idle);
+  if (!entry.ok()) return entry.status();
+  const SessionEntry& e = **entry;
+  response->set_session_id(e.id);
+  response->set_idle_s(absl::ToDoubleSeconds(idle));
+  response->set_age_s(absl::ToDoubleSeconds(now - e.created));
+  response->set_goal(e.goal);
+  for (const std::string& i : e.instructions) response->add_instructions(i);
+  response->set_idle_timeout_s(static_cast<uint32_t>(absl::ToInt64Seconds(e.idle_timeout)));
+  absl::MutexLock l(&e.mu);
+  response->set_steps(static_cast<uint32_t>(e.policy_state.steps));
+  response->set_instruction_index(static_cast<uint32_t>(e.session.instruction_index()));
+  response->set_num_instructions(static_cast<uint32_t>(e.session.num_instructions()));
+  response->set_bytes(e.session.bytes() + e.policy_state.bytes());
+  return absl::OkStatus();
+}
+
+grpc::ServerUnaryReactor* AgentService::GetSession(grpc::CallbackServerContext*, const grpc::ByteBuffer* raw,
+                                                   grpc::ByteBuffer* raw_response) {
+  rpc::ParsedCall<v1::GetSessionRequest, v1::SessionInfo>* call;
   absl::Status s;
-  grpc::ServerUnaryReactor* reactor = calls_.Open(&s);
-  if (s.ok()) s = ValidateSessionId(request->session_id());
-  if (s.ok()) {
-    absl::Time now = absl::Now();
-    absl::Duration idle;
-    absl::StatusOr<std::shared_ptr<SessionEntry>> entry =
-        registry_.Find(request->session_id(), &idle);
-    if (entry.ok()) {
-      const SessionEntry& e = **entry;
-      response->set_session_id(e.id);
-      response->set_idle_s(absl::ToDoubleSeconds(idle));
-      response->set_age_s(absl::ToDoubleSeconds(now - e.created));
-      response->set_goal(e.goal);
-      for (const std::string& i : e.instructions) response->add_instructions(i);
-      response->set_idle_timeout_s(static_cast<uint32_t>(absl::ToInt64Seconds(e.idle_timeout)));
-      absl::MutexLock l(&e.mu);
-      response->set_steps(static_cast<uint32_t>(e.policy_state.steps));
-      response->set_instruction_index(static_cast<uint32_t>(e.session.instruction_index()));
-      response->set_num_instructions(static_cast<uint32_t>(e.session.num_instructions()));
-      response->set_bytes(e.session.bytes() + e.policy_state.bytes());
-    }
-    s = entry.status();
-  }
-  Finish(reactor, s, false);
+  grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, raw, raw_response, &call, &s);
+  if (s.ok()) s = DoGetSession(call->request(), &call->response());
+  Finish(reactor, call, s, false);
   return reactor;
 }
 
-grpc::ServerUnaryReactor* AgentService::GetModelInfo(grpc::CallbackServerContext*,
-                                                     const v1::GetModelInfoRequest*, v1::ModelInfo* r) {
-  absl::Status admitted;
-  grpc::ServerUnaryReactor* reactor = calls_.Open(&admitted);
-  if (!admitted.ok()) {
-    Finish(reactor, admitted, false);
-    return reactor;
-  }
+void AgentService::DoGetModelInfo(v1::ModelInfo* r) const {
   const model::ModelConfig& c = model_.config();
   r->set_config_json(model::ModelConfigToJson(c));
   for (const std::string& a : c.actions) r->add_actions(a);
@@ -280,20 +278,30 @@ grpc::ServerUnaryReactor* AgentService::GetModelInfo(grpc::CallbackServerContext
   for (const auto& [key, value] : policy::OptionValues(default_policy_->options())) {
     (*r->mutable_policy_options())[key] = value;
   }
-  Finish(reactor, absl::OkStatus(), false);
+}
+
+grpc::ServerUnaryReactor* AgentService::GetModelInfo(grpc::CallbackServerContext*,
+                                                     const grpc::ByteBuffer* raw,
+                                                     grpc::ByteBuffer* raw_response) {
+  rpc::ParsedCall<v1::GetModelInfoRequest, v1::ModelInfo>* call;
+  absl::Status s;
+  grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, raw, raw_response, &call, &s);
+  if (s.ok()) DoGetModelInfo(&call->response());
+  Finish(reactor, call, s, false);
   return reactor;
 }
 
-grpc::ServerUnaryReactor* AgentService::GetStats(grpc::CallbackServerContext*, const v1::GetStatsRequest*,
-                                                 v1::ServerStats* response) {
-  absl::Status admitted;
-  grpc::ServerUnaryReactor* reactor = calls_.Open(&admitted);
-  if (admitted.ok()) {
-    stats_.Snapshot(response);
-    response->set_sessions_active(static_cast<uint64_t>(registry_.size()));
-    response->set_session_bytes(static_cast<uint64_t>(registry_.bytes()));
+grpc::ServerUnaryReactor* AgentService::GetStats(grpc::CallbackServerContext*, const grpc::ByteBuffer* raw,
+                                                 grpc::ByteBuffer* raw_response) {
+  rpc::ParsedCall<v1::GetStatsRequest, v1::ServerStats>* call;
+  absl::Status s;
+  grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, raw, raw_response, &call, &s);
+  if (s.ok()) {
+    stats_.Snapshot(&call->response());
+    call->response().set_sessions_active(static_cast<uint64_t>(registry_.size()));
+    call->response().set_session_bytes(static_cast<uint64_t>(registry_.bytes()));
   }
-  Finish(reactor, admitted, false);
+  Finish(reactor, call, s, false);
   return reactor;
 }
 

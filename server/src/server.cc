@@ -4,6 +4,7 @@
 #include <climits>
 #include <utility>
 
+#include "embert/rpc/parsed_call.h"
 #include "embert/rpc/server_support.h"
 
 namespace embert::server {
@@ -15,6 +16,7 @@ absl::StatusOr<std::unique_ptr<EmbertServer>> EmbertServer::Start(const ServerCo
   server->service_ = std::make_unique<AgentService>(config, model);
 
   rpc::EnableHealthAndReflection();
+  rpc::RouteProtobufLogs();
   grpc::ServerBuilder builder;
   // the transport limit is above max_message_bytes so that the service can
   // refuse oversized requests with INVALID_ARGUMENT and a clear message

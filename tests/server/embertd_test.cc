@@ -19,6 +19,7 @@
 #include <set>
 #include <thread>
 
+#include "absl/strings/str_split.h"
 #include "embert/client/bench_server.h"
 #include "embert/client/channel.h"
 #include "embert/client/random_panorama.h"
@@ -863,6 +864,61 @@ TEST_F(EmbertdTest, ASecondServerOnTheSameAddressRefusesToStart) {
   EXPECT_TRUE(serves());
   stub.reset();
   EXPECT_EQ(third->Stop(SIGTERM), 0) << third->Log();
+}
+
+// Bytes that do not parse as the request message got UNIMPLEMENTED with an empty message
+// (gRPC's callback API replaces the handler on a parse failure) and protobuf wrote its own
+// unformatted line to stderr. They are INVALID_ARGUMENT naming the message and the reason,
+// counted, and every line the server logs is one of its key=value lines.
+TEST_F(EmbertdTest, RequestsThatDoNotParseAreInvalidArgumentWithAMessage) {
+  EmbertdProcess server = StartServer({}, "debug");
+  auto channel = embert::testing::UnlimitedChannel(server.addresses()[0]);
+  struct Case {
+    std::string method, bytes, says;
+  };
+  const std::vector<Case> cases = {
+      {"/embert.v1.Agent/Step", "\xff\xff\xff\xff",
+       "the request (4 bytes) does not parse as embert.v1.StepRequest: malformed protobuf wire format"},
+      {"/embert.v1.Agent/Step", std::string("\x0a\x02\xff\x00", 4),  // session_id, not UTF-8
+       "does not parse as embert.v1.StepRequest: String field 'embert.v1.StepRequest.session_id' contains "
+       "invalid UTF-8 data"},
+      {"/embert.v1.Agent/CreateSession",
+       "\x0a\x10"
+       "ab",  // goal: 16 bytes announced, 2 sent
+       "the request (4 bytes) does not parse as embert.v1.CreateSessionRequest"},
+      {"/embert.v1.Agent/GetStats", "\x07", "does not parse as embert.v1.GetStatsRequest"},
+  };
+  for (const Case& c : cases) {
+    grpc::Status s =
+        embert::testing::RawUnaryCall(channel, c.method, embert::testing::BytesToBuffer(c.bytes));
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << c.method << ": " << s.error_message();
+    EXPECT_NE(s.error_message().find(c.says), std::string::npos) << s.error_message() << " lacks " << c.says;
+  }
+  // a well-formed raw request is served
+  v1::CreateSessionRequest create = CreateRequest(0);
+  grpc::ByteBuffer reply;
+  ASSERT_TRUE(embert::testing::RawUnaryCall(channel, "/embert.v1.Agent/CreateSession",
+                                            embert::testing::BytesToBuffer(create.SerializeAsString()),
+                                            GRPC_COMPRESS_NONE, &reply)
+                  .ok());
+  v1::CreateSessionResponse created;
+  ASSERT_TRUE(grpc::SerializationTraits<v1::CreateSessionResponse>::Deserialize(&reply, &created).ok());
+  EXPECT_EQ(created.session_id().size(), 32u);
+  v1::ServerStats stats;
+  {
+    auto stub = v1::Agent::NewStub(channel);
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub->GetStats(&ctx, {}, &stats).ok());
+  }
+  EXPECT_EQ(stats.invalid_requests(), 4u);
+  EXPECT_EQ(server.Stop(SIGTERM), 0) << server.Log();
+  const std::string log = server.Log();
+  EXPECT_NE(log.find("event=protobuf_log"), std::string::npos) << log;
+  for (absl::string_view line : absl::StrSplit(log, '\n', absl::SkipEmpty())) {
+    EXPECT_TRUE(line.size() > 30 && line[4] == '-' && line[10] == 'T' &&
+                line.find(" level=") != absl::string_view::npos)
+        << "an unformatted log line: " << line;
+  }
 }
 
 TEST_F(EmbertdTest, SessionsLifecycleIdleExpiryAndNotFound) {

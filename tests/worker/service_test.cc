@@ -563,6 +563,29 @@ TEST_F(SimServerTest, ShutdownCountsTheCallsTheGraceLeftUnanswered) {
   EXPECT_EQ(server_->Shutdown(absl::Seconds(1)), 0);  // idempotent
 }
 
+// Bytes that do not parse as the request message got UNIMPLEMENTED with an empty message;
+// they are INVALID_ARGUMENT naming the message and the reason, on gRPC's threads and on
+// the render threads' methods alike.
+TEST_F(SimServerTest, RequestsThatDoNotParseAreInvalidArgumentWithAMessage) {
+  auto channel = embert::testing::UnlimitedChannel("unix:" + sock_);
+  for (const char* method : {"/embert.v1.Simulator/ListTasks", "/embert.v1.Simulator/CreateEpisode",
+                             "/embert.v1.Simulator/Act", "/embert.v1.Simulator/GetObservation",
+                             "/embert.v1.Simulator/CloseEpisode", "/embert.v1.Simulator/GetExpertAction"}) {
+    grpc::Status s =
+        embert::testing::RawUnaryCall(channel, method, embert::testing::BytesToBuffer("\xff\xff"));
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << method << ": " << s.error_message();
+    EXPECT_NE(s.error_message().find("the request (2 bytes) does not parse as embert.v1."), std::string::npos)
+        << s.error_message();
+  }
+  // split, not UTF-8
+  grpc::Status s = embert::testing::RawUnaryCall(channel, "/embert.v1.Simulator/ListTasks",
+                                                 embert::testing::BytesToBuffer("\x0a\x01\xfe"));
+  EXPECT_NE(s.error_message().find("String field 'embert.v1.ListTasksRequest.split' contains invalid UTF-8"),
+            std::string::npos)
+      << s.error_message();
+  EXPECT_EQ(server_->service().stats().invalid_requests.load(), 7u);
+}
+
 // procedural tasks through the same RPCs: listed, built, and solved by the expert through masks
 TEST_F(SimServerTest, GeneratedTasks) {
   grpc::ClientContext c0;

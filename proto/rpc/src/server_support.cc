@@ -159,30 +159,32 @@ void PeriodicThread::Stop() {
 class CallGate::Reactor final : public grpc::ServerUnaryReactor {
  public:
   // `gate` is null for a refused call, which is not counted
-  explicit Reactor(CallGate* gate) : gate_(gate) {}
+  Reactor(CallGate* gate, std::unique_ptr<CallState> state) : gate_(gate), state_(std::move(state)) {}
   void OnDone() override {
+    state_.reset();
     if (gate_ != nullptr) gate_->Close();
     delete this;
   }
 
  private:
   CallGate* const gate_;
+  std::unique_ptr<CallState> state_;
 };
 
 CallGate::CallGate(std::string server_name) : server_name_(std::move(server_name)) {}
 
-grpc::ServerUnaryReactor* CallGate::Open(absl::Status* admitted) {
+grpc::ServerUnaryReactor* CallGate::Open(absl::Status* admitted, std::unique_ptr<CallState> state) {
   absl::MutexLock l(&mu_);
   if (refusing_) {
     *admitted =
         absl::UnavailableError(absl::StrCat(server_name_, " is shutting down and takes no new calls"));
     last_refusal_ = absl::Now();
     ++refused_;
-    return new Reactor(nullptr);
+    return new Reactor(nullptr, std::move(state));
   }
   *admitted = absl::OkStatus();
   ++in_flight_;
-  return new Reactor(this);
+  return new Reactor(this, std::move(state));
 }
 
 void CallGate::Close() {

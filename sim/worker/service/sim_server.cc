@@ -3,6 +3,7 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "embert/rpc/parsed_call.h"
 #include "embert/rpc/server_support.h"
 
 namespace embert::sim_worker {
@@ -40,6 +41,7 @@ absl::StatusOr<std::unique_ptr<SimServer>> SimServer::Start(const SimServerConfi
   server->service_ = std::make_unique<SimulatorService>(config.service, server->pool_.get());
 
   rpc::EnableHealthAndReflection();
+  rpc::RouteProtobufLogs();
   grpc::ServerBuilder builder;
   builder.SetMaxReceiveMessageSize(config.max_message_bytes);
   builder.SetMaxSendMessageSize(config.max_message_bytes);

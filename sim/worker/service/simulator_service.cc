@@ -62,13 +62,11 @@ SimulatorService::SimulatorService(const SimServiceConfig& config, RenderPool* p
       catalog_(config.alfred_root),
       registry_(config.max_episodes) {}
 
-void SimulatorService::Finish(grpc::ServerUnaryReactor* reactor, const absl::Status& status) {
-  if (!status.ok()) {
-    if (status.code() == absl::StatusCode::kInvalidArgument) stats_.invalid_requests++;
-    spdlog::debug("event=refused code={} message=\"{}\"", absl::StatusCodeToString(status.code()),
-                  std::string(status.message()));
-  }
-  reactor->Finish(rpc::ToGrpcStatus(status));
+void SimulatorService::RecordRefusal(const absl::Status& status) {
+  if (status.ok()) return;
+  if (status.code() == absl::StatusCode::kInvalidArgument) stats_.invalid_requests++;
+  spdlog::debug("event=refused code={} message=\"{}\"", absl::StatusCodeToString(status.code()),
+                std::string(status.message()));
 }
 
 void SimulatorService::ExpireIdleEpisodes() {
@@ -253,83 +251,100 @@ absl::Status SimulatorService::DoGetExpertAction(const v1::GetExpertActionReques
 }
 
 grpc::ServerUnaryReactor* SimulatorService::ListTasks(grpc::CallbackServerContext*,
-                                                      const v1::ListTasksRequest* request,
-                                                      v1::ListTasksResponse* response) {
-  absl::Status admitted;
-  grpc::ServerUnaryReactor* reactor = calls_.Open(&admitted);
-  Finish(reactor, admitted.ok() ? DoListTasks(*request, response) : admitted);
+                                                      const grpc::ByteBuffer* raw,
+                                                      grpc::ByteBuffer* raw_response) {
+  rpc::ParsedCall<v1::ListTasksRequest, v1::ListTasksResponse>* call;
+  absl::Status s;
+  grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, raw, raw_response, &call, &s);
+  if (s.ok()) s = DoListTasks(call->request(), &call->response());
+  Finish(reactor, call, s);
   return reactor;
 }
 
+template <typename Request, typename Response>
 grpc::ServerUnaryReactor* SimulatorService::OnRenderThread(
-    const std::function<absl::Status(RenderSlot&, absl::Duration queued)>& work) {
+    const grpc::ByteBuffer* raw, grpc::ByteBuffer* raw_response,
+    std::function<absl::Status(const Request&, Response*, RenderSlot&, absl::Duration queued)> work) {
+  rpc::ParsedCall<Request, Response>* call;
   absl::Status admitted;
-  grpc::ServerUnaryReactor* reactor = calls_.Open(&admitted);
+  grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, raw, raw_response, &call, &admitted);
   if (!admitted.ok()) {
-    Finish(reactor, admitted);
+    Finish(reactor, call, admitted);
     return reactor;
   }
   const absl::Time queued_at = absl::Now();
-  bool queued = pool_->Submit([this, reactor, work, queued_at](RenderSlot& slot) {
-    Finish(reactor, work(slot, absl::Now() - queued_at));
+  bool queued = pool_->Submit([this, reactor, call, work = std::move(work), queued_at](RenderSlot& slot) {
+    Finish(reactor, call, work(call->request(), &call->response(), slot, absl::Now() - queued_at));
   });
-  if (!queued) Finish(reactor, absl::UnavailableError("embert-sim is shutting down"));
+  if (!queued) Finish(reactor, call, absl::UnavailableError("embert-sim is shutting down"));
   return reactor;
 }
 
 grpc::ServerUnaryReactor* SimulatorService::CreateEpisode(grpc::CallbackServerContext*,
-                                                          const v1::CreateEpisodeRequest* request,
-                                                          v1::CreateEpisodeResponse* response) {
-  return OnRenderThread([this, request, response](RenderSlot& slot, absl::Duration queued) {
-    response->mutable_timing()->set_queue_ms(absl::ToDoubleMilliseconds(queued));
-    return DoCreateEpisode(*request, slot, response);
-  });
+                                                          const grpc::ByteBuffer* raw,
+                                                          grpc::ByteBuffer* raw_response) {
+  return OnRenderThread<v1::CreateEpisodeRequest, v1::CreateEpisodeResponse>(
+      raw, raw_response,
+      [this](const v1::CreateEpisodeRequest& request, v1::CreateEpisodeResponse* response, RenderSlot& slot,
+             absl::Duration queued) {
+        response->mutable_timing()->set_queue_ms(absl::ToDoubleMilliseconds(queued));
+        return DoCreateEpisode(request, slot, response);
+      });
 }
 
-grpc::ServerUnaryReactor* SimulatorService::Act(grpc::CallbackServerContext*, const v1::ActRequest* request,
-                                                v1::ActResponse* response) {
-  return OnRenderThread([this, request, response](RenderSlot& slot, absl::Duration queued) {
-    response->mutable_timing()->set_queue_ms(absl::ToDoubleMilliseconds(queued));
-    return DoAct(*request, slot, response);
-  });
+grpc::ServerUnaryReactor* SimulatorService::Act(grpc::CallbackServerContext*, const grpc::ByteBuffer* raw,
+                                                grpc::ByteBuffer* raw_response) {
+  return OnRenderThread<v1::ActRequest, v1::ActResponse>(
+      raw, raw_response,
+      [this](const v1::ActRequest& request, v1::ActResponse* response, RenderSlot& slot,
+             absl::Duration queued) {
+        response->mutable_timing()->set_queue_ms(absl::ToDoubleMilliseconds(queued));
+        return DoAct(request, slot, response);
+      });
 }
 
 grpc::ServerUnaryReactor* SimulatorService::GetObservation(grpc::CallbackServerContext*,
-                                                           const v1::GetObservationRequest* request,
-                                                           v1::Observation* response) {
-  return OnRenderThread([this, request, response](RenderSlot& slot, absl::Duration) {
-    return DoGetObservation(*request, slot, response);
-  });
+                                                           const grpc::ByteBuffer* raw,
+                                                           grpc::ByteBuffer* raw_response) {
+  return OnRenderThread<v1::GetObservationRequest, v1::Observation>(
+      raw, raw_response,
+      [this](const v1::GetObservationRequest& request, v1::Observation* response, RenderSlot& slot,
+             absl::Duration) { return DoGetObservation(request, slot, response); });
+}
+
+absl::Status SimulatorService::DoCloseEpisode(const v1::CloseEpisodeRequest& r,
+                                              v1::CloseEpisodeResponse* out) {
+  if (absl::Status s = ValidateEpisodeId(r.episode_id()); !s.ok()) return s;
+  auto entry = registry_.Remove(r.episode_id());
+  if (!entry.ok()) return entry.status();
+  absl::MutexLock l(&(*entry)->mu);
+  const Episode& e = *(*entry)->episode;
+  out->set_steps(static_cast<uint32_t>(e.steps()));
+  FillMetrics(e.Metrics(), out->mutable_metrics());
+  stats_.episodes_closed++;
+  spdlog::info("event=episode_closed episode={} steps={}", (*entry)->id, e.steps());
+  return absl::OkStatus();
 }
 
 grpc::ServerUnaryReactor* SimulatorService::CloseEpisode(grpc::CallbackServerContext*,
-                                                         const v1::CloseEpisodeRequest* request,
-                                                         v1::CloseEpisodeResponse* response) {
+                                                         const grpc::ByteBuffer* raw,
+                                                         grpc::ByteBuffer* raw_response) {
+  rpc::ParsedCall<v1::CloseEpisodeRequest, v1::CloseEpisodeResponse>* call;
   absl::Status s;
-  grpc::ServerUnaryReactor* reactor = calls_.Open(&s);
-  if (s.ok()) s = ValidateEpisodeId(request->episode_id());
-  if (s.ok()) {
-    auto entry = registry_.Remove(request->episode_id());
-    if (entry.ok()) {
-      absl::MutexLock l(&(*entry)->mu);
-      const Episode& e = *(*entry)->episode;
-      response->set_steps(static_cast<uint32_t>(e.steps()));
-      FillMetrics(e.Metrics(), response->mutable_metrics());
-      stats_.episodes_closed++;
-      spdlog::info("event=episode_closed episode={} steps={}", (*entry)->id, e.steps());
-    }
-    s = entry.status();
-  }
-  Finish(reactor, s);
+  grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, raw, raw_response, &call, &s);
+  if (s.ok()) s = DoCloseEpisode(call->request(), &call->response());
+  Finish(reactor, call, s);
   return reactor;
 }
 
 grpc::ServerUnaryReactor* SimulatorService::GetExpertAction(grpc::CallbackServerContext*,
-                                                            const v1::GetExpertActionRequest* request,
-                                                            v1::GetExpertActionResponse* response) {
-  absl::Status admitted;
-  grpc::ServerUnaryReactor* reactor = calls_.Open(&admitted);
-  Finish(reactor, admitted.ok() ? DoGetExpertAction(*request, response) : admitted);
+                                                            const grpc::ByteBuffer* raw,
+                                                            grpc::ByteBuffer* raw_response) {
+  rpc::ParsedCall<v1::GetExpertActionRequest, v1::GetExpertActionResponse>* call;
+  absl::Status s;
+  grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, raw, raw_response, &call, &s);
+  if (s.ok()) s = DoGetExpertAction(call->request(), &call->response());
+  Finish(reactor, call, s);
   return reactor;
 }
 

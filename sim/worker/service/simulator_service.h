@@ -1,6 +1,9 @@
 // embert.v1.Simulator on the gRPC callback API. Calls that build or render
 // (CreateEpisode, Act, GetObservation) run on the render pool; the rest run
-// on gRPC's threads. Requests are validated before any state changes.
+// on gRPC's threads. Requests are validated before any state changes. The
+// methods are raw (ByteBuffer) ones that parse their requests themselves
+// (rpc::ParsedCall): a request that does not parse is INVALID_ARGUMENT with a
+// message, not gRPC's bare UNIMPLEMENTED.
 #ifndef EMBERT_SIM_WORKER_SERVICE_SIMULATOR_SERVICE_H_
 #define EMBERT_SIM_WORKER_SERVICE_SIMULATOR_SERVICE_H_
 
@@ -11,6 +14,7 @@
 #include <string>
 
 #include "absl/status/status.h"
+#include "embert/rpc/parsed_call.h"
 #include "embert/rpc/server_support.h"
 #include "embert/v1/sim.grpc.pb.h"
 #include "service/episode_registry.h"
@@ -31,29 +35,35 @@ struct SimServiceStats {
   std::atomic<uint64_t> steps{0}, failed_steps{0}, invalid_requests{0};
 };
 
-class SimulatorService final : public v1::Simulator::CallbackService {
+// Every method of embert.v1.Simulator as a raw callback method.
+using RawSimulatorService = v1::Simulator::WithRawCallbackMethod_ListTasks<
+    v1::Simulator::WithRawCallbackMethod_CreateEpisode<v1::Simulator::WithRawCallbackMethod_Act<
+        v1::Simulator::WithRawCallbackMethod_GetObservation<v1::Simulator::WithRawCallbackMethod_CloseEpisode<
+            v1::Simulator::WithRawCallbackMethod_GetExpertAction<v1::Simulator::Service>>>>>>;
+
+class SimulatorService final : public RawSimulatorService {
  public:
   // `pool` must outlive the service.
   SimulatorService(const SimServiceConfig& config, RenderPool* pool);
 
-  grpc::ServerUnaryReactor* ListTasks(grpc::CallbackServerContext* context,
-                                      const v1::ListTasksRequest* request,
-                                      v1::ListTasksResponse* response) override;
+  // Each parses its request (v1::ListTasksRequest, ...) from `request` and
+  // serializes its response (v1::ListTasksResponse, ...) into `response`.
+  grpc::ServerUnaryReactor* ListTasks(grpc::CallbackServerContext* context, const grpc::ByteBuffer* request,
+                                      grpc::ByteBuffer* response) override;
   grpc::ServerUnaryReactor* CreateEpisode(grpc::CallbackServerContext* context,
-                                          const v1::CreateEpisodeRequest* request,
-                                          v1::CreateEpisodeResponse* response) override;
-  grpc::ServerUnaryReactor* Act(grpc::CallbackServerContext* context,
-                                const v1::ActRequest* request,
-                                v1::ActResponse* response) override;
+                                          const grpc::ByteBuffer* request,
+                                          grpc::ByteBuffer* response) override;
+  grpc::ServerUnaryReactor* Act(grpc::CallbackServerContext* context, const grpc::ByteBuffer* request,
+                                grpc::ByteBuffer* response) override;
   grpc::ServerUnaryReactor* GetObservation(grpc::CallbackServerContext* context,
-                                           const v1::GetObservationRequest* request,
-                                           v1::Observation* response) override;
+                                           const grpc::ByteBuffer* request,
+                                           grpc::ByteBuffer* response) override;
   grpc::ServerUnaryReactor* CloseEpisode(grpc::CallbackServerContext* context,
-                                         const v1::CloseEpisodeRequest* request,
-                                         v1::CloseEpisodeResponse* response) override;
+                                         const grpc::ByteBuffer* request,
+                                         grpc::ByteBuffer* response) override;
   grpc::ServerUnaryReactor* GetExpertAction(grpc::CallbackServerContext* context,
-                                            const v1::GetExpertActionRequest* request,
-                                            v1::GetExpertActionResponse* response) override;
+                                            const grpc::ByteBuffer* request,
+                                            grpc::ByteBuffer* response) override;
 
   // Drops idle episodes; the server's reaper calls it.
   void ExpireIdleEpisodes();
@@ -65,11 +75,22 @@ class SimulatorService final : public v1::Simulator::CallbackService {
   EpisodeRegistry& registry() { return registry_; }
 
  private:
-  void Finish(grpc::ServerUnaryReactor* reactor, const absl::Status& status);
-  // Admits the call (calls_) and queues `work` on the render pool, whose
-  // status finishes it; `queued`: the time it waited for a render thread.
+  // Counts and logs a refusal.
+  void RecordRefusal(const absl::Status& status);
+  // Finishes `reactor` with `status` and `call`'s response, counting a refusal.
+  template <typename Call>
+  void Finish(grpc::ServerUnaryReactor* reactor, Call* call, const absl::Status& status) {
+    RecordRefusal(status);
+    reactor->Finish(call->Reply(status));
+  }
+  // Admits and parses the call and queues `work` (request, response, render
+  // slot, the time it waited for a render thread) on the render pool, whose
+  // status finishes it.
+  template <typename Request, typename Response>
   grpc::ServerUnaryReactor* OnRenderThread(
-      const std::function<absl::Status(RenderSlot&, absl::Duration queued)>& work);
+      const grpc::ByteBuffer* raw, grpc::ByteBuffer* raw_response,
+      std::function<absl::Status(const Request&, Response*, RenderSlot&, absl::Duration queued)> work);
+  absl::Status DoCloseEpisode(const v1::CloseEpisodeRequest& r, v1::CloseEpisodeResponse* out);
   absl::Status DoListTasks(const v1::ListTasksRequest& r, v1::ListTasksResponse* out);
   absl::Status DoCreateEpisode(const v1::CreateEpisodeRequest& r, RenderSlot& slot,
                                v1::CreateEpisodeResponse* out);

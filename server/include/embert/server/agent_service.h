@@ -1,5 +1,8 @@
 // The embert.v1.Agent service on gRPC's callback API: a thin adapter between
-// protobuf and the model, the session registry and the step batcher.
+// protobuf and the model, the session registry and the step batcher. Its
+// methods are raw (ByteBuffer) ones that parse their requests themselves
+// (rpc::ParsedCall), so that a request that does not parse is answered
+// INVALID_ARGUMENT with a message, not gRPC's bare UNIMPLEMENTED.
 #ifndef EMBERT_SERVER_AGENT_SERVICE_H_
 #define EMBERT_SERVER_AGENT_SERVICE_H_
 
@@ -10,11 +13,9 @@
 
 #include "absl/status/status.h"
 #include "embert/model/model.h"
-#include "embert/rpc/server_support.h"
-#include <map>
-#include <memory>
-
 #include "embert/policy/policy.h"
+#include "embert/rpc/parsed_call.h"
+#include "embert/rpc/server_support.h"
 #include "embert/server/config.h"
 #include "embert/server/session_registry.h"
 #include "embert/server/stats.h"
@@ -23,8 +24,14 @@
 
 namespace embert::server {
 
+// Every method of embert.v1.Agent as a raw callback method.
+using RawAgentService = v1::Agent::WithRawCallbackMethod_CreateSession<
+    v1::Agent::WithRawCallbackMethod_Step<v1::Agent::WithRawCallbackMethod_CloseSession<
+        v1::Agent::WithRawCallbackMethod_GetSession<v1::Agent::WithRawCallbackMethod_GetModelInfo<
+            v1::Agent::WithRawCallbackMethod_GetStats<v1::Agent::Service>>>>>>;
+
 // Thread-safe; `model` must outlive it.
-class AgentService final : public v1::Agent::CallbackService {
+class AgentService final : public RawAgentService {
  public:
   AgentService(const ServerConfig& config, const model::Model& model);
   ~AgentService() override;
@@ -39,32 +46,42 @@ class AgentService final : public v1::Agent::CallbackService {
 
   SessionRegistry& registry() { return registry_; }
 
+  // Each parses its request (v1::CreateSessionRequest, ...) from `request`
+  // and serializes its response (v1::CreateSessionResponse, ...) into
+  // `response`.
   grpc::ServerUnaryReactor* CreateSession(grpc::CallbackServerContext* context,
-                                          const v1::CreateSessionRequest* request,
-                                          v1::CreateSessionResponse* response) override;
-  grpc::ServerUnaryReactor* Step(grpc::CallbackServerContext* context,
-                                 const v1::StepRequest* request,
-                                 v1::StepResponse* response) override;
+                                          const grpc::ByteBuffer* request,
+                                          grpc::ByteBuffer* response) override;
+  grpc::ServerUnaryReactor* Step(grpc::CallbackServerContext* context, const grpc::ByteBuffer* request,
+                                 grpc::ByteBuffer* response) override;
   grpc::ServerUnaryReactor* CloseSession(grpc::CallbackServerContext* context,
-                                         const v1::CloseSessionRequest* request,
-                                         v1::CloseSessionResponse* response) override;
-  grpc::ServerUnaryReactor* GetSession(grpc::CallbackServerContext* context,
-                                       const v1::GetSessionRequest* request,
-                                       v1::SessionInfo* response) override;
+                                         const grpc::ByteBuffer* request,
+                                         grpc::ByteBuffer* response) override;
+  grpc::ServerUnaryReactor* GetSession(grpc::CallbackServerContext* context, const grpc::ByteBuffer* request,
+                                       grpc::ByteBuffer* response) override;
   grpc::ServerUnaryReactor* GetModelInfo(grpc::CallbackServerContext* context,
-                                         const v1::GetModelInfoRequest* request,
-                                         v1::ModelInfo* response) override;
-  grpc::ServerUnaryReactor* GetStats(grpc::CallbackServerContext* context,
-                                     const v1::GetStatsRequest* request,
-                                     v1::ServerStats* response) override;
+                                         const grpc::ByteBuffer* request,
+                                         grpc::ByteBuffer* response) override;
+  grpc::ServerUnaryReactor* GetStats(grpc::CallbackServerContext* context, const grpc::ByteBuffer* request,
+                                     grpc::ByteBuffer* response) override;
 
  private:
+  absl::Status DoCloseSession(const v1::CloseSessionRequest& request, v1::CloseSessionResponse* response);
+  absl::Status DoGetSession(const v1::GetSessionRequest& request, v1::SessionInfo* response);
+  void DoGetModelInfo(v1::ModelInfo* response) const;
+  // Counts and logs a refusal.
+  void RecordRefusal(const absl::Status& status, bool is_step);
+  // Finishes `reactor` with `status` and `call`'s response, counting a refusal.
+  template <typename Call>
+  void Finish(grpc::ServerUnaryReactor* reactor, Call* call, const absl::Status& status, bool is_step) {
+    RecordRefusal(status, is_step);
+    reactor->Finish(call->Reply(status));
+  }
   absl::Status DoCreateSession(const v1::CreateSessionRequest& request,
                                v1::CreateSessionResponse* response);
   // The policy a CreateSession asks for; INVALID_ARGUMENT naming what the server refuses.
-  absl::StatusOr<std::shared_ptr<const policy::StepPolicy>> SessionPolicy(const v1::SessionOptions& options) const;
-  // Finishes `reactor` with `status`, counting a refusal.
-  void Finish(grpc::ServerUnaryReactor* reactor, const absl::Status& status, bool is_step);
+  absl::StatusOr<std::shared_ptr<const policy::StepPolicy>> SessionPolicy(
+      const v1::SessionOptions& options) const;
 
   const ServerConfig config_;
   const model::Model& model_;

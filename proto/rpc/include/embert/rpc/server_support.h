@@ -72,6 +72,13 @@ class PeriodicThread {
   std::thread thread_;
 };
 
+// What a call keeps until gRPC reports it done (the reactor's OnDone), such as
+// its parsed request and its response (parsed_call.h).
+class CallState {
+ public:
+  virtual ~CallState() = default;
+};
+
 // Counts the unary calls a service has taken from arrival until gRPC reports
 // the reply sent (the reactor's OnDone), for a shutdown in two phases:
 //
@@ -90,12 +97,12 @@ class CallGate {
   CallGate(const CallGate&) = delete;
   CallGate& operator=(const CallGate&) = delete;
 
-  // The reactor for a new call. `*admitted` is OK, and the call counts as in
-  // flight until its OnDone; or, after Refuse(), UNAVAILABLE ("<server> is
-  // shutting down ..."): the caller finishes the call with it instead of doing
-  // the work, and it is not counted (a client that keeps calling cannot hold
-  // the shutdown up).
-  grpc::ServerUnaryReactor* Open(absl::Status* admitted);
+  // The reactor for a new call, which owns `state` (may be null) until its
+  // OnDone. `*admitted` is OK, and the call counts as in flight until its
+  // OnDone; or, after Refuse(), UNAVAILABLE ("<server> is shutting down ..."):
+  // the caller finishes the call with it instead of doing the work, and it is
+  // not counted (a client that keeps calling cannot hold the shutdown up).
+  grpc::ServerUnaryReactor* Open(absl::Status* admitted, std::unique_ptr<CallState> state = nullptr);
 
   // Turns new calls away from now on. Idempotent.
   void Refuse();
