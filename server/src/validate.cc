@@ -9,7 +9,7 @@
 namespace embert::server {
 namespace {
 
-constexpr int kDefaultFrame = 300;
+constexpr uint32_t kDefaultFrame = 300;
 
 absl::Status Invalid(const std::string& message) { return absl::InvalidArgumentError(message); }
 
@@ -151,13 +151,14 @@ absl::Status ValidatePanorama(const v1::Panorama& p, const model::ModelConfig& m
     return Invalid(absl::StrCat("panorama.views has ", p.views_size(),
                                 " views; exactly 4 are needed (front, right, back, left)"));
   }
-  int width = p.width() == 0 ? kDefaultFrame : static_cast<int>(p.width());
-  int height = p.height() == 0 ? kDefaultFrame : static_cast<int>(p.height());
-  if (p.width() > 1u << 16 || width != m.image_width) {
+  // compared as the proto's uint32, never narrowed first
+  const uint32_t width = p.width() == 0 ? kDefaultFrame : p.width();
+  const uint32_t height = p.height() == 0 ? kDefaultFrame : p.height();
+  if (width != static_cast<uint32_t>(m.image_width)) {
     return Invalid(absl::StrCat("panorama.width = ", p.width(), " differs from the model's image_width ",
                                 m.image_width, " (0 means 300)"));
   }
-  if (p.height() > 1u << 16 || height != m.image_height) {
+  if (height != static_cast<uint32_t>(m.image_height)) {
     return Invalid(absl::StrCat("panorama.height = ", p.height(),
                                 " differs from the model's image_height ", m.image_height,
                                 " (0 means 300)"));

@@ -112,6 +112,8 @@ TEST_F(ValidateTest, ViewCountAndDetectionsPerView) {
 TEST_F(ValidateTest, FrameSizeAndPose) {
   request_.mutable_panorama()->set_width(640);
   ExpectInvalid({"panorama.width = 640", "image_width 300"});
+  request_.mutable_panorama()->set_width(4294967295u);  // shown unsigned, never narrowed to int
+  ExpectInvalid({"panorama.width = 4294967295 differs", "image_width 300"});
   request_.mutable_panorama()->set_width(0);
   EXPECT_TRUE(ValidateStepRequest(request_, config_, model_).ok());
   request_.mutable_panorama()->set_height(299);
