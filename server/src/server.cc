@@ -4,6 +4,7 @@
 #include <climits>
 #include <utility>
 
+#include "embert/rpc/parsed_call.h"
 #include "embert/rpc/server_support.h"
 
 namespace embert::server {
@@ -15,6 +16,7 @@ absl::StatusOr<std::unique_ptr<EmbertServer>> EmbertServer::Start(const ServerCo
   server->service_ = std::make_unique<AgentService>(config, model);
 
   rpc::EnableHealthAndReflection();
+  rpc::RouteProtobufLogs();
   grpc::ServerBuilder builder;
   // the transport limit is above max_message_bytes so that the service can
   // refuse oversized requests with INVALID_ARGUMENT and a clear message
@@ -37,16 +39,18 @@ absl::StatusOr<std::unique_ptr<EmbertServer>> EmbertServer::Start(const ServerCo
 
 EmbertServer::~EmbertServer() { Shutdown(absl::ZeroDuration()); }
 
-void EmbertServer::Shutdown(absl::Duration grace) {
-  if (shut_down_) return;
+int EmbertServer::Shutdown(absl::Duration grace) {
+  if (shut_down_) return 0;
   shut_down_ = true;
+  int unanswered = 0;
   // a server that never started listening (Start failed) has no calls
   if (server_ != nullptr) {
     // queued steps still run in the batcher while the calls drain
-    rpc::ShutdownInTwoPhases(*server_, service_->calls(), grace);
+    unanswered = rpc::ShutdownInTwoPhases(*server_, service_->calls(), grace);
   }
   service_->StopBatching();
   if (reaper_ != nullptr) reaper_->Stop();
+  return unanswered;
 }
 
 }  // namespace embert::server

@@ -4,15 +4,34 @@
 #include <utility>
 #include <vector>
 
+#include "absl/strings/str_cat.h"
 #include "embert/server/session_registry.h"
 
 namespace embert::server {
+namespace {
+
+// DEADLINE_EXCEEDED or CANCELLED when `job`'s call no longer waits for its step at `now`
+absl::Status Abandoned(const StepJob& job, absl::Time now) {
+  if (now >= job.deadline) {
+    return absl::DeadlineExceededError(
+        absl::StrCat("the call's deadline passed ", absl::FormatDuration(now - job.deadline),
+                     " before its step started (queued ", absl::FormatDuration(now - job.enqueued),
+                     "); the step was not applied"));
+  }
+  if (job.cancelled && job.cancelled()) {
+    return absl::CancelledError("the call was cancelled before its step started; the step was not applied");
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
 
 void RunStepJobs(const model::Model& model, std::span<StepJob* const> jobs, ServerStatsRecorder* stats) {
   // reused across calls on this thread so that the step path does not allocate
   thread_local std::vector<model::Session*> sessions;
   thread_local std::vector<model::StepInput> inputs;
   thread_local std::vector<model::StepOutput> outputs;
+  thread_local std::vector<absl::Status> statuses;
   thread_local std::vector<StepJob*> network;
   thread_local std::vector<SessionEntry*> locked;
   sessions.clear();
@@ -25,14 +44,19 @@ void RunStepJobs(const model::Model& model, std::span<StepJob* const> jobs, Serv
   std::sort(locked.begin(), locked.end());
   for (SessionEntry* e : locked) e->mu.Lock();
   // which steps need the network: the session's policy may decide a reported failure alone
+  const absl::Time now = absl::Now();
   for (StepJob* job : jobs) {
     SessionEntry& e = *job->session;
     e.mu.AssertHeld();
+    job->model_ms = 0;
+    job->batch_size = 0;
+    job->network = false;
+    // a call nobody waits for any more is not applied: a retry would apply it a second time
+    job->status = Abandoned(*job, now);
+    if (!job->status.ok()) continue;
     absl::StatusOr<bool> needs = e.policy->NeedsNetwork(e.policy_state, job->outcome);
     job->status = needs.status();
     job->network = needs.ok() && *needs;
-    job->model_ms = 0;
-    job->batch_size = 0;
     if (job->status.ok() && job->network) {
       network.push_back(job);
       sessions.push_back(&e.session);
@@ -41,20 +65,19 @@ void RunStepJobs(const model::Model& model, std::span<StepJob* const> jobs, Serv
   }
   if (!network.empty()) {
     if (outputs.size() < network.size()) outputs.resize(network.size());
+    statuses.assign(network.size(), absl::OkStatus());
     // hand each job's output buffers to the model, keeping their capacity
     for (size_t i = 0; i < network.size(); ++i) std::swap(outputs[i], network[i]->output);
     absl::Time t0 = absl::Now();
-    absl::Status s;
-    if (network.size() == 1) {
-      s = model.Step(*sessions[0], inputs[0], &outputs[0]);
-    } else {
-      s = model.StepBatch(sessions, inputs, std::span(outputs.data(), network.size()));
-    }
+    // a step whose values are not finite fails alone, its session as before the step (the
+    // model undoes it), before the policy decides anything on it
+    absl::Status s = model.StepBatch(sessions, inputs, std::span(outputs.data(), network.size()), statuses);
     double model_ms = absl::ToDoubleMilliseconds(absl::Now() - t0);
     stats->RecordBatch(static_cast<int>(network.size()), model_ms);
     for (size_t i = 0; i < network.size(); ++i) {
       std::swap(outputs[i], network[i]->output);
-      network[i]->status = s;
+      network[i]->status = s.ok() ? statuses[i] : s;
+      if (s.ok() && !statuses[i].ok()) stats->nonfinite_steps++;
       network[i]->model_ms = model_ms;
       network[i]->batch_size = static_cast<int>(network.size());
     }

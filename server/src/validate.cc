@@ -4,13 +4,23 @@
 #include <cstdint>
 
 #include "absl/strings/str_cat.h"
+#include "embert/rpc/quoted_value.h"
 
 namespace embert::server {
 namespace {
 
-constexpr int kDefaultFrame = 300;
+constexpr uint32_t kDefaultFrame = 300;
 
 absl::Status Invalid(const std::string& message) { return absl::InvalidArgumentError(message); }
+
+// 1 to kMaxPolicyOptionBytes bytes of printable ASCII: a policy name, option key or value
+bool IsShortPrintable(const std::string& s) {
+  if (s.empty() || s.size() > kMaxPolicyOptionBytes) return false;
+  for (char c : s) {
+    if (c < 0x20 || c > 0x7e) return false;
+  }
+  return true;
+}
 
 std::string DetectionPath(int v, int d) {
   return absl::StrCat("panorama.views[", v, "].detections[", d, "]");
@@ -65,9 +75,13 @@ absl::Status CheckDetection(int v, int d, const v1::Detection& det, const model:
   }
   const float* f = det.features().data();
   for (int i = 0; i < det.features_size(); ++i) {
-    if (!std::isfinite(f[i])) {
-      return Invalid(
-          absl::StrCat(DetectionPath(v, d), ".features[", i, "] = ", f[i], " is not finite"));
+    // a finite but huge feature overflows the network (1e20 gave NaN outputs)
+    if (!std::isfinite(f[i]) || std::fabs(f[i]) > kMaxFeatureMagnitude) {
+      if (auto s = CheckFloat(absl::StrCat(DetectionPath(v, d), ".features[", i, "]"), f[i],
+                              -kMaxFeatureMagnitude, kMaxFeatureMagnitude);
+          !s.ok()) {
+        return s;
+      }
     }
   }
   if (det.has_mask()) {
@@ -83,9 +97,7 @@ absl::Status ValidateSessionId(const std::string& id) {
   bool ok = id.size() == 32;
   for (char c : id) ok = ok && ((c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'));
   if (!ok) {
-    std::string shown = id.size() > 40 ? id.substr(0, 40) + "..." : id;
-    return Invalid(absl::StrCat("session_id '", shown, "' (", id.size(),
-                                " chars) is not 32 lower-case hex digits"));
+    return Invalid(absl::StrCat("session_id = ", rpc::QuotedValue(id), " is not 32 lower-case hex digits"));
   }
   return absl::OkStatus();
 }
@@ -113,6 +125,20 @@ absl::Status ValidateCreateSession(const v1::CreateSessionRequest& r, const Serv
                                   " chars; it must have 1 to ", c.max_instruction_chars));
     }
   }
+  for (const auto& [key, value] : r.options().policy_options()) {
+    if (!IsShortPrintable(key)) {
+      return Invalid(absl::StrCat("options.policy_options key ", rpc::QuotedValue(key), " is not 1 to ",
+                                  kMaxPolicyOptionBytes, " printable ASCII bytes"));
+    }
+    if (!IsShortPrintable(value)) {
+      return Invalid(absl::StrCat("options.policy_options[", key, "] = ", rpc::QuotedValue(value),
+                                  " is not 1 to ", kMaxPolicyOptionBytes, " printable ASCII bytes"));
+    }
+  }
+  if (!r.options().policy().empty() && !IsShortPrintable(r.options().policy())) {
+    return Invalid(absl::StrCat("options.policy = ", rpc::QuotedValue(r.options().policy()), " is not 1 to ",
+                                kMaxPolicyOptionBytes, " printable ASCII bytes"));
+  }
   if (r.options().idle_timeout_s() > static_cast<uint32_t>(c.idle_timeout_s)) {
     return Invalid(absl::StrCat("options.idle_timeout_s = ", r.options().idle_timeout_s(),
                                 " exceeds the server's idle_timeout_s ", c.idle_timeout_s));
@@ -125,13 +151,14 @@ absl::Status ValidatePanorama(const v1::Panorama& p, const model::ModelConfig& m
     return Invalid(absl::StrCat("panorama.views has ", p.views_size(),
                                 " views; exactly 4 are needed (front, right, back, left)"));
   }
-  int width = p.width() == 0 ? kDefaultFrame : static_cast<int>(p.width());
-  int height = p.height() == 0 ? kDefaultFrame : static_cast<int>(p.height());
-  if (p.width() > 1u << 16 || width != m.image_width) {
+  // compared as the proto's uint32, never narrowed first
+  const uint32_t width = p.width() == 0 ? kDefaultFrame : p.width();
+  const uint32_t height = p.height() == 0 ? kDefaultFrame : p.height();
+  if (width != static_cast<uint32_t>(m.image_width)) {
     return Invalid(absl::StrCat("panorama.width = ", p.width(), " differs from the model's image_width ",
                                 m.image_width, " (0 means 300)"));
   }
-  if (p.height() > 1u << 16 || height != m.image_height) {
+  if (height != static_cast<uint32_t>(m.image_height)) {
     return Invalid(absl::StrCat("panorama.height = ", p.height(),
                                 " differs from the model's image_height ", m.image_height,
                                 " (0 means 300)"));

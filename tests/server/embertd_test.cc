@@ -1,27 +1,37 @@
 // Integration tests: the real embertd binary on a Unix socket and on TCP
 // loopback, against an in-process Model with the same random weights.
 #include <signal.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <unistd.h>
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <map>
+#include <mutex>
 #include <random>
 #include <set>
 #include <thread>
 
+#include "absl/strings/str_split.h"
 #include "embert/client/bench_server.h"
 #include "embert/client/channel.h"
 #include "embert/client/random_panorama.h"
 #include "embert/model/model.h"
+#include "embert/model/safetensors.h"
+#include "embert/model/tokenizer.h"
 #include "embert/policy/policy.h"
 #include "embert/server/config.h"
 #include "embert/server/convert.h"
 #include "embert/v1/agent.grpc.pb.h"
 #include "embertd_process.h"
+#include "rpc/raw_call.h"
 
 namespace embert::server {
 namespace {
@@ -380,8 +390,8 @@ TEST_F(EmbertdTest, APolicyTheServerRefusesCreatesNoSession) {
     EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << preset;
     EXPECT_NE(s.error_message().find(says), std::string::npos) << s.error_message();
   };
-  refused("bogus", {}, "'bogus' is not one this server allows (embert, guided)");
-  refused("network", {}, "'network' is not one this server allows");
+  refused("bogus", {}, "\"bogus\" is not one this server allows (embert, guided)");
+  refused("network", {}, "\"network\" is not one this server allows");
   refused("", {{"nope", "on"}}, "'nope' is not a rule or rule option");
   refused("guided", {{"loop_escape.arrivals", "0"}}, "loop_escape.arrivals = 0 is outside [1, 1000]");
   refused("embert", {{"obstacle", "maybe"}}, "obstacle = 'maybe' is not on|off|true|false");
@@ -498,7 +508,7 @@ TEST_F(EmbertdTest, InvalidStepsLeaveTheSessionUntouched) {
        },
        "box.x2 = 0 is outside [1, 300]"},
       {[](v1::StepRequest* r) { r->clear_panorama(); }, "panorama is missing"},
-      {[](v1::StepRequest* r) { r->set_session_id("nope"); }, "session_id 'nope'"},
+      {[](v1::StepRequest* r) { r->set_session_id("nope"); }, "session_id = \"nope\""},
   };
   for (int t = 0; t < 2; ++t) {
     *good.mutable_panorama() = client::RandomPanorama(Shape(), rng, /*full=*/true);
@@ -534,6 +544,383 @@ TEST_F(EmbertdTest, InvalidStepsLeaveTheSessionUntouched) {
   Create(stub.get(), huge, &s);
   EXPECT_NE(s.error_message().find("goal has 5000 chars; the limit is 2000"), std::string::npos)
       << s.error_message();
+}
+
+// [CLS] goal [SEP] instruction [SEP] must fit the model's max_text_length: a text that does
+// not is refused with the limit and the count, never cut (it was, silently)
+TEST_F(EmbertdTest, TextLongerThanTheModelsLimitIsRefusedNotCut) {
+  EmbertdProcess server = StartServer();
+  auto stub = Connect(server.addresses()[0]);
+  const int limit = model_->config().max_text_length;
+  auto words = [](int n, const std::string& w) {
+    std::string s;
+    for (int i = 0; i < n; ++i) s += (i ? " " : "") + w;
+    return s;
+  };
+  // "a" and "b" are one token each (a word piece or [UNK])
+  ASSERT_EQ(model::Tokenizer::BasicTokenize(words(5, "a")).size(), 5u);
+  v1::CreateSessionRequest r;
+  r.set_goal(words(limit - 3 - 1, "a"));
+  r.add_instructions("b");
+  r.add_instructions(words(2, "b"));
+  grpc::Status s;
+  Create(stub.get(), r, &s);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(
+      s.error_message().find("[CLS] goal [SEP] instructions[1] [SEP] is " + std::to_string(limit + 1) +
+                             " tokens (goal " + std::to_string(limit - 4) +
+                             ", instruction 2); the model's max_text_length is " + std::to_string(limit)),
+      std::string::npos)
+      << s.error_message();
+  // the appended "stop." counts too (two tokens)
+  r.clear_instructions();
+  r.add_instructions("b");
+  r.set_goal(words(limit - 4, "a"));
+  Create(stub.get(), r, &s);
+  EXPECT_NE(s.error_message().find("[CLS] goal [SEP] \"stop.\" [SEP] is " + std::to_string(limit + 1)),
+            std::string::npos)
+      << s.error_message();
+  // exactly the limit fits
+  r.set_goal(words(limit - 5, "a"));
+  std::string id = Create(stub.get(), r, &s);
+  EXPECT_TRUE(s.ok()) << s.error_message();
+  EXPECT_EQ(id.size(), 32u);
+  v1::ServerStats stats;
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub->GetStats(&ctx, {}, &stats).ok());
+  }
+  EXPECT_EQ(stats.sessions_created(), 1u);
+  EXPECT_EQ(stats.invalid_requests(), 2u);
+  stub.reset();
+  EXPECT_EQ(server.Stop(SIGTERM), 0) << server.Log();
+}
+
+// A finite but huge feature (1e20) once passed validation; the step answered OK with NaN
+// probabilities and state, and the session's next clean steps were NaN too. It is refused,
+// and the session's next steps are those of a session that never saw it.
+TEST_F(EmbertdTest, HugeFeaturesAreRefusedAndTheSessionStaysClean) {
+  EmbertdProcess server = StartServer();
+  auto stub = Connect(server.addresses()[0]);
+  std::mt19937_64 rng(21);
+  v1::CreateSessionRequest create = CreateRequest(1);
+  Reference ref = NewReference(create);
+  v1::StepRequest step;
+  step.set_session_id(Create(stub.get(), create));
+  step.set_include_tensors(true);
+  for (int t = 0; t < 10; ++t) {
+    *step.mutable_panorama() = client::RandomPanorama(Shape(), rng, /*full=*/true);
+    v1::StepResponse r;
+    if (t == 1) {
+      v1::StepRequest bad = step;
+      bad.mutable_panorama()->mutable_views(0)->mutable_detections(0)->set_features(0, 1e20f);
+      grpc::Status s = Step(stub.get(), bad, &r);
+      EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << s.error_message();
+      EXPECT_NE(s.error_message().find("panorama.views[0].detections[0].features[0] = 1e+20 is outside "
+                                       "[-10000, 10000]"),
+                std::string::npos)
+          << s.error_message();
+    }
+    grpc::Status s = Step(stub.get(), step, &r);
+    ASSERT_TRUE(s.ok()) << s.error_message();
+    for (float p : r.action_probs()) ASSERT_TRUE(std::isfinite(p)) << "step " << t;
+    for (float h : r.state()) ASSERT_TRUE(std::isfinite(h)) << "step " << t;
+    ExpectSameOutput(ReferenceStep(&ref, step.panorama()), r, model_->config());
+    step.mutable_last_action_result()->set_action(r.action());
+    step.mutable_last_action_result()->set_success(true);
+  }
+  stub.reset();
+  EXPECT_EQ(server.Stop(SIGTERM), 0) << server.Log();
+}
+
+// A copy of the test model whose object projection is scaled by 1e30: any detection
+// overflows the network (the visual pass's layer norms give NaN), a panorama without
+// detections does not.
+std::string OverflowingModelDir(const std::string& source) {
+  const std::string dir = testing::FreshDir("overflowing_model");
+  for (const char* f : {"config.json", "vocab.txt"}) {
+    std::filesystem::copy_file(source + "/" + f, dir + "/" + f);
+  }
+  auto file = model::SafetensorsFile::Open(source + "/model.safetensors");
+  EXPECT_TRUE(file.ok()) << file.status();
+  model::SafetensorsWriter out;
+  int scaled = 0;
+  for (const model::TensorInfo& t : (*file)->tensors()) {
+    std::vector<float> values = *(*file)->ReadFloat(t.name);
+    if (t.name.find("img_projection.weight") != std::string::npos) {
+      for (float& v : values) v *= 1e30f;
+      ++scaled;
+    }
+    out.Add(t.name, t.shape, values);
+  }
+  EXPECT_EQ(scaled, 1);
+  EXPECT_TRUE(out.Write(dir + "/model.safetensors").ok());
+  return dir;
+}
+
+// When the network's output of a step is not finite anyway, the step fails with INTERNAL
+// naming it, the session is left as it was before the step (memory, instruction, previous
+// action, policy state and step count), the counter says so, and the session's later
+// steps are bit for bit those of a session that never took the failed one.
+TEST_F(EmbertdTest, ANonFiniteStepFailsAndLeavesTheSessionAsItWas) {
+  const std::string dir = OverflowingModelDir(*model_dir_);
+  auto loaded = model::Model::Load(dir);
+  ASSERT_TRUE(loaded.ok()) << loaded.status();
+  const model::Model& m = **loaded;
+  EmbertdProcess server = StartServer({"--max-batch", "1"}, "warn", dir);
+  auto stub = Connect(server.addresses()[0]);
+  std::mt19937_64 rng(22);
+  v1::CreateSessionRequest create = CreateRequest(0);
+  Reference ref = NewReference(create, &m);
+  v1::StepRequest step;
+  step.set_session_id(Create(stub.get(), create));
+  step.set_include_tensors(true);
+  v1::Panorama empty;
+  for (int v = 0; v < 4; ++v) empty.add_views();
+  const int steps = m.config().decoder_mem_len + 3;  // the failed step comes with the memory ring full
+  for (int t = 0; t < steps; ++t) {
+    v1::StepResponse r;
+    if (t == steps - 3) {
+      v1::StepRequest bad = step;
+      *bad.mutable_panorama() = client::RandomPanorama(Shape(), rng, /*full=*/true);
+      grpc::Status s = Step(stub.get(), bad, &r);
+      EXPECT_EQ(s.error_code(), grpc::StatusCode::INTERNAL) << s.error_message();
+      EXPECT_NE(s.error_message().find("is not finite; the session is left as it was before the step"),
+                std::string::npos)
+          << s.error_message();
+      grpc::ClientContext ctx;
+      v1::GetSessionRequest get;
+      get.set_session_id(step.session_id());
+      v1::SessionInfo info;
+      ASSERT_TRUE(stub->GetSession(&ctx, get, &info).ok());
+      EXPECT_EQ(info.steps(), static_cast<uint32_t>(t));
+    }
+    *step.mutable_panorama() = empty;
+    grpc::Status s = Step(stub.get(), step, &r);
+    ASSERT_TRUE(s.ok()) << "step " << t << ": " << s.error_message();
+    for (float p : r.action_probs()) ASSERT_TRUE(std::isfinite(p)) << "step " << t;
+    ExpectSameOutput(ReferenceStep(&ref, step.panorama()), r, m.config());
+    step.mutable_last_action_result()->set_action(r.action());
+    step.mutable_last_action_result()->set_success(true);
+  }
+  v1::ServerStats stats;
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub->GetStats(&ctx, {}, &stats).ok());
+  }
+  EXPECT_EQ(stats.nonfinite_steps(), 1u);
+  EXPECT_EQ(stats.step_errors(), 1u);
+  EXPECT_EQ(stats.steps(), static_cast<uint64_t>(steps));
+  stub.reset();
+  EXPECT_EQ(server.Stop(SIGTERM), 0) << server.Log();
+}
+
+// A Step whose deadline passed, or whose client cancelled it, while it waited for its batch
+// was still applied, and a retry applied it again. It is answered DEADLINE_EXCEEDED or
+// CANCELLED and never applied: the retry is the session's first step.
+TEST_F(EmbertdTest, StepsPastTheirDeadlineOrCancelledAreNotApplied) {
+  // a batch of up to 4 waits 1 s for companions: the three steps below share one
+  EmbertdProcess server = StartServer({"--max-batch", "4", "--max-queue-delay-us", "1000000"});
+  auto stub = Connect(server.addresses()[0]);
+  std::mt19937_64 rng(31);
+  std::vector<v1::CreateSessionRequest> creates = {CreateRequest(0), CreateRequest(1), CreateRequest(2)};
+  std::vector<v1::StepRequest> steps(3);
+  for (int i = 0; i < 3; ++i) {
+    steps[i].set_session_id(Create(stub.get(), creates[i]));
+    steps[i].set_include_tensors(true);
+    *steps[i].mutable_panorama() = client::RandomPanorama(Shape(), rng);
+  }
+  grpc::Status late, cancelled, kept;
+  v1::StepResponse late_r, cancelled_r, kept_r;
+  grpc::ClientContext cancel_ctx;
+  std::thread a([&] {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(absl::ToChronoTime(absl::Now() + absl::Milliseconds(200)));
+    late = stub->Step(&ctx, steps[0], &late_r);
+  });
+  std::thread b([&] { cancelled = stub->Step(&cancel_ctx, steps[1], &cancelled_r); });
+  std::thread c([&] {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(absl::ToChronoTime(absl::Now() + absl::Seconds(20)));
+    kept = stub->Step(&ctx, steps[2], &kept_r);
+  });
+  absl::SleepFor(absl::Milliseconds(300));
+  cancel_ctx.TryCancel();
+  a.join();
+  b.join();
+  c.join();  // the batch has run: the other two were in it
+  EXPECT_EQ(late.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED) << late.error_message();
+  EXPECT_EQ(cancelled.error_code(), grpc::StatusCode::CANCELLED) << cancelled.error_message();
+  ASSERT_TRUE(kept.ok()) << kept.error_message();
+  auto steps_of = [&](const std::string& id) {
+    grpc::ClientContext ctx;
+    v1::GetSessionRequest get;
+    get.set_session_id(id);
+    v1::SessionInfo info;
+    EXPECT_TRUE(stub->GetSession(&ctx, get, &info).ok());
+    return info.steps();
+  };
+  EXPECT_EQ(steps_of(steps[0].session_id()), 0u);
+  EXPECT_EQ(steps_of(steps[1].session_id()), 0u);
+  EXPECT_EQ(steps_of(steps[2].session_id()), 1u);
+  // the retries are each session's first step, bit for bit
+  for (int i = 0; i < 2; ++i) {
+    Reference ref = NewReference(creates[i]);
+    v1::StepResponse r;
+    grpc::Status s = Step(stub.get(), steps[i], &r);
+    ASSERT_TRUE(s.ok()) << s.error_message();
+    EXPECT_EQ(r.step(), 0u);
+    ExpectSameOutput(ReferenceStep(&ref, steps[i].panorama()), r, model_->config());
+    EXPECT_EQ(steps_of(steps[i].session_id()), 1u);
+  }
+  v1::ServerStats stats;
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub->GetStats(&ctx, {}, &stats).ok());
+  }
+  EXPECT_EQ(stats.steps(), 3u);
+  EXPECT_EQ(stats.step_errors(), 2u);
+  stub.reset();
+  EXPECT_EQ(server.Stop(SIGTERM), 0) << server.Log();
+}
+
+// A gzip-compressed request was inflated whole before any size check: 128 KB on the wire
+// made embertd hold the 128 MB it inflates to (and parse it). Compressed requests are refused
+// before they are inflated; the same request uncompressed is served.
+TEST_F(EmbertdTest, CompressedRequestsAreRefusedBeforeTheyAreInflated) {
+  EmbertdProcess server = StartServer();
+  // the client's own limit would stop the request first
+  auto stub = v1::Agent::NewStub(embert::testing::UnlimitedChannel(server.addresses()[0]));
+  v1::CreateSessionRequest small = CreateRequest(0);
+  Create(stub.get(), small);  // warm: the first calls' allocations are not the request's
+  ASSERT_TRUE(embert::testing::ResetPeakResident(server.pid()));
+  const int64_t before = embert::testing::PeakResidentBytes(server.pid());
+  ASSERT_GT(before, 0);
+  v1::CreateSessionRequest bomb = small;
+  bomb.set_goal(std::string(128 << 20, 'a'));  // deflates to about 128 KB
+  for (const v1::CreateSessionRequest* r : {&bomb, &small}) {
+    grpc::ClientContext ctx;
+    ctx.set_compression_algorithm(GRPC_COMPRESS_GZIP);
+    v1::CreateSessionResponse response;
+    grpc::Status s = stub->CreateSession(&ctx, *r, &response);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::UNIMPLEMENTED) << s.error_message();
+    EXPECT_NE(s.error_message().find("'gzip' is disabled"), std::string::npos) << s.error_message();
+  }
+  const int64_t grown = embert::testing::PeakResidentBytes(server.pid()) - before;
+  EXPECT_LT(grown, 16 << 20) << "embertd's peak memory grew by " << grown / (1 << 20) << " MB";
+  grpc::Status s;
+  Create(stub.get(), small, &s);
+  EXPECT_TRUE(s.ok()) << s.error_message();
+  stub.reset();
+  EXPECT_EQ(server.Stop(SIGTERM), 0) << server.Log();
+}
+
+// A second embertd on the same Unix socket path once took it over and deleted it on exit,
+// leaving the first unreachable there; on the same TCP port it shared the port
+// (SO_REUSEPORT). It refuses to start, and the first keeps serving. A stale socket file
+// (nothing answers) is replaced.
+TEST_F(EmbertdTest, ASecondServerOnTheSameAddressRefusesToStart) {
+  const std::string sock = testing::FreshDir("shared_sock") + "/embertd.sock";
+  std::vector<std::string> base = {"--model-dir", *model_dir_, "--threads", "1", "--log-level", "warn"};
+  auto with = [&](std::vector<std::string> listen) {
+    std::vector<std::string> args = base;
+    for (const std::string& a : listen) args.insert(args.end(), {"--listen", a});
+    return args;
+  };
+  absl::StatusOr<EmbertdProcess> first = EmbertdProcess::Start(with({"unix:" + sock, "127.0.0.1:0"}));
+  ASSERT_TRUE(first.ok()) << first.status();
+  auto stub = Connect("unix:" + sock);
+  auto serves = [&] {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(absl::ToChronoTime(absl::Now() + absl::Seconds(5)));
+    v1::ModelInfo info;
+    return stub->GetModelInfo(&ctx, {}, &info).ok();
+  };
+  ASSERT_TRUE(serves());
+  for (const std::string& taken : {"unix:" + sock, first->addresses()[1]}) {
+    absl::StatusOr<EmbertdProcess> second = EmbertdProcess::Start(with({taken}));
+    ASSERT_FALSE(second.ok()) << taken << " was taken over";
+    const std::string says(second.status().message());
+    EXPECT_NE(says.find("exited (status 256)"), std::string::npos) << says;  // exit code 1
+    EXPECT_NE(says.find("event=listen_failed"), std::string::npos) << says;
+    EXPECT_NE(says.find(taken), std::string::npos) << says;
+    EXPECT_TRUE(std::filesystem::exists(sock));
+    EXPECT_TRUE(serves()) << "the first server is unreachable after " << taken;
+  }
+  stub.reset();
+  EXPECT_EQ(first->Stop(SIGTERM), 0) << first->Log();
+  // a socket file nobody listens on is stale: it is replaced
+  {
+    int fd = socket(AF_UNIX, SOCK_STREAM, 0);
+    sockaddr_un addr{};
+    addr.sun_family = AF_UNIX;
+    std::strncpy(addr.sun_path, sock.c_str(), sizeof(addr.sun_path) - 1);
+    std::filesystem::remove(sock);
+    ASSERT_EQ(bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)), 0);
+    close(fd);
+  }
+  ASSERT_TRUE(std::filesystem::is_socket(sock));
+  absl::StatusOr<EmbertdProcess> third = EmbertdProcess::Start(with({"unix:" + sock}));
+  ASSERT_TRUE(third.ok()) << third.status();
+  stub = Connect("unix:" + sock);
+  EXPECT_TRUE(serves());
+  stub.reset();
+  EXPECT_EQ(third->Stop(SIGTERM), 0) << third->Log();
+}
+
+// Bytes that do not parse as the request message got UNIMPLEMENTED with an empty message
+// (gRPC's callback API replaces the handler on a parse failure) and protobuf wrote its own
+// unformatted line to stderr. They are INVALID_ARGUMENT naming the message and the reason,
+// counted, and every line the server logs is one of its key=value lines.
+TEST_F(EmbertdTest, RequestsThatDoNotParseAreInvalidArgumentWithAMessage) {
+  EmbertdProcess server = StartServer({}, "debug");
+  auto channel = embert::testing::UnlimitedChannel(server.addresses()[0]);
+  struct Case {
+    std::string method, bytes, says;
+  };
+  const std::vector<Case> cases = {
+      {"/embert.v1.Agent/Step", "\xff\xff\xff\xff",
+       "the request (4 bytes) does not parse as embert.v1.StepRequest: malformed protobuf wire format"},
+      {"/embert.v1.Agent/Step", std::string("\x0a\x02\xff\x00", 4),  // session_id, not UTF-8
+       "does not parse as embert.v1.StepRequest: String field 'embert.v1.StepRequest.session_id' contains "
+       "invalid UTF-8 data"},
+      {"/embert.v1.Agent/CreateSession",
+       "\x0a\x10"
+       "ab",  // goal: 16 bytes announced, 2 sent
+       "the request (4 bytes) does not parse as embert.v1.CreateSessionRequest"},
+      {"/embert.v1.Agent/GetStats", "\x07", "does not parse as embert.v1.GetStatsRequest"},
+  };
+  for (const Case& c : cases) {
+    grpc::Status s =
+        embert::testing::RawUnaryCall(channel, c.method, embert::testing::BytesToBuffer(c.bytes));
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << c.method << ": " << s.error_message();
+    EXPECT_NE(s.error_message().find(c.says), std::string::npos) << s.error_message() << " lacks " << c.says;
+  }
+  // a well-formed raw request is served
+  v1::CreateSessionRequest create = CreateRequest(0);
+  grpc::ByteBuffer reply;
+  ASSERT_TRUE(embert::testing::RawUnaryCall(channel, "/embert.v1.Agent/CreateSession",
+                                            embert::testing::BytesToBuffer(create.SerializeAsString()),
+                                            GRPC_COMPRESS_NONE, &reply)
+                  .ok());
+  v1::CreateSessionResponse created;
+  ASSERT_TRUE(grpc::SerializationTraits<v1::CreateSessionResponse>::Deserialize(&reply, &created).ok());
+  EXPECT_EQ(created.session_id().size(), 32u);
+  v1::ServerStats stats;
+  {
+    auto stub = v1::Agent::NewStub(channel);
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub->GetStats(&ctx, {}, &stats).ok());
+  }
+  EXPECT_EQ(stats.invalid_requests(), 4u);
+  EXPECT_EQ(server.Stop(SIGTERM), 0) << server.Log();
+  const std::string log = server.Log();
+  EXPECT_NE(log.find("event=protobuf_log"), std::string::npos) << log;
+  for (absl::string_view line : absl::StrSplit(log, '\n', absl::SkipEmpty())) {
+    EXPECT_TRUE(line.size() > 30 && line[4] == '-' && line[10] == 'T' &&
+                line.find(" level=") != absl::string_view::npos)
+        << "an unformatted log line: " << line;
+  }
 }
 
 TEST_F(EmbertdTest, SessionsLifecycleIdleExpiryAndNotFound) {
@@ -699,6 +1086,86 @@ TEST_F(EmbertdTest, GracefulShutdownFinishesStepsInFlight) {
   grpc::ClientContext ctx;
   ctx.set_deadline(absl::ToChronoTime(absl::Now() + absl::Milliseconds(500)));
   EXPECT_FALSE(stub->Step(&ctx, step, &r).ok());
+}
+
+// Calls that arrive while embertd shuts down were answered CANCELLED (gRPC 1.51 drops a call
+// that reaches it once its own shutdown has begun, and embertd began it the moment the calls
+// in flight were answered). Clients calling as fast as they can, on open connections and on
+// a fresh one each call, are turned away with UNAVAILABLE ("shutting down", or no server to
+// connect to), never CANCELLED: each stops at its first refusal, as a client that goes
+// elsewhere does, and gRPC's shutdown begins once they have.
+TEST_F(EmbertdTest, CallsDuringShutdownAreUnavailableNeverCancelled) {
+  EmbertdProcess server = StartServer({}, "info");
+  std::mutex mu;
+  std::map<int, int> codes;  // a client's first refusal's code -> clients
+  std::map<int, std::string> messages;
+  std::atomic<int> ok_calls{0};
+  std::vector<std::thread> clients;
+  for (int i = 0; i < 8; ++i) {
+    clients.emplace_back([&, i] {
+      const std::string& address = server.addresses()[i % 2];
+      auto stub = Connect(address);
+      for (;;) {
+        if (i >= 4) stub = Connect(address);  // a fresh connection each call
+        grpc::ClientContext ctx;
+        ctx.set_deadline(absl::ToChronoTime(absl::Now() + absl::Seconds(10)));
+        v1::ServerStats stats;
+        grpc::Status s = stub->GetStats(&ctx, {}, &stats);
+        if (s.ok()) {
+          ++ok_calls;
+          continue;
+        }
+        std::lock_guard<std::mutex> l(mu);
+        ++codes[s.error_code()];
+        messages[s.error_code()] = s.error_message();
+        return;
+      }
+    });
+  }
+  absl::SleepFor(absl::Milliseconds(200));
+  server.Signal(SIGTERM);
+  const int rc = server.Wait();
+  for (std::thread& t : clients) t.join();
+  EXPECT_EQ(rc, 0) << server.Log();
+  EXPECT_GT(ok_calls.load(), 0);
+  EXPECT_EQ(codes[grpc::StatusCode::UNAVAILABLE], 8) << server.Log();
+  for (const auto& [code, n] : codes) {
+    EXPECT_EQ(code, grpc::StatusCode::UNAVAILABLE)
+        << n << " clients got code " << code << ": " << messages[code];
+  }
+  const std::string log = server.Log();
+  EXPECT_NE(log.find("event=quiet"), std::string::npos) << log;
+  EXPECT_NE(log.find("quiet=true"), std::string::npos) << log;
+}
+
+// Calls still unanswered when the shutdown grace runs out are cancelled; the exit code was 0
+// all the same. It is 3, and the log says how many.
+TEST_F(EmbertdTest, ExitCodeSaysWhenTheGraceRanOutWithCallsUnanswered) {
+  // the step waits up to 1 s for a batch; the grace is 0
+  EmbertdProcess server = StartServer(
+      {"--max-batch", "8", "--max-queue-delay-us", "1000000", "--shutdown-grace-s", "0"}, "debug");
+  auto stub = Connect(server.addresses()[0]);
+  std::mt19937_64 rng(41);
+  v1::StepRequest step;
+  step.set_session_id(Create(stub.get(), CreateRequest(0)));
+  *step.mutable_panorama() = client::RandomPanorama(Shape(), rng);
+  grpc::Status result;
+  std::thread call([&] {
+    v1::StepResponse r;
+    result = Step(stub.get(), step, &r);
+  });
+  for (absl::Time until = absl::Now() + absl::Seconds(10);
+       server.Log().find("event=step_received") == std::string::npos && absl::Now() < until;) {
+    absl::SleepFor(absl::Milliseconds(5));
+  }
+  server.Signal(SIGTERM);
+  const int rc = server.Wait();
+  call.join();
+  const std::string log = server.Log();
+  EXPECT_EQ(rc, 3) << log;
+  EXPECT_FALSE(result.ok());
+  EXPECT_NE(log.find("all_answered=false unanswered=1"), std::string::npos) << log;
+  EXPECT_NE(log.find("level=error event=shutdown_done unanswered=1"), std::string::npos) << log;
 }
 
 TEST_F(EmbertdTest, SigintShutsDownCleanlyWithAnIdleClientConnected) {

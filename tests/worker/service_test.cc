@@ -7,11 +7,14 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include <gtest/gtest.h>
 
 #include "absl/strings/str_cat.h"
 #include "embert/v1/sim.grpc.pb.h"
+#include "rpc/raw_call.h"
 #include "service/episode_registry.h"
 #include "service/sim_server.h"
 #include "service/task_catalog.h"
@@ -75,11 +78,37 @@ TEST(Validate, CreateEpisodeLimits) {
 
 TEST(TaskRef, RefusesEscapes) {
   EXPECT_TRUE(ValidateTaskRef("valid_seen/a/b", "task.alfred").ok());
-  for (const char* bad : {"valid_seen/a", "valid_seen/../b", "/a/b/c", "a//b", "a/b/c/d", "a/b\\c/d"}) {
+  for (const std::string& bad :
+       std::vector<std::string>{"valid_seen/a", "valid_seen/../b", "/a/b/c", "a//b", "a/b/c/d", "a/b\\c/d",
+                                std::string("a/b\0/c", 6), "a/b\n/c"}) {
     auto s = ValidateTaskRef(bad, "task.alfred");
     EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << bad;
     EXPECT_NE(s.message().find("task.alfred"), std::string::npos);
   }
+}
+
+// errors show at most 64 bytes of a request's string, escaped, and its length when cut
+TEST(TaskRef, ErrorsNeverEchoLongOrNulLadenValues) {
+  std::string big(1 << 20, 'a');
+  big[10] = '\0';
+  auto s = ValidateTaskRef(big, "task.alfred");
+  EXPECT_NE(s.message().find("task.alfred = \"aaaaaaaaaa\\x00aaa"), std::string::npos) << s;
+  EXPECT_NE(s.message().find("...\" (1048576 bytes) is not"), std::string::npos) << s;
+  EXPECT_LT(s.message().size(), 250u);
+  TaskCatalog catalog(EMBERT_ALFRED_DIR);
+  int total = 0;
+  auto listed = catalog.List(std::string("valid\0seen", 10), "", 0, 0, &total);
+  EXPECT_EQ(listed.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(listed.status().message().find("split = \"valid\\x00seen\" is not a split folder name"),
+            std::string::npos)
+      << listed.status();
+  auto generated = catalog.LoadGenerated(std::string(100000, 's'), 0, "", 0);
+  EXPECT_NE(generated.status().message().find("(100000 bytes) is not train"), std::string::npos)
+      << generated.status();
+  EXPECT_LT(generated.status().message().size(), 250u);
+  EpisodeRegistry registry(1);
+  auto gone = registry.Acquire(std::string(64, '\x01'));
+  EXPECT_NE(gone.status().message().find("episode_id \"\\x01\\x01"), std::string::npos) << gone.status();
 }
 
 TEST(TaskCatalog, ListsAndLoadsAlfred) {
@@ -106,6 +135,65 @@ TEST(TaskCatalog, ListsAndLoadsAlfred) {
   EXPECT_EQ(ep->expert.size(), ep0->expert.size());
   EXPECT_EQ(catalog.Load(kLookAt, 99).status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(catalog.Load("valid_seen/nope/trial", 0).status().code(), absl::StatusCode::kNotFound);
+}
+
+// offsets and annotations are uint32 on the wire: the largest ones page past the end or are
+// refused by their unsigned value, never read as negative indexes
+TEST(TaskCatalog, LargeOffsetsAndAnnotationsStayUnsigned) {
+  TaskCatalog catalog(EMBERT_ALFRED_DIR);
+  int total = 0;
+  auto all = catalog.List("valid_seen", "", 0, 0, &total);
+  ASSERT_TRUE(all.ok()) << all.status();
+  const int n = total;
+  for (uint32_t offset : {static_cast<uint32_t>(n), 1u << 31, 4294967295u}) {
+    for (uint32_t limit : {0u, 5u, 10000u}) {
+      auto page = catalog.List("valid_seen", "", offset, limit, &total);
+      ASSERT_TRUE(page.ok()) << page.status();
+      EXPECT_TRUE(page->empty()) << offset << " " << limit;
+      EXPECT_EQ(total, n);
+    }
+  }
+  auto last = catalog.List("valid_seen", "", static_cast<uint32_t>(n - 1), 10000, &total);
+  ASSERT_TRUE(last.ok());
+  ASSERT_EQ(last->size(), 1u);
+  EXPECT_EQ(last->front().ref, all->back().ref);
+  auto bad = catalog.Load(kLookAt, 4294967295u);
+  EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(bad.status().message().find("annotation = 4294967295 is outside [0, 3)"), std::string::npos)
+      << bad.status();
+  auto generated = catalog.LoadGenerated("valid_seen", 1, "", 4294967295u);
+  EXPECT_NE(generated.status().message().find("annotation = 4294967295 is outside"), std::string::npos)
+      << generated.status();
+}
+
+TEST(Validate, ListTasksLimitsOffsetsAndSeeds) {
+  v1::ListTasksRequest r;
+  r.set_split("valid_seen");
+  r.set_offset(4294967295u);
+  r.set_limit(10000);
+  EXPECT_TRUE(ValidateListTasks(r).ok());
+  r.set_limit(10001);
+  EXPECT_NE(ValidateListTasks(r).message().find("limit = 10001 is above 10000"), std::string::npos);
+  r.set_split("generated/valid_seen");
+  r.set_offset(0);
+  r.set_limit(1000);
+  EXPECT_TRUE(ValidateListTasks(r).ok());
+  r.set_limit(1001);  // was silently listed as 1000
+  auto s = ValidateListTasks(r);
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("limit = 1001 is above 1000"), std::string::npos) << s;
+  r.set_limit(4294967295u);
+  EXPECT_NE(ValidateListTasks(r).message().find("limit = 4294967295 is above 1000"), std::string::npos);
+  r.set_limit(0);
+  r.set_offset(3);
+  EXPECT_NE(ValidateListTasks(r).message().find("offset = 3 must be 0"), std::string::npos);
+  r.set_offset(0);
+  r.set_seed(18446744073709551615u - 19);  // the 20 default tasks end at the largest seed
+  EXPECT_TRUE(ValidateListTasks(r).ok());
+  r.set_seed(18446744073709551615u - 18);
+  EXPECT_NE(ValidateListTasks(r).message().find("seed = 18446744073709551597 with 20 tasks passes"),
+            std::string::npos)
+      << ValidateListTasks(r);
 }
 
 TEST(EpisodeRegistry, CapacityExpiryAndNotFound) {
@@ -369,6 +457,133 @@ TEST_F(SimServerTest, ErrorsCapacityAndExpiry) {
   EXPECT_NE(expired.error_message().find("expired"), std::string::npos) << expired.error_message();
   EXPECT_EQ(server_->service().registry().size(), 0);
   EXPECT_TRUE(Create(&e3).ok());
+}
+
+// ListTasks with offset >= 2^31 once killed embert-sim (the offset was cast to int), and just
+// below that built its response from memory outside the task list; CreateEpisode said
+// "annotation = -1" for 4294967295
+TEST_F(SimServerTest, LargeOffsetsAndAnnotationsOverGrpc) {
+  v1::ListTasksRequest lr;
+  lr.set_split("valid_seen");
+  v1::ListTasksResponse all;
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub_->ListTasks(&ctx, lr, &all).ok());
+  }
+  ASSERT_GT(all.total(), 0u);
+  for (uint32_t offset : {all.total(), 1u << 31, (1u << 31) + 1, 4294967295u}) {
+    for (uint32_t limit : {0u, 1u, 10000u}) {
+      grpc::ClientContext ctx;
+      lr.set_offset(offset);
+      lr.set_limit(limit);
+      v1::ListTasksResponse page;
+      grpc::Status s = stub_->ListTasks(&ctx, lr, &page);
+      ASSERT_TRUE(s.ok()) << offset << ": " << s.error_message();
+      EXPECT_EQ(page.tasks_size(), 0) << offset;
+      EXPECT_EQ(page.total(), all.total());
+    }
+  }
+  grpc::ClientContext ctx;
+  v1::CreateEpisodeRequest cr;
+  cr.mutable_task()->set_alfred(kLookAt);
+  cr.set_annotation(4294967295u);
+  v1::CreateEpisodeResponse ep;
+  grpc::Status s = stub_->CreateEpisode(&ctx, cr, &ep);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(s.error_message().find("annotation = 4294967295 is outside [0, 3)"), std::string::npos)
+      << s.error_message();
+}
+
+// A gzip-compressed request was inflated whole before any size check (gRPC 1.51 applies the
+// receive limit after inflating): 128 KB on the wire held 128 MB. Compressed requests are
+// refused before they are inflated. The request bytes are built before measuring.
+TEST_F(SimServerTest, CompressedRequestsAreRefusedBeforeTheyAreInflated) {
+  auto channel = embert::testing::UnlimitedChannel("unix:" + sock_);
+  v1::ListTasksRequest small;
+  small.set_split("valid_seen");
+  small.set_limit(1);
+  v1::ListTasksRequest bomb = small;
+  bomb.set_task_type(std::string(128 << 20, 'a'));  // deflates to about 128 KB
+  const grpc::ByteBuffer small_bytes = embert::testing::BytesToBuffer(small.SerializeAsString());
+  const grpc::ByteBuffer bomb_bytes = embert::testing::BytesToBuffer(bomb.SerializeAsString());
+  bomb.Clear();
+  ASSERT_TRUE(embert::testing::RawUnaryCall(channel, "/embert.v1.Simulator/ListTasks", small_bytes).ok());
+  ASSERT_TRUE(embert::testing::ResetPeakResident());
+  const int64_t before = embert::testing::PeakResidentBytes();
+  for (const grpc::ByteBuffer* request : {&bomb_bytes, &small_bytes}) {
+    grpc::Status s = embert::testing::RawUnaryCall(channel, "/embert.v1.Simulator/ListTasks", *request,
+                                                   GRPC_COMPRESS_GZIP);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::UNIMPLEMENTED) << s.error_message();
+    EXPECT_NE(s.error_message().find("'gzip' is disabled"), std::string::npos) << s.error_message();
+  }
+  const int64_t grown = embert::testing::PeakResidentBytes() - before;
+  EXPECT_LT(grown, 32 << 20) << "peak memory grew by " << grown / (1 << 20) << " MB";
+  EXPECT_TRUE(embert::testing::RawUnaryCall(channel, "/embert.v1.Simulator/ListTasks", small_bytes).ok());
+}
+
+// A second server on the same Unix socket path once took it over and deleted it when it
+// stopped, leaving the first unreachable there. It refuses to start; the first keeps serving.
+TEST_F(SimServerTest, ASecondServerOnTheSameSocketRefusesToStart) {
+  SimServerConfig config;
+  config.listen = {"unix:" + sock_};
+  config.render_threads = 1;
+  config.renderer.platform = sim::render::EglPlatform::kSurfaceless;
+  config.service.alfred_root = EMBERT_ALFRED_DIR;
+  auto second = SimServer::Start(config);
+  ASSERT_FALSE(second.ok()) << "the socket was taken over";
+  EXPECT_NE(second.status().message().find("another server is listening on that socket"), std::string::npos)
+      << second.status();
+  EXPECT_NE(second.status().message().find(sock_), std::string::npos) << second.status();
+  EXPECT_TRUE(std::filesystem::exists(sock_));
+  grpc::ClientContext ctx;
+  v1::ListTasksRequest lr;
+  lr.set_split("valid_seen");
+  lr.set_limit(1);
+  v1::ListTasksResponse listed;
+  grpc::Status s = stub_->ListTasks(&ctx, lr, &listed);
+  EXPECT_TRUE(s.ok()) << s.error_message();
+}
+
+// A shutdown whose grace runs out with calls unanswered says how many (embert-sim serve exits
+// 3 then; it exited 0).
+TEST_F(SimServerTest, ShutdownCountsTheCallsTheGraceLeftUnanswered) {
+  grpc::Status created;
+  std::thread call([&] {
+    v1::CreateEpisodeResponse ep;
+    created = Create(&ep);
+  });
+  for (absl::Time until = absl::Now() + absl::Seconds(10);
+       server_->service().calls().in_flight() == 0 && absl::Now() < until;) {
+    absl::SleepFor(absl::Microseconds(200));
+  }
+  ASSERT_EQ(server_->service().calls().in_flight(), 1);
+  EXPECT_EQ(server_->Shutdown(absl::ZeroDuration()), 1);
+  call.join();
+  EXPECT_FALSE(created.ok());
+  EXPECT_EQ(server_->Shutdown(absl::Seconds(1)), 0);  // idempotent
+}
+
+// Bytes that do not parse as the request message got UNIMPLEMENTED with an empty message;
+// they are INVALID_ARGUMENT naming the message and the reason, on gRPC's threads and on
+// the render threads' methods alike.
+TEST_F(SimServerTest, RequestsThatDoNotParseAreInvalidArgumentWithAMessage) {
+  auto channel = embert::testing::UnlimitedChannel("unix:" + sock_);
+  for (const char* method : {"/embert.v1.Simulator/ListTasks", "/embert.v1.Simulator/CreateEpisode",
+                             "/embert.v1.Simulator/Act", "/embert.v1.Simulator/GetObservation",
+                             "/embert.v1.Simulator/CloseEpisode", "/embert.v1.Simulator/GetExpertAction"}) {
+    grpc::Status s =
+        embert::testing::RawUnaryCall(channel, method, embert::testing::BytesToBuffer("\xff\xff"));
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << method << ": " << s.error_message();
+    EXPECT_NE(s.error_message().find("the request (2 bytes) does not parse as embert.v1."), std::string::npos)
+        << s.error_message();
+  }
+  // split, not UTF-8
+  grpc::Status s = embert::testing::RawUnaryCall(channel, "/embert.v1.Simulator/ListTasks",
+                                                 embert::testing::BytesToBuffer("\x0a\x01\xfe"));
+  EXPECT_NE(s.error_message().find("String field 'embert.v1.ListTasksRequest.split' contains invalid UTF-8"),
+            std::string::npos)
+      << s.error_message();
+  EXPECT_EQ(server_->service().stats().invalid_requests.load(), 7u);
 }
 
 // procedural tasks through the same RPCs: listed, built, and solved by the expert through masks

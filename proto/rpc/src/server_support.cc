@@ -3,9 +3,15 @@
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/health_check_service_interface.h>
 #include <sys/random.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/un.h>
+#include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdlib>
+#include <cstring>
 #include <utility>
 
 #include "absl/status/status.h"
@@ -42,6 +48,46 @@ grpc::Status ToGrpcStatus(const absl::Status& status) {
 
 namespace {
 
+// The file of a "unix:" address ("unix:/p" and "unix:///p" are /p); "" for others.
+std::string UnixSocketPath(const std::string& address) {
+  if (address.rfind("unix:", 0) != 0) return "";
+  std::string path = address.substr(5);
+  if (path.rfind("//", 0) == 0) path = path.substr(2);
+  return path;
+}
+
+// gRPC removes whatever socket file is at a unix: address before it binds, and the file again
+// when it stops: a second server took a live one's path over and then deleted it. Refuses a
+// path where a server answers; removes a socket file where none does (a stale one).
+absl::Status ClaimUnixSocketPath(const std::string& address) {
+  const std::string path = UnixSocketPath(address);
+  struct stat st;
+  if (path.empty() || lstat(path.c_str(), &st) != 0 || !S_ISSOCK(st.st_mode)) return absl::OkStatus();
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  if (path.size() >= sizeof(addr.sun_path)) return absl::OkStatus();  // gRPC refuses it itself
+  std::memcpy(addr.sun_path, path.c_str(), path.size() + 1);
+  const int fd = socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  if (fd < 0)
+    return absl::UnavailableError(absl::StrCat("cannot check '", address, "': ", std::strerror(errno)));
+  const int rc = connect(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof(addr));
+  const int err = errno;
+  close(fd);
+  if (rc == 0 || err != ECONNREFUSED) {
+    // connected, or a listener whose backlog is full (EAGAIN), or one we may not reach
+    return absl::UnavailableError(
+        absl::StrCat("cannot listen on '", address, "': another server is listening on that socket (",
+                     rc == 0 ? std::string("a connection to it succeeded") : std::string(std::strerror(err)),
+                     "); stop it or choose another path"));
+  }
+  if (unlink(path.c_str()) != 0 && errno != ENOENT) {
+    return absl::UnavailableError(
+        absl::StrCat("cannot remove the stale socket of '", address, "': ", std::strerror(errno)));
+  }
+  spdlog::info("event=stale_socket_removed path={}", path);
+  return absl::OkStatus();
+}
+
 void AddListeningPorts(grpc::ServerBuilder& builder, const std::vector<std::string>& listen,
                        std::vector<int>* ports) {
   ports->assign(listen.size(), 0);
@@ -70,9 +116,18 @@ void EnableHealthAndReflection() {
 
 absl::StatusOr<StartedServer> StartServer(grpc::ServerBuilder& builder,
                                           const std::vector<std::string>& listen) {
+  for (const std::string& address : listen) {
+    if (absl::Status s = ClaimUnixSocketPath(address); !s.ok()) return s;
+  }
+  // without SO_REUSEPORT a second server on a TCP port fails to bind instead of sharing it
+  builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
   std::vector<int> ports;
   AddListeningPorts(builder, listen, &ports);
   builder.SetOption(UnixSendBufferOption());
+  // gRPC 1.51 inflates a compressed message whole before its receive limit applies (128 KB of
+  // gzip held 128 MB): compressed requests are refused (UNIMPLEMENTED) before inflating
+  builder.SetCompressionAlgorithmSupportStatus(GRPC_COMPRESS_DEFLATE, false);
+  builder.SetCompressionAlgorithmSupportStatus(GRPC_COMPRESS_GZIP, false);
   StartedServer started;
   started.server = builder.BuildAndStart();
   if (started.server == nullptr) {
@@ -104,28 +159,32 @@ void PeriodicThread::Stop() {
 class CallGate::Reactor final : public grpc::ServerUnaryReactor {
  public:
   // `gate` is null for a refused call, which is not counted
-  explicit Reactor(CallGate* gate) : gate_(gate) {}
+  Reactor(CallGate* gate, std::unique_ptr<CallState> state) : gate_(gate), state_(std::move(state)) {}
   void OnDone() override {
+    state_.reset();
     if (gate_ != nullptr) gate_->Close();
     delete this;
   }
 
  private:
   CallGate* const gate_;
+  std::unique_ptr<CallState> state_;
 };
 
 CallGate::CallGate(std::string server_name) : server_name_(std::move(server_name)) {}
 
-grpc::ServerUnaryReactor* CallGate::Open(absl::Status* admitted) {
+grpc::ServerUnaryReactor* CallGate::Open(absl::Status* admitted, std::unique_ptr<CallState> state) {
   absl::MutexLock l(&mu_);
   if (refusing_) {
     *admitted =
         absl::UnavailableError(absl::StrCat(server_name_, " is shutting down and takes no new calls"));
-    return new Reactor(nullptr);
+    last_refusal_ = absl::Now();
+    ++refused_;
+    return new Reactor(nullptr, std::move(state));
   }
   *admitted = absl::OkStatus();
   ++in_flight_;
-  return new Reactor(this);
+  return new Reactor(this, std::move(state));
 }
 
 void CallGate::Close() {
@@ -135,7 +194,28 @@ void CallGate::Close() {
 
 void CallGate::Refuse() {
   absl::MutexLock l(&mu_);
+  if (refusing_) return;
   refusing_ = true;
+  last_refusal_ = absl::Now();
+}
+
+bool CallGate::AwaitQuiet(absl::Duration quiet, absl::Time deadline) {
+  for (;;) {
+    absl::Time quiet_at;
+    {
+      absl::MutexLock l(&mu_);
+      quiet_at = last_refusal_ + quiet;
+    }
+    const absl::Time now = absl::Now();
+    if (now >= quiet_at) return true;
+    if (now >= deadline) return false;
+    absl::SleepFor(std::min(quiet_at, deadline) - now);
+  }
+}
+
+int64_t CallGate::refused() const {
+  absl::MutexLock l(&mu_);
+  return refused_;
 }
 
 bool CallGate::AwaitIdle(absl::Time deadline) {
@@ -149,7 +229,7 @@ int CallGate::in_flight() const {
   return in_flight_;
 }
 
-void ShutdownInTwoPhases(grpc::Server& server, CallGate& gate, absl::Duration grace) {
+int ShutdownInTwoPhases(grpc::Server& server, CallGate& gate, absl::Duration grace) {
   const absl::Time t0 = absl::Now();
   const absl::Time deadline = t0 + grace;
   auto ms = [t0] { return absl::ToDoubleMilliseconds(absl::Now() - t0); };
@@ -157,10 +237,16 @@ void ShutdownInTwoPhases(grpc::Server& server, CallGate& gate, absl::Duration gr
   gate.Refuse();
   spdlog::info("event=draining in_flight={}", gate.in_flight());
   const bool answered = gate.AwaitIdle(deadline);
-  spdlog::info("event=calls_drained ms={:.1f} all_answered={}", ms(), answered);
+  const int unanswered = answered ? 0 : gate.in_flight();
+  spdlog::info("event=calls_drained ms={:.1f} all_answered={} unanswered={}", ms(), answered, unanswered);
+  // calls that reach gRPC once its shutdown has begun get CANCELLED from it: the gate turns
+  // clients away with UNAVAILABLE until they have stopped calling
+  const bool quiet = gate.AwaitQuiet(kShutdownQuiet, std::min(deadline, absl::Now() + kShutdownQuietMax));
+  spdlog::info("event=quiet ms={:.1f} quiet={} refused={}", ms(), quiet, gate.refused());
   // gRPC's graceful GOAWAY waits up to ~5 s for an idle client's ping ack
   server.Shutdown(absl::ToChronoTime(deadline));
   spdlog::info("event=connections_closed ms={:.1f}", ms());
+  return unanswered;
 }
 
 }  // namespace embert::rpc

@@ -7,6 +7,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
+#include "embert/rpc/quoted_value.h"
 #include "embert/sim/procgen/generate.h"
 #include "nlohmann/json.hpp"
 
@@ -44,14 +45,24 @@ absl::StatusOr<std::vector<Annotation>> ReadAnnotations(const std::string& text,
 
 }  // namespace
 
+bool IsFolderName(const std::string& name) {
+  if (name.empty() || name.size() > 255 || name == "." || name == "..") return false;
+  for (char c : name) {
+    if (c < 0x20 || c > 0x7e || c == '/' || c == '\\') return false;
+  }
+  return true;
+}
+
 absl::Status ValidateTaskRef(const std::string& ref, const std::string& field) {
-  std::vector<std::string> parts = absl::StrSplit(ref, '/');
-  bool ok = parts.size() == 3 && ref.find('\\') == std::string::npos;
-  for (const std::string& p : parts) ok = ok && !p.empty() && p != "." && p != "..";
+  bool ok = ref.size() <= 3 * 256;
+  std::vector<std::string> parts;
+  if (ok) parts = absl::StrSplit(ref, '/');
+  ok = ok && parts.size() == 3;
+  for (const std::string& p : parts) ok = ok && IsFolderName(p);
   if (!ok) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        field, " = \"", ref.substr(0, 200),
-        "\" is not <split>/<task>/<trial> (three non-empty components, no '..')"));
+    return absl::InvalidArgumentError(
+        absl::StrCat(field, " = ", rpc::QuotedValue(ref),
+                     " is not <split>/<task>/<trial> (three folder names of printable ASCII, no '..')"));
   }
   return absl::OkStatus();
 }
@@ -59,9 +70,9 @@ absl::Status ValidateTaskRef(const std::string& ref, const std::string& field) {
 TaskCatalog::TaskCatalog(std::string alfred_root) : root_(std::move(alfred_root)) {}
 
 absl::StatusOr<TaskCatalog::Split*> TaskCatalog::GetSplit(const std::string& split) {
-  if (split.empty() || split.find('/') != std::string::npos || split == "." || split == "..") {
+  if (!IsFolderName(split)) {
     return absl::InvalidArgumentError(
-        absl::StrCat("split = \"", split.substr(0, 200), "\" is not a split folder name"));
+        absl::StrCat("split = ", rpc::QuotedValue(split), " is not a split folder name"));
   }
   absl::MutexLock l(&mu_);
   auto it = splits_.find(split);
@@ -81,8 +92,8 @@ absl::StatusOr<TaskCatalog::Split*> TaskCatalog::GetSplit(const std::string& spl
 }
 
 absl::StatusOr<std::vector<TaskListing>> TaskCatalog::List(const std::string& split,
-                                                           const std::string& task_type,
-                                                           int offset, int limit, int* total) {
+                                                           const std::string& task_type, uint32_t offset,
+                                                           uint32_t limit, int* total) {
   absl::StatusOr<Split*> s = GetSplit(split);
   if (!s.ok()) return s.status();
   Split& sp = **s;
@@ -114,20 +125,22 @@ absl::StatusOr<std::vector<TaskListing>> TaskCatalog::List(const std::string& sp
     if (task_type.empty() || t.task_type == task_type) matching.push_back(t);
   }
   *total = static_cast<int>(matching.size());
-  const int begin = std::min(offset, *total);
-  const int end = limit > 0 ? std::min(*total, begin + limit) : *total;
-  return std::vector<TaskListing>(matching.begin() + begin, matching.begin() + end);
+  // unsigned throughout: an offset past the end is an empty page, never a negative index
+  const size_t begin = std::min<size_t>(offset, matching.size());
+  const size_t end = limit > 0 ? std::min<size_t>(matching.size(), begin + limit) : matching.size();
+  return std::vector<TaskListing>(matching.begin() + static_cast<std::ptrdiff_t>(begin),
+                                  matching.begin() + static_cast<std::ptrdiff_t>(end));
 }
 
-absl::StatusOr<sim::ReplayEpisode> TaskCatalog::Load(const std::string& ref, int annotation) {
+absl::StatusOr<sim::ReplayEpisode> TaskCatalog::Load(const std::string& ref, uint32_t annotation) {
   if (absl::Status v = ValidateTaskRef(ref, "task.alfred"); !v.ok()) return v;
   const size_t slash = ref.find('/');
   absl::StatusOr<Split*> s = GetSplit(ref.substr(0, slash));
   if (!s.ok()) return s.status();
   auto it = (*s)->index.find(ref.substr(slash + 1));
   if (it == (*s)->index.end()) {
-    return absl::NotFoundError(absl::StrCat("task.alfred = \"", ref, "\" names no trajectory under ",
-                                            root_, "/json_2.1.0"));
+    return absl::NotFoundError(absl::StrCat("task.alfred = ", rpc::QuotedValue(ref),
+                                            " names no trajectory under ", root_, "/json_2.1.0"));
   }
   auto episode = (*s)->source->Load(it->second);
   if (!episode.ok()) return episode.status();
@@ -135,60 +148,58 @@ absl::StatusOr<sim::ReplayEpisode> TaskCatalog::Load(const std::string& ref, int
   if (!text.ok()) return text.status();
   auto anns = ReadAnnotations(*text, (*s)->source->path(it->second));
   if (!anns.ok()) return anns.status();
-  if (annotation < 0 || annotation >= static_cast<int>(anns->size())) {
+  if (annotation >= anns->size()) {
     return absl::InvalidArgumentError(absl::StrCat("annotation = ", annotation,
                                                    " is outside [0, ", anns->size(), ") for ",
                                                    ref));
   }
-  const Annotation& a = (*anns)[static_cast<size_t>(annotation)];
+  const Annotation& a = (*anns)[annotation];
   if (!a.goal.empty()) episode->goal = a.goal;
   if (!a.instructions.empty()) episode->instructions = a.instructions;
   return episode;
 }
 
-absl::StatusOr<sim::ReplayEpisode> TaskCatalog::LoadGenerated(const std::string& split,
-                                                              uint64_t seed,
+absl::StatusOr<sim::ReplayEpisode> TaskCatalog::LoadGenerated(const std::string& split, uint64_t seed,
                                                               const std::string& task_type,
-                                                              int annotation) {
+                                                              uint32_t annotation) {
   auto s = sim::procgen::SplitFromName(split);
   if (!s.ok()) {
-    return absl::InvalidArgumentError(absl::StrCat("task.generated.split = \"", split.substr(0, 64),
-                                                   "\" is not train, valid_seen or valid_unseen"));
+    return absl::InvalidArgumentError(absl::StrCat("task.generated.split = ", rpc::QuotedValue(split),
+                                                   " is not train, valid_seen or valid_unseen"));
   }
   std::optional<sim::TaskType> type;
   if (!task_type.empty()) {
     auto t = sim::TaskTypeFromName(task_type);
     if (!t.ok()) {
-      return absl::InvalidArgumentError(absl::StrCat("task.generated.task_type = \"",
-                                                     task_type.substr(0, 64),
-                                                     "\" is not an ALFRED task type"));
+      return absl::InvalidArgumentError(absl::StrCat(
+          "task.generated.task_type = ", rpc::QuotedValue(task_type), " is not an ALFRED task type"));
     }
     type = *t;
   }
   auto task = sim::procgen::GenerateTaskFromSpec(*s, seed, type ? &*type : nullptr);
   if (!task.ok()) return task.status();
-  if (annotation < 0 || annotation >= static_cast<int>(task->annotations.size())) {
+  if (annotation >= task->annotations.size()) {
     return absl::InvalidArgumentError(absl::StrCat("annotation = ", annotation, " is outside [0, ",
                                                    task->annotations.size(), ")"));
   }
   sim::ReplayEpisode episode = sim::procgen::ToReplayEpisode(*task);
-  const auto& a = task->annotations[static_cast<size_t>(annotation)];
+  const auto& a = task->annotations[annotation];
   episode.goal = a.task_desc;
   episode.instructions = a.high_descs;
   return episode;
 }
 
 absl::StatusOr<std::vector<TaskListing>> TaskCatalog::ListGenerated(const std::string& split,
-                                                                   uint64_t first_seed,
-                                                                   int limit) {
+                                                                    uint64_t first_seed, uint32_t count) {
   auto s = sim::procgen::SplitFromName(split);
   if (!s.ok()) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "split = \"generated/", split.substr(0, 64), "\": train, valid_seen or valid_unseen"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("split = ", rpc::QuotedValue("generated/" + split),
+                     " is not generated/train, generated/valid_seen or generated/valid_unseen"));
   }
   std::vector<TaskListing> out;
-  for (int k = 0; k < limit; ++k) {
-    const uint64_t seed = first_seed + static_cast<uint64_t>(k);
+  for (uint32_t k = 0; k < count; ++k) {
+    const uint64_t seed = first_seed + k;
     auto task = sim::procgen::GenerateTaskFromSpec(*s, seed, nullptr);
     if (!task.ok()) return task.status();
     TaskListing t;

@@ -8,6 +8,7 @@
 #include <grpcpp/server_builder.h>
 #include <grpcpp/support/server_callback.h>
 
+#include <cstdint>
 #include <functional>
 #include <memory>
 #include <string>
@@ -43,8 +44,14 @@ struct StartedServer {
 
 // Adds every `listen` address ("host:port" or "unix:/path") and the large Unix
 // send buffer (socket_buffers.h) to `builder`, which already holds the caller's
-// services and limits, builds and starts it and reports health SERVING.
-// UNAVAILABLE naming the address when one does not bind (nothing keeps serving).
+// services and limits, turns off the compressed encodings (gzip, deflate: a
+// compressed request is refused with UNIMPLEMENTED before gRPC inflates it,
+// which 1.51 does whole before the receive limit applies), builds and starts
+// it and reports health SERVING. A unix: path where another server answers is
+// refused, a socket file there that nobody answers on (a stale one) removed;
+// TCP ports are bound without SO_REUSEPORT, so a port another server holds is
+// refused too. UNAVAILABLE naming the address when one does not bind or is
+// held (nothing keeps serving).
 absl::StatusOr<StartedServer> StartServer(grpc::ServerBuilder& builder,
                                           const std::vector<std::string>& listen);
 
@@ -65,6 +72,13 @@ class PeriodicThread {
   std::thread thread_;
 };
 
+// What a call keeps until gRPC reports it done (the reactor's OnDone), such as
+// its parsed request and its response (parsed_call.h).
+class CallState {
+ public:
+  virtual ~CallState() = default;
+};
+
 // Counts the unary calls a service has taken from arrival until gRPC reports
 // the reply sent (the reactor's OnDone), for a shutdown in two phases:
 //
@@ -83,12 +97,12 @@ class CallGate {
   CallGate(const CallGate&) = delete;
   CallGate& operator=(const CallGate&) = delete;
 
-  // The reactor for a new call. `*admitted` is OK, and the call counts as in
-  // flight until its OnDone; or, after Refuse(), UNAVAILABLE ("<server> is
-  // shutting down ..."): the caller finishes the call with it instead of doing
-  // the work, and it is not counted (a client that keeps calling cannot hold
-  // the shutdown up).
-  grpc::ServerUnaryReactor* Open(absl::Status* admitted);
+  // The reactor for a new call, which owns `state` (may be null) until its
+  // OnDone. `*admitted` is OK, and the call counts as in flight until its
+  // OnDone; or, after Refuse(), UNAVAILABLE ("<server> is shutting down ..."):
+  // the caller finishes the call with it instead of doing the work, and it is
+  // not counted (a client that keeps calling cannot hold the shutdown up).
+  grpc::ServerUnaryReactor* Open(absl::Status* admitted, std::unique_ptr<CallState> state = nullptr);
 
   // Turns new calls away from now on. Idempotent.
   void Refuse();
@@ -96,7 +110,12 @@ class CallGate {
   // Waits until no admitted call is in flight or `deadline`; true when none is.
   bool AwaitIdle(absl::Time deadline);
 
+  // After Refuse(): waits until no call has been turned away for `quiet` (or
+  // since Refuse()), or `deadline`; true when it was quiet.
+  bool AwaitQuiet(absl::Duration quiet, absl::Time deadline);
+
   int in_flight() const;
+  int64_t refused() const;  // calls turned away since Refuse()
 
  private:
   class Reactor;
@@ -106,13 +125,22 @@ class CallGate {
   mutable absl::Mutex mu_;
   int in_flight_ ABSL_GUARDED_BY(mu_) = 0;
   bool refusing_ ABSL_GUARDED_BY(mu_) = false;
+  absl::Time last_refusal_ ABSL_GUARDED_BY(mu_);  // Refuse() or the latest call turned away
+  int64_t refused_ ABSL_GUARDED_BY(mu_) = 0;
 };
 
-// The two phases, logged: health NOT_SERVING, `gate` refuses new calls
-// (event=draining), the calls taken are answered (event=calls_drained
-// all_answered=...), then `server` sends GOAWAY and closes its connections
-// within what is left of `grace` (event=connections_closed).
-void ShutdownInTwoPhases(grpc::Server& server, CallGate& gate, absl::Duration grace);
+// The two phases, logged: health NOT_SERVING, `gate` refuses new calls with
+// UNAVAILABLE (event=draining), the calls taken are answered
+// (event=calls_drained all_answered=...) and the gate keeps refusing until no
+// call has come for kShutdownQuiet, at most kShutdownQuietMax (event=quiet):
+// gRPC 1.51 answers a call that reaches it once its own shutdown has begun
+// with CANCELLED, so clients are turned away with UNAVAILABLE first. Then
+// `server` sends GOAWAY and closes its connections within what is left of
+// `grace` (event=connections_closed). Returns how many calls taken were still
+// unanswered when `grace` ran out (0: all were answered); gRPC cancels them.
+inline constexpr absl::Duration kShutdownQuiet = absl::Milliseconds(100);
+inline constexpr absl::Duration kShutdownQuietMax = absl::Seconds(1);
+int ShutdownInTwoPhases(grpc::Server& server, CallGate& gate, absl::Duration grace);
 
 }  // namespace embert::rpc
 
