@@ -48,8 +48,9 @@ void OutcomeMemory::Record(std::string_view action, float yaw_deg, float horizon
     holding_ = false;
   } else if (!succeeded && failure_reason == "horizon_limit" && std::isfinite(horizon_deg)) {
     // positive horizons look down
-    if (action == "LookDown")
+    if (action == "LookDown") {
       down_refused_at_ = std::min(down_refused_at_.value_or(horizon_deg), horizon_deg);
+    }
     if (action == "LookUp") up_refused_at_ = std::max(up_refused_at_.value_or(horizon_deg), horizon_deg);
   }
 }
@@ -215,8 +216,9 @@ bool OutcomeMemory::Parse(std::string_view bytes, OutcomeMemory* out) {
   }
   bool has_last = false;
   State last;
-  if (!r.GetBool(&has_last) || !get_cell(&last.cell) || !get_heading(&last.heading) || !r.done())
+  if (!r.GetBool(&has_last) || !get_cell(&last.cell) || !get_heading(&last.heading) || !r.done()) {
     return false;
+  }
   if (has_last) m.last_state_ = last;
   *out = std::move(m);
   return true;

@@ -149,8 +149,9 @@ absl::Status StepPolicy::Decide(PolicyState& s, const Outcome& outcome, const Ob
 
 absl::Status ApplyDecision(const model::Model& model, model::Session& session, const Decision& d) {
   if (absl::Status s = model.SetPrevious(session, d.action); !s.ok()) return s;
-  if (session.instruction_index() != d.next_instruction)
+  if (session.instruction_index() != d.next_instruction) {
     return model.SetInstruction(session, d.next_instruction);
+  }
   return absl::OkStatus();
 }
 
@@ -166,8 +167,9 @@ absl::Status RunStep(const model::Model& model, const StepPolicy& policy, model:
   }
   const Observation obs{input.agent_yaw_deg, input.camera_horizon_deg,
                         static_cast<int>(input.views[0].detections.size())};
-  if (absl::Status s = policy.Decide(state, outcome, obs, *network ? out : nullptr, decision); !s.ok())
+  if (absl::Status s = policy.Decide(state, outcome, obs, *network ? out : nullptr, decision); !s.ok()) {
     return s;
+  }
   return ApplyDecision(model, session, *decision);
 }
 

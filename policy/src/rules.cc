@@ -104,8 +104,9 @@ class ReceptacleRule : public Rule {
   static int Fix(const model::ModelConfig& c, const PolicyState& s, const Outcome& o) {
     if (s.last_action < 0 || s.last_object_index < 0 || s.last_object_index >= s.last_front_count) return -1;
     const std::string& failed = c.actions[static_cast<size_t>(s.last_action)];
-    if (failed == "PutObject" && o.reason == FailureReason::kReceptacleClosed)
+    if (failed == "PutObject" && o.reason == FailureReason::kReceptacleClosed) {
       return c.ActionIndex("OpenObject");
+    }
     if (failed == "OpenObject" && o.reason == FailureReason::kAlreadyOpen && s.memory.holding() == true) {
       return c.ActionIndex("PutObject");
     }
@@ -198,8 +199,9 @@ class LoopEscapeRule : public Rule {
   void Revise(const RuleContext& c, PolicyState& s, Decision& d) const override {
     if (!c.kinds.move(d.action) || s.memory.ArrivalsHere(c.observation.agent_yaw_deg) < o_.arrivals) return;
     const int best = BestReplacement(c, s.memory, d.action, true, [&](int a) { return c.kinds.move(a); });
-    if (best >= 0 && Better(c, s.memory, true, best, d.action))
+    if (best >= 0 && Better(c, s.memory, true, best, d.action)) {
       Change(d, name(), "least_worn", best, d.object);
+    }
   }
 
  private:
@@ -271,8 +273,9 @@ class ObjectGroundingRule : public Rule {
   }
   bool LimitRetries(const RuleContext& c, const PolicyState& s,
                     std::vector<uint8_t>* allowed) const override {
-    if (s.last_action < 0 || s.last_network.object_tags.empty() || !c.kinds.interaction(s.last_action))
+    if (s.last_action < 0 || s.last_network.object_tags.empty() || !c.kinds.interaction(s.last_action)) {
       return false;
+    }
     const std::string& failed = Name(c, s.last_action);
     if (!c.words.has_targets(failed)) return false;
     const ClassWords::WordSet named = SessionWords(s, s.instruction);
@@ -374,15 +377,17 @@ void Change(Decision& d, std::string_view rule, std::string_view detail, int act
 std::vector<std::unique_ptr<Rule>> MakeRules(const PolicyOptions& o) {
   std::vector<std::unique_ptr<Rule>> rules;
   if (o.receptacle.enabled) rules.push_back(std::make_unique<ReceptacleRule>());
-  if (o.interaction_recovery.enabled)
+  if (o.interaction_recovery.enabled) {
     rules.push_back(std::make_unique<InteractionRecoveryRule>(o.interaction_recovery));
+  }
   if (o.obstacle.enabled) rules.push_back(std::make_unique<ObstacleRule>());
   if (o.known_failure.enabled) rules.push_back(std::make_unique<KnownFailureRule>());
   if (o.loop_escape.enabled) rules.push_back(std::make_unique<LoopEscapeRule>(o.loop_escape));
   if (o.object_grounding.enabled) rules.push_back(std::make_unique<ObjectGroundingRule>());
   if (o.early_stop.enabled) rules.push_back(std::make_unique<EarlyStopRule>(o.early_stop));
-  if (o.instruction_stall.enabled)
+  if (o.instruction_stall.enabled) {
     rules.push_back(std::make_unique<InstructionStallRule>(o.instruction_stall));
+  }
   return rules;
 }
 

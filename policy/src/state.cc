@@ -89,8 +89,9 @@ absl::StatusOr<PolicyState> PolicyState::Parse(std::string_view bytes, const mod
   model::ByteReader r(bytes);
   char magic[4];
   uint32_t version = 0;
-  if (!r.Get(&magic) || std::string_view(magic, 4) != "EMBP")
+  if (!r.Get(&magic) || std::string_view(magic, 4) != "EMBP") {
     return Corrupt("not a policy state (bad magic)");
+  }
   if (!r.Get(&version) || version != kVersion) return Corrupt("unsupported version");
   PolicyState s;
   uint32_t count = 0;

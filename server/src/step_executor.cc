@@ -87,8 +87,9 @@ void RunStepJobs(const model::Model& model, std::span<StepJob* const> jobs, Serv
     SessionEntry& e = *job->session;
     e.mu.AssertHeld();
     if (job->status.ok()) {
-      if (!job->network)
+      if (!job->network) {
         job->output = e.policy_state.last_network;  // a recovery reuses the last step's output
+      }
       const model::StepInput& in = job->input.input;
       const policy::Observation obs{in.agent_yaw_deg, in.camera_horizon_deg,
                                     static_cast<int>(in.views[0].detections.size())};
