@@ -205,6 +205,7 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
       }
       FitPanorama(ep.model, step.mutable_panorama());
       step.set_include_tensors(o.details);
+      step.set_step(static_cast<uint32_t>(i));  // one Step per Act: a retry could not apply it twice
       v1::StepResponse out;
       grpc::ClientContext ctx;
       SetDeadline(&ctx, ep.rpc_timeout);

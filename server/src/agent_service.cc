@@ -162,9 +162,15 @@ grpc::ServerUnaryReactor* AgentService::Step(grpc::CallbackServerContext* contex
     if (!known) stats_.unknown_failure_reasons++;
   }
   PanoramaToStepInput(request->panorama(), &job->input);
+  if (request->has_step()) job->expected_step = request->step();
   job->done = [this, reactor, call, request, response, arrived](StepJob& j) {
     registry_.Release(*j.session, j.session_bytes);
-    if (j.status.ok()) {
+    if (j.status.ok() && j.replay) {
+      absl::MutexLock l(&j.session->mu);
+      *response = *j.session->last_response;
+      stats_.steps_replayed++;
+      spdlog::info("event=step_replayed session={} step={}", j.session->id, response->step());
+    } else if (j.status.ok()) {
       StepOutputToResponse(j.output, j.decision, request->panorama(), model_.config(),
                            j.session->instructions, request->include_tensors(), response);
       for (size_t i = 0; i < j.decision.revisions.size(); ++i) {
@@ -181,6 +187,10 @@ grpc::ServerUnaryReactor* AgentService::Step(grpc::CallbackServerContext* contex
       t->set_server_ms(server_ms);
       t->set_batch_size(static_cast<uint32_t>(j.batch_size));
       stats_.RecordStep(server_ms, queue_ms);
+      // kept for a retry of this step; the batcher runs the session's next step after this
+      auto kept = std::make_shared<const v1::StepResponse>(*response);
+      absl::MutexLock l(&j.session->mu);
+      j.session->last_response = std::move(kept);
     } else {
       spdlog::warn("event=step_failed session={} code={} message=\"{}\"", j.session->id,
                    absl::StatusCodeToString(j.status.code()), std::string(j.status.message()));

@@ -84,6 +84,7 @@ void ServerStatsRecorder::Snapshot(v1::ServerStats* out) const {
   out->set_sessions_expired(sessions_expired);
   out->set_steps(steps);
   out->set_unknown_failure_reasons(unknown_failure_reasons);
+  out->set_steps_replayed(steps_replayed);
   {
     absl::MutexLock l(&revisions_mu_);
     for (const auto& [rule, n] : revisions_) (*out->mutable_revisions())[rule] = n;

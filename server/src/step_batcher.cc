@@ -109,12 +109,14 @@ void StepBatcher::WorkerLoop() {
       jobs.push_back(job.get());
     }
     executor_(jobs);
+    // answered before their sessions take their next steps: `done` may keep what the
+    // next step reads (SessionEntry::last_response)
+    for (auto& job : batch) {
+      if (job->done) job->done(*job);
+    }
     {
       absl::MutexLock l(&mu_);
       for (auto& job : batch) running_.erase(job->session.get());
-    }
-    for (auto& job : batch) {
-      if (job->done) job->done(*job);
     }
     batch.clear();
     free_since = absl::Now();

@@ -24,6 +24,22 @@ absl::Status Abandoned(const StepJob& job, absl::Time now) {
   return absl::OkStatus();
 }
 
+// OK when `job` names no step index or the session's next one; OK with
+// job->replay for a retry of the session's last step; FAILED_PRECONDITION
+// naming both indices otherwise.
+absl::Status CheckStepIndex(const SessionEntry& e, StepJob* job) ABSL_EXCLUSIVE_LOCKS_REQUIRED(e.mu) {
+  job->replay = false;
+  if (!job->expected_step.has_value()) return absl::OkStatus();
+  const uint64_t next = static_cast<uint64_t>(e.policy_state.steps);
+  if (*job->expected_step == next) return absl::OkStatus();
+  if (next > 0 && *job->expected_step == next - 1 && e.last_response != nullptr) {
+    job->replay = true;
+    return absl::OkStatus();
+  }
+  return absl::FailedPreconditionError(absl::StrCat("step = ", *job->expected_step,
+                                                    ", but the session's next step is ", next));
+}
+
 }  // namespace
 
 void RunStepJobs(const model::Model& model, std::span<StepJob* const> jobs, ServerStatsRecorder* stats) {
@@ -54,6 +70,8 @@ void RunStepJobs(const model::Model& model, std::span<StepJob* const> jobs, Serv
     // a call nobody waits for any more is not applied: a retry would apply it a second time
     job->status = Abandoned(*job, now);
     if (!job->status.ok()) continue;
+    job->status = CheckStepIndex(e, job);
+    if (!job->status.ok() || job->replay) continue;
     absl::StatusOr<bool> needs = e.policy->NeedsNetwork(e.policy_state, job->outcome);
     job->status = needs.status();
     job->network = needs.ok() && *needs;
@@ -86,6 +104,10 @@ void RunStepJobs(const model::Model& model, std::span<StepJob* const> jobs, Serv
   for (StepJob* job : jobs) {
     SessionEntry& e = *job->session;
     e.mu.AssertHeld();
+    if (job->replay) {  // nothing to apply: the call is answered with the stored response
+      job->session_bytes = static_cast<int64_t>(e.session.bytes() + e.policy_state.bytes());
+      continue;
+    }
     if (job->status.ok()) {
       if (!job->network) {
         job->output = e.policy_state.last_network;  // a recovery reuses the last step's output

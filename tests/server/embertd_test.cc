@@ -430,6 +430,69 @@ TEST_F(EmbertdTest, APolicyTheServerRefusesCreatesNoSession) {
   EXPECT_EQ(strict.Stop(SIGTERM), 0) << strict.Log();
 }
 
+// StepRequest.step makes a Step safe to retry: the step the session applied
+// last, sent again, is answered with its stored response and not applied a
+// second time; any other index is FAILED_PRECONDITION naming both.
+TEST_F(EmbertdTest, ARetriedStepIsAnsweredFromItsStoredResponseAndAppliedOnce) {
+  EmbertdProcess server = StartServer();
+  auto stub = Connect(server.addresses()[0]);
+  std::mt19937_64 rng(31);
+  v1::StepRequest step;
+  step.set_session_id(Create(stub.get(), CreateRequest(1)));
+  *step.mutable_panorama() = client::RandomPanorama(Shape(), rng);
+  step.set_step(0);
+  v1::StepResponse first, again;
+  ASSERT_TRUE(Step(stub.get(), step, &first).ok());
+  ASSERT_TRUE(Step(stub.get(), step, &again).ok());
+  EXPECT_EQ(again.SerializeAsString(), first.SerializeAsString());  // the stored answer, timing included
+  const auto steps_taken = [&] {
+    grpc::ClientContext ctx;
+    v1::GetSessionRequest g;
+    g.set_session_id(step.session_id());
+    v1::SessionInfo info;
+    EXPECT_TRUE(stub->GetSession(&ctx, g, &info).ok());
+    return info.steps();
+  };
+  EXPECT_EQ(steps_taken(), 1u);
+  // the next step, then its retry
+  step.mutable_last_action_result()->set_action(first.action());
+  step.mutable_last_action_result()->set_success(true);
+  *step.mutable_panorama() = client::RandomPanorama(Shape(), rng);
+  step.set_step(1);
+  v1::StepResponse second, second_again;
+  ASSERT_TRUE(Step(stub.get(), step, &second).ok());
+  EXPECT_EQ(second.step(), 1u);
+  ASSERT_TRUE(Step(stub.get(), step, &second_again).ok());
+  EXPECT_EQ(second_again.SerializeAsString(), second.SerializeAsString());
+  EXPECT_EQ(steps_taken(), 2u);
+  // an older or a later index is refused, and nothing changes
+  for (uint32_t wrong : {0u, 5u}) {
+    step.set_step(wrong);
+    v1::StepResponse r;
+    grpc::Status s = Step(stub.get(), step, &r);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::FAILED_PRECONDITION) << wrong;
+    EXPECT_NE(s.error_message().find("step = " + std::to_string(wrong) + ", but the session's next step is 2"),
+              std::string::npos)
+        << s.error_message();
+  }
+  EXPECT_EQ(steps_taken(), 2u);
+  // without an index there is no check
+  step.clear_step();
+  step.mutable_last_action_result()->set_action(second.action());
+  v1::StepResponse third;
+  ASSERT_TRUE(Step(stub.get(), step, &third).ok());
+  EXPECT_EQ(third.step(), 2u);
+  v1::ServerStats stats;
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub->GetStats(&ctx, {}, &stats).ok());
+  }
+  EXPECT_EQ(stats.steps_replayed(), 2u);
+  EXPECT_EQ(stats.steps(), 3u);
+  stub.reset();
+  EXPECT_EQ(server.Stop(SIGTERM), 0) << server.Log();
+}
+
 // A failure reason this server does not know (a newer simulator's) reads as
 // unspecified and is counted; the step is served.
 TEST_F(EmbertdTest, AnUnknownFailureReasonIsCountedNotFatal) {

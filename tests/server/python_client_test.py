@@ -1,4 +1,4 @@
-"""embertd from Python: stubs generated from proto/embert/v1 with grpc_tools at
+"""embertd from Python: stubs generated from proto/embert/v1 with protoc at
 test time, then a session is created, stepped, inspected and closed, and the
 health and reflection services are checked."""
 import os

@@ -1,4 +1,4 @@
-"""embert-sim from Python: stubs generated from proto/embert/v1 with grpc_tools
+"""embert-sim from Python: stubs generated from proto/embert/v1 with protoc
 at test time; health, reflection, an expert episode through masks, and a clean
 SIGTERM shutdown."""
 import os

@@ -18,6 +18,7 @@
 #include "absl/time/time.h"
 #include "embert/model/model.h"
 #include "embert/policy/policy.h"
+#include "embert/v1/agent.pb.h"
 
 namespace embert::server {
 
@@ -34,6 +35,8 @@ struct SessionEntry {
   mutable absl::Mutex mu;
   model::Session session ABSL_GUARDED_BY(mu);
   policy::PolicyState policy_state ABSL_GUARDED_BY(mu);  // steps taken: policy_state.steps
+  // the response of the session's last step, for a retry of it (StepRequest.step)
+  std::shared_ptr<const v1::StepResponse> last_response ABSL_GUARDED_BY(mu);
 
   // guarded by the registry's mutex
   absl::Time last_used;

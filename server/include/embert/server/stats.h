@@ -45,6 +45,7 @@ class ServerStatsRecorder {
   std::atomic<uint64_t> sessions_expired{0};
   std::atomic<uint64_t> steps{0};
   std::atomic<uint64_t> unknown_failure_reasons{0};
+  std::atomic<uint64_t> steps_replayed{0};
   std::atomic<uint64_t> invalid_requests{0};
   std::atomic<uint64_t> not_found{0};
   std::atomic<uint64_t> capacity_refusals{0};

@@ -9,6 +9,7 @@
 #include <deque>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <span>
 #include <thread>
 #include <vector>
@@ -46,6 +47,10 @@ struct StepJob {
   // cancelled when its batch begins: nobody waits for its answer.
   absl::Time deadline = absl::InfiniteFuture();
   std::function<bool()> cancelled;
+  // StepRequest.step when set; the executor sets `replay` for a retry of the
+  // session's last step, whose stored response then answers the call
+  std::optional<uint32_t> expected_step;
+  bool replay = false;
   double model_ms = 0;  // time of the model call that produced it
   int batch_size = 0;   // network steps in that call (0 for a recovery)
   std::function<void(StepJob&)> done;
