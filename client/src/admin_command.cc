@@ -44,16 +44,6 @@ bool WriteOut(const std::string& path, const std::string& text, const char* comm
   return true;
 }
 
-std::string ToJson(const google::protobuf::Message& m) {
-  std::string text;
-  google::protobuf::util::JsonPrintOptions o;
-  o.add_whitespace = true;
-  o.always_print_primitive_fields = true;
-  o.preserve_proto_field_names = true;
-  (void)google::protobuf::util::MessageToJsonString(m, &text, o);
-  return text;
-}
-
 std::unique_ptr<v1::Agent::Stub> AgentStub(const AdminFlags& f, const char* command) {
   auto channel = ConnectService("embertd", f.server, f.connect_timeout_s);
   if (!channel.ok()) {
@@ -103,7 +93,7 @@ int RunInfo(const AdminFlags& f) {
     std::fprintf(stderr, "embert info: embertd: %s\n", s.error_message().c_str());
     return 1;
   }
-  if (!f.json.empty()) return WriteOut(f.json, ToJson(info), "info") ? 0 : 1;
+  if (!f.json.empty()) return WriteOut(f.json, ProtoJson(info), "info") ? 0 : 1;
   const v1::ServerLimits& l = info.limits();
   std::vector<std::string> views, policies, options;
   for (uint32_t n : info.objects_per_view()) views.push_back(std::to_string(n));
@@ -140,7 +130,7 @@ int RunStats(const AdminFlags& f) {
     std::fprintf(stderr, "embert stats: embertd: %s\n", s.error_message().c_str());
     return 1;
   }
-  if (!f.json.empty()) return WriteOut(f.json, ToJson(st), "stats") ? 0 : 1;
+  if (!f.json.empty()) return WriteOut(f.json, ProtoJson(st), "stats") ? 0 : 1;
   std::printf("%-22s %.1f s\n", "uptime", st.uptime_s());
   std::printf("%-22s %llu active (%llu bytes), %llu created, %llu closed, %llu expired\n", "sessions",
               static_cast<unsigned long long>(st.sessions_active()),
@@ -172,6 +162,16 @@ int RunStats(const AdminFlags& f) {
 }
 
 }  // namespace
+
+std::string ProtoJson(const google::protobuf::Message& message) {
+  std::string text;
+  google::protobuf::util::JsonPrintOptions o;
+  o.add_whitespace = true;
+  o.always_print_primitive_fields = true;
+  o.preserve_proto_field_names = true;
+  (void)google::protobuf::util::MessageToJsonString(message, &text, o);
+  return text;
+}
 
 void AddAdminCommands(CLI::App& app, CommandRun* run) {
   const auto add = [&](const char* name, const char* help, int (*body)(const AdminFlags&), bool sim) {

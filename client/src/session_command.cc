@@ -52,12 +52,7 @@ absl::Status ParseJson(const std::string& text, const std::string& path, M* msg)
 
 template <typename M>
 int PrintJson(const M& msg, const SessionFlags& f) {
-  std::string text;
-  google::protobuf::util::JsonPrintOptions o;
-  o.add_whitespace = true;
-  o.always_print_primitive_fields = true;
-  o.preserve_proto_field_names = true;
-  (void)google::protobuf::util::MessageToJsonString(msg, &text, o);
+  const std::string text = ProtoJson(msg);
   std::fputs(text.c_str(), stdout);
   if (!f.out.empty()) {
     std::ofstream out(f.out);

@@ -151,16 +151,13 @@ grpc::ServerUnaryReactor* AgentService::Step(grpc::CallbackServerContext* contex
   // the context lives until the reactor's OnDone, after the job's answer
   job->deadline = absl::FromChrono(context->deadline());
   job->cancelled = [context] { return context->IsCancelled(); };
-  if (absl::Status s = OutcomeFromRequest(*request, model_.config(), &job->outcome); !s.ok()) {
+  bool reason_known = true;
+  if (absl::Status s = OutcomeFromRequest(*request, model_.config(), &job->outcome, &reason_known); !s.ok()) {
     registry_.Release(*job->session, static_cast<int64_t>(-1));
     Finish(reactor, call, s, true);
     return reactor;
   }
-  if (request->has_last_action_result()) {
-    bool known = true;
-    policy::FailureReasonFromNumber(request->last_action_result().failure_reason(), &known);
-    if (!known) stats_.unknown_failure_reasons++;
-  }
+  if (!reason_known) stats_.unknown_failure_reasons++;
   PanoramaToStepInput(request->panorama(), &job->input);
   if (request->has_step()) job->expected_step = request->step();
   job->done = [this, reactor, call, request, response, arrived](StepJob& j) {

@@ -48,15 +48,17 @@ void PanoramaToStepInput(const v1::Panorama& p, PanoramaInput* out) {
 }
 
 absl::Status OutcomeFromRequest(const v1::StepRequest& request, const model::ModelConfig& config,
-                                policy::Outcome* out) {
+                                policy::Outcome* out, bool* reason_known) {
   *out = policy::Outcome{};
+  if (reason_known != nullptr) *reason_known = true;
   if (!request.has_last_action_result()) return absl::OkStatus();
   const v1::ActionResult& r = request.last_action_result();
   out->reported = true;
   out->succeeded = r.success();
   bool known = true;
-  out->reason = r.success() ? policy::FailureReason::kNone
-                            : policy::FailureReasonFromNumber(r.failure_reason(), &known);
+  const policy::FailureReason reason = policy::FailureReasonFromNumber(r.failure_reason(), &known);
+  if (reason_known != nullptr) *reason_known = known;
+  out->reason = r.success() ? policy::FailureReason::kNone : reason;
   if (r.action() == v1::ACTION_UNSPECIFIED) return absl::OkStatus();
   for (int a = 0; a < config.num_actions(); ++a) {
     if (ActionFromName(config.actions[static_cast<size_t>(a)]) == r.action()) out->action = a;

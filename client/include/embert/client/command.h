@@ -6,11 +6,19 @@
 
 #include <functional>
 
+#include <string>
+
+#include <google/protobuf/message.h>
+
 #include "CLI/CLI.hpp"
 
 namespace embert::client {
 
 using CommandRun = std::function<int()>;
+
+// A message as the subcommands print it: protobuf's JSON mapping with the
+// proto's field names, every field present, indented (admin_command.cc).
+std::string ProtoJson(const google::protobuf::Message& message);
 
 // `embert bench server ...`: load generator for embertd (bench_server.cc).
 void AddBenchCommand(CLI::App& app, CommandRun* run);

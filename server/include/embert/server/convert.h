@@ -31,9 +31,10 @@ v1::Action ActionFromName(const std::string& name);
 
 // What a StepRequest reports of the session's previous action. The action,
 // when set, becomes the model's index for it: INVALID_ARGUMENT when the model
-// has no such action. An unknown failure_reason number reads as kNone.
+// has no such action. An unknown failure_reason number reads as kNone, and
+// *reason_known (when given) says whether the number was one this server knows.
 absl::Status OutcomeFromRequest(const v1::StepRequest& request, const model::ModelConfig& config,
-                                policy::Outcome* out);
+                                policy::Outcome* out, bool* reason_known = nullptr);
 
 // Fills `response` from the network's output and the policy's decision (the
 // step, action, object, instruction and revisions are the decision's; the
