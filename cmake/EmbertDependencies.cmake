@@ -20,6 +20,7 @@ if(NOT Protobuf_FOUND)
   find_package(Protobuf REQUIRED)
 endif()
 find_package(gRPC CONFIG REQUIRED)
+find_package(OpenSSL REQUIRED)  # SHA-256 of bearer tokens (libcrypto)
 find_program(EMBERT_GRPC_CPP_PLUGIN grpc_cpp_plugin REQUIRED)
 find_program(EMBERT_PROTOC protoc REQUIRED)
 

@@ -26,12 +26,13 @@ void SetUpLogging(const std::string& level) {
   spdlog::set_default_logger(logger);
 }
 
-// SIGTERM and SIGINT are taken by sigwait() only, never by other threads
+// SIGTERM, SIGINT and SIGHUP are taken by sigwait() only, never by other threads
 sigset_t BlockShutdownSignals() {
   sigset_t set;
   sigemptyset(&set);
   sigaddset(&set, SIGTERM);
   sigaddset(&set, SIGINT);
+  sigaddset(&set, SIGHUP);
   pthread_sigmask(SIG_BLOCK, &set, nullptr);
   return set;
 }
@@ -87,7 +88,17 @@ int main(int argc, char** argv) {
   }
 
   int sig = 0;
-  sigwait(&signals, &sig);
+  for (;;) {
+    sigwait(&signals, &sig);
+    if (sig != SIGHUP) break;
+    // SIGHUP: the tokens file again, sessions kept
+    int tenants = 0;
+    if (absl::Status s = (*server)->ReloadTokens(&tenants); s.ok()) {
+      spdlog::info("event=tokens_reloaded tenants={}", tenants);
+    } else {
+      spdlog::error("event=tokens_reload_failed error=\"{}\"", std::string(s.message()));
+    }
+  }
   spdlog::info("event=shutdown_started signal={} grace_s={}", sig == SIGTERM ? "SIGTERM" : "SIGINT",
                config->shutdown_grace_s);
   const int unanswered = (*server)->Shutdown(absl::Seconds(config->shutdown_grace_s));

@@ -18,7 +18,8 @@ AgentService::AgentService(const ServerConfig& config, const model::Model& model
       model_(model),
       calls_("embertd"),
       stats_(config.max_batch),
-      registry_({config.max_sessions, config.max_session_bytes}),
+      registry_({config.max_sessions, config.max_session_bytes, config.tenant_max_sessions,
+                 config.tenant_max_session_bytes}),
       batcher_({config.max_batch, absl::Microseconds(config.max_queue_delay_us), config.batch_workers},
                [this](std::span<StepJob* const> jobs) { RunStepJobs(model_, jobs, &stats_); }) {
   // ServerConfig::Validate() has checked the presets and options
@@ -76,7 +77,7 @@ void AgentService::RecordRefusal(const absl::Status& status, bool is_step) {
                 std::string(status.message()));
 }
 
-absl::Status AgentService::DoCreateSession(const v1::CreateSessionRequest& r,
+absl::Status AgentService::DoCreateSession(const v1::CreateSessionRequest& r, const std::string& tenant,
                                            v1::CreateSessionResponse* response) {
   if (absl::Status s = ValidateCreateSession(r, config_); !s.ok()) return s;
   absl::StatusOr<std::shared_ptr<const policy::StepPolicy>> session_policy = SessionPolicy(r.options());
@@ -90,13 +91,15 @@ absl::Status AgentService::DoCreateSession(const v1::CreateSessionRequest& r,
   spec.goal = r.goal();
   spec.instructions = std::move(instructions);
   spec.policy = *std::move(session_policy);
+  spec.tenant = tenant;
   int timeout_s = r.options().idle_timeout_s() == 0
                       ? config_.idle_timeout_s
                       : static_cast<int>(r.options().idle_timeout_s());
   spec.idle_timeout = absl::Seconds(timeout_s);
   absl::StatusOr<std::shared_ptr<SessionEntry>> entry = registry_.Create(std::move(spec));
   if (!entry.ok()) {
-    spdlog::warn("event=session_refused reason=\"{}\"", std::string(entry.status().message()));
+    spdlog::warn("event=session_refused tenant={} reason=\"{}\"", rpc::QuotedValue(tenant),
+                 std::string(entry.status().message()));
     return entry.status();
   }
   const SessionEntry& e = **entry;
@@ -108,18 +111,19 @@ absl::Status AgentService::DoCreateSession(const v1::CreateSessionRequest& r,
     response->set_bytes(e.session.bytes());
   }
   stats_.sessions_created++;
-  spdlog::info("event=session_created session={} instructions={} bytes={} idle_timeout_s={} policy={}", e.id,
-               e.instructions.size(), response->bytes(), timeout_s, e.policy->options().preset);
+  spdlog::info("event=session_created session={} tenant={} instructions={} bytes={} idle_timeout_s={} policy={}",
+               e.id, rpc::QuotedValue(tenant), e.instructions.size(), response->bytes(), timeout_s,
+               e.policy->options().preset);
   return absl::OkStatus();
 }
 
-grpc::ServerUnaryReactor* AgentService::CreateSession(grpc::CallbackServerContext*,
+grpc::ServerUnaryReactor* AgentService::CreateSession(grpc::CallbackServerContext* context,
                                                       const grpc::ByteBuffer* raw,
                                                       grpc::ByteBuffer* raw_response) {
   rpc::ParsedCall<v1::CreateSessionRequest, v1::CreateSessionResponse>* call;
   absl::Status s;
-  grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, raw, raw_response, &call, &s);
-  if (s.ok()) s = DoCreateSession(call->request(), &call->response());
+  grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, context, raw, raw_response, &call, &s);
+  if (s.ok()) s = DoCreateSession(call->request(), call->tenant(), &call->response());
   Finish(reactor, call, s, false);
   return reactor;
 }
@@ -128,7 +132,7 @@ grpc::ServerUnaryReactor* AgentService::Step(grpc::CallbackServerContext* contex
                                              const grpc::ByteBuffer* raw, grpc::ByteBuffer* raw_response) {
   rpc::ParsedCall<v1::StepRequest, v1::StepResponse>* call;
   absl::Status admitted;
-  grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, raw, raw_response, &call, &admitted);
+  grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, context, raw, raw_response, &call, &admitted);
   absl::Time arrived = absl::Now();
   if (!admitted.ok()) {
     Finish(reactor, call, admitted, true);
@@ -141,7 +145,7 @@ grpc::ServerUnaryReactor* AgentService::Step(grpc::CallbackServerContext* contex
     Finish(reactor, call, s, true);
     return reactor;
   }
-  absl::StatusOr<std::shared_ptr<SessionEntry>> entry = registry_.Acquire(request->session_id());
+  absl::StatusOr<std::shared_ptr<SessionEntry>> entry = registry_.Acquire(request->session_id(), call->tenant());
   if (!entry.ok()) {
     Finish(reactor, call, entry.status(), true);
     return reactor;
@@ -202,10 +206,10 @@ grpc::ServerUnaryReactor* AgentService::Step(grpc::CallbackServerContext* contex
   return reactor;
 }
 
-absl::Status AgentService::DoCloseSession(const v1::CloseSessionRequest& request,
+absl::Status AgentService::DoCloseSession(const v1::CloseSessionRequest& request, const std::string& tenant,
                                           v1::CloseSessionResponse* response) {
   if (absl::Status s = ValidateSessionId(request.session_id()); !s.ok()) return s;
-  absl::StatusOr<std::shared_ptr<SessionEntry>> entry = registry_.Remove(request.session_id());
+  absl::StatusOr<std::shared_ptr<SessionEntry>> entry = registry_.Remove(request.session_id(), tenant);
   if (!entry.ok()) return entry.status();
   absl::MutexLock l(&(*entry)->mu);
   response->set_steps(static_cast<uint32_t>((*entry)->policy_state.steps));
@@ -214,22 +218,23 @@ absl::Status AgentService::DoCloseSession(const v1::CloseSessionRequest& request
   return absl::OkStatus();
 }
 
-grpc::ServerUnaryReactor* AgentService::CloseSession(grpc::CallbackServerContext*,
+grpc::ServerUnaryReactor* AgentService::CloseSession(grpc::CallbackServerContext* context,
                                                      const grpc::ByteBuffer* raw,
                                                      grpc::ByteBuffer* raw_response) {
   rpc::ParsedCall<v1::CloseSessionRequest, v1::CloseSessionResponse>* call;
   absl::Status s;
-  grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, raw, raw_response, &call, &s);
-  if (s.ok()) s = DoCloseSession(call->request(), &call->response());
+  grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, context, raw, raw_response, &call, &s);
+  if (s.ok()) s = DoCloseSession(call->request(), call->tenant(), &call->response());
   Finish(reactor, call, s, false);
   return reactor;
 }
 
-absl::Status AgentService::DoGetSession(const v1::GetSessionRequest& request, v1::SessionInfo* response) {
+absl::Status AgentService::DoGetSession(const v1::GetSessionRequest& request, const std::string& tenant,
+                                        v1::SessionInfo* response) {
   if (absl::Status s = ValidateSessionId(request.session_id()); !s.ok()) return s;
   absl::Time now = absl::Now();
   absl::Duration idle;
-  absl::StatusOr<std::shared_ptr<SessionEntry>> entry = registry_.Find(request.session_id(), &idle);
+  absl::StatusOr<std::shared_ptr<SessionEntry>> entry = registry_.Find(request.session_id(), tenant, &idle);
   if (!entry.ok()) return entry.status();
   const SessionEntry& e = **entry;
   response->set_session_id(e.id);
@@ -246,12 +251,12 @@ absl::Status AgentService::DoGetSession(const v1::GetSessionRequest& request, v1
   return absl::OkStatus();
 }
 
-grpc::ServerUnaryReactor* AgentService::GetSession(grpc::CallbackServerContext*, const grpc::ByteBuffer* raw,
+grpc::ServerUnaryReactor* AgentService::GetSession(grpc::CallbackServerContext* context, const grpc::ByteBuffer* raw,
                                                    grpc::ByteBuffer* raw_response) {
   rpc::ParsedCall<v1::GetSessionRequest, v1::SessionInfo>* call;
   absl::Status s;
-  grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, raw, raw_response, &call, &s);
-  if (s.ok()) s = DoGetSession(call->request(), &call->response());
+  grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, context, raw, raw_response, &call, &s);
+  if (s.ok()) s = DoGetSession(call->request(), call->tenant(), &call->response());
   Finish(reactor, call, s, false);
   return reactor;
 }
@@ -289,26 +294,34 @@ void AgentService::DoGetModelInfo(v1::ModelInfo* r) const {
   }
 }
 
-grpc::ServerUnaryReactor* AgentService::GetModelInfo(grpc::CallbackServerContext*,
+grpc::ServerUnaryReactor* AgentService::GetModelInfo(grpc::CallbackServerContext* context,
                                                      const grpc::ByteBuffer* raw,
                                                      grpc::ByteBuffer* raw_response) {
   rpc::ParsedCall<v1::GetModelInfoRequest, v1::ModelInfo>* call;
   absl::Status s;
-  grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, raw, raw_response, &call, &s);
+  grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, context, raw, raw_response, &call, &s);
   if (s.ok()) DoGetModelInfo(&call->response());
   Finish(reactor, call, s, false);
   return reactor;
 }
 
-grpc::ServerUnaryReactor* AgentService::GetStats(grpc::CallbackServerContext*, const grpc::ByteBuffer* raw,
+grpc::ServerUnaryReactor* AgentService::GetStats(grpc::CallbackServerContext* context, const grpc::ByteBuffer* raw,
                                                  grpc::ByteBuffer* raw_response) {
   rpc::ParsedCall<v1::GetStatsRequest, v1::ServerStats>* call;
   absl::Status s;
-  grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, raw, raw_response, &call, &s);
+  grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, context, raw, raw_response, &call, &s);
   if (s.ok()) {
     stats_.Snapshot(&call->response());
     call->response().set_sessions_active(static_cast<uint64_t>(registry_.size()));
     call->response().set_session_bytes(static_cast<uint64_t>(registry_.bytes()));
+    // a tenant sees its own usage only: other tenants' names are not its to know
+    for (const auto& [tenant, usage] : registry_.Usage()) {
+      if (tenant != call->tenant()) continue;
+      v1::TenantUsage& u = (*call->response().mutable_tenants())[tenant];
+      u.set_sessions_active(static_cast<uint64_t>(usage.sessions));
+      u.set_session_bytes(static_cast<uint64_t>(usage.bytes));
+      u.set_steps(usage.steps);
+    }
   }
   Finish(reactor, call, s, false);
   return reactor;

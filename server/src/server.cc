@@ -13,7 +13,13 @@ absl::StatusOr<std::unique_ptr<EmbertServer>> EmbertServer::Start(const ServerCo
                                                                   const model::Model& model) {
   if (absl::Status s = config.Validate(); !s.ok()) return s;
   std::unique_ptr<EmbertServer> server(new EmbertServer());
+  if (!config.auth_tokens_file.empty()) {
+    absl::StatusOr<std::unique_ptr<rpc::Authenticator>> auth = rpc::Authenticator::Load(config.auth_tokens_file);
+    if (!auth.ok()) return auth.status();
+    server->auth_ = *std::move(auth);
+  }
   server->service_ = std::make_unique<AgentService>(config, model);
+  server->service_->calls().RequireTokens(server->auth_.get());
 
   rpc::EnableHealthAndReflection();
   rpc::RouteProtobufLogs();
@@ -25,7 +31,7 @@ absl::StatusOr<std::unique_ptr<EmbertServer>> EmbertServer::Start(const ServerCo
   // a full-size panorama (~0.75 MB) fits the first flow-control window
   builder.AddChannelArgument(GRPC_ARG_HTTP2_STREAM_LOOKAHEAD_BYTES, 4 << 20);
   builder.RegisterService(server->service_.get());
-  auto started = rpc::StartServer(builder, config.listen);
+  auto started = rpc::StartServer(builder, config.listen, config.Security());
   if (!started.ok()) return started.status();
   server->server_ = std::move(started->server);
   server->addresses_ = std::move(started->addresses);
@@ -35,6 +41,11 @@ absl::StatusOr<std::unique_ptr<EmbertServer>> EmbertServer::Start(const ServerCo
   server->reaper_ = std::make_unique<rpc::PeriodicThread>(absl::Milliseconds(250),
                                                           [raw] { raw->service_->ExpireIdleSessions(); });
   return server;
+}
+
+absl::Status EmbertServer::ReloadTokens(int* tenants) {
+  if (auth_ == nullptr) return absl::FailedPreconditionError("no auth_tokens_file is configured");
+  return auth_->Reload(tenants);
 }
 
 EmbertServer::~EmbertServer() { Shutdown(absl::ZeroDuration()); }

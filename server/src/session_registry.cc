@@ -4,6 +4,7 @@
 #include <cstring>
 
 #include "absl/strings/str_cat.h"
+#include "embert/rpc/quoted_value.h"
 #include "embert/rpc/server_support.h"
 
 namespace embert::server {
@@ -23,6 +24,7 @@ absl::StatusOr<std::shared_ptr<SessionEntry>> SessionRegistry::Create(NewSession
   entry->instructions = std::move(spec.instructions);
   entry->policy = std::move(spec.policy);
   entry->idle_timeout = spec.idle_timeout;
+  entry->tenant = std::move(spec.tenant);
   {
     absl::MutexLock l(&entry->mu);
     entry->session = std::move(spec.session);
@@ -46,26 +48,51 @@ absl::StatusOr<std::shared_ptr<SessionEntry>> SessionRegistry::Create(NewSession
         "session memory limit reached: ", total_bytes_, " bytes held + ", charge,
         " for a new session exceeds max_session_bytes = ", limits_.max_bytes));
   }
+  // the tenant's own limits, within the server's
+  const TenantUsage held = tenants_.contains(entry->tenant) ? tenants_[entry->tenant] : TenantUsage{};
+  const std::string who = rpc::QuotedValue(entry->tenant);
+  if (limits_.tenant_max_sessions > 0 && held.sessions >= limits_.tenant_max_sessions) {
+    return absl::ResourceExhaustedError(absl::StrCat("tenant ", who, " holds ", held.sessions,
+                                                     " open sessions, tenant_max_sessions = ",
+                                                     limits_.tenant_max_sessions));
+  }
+  if (limits_.tenant_max_bytes > 0 && held.bytes + charge > limits_.tenant_max_bytes) {
+    return absl::ResourceExhaustedError(absl::StrCat("tenant ", who, " holds ", held.bytes, " bytes + ", charge,
+                                                     " for a new session exceeds tenant_max_session_bytes = ",
+                                                     limits_.tenant_max_bytes));
+  }
   do {
     entry->id = rpc::NewRandomId();
   } while (sessions_.contains(entry->id));
   entry->accounted_bytes = charge;
   total_bytes_ += charge;
+  TenantUsage& usage = tenants_[entry->tenant];
+  usage.sessions++;
+  usage.bytes += charge;
   sessions_[entry->id] = entry;
   return entry;
 }
 
-absl::Status SessionRegistry::NotFound(const std::string& id) const {
-  if (expired_.contains(id)) {
+void SessionRegistry::Forget(const SessionEntry& e) {
+  total_bytes_ -= e.accounted_bytes;
+  TenantUsage& usage = tenants_[e.tenant];
+  usage.sessions--;
+  usage.bytes -= e.accounted_bytes;
+}
+
+absl::Status SessionRegistry::NotFound(const std::string& id, const std::string& tenant) const {
+  // another tenant's expired id is as unknown as one never created
+  if (auto it = expired_.find(id); it != expired_.end() && it->second == tenant) {
     return absl::NotFoundError(absl::StrCat("session ", id, " expired after its idle timeout"));
   }
   return absl::NotFoundError(absl::StrCat("session ", id, " not found (never created or closed)"));
 }
 
-absl::StatusOr<std::shared_ptr<SessionEntry>> SessionRegistry::Acquire(const std::string& id) {
+absl::StatusOr<std::shared_ptr<SessionEntry>> SessionRegistry::Acquire(const std::string& id,
+                                                                       const std::string& tenant) {
   absl::MutexLock l(&mu_);
   auto it = sessions_.find(id);
-  if (it == sessions_.end()) return NotFound(id);
+  if (it == sessions_.end() || it->second->tenant != tenant) return NotFound(id, tenant);
   it->second->pending++;
   it->second->last_used = clock_();
   return it->second;
@@ -77,36 +104,41 @@ void SessionRegistry::Release(SessionEntry& entry, int64_t bytes) {
   entry.last_used = clock_();
   if (bytes < 0) return;
   largest_stepped_bytes_ = std::max(largest_stepped_bytes_, bytes);
-  // only sessions still registered count towards the total
+  TenantUsage& usage = tenants_[entry.tenant];
+  usage.steps++;
+  // only sessions still registered count towards the totals
   auto it = sessions_.find(entry.id);
   if (it != sessions_.end() && it->second.get() == &entry) {
     total_bytes_ += bytes - entry.accounted_bytes;
+    usage.bytes += bytes - entry.accounted_bytes;
     entry.accounted_bytes = bytes;
   }
 }
 
 absl::StatusOr<std::shared_ptr<SessionEntry>> SessionRegistry::Find(const std::string& id,
+                                                                    const std::string& tenant,
                                                                     absl::Duration* idle) {
   absl::MutexLock l(&mu_);
   auto it = sessions_.find(id);
-  if (it == sessions_.end()) return NotFound(id);
+  if (it == sessions_.end() || it->second->tenant != tenant) return NotFound(id, tenant);
   if (idle != nullptr) *idle = clock_() - it->second->last_used;
   return it->second;
 }
 
-absl::StatusOr<std::shared_ptr<SessionEntry>> SessionRegistry::Remove(const std::string& id) {
+absl::StatusOr<std::shared_ptr<SessionEntry>> SessionRegistry::Remove(const std::string& id,
+                                                                      const std::string& tenant) {
   absl::MutexLock l(&mu_);
   auto it = sessions_.find(id);
-  if (it == sessions_.end()) return NotFound(id);
+  if (it == sessions_.end() || it->second->tenant != tenant) return NotFound(id, tenant);
   std::shared_ptr<SessionEntry> entry = std::move(it->second);
   sessions_.erase(it);
-  total_bytes_ -= entry->accounted_bytes;
+  Forget(*entry);
   return entry;
 }
 
-void SessionRegistry::RememberExpired(const std::string& id) {
-  expired_order_.push_back(id);
-  expired_.insert(id);
+void SessionRegistry::RememberExpired(const SessionEntry& e) {
+  expired_order_.push_back(e.id);
+  expired_[e.id] = e.tenant;
   if (expired_order_.size() > kRememberExpired) {
     expired_.erase(expired_order_.front());
     expired_order_.pop_front();
@@ -121,8 +153,8 @@ std::vector<std::string> SessionRegistry::ExpireIdle() {
     const SessionEntry& e = *it->second;
     if (e.pending == 0 && now - e.last_used >= e.idle_timeout) {
       gone.push_back(it->first);
-      total_bytes_ -= e.accounted_bytes;
-      RememberExpired(it->first);
+      Forget(e);
+      RememberExpired(e);
       sessions_.erase(it++);
     } else {
       ++it;
@@ -139,6 +171,11 @@ int SessionRegistry::size() const {
 int64_t SessionRegistry::bytes() const {
   absl::MutexLock l(&mu_);
   return total_bytes_;
+}
+
+absl::flat_hash_map<std::string, TenantUsage> SessionRegistry::Usage() const {
+  absl::MutexLock l(&mu_);
+  return tenants_;
 }
 
 }  // namespace embert::server

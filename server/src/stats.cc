@@ -71,6 +71,7 @@ void ServerStatsRecorder::RecordError(absl::StatusCode code, bool is_step) {
     case absl::StatusCode::kInvalidArgument: invalid_requests++; break;
     case absl::StatusCode::kNotFound: not_found++; break;
     case absl::StatusCode::kResourceExhausted: capacity_refusals++; break;
+    case absl::StatusCode::kUnauthenticated: unauthenticated++; break;
     default:
       if (is_step) step_errors++;
       break;
@@ -92,6 +93,7 @@ void ServerStatsRecorder::Snapshot(v1::ServerStats* out) const {
   out->set_invalid_requests(invalid_requests);
   out->set_not_found(not_found);
   out->set_capacity_refusals(capacity_refusals);
+  out->set_unauthenticated(unauthenticated);
   out->set_step_errors(step_errors);
   out->set_nonfinite_steps(nonfinite_steps);
   out->set_batches(batches_);

@@ -33,6 +33,8 @@ struct ServeFlags {
   std::string ready_file;
   std::string log_level = "info";
   int shutdown_grace_s = 10;
+  std::string tls_cert, tls_key, tls_client_ca, unix_socket_group, auth_tokens_file;
+  int tenant_max_episodes = 0;
 };
 
 void SetUpLogging(const std::string& level) {
@@ -44,11 +46,12 @@ void SetUpLogging(const std::string& level) {
 }
 
 int RunServe(const ServeFlags& f) {
-  // SIGTERM and SIGINT are taken by sigwait() only; blocked before any thread starts
+  // SIGTERM, SIGINT and SIGHUP are taken by sigwait() only; blocked before any thread starts
   sigset_t signals;
   sigemptyset(&signals);
   sigaddset(&signals, SIGTERM);
   sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGHUP);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
   SetUpLogging(f.log_level);
 
@@ -59,6 +62,9 @@ int RunServe(const ServeFlags& f) {
   config.service.idle_timeout_s = f.idle_timeout_s;
   config.service.alfred_root = f.alfred;
   config.renderer.asset_dir = f.asset_dir;
+  config.service.tenant_max_episodes = f.tenant_max_episodes;
+  config.security = {f.tls_cert, f.tls_key, f.tls_client_ca, f.unix_socket_group};
+  config.auth_tokens_file = f.auth_tokens_file;
   auto platform = sim::render::ParseEglPlatform(f.platform);
   if (!platform.ok()) {
     std::fprintf(stderr, "embert-sim serve: --platform: %s\n",
@@ -88,7 +94,16 @@ int RunServe(const ServeFlags& f) {
     std::rename(tmp.c_str(), f.ready_file.c_str());
   }
   int sig = 0;
-  sigwait(&signals, &sig);
+  for (;;) {
+    sigwait(&signals, &sig);
+    if (sig != SIGHUP) break;
+    int tenants = 0;
+    if (absl::Status s = (*server)->ReloadTokens(&tenants); s.ok()) {
+      spdlog::info("event=tokens_reloaded tenants={}", tenants);
+    } else {
+      spdlog::error("event=tokens_reload_failed error=\"{}\"", std::string(s.message()));
+    }
+  }
   spdlog::info("event=shutdown_started signal={} grace_s={}", sig == SIGTERM ? "SIGTERM" : "SIGINT",
                f.shutdown_grace_s);
   const int unanswered = (*server)->Shutdown(absl::Seconds(f.shutdown_grace_s));
@@ -132,6 +147,19 @@ void AddServeCommand(CLI::App& app, int* exit_code) {
       ->capture_default_str();
   cmd->add_option("--shutdown-grace-s", flags->shutdown_grace_s,
                   "Seconds in-flight calls may take after SIGTERM")
+      ->capture_default_str();
+  cmd->add_option("--tls-cert", flags->tls_cert, "PEM certificate chain: TLS on every TCP address (with --tls-key)");
+  cmd->add_option("--tls-key", flags->tls_key, "PEM private key of --tls-cert");
+  cmd->add_option("--tls-client-ca", flags->tls_client_ca,
+                  "PEM CA: clients must present a certificate it signed (mutual TLS)");
+  cmd->add_option("--unix-socket-group", flags->unix_socket_group,
+                  "Group of the Unix sockets (created with mode 0660)");
+  cmd->add_option("--auth-tokens-file", flags->auth_tokens_file,
+                  "Tenants, one `NAME SHA256HEX` a line: calls need `authorization: Bearer TOKEN`; re-read on "
+                  "SIGHUP");
+  cmd->add_option("--tenant-max-episodes", flags->tenant_max_episodes,
+                  "Most episodes one tenant holds (0: --max-episodes)")
+      ->check(CLI::Range(0, 100000))
       ->capture_default_str();
   cmd->callback([flags, exit_code] { *exit_code = RunServe(*flags); });
 }

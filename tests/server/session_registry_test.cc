@@ -53,24 +53,24 @@ TEST(SessionRegistryTest, CreateFindAcquireRemove) {
   EXPECT_EQ((*a)->goal, "goal");
   clock.Advance(absl::Seconds(3));
   absl::Duration idle;
-  auto found = r.Find((*a)->id, &idle);
+  auto found = r.Find((*a)->id, "", &idle);
   ASSERT_TRUE(found.ok());
   EXPECT_EQ(idle, absl::Seconds(3));
   EXPECT_EQ(found->get(), a->get());
-  auto acquired = r.Acquire((*a)->id);
+  auto acquired = r.Acquire((*a)->id, "");
   ASSERT_TRUE(acquired.ok());
   r.Release(**acquired, 1000);
-  ASSERT_TRUE(r.Find((*a)->id, &idle).ok());
+  ASSERT_TRUE(r.Find((*a)->id, "", &idle).ok());
   EXPECT_EQ(idle, absl::ZeroDuration());
   EXPECT_EQ(r.bytes(), 1000);
-  auto removed = r.Remove((*a)->id);
+  auto removed = r.Remove((*a)->id, "");
   ASSERT_TRUE(removed.ok());
   EXPECT_EQ(r.size(), 0);
   EXPECT_EQ(r.bytes(), 0);
-  absl::Status again = r.Find((*a)->id).status();
+  absl::Status again = r.Find((*a)->id, "").status();
   EXPECT_EQ(again.code(), absl::StatusCode::kNotFound);
   EXPECT_NE(again.message().find((*a)->id), absl::string_view::npos);
-  EXPECT_EQ(r.Remove((*a)->id).status().code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(r.Remove((*a)->id, "").status().code(), absl::StatusCode::kNotFound);
 }
 
 TEST(SessionRegistryTest, CountLimitSaysWhichLimit) {
@@ -87,13 +87,13 @@ TEST(SessionRegistryTest, ByteLimitChargesTheLargestSteppedSize) {
   auto a = r.Create(Spec());
   ASSERT_TRUE(a.ok());
   // after a step the session holds 6000 bytes; a new one is charged as much
-  ASSERT_TRUE(r.Acquire((*a)->id).ok());
+  ASSERT_TRUE(r.Acquire((*a)->id, "").ok());
   r.Release(**a, 6000);
   EXPECT_EQ(r.bytes(), 6000);
   absl::Status s = r.Create(Spec()).status();
   EXPECT_EQ(s.code(), absl::StatusCode::kResourceExhausted);
   EXPECT_NE(s.message().find("max_session_bytes = 10000"), absl::string_view::npos) << s;
-  ASSERT_TRUE(r.Remove((*a)->id).ok());
+  ASSERT_TRUE(r.Remove((*a)->id, "").ok());
   EXPECT_EQ(r.bytes(), 0);
   auto b = r.Create(Spec());
   ASSERT_TRUE(b.ok());
@@ -107,14 +107,14 @@ TEST(SessionRegistryTest, IdleSessionsExpireUnlessBusy) {
   auto busy = r.Create(Spec(absl::Seconds(10)));
   auto patient = r.Create(Spec(absl::Seconds(60)));
   ASSERT_TRUE(idle.ok() && busy.ok() && patient.ok());
-  ASSERT_TRUE(r.Acquire((*busy)->id).ok());
+  ASSERT_TRUE(r.Acquire((*busy)->id, "").ok());
   clock.Advance(absl::Seconds(9));
   EXPECT_TRUE(r.ExpireIdle().empty());
   clock.Advance(absl::Seconds(2));
   std::vector<std::string> gone = r.ExpireIdle();
   ASSERT_EQ(gone.size(), 1u);
   EXPECT_EQ(gone[0], (*idle)->id);
-  absl::Status s = r.Acquire((*idle)->id).status();
+  absl::Status s = r.Acquire((*idle)->id, "").status();
   EXPECT_EQ(s.code(), absl::StatusCode::kNotFound);
   EXPECT_NE(s.message().find("expired"), absl::string_view::npos) << s;
   // the busy one's clock restarts when its step ends

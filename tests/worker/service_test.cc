@@ -107,7 +107,7 @@ TEST(TaskRef, ErrorsNeverEchoLongOrNulLadenValues) {
       << generated.status();
   EXPECT_LT(generated.status().message().size(), 250u);
   EpisodeRegistry registry(1);
-  auto gone = registry.Acquire(std::string(64, '\x01'));
+  auto gone = registry.Acquire(std::string(64, '\x01'), "");
   EXPECT_NE(gone.status().message().find("episode_id \"\\x01\\x01"), std::string::npos) << gone.status();
 }
 
@@ -198,24 +198,24 @@ TEST(Validate, ListTasksLimitsOffsetsAndSeeds) {
 
 TEST(EpisodeRegistry, CapacityExpiryAndNotFound) {
   absl::Time now = absl::Now();
-  EpisodeRegistry registry(2, [&now] { return now; });
+  EpisodeRegistry registry(2, 0, [&now] { return now; });
   TaskCatalog catalog(EMBERT_ALFRED_DIR);
   auto make = [&]() {
     auto task = catalog.Load(kLookAt, 0);
     return std::move(*Episode::Create(std::move(*task), {}));
   };
-  ASSERT_TRUE(registry.Reserve().ok());
-  auto a = registry.Add(make(), absl::Seconds(10), false);
-  ASSERT_TRUE(registry.Reserve().ok());
-  auto b = registry.Add(make(), absl::Seconds(100), false);
-  auto full = registry.Reserve();
+  ASSERT_TRUE(registry.Reserve("").ok());
+  auto a = registry.Add("", make(), absl::Seconds(10), false);
+  ASSERT_TRUE(registry.Reserve("").ok());
+  auto b = registry.Add("", make(), absl::Seconds(100), false);
+  auto full = registry.Reserve("");
   EXPECT_EQ(full.code(), absl::StatusCode::kResourceExhausted);
   EXPECT_NE(full.message().find("max_episodes = 2"), std::string::npos);
   EXPECT_EQ(a->id.size(), 32u);
   EXPECT_NE(a->id, b->id);
 
   // a busy episode never expires; an idle one does, and says so afterwards
-  auto held = registry.Acquire(a->id);
+  auto held = registry.Acquire(a->id, "");
   ASSERT_TRUE(held.ok());
   now += absl::Seconds(11);
   EXPECT_TRUE(registry.ExpireIdle().empty());
@@ -224,11 +224,11 @@ TEST(EpisodeRegistry, CapacityExpiryAndNotFound) {
   auto expired = registry.ExpireIdle();
   ASSERT_EQ(expired.size(), 1u);
   EXPECT_EQ(expired[0], a->id);
-  auto gone = registry.Acquire(a->id);
+  auto gone = registry.Acquire(a->id, "");
   EXPECT_EQ(gone.status().code(), absl::StatusCode::kNotFound);
   EXPECT_NE(gone.status().message().find("expired"), std::string::npos);
-  EXPECT_EQ(registry.Acquire("0123").status().code(), absl::StatusCode::kNotFound);
-  EXPECT_TRUE(registry.Remove(b->id).ok());
+  EXPECT_EQ(registry.Acquire("0123", "").status().code(), absl::StatusCode::kNotFound);
+  EXPECT_TRUE(registry.Remove(b->id, "").ok());
   EXPECT_EQ(registry.size(), 0);
 }
 

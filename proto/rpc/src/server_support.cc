@@ -2,6 +2,8 @@
 
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/health_check_service_interface.h>
+#include <grpcpp/security/server_credentials.h>
+#include <grp.h>
 #include <sys/random.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
@@ -12,6 +14,8 @@
 #include <cerrno>
 #include <cstdlib>
 #include <cstring>
+#include <fstream>
+#include <sstream>
 #include <utility>
 
 #include "absl/status/status.h"
@@ -88,12 +92,85 @@ absl::Status ClaimUnixSocketPath(const std::string& address) {
   return absl::OkStatus();
 }
 
-void AddListeningPorts(grpc::ServerBuilder& builder, const std::vector<std::string>& listen,
-                       std::vector<int>* ports) {
+absl::StatusOr<std::string> ReadPem(const char* key, const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return absl::InvalidArgumentError(absl::StrCat(key, ": cannot read '", path, "'"));
+  std::stringstream ss;
+  ss << in.rdbuf();
+  if (ss.str().find("-----BEGIN ") == std::string::npos) {
+    return absl::InvalidArgumentError(absl::StrCat(key, ": '", path, "' is not a PEM file"));
+  }
+  return ss.str();
+}
+
+// gRPC's TLS credentials for TCP listeners: the server's certificate chain and key, and with a
+// client CA, mutual TLS (a client without a certificate signed by it is refused at the handshake).
+absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> TlsCredentials(const ListenSecurity& security) {
+  absl::StatusOr<std::string> cert = ReadPem("tls_cert", security.tls_cert);
+  if (!cert.ok()) return cert.status();
+  absl::StatusOr<std::string> key = ReadPem("tls_key", security.tls_key);
+  if (!key.ok()) return key.status();
+  grpc::SslServerCredentialsOptions options(GRPC_SSL_DONT_REQUEST_CLIENT_CERTIFICATE);
+  options.pem_key_cert_pairs.push_back({*key, *cert});
+  if (!security.tls_client_ca.empty()) {
+    absl::StatusOr<std::string> ca = ReadPem("tls_client_ca", security.tls_client_ca);
+    if (!ca.ok()) return ca.status();
+    options.pem_root_certs = *ca;
+    options.client_certificate_request = GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY;
+  }
+  return grpc::SslServerCredentials(options);
+}
+
+bool IsLoopback(const std::string& address) {
+  const std::string host = address.substr(0, address.rfind(':'));
+  return host == "localhost" || host.rfind("127.", 0) == 0 || host == "[::1]" || host == "::1";
+}
+
+absl::Status AddListeningPorts(grpc::ServerBuilder& builder, const std::vector<std::string>& listen,
+                               const ListenSecurity& security, std::vector<int>* ports) {
+  std::shared_ptr<grpc::ServerCredentials> tcp = grpc::InsecureServerCredentials();
+  if (security.tls()) {
+    absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> tls = TlsCredentials(security);
+    if (!tls.ok()) return tls.status();
+    tcp = *std::move(tls);
+  }
   ports->assign(listen.size(), 0);
   for (size_t i = 0; i < listen.size(); ++i) {
-    builder.AddListeningPort(listen[i], grpc::InsecureServerCredentials(), &(*ports)[i]);
+    const bool is_unix = listen[i].rfind("unix:", 0) == 0;
+    if (!is_unix && !security.tls() && !security.tokens && !IsLoopback(listen[i])) {
+      spdlog::warn(
+          "event=insecure_listener address={} note=\"plaintext and no tokens on a non-loopback address: "
+          "anyone who reaches it can use every session; set tls_cert/tls_key and auth_tokens_file\"",
+          listen[i]);
+    }
+    builder.AddListeningPort(listen[i], is_unix ? grpc::InsecureServerCredentials() : tcp, &(*ports)[i]);
   }
+  return absl::OkStatus();
+}
+
+// Unix sockets: mode 0660 (gRPC binds them with the process umask), and the configured group.
+absl::Status RestrictUnixSockets(const std::vector<std::string>& listen, const ListenSecurity& security) {
+  gid_t gid = static_cast<gid_t>(-1);
+  if (!security.unix_socket_group.empty()) {
+    const group* g = getgrnam(security.unix_socket_group.c_str());
+    if (g == nullptr) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("unix_socket_group: no group '", security.unix_socket_group, "'"));
+    }
+    gid = g->gr_gid;
+  }
+  for (const std::string& address : listen) {
+    const std::string path = UnixSocketPath(address);
+    if (path.empty()) continue;
+    if (gid != static_cast<gid_t>(-1) && chown(path.c_str(), static_cast<uid_t>(-1), gid) != 0) {
+      return absl::PermissionDeniedError(absl::StrCat("cannot give '", path, "' to group '",
+                                                      security.unix_socket_group, "': ", std::strerror(errno)));
+    }
+    if (chmod(path.c_str(), 0660) != 0) {
+      return absl::PermissionDeniedError(absl::StrCat("cannot chmod 0660 '", path, "': ", std::strerror(errno)));
+    }
+  }
+  return absl::OkStatus();
 }
 
 absl::StatusOr<std::vector<std::string>> BoundAddresses(const std::vector<std::string>& listen,
@@ -109,20 +186,39 @@ absl::StatusOr<std::vector<std::string>> BoundAddresses(const std::vector<std::s
 
 }  // namespace
 
+absl::Status ListenSecurity::Validate() const {
+  if (tls_cert.empty() != tls_key.empty()) {
+    return absl::InvalidArgumentError(
+        tls_cert.empty() ? "tls_key is set but tls_cert is not: TLS needs both" : "tls_cert is set but tls_key is not: TLS needs both");
+  }
+  if (!tls_client_ca.empty() && tls_cert.empty()) {
+    return absl::InvalidArgumentError("tls_client_ca needs tls_cert and tls_key (mutual TLS is TLS first)");
+  }
+  for (const auto& [key, path] : {std::pair{"tls_cert", &tls_cert}, {"tls_key", &tls_key}, {"tls_client_ca", &tls_client_ca}}) {
+    if (path->empty()) continue;
+    if (absl::StatusOr<std::string> pem = ReadPem(key, *path); !pem.ok()) return pem.status();
+  }
+  if (!unix_socket_group.empty() && getgrnam(unix_socket_group.c_str()) == nullptr) {
+    return absl::InvalidArgumentError(absl::StrCat("unix_socket_group: no group '", unix_socket_group, "'"));
+  }
+  return absl::OkStatus();
+}
+
 void EnableHealthAndReflection() {
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
 }
 
-absl::StatusOr<StartedServer> StartServer(grpc::ServerBuilder& builder,
-                                          const std::vector<std::string>& listen) {
+absl::StatusOr<StartedServer> StartServer(grpc::ServerBuilder& builder, const std::vector<std::string>& listen,
+                                          const ListenSecurity& security) {
+  if (absl::Status s = security.Validate(); !s.ok()) return s;
   for (const std::string& address : listen) {
     if (absl::Status s = ClaimUnixSocketPath(address); !s.ok()) return s;
   }
   // without SO_REUSEPORT a second server on a TCP port fails to bind instead of sharing it
   builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
   std::vector<int> ports;
-  AddListeningPorts(builder, listen, &ports);
+  if (absl::Status s = AddListeningPorts(builder, listen, security, &ports); !s.ok()) return s;
   builder.SetOption(UnixSendBufferOption());
   // gRPC 1.51 inflates a compressed message whole before its receive limit applies (128 KB of
   // gzip held 128 MB): compressed requests are refused (UNIMPLEMENTED) before inflating
@@ -140,6 +236,10 @@ absl::StatusOr<StartedServer> StartServer(grpc::ServerBuilder& builder,
     return bound.status();
   }
   started.addresses = std::move(*bound);
+  if (absl::Status s = RestrictUnixSockets(listen, security); !s.ok()) {
+    started.server->Shutdown();
+    return s;
+  }
   started.server->GetHealthCheckService()->SetServingStatus(true);
   return started;
 }
@@ -185,6 +285,11 @@ grpc::ServerUnaryReactor* CallGate::Open(absl::Status* admitted, std::unique_ptr
   *admitted = absl::OkStatus();
   ++in_flight_;
   return new Reactor(this, std::move(state));
+}
+
+absl::StatusOr<std::string> CallGate::Authenticate(const grpc::CallbackServerContext& context) const {
+  if (auth_ == nullptr) return std::string();
+  return auth_->Authenticate(context.client_metadata());
 }
 
 void CallGate::Close() {

@@ -29,16 +29,32 @@ absl::Status SimServerConfig::Validate() const {
     return absl::InvalidArgumentError(
         absl::StrCat("idle_timeout_s = ", service.idle_timeout_s, " is outside [1, 86400]"));
   }
+  if (service.tenant_max_episodes < 0 || service.tenant_max_episodes > 100000) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("tenant_max_episodes = ", service.tenant_max_episodes, " is outside [0, 100000]"));
+  }
+  if (absl::Status s = security.Validate(); !s.ok()) return s;
   return renderer.Validate();
+}
+
+absl::Status SimServer::ReloadTokens(int* tenants) {
+  if (auth_ == nullptr) return absl::FailedPreconditionError("no auth_tokens_file is configured");
+  return auth_->Reload(tenants);
 }
 
 absl::StatusOr<std::unique_ptr<SimServer>> SimServer::Start(const SimServerConfig& config) {
   if (absl::Status s = config.Validate(); !s.ok()) return s;
   std::unique_ptr<SimServer> server(new SimServer());
+  if (!config.auth_tokens_file.empty()) {
+    auto auth = rpc::Authenticator::Load(config.auth_tokens_file);
+    if (!auth.ok()) return auth.status();
+    server->auth_ = std::move(*auth);
+  }
   auto pool = RenderPool::Start(config.render_threads, config.renderer);
   if (!pool.ok()) return pool.status();
   server->pool_ = std::move(*pool);
   server->service_ = std::make_unique<SimulatorService>(config.service, server->pool_.get());
+  server->service_->calls().RequireTokens(server->auth_.get());
 
   rpc::EnableHealthAndReflection();
   rpc::RouteProtobufLogs();
@@ -46,7 +62,9 @@ absl::StatusOr<std::unique_ptr<SimServer>> SimServer::Start(const SimServerConfi
   builder.SetMaxReceiveMessageSize(config.max_message_bytes);
   builder.SetMaxSendMessageSize(config.max_message_bytes);
   builder.RegisterService(server->service_.get());
-  auto started = rpc::StartServer(builder, config.listen);
+  rpc::ListenSecurity security = config.security;
+  security.tokens = server->auth_ != nullptr;
+  auto started = rpc::StartServer(builder, config.listen, security);
   if (!started.ok()) return started.status();
   server->server_ = std::move(started->server);
   server->addresses_ = std::move(started->addresses);

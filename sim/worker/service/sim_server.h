@@ -25,6 +25,8 @@ struct SimServerConfig {
   sim::render::RendererOptions renderer;
   SimServiceConfig service;
   int max_message_bytes = 64 << 20;
+  rpc::ListenSecurity security;  // TLS on TCP, Unix socket mode and group
+  std::string auth_tokens_file;  // tenants and their tokens' digests (rpc/auth.h); "" = no tokens
 
   // InvalidArgument naming the field.
   absl::Status Validate() const;
@@ -50,9 +52,15 @@ class SimServer {
 
   SimulatorService& service() { return *service_; }
 
+  // Re-reads auth_tokens_file (SIGHUP): open episodes stay with their
+  // tenants. The file's error, the old table kept, when it does not parse;
+  // FAILED_PRECONDITION when the server takes no tokens.
+  absl::Status ReloadTokens(int* tenants = nullptr);
+
  private:
   SimServer() = default;
 
+  std::unique_ptr<rpc::Authenticator> auth_;  // before service_: the gate points at it
   std::unique_ptr<RenderPool> pool_;
   std::unique_ptr<SimulatorService> service_;
   std::unique_ptr<grpc::Server> server_;

@@ -5,6 +5,7 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "embert/rpc/quoted_value.h"
 #include "embert/sim/render/render_scene.h"
 #include "service/observation.h"
 #include "service/validate.h"
@@ -61,7 +62,7 @@ SimulatorService::SimulatorService(const SimServiceConfig& config, RenderPool* p
       pool_(pool),
       calls_("embert-sim"),
       catalog_(config.alfred_root),
-      registry_(config.max_episodes) {}
+      registry_(config.max_episodes, config.tenant_max_episodes) {}
 
 void SimulatorService::RecordRefusal(const absl::Status& status) {
   if (status.ok()) return;
@@ -113,15 +114,15 @@ absl::Status SimulatorService::DoListTasks(const v1::ListTasksRequest& r,
   return absl::OkStatus();
 }
 
-absl::Status SimulatorService::DoCreateEpisode(const v1::CreateEpisodeRequest& r, RenderSlot& slot,
-                                               v1::CreateEpisodeResponse* out) {
+absl::Status SimulatorService::DoCreateEpisode(const v1::CreateEpisodeRequest& r, const std::string& tenant,
+                                               RenderSlot& slot, v1::CreateEpisodeResponse* out) {
   if (absl::Status s = ValidateCreateEpisode(r, config_.idle_timeout_s); !s.ok()) return s;
   auto task = r.task().has_generated()
                   ? catalog_.LoadGenerated(r.task().generated().split(), r.task().generated().seed(),
                                            r.task().generated().task_type(), r.annotation())
                   : catalog_.Load(r.task().alfred(), r.annotation());
   if (!task.ok()) return task.status();
-  if (absl::Status s = registry_.Reserve(); !s.ok()) return s;
+  if (absl::Status s = registry_.Reserve(tenant); !s.ok()) return s;
   EpisodeLimits limits;
   if (r.options().max_steps() > 0) limits.max_steps = static_cast<int>(r.options().max_steps());
   if (r.options().max_failures() > 0) {
@@ -131,7 +132,7 @@ absl::Status SimulatorService::DoCreateEpisode(const v1::CreateEpisodeRequest& r
   const absl::Time t0 = absl::Now();
   auto episode = Episode::Create(std::move(*task), limits);
   if (!episode.ok()) {
-    registry_.Unreserve();
+    registry_.Unreserve(tenant);
     return absl::Status(episode.status().code(),
                         absl::StrCat("task ", name, ": ", episode.status().message()));
   }
@@ -139,7 +140,7 @@ absl::Status SimulatorService::DoCreateEpisode(const v1::CreateEpisodeRequest& r
   const absl::Time t1 = absl::Now();
   ObserveOptions observe{r.include_frames(), r.options().include_labels()};
   if (absl::Status s = Observe(e, slot, observe, out->mutable_observation()); !s.ok()) {
-    registry_.Unreserve();
+    registry_.Unreserve(tenant);
     return s;
   }
   out->mutable_timing()->set_world_ms(absl::ToDoubleMilliseconds(t1 - t0));
@@ -156,19 +157,19 @@ absl::Status SimulatorService::DoCreateEpisode(const v1::CreateEpisodeRequest& r
   out->set_max_failures(static_cast<uint32_t>(limits.max_failures));
   out->set_idle_timeout_s(static_cast<uint32_t>(idle_s));
   std::shared_ptr<EpisodeEntry> entry =
-      registry_.Add(std::move(*episode), absl::Seconds(idle_s), r.options().include_labels());
+      registry_.Add(tenant, std::move(*episode), absl::Seconds(idle_s), r.options().include_labels());
   out->set_episode_id(entry->id);
   stats_.episodes_created++;
-  spdlog::info("event=episode_created episode={} task={} annotation={} max_steps={}", entry->id,
-               name, r.annotation(), limits.max_steps);
+  spdlog::info("event=episode_created episode={} tenant={} task={} annotation={} max_steps={}", entry->id,
+               rpc::QuotedValue(tenant), name, r.annotation(), limits.max_steps);
   return absl::OkStatus();
 }
 
-absl::Status SimulatorService::DoAct(const v1::ActRequest& r, RenderSlot& slot,
+absl::Status SimulatorService::DoAct(const v1::ActRequest& r, const std::string& tenant, RenderSlot& slot,
                                      v1::ActResponse* out) {
   auto checked = ValidateAct(r, slot.renderer->width(), slot.renderer->height());
   if (!checked.ok()) return checked.status();
-  auto acquired = registry_.Acquire(r.episode_id());
+  auto acquired = registry_.Acquire(r.episode_id(), tenant);
   if (!acquired.ok()) return acquired.status();
   EpisodeCall call(registry_, std::move(*acquired));
   EpisodeEntry& entry = call.entry();
@@ -209,20 +210,20 @@ absl::Status SimulatorService::DoAct(const v1::ActRequest& r, RenderSlot& slot,
   return absl::OkStatus();
 }
 
-absl::Status SimulatorService::DoGetObservation(const v1::GetObservationRequest& r,
+absl::Status SimulatorService::DoGetObservation(const v1::GetObservationRequest& r, const std::string& tenant,
                                                 RenderSlot& slot, v1::Observation* out) {
   if (absl::Status s = ValidateEpisodeId(r.episode_id()); !s.ok()) return s;
-  auto acquired = registry_.Acquire(r.episode_id());
+  auto acquired = registry_.Acquire(r.episode_id(), tenant);
   if (!acquired.ok()) return acquired.status();
   EpisodeCall call(registry_, std::move(*acquired));
   absl::MutexLock l(&call.entry().mu);
   return Observe(*call.entry().episode, slot, {r.include_frames(), call.entry().labels}, out);
 }
 
-absl::Status SimulatorService::DoGetExpertAction(const v1::GetExpertActionRequest& r,
+absl::Status SimulatorService::DoGetExpertAction(const v1::GetExpertActionRequest& r, const std::string& tenant,
                                                  v1::GetExpertActionResponse* out) {
   if (absl::Status s = ValidateEpisodeId(r.episode_id()); !s.ok()) return s;
-  auto acquired = registry_.Acquire(r.episode_id());
+  auto acquired = registry_.Acquire(r.episode_id(), tenant);
   if (!acquired.ok()) return acquired.status();
   EpisodeCall call(registry_, std::move(*acquired));
   absl::MutexLock l(&call.entry().mu);
@@ -251,12 +252,12 @@ absl::Status SimulatorService::DoGetExpertAction(const v1::GetExpertActionReques
   return absl::OkStatus();
 }
 
-grpc::ServerUnaryReactor* SimulatorService::ListTasks(grpc::CallbackServerContext*,
+grpc::ServerUnaryReactor* SimulatorService::ListTasks(grpc::CallbackServerContext* context,
                                                       const grpc::ByteBuffer* raw,
                                                       grpc::ByteBuffer* raw_response) {
   rpc::ParsedCall<v1::ListTasksRequest, v1::ListTasksResponse>* call;
   absl::Status s;
-  grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, raw, raw_response, &call, &s);
+  grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, context, raw, raw_response, &call, &s);
   if (s.ok()) s = DoListTasks(call->request(), &call->response());
   Finish(reactor, call, s);
   return reactor;
@@ -264,59 +265,61 @@ grpc::ServerUnaryReactor* SimulatorService::ListTasks(grpc::CallbackServerContex
 
 template <typename Request, typename Response>
 grpc::ServerUnaryReactor* SimulatorService::OnRenderThread(
-    const grpc::ByteBuffer* raw, grpc::ByteBuffer* raw_response,
-    std::function<absl::Status(const Request&, Response*, RenderSlot&, absl::Duration queued)> work) {
+    grpc::CallbackServerContext* context, const grpc::ByteBuffer* raw, grpc::ByteBuffer* raw_response,
+    std::function<absl::Status(const Request&, const std::string& tenant, Response*, RenderSlot&,
+                               absl::Duration queued)>
+        work) {
   rpc::ParsedCall<Request, Response>* call;
   absl::Status admitted;
-  grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, raw, raw_response, &call, &admitted);
+  grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, context, raw, raw_response, &call, &admitted);
   if (!admitted.ok()) {
     Finish(reactor, call, admitted);
     return reactor;
   }
   const absl::Time queued_at = absl::Now();
   bool queued = pool_->Submit([this, reactor, call, work = std::move(work), queued_at](RenderSlot& slot) {
-    Finish(reactor, call, work(call->request(), &call->response(), slot, absl::Now() - queued_at));
+    Finish(reactor, call, work(call->request(), call->tenant(), &call->response(), slot, absl::Now() - queued_at));
   });
   if (!queued) Finish(reactor, call, absl::UnavailableError("embert-sim is shutting down"));
   return reactor;
 }
 
-grpc::ServerUnaryReactor* SimulatorService::CreateEpisode(grpc::CallbackServerContext*,
+grpc::ServerUnaryReactor* SimulatorService::CreateEpisode(grpc::CallbackServerContext* context,
                                                           const grpc::ByteBuffer* raw,
                                                           grpc::ByteBuffer* raw_response) {
   return OnRenderThread<v1::CreateEpisodeRequest, v1::CreateEpisodeResponse>(
-      raw, raw_response,
-      [this](const v1::CreateEpisodeRequest& request, v1::CreateEpisodeResponse* response, RenderSlot& slot,
-             absl::Duration queued) {
+      context, raw, raw_response,
+      [this](const v1::CreateEpisodeRequest& request, const std::string& tenant, v1::CreateEpisodeResponse* response,
+             RenderSlot& slot, absl::Duration queued) {
         response->mutable_timing()->set_queue_ms(absl::ToDoubleMilliseconds(queued));
-        return DoCreateEpisode(request, slot, response);
+        return DoCreateEpisode(request, tenant, slot, response);
       });
 }
 
-grpc::ServerUnaryReactor* SimulatorService::Act(grpc::CallbackServerContext*, const grpc::ByteBuffer* raw,
+grpc::ServerUnaryReactor* SimulatorService::Act(grpc::CallbackServerContext* context, const grpc::ByteBuffer* raw,
                                                 grpc::ByteBuffer* raw_response) {
   return OnRenderThread<v1::ActRequest, v1::ActResponse>(
-      raw, raw_response,
-      [this](const v1::ActRequest& request, v1::ActResponse* response, RenderSlot& slot,
+      context, raw, raw_response,
+      [this](const v1::ActRequest& request, const std::string& tenant, v1::ActResponse* response, RenderSlot& slot,
              absl::Duration queued) {
         response->mutable_timing()->set_queue_ms(absl::ToDoubleMilliseconds(queued));
-        return DoAct(request, slot, response);
+        return DoAct(request, tenant, slot, response);
       });
 }
 
-grpc::ServerUnaryReactor* SimulatorService::GetObservation(grpc::CallbackServerContext*,
+grpc::ServerUnaryReactor* SimulatorService::GetObservation(grpc::CallbackServerContext* context,
                                                            const grpc::ByteBuffer* raw,
                                                            grpc::ByteBuffer* raw_response) {
   return OnRenderThread<v1::GetObservationRequest, v1::Observation>(
-      raw, raw_response,
-      [this](const v1::GetObservationRequest& request, v1::Observation* response, RenderSlot& slot,
-             absl::Duration) { return DoGetObservation(request, slot, response); });
+      context, raw, raw_response,
+      [this](const v1::GetObservationRequest& request, const std::string& tenant, v1::Observation* response,
+             RenderSlot& slot, absl::Duration) { return DoGetObservation(request, tenant, slot, response); });
 }
 
-absl::Status SimulatorService::DoCloseEpisode(const v1::CloseEpisodeRequest& r,
+absl::Status SimulatorService::DoCloseEpisode(const v1::CloseEpisodeRequest& r, const std::string& tenant,
                                               v1::CloseEpisodeResponse* out) {
   if (absl::Status s = ValidateEpisodeId(r.episode_id()); !s.ok()) return s;
-  auto entry = registry_.Remove(r.episode_id());
+  auto entry = registry_.Remove(r.episode_id(), tenant);
   if (!entry.ok()) return entry.status();
   absl::MutexLock l(&(*entry)->mu);
   const Episode& e = *(*entry)->episode;
@@ -327,24 +330,24 @@ absl::Status SimulatorService::DoCloseEpisode(const v1::CloseEpisodeRequest& r,
   return absl::OkStatus();
 }
 
-grpc::ServerUnaryReactor* SimulatorService::CloseEpisode(grpc::CallbackServerContext*,
+grpc::ServerUnaryReactor* SimulatorService::CloseEpisode(grpc::CallbackServerContext* context,
                                                          const grpc::ByteBuffer* raw,
                                                          grpc::ByteBuffer* raw_response) {
   rpc::ParsedCall<v1::CloseEpisodeRequest, v1::CloseEpisodeResponse>* call;
   absl::Status s;
-  grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, raw, raw_response, &call, &s);
-  if (s.ok()) s = DoCloseEpisode(call->request(), &call->response());
+  grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, context, raw, raw_response, &call, &s);
+  if (s.ok()) s = DoCloseEpisode(call->request(), call->tenant(), &call->response());
   Finish(reactor, call, s);
   return reactor;
 }
 
-grpc::ServerUnaryReactor* SimulatorService::GetExpertAction(grpc::CallbackServerContext*,
+grpc::ServerUnaryReactor* SimulatorService::GetExpertAction(grpc::CallbackServerContext* context,
                                                             const grpc::ByteBuffer* raw,
                                                             grpc::ByteBuffer* raw_response) {
   rpc::ParsedCall<v1::GetExpertActionRequest, v1::GetExpertActionResponse>* call;
   absl::Status s;
-  grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, raw, raw_response, &call, &s);
-  if (s.ok()) s = DoGetExpertAction(call->request(), &call->response());
+  grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, context, raw, raw_response, &call, &s);
+  if (s.ok()) s = DoGetExpertAction(call->request(), call->tenant(), &call->response());
   Finish(reactor, call, s);
   return reactor;
 }

@@ -27,6 +27,7 @@ struct SimServiceConfig {
   std::string alfred_root;
   int max_episodes = 64;
   int idle_timeout_s = 600;  // default and maximum per-episode idle timeout
+  int tenant_max_episodes = 0;  // most episodes one tenant holds; 0: max_episodes
 };
 
 // Counters since start-up (for logs and tests).
@@ -83,21 +84,25 @@ class SimulatorService final : public RawSimulatorService {
     RecordRefusal(status);
     reactor->Finish(call->Reply(status));
   }
-  // Admits and parses the call and queues `work` (request, response, render
-  // slot, the time it waited for a render thread) on the render pool, whose
-  // status finishes it.
+  // Admits, authenticates and parses the call and queues `work` (request,
+  // the caller's tenant, response, render slot, the time it waited for a
+  // render thread) on the render pool, whose status finishes it.
   template <typename Request, typename Response>
   grpc::ServerUnaryReactor* OnRenderThread(
-      const grpc::ByteBuffer* raw, grpc::ByteBuffer* raw_response,
-      std::function<absl::Status(const Request&, Response*, RenderSlot&, absl::Duration queued)> work);
-  absl::Status DoCloseEpisode(const v1::CloseEpisodeRequest& r, v1::CloseEpisodeResponse* out);
+      grpc::CallbackServerContext* context, const grpc::ByteBuffer* raw, grpc::ByteBuffer* raw_response,
+      std::function<absl::Status(const Request&, const std::string& tenant, Response*, RenderSlot&,
+                                 absl::Duration queued)>
+          work);
+  // Each acts for `tenant` (rpc/auth.h) and sees only its episodes.
+  absl::Status DoCloseEpisode(const v1::CloseEpisodeRequest& r, const std::string& tenant,
+                              v1::CloseEpisodeResponse* out);
   absl::Status DoListTasks(const v1::ListTasksRequest& r, v1::ListTasksResponse* out);
-  absl::Status DoCreateEpisode(const v1::CreateEpisodeRequest& r, RenderSlot& slot,
+  absl::Status DoCreateEpisode(const v1::CreateEpisodeRequest& r, const std::string& tenant, RenderSlot& slot,
                                v1::CreateEpisodeResponse* out);
-  absl::Status DoAct(const v1::ActRequest& r, RenderSlot& slot, v1::ActResponse* out);
-  absl::Status DoGetObservation(const v1::GetObservationRequest& r, RenderSlot& slot,
+  absl::Status DoAct(const v1::ActRequest& r, const std::string& tenant, RenderSlot& slot, v1::ActResponse* out);
+  absl::Status DoGetObservation(const v1::GetObservationRequest& r, const std::string& tenant, RenderSlot& slot,
                                 v1::Observation* out);
-  absl::Status DoGetExpertAction(const v1::GetExpertActionRequest& r,
+  absl::Status DoGetExpertAction(const v1::GetExpertActionRequest& r, const std::string& tenant,
                                  v1::GetExpertActionResponse* out);
 
   const SimServiceConfig config_;

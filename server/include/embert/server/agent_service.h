@@ -66,8 +66,11 @@ class AgentService final : public RawAgentService {
                                      grpc::ByteBuffer* response) override;
 
  private:
-  absl::Status DoCloseSession(const v1::CloseSessionRequest& request, v1::CloseSessionResponse* response);
-  absl::Status DoGetSession(const v1::GetSessionRequest& request, v1::SessionInfo* response);
+  // Each acts for `tenant` (rpc/auth.h) and sees only its sessions.
+  absl::Status DoCloseSession(const v1::CloseSessionRequest& request, const std::string& tenant,
+                              v1::CloseSessionResponse* response);
+  absl::Status DoGetSession(const v1::GetSessionRequest& request, const std::string& tenant,
+                            v1::SessionInfo* response);
   void DoGetModelInfo(v1::ModelInfo* response) const;
   // Counts and logs a refusal.
   void RecordRefusal(const absl::Status& status, bool is_step);
@@ -77,7 +80,7 @@ class AgentService final : public RawAgentService {
     RecordRefusal(status, is_step);
     reactor->Finish(call->Reply(status));
   }
-  absl::Status DoCreateSession(const v1::CreateSessionRequest& request,
+  absl::Status DoCreateSession(const v1::CreateSessionRequest& request, const std::string& tenant,
                                v1::CreateSessionResponse* response);
   // The policy a CreateSession asks for; INVALID_ARGUMENT naming what the server refuses.
   absl::StatusOr<std::shared_ptr<const policy::StepPolicy>> SessionPolicy(

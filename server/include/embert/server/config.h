@@ -11,6 +11,7 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "embert/rpc/server_support.h"
 
 namespace embert::server {
 
@@ -40,11 +41,20 @@ struct ServerConfig {
   // Whether a session may override rules and options (SessionOptions.policy_options).
   bool policy_overrides = true;
   std::string log_level = "info";
+  // Security (docs/operations.md, Security): TLS on TCP addresses, the Unix
+  // sockets' group, and tenants with tokens and their own limits.
+  std::string tls_cert, tls_key, tls_client_ca;
+  std::string unix_socket_group;
+  std::string auth_tokens_file;
+  int tenant_max_sessions = 0;           // 0: max_sessions
+  int64_t tenant_max_session_bytes = 0;  // 0: max_session_bytes
 
   // Checks every field; the error names the key, the value and the limit.
   absl::Status Validate() const;
   // policy_options as a map (KEY=VALUE split at the first '='); Validate() checks them.
   std::map<std::string, std::string> PolicyOptionMap() const;
+  // The listeners' security (tokens: whether auth_tokens_file is set).
+  rpc::ListenSecurity Security() const;
 };
 
 // Parses a JSON object whose keys are ServerConfig field names, on top of

@@ -43,9 +43,15 @@ class EmbertServer {
 
   AgentService& service() { return *service_; }
 
+  // Re-reads auth_tokens_file (SIGHUP): open sessions stay with their
+  // tenants. The file's error, the old table kept, when it does not parse;
+  // FAILED_PRECONDITION when the server takes no tokens.
+  absl::Status ReloadTokens(int* tenants = nullptr);
+
  private:
   EmbertServer() = default;
 
+  std::unique_ptr<rpc::Authenticator> auth_;  // before service_: its gate points at it
   std::unique_ptr<AgentService> service_;
   std::unique_ptr<grpc::Server> server_;
   std::vector<std::string> addresses_;

@@ -12,7 +12,6 @@
 
 #include "absl/base/thread_annotations.h"
 #include "absl/container/flat_hash_map.h"
-#include "absl/container/flat_hash_set.h"
 #include "absl/status/statusor.h"
 #include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
@@ -26,6 +25,7 @@ namespace embert::server {
 // state, which the batch worker steps and GetSession reads.
 struct SessionEntry {
   std::string id;
+  std::string tenant;  // who created it (rpc/auth.h); "" without tokens
   std::string goal;
   std::vector<std::string> instructions;  // as the model uses them, "stop." included
   std::shared_ptr<const policy::StepPolicy> policy;  // the session's rules (its preset and overrides)
@@ -51,39 +51,52 @@ struct NewSessionSpec {
   std::vector<std::string> instructions;
   std::shared_ptr<const policy::StepPolicy> policy;
   absl::Duration idle_timeout;
+  std::string tenant;
 };
 
-// Thread-safe.
+// What one tenant holds (SessionRegistry::Usage).
+struct TenantUsage {
+  int sessions = 0;
+  int64_t bytes = 0;
+  uint64_t steps = 0;  // steps run since start-up, closed sessions' included
+};
+
+// Thread-safe. Every session belongs to its tenant: another tenant's id is
+// NOT_FOUND, the same answer as for an id that never existed.
 class SessionRegistry {
  public:
   struct Limits {
     int max_sessions = 1024;
     int64_t max_bytes = int64_t{16} << 30;
+    int tenant_max_sessions = 0;       // per tenant; 0: max_sessions
+    int64_t tenant_max_bytes = 0;      // per tenant; 0: max_bytes
   };
   using Clock = std::function<absl::Time()>;
 
   explicit SessionRegistry(Limits limits, Clock clock = [] { return absl::Now(); });
 
-  // Registers a session under a fresh 128-bit random id. RESOURCE_EXHAUSTED,
-  // naming the limit, if the session count or the byte total would pass its
-  // limit; a new session is charged at least the largest size a stepped
-  // session has reached, so that steady-state growth stays inside the limit.
+  // Registers spec.tenant's session under a fresh 128-bit random id.
+  // RESOURCE_EXHAUSTED, naming the limit, if the session count or the byte
+  // total, the server's or the tenant's, would pass its limit; a new session
+  // is charged at least the largest size a stepped session has reached, so
+  // that steady-state growth stays inside the limit.
   absl::StatusOr<std::shared_ptr<SessionEntry>> Create(NewSessionSpec spec);
 
-  // For a step: the entry, marked busy (never expired while busy) and used now.
-  // NOT_FOUND for unknown, closed or expired ids. Pair with Release().
-  absl::StatusOr<std::shared_ptr<SessionEntry>> Acquire(const std::string& id);
+  // For a step of `tenant`: the entry, marked busy (never expired while busy)
+  // and used now. NOT_FOUND for unknown, closed or expired ids and other
+  // tenants'. Pair with Release().
+  absl::StatusOr<std::shared_ptr<SessionEntry>> Acquire(const std::string& id, const std::string& tenant);
   // Ends a step: marks the entry used now and charges `bytes` for it
   // (bytes < 0: the step did not run, the charge stays).
   void Release(SessionEntry& entry, int64_t bytes);
 
   // For reads: the entry and, in *idle, how long it has gone without a step
   // or creation. Reading does not count as use.
-  absl::StatusOr<std::shared_ptr<SessionEntry>> Find(const std::string& id,
+  absl::StatusOr<std::shared_ptr<SessionEntry>> Find(const std::string& id, const std::string& tenant,
                                                      absl::Duration* idle = nullptr);
 
   // Removes the session; steps already acquired still complete.
-  absl::StatusOr<std::shared_ptr<SessionEntry>> Remove(const std::string& id);
+  absl::StatusOr<std::shared_ptr<SessionEntry>> Remove(const std::string& id, const std::string& tenant);
 
   // Drops sessions idle past their timeout and not busy; returns their ids.
   std::vector<std::string> ExpireIdle();
@@ -91,10 +104,15 @@ class SessionRegistry {
   int size() const;
   int64_t bytes() const;
   const Limits& limits() const { return limits_; }
+  // What each tenant holds; tenants with neither sessions nor steps are absent.
+  absl::flat_hash_map<std::string, TenantUsage> Usage() const;
 
  private:
-  absl::Status NotFound(const std::string& id) const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
-  void RememberExpired(const std::string& id) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  absl::Status NotFound(const std::string& id, const std::string& tenant) const
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  void RememberExpired(const SessionEntry& e) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  // Takes a removed session's count and bytes off the totals.
+  void Forget(const SessionEntry& e) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
 
   const Limits limits_;
   const Clock clock_;
@@ -102,9 +120,10 @@ class SessionRegistry {
   absl::flat_hash_map<std::string, std::shared_ptr<SessionEntry>> sessions_ ABSL_GUARDED_BY(mu_);
   int64_t total_bytes_ ABSL_GUARDED_BY(mu_) = 0;
   int64_t largest_stepped_bytes_ ABSL_GUARDED_BY(mu_) = 0;
-  // recently expired ids, so that NOT_FOUND can say why
+  absl::flat_hash_map<std::string, TenantUsage> tenants_ ABSL_GUARDED_BY(mu_);
+  // recently expired ids and their tenants, so that NOT_FOUND can say why
   std::deque<std::string> expired_order_ ABSL_GUARDED_BY(mu_);
-  absl::flat_hash_set<std::string> expired_ ABSL_GUARDED_BY(mu_);
+  absl::flat_hash_map<std::string, std::string> expired_ ABSL_GUARDED_BY(mu_);
 };
 
 }  // namespace embert::server

@@ -49,6 +49,7 @@ class ServerStatsRecorder {
   std::atomic<uint64_t> invalid_requests{0};
   std::atomic<uint64_t> not_found{0};
   std::atomic<uint64_t> capacity_refusals{0};
+  std::atomic<uint64_t> unauthenticated{0};
   std::atomic<uint64_t> step_errors{0};
   // network steps refused because a value was not finite (also step_errors)
   std::atomic<uint64_t> nonfinite_steps{0};

@@ -11,13 +11,14 @@
 //
 //   ParsedCall<v1::StepRequest, v1::StepResponse>* call;
 //   absl::Status admitted;
-//   auto* reactor = OpenParsedCall(gate, raw_request, raw_response, &call, &admitted);
-//   ... if admitted.ok(): call->request(), call->response() ...
+//   auto* reactor = OpenParsedCall(gate, context, raw_request, raw_response, &call, &admitted);
+//   ... if admitted.ok(): call->request(), call->response(), call->tenant() ...
 //   reactor->Finish(call->Reply(status));
 #ifndef EMBERT_RPC_PARSED_CALL_H_
 #define EMBERT_RPC_PARSED_CALL_H_
 
 #include <grpcpp/impl/codegen/proto_utils.h>
+#include <grpcpp/server_context.h>
 #include <grpcpp/support/byte_buffer.h>
 #include <grpcpp/support/proto_buffer_reader.h>
 #include <grpcpp/support/proto_buffer_writer.h>
@@ -56,6 +57,9 @@ class ParsedCall final : public CallState {
 
   const Request& request() const { return request_; }
   Response& response() { return response_; }
+  // The tenant the call's token names ("" when the server takes no tokens).
+  const std::string& tenant() const { return tenant_; }
+  void set_tenant(std::string tenant) { tenant_ = std::move(tenant); }
 
   // The call's final status: `status`, with the response serialized into the
   // raw response buffer when it is OK.
@@ -69,19 +73,29 @@ class ParsedCall final : public CallState {
   grpc::ByteBuffer* const raw_response_;
   Request request_;
   Response response_;
+  std::string tenant_;
 };
 
-// Opens a call through `gate` with a ParsedCall the reactor owns (*call) and
-// parses its request: *admitted is the gate's UNAVAILABLE, Parse's
-// INVALID_ARGUMENT, or OK.
+// Opens a call through `gate` with a ParsedCall the reactor owns (*call),
+// authenticates it (CallGate::Authenticate: the tenant goes to the call) and
+// parses its request: *admitted is the gate's UNAVAILABLE, UNAUTHENTICATED,
+// Parse's INVALID_ARGUMENT, or OK. A request is not parsed before its caller
+// is known.
 template <typename Request, typename Response>
-grpc::ServerUnaryReactor* OpenParsedCall(CallGate& gate, const grpc::ByteBuffer* raw_request,
-                                         grpc::ByteBuffer* raw_response, ParsedCall<Request, Response>** call,
-                                         absl::Status* admitted) {
+grpc::ServerUnaryReactor* OpenParsedCall(CallGate& gate, const grpc::CallbackServerContext* context,
+                                         const grpc::ByteBuffer* raw_request, grpc::ByteBuffer* raw_response,
+                                         ParsedCall<Request, Response>** call, absl::Status* admitted) {
   auto owned = std::make_unique<ParsedCall<Request, Response>>(raw_response);
   *call = owned.get();
   grpc::ServerUnaryReactor* reactor = gate.Open(admitted, std::move(owned));
-  if (admitted->ok()) *admitted = (*call)->Parse(*raw_request);
+  if (!admitted->ok()) return reactor;
+  absl::StatusOr<std::string> tenant = gate.Authenticate(*context);
+  if (!tenant.ok()) {
+    *admitted = tenant.status();
+    return reactor;
+  }
+  (*call)->set_tenant(*std::move(tenant));
+  *admitted = (*call)->Parse(*raw_request);
   return reactor;
 }
 

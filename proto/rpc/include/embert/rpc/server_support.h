@@ -6,6 +6,7 @@
 #define EMBERT_RPC_SERVER_SUPPORT_H_
 
 #include <grpcpp/server_builder.h>
+#include <grpcpp/server_context.h>
 #include <grpcpp/support/server_callback.h>
 
 #include <cstdint>
@@ -21,6 +22,7 @@
 #include "absl/synchronization/mutex.h"
 #include "absl/synchronization/notification.h"
 #include "absl/time/time.h"
+#include "embert/rpc/auth.h"
 
 namespace embert::rpc {
 
@@ -42,9 +44,30 @@ struct StartedServer {
   std::vector<std::string> addresses;
 };
 
+// How a daemon's listeners are secured (both daemons' keys of the same names).
+struct ListenSecurity {
+  // PEM files. tls_cert and tls_key together turn TLS on for every TCP address
+  // (Unix sockets stay plaintext: their file mode guards them); tls_client_ca
+  // also requires and verifies a client certificate signed by it (mutual TLS).
+  std::string tls_cert, tls_key, tls_client_ca;
+  // Unix sockets are created with mode 0660, owned by this group when set.
+  std::string unix_socket_group;
+  // Whether calls need a token (auth_tokens_file): only for the start-up
+  // warning about a non-loopback TCP address with neither TLS nor tokens.
+  bool tokens = false;
+
+  bool tls() const { return !tls_cert.empty(); }
+  // INVALID_ARGUMENT naming the key: a cert without its key or the reverse,
+  // a client CA without a cert, a file that cannot be read, an unknown group.
+  absl::Status Validate() const;
+};
+
 // Adds every `listen` address ("host:port" or "unix:/path") and the large Unix
 // send buffer (socket_buffers.h) to `builder`, which already holds the caller's
-// services and limits, turns off the compressed encodings (gzip, deflate: a
+// services and limits, secured as `security` says (TLS on TCP addresses; Unix
+// sockets chmod 0660 and chgrp'ed once bound; a warning logged for a TCP
+// address other than loopback with neither TLS nor tokens), turns off the
+// compressed encodings (gzip, deflate: a
 // compressed request is refused with UNIMPLEMENTED before gRPC inflates it,
 // which 1.51 does whole before the receive limit applies), builds and starts
 // it and reports health SERVING. A unix: path where another server answers is
@@ -52,8 +75,8 @@ struct StartedServer {
 // TCP ports are bound without SO_REUSEPORT, so a port another server holds is
 // refused too. UNAVAILABLE naming the address when one does not bind or is
 // held (nothing keeps serving).
-absl::StatusOr<StartedServer> StartServer(grpc::ServerBuilder& builder,
-                                          const std::vector<std::string>& listen);
+absl::StatusOr<StartedServer> StartServer(grpc::ServerBuilder& builder, const std::vector<std::string>& listen,
+                                          const ListenSecurity& security = {});
 
 // Calls `tick` every `period` on a thread of its own until Stop() (the idle
 // session and episode reapers). The first call comes one period after start.
@@ -117,11 +140,19 @@ class CallGate {
   int in_flight() const;
   int64_t refused() const;  // calls turned away since Refuse()
 
+  // From now on calls must carry a token `auth` knows (nullptr: none needed).
+  // Set before serving; `auth` must outlive the calls.
+  void RequireTokens(const Authenticator* auth) { auth_ = auth; }
+  // The tenant of a call: auth's answer for its metadata, or "" when no
+  // tokens are needed.
+  absl::StatusOr<std::string> Authenticate(const grpc::CallbackServerContext& context) const;
+
  private:
   class Reactor;
   void Close();
 
   const std::string server_name_;
+  const Authenticator* auth_ = nullptr;
   mutable absl::Mutex mu_;
   int in_flight_ ABSL_GUARDED_BY(mu_) = 0;
   bool refusing_ ABSL_GUARDED_BY(mu_) = false;
