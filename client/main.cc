@@ -2,6 +2,7 @@
 #include <cstdio>
 
 #include "CLI/CLI.hpp"
+#include "embert/client/channel.h"
 #include "embert/client/command.h"
 #include "embert/version.h"
 
@@ -9,6 +10,14 @@ int main(int argc, char** argv) {
   CLI::App app{"embert: command-line client for embertd and embert-sim"};
   app.set_version_flag("--version", std::string("embert ") + EMBERT_VERSION_STRING);
   app.require_subcommand(0, 1);
+  // connection security for every subcommand, before or after its name
+  app.fallthrough();
+  embert::client::ChannelSecurity security;
+  app.add_option("--token", security.token, "Bearer token sent to both daemons")->envname("EMBERT_TOKEN");
+  app.add_option("--tls-ca", security.tls_ca, "PEM CA that signed the daemons' certificates: TLS on TCP")
+      ->envname("EMBERT_TLS_CA");
+  app.add_option("--tls-cert", security.tls_cert, "PEM client certificate (mutual TLS)")->envname("EMBERT_TLS_CERT");
+  app.add_option("--tls-key", security.tls_key, "PEM key of --tls-cert")->envname("EMBERT_TLS_KEY");
   embert::client::CommandRun run;
   embert::client::AddBenchCommand(app, &run);
   embert::client::AddRunCommand(app, &run);
@@ -21,6 +30,7 @@ int main(int argc, char** argv) {
     // --help and --version exit 0; every usage error exits 2 (docs/operations.md, exit codes)
     return app.exit(e) == 0 ? 0 : 2;
   }
+  embert::client::SetDefaultChannelSecurity(security);
   if (run) return run();
   std::fputs(app.help().c_str(), stdout);
   return 0;

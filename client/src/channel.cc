@@ -1,11 +1,83 @@
 #include "embert/client/channel.h"
 
+#include <grpcpp/support/client_interceptor.h>
+
 #include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <utility>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "embert/rpc/socket_buffers.h"
 
 namespace embert::client {
+namespace {
+
+ChannelSecurity& DefaultSecurity() {
+  static ChannelSecurity* security = new ChannelSecurity();
+  return *security;
+}
+
+// Adds `authorization: Bearer TOKEN` to every call's initial metadata.
+class TokenInterceptor final : public grpc::experimental::Interceptor {
+ public:
+  explicit TokenInterceptor(const std::string& value) : value_(value) {}
+  void Intercept(grpc::experimental::InterceptorBatchMethods* methods) override {
+    if (methods->QueryInterceptionHookPoint(grpc::experimental::InterceptionHookPoints::PRE_SEND_INITIAL_METADATA)) {
+      methods->GetSendInitialMetadata()->insert({"authorization", value_});
+    }
+    methods->Proceed();
+  }
+
+ private:
+  const std::string& value_;  // the factory's, which the channel keeps
+};
+
+class TokenInterceptorFactory final : public grpc::experimental::ClientInterceptorFactoryInterface {
+ public:
+  explicit TokenInterceptorFactory(const std::string& token) : value_("Bearer " + token) {}
+  grpc::experimental::Interceptor* CreateClientInterceptor(grpc::experimental::ClientRpcInfo*) override {
+    return new TokenInterceptor(value_);
+  }
+
+ private:
+  const std::string value_;
+};
+
+absl::StatusOr<std::string> ReadPem(const char* flag, const std::string& path) {
+  if (path.empty()) return std::string();
+  std::ifstream in(path);
+  if (!in) return absl::InvalidArgumentError(absl::StrCat(flag, ": cannot read '", path, "'"));
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+absl::StatusOr<std::shared_ptr<grpc::ChannelCredentials>> Credentials(const ChannelSecurity& security,
+                                                                      bool is_unix) {
+  if (is_unix || !security.tls()) return grpc::InsecureChannelCredentials();
+  if (security.tls_cert.empty() != security.tls_key.empty()) {
+    return absl::InvalidArgumentError("--tls-cert and --tls-key go together (the client's certificate and key)");
+  }
+  grpc::SslCredentialsOptions options;
+  absl::StatusOr<std::string> ca = ReadPem("--tls-ca", security.tls_ca);
+  if (!ca.ok()) return ca.status();
+  absl::StatusOr<std::string> cert = ReadPem("--tls-cert", security.tls_cert);
+  if (!cert.ok()) return cert.status();
+  absl::StatusOr<std::string> key = ReadPem("--tls-key", security.tls_key);
+  if (!key.ok()) return key.status();
+  options.pem_root_certs = *ca;
+  options.pem_cert_chain = *cert;
+  options.pem_private_key = *key;
+  return grpc::SslCredentials(options);
+}
+
+}  // namespace
+
+void SetDefaultChannelSecurity(ChannelSecurity security) { DefaultSecurity() = std::move(security); }
+
+const ChannelSecurity& DefaultChannelSecurity() { return DefaultSecurity(); }
 
 absl::StatusOr<std::shared_ptr<grpc::Channel>> MakeChannel(const std::string& address,
                                                            const ChannelOptions& options) {
@@ -23,7 +95,13 @@ absl::StatusOr<std::shared_ptr<grpc::Channel>> MakeChannel(const std::string& ad
   // a panorama in one write on Unix sockets, as on TCP loopback (socket_buffers.h)
   rpc::SetUnixSendBuffer(&args);
   if (options.own_connection) args.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
-  return grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args);
+  const ChannelSecurity& security = options.security != nullptr ? *options.security : DefaultChannelSecurity();
+  absl::StatusOr<std::shared_ptr<grpc::ChannelCredentials>> credentials = Credentials(security, is_unix);
+  if (!credentials.ok()) return credentials.status();
+  std::vector<std::unique_ptr<grpc::experimental::ClientInterceptorFactoryInterface>> interceptors;
+  if (!security.token.empty()) interceptors.push_back(std::make_unique<TokenInterceptorFactory>(security.token));
+  return grpc::experimental::CreateCustomChannelWithInterceptors(address, *credentials, args,
+                                                                 std::move(interceptors));
 }
 
 absl::Status WaitConnected(const std::shared_ptr<grpc::Channel>& channel,

@@ -59,7 +59,7 @@ int EmbertServer::Shutdown(absl::Duration grace) {
     // queued steps still run in the batcher while the calls drain
     unanswered = rpc::ShutdownInTwoPhases(*server_, service_->calls(), grace);
   }
-  service_->StopBatching();
+  if (service_ != nullptr) service_->StopBatching();
   if (reaper_ != nullptr) reaper_->Stop();
   return unanswered;
 }

@@ -9,3 +9,9 @@ embert_add_gtest(embert_e2e_tests
        ${OpenCV_LIBS})
 target_include_directories(embert_e2e_tests SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 add_dependencies(embert_e2e_tests embertd embert-sim embert embert_render_assets)
+
+# TLS, mutual TLS, tokens and tenants across both daemons and the embert binary
+embert_add_gtest(embert_security_tests
+  SOURCES security_test.cc daemon.cc
+  LIBS embert_client embert_proto absl::strings absl::time)
+add_dependencies(embert_security_tests embertd embert-sim embert)

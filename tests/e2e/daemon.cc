@@ -85,7 +85,13 @@ absl::StatusOr<Daemon> Daemon::Start(std::vector<std::string> argv, absl::Durati
   if (d.pid_ < 0) return absl::InternalError("cannot start " + argv[0]);
   const absl::Time deadline = absl::Now() + timeout;
   while (absl::Now() < deadline) {
-    if (std::filesystem::exists(ready)) return d;
+    if (std::filesystem::exists(ready)) {
+      std::istringstream lines(ReadFile(ready));
+      for (std::string line; std::getline(lines, line);) {
+        if (!line.empty()) d.addresses_.push_back(line);
+      }
+      return d;
+    }
     int status = 0;
     if (waitpid(d.pid_, &status, WNOHANG) == d.pid_) {
       d.pid_ = -1;
@@ -97,13 +103,17 @@ absl::StatusOr<Daemon> Daemon::Start(std::vector<std::string> argv, absl::Durati
   return absl::DeadlineExceededError(argv[0] + " did not serve in time: " + d.Log());
 }
 
-Daemon::Daemon(Daemon&& o) noexcept : pid_(o.pid_), log_path_(std::move(o.log_path_)) { o.pid_ = -1; }
+Daemon::Daemon(Daemon&& o) noexcept
+    : pid_(o.pid_), log_path_(std::move(o.log_path_)), addresses_(std::move(o.addresses_)) {
+  o.pid_ = -1;
+}
 
 Daemon& Daemon::operator=(Daemon&& o) noexcept {
   if (this != &o) {
     if (pid_ > 0) Stop(SIGKILL);
     pid_ = o.pid_;
     log_path_ = std::move(o.log_path_);
+    addresses_ = std::move(o.addresses_);
     o.pid_ = -1;
   }
   return *this;

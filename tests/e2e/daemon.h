@@ -33,11 +33,14 @@ class Daemon {
   int Stop(int signal, absl::Duration timeout = absl::Seconds(30));
   std::string Log() const;  // stdout + stderr so far
   pid_t pid() const { return pid_; }
+  // The addresses its ready file lists (TCP ports resolved), in --listen order.
+  const std::vector<std::string>& addresses() const { return addresses_; }
 
  private:
   Daemon() = default;
   pid_t pid_ = -1;
   std::string log_path_;
+  std::vector<std::string> addresses_;
 };
 
 struct CommandResult {

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <set>
+#include <vector>
 
 namespace embert::server {
 namespace {
@@ -18,8 +19,9 @@ class FakeClock {
   absl::Time now_ = absl::FromUnixSeconds(1000000);
 };
 
-NewSessionSpec Spec(absl::Duration idle = absl::Seconds(10)) {
+NewSessionSpec Spec(absl::Duration idle = absl::Seconds(10), const std::string& tenant = "") {
   NewSessionSpec s;
+  s.tenant = tenant;
   s.goal = "goal";
   s.instructions = {"walk.", "stop."};
   s.idle_timeout = idle;
@@ -42,6 +44,54 @@ TEST(SessionIdTest, IdsAre128RandomBitsInHex) {
   EXPECT_EQ(ids.size(), 1000u);
   // 128000 random bits: half set, within 1% (about 11 standard deviations)
   EXPECT_NEAR(ones, 64000, 1280);
+}
+
+TEST(SessionRegistryTest, SessionsBelongToTheirTenantWithinItsLimits) {
+  FakeClock clock;
+  SessionRegistry r({8, int64_t{1} << 30, /*tenant_max_sessions=*/2, /*tenant_max_bytes=*/0},
+                    [&] { return clock.Now(); });
+  auto a = r.Create(Spec(absl::Seconds(10), "alice"));
+  ASSERT_TRUE(a.ok()) << a.status();
+  EXPECT_EQ((*a)->tenant, "alice");
+  // bob is told what he would be told for an id nobody created
+  const std::string never(32, '0');
+  for (absl::Status status : std::vector<absl::Status>{r.Find((*a)->id, "bob").status(),
+                                                       r.Acquire((*a)->id, "bob").status(),
+                                                       r.Remove((*a)->id, "bob").status()}) {
+    EXPECT_EQ(status.code(), absl::StatusCode::kNotFound);
+    std::string m(status.message());
+    m.replace(m.find((*a)->id), (*a)->id.size(), never);
+    EXPECT_EQ(m, std::string(r.Find(never, "bob").status().message()));
+  }
+  ASSERT_TRUE(r.Acquire((*a)->id, "alice").ok());
+  r.Release(**a, 5000);
+  ASSERT_TRUE(r.Create(Spec(absl::Seconds(10), "alice")).ok());
+  auto third = r.Create(Spec(absl::Seconds(10), "alice"));
+  EXPECT_EQ(third.status().code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_NE(std::string(third.status().message()).find("tenant_max_sessions = 2"), std::string::npos);
+  EXPECT_TRUE(r.Create(Spec(absl::Seconds(10), "bob")).ok());  // bob has room of his own
+
+  auto usage = r.Usage();
+  EXPECT_EQ(usage["alice"].sessions, 2);
+  EXPECT_EQ(usage["alice"].steps, 1u);
+  EXPECT_EQ(usage["bob"].sessions, 1);
+  EXPECT_EQ(usage["alice"].bytes + usage["bob"].bytes, r.bytes());
+  ASSERT_TRUE(r.Remove((*a)->id, "alice").ok());
+  EXPECT_EQ(r.Usage()["alice"].sessions, 1);
+  EXPECT_EQ(r.Usage()["alice"].bytes + r.Usage()["bob"].bytes, r.bytes());
+
+  // an expired session is "expired" to its tenant and unknown to others
+  auto b = r.Create(Spec(absl::Seconds(10), "alice"));
+  ASSERT_TRUE(b.ok());
+  clock.Advance(absl::Seconds(11));
+  r.ExpireIdle();
+  EXPECT_NE(std::string(r.Find((*b)->id, "alice").status().message()).find("expired"), std::string::npos);
+  EXPECT_EQ(std::string(r.Find((*b)->id, "bob").status().message()).find("expired"), std::string::npos);
+  // every session was idle past its timeout: nothing is held, the steps stay counted
+  EXPECT_EQ(r.size(), 0);
+  EXPECT_EQ(r.Usage()["alice"].sessions, 0);
+  EXPECT_EQ(r.Usage()["alice"].bytes, 0);
+  EXPECT_EQ(r.Usage()["alice"].steps, 1u);
 }
 
 TEST(SessionRegistryTest, CreateFindAcquireRemove) {

@@ -13,16 +13,37 @@
 
 namespace embert::client {
 
+// How a channel proves who it talks to and who it is (docs/operations.md, Security).
+struct ChannelSecurity {
+  // PEM files. Any of them turns TLS on for TCP addresses (Unix sockets stay
+  // plaintext, as the daemons serve them): tls_ca verifies the server (the
+  // system's roots when empty), tls_cert and tls_key are the client's own
+  // certificate for mutual TLS.
+  std::string tls_ca, tls_cert, tls_key;
+  // Sent as `authorization: Bearer TOKEN` on every call when not empty.
+  std::string token;
+
+  bool tls() const { return !tls_ca.empty() || !tls_cert.empty() || !tls_key.empty(); }
+};
+
+// What every channel of this process uses unless its options say otherwise:
+// `embert`'s main sets it once from --token/--tls-ca/--tls-cert/--tls-key
+// ($EMBERT_TOKEN, $EMBERT_TLS_CA, $EMBERT_TLS_CERT, $EMBERT_TLS_KEY).
+void SetDefaultChannelSecurity(ChannelSecurity security);
+const ChannelSecurity& DefaultChannelSecurity();
+
 struct ChannelOptions {
   int max_receive_message_bytes = 64 << 20;  // observations with PNG frames are large
   int max_send_message_bytes = 64 << 20;
   // a connection of its own instead of one shared by equal channels in this process
   bool own_connection = false;
+  // null: DefaultChannelSecurity()
+  const ChannelSecurity* security = nullptr;
 };
 
 // Accepts "unix:/path" (also "unix:///path"), "host:port", "[v6]:port" and any
 // gRPC target URI ("dns:///host:port"). INVALID_ARGUMENT for an address with
-// neither a unix: prefix nor a port.
+// neither a unix: prefix nor a port, or a TLS file that cannot be read.
 absl::StatusOr<std::shared_ptr<grpc::Channel>> MakeChannel(const std::string& address,
                                                            const ChannelOptions& options = {});
 
