@@ -21,6 +21,7 @@ if(NOT Protobuf_FOUND)
 endif()
 find_package(gRPC CONFIG REQUIRED)
 find_package(OpenSSL REQUIRED)  # SHA-256 of bearer tokens (libcrypto)
+find_package(ZLIB REQUIRED)     # CRC-32 of the state_dir records
 find_program(EMBERT_GRPC_CPP_PLUGIN grpc_cpp_plugin REQUIRED)
 find_program(EMBERT_PROTOC protoc REQUIRED)
 

@@ -1,7 +1,7 @@
 # embert_proto: C++ messages and gRPC stubs generated from proto/embert/v1/*.proto, and the
 # standard health service's (proto/grpc/health/v1/health.proto) for the client.
 file(GLOB EMBERT_PROTO_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/embert/v1/*.proto
-     ${CMAKE_CURRENT_SOURCE_DIR}/grpc/health/v1/*.proto)
+     ${CMAKE_CURRENT_SOURCE_DIR}/grpc/health/v1/*.proto ${CMAKE_CURRENT_SOURCE_DIR}/embert/state/v1/*.proto)
 
 set(EMBERT_PROTO_OUT ${CMAKE_CURRENT_BINARY_DIR}/gen)
 file(MAKE_DIRECTORY ${EMBERT_PROTO_OUT})

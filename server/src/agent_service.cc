@@ -61,10 +61,100 @@ absl::StatusOr<std::shared_ptr<const policy::StepPolicy>> AgentService::SessionP
 
 AgentService::~AgentService() { batcher_.Stop(); }
 
+state::v1::SessionRecord AgentService::RecordOf(const SessionEntry& e) const {
+  state::v1::SessionRecord r;
+  r.set_format(kSessionRecordFormat);
+  r.set_session_id(e.id);
+  r.set_tenant(e.tenant);
+  r.set_goal(e.goal);
+  for (const std::string& i : e.instructions) r.add_instructions(i);
+  *r.mutable_options() = e.options;
+  r.set_idle_timeout_s(static_cast<uint32_t>(absl::ToInt64Seconds(e.idle_timeout)));
+  r.set_created_unix_us(absl::ToUnixMicros(e.created));
+  r.set_steps(static_cast<uint32_t>(e.policy_state.steps));
+  r.set_model_state(e.session.Serialize());
+  r.set_policy_state(e.policy_state.Serialize());
+  if (e.last_response != nullptr) *r.mutable_last_response() = *e.last_response;
+  return r;
+}
+
+absl::Status AgentService::Persist(const SessionEntry& e) {
+  if (store_ == nullptr) return absl::OkStatus();
+  absl::Status s = store_->Append(RecordOf(e));
+  if (!s.ok()) {
+    stats_.state_write_errors++;
+    spdlog::error("event=state_write_failed session={} steps={} error=\"{}\"", e.id, e.policy_state.steps,
+                  std::string(s.message()));
+  }
+  return s;
+}
+
+absl::Status AgentService::RestoreSession(const state::v1::SessionRecord& r) {
+  absl::StatusOr<model::Session> session = model_.RestoreSession(r.model_state());
+  if (!session.ok()) return session.status();
+  absl::StatusOr<policy::PolicyState> policy_state = policy::PolicyState::Parse(r.policy_state(), model_.config());
+  if (!policy_state.ok()) return policy_state.status();
+  absl::StatusOr<std::shared_ptr<const policy::StepPolicy>> policy = SessionPolicy(r.options());
+  if (!policy.ok()) return policy.status();
+  auto entry = std::make_shared<SessionEntry>();
+  entry->id = r.session_id();
+  entry->tenant = r.tenant();
+  entry->goal = r.goal();
+  entry->instructions.assign(r.instructions().begin(), r.instructions().end());
+  entry->policy = *std::move(policy);
+  entry->options = r.options();
+  entry->idle_timeout = absl::Seconds(r.idle_timeout_s());
+  entry->created = absl::FromUnixMicros(r.created_unix_us());
+  {
+    absl::MutexLock l(&entry->mu);
+    entry->session = *std::move(session);
+    entry->policy_state = *std::move(policy_state);
+    if (r.has_last_response()) entry->last_response = std::make_shared<const v1::StepResponse>(r.last_response());
+  }
+  return registry_.Restore(std::move(entry));
+}
+
+absl::Status AgentService::OpenStateDir() {
+  if (config_.state_dir.empty()) return absl::OkStatus();
+  absl::StatusOr<std::unique_ptr<SessionStore>> store = SessionStore::Open(
+      config_.state_dir, config_.durability == "interval" ? Durability::kInterval : Durability::kStep);
+  if (!store.ok()) return store.status();
+  const absl::Time t0 = absl::Now();
+  SessionStore::Loaded loaded = (*store)->Load();
+  for (const std::string& line : loaded.repaired) {
+    spdlog::warn("event=session_log_repaired detail=\"{}\"", line);
+  }
+  for (const std::string& line : loaded.dropped) {
+    spdlog::warn("event=session_dropped detail=\"{}\"", line);
+  }
+  for (const state::v1::SessionRecord& r : loaded.records) {
+    if (absl::Status s = RestoreSession(r); !s.ok()) {
+      spdlog::warn("event=session_dropped session={} detail=\"cannot restore: {}\"", r.session_id(),
+                   std::string(s.message()));
+      (*store)->Remove(r.session_id());
+      continue;
+    }
+    stats_.sessions_restored++;
+    spdlog::info("event=session_restored session={} tenant={} steps={}", r.session_id(),
+                 rpc::QuotedValue(r.tenant()), r.steps());
+  }
+  store_ = *std::move(store);
+  spdlog::info("event=state_dir_opened dir={} durability={} restored={} dropped={} bytes={} ms={:.1f}",
+               config_.state_dir, config_.durability, stats_.sessions_restored.load(),
+               loaded.dropped.size() + (loaded.records.size() - stats_.sessions_restored.load()), store_->bytes(),
+               absl::ToDoubleMilliseconds(absl::Now() - t0));
+  return absl::OkStatus();
+}
+
+void AgentService::SyncStateDir() {
+  if (store_ != nullptr) store_->Sync();
+}
+
 void AgentService::StopBatching() { batcher_.Stop(); }
 
 void AgentService::ExpireIdleSessions() {
   for (const std::string& id : registry_.ExpireIdle()) {
+    if (store_ != nullptr) store_->Remove(id);
     stats_.sessions_expired++;
     spdlog::info("event=session_expired session={}", id);
   }
@@ -92,6 +182,7 @@ absl::Status AgentService::DoCreateSession(const v1::CreateSessionRequest& r, co
   spec.instructions = std::move(instructions);
   spec.policy = *std::move(session_policy);
   spec.tenant = tenant;
+  spec.options = r.options();
   int timeout_s = r.options().idle_timeout_s() == 0
                       ? config_.idle_timeout_s
                       : static_cast<int>(r.options().idle_timeout_s());
@@ -103,6 +194,15 @@ absl::Status AgentService::DoCreateSession(const v1::CreateSessionRequest& r, co
     return entry.status();
   }
   const SessionEntry& e = **entry;
+  {
+    // durable before it is acknowledged; a session that cannot be written is not created
+    absl::MutexLock l(&e.mu);
+    if (absl::Status s = Persist(e); !s.ok()) {
+      registry_.Remove(e.id, e.tenant).IgnoreError();
+      if (store_ != nullptr) store_->Remove(e.id);
+      return absl::UnavailableError(absl::StrCat("the session could not be made durable: ", s.message()));
+    }
+  }
   response->set_session_id(e.id);
   for (const std::string& s : e.instructions) response->add_instructions(s);
   response->set_idle_timeout_s(static_cast<uint32_t>(timeout_s));
@@ -192,6 +292,8 @@ grpc::ServerUnaryReactor* AgentService::Step(grpc::CallbackServerContext* contex
       auto kept = std::make_shared<const v1::StepResponse>(*response);
       absl::MutexLock l(&j.session->mu);
       j.session->last_response = std::move(kept);
+      // on disk before the answer (state_dir); a write error is logged and counted
+      Persist(*j.session).IgnoreError();
     } else {
       spdlog::warn("event=step_failed session={} code={} message=\"{}\"", j.session->id,
                    absl::StatusCodeToString(j.status.code()), std::string(j.status.message()));
@@ -211,6 +313,7 @@ absl::Status AgentService::DoCloseSession(const v1::CloseSessionRequest& request
   if (absl::Status s = ValidateSessionId(request.session_id()); !s.ok()) return s;
   absl::StatusOr<std::shared_ptr<SessionEntry>> entry = registry_.Remove(request.session_id(), tenant);
   if (!entry.ok()) return entry.status();
+  if (store_ != nullptr) store_->Remove((*entry)->id);
   absl::MutexLock l(&(*entry)->mu);
   response->set_steps(static_cast<uint32_t>((*entry)->policy_state.steps));
   stats_.sessions_closed++;
@@ -237,6 +340,15 @@ absl::Status AgentService::DoGetSession(const v1::GetSessionRequest& request, co
   absl::StatusOr<std::shared_ptr<SessionEntry>> entry = registry_.Find(request.session_id(), tenant, &idle);
   if (!entry.ok()) return entry.status();
   const SessionEntry& e = **entry;
+  {
+    // durable before it is acknowledged; a session that cannot be written is not created
+    absl::MutexLock l(&e.mu);
+    if (absl::Status s = Persist(e); !s.ok()) {
+      registry_.Remove(e.id, e.tenant).IgnoreError();
+      if (store_ != nullptr) store_->Remove(e.id);
+      return absl::UnavailableError(absl::StrCat("the session could not be made durable: ", s.message()));
+    }
+  }
   response->set_session_id(e.id);
   response->set_idle_s(absl::ToDoubleSeconds(idle));
   response->set_age_s(absl::ToDoubleSeconds(now - e.created));
@@ -314,6 +426,10 @@ grpc::ServerUnaryReactor* AgentService::GetStats(grpc::CallbackServerContext* co
     stats_.Snapshot(&call->response());
     call->response().set_sessions_active(static_cast<uint64_t>(registry_.size()));
     call->response().set_session_bytes(static_cast<uint64_t>(registry_.bytes()));
+    if (store_ != nullptr) {
+      call->response().set_state_bytes(static_cast<uint64_t>(store_->bytes()));
+      call->response().set_state_syncs(static_cast<uint64_t>(store_->syncs()));
+    }
     // a tenant sees its own usage only: other tenants' names are not its to know
     for (const auto& [tenant, usage] : registry_.Usage()) {
       if (tenant != call->tenant()) continue;

@@ -55,6 +55,12 @@ const ServerConfigKey kKeys[] = {
     {"tenant_max_sessions", &C::tenant_max_sessions, 0, 1 << 20, "most open sessions of one tenant (0: max_sessions)"},
     {"tenant_max_session_bytes", &C::tenant_max_session_bytes, 0, int64_t{1} << 42,
      "most session memory of one tenant, in bytes (0: max_session_bytes)"},
+    {"state_dir", &C::state_dir, 0, 0,
+     "folder where sessions are kept across restarts and crashes (empty: in memory only)"},
+    {"durability", &C::durability, 0, 0,
+     "step (fsync before each answer) or interval (written before the answer, fsync every "
+     "durability_interval_ms)"},
+    {"durability_interval_ms", &C::durability_interval_ms, 1, 60000, "fsync period of durability = interval"},
 };
 
 absl::Status TypeError(const char* key, const char* what, const json& v) {
@@ -146,6 +152,10 @@ absl::Status ServerConfig::Validate() const {
                                                    absl::StrJoin(policies, ", "), ")"));
   }
   if (absl::Status s = Security().Validate(); !s.ok()) return absl::InvalidArgumentError(absl::StrCat("config: ", s.message()));
+  if (durability != "step" && durability != "interval") {
+    return absl::InvalidArgumentError(
+        absl::StrCat("config: durability '", durability, "' is neither step nor interval"));
+  }
   static const char* kLevels[] = {"trace", "debug", "info", "warn", "error", "critical", "off"};
   if (std::none_of(std::begin(kLevels), std::end(kLevels), [&](const char* l) { return log_level == l; })) {
     return absl::InvalidArgumentError(absl::StrCat(

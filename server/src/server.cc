@@ -20,6 +20,7 @@ absl::StatusOr<std::unique_ptr<EmbertServer>> EmbertServer::Start(const ServerCo
   }
   server->service_ = std::make_unique<AgentService>(config, model);
   server->service_->calls().RequireTokens(server->auth_.get());
+  if (absl::Status s = server->service_->OpenStateDir(); !s.ok()) return s;
 
   rpc::EnableHealthAndReflection();
   rpc::RouteProtobufLogs();
@@ -40,6 +41,10 @@ absl::StatusOr<std::unique_ptr<EmbertServer>> EmbertServer::Start(const ServerCo
   EmbertServer* raw = server.get();
   server->reaper_ = std::make_unique<rpc::PeriodicThread>(absl::Milliseconds(250),
                                                           [raw] { raw->service_->ExpireIdleSessions(); });
+  if (!config.state_dir.empty() && config.durability == "interval") {
+    server->syncer_ = std::make_unique<rpc::PeriodicThread>(absl::Milliseconds(config.durability_interval_ms),
+                                                            [raw] { raw->service_->SyncStateDir(); });
+  }
   return server;
 }
 
@@ -61,6 +66,8 @@ int EmbertServer::Shutdown(absl::Duration grace) {
   }
   if (service_ != nullptr) service_->StopBatching();
   if (reaper_ != nullptr) reaper_->Stop();
+  if (syncer_ != nullptr) syncer_->Stop();
+  if (service_ != nullptr) service_->SyncStateDir();
   return unanswered;
 }
 

@@ -25,6 +25,7 @@ absl::StatusOr<std::shared_ptr<SessionEntry>> SessionRegistry::Create(NewSession
   entry->policy = std::move(spec.policy);
   entry->idle_timeout = spec.idle_timeout;
   entry->tenant = std::move(spec.tenant);
+  entry->options = std::move(spec.options);
   {
     absl::MutexLock l(&entry->mu);
     entry->session = std::move(spec.session);
@@ -71,6 +72,27 @@ absl::StatusOr<std::shared_ptr<SessionEntry>> SessionRegistry::Create(NewSession
   usage.bytes += charge;
   sessions_[entry->id] = entry;
   return entry;
+}
+
+absl::Status SessionRegistry::Restore(std::shared_ptr<SessionEntry> entry) {
+  int64_t bytes;
+  {
+    absl::MutexLock l(&entry->mu);
+    bytes = static_cast<int64_t>(entry->session.bytes());
+  }
+  absl::MutexLock l(&mu_);
+  if (sessions_.contains(entry->id)) {
+    return absl::AlreadyExistsError(absl::StrCat("session ", entry->id, " is already open"));
+  }
+  entry->last_used = clock_();
+  entry->accounted_bytes = bytes;
+  total_bytes_ += bytes;
+  largest_stepped_bytes_ = std::max(largest_stepped_bytes_, bytes);
+  TenantUsage& usage = tenants_[entry->tenant];
+  usage.sessions++;
+  usage.bytes += bytes;
+  sessions_[entry->id] = std::move(entry);
+  return absl::OkStatus();
 }
 
 void SessionRegistry::Forget(const SessionEntry& e) {

@@ -83,6 +83,8 @@ void ServerStatsRecorder::Snapshot(v1::ServerStats* out) const {
   out->set_sessions_created(sessions_created);
   out->set_sessions_closed(sessions_closed);
   out->set_sessions_expired(sessions_expired);
+  out->set_sessions_restored(sessions_restored);
+  out->set_state_write_errors(state_write_errors);
   out->set_steps(steps);
   out->set_unknown_failure_reasons(unknown_failure_reasons);
   out->set_steps_replayed(steps_replayed);

@@ -18,6 +18,7 @@
 #include "embert/rpc/server_support.h"
 #include "embert/server/config.h"
 #include "embert/server/session_registry.h"
+#include "embert/server/session_store.h"
 #include "embert/server/stats.h"
 #include "embert/server/step_batcher.h"
 #include "embert/v1/agent.grpc.pb.h"
@@ -45,6 +46,16 @@ class AgentService final : public RawAgentService {
   void StopBatching();
 
   SessionRegistry& registry() { return registry_; }
+
+  // Opens config.state_dir and restores the sessions its logs hold (each
+  // logged as event=session_restored, or event=session_dropped with the
+  // reason); from then on every created session and every step is written
+  // there before it is answered. UNAVAILABLE when the folder cannot be used;
+  // a log that cannot be restored never fails the start-up. Call once,
+  // before serving; nothing happens when state_dir is empty.
+  absl::Status OpenStateDir();
+  // Fsyncs what durability = interval has written since the last call.
+  void SyncStateDir();
 
   // Each parses its request (v1::CreateSessionRequest, ...) from `request`
   // and serializes its response (v1::CreateSessionResponse, ...) into
@@ -85,6 +96,12 @@ class AgentService final : public RawAgentService {
   // The policy a CreateSession asks for; INVALID_ARGUMENT naming what the server refuses.
   absl::StatusOr<std::shared_ptr<const policy::StepPolicy>> SessionPolicy(
       const v1::SessionOptions& options) const;
+  // The whole of a session as its state_dir record; e.mu held.
+  state::v1::SessionRecord RecordOf(const SessionEntry& e) const ABSL_EXCLUSIVE_LOCKS_REQUIRED(e.mu);
+  // Writes the record of `e` to the state_dir (when there is one); e.mu held.
+  absl::Status Persist(const SessionEntry& e) ABSL_EXCLUSIVE_LOCKS_REQUIRED(e.mu);
+  // A session again from its record; the reason it cannot be when it cannot.
+  absl::Status RestoreSession(const state::v1::SessionRecord& record);
 
   const ServerConfig config_;
   const model::Model& model_;
@@ -95,6 +112,7 @@ class AgentService final : public RawAgentService {
   // config's policy_options
   std::map<std::string, std::shared_ptr<const policy::StepPolicy>, std::less<>> presets_;
   std::shared_ptr<const policy::StepPolicy> default_policy_;
+  std::unique_ptr<SessionStore> store_;  // null without a state_dir; outlives the batch workers
   StepBatcher batcher_;
 };
 

@@ -48,6 +48,12 @@ struct ServerConfig {
   std::string auth_tokens_file;
   int tenant_max_sessions = 0;           // 0: max_sessions
   int64_t tenant_max_session_bytes = 0;  // 0: max_session_bytes
+  // Durable sessions (docs/operations.md): a log per session under
+  // state_dir/sessions ("" keeps sessions in memory only), synced before every
+  // answer ("step") or every durability_interval_ms ("interval").
+  std::string state_dir;
+  std::string durability = "step";
+  int durability_interval_ms = 100;
 
   // Checks every field; the error names the key, the value and the limit.
   absl::Status Validate() const;

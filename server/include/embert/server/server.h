@@ -56,6 +56,7 @@ class EmbertServer {
   std::unique_ptr<grpc::Server> server_;
   std::vector<std::string> addresses_;
   std::unique_ptr<rpc::PeriodicThread> reaper_;
+  std::unique_ptr<rpc::PeriodicThread> syncer_;  // durability = interval
   bool shut_down_ = false;
 };
 

@@ -29,6 +29,7 @@ struct SessionEntry {
   std::string goal;
   std::vector<std::string> instructions;  // as the model uses them, "stop." included
   std::shared_ptr<const policy::StepPolicy> policy;  // the session's rules (its preset and overrides)
+  v1::SessionOptions options;                        // as created: what rebuilds `policy` at a restore
   absl::Duration idle_timeout;
   absl::Time created;
 
@@ -50,6 +51,7 @@ struct NewSessionSpec {
   std::string goal;
   std::vector<std::string> instructions;
   std::shared_ptr<const policy::StepPolicy> policy;
+  v1::SessionOptions options;
   absl::Duration idle_timeout;
   std::string tenant;
 };
@@ -81,6 +83,12 @@ class SessionRegistry {
   // is charged at least the largest size a stepped session has reached, so
   // that steady-state growth stays inside the limit.
   absl::StatusOr<std::shared_ptr<SessionEntry>> Create(NewSessionSpec spec);
+
+  // Registers a session restored from the state_dir under its own id
+  // (`entry` complete but for the registry's bookkeeping), used now. The
+  // limits are not checked: the session was admitted before the restart.
+  // ALREADY_EXISTS for an id already registered.
+  absl::Status Restore(std::shared_ptr<SessionEntry> entry);
 
   // For a step of `tenant`: the entry, marked busy (never expired while busy)
   // and used now. NOT_FOUND for unknown, closed or expired ids and other

@@ -43,6 +43,8 @@ class ServerStatsRecorder {
   std::atomic<uint64_t> sessions_created{0};
   std::atomic<uint64_t> sessions_closed{0};
   std::atomic<uint64_t> sessions_expired{0};
+  std::atomic<uint64_t> sessions_restored{0};
+  std::atomic<uint64_t> state_write_errors{0};
   std::atomic<uint64_t> steps{0};
   std::atomic<uint64_t> unknown_failure_reasons{0};
   std::atomic<uint64_t> steps_replayed{0};
