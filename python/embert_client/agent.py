@@ -2,8 +2,6 @@
 from ._channel import DEFAULT_SERVER_ADDRESS, Channel, RetryPolicy
 from ._proto.embert.v1 import agent_pb2, agent_pb2_grpc
 
-SERVICE = "embert.v1.Agent"
-
 
 class AgentSession:
     """One open session. step() sends the index the step will have (StepRequest.step), so a
@@ -110,8 +108,8 @@ class AgentClient:
         return self._channel.call(self._stub.GetStats, "GetStats", agent_pb2.GetStatsRequest())
 
     def health(self, service=""):
-        """The health status ("SERVING", "NOT_SERVING", ...) of the server ("") or of
-        "embert.v1.Agent"."""
+        """The health service's status of the server: "SERVING", or "NOT_SERVING" while it shuts
+        down. embertd registers no per-service names (another is NOT_FOUND)."""
         return self._channel.health(service)
 
     def close(self):

@@ -3,8 +3,6 @@ from ._channel import DEFAULT_SIM_ADDRESS, Channel
 from ._proto.embert.v1 import common_pb2, sim_pb2, sim_pb2_grpc
 from .actions import parse_action
 
-SERVICE = "embert.v1.Simulator"
-
 
 def task_ref(task):
     """A TaskRef from an ALFRED ref "<split>/<task folder>/<trial folder>" or
@@ -88,7 +86,7 @@ class SimulatorClient:
                                   sim_pb2.CloseEpisodeRequest(episode_id=episode_id))
 
     def health(self, service=""):
-        """The health status of the server ("") or of "embert.v1.Simulator"."""
+        """The health service's status of the server, as AgentClient.health."""
         return self._channel.health(service)
 
     def close(self):
