@@ -1,7 +1,8 @@
 """embert_client as a user gets it: `pip install ./python` into a fresh venv (the script re-runs
 itself in it), then sessions, an episode between the real embertd and embert-sim (the same
-trajectory `embert run` gives), SimEnv, the default addresses, and, against a recording server
-of this file, the token metadata, Step's retries and TLS."""
+trajectory `embert run` gives), SimEnv, the default addresses; both daemons with mutual TLS and
+tokens; and, against a recording server of this file, the token metadata, Step's retries and
+TLS."""
 import json
 import os
 import shutil
@@ -51,6 +52,29 @@ def start_daemon(argv, ready, log_path):
             raise RuntimeError(f"{argv[0]} did not start: {log.read()}")
         time.sleep(0.02)
     return proc, log
+
+
+def make_certs(d):
+    """A CA (ca.pem), and server.pem/key (localhost, 127.0.0.1) and client.pem/key it signed."""
+    def openssl(*args):
+        subprocess.run(["openssl", *args], check=True, capture_output=True)
+
+    openssl("req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "1", "-subj",
+            "/CN=test-ca", "-keyout", f"{d}/ca.key", "-out", f"{d}/ca.pem")
+    for name, cn in (("server", "localhost"), ("client", "client")):
+        openssl("req", "-newkey", "rsa:2048", "-nodes", "-subj", f"/CN={cn}", "-keyout",
+                f"{d}/{name}.key", "-out", f"{d}/{name}.csr")
+        with open(f"{d}/{name}.ext", "w") as f:
+            f.write("subjectAltName=DNS:localhost,IP:127.0.0.1\n")
+        openssl("x509", "-req", "-in", f"{d}/{name}.csr", "-CA", f"{d}/ca.pem", "-CAkey",
+                f"{d}/ca.key", "-CAcreateserial", "-days", "1", "-extfile", f"{d}/{name}.ext",
+                "-out", f"{d}/{name}.pem")
+
+
+def bound_address(ready):
+    """The first address a daemon's ready file lists (the server certificate names 127.0.0.1)."""
+    with open(ready) as f:
+        return f.readline().strip()
 
 
 class DaemonsTest(unittest.TestCase):
@@ -283,6 +307,97 @@ class DaemonsTest(unittest.TestCase):
             self.assertTrue(run.stdout.strip(), script)
 
 
+class SecuredDaemonsTest(unittest.TestCase):
+    """Against embertd and embert-sim on TCP with mutual TLS and a tokens file of two tenants."""
+
+    @classmethod
+    def setUpClass(cls):
+        import hashlib
+        cls.tmp = tempfile.TemporaryDirectory(dir="/tmp")
+        d = cls.tmp.name
+        make_certs(d)
+        with open(f"{d}/tokens", "w") as f:
+            for tenant in ("alice", "bob"):
+                f.write(f"{tenant} {hashlib.sha256(f'{tenant}-token'.encode()).hexdigest()}\n")
+        security = ["--tls-cert", f"{d}/server.pem", "--tls-key", f"{d}/server.key",
+                    "--tls-client-ca", f"{d}/ca.pem", "--auth-tokens-file", f"{d}/tokens"]
+        cls.procs = [
+            start_daemon([os.path.join(BUILD, "bin", "embertd"), "--model",
+                          os.path.join(ROOT, "models", "embert-small"), "--threads", "1",
+                          "--listen", "127.0.0.1:0", *security], f"{d}/embertd.ready",
+                         f"{d}/embertd.log"),
+            start_daemon([os.path.join(BUILD, "bin", "embert-sim"), "serve", "--listen",
+                          "127.0.0.1:0", "--alfred", ALFRED, "--platform", "surfaceless",
+                          "--render-threads", "1", *security], f"{d}/sim.ready", f"{d}/sim.log"),
+        ]
+        cls.agent_address = bound_address(f"{d}/embertd.ready")
+        cls.sim_address = bound_address(f"{d}/sim.ready")
+        import embert_client
+        cls.ec = embert_client
+
+    @classmethod
+    def tearDownClass(cls):
+        for proc, log in cls.procs:
+            proc.kill()
+            proc.wait()
+            log.close()
+        cls.tmp.cleanup()
+
+    def tls(self, **extra):
+        d = self.tmp.name
+        return dict(tls_ca=f"{d}/ca.pem", tls_cert=f"{d}/client.pem", tls_key=f"{d}/client.key",
+                    timeout=30, **extra)
+
+    def test_episode_over_tls_with_a_token(self):
+        ec = self.ec
+        with ec.AgentClient(self.agent_address, **self.tls(token="alice-token")) as agent, \
+                ec.SimulatorClient(self.sim_address, **self.tls(token="alice-token")) as sim:
+            result = ec.run_episode(sim, agent, LOOK_TASK, max_steps=5)
+            self.assertEqual(result.steps, 5)
+            self.assertEqual(result.end_reason, "max_steps")
+            self.assertEqual(agent.stats().tenants["alice"].steps, 5)
+
+    def test_token_is_checked(self):
+        ec = self.ec
+        with ec.AgentClient(self.agent_address, **self.tls()) as agent:
+            with self.assertRaises(ec.ServiceError) as err:
+                agent.model_info()
+            self.assertEqual(err.exception.code.name, "UNAUTHENTICATED")
+        with ec.AgentClient(self.agent_address, **self.tls(token="mallory-token")) as agent:
+            with self.assertRaises(ec.ServiceError) as err:
+                agent.model_info()
+            self.assertEqual(err.exception.code.name, "UNAUTHENTICATED")
+            self.assertNotIn("mallory-token", str(err.exception))
+        # a session is its tenant's: another tenant's token does not find it
+        with ec.AgentClient(self.agent_address, **self.tls(token="alice-token")) as alice, \
+                ec.AgentClient(self.agent_address, **self.tls(token="bob-token")) as bob:
+            session = alice.create_session("Look at the clock.", ["Go to the desk."])
+            with self.assertRaises(ec.ServiceError) as err:
+                bob.session_info(session.id)
+            self.assertEqual(err.exception.code.name, "NOT_FOUND")
+            self.assertEqual(session.info().steps, 0)
+            session.close()
+        os.environ["EMBERT_TOKEN"] = "bob-token"
+        try:
+            with ec.SimEnv(self.sim_address, **self.tls()) as env:
+                env.reset(LOOK_TASK)
+                self.assertFalse(env.step("MoveAhead")[2])
+        finally:
+            del os.environ["EMBERT_TOKEN"]
+
+    def test_tls_is_required(self):
+        ec = self.ec
+        d = self.tmp.name
+        # no client certificate: the handshake fails; plaintext: no answer either
+        for options in (dict(tls_ca=f"{d}/ca.pem"), {}):
+            with ec.SimulatorClient(self.sim_address, token="alice-token", timeout=5,
+                                    **options) as sim:
+                with self.assertRaises(ec.ServiceError) as err:
+                    sim.list_tasks("valid_seen", limit=1)
+                self.assertEqual(err.exception.code.name, "UNAVAILABLE")
+                self.assertIn("embert-sim is unreachable", str(err.exception))
+
+
 class RecordingServerTest(unittest.TestCase):
     """A gRPC server of this file in the Agent service's place, recording what the client sends:
     the bearer token, the step indices of retried calls, and a TLS handshake."""
@@ -379,20 +494,7 @@ class RecordingServerTest(unittest.TestCase):
 
     def test_mutual_tls(self):
         d = self.tmp.name
-
-        def openssl(*args):
-            subprocess.run(["openssl", *args], check=True, capture_output=True)
-
-        openssl("req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "1", "-subj",
-                "/CN=test-ca", "-keyout", f"{d}/ca.key", "-out", f"{d}/ca.pem")
-        for name, cn in (("server", "localhost"), ("client", "client")):
-            openssl("req", "-newkey", "rsa:2048", "-nodes", "-subj", f"/CN={cn}", "-keyout",
-                    f"{d}/{name}.key", "-out", f"{d}/{name}.csr")
-            with open(f"{d}/{name}.ext", "w") as f:
-                f.write("subjectAltName=DNS:localhost,IP:127.0.0.1\n")
-            openssl("x509", "-req", "-in", f"{d}/{name}.csr", "-CA", f"{d}/ca.pem", "-CAkey",
-                    f"{d}/ca.key", "-CAcreateserial", "-days", "1", "-extfile", f"{d}/{name}.ext",
-                    "-out", f"{d}/{name}.pem")
+        make_certs(d)
 
         def read(name):
             with open(f"{d}/{name}", "rb") as f:
