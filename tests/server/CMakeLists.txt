@@ -2,7 +2,7 @@
 # embertd binary (built first) against an in-process model.
 embert_add_gtest(embert_server_tests
   SOURCES auth_test.cc call_gate_test.cc config_test.cc convert_test.cc embertd_process.cc embertd_test.cc
-          periodic_thread_test.cc quoted_value_test.cc session_registry_test.cc socket_buffers_test.cc
+          periodic_thread_test.cc quoted_value_test.cc session_registry_test.cc session_store_test.cc socket_buffers_test.cc
           stats_test.cc step_batcher_test.cc validate_test.cc
   LIBS embert_server embert_client)
 target_include_directories(embert_server_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests)

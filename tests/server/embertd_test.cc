@@ -13,6 +13,7 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <mutex>
 #include <random>
@@ -491,6 +492,170 @@ TEST_F(EmbertdTest, ARetriedStepIsAnsweredFromItsStoredResponseAndAppliedOnce) {
   EXPECT_EQ(stats.steps(), 3u);
   stub.reset();
   EXPECT_EQ(server.Stop(SIGTERM), 0) << server.Log();
+}
+
+// The outputs of two runs of one step agree bit for bit.
+void ExpectSameStep(const v1::StepResponse& a, const v1::StepResponse& b, const std::string& what) {
+  EXPECT_EQ(a.step(), b.step()) << what;
+  EXPECT_EQ(a.action(), b.action()) << what;
+  EXPECT_TRUE(SameBits(a.action_probs(), b.action_probs())) << what << ": action_probs";
+  EXPECT_TRUE(SameBits(a.object_logits(), b.object_logits())) << what << ": object_logits";
+  EXPECT_TRUE(SameBits(a.state(), b.state())) << what << ": state";
+  EXPECT_EQ(a.instruction_index(), b.instruction_index()) << what;
+  EXPECT_EQ(a.revisions_size(), b.revisions_size()) << what;
+}
+
+// Sessions in a state_dir survive a kill -9: after the restart each one's
+// retried last step is answered from its stored response, and its next steps
+// give the outputs an uninterrupted server gives, bit for bit.
+TEST_F(EmbertdTest, SessionsSurviveAKillBitForBit) {
+  constexpr int kSessions = 3, kSteps = 10, kBeforeKill = 5;
+  // the panoramas of session i, step t
+  auto panorama = [&](int i, int t) {
+    std::mt19937_64 rng(1000 * static_cast<uint64_t>(i) + static_cast<uint64_t>(t));
+    return client::RandomPanorama(Shape(), rng);
+  };
+  auto request = [&](const std::string& id, int i, int t, const v1::StepResponse* previous) {
+    v1::StepRequest r;
+    r.set_session_id(id);
+    r.set_include_tensors(true);
+    r.set_step(static_cast<uint32_t>(t));
+    *r.mutable_panorama() = panorama(i, t);
+    if (previous != nullptr) {
+      r.mutable_last_action_result()->set_action(previous->action());
+      r.mutable_last_action_result()->set_success(t % 3 != 0);
+    }
+    return r;
+  };
+  // uninterrupted, under the default (embert) policy
+  std::vector<std::vector<v1::StepResponse>> expected(kSessions, std::vector<v1::StepResponse>(kSteps));
+  {
+    EmbertdProcess plain = StartServer();
+    auto stub = Connect(plain.addresses()[0]);
+    for (int i = 0; i < kSessions; ++i) {
+      const std::string id = Create(stub.get(), CreateRequest(i));
+      for (int t = 0; t < kSteps; ++t) {
+        ASSERT_TRUE(Step(stub.get(), request(id, i, t, t > 0 ? &expected[i][t - 1] : nullptr), &expected[i][t]).ok());
+      }
+    }
+  }
+  const std::string state = testing::FreshDir("state");
+  std::vector<std::string> ids;
+  std::vector<std::vector<v1::StepResponse>> got(kSessions, std::vector<v1::StepResponse>(kSteps));
+  {
+    EmbertdProcess durable = StartServer({"--state-dir", state});
+    auto stub = Connect(durable.addresses()[0]);
+    for (int i = 0; i < kSessions; ++i) {
+      ids.push_back(Create(stub.get(), CreateRequest(i)));
+      for (int t = 0; t < kBeforeKill; ++t) {
+        ASSERT_TRUE(Step(stub.get(), request(ids[i], i, t, t > 0 ? &got[i][t - 1] : nullptr), &got[i][t]).ok());
+      }
+    }
+    EXPECT_EQ(durable.Stop(SIGKILL), 128 + SIGKILL);
+  }
+  EmbertdProcess restarted = StartServer({"--state-dir", state}, "info");
+  auto stub = Connect(restarted.addresses()[0]);
+  for (int i = 0; i < kSessions; ++i) {
+    // the client did not see the answer to its last step: it sends it again
+    const int t = kBeforeKill - 1;
+    v1::StepResponse replayed;
+    ASSERT_TRUE(Step(stub.get(), request(ids[i], i, t, t > 0 ? &got[i][t - 1] : nullptr), &replayed).ok());
+    EXPECT_EQ(replayed.SerializeAsString(), got[i][t].SerializeAsString()) << "session " << i;
+    for (int u = kBeforeKill; u < kSteps; ++u) {
+      grpc::Status s = Step(stub.get(), request(ids[i], i, u, &got[i][u - 1]), &got[i][u]);
+      ASSERT_TRUE(s.ok()) << s.error_message();
+    }
+    for (int u = 0; u < kSteps; ++u) {
+      ExpectSameStep(got[i][u], expected[i][u], "session " + std::to_string(i) + " step " + std::to_string(u));
+    }
+  }
+  v1::ServerStats stats;
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub->GetStats(&ctx, {}, &stats).ok());
+  }
+  EXPECT_EQ(stats.sessions_restored(), static_cast<uint64_t>(kSessions));
+  EXPECT_EQ(stats.steps_replayed(), static_cast<uint64_t>(kSessions));
+  EXPECT_GT(stats.state_bytes(), 0u);
+  EXPECT_NE(restarted.Log().find("event=session_restored session=" + ids[0]), std::string::npos);
+  // a closed session's log goes with it
+  {
+    grpc::ClientContext ctx;
+    v1::CloseSessionRequest close;
+    close.set_session_id(ids[0]);
+    v1::CloseSessionResponse closed;
+    ASSERT_TRUE(stub->CloseSession(&ctx, close, &closed).ok());
+  }
+  EXPECT_FALSE(std::filesystem::exists(state + "/sessions/" + ids[0] + ".log"));
+  EXPECT_TRUE(std::filesystem::exists(state + "/sessions/" + ids[1] + ".log"));
+  stub.reset();
+  EXPECT_EQ(restarted.Stop(SIGTERM), 0) << restarted.Log();
+}
+
+// A log whose tail is torn is cut back to its last good record; one whose
+// first record fails its checksum, or that is not a log at all, is dropped;
+// each is said in the log and the server starts.
+TEST_F(EmbertdTest, ATruncatedOrCorruptStateFileIsCutBackOrDroppedAndSaidSo) {
+  const std::string state = testing::FreshDir("state");
+  std::vector<std::string> ids;
+  for (const std::string durability : {"step", "interval"}) {
+    EmbertdProcess server = StartServer({"--state-dir", state, "--durability", durability});
+    auto stub = Connect(server.addresses()[0]);
+    std::mt19937_64 rng(5);
+    const std::string id = Create(stub.get(), CreateRequest(ids.size()));
+    ids.push_back(id);
+    for (int t = 0; t < 3; ++t) {
+      v1::StepRequest step;
+      step.set_session_id(id);
+      *step.mutable_panorama() = client::RandomPanorama(Shape(), rng);
+      v1::StepResponse r;
+      ASSERT_TRUE(Step(stub.get(), step, &r).ok());
+    }
+    stub.reset();
+    // interval: the records were written before each answer, so a kill loses none
+    EXPECT_EQ(server.Stop(durability == "step" ? SIGTERM : SIGKILL), durability == "step" ? 0 : 128 + SIGKILL);
+  }
+  const std::string torn = state + "/sessions/" + ids[0] + ".log";
+  const std::string corrupt = state + "/sessions/" + ids[1] + ".log";
+  std::filesystem::resize_file(torn, std::filesystem::file_size(torn) - 7);
+  {
+    std::fstream f(corrupt, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(40);
+    char c = 0;
+    f.read(&c, 1);
+    f.seekp(40);
+    c = static_cast<char>(c ^ 0x5a);
+    f.write(&c, 1);
+  }
+  { std::ofstream(state + "/sessions/" + std::string(32, 'f') + ".log") << "not a log at all"; }
+
+  EmbertdProcess server = StartServer({"--state-dir", state}, "info");
+  const std::string log = server.Log();
+  EXPECT_NE(log.find("event=session_log_repaired detail=\"" + ids[0] + ".log: a record at byte "), std::string::npos) << log;
+  EXPECT_NE(log.find("restored to step 2"), std::string::npos) << log;
+  EXPECT_NE(log.find("event=session_dropped detail=\"" + ids[1] + ".log: the record at byte 0 fails its checksum"),
+            std::string::npos)
+      << log;
+  EXPECT_NE(log.find("event=session_dropped detail=\"" + std::string(32, 'f') + ".log: no record magic at byte 0"),
+            std::string::npos)
+      << log;
+  auto stub = Connect(server.addresses()[0]);
+  auto steps_of = [&](const std::string& id, grpc::Status* status) {
+    grpc::ClientContext ctx;
+    v1::GetSessionRequest g;
+    g.set_session_id(id);
+    v1::SessionInfo info;
+    *status = stub->GetSession(&ctx, g, &info);
+    return info.steps();
+  };
+  grpc::Status s;
+  EXPECT_EQ(steps_of(ids[0], &s), 2u);
+  EXPECT_TRUE(s.ok()) << s.error_message();
+  steps_of(ids[1], &s);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_FALSE(std::filesystem::exists(corrupt));
+  stub.reset();
+  EXPECT_EQ(server.Stop(SIGTERM), 0);
 }
 
 // A failure reason this server does not know (a newer simulator's) reads as
