@@ -80,7 +80,7 @@ state::v1::SessionRecord AgentService::RecordOf(const SessionEntry& e) const {
 
 absl::Status AgentService::Persist(const SessionEntry& e) {
   if (store_ == nullptr) return absl::OkStatus();
-  absl::Status s = store_->Append(RecordOf(e));
+  absl::Status s = store_->Append(RecordOf(e));  // a temporary: moved in
   if (!s.ok()) {
     stats_.state_write_errors++;
     spdlog::error("event=state_write_failed session={} steps={} error=\"{}\"", e.id, e.policy_state.steps,

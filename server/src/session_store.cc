@@ -11,6 +11,7 @@
 #include <fstream>
 #include <sstream>
 #include <utility>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "spdlog/spdlog.h"
@@ -75,40 +76,85 @@ std::string FrameRecord(const state::v1::SessionRecord& record) {
   return frame;
 }
 
-std::vector<state::v1::SessionRecord> ParseLog(const std::string& bytes, size_t* good_bytes, std::string* error) {
-  std::vector<state::v1::SessionRecord> records;
+bool MakePatch(const std::string& base, const std::string& now, state::v1::SessionRecord* patch) {
+  if (base.size() != now.size() || now.empty()) return false;
+  // changed 64-byte blocks, runs closer than a block apart merged
+  constexpr size_t kBlock = 64;
+  std::vector<std::pair<size_t, size_t>> runs;  // [begin, end)
+  size_t changed = 0;
+  for (size_t at = 0; at < now.size(); at += kBlock) {
+    const size_t n = std::min(kBlock, now.size() - at);
+    if (std::memcmp(base.data() + at, now.data() + at, n) == 0) continue;
+    if (!runs.empty() && at - runs.back().second <= kBlock) {
+      changed += at + n - runs.back().second;
+      runs.back().second = at + n;
+    } else {
+      runs.emplace_back(at, at + n);
+      changed += n;
+    }
+  }
+  if (changed * 2 > now.size()) return false;  // not worth a patch
+  for (const auto& [begin, end] : runs) {
+    state::v1::StatePatch* p = patch->add_model_patches();
+    p->set_offset(begin);
+    p->set_data(now.data() + begin, end - begin);
+  }
+  return true;
+}
+
+ParsedLog ParseLog(const std::string& bytes) {
+  ParsedLog out;
+  std::string state;  // the model state after the records read so far
   size_t at = 0;
-  error->clear();
   while (at < bytes.size()) {
     if (bytes.size() - at < kHeaderBytes) {
-      *error = absl::StrCat("a torn record header at byte ", at);
+      out.error = absl::StrCat("a torn record header at byte ", at);
       break;
     }
     const uint32_t magic = GetU32(bytes, at), length = GetU32(bytes, at + 4), crc = GetU32(bytes, at + 8);
     if (magic != kMagic) {
-      *error = absl::StrCat("no record magic at byte ", at);
+      out.error = absl::StrCat("no record magic at byte ", at);
       break;
     }
     if (length > kMaxRecordBytes || length > bytes.size() - at - kHeaderBytes) {
-      *error = absl::StrCat("a record at byte ", at, " claims ", length, " bytes, ",
-                            bytes.size() - at - kHeaderBytes, " follow");
+      out.error = absl::StrCat("a record at byte ", at, " claims ", length, " bytes, ",
+                               bytes.size() - at - kHeaderBytes, " follow");
       break;
     }
     const std::string payload = bytes.substr(at + kHeaderBytes, length);
     if (Crc32(payload) != crc) {
-      *error = absl::StrCat("the record at byte ", at, " fails its checksum");
+      out.error = absl::StrCat("the record at byte ", at, " fails its checksum");
       break;
     }
     state::v1::SessionRecord record;
     if (!record.ParseFromString(payload) || record.format() != kSessionRecordFormat) {
-      *error = absl::StrCat("the record at byte ", at, " is not a session record of format ", kSessionRecordFormat);
+      out.error = absl::StrCat("the record at byte ", at, " is not a session record of format ", kSessionRecordFormat);
       break;
     }
-    records.push_back(std::move(record));
+    // a full record holds model_state_size bytes; a patch record none (and no patches at all
+    // when the step left the model's state as it was: a step the policy took without the network)
+    if (record.model_state().size() == record.model_state_size()) {
+      state = record.model_state();
+    } else {
+      bool fits = out.records > 0 && state.size() == record.model_state_size();
+      for (const state::v1::StatePatch& p : record.model_patches()) {
+        fits = fits && p.offset() <= state.size() && p.data().size() <= state.size() - p.offset();
+        if (fits) state.replace(p.offset(), p.data().size(), p.data());
+      }
+      if (!fits) {
+        out.error = absl::StrCat("the patch record at byte ", at, " does not fit the state before it (",
+                                 state.size(), " bytes, the patch's ", record.model_state_size(), ")");
+        break;
+      }
+    }
+    record.clear_model_patches();
+    out.last = std::move(record);
+    out.records++;
     at += kHeaderBytes + length;
   }
-  *good_bytes = at;
-  return records;
+  if (out.last.has_value()) out.last->set_model_state(std::move(state));
+  out.good_bytes = at;
+  return out;
 }
 
 absl::StatusOr<std::unique_ptr<SessionStore>> SessionStore::Open(const std::string& dir, Durability durability) {
@@ -159,7 +205,10 @@ absl::Status SessionStore::Rewrite(const std::string& path, const std::string& f
   const int fd = open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
   if (fd < 0) return absl::InternalError(absl::StrCat("state_dir: cannot create '", tmp, "': ", std::strerror(errno)));
   absl::Status s = WriteAll(fd, frame, tmp);
-  if (s.ok() && fdatasync(fd) != 0) {
+  // durability = interval syncs nothing before the answer: the rename replaces the log whole
+  // (ext4 and xfs flush a file renamed over another first), the interval thread syncs it later
+  const bool sync = durability_ == Durability::kStep;
+  if (s.ok() && sync && fdatasync(fd) != 0) {
     s = absl::InternalError(absl::StrCat("state_dir: cannot sync '", tmp, "': ", std::strerror(errno)));
   }
   close(fd);
@@ -170,26 +219,34 @@ absl::Status SessionStore::Rewrite(const std::string& path, const std::string& f
     unlink(tmp.c_str());
     return s;
   }
+  if (!sync) return absl::OkStatus();
   SyncFolder();
   absl::MutexLock l(&mu_);
   syncs_ += 2;
   return absl::OkStatus();
 }
 
-absl::Status SessionStore::Append(const state::v1::SessionRecord& record) {
+absl::Status SessionStore::Append(state::v1::SessionRecord record) {
   const std::string& id = record.session_id();
   std::shared_ptr<Log> log = LogOf(id, /*create=*/record.steps() == 0 && !record.has_last_response());
   if (log == nullptr) return absl::OkStatus();  // removed (closed or expired) before this step finished
-  const std::string frame = FrameRecord(record);
   const std::string path = PathOf(id);
   absl::MutexLock l(&log->mu);
   if (log->removed) return absl::OkStatus();
-  int64_t before = log->bytes;
-  if (log->records >= kCompactAfterRecords) {
-    // the latest record alone restores the session: the older ones go
+  const int64_t before = log->bytes;
+  std::string model_state = std::move(*record.mutable_model_state());
+  record.set_model_state_size(model_state.size());
+  const bool patched = log->records > 0 && log->records < kMaxRecords &&
+                       log->patch_bytes < static_cast<int64_t>(log->base.size()) &&
+                       MakePatch(log->base, model_state, &record);
+  if (!patched) record.set_model_state(model_state);
+  const std::string frame = FrameRecord(record);
+  if (log->records > 0 && !patched) {
+    // the patches have outgrown a full record: the log becomes the latest state alone
     if (absl::Status s = Rewrite(path, frame); !s.ok()) return s;
     log->records = 1;
     log->bytes = static_cast<int64_t>(frame.size());
+    log->patch_bytes = 0;
   } else {
     const bool first = log->records == 0;
     const int fd = open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0600);
@@ -205,7 +262,9 @@ absl::Status SessionStore::Append(const state::v1::SessionRecord& record) {
     if (durability_ == Durability::kStep && first) SyncFolder();  // the new file's name, too
     log->records++;
     log->bytes += static_cast<int64_t>(frame.size());
+    if (patched) log->patch_bytes += static_cast<int64_t>(frame.size());
   }
+  log->base = std::move(model_state);
   absl::MutexLock g(&mu_);
   bytes_ += log->bytes - before;
   if (durability_ == Durability::kStep) {
@@ -260,41 +319,44 @@ SessionStore::Loaded SessionStore::Load() {
     if (file.path().extension() != ".log") continue;
     const std::string id = file.path().stem().string();
     const std::string bytes = ReadWhole(path);
-    size_t good_bytes = 0;
-    std::string error;
-    std::vector<state::v1::SessionRecord> records = ParseLog(bytes, &good_bytes, &error);
-    if (!records.empty() && records.back().session_id() != id) {
-      error = absl::StrCat("its records are of session ", records.back().session_id());
-      records.clear();
+    ParsedLog parsed = ParseLog(bytes);
+    if (parsed.last.has_value() && parsed.last->session_id() != id) {
+      parsed.error = absl::StrCat("its records are of session ", parsed.last->session_id());
+      parsed.last.reset();
     }
-    if (records.empty()) {
-      loaded.dropped.push_back(absl::StrCat(name, ": ", error.empty() ? "no record" : error));
+    if (!parsed.last.has_value()) {
+      loaded.dropped.push_back(absl::StrCat(name, ": ", parsed.error.empty() ? "no record" : parsed.error));
       unlink(path.c_str());
       continue;
     }
-    std::string frame = FrameRecord(records.back());
-    if (!error.empty()) {
-      // cut the bad tail off: the log is the latest good record alone
+    state::v1::SessionRecord& last = *parsed.last;
+    last.set_model_state_size(last.model_state().size());
+    if (!parsed.error.empty()) {
+      // cut the bad tail off: the log is the latest good state alone
+      const std::string frame = FrameRecord(last);
       if (absl::Status s = Rewrite(path, frame); !s.ok()) {
-        loaded.dropped.push_back(absl::StrCat(name, ": ", error, "; ", s.message()));
+        loaded.dropped.push_back(absl::StrCat(name, ": ", parsed.error, "; ", s.message()));
         unlink(path.c_str());
         continue;
       }
-      loaded.repaired.push_back(absl::StrCat(name, ": ", error, "; restored to step ", records.back().steps()));
-      good_bytes = frame.size();
-      records.erase(records.begin(), records.end() - 1);
+      loaded.repaired.push_back(absl::StrCat(name, ": ", parsed.error, "; restored to step ", last.steps()));
+      parsed.records = 1;
+      parsed.good_bytes = frame.size();
     }
     std::shared_ptr<Log> log = LogOf(id, /*create=*/true);
     {
       absl::MutexLock l(&log->mu);
-      log->records = static_cast<int>(records.size());
-      log->bytes = static_cast<int64_t>(good_bytes);
+      log->records = parsed.records;
+      log->bytes = static_cast<int64_t>(parsed.good_bytes);
+      // a patch budget as good as spent: the next record past it rewrites the log
+      log->patch_bytes = parsed.records > 1 ? log->bytes : 0;
+      log->base = last.model_state();
     }
     {
       absl::MutexLock l(&mu_);
-      bytes_ += static_cast<int64_t>(good_bytes);
+      bytes_ += static_cast<int64_t>(parsed.good_bytes);
     }
-    loaded.records.push_back(std::move(records.back()));
+    loaded.records.push_back(std::move(last));
   }
   return loaded;
 }

@@ -559,7 +559,8 @@ TEST_F(EmbertdTest, SessionsSurviveAKillBitForBit) {
     // the client did not see the answer to its last step: it sends it again
     const int t = kBeforeKill - 1;
     v1::StepResponse replayed;
-    ASSERT_TRUE(Step(stub.get(), request(ids[i], i, t, t > 0 ? &got[i][t - 1] : nullptr), &replayed).ok());
+    grpc::Status again = Step(stub.get(), request(ids[i], i, t, t > 0 ? &got[i][t - 1] : nullptr), &replayed);
+    ASSERT_TRUE(again.ok()) << again.error_message() << "\n" << restarted.Log();
     EXPECT_EQ(replayed.SerializeAsString(), got[i][t].SerializeAsString()) << "session " << i;
     for (int u = kBeforeKill; u < kSteps; ++u) {
       grpc::Status s = Step(stub.get(), request(ids[i], i, u, &got[i][u - 1]), &got[i][u]);

@@ -31,39 +31,79 @@ std::string Dir() {
   return d;
 }
 
-TEST(SessionStore, ParseLogReadsFramesAndStopsAtTheFirstBadOne) {
-  std::string log = FrameRecord(Record("s", 0)) + FrameRecord(Record("s", 1));
-  size_t good = 0;
-  std::string error;
-  auto records = ParseLog(log, &good, &error);
-  ASSERT_EQ(records.size(), 2u);
-  EXPECT_EQ(good, log.size());
-  EXPECT_EQ(error, "");
-  // every cut inside the second frame keeps the first record exactly
-  const size_t first = FrameRecord(Record("s", 0)).size();
-  for (size_t cut = first + 1; cut < log.size(); cut += 97) {
-    records = ParseLog(log.substr(0, cut), &good, &error);
-    ASSERT_EQ(records.size(), 1u) << cut;
-    EXPECT_EQ(good, first);
-    EXPECT_NE(error, "");
-  }
-  std::string flipped = log;
-  flipped[first + 20] ^= 1;
-  records = ParseLog(flipped, &good, &error);
-  EXPECT_EQ(records.size(), 1u);
-  EXPECT_NE(error.find("fails its checksum"), std::string::npos) << error;
+// a model state whose step t changed one 4 KB slot, as a ring memory does
+std::string State(int t) {
+  std::string s(64 * 1024, '\0');
+  for (int k = 0; k <= t; ++k) s.replace(static_cast<size_t>(k % 16) * 4096, 4096, 4096, static_cast<char>('a' + k % 26));
+  return s;
 }
 
-TEST(SessionStore, LogsAreCompactedRemovedForGoodAndLoadedBack) {
+TEST(SessionStore, ParseLogAppliesPatchesAndStopsAtTheFirstBadRecord) {
+  state::v1::SessionRecord full = Record("s", 0), patch = Record("s", 1);
+  full.set_model_state(State(0));
+  full.set_model_state_size(State(0).size());
+  patch.clear_model_state();
+  patch.set_model_state_size(State(1).size());
+  ASSERT_TRUE(MakePatch(State(0), State(1), &patch));
+  ASSERT_EQ(patch.model_patches_size(), 1);
+  EXPECT_EQ(patch.model_patches(0).offset(), 4096u);
+  EXPECT_EQ(patch.model_patches(0).data().size(), 4096u);
+  const std::string first = FrameRecord(full);
+  const std::string log = first + FrameRecord(patch);
+  ParsedLog parsed = ParseLog(log);
+  ASSERT_TRUE(parsed.last.has_value());
+  EXPECT_EQ(parsed.records, 2);
+  EXPECT_EQ(parsed.good_bytes, log.size());
+  EXPECT_EQ(parsed.error, "");
+  EXPECT_EQ(parsed.last->steps(), 1u);
+  EXPECT_EQ(parsed.last->model_state(), State(1));
+  // every cut inside the second record gives the first state exactly
+  for (size_t cut = first.size() + 1; cut < log.size(); cut += 397) {
+    parsed = ParseLog(log.substr(0, cut));
+    ASSERT_EQ(parsed.records, 1) << cut;
+    EXPECT_EQ(parsed.good_bytes, first.size());
+    EXPECT_EQ(parsed.last->model_state(), State(0));
+    EXPECT_NE(parsed.error, "");
+  }
+  std::string flipped = log;
+  flipped[first.size() + 20] ^= 1;
+  parsed = ParseLog(flipped);
+  EXPECT_EQ(parsed.records, 1);
+  EXPECT_NE(parsed.error.find("fails its checksum"), std::string::npos) << parsed.error;
+  // a patch with no full record before it restores nothing
+  parsed = ParseLog(FrameRecord(patch));
+  EXPECT_FALSE(parsed.last.has_value());
+  EXPECT_NE(parsed.error.find("does not fit the state before it"), std::string::npos) << parsed.error;
+  // a step that changed nothing is a patch of no ranges
+  state::v1::SessionRecord same = Record("s", 2);
+  same.clear_model_state();
+  same.set_model_state_size(State(1).size());
+  ASSERT_TRUE(MakePatch(State(1), State(1), &same));
+  EXPECT_EQ(same.model_patches_size(), 0);
+  parsed = ParseLog(log + FrameRecord(same));
+  EXPECT_EQ(parsed.records, 3);
+  EXPECT_EQ(parsed.last->model_state(), State(1));
+  // a change of most of the state is not worth a patch
+  state::v1::SessionRecord unused;
+  EXPECT_FALSE(MakePatch(State(0), std::string(State(0).size(), 'z'), &unused));
+  EXPECT_FALSE(MakePatch(State(0), State(0) + "x", &unused));
+}
+
+TEST(SessionStore, LogsArePatchedCompactedRemovedForGoodAndLoadedBack) {
   const std::string dir = Dir();
+  constexpr int kSteps = 40;
   {
     auto store = SessionStore::Open(dir, Durability::kStep);
     ASSERT_TRUE(store.ok()) << store.status();
-    for (int t = 0; t <= 2 * kCompactAfterRecords + 1; ++t) ASSERT_TRUE((*store)->Append(Record("a", t)).ok());
+    for (int t = 0; t <= kSteps; ++t) {
+      state::v1::SessionRecord r = Record("a", t);
+      r.set_model_state(State(t));
+      ASSERT_TRUE((*store)->Append(r).ok());
+    }
     ASSERT_TRUE((*store)->Append(Record("b", 0)).ok());
+    // a full record, and patches that together stay within another one
     const auto size = std::filesystem::file_size(dir + "/sessions/a.log");
-    // never more than kCompactAfterRecords snapshots in a log
-    EXPECT_LE(size, kCompactAfterRecords * FrameRecord(Record("a", 2 * kCompactAfterRecords + 1)).size());
+    EXPECT_LT(size, 2 * State(0).size() + 4096 + 1024);
     EXPECT_EQ((*store)->bytes(), static_cast<int64_t>(size + std::filesystem::file_size(dir + "/sessions/b.log")));
     // a step that finishes after its session was closed does not bring the log back
     (*store)->Remove("b");
@@ -76,13 +116,22 @@ TEST(SessionStore, LogsAreCompactedRemovedForGoodAndLoadedBack) {
   SessionStore::Loaded loaded = (*store)->Load();
   ASSERT_EQ(loaded.records.size(), 1u);
   EXPECT_EQ(loaded.records[0].session_id(), "a");
-  EXPECT_EQ(loaded.records[0].steps(), static_cast<uint32_t>(2 * kCompactAfterRecords + 1));
+  EXPECT_EQ(loaded.records[0].steps(), static_cast<uint32_t>(kSteps));
+  EXPECT_EQ(loaded.records[0].model_state(), State(kSteps));
   EXPECT_TRUE(loaded.repaired.empty());
   EXPECT_TRUE(loaded.dropped.empty());
-  // appends go on after a load
-  ASSERT_TRUE((*store)->Append(Record("a", 2 * kCompactAfterRecords + 2)).ok());
+  // appends go on after a load, and load back again
+  state::v1::SessionRecord next = Record("a", kSteps + 1);
+  next.set_model_state(State(kSteps + 1));
+  ASSERT_TRUE((*store)->Append(next).ok());
   (*store)->Sync();
   EXPECT_EQ((*store)->syncs(), 1);
+  store->reset();
+  auto again = SessionStore::Open(dir, Durability::kStep);
+  ASSERT_TRUE(again.ok());
+  loaded = (*again)->Load();
+  ASSERT_EQ(loaded.records.size(), 1u);
+  EXPECT_EQ(loaded.records[0].model_state(), State(kSteps + 1));
 }
 
 TEST(SessionStore, OpenSaysWhyAFolderCannotBeUsed) {

@@ -4,19 +4,23 @@
 //
 //   u32 magic "EMBS" | u32 payload length | u32 CRC-32 of the payload | payload
 //
-// the payload being a state::v1::SessionRecord with the session's whole state
-// after an acknowledged step (or its creation). Records are appended; a log
-// that reaches kCompactAfterRecords is rewritten (to a temporary file, synced,
-// then renamed over it) with its latest record alone, so a log holds at most
-// that many snapshots. At start-up the latest record whose frame and checksum
-// are good restores the session; a torn or corrupt tail is cut off, a log
-// with no good record is removed, each with a log line, and nothing stops the
-// start-up.
+// the payload being a state::v1::SessionRecord with the session's state after
+// an acknowledged step (or its creation). A log starts with a full record;
+// each later one carries the byte ranges of the model state that changed
+// (the memory slot the step wrote, mostly) and the rest whole. When a log's
+// patches together outgrow its full record, or it holds kMaxRecords, it is
+// rewritten (to a temporary file, then renamed over it) as one full record of
+// the latest state. At start-up the state after the last record whose frame
+// and checksum are good restores the session; a torn or corrupt tail is cut
+// off, a log with no good record is removed, each with a log line, and
+// nothing stops the start-up. The store holds each session's last written
+// model state in memory, the base of its next patch.
 #ifndef EMBERT_SERVER_SESSION_STORE_H_
 #define EMBERT_SERVER_SESSION_STORE_H_
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -31,7 +35,7 @@
 namespace embert::server {
 
 inline constexpr uint32_t kSessionRecordFormat = 1;
-inline constexpr int kCompactAfterRecords = 8;
+inline constexpr int kMaxRecords = 1024;
 // A frame longer than this is corrupt (a session's state is far smaller).
 inline constexpr uint32_t kMaxRecordBytes = 1u << 30;
 
@@ -54,7 +58,7 @@ class SessionStore {
   // when this returns, and on disk too under Durability::kStep. A session
   // removed meanwhile is not written again (a step that finishes after its
   // session was closed). INTERNAL naming the file on an I/O error.
-  absl::Status Append(const state::v1::SessionRecord& record);
+  absl::Status Append(state::v1::SessionRecord record);
 
   // Removes the session's log (close, expiry, a record that cannot be restored).
   void Remove(const std::string& id);
@@ -81,6 +85,8 @@ class SessionStore {
     bool removed ABSL_GUARDED_BY(mu) = false;
     int records ABSL_GUARDED_BY(mu) = 0;
     int64_t bytes ABSL_GUARDED_BY(mu) = 0;
+    int64_t patch_bytes ABSL_GUARDED_BY(mu) = 0;  // written as patches since the full record
+    std::string base ABSL_GUARDED_BY(mu);          // the model state the log holds now
   };
 
   SessionStore(std::string dir, Durability durability) : dir_(std::move(dir)), durability_(durability) {}
@@ -100,11 +106,25 @@ class SessionStore {
   int64_t syncs_ ABSL_GUARDED_BY(mu_) = 0;
 };
 
-// One framed record, and the records of a log's bytes: the good ones in
-// order, *good_bytes how far they reach, *error why reading stopped before
-// the end ("" when it did not).
+// One framed record.
 std::string FrameRecord(const state::v1::SessionRecord& record);
-std::vector<state::v1::SessionRecord> ParseLog(const std::string& bytes, size_t* good_bytes, std::string* error);
+
+// Adds to `patch` the ranges where model state `now` differs from `base`.
+// Returns false (adding nothing) when the sizes differ or the ranges would
+// cover more than half of it (a full record is then as good).
+bool MakePatch(const std::string& base, const std::string& now, state::v1::SessionRecord* patch);
+
+// Reads a log's bytes: the state after its last good record (model_state
+// whole; nullopt when there is none), in *records how many were good, in
+// *good_bytes how far they reach, in *error why reading stopped before the
+// end ("" when it did not).
+struct ParsedLog {
+  std::optional<state::v1::SessionRecord> last;
+  int records = 0;
+  size_t good_bytes = 0;
+  std::string error;
+};
+ParsedLog ParseLog(const std::string& bytes);
 
 }  // namespace embert::server
 
