@@ -95,6 +95,10 @@ absl::StatusOr<std::shared_ptr<grpc::Channel>> MakeChannel(const std::string& ad
   // a panorama in one write on Unix sockets, as on TCP loopback (socket_buffers.h)
   rpc::SetUnixSendBuffer(&args);
   if (options.own_connection) args.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
+  // a restarted daemon is reached again within a fraction of a second, not gRPC's default 1 s to 120 s
+  args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 100);
+  args.SetInt(GRPC_ARG_MIN_RECONNECT_BACKOFF_MS, 100);
+  args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 2000);
   const ChannelSecurity& security = options.security != nullptr ? *options.security : DefaultChannelSecurity();
   absl::StatusOr<std::shared_ptr<grpc::ChannelCredentials>> credentials = Credentials(security, is_unix);
   if (!credentials.ok()) return credentials.status();
@@ -121,6 +125,25 @@ std::string DefaultServerAddress() {
 std::string DefaultSimAddress() {
   const char* env = std::getenv("EMBERT_SIM");
   return env != nullptr && *env != '\0' ? env : kDefaultSimAddress;
+}
+
+grpc::Status CallWithRetries(const RetryPolicy& policy, absl::Duration timeout,
+                             const std::function<grpc::Status(grpc::ClientContext*)>& call, int* retries) {
+  const absl::Time give_up = absl::Now() + policy.budget;
+  absl::Duration backoff = policy.initial_backoff;
+  for (int attempt = 0;; ++attempt) {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(absl::ToChronoTime(absl::Now() + timeout));
+    // a retry waits for the daemon to come back (within its deadline) instead of failing fast
+    if (attempt > 0) ctx.set_wait_for_ready(true);
+    grpc::Status s = call(&ctx);
+    const bool transient =
+        s.error_code() == grpc::StatusCode::UNAVAILABLE || s.error_code() == grpc::StatusCode::DEADLINE_EXCEEDED;
+    if (!transient || absl::Now() + backoff >= give_up) return s;
+    absl::SleepFor(backoff);
+    backoff = std::min(2 * backoff, policy.max_backoff);
+    if (retries != nullptr) ++*retries;
+  }
 }
 
 absl::Status FromGrpcStatus(const grpc::Status& status) {

@@ -146,10 +146,11 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
   create.set_include_frames(o.frames);
   v1::CreateEpisodeResponse episode;
   {
-    grpc::ClientContext ctx;
-    SetDeadline(&ctx, ep.rpc_timeout);
     absl::Time t0 = absl::Now();
-    grpc::Status s = ep.sim->CreateEpisode(&ctx, create, &episode);
+    // a duplicate created by a retry is never used and expires
+    grpc::Status s = CallWithRetries(
+        ep.retry, ep.rpc_timeout, [&](grpc::ClientContext* ctx) { return ep.sim->CreateEpisode(ctx, create, &episode); },
+        &result.retries);
     result.time.sim_call_ms += absl::ToDoubleMilliseconds(absl::Now() - t0);
     if (!s.ok()) return Named("embert-sim", s);
   }
@@ -169,10 +170,10 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
       (*r.mutable_options()->mutable_policy_options())[key] = value;
     }
     v1::CreateSessionResponse session;
-    grpc::ClientContext ctx;
-    SetDeadline(&ctx, ep.rpc_timeout);
     absl::Time t0 = absl::Now();
-    grpc::Status s = ep.agent->CreateSession(&ctx, r, &session);
+    grpc::Status s = CallWithRetries(
+        ep.retry, ep.rpc_timeout, [&](grpc::ClientContext* ctx) { return ep.agent->CreateSession(ctx, r, &session); },
+        &result.retries);
     result.time.agent_call_ms += absl::ToDoubleMilliseconds(absl::Now() - t0);
     if (!s.ok()) return Named("embertd", s);
     cleanup.session_id = session.session_id();
@@ -207,10 +208,10 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
       step.set_include_tensors(o.details);
       step.set_step(static_cast<uint32_t>(i));  // one Step per Act: a retry could not apply it twice
       v1::StepResponse out;
-      grpc::ClientContext ctx;
-      SetDeadline(&ctx, ep.rpc_timeout);
       absl::Time t0 = absl::Now();
-      grpc::Status s = ep.agent->Step(&ctx, step, &out);
+      grpc::Status s = CallWithRetries(
+          ep.retry, ep.rpc_timeout, [&](grpc::ClientContext* ctx) { return ep.agent->Step(ctx, step, &out); },
+          &result.retries);
       result.time.agent_call_ms += absl::ToDoubleMilliseconds(absl::Now() - t0);
       if (!s.ok()) return Named("embertd", s);
       const v1::StepTiming& t = out.timing();
@@ -252,10 +253,10 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
       v1::GetExpertActionRequest r;
       r.set_episode_id(cleanup.episode_id);
       v1::GetExpertActionResponse out;
-      grpc::ClientContext ctx;
-      SetDeadline(&ctx, ep.rpc_timeout);
       absl::Time t0 = absl::Now();
-      grpc::Status s = ep.sim->GetExpertAction(&ctx, r, &out);
+      grpc::Status s = CallWithRetries(
+          ep.retry, ep.rpc_timeout, [&](grpc::ClientContext* ctx) { return ep.sim->GetExpertAction(ctx, r, &out); },
+          &result.retries);
       result.time.sim_call_ms += absl::ToDoubleMilliseconds(absl::Now() - t0);
       if (!s.ok()) return Named("embert-sim", s);
       req.set_action(out.action());
@@ -285,11 +286,15 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
     rec.interaction = IsInteraction(req.action());
     if (rec.action.empty()) rec.action = v1::Action_Name(req.action());
     {
-      grpc::ClientContext ctx;
-      SetDeadline(&ctx, ep.rpc_timeout);
+      req.set_step(static_cast<uint32_t>(i));  // a retry could not apply the action twice
       absl::Time t0 = absl::Now();
-      act.Clear();
-      grpc::Status s = ep.sim->Act(&ctx, req, &act);
+      grpc::Status s = CallWithRetries(
+          ep.retry, ep.rpc_timeout,
+          [&](grpc::ClientContext* ctx) {
+            act.Clear();
+            return ep.sim->Act(ctx, req, &act);
+          },
+          &result.retries);
       result.time.sim_call_ms += absl::ToDoubleMilliseconds(absl::Now() - t0);
       if (!s.ok()) return Named("embert-sim", s);
     }

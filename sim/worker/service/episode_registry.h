@@ -15,6 +15,7 @@
 #include "absl/status/statusor.h"
 #include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
+#include "embert/v1/sim.pb.h"
 #include "service/episode.h"
 
 namespace embert::sim_worker {
@@ -28,6 +29,8 @@ struct EpisodeEntry {
 
   absl::Mutex mu;  // held for the whole of a call on this episode
   std::unique_ptr<Episode> episode ABSL_GUARDED_BY(mu);
+  // the response of the last Act, for a retry of it (ActRequest.step)
+  std::unique_ptr<v1::ActResponse> last_act ABSL_GUARDED_BY(mu);
 
   // guarded by the registry's mutex
   absl::Time last_used;

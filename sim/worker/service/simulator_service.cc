@@ -175,6 +175,22 @@ absl::Status SimulatorService::DoAct(const v1::ActRequest& r, const std::string&
   EpisodeEntry& entry = call.entry();
   absl::MutexLock l(&entry.mu);
   Episode& e = *entry.episode;
+  if (r.has_step()) {
+    const uint32_t next = static_cast<uint32_t>(e.steps());
+    if (r.step() + 1 == next && entry.last_act != nullptr) {
+      // a retry of the action just applied: its answer again, the world unchanged
+      const v1::ServerTiming timing = out->timing();
+      *out = *entry.last_act;
+      *out->mutable_timing() = timing;
+      stats_.acts_replayed++;
+      spdlog::info("event=act_replayed episode={} step={}", entry.id, r.step());
+      return absl::OkStatus();
+    }
+    if (r.step() != next) {
+      return absl::FailedPreconditionError(absl::StrCat("step = ", r.step(), ", but the episode's next step is ", next,
+                                                        next > 0 ? absl::StrCat(" (", next - 1, " repeats the last)") : ""));
+    }
+  }
   const sim::PixelMask* mask = checked->mask ? &*checked->mask : nullptr;
   const absl::Time t0 = absl::Now();
   auto outcome = e.Act(checked->type, r.object_id(), mask);
@@ -207,6 +223,7 @@ absl::Status SimulatorService::DoAct(const v1::ActRequest& r, const std::string&
     spdlog::info("event=episode_done episode={} end={} steps={} success={}", entry.id,
                  EndReasonName(outcome->end_reason), e.steps(), goal.success());
   }
+  entry.last_act = std::make_unique<v1::ActResponse>(*out);  // for a retry of this action
   return absl::OkStatus();
 }
 

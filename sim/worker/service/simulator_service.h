@@ -34,6 +34,7 @@ struct SimServiceConfig {
 struct SimServiceStats {
   std::atomic<uint64_t> episodes_created{0}, episodes_closed{0}, episodes_expired{0};
   std::atomic<uint64_t> steps{0}, failed_steps{0}, invalid_requests{0};
+  std::atomic<uint64_t> acts_replayed{0};  // retried Acts answered from the stored response
 };
 
 // Every method of embert.v1.Simulator as a raw callback method.

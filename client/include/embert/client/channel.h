@@ -4,6 +4,7 @@
 
 #include <grpcpp/grpcpp.h>
 
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -58,6 +59,23 @@ inline constexpr char kDefaultServerAddress[] = "127.0.0.1:50051";
 inline constexpr char kDefaultSimAddress[] = "127.0.0.1:50061";
 std::string DefaultServerAddress();
 std::string DefaultSimAddress();
+
+// How a client retries a call that may not have been answered: UNAVAILABLE
+// and DEADLINE_EXCEEDED (a daemon restarting, a connection lost), with capped
+// exponential backoff, until `budget` has passed since the first attempt.
+// Retried attempts wait for the channel to reconnect (wait_for_ready).
+struct RetryPolicy {
+  absl::Duration initial_backoff = absl::Milliseconds(100);
+  absl::Duration max_backoff = absl::Seconds(2);
+  absl::Duration budget = absl::Seconds(60);  // zero: no retries
+};
+
+// Runs `call` with a fresh context whose deadline is `timeout` after each
+// attempt starts, retrying as `policy` says; `*retries` (when given) grows
+// by the attempts after the first. Only for calls that are safe to repeat
+// (Step and Act with their index, reads, creations whose duplicate expires).
+grpc::Status CallWithRetries(const RetryPolicy& policy, absl::Duration timeout,
+                             const std::function<grpc::Status(grpc::ClientContext*)>& call, int* retries = nullptr);
 
 // grpc::Status -> absl::Status, code for code.
 absl::Status FromGrpcStatus(const grpc::Status& status);

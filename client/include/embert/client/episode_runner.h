@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "embert/client/channel.h"
 #include "embert/v1/agent.grpc.pb.h"
 #include "embert/v1/sim.grpc.pb.h"
 
@@ -39,6 +40,9 @@ struct Endpoints {
   v1::Agent::Stub* agent = nullptr;
   ModelLimits model;
   absl::Duration rpc_timeout = absl::Seconds(60);
+  // calls that fail with UNAVAILABLE or DEADLINE_EXCEEDED are retried (Step and Act
+  // with their index, so a retry never applies one twice)
+  RetryPolicy retry;
 };
 
 // Reads the model's limits; FAILED_PRECONDITION when its visual_feature_dim
@@ -125,6 +129,7 @@ struct EpisodeRunResult {
   std::map<std::string, int> revision_details;
   std::map<std::string, int> failed_actions;  // "MoveAhead blocked" -> failed steps
   int acts = 0;           // Act calls, the final Stop included
+  int retries = 0;        // calls repeated after UNAVAILABLE or DEADLINE_EXCEEDED (RetryPolicy)
   TimeSplit time;
   std::vector<StepRecord> trajectory;
 };
