@@ -18,7 +18,7 @@ target_link_libraries(embert_server
   PUBLIC embert_model embert_policy embert_proto embert_rpc gRPC::grpc++ CLI11::CLI11
          absl::status absl::statusor absl::synchronization absl::time absl::flat_hash_map
          absl::flat_hash_set absl::strings
-  PRIVATE embert_version spdlog::spdlog nlohmann_json::nlohmann_json ZLIB::ZLIB
+  PRIVATE embert_version spdlog::spdlog nlohmann_json::nlohmann_json
           gRPC::grpc++_reflection)
 embert_target_defaults(embert_server)
 

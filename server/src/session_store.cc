@@ -1,79 +1,22 @@
 #include "embert/server/session_store.h"
 
-#include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
-#include <zlib.h>
 
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
-#include <sstream>
 #include <utility>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "embert/rpc/record_log.h"
 #include "spdlog/spdlog.h"
 
 namespace embert::server {
-namespace {
-
-constexpr uint32_t kMagic = 0x53424d45;  // "EMBS" little-endian
-constexpr size_t kHeaderBytes = 12;
-
-void PutU32(std::string* out, uint32_t v) {
-  for (int i = 0; i < 4; ++i) out->push_back(static_cast<char>((v >> (8 * i)) & 0xff));
-}
-
-uint32_t GetU32(const std::string& in, size_t at) {
-  uint32_t v = 0;
-  for (int i = 0; i < 4; ++i) v |= static_cast<uint32_t>(static_cast<unsigned char>(in[at + i])) << (8 * i);
-  return v;
-}
-
-uint32_t Crc32(const std::string& bytes) {
-  uLong crc = crc32(0L, Z_NULL, 0);
-  const auto* data = reinterpret_cast<const Bytef*>(bytes.data());
-  size_t left = bytes.size();
-  while (left > 0) {  // crc32 takes a uInt length
-    const uInt n = static_cast<uInt>(std::min<size_t>(left, 1u << 30));
-    crc = crc32(crc, data, n);
-    data += n;
-    left -= n;
-  }
-  return static_cast<uint32_t>(crc);
-}
-
-absl::Status WriteAll(int fd, const std::string& bytes, const std::string& path) {
-  size_t done = 0;
-  while (done < bytes.size()) {
-    const ssize_t n = write(fd, bytes.data() + done, bytes.size() - done);
-    if (n < 0 && errno == EINTR) continue;
-    if (n < 0) return absl::InternalError(absl::StrCat("state_dir: cannot write '", path, "': ", std::strerror(errno)));
-    done += static_cast<size_t>(n);
-  }
-  return absl::OkStatus();
-}
-
-std::string ReadWhole(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-}  // namespace
 
 std::string FrameRecord(const state::v1::SessionRecord& record) {
-  const std::string payload = record.SerializeAsString();
-  std::string frame;
-  frame.reserve(kHeaderBytes + payload.size());
-  PutU32(&frame, kMagic);
-  PutU32(&frame, static_cast<uint32_t>(payload.size()));
-  PutU32(&frame, Crc32(payload));
-  frame += payload;
-  return frame;
+  return rpc::FrameRecord(record.SerializeAsString());
 }
 
 bool MakePatch(const std::string& base, const std::string& now, state::v1::SessionRecord* patch) {
@@ -104,28 +47,10 @@ bool MakePatch(const std::string& base, const std::string& now, state::v1::Sessi
 
 ParsedLog ParseLog(const std::string& bytes) {
   ParsedLog out;
+  std::vector<std::string> payloads = rpc::ParseFrames(bytes, &out.good_bytes, &out.error);
   std::string state;  // the model state after the records read so far
-  size_t at = 0;
-  while (at < bytes.size()) {
-    if (bytes.size() - at < kHeaderBytes) {
-      out.error = absl::StrCat("a torn record header at byte ", at);
-      break;
-    }
-    const uint32_t magic = GetU32(bytes, at), length = GetU32(bytes, at + 4), crc = GetU32(bytes, at + 8);
-    if (magic != kMagic) {
-      out.error = absl::StrCat("no record magic at byte ", at);
-      break;
-    }
-    if (length > kMaxRecordBytes || length > bytes.size() - at - kHeaderBytes) {
-      out.error = absl::StrCat("a record at byte ", at, " claims ", length, " bytes, ",
-                               bytes.size() - at - kHeaderBytes, " follow");
-      break;
-    }
-    const std::string payload = bytes.substr(at + kHeaderBytes, length);
-    if (Crc32(payload) != crc) {
-      out.error = absl::StrCat("the record at byte ", at, " fails its checksum");
-      break;
-    }
+  size_t at = 0;      // where the record being read starts
+  for (const std::string& payload : payloads) {
     state::v1::SessionRecord record;
     if (!record.ParseFromString(payload) || record.format() != kSessionRecordFormat) {
       out.error = absl::StrCat("the record at byte ", at, " is not a session record of format ", kSessionRecordFormat);
@@ -150,10 +75,10 @@ ParsedLog ParseLog(const std::string& bytes) {
     record.clear_model_patches();
     out.last = std::move(record);
     out.records++;
-    at += kHeaderBytes + length;
+    at += rpc::kRecordHeaderBytes + payload.size();
   }
   if (out.last.has_value()) out.last->set_model_state(std::move(state));
-  out.good_bytes = at;
+  out.good_bytes = std::min(out.good_bytes, at);
   return out;
 }
 
@@ -184,43 +109,17 @@ std::shared_ptr<SessionStore::Log> SessionStore::LogOf(const std::string& id, bo
   return log;
 }
 
-void SessionStore::SyncFolder() {
-  const int fd = open(dir_.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (fd < 0) return;
-  fsync(fd);
-  close(fd);
-}
-
 void SessionStore::SyncFile(const std::string& path) {
-  const int fd = open(path.c_str(), O_WRONLY | O_CLOEXEC);
-  if (fd < 0) return;  // removed since it was written
-  fdatasync(fd);
-  close(fd);
+  if (!rpc::SyncPath(path)) return;  // removed since it was written
   absl::MutexLock l(&mu_);
   ++syncs_;
 }
 
 absl::Status SessionStore::Rewrite(const std::string& path, const std::string& frame) {
-  const std::string tmp = path + ".tmp";
-  const int fd = open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
-  if (fd < 0) return absl::InternalError(absl::StrCat("state_dir: cannot create '", tmp, "': ", std::strerror(errno)));
-  absl::Status s = WriteAll(fd, frame, tmp);
-  // durability = interval syncs nothing before the answer: the rename replaces the log whole
-  // (ext4 and xfs flush a file renamed over another first), the interval thread syncs it later
+  // durability = interval syncs nothing before the answer; the interval thread syncs it later
   const bool sync = durability_ == Durability::kStep;
-  if (s.ok() && sync && fdatasync(fd) != 0) {
-    s = absl::InternalError(absl::StrCat("state_dir: cannot sync '", tmp, "': ", std::strerror(errno)));
-  }
-  close(fd);
-  if (s.ok() && rename(tmp.c_str(), path.c_str()) != 0) {
-    s = absl::InternalError(absl::StrCat("state_dir: cannot rename '", tmp, "': ", std::strerror(errno)));
-  }
-  if (!s.ok()) {
-    unlink(tmp.c_str());
-    return s;
-  }
+  if (absl::Status s = rpc::ReplaceFile(path, frame, sync); !s.ok()) return s;
   if (!sync) return absl::OkStatus();
-  SyncFolder();
   absl::MutexLock l(&mu_);
   syncs_ += 2;
   return absl::OkStatus();
@@ -248,18 +147,7 @@ absl::Status SessionStore::Append(state::v1::SessionRecord record) {
     log->bytes = static_cast<int64_t>(frame.size());
     log->patch_bytes = 0;
   } else {
-    const bool first = log->records == 0;
-    const int fd = open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0600);
-    if (fd < 0) {
-      return absl::InternalError(absl::StrCat("state_dir: cannot open '", path, "': ", std::strerror(errno)));
-    }
-    absl::Status s = WriteAll(fd, frame, path);
-    if (s.ok() && durability_ == Durability::kStep && fdatasync(fd) != 0) {
-      s = absl::InternalError(absl::StrCat("state_dir: cannot sync '", path, "': ", std::strerror(errno)));
-    }
-    close(fd);
-    if (!s.ok()) return s;
-    if (durability_ == Durability::kStep && first) SyncFolder();  // the new file's name, too
+    if (absl::Status s = rpc::AppendToFile(path, frame, durability_ == Durability::kStep); !s.ok()) return s;
     log->records++;
     log->bytes += static_cast<int64_t>(frame.size());
     if (patched) log->patch_bytes += static_cast<int64_t>(frame.size());
@@ -318,7 +206,7 @@ SessionStore::Loaded SessionStore::Load() {
     }
     if (file.path().extension() != ".log") continue;
     const std::string id = file.path().stem().string();
-    const std::string bytes = ReadWhole(path);
+    const std::string bytes = rpc::ReadFileBytes(path);
     ParsedLog parsed = ParseLog(bytes);
     if (parsed.last.has_value() && parsed.last->session_id() != id) {
       parsed.error = absl::StrCat("its records are of session ", parsed.last->session_id());

@@ -1,10 +1,7 @@
 // Durable sessions: embertd's state_dir (docs/operations.md, Durable sessions).
 //
-// Each session has a log, <state_dir>/sessions/<id>.log, of framed records:
-//
-//   u32 magic "EMBS" | u32 payload length | u32 CRC-32 of the payload | payload
-//
-// the payload being a state::v1::SessionRecord with the session's state after
+// Each session has a log, <state_dir>/sessions/<id>.log, of framed records
+// (rpc/record_log.h), the payload being a state::v1::SessionRecord with the session's state after
 // an acknowledged step (or its creation). A log starts with a full record;
 // each later one carries the byte ranges of the model state that changed
 // (the memory slot the step wrote, mostly) and the rest whole. When a log's
@@ -36,8 +33,6 @@ namespace embert::server {
 
 inline constexpr uint32_t kSessionRecordFormat = 1;
 inline constexpr int kMaxRecords = 1024;
-// A frame longer than this is corrupt (a session's state is far smaller).
-inline constexpr uint32_t kMaxRecordBytes = 1u << 30;
 
 enum class Durability {
   kStep,      // every record is fsynced before the step is answered
@@ -95,7 +90,6 @@ class SessionStore {
   // Writes `frame` as the whole of `path` (temporary file, fsync, rename, fsync of the folder).
   absl::Status Rewrite(const std::string& path, const std::string& frame);
   void SyncFile(const std::string& path);
-  void SyncFolder();
 
   const std::string dir_;  // <state_dir>/sessions
   const Durability durability_;
