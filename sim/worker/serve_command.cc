@@ -34,6 +34,7 @@ struct ServeFlags {
   std::string log_level = "info";
   int shutdown_grace_s = 10;
   std::string tls_cert, tls_key, tls_client_ca, unix_socket_group, auth_tokens_file;
+  std::string state_dir, durability = "step";
   int tenant_max_episodes = 0;
 };
 
@@ -65,6 +66,8 @@ int RunServe(const ServeFlags& f) {
   config.service.tenant_max_episodes = f.tenant_max_episodes;
   config.security = {f.tls_cert, f.tls_key, f.tls_client_ca, f.unix_socket_group};
   config.auth_tokens_file = f.auth_tokens_file;
+  config.service.state_dir = f.state_dir;
+  config.durability = f.durability;
   auto platform = sim::render::ParseEglPlatform(f.platform);
   if (!platform.ok()) {
     std::fprintf(stderr, "embert-sim serve: --platform: %s\n",
@@ -157,6 +160,12 @@ void AddServeCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--auth-tokens-file", flags->auth_tokens_file,
                   "Tenants, one `NAME SHA256HEX` a line: calls need `authorization: Bearer TOKEN`; re-read on "
                   "SIGHUP");
+  cmd->add_option("--state-dir", flags->state_dir,
+                  "Folder where episodes are kept across restarts and crashes (rebuilt by replay)");
+  cmd->add_option("--durability", flags->durability,
+                  "step (fdatasync each action before answering) or interval (the kernel syncs)")
+      ->check(CLI::IsMember({"step", "interval"}))
+      ->capture_default_str();
   cmd->add_option("--tenant-max-episodes", flags->tenant_max_episodes,
                   "Most episodes one tenant holds (0: --max-episodes)")
       ->check(CLI::Range(0, 100000))

@@ -15,3 +15,9 @@ embert_add_gtest(embert_security_tests
   SOURCES security_test.cc daemon.cc
   LIBS embert_client embert_proto absl::strings absl::time)
 add_dependencies(embert_security_tests embertd embert-sim embert)
+
+# kill -9 of both daemons in the middle of an evaluation: every episode as if nothing happened
+embert_add_gtest(embert_durability_tests
+  SOURCES durability_test.cc daemon.cc
+  LIBS nlohmann_json::nlohmann_json absl::status absl::statusor absl::strings absl::time)
+add_dependencies(embert_durability_tests embertd embert-sim embert)

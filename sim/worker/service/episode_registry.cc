@@ -53,9 +53,9 @@ absl::flat_hash_map<std::string, int> EpisodeRegistry::TenantCounts() const {
 }
 
 std::shared_ptr<EpisodeEntry> EpisodeRegistry::Add(const std::string& tenant, std::unique_ptr<Episode> episode,
-                                                   absl::Duration idle_timeout, bool labels) {
+                                                   absl::Duration idle_timeout, bool labels, const std::string& id) {
   auto entry = std::make_shared<EpisodeEntry>();
-  entry->id = rpc::NewRandomId();
+  entry->id = id.empty() ? rpc::NewRandomId() : id;
   entry->tenant = tenant;
   entry->idle_timeout = idle_timeout;
   entry->labels = labels;

@@ -50,9 +50,10 @@ class EpisodeRegistry {
   // Unreserve().
   absl::Status Reserve(const std::string& tenant);
   void Unreserve(const std::string& tenant);
-  // Registers a built episode of `tenant` under a fresh 128-bit id, using its reservation.
+  // Registers a built episode of `tenant` under `id` (a fresh 128-bit one
+  // when empty; a restored episode's own otherwise), using its reservation.
   std::shared_ptr<EpisodeEntry> Add(const std::string& tenant, std::unique_ptr<Episode> episode,
-                                    absl::Duration idle_timeout, bool labels);
+                                    absl::Duration idle_timeout, bool labels, const std::string& id = "");
 
   // For a call of `tenant`: the entry marked busy and used now; NOT_FOUND
   // (saying "expired" when it did) for unknown ids and other tenants'. Pair

@@ -3,6 +3,7 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "absl/synchronization/notification.h"
 #include "embert/rpc/parsed_call.h"
 #include "embert/rpc/server_support.h"
 
@@ -33,6 +34,9 @@ absl::Status SimServerConfig::Validate() const {
     return absl::InvalidArgumentError(
         absl::StrCat("tenant_max_episodes = ", service.tenant_max_episodes, " is outside [0, 100000]"));
   }
+  if (durability != "step" && durability != "interval") {
+    return absl::InvalidArgumentError(absl::StrCat("durability = \"", durability, "\" is neither step nor interval"));
+  }
   if (absl::Status s = security.Validate(); !s.ok()) return s;
   return renderer.Validate();
 }
@@ -55,6 +59,19 @@ absl::StatusOr<std::unique_ptr<SimServer>> SimServer::Start(const SimServerConfi
   server->pool_ = std::move(*pool);
   server->service_ = std::make_unique<SimulatorService>(config.service, server->pool_.get());
   server->service_->calls().RequireTokens(server->auth_.get());
+  if (absl::Status s = server->service_->OpenStateDir(config.durability == "step"); !s.ok()) return s;
+  if (!config.service.state_dir.empty()) {
+    // episodes are rebuilt by replay, which renders: on a render thread, before serving
+    absl::Notification restored;
+    SimulatorService* service = server->service_.get();
+    if (!server->pool_->Submit([service, &restored](RenderSlot& slot) {
+          service->RestoreEpisodes(slot);
+          restored.Notify();
+        })) {
+      return absl::UnavailableError("the render pool stopped before the episodes were restored");
+    }
+    restored.WaitForNotification();
+  }
 
   rpc::EnableHealthAndReflection();
   rpc::RouteProtobufLogs();

@@ -27,6 +27,9 @@ struct SimServerConfig {
   int max_message_bytes = 64 << 20;
   rpc::ListenSecurity security;  // TLS on TCP, Unix socket mode and group
   std::string auth_tokens_file;  // tenants and their tokens' digests (rpc/auth.h); "" = no tokens
+  // durable episodes (service.state_dir): "step" fdatasyncs each record before the answer,
+  // "interval" leaves the syncing to the kernel
+  std::string durability = "step";
 
   // InvalidArgument naming the field.
   absl::Status Validate() const;

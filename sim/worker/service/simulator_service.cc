@@ -73,6 +73,7 @@ void SimulatorService::RecordRefusal(const absl::Status& status) {
 
 void SimulatorService::ExpireIdleEpisodes() {
   for (const std::string& id : registry_.ExpireIdle()) {
+    if (journal_ != nullptr) journal_->Remove(id);
     stats_.episodes_expired++;
     spdlog::info("event=episode_expired episode={}", id);
   }
@@ -117,12 +118,40 @@ absl::Status SimulatorService::DoListTasks(const v1::ListTasksRequest& r,
 absl::Status SimulatorService::DoCreateEpisode(const v1::CreateEpisodeRequest& r, const std::string& tenant,
                                                RenderSlot& slot, v1::CreateEpisodeResponse* out) {
   if (absl::Status s = ValidateCreateEpisode(r, config_.idle_timeout_s); !s.ok()) return s;
+  if (absl::Status s = registry_.Reserve(tenant); !s.ok()) return s;
+  absl::StatusOr<std::shared_ptr<EpisodeEntry>> entry = OpenEpisode(r, tenant, "", slot, out);
+  if (!entry.ok()) {
+    registry_.Unreserve(tenant);
+    return entry.status();
+  }
+  if (journal_ != nullptr) {
+    state::v1::EpisodeStart start;
+    start.set_episode_id((*entry)->id);
+    start.set_tenant(tenant);
+    *start.mutable_request() = r;
+    start.set_idle_timeout_s(out->idle_timeout_s());
+    if (absl::Status s = journal_->Start(start); !s.ok()) {
+      // an episode that could not be made durable is not created
+      registry_.Remove((*entry)->id, tenant).IgnoreError();
+      journal_->Remove((*entry)->id);
+      return absl::UnavailableError(absl::StrCat("the episode could not be made durable: ", s.message()));
+    }
+  }
+  stats_.episodes_created++;
+  spdlog::info("event=episode_created episode={} tenant={} task={} annotation={} max_steps={}", (*entry)->id,
+               rpc::QuotedValue(tenant), out->task_type(), r.annotation(), out->max_steps());
+  return absl::OkStatus();
+}
+
+absl::StatusOr<std::shared_ptr<EpisodeEntry>> SimulatorService::OpenEpisode(const v1::CreateEpisodeRequest& r,
+                                                                           const std::string& tenant,
+                                                                           const std::string& id, RenderSlot& slot,
+                                                                           v1::CreateEpisodeResponse* out) {
   auto task = r.task().has_generated()
                   ? catalog_.LoadGenerated(r.task().generated().split(), r.task().generated().seed(),
                                            r.task().generated().task_type(), r.annotation())
                   : catalog_.Load(r.task().alfred(), r.annotation());
   if (!task.ok()) return task.status();
-  if (absl::Status s = registry_.Reserve(tenant); !s.ok()) return s;
   EpisodeLimits limits;
   if (r.options().max_steps() > 0) limits.max_steps = static_cast<int>(r.options().max_steps());
   if (r.options().max_failures() > 0) {
@@ -132,17 +161,12 @@ absl::Status SimulatorService::DoCreateEpisode(const v1::CreateEpisodeRequest& r
   const absl::Time t0 = absl::Now();
   auto episode = Episode::Create(std::move(*task), limits);
   if (!episode.ok()) {
-    registry_.Unreserve(tenant);
-    return absl::Status(episode.status().code(),
-                        absl::StrCat("task ", name, ": ", episode.status().message()));
+    return absl::Status(episode.status().code(), absl::StrCat("task ", name, ": ", episode.status().message()));
   }
   Episode& e = **episode;
   const absl::Time t1 = absl::Now();
   ObserveOptions observe{r.include_frames(), r.options().include_labels()};
-  if (absl::Status s = Observe(e, slot, observe, out->mutable_observation()); !s.ok()) {
-    registry_.Unreserve(tenant);
-    return s;
-  }
+  if (absl::Status s = Observe(e, slot, observe, out->mutable_observation()); !s.ok()) return s;
   out->mutable_timing()->set_world_ms(absl::ToDoubleMilliseconds(t1 - t0));
   out->mutable_timing()->set_render_ms(absl::ToDoubleMilliseconds(absl::Now() - t1));
   const int idle_s = r.options().idle_timeout_s() > 0
@@ -157,20 +181,21 @@ absl::Status SimulatorService::DoCreateEpisode(const v1::CreateEpisodeRequest& r
   out->set_max_failures(static_cast<uint32_t>(limits.max_failures));
   out->set_idle_timeout_s(static_cast<uint32_t>(idle_s));
   std::shared_ptr<EpisodeEntry> entry =
-      registry_.Add(tenant, std::move(*episode), absl::Seconds(idle_s), r.options().include_labels());
+      registry_.Add(tenant, std::move(*episode), absl::Seconds(idle_s), r.options().include_labels(), id);
   out->set_episode_id(entry->id);
-  stats_.episodes_created++;
-  spdlog::info("event=episode_created episode={} tenant={} task={} annotation={} max_steps={}", entry->id,
-               rpc::QuotedValue(tenant), name, r.annotation(), limits.max_steps);
-  return absl::OkStatus();
+  return entry;
 }
 
 absl::Status SimulatorService::DoAct(const v1::ActRequest& r, const std::string& tenant, RenderSlot& slot,
                                      v1::ActResponse* out) {
-  auto checked = ValidateAct(r, slot.renderer->width(), slot.renderer->height());
-  if (!checked.ok()) return checked.status();
   auto acquired = registry_.Acquire(r.episode_id(), tenant);
-  if (!acquired.ok()) return acquired.status();
+  if (!acquired.ok()) {
+    // a malformed request says what is wrong with it before an unknown id does
+    if (auto checked = ValidateAct(r, slot.renderer->width(), slot.renderer->height()); !checked.ok()) {
+      return checked.status();
+    }
+    return acquired.status();
+  }
   EpisodeCall call(registry_, std::move(*acquired));
   EpisodeEntry& entry = call.entry();
   absl::MutexLock l(&entry.mu);
@@ -191,6 +216,24 @@ absl::Status SimulatorService::DoAct(const v1::ActRequest& r, const std::string&
                                                         next > 0 ? absl::StrCat(" (", next - 1, " repeats the last)") : ""));
     }
   }
+  if (absl::Status s = ApplyAct(entry, r, slot, out); !s.ok()) return s;
+  if (journal_ != nullptr) {
+    v1::ActRequest logged = r;
+    logged.set_step(static_cast<uint32_t>(e.steps() - 1));
+    if (absl::Status s = journal_->Act(entry.id, logged); !s.ok()) {
+      stats_.state_write_errors++;
+      spdlog::error("event=state_write_failed episode={} step={} error=\"{}\"", entry.id, logged.step(),
+                    std::string(s.message()));
+    }
+  }
+  return absl::OkStatus();
+}
+
+absl::Status SimulatorService::ApplyAct(EpisodeEntry& entry, const v1::ActRequest& r, RenderSlot& slot,
+                                        v1::ActResponse* out) {
+  auto checked = ValidateAct(r, slot.renderer->width(), slot.renderer->height());
+  if (!checked.ok()) return checked.status();
+  Episode& e = *entry.episode;
   const sim::PixelMask* mask = checked->mask ? &*checked->mask : nullptr;
   const absl::Time t0 = absl::Now();
   auto outcome = e.Act(checked->type, r.object_id(), mask);
@@ -225,6 +268,55 @@ absl::Status SimulatorService::DoAct(const v1::ActRequest& r, const std::string&
   }
   entry.last_act = std::make_unique<v1::ActResponse>(*out);  // for a retry of this action
   return absl::OkStatus();
+}
+
+absl::Status SimulatorService::OpenStateDir(bool sync) {
+  if (config_.state_dir.empty()) return absl::OkStatus();
+  auto journal = EpisodeJournal::Open(config_.state_dir, sync);
+  if (!journal.ok()) return journal.status();
+  journal_ = *std::move(journal);
+  return absl::OkStatus();
+}
+
+int SimulatorService::RestoreEpisodes(RenderSlot& slot) {
+  if (journal_ == nullptr) return 0;
+  const absl::Time t0 = absl::Now();
+  EpisodeJournal::Loaded loaded = journal_->Load();
+  for (const std::string& line : loaded.repaired) spdlog::warn("event=episode_log_repaired detail=\"{}\"", line);
+  for (const std::string& line : loaded.dropped) spdlog::warn("event=episode_dropped detail=\"{}\"", line);
+  int restored = 0;
+  for (const EpisodeJournal::Stored& stored : loaded.episodes) {
+    const state::v1::EpisodeStart& start = stored.start;
+    // the same code as CreateEpisode and Act, so the world and the last answer come out as they were
+    absl::Status s = registry_.Reserve(start.tenant());
+    v1::CreateEpisodeResponse created;
+    absl::StatusOr<std::shared_ptr<EpisodeEntry>> entry =
+        s.ok() ? OpenEpisode(start.request(), start.tenant(), start.episode_id(), slot, &created) : s;
+    if (s.ok() && !entry.ok()) registry_.Unreserve(start.tenant());
+    if (entry.ok()) {
+      absl::MutexLock l(&(*entry)->mu);
+      for (const v1::ActRequest& act : stored.acts) {
+        v1::ActResponse ignored;
+        if (s = ApplyAct(**entry, act, slot, &ignored); !s.ok()) break;
+      }
+    }
+    if (!entry.ok() || !s.ok()) {
+      const absl::Status why = entry.ok() ? s : entry.status();
+      spdlog::warn("event=episode_dropped episode={} detail=\"cannot replay: {}\"", start.episode_id(),
+                   std::string(why.message()));
+      if (entry.ok()) registry_.Remove(start.episode_id(), start.tenant()).IgnoreError();
+      journal_->Remove(start.episode_id());
+      continue;
+    }
+    ++restored;
+    stats_.episodes_restored++;
+    spdlog::info("event=episode_restored episode={} tenant={} steps={}", start.episode_id(),
+                 rpc::QuotedValue(start.tenant()), stored.acts.size());
+  }
+  spdlog::info("event=state_dir_opened dir={} restored={} dropped={} bytes={} ms={:.1f}", config_.state_dir,
+               restored, loaded.dropped.size() + (loaded.episodes.size() - static_cast<size_t>(restored)),
+               journal_->bytes(), absl::ToDoubleMilliseconds(absl::Now() - t0));
+  return restored;
 }
 
 absl::Status SimulatorService::DoGetObservation(const v1::GetObservationRequest& r, const std::string& tenant,
@@ -338,6 +430,7 @@ absl::Status SimulatorService::DoCloseEpisode(const v1::CloseEpisodeRequest& r, 
   if (absl::Status s = ValidateEpisodeId(r.episode_id()); !s.ok()) return s;
   auto entry = registry_.Remove(r.episode_id(), tenant);
   if (!entry.ok()) return entry.status();
+  if (journal_ != nullptr) journal_->Remove((*entry)->id);
   absl::MutexLock l(&(*entry)->mu);
   const Episode& e = *(*entry)->episode;
   out->set_steps(static_cast<uint32_t>(e.steps()));

@@ -17,6 +17,7 @@
 #include "embert/rpc/parsed_call.h"
 #include "embert/rpc/server_support.h"
 #include "embert/v1/sim.grpc.pb.h"
+#include "service/episode_journal.h"
 #include "service/episode_registry.h"
 #include "service/render_pool.h"
 #include "service/task_catalog.h"
@@ -28,6 +29,7 @@ struct SimServiceConfig {
   int max_episodes = 64;
   int idle_timeout_s = 600;  // default and maximum per-episode idle timeout
   int tenant_max_episodes = 0;  // most episodes one tenant holds; 0: max_episodes
+  std::string state_dir;        // durable episodes (episode_journal.h); "" keeps them in memory only
 };
 
 // Counters since start-up (for logs and tests).
@@ -35,6 +37,7 @@ struct SimServiceStats {
   std::atomic<uint64_t> episodes_created{0}, episodes_closed{0}, episodes_expired{0};
   std::atomic<uint64_t> steps{0}, failed_steps{0}, invalid_requests{0};
   std::atomic<uint64_t> acts_replayed{0};  // retried Acts answered from the stored response
+  std::atomic<uint64_t> episodes_restored{0}, state_write_errors{0};
 };
 
 // Every method of embert.v1.Simulator as a raw callback method.
@@ -66,6 +69,13 @@ class SimulatorService final : public RawSimulatorService {
   grpc::ServerUnaryReactor* GetExpertAction(grpc::CallbackServerContext* context,
                                             const grpc::ByteBuffer* request,
                                             grpc::ByteBuffer* response) override;
+
+  // Opens config.state_dir's journal (`sync`: fdatasync each record); nothing without one.
+  absl::Status OpenStateDir(bool sync);
+  // Rebuilds the journal's episodes by replay on `slot` (a render thread),
+  // each logged as event=episode_restored or event=episode_dropped; how many.
+  // Once, before serving.
+  int RestoreEpisodes(RenderSlot& slot);
 
   // Drops idle episodes; the server's reaper calls it.
   void ExpireIdleEpisodes();
@@ -101,6 +111,14 @@ class SimulatorService final : public RawSimulatorService {
   absl::Status DoCreateEpisode(const v1::CreateEpisodeRequest& r, const std::string& tenant, RenderSlot& slot,
                                v1::CreateEpisodeResponse* out);
   absl::Status DoAct(const v1::ActRequest& r, const std::string& tenant, RenderSlot& slot, v1::ActResponse* out);
+  // Builds and registers an episode (under `id`, or a fresh one when empty)
+  // with its first observation; the caller holds a reservation.
+  absl::StatusOr<std::shared_ptr<EpisodeEntry>> OpenEpisode(const v1::CreateEpisodeRequest& r,
+                                                            const std::string& tenant, const std::string& id,
+                                                            RenderSlot& slot, v1::CreateEpisodeResponse* out);
+  // Applies one action to `entry` (its mutex held) and observes; the answer is kept for a retry.
+  absl::Status ApplyAct(EpisodeEntry& entry, const v1::ActRequest& r, RenderSlot& slot, v1::ActResponse* out)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(entry.mu);
   absl::Status DoGetObservation(const v1::GetObservationRequest& r, const std::string& tenant, RenderSlot& slot,
                                 v1::Observation* out);
   absl::Status DoGetExpertAction(const v1::GetExpertActionRequest& r, const std::string& tenant,
@@ -112,6 +130,7 @@ class SimulatorService final : public RawSimulatorService {
   TaskCatalog catalog_;
   EpisodeRegistry registry_;
   SimServiceStats stats_;
+  std::unique_ptr<EpisodeJournal> journal_;  // null without a state_dir
 };
 
 }  // namespace embert::sim_worker
