@@ -22,6 +22,9 @@ endif()
 find_package(gRPC CONFIG REQUIRED)
 find_package(OpenSSL REQUIRED)  # SHA-256 of bearer tokens (libcrypto)
 find_package(ZLIB REQUIRED)     # CRC-32 of the state_dir records
+# cpp-httplib serves the daemons' /metrics; Debian builds it as a library with a pkg-config file
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(CPPHTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib>=0.11)
 find_program(EMBERT_GRPC_CPP_PLUGIN grpc_cpp_plugin REQUIRED)
 find_program(EMBERT_PROTOC protoc REQUIRED)
 

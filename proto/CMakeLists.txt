@@ -34,9 +34,9 @@ target_link_libraries(embert_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)
 target_compile_options(embert_proto PRIVATE -w)
 
 # embert_rpc: hand-written pieces both daemons share at the gRPC edge.
-add_library(embert_rpc STATIC rpc/src/auth.cc rpc/src/parsed_call.cc rpc/src/quoted_value.cc rpc/src/server_support.cc
-                              rpc/src/socket_buffers.cc)
+add_library(embert_rpc STATIC rpc/src/auth.cc rpc/src/metrics.cc rpc/src/metrics_endpoint.cc rpc/src/parsed_call.cc
+                              rpc/src/quoted_value.cc rpc/src/server_support.cc rpc/src/socket_buffers.cc)
 target_include_directories(embert_rpc PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/rpc/include)
 target_link_libraries(embert_rpc PUBLIC gRPC::grpc++ protobuf::libprotobuf absl::status absl::statusor absl::synchronization absl::time
-  PRIVATE gRPC::grpc++_reflection absl::strings spdlog::spdlog OpenSSL::Crypto)
+  PRIVATE gRPC::grpc++_reflection absl::strings spdlog::spdlog OpenSSL::Crypto PkgConfig::CPPHTTPLIB)
 embert_target_defaults(embert_rpc)
