@@ -74,6 +74,9 @@ int main(int argc, char** argv) {
     return 1;
   }
   for (const std::string& a : (*server)->addresses()) spdlog::info("event=listening address={}", a);
+  if (!config->metrics_listen.empty()) {
+    spdlog::info("event=metrics_listening address={}", (*server)->metrics_address());
+  }
   spdlog::info("event=serving max_batch={} max_queue_delay_us={} threads={} max_sessions={}",
                config->max_batch, config->max_queue_delay_us, config->threads,
                config->max_sessions);

@@ -12,12 +12,27 @@
 #include "spdlog/spdlog.h"
 
 namespace embert::server {
+namespace {
+
+// embertd_rpcs_total's children of each method, in AgentService::Method order
+std::array<std::unique_ptr<rpc::MethodCalls>, 6> MethodCounters(rpc::MetricRegistry& metrics) {
+  rpc::CounterFamily& rpcs = metrics.AddCounterFamily(
+      "embertd_rpcs_total", "Calls of embert.v1.Agent answered, by method and final status code.",
+      {"method", "code"});
+  std::array<std::unique_ptr<rpc::MethodCalls>, 6> out;
+  const char* names[] = {"CreateSession", "Step", "CloseSession", "GetSession", "GetModelInfo", "GetStats"};
+  for (size_t i = 0; i < out.size(); ++i) out[i] = std::make_unique<rpc::MethodCalls>(rpcs, names[i]);
+  return out;
+}
+
+}  // namespace
 
 AgentService::AgentService(const ServerConfig& config, const model::Model& model)
     : config_(config),
       model_(model),
       calls_("embertd"),
-      stats_(config.max_batch),
+      calls_by_method_(MethodCounters(metrics_)),
+      stats_(config.max_batch, metrics_),
       registry_({config.max_sessions, config.max_session_bytes, config.tenant_max_sessions,
                  config.tenant_max_session_bytes}),
       batcher_({config.max_batch, absl::Microseconds(config.max_queue_delay_us), config.batch_workers},
@@ -30,6 +45,14 @@ AgentService::AgentService(const ServerConfig& config, const model::Model& model
       std::move(policy::StepPolicy::Create(model.config(),
                                            *policy::ResolveOptions(config.policy, config.PolicyOptionMap())))
           .value();
+  metrics_.AddGaugeFunction("embertd_sessions", "Open sessions.", [this] { return registry_.size(); });
+  metrics_.AddGaugeFunction("embertd_session_bytes", "Memory held by all open sessions, in bytes.",
+                            [this] { return static_cast<double>(registry_.bytes()); });
+  metrics_.AddGaugeFunction("embertd_queued_steps", "Steps waiting in the batcher's queue.",
+                            [this] { return batcher_.queued(); });
+  metrics_.AddGaugeFamily("embertd_build_info", "Always 1; the server's version as a label.", {"version"})
+      .WithLabels({EMBERT_VERSION_STRING})
+      .Set(1);
 }
 
 absl::StatusOr<std::shared_ptr<const policy::StepPolicy>> AgentService::SessionPolicy(
@@ -224,7 +247,7 @@ grpc::ServerUnaryReactor* AgentService::CreateSession(grpc::CallbackServerContex
   absl::Status s;
   grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, context, raw, raw_response, &call, &s);
   if (s.ok()) s = DoCreateSession(call->request(), call->tenant(), &call->response());
-  Finish(reactor, call, s, false);
+  Finish(reactor, call, s, Method::kCreateSession);
   return reactor;
 }
 
@@ -235,19 +258,19 @@ grpc::ServerUnaryReactor* AgentService::Step(grpc::CallbackServerContext* contex
   grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, context, raw, raw_response, &call, &admitted);
   absl::Time arrived = absl::Now();
   if (!admitted.ok()) {
-    Finish(reactor, call, admitted, true);
+    Finish(reactor, call, admitted, Method::kStep);
     return reactor;
   }
   const v1::StepRequest* request = &call->request();
   v1::StepResponse* response = &call->response();
   spdlog::debug("event=step_received session={}", rpc::QuotedValue(request->session_id()));
   if (absl::Status s = ValidateStepRequest(*request, config_, model_.config()); !s.ok()) {
-    Finish(reactor, call, s, true);
+    Finish(reactor, call, s, Method::kStep);
     return reactor;
   }
   absl::StatusOr<std::shared_ptr<SessionEntry>> entry = registry_.Acquire(request->session_id(), call->tenant());
   if (!entry.ok()) {
-    Finish(reactor, call, entry.status(), true);
+    Finish(reactor, call, entry.status(), Method::kStep);
     return reactor;
   }
   auto job = std::make_unique<StepJob>();
@@ -258,7 +281,7 @@ grpc::ServerUnaryReactor* AgentService::Step(grpc::CallbackServerContext* contex
   bool reason_known = true;
   if (absl::Status s = OutcomeFromRequest(*request, model_.config(), &job->outcome, &reason_known); !s.ok()) {
     registry_.Release(*job->session, static_cast<int64_t>(-1));
-    Finish(reactor, call, s, true);
+    Finish(reactor, call, s, Method::kStep);
     return reactor;
   }
   if (!reason_known) stats_.unknown_failure_reasons++;
@@ -298,12 +321,12 @@ grpc::ServerUnaryReactor* AgentService::Step(grpc::CallbackServerContext* contex
       spdlog::warn("event=step_failed session={} code={} message=\"{}\"", j.session->id,
                    absl::StatusCodeToString(j.status.code()), std::string(j.status.message()));
     }
-    Finish(reactor, call, j.status, true);
+    Finish(reactor, call, j.status, Method::kStep);
   };
   SessionEntry& e = *job->session;
   if (absl::Status s = batcher_.Submit(std::move(job)); !s.ok()) {
     registry_.Release(e, static_cast<int64_t>(-1));
-    Finish(reactor, call, s, true);
+    Finish(reactor, call, s, Method::kStep);
   }
   return reactor;
 }
@@ -328,7 +351,7 @@ grpc::ServerUnaryReactor* AgentService::CloseSession(grpc::CallbackServerContext
   absl::Status s;
   grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, context, raw, raw_response, &call, &s);
   if (s.ok()) s = DoCloseSession(call->request(), call->tenant(), &call->response());
-  Finish(reactor, call, s, false);
+  Finish(reactor, call, s, Method::kCloseSession);
   return reactor;
 }
 
@@ -369,7 +392,7 @@ grpc::ServerUnaryReactor* AgentService::GetSession(grpc::CallbackServerContext* 
   absl::Status s;
   grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, context, raw, raw_response, &call, &s);
   if (s.ok()) s = DoGetSession(call->request(), call->tenant(), &call->response());
-  Finish(reactor, call, s, false);
+  Finish(reactor, call, s, Method::kGetSession);
   return reactor;
 }
 
@@ -413,7 +436,7 @@ grpc::ServerUnaryReactor* AgentService::GetModelInfo(grpc::CallbackServerContext
   absl::Status s;
   grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, context, raw, raw_response, &call, &s);
   if (s.ok()) DoGetModelInfo(&call->response());
-  Finish(reactor, call, s, false);
+  Finish(reactor, call, s, Method::kGetModelInfo);
   return reactor;
 }
 
@@ -439,7 +462,7 @@ grpc::ServerUnaryReactor* AgentService::GetStats(grpc::CallbackServerContext* co
       u.set_steps(usage.steps);
     }
   }
-  Finish(reactor, call, s, false);
+  Finish(reactor, call, s, Method::kGetStats);
   return reactor;
 }
 

@@ -7,6 +7,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "embert/policy/options.h"
+#include "embert/rpc/metrics_endpoint.h"
 #include "nlohmann/json.hpp"
 
 namespace embert::server {
@@ -61,6 +62,8 @@ const ServerConfigKey kKeys[] = {
      "step (fsync before each answer) or interval (written before the answer, fsync every "
      "durability_interval_ms)"},
     {"durability_interval_ms", &C::durability_interval_ms, 1, 60000, "fsync period of durability = interval"},
+    {"metrics_listen", &C::metrics_listen, 0, 0,
+     "HOST:PORT serving Prometheus metrics at GET /metrics (port 0 picks one); empty: off"},
 };
 
 absl::Status TypeError(const char* key, const char* what, const json& v) {
@@ -155,6 +158,11 @@ absl::Status ServerConfig::Validate() const {
   if (durability != "step" && durability != "interval") {
     return absl::InvalidArgumentError(
         absl::StrCat("config: durability '", durability, "' is neither step nor interval"));
+  }
+  if (!metrics_listen.empty()) {
+    if (absl::StatusOr<rpc::HostPort> a = rpc::ParseHostPort("metrics_listen", metrics_listen); !a.ok()) {
+      return absl::InvalidArgumentError(absl::StrCat("config: ", a.status().message()));
+    }
   }
   static const char* kLevels[] = {"trace", "debug", "info", "warn", "error", "critical", "off"};
   if (std::none_of(std::begin(kLevels), std::end(kLevels), [&](const char* l) { return log_level == l; })) {

@@ -21,6 +21,11 @@ absl::StatusOr<std::unique_ptr<EmbertServer>> EmbertServer::Start(const ServerCo
   server->service_ = std::make_unique<AgentService>(config, model);
   server->service_->calls().RequireTokens(server->auth_.get());
   if (absl::Status s = server->service_->OpenStateDir(); !s.ok()) return s;
+  if (!config.metrics_listen.empty()) {
+    auto metrics = rpc::MetricsEndpoint::Start(config.metrics_listen, server->service_->metrics());
+    if (!metrics.ok()) return metrics.status();
+    server->metrics_ = *std::move(metrics);
+  }
 
   rpc::EnableHealthAndReflection();
   rpc::RouteProtobufLogs();
@@ -68,6 +73,7 @@ int EmbertServer::Shutdown(absl::Duration grace) {
   if (reaper_ != nullptr) reaper_->Stop();
   if (syncer_ != nullptr) syncer_->Stop();
   if (service_ != nullptr) service_->SyncStateDir();
+  if (metrics_ != nullptr) metrics_->Stop();
   return unanswered;
 }
 

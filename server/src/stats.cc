@@ -42,8 +42,52 @@ void LatencyWindow::Summarize(v1::LatencySummary* out) const {
   out->set_max_ms(s.back());
 }
 
-ServerStatsRecorder::ServerStatsRecorder(int max_batch)
-    : start_(absl::Now()), batch_sizes_(static_cast<size_t>(std::max(1, max_batch))) {}
+namespace {
+
+std::vector<double> BatchSizeBuckets(int max_batch) {
+  // 1, 2, 4, ... up to the first power of two >= max_batch
+  int n = 1;
+  while ((1 << (n - 1)) < max_batch) ++n;
+  return rpc::ExponentialBuckets(1, 2, n);
+}
+
+}  // namespace
+
+ServerStatsRecorder::ServerStatsRecorder(int max_batch, rpc::MetricRegistry& metrics)
+    : start_(absl::Now()),
+      batch_sizes_(static_cast<size_t>(std::max(1, max_batch))),
+      step_seconds_(metrics.AddHistogram("embertd_step_latency_seconds",
+                                         "Time from a Step call's arrival to its answer, queueing included (steps applied OK).",
+                                         rpc::LatencyBucketsSeconds())),
+      queue_seconds_(metrics.AddHistogram("embertd_step_queue_wait_seconds",
+                                          "Time an answered step waited in the batcher's queue before its batch.",
+                                          rpc::LatencyBucketsSeconds())),
+      model_seconds_(metrics.AddHistogram("embertd_batch_model_seconds",
+                                          "Time of one model call (StepBatch) over a batch of network steps.",
+                                          rpc::LatencyBucketsSeconds())),
+      batch_size_(metrics.AddHistogram("embertd_batch_size",
+                                       "Network steps per model call (steps a policy rule decided alone excluded).",
+                                       BatchSizeBuckets(max_batch))),
+      revisions_(metrics.AddCounterFamily("embertd_step_revisions_total",
+                                          "Steps whose decision a policy rule revised, once per rule and step.",
+                                          {"rule"})) {
+  auto read = [](const std::atomic<uint64_t>& c) { return [&c] { return static_cast<double>(c.load()); }; };
+  metrics.AddCounterFunction("embertd_steps_total", "Steps applied and answered OK, recoveries included (replays are not).",
+                             read(steps));
+  metrics.AddCounterFunction("embertd_steps_replayed_total",
+                             "Retried steps answered with the stored response instead of running again.",
+                             read(steps_replayed));
+  metrics.AddCounterFunction("embertd_sessions_created_total", "Sessions created.", read(sessions_created));
+  metrics.AddCounterFunction("embertd_sessions_closed_total", "Sessions closed by CloseSession.",
+                             read(sessions_closed));
+  metrics.AddCounterFunction("embertd_sessions_expired_total", "Sessions dropped after their idle timeout.",
+                             read(sessions_expired));
+  metrics.AddCounterFunction("embertd_unknown_failure_reasons_total",
+                             "Steps whose reported failure reason the server did not know.",
+                             read(unknown_failure_reasons));
+  metrics.AddCounterFunction("embertd_nonfinite_steps_total",
+                             "Network steps refused because a value was not finite.", read(nonfinite_steps));
+}
 
 void ServerStatsRecorder::RecordBatch(int network_steps, double model_ms) {
   if (network_steps <= 0) return;
@@ -51,19 +95,20 @@ void ServerStatsRecorder::RecordBatch(int network_steps, double model_ms) {
   size_t k = std::min(static_cast<size_t>(network_steps), batch_sizes_.size()) - 1;
   batch_sizes_[k]++;
   model_latency_.Add(model_ms);
+  batch_size_.Observe(network_steps);
+  model_seconds_.Observe(model_ms / 1000);
 }
 
 void ServerStatsRecorder::RecordStep(double total_ms, double queue_ms) {
   steps++;
   step_latency_.Add(total_ms);
   queue_latency_.Add(queue_ms);
+  step_seconds_.Observe(total_ms / 1000);
+  queue_seconds_.Observe(queue_ms / 1000);
 }
 
 void ServerStatsRecorder::RecordRevision(std::string_view rule) {
-  absl::MutexLock l(&revisions_mu_);
-  auto it = revisions_.find(rule);
-  if (it == revisions_.end()) it = revisions_.emplace(std::string(rule), 0).first;
-  ++it->second;
+  revisions_.WithLabels({std::string(rule)}).Increment();
 }
 
 void ServerStatsRecorder::RecordError(absl::StatusCode code, bool is_step) {
@@ -88,10 +133,9 @@ void ServerStatsRecorder::Snapshot(v1::ServerStats* out) const {
   out->set_steps(steps);
   out->set_unknown_failure_reasons(unknown_failure_reasons);
   out->set_steps_replayed(steps_replayed);
-  {
-    absl::MutexLock l(&revisions_mu_);
-    for (const auto& [rule, n] : revisions_) (*out->mutable_revisions())[rule] = n;
-  }
+  revisions_.ForEach([out](const std::vector<std::string>& rule, const rpc::Counter& n) {
+    (*out->mutable_revisions())[rule[0]] = n.value();
+  });
   out->set_invalid_requests(invalid_requests);
   out->set_not_found(not_found);
   out->set_capacity_refusals(capacity_refusals);

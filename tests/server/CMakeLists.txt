@@ -9,6 +9,7 @@ target_include_directories(embert_server_tests PRIVATE ${PROJECT_SOURCE_DIR}/tes
 add_dependencies(embert_server_tests embertd)
 
 embert_add_python_test(embert_server_python_client tests/server/python_client_test.py)
+embert_add_python_test(embert_server_metrics tests/server/metrics_test.py)
 
 # fuzz target: mutated requests and config text through parsing and validation
 add_executable(embert_server_fuzz_requests fuzz_requests.cc)

@@ -108,6 +108,15 @@ TEST(ServerConfigTest, RefusesUnknownKeysWrongTypesAndRanges) {
   c = WithModel();
   c.max_session_bytes = 10;
   EXPECT_NE(c.Validate().message().find("max_session_bytes"), absl::string_view::npos);
+  c = WithModel();
+  c.metrics_listen = "9464";
+  EXPECT_NE(c.Validate().message().find("config: metrics_listen = \"9464\" is not HOST:PORT"),
+            absl::string_view::npos)
+      << c.Validate();
+  c.metrics_listen = "127.0.0.1:0";
+  EXPECT_TRUE(c.Validate().ok()) << c.Validate();
+  c.metrics_listen = "";  // off
+  EXPECT_TRUE(c.Validate().ok()) << c.Validate();
 }
 
 // The key table is the one list of the settings: the dump has every key,

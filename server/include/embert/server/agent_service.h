@@ -8,12 +8,14 @@
 
 #include <grpcpp/grpcpp.h>
 
+#include <array>
 #include <memory>
 #include <string>
 
 #include "absl/status/status.h"
 #include "embert/model/model.h"
 #include "embert/policy/policy.h"
+#include "embert/rpc/metrics.h"
 #include "embert/rpc/parsed_call.h"
 #include "embert/rpc/server_support.h"
 #include "embert/server/config.h"
@@ -57,6 +59,9 @@ class AgentService final : public RawAgentService {
   // Fsyncs what durability = interval has written since the last call.
   void SyncStateDir();
 
+  // Every embertd_* metric (docs/operations.md, Metrics); it lives as long as the service.
+  const rpc::MetricRegistry& metrics() const { return metrics_; }
+
   // Each parses its request (v1::CreateSessionRequest, ...) from `request`
   // and serializes its response (v1::CreateSessionResponse, ...) into
   // `response`.
@@ -77,6 +82,9 @@ class AgentService final : public RawAgentService {
                                      grpc::ByteBuffer* response) override;
 
  private:
+  // the methods, in the order of calls_by_method_
+  enum class Method { kCreateSession, kStep, kCloseSession, kGetSession, kGetModelInfo, kGetStats };
+
   // Each acts for `tenant` (rpc/auth.h) and sees only its sessions.
   absl::Status DoCloseSession(const v1::CloseSessionRequest& request, const std::string& tenant,
                               v1::CloseSessionResponse* response);
@@ -85,10 +93,12 @@ class AgentService final : public RawAgentService {
   void DoGetModelInfo(v1::ModelInfo* response) const;
   // Counts and logs a refusal.
   void RecordRefusal(const absl::Status& status, bool is_step);
-  // Finishes `reactor` with `status` and `call`'s response, counting a refusal.
+  // Finishes `reactor` with `status` and `call`'s response, counting the call
+  // by method and code and a refusal.
   template <typename Call>
-  void Finish(grpc::ServerUnaryReactor* reactor, Call* call, const absl::Status& status, bool is_step) {
-    RecordRefusal(status, is_step);
+  void Finish(grpc::ServerUnaryReactor* reactor, Call* call, const absl::Status& status, Method method) {
+    calls_by_method_[static_cast<size_t>(method)]->Record(status.code());
+    RecordRefusal(status, method == Method::kStep);
     reactor->Finish(call->Reply(status));
   }
   absl::Status DoCreateSession(const v1::CreateSessionRequest& request, const std::string& tenant,
@@ -106,6 +116,8 @@ class AgentService final : public RawAgentService {
   const ServerConfig config_;
   const model::Model& model_;
   rpc::CallGate calls_;
+  rpc::MetricRegistry metrics_;  // before everything that adds to it
+  std::array<std::unique_ptr<rpc::MethodCalls>, 6> calls_by_method_;  // embertd_rpcs_total, by Method
   ServerStatsRecorder stats_;
   SessionRegistry registry_;
   // the presets a session may ask for, built once; the default one with the

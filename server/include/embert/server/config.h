@@ -54,6 +54,8 @@ struct ServerConfig {
   std::string state_dir;
   std::string durability = "step";
   int durability_interval_ms = 100;
+  // "HOST:PORT" serving Prometheus metrics at GET /metrics (port 0 picks one); "" = off
+  std::string metrics_listen;
 
   // Checks every field; the error names the key, the value and the limit.
   absl::Status Validate() const;

@@ -1,10 +1,10 @@
-// Counters and latency percentiles of embertd, served by GetStats.
+// Counters and latency percentiles of embertd, served by GetStats, and the
+// same events as Prometheus metrics (embertd_*, docs/operations.md, Metrics).
 #ifndef EMBERT_SERVER_STATS_H_
 #define EMBERT_SERVER_STATS_H_
 
 #include <atomic>
 #include <cstdint>
-#include <map>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -13,6 +13,7 @@
 #include "absl/status/status.h"
 #include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
+#include "embert/rpc/metrics.h"
 #include "embert/v1/agent.pb.h"
 
 namespace embert::server {
@@ -38,7 +39,10 @@ double Percentile(const std::vector<double>& sorted, double q);
 // Thread-safe.
 class ServerStatsRecorder {
  public:
-  explicit ServerStatsRecorder(int max_batch);
+  // Adds its metrics to `metrics`, which must outlive it: the counters below
+  // (read at each scrape), the step, queue-wait and model-time histograms, the
+  // batch-size histogram and the revisions by rule.
+  ServerStatsRecorder(int max_batch, rpc::MetricRegistry& metrics);
 
   std::atomic<uint64_t> sessions_created{0};
   std::atomic<uint64_t> sessions_closed{0};
@@ -74,8 +78,11 @@ class ServerStatsRecorder {
   LatencyWindow step_latency_;
   LatencyWindow model_latency_;
   LatencyWindow queue_latency_;
-  mutable absl::Mutex revisions_mu_;
-  std::map<std::string, uint64_t, std::less<>> revisions_ ABSL_GUARDED_BY(revisions_mu_);
+  rpc::Histogram& step_seconds_;
+  rpc::Histogram& queue_seconds_;
+  rpc::Histogram& model_seconds_;
+  rpc::Histogram& batch_size_;
+  rpc::CounterFamily& revisions_;  // {rule}; GetStats' revisions too
 };
 
 }  // namespace embert::server
