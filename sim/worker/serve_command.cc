@@ -35,6 +35,7 @@ struct ServeFlags {
   int shutdown_grace_s = 10;
   std::string tls_cert, tls_key, tls_client_ca, unix_socket_group, auth_tokens_file;
   int tenant_max_episodes = 0;
+  std::string metrics_listen;  // "" = off
 };
 
 void SetUpLogging(const std::string& level) {
@@ -65,6 +66,7 @@ int RunServe(const ServeFlags& f) {
   config.service.tenant_max_episodes = f.tenant_max_episodes;
   config.security = {f.tls_cert, f.tls_key, f.tls_client_ca, f.unix_socket_group};
   config.auth_tokens_file = f.auth_tokens_file;
+  config.metrics_listen = f.metrics_listen;
   auto platform = sim::render::ParseEglPlatform(f.platform);
   if (!platform.ok()) {
     std::fprintf(stderr, "embert-sim serve: --platform: %s\n",
@@ -82,6 +84,9 @@ int RunServe(const ServeFlags& f) {
     return 1;
   }
   for (const std::string& a : (*server)->addresses()) spdlog::info("event=listening address={}", a);
+  if (!f.metrics_listen.empty()) {
+    spdlog::info("event=metrics_listening address={}", (*server)->metrics_address());
+  }
   spdlog::info("event=serving render_threads={} renderer=\"{}\" max_episodes={} alfred={}",
                f.render_threads, (*server)->renderer_description(), f.max_episodes, f.alfred);
   if (!f.ready_file.empty()) {
@@ -161,6 +166,8 @@ void AddServeCommand(CLI::App& app, int* exit_code) {
                   "Most episodes one tenant holds (0: --max-episodes)")
       ->check(CLI::Range(0, 100000))
       ->capture_default_str();
+  cmd->add_option("--metrics-listen", flags->metrics_listen,
+                  "HOST:PORT serving Prometheus metrics at GET /metrics (port 0 picks one); empty: off");
   cmd->callback([flags, exit_code] { *exit_code = RunServe(*flags); });
 }
 

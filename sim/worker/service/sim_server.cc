@@ -34,6 +34,9 @@ absl::Status SimServerConfig::Validate() const {
         absl::StrCat("tenant_max_episodes = ", service.tenant_max_episodes, " is outside [0, 100000]"));
   }
   if (absl::Status s = security.Validate(); !s.ok()) return s;
+  if (!metrics_listen.empty()) {
+    if (auto a = rpc::ParseHostPort("metrics_listen", metrics_listen); !a.ok()) return a.status();
+  }
   return renderer.Validate();
 }
 
@@ -55,6 +58,11 @@ absl::StatusOr<std::unique_ptr<SimServer>> SimServer::Start(const SimServerConfi
   server->pool_ = std::move(*pool);
   server->service_ = std::make_unique<SimulatorService>(config.service, server->pool_.get());
   server->service_->calls().RequireTokens(server->auth_.get());
+  if (!config.metrics_listen.empty()) {
+    auto metrics = rpc::MetricsEndpoint::Start(config.metrics_listen, server->service_->metrics());
+    if (!metrics.ok()) return metrics.status();
+    server->metrics_ = *std::move(metrics);
+  }
 
   rpc::EnableHealthAndReflection();
   rpc::RouteProtobufLogs();
@@ -88,6 +96,7 @@ int SimServer::Shutdown(absl::Duration grace) {
   }
   if (pool_ != nullptr) pool_->Stop();
   if (reaper_ != nullptr) reaper_->Stop();
+  if (metrics_ != nullptr) metrics_->Stop();
   return unanswered;
 }
 

@@ -12,6 +12,7 @@
 
 #include "absl/status/statusor.h"
 #include "absl/time/time.h"
+#include "embert/rpc/metrics_endpoint.h"
 #include "embert/rpc/server_support.h"
 #include "embert/sim/render/renderer.h"
 #include "service/render_pool.h"
@@ -27,6 +28,7 @@ struct SimServerConfig {
   int max_message_bytes = 64 << 20;
   rpc::ListenSecurity security;  // TLS on TCP, Unix socket mode and group
   std::string auth_tokens_file;  // tenants and their tokens' digests (rpc/auth.h); "" = no tokens
+  std::string metrics_listen;    // "HOST:PORT" serving GET /metrics (port 0 picks one); "" = off
 
   // InvalidArgument naming the field.
   absl::Status Validate() const;
@@ -35,17 +37,21 @@ struct SimServerConfig {
 class SimServer {
  public:
   // Starts the render pool (one EGL context per thread), binds every address
-  // and serves with health SERVING. UNAVAILABLE naming the address if one
-  // cannot be bound; the renderer's error if rendering cannot start.
+  // and serves with health SERVING, and GET /metrics on metrics_listen when it
+  // is set. UNAVAILABLE naming the address if one cannot be bound; the
+  // renderer's error if rendering cannot start.
   static absl::StatusOr<std::unique_ptr<SimServer>> Start(const SimServerConfig& config);
   ~SimServer();  // Shutdown(0) if not done
 
   // the addresses bound, in config order, TCP ports resolved
   const std::vector<std::string>& addresses() const { return addresses_; }
+  // the bound metrics address ("host:port", port resolved); "" when metrics are off
+  std::string metrics_address() const { return metrics_ != nullptr ? metrics_->address() : ""; }
   const std::string& renderer_description() const { return pool_->description(); }
 
   // Health NOT_SERVING, stop accepting, let in-flight calls finish until
-  // `grace`, drain the render pool, stop the reaper (rpc::ShutdownInTwoPhases).
+  // `grace`, drain the render pool, stop the reaper (rpc::ShutdownInTwoPhases),
+  // then the metrics endpoint.
   // Returns how many calls were still unanswered when `grace` ran out (0:
   // every call was answered; a second call returns 0). Idempotent.
   int Shutdown(absl::Duration grace);
@@ -63,6 +69,7 @@ class SimServer {
   std::unique_ptr<rpc::Authenticator> auth_;  // before service_: the gate points at it
   std::unique_ptr<RenderPool> pool_;
   std::unique_ptr<SimulatorService> service_;
+  std::unique_ptr<rpc::MetricsEndpoint> metrics_;  // serves service_->metrics(): stops first
   std::unique_ptr<grpc::Server> server_;
   std::vector<std::string> addresses_;
   std::unique_ptr<rpc::PeriodicThread> reaper_;

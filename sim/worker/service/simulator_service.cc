@@ -55,14 +55,64 @@ class EpisodeCall {
   std::shared_ptr<EpisodeEntry> entry_;
 };
 
+// embert_sim_rpcs_total's children of each method, in SimulatorService::Method order
+template <size_t N>
+std::array<std::unique_ptr<rpc::MethodCalls>, N> MethodCounters(rpc::MetricRegistry& metrics,
+                                                                const char* const (&names)[N]) {
+  rpc::CounterFamily& rpcs = metrics.AddCounterFamily(
+      "embert_sim_rpcs_total", "Calls of embert.v1.Simulator answered, by method and final status code.",
+      {"method", "code"});
+  std::array<std::unique_ptr<rpc::MethodCalls>, N> out;
+  for (size_t i = 0; i < N; ++i) out[i] = std::make_unique<rpc::MethodCalls>(rpcs, names[i]);
+  return out;
+}
+
+constexpr const char* kMethodNames[] = {"ListTasks",      "CreateEpisode", "Act",
+                                        "GetObservation", "CloseEpisode",  "GetExpertAction"};
+
 }  // namespace
 
 SimulatorService::SimulatorService(const SimServiceConfig& config, RenderPool* pool)
     : config_(config),
       pool_(pool),
       calls_("embert-sim"),
+      calls_by_method_(MethodCounters(metrics_, kMethodNames)),
+      actions_(metrics_.AddCounterFamily(
+          "embert_sim_actions_total",
+          "Actions applied, by outcome: success or the failure reason (sim FailureName, e.g. blocked).",
+          {"outcome"})),
+      render_seconds_(metrics_.AddHistogram("embert_sim_render_seconds",
+                                            "Time rendering one observation's four views.",
+                                            rpc::LatencyBucketsSeconds())),
+      perception_seconds_(metrics_.AddHistogram(
+          "embert_sim_perception_seconds",
+          "Time of perception (detections, masks, features) over one observation's four views.",
+          rpc::LatencyBucketsSeconds())),
+      render_queue_seconds_(metrics_.AddHistogram(
+          "embert_sim_render_queue_wait_seconds",
+          "Time a CreateEpisode, Act or GetObservation call waited for a render thread.",
+          rpc::LatencyBucketsSeconds())),
       catalog_(config.alfred_root),
-      registry_(config.max_episodes, config.tenant_max_episodes) {}
+      registry_(config.max_episodes, config.tenant_max_episodes) {
+  metrics_.AddGaugeFunction("embert_sim_episodes", "Open episodes.", [this] { return registry_.size(); });
+  auto read = [](const std::atomic<uint64_t>& c) { return [&c] { return static_cast<double>(c.load()); }; };
+  metrics_.AddCounterFunction("embert_sim_episodes_created_total", "Episodes created.",
+                              read(stats_.episodes_created));
+  metrics_.AddCounterFunction("embert_sim_episodes_closed_total", "Episodes closed by CloseEpisode.",
+                              read(stats_.episodes_closed));
+  metrics_.AddCounterFunction("embert_sim_episodes_expired_total",
+                              "Episodes dropped after their idle timeout.", read(stats_.episodes_expired));
+}
+
+absl::Status SimulatorService::ObserveTimed(Episode& episode, RenderSlot& slot, const ObserveOptions& options,
+                                            v1::Observation* out) {
+  absl::Status s = Observe(episode, slot, options, out);
+  if (s.ok()) {
+    render_seconds_.Observe(slot.panorama.render_seconds);
+    perception_seconds_.Observe(slot.panorama.perception_seconds);
+  }
+  return s;
+}
 
 void SimulatorService::RecordRefusal(const absl::Status& status) {
   if (status.ok()) return;
@@ -139,7 +189,7 @@ absl::Status SimulatorService::DoCreateEpisode(const v1::CreateEpisodeRequest& r
   Episode& e = **episode;
   const absl::Time t1 = absl::Now();
   ObserveOptions observe{r.include_frames(), r.options().include_labels()};
-  if (absl::Status s = Observe(e, slot, observe, out->mutable_observation()); !s.ok()) {
+  if (absl::Status s = ObserveTimed(e, slot, observe, out->mutable_observation()); !s.ok()) {
     registry_.Unreserve(tenant);
     return s;
   }
@@ -180,8 +230,8 @@ absl::Status SimulatorService::DoAct(const v1::ActRequest& r, const std::string&
   auto outcome = e.Act(checked->type, r.object_id(), mask);
   if (!outcome.ok()) return outcome.status();
   const absl::Time t1 = absl::Now();
-  stats_.steps++;
-  if (!outcome->result.success) stats_.failed_steps++;
+  actions_.WithLabels({outcome->result.success ? "success" : sim::FailureName(outcome->result.reason)})
+      .Increment();
   v1::ActionResult* result = out->mutable_result();
   result->set_action(r.action());
   result->set_success(outcome->result.success);
@@ -194,7 +244,7 @@ absl::Status SimulatorService::DoAct(const v1::ActRequest& r, const std::string&
   out->set_target_class(outcome->target_class);
   out->set_target_iou(outcome->target_iou);
   ObserveOptions observe{r.include_frames(), entry.labels};
-  if (absl::Status s = Observe(e, slot, observe, out->mutable_observation()); !s.ok()) return s;
+  if (absl::Status s = ObserveTimed(e, slot, observe, out->mutable_observation()); !s.ok()) return s;
   out->mutable_timing()->set_world_ms(absl::ToDoubleMilliseconds(t1 - t0));
   out->mutable_timing()->set_render_ms(absl::ToDoubleMilliseconds(absl::Now() - t1));
   out->set_done(outcome->done);
@@ -217,7 +267,7 @@ absl::Status SimulatorService::DoGetObservation(const v1::GetObservationRequest&
   if (!acquired.ok()) return acquired.status();
   EpisodeCall call(registry_, std::move(*acquired));
   absl::MutexLock l(&call.entry().mu);
-  return Observe(*call.entry().episode, slot, {r.include_frames(), call.entry().labels}, out);
+  return ObserveTimed(*call.entry().episode, slot, {r.include_frames(), call.entry().labels}, out);
 }
 
 absl::Status SimulatorService::DoGetExpertAction(const v1::GetExpertActionRequest& r, const std::string& tenant,
@@ -259,13 +309,14 @@ grpc::ServerUnaryReactor* SimulatorService::ListTasks(grpc::CallbackServerContex
   absl::Status s;
   grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, context, raw, raw_response, &call, &s);
   if (s.ok()) s = DoListTasks(call->request(), &call->response());
-  Finish(reactor, call, s);
+  Finish(reactor, call, s, Method::kListTasks);
   return reactor;
 }
 
 template <typename Request, typename Response>
 grpc::ServerUnaryReactor* SimulatorService::OnRenderThread(
-    grpc::CallbackServerContext* context, const grpc::ByteBuffer* raw, grpc::ByteBuffer* raw_response,
+    Method method, grpc::CallbackServerContext* context, const grpc::ByteBuffer* raw,
+    grpc::ByteBuffer* raw_response,
     std::function<absl::Status(const Request&, const std::string& tenant, Response*, RenderSlot&,
                                absl::Duration queued)>
         work) {
@@ -273,14 +324,17 @@ grpc::ServerUnaryReactor* SimulatorService::OnRenderThread(
   absl::Status admitted;
   grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, context, raw, raw_response, &call, &admitted);
   if (!admitted.ok()) {
-    Finish(reactor, call, admitted);
+    Finish(reactor, call, admitted, method);
     return reactor;
   }
   const absl::Time queued_at = absl::Now();
-  bool queued = pool_->Submit([this, reactor, call, work = std::move(work), queued_at](RenderSlot& slot) {
-    Finish(reactor, call, work(call->request(), call->tenant(), &call->response(), slot, absl::Now() - queued_at));
-  });
-  if (!queued) Finish(reactor, call, absl::UnavailableError("embert-sim is shutting down"));
+  bool queued =
+      pool_->Submit([this, method, reactor, call, work = std::move(work), queued_at](RenderSlot& slot) {
+        const absl::Duration waited = absl::Now() - queued_at;
+        render_queue_seconds_.Observe(absl::ToDoubleSeconds(waited));
+        Finish(reactor, call, work(call->request(), call->tenant(), &call->response(), slot, waited), method);
+      });
+  if (!queued) Finish(reactor, call, absl::UnavailableError("embert-sim is shutting down"), method);
   return reactor;
 }
 
@@ -288,7 +342,7 @@ grpc::ServerUnaryReactor* SimulatorService::CreateEpisode(grpc::CallbackServerCo
                                                           const grpc::ByteBuffer* raw,
                                                           grpc::ByteBuffer* raw_response) {
   return OnRenderThread<v1::CreateEpisodeRequest, v1::CreateEpisodeResponse>(
-      context, raw, raw_response,
+      Method::kCreateEpisode, context, raw, raw_response,
       [this](const v1::CreateEpisodeRequest& request, const std::string& tenant, v1::CreateEpisodeResponse* response,
              RenderSlot& slot, absl::Duration queued) {
         response->mutable_timing()->set_queue_ms(absl::ToDoubleMilliseconds(queued));
@@ -299,7 +353,7 @@ grpc::ServerUnaryReactor* SimulatorService::CreateEpisode(grpc::CallbackServerCo
 grpc::ServerUnaryReactor* SimulatorService::Act(grpc::CallbackServerContext* context, const grpc::ByteBuffer* raw,
                                                 grpc::ByteBuffer* raw_response) {
   return OnRenderThread<v1::ActRequest, v1::ActResponse>(
-      context, raw, raw_response,
+      Method::kAct, context, raw, raw_response,
       [this](const v1::ActRequest& request, const std::string& tenant, v1::ActResponse* response, RenderSlot& slot,
              absl::Duration queued) {
         response->mutable_timing()->set_queue_ms(absl::ToDoubleMilliseconds(queued));
@@ -311,7 +365,7 @@ grpc::ServerUnaryReactor* SimulatorService::GetObservation(grpc::CallbackServerC
                                                            const grpc::ByteBuffer* raw,
                                                            grpc::ByteBuffer* raw_response) {
   return OnRenderThread<v1::GetObservationRequest, v1::Observation>(
-      context, raw, raw_response,
+      Method::kGetObservation, context, raw, raw_response,
       [this](const v1::GetObservationRequest& request, const std::string& tenant, v1::Observation* response,
              RenderSlot& slot, absl::Duration) { return DoGetObservation(request, tenant, slot, response); });
 }
@@ -337,7 +391,7 @@ grpc::ServerUnaryReactor* SimulatorService::CloseEpisode(grpc::CallbackServerCon
   absl::Status s;
   grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, context, raw, raw_response, &call, &s);
   if (s.ok()) s = DoCloseEpisode(call->request(), call->tenant(), &call->response());
-  Finish(reactor, call, s);
+  Finish(reactor, call, s, Method::kCloseEpisode);
   return reactor;
 }
 
@@ -348,7 +402,7 @@ grpc::ServerUnaryReactor* SimulatorService::GetExpertAction(grpc::CallbackServer
   absl::Status s;
   grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, context, raw, raw_response, &call, &s);
   if (s.ok()) s = DoGetExpertAction(call->request(), call->tenant(), &call->response());
-  Finish(reactor, call, s);
+  Finish(reactor, call, s, Method::kGetExpertAction);
   return reactor;
 }
 

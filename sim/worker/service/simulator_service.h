@@ -7,6 +7,7 @@
 #ifndef EMBERT_SIM_WORKER_SERVICE_SIMULATOR_SERVICE_H_
 #define EMBERT_SIM_WORKER_SERVICE_SIMULATOR_SERVICE_H_
 
+#include <array>
 #include <atomic>
 #include <cstdint>
 #include <functional>
@@ -14,10 +15,12 @@
 #include <string>
 
 #include "absl/status/status.h"
+#include "embert/rpc/metrics.h"
 #include "embert/rpc/parsed_call.h"
 #include "embert/rpc/server_support.h"
 #include "embert/v1/sim.grpc.pb.h"
 #include "service/episode_registry.h"
+#include "service/observation.h"
 #include "service/render_pool.h"
 #include "service/task_catalog.h"
 
@@ -30,10 +33,10 @@ struct SimServiceConfig {
   int tenant_max_episodes = 0;  // most episodes one tenant holds; 0: max_episodes
 };
 
-// Counters since start-up (for logs and tests).
+// Counters since start-up (for logs, tests and the metrics).
 struct SimServiceStats {
   std::atomic<uint64_t> episodes_created{0}, episodes_closed{0}, episodes_expired{0};
-  std::atomic<uint64_t> steps{0}, failed_steps{0}, invalid_requests{0};
+  std::atomic<uint64_t> invalid_requests{0};
 };
 
 // Every method of embert.v1.Simulator as a raw callback method.
@@ -74,22 +77,33 @@ class SimulatorService final : public RawSimulatorService {
 
   const SimServiceStats& stats() const { return stats_; }
   EpisodeRegistry& registry() { return registry_; }
+  // Every embert_sim_* metric (docs/operations.md, Metrics); it lives as long as the service.
+  const rpc::MetricRegistry& metrics() const { return metrics_; }
 
  private:
+  // the methods, in the order of calls_by_method_
+  enum class Method { kListTasks, kCreateEpisode, kAct, kGetObservation, kCloseEpisode, kGetExpertAction };
+
   // Counts and logs a refusal.
   void RecordRefusal(const absl::Status& status);
-  // Finishes `reactor` with `status` and `call`'s response, counting a refusal.
+  // Finishes `reactor` with `status` and `call`'s response, counting the call
+  // by method and code and a refusal.
   template <typename Call>
-  void Finish(grpc::ServerUnaryReactor* reactor, Call* call, const absl::Status& status) {
+  void Finish(grpc::ServerUnaryReactor* reactor, Call* call, const absl::Status& status, Method method) {
+    calls_by_method_[static_cast<size_t>(method)]->Record(status.code());
     RecordRefusal(status);
     reactor->Finish(call->Reply(status));
   }
+  // Observe() (observation.h), its render and perception times counted.
+  absl::Status ObserveTimed(Episode& episode, RenderSlot& slot, const ObserveOptions& options,
+                            v1::Observation* out);
   // Admits, authenticates and parses the call and queues `work` (request,
   // the caller's tenant, response, render slot, the time it waited for a
   // render thread) on the render pool, whose status finishes it.
   template <typename Request, typename Response>
   grpc::ServerUnaryReactor* OnRenderThread(
-      grpc::CallbackServerContext* context, const grpc::ByteBuffer* raw, grpc::ByteBuffer* raw_response,
+      Method method, grpc::CallbackServerContext* context, const grpc::ByteBuffer* raw,
+      grpc::ByteBuffer* raw_response,
       std::function<absl::Status(const Request&, const std::string& tenant, Response*, RenderSlot&,
                                  absl::Duration queued)>
           work);
@@ -108,6 +122,12 @@ class SimulatorService final : public RawSimulatorService {
   const SimServiceConfig config_;
   RenderPool* const pool_;
   rpc::CallGate calls_;
+  rpc::MetricRegistry metrics_;  // before everything that adds to it
+  std::array<std::unique_ptr<rpc::MethodCalls>, 6> calls_by_method_;  // embert_sim_rpcs_total, by Method
+  rpc::CounterFamily& actions_;                                        // {outcome}
+  rpc::Histogram& render_seconds_;
+  rpc::Histogram& perception_seconds_;
+  rpc::Histogram& render_queue_seconds_;
   TaskCatalog catalog_;
   EpisodeRegistry registry_;
   SimServiceStats stats_;

@@ -28,10 +28,13 @@ struct PanoramaView {
 
 struct Panorama {
   std::array<PanoramaView, kPanoramaViews> views;
+  // seconds the last RenderPanorama spent rendering and perceiving, all views together
+  double render_seconds = 0;
+  double perception_seconds = 0;
 };
 
 // Renders and perceives the four views around `camera` into *out, reusing its
-// buffers; detections get their label_class from `scene`. `scene` and
+// buffers, and times both; detections get their label_class from `scene`. `scene` and
 // `camera` are not changed.
 absl::Status RenderPanorama(Renderer& renderer, Perception& perception, const RenderScene& scene,
                             const CameraPose& camera, Panorama* out);
