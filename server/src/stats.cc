@@ -56,23 +56,26 @@ std::vector<double> BatchSizeBuckets(int max_batch) {
 ServerStatsRecorder::ServerStatsRecorder(int max_batch, rpc::MetricRegistry& metrics)
     : start_(absl::Now()),
       batch_sizes_(static_cast<size_t>(std::max(1, max_batch))),
-      step_seconds_(metrics.AddHistogram("embertd_step_latency_seconds",
-                                         "Time from a Step call's arrival to its answer, queueing included (steps applied OK).",
-                                         rpc::LatencyBucketsSeconds())),
-      queue_seconds_(metrics.AddHistogram("embertd_step_queue_wait_seconds",
-                                          "Time an answered step waited in the batcher's queue before its batch.",
-                                          rpc::LatencyBucketsSeconds())),
+      step_seconds_(metrics.AddHistogram(
+          "embertd_step_latency_seconds",
+          "Time from a Step call's arrival to its answer, queueing included (steps applied OK).",
+          rpc::LatencyBucketsSeconds())),
+      queue_seconds_(
+          metrics.AddHistogram("embertd_step_queue_wait_seconds",
+                               "Time an answered step waited in the batcher's queue before its batch.",
+                               rpc::LatencyBucketsSeconds())),
       model_seconds_(metrics.AddHistogram("embertd_batch_model_seconds",
                                           "Time of one model call (StepBatch) over a batch of network steps.",
                                           rpc::LatencyBucketsSeconds())),
-      batch_size_(metrics.AddHistogram("embertd_batch_size",
-                                       "Network steps per model call (steps a policy rule decided alone excluded).",
-                                       BatchSizeBuckets(max_batch))),
-      revisions_(metrics.AddCounterFamily("embertd_step_revisions_total",
-                                          "Steps whose decision a policy rule revised, once per rule and step.",
-                                          {"rule"})) {
+      batch_size_(metrics.AddHistogram(
+          "embertd_batch_size", "Network steps per model call (steps a policy rule decided alone excluded).",
+          BatchSizeBuckets(max_batch))),
+      revisions_(metrics.AddCounterFamily(
+          "embertd_step_revisions_total",
+          "Steps whose decision a policy rule revised, once per rule and step.", {"rule"})) {
   auto read = [](const std::atomic<uint64_t>& c) { return [&c] { return static_cast<double>(c.load()); }; };
-  metrics.AddCounterFunction("embertd_steps_total", "Steps applied and answered OK, recoveries included (replays are not).",
+  metrics.AddCounterFunction("embertd_steps_total",
+                             "Steps applied and answered OK, recoveries included (replays are not).",
                              read(steps));
   metrics.AddCounterFunction("embertd_steps_replayed_total",
                              "Retried steps answered with the stored response instead of running again.",

@@ -30,7 +30,8 @@ TEST(ParseHostPort, TakesHostPortAndBracketedIpv6) {
 }
 
 TEST(ParseHostPort, RefusesWithTheKeyAndValue) {
-  for (const char* bad : {"9464", ":9464", "host:", "host:65536", "host:-1", "host:12a", "::1:9464", "unix:/x"}) {
+  for (const char* bad :
+       {"9464", ":9464", "host:", "host:65536", "host:-1", "host:12a", "::1:9464", "unix:/x"}) {
     auto r = ParseHostPort("metrics_listen", bad);
     ASSERT_FALSE(r.ok()) << bad;
     EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);

@@ -28,9 +28,12 @@ bool IsDigit(char c) { return c >= '0' && c <= '9'; }
 
 const char* TypeName(MetricType t) {
   switch (t) {
-    case MetricType::kCounter: return "counter";
-    case MetricType::kGauge: return "gauge";
-    case MetricType::kHistogram: return "histogram";
+    case MetricType::kCounter:
+      return "counter";
+    case MetricType::kGauge:
+      return "gauge";
+    case MetricType::kHistogram:
+      return "histogram";
   }
   return "untyped";
 }
@@ -72,9 +75,10 @@ Histogram::Histogram(std::vector<double> bounds)
 
 void Histogram::Observe(double value) {
   // the first bound >= value (le is inclusive); NaN and values above the last go to +Inf
-  const size_t k = std::isnan(value) ? bounds_.size()
-                                     : static_cast<size_t>(std::lower_bound(bounds_.begin(), bounds_.end(), value) -
-                                                           bounds_.begin());
+  const size_t k =
+      std::isnan(value)
+          ? bounds_.size()
+          : static_cast<size_t>(std::lower_bound(bounds_.begin(), bounds_.end(), value) - bounds_.begin());
   buckets_[k].fetch_add(1, std::memory_order_relaxed);
   AddRelaxed(sum_, value);
 }
@@ -92,14 +96,13 @@ Histogram::Snapshot Histogram::Read() const {
 }
 
 std::vector<double> LatencyBucketsSeconds() {
-  return {0.0001, 0.00025, 0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05,
-          0.1,    0.25,    0.5,    1,     2.5,    5,     10};
+  return {0.0001, 0.00025, 0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10};
 }
 
 std::vector<double> ExponentialBuckets(double start, double factor, int count) {
   if (!(start > 0) || !(factor > 1) || count < 1) {
-    RegistrationError(absl::StrCat("exponential buckets need start > 0, factor > 1 and count >= 1 (got ", start,
-                                   ", ", factor, ", ", count, ")"));
+    RegistrationError(absl::StrCat("exponential buckets need start > 0, factor > 1 and count >= 1 (got ",
+                                   start, ", ", factor, ", ", count, ")"));
   }
   std::vector<double> b;
   for (double v = start; static_cast<int>(b.size()) < count; v *= factor) b.push_back(v);
@@ -179,7 +182,8 @@ MetricFamily::MetricFamily(std::string name, std::string help, MetricType type,
       RegistrationError(absl::StrCat(name_, ": ", s.message()));
     }
     for (size_t k = 0; k < i; ++k) {
-      if (label_names_[k] == label_names_[i]) RegistrationError(absl::StrCat(name_, ": label '", label_names_[i], "' twice"));
+      if (label_names_[k] == label_names_[i])
+        RegistrationError(absl::StrCat(name_, ": label '", label_names_[i], "' twice"));
     }
   }
 }
@@ -262,8 +266,9 @@ void MethodCalls::Record(absl::StatusCode code) {
 
 CounterFamily& MetricRegistry::AddCounterFamily(std::string name, std::string help,
                                                 std::vector<std::string> label_names) {
-  auto f = std::make_unique<CounterFamily>(std::move(name), std::move(help), MetricType::kCounter,
-                                           std::move(label_names), [] { return std::make_unique<Counter>(); });
+  auto f =
+      std::make_unique<CounterFamily>(std::move(name), std::move(help), MetricType::kCounter,
+                                      std::move(label_names), [] { return std::make_unique<Counter>(); });
   CounterFamily& ref = *f;
   Add(std::move(f));
   return ref;
@@ -303,17 +308,20 @@ Histogram& MetricRegistry::AddHistogram(std::string name, std::string help, std:
 }
 
 void MetricRegistry::AddCounterFunction(std::string name, std::string help, std::function<double()> read) {
-  Add(std::make_unique<FunctionFamily>(std::move(name), std::move(help), MetricType::kCounter, std::move(read)));
+  Add(std::make_unique<FunctionFamily>(std::move(name), std::move(help), MetricType::kCounter,
+                                       std::move(read)));
 }
 
 void MetricRegistry::AddGaugeFunction(std::string name, std::string help, std::function<double()> read) {
-  Add(std::make_unique<FunctionFamily>(std::move(name), std::move(help), MetricType::kGauge, std::move(read)));
+  Add(std::make_unique<FunctionFamily>(std::move(name), std::move(help), MetricType::kGauge,
+                                       std::move(read)));
 }
 
 void MetricRegistry::Add(std::unique_ptr<MetricFamily> family) {
   absl::MutexLock l(&mu_);
   for (const auto& f : families_) {
-    if (f->name() == family->name()) RegistrationError(absl::StrCat("metric '", family->name(), "' added twice"));
+    if (f->name() == family->name())
+      RegistrationError(absl::StrCat("metric '", family->name(), "' added twice"));
   }
   families_.push_back(std::move(family));
 }

@@ -26,7 +26,8 @@ absl::Status NotHostPort(std::string_view key, std::string_view address, std::st
 }
 
 std::string JoinHostPort(const std::string& host, int port) {
-  return host.find(':') != std::string::npos ? absl::StrCat("[", host, "]:", port) : absl::StrCat(host, ":", port);
+  return host.find(':') != std::string::npos ? absl::StrCat("[", host, "]:", port)
+                                             : absl::StrCat(host, ":", port);
 }
 
 }  // namespace
@@ -82,10 +83,11 @@ absl::StatusOr<std::unique_ptr<MetricsEndpoint>> MetricsEndpoint::Start(std::str
                                     : (http.bind_to_port(where->host, where->port) ? where->port : -1);
   if (port <= 0) {
     const int err = errno;
-    return absl::UnavailableError(absl::StrCat(
-        "cannot listen for metrics on '", std::string(address), "'",
-        err != 0 ? absl::StrCat(": ", std::strerror(err)) : std::string(" (the host does not resolve to a local address)"),
-        "; choose a free port or leave metrics_listen empty"));
+    return absl::UnavailableError(
+        absl::StrCat("cannot listen for metrics on '", std::string(address), "'",
+                     err != 0 ? absl::StrCat(": ", std::strerror(err))
+                              : std::string(" (the host does not resolve to a local address)"),
+                     "; choose a free port or leave metrics_listen empty"));
   }
   impl->thread = std::thread([&http] { http.listen_after_bind(); });
   // Stop() before the loop runs would be lost: wait until it does
@@ -94,9 +96,11 @@ absl::StatusOr<std::unique_ptr<MetricsEndpoint>> MetricsEndpoint::Start(std::str
   if (!http.is_running()) {
     http.stop();
     impl->thread.join();
-    return absl::InternalError(absl::StrCat("the metrics endpoint on '", std::string(address), "' did not start"));
+    return absl::InternalError(
+        absl::StrCat("the metrics endpoint on '", std::string(address), "' did not start"));
   }
-  return std::unique_ptr<MetricsEndpoint>(new MetricsEndpoint(std::move(impl), JoinHostPort(where->host, port)));
+  return std::unique_ptr<MetricsEndpoint>(
+      new MetricsEndpoint(std::move(impl), JoinHostPort(where->host, port)));
 }
 
 void MetricsEndpoint::Stop() {

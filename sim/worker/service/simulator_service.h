@@ -122,9 +122,9 @@ class SimulatorService final : public RawSimulatorService {
   const SimServiceConfig config_;
   RenderPool* const pool_;
   rpc::CallGate calls_;
-  rpc::MetricRegistry metrics_;  // before everything that adds to it
+  rpc::MetricRegistry metrics_;                                       // before everything that adds to it
   std::array<std::unique_ptr<rpc::MethodCalls>, 6> calls_by_method_;  // embert_sim_rpcs_total, by Method
-  rpc::CounterFamily& actions_;                                        // {outcome}
+  rpc::CounterFamily& actions_;                                       // {outcome}
   rpc::Histogram& render_seconds_;
   rpc::Histogram& perception_seconds_;
   rpc::Histogram& render_queue_seconds_;

@@ -116,7 +116,7 @@ class AgentService final : public RawAgentService {
   const ServerConfig config_;
   const model::Model& model_;
   rpc::CallGate calls_;
-  rpc::MetricRegistry metrics_;  // before everything that adds to it
+  rpc::MetricRegistry metrics_;                                       // before everything that adds to it
   std::array<std::unique_ptr<rpc::MethodCalls>, 6> calls_by_method_;  // embertd_rpcs_total, by Method
   ServerStatsRecorder stats_;
   SessionRegistry registry_;

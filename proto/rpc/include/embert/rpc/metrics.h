@@ -143,7 +143,8 @@ class Family final : public MetricFamily {
   // `make` builds a child (histograms need their bounds).
   Family(std::string name, std::string help, MetricType type, std::vector<std::string> label_names,
          std::function<std::unique_ptr<T>()> make)
-      : MetricFamily(std::move(name), std::move(help), type, std::move(label_names)), make_(std::move(make)) {}
+      : MetricFamily(std::move(name), std::move(help), type, std::move(label_names)),
+        make_(std::move(make)) {}
 
   // The child with these label values (one per label name, in order), created
   // at first use; the reference stays valid as long as the family.
@@ -189,8 +190,8 @@ class MetricRegistry {
   // Families with label names; the unlabelled forms return their one child.
   CounterFamily& AddCounterFamily(std::string name, std::string help, std::vector<std::string> label_names);
   GaugeFamily& AddGaugeFamily(std::string name, std::string help, std::vector<std::string> label_names);
-  HistogramFamily& AddHistogramFamily(std::string name, std::string help, std::vector<std::string> label_names,
-                                      std::vector<double> bounds);
+  HistogramFamily& AddHistogramFamily(std::string name, std::string help,
+                                      std::vector<std::string> label_names, std::vector<double> bounds);
   Counter& AddCounter(std::string name, std::string help);
   Gauge& AddGauge(std::string name, std::string help);
   Histogram& AddHistogram(std::string name, std::string help, std::vector<double> bounds);
