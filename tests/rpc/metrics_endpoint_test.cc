@@ -2,11 +2,18 @@
 // addresses it takes and the ports it refuses.
 #include "embert/rpc/metrics_endpoint.h"
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
 #include <string>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "absl/time/clock.h"
+#include "absl/time/time.h"
 #include "httplib.h"
 
 namespace embert::rpc {
@@ -71,6 +78,24 @@ TEST(MetricsEndpoint, ServesTheTextFormatOnAnEphemeralPort) {
   httplib::Client after("127.0.0.1", port);
   after.set_connection_timeout(1);
   EXPECT_FALSE(after.Get("/metrics"));
+}
+
+TEST(MetricsEndpoint, AnIdleConnectionHoldsStopForASecondAtMost) {
+  MetricRegistry m;
+  auto endpoint = MetricsEndpoint::Start("127.0.0.1:0", m);
+  ASSERT_TRUE(endpoint.ok()) << endpoint.status();
+  // a client that connects and sends nothing keeps a serving thread waiting for its request
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_port = htons(static_cast<uint16_t>(PortOf((*endpoint)->address())));
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ASSERT_EQ(connect(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof(addr)), 0);
+  absl::SleepFor(absl::Milliseconds(100));
+  const absl::Time t0 = absl::Now();
+  (*endpoint)->Stop();
+  EXPECT_LT(absl::Now() - t0, absl::Milliseconds(2500));
+  close(fd);
 }
 
 TEST(MetricsEndpoint, RefusesAPortInUse) {

@@ -18,6 +18,7 @@ namespace {
 
 // scrapes are rare and small: two threads, whatever the machine's cores
 constexpr int kServingThreads = 2;
+constexpr int kConnectionTimeoutSeconds = 1;
 
 absl::Status NotHostPort(std::string_view key, std::string_view address, std::string_view why) {
   return absl::InvalidArgumentError(absl::StrCat(std::string(key), " = \"", std::string(address),
@@ -75,6 +76,10 @@ absl::StatusOr<std::unique_ptr<MetricsEndpoint>> MetricsEndpoint::Start(std::str
     setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof(yes));
   });
   http.new_task_queue = [] { return new httplib::ThreadPool(kServingThreads); };
+  // an idle or slow connection holds a serving thread, and Stop() waits for it, this long at most
+  http.set_keep_alive_timeout(kConnectionTimeoutSeconds);
+  http.set_read_timeout(kConnectionTimeoutSeconds);
+  http.set_write_timeout(kConnectionTimeoutSeconds);
   http.Get("/metrics", [&registry](const httplib::Request&, httplib::Response& res) {
     res.set_content(registry.TextFormat(), std::string(kMetricsContentType));
   });

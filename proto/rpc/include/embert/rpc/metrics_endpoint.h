@@ -45,7 +45,8 @@ class MetricsEndpoint {
   const std::string& address() const { return address_; }
 
   // Closes the socket and joins the threads; a scrape in progress finishes
-  // first. Idempotent.
+  // first, and a connection that sends nothing is waited for 1 s at most.
+  // Idempotent.
   void Stop();
 
  private:
