@@ -85,6 +85,11 @@ ServerStatsRecorder::ServerStatsRecorder(int max_batch, rpc::MetricRegistry& met
                              read(sessions_closed));
   metrics.AddCounterFunction("embertd_sessions_expired_total", "Sessions dropped after their idle timeout.",
                              read(sessions_expired));
+  metrics.AddCounterFunction("embertd_sessions_restored_total",
+                             "Sessions restored from state_dir at start-up.", read(sessions_restored));
+  metrics.AddCounterFunction("embertd_state_write_errors_total",
+                             "Writes to state_dir that failed (event=state_write_failed).",
+                             read(state_write_errors));
   metrics.AddCounterFunction("embertd_unknown_failure_reasons_total",
                              "Steps whose reported failure reason the server did not know.",
                              read(unknown_failure_reasons));
