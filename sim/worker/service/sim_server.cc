@@ -38,6 +38,9 @@ absl::Status SimServerConfig::Validate() const {
     return absl::InvalidArgumentError(absl::StrCat("durability = \"", durability, "\" is neither step nor interval"));
   }
   if (absl::Status s = security.Validate(); !s.ok()) return s;
+  if (!metrics_listen.empty()) {
+    if (auto a = rpc::ParseHostPort("metrics_listen", metrics_listen); !a.ok()) return a.status();
+  }
   return renderer.Validate();
 }
 
@@ -72,6 +75,11 @@ absl::StatusOr<std::unique_ptr<SimServer>> SimServer::Start(const SimServerConfi
     }
     restored.WaitForNotification();
   }
+  if (!config.metrics_listen.empty()) {
+    auto metrics = rpc::MetricsEndpoint::Start(config.metrics_listen, server->service_->metrics());
+    if (!metrics.ok()) return metrics.status();
+    server->metrics_ = *std::move(metrics);
+  }
 
   rpc::EnableHealthAndReflection();
   rpc::RouteProtobufLogs();
@@ -105,6 +113,7 @@ int SimServer::Shutdown(absl::Duration grace) {
   }
   if (pool_ != nullptr) pool_->Stop();
   if (reaper_ != nullptr) reaper_->Stop();
+  if (metrics_ != nullptr) metrics_->Stop();
   return unanswered;
 }
 
