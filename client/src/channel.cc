@@ -2,6 +2,7 @@
 
 #include <grpcpp/support/client_interceptor.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
@@ -133,13 +134,15 @@ grpc::Status CallWithRetries(const RetryPolicy& policy, absl::Duration timeout,
   absl::Duration backoff = policy.initial_backoff;
   for (int attempt = 0;; ++attempt) {
     grpc::ClientContext ctx;
-    ctx.set_deadline(absl::ToChronoTime(absl::Now() + timeout));
-    // a retry waits for the daemon to come back (within its deadline) instead of failing fast
+    // a retry waits for the daemon to come back instead of failing fast, within what is left
+    // of the budget
+    const absl::Time deadline = absl::Now() + timeout;
+    ctx.set_deadline(absl::ToChronoTime(attempt > 0 ? std::min(deadline, std::max(give_up, absl::Now())) : deadline));
     if (attempt > 0) ctx.set_wait_for_ready(true);
     grpc::Status s = call(&ctx);
     const bool transient =
         s.error_code() == grpc::StatusCode::UNAVAILABLE || s.error_code() == grpc::StatusCode::DEADLINE_EXCEEDED;
-    if (!transient || absl::Now() + backoff >= give_up) return s;
+    if (!transient || absl::Now() + backoff >= give_up) return s;  // given up: the last attempt's status
     absl::SleepFor(backoff);
     backoff = std::min(2 * backoff, policy.max_backoff);
     if (retries != nullptr) ++*retries;

@@ -40,6 +40,7 @@ struct EvalFlags {
   int max_steps = 0;
   int max_failures = 0;
   int connect_timeout_s = 10;
+  int retry_budget_s = 60;
   std::string policy;                       // "" : the server's default
   std::vector<std::string> policy_options;  // KEY=VALUE
   std::string annotations = "all";          // all | first
@@ -101,6 +102,7 @@ int RunEval(const EvalFlags& f) {
     std::fprintf(stderr, "embert eval: %s\n", std::string(connection.status().message()).c_str());
     return 1;
   }
+  connection->endpoints.retry.budget = absl::Seconds(f.retry_budget_s);
   const Endpoints& ep = connection->endpoints;
 
   v1::ListTasksRequest list;
@@ -150,8 +152,19 @@ int RunEval(const EvalFlags& f) {
   int done = 0, succeeded = 0, errors = 0;
   std::string first_error;
   const absl::Time t0 = absl::Now();
+  // a daemon still unreachable after an episode's retries (RetryPolicy) is gone: the episodes
+  // not started yet are not run, instead of each waiting out its own retries
+  std::atomic<bool> unreachable{false};
   auto worker = [&] {
     for (int i = next++; i < n; i = next++) {
+      if (unreachable) {
+        std::lock_guard<std::mutex> l(mu);
+        ++done;
+        ++errors;
+        results[static_cast<size_t>(i)] =
+            absl::UnavailableError("not run: an earlier episode found a daemon unreachable");
+        continue;
+      }
       EpisodeRunOptions o;
       o.task = items[static_cast<size_t>(i)].task;
       o.annotation = items[static_cast<size_t>(i)].annotation;
@@ -163,6 +176,10 @@ int RunEval(const EvalFlags& f) {
       o.frames = !f.record.empty();
       o.details = o.frames;
       absl::StatusOr<EpisodeRunResult> r = RunEpisode(ep, o);
+      if (!r.ok() && (r.status().code() == absl::StatusCode::kUnavailable ||
+                      r.status().code() == absl::StatusCode::kDeadlineExceeded)) {
+        unreachable = true;
+      }
       if (r.ok() && !f.record.empty()) {
         auto rec = WriteRecording(f.record, *r, f.agent, RecordFormat::kMp4);
         if (!rec.ok()) r = rec.status();
@@ -351,6 +368,10 @@ void AddEvalCommand(CLI::App& app, CommandRun* run) {
   cmd->add_option("--max-steps", f->max_steps, "step limit per episode (0: 1000)")->check(CLI::Range(0, 1000));
   cmd->add_option("--max-failures", f->max_failures, "failure limit (0: 10)")->check(CLI::Range(0, 1000));
   cmd->add_option("--record", f->record, "write a recording of every episode under this folder");
+  cmd->add_option("--retry-budget-s", f->retry_budget_s,
+                  "seconds a call that fails with UNAVAILABLE or DEADLINE_EXCEEDED is retried (0: never)")
+      ->check(CLI::Range(0, 3600))
+      ->capture_default_str();
   cmd->add_option("--connect-timeout-s", f->connect_timeout_s, "seconds to wait for each daemon")
       ->check(CLI::Range(1, 3600));
   cmd->add_option("--annotations", f->annotations,

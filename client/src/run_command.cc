@@ -27,6 +27,7 @@ struct RunFlags {
   int max_steps = 0;
   int max_failures = 0;
   int connect_timeout_s = 10;
+  int retry_budget_s = 60;
   bool quiet = false;
 };
 
@@ -95,6 +96,7 @@ int RunRun(const RunFlags& f) {
     std::fprintf(stderr, "embert run: %s\n", std::string(connection.status().message()).c_str());
     return 1;
   }
+  connection->endpoints.retry.budget = absl::Seconds(f.retry_budget_s);
   const Endpoints& ep = connection->endpoints;
   EpisodeRunOptions o;
   o.task = f.task;
@@ -168,6 +170,10 @@ void AddRunCommand(CLI::App& app, CommandRun* run) {
       ->check(CLI::IsMember({"mp4", "png"}))
       ->capture_default_str();
   cmd->add_option("--json", f->json, "write the trajectory and result as JSON to this file (- for stdout)");
+  cmd->add_option("--retry-budget-s", f->retry_budget_s,
+                  "seconds a call that fails with UNAVAILABLE or DEADLINE_EXCEEDED is retried (0: never)")
+      ->check(CLI::Range(0, 3600))
+      ->capture_default_str();
   cmd->add_option("--connect-timeout-s", f->connect_timeout_s, "seconds to wait for each daemon")
       ->check(CLI::Range(1, 3600));
   cmd->add_flag("--quiet", f->quiet, "print only the result");

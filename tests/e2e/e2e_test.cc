@@ -301,7 +301,8 @@ TEST_F(EndToEnd, RestartedDaemonIsReported) {
   const std::string sock = "unix:" + *dir_ + "/restart.sock";
   auto sim = StartSim(sock);
   ASSERT_TRUE(sim.ok()) << sim.status();
-  Background eval(Client({"eval", "--agent", "expert", "--limit", "8", "--jobs", "1", "--sim", sock}));
+  Background eval(
+      Client({"eval", "--agent", "expert", "--limit", "8", "--jobs", "1", "--sim", sock, "--retry-budget-s", "2"}));
   absl::SleepFor(absl::Milliseconds(1500));
   sim->Stop(SIGKILL);
   CommandResult r = eval.Wait();

@@ -175,8 +175,11 @@ absl::Status SimulatorService::DoListTasks(const v1::ListTasksRequest& r,
 absl::Status SimulatorService::DoCreateEpisode(const v1::CreateEpisodeRequest& r, const std::string& tenant,
                                                RenderSlot& slot, v1::CreateEpisodeResponse* out) {
   if (absl::Status s = ValidateCreateEpisode(r, config_.idle_timeout_s); !s.ok()) return s;
+  // an unknown task is NOT_FOUND even when the server is full
+  absl::StatusOr<sim::ReplayEpisode> task = LoadTask(r);
+  if (!task.ok()) return task.status();
   if (absl::Status s = registry_.Reserve(tenant); !s.ok()) return s;
-  absl::StatusOr<std::shared_ptr<EpisodeEntry>> entry = OpenEpisode(r, tenant, "", slot, out);
+  absl::StatusOr<std::shared_ptr<EpisodeEntry>> entry = OpenEpisode(r, *std::move(task), tenant, "", slot, out);
   if (!entry.ok()) {
     registry_.Unreserve(tenant);
     return entry.status();
@@ -200,23 +203,26 @@ absl::Status SimulatorService::DoCreateEpisode(const v1::CreateEpisodeRequest& r
   return absl::OkStatus();
 }
 
+absl::StatusOr<sim::ReplayEpisode> SimulatorService::LoadTask(const v1::CreateEpisodeRequest& r) {
+  return r.task().has_generated()
+             ? catalog_.LoadGenerated(r.task().generated().split(), r.task().generated().seed(),
+                                      r.task().generated().task_type(), r.annotation())
+             : catalog_.Load(r.task().alfred(), r.annotation());
+}
+
 absl::StatusOr<std::shared_ptr<EpisodeEntry>> SimulatorService::OpenEpisode(const v1::CreateEpisodeRequest& r,
+                                                                           sim::ReplayEpisode task,
                                                                            const std::string& tenant,
                                                                            const std::string& id, RenderSlot& slot,
                                                                            v1::CreateEpisodeResponse* out) {
-  auto task = r.task().has_generated()
-                  ? catalog_.LoadGenerated(r.task().generated().split(), r.task().generated().seed(),
-                                           r.task().generated().task_type(), r.annotation())
-                  : catalog_.Load(r.task().alfred(), r.annotation());
-  if (!task.ok()) return task.status();
   EpisodeLimits limits;
   if (r.options().max_steps() > 0) limits.max_steps = static_cast<int>(r.options().max_steps());
   if (r.options().max_failures() > 0) {
     limits.max_failures = static_cast<int>(r.options().max_failures());
   }
-  const std::string name = task->name;
+  const std::string name = task.name;
   const absl::Time t0 = absl::Now();
-  auto episode = Episode::Create(std::move(*task), limits);
+  auto episode = Episode::Create(std::move(task), limits);
   if (!episode.ok()) {
     return absl::Status(episode.status().code(), absl::StrCat("task ", name, ": ", episode.status().message()));
   }
@@ -345,10 +351,12 @@ int SimulatorService::RestoreEpisodes(RenderSlot& slot) {
   for (const EpisodeJournal::Stored& stored : loaded.episodes) {
     const state::v1::EpisodeStart& start = stored.start;
     // the same code as CreateEpisode and Act, so the world and the last answer come out as they were
-    absl::Status s = registry_.Reserve(start.tenant());
+    absl::StatusOr<sim::ReplayEpisode> task = LoadTask(start.request());
+    absl::Status s = task.ok() ? registry_.Reserve(start.tenant()) : task.status();
     v1::CreateEpisodeResponse created;
     absl::StatusOr<std::shared_ptr<EpisodeEntry>> entry =
-        s.ok() ? OpenEpisode(start.request(), start.tenant(), start.episode_id(), slot, &created) : s;
+        s.ok() ? OpenEpisode(start.request(), *std::move(task), start.tenant(), start.episode_id(), slot, &created)
+               : s;
     if (s.ok() && !entry.ok()) registry_.Unreserve(start.tenant());
     if (entry.ok()) {
       absl::MutexLock l(&(*entry)->mu);

@@ -128,8 +128,11 @@ class SimulatorService final : public RawSimulatorService {
   // Builds and registers an episode (under `id`, or a fresh one when empty)
   // with its first observation; the caller holds a reservation.
   absl::StatusOr<std::shared_ptr<EpisodeEntry>> OpenEpisode(const v1::CreateEpisodeRequest& r,
-                                                            const std::string& tenant, const std::string& id,
-                                                            RenderSlot& slot, v1::CreateEpisodeResponse* out);
+                                                            sim::ReplayEpisode task, const std::string& tenant,
+                                                            const std::string& id, RenderSlot& slot,
+                                                            v1::CreateEpisodeResponse* out);
+  // The task a CreateEpisode names; NOT_FOUND or INVALID_ARGUMENT naming it.
+  absl::StatusOr<sim::ReplayEpisode> LoadTask(const v1::CreateEpisodeRequest& r);
   // Applies one action to `entry` (its mutex held) and observes; the answer is kept for a retry.
   absl::Status ApplyAct(EpisodeEntry& entry, const v1::ActRequest& r, RenderSlot& slot, v1::ActResponse* out)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(entry.mu);
