@@ -2,7 +2,8 @@ cmake_minimum_required(VERSION 3.25)
 # C is enabled because SUNDIALS' package config asks for OpenMP_C.
 project(embert VERSION 0.2.0 LANGUAGES C CXX)
 
-option(EMBERT_NATIVE "Compile with -march=native" ON)
+# OFF: binaries run on any x86-64; the GEMM kernel is chosen at run time (gemm_kernel.h)
+option(EMBERT_NATIVE "Compile with -march=native (the binary then needs this CPU)" OFF)
 option(EMBERT_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 option(EMBERT_BUILD_TESTS "Build the test suite" ON)
 option(EMBERT_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)

@@ -13,11 +13,15 @@ add_library(embert_model STATIC
   src/decoder.cc
   src/encoder.cc
   src/gemm.cc
+  src/gemm_kernel.cc
   src/model.cc
   src/ops.cc
   src/packed.cc
   src/session.cc
   src/sgemm.cc
+  src/sgemm_avx2.cc
+  src/sgemm_avx512.cc
+  src/sgemm_generic.cc
   src/tokenizer.cc
   src/weights.cc
 )
@@ -27,9 +31,10 @@ target_link_libraries(embert_model
   PRIVATE absl::synchronization nlohmann_json::nlohmann_json Eigen3::Eigen OpenMP::OpenMP_CXX)
 embert_target_defaults(embert_model)
 # gcc 12 warns falsely inside its own AVX-512 intrinsics (_mm512_undefined_ps) as Eigen uses them
-set_source_files_properties(src/gemm.cc src/packed.cc PROPERTIES COMPILE_OPTIONS "-Wno-maybe-uninitialized;-Wno-uninitialized")
-# unfused multiply-adds in the portable kernel, the same in every tile shape (sgemm.h)
-set_source_files_properties(src/sgemm.cc PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
+set_source_files_properties(src/gemm.cc src/packed.cc src/sgemm_avx512.cc PROPERTIES
+                            COMPILE_OPTIONS "-Wno-maybe-uninitialized;-Wno-uninitialized")
+# unfused multiply-adds in the generic kernel, the same in every tile shape (sgemm.h)
+set_source_files_properties(src/sgemm_generic.cc PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
 
 if(EMBERT_BUILD_BENCHMARKS)
   add_executable(embert_model_bench bench/bench_model.cc)

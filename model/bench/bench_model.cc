@@ -204,7 +204,7 @@ int Main(int argc, char** argv) {
                       {"batch_steps_per_s", batch},
                       {"gemm_gflops", gemm},
                       {"sgemm_gflops", sgemm},
-                      {"sgemm_kernel", SgemmKernelName()},
+                      {"sgemm_kernel", GemmKernelName(ActiveGemmKernel())},
                       {"shapes", shapes},
                       {"step_gflop", gflop},
                       {"step_gemm_fraction", fraction},

@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "embert/model/gemm_kernel.h"
 #include "model_impl.h"
 
 namespace embert::model {
@@ -106,6 +107,10 @@ int64_t Model::parameter_count() const { return impl_->w.parameter_count; }
 std::string Model::weight_dtype() const { return impl_->w.dtype; }
 
 absl::StatusOr<std::unique_ptr<Model>> Model::Load(const std::string& dir) {
+  // an operator's EMBERT_GEMM_KERNEL that cannot be honoured stops the load
+  if (const absl::StatusOr<GemmKernel> kernel = GemmKernelFromEnvironment(); !kernel.ok()) {
+    return kernel.status();
+  }
   std::unique_ptr<Model> m(new Model());
   Impl& impl = *m->impl_;
   auto config = LoadModelConfig(dir + "/config.json");

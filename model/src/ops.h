@@ -11,7 +11,9 @@ namespace embert::model {
 // exp(x) for x <= 0 (0 below -87), a few ulp; plain float arithmetic so loops vectorise
 inline float FastExpNonPositive(float x) {
   const float xc = x < -87.0f ? -87.0f : x;
-  const float n = std::nearbyint(xc * 1.44269504088896341f);
+  // round to nearest (even) by adding and taking away 1.5 * 2^23, not std::nearbyint,
+  // which the base x86-64 ISA has no vector instruction for (|xc| * log2(e) < 2^22)
+  const float n = (xc * 1.44269504088896341f + 12582912.0f) - 12582912.0f;
   const float r = xc - n * 0.693359375f - n * -2.12194440e-4f;
   float p = 1.9875691500e-4f;
   p = p * r + 1.3981999507e-3f;

@@ -1,17 +1,19 @@
 // The model's fp32 product on pre-packed weights: Y[rows, out] = X[rows, in] * W^T + bias,
 // with a register-tiled micro-kernel on W streamed from panels packed at load and X
-// broadcast: AVX-512 (6 rows x 64 outputs of accumulators), else AVX2 + FMA (6 rows x 16
-// outputs, wider for short row tiles), else a portable kernel.
+// broadcast; the kernel (AVX-512, AVX2 + FMA or generic) is chosen at run time
+// (embert/model/gemm_kernel.h, the tiles in sgemm_tiles.h).
 //
-// Every output element is one fused (AVX-512, AVX2) or unfused (portable) multiply-add chain
+// Every output element is one fused (avx512, avx2) or unfused (generic) multiply-add chain
 // over k = 0 .. in-1 in order, started from the bias (or 0). So the value of a row does
 // not depend on how many rows are in the call, where the row sits, how the columns are
-// split across threads, or the tiling; only on the kernel (SgemmKernelName()).
+// split across threads, or the tiling; only on the kernel.
 #ifndef EMBERT_MODEL_SRC_SGEMM_H_
 #define EMBERT_MODEL_SRC_SGEMM_H_
 
 #include <cstddef>
 #include <vector>
+
+#include "embert/model/gemm_kernel.h"
 
 namespace embert::model {
 
@@ -53,25 +55,18 @@ class SgemmWeight {
   std::vector<float, Aligned64> data_;
 };
 
-enum class SgemmKernel { kBest, kPortable };
-
 // Y[rows, c] = X[rows, :] * W[c, :]^T + bias[c] (bias may be null: 0) for the output
 // columns c of panels [p0, p1); the other columns of Y are not touched. x: [rows, in]
 // with stride ldx, y: [rows, out] with stride ldy (y must not overlap x). Allocates
-// nothing. kBest is the AVX-512 or AVX2 kernel where one is compiled in, else the
-// portable one.
+// nothing. `kernel` defaults to the active one; one that is not available runs generic.
 void SgemmPanels(int rows, const float* x, size_t ldx, const SgemmWeight& w, const float* bias, float* y,
-                 size_t ldy, int p0, int p1, SgemmKernel kernel = SgemmKernel::kBest);
+                 size_t ldy, int p0, int p1, GemmKernel kernel = ActiveGemmKernel());
 
 // The whole product, on the calling thread.
 inline void Sgemm(int rows, const float* x, size_t ldx, const SgemmWeight& w, const float* bias, float* y,
-                  size_t ldy, SgemmKernel kernel = SgemmKernel::kBest) {
+                  size_t ldy, GemmKernel kernel = ActiveGemmKernel()) {
   SgemmPanels(rows, x, ldx, w, bias, y, ldy, 0, w.panels(), kernel);
 }
-
-// "avx512", "avx2" or "portable": what kBest runs in this build. The two vector kernels
-// give the same bits (the same fused chain per output).
-const char* SgemmKernelName();
 
 }  // namespace embert::model
 

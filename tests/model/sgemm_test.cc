@@ -17,9 +17,7 @@
 namespace embert::model {
 
 // names the kernel in test output
-void PrintTo(SgemmKernel k, std::ostream* os) {
-  *os << (k == SgemmKernel::kBest ? SgemmKernelName() : "portable");
-}
+void PrintTo(GemmKernel k, std::ostream* os) { *os << GemmKernelName(k); }
 
 namespace {
 
@@ -45,13 +43,21 @@ Problem Make(int rows, int in, int out, unsigned seed) {
 constexpr float kSentinel = 12345.0f;
 
 // y [rows, ldy] filled with the sentinel, then the product into it
-std::vector<float> Product(const Problem& p, const SgemmWeight& w, bool bias, SgemmKernel kernel) {
+std::vector<float> Product(const Problem& p, const SgemmWeight& w, bool bias, GemmKernel kernel) {
   std::vector<float> y(static_cast<size_t>(p.rows) * p.ldy, kSentinel);
   Sgemm(p.rows, p.x.data(), p.ldx, w, bias ? p.bias.data() : nullptr, y.data(), p.ldy, kernel);
   return y;
 }
 
-class SgemmTest : public ::testing::TestWithParam<SgemmKernel> {};
+// each kernel passed explicitly; one the CPU lacks is skipped
+class SgemmTest : public ::testing::TestWithParam<GemmKernel> {
+ protected:
+  void SetUp() override {
+    if (!GemmKernelAvailable(GetParam())) {
+      GTEST_SKIP() << "this CPU lacks the " << GemmKernelName(GetParam()) << " kernel (compiled in, not run)";
+    }
+  }
+};
 
 TEST_P(SgemmTest, MatchesDoubleReferenceOnOddShapes) {
   // in 1000: two k-blocks, the second resumed from y
@@ -153,15 +159,16 @@ TEST_P(SgemmTest, EmptyInnerDimensionGivesTheBias) {
 
 // The vector kernels (avx512, avx2) compute each output as std::fma(x[k], w[k], acc) for
 // k = 0 .. in-1 from the bias: bit for bit, so a model gives the same outputs on either.
-TEST(SgemmVectorKernelTest, EqualsTheFusedChainBitForBit) {
-  if (std::string(SgemmKernelName()) == "portable") GTEST_SKIP() << "no vector kernel in this build";
+class SgemmVectorTest : public SgemmTest {};
+
+TEST_P(SgemmVectorTest, EqualsTheFusedChainBitForBit) {
   // rows 1..6 and 13 (every tile height), outputs across partial panels, two k-blocks
   for (int rows : {1, 2, 3, 4, 5, 6, 13}) {
     for (const auto& s : {std::pair{45, 37}, std::pair{1000, 200}, std::pair{96, 17}}) {
       const int in = s.first, out = s.second;
       const Problem p = Make(rows, in, out, static_cast<unsigned>(rows * 17 + out));
       const SgemmWeight w = SgemmWeight::Pack(p.w.data(), out, in);
-      const std::vector<float> y = Product(p, w, true, SgemmKernel::kBest);
+      const std::vector<float> y = Product(p, w, true, GetParam());
       int bad = 0;
       for (int r = 0; r < rows; ++r) {
         for (int c = 0; c < out; ++c) {
@@ -172,8 +179,8 @@ TEST(SgemmVectorKernelTest, EqualsTheFusedChainBitForBit) {
           }
           const float got = y[static_cast<size_t>(r) * p.ldy + static_cast<size_t>(c)];
           if (std::memcmp(&got, &acc, sizeof(float)) != 0 && ++bad <= 3) {
-            ADD_FAILURE() << SgemmKernelName() << " rows " << rows << " in " << in << " out " << out << ": y["
-                          << r << "][" << c << "] = " << got << ", fused chain " << acc;
+            ADD_FAILURE() << GemmKernelName(GetParam()) << " rows " << rows << " in " << in << " out " << out
+                          << ": y[" << r << "][" << c << "] = " << got << ", fused chain " << acc;
           }
         }
       }
@@ -192,9 +199,14 @@ TEST(SgemmWeightTest, PanelsAndWidths) {
   EXPECT_EQ(reinterpret_cast<uintptr_t>(p.panel(0)) % 64, 0u);
 }
 
-INSTANTIATE_TEST_SUITE_P(Kernels, SgemmTest, ::testing::Values(SgemmKernel::kBest, SgemmKernel::kPortable),
-                         [](const ::testing::TestParamInfo<SgemmKernel>& i) {
-                           return std::string(i.param == SgemmKernel::kBest ? "Best" : "Portable");
+INSTANTIATE_TEST_SUITE_P(Kernels, SgemmTest,
+                         ::testing::Values(GemmKernel::kAvx512, GemmKernel::kAvx2, GemmKernel::kGeneric),
+                         [](const ::testing::TestParamInfo<GemmKernel>& i) {
+                           return std::string(GemmKernelName(i.param));
+                         });
+INSTANTIATE_TEST_SUITE_P(VectorKernels, SgemmVectorTest, ::testing::Values(GemmKernel::kAvx512, GemmKernel::kAvx2),
+                         [](const ::testing::TestParamInfo<GemmKernel>& i) {
+                           return std::string(GemmKernelName(i.param));
                          });
 
 }  // namespace

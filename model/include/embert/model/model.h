@@ -22,6 +22,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "embert/model/config.h"
+#include "embert/model/gemm_kernel.h"
 
 namespace embert::model {
 
