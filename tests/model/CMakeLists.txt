@@ -11,7 +11,7 @@ target_include_directories(embert_sgemm_tests PRIVATE ${PROJECT_SOURCE_DIR}/mode
 # Tests on a model folder: parity with the PyTorch reference, loader refusals,
 # sessions and the allocation check. The reference model folder, episode and
 # outputs are generated at test time into the build dir (ctest fixtures).
-add_executable(embert_model_folder_tests parity_test.cc model_folder_test.cc)
+add_executable(embert_model_folder_tests parity_test.cc model_folder_test.cc gemm_kernel_model_test.cc)
 target_link_libraries(embert_model_folder_tests PRIVATE embert_model nlohmann_json::nlohmann_json
                       GTest::gtest GTest::gmock GTest::gtest_main)
 embert_target_defaults(embert_model_folder_tests)
@@ -80,3 +80,22 @@ foreach(t folder alloc)
     ENVIRONMENT "EMBERT_PARITY_DIR=${CMAKE_BINARY_DIR}/model_parity/small;OMP_NUM_THREADS=2"
     FIXTURES_REQUIRED model_parity_small)
 endforeach()
+
+# The portable build on emulated older CPUs (qemu-user): Haswell (AVX2 + FMA, no AVX-512)
+# and Nehalem (no AVX). Each runs only the kernels cpuid allows, skips the others with a
+# message, and would die of SIGILL if an AVX instruction leaked outside its kernel.
+if(NOT EMBERT_NATIVE AND NOT EMBERT_SANITIZE AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  find_program(EMBERT_QEMU_X86_64 qemu-x86_64)
+  if(EMBERT_QEMU_X86_64)
+    foreach(cpu Haswell Nehalem)
+      add_test(NAME model.sgemm_on_${cpu} COMMAND ${EMBERT_QEMU_X86_64} -cpu ${cpu} $<TARGET_FILE:embert_sgemm_tests>)
+      add_test(NAME model.folder_on_${cpu}
+               COMMAND ${EMBERT_QEMU_X86_64} -cpu ${cpu} $<TARGET_FILE:embert_model_folder_tests>
+                       --gtest_filter=-ParityTest.*
+               WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+      set_tests_properties(model.folder_on_${cpu} PROPERTIES
+        ENVIRONMENT "EMBERT_PARITY_DIR=${CMAKE_BINARY_DIR}/model_parity/small;OMP_NUM_THREADS=2"
+        FIXTURES_REQUIRED model_parity_small)
+    endforeach()
+  endif()
+endif()

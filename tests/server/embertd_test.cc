@@ -1245,6 +1245,19 @@ TEST_F(EmbertdTest, ModelInfo) {
   EXPECT_EQ(static_cast<int>(info.visual_feature_dim()), model_->config().visual_feature_dim);
   EXPECT_EQ(info.config_json(), model::ModelConfigToJson(model_->config()));
   EXPECT_EQ(info.limits().max_batch(), 4u);
+  // the daemon inherits this process's environment and CPU
+  EXPECT_EQ(info.gemm_kernel(), model::GemmKernelName(model::ActiveGemmKernel()));
+}
+
+TEST_F(EmbertdTest, ModelInfoNamesTheGemmKernelTheOperatorChose) {
+  setenv("EMBERT_GEMM_KERNEL", "generic", 1);
+  EmbertdProcess server = StartServer({});
+  unsetenv("EMBERT_GEMM_KERNEL");
+  auto stub = Connect(server.addresses()[1]);
+  grpc::ClientContext ctx;
+  v1::ModelInfo info;
+  ASSERT_TRUE(stub->GetModelInfo(&ctx, {}, &info).ok());
+  EXPECT_EQ(info.gemm_kernel(), "generic");
 }
 
 TEST_F(EmbertdTest, GracefulShutdownFinishesStepsInFlight) {
