@@ -13,6 +13,9 @@ add_library(embert_model STATIC
   src/decoder.cc
   src/encoder.cc
   src/gemm.cc
+  src/gemm_eigen_avx2.cc
+  src/gemm_eigen_avx512.cc
+  src/gemm_eigen_generic.cc
   src/gemm_kernel.cc
   src/model.cc
   src/ops.cc
@@ -31,8 +34,16 @@ target_link_libraries(embert_model
   PRIVATE absl::synchronization nlohmann_json::nlohmann_json Eigen3::Eigen OpenMP::OpenMP_CXX)
 embert_target_defaults(embert_model)
 # gcc 12 warns falsely inside its own AVX-512 intrinsics (_mm512_undefined_ps) as Eigen uses them
-set_source_files_properties(src/gemm.cc src/packed.cc src/sgemm_avx512.cc PROPERTIES
+set_source_files_properties(src/gemm.cc src/gemm_eigen_generic.cc src/packed.cc src/sgemm_avx512.cc PROPERTIES
                             COMPILE_OPTIONS "-Wno-maybe-uninitialized;-Wno-uninitialized")
+# Eigen's products per instruction set (src/gemm_eigen.h): Eigen chooses its kernels from
+# these flags; its namespace is renamed in each, and gemm.cc runs one only where cpuid allows
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  set_source_files_properties(src/gemm_eigen_avx2.cc PROPERTIES
+                              COMPILE_OPTIONS "-mavx2;-mfma;-Wno-maybe-uninitialized;-Wno-uninitialized")
+  set_source_files_properties(src/gemm_eigen_avx512.cc PROPERTIES
+                              COMPILE_OPTIONS "-mavx512f;-mfma;-Wno-maybe-uninitialized;-Wno-uninitialized")
+endif()
 # unfused multiply-adds in the generic kernel, the same in every tile shape (sgemm.h)
 set_source_files_properties(src/sgemm_generic.cc PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
 

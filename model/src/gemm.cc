@@ -8,13 +8,12 @@
 #include <cstring>
 
 #include "Eigen/Core"
+#include "embert/model/gemm_kernel.h"
 #include "embert/model/model.h"
+#include "gemm_eigen.h"
 
 namespace embert::model {
 namespace {
-
-using Eigen::Index;
-namespace ei = Eigen::internal;
 
 std::atomic<int> g_threads{1};
 
@@ -25,41 +24,50 @@ float* Aligned(std::vector<float>* buf, size_t n) {
   return buf->data() + ((64 - p % 64) % 64) / sizeof(float);
 }
 
-// level3_blocking whose panels live in a GemmScratch
-class ScratchBlocking : public ei::level3_blocking<float, float> {
- public:
-  ScratchBlocking(Index m, Index n, Index k, GemmScratch* s) {
-    m_mc = m;
-    m_nc = n;
-    m_kc = k;
-    ei::computeProductBlockingSizes<float, float, 1, Index>(m_kc, m_mc, m_nc, 1);
-    const size_t size_a = static_cast<size_t>(m_kc * std::min(m, m_mc));
-    const size_t size_b = static_cast<size_t>(m_kc * std::min(n, m_nc));
-    m_blockA = Aligned(&s->block_a, size_a);
-    m_blockB = Aligned(&s->block_b, size_b);
+// Eigen's products built for the active GEMM kernel's instruction set
+const eigen_gemm::Products& ActiveProducts() {
+  switch (ActiveGemmKernel()) {
+    case GemmKernel::kAvx512:
+      if (GemmKernelAvailable(GemmKernel::kAvx512) && eigen_gemm::Avx512Products() != nullptr) {
+        return *eigen_gemm::Avx512Products();
+      }
+      break;
+    case GemmKernel::kAvx2:
+      if (GemmKernelAvailable(GemmKernel::kAvx2) && eigen_gemm::Avx2Products() != nullptr) {
+        return *eigen_gemm::Avx2Products();
+      }
+      break;
+    case GemmKernel::kGeneric:
+      break;
   }
-};
+  return eigen_gemm::GenericProducts();
+}
 
-// col-major view: C^T[n, m] += op(B)[n, k] * A^T[k, m]
-template <int LhsOrder>
-void Run(int m, int n, int k, const float* a, int lda, const float* b, int ldb, float* c, int ldc, float alpha,
-         GemmScratch* s) {
+void Product(eigen_gemm::ProductFn fn, const eigen_gemm::Products& p, int m, int n, int k, const float* a,
+             int lda, const float* b, int ldb, float* c, int ldc, float alpha, GemmScratch* s) {
   if (m <= 0 || n <= 0 || k <= 0) return;
-  ScratchBlocking blocking(n, m, k, s);
-  ei::general_matrix_matrix_product<Index, float, LhsOrder, false, float, Eigen::ColMajor, false, Eigen::ColMajor,
-                                    1>::run(n, m, k, b, ldb, a, lda, c, 1, ldc, alpha, blocking, nullptr);
+  size_t size_a = 0, size_b = 0;
+  p.blocking(m, n, k, &size_a, &size_b);
+  fn(m, n, k, a, lda, b, ldb, c, ldc, alpha, Aligned(&s->block_a, size_a), Aligned(&s->block_b, size_b));
 }
 
 }  // namespace
 
 void ReserveGemm(int m, int n, int k, GemmScratch* s) {
   if (m <= 0 || n <= 0 || k <= 0) return;
-  // the col-major product of Run has n rows and m columns
-  GemmScratch probe;
-  ScratchBlocking blocking(n, m, k, &probe);
+  // for every kernel this CPU runs, so that a forced change of kernel does not allocate;
   // headroom: a slightly different shape may block a little larger
-  const size_t a = probe.block_a.size() + probe.block_a.size() / 4;
-  const size_t b = probe.block_b.size() + probe.block_b.size() / 4;
+  size_t a = 0, b = 0;
+  for (const eigen_gemm::Products* p : {&eigen_gemm::GenericProducts(),
+                                        GemmKernelAvailable(GemmKernel::kAvx2) ? eigen_gemm::Avx2Products() : nullptr,
+                                        GemmKernelAvailable(GemmKernel::kAvx512) ? eigen_gemm::Avx512Products()
+                                                                                 : nullptr}) {
+    if (p == nullptr) continue;
+    size_t pa = 0, pb = 0;
+    p->blocking(m, n, k, &pa, &pb);
+    a = std::max(a, pa + pa / 4 + 16);
+    b = std::max(b, pb + pb / 4 + 16);
+  }
   if (s->block_a.size() < a) s->block_a.resize(a);
   if (s->block_b.size() < b) s->block_b.resize(b);
 }
@@ -70,12 +78,14 @@ void GemmContext::EnsureThreads(int n) {
 
 void GemmNT(int m, int n, int k, const float* a, int lda, const float* b, int ldb, float* c, int ldc, float alpha,
             GemmScratch* s) {
-  Run<Eigen::RowMajor>(m, n, k, a, lda, b, ldb, c, ldc, alpha, s);
+  const eigen_gemm::Products& p = ActiveProducts();
+  Product(p.nt, p, m, n, k, a, lda, b, ldb, c, ldc, alpha, s);
 }
 
 void GemmNN(int m, int n, int k, const float* a, int lda, const float* b, int ldb, float* c, int ldc, float alpha,
             GemmScratch* s) {
-  Run<Eigen::ColMajor>(m, n, k, a, lda, b, ldb, c, ldc, alpha, s);
+  const eigen_gemm::Products& p = ActiveProducts();
+  Product(p.nn, p, m, n, k, a, lda, b, ldb, c, ldc, alpha, s);
 }
 
 int ModelThreads() { return g_threads.load(std::memory_order_relaxed); }

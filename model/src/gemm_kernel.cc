@@ -23,7 +23,8 @@ bool CpuRuns(GemmKernel kernel) {
 #if defined(__x86_64__)
   switch (kernel) {
     case GemmKernel::kAvx512:
-      return __builtin_cpu_supports("avx512f");
+      // FMA too: Eigen's AVX-512 products are compiled with -mavx512f -mfma
+      return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("fma");
     case GemmKernel::kAvx2:
       return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
     case GemmKernel::kGeneric:

@@ -69,9 +69,10 @@ class GemmKernelModelTest : public ::testing::Test {
   GemmKernel saved_ = GemmKernel::kGeneric;
 };
 
-// The kernels differ only in float rounding (fused or unfused multiply-adds): through the
+// The kernels differ only in float rounding (fused or unfused multiply-adds in the linear
+// layers, Eigen's summation order in attention, the row kernels' vector width): through the
 // small model's layers that stays within 1e-4 of each output's magnitude (at least 1), the
-// parity test's tolerance against PyTorch. avx512 and avx2 give the same bits.
+// parity test's tolerance against PyTorch (measured: 2e-6).
 TEST_F(GemmKernelModelTest, StepOutputsAgreeAcrossKernels) {
   auto m = Model::Load(ModelDir());
   ASSERT_TRUE(m.ok()) << m.status();
@@ -90,10 +91,6 @@ TEST_F(GemmKernelModelTest, StepOutputsAgreeAcrossKernels) {
     }
     EXPECT_LE(worst, 1e-4) << GemmKernelName(kernels[k]) << " against " << GemmKernelName(kernels[0]);
     RecordProperty(std::string("worst_") + GemmKernelName(kernels[k]), std::to_string(worst));
-    if (kernels[k] != GemmKernel::kGeneric) {
-      EXPECT_EQ(outs[k], outs[0]) << GemmKernelName(kernels[k]) << " and " << GemmKernelName(kernels[0])
-                                  << " should give the same bits";
-    }
   }
   std::vector<std::string> lacking;
   for (GemmKernel k : {GemmKernel::kAvx512, GemmKernel::kAvx2}) {

@@ -1,13 +1,14 @@
-// Which kernel runs the model's matrix products on its packed weights (the linear layers,
-// nearly all of a step's work). Every kernel is compiled into every x86-64 binary and one
-// is chosen at run time from the CPU (cpuid), so a binary built on one machine runs on an
-// older one:
-//   avx512   AVX-512F, 6 rows x 64 outputs of accumulators
+// Which kernels run the model's matrix products: the linear layers on packed weights
+// (nearly all of a step's work) and Eigen's attention products. Every kernel is compiled
+// into every x86-64 binary and one is chosen at run time from the CPU (cpuid), so a binary
+// built on one machine runs on an older one:
+//   avx512   AVX-512F (+ FMA), 6 rows x 64 outputs of accumulators
 //   avx2     AVX2 + FMA, 6 rows x 16 outputs (wider for short row tiles)
 //   generic  portable C++ at the build's base instruction set (SSE2 on x86-64)
-// avx512 and avx2 give the same bits (one fused multiply-add chain per output); generic
-// rounds each multiply and add separately, so its outputs differ from theirs by float
-// rounding only (tests/model/gemm_kernel_test.cc states the bounds).
+// In the linear layers avx512 and avx2 give the same bits (one fused multiply-add chain
+// per output) and generic rounds each multiply and add separately; Eigen's attention
+// products sum in a different order per instruction set. So a step's outputs differ across
+// kernels by float rounding only (tests/model/gemm_kernel*_test.cc state the bounds).
 //
 // The choice is process-wide. The environment variable EMBERT_GEMM_KERNEL (avx512, avx2
 // or generic) overrides the CPU's best kernel; it is read once, at the first product or
