@@ -30,8 +30,9 @@ struct Avx2Acc {
 template <int MR, int NH>
 EMBERT_AVX2 __attribute__((always_inline)) inline Avx2Acc<MR, NH> Avx2Loop(Avx2Acc<MR, NH> a, const float* x,
                                                                            size_t ldx, const float* w,
-                                                                           size_t width, int kc, const char* pf,
-                                                                           int pf_every, int next_pf) {
+                                                                           size_t width, int kc,
+                                                                           const char* pf, int pf_every,
+                                                                           int next_pf) {
   for (int k = 0; k < kc; ++k, ++x, w += width) {
     if (k == next_pf) {
       _mm_prefetch(pf, _MM_HINT_T1);

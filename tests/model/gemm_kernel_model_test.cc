@@ -26,7 +26,8 @@ std::string ModelDir() {
 std::vector<float> RunEpisode(const Model& model) {
   const ModelConfig& c = model.config();
   std::vector<float> features(static_cast<size_t>(c.total_objects()) * c.visual_feature_dim);
-  for (size_t i = 0; i < features.size(); ++i) features[i] = static_cast<float>((i * 7919) % 101) / 50.0f - 1.0f;
+  for (size_t i = 0; i < features.size(); ++i)
+    features[i] = static_cast<float>((i * 7919) % 101) / 50.0f - 1.0f;
   std::vector<DetectionInput> dets[kNumViews];
   StepInput in;
   for (int v = 0, slot = 0; v < kNumViews; ++v) {

@@ -92,7 +92,8 @@ TEST_F(GemmKernelTest, EnvironmentNamesAKernelOrIsRefused) {
     setenv("EMBERT_GEMM_KERNEL", GemmKernelName(k), 1);
     const absl::StatusOr<GemmKernel> lacking = GemmKernelFromEnvironment();
     EXPECT_EQ(lacking.status().code(), absl::StatusCode::kFailedPrecondition) << GemmKernelName(k);
-    EXPECT_THAT(std::string(lacking.status().message()), HasSubstr(std::string("lacks the ") + GemmKernelName(k)));
+    EXPECT_THAT(std::string(lacking.status().message()),
+                HasSubstr(std::string("lacks the ") + GemmKernelName(k)));
   }
 }
 
@@ -160,8 +161,9 @@ TEST_F(GemmKernelTest, EveryKernelMatchesTheReferenceAndTheOthers) {
         for (int c = 0; c < out; ++c) {
           double ref = p.bias[static_cast<size_t>(c)], mag = std::fabs(ref);
           for (int kk = 0; kk < in; ++kk) {
-            const double t = static_cast<double>(p.x[static_cast<size_t>(r) * p.ldx + static_cast<size_t>(kk)]) *
-                             p.w[static_cast<size_t>(c) * in + static_cast<size_t>(kk)];
+            const double t =
+                static_cast<double>(p.x[static_cast<size_t>(r) * p.ldx + static_cast<size_t>(kk)]) *
+                p.w[static_cast<size_t>(c) * in + static_cast<size_t>(kk)];
             ref += t;
             mag += std::fabs(t);
           }
@@ -172,13 +174,14 @@ TEST_F(GemmKernelTest, EveryKernelMatchesTheReferenceAndTheOthers) {
           for (GemmKernel k : kernels) {
             const float got = y[k][at];
             if (!(std::fabs(got - ref) <= tol) && ++bad <= 3) {
-              ADD_FAILURE() << GemmKernelName(k) << " rows " << rows << " in " << in << " out " << out << ": y["
-                            << r << "][" << c << "] = " << got << ", reference " << ref << ", tol " << tol;
+              ADD_FAILURE() << GemmKernelName(k) << " rows " << rows << " in " << in << " out " << out
+                            << ": y[" << r << "][" << c << "] = " << got << ", reference " << ref << ", tol "
+                            << tol;
             }
             const float other = y[kernels.front()][at];
             if (!(std::fabs(got - other) <= 2 * tol) && ++bad <= 3) {
-              ADD_FAILURE() << GemmKernelName(k) << " and " << GemmKernelName(kernels.front()) << " differ at ["
-                            << r << "][" << c << "]: " << got << " vs " << other;
+              ADD_FAILURE() << GemmKernelName(k) << " and " << GemmKernelName(kernels.front())
+                            << " differ at [" << r << "][" << c << "]: " << got << " vs " << other;
             }
           }
         }
