@@ -75,7 +75,7 @@ absl::StatusOr<GemmKernel> ParseGemmKernel(std::string_view name) {
     if (name == GemmKernelName(k)) return k;
   }
   return absl::InvalidArgumentError(
-      absl::StrCat("unknown GEMM kernel \"", std::string(name), "\" (expected avx512, avx2 or generic)"));
+      absl::StrCat("unknown GEMM kernel '", std::string(name), "' (expected avx512, avx2 or generic)"));
 }
 
 bool GemmKernelAvailable(GemmKernel kernel) { return sgemm::TilesOf(kernel) != nullptr; }

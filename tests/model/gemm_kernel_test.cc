@@ -55,7 +55,7 @@ TEST_F(GemmKernelTest, NamesRoundTrip) {
   }
   const absl::StatusOr<GemmKernel> bad = ParseGemmKernel("sse9");
   EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument);
-  EXPECT_THAT(std::string(bad.status().message()), HasSubstr("\"sse9\""));
+  EXPECT_THAT(std::string(bad.status().message()), HasSubstr("'sse9'"));
   EXPECT_FALSE(ParseGemmKernel("AVX2").ok());  // names are lower case
 }
 
