@@ -1,0 +1,4 @@
+# Unit tests of the client's pure parts.
+embert_add_gtest(embert_client_tests
+  SOURCES retry_test.cc
+  LIBS embert_client absl::time)
