@@ -120,6 +120,13 @@ class SessionClient {
       out_.Fail(channel.status().code(), channel.status().message());
       return false;
     }
+    // many sessions connecting at once can take longer than one connection attempt
+    if (absl::Status s = WaitConnected(*channel, plan_.o.server,
+                                       absl::Seconds(plan_.o.connect_timeout_s));
+        !s.ok()) {
+      out_.Fail(s.code(), s.message());
+      return false;
+    }
     stub_ = v1::Agent::NewStub(*channel);
     v1::CreateSessionRequest create;
     create.set_goal("Put a clean apple in the fridge.");

@@ -1,5 +1,7 @@
 #include "embert/server/server.h"
 
+#include <malloc.h>
+
 #include <algorithm>
 #include <climits>
 #include <utility>
@@ -8,6 +10,17 @@
 #include "embert/rpc/server_support.h"
 
 namespace embert::server {
+namespace {
+
+// glibc keeps what closed sessions freed in its arenas (a 256-session soak held
+// 205 MB after every session closed, 46 MB after malloc_trim; docs/benchmarks.md,
+// Soak): hand it back to the system on the tick after the session count fell
+void ReturnFreedMemory(int open_sessions, int* last_open) {
+  if (open_sessions < *last_open) malloc_trim(0);
+  *last_open = open_sessions;
+}
+
+}  // namespace
 
 absl::StatusOr<std::unique_ptr<EmbertServer>> EmbertServer::Start(const ServerConfig& config,
                                                                   const model::Model& model) {
@@ -44,8 +57,10 @@ absl::StatusOr<std::unique_ptr<EmbertServer>> EmbertServer::Start(const ServerCo
 
   // idle sessions are dropped within a quarter of a second of their deadline
   EmbertServer* raw = server.get();
-  server->reaper_ = std::make_unique<rpc::PeriodicThread>(absl::Milliseconds(250),
-                                                          [raw] { raw->service_->ExpireIdleSessions(); });
+  server->reaper_ = std::make_unique<rpc::PeriodicThread>(absl::Milliseconds(250), [raw, last_open = 0]() mutable {
+    raw->service_->ExpireIdleSessions();
+    ReturnFreedMemory(raw->service_->registry().size(), &last_open);
+  });
   if (!config.state_dir.empty() && config.durability == "interval") {
     server->syncer_ = std::make_unique<rpc::PeriodicThread>(absl::Milliseconds(config.durability_interval_ms),
                                                             [raw] { raw->service_->SyncStateDir(); });
