@@ -404,6 +404,7 @@ absl::StatusOr<BenchServerResult> RunServerBench(const BenchServerOptions& o) {
   plan.may_close.count_down();
   for (std::thread& t : threads) t.join();
   r.wall_s = absl::ToDoubleSeconds(absl::Now() - t0);
+  if (o.rss_pid > 0) absl::SleepFor(kRssSettle);
   SampleRss(o.rss_pid, "closed", &r.rss);
 
   r.sessions = o.sessions;

@@ -19,6 +19,7 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "absl/time/time.h"
 
 namespace embert::client {
 
@@ -43,7 +44,8 @@ struct BenchServerOptions {
 // The server's resident memory at one point of the run.
 struct RssSample {
   std::string at;  // "start" (before any session), "q1".."q4" (quarters of the timed
-                   // steps; q4 with every session still open), "closed" (sessions closed)
+                   // steps; q4 with every session still open), "closed" (kRssSettle
+                   // after the last session closed)
   uint64_t rss_kb = 0;
 };
 
@@ -73,6 +75,10 @@ struct BenchServerResult {
   uint64_t server_session_bytes = 0;  // memory the server's open sessions hold after the run
   std::vector<RssSample> rss;         // empty unless rss_pid was given
 };
+
+// How long after the sessions close the "closed" RSS sample waits, so that the
+// server's periodic work (embertd's 250 ms reaper returns freed memory) has run.
+inline constexpr absl::Duration kRssSettle = absl::Seconds(1);
 
 // An open-loop call that starts later than this after its due time is late.
 inline constexpr double kLateMs = 1.0;
