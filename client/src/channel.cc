@@ -96,9 +96,9 @@ absl::StatusOr<std::shared_ptr<grpc::Channel>> MakeChannel(const std::string& ad
   // a panorama in one write on Unix sockets, as on TCP loopback (socket_buffers.h)
   rpc::SetUnixSendBuffer(&args);
   if (options.own_connection) args.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
-  // a restarted daemon is reached again within a fraction of a second, not gRPC's default 1 s to 120 s
+  // a restarted daemon is reached again within a fraction of a second, not gRPC's default 1 s to
+  // 120 s; the minimum stays gRPC's 20 s, which is also how long one connection attempt may take
   args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 100);
-  args.SetInt(GRPC_ARG_MIN_RECONNECT_BACKOFF_MS, 100);
   args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 2000);
   const ChannelSecurity& security = options.security != nullptr ? *options.security : DefaultChannelSecurity();
   absl::StatusOr<std::shared_ptr<grpc::ChannelCredentials>> credentials = Credentials(security, is_unix);
