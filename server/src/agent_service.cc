@@ -363,15 +363,6 @@ absl::Status AgentService::DoGetSession(const v1::GetSessionRequest& request, co
   absl::StatusOr<std::shared_ptr<SessionEntry>> entry = registry_.Find(request.session_id(), tenant, &idle);
   if (!entry.ok()) return entry.status();
   const SessionEntry& e = **entry;
-  {
-    // durable before it is acknowledged; a session that cannot be written is not created
-    absl::MutexLock l(&e.mu);
-    if (absl::Status s = Persist(e); !s.ok()) {
-      registry_.Remove(e.id, e.tenant).IgnoreError();
-      if (store_ != nullptr) store_->Remove(e.id);
-      return absl::UnavailableError(absl::StrCat("the session could not be made durable: ", s.message()));
-    }
-  }
   response->set_session_id(e.id);
   response->set_idle_s(absl::ToDoubleSeconds(idle));
   response->set_age_s(absl::ToDoubleSeconds(now - e.created));

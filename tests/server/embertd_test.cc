@@ -579,6 +579,20 @@ TEST_F(EmbertdTest, SessionsSurviveAKillBitForBit) {
   EXPECT_EQ(stats.steps_replayed(), static_cast<uint64_t>(kSessions));
   EXPECT_GT(stats.state_bytes(), 0u);
   EXPECT_NE(restarted.Log().find("event=session_restored session=" + ids[0]), std::string::npos);
+  // reading a session writes nothing to the state_dir
+  {
+    grpc::ClientContext ctx;
+    v1::GetSessionRequest g;
+    g.set_session_id(ids[1]);
+    v1::SessionInfo info;
+    ASSERT_TRUE(stub->GetSession(&ctx, g, &info).ok());
+    EXPECT_EQ(info.steps(), static_cast<uint32_t>(kSteps));
+    grpc::ClientContext again;
+    v1::ServerStats after;
+    ASSERT_TRUE(stub->GetStats(&again, {}, &after).ok());
+    EXPECT_EQ(after.state_syncs(), stats.state_syncs());
+    EXPECT_EQ(after.state_bytes(), stats.state_bytes());
+  }
   // a closed session's log goes with it
   {
     grpc::ClientContext ctx;
