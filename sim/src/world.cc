@@ -147,9 +147,7 @@ ObjectHandle World::FindById(absl::string_view id) const {
   return it == by_id_.end() ? kNoObject : it->second;
 }
 
-Vec3 World::CameraPosition() const {
-  return {agent_.cell.gx * kGridSize, camera_height_, agent_.cell.gz * kGridSize};
-}
+Vec3 World::CameraPosition() const { return CameraAt(agent_.cell); }
 
 bool World::IsFree(GridCell cell) const { return layout_->IsFree(cell); }
 
@@ -171,19 +169,31 @@ bool World::IsInside(ObjectHandle h, ObjectHandle ancestor) const {
   return false;
 }
 
-std::string World::WhyNotVisible(ObjectHandle h) const {
+Vec3 World::CameraAt(GridCell cell) const {
+  return {cell.gx * kGridSize, camera_height_, cell.gz * kGridSize};
+}
+
+bool World::InFieldOfView(const AgentPose& pose, ObjectHandle h) const {
   const Object* o = Get(h);
-  if (o == nullptr || o->removed) return "no such object";
-  if (o->held) return "it is in hand";
-  if (IsEnclosed(h)) return "inside a closed receptacle";
-  const Vec3 cam = CameraPosition();
+  if (o == nullptr) return false;
+  return BoxInFrustum(Box3::FromCenter(o->center, o->extents), CameraAt(pose.cell),
+                      CameraBasis(pose.yaw, pose.horizon));
+}
+
+World::Sight World::SightFrom(const AgentPose& pose, ObjectHandle h, SightQuery query) const {
+  Sight s;
+  const Object* o = Get(h);
+  if (o == nullptr || o->removed) return s.kind = Sight::kGone, s;
+  if (o->held) return s.kind = Sight::kHeld, s;
+  if (!query.ignore_enclosure && IsEnclosed(h)) return s.kind = Sight::kEnclosed, s;
+  const Vec3 cam = CameraAt(pose.cell);
   const Box3 box = Box3::FromCenter(o->center, o->extents);
   const Vec3 nearest = box.Clamp(cam);
   // THOR measures reach from the agent's vertical axis (a capsule), so horizontally
-  const double d = std::hypot(nearest.x - cam.x, nearest.z - cam.z);
-  if (d > kVisibilityDistance) return absl::StrFormat("too far (%.2f m > 1.5 m)", d);
-  const Basis basis = CameraBasis(agent_.yaw, agent_.horizon);
-  if (!BoxInFrustum(box, cam, basis)) return "outside the field of view";
+  s.distance = std::hypot(nearest.x - cam.x, nearest.z - cam.z);
+  if (s.distance > kVisibilityDistance) return s.kind = Sight::kTooFar, s;
+  if (query.check_view && !BoxInFrustum(box, cam, CameraBasis(pose.yaw, pose.horizon)))
+    return s.kind = Sight::kOutsideView, s;
   // an occluder may not be the target, hold it, sit on it, surround the camera
   // or be a receptacle whose footprint holds the target (it rests on or in it)
   auto skip = [&](ObjectHandle k) {
@@ -201,12 +211,33 @@ std::string World::WhyNotVisible(ObjectHandle h) const {
   // visible if its top, centre, nearest point or the middle of its facing side can be seen
   const Vec3 targets[4] = {
       {o->center.x, box.hi.y, o->center.z}, o->center, nearest, {nearest.x, o->center.y, nearest.z}};
-  ObjectHandle blocker = kNoObject;
   for (const Vec3& t : targets) {
-    blocker = layout_->SegmentBlocked(cam, t, 0.05, skip);
-    if (blocker == kNoObject) return "";
+    s.blocker = layout_->SegmentBlocked(cam, t, 0.05, skip);
+    if (s.blocker == kNoObject) return s;
   }
-  return absl::StrCat("line of sight blocked by ", Get(blocker)->id);
+  s.kind = Sight::kBlocked;
+  return s;
+}
+
+std::string World::WhyNotVisible(ObjectHandle h) const {
+  const Sight s = SightFrom(agent_, h, SightQuery{});
+  switch (s.kind) {
+    case Sight::kVisible:
+      return "";
+    case Sight::kGone:
+      return "no such object";
+    case Sight::kHeld:
+      return "it is in hand";
+    case Sight::kEnclosed:
+      return "inside a closed receptacle";
+    case Sight::kTooFar:
+      return absl::StrFormat("too far (%.2f m > 1.5 m)", s.distance);
+    case Sight::kOutsideView:
+      return "outside the field of view";
+    case Sight::kBlocked:
+      return absl::StrCat("line of sight blocked by ", Get(s.blocker)->id);
+  }
+  return "";
 }
 
 bool World::IsVisible(ObjectHandle h) const { return WhyNotVisible(h).empty(); }

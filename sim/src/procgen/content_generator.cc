@@ -98,35 +98,27 @@ bool Spawn(ObjectClass cls, const std::vector<ObjectClass>& avoid, bool dirty, s
 }  // namespace
 
 const std::vector<ObjectClass>& PickupableClasses(RoomKind kind) {
-  static const std::vector<ObjectClass> kKitchen = {
-      C::kApple,          C::kBread,       C::kEgg,        C::kLettuce,      C::kPotato,     C::kTomato,
-      C::kKnife,          C::kButterKnife, C::kFork,       C::kSpoon,        C::kSpatula,    C::kLadle,
-      C::kBowl,           C::kCup,         C::kMug,        C::kPlate,        C::kPan,        C::kPot,
-      C::kKettle,         C::kDishSponge,  C::kSaltShaker, C::kPepperShaker, C::kSoapBottle, C::kWineBottle,
-      C::kPaperTowelRoll, C::kCellPhone,   C::kCreditCard};
-  static const std::vector<ObjectClass> kLiving = {
-      C::kRemoteControl, C::kKeyChain,  C::kCreditCard, C::kCellPhone, C::kLaptop, C::kPillow,
-      C::kNewspaper,     C::kBook,      C::kBox,        C::kVase,      C::kStatue, C::kWatch,
-      C::kWateringCan,   C::kTissueBox, C::kBowl,       C::kPlate,     C::kCandle};
-  static const std::vector<ObjectClass> kBedroom = {
-      C::kAlarmClock,  C::kBook,       C::kCD,           C::kCellPhone, C::kCreditCard,
-      C::kKeyChain,    C::kLaptop,     C::kPen,          C::kPencil,    C::kPillow,
-      C::kBaseballBat, C::kBasketBall, C::kTennisRacket, C::kTeddyBear, C::kMug,
-      C::kBowl,        C::kBox,        C::kWatch,        C::kTissueBox, C::kCloth};
-  static const std::vector<ObjectClass> kBathroom = {
-      C::kSoapBar,     C::kSoapBottle, C::kToiletPaper, C::kTowel,      C::kHandTowel, C::kCloth,
-      C::kSprayBottle, C::kCandle,     C::kPlunger,     C::kScrubBrush, C::kTissueBox, C::kDishSponge};
-  switch (kind) {
-    case RoomKind::kKitchen:
-      return kKitchen;
-    case RoomKind::kLivingRoom:
-      return kLiving;
-    case RoomKind::kBedroom:
-      return kBedroom;
-    case RoomKind::kBathroom:
-      return kBathroom;
-  }
-  return kKitchen;
+  static const PerRoomKind<std::vector<ObjectClass>> kPickupables = {{
+      // kitchen
+      {C::kApple,          C::kBread,       C::kEgg,        C::kLettuce,      C::kPotato,     C::kTomato,
+       C::kKnife,          C::kButterKnife, C::kFork,       C::kSpoon,        C::kSpatula,    C::kLadle,
+       C::kBowl,           C::kCup,         C::kMug,        C::kPlate,        C::kPan,        C::kPot,
+       C::kKettle,         C::kDishSponge,  C::kSaltShaker, C::kPepperShaker, C::kSoapBottle, C::kWineBottle,
+       C::kPaperTowelRoll, C::kCellPhone,   C::kCreditCard},
+      // living room
+      {C::kRemoteControl, C::kKeyChain, C::kCreditCard, C::kCellPhone, C::kLaptop, C::kPillow, C::kNewspaper,
+       C::kBook, C::kBox, C::kVase, C::kStatue, C::kWatch, C::kWateringCan, C::kTissueBox, C::kBowl,
+       C::kPlate, C::kCandle},
+      // bedroom
+      {C::kAlarmClock,  C::kBook,       C::kCD,           C::kCellPhone, C::kCreditCard,
+       C::kKeyChain,    C::kLaptop,     C::kPen,          C::kPencil,    C::kPillow,
+       C::kBaseballBat, C::kBasketBall, C::kTennisRacket, C::kTeddyBear, C::kMug,
+       C::kBowl,        C::kBox,        C::kWatch,        C::kTissueBox, C::kCloth},
+      // bathroom
+      {C::kSoapBar, C::kSoapBottle, C::kToiletPaper, C::kTowel, C::kHandTowel, C::kCloth, C::kSprayBottle,
+       C::kCandle, C::kPlunger, C::kScrubBrush, C::kTissueBox, C::kDishSponge},
+  }};
+  return ForRoomKind(kPickupables, kind);
 }
 
 bool IsSpawnReceptacle(ObjectClass cls) {

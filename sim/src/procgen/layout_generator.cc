@@ -28,78 +28,83 @@ struct UnitDef {
 using C = ObjectClass;
 
 const std::vector<UnitDef>& UnitsOf(RoomKind kind) {
-  static const std::vector<UnitDef> kKitchen = {
-      {C::kFridge, 3, 3, 3, 0.0, 1.8, 1, 1},
-      {C::kSink, 3, 4, 3, 0.0, 0.75, 1, 1, false, {Extra::kSink}},
-      {C::kCounterTop, 3, 3, 3, 0.0, 0.9, 1, 1, false, {Extra::kStove}},
-      {C::kCounterTop, 4, 6, 3, 0.0, 0.92, 1, 1, false, {Extra::kMicrowave}, 0.6},
-      {C::kCounterTop,
-       4,
-       7,
-       3,
-       0.0,
-       0.92,
-       1,
-       2,
-       false,
-       {Extra::kNone, Extra::kCoffeeMachine, Extra::kToaster},
-       0.6},
-      {C::kGarbageCan, 2, 2, 2, 0.0, 0.45, 0, 1},
-      {C::kDrawer, 2, 2, 2, 0.0, 0.75, 0, 1},
-      {C::kSideTable, 2, 3, 2, 0.0, 0.7, 0, 1},
-      {C::kDiningTable, 6, 7, 4, 0.0, 0.75, 0, 1, true},
-      {C::kCounterTop, 5, 6, 3, 0.0, 0.92, 0, 1, true},
-  };
-  static const std::vector<UnitDef> kLiving = {
-      {C::kSofa, 8, 9, 4, 0.0, 0.55, 1, 1},
-      {C::kTVStand, 6, 7, 2, 0.0, 0.55, 1, 1, false, {Extra::kTelevision}},
-      {C::kSideTable, 2, 3, 2, 0.0, 0.65, 1, 2, false, {Extra::kDeskLamp, Extra::kNone}},
-      {C::kArmChair, 4, 4, 4, 0.0, 0.55, 0, 2},
-      {C::kFloorLamp, 2, 2, 2, 0.0, 1.7, 0, 1},
-      {C::kDresser, 5, 6, 2, 0.0, 0.9, 0, 1, false, {Extra::kNone, Extra::kDeskLamp}},
-      {C::kShelf, 3, 4, 2, 0.0, 0.9, 0, 1},
-      {C::kDrawer, 2, 2, 2, 0.0, 0.75, 0, 1},
-      {C::kGarbageCan, 2, 2, 2, 0.0, 0.45, 0, 1},
-      {C::kCabinet, 3, 3, 2, 0.0, 0.9, 0, 1},
-      {C::kCoffeeTable, 5, 5, 3, 0.0, 0.45, 1, 1, true},
-      {C::kOttoman, 3, 3, 3, 0.0, 0.45, 0, 1, true},
-  };
-  static const std::vector<UnitDef> kBedroom = {
-      {C::kBed, 7, 7, 9, 0.0, 0.6, 1, 1},
-      {C::kSideTable, 2, 3, 2, 0.0, 0.65, 1, 2, false, {Extra::kDeskLamp, Extra::kDeskLamp, Extra::kNone}},
-      {C::kDesk, 5, 6, 3, 0.0, 0.75, 0, 1, false, {Extra::kDeskLamp, Extra::kNone}},
-      {C::kDresser, 5, 6, 2, 0.0, 0.9, 1, 1, false, {Extra::kNone, Extra::kDeskLamp}},
-      {C::kShelf, 3, 4, 2, 0.0, 0.9, 0, 1},
-      {C::kGarbageCan, 2, 2, 2, 0.0, 0.45, 0, 1},
-      {C::kLaundryHamper, 2, 2, 2, 0.0, 0.6, 0, 1},
-      {C::kArmChair, 4, 4, 4, 0.0, 0.55, 0, 1},
-      {C::kFloorLamp, 2, 2, 2, 0.0, 1.7, 0, 1},
-      {C::kDrawer, 2, 2, 2, 0.0, 0.75, 0, 1},
-  };
-  static const std::vector<UnitDef> kBathroom = {
-      {C::kToilet, 2, 2, 3, 0.0, 0.75, 1, 1},
-      {C::kSink, 3, 3, 2, 0.0, 0.75, 1, 1, false, {Extra::kSink}},
-      {C::kCounterTop, 4, 5, 2, 0.0, 0.9, 1, 1, false, {Extra::kNone}, 0.5},
-      {C::kBathtubBasin, 6, 7, 3, 0.0, 0.55, 0, 1},
-      {C::kTowelHolder, 2, 2, 1, 1.1, 1.2, 0, 1},
-      {C::kHandTowelHolder, 2, 2, 1, 1.0, 1.1, 0, 1},
-      {C::kToiletPaperHanger, 1, 1, 1, 0.65, 0.75, 0, 1},
-      {C::kGarbageCan, 2, 2, 2, 0.0, 0.45, 0, 1},
-      {C::kDrawer, 2, 2, 2, 0.0, 0.75, 0, 1},
-      {C::kShelf, 2, 3, 1, 0.9, 1.0, 0, 1},
-      {C::kCabinet, 2, 2, 2, 0.0, 0.9, 0, 1},
-  };
-  switch (kind) {
-    case RoomKind::kKitchen:
-      return kKitchen;
-    case RoomKind::kLivingRoom:
-      return kLiving;
-    case RoomKind::kBedroom:
-      return kBedroom;
-    case RoomKind::kBathroom:
-      return kBathroom;
-  }
-  return kKitchen;
+  static const PerRoomKind<std::vector<UnitDef>> kUnits = {{
+      // kitchen
+      {
+          {C::kFridge, 3, 3, 3, 0.0, 1.8, 1, 1},
+          {C::kSink, 3, 4, 3, 0.0, 0.75, 1, 1, false, {Extra::kSink}},
+          {C::kCounterTop, 3, 3, 3, 0.0, 0.9, 1, 1, false, {Extra::kStove}},
+          {C::kCounterTop, 4, 6, 3, 0.0, 0.92, 1, 1, false, {Extra::kMicrowave}, 0.6},
+          {C::kCounterTop,
+           4,
+           7,
+           3,
+           0.0,
+           0.92,
+           1,
+           2,
+           false,
+           {Extra::kNone, Extra::kCoffeeMachine, Extra::kToaster},
+           0.6},
+          {C::kGarbageCan, 2, 2, 2, 0.0, 0.45, 0, 1},
+          {C::kDrawer, 2, 2, 2, 0.0, 0.75, 0, 1},
+          {C::kSideTable, 2, 3, 2, 0.0, 0.7, 0, 1},
+          {C::kDiningTable, 6, 7, 4, 0.0, 0.75, 0, 1, true},
+          {C::kCounterTop, 5, 6, 3, 0.0, 0.92, 0, 1, true},
+      },
+      // living room
+      {
+          {C::kSofa, 8, 9, 4, 0.0, 0.55, 1, 1},
+          {C::kTVStand, 6, 7, 2, 0.0, 0.55, 1, 1, false, {Extra::kTelevision}},
+          {C::kSideTable, 2, 3, 2, 0.0, 0.65, 1, 2, false, {Extra::kDeskLamp, Extra::kNone}},
+          {C::kArmChair, 4, 4, 4, 0.0, 0.55, 0, 2},
+          {C::kFloorLamp, 2, 2, 2, 0.0, 1.7, 0, 1},
+          {C::kDresser, 5, 6, 2, 0.0, 0.9, 0, 1, false, {Extra::kNone, Extra::kDeskLamp}},
+          {C::kShelf, 3, 4, 2, 0.0, 0.9, 0, 1},
+          {C::kDrawer, 2, 2, 2, 0.0, 0.75, 0, 1},
+          {C::kGarbageCan, 2, 2, 2, 0.0, 0.45, 0, 1},
+          {C::kCabinet, 3, 3, 2, 0.0, 0.9, 0, 1},
+          {C::kCoffeeTable, 5, 5, 3, 0.0, 0.45, 1, 1, true},
+          {C::kOttoman, 3, 3, 3, 0.0, 0.45, 0, 1, true},
+      },
+      // bedroom
+      {
+          {C::kBed, 7, 7, 9, 0.0, 0.6, 1, 1},
+          {C::kSideTable,
+           2,
+           3,
+           2,
+           0.0,
+           0.65,
+           1,
+           2,
+           false,
+           {Extra::kDeskLamp, Extra::kDeskLamp, Extra::kNone}},
+          {C::kDesk, 5, 6, 3, 0.0, 0.75, 0, 1, false, {Extra::kDeskLamp, Extra::kNone}},
+          {C::kDresser, 5, 6, 2, 0.0, 0.9, 1, 1, false, {Extra::kNone, Extra::kDeskLamp}},
+          {C::kShelf, 3, 4, 2, 0.0, 0.9, 0, 1},
+          {C::kGarbageCan, 2, 2, 2, 0.0, 0.45, 0, 1},
+          {C::kLaundryHamper, 2, 2, 2, 0.0, 0.6, 0, 1},
+          {C::kArmChair, 4, 4, 4, 0.0, 0.55, 0, 1},
+          {C::kFloorLamp, 2, 2, 2, 0.0, 1.7, 0, 1},
+          {C::kDrawer, 2, 2, 2, 0.0, 0.75, 0, 1},
+      },
+      // bathroom
+      {
+          {C::kToilet, 2, 2, 3, 0.0, 0.75, 1, 1},
+          {C::kSink, 3, 3, 2, 0.0, 0.75, 1, 1, false, {Extra::kSink}},
+          {C::kCounterTop, 4, 5, 2, 0.0, 0.9, 1, 1, false, {Extra::kNone}, 0.5},
+          {C::kBathtubBasin, 6, 7, 3, 0.0, 0.55, 0, 1},
+          {C::kTowelHolder, 2, 2, 1, 1.1, 1.2, 0, 1},
+          {C::kHandTowelHolder, 2, 2, 1, 1.0, 1.1, 0, 1},
+          {C::kToiletPaperHanger, 1, 1, 1, 0.65, 0.75, 0, 1},
+          {C::kGarbageCan, 2, 2, 2, 0.0, 0.45, 0, 1},
+          {C::kDrawer, 2, 2, 2, 0.0, 0.75, 0, 1},
+          {C::kShelf, 2, 3, 1, 0.9, 1.0, 0, 1},
+          {C::kCabinet, 2, 2, 2, 0.0, 0.9, 0, 1},
+      },
+  }};
+  return ForRoomKind(kUnits, kind);
 }
 
 // a unit's placement: footprint cells and the wall it backs onto (-1: middle)

@@ -9,52 +9,18 @@
 #include <tuple>
 
 #include "absl/strings/str_cat.h"
-#include "embert/sim/layout.h"
 #include "embert/sim/world.h"
 
 namespace embert::sim::procgen {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr int kDx[4] = {0, 1, 0, -1};
 constexpr int kDz[4] = {1, 0, -1, 0};
 constexpr int kNumHorizons = (kHorizonMax - kHorizonMin) / kHorizonStep + 1;
 
-double Dot(const Vec3& a, const Vec3& b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
-
-// the same frustum test as World (camera basis at yaw, horizon; 90° both ways)
-bool BoxInFrustum(const Box3& box, const Vec3& cam, int yaw, int horizon) {
-  if (box.Contains(cam)) return true;
-  const double t = yaw * kPi / 180.0, p = horizon * kPi / 180.0;
-  const double st = std::sin(t), ct = std::cos(t), sp = std::sin(p), cp = std::cos(p);
-  const Vec3 f{st * cp, -sp, ct * cp}, r{ct, 0.0, -st}, u{st * sp, cp, ct * sp};
-  int out[5] = {0, 0, 0, 0, 0};
-  for (int i = 0; i < 8; ++i) {
-    const Vec3 q{(i & 1) ? box.hi.x : box.lo.x, (i & 2) ? box.hi.y : box.lo.y, (i & 4) ? box.hi.z : box.lo.z};
-    const Vec3 rel{q.x - cam.x, q.y - cam.y, q.z - cam.z};
-    const double zc = Dot(rel, f), xc = Dot(rel, r), yc = Dot(rel, u);
-    out[0] += zc <= 1e-6;
-    out[1] += xc > zc;
-    out[2] += -xc > zc;
-    out[3] += yc > zc;
-    out[4] += -yc > zc;
-  }
-  for (int k : out) {
-    if (k == 8) return false;
-  }
-  return true;
-}
-
 }  // namespace
 
-Navigator::Navigator(const World& world, const std::vector<GridCell>& reachable)
-    : world_(world), layout_(std::make_unique<Layout>(reachable)) {
-  for (const Object& o : world.objects()) {
-    // as the World: furniture and structures hide things, small fixtures do not
-    if (!o.Is(kPickupable) && (o.Is(kReceptacle) || o.Is(kStructure))) {
-      layout_->AddOccluder(o.handle, Box3::FromCenter(o.center, o.extents));
-    }
-  }
+Navigator::Navigator(const World& world, const std::vector<GridCell>& reachable) : world_(world) {
   int x1 = INT_MIN, z1 = INT_MIN;
   x0_ = INT_MAX;
   z0_ = INT_MAX;
@@ -83,40 +49,12 @@ bool Navigator::IsFreeCell(GridCell c) const {
 }
 
 bool Navigator::SeesFromCell(GridCell cell, ObjectHandle h, bool ignore_enclosure) const {
-  const Object* o = world_.Get(h);
-  if (o == nullptr || o->removed || o->held) return false;
-  if (!ignore_enclosure && world_.IsEnclosed(h)) return false;
-  const Vec3 cam{cell.gx * kGridSize, world_.camera_height(), cell.gz * kGridSize};
-  const Box3 box = Box3::FromCenter(o->center, o->extents);
-  const Vec3 nearest = box.Clamp(cam);
-  // reach is measured horizontally, from the agent's vertical axis
-  if (std::hypot(nearest.x - cam.x, nearest.z - cam.z) > kVisibilityDistance) return false;
-  auto skip = [&](ObjectHandle k) {
-    if (world_.IsInside(h, k) || world_.IsInside(k, h)) return true;
-    const Object* occ = world_.Get(k);
-    if (occ == nullptr || (occ->Is(kOpenable) && occ->open)) return true;  // an open door hides nothing
-    const Box3 ob = Box3::FromCenter(occ->center, occ->extents);
-    if (ob.Contains(cam)) return true;
-    // a receptacle whose footprint holds the target does not hide it
-    const bool over = o->center.x >= ob.lo.x - 0.05 && o->center.x <= ob.hi.x + 0.05 &&
-                      o->center.z >= ob.lo.z - 0.05 && o->center.z <= ob.hi.z + 0.05;
-    if (over && occ->Is(kReceptacle) && o->Is(kPickupable)) return true;
-    // nor furniture the target is part of or tucked under
-    return ob.Contains(o->center) || (over && ob.lo.y >= box.hi.y - 0.05);
-  };
-  const Vec3 targets[4] = {
-      {o->center.x, box.hi.y, o->center.z}, o->center, nearest, {nearest.x, o->center.y, nearest.z}};
-  for (const Vec3& t : targets) {
-    if (layout_->SegmentBlocked(cam, t, 0.05, skip) == kNoObject) return true;
-  }
-  return false;
+  const World::SightQuery query{.check_view = false, .ignore_enclosure = ignore_enclosure};
+  return world_.SightFrom(AgentPose{.cell = cell}, h, query).kind == World::Sight::kVisible;
 }
 
 bool Navigator::InFrustum(const AgentPose& pose, ObjectHandle h) const {
-  const Object* o = world_.Get(h);
-  if (o == nullptr) return false;
-  const Vec3 cam{pose.cell.gx * kGridSize, world_.camera_height(), pose.cell.gz * kGridSize};
-  return BoxInFrustum(Box3::FromCenter(o->center, o->extents), cam, pose.yaw, pose.horizon);
+  return world_.InFieldOfView(pose, h);
 }
 
 bool Navigator::VisibleFrom(const AgentPose& pose, ObjectHandle h, bool ignore_enclosure) const {

@@ -90,6 +90,23 @@ class World {
   bool IsEnclosed(ObjectHandle h) const;
   // "" if IsVisible(h), else why not ("too far (1.8 m > 1.5 m)", "occluded by ...").
   std::string WhyNotVisible(ObjectHandle h) const;
+
+  // The visibility rule of IsVisible from any pose, in the world's current
+  // state, so that a planner can ask "from there?" with the same rule.
+  struct Sight {
+    enum Kind { kVisible, kGone, kHeld, kEnclosed, kTooFar, kOutsideView, kBlocked };
+    Kind kind = kVisible;
+    double distance = 0;               // horizontal reach, for kTooFar
+    ObjectHandle blocker = kNoObject;  // the first occluder found, for kBlocked
+  };
+  struct SightQuery {
+    bool check_view = true;         // false: any yaw and horizon (reach and occlusion only)
+    bool ignore_enclosure = false;  // as if closed receptacles were open
+  };
+  // The checks run in IsVisible's order: gone, held, enclosed, reach, view, line of sight.
+  Sight SightFrom(const AgentPose& pose, ObjectHandle h, SightQuery query) const;
+  // true if some corner of `h`'s box lies inside the 90° frustum at `pose`.
+  bool InFieldOfView(const AgentPose& pose, ObjectHandle h) const;
   // true if `h` is `ancestor` or lies (transitively) in or on it.
   bool IsInside(ObjectHandle h, ObjectHandle ancestor) const;
   // true if an agent standing on `cell` fits (Box2D overlap test).
@@ -106,6 +123,7 @@ class World {
   uint64_t Hash() const;
 
  private:
+  Vec3 CameraAt(GridCell cell) const;  // the camera above `cell`
   World();
   absl::Status Build(const SceneSpec& spec);
 

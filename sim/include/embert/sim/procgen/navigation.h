@@ -1,13 +1,10 @@
 // Navigation for the procedural expert: which poses see an object (the
-// core's visibility rule of World::WhyNotVisible, mirrored here so it can be
-// evaluated at a hypothetical pose, since the World has no way to ask "from
-// there?") and A* over (cell, yaw) on the reachable grid to the cheapest such
-// pose, followed by the LookUp/LookDown steps to its horizon. The mirror only
-// proposes poses: the expert acts only once the World itself sees the target.
+// World's own visibility rule, World::SightFrom, asked at hypothetical poses)
+// and A* over (cell, yaw) on the reachable grid to the cheapest such pose,
+// followed by the LookUp/LookDown steps to its horizon.
 #ifndef EMBERT_SIM_PROCGEN_NAVIGATION_H_
 #define EMBERT_SIM_PROCGEN_NAVIGATION_H_
 
-#include <memory>
 #include <vector>
 
 #include "absl/status/statusor.h"
@@ -16,7 +13,6 @@
 #include "embert/sim/scene_spec.h"
 
 namespace embert::sim {
-class Layout;
 class World;
 }  // namespace embert::sim
 
@@ -24,9 +20,8 @@ namespace embert::sim::procgen {
 
 class Navigator {
  public:
-  // Mirrors the static geometry of `world` (its reachable cells, which must
-  // be the ones it was built from, and the furniture occluders, which never
-  // move). `world` is borrowed and must outlive this.
+  // Mirrors the free cells of `world` (its reachable cells, which must be
+  // the ones it was built from). `world` is borrowed and must outlive this.
   Navigator(const World& world, const std::vector<GridCell>& reachable);
   ~Navigator();
   Navigator(const Navigator&) = delete;
@@ -63,7 +58,6 @@ class Navigator {
   bool InFrustum(const AgentPose& pose, ObjectHandle h) const;
 
   const World& world_;
-  std::unique_ptr<Layout> layout_;
   int x0_ = 0, z0_ = 0, w_ = 0, d_ = 0;  // grid bounding box of the free cells
   std::vector<char> free_;               // [d_ * w_], World::IsFree per cell
 };

@@ -5,6 +5,7 @@
 #ifndef EMBERT_SIM_PROCGEN_ROOM_H_
 #define EMBERT_SIM_PROCGEN_ROOM_H_
 
+#include <array>
 #include <cstdint>
 #include <string>
 
@@ -16,6 +17,17 @@ namespace embert::sim::procgen {
 // ALFRED's four scene kinds.
 enum class RoomKind : uint8_t { kKitchen, kLivingRoom, kBedroom, kBathroom };
 inline constexpr int kNumRoomKinds = 4;
+
+// One value per room kind, in RoomKind order: the generators' per-kind tables.
+template <typename T>
+using PerRoomKind = std::array<T, kNumRoomKinds>;
+
+// table's entry for `kind` (the kitchen's for a value outside the enum).
+template <typename T>
+const T& ForRoomKind(const PerRoomKind<T>& table, RoomKind kind) {
+  const int i = static_cast<int>(kind);
+  return table[static_cast<size_t>(i >= 0 && i < kNumRoomKinds ? i : 0)];
+}
 
 // "kitchen", "living_room", "bedroom", "bathroom".
 const char* RoomKindName(RoomKind k);
