@@ -5,7 +5,7 @@ file(GLOB EMBERT_CLIENT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/sr
 add_library(embert_client STATIC ${EMBERT_CLIENT_SOURCES})
 target_include_directories(embert_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(embert_client
-  PUBLIC embert_proto embert_rpc gRPC::grpc++ CLI11::CLI11 absl::status absl::statusor absl::time
+  PUBLIC embert_panorama embert_proto embert_rpc gRPC::grpc++ CLI11::CLI11 absl::status absl::statusor absl::time
          absl::strings
   PRIVATE embert_version spdlog::spdlog nlohmann_json::nlohmann_json Threads::Threads)
 # recordings (recording.cc) draw and encode frames with OpenCV

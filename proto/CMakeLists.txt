@@ -41,3 +41,10 @@ target_include_directories(embert_rpc PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/rpc/inc
 target_link_libraries(embert_rpc PUBLIC gRPC::grpc++ protobuf::libprotobuf absl::status absl::statusor absl::synchronization absl::time
   PRIVATE gRPC::grpc++_reflection absl::strings spdlog::spdlog OpenSSL::Crypto ZLIB::ZLIB PkgConfig::CPPHTTPLIB)
 embert_target_defaults(embert_rpc)
+
+# embert_panorama: the wire panorama's box convention and its one conversion to the model's input
+# (embertd, the client and embert-sim's DAgger rollouts all use it).
+add_library(embert_panorama STATIC panorama/src/panorama.cc)
+target_include_directories(embert_panorama PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/panorama/include)
+target_link_libraries(embert_panorama PUBLIC embert_proto embert_model)
+embert_target_defaults(embert_panorama)

@@ -15,7 +15,7 @@ add_library(embert_server STATIC
 )
 target_include_directories(embert_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(embert_server
-  PUBLIC embert_model embert_policy embert_proto embert_rpc gRPC::grpc++ CLI11::CLI11
+  PUBLIC embert_model embert_panorama embert_policy embert_proto embert_rpc gRPC::grpc++ CLI11::CLI11
          absl::status absl::statusor absl::synchronization absl::time absl::flat_hash_map
          absl::flat_hash_set absl::strings
   PRIVATE embert_version spdlog::spdlog nlohmann_json::nlohmann_json

@@ -11,6 +11,7 @@
 #include "absl/strings/str_split.h"
 #include "absl/time/clock.h"
 #include "embert/client/channel.h"
+#include "embert/panorama/panorama.h"
 
 namespace embert::client {
 namespace {
@@ -28,9 +29,7 @@ void SetDeadline(grpc::ClientContext* ctx, absl::Duration timeout) {
   ctx->set_deadline(absl::ToChronoTime(absl::Now() + timeout));
 }
 
-bool IsInteraction(v1::Action a) {
-  return a >= v1::ACTION_PICKUP_OBJECT && a <= v1::ACTION_SLICE_OBJECT;
-}
+bool IsInteraction(v1::Action a) { return a >= v1::ACTION_PICKUP_OBJECT && a <= v1::ACTION_SLICE_OBJECT; }
 
 // closes what was opened, whatever happens in between
 struct Cleanup {
@@ -86,23 +85,12 @@ absl::StatusOr<ModelLimits> FetchModelLimits(v1::Agent::Stub* agent) {
     limits.objects_per_view[static_cast<size_t>(v)] = static_cast<int>(info.objects_per_view(v));
   }
   if (limits.feature_dim != kSimFeatureDim) {
-    return absl::FailedPreconditionError(absl::StrCat(
-        "embertd's model (", info.model_dir(), ") has visual_feature_dim ", limits.feature_dim,
-        " but embert-sim's perception gives ", kSimFeatureDim,
-        "-float features: use a model made with visual_feature_dim ", kSimFeatureDim));
+    return absl::FailedPreconditionError(
+        absl::StrCat("embertd's model (", info.model_dir(), ") has visual_feature_dim ", limits.feature_dim,
+                     " but embert-sim's perception gives ", kSimFeatureDim,
+                     "-float features: use a model made with visual_feature_dim ", kSimFeatureDim));
   }
   return limits;
-}
-
-void FitPanorama(const ModelLimits& limits, v1::Panorama* panorama) {
-  for (int v = 0; v < panorama->views_size() && v < 4; ++v) {
-    v1::PanoramaView* view = panorama->mutable_views(v);
-    view->clear_png();
-    auto* dets = view->mutable_detections();
-    const int keep = limits.objects_per_view[static_cast<size_t>(v)];
-    if (dets->size() > keep) dets->DeleteSubrange(keep, dets->size() - keep);
-    for (v1::Detection& d : *dets) d.clear_label();
-  }
 }
 
 std::string FailureReasonName(v1::FailureReason reason) {
@@ -130,8 +118,8 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
     std::vector<std::string> parts = absl::StrSplit(o.task, '/');
     uint64_t seed = 0;
     if (parts.size() < 3 || parts.size() > 4 || !absl::SimpleAtoi(parts[2], &seed)) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "--task = \"", o.task, "\" is not generated/<split>/<seed>[/<task_type>]"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("--task = \"", o.task, "\" is not generated/<split>/<seed>[/<task_type>]"));
     }
     create.mutable_task()->mutable_generated()->set_split(parts[1]);
     create.mutable_task()->mutable_generated()->set_seed(seed);
@@ -149,7 +137,8 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
     absl::Time t0 = absl::Now();
     // a duplicate created by a retry is never used and expires
     grpc::Status s = CallWithRetries(
-        ep.retry, ep.rpc_timeout, [&](grpc::ClientContext* ctx) { return ep.sim->CreateEpisode(ctx, create, &episode); },
+        ep.retry, ep.rpc_timeout,
+        [&](grpc::ClientContext* ctx) { return ep.sim->CreateEpisode(ctx, create, &episode); },
         &result.retries);
     result.time.sim_call_ms += absl::ToDoubleMilliseconds(absl::Now() - t0);
     if (!s.ok()) return Named("embert-sim", s);
@@ -172,8 +161,8 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
     v1::CreateSessionResponse session;
     absl::Time t0 = absl::Now();
     grpc::Status s = CallWithRetries(
-        ep.retry, ep.rpc_timeout, [&](grpc::ClientContext* ctx) { return ep.agent->CreateSession(ctx, r, &session); },
-        &result.retries);
+        ep.retry, ep.rpc_timeout,
+        [&](grpc::ClientContext* ctx) { return ep.agent->CreateSession(ctx, r, &session); }, &result.retries);
     result.time.agent_call_ms += absl::ToDoubleMilliseconds(absl::Now() - t0);
     if (!s.ok()) return Named("embertd", s);
     cleanup.session_id = session.session_id();
@@ -195,7 +184,7 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
     }
     if (o.agent == AgentKind::kModel) {
       *step.mutable_panorama() = std::move(*obs.mutable_panorama());
-      // the labels stay here: embertd gets none (FitPanorama drops them)
+      // the labels stay here: embertd gets none (panorama::FitPanorama drops them)
       std::array<std::vector<std::string>, 4> labels;
       for (int v = 0; o.details && v < step.panorama().views_size() && v < 4; ++v) {
         const int keep = ep.model.objects_per_view[static_cast<size_t>(v)];
@@ -204,7 +193,7 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
           labels[static_cast<size_t>(v)].push_back(d.label().object_id());
         }
       }
-      FitPanorama(ep.model, step.mutable_panorama());
+      panorama::FitPanorama(ep.model.objects_per_view, step.mutable_panorama());
       step.set_include_tensors(o.details);
       step.set_step(static_cast<uint32_t>(i));  // one Step per Act: a retry could not apply it twice
       v1::StepResponse out;
@@ -255,8 +244,8 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
       v1::GetExpertActionResponse out;
       absl::Time t0 = absl::Now();
       grpc::Status s = CallWithRetries(
-          ep.retry, ep.rpc_timeout, [&](grpc::ClientContext* ctx) { return ep.sim->GetExpertAction(ctx, r, &out); },
-          &result.retries);
+          ep.retry, ep.rpc_timeout,
+          [&](grpc::ClientContext* ctx) { return ep.sim->GetExpertAction(ctx, r, &out); }, &result.retries);
       result.time.sim_call_ms += absl::ToDoubleMilliseconds(absl::Now() - t0);
       if (!s.ok()) return Named("embert-sim", s);
       req.set_action(out.action());
@@ -324,10 +313,18 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
   result.plw_success = m.path_weighted_success();
   result.plw_gc = m.path_weighted_gc();
   switch (act.end_reason()) {
-    case v1::END_REASON_STOP: result.end_reason = "stop"; break;
-    case v1::END_REASON_MAX_STEPS: result.end_reason = "max_steps"; break;
-    case v1::END_REASON_MAX_FAILURES: result.end_reason = "max_failures"; break;
-    default: result.end_reason = "unknown"; break;
+    case v1::END_REASON_STOP:
+      result.end_reason = "stop";
+      break;
+    case v1::END_REASON_MAX_STEPS:
+      result.end_reason = "max_steps";
+      break;
+    case v1::END_REASON_MAX_FAILURES:
+      result.end_reason = "max_failures";
+      break;
+    default:
+      result.end_reason = "unknown";
+      break;
   }
   return result;
 }

@@ -54,8 +54,7 @@ struct EvalItem {
 
 struct Row {
   int episodes = 0;
-  double success = 0, gc_met = 0, gc_total = 0, plw_sr_num = 0, plw_gc_num = 0, expert = 0,
-         steps = 0;
+  double success = 0, gc_met = 0, gc_total = 0, plw_sr_num = 0, plw_gc_num = 0, expert = 0, steps = 0;
   void Add(const EpisodeRunResult& r) {
     episodes++;
     success += r.success ? 1 : 0;
@@ -110,9 +109,11 @@ int RunEval(const EvalFlags& f) {
   list.set_task_type(f.task_type);
   v1::ListTasksResponse listed;
   {
-    grpc::ClientContext ctx;
-    ctx.set_deadline(absl::ToChronoTime(absl::Now() + absl::Seconds(120)));
-    grpc::Status s = connection->sim->ListTasks(&ctx, list, &listed);
+    // a read, so safe to repeat while embert-sim restarts
+    grpc::Status s = CallWithRetries(ep.retry, absl::Seconds(120), [&](grpc::ClientContext* ctx) {
+      listed.Clear();
+      return connection->sim->ListTasks(ctx, list, &listed);
+    });
     if (!s.ok()) {
       std::fprintf(stderr, "embert eval: embert-sim: ListTasks: %s\n", s.error_message().c_str());
       return 1;
@@ -198,8 +199,8 @@ int RunEval(const EvalFlags& f) {
       results[static_cast<size_t>(i)] = std::move(r);
       const double elapsed = absl::ToDoubleSeconds(absl::Now() - t0);
       if (!progress) continue;
-      std::fprintf(stderr, "\reval %s  %d/%d episodes  SR %.1f%%  errors %d  ETA %s   ",
-                   f.split.c_str(), done, n, 100.0 * succeeded / std::max(1, done - errors), errors,
+      std::fprintf(stderr, "\reval %s  %d/%d episodes  SR %.1f%%  errors %d  ETA %s   ", f.split.c_str(),
+                   done, n, 100.0 * succeeded / std::max(1, done - errors), errors,
                    FormatEta(elapsed / done * (n - done)).c_str());
       std::fflush(stderr);
     }
@@ -214,7 +215,7 @@ int RunEval(const EvalFlags& f) {
   std::map<std::string, Row> by_type;
   TimeSplit time;
   int total_steps = 0;
-  std::map<std::string, int> failed;  // "MoveAhead blocked" -> failed steps
+  std::map<std::string, int> failed;            // "MoveAhead blocked" -> failed steps
   std::map<std::string, int> revisions;         // steps each policy rule revised
   std::map<std::string, int> revision_details;  // "object_grounding:search" -> steps
   nlohmann::json detail = nlohmann::json::array();
@@ -270,9 +271,9 @@ int RunEval(const EvalFlags& f) {
 
   // per-step time split; RPC = what the client saw minus what the servers did
   const double steps = std::max(1, total_steps);
-  const double rpc_ms = std::max(0.0, time.sim_call_ms - time.sim_world_ms - time.sim_render_ms -
-                                          time.sim_queue_ms) +
-                        std::max(0.0, time.agent_call_ms - time.agent_server_ms);
+  const double rpc_ms =
+      std::max(0.0, time.sim_call_ms - time.sim_world_ms - time.sim_render_ms - time.sim_queue_ms) +
+      std::max(0.0, time.agent_call_ms - time.agent_server_ms);
   const double model_ms = time.model_ms;
   // inside embertd but outside the model: batching wait, validation, conversion
   const double agent_other_ms = std::max(0.0, time.agent_server_ms - time.model_ms);
@@ -296,7 +297,8 @@ int RunEval(const EvalFlags& f) {
                "embertd other %.2f  RPC+client %.2f\n",
                time.sim_world_ms / steps, time.sim_render_ms / steps, time.sim_queue_ms / steps,
                model_ms / steps, agent_other_ms / steps, rpc_ms / steps);
-  if (errors > 0) std::fprintf(stderr, "embert eval: %d episodes failed; first: %s\n", errors, first_error.c_str());
+  if (errors > 0)
+    std::fprintf(stderr, "embert eval: %d episodes failed; first: %s\n", errors, first_error.c_str());
 
   if (!f.json.empty()) {
     nlohmann::json types = nlohmann::json::object();
@@ -349,13 +351,16 @@ void AddEvalCommand(CLI::App& app, CommandRun* run) {
   auto f = std::make_shared<EvalFlags>();
   CLI::App* cmd = app.add_subcommand("eval", "evaluate an agent on a split (SR, GC, PLW-SR, PLW-GC)");
   cmd->add_option("--split", f->split,
-                  "ALFRED split folder (valid_seen), or generated/<split> for procedural tasks")->capture_default_str();
+                  "ALFRED split folder (valid_seen), or generated/<split> for procedural tasks")
+      ->capture_default_str();
   cmd->add_option("--limit", f->limit, "at most this many tasks (0: all)")->check(CLI::Range(0, 10000));
   cmd->add_option("--offset", f->offset, "skip this many tasks first")->check(CLI::Range(0, 1000000));
   cmd->add_option("--stride", f->stride, "take every K-th task (a sample across task types)")
       ->check(CLI::Range(1, 100000));
   cmd->add_option("--task-type", f->task_type, "only tasks of this ALFRED type");
-  cmd->add_option("--jobs", f->jobs, "episodes run in parallel")->check(CLI::Range(1, 256))->capture_default_str();
+  cmd->add_option("--jobs", f->jobs, "episodes run in parallel")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
   cmd->add_option("--json", f->json, "write aggregate and per-episode results to this file (- for stdout)");
   cmd->add_option("--agent", f->agent, "model (embertd) or expert (the simulator's plan)")
       ->check(CLI::IsMember({"model", "expert"}))
@@ -365,7 +370,8 @@ void AddEvalCommand(CLI::App& app, CommandRun* run) {
       ->capture_default_str();
   cmd->add_option("--sim", f->sim, "embert-sim address (default $EMBERT_SIM, else embert-sim's own default)")
       ->capture_default_str();
-  cmd->add_option("--max-steps", f->max_steps, "step limit per episode (0: 1000)")->check(CLI::Range(0, 1000));
+  cmd->add_option("--max-steps", f->max_steps, "step limit per episode (0: 1000)")
+      ->check(CLI::Range(0, 1000));
   cmd->add_option("--max-failures", f->max_failures, "failure limit (0: 10)")->check(CLI::Range(0, 1000));
   cmd->add_option("--record", f->record, "write a recording of every episode under this folder");
   cmd->add_option("--retry-budget-s", f->retry_budget_s,

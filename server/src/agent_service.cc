@@ -5,6 +5,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "embert/rpc/quoted_value.h"
+#include "embert/panorama/panorama.h"
 #include "embert/server/convert.h"
 #include "embert/server/step_executor.h"
 #include "embert/server/validate.h"
@@ -285,7 +286,7 @@ grpc::ServerUnaryReactor* AgentService::Step(grpc::CallbackServerContext* contex
     return reactor;
   }
   if (!reason_known) stats_.unknown_failure_reasons++;
-  PanoramaToStepInput(request->panorama(), &job->input);
+  panorama::PanoramaToStepInput(request->panorama(), &job->input);
   if (request->has_step()) job->expected_step = request->step();
   job->done = [this, reactor, call, request, response, arrived](StepJob& j) {
     registry_.Release(*j.session, j.session_bytes);

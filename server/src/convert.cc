@@ -31,22 +31,6 @@ bool Present(const model::ObjectChoice& c, const v1::Panorama& p) {
 
 }  // namespace
 
-void PanoramaToStepInput(const v1::Panorama& p, PanoramaInput* out) {
-  for (int v = 0; v < model::kNumViews; ++v) {
-    const v1::PanoramaView& view = p.views(v);
-    std::vector<model::DetectionInput>& dets = out->detections[v];
-    dets.resize(view.detections_size());
-    for (int d = 0; d < view.detections_size(); ++d) {
-      const v1::Detection& src = view.detections(d);
-      dets[d] = {src.box().x1(), src.box().y1(), src.box().x2(), src.box().y2(), src.score(),
-                 src.features().data()};
-    }
-    out->input.views[v].detections = dets;
-  }
-  out->input.agent_yaw_deg = p.agent_yaw_deg();
-  out->input.camera_horizon_deg = p.camera_horizon_deg();
-}
-
 absl::Status OutcomeFromRequest(const v1::StepRequest& request, const model::ModelConfig& config,
                                 policy::Outcome* out, bool* reason_known) {
   *out = policy::Outcome{};
@@ -116,8 +100,7 @@ void StepOutputToResponse(const model::StepOutput& out, const policy::Decision& 
   if (include_tensors) {
     r->mutable_action_logits()->Assign(out.action_logits.begin(), out.action_logits.end());
     r->mutable_object_logits()->Assign(out.object_logits.begin(), out.object_logits.end());
-    r->mutable_receptacle_logits()->Assign(out.receptacle_logits.begin(),
-                                           out.receptacle_logits.end());
+    r->mutable_receptacle_logits()->Assign(out.receptacle_logits.begin(), out.receptacle_logits.end());
     r->mutable_state()->Assign(out.state.begin(), out.state.end());
     r->set_next_instruction_logit(out.next_instruction_logit);
   }

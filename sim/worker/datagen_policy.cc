@@ -11,43 +11,12 @@
 
 #include "absl/strings/str_cat.h"
 #include "datagen_shard.h"
+#include "embert/panorama/panorama.h"
 #include "embert/sim/corrective_expert.h"
 #include "embert/sim/render/world_scene.h"
+#include "service/observation.h"
 
 namespace embert::sim_worker {
-namespace {
-
-namespace render = embert::sim::render;
-
-// the model's view of a rendered panorama, as embert run sends it: each view
-// cut to the model's objects_per_view, wire boxes (x2, y2 one past the pixels)
-struct ModelInput {
-  std::vector<model::DetectionInput> dets[model::kNumViews];
-  model::StepInput input;
-
-  void Fill(const render::Panorama& pano, const sim::World& world, const model::ModelConfig& c) {
-    for (int v = 0; v < model::kNumViews; ++v) {
-      const std::vector<render::Detection>& src = pano.views[static_cast<size_t>(v)].detections;
-      const size_t keep =
-          std::min(src.size(), static_cast<size_t>(c.objects_per_view[static_cast<size_t>(v)]));
-      dets[v].resize(keep);
-      for (size_t i = 0; i < keep; ++i) {
-        const render::Detection& d = src[i];
-        dets[v][i] = {static_cast<float>(d.box[0]),
-                      static_cast<float>(d.box[1]),
-                      static_cast<float>(d.box[2] + 1),
-                      static_cast<float>(d.box[3] + 1),
-                      d.score,
-                      d.features.data()};
-      }
-      input.views[static_cast<size_t>(v)].detections = dets[v];
-    }
-    input.agent_yaw_deg = static_cast<float>(world.agent().yaw);
-    input.camera_horizon_deg = static_cast<float>(world.agent().horizon);
-  }
-};
-
-}  // namespace
 
 absl::Status RenderPolicyTrajectory(const sim::ReplayEpisode& episode, const PolicyRollout& policy,
                                     DatagenRenderer& r, TrajectoryRecord* out) {
@@ -89,7 +58,7 @@ absl::Status RenderPolicyTrajectory(const sim::ReplayEpisode& episode, const Pol
   auto created = sim::Episode::Create(episode.scene, episode.task, options);
   if (!created.ok()) return absl::FailedPreconditionError(absl::StrCat("load: ", created.status().message()));
   sim::Episode& e = **created;
-  const render::RoomGeometry room = render::BuildRoomGeometry(e.world(), episode.scene.reachable);
+  const sim::render::RoomGeometry room = sim::render::BuildRoomGeometry(e.world(), episode.scene.reachable);
   const int free_steps = policy.free_steps > 0 ? policy.free_steps : 2 * static_cast<int>(n) + 20;
   const int max_steps = free_steps + 4 * static_cast<int>(n) + 100;
   std::mt19937_64 rng(policy.seed);
@@ -100,7 +69,8 @@ absl::Status RenderPolicyTrajectory(const sim::ReplayEpisode& episode, const Pol
     v.push_back("stop.");
     return v;
   }());
-  ModelInput mi;
+  v1::Panorama wire;              // the observation as embert-sim serves it,
+  panorama::PanoramaInput input;  // and as the client and embertd pass it on
   model::StepOutput mo;
   policy::Decision decision;
   policy::Outcome outcome;  // of the last action, as a client reports it to embertd
@@ -130,8 +100,10 @@ absl::Status RenderPolicyTrajectory(const sim::ReplayEpisode& episode, const Pol
       return st;
 
     // the model's proposal, as embertd makes it: the network through the session's policy
-    mi.Fill(r.panorama, e.world(), c);
-    if (absl::Status ms = policy::RunStep(m, rules, *session, state, mi.input, outcome, &mo, &decision);
+    PanoramaToWire(r.panorama, e.world(), ObserveOptions{}, &wire);
+    panorama::FitPanorama(c.objects_per_view, &wire);
+    panorama::PanoramaToStepInput(wire, &input);
+    if (absl::Status ms = policy::RunStep(m, rules, *session, state, input.input, outcome, &mo, &decision);
         !ms.ok()) {
       return absl::InternalError(absl::StrCat("step ", t, ": model: ", ms.message()));
     }

@@ -21,29 +21,6 @@ TEST(ConvertTest, EveryAlfredActionHasAnEnumValue) {
   EXPECT_EQ(ActionFromName(""), v1::ACTION_UNSPECIFIED);
 }
 
-TEST(ConvertTest, PanoramaBecomesStepInputWithoutCopyingFeatures) {
-  std::mt19937_64 rng(3);
-  client::PanoramaShape shape;
-  shape.feature_dim = 5;
-  v1::Panorama p = client::RandomPanorama(shape, rng);
-  PanoramaInput in;
-  PanoramaToStepInput(p, &in);
-  EXPECT_EQ(in.input.agent_yaw_deg, p.agent_yaw_deg());
-  EXPECT_EQ(in.input.camera_horizon_deg, p.camera_horizon_deg());
-  for (int v = 0; v < 4; ++v) {
-    ASSERT_EQ(in.input.views[v].detections.size(),
-              static_cast<size_t>(p.views(v).detections_size()));
-    for (int d = 0; d < p.views(v).detections_size(); ++d) {
-      const model::DetectionInput& di = in.input.views[v].detections[d];
-      const v1::Detection& src = p.views(v).detections(d);
-      EXPECT_EQ(di.x1, src.box().x1());
-      EXPECT_EQ(di.y2, src.box().y2());
-      EXPECT_EQ(di.score, src.score());
-      EXPECT_EQ(di.features, src.features().data());
-    }
-  }
-}
-
 TEST(ConvertTest, StepOutputBecomesResponse) {
   std::mt19937_64 rng(4);
   client::PanoramaShape shape;

@@ -29,6 +29,7 @@
 #include "embert/model/tokenizer.h"
 #include "embert/policy/policy.h"
 #include "embert/server/config.h"
+#include "embert/panorama/panorama.h"
 #include "embert/server/convert.h"
 #include "embert/v1/agent.grpc.pb.h"
 #include "embertd_process.h"
@@ -201,8 +202,8 @@ class EmbertdTest : public ::testing::Test {
     return {std::move(*s), instructions, m};
   }
   model::StepOutput ReferenceStep(Reference* ref, const v1::Panorama& p) const {
-    PanoramaInput in;
-    PanoramaToStepInput(p, &in);
+    panorama::PanoramaInput in;
+    panorama::PanoramaToStepInput(p, &in);
     model::StepOutput out;
     EXPECT_TRUE(ref->model->Step(ref->session, in.input, &out).ok());
     return out;
@@ -336,8 +337,8 @@ TEST_F(EmbertdTest, EveryPresetDecidesAsThePolicyLibraryInProcess) {
         v1::StepResponse r;
         grpc::Status gs = Step(stub.get(), step, &r);
         ASSERT_TRUE(gs.ok()) << what << " step " << t << ": " << gs.error_message();
-        PanoramaInput in;
-        PanoramaToStepInput(step.panorama(), &in);
+        panorama::PanoramaInput in;
+        panorama::PanoramaToStepInput(step.panorama(), &in);
         model::StepOutput out;
         policy::Decision d;
         ASSERT_TRUE(policy::RunStep(m, **rules, *ref, state, in.input, outcome, &out, &d).ok());

@@ -10,6 +10,7 @@
 #include "embert/client/random_panorama.h"
 #include "google/protobuf/stubs/logging.h"
 #include "embert/server/config.h"
+#include "embert/panorama/panorama.h"
 #include "embert/server/convert.h"
 #include "embert/server/validate.h"
 
@@ -65,8 +66,8 @@ bool CheckStep(const std::string& bytes, const server::ServerConfig& sc, const M
   v1::StepRequest r;
   if (!r.ParseFromString(bytes)) return true;
   if (!server::ValidateStepRequest(r, sc, mc).ok()) return true;
-  server::PanoramaInput in;
-  server::PanoramaToStepInput(r.panorama(), &in);
+  embert::panorama::PanoramaInput in;
+  embert::panorama::PanoramaToStepInput(r.panorama(), &in);
   for (int v = 0; v < 4; ++v) {
     if (static_cast<int>(in.input.views[v].detections.size()) > mc.objects_per_view[v]) return false;
     for (const auto& d : in.input.views[v].detections) {

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <vector>
 
+#include "embert/panorama/panorama.h"
 #include "opencv2/imgcodecs.hpp"
 #include "opencv2/imgproc.hpp"
 
@@ -12,11 +13,8 @@ namespace {
 
 void FillDetection(const sim::render::Detection& d, bool labels, const sim::World& world,
                    v1::Detection* out) {
-  // perception boxes are inclusive pixel indices; the wire box spans the pixels
-  out->mutable_box()->set_x1(static_cast<float>(d.box[0]));
-  out->mutable_box()->set_y1(static_cast<float>(d.box[1]));
-  out->mutable_box()->set_x2(static_cast<float>(d.box[2] + 1));
-  out->mutable_box()->set_y2(static_cast<float>(d.box[3] + 1));
+  // perception boxes are inclusive pixel indices
+  panorama::WireBoxFromPixels(d.box[0], d.box[1], d.box[2], d.box[3], out->mutable_box());
   out->set_score(d.score);
   auto* rle = out->mutable_mask()->mutable_rle();
   rle->Reserve(static_cast<int>(2 * d.mask.size()));
@@ -42,28 +40,34 @@ std::string EncodePng(const uint8_t* rgb, int width, int height) {
   return std::string(png.begin(), png.end());
 }
 
-absl::Status Observe(Episode& episode, RenderSlot& slot, const ObserveOptions& options,
-                     v1::Observation* out) {
-  const sim::World& world = episode.world();
-  sim::render::BuildRenderScene(world, episode.room(), &slot.scene);
-  const sim::render::CameraPose camera = sim::render::CameraOf(world);
-  absl::Status s = sim::render::RenderPanorama(*slot.renderer, *slot.perception, slot.scene,
-                                               camera, &slot.panorama);
-  if (!s.ok()) return s;
-  episode.front_instances() = slot.panorama.views[0].frame.instances;
-
-  v1::Panorama* pano = out->mutable_panorama();
-  pano->set_agent_yaw_deg(static_cast<float>(world.agent().yaw));
-  pano->set_camera_horizon_deg(static_cast<float>(world.agent().horizon));
-  pano->set_width(static_cast<uint32_t>(slot.renderer->width()));
-  pano->set_height(static_cast<uint32_t>(slot.renderer->height()));
-  for (const sim::render::PanoramaView& v : slot.panorama.views) {
-    v1::PanoramaView* view = pano->add_views();
+void PanoramaToWire(const sim::render::Panorama& panorama, const sim::World& world,
+                    const ObserveOptions& options, v1::Panorama* out) {
+  out->Clear();
+  out->set_agent_yaw_deg(static_cast<float>(world.agent().yaw));
+  out->set_camera_horizon_deg(static_cast<float>(world.agent().horizon));
+  const sim::render::RenderedView& front = panorama.views[0].frame;
+  out->set_width(static_cast<uint32_t>(front.width));
+  out->set_height(static_cast<uint32_t>(front.height));
+  for (const sim::render::PanoramaView& v : panorama.views) {
+    v1::PanoramaView* view = out->add_views();
     for (const sim::render::Detection& d : v.detections) {
       FillDetection(d, options.labels, world, view->add_detections());
     }
     if (options.frames) view->set_png(EncodePng(v.frame.rgb.data(), v.frame.width, v.frame.height));
   }
+}
+
+absl::Status Observe(Episode& episode, RenderSlot& slot, const ObserveOptions& options,
+                     v1::Observation* out) {
+  const sim::World& world = episode.world();
+  sim::render::BuildRenderScene(world, episode.room(), &slot.scene);
+  const sim::render::CameraPose camera = sim::render::CameraOf(world);
+  absl::Status s =
+      sim::render::RenderPanorama(*slot.renderer, *slot.perception, slot.scene, camera, &slot.panorama);
+  if (!s.ok()) return s;
+  episode.front_instances() = slot.panorama.views[0].frame.instances;
+
+  PanoramaToWire(slot.panorama, world, options, out->mutable_panorama());
   v1::AgentState* agent = out->mutable_agent();
   agent->set_x(static_cast<float>(world.agent().cell.gx * sim::kGridSize));
   agent->set_z(static_cast<float>(world.agent().cell.gz * sim::kGridSize));
@@ -94,8 +98,7 @@ std::string TopDownPng(const Episode& episode) {
   const double half = sim::kGridSize / 2;
   for (const sim::GridCell& c : episode.task().scene.reachable) {
     const double x = c.gx * sim::kGridSize, z = c.gz * sim::kGridSize;
-    cv::rectangle(img, px(x - half, z - half), px(x + half, z + half), cv::Scalar(170, 170, 170),
-                  cv::FILLED);
+    cv::rectangle(img, px(x - half, z - half), px(x + half, z + half), cv::Scalar(170, 170, 170), cv::FILLED);
   }
   for (const sim::Object& o : world.objects()) {
     if (o.removed || o.held || o.Is(sim::kStructure)) continue;
@@ -108,8 +111,7 @@ std::string TopDownPng(const Episode& episode) {
   const std::vector<sim::GridCell>& path = episode.path();
   for (size_t i = 1; i < path.size(); ++i) {
     cv::line(img, px(path[i - 1].gx * sim::kGridSize, path[i - 1].gz * sim::kGridSize),
-             px(path[i].gx * sim::kGridSize, path[i].gz * sim::kGridSize),
-             cv::Scalar(60, 200, 60), 2);
+             px(path[i].gx * sim::kGridSize, path[i].gz * sim::kGridSize), cv::Scalar(60, 200, 60), 2);
   }
   const sim::AgentPose& a = world.agent();
   const double ax = a.cell.gx * sim::kGridSize, az = a.cell.gz * sim::kGridSize;

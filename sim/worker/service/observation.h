@@ -21,8 +21,13 @@ struct ObserveOptions {
 // Renders the panorama at the episode's current state on `slot`, stores the
 // front view's instance map in the episode (for the next mask interaction)
 // and fills *out. Errors are the renderer's.
-absl::Status Observe(Episode& episode, RenderSlot& slot, const ObserveOptions& options,
-                     v1::Observation* out);
+absl::Status Observe(Episode& episode, RenderSlot& slot, const ObserveOptions& options, v1::Observation* out);
+
+// The wire panorama of a rendered one, taken at the world's current pose:
+// perception's detections (boxes converted to the wire's pixel edges, RLE
+// masks, features, labels when asked) and PNG frames when asked. Clears *out.
+void PanoramaToWire(const sim::render::Panorama& panorama, const sim::World& world,
+                    const ObserveOptions& options, v1::Panorama* out);
 
 // A top-down map of the room: reachable cells, objects as boxes (receptacles
 // darker), the agent's path and its pose as an arrow; PNG bytes.

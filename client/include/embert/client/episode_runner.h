@@ -161,10 +161,6 @@ struct Connection {
 absl::StatusOr<Connection> ConnectEndpoints(AgentKind agent, const std::string& sim_address,
                                             const std::string& agent_address, int timeout_s);
 
-// Drops detections past the model's per-view limits (they come largest
-// first, so the largest are kept).
-void FitPanorama(const ModelLimits& limits, v1::Panorama* panorama);
-
 }  // namespace embert::client
 
 #endif  // EMBERT_CLIENT_EPISODE_RUNNER_H_

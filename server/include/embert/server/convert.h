@@ -1,9 +1,8 @@
-// Conversion between the wire types (embert.v1) and the model's types.
-// Inputs must have passed ValidatePanorama.
+// Conversion between the wire types (embert.v1) and the model's and the
+// policy's types (the panorama's is embert/panorama/panorama.h).
 #ifndef EMBERT_SERVER_CONVERT_H_
 #define EMBERT_SERVER_CONVERT_H_
 
-#include <array>
 #include <string>
 #include <vector>
 
@@ -14,16 +13,6 @@
 #include "embert/v1/agent.pb.h"
 
 namespace embert::server {
-
-// A model StepInput built from a Panorama. The feature pointers point into the
-// panorama, which must outlive this object and stay unmodified.
-struct PanoramaInput {
-  std::array<std::vector<model::DetectionInput>, model::kNumViews> detections;
-  model::StepInput input;
-};
-
-// Fills `out` from a validated panorama (no copy of the feature vectors).
-void PanoramaToStepInput(const v1::Panorama& panorama, PanoramaInput* out);
 
 // The wire enum for a model action name ("MoveAhead" -> ACTION_MOVE_AHEAD);
 // ACTION_UNSPECIFIED for a name with no enum value.

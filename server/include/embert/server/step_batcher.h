@@ -20,6 +20,7 @@
 #include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
 #include "embert/model/model.h"
+#include "embert/panorama/panorama.h"
 #include "embert/policy/policy.h"
 #include "embert/server/convert.h"
 #include "embert/v1/agent.pb.h"
@@ -36,7 +37,7 @@ struct StepJob {
   policy::Outcome outcome;
   bool network = true;        // set by the executor: false when a policy rule decided the step alone
   policy::Decision decision;  // set by the executor
-  PanoramaInput input;
+  panorama::PanoramaInput input;
   model::StepOutput output;
   absl::Status status;
   int64_t session_bytes = 0;  // the session's bytes after the step
