@@ -46,3 +46,7 @@ if(EMBERT_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+
+# the library and program graph, for the architecture page's check
+include(cmake/EmbertTargetGraph.cmake)
+embert_write_target_graph()

@@ -1,0 +1,1 @@
+embert_add_python_test(docs.architecture_targets tests/docs/architecture_test.py)
