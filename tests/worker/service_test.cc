@@ -68,12 +68,10 @@ TEST(Validate, CreateEpisodeLimits) {
   r.mutable_task()->set_alfred(kLookAt);
   EXPECT_TRUE(ValidateCreateEpisode(r, 600).ok());
   r.mutable_options()->set_max_steps(1001);
-  EXPECT_NE(ValidateCreateEpisode(r, 600).message().find("options.max_steps = 1001"),
-            std::string::npos);
+  EXPECT_NE(ValidateCreateEpisode(r, 600).message().find("options.max_steps = 1001"), std::string::npos);
   r.mutable_options()->set_max_steps(0);
   r.mutable_options()->set_idle_timeout_s(601);
-  EXPECT_NE(ValidateCreateEpisode(r, 600).message().find("options.idle_timeout_s"),
-            std::string::npos);
+  EXPECT_NE(ValidateCreateEpisode(r, 600).message().find("options.idle_timeout_s"), std::string::npos);
 }
 
 TEST(TaskRef, RefusesEscapes) {
@@ -118,14 +116,13 @@ TEST(TaskCatalog, ListsAndLoadsAlfred) {
   ASSERT_TRUE(all.ok()) << all.status();
   EXPECT_EQ(total, static_cast<int>(all->size()));
   EXPECT_GT(total, 200);
-  EXPECT_TRUE(std::is_sorted(all->begin(), all->end(),
-                             [](const auto& a, const auto& b) { return a.ref < b.ref; }));
+  EXPECT_TRUE(
+      std::is_sorted(all->begin(), all->end(), [](const auto& a, const auto& b) { return a.ref < b.ref; }));
   auto page = catalog.List("valid_seen", "pick_heat_then_place_in_recep", 2, 3, &total);
   ASSERT_TRUE(page.ok());
   EXPECT_EQ(page->size(), 3u);
   for (const auto& t : *page) EXPECT_EQ(t.task_type, "pick_heat_then_place_in_recep");
-  EXPECT_EQ(catalog.List("no_such_split", "", 0, 0, &total).status().code(),
-            absl::StatusCode::kNotFound);
+  EXPECT_EQ(catalog.List("no_such_split", "", 0, 0, &total).status().code(), absl::StatusCode::kNotFound);
 
   auto ep = catalog.Load(kLookAt, 1);
   ASSERT_TRUE(ep.ok()) << ep.status();
@@ -542,6 +539,50 @@ TEST_F(SimServerTest, ASecondServerOnTheSameSocketRefusesToStart) {
   v1::ListTasksResponse listed;
   grpc::Status s = stub_->ListTasks(&ctx, lr, &listed);
   EXPECT_TRUE(s.ok()) << s.error_message();
+}
+
+// An Act whose deadline passes while it waits for a render thread is dropped unapplied,
+// so that the client's retry moves the agent once (it was applied, then applied again).
+TEST_F(SimServerTest, AnActWhoseDeadlinePassedInTheQueueIsNotApplied) {
+  v1::CreateEpisodeResponse ep;
+  ASSERT_TRUE(Create(&ep).ok());
+  // keep both render threads busy with observations that draw and encode frames
+  std::vector<std::thread> busy;
+  std::atomic<int> answered{0};
+  for (int i = 0; i < 12; ++i) {
+    busy.emplace_back([&] {
+      grpc::ClientContext ctx;
+      v1::GetObservationRequest r;
+      r.set_episode_id(ep.episode_id());
+      r.set_include_frames(true);
+      v1::Observation o;
+      if (stub_->GetObservation(&ctx, r, &o).ok()) answered++;
+    });
+  }
+  for (absl::Time until = absl::Now() + absl::Seconds(10);
+       server_->service().calls().in_flight() < 12 && absl::Now() < until;) {
+    absl::SleepFor(absl::Microseconds(200));
+  }
+  grpc::ClientContext ctx;
+  ctx.set_deadline(absl::ToChronoTime(absl::Now() + absl::Milliseconds(20)));
+  v1::ActRequest act;
+  act.set_episode_id(ep.episode_id());
+  act.set_action(v1::ACTION_ROTATE_LEFT);
+  v1::ActResponse out;
+  EXPECT_EQ(stub_->Act(&ctx, act, &out).error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
+  for (std::thread& t : busy) t.join();
+  EXPECT_EQ(answered.load(), 12);
+  for (absl::Time until = absl::Now() + absl::Seconds(10);
+       server_->service().stats().calls_abandoned.load() == 0 && absl::Now() < until;) {
+    absl::SleepFor(absl::Milliseconds(1));
+  }
+  EXPECT_EQ(server_->service().stats().calls_abandoned.load(), 1u);
+  grpc::ClientContext oc;
+  v1::GetObservationRequest r;
+  r.set_episode_id(ep.episode_id());
+  v1::Observation o;
+  ASSERT_TRUE(stub_->GetObservation(&oc, r, &o).ok());
+  EXPECT_EQ(o.step(), 0u) << "the expired Act moved the agent";
 }
 
 // A shutdown whose grace runs out with calls unanswered says how many (embert-sim serve exits

@@ -30,7 +30,7 @@ namespace embert::sim_worker {
 struct SimServiceConfig {
   std::string alfred_root;
   int max_episodes = 64;
-  int idle_timeout_s = 600;  // default and maximum per-episode idle timeout
+  int idle_timeout_s = 600;     // default and maximum per-episode idle timeout
   int tenant_max_episodes = 0;  // most episodes one tenant holds; 0: max_episodes
   std::string state_dir;        // durable episodes (episode_journal.h); "" keeps them in memory only
 };
@@ -40,6 +40,8 @@ struct SimServiceStats {
   std::atomic<uint64_t> episodes_created{0}, episodes_closed{0}, episodes_expired{0};
   std::atomic<uint64_t> invalid_requests{0};
   std::atomic<uint64_t> acts_replayed{0};  // retried Acts answered from the stored response
+  // calls whose deadline passed, or that were cancelled, before a render thread took them
+  std::atomic<uint64_t> calls_abandoned{0};
   std::atomic<uint64_t> episodes_restored{0}, state_write_errors{0};
 };
 
@@ -105,6 +107,10 @@ class SimulatorService final : public RawSimulatorService {
     RecordRefusal(status);
     reactor->Finish(call->Reply(status));
   }
+  // DEADLINE_EXCEEDED or CANCELLED when the call no longer waits for its
+  // answer at `now` (it has waited in the render queue since `queued_at`).
+  static absl::Status Abandoned(const grpc::CallbackServerContext& context, absl::Time queued_at,
+                                absl::Time now);
   // Observe() (observation.h), its render and perception times counted.
   absl::Status ObserveTimed(Episode& episode, RenderSlot& slot, const ObserveOptions& options,
                             v1::Observation* out);
@@ -124,20 +130,21 @@ class SimulatorService final : public RawSimulatorService {
   absl::Status DoListTasks(const v1::ListTasksRequest& r, v1::ListTasksResponse* out);
   absl::Status DoCreateEpisode(const v1::CreateEpisodeRequest& r, const std::string& tenant, RenderSlot& slot,
                                v1::CreateEpisodeResponse* out);
-  absl::Status DoAct(const v1::ActRequest& r, const std::string& tenant, RenderSlot& slot, v1::ActResponse* out);
+  absl::Status DoAct(const v1::ActRequest& r, const std::string& tenant, RenderSlot& slot,
+                     v1::ActResponse* out);
   // Builds and registers an episode (under `id`, or a fresh one when empty)
   // with its first observation; the caller holds a reservation.
   absl::StatusOr<std::shared_ptr<EpisodeEntry>> OpenEpisode(const v1::CreateEpisodeRequest& r,
-                                                            sim::ReplayEpisode task, const std::string& tenant,
-                                                            const std::string& id, RenderSlot& slot,
-                                                            v1::CreateEpisodeResponse* out);
+                                                            sim::ReplayEpisode task,
+                                                            const std::string& tenant, const std::string& id,
+                                                            RenderSlot& slot, v1::CreateEpisodeResponse* out);
   // The task a CreateEpisode names; NOT_FOUND or INVALID_ARGUMENT naming it.
   absl::StatusOr<sim::ReplayEpisode> LoadTask(const v1::CreateEpisodeRequest& r);
   // Applies one action to `entry` (its mutex held) and observes; the answer is kept for a retry.
   absl::Status ApplyAct(EpisodeEntry& entry, const v1::ActRequest& r, RenderSlot& slot, v1::ActResponse* out)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(entry.mu);
-  absl::Status DoGetObservation(const v1::GetObservationRequest& r, const std::string& tenant, RenderSlot& slot,
-                                v1::Observation* out);
+  absl::Status DoGetObservation(const v1::GetObservationRequest& r, const std::string& tenant,
+                                RenderSlot& slot, v1::Observation* out);
   absl::Status DoGetExpertAction(const v1::GetExpertActionRequest& r, const std::string& tenant,
                                  v1::GetExpertActionResponse* out);
 
