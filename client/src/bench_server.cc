@@ -61,9 +61,7 @@ struct SessionRun {
     if (errors_by_code.empty()) first_error = std::string(message);
     errors_by_code[absl::StatusCodeToString(code)]++;
   }
-  void Fail(const grpc::Status& s) {
-    Fail(static_cast<absl::StatusCode>(s.error_code()), s.error_message());
-  }
+  void Fail(const grpc::Status& s) { Fail(static_cast<absl::StatusCode>(s.error_code()), s.error_message()); }
 };
 
 // what the session threads of one run share
@@ -78,8 +76,8 @@ struct RunPlan {
         may_close(1) {
     if (o.concurrency > 0) in_flight.emplace(o.concurrency);
     if (open_loop) {
-      total_slots = o.duration_s > 0 ? std::llround(o.rate * o.duration_s)
-                                     : static_cast<int64_t>(o.sessions) * o.steps;
+      total_slots =
+          o.duration_s > 0 ? std::llround(o.rate * o.duration_s) : static_cast<int64_t>(o.sessions) * o.steps;
       planned = total_slots;
     } else {
       planned = o.duration_s > 0 ? 0 : static_cast<int64_t>(o.sessions) * o.steps;
@@ -90,10 +88,10 @@ struct RunPlan {
   const PanoramaShape& shape;
   const bool open_loop;
   std::optional<std::counting_semaphore<>> in_flight;  // Step calls in flight, if limited
-  std::latch ready;      // open loop: every session open and warmed up, and the main thread
-  std::latch go;         // open loop: the schedule's start is set
-  std::latch stepped;    // every session is done stepping (or never opened)
-  std::latch may_close;  // the main thread took the last in-run RSS sample
+  std::latch ready;           // open loop: every session open and warmed up, and the main thread
+  std::latch go;              // open loop: the schedule's start is set
+  std::latch stepped;         // every session is done stepping (or never opened)
+  std::latch may_close;       // the main thread took the last in-run RSS sample
   absl::Time start;           // the threads' start
   absl::Time schedule_start;  // open loop: slot k is due at schedule_start + k / rate
   int64_t total_slots = 0;    // open loop: timed calls to issue
@@ -121,8 +119,7 @@ class SessionClient {
       return false;
     }
     // many sessions connecting at once can take longer than one connection attempt
-    if (absl::Status s = WaitConnected(*channel, plan_.o.server,
-                                       absl::Seconds(plan_.o.connect_timeout_s));
+    if (absl::Status s = WaitConnected(*channel, plan_.o.server, absl::Seconds(plan_.o.connect_timeout_s));
         !s.ok()) {
       out_.Fail(s.code(), s.message());
       return false;
@@ -135,6 +132,7 @@ class SessionClient {
     create.add_instructions("Wash the apple in the sink and put it in the fridge.");
     v1::CreateSessionResponse session;
     grpc::ClientContext ctx;
+    ProposeSessionId(&ctx, create.mutable_session_id());  // a balancer in front places it where its steps go
     grpc::Status s = stub_->CreateSession(&ctx, create, &session);
     if (!s.ok()) {
       out_.Fail(s);
@@ -156,6 +154,7 @@ class SessionClient {
     ++index_;
     if (plan_.in_flight) plan_.in_flight->acquire();
     grpc::ClientContext ctx;
+    SetSessionKey(&ctx, step_.session_id());
     absl::Time t0 = absl::Now();
     grpc::Status s = stub_->Step(&ctx, step_, &response_);
     absl::Time t1 = absl::Now();
@@ -185,6 +184,7 @@ class SessionClient {
     close.set_session_id(step_.session_id());
     v1::CloseSessionResponse closed;
     grpc::ClientContext ctx;
+    SetSessionKey(&ctx, close.session_id());
     grpc::Status s = stub_->CloseSession(&ctx, close, &closed);
     if (!s.ok()) out_.Fail(s);
   }
@@ -355,8 +355,8 @@ absl::Status BenchServerOptions::Validate() const {
     return absl::InvalidArgumentError(absl::StrCat("--rate ", rate, ": must be > 0"));
   }
   if (rate > 0 && duration_s > 0 && std::llround(rate * duration_s) < 1) {
-    return absl::InvalidArgumentError(absl::StrCat("--rate ", rate, " x --duration ", duration_s,
-                                                   ": less than one call"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("--rate ", rate, " x --duration ", duration_s, ": less than one call"));
   }
   if (concurrency < 0) {
     return absl::InvalidArgumentError(absl::StrCat("--concurrency ", concurrency, ": must be >= 1"));
@@ -457,17 +457,15 @@ uint64_t RssAt(const BenchServerResult& r, std::string_view at) {
 }
 
 double PercentChange(uint64_t from, uint64_t to) {
-  return from > 0 ? 100.0 * (static_cast<double>(to) - static_cast<double>(from)) /
-                        static_cast<double>(from)
+  return from > 0 ? 100.0 * (static_cast<double>(to) - static_cast<double>(from)) / static_cast<double>(from)
                   : 0;
 }
 
 void PrintResult(const BenchServerOptions& o, const BenchServerResult& r) {
-  std::printf("sessions %d  steps %d  errors %d  wall %.2f s\n", r.sessions, r.steps, r.errors,
-              r.wall_s);
+  std::printf("sessions %d  steps %d  errors %d  wall %.2f s\n", r.sessions, r.steps, r.errors, r.wall_s);
   std::printf("steps/s %.2f\n", r.steps_per_s);
-  std::printf("latency ms  mean %.2f  p50 %.2f  p95 %.2f  p99 %.2f  max %.2f\n", r.mean_ms,
-              r.p50_ms, r.p95_ms, r.p99_ms, r.max_ms);
+  std::printf("latency ms  mean %.2f  p50 %.2f  p95 %.2f  p99 %.2f  max %.2f\n", r.mean_ms, r.p50_ms,
+              r.p95_ms, r.p99_ms, r.max_ms);
   std::printf("server     model p50 %.2f ms  step p50 %.2f ms  mean batch %.2f  session bytes %llu\n",
               r.server_model_p50_ms, r.server_step_p50_ms, r.mean_batch,
               static_cast<unsigned long long>(r.server_session_bytes));
@@ -508,11 +506,9 @@ void AddBenchCommand(CLI::App& app, CommandRun* run) {
           "--server", o->server,
           "embertd address, unix:/path or host:port (default $EMBERT_SERVER, else embertd's own default)")
       ->capture_default_str();
-  server->add_option("--sessions", o->sessions, "sessions, one connection each")
-      ->check(CLI::Range(1, 4096));
-  CLI::Option* steps =
-      server->add_option("--steps", o->steps, "timed steps per session (default 20)")
-          ->check(CLI::Range(1, 1000000));
+  server->add_option("--sessions", o->sessions, "sessions, one connection each")->check(CLI::Range(1, 4096));
+  CLI::Option* steps = server->add_option("--steps", o->steps, "timed steps per session (default 20)")
+                           ->check(CLI::Range(1, 1000000));
   server
       ->add_option("--duration", o->duration_s,
                    "seconds of timed steps instead of a step count (excludes --steps)")
@@ -524,8 +520,7 @@ void AddBenchCommand(CLI::App& app, CommandRun* run) {
       ->check(CLI::Range(0.001, 1e6));
   server->add_option("--concurrency", o->concurrency, "most Step calls in flight at once")
       ->check(CLI::Range(1, 4096));
-  server->add_option("--warmup", o->warmup, "untimed steps per session first")
-      ->check(CLI::Range(0, 1000));
+  server->add_option("--warmup", o->warmup, "untimed steps per session first")->check(CLI::Range(0, 1000));
   server->add_option("--seed", o->seed, "random seed of the panoramas");
   server->add_flag("--full", o->full, "fill every view with the most detections");
   server->add_flag("--keep-sessions", o->keep_sessions, "leave the sessions open at the end");

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "embert/rpc/server_support.h"
 #include "embert/rpc/socket_buffers.h"
 
 namespace embert::client {
@@ -25,7 +26,8 @@ class TokenInterceptor final : public grpc::experimental::Interceptor {
  public:
   explicit TokenInterceptor(const std::string& value) : value_(value) {}
   void Intercept(grpc::experimental::InterceptorBatchMethods* methods) override {
-    if (methods->QueryInterceptionHookPoint(grpc::experimental::InterceptionHookPoints::PRE_SEND_INITIAL_METADATA)) {
+    if (methods->QueryInterceptionHookPoint(
+            grpc::experimental::InterceptionHookPoints::PRE_SEND_INITIAL_METADATA)) {
       methods->GetSendInitialMetadata()->insert({"authorization", value_});
     }
     methods->Proceed();
@@ -59,7 +61,8 @@ absl::StatusOr<std::shared_ptr<grpc::ChannelCredentials>> Credentials(const Chan
                                                                       bool is_unix) {
   if (is_unix || !security.tls()) return grpc::InsecureChannelCredentials();
   if (security.tls_cert.empty() != security.tls_key.empty()) {
-    return absl::InvalidArgumentError("--tls-cert and --tls-key go together (the client's certificate and key)");
+    return absl::InvalidArgumentError(
+        "--tls-cert and --tls-key go together (the client's certificate and key)");
   }
   grpc::SslCredentialsOptions options;
   absl::StatusOr<std::string> ca = ReadPem("--tls-ca", security.tls_ca);
@@ -85,8 +88,8 @@ absl::StatusOr<std::shared_ptr<grpc::Channel>> MakeChannel(const std::string& ad
   bool is_unix = address.rfind("unix:", 0) == 0;
   bool is_uri = address.find("://") != std::string::npos;
   if (is_unix ? address.size() <= 5 : (!is_uri && address.rfind(':') == std::string::npos)) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "address '", address, "' is neither host:port nor unix:/path"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("address '", address, "' is neither host:port nor unix:/path"));
   }
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(options.max_receive_message_bytes);
@@ -100,22 +103,24 @@ absl::StatusOr<std::shared_ptr<grpc::Channel>> MakeChannel(const std::string& ad
   // 120 s; the minimum stays gRPC's 20 s, which is also how long one connection attempt may take
   args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 100);
   args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 2000);
-  const ChannelSecurity& security = options.security != nullptr ? *options.security : DefaultChannelSecurity();
+  const ChannelSecurity& security =
+      options.security != nullptr ? *options.security : DefaultChannelSecurity();
   absl::StatusOr<std::shared_ptr<grpc::ChannelCredentials>> credentials = Credentials(security, is_unix);
   if (!credentials.ok()) return credentials.status();
   std::vector<std::unique_ptr<grpc::experimental::ClientInterceptorFactoryInterface>> interceptors;
-  if (!security.token.empty()) interceptors.push_back(std::make_unique<TokenInterceptorFactory>(security.token));
+  if (!security.token.empty())
+    interceptors.push_back(std::make_unique<TokenInterceptorFactory>(security.token));
   return grpc::experimental::CreateCustomChannelWithInterceptors(address, *credentials, args,
                                                                  std::move(interceptors));
 }
 
-absl::Status WaitConnected(const std::shared_ptr<grpc::Channel>& channel,
-                           const std::string& address, absl::Duration timeout) {
+absl::Status WaitConnected(const std::shared_ptr<grpc::Channel>& channel, const std::string& address,
+                           absl::Duration timeout) {
   if (channel->WaitForConnected(absl::ToChronoTime(absl::Now() + timeout))) {
     return absl::OkStatus();
   }
-  return absl::UnavailableError(absl::StrCat("cannot connect to '", address, "' within ",
-                                             absl::FormatDuration(timeout)));
+  return absl::UnavailableError(
+      absl::StrCat("cannot connect to '", address, "' within ", absl::FormatDuration(timeout)));
 }
 
 std::string DefaultServerAddress() {
@@ -128,8 +133,18 @@ std::string DefaultSimAddress() {
   return env != nullptr && *env != '\0' ? env : kDefaultSimAddress;
 }
 
+void SetSessionKey(grpc::ClientContext* ctx, const std::string& id) {
+  if (!id.empty()) ctx->AddMetadata(kSessionKeyMetadata, id);
+}
+
+void ProposeSessionId(grpc::ClientContext* ctx, std::string* id) {
+  *id = rpc::NewRandomId();
+  SetSessionKey(ctx, *id);
+}
+
 grpc::Status CallWithRetries(const RetryPolicy& policy, absl::Duration timeout,
-                             const std::function<grpc::Status(grpc::ClientContext*)>& call, int* retries) {
+                             const std::function<grpc::Status(grpc::ClientContext*)>& call, int* retries,
+                             const std::string& session_key) {
   const absl::Time give_up = absl::Now() + policy.budget;
   absl::Duration backoff = policy.initial_backoff;
   for (int attempt = 0;; ++attempt) {
@@ -137,11 +152,13 @@ grpc::Status CallWithRetries(const RetryPolicy& policy, absl::Duration timeout,
     // a retry waits for the daemon to come back instead of failing fast, within what is left
     // of the budget
     const absl::Time deadline = absl::Now() + timeout;
-    ctx.set_deadline(absl::ToChronoTime(attempt > 0 ? std::min(deadline, std::max(give_up, absl::Now())) : deadline));
+    ctx.set_deadline(
+        absl::ToChronoTime(attempt > 0 ? std::min(deadline, std::max(give_up, absl::Now())) : deadline));
     if (attempt > 0) ctx.set_wait_for_ready(true);
+    SetSessionKey(&ctx, session_key);
     grpc::Status s = call(&ctx);
-    const bool transient =
-        s.error_code() == grpc::StatusCode::UNAVAILABLE || s.error_code() == grpc::StatusCode::DEADLINE_EXCEEDED;
+    const bool transient = s.error_code() == grpc::StatusCode::UNAVAILABLE ||
+                           s.error_code() == grpc::StatusCode::DEADLINE_EXCEEDED;
     if (!transient || absl::Now() + backoff >= give_up) return s;  // given up: the last attempt's status
     absl::SleepFor(backoff);
     backoff = std::min(2 * backoff, policy.max_backoff);

@@ -28,9 +28,7 @@ void SetDeadline(grpc::ClientContext* ctx, absl::Duration timeout) {
   ctx->set_deadline(absl::ToChronoTime(absl::Now() + timeout));
 }
 
-bool IsInteraction(v1::Action a) {
-  return a >= v1::ACTION_PICKUP_OBJECT && a <= v1::ACTION_SLICE_OBJECT;
-}
+bool IsInteraction(v1::Action a) { return a >= v1::ACTION_PICKUP_OBJECT && a <= v1::ACTION_SLICE_OBJECT; }
 
 // closes what was opened, whatever happens in between
 struct Cleanup {
@@ -40,6 +38,7 @@ struct Cleanup {
     if (!episode_id.empty()) {
       grpc::ClientContext ctx;
       SetDeadline(&ctx, absl::Seconds(5));
+      SetSessionKey(&ctx, episode_id);
       v1::CloseEpisodeRequest r;
       r.set_episode_id(episode_id);
       v1::CloseEpisodeResponse out;
@@ -48,6 +47,7 @@ struct Cleanup {
     if (!session_id.empty() && ep.agent != nullptr) {
       grpc::ClientContext ctx;
       SetDeadline(&ctx, absl::Seconds(5));
+      SetSessionKey(&ctx, session_id);
       v1::CloseSessionRequest r;
       r.set_session_id(session_id);
       v1::CloseSessionResponse out;
@@ -86,10 +86,10 @@ absl::StatusOr<ModelLimits> FetchModelLimits(v1::Agent::Stub* agent) {
     limits.objects_per_view[static_cast<size_t>(v)] = static_cast<int>(info.objects_per_view(v));
   }
   if (limits.feature_dim != kSimFeatureDim) {
-    return absl::FailedPreconditionError(absl::StrCat(
-        "embertd's model (", info.model_dir(), ") has visual_feature_dim ", limits.feature_dim,
-        " but embert-sim's perception gives ", kSimFeatureDim,
-        "-float features: use a model made with visual_feature_dim ", kSimFeatureDim));
+    return absl::FailedPreconditionError(
+        absl::StrCat("embertd's model (", info.model_dir(), ") has visual_feature_dim ", limits.feature_dim,
+                     " but embert-sim's perception gives ", kSimFeatureDim,
+                     "-float features: use a model made with visual_feature_dim ", kSimFeatureDim));
   }
   return limits;
 }
@@ -130,8 +130,8 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
     std::vector<std::string> parts = absl::StrSplit(o.task, '/');
     uint64_t seed = 0;
     if (parts.size() < 3 || parts.size() > 4 || !absl::SimpleAtoi(parts[2], &seed)) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "--task = \"", o.task, "\" is not generated/<split>/<seed>[/<task_type>]"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("--task = \"", o.task, "\" is not generated/<split>/<seed>[/<task_type>]"));
     }
     create.mutable_task()->mutable_generated()->set_split(parts[1]);
     create.mutable_task()->mutable_generated()->set_seed(seed);
@@ -147,9 +147,12 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
   v1::CreateEpisodeResponse episode;
   {
     absl::Time t0 = absl::Now();
-    // a duplicate created by a retry is never used and expires
     grpc::Status s = CallWithRetries(
-        ep.retry, ep.rpc_timeout, [&](grpc::ClientContext* ctx) { return ep.sim->CreateEpisode(ctx, create, &episode); },
+        ep.retry, ep.rpc_timeout,
+        [&](grpc::ClientContext* ctx) {
+          ProposeSessionId(ctx, create.mutable_episode_id());
+          return ep.sim->CreateEpisode(ctx, create, &episode);
+        },
         &result.retries);
     result.time.sim_call_ms += absl::ToDoubleMilliseconds(absl::Now() - t0);
     if (!s.ok()) return Named("embert-sim", s);
@@ -172,7 +175,11 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
     v1::CreateSessionResponse session;
     absl::Time t0 = absl::Now();
     grpc::Status s = CallWithRetries(
-        ep.retry, ep.rpc_timeout, [&](grpc::ClientContext* ctx) { return ep.agent->CreateSession(ctx, r, &session); },
+        ep.retry, ep.rpc_timeout,
+        [&](grpc::ClientContext* ctx) {
+          ProposeSessionId(ctx, r.mutable_session_id());
+          return ep.agent->CreateSession(ctx, r, &session);
+        },
         &result.retries);
     result.time.agent_call_ms += absl::ToDoubleMilliseconds(absl::Now() - t0);
     if (!s.ok()) return Named("embertd", s);
@@ -211,7 +218,7 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
       absl::Time t0 = absl::Now();
       grpc::Status s = CallWithRetries(
           ep.retry, ep.rpc_timeout, [&](grpc::ClientContext* ctx) { return ep.agent->Step(ctx, step, &out); },
-          &result.retries);
+          &result.retries, cleanup.session_id);
       result.time.agent_call_ms += absl::ToDoubleMilliseconds(absl::Now() - t0);
       if (!s.ok()) return Named("embertd", s);
       const v1::StepTiming& t = out.timing();
@@ -255,8 +262,9 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
       v1::GetExpertActionResponse out;
       absl::Time t0 = absl::Now();
       grpc::Status s = CallWithRetries(
-          ep.retry, ep.rpc_timeout, [&](grpc::ClientContext* ctx) { return ep.sim->GetExpertAction(ctx, r, &out); },
-          &result.retries);
+          ep.retry, ep.rpc_timeout,
+          [&](grpc::ClientContext* ctx) { return ep.sim->GetExpertAction(ctx, r, &out); }, &result.retries,
+          cleanup.episode_id);
       result.time.sim_call_ms += absl::ToDoubleMilliseconds(absl::Now() - t0);
       if (!s.ok()) return Named("embert-sim", s);
       req.set_action(out.action());
@@ -294,7 +302,7 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
             act.Clear();
             return ep.sim->Act(ctx, req, &act);
           },
-          &result.retries);
+          &result.retries, cleanup.episode_id);
       result.time.sim_call_ms += absl::ToDoubleMilliseconds(absl::Now() - t0);
       if (!s.ok()) return Named("embert-sim", s);
     }
@@ -324,10 +332,18 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
   result.plw_success = m.path_weighted_success();
   result.plw_gc = m.path_weighted_gc();
   switch (act.end_reason()) {
-    case v1::END_REASON_STOP: result.end_reason = "stop"; break;
-    case v1::END_REASON_MAX_STEPS: result.end_reason = "max_steps"; break;
-    case v1::END_REASON_MAX_FAILURES: result.end_reason = "max_failures"; break;
-    default: result.end_reason = "unknown"; break;
+    case v1::END_REASON_STOP:
+      result.end_reason = "stop";
+      break;
+    case v1::END_REASON_MAX_STEPS:
+      result.end_reason = "max_steps";
+      break;
+    case v1::END_REASON_MAX_FAILURES:
+      result.end_reason = "max_failures";
+      break;
+    default:
+      result.end_reason = "unknown";
+      break;
   }
   return result;
 }

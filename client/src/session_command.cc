@@ -15,6 +15,7 @@
 #include "embert/client/channel.h"
 #include "embert/client/command.h"
 #include "embert/client/episode_runner.h"
+#include "embert/rpc/server_support.h"
 #include "embert/v1/agent.grpc.pb.h"
 
 namespace embert::client {
@@ -78,6 +79,7 @@ int Unary(const std::string& what, const SessionFlags& f, Req& req, Call call) {
   auto stub = v1::Agent::NewStub(*channel);
   grpc::ClientContext ctx;
   ctx.set_deadline(absl::ToChronoTime(absl::Now() + absl::Seconds(60)));
+  SetSessionKey(&ctx, req.session_id());
   Resp resp;
   grpc::Status s = call(stub.get(), &ctx, req, &resp);
   if (!s.ok()) return Fail(what, absl::Status(FromGrpcStatus(s).code(), "embertd: " + s.error_message()));
@@ -117,6 +119,8 @@ void AddSessionCommand(CLI::App& app, CommandRun* run) {
       v1::CreateSessionRequest req;
       if (fc->request.empty()) return Fail("create", absl::InvalidArgumentError("--request is required"));
       if (absl::Status s = LoadRequest(*fc, &req); !s.ok()) return Fail("create", s);
+      // the client names the session, so that a balancer places it where its later calls go
+      if (req.session_id().empty()) req.set_session_id(rpc::NewRandomId());
       return Unary<v1::CreateSessionRequest, v1::CreateSessionResponse>(
           "create", *fc, req, [](v1::Agent::Stub* st, grpc::ClientContext* c, auto& r, auto* o) {
             return st->CreateSession(c, r, o);
@@ -148,8 +152,9 @@ void AddSessionCommand(CLI::App& app, CommandRun* run) {
       if (fg->session.empty()) return Fail("get", absl::InvalidArgumentError("--session is required"));
       req.set_session_id(fg->session);
       return Unary<v1::GetSessionRequest, v1::SessionInfo>(
-          "get", *fg, req,
-          [](v1::Agent::Stub* st, grpc::ClientContext* c, auto& r, auto* o) { return st->GetSession(c, r, o); });
+          "get", *fg, req, [](v1::Agent::Stub* st, grpc::ClientContext* c, auto& r, auto* o) {
+            return st->GetSession(c, r, o);
+          });
     };
   });
 
@@ -162,8 +167,9 @@ void AddSessionCommand(CLI::App& app, CommandRun* run) {
       if (fx->session.empty()) return Fail("close", absl::InvalidArgumentError("--session is required"));
       req.set_session_id(fx->session);
       return Unary<v1::CloseSessionRequest, v1::CloseSessionResponse>(
-          "close", *fx, req,
-          [](v1::Agent::Stub* st, grpc::ClientContext* c, auto& r, auto* o) { return st->CloseSession(c, r, o); });
+          "close", *fx, req, [](v1::Agent::Stub* st, grpc::ClientContext* c, auto& r, auto* o) {
+            return st->CloseSession(c, r, o);
+          });
     };
   });
 }

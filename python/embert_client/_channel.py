@@ -1,6 +1,7 @@
 """The channel both clients share: address, TLS, the bearer token, deadlines, and the error type
 every failed call raises."""
 import os
+import secrets
 import time
 from dataclasses import dataclass
 
@@ -9,6 +10,15 @@ import grpc
 DEFAULT_SERVER_ADDRESS = "127.0.0.1:50051"  # embertd's own default listen address
 DEFAULT_SIM_ADDRESS = "127.0.0.1:50061"  # embert-sim serve's
 MAX_MESSAGE_BYTES = 64 << 20  # observations with PNG frames are large
+# the request metadata that carries a call's session or episode id, so that a layer-7 balancer
+# keeps all of one session's calls on one replica (docs/api.md, "Session key")
+SESSION_KEY_METADATA = "x-embert-session"
+
+
+def new_session_id():
+    """A session or episode id for a creation to propose: 32 lower-case hex digits, 128 random
+    bits, as the daemons draw their own."""
+    return secrets.token_hex(16)
 
 
 class ServiceError(Exception):
@@ -103,19 +113,21 @@ class Channel:
         else:
             self.channel = grpc.insecure_channel(self.address, options)
 
-    def call(self, stub_method, name, request, timeout=None):
-        """One call; ServiceError when it fails."""
+    def call(self, stub_method, name, request, timeout=None, key=None):
+        """One call; ServiceError when it fails. key: the session or episode id the call is about,
+        sent as x-embert-session metadata."""
+        metadata = self.metadata + ((SESSION_KEY_METADATA, key),) if key else self.metadata
         try:
-            return stub_method(request, timeout=timeout or self.timeout, metadata=self.metadata)
+            return stub_method(request, timeout=timeout or self.timeout, metadata=metadata)
         except grpc.RpcError as e:
             raise ServiceError(self.service, name, e.code(), e.details()) from None
 
-    def call_with_retry(self, stub_method, name, request, retry, timeout=None):
+    def call_with_retry(self, stub_method, name, request, retry, timeout=None, key=None):
         """As call, retrying UNAVAILABLE and DEADLINE_EXCEEDED under `retry` (a RetryPolicy).
         Only for calls that are safe to repeat."""
         for attempt in range(1, retry.attempts + 1):
             try:
-                return self.call(stub_method, name, request, timeout)
+                return self.call(stub_method, name, request, timeout, key)
             except ServiceError as e:
                 if e.code not in RETRYABLE or attempt == retry.attempts:
                     raise

@@ -1,5 +1,5 @@
 """AgentClient: embertd's Agent service (proto/embert/v1/agent.proto, docs/api.md)."""
-from ._channel import DEFAULT_SERVER_ADDRESS, Channel, RetryPolicy
+from ._channel import DEFAULT_SERVER_ADDRESS, Channel, RetryPolicy, new_session_id
 from ._proto.embert.v1 import agent_pb2, agent_pb2_grpc
 
 
@@ -61,16 +61,18 @@ class AgentClient:
     def create_session(self, goal, instructions, policy="", policy_options=None,
                        idle_timeout_s=0):
         """Opens a session for the task's language: an AgentSession. policy: a preset name ("" =
-        the server's default); policy_options: {"RULE": "on"|"off", "RULE.OPTION": value}."""
+        the server's default); policy_options: {"RULE": "on"|"off", "RULE.OPTION": value}. The
+        client proposes the session's id, so that a balancer hashing on it places the session
+        where its later calls go."""
         if isinstance(instructions, str):
             raise ValueError("instructions must be a list of strings, not one string")
         options = agent_pb2.SessionOptions(
             policy=policy, idle_timeout_s=idle_timeout_s,
             policy_options={k: str(v) for k, v in (policy_options or {}).items()})
-        created = self._channel.call(self._stub.CreateSession, "CreateSession",
-                                     agent_pb2.CreateSessionRequest(goal=goal,
-                                                                    instructions=list(instructions),
-                                                                    options=options))
+        request = agent_pb2.CreateSessionRequest(session_id=new_session_id(), goal=goal,
+                                                 instructions=list(instructions), options=options)
+        created = self._channel.call(self._stub.CreateSession, "CreateSession", request,
+                                     key=request.session_id)
         return AgentSession(self, created)
 
     def step(self, session_id, panorama, last_action_result=None, step=None,
@@ -83,20 +85,23 @@ class AgentClient:
         if last_action_result is not None:
             request.last_action_result.CopyFrom(last_action_result)
         if step is None:
-            return self._channel.call(self._stub.Step, "Step", request, timeout)
+            return self._channel.call(self._stub.Step, "Step", request, timeout, key=session_id)
         if not 0 <= step < 2**32:
             raise ValueError(f"step = {step} is outside [0, 2^32)")
         request.step = step
-        return self._channel.call_with_retry(self._stub.Step, "Step", request, self.retry, timeout)
+        return self._channel.call_with_retry(self._stub.Step, "Step", request, self.retry, timeout,
+                                             key=session_id)
 
     def close_session(self, session_id):
         return self._channel.call(self._stub.CloseSession, "CloseSession",
-                                  agent_pb2.CloseSessionRequest(session_id=session_id))
+                                  agent_pb2.CloseSessionRequest(session_id=session_id),
+                                  key=session_id)
 
     def session_info(self, session_id):
         """SessionInfo: steps, instruction index, age, idle time, memory."""
         return self._channel.call(self._stub.GetSession, "GetSession",
-                                  agent_pb2.GetSessionRequest(session_id=session_id))
+                                  agent_pb2.GetSessionRequest(session_id=session_id),
+                                  key=session_id)
 
     def model_info(self):
         """ModelInfo: the model's configuration and the server's limits."""

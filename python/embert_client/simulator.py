@@ -1,5 +1,5 @@
 """SimulatorClient: embert-sim's Simulator service (proto/embert/v1/sim.proto, docs/api.md)."""
-from ._channel import DEFAULT_SIM_ADDRESS, Channel
+from ._channel import DEFAULT_SIM_ADDRESS, Channel, new_session_id
 from ._proto.embert.v1 import common_pb2, sim_pb2, sim_pb2_grpc
 from .actions import parse_action
 
@@ -46,21 +46,23 @@ class SimulatorClient:
     def create_episode(self, task, annotation=0, max_steps=0, max_failures=0, idle_timeout_s=0,
                        include_labels=False, include_frames=False):
         """Opens an episode of `task` (see task_ref): CreateEpisodeResponse with the episode id,
-        the language and the first observation. 0 limits mean the server's defaults."""
-        return self._channel.call(self._stub.CreateEpisode, "CreateEpisode",
-                                  sim_pb2.CreateEpisodeRequest(
-                                      task=task_ref(task), annotation=annotation,
-                                      include_frames=include_frames,
-                                      options=sim_pb2.EpisodeOptions(
-                                          max_steps=max_steps, max_failures=max_failures,
-                                          idle_timeout_s=idle_timeout_s,
-                                          include_labels=include_labels)))
+        the language and the first observation. 0 limits mean the server's defaults. The client
+        proposes the episode's id, so that a balancer places it where its later calls go."""
+        request = sim_pb2.CreateEpisodeRequest(
+            episode_id=new_session_id(), task=task_ref(task), annotation=annotation,
+            include_frames=include_frames,
+            options=sim_pb2.EpisodeOptions(max_steps=max_steps, max_failures=max_failures,
+                                           idle_timeout_s=idle_timeout_s,
+                                           include_labels=include_labels))
+        return self._channel.call(self._stub.CreateEpisode, "CreateEpisode", request,
+                                  key=request.episode_id)
 
     def observe(self, episode_id, include_frames=False):
         """The current Observation again."""
         return self._channel.call(self._stub.GetObservation, "GetObservation",
                                   sim_pb2.GetObservationRequest(episode_id=episode_id,
-                                                                include_frames=include_frames))
+                                                                include_frames=include_frames),
+                                  key=episode_id)
 
     def act(self, episode_id, action, mask=None, object_id="", include_frames=False):
         """Executes one action (a name such as "PickupObject", or an Action number):
@@ -72,18 +74,20 @@ class SimulatorClient:
             if not isinstance(mask, common_pb2.Mask):
                 raise ValueError(f"mask is a {type(mask).__name__}, not an embert.v1.Mask")
             request.mask.CopyFrom(mask)
-        return self._channel.call(self._stub.Act, "Act", request)
+        return self._channel.call(self._stub.Act, "Act", request, key=episode_id)
 
     def expert_action(self, episode_id):
         """GetExpertActionResponse: the corrective expert's next action, its target's id and
         mask."""
         return self._channel.call(self._stub.GetExpertAction, "GetExpertAction",
-                                  sim_pb2.GetExpertActionRequest(episode_id=episode_id))
+                                  sim_pb2.GetExpertActionRequest(episode_id=episode_id),
+                                  key=episode_id)
 
     def close_episode(self, episode_id):
         """Frees the episode: CloseEpisodeResponse (steps, metrics as if it ended now)."""
         return self._channel.call(self._stub.CloseEpisode, "CloseEpisode",
-                                  sim_pb2.CloseEpisodeRequest(episode_id=episode_id))
+                                  sim_pb2.CloseEpisodeRequest(episode_id=episode_id),
+                                  key=episode_id)
 
     def health(self, service=""):
         """The health service's status of the server, as AgentClient.health."""

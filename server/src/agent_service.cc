@@ -9,6 +9,7 @@
 #include "embert/server/step_executor.h"
 #include "embert/server/validate.h"
 #include "embert/version.h"
+#include "google/protobuf/util/message_differencer.h"
 #include "spdlog/spdlog.h"
 
 namespace embert::server {
@@ -23,6 +24,15 @@ std::array<std::unique_ptr<rpc::MethodCalls>, 6> MethodCounters(rpc::MetricRegis
   const char* names[] = {"CreateSession", "Step", "CloseSession", "GetSession", "GetModelInfo", "GetStats"};
   for (size_t i = 0; i < out.size(); ++i) out[i] = std::make_unique<rpc::MethodCalls>(rpcs, names[i]);
   return out;
+}
+
+// what CreateSession answers about `e`
+void DescribeCreated(const SessionEntry& e, v1::CreateSessionResponse* response) {
+  response->set_session_id(e.id);
+  for (const std::string& s : e.instructions) response->add_instructions(s);
+  response->set_idle_timeout_s(static_cast<uint32_t>(absl::ToInt64Seconds(e.idle_timeout)));
+  absl::MutexLock l(&e.mu);
+  response->set_bytes(e.session.bytes());
 }
 
 }  // namespace
@@ -115,7 +125,8 @@ absl::Status AgentService::Persist(const SessionEntry& e) {
 absl::Status AgentService::RestoreSession(const state::v1::SessionRecord& r) {
   absl::StatusOr<model::Session> session = model_.RestoreSession(r.model_state());
   if (!session.ok()) return session.status();
-  absl::StatusOr<policy::PolicyState> policy_state = policy::PolicyState::Parse(r.policy_state(), model_.config());
+  absl::StatusOr<policy::PolicyState> policy_state =
+      policy::PolicyState::Parse(r.policy_state(), model_.config());
   if (!policy_state.ok()) return policy_state.status();
   absl::StatusOr<std::shared_ptr<const policy::StepPolicy>> policy = SessionPolicy(r.options());
   if (!policy.ok()) return policy.status();
@@ -132,7 +143,8 @@ absl::Status AgentService::RestoreSession(const state::v1::SessionRecord& r) {
     absl::MutexLock l(&entry->mu);
     entry->session = *std::move(session);
     entry->policy_state = *std::move(policy_state);
-    if (r.has_last_response()) entry->last_response = std::make_shared<const v1::StepResponse>(r.last_response());
+    if (r.has_last_response())
+      entry->last_response = std::make_shared<const v1::StepResponse>(r.last_response());
   }
   return registry_.Restore(std::move(entry));
 }
@@ -164,8 +176,8 @@ absl::Status AgentService::OpenStateDir() {
   store_ = *std::move(store);
   spdlog::info("event=state_dir_opened dir={} durability={} restored={} dropped={} bytes={} ms={:.1f}",
                config_.state_dir, config_.durability, stats_.sessions_restored.load(),
-               loaded.dropped.size() + (loaded.records.size() - stats_.sessions_restored.load()), store_->bytes(),
-               absl::ToDoubleMilliseconds(absl::Now() - t0));
+               loaded.dropped.size() + (loaded.records.size() - stats_.sessions_restored.load()),
+               store_->bytes(), absl::ToDoubleMilliseconds(absl::Now() - t0));
   return absl::OkStatus();
 }
 
@@ -190,9 +202,30 @@ void AgentService::RecordRefusal(const absl::Status& status, bool is_step) {
                 std::string(status.message()));
 }
 
+bool AgentService::AnswerRetriedCreate(const v1::CreateSessionRequest& r, const std::string& tenant,
+                                       v1::CreateSessionResponse* response) {
+  if (r.session_id().empty()) return false;
+  absl::StatusOr<std::shared_ptr<SessionEntry>> found = registry_.Find(r.session_id(), tenant);
+  if (!found.ok()) return false;
+  const SessionEntry& e = **found;
+  // e.instructions ends with the appended "stop."
+  const bool same = e.goal == r.goal() &&
+                    e.instructions.size() == static_cast<size_t>(r.instructions_size()) + 1 &&
+                    std::equal(r.instructions().begin(), r.instructions().end(), e.instructions.begin()) &&
+                    google::protobuf::util::MessageDifferencer::Equals(e.options, r.options());
+  {
+    absl::MutexLock l(&e.mu);
+    if (!same || e.policy_state.steps != 0) return false;
+  }
+  DescribeCreated(e, response);
+  spdlog::info("event=session_create_retried session={} tenant={}", e.id, rpc::QuotedValue(tenant));
+  return true;
+}
+
 absl::Status AgentService::DoCreateSession(const v1::CreateSessionRequest& r, const std::string& tenant,
                                            v1::CreateSessionResponse* response) {
   if (absl::Status s = ValidateCreateSession(r, config_); !s.ok()) return s;
+  if (AnswerRetriedCreate(r, tenant, response)) return absl::OkStatus();
   absl::StatusOr<std::shared_ptr<const policy::StepPolicy>> session_policy = SessionPolicy(r.options());
   if (!session_policy.ok()) return session_policy.status();
   std::vector<std::string> instructions(r.instructions().begin(), r.instructions().end());
@@ -206,9 +239,9 @@ absl::Status AgentService::DoCreateSession(const v1::CreateSessionRequest& r, co
   spec.policy = *std::move(session_policy);
   spec.tenant = tenant;
   spec.options = r.options();
-  int timeout_s = r.options().idle_timeout_s() == 0
-                      ? config_.idle_timeout_s
-                      : static_cast<int>(r.options().idle_timeout_s());
+  spec.id = r.session_id();
+  int timeout_s = r.options().idle_timeout_s() == 0 ? config_.idle_timeout_s
+                                                    : static_cast<int>(r.options().idle_timeout_s());
   spec.idle_timeout = absl::Seconds(timeout_s);
   absl::StatusOr<std::shared_ptr<SessionEntry>> entry = registry_.Create(std::move(spec));
   if (!entry.ok()) {
@@ -226,17 +259,12 @@ absl::Status AgentService::DoCreateSession(const v1::CreateSessionRequest& r, co
       return absl::UnavailableError(absl::StrCat("the session could not be made durable: ", s.message()));
     }
   }
-  response->set_session_id(e.id);
-  for (const std::string& s : e.instructions) response->add_instructions(s);
-  response->set_idle_timeout_s(static_cast<uint32_t>(timeout_s));
-  {
-    absl::MutexLock l(&e.mu);
-    response->set_bytes(e.session.bytes());
-  }
+  DescribeCreated(e, response);
   stats_.sessions_created++;
-  spdlog::info("event=session_created session={} tenant={} instructions={} bytes={} idle_timeout_s={} policy={}",
-               e.id, rpc::QuotedValue(tenant), e.instructions.size(), response->bytes(), timeout_s,
-               e.policy->options().preset);
+  spdlog::info(
+      "event=session_created session={} tenant={} instructions={} bytes={} idle_timeout_s={} policy={}", e.id,
+      rpc::QuotedValue(tenant), e.instructions.size(), response->bytes(), timeout_s,
+      e.policy->options().preset);
   return absl::OkStatus();
 }
 
@@ -255,7 +283,8 @@ grpc::ServerUnaryReactor* AgentService::Step(grpc::CallbackServerContext* contex
                                              const grpc::ByteBuffer* raw, grpc::ByteBuffer* raw_response) {
   rpc::ParsedCall<v1::StepRequest, v1::StepResponse>* call;
   absl::Status admitted;
-  grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, context, raw, raw_response, &call, &admitted);
+  grpc::ServerUnaryReactor* reactor =
+      rpc::OpenParsedCall(calls_, context, raw, raw_response, &call, &admitted);
   absl::Time arrived = absl::Now();
   if (!admitted.ok()) {
     Finish(reactor, call, admitted, Method::kStep);
@@ -268,7 +297,8 @@ grpc::ServerUnaryReactor* AgentService::Step(grpc::CallbackServerContext* contex
     Finish(reactor, call, s, Method::kStep);
     return reactor;
   }
-  absl::StatusOr<std::shared_ptr<SessionEntry>> entry = registry_.Acquire(request->session_id(), call->tenant());
+  absl::StatusOr<std::shared_ptr<SessionEntry>> entry =
+      registry_.Acquire(request->session_id(), call->tenant());
   if (!entry.ok()) {
     Finish(reactor, call, entry.status(), Method::kStep);
     return reactor;
@@ -377,7 +407,8 @@ absl::Status AgentService::DoGetSession(const v1::GetSessionRequest& request, co
   return absl::OkStatus();
 }
 
-grpc::ServerUnaryReactor* AgentService::GetSession(grpc::CallbackServerContext* context, const grpc::ByteBuffer* raw,
+grpc::ServerUnaryReactor* AgentService::GetSession(grpc::CallbackServerContext* context,
+                                                   const grpc::ByteBuffer* raw,
                                                    grpc::ByteBuffer* raw_response) {
   rpc::ParsedCall<v1::GetSessionRequest, v1::SessionInfo>* call;
   absl::Status s;
@@ -432,7 +463,8 @@ grpc::ServerUnaryReactor* AgentService::GetModelInfo(grpc::CallbackServerContext
   return reactor;
 }
 
-grpc::ServerUnaryReactor* AgentService::GetStats(grpc::CallbackServerContext* context, const grpc::ByteBuffer* raw,
+grpc::ServerUnaryReactor* AgentService::GetStats(grpc::CallbackServerContext* context,
+                                                 const grpc::ByteBuffer* raw,
                                                  grpc::ByteBuffer* raw_response) {
   rpc::ParsedCall<v1::GetStatsRequest, v1::ServerStats>* call;
   absl::Status s;

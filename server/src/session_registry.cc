@@ -14,8 +14,7 @@ constexpr size_t kRememberExpired = 4096;
 
 }  // namespace
 
-SessionRegistry::SessionRegistry(Limits limits, Clock clock)
-    : limits_(limits), clock_(std::move(clock)) {}
+SessionRegistry::SessionRegistry(Limits limits, Clock clock) : limits_(limits), clock_(std::move(clock)) {}
 
 absl::StatusOr<std::shared_ptr<SessionEntry>> SessionRegistry::Create(NewSessionSpec spec) {
   auto entry = std::make_shared<SessionEntry>();
@@ -38,33 +37,37 @@ absl::StatusOr<std::shared_ptr<SessionEntry>> SessionRegistry::Create(NewSession
   entry->last_used = now;
 
   absl::MutexLock l(&mu_);
+  if (!spec.id.empty() && sessions_.contains(spec.id)) {
+    return absl::AlreadyExistsError(absl::StrCat("session_id = ", rpc::QuotedValue(spec.id),
+                                                 " is already open (a retry of its CreateSession must repeat "
+                                                 "the same request before the session's first step)"));
+  }
   if (static_cast<int>(sessions_.size()) >= limits_.max_sessions) {
-    return absl::ResourceExhaustedError(absl::StrCat(
-        "session limit reached: ", sessions_.size(), " open sessions, max_sessions = ",
-        limits_.max_sessions));
+    return absl::ResourceExhaustedError(
+        absl::StrCat("session limit reached: ", sessions_.size(),
+                     " open sessions, max_sessions = ", limits_.max_sessions));
   }
   int64_t charge = std::max(bytes, largest_stepped_bytes_);
   if (total_bytes_ + charge > limits_.max_bytes) {
-    return absl::ResourceExhaustedError(absl::StrCat(
-        "session memory limit reached: ", total_bytes_, " bytes held + ", charge,
-        " for a new session exceeds max_session_bytes = ", limits_.max_bytes));
+    return absl::ResourceExhaustedError(
+        absl::StrCat("session memory limit reached: ", total_bytes_, " bytes held + ", charge,
+                     " for a new session exceeds max_session_bytes = ", limits_.max_bytes));
   }
   // the tenant's own limits, within the server's
   const TenantUsage held = tenants_.contains(entry->tenant) ? tenants_[entry->tenant] : TenantUsage{};
   const std::string who = rpc::QuotedValue(entry->tenant);
   if (limits_.tenant_max_sessions > 0 && held.sessions >= limits_.tenant_max_sessions) {
-    return absl::ResourceExhaustedError(absl::StrCat("tenant ", who, " holds ", held.sessions,
-                                                     " open sessions, tenant_max_sessions = ",
-                                                     limits_.tenant_max_sessions));
+    return absl::ResourceExhaustedError(
+        absl::StrCat("tenant ", who, " holds ", held.sessions,
+                     " open sessions, tenant_max_sessions = ", limits_.tenant_max_sessions));
   }
   if (limits_.tenant_max_bytes > 0 && held.bytes + charge > limits_.tenant_max_bytes) {
-    return absl::ResourceExhaustedError(absl::StrCat("tenant ", who, " holds ", held.bytes, " bytes + ", charge,
-                                                     " for a new session exceeds tenant_max_session_bytes = ",
-                                                     limits_.tenant_max_bytes));
+    return absl::ResourceExhaustedError(
+        absl::StrCat("tenant ", who, " holds ", held.bytes, " bytes + ", charge,
+                     " for a new session exceeds tenant_max_session_bytes = ", limits_.tenant_max_bytes));
   }
-  do {
-    entry->id = rpc::NewRandomId();
-  } while (sessions_.contains(entry->id));
+  entry->id = std::move(spec.id);
+  while (entry->id.empty() || sessions_.contains(entry->id)) entry->id = rpc::NewRandomId();
   entry->accounted_bytes = charge;
   total_bytes_ += charge;
   TenantUsage& usage = tenants_[entry->tenant];

@@ -58,8 +58,8 @@ absl::Status CheckMask(int v, int d, const v1::Mask& mask, int64_t pixels) {
   return absl::OkStatus();
 }
 
-absl::Status CheckDetection(int v, int d, const v1::Detection& det, const model::ModelConfig& m,
-                            float width, float height) {
+absl::Status CheckDetection(int v, int d, const v1::Detection& det, const model::ModelConfig& m, float width,
+                            float height) {
   if (!det.has_box()) return Invalid(absl::StrCat(DetectionPath(v, d), ".box is missing"));
   const v1::Box& b = det.box();
   std::string box = DetectionPath(v, d) + ".box";
@@ -70,8 +70,7 @@ absl::Status CheckDetection(int v, int d, const v1::Detection& det, const model:
   if (auto s = CheckFloat(DetectionPath(v, d) + ".score", det.score(), 0, 1); !s.ok()) return s;
   if (det.features_size() != m.visual_feature_dim) {
     return Invalid(absl::StrCat(DetectionPath(v, d), ".features has ", det.features_size(),
-                                " values; the model's visual_feature_dim is ",
-                                m.visual_feature_dim));
+                                " values; the model's visual_feature_dim is ", m.visual_feature_dim));
   }
   const float* f = det.features().data();
   for (int i = 0; i < det.features_size(); ++i) {
@@ -105,24 +104,27 @@ absl::Status ValidateSessionId(const std::string& id) {
 absl::Status ValidateCreateSession(const v1::CreateSessionRequest& r, const ServerConfig& c) {
   int64_t size = static_cast<int64_t>(r.ByteSizeLong());
   if (size > c.max_message_bytes) {
-    return Invalid(absl::StrCat("request size ", size, " bytes exceeds max_message_bytes ",
-                                c.max_message_bytes));
+    return Invalid(
+        absl::StrCat("request size ", size, " bytes exceeds max_message_bytes ", c.max_message_bytes));
   }
-  if (r.goal().empty()) return Invalid("goal is empty; it must have 1 to " +
-                                       std::to_string(c.max_goal_chars) + " chars");
+  // a proposed id is held to the form of the server's own
+  if (!r.session_id().empty()) {
+    if (auto s = ValidateSessionId(r.session_id()); !s.ok()) return s;
+  }
+  if (r.goal().empty())
+    return Invalid("goal is empty; it must have 1 to " + std::to_string(c.max_goal_chars) + " chars");
   if (static_cast<int64_t>(r.goal().size()) > c.max_goal_chars) {
-    return Invalid(absl::StrCat("goal has ", r.goal().size(), " chars; the limit is ",
-                                c.max_goal_chars));
+    return Invalid(absl::StrCat("goal has ", r.goal().size(), " chars; the limit is ", c.max_goal_chars));
   }
   if (r.instructions_size() < 1 || r.instructions_size() > c.max_instructions) {
-    return Invalid(absl::StrCat("instructions has ", r.instructions_size(),
-                                " entries; it must have 1 to ", c.max_instructions));
+    return Invalid(absl::StrCat("instructions has ", r.instructions_size(), " entries; it must have 1 to ",
+                                c.max_instructions));
   }
   for (int i = 0; i < r.instructions_size(); ++i) {
     const std::string& s = r.instructions(i);
     if (s.empty() || static_cast<int64_t>(s.size()) > c.max_instruction_chars) {
-      return Invalid(absl::StrCat("instructions[", i, "] has ", s.size(),
-                                  " chars; it must have 1 to ", c.max_instruction_chars));
+      return Invalid(absl::StrCat("instructions[", i, "] has ", s.size(), " chars; it must have 1 to ",
+                                  c.max_instruction_chars));
     }
   }
   for (const auto& [key, value] : r.options().policy_options()) {
@@ -159,9 +161,8 @@ absl::Status ValidatePanorama(const v1::Panorama& p, const model::ModelConfig& m
                                 m.image_width, " (0 means 300)"));
   }
   if (height != static_cast<uint32_t>(m.image_height)) {
-    return Invalid(absl::StrCat("panorama.height = ", p.height(),
-                                " differs from the model's image_height ", m.image_height,
-                                " (0 means 300)"));
+    return Invalid(absl::StrCat("panorama.height = ", p.height(), " differs from the model's image_height ",
+                                m.image_height, " (0 means 300)"));
   }
   if (auto s = CheckFloat("panorama.agent_yaw_deg", p.agent_yaw_deg(), -360, 360); !s.ok()) return s;
   if (auto s = CheckFloat("panorama.camera_horizon_deg", p.camera_horizon_deg(), -30, 60); !s.ok()) {
@@ -170,9 +171,8 @@ absl::Status ValidatePanorama(const v1::Panorama& p, const model::ModelConfig& m
   for (int v = 0; v < 4; ++v) {
     const v1::PanoramaView& view = p.views(v);
     if (view.detections_size() > m.objects_per_view[v]) {
-      return Invalid(absl::StrCat("panorama.views[", v, "].detections has ",
-                                  view.detections_size(), " entries; the model's limit for this view is ",
-                                  m.objects_per_view[v]));
+      return Invalid(absl::StrCat("panorama.views[", v, "].detections has ", view.detections_size(),
+                                  " entries; the model's limit for this view is ", m.objects_per_view[v]));
     }
     for (int d = 0; d < view.detections_size(); ++d) {
       if (auto s = CheckDetection(v, d, view.detections(d), m, static_cast<float>(width),
@@ -189,8 +189,8 @@ absl::Status ValidateStepRequest(const v1::StepRequest& r, const ServerConfig& c
                                  const model::ModelConfig& m) {
   int64_t size = static_cast<int64_t>(r.ByteSizeLong());
   if (size > c.max_message_bytes) {
-    return Invalid(absl::StrCat("request size ", size, " bytes exceeds max_message_bytes ",
-                                c.max_message_bytes));
+    return Invalid(
+        absl::StrCat("request size ", size, " bytes exceeds max_message_bytes ", c.max_message_bytes));
   }
   if (auto s = ValidateSessionId(r.session_id()); !s.ok()) return s;
   if (!r.has_panorama()) return Invalid("panorama is missing; every step needs one");

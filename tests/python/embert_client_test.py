@@ -428,6 +428,12 @@ class RecordingServerTest(unittest.TestCase):
                 "GetModelInfo": handler("GetModelInfo", pb.GetModelInfoRequest,
                                         lambda r: pb.ModelInfo(visual_feature_dim=256)),
                 "Step": handler("Step", pb.StepRequest, lambda r: pb.StepResponse(step=r.step)),
+                "CreateSession": handler("CreateSession", pb.CreateSessionRequest,
+                                         lambda r: pb.CreateSessionResponse(session_id=r.session_id)),
+                "GetSession": handler("GetSession", pb.GetSessionRequest,
+                                      lambda r: pb.SessionInfo(session_id=r.session_id)),
+                "CloseSession": handler("CloseSession", pb.CloseSessionRequest,
+                                        lambda r: pb.CloseSessionResponse()),
             })])
 
     def tearDown(self):
@@ -458,6 +464,25 @@ class RecordingServerTest(unittest.TestCase):
         with self.assertRaises(ValueError) as err:
             self.ec.AgentClient(address, token="two words")
         self.assertIn("token", str(err.exception))
+
+    def test_session_key_on_every_session_call(self):
+        address = self.start_insecure()
+        with self.ec.AgentClient(address) as agent:
+            agent.model_info()
+            with agent.create_session("Do it.", ["Walk."]) as session:
+                session.step(self.ec.common_pb2.Panorama())
+                session.info()
+        names = [c[0] for c in self.calls]
+        self.assertEqual(names, ["GetModelInfo", "CreateSession", "Step", "GetSession",
+                                 "CloseSession"])
+        self.assertNotIn("x-embert-session", self.calls[0][1])  # about no session
+        proposed = self.calls[1][2].session_id
+        self.assertRegex(proposed, r"^[0-9a-f]{32}$")  # the client names the session
+        for name, metadata, request in self.calls[1:]:
+            self.assertEqual(metadata.get("x-embert-session"), proposed, name)
+            self.assertEqual(request.session_id, proposed, name)
+        with self.ec.AgentClient(address) as agent:
+            self.assertNotEqual(agent.create_session("Do it.", ["Walk."]).id, proposed)
 
     def test_step_retries_with_the_same_index(self):
         address = self.start_insecure()

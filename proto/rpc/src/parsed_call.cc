@@ -4,6 +4,7 @@
 #include <string>
 
 #include "absl/strings/str_cat.h"
+#include "embert/rpc/quoted_value.h"
 #include "google/protobuf/stubs/logging.h"
 #include "spdlog/spdlog.h"
 
@@ -25,7 +26,38 @@ void LogThroughSpdlog(google::protobuf::LogLevel level, const char* filename, in
   spdlog::log(spd, "event=protobuf_log file={}:{} message=\"{}\"", filename, line, shown);
 }
 
+// the request's string field that names its session or episode, or null
+const google::protobuf::FieldDescriptor* SessionKeyField(const google::protobuf::Descriptor& type) {
+  for (const char* name : {"session_id", "episode_id"}) {
+    const google::protobuf::FieldDescriptor* f = type.FindFieldByName(name);
+    if (f != nullptr && f->type() == google::protobuf::FieldDescriptor::TYPE_STRING && !f->is_repeated())
+      return f;
+  }
+  return nullptr;
+}
+
 }  // namespace
+
+absl::Status CheckSessionKey(const grpc::ServerContextBase& context,
+                             const google::protobuf::Message& request) {
+  const auto& metadata = context.client_metadata();
+  const size_t count = metadata.count(kSessionKeyMetadata);
+  if (count == 0) return absl::OkStatus();
+  const google::protobuf::FieldDescriptor* field = SessionKeyField(*request.GetDescriptor());
+  if (field == nullptr) return absl::OkStatus();  // a call about no session: the balancer's business only
+  if (count > 1) {
+    return absl::InvalidArgumentError(absl::StrCat(kSessionKeyMetadata, " appears ", count,
+                                                   " times in the request metadata; at most once"));
+  }
+  const grpc::string_ref key = metadata.find(kSessionKeyMetadata)->second;
+  const std::string_view header(key.data(), key.size());
+  std::string scratch;
+  const std::string& body = request.GetReflection()->GetStringReference(request, field, &scratch);
+  if (header == body) return absl::OkStatus();
+  return absl::InvalidArgumentError(absl::StrCat(kSessionKeyMetadata, " = ", QuotedValue(header), " but ",
+                                                 field->name(), " = ", QuotedValue(body),
+                                                 "; they must be equal (docs/api.md, \"Session key\")"));
+}
 
 void RouteProtobufLogs() { google::protobuf::SetLogHandler(&LogThroughSpdlog); }
 

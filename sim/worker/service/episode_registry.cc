@@ -23,14 +23,14 @@ absl::Status EpisodeRegistry::Reserve(const std::string& tenant) {
   absl::MutexLock l(&mu_);
   const int used = static_cast<int>(episodes_.size()) + reserved_;
   if (used >= max_episodes_) {
-    return absl::ResourceExhaustedError(absl::StrCat("episode limit reached: ", used,
-                                                     " open episodes, max_episodes = ",
-                                                     max_episodes_));
+    return absl::ResourceExhaustedError(
+        absl::StrCat("episode limit reached: ", used, " open episodes, max_episodes = ", max_episodes_));
   }
   int& mine = tenant_count_[tenant];
   if (mine >= tenant_max_episodes_) {
-    return absl::ResourceExhaustedError(absl::StrCat("tenant ", rpc::QuotedValue(tenant), " holds ", mine,
-                                                     " episodes, tenant_max_episodes = ", tenant_max_episodes_));
+    return absl::ResourceExhaustedError(
+        absl::StrCat("tenant ", rpc::QuotedValue(tenant), " holds ", mine,
+                     " episodes, tenant_max_episodes = ", tenant_max_episodes_));
   }
   ++mine;
   ++reserved_;
@@ -52,8 +52,10 @@ absl::flat_hash_map<std::string, int> EpisodeRegistry::TenantCounts() const {
   return tenant_count_;
 }
 
-std::shared_ptr<EpisodeEntry> EpisodeRegistry::Add(const std::string& tenant, std::unique_ptr<Episode> episode,
-                                                   absl::Duration idle_timeout, bool labels, const std::string& id) {
+absl::StatusOr<std::shared_ptr<EpisodeEntry>> EpisodeRegistry::Add(const std::string& tenant,
+                                                                   std::unique_ptr<Episode> episode,
+                                                                   absl::Duration idle_timeout, bool labels,
+                                                                   const std::string& id) {
   auto entry = std::make_shared<EpisodeEntry>();
   entry->id = id.empty() ? rpc::NewRandomId() : id;
   entry->tenant = tenant;
@@ -64,6 +66,12 @@ std::shared_ptr<EpisodeEntry> EpisodeRegistry::Add(const std::string& tenant, st
     entry->episode = std::move(episode);
   }
   absl::MutexLock l(&mu_);
+  if (episodes_.contains(entry->id)) {
+    return absl::AlreadyExistsError(
+        absl::StrCat("episode_id = ", rpc::QuotedValue(entry->id),
+                     " is already open (a retry of its CreateEpisode must repeat the "
+                     "same request before the episode's first Act)"));
+  }
   entry->created = entry->last_used = clock_();
   --reserved_;
   episodes_[entry->id] = entry;

@@ -31,6 +31,9 @@ struct EpisodeEntry {
   std::unique_ptr<Episode> episode ABSL_GUARDED_BY(mu);
   // the response of the last Act, for a retry of it (ActRequest.step)
   std::unique_ptr<v1::ActResponse> last_act ABSL_GUARDED_BY(mu);
+  // the CreateEpisode request and its answer, for a retry of it; until the first Act
+  std::unique_ptr<v1::CreateEpisodeRequest> created_by ABSL_GUARDED_BY(mu);
+  std::unique_ptr<v1::CreateEpisodeResponse> first_answer ABSL_GUARDED_BY(mu);
 
   // guarded by the registry's mutex
   absl::Time last_used;
@@ -43,7 +46,8 @@ class EpisodeRegistry {
  public:
   using Clock = std::function<absl::Time()>;
   // tenant_max_episodes: most episodes one tenant holds (0: max_episodes).
-  explicit EpisodeRegistry(int max_episodes, int tenant_max_episodes = 0, Clock clock = [] { return absl::Now(); });
+  explicit EpisodeRegistry(
+      int max_episodes, int tenant_max_episodes = 0, Clock clock = [] { return absl::Now(); });
 
   // A free slot for `tenant`'s episode about to be built: RESOURCE_EXHAUSTED
   // naming max_episodes or tenant_max_episodes when full. Pair with Add() or
@@ -51,9 +55,12 @@ class EpisodeRegistry {
   absl::Status Reserve(const std::string& tenant);
   void Unreserve(const std::string& tenant);
   // Registers a built episode of `tenant` under `id` (a fresh 128-bit one
-  // when empty; a restored episode's own otherwise), using its reservation.
-  std::shared_ptr<EpisodeEntry> Add(const std::string& tenant, std::unique_ptr<Episode> episode,
-                                    absl::Duration idle_timeout, bool labels, const std::string& id = "");
+  // when empty; a proposed or restored episode's own otherwise), using its
+  // reservation; ALREADY_EXISTS, the reservation kept, when `id` is open.
+  absl::StatusOr<std::shared_ptr<EpisodeEntry>> Add(const std::string& tenant,
+                                                    std::unique_ptr<Episode> episode,
+                                                    absl::Duration idle_timeout, bool labels,
+                                                    const std::string& id = "");
 
   // For a call of `tenant`: the entry marked busy and used now; NOT_FOUND
   // (saying "expired" when it did) for unknown ids and other tenants'. Pair
@@ -72,7 +79,8 @@ class EpisodeRegistry {
   absl::flat_hash_map<std::string, int> TenantCounts() const;
 
  private:
-  absl::Status NotFound(const std::string& id, const std::string& tenant) const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  absl::Status NotFound(const std::string& id, const std::string& tenant) const
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   void Forget(const EpisodeEntry& e) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
 
   const int max_episodes_;

@@ -7,6 +7,7 @@
 #include "absl/strings/str_cat.h"
 #include "embert/rpc/quoted_value.h"
 #include "embert/sim/render/render_scene.h"
+#include "google/protobuf/util/message_differencer.h"
 #include "service/observation.h"
 #include "service/validate.h"
 #include "spdlog/spdlog.h"
@@ -34,10 +35,14 @@ void FillMetrics(const sim::EpisodeMetrics& m, v1::EpisodeMetrics* out) {
 
 v1::EndReason ToProtoEnd(EndReason r) {
   switch (r) {
-    case EndReason::kStop: return v1::END_REASON_STOP;
-    case EndReason::kMaxSteps: return v1::END_REASON_MAX_STEPS;
-    case EndReason::kMaxFailures: return v1::END_REASON_MAX_FAILURES;
-    case EndReason::kNone: break;
+    case EndReason::kStop:
+      return v1::END_REASON_STOP;
+    case EndReason::kMaxSteps:
+      return v1::END_REASON_MAX_STEPS;
+    case EndReason::kMaxFailures:
+      return v1::END_REASON_MAX_FAILURES;
+    case EndReason::kNone:
+      break;
   }
   return v1::END_REASON_UNSPECIFIED;
 }
@@ -103,12 +108,14 @@ SimulatorService::SimulatorService(const SimServiceConfig& config, RenderPool* p
   metrics_.AddCounterFunction("embert_sim_episodes_expired_total",
                               "Episodes dropped after their idle timeout.", read(stats_.episodes_expired));
   metrics_.AddCounterFunction("embert_sim_episodes_restored_total",
-                              "Episodes rebuilt from the state_dir at start-up.", read(stats_.episodes_restored));
+                              "Episodes rebuilt from the state_dir at start-up.",
+                              read(stats_.episodes_restored));
   metrics_.AddCounterFunction("embert_sim_acts_replayed_total",
                               "Retried Acts answered with the stored response (ActRequest.step).",
                               read(stats_.acts_replayed));
   metrics_.AddCounterFunction("embert_sim_state_write_errors_total",
-                              "Episode journal records that could not be written.", read(stats_.state_write_errors));
+                              "Episode journal records that could not be written.",
+                              read(stats_.state_write_errors));
 }
 
 absl::Status SimulatorService::ObserveTimed(Episode& episode, RenderSlot& slot, const ObserveOptions& options,
@@ -136,8 +143,7 @@ void SimulatorService::ExpireIdleEpisodes() {
   }
 }
 
-absl::Status SimulatorService::DoListTasks(const v1::ListTasksRequest& r,
-                                           v1::ListTasksResponse* out) {
+absl::Status SimulatorService::DoListTasks(const v1::ListTasksRequest& r, v1::ListTasksResponse* out) {
   if (absl::Status s = ValidateListTasks(r); !s.ok()) return s;
   if (r.split().rfind("generated/", 0) == 0) {
     // ValidateListTasks has bounded the limit and seed + limit
@@ -175,11 +181,13 @@ absl::Status SimulatorService::DoListTasks(const v1::ListTasksRequest& r,
 absl::Status SimulatorService::DoCreateEpisode(const v1::CreateEpisodeRequest& r, const std::string& tenant,
                                                RenderSlot& slot, v1::CreateEpisodeResponse* out) {
   if (absl::Status s = ValidateCreateEpisode(r, config_.idle_timeout_s); !s.ok()) return s;
+  if (AnswerRetriedCreate(r, tenant, out)) return absl::OkStatus();
   // an unknown task is NOT_FOUND even when the server is full
   absl::StatusOr<sim::ReplayEpisode> task = LoadTask(r);
   if (!task.ok()) return task.status();
   if (absl::Status s = registry_.Reserve(tenant); !s.ok()) return s;
-  absl::StatusOr<std::shared_ptr<EpisodeEntry>> entry = OpenEpisode(r, *std::move(task), tenant, "", slot, out);
+  absl::StatusOr<std::shared_ptr<EpisodeEntry>> entry =
+      OpenEpisode(r, *std::move(task), tenant, r.episode_id(), slot, out);
   if (!entry.ok()) {
     registry_.Unreserve(tenant);
     return entry.status();
@@ -203,6 +211,23 @@ absl::Status SimulatorService::DoCreateEpisode(const v1::CreateEpisodeRequest& r
   return absl::OkStatus();
 }
 
+bool SimulatorService::AnswerRetriedCreate(const v1::CreateEpisodeRequest& r, const std::string& tenant,
+                                           v1::CreateEpisodeResponse* out) {
+  if (r.episode_id().empty()) return false;
+  absl::StatusOr<std::shared_ptr<EpisodeEntry>> found = registry_.Acquire(r.episode_id(), tenant);
+  if (!found.ok()) return false;
+  EpisodeCall call(registry_, *std::move(found));
+  EpisodeEntry& entry = call.entry();
+  absl::MutexLock l(&entry.mu);
+  if (entry.first_answer == nullptr ||
+      !google::protobuf::util::MessageDifferencer::Equals(*entry.created_by, r)) {
+    return false;  // Add() says ALREADY_EXISTS
+  }
+  *out = *entry.first_answer;
+  spdlog::info("event=episode_create_retried episode={} tenant={}", entry.id, rpc::QuotedValue(tenant));
+  return true;
+}
+
 absl::StatusOr<sim::ReplayEpisode> SimulatorService::LoadTask(const v1::CreateEpisodeRequest& r) {
   return r.task().has_generated()
              ? catalog_.LoadGenerated(r.task().generated().split(), r.task().generated().seed(),
@@ -210,11 +235,9 @@ absl::StatusOr<sim::ReplayEpisode> SimulatorService::LoadTask(const v1::CreateEp
              : catalog_.Load(r.task().alfred(), r.annotation());
 }
 
-absl::StatusOr<std::shared_ptr<EpisodeEntry>> SimulatorService::OpenEpisode(const v1::CreateEpisodeRequest& r,
-                                                                           sim::ReplayEpisode task,
-                                                                           const std::string& tenant,
-                                                                           const std::string& id, RenderSlot& slot,
-                                                                           v1::CreateEpisodeResponse* out) {
+absl::StatusOr<std::shared_ptr<EpisodeEntry>> SimulatorService::OpenEpisode(
+    const v1::CreateEpisodeRequest& r, sim::ReplayEpisode task, const std::string& tenant,
+    const std::string& id, RenderSlot& slot, v1::CreateEpisodeResponse* out) {
   EpisodeLimits limits;
   if (r.options().max_steps() > 0) limits.max_steps = static_cast<int>(r.options().max_steps());
   if (r.options().max_failures() > 0) {
@@ -224,7 +247,8 @@ absl::StatusOr<std::shared_ptr<EpisodeEntry>> SimulatorService::OpenEpisode(cons
   const absl::Time t0 = absl::Now();
   auto episode = Episode::Create(std::move(task), limits);
   if (!episode.ok()) {
-    return absl::Status(episode.status().code(), absl::StrCat("task ", name, ": ", episode.status().message()));
+    return absl::Status(episode.status().code(),
+                        absl::StrCat("task ", name, ": ", episode.status().message()));
   }
   Episode& e = **episode;
   const absl::Time t1 = absl::Now();
@@ -232,9 +256,8 @@ absl::StatusOr<std::shared_ptr<EpisodeEntry>> SimulatorService::OpenEpisode(cons
   if (absl::Status s = ObserveTimed(e, slot, observe, out->mutable_observation()); !s.ok()) return s;
   out->mutable_timing()->set_world_ms(absl::ToDoubleMilliseconds(t1 - t0));
   out->mutable_timing()->set_render_ms(absl::ToDoubleMilliseconds(absl::Now() - t1));
-  const int idle_s = r.options().idle_timeout_s() > 0
-                         ? static_cast<int>(r.options().idle_timeout_s())
-                         : config_.idle_timeout_s;
+  const int idle_s = r.options().idle_timeout_s() > 0 ? static_cast<int>(r.options().idle_timeout_s())
+                                                      : config_.idle_timeout_s;
   out->set_goal(e.task().goal);
   for (const std::string& s : e.task().instructions) out->add_instructions(s);
   out->set_task_type(sim::TaskTypeName(e.task().task.type));
@@ -243,9 +266,13 @@ absl::StatusOr<std::shared_ptr<EpisodeEntry>> SimulatorService::OpenEpisode(cons
   out->set_max_steps(static_cast<uint32_t>(limits.max_steps));
   out->set_max_failures(static_cast<uint32_t>(limits.max_failures));
   out->set_idle_timeout_s(static_cast<uint32_t>(idle_s));
-  std::shared_ptr<EpisodeEntry> entry =
+  absl::StatusOr<std::shared_ptr<EpisodeEntry>> entry =
       registry_.Add(tenant, std::move(*episode), absl::Seconds(idle_s), r.options().include_labels(), id);
-  out->set_episode_id(entry->id);
+  if (!entry.ok()) return entry.status();
+  out->set_episode_id((*entry)->id);
+  absl::MutexLock l(&(*entry)->mu);
+  (*entry)->created_by = std::make_unique<v1::CreateEpisodeRequest>(r);
+  (*entry)->first_answer = std::make_unique<v1::CreateEpisodeResponse>(*out);
   return entry;
 }
 
@@ -275,8 +302,9 @@ absl::Status SimulatorService::DoAct(const v1::ActRequest& r, const std::string&
       return absl::OkStatus();
     }
     if (r.step() != next) {
-      return absl::FailedPreconditionError(absl::StrCat("step = ", r.step(), ", but the episode's next step is ", next,
-                                                        next > 0 ? absl::StrCat(" (", next - 1, " repeats the last)") : ""));
+      return absl::FailedPreconditionError(
+          absl::StrCat("step = ", r.step(), ", but the episode's next step is ", next,
+                       next > 0 ? absl::StrCat(" (", next - 1, " repeats the last)") : ""));
     }
   }
   if (absl::Status s = ApplyAct(entry, r, slot, out); !s.ok()) return s;
@@ -297,6 +325,9 @@ absl::Status SimulatorService::ApplyAct(EpisodeEntry& entry, const v1::ActReques
   auto checked = ValidateAct(r, slot.renderer->width(), slot.renderer->height());
   if (!checked.ok()) return checked.status();
   Episode& e = *entry.episode;
+  // a CreateEpisode retried from now on would find the episode moved on
+  entry.created_by.reset();
+  entry.first_answer.reset();
   const sim::PixelMask* mask = checked->mask ? &*checked->mask : nullptr;
   const absl::Time t0 = absl::Now();
   auto outcome = e.Act(checked->type, r.object_id(), mask);
@@ -345,7 +376,8 @@ int SimulatorService::RestoreEpisodes(RenderSlot& slot) {
   if (journal_ == nullptr) return 0;
   const absl::Time t0 = absl::Now();
   EpisodeJournal::Loaded loaded = journal_->Load();
-  for (const std::string& line : loaded.repaired) spdlog::warn("event=episode_log_repaired detail=\"{}\"", line);
+  for (const std::string& line : loaded.repaired)
+    spdlog::warn("event=episode_log_repaired detail=\"{}\"", line);
   for (const std::string& line : loaded.dropped) spdlog::warn("event=episode_dropped detail=\"{}\"", line);
   int restored = 0;
   for (const EpisodeJournal::Stored& stored : loaded.episodes) {
@@ -355,7 +387,8 @@ int SimulatorService::RestoreEpisodes(RenderSlot& slot) {
     absl::Status s = task.ok() ? registry_.Reserve(start.tenant()) : task.status();
     v1::CreateEpisodeResponse created;
     absl::StatusOr<std::shared_ptr<EpisodeEntry>> entry =
-        s.ok() ? OpenEpisode(start.request(), *std::move(task), start.tenant(), start.episode_id(), slot, &created)
+        s.ok() ? OpenEpisode(start.request(), *std::move(task), start.tenant(), start.episode_id(), slot,
+                             &created)
                : s;
     if (s.ok() && !entry.ok()) registry_.Unreserve(start.tenant());
     if (entry.ok()) {
@@ -394,7 +427,8 @@ absl::Status SimulatorService::DoGetObservation(const v1::GetObservationRequest&
   return ObserveTimed(*call.entry().episode, slot, {r.include_frames(), call.entry().labels}, out);
 }
 
-absl::Status SimulatorService::DoGetExpertAction(const v1::GetExpertActionRequest& r, const std::string& tenant,
+absl::Status SimulatorService::DoGetExpertAction(const v1::GetExpertActionRequest& r,
+                                                 const std::string& tenant,
                                                  v1::GetExpertActionResponse* out) {
   if (absl::Status s = ValidateEpisodeId(r.episode_id()); !s.ok()) return s;
   auto acquired = registry_.Acquire(r.episode_id(), tenant);
@@ -416,8 +450,7 @@ absl::Status SimulatorService::DoGetExpertAction(const v1::GetExpertActionReques
     const sim::ObjectHandle h = e.world().FindById(step->target_id);
     if (h != sim::kNoObject) {
       // the target's pixels in the front view the client last saw
-      for (const sim::MaskRun& run :
-           sim::EncodeMaskRuns(sim::MaskOfObject(e.front_instances(), h))) {
+      for (const sim::MaskRun& run : sim::EncodeMaskRuns(sim::MaskOfObject(e.front_instances(), h))) {
         out->mutable_mask()->add_rle(static_cast<uint32_t>(run.start));
         out->mutable_mask()->add_rle(static_cast<uint32_t>(run.length));
       }
@@ -446,7 +479,8 @@ grpc::ServerUnaryReactor* SimulatorService::OnRenderThread(
         work) {
   rpc::ParsedCall<Request, Response>* call;
   absl::Status admitted;
-  grpc::ServerUnaryReactor* reactor = rpc::OpenParsedCall(calls_, context, raw, raw_response, &call, &admitted);
+  grpc::ServerUnaryReactor* reactor =
+      rpc::OpenParsedCall(calls_, context, raw, raw_response, &call, &admitted);
   if (!admitted.ok()) {
     Finish(reactor, call, admitted, method);
     return reactor;
@@ -467,19 +501,19 @@ grpc::ServerUnaryReactor* SimulatorService::CreateEpisode(grpc::CallbackServerCo
                                                           grpc::ByteBuffer* raw_response) {
   return OnRenderThread<v1::CreateEpisodeRequest, v1::CreateEpisodeResponse>(
       Method::kCreateEpisode, context, raw, raw_response,
-      [this](const v1::CreateEpisodeRequest& request, const std::string& tenant, v1::CreateEpisodeResponse* response,
-             RenderSlot& slot, absl::Duration queued) {
+      [this](const v1::CreateEpisodeRequest& request, const std::string& tenant,
+             v1::CreateEpisodeResponse* response, RenderSlot& slot, absl::Duration queued) {
         response->mutable_timing()->set_queue_ms(absl::ToDoubleMilliseconds(queued));
         return DoCreateEpisode(request, tenant, slot, response);
       });
 }
 
-grpc::ServerUnaryReactor* SimulatorService::Act(grpc::CallbackServerContext* context, const grpc::ByteBuffer* raw,
-                                                grpc::ByteBuffer* raw_response) {
+grpc::ServerUnaryReactor* SimulatorService::Act(grpc::CallbackServerContext* context,
+                                                const grpc::ByteBuffer* raw, grpc::ByteBuffer* raw_response) {
   return OnRenderThread<v1::ActRequest, v1::ActResponse>(
       Method::kAct, context, raw, raw_response,
-      [this](const v1::ActRequest& request, const std::string& tenant, v1::ActResponse* response, RenderSlot& slot,
-             absl::Duration queued) {
+      [this](const v1::ActRequest& request, const std::string& tenant, v1::ActResponse* response,
+             RenderSlot& slot, absl::Duration queued) {
         response->mutable_timing()->set_queue_ms(absl::ToDoubleMilliseconds(queued));
         return DoAct(request, tenant, slot, response);
       });

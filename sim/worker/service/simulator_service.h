@@ -30,7 +30,7 @@ namespace embert::sim_worker {
 struct SimServiceConfig {
   std::string alfred_root;
   int max_episodes = 64;
-  int idle_timeout_s = 600;  // default and maximum per-episode idle timeout
+  int idle_timeout_s = 600;     // default and maximum per-episode idle timeout
   int tenant_max_episodes = 0;  // most episodes one tenant holds; 0: max_episodes
   std::string state_dir;        // durable episodes (episode_journal.h); "" keeps them in memory only
 };
@@ -124,20 +124,26 @@ class SimulatorService final : public RawSimulatorService {
   absl::Status DoListTasks(const v1::ListTasksRequest& r, v1::ListTasksResponse* out);
   absl::Status DoCreateEpisode(const v1::CreateEpisodeRequest& r, const std::string& tenant, RenderSlot& slot,
                                v1::CreateEpisodeResponse* out);
-  absl::Status DoAct(const v1::ActRequest& r, const std::string& tenant, RenderSlot& slot, v1::ActResponse* out);
+  absl::Status DoAct(const v1::ActRequest& r, const std::string& tenant, RenderSlot& slot,
+                     v1::ActResponse* out);
+  // A retry of a CreateEpisode whose answer was lost: true, with the first
+  // answer in *out, when `r` proposes the id of `tenant`'s open episode, is
+  // the request that created it, and the episode has had no Act.
+  bool AnswerRetriedCreate(const v1::CreateEpisodeRequest& r, const std::string& tenant,
+                           v1::CreateEpisodeResponse* out);
   // Builds and registers an episode (under `id`, or a fresh one when empty)
   // with its first observation; the caller holds a reservation.
   absl::StatusOr<std::shared_ptr<EpisodeEntry>> OpenEpisode(const v1::CreateEpisodeRequest& r,
-                                                            sim::ReplayEpisode task, const std::string& tenant,
-                                                            const std::string& id, RenderSlot& slot,
-                                                            v1::CreateEpisodeResponse* out);
+                                                            sim::ReplayEpisode task,
+                                                            const std::string& tenant, const std::string& id,
+                                                            RenderSlot& slot, v1::CreateEpisodeResponse* out);
   // The task a CreateEpisode names; NOT_FOUND or INVALID_ARGUMENT naming it.
   absl::StatusOr<sim::ReplayEpisode> LoadTask(const v1::CreateEpisodeRequest& r);
   // Applies one action to `entry` (its mutex held) and observes; the answer is kept for a retry.
   absl::Status ApplyAct(EpisodeEntry& entry, const v1::ActRequest& r, RenderSlot& slot, v1::ActResponse* out)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(entry.mu);
-  absl::Status DoGetObservation(const v1::GetObservationRequest& r, const std::string& tenant, RenderSlot& slot,
-                                v1::Observation* out);
+  absl::Status DoGetObservation(const v1::GetObservationRequest& r, const std::string& tenant,
+                                RenderSlot& slot, v1::Observation* out);
   absl::Status DoGetExpertAction(const v1::GetExpertActionRequest& r, const std::string& tenant,
                                  v1::GetExpertActionResponse* out);
 

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "embert/rpc/quoted_value.h"
 
 namespace embert::sim_worker {
 
@@ -15,9 +16,7 @@ std::optional<sim::ActionType> FromProtoAction(v1::Action a) {
   return static_cast<sim::ActionType>(i - 1);
 }
 
-v1::Action ToProtoAction(sim::ActionType a) {
-  return static_cast<v1::Action>(static_cast<int>(a) + 1);
-}
+v1::Action ToProtoAction(sim::ActionType a) { return static_cast<v1::Action>(static_cast<int>(a) + 1); }
 
 absl::Status ValidateEpisodeId(const std::string& id) {
   if (id.empty()) return absl::InvalidArgumentError("episode_id is empty");
@@ -54,6 +53,12 @@ absl::Status ValidateListTasks(const v1::ListTasksRequest& r) {
 }
 
 absl::Status ValidateCreateEpisode(const v1::CreateEpisodeRequest& r, int server_idle_timeout_s) {
+  const std::string& id = r.episode_id();
+  // a proposed id is held to the form of the server's own
+  if (!id.empty() && (id.size() != 32 || id.find_first_not_of("0123456789abcdef") != std::string::npos)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("episode_id = ", rpc::QuotedValue(id), " is not 32 lower-case hex digits"));
+  }
   if (r.task().source_case() == v1::TaskRef::SOURCE_NOT_SET) {
     return absl::InvalidArgumentError("task is not set (task.alfred or task.generated)");
   }
@@ -63,13 +68,12 @@ absl::Status ValidateCreateEpisode(const v1::CreateEpisodeRequest& r, int server
         absl::StrCat("options.max_steps = ", o.max_steps(), " is above ", kMaxStepsLimit));
   }
   if (o.max_failures() > kMaxFailuresLimit) {
-    return absl::InvalidArgumentError(absl::StrCat("options.max_failures = ", o.max_failures(),
-                                                   " is above ", kMaxFailuresLimit));
+    return absl::InvalidArgumentError(
+        absl::StrCat("options.max_failures = ", o.max_failures(), " is above ", kMaxFailuresLimit));
   }
   if (o.idle_timeout_s() > static_cast<uint32_t>(server_idle_timeout_s)) {
     return absl::InvalidArgumentError(absl::StrCat("options.idle_timeout_s = ", o.idle_timeout_s(),
-                                                   " is above the server's ",
-                                                   server_idle_timeout_s));
+                                                   " is above the server's ", server_idle_timeout_s));
   }
   return absl::OkStatus();
 }
@@ -78,13 +82,13 @@ absl::StatusOr<CheckedAct> ValidateAct(const v1::ActRequest& r, int width, int h
   if (absl::Status s = ValidateEpisodeId(r.episode_id()); !s.ok()) return s;
   std::optional<sim::ActionType> type = FromProtoAction(r.action());
   if (!type) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("action = ", static_cast<int>(r.action()), " is not one of the 13 actions [1, ",
-                     sim::kNumActionTypes, "]"));
+    return absl::InvalidArgumentError(absl::StrCat("action = ", static_cast<int>(r.action()),
+                                                   " is not one of the 13 actions [1, ", sim::kNumActionTypes,
+                                                   "]"));
   }
   if (r.object_id().size() > kMaxObjectIdLength) {
-    return absl::InvalidArgumentError(absl::StrCat("object_id is ", r.object_id().size(),
-                                                   " bytes; the limit is ", kMaxObjectIdLength));
+    return absl::InvalidArgumentError(
+        absl::StrCat("object_id is ", r.object_id().size(), " bytes; the limit is ", kMaxObjectIdLength));
   }
   CheckedAct out;
   out.type = *type;

@@ -49,8 +49,8 @@ absl::StatusOr<std::shared_ptr<grpc::Channel>> MakeChannel(const std::string& ad
                                                            const ChannelOptions& options = {});
 
 // Waits until the channel is connected; UNAVAILABLE naming the address after `timeout`.
-absl::Status WaitConnected(const std::shared_ptr<grpc::Channel>& channel,
-                           const std::string& address, absl::Duration timeout);
+absl::Status WaitConnected(const std::shared_ptr<grpc::Channel>& channel, const std::string& address,
+                           absl::Duration timeout);
 
 // The daemons' own default addresses, so that `embertd &` and `embert-sim serve &`
 // started with no address flags are what the client reaches: $EMBERT_SERVER
@@ -70,12 +70,30 @@ struct RetryPolicy {
   absl::Duration budget = absl::Seconds(60);  // zero: no retries
 };
 
+// The request metadata that carries the id of the session (embertd) or the
+// episode (embert-sim) a call is about, so that a layer-7 balancer keeps all
+// of one session's calls on one replica (docs/api.md, "Session key").
+inline constexpr char kSessionKeyMetadata[] = "x-embert-session";
+
+// Adds `x-embert-session: id` to the call's metadata; nothing when `id` is empty.
+void SetSessionKey(grpc::ClientContext* ctx, const std::string& id);
+
+// For one attempt of a CreateSession or CreateEpisode: a fresh id (128 random
+// bits, 32 lower-case hex digits) into the request's *id, and as the call's
+// x-embert-session, so that a balancer places the creation on the replica the
+// later calls go to. Fresh each attempt: an id that hashes to a replica that
+// is down is not waited for, and a duplicate that a lost answer left behind
+// expires after its idle timeout.
+void ProposeSessionId(grpc::ClientContext* ctx, std::string* id);
+
 // Runs `call` with a fresh context whose deadline is `timeout` after each
 // attempt starts, retrying as `policy` says; `*retries` (when given) grows
-// by the attempts after the first. Only for calls that are safe to repeat
-// (Step and Act with their index, reads, creations whose duplicate expires).
+// by the attempts after the first; every attempt carries `session_key`
+// (SetSessionKey). Only for calls that are safe to repeat (Step and Act with
+// their index, reads, creations that propose a fresh id each attempt).
 grpc::Status CallWithRetries(const RetryPolicy& policy, absl::Duration timeout,
-                             const std::function<grpc::Status(grpc::ClientContext*)>& call, int* retries = nullptr);
+                             const std::function<grpc::Status(grpc::ClientContext*)>& call,
+                             int* retries = nullptr, const std::string& session_key = "");
 
 // grpc::Status -> absl::Status, code for code.
 absl::Status FromGrpcStatus(const grpc::Status& status);

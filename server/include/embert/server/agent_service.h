@@ -103,6 +103,12 @@ class AgentService final : public RawAgentService {
   }
   absl::Status DoCreateSession(const v1::CreateSessionRequest& request, const std::string& tenant,
                                v1::CreateSessionResponse* response);
+  // A retry of a CreateSession whose answer was lost: true, with the first
+  // answer in *response, when `request` proposes the id of `tenant`'s open
+  // session, asks for the same goal, instructions and options, and the
+  // session has taken no step.
+  bool AnswerRetriedCreate(const v1::CreateSessionRequest& request, const std::string& tenant,
+                           v1::CreateSessionResponse* response);
   // The policy a CreateSession asks for; INVALID_ARGUMENT naming what the server refuses.
   absl::StatusOr<std::shared_ptr<const policy::StepPolicy>> SessionPolicy(
       const v1::SessionOptions& options) const;

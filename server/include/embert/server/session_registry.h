@@ -27,7 +27,7 @@ struct SessionEntry {
   std::string id;
   std::string tenant;  // who created it (rpc/auth.h); "" without tokens
   std::string goal;
-  std::vector<std::string> instructions;  // as the model uses them, "stop." included
+  std::vector<std::string> instructions;             // as the model uses them, "stop." included
   std::shared_ptr<const policy::StepPolicy> policy;  // the session's rules (its preset and overrides)
   v1::SessionOptions options;                        // as created: what rebuilds `policy` at a restore
   absl::Duration idle_timeout;
@@ -41,7 +41,7 @@ struct SessionEntry {
 
   // guarded by the registry's mutex
   absl::Time last_used;
-  int pending = 0;            // steps acquired and not yet released
+  int pending = 0;  // steps acquired and not yet released
   int64_t accounted_bytes = 0;
 };
 
@@ -54,6 +54,7 @@ struct NewSessionSpec {
   v1::SessionOptions options;
   absl::Duration idle_timeout;
   std::string tenant;
+  std::string id;  // the client's proposal (CreateSessionRequest.session_id); empty: a fresh one
 };
 
 // What one tenant holds (SessionRegistry::Usage).
@@ -70,14 +71,16 @@ class SessionRegistry {
   struct Limits {
     int max_sessions = 1024;
     int64_t max_bytes = int64_t{16} << 30;
-    int tenant_max_sessions = 0;       // per tenant; 0: max_sessions
-    int64_t tenant_max_bytes = 0;      // per tenant; 0: max_bytes
+    int tenant_max_sessions = 0;   // per tenant; 0: max_sessions
+    int64_t tenant_max_bytes = 0;  // per tenant; 0: max_bytes
   };
   using Clock = std::function<absl::Time()>;
 
-  explicit SessionRegistry(Limits limits, Clock clock = [] { return absl::Now(); });
+  explicit SessionRegistry(
+      Limits limits, Clock clock = [] { return absl::Now(); });
 
-  // Registers spec.tenant's session under a fresh 128-bit random id.
+  // Registers spec.tenant's session under spec.id, or a fresh 128-bit random
+  // id when that is empty; ALREADY_EXISTS when spec.id is open already.
   // RESOURCE_EXHAUSTED, naming the limit, if the session count or the byte
   // total, the server's or the tenant's, would pass its limit; a new session
   // is charged at least the largest size a stepped session has reached, so

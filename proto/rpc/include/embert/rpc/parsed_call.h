@@ -32,6 +32,19 @@
 
 namespace embert::rpc {
 
+// The request metadata that carries the id of the session (embertd) or the
+// episode (embert-sim) a call is about, so that a layer-7 balancer can hash
+// on it and keep every call of one session on one replica (docs/api.md,
+// "Session key").
+inline constexpr char kSessionKeyMetadata[] = "x-embert-session";
+
+// Checks the call's x-embert-session against the request: OK when the
+// metadata is absent or the request has no string field `session_id` or
+// `episode_id`; else INVALID_ARGUMENT unless it appears once and equals that
+// field ("x-embert-session = "A" but session_id = "B"").
+absl::Status CheckSessionKey(const grpc::ServerContextBase& context,
+                             const google::protobuf::Message& request);
+
 // Parses `raw` into `message`. INVALID_ARGUMENT when it does not parse:
 // "the request (N bytes) does not parse as embert.v1.StepRequest: <reason>",
 // the reason being protobuf's log line of the failure (e.g. a string field
@@ -79,8 +92,8 @@ class ParsedCall final : public CallState {
 // Opens a call through `gate` with a ParsedCall the reactor owns (*call),
 // authenticates it (CallGate::Authenticate: the tenant goes to the call) and
 // parses its request: *admitted is the gate's UNAVAILABLE, UNAUTHENTICATED,
-// Parse's INVALID_ARGUMENT, or OK. A request is not parsed before its caller
-// is known.
+// Parse's or CheckSessionKey's INVALID_ARGUMENT, or OK. A request is not
+// parsed before its caller is known.
 template <typename Request, typename Response>
 grpc::ServerUnaryReactor* OpenParsedCall(CallGate& gate, const grpc::CallbackServerContext* context,
                                          const grpc::ByteBuffer* raw_request, grpc::ByteBuffer* raw_response,
@@ -96,6 +109,7 @@ grpc::ServerUnaryReactor* OpenParsedCall(CallGate& gate, const grpc::CallbackSer
   }
   (*call)->set_tenant(*std::move(tenant));
   *admitted = (*call)->Parse(*raw_request);
+  if (admitted->ok()) *admitted = CheckSessionKey(*context, (*call)->request());
   return reactor;
 }
 
