@@ -4,6 +4,7 @@
 // replica killed with SIGKILL and started again on its port and state_dir
 // takes its sessions back, which carry on through the client's retries, while
 // the sessions of the other replicas never retry a call. About 10 s.
+#include <fcntl.h>
 #include <netinet/in.h>
 #include <signal.h>
 #include <sys/prctl.h>
@@ -106,6 +107,7 @@ struct Session {
   std::string id;
   int steps = 0;
   int retries = 0;
+  absl::Duration slowest;  // the longest Step call, its retries included
   v1::Action last_action = v1::ACTION_UNSPECIFIED;
   std::string error;
 };
@@ -150,9 +152,11 @@ void StepSession(v1::Agent::Stub* stub, const client::PanoramaShape& shape, int 
       req.mutable_last_action_result()->set_success(true);
     }
     v1::StepResponse out;
+    const absl::Time t0 = absl::Now();
     grpc::Status st = client::CallWithRetries(
         Policy(), absl::Seconds(10), [&](grpc::ClientContext* ctx) { return stub->Step(ctx, req, &out); },
         &s->retries, s->id);
+    s->slowest = std::max(s->slowest, absl::Now() - t0);
     if (!st.ok()) {
       s->error = absl::StrCat("Step ", s->steps, ": ", st.error_message());
       return;
@@ -300,6 +304,7 @@ TEST_F(ReplicasTest, SessionsStayOnTheirReplicaAndSurviveItsLoss) {
   for (std::thread& t : threads) t.join();
 
   int victim_retries = 0;
+  absl::Duration victim_wait, others_wait;
   for (int k = 0; k < kSessions; ++k) {
     const Session& s = sessions[static_cast<size_t>(k)];
     EXPECT_EQ(s.error, "") << "session " << k << " on replica " << holder[static_cast<size_t>(k)];
@@ -307,16 +312,24 @@ TEST_F(ReplicasTest, SessionsStayOnTheirReplicaAndSurviveItsLoss) {
     EXPECT_EQ(Holder(s), holder[static_cast<size_t>(k)]) << "session " << k << " moved";
     if (holder[static_cast<size_t>(k)] == victim) {
       victim_retries += s.retries;
+      victim_wait = std::max(victim_wait, s.slowest);
     } else {
+      others_wait = std::max(others_wait, s.slowest);
       EXPECT_EQ(s.retries, 0) << "session " << k << " of live replica " << holder[static_cast<size_t>(k)]
                               << " saw an error";
     }
   }
-  EXPECT_GT(victim_retries, 0) << "the victim's sessions never met its absence";
+  // the balancer's retries (conn-failure, empty-response) or the client's rode through the outage
+  EXPECT_TRUE(victim_retries > 0 || victim_wait > absl::Milliseconds(300))
+      << "the victim's sessions never met its absence";
   const v1::ServerStats restarted = Stats(direct_[static_cast<size_t>(victim)].get());
   EXPECT_EQ(restarted.sessions_restored(), static_cast<uint64_t>(held[static_cast<size_t>(victim)]));
-  std::printf("replica %d (%d sessions) down for %.2f s; its sessions retried %d calls\n", victim,
-              held[static_cast<size_t>(victim)], absl::ToDoubleSeconds(down), victim_retries);
+  std::printf(
+      "replica %d (%d sessions) down for %.2f s; its sessions retried %d calls, their slowest Step took %.2f "
+      "s; "
+      "the other sessions' slowest %.3f s\n",
+      victim, held[static_cast<size_t>(victim)], absl::ToDoubleSeconds(down), victim_retries,
+      absl::ToDoubleSeconds(victim_wait), absl::ToDoubleSeconds(others_wait));
 }
 
 }  // namespace

@@ -68,12 +68,10 @@ TEST(Validate, CreateEpisodeLimits) {
   r.mutable_task()->set_alfred(kLookAt);
   EXPECT_TRUE(ValidateCreateEpisode(r, 600).ok());
   r.mutable_options()->set_max_steps(1001);
-  EXPECT_NE(ValidateCreateEpisode(r, 600).message().find("options.max_steps = 1001"),
-            std::string::npos);
+  EXPECT_NE(ValidateCreateEpisode(r, 600).message().find("options.max_steps = 1001"), std::string::npos);
   r.mutable_options()->set_max_steps(0);
   r.mutable_options()->set_idle_timeout_s(601);
-  EXPECT_NE(ValidateCreateEpisode(r, 600).message().find("options.idle_timeout_s"),
-            std::string::npos);
+  EXPECT_NE(ValidateCreateEpisode(r, 600).message().find("options.idle_timeout_s"), std::string::npos);
 }
 
 TEST(TaskRef, RefusesEscapes) {
@@ -118,14 +116,13 @@ TEST(TaskCatalog, ListsAndLoadsAlfred) {
   ASSERT_TRUE(all.ok()) << all.status();
   EXPECT_EQ(total, static_cast<int>(all->size()));
   EXPECT_GT(total, 200);
-  EXPECT_TRUE(std::is_sorted(all->begin(), all->end(),
-                             [](const auto& a, const auto& b) { return a.ref < b.ref; }));
+  EXPECT_TRUE(
+      std::is_sorted(all->begin(), all->end(), [](const auto& a, const auto& b) { return a.ref < b.ref; }));
   auto page = catalog.List("valid_seen", "pick_heat_then_place_in_recep", 2, 3, &total);
   ASSERT_TRUE(page.ok());
   EXPECT_EQ(page->size(), 3u);
   for (const auto& t : *page) EXPECT_EQ(t.task_type, "pick_heat_then_place_in_recep");
-  EXPECT_EQ(catalog.List("no_such_split", "", 0, 0, &total).status().code(),
-            absl::StatusCode::kNotFound);
+  EXPECT_EQ(catalog.List("no_such_split", "", 0, 0, &total).status().code(), absl::StatusCode::kNotFound);
 
   auto ep = catalog.Load(kLookAt, 1);
   ASSERT_TRUE(ep.ok()) << ep.status();
@@ -205,9 +202,9 @@ TEST(EpisodeRegistry, CapacityExpiryAndNotFound) {
     return std::move(*Episode::Create(std::move(*task), {}));
   };
   ASSERT_TRUE(registry.Reserve("").ok());
-  auto a = registry.Add("", make(), absl::Seconds(10), false);
+  auto a = registry.Add("", make(), absl::Seconds(10), false).value();
   ASSERT_TRUE(registry.Reserve("").ok());
-  auto b = registry.Add("", make(), absl::Seconds(100), false);
+  auto b = registry.Add("", make(), absl::Seconds(100), false).value();
   auto full = registry.Reserve("");
   EXPECT_EQ(full.code(), absl::StatusCode::kResourceExhausted);
   EXPECT_NE(full.message().find("max_episodes = 2"), std::string::npos);
@@ -228,6 +225,11 @@ TEST(EpisodeRegistry, CapacityExpiryAndNotFound) {
   EXPECT_EQ(gone.status().code(), absl::StatusCode::kNotFound);
   EXPECT_NE(gone.status().message().find("expired"), std::string::npos);
   EXPECT_EQ(registry.Acquire("0123", "").status().code(), absl::StatusCode::kNotFound);
+  // an id that is open already is refused, and the reservation stays for the caller to give back
+  auto taken = registry.Add("", make(), absl::Seconds(100), false, b->id);
+  EXPECT_EQ(taken.status().code(), absl::StatusCode::kAlreadyExists);
+  EXPECT_EQ(registry.Reserve("").code(), absl::StatusCode::kResourceExhausted);
+  registry.Unreserve("");
   EXPECT_TRUE(registry.Remove(b->id, "").ok());
   EXPECT_EQ(registry.size(), 0);
 }
@@ -617,6 +619,49 @@ TEST_F(SimServerTest, GeneratedTasks) {
   grpc::Status bad = stub_->CreateEpisode(&c2, cr, &ep);
   EXPECT_EQ(bad.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_NE(bad.error_message().find("task.generated.split"), std::string::npos);
+}
+
+// x-embert-session against the episode id, and CreateEpisode with the id the client proposes:
+// taken, a retry answered as the first until the first Act, another request refused
+TEST_F(SimServerTest, SessionKeyAndProposedEpisodeIds) {
+  const std::string id = "00112233445566778899aabbccddeeff";
+  auto call = [&](auto method, const auto& request, auto* response, const std::string& key) {
+    grpc::ClientContext ctx;
+    if (!key.empty()) ctx.AddMetadata("x-embert-session", key);
+    return (stub_.get()->*method)(&ctx, request, response);
+  };
+  v1::CreateEpisodeRequest cr;
+  cr.mutable_task()->mutable_generated()->set_split("valid_seen");
+  cr.mutable_task()->mutable_generated()->set_seed(3);
+  cr.set_episode_id(id);
+  v1::CreateEpisodeResponse first, again;
+  ASSERT_TRUE(call(&v1::Simulator::Stub::CreateEpisode, cr, &first, id).ok());
+  EXPECT_EQ(first.episode_id(), id);
+  ASSERT_TRUE(call(&v1::Simulator::Stub::CreateEpisode, cr, &again, id).ok());
+  EXPECT_EQ(again.SerializeAsString(), first.SerializeAsString());
+  v1::CreateEpisodeRequest other = cr;
+  other.set_include_frames(true);
+  grpc::Status s = call(&v1::Simulator::Stub::CreateEpisode, other, &again, id);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::ALREADY_EXISTS) << s.error_message();
+  // the key must be the body's
+  v1::ActRequest act;
+  act.set_episode_id(id);
+  act.set_action(v1::ACTION_ROTATE_LEFT);
+  act.set_step(0);
+  v1::ActResponse acted;
+  s = call(&v1::Simulator::Stub::Act, act, &acted, "ffffffffffffffffffffffffffffffff");
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(s.error_message(),
+            absl::StrCat("x-embert-session = \"ffffffffffffffffffffffffffffffff\" but episode_id = \"", id,
+                         "\"; they must be equal (docs/api.md, \"Session key\")"));
+  ASSERT_TRUE(call(&v1::Simulator::Stub::Act, act, &acted, id).ok());
+  // after an Act the episode has moved on: the same request is no retry any more
+  s = call(&v1::Simulator::Stub::CreateEpisode, cr, &again, id);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::ALREADY_EXISTS);
+  cr.set_episode_id("not-hex");
+  s = call(&v1::Simulator::Stub::CreateEpisode, cr, &again, "");
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(s.error_message(), "episode_id = \"not-hex\" is not 32 lower-case hex digits");
 }
 
 // Turned away from the plan's start and walked off, the agent gets the way back from
