@@ -177,24 +177,24 @@ absl::StatusOr<EvalShard> ParseEvalShard(const std::string& text) {
   return s;
 }
 
+nlohmann::json EpisodeOutcomeJson(const EpisodeRunResult& r) {
+  return {{"task", r.task},           {"annotation", r.annotation},
+          {"task_type", r.task_type}, {"success", r.success},
+          {"gc_met", r.gc_met},       {"gc_total", r.gc_total},
+          {"steps", r.steps},         {"expert_steps", r.expert_steps},
+          {"failures", r.failures},   {"end_reason", r.end_reason}};
+}
+
 nlohmann::json EpisodeJson(int task_index, const EpisodeRunResult& r) {
-  return {{"task_index", task_index},
-          {"task", r.task},
-          {"annotation", r.annotation},
-          {"task_type", r.task_type},
-          {"success", r.success},
-          {"gc_met", r.gc_met},
-          {"gc_total", r.gc_total},
-          {"steps", r.steps},
-          {"expert_steps", r.expert_steps},
-          {"failures", r.failures},
-          {"end_reason", r.end_reason},
-          {"plw_success", r.plw_success},
-          {"plw_gc", r.plw_gc},
-          {"acts", r.acts},
-          {"revisions", r.revisions},
-          {"revision_details", r.revision_details},
-          {"failed_actions", r.failed_actions}};
+  nlohmann::json j = EpisodeOutcomeJson(r);
+  j.update({{"task_index", task_index},
+            {"plw_success", r.plw_success},
+            {"plw_gc", r.plw_gc},
+            {"acts", r.acts},
+            {"revisions", r.revisions},
+            {"revision_details", r.revision_details},
+            {"failed_actions", r.failed_actions}});
+  return j;
 }
 
 nlohmann::json EpisodeErrorJson(int task_index, const std::string& task, int annotation,

@@ -7,6 +7,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_replace.h"
+#include "embert/client/eval_report.h"
 #include "nlohmann/json.hpp"
 #include "opencv2/imgcodecs.hpp"
 #include "opencv2/imgproc.hpp"
@@ -15,8 +16,8 @@
 namespace embert::client {
 namespace {
 
-constexpr int kPanel = 300;     // front view and map are 300x300
-constexpr int kTextRows = 84;   // caption band under them
+constexpr int kPanel = 300;    // front view and map are 300x300
+constexpr int kTextRows = 84;  // caption band under them
 constexpr double kFps = 2.0;
 
 cv::Mat DecodeOr(const std::string& png, const cv::Scalar& fill) {
@@ -43,8 +44,7 @@ cv::Mat ComposeFrame(const EpisodeRunResult& r, const StepRecord& s) {
   if (s.view == 0 && s.box[2] > s.box[0]) {
     const cv::Scalar colour = s.success ? cv::Scalar(60, 220, 60) : cv::Scalar(40, 40, 230);
     cv::rectangle(front, cv::Point(static_cast<int>(s.box[0]), static_cast<int>(s.box[1])),
-                  cv::Point(static_cast<int>(s.box[2]) - 1, static_cast<int>(s.box[3]) - 1), colour,
-                  2);
+                  cv::Point(static_cast<int>(s.box[2]) - 1, static_cast<int>(s.box[3]) - 1), colour, 2);
   }
   front.copyTo(frame(cv::Rect(0, 0, kPanel, kPanel)));
   DecodeOr(s.top_down_png, cv::Scalar(40, 40, 40)).copyTo(frame(cv::Rect(kPanel, 0, kPanel, kPanel)));
@@ -58,8 +58,7 @@ cv::Mat ComposeFrame(const EpisodeRunResult& r, const StepRecord& s) {
       s.instruction.empty() && s.instruction_index < static_cast<int>(r.instructions.size())
           ? r.instructions[static_cast<size_t>(s.instruction_index)]
           : s.instruction;
-  PutLine(frame, absl::StrCat("[", s.instruction_index, "] ", instr), kPanel + 56,
-          cv::Scalar(200, 220, 120));
+  PutLine(frame, absl::StrCat("[", s.instruction_index, "] ", instr), kPanel + 56, cv::Scalar(200, 220, 120));
   PutLine(frame, absl::StrCat("goal: ", r.goal), kPanel + 76, cv::Scalar(170, 170, 170));
   return frame;
 }
@@ -90,20 +89,8 @@ std::string TrajectoryJson(const EpisodeRunResult& r, const std::string& agent) 
                      {"failure", s.failure},
                      {"target", s.target}});
   }
-  nlohmann::json j = {{"task", r.task},
-                      {"annotation", r.annotation},
-                      {"agent", agent},
-                      {"task_type", r.task_type},
-                      {"goal", r.goal},
-                      {"instructions", r.instructions},
-                      {"success", r.success},
-                      {"gc_met", r.gc_met},
-                      {"gc_total", r.gc_total},
-                      {"steps", r.steps},
-                      {"expert_steps", r.expert_steps},
-                      {"failures", r.failures},
-                      {"end_reason", r.end_reason},
-                      {"trajectory", steps}};
+  nlohmann::json j = EpisodeOutcomeJson(r);
+  j.update({{"agent", agent}, {"goal", r.goal}, {"instructions", r.instructions}, {"trajectory", steps}});
   return j.dump(2);
 }
 

@@ -50,6 +50,11 @@ struct EvalRun {
   int jobs = 0;
 };
 
+// What an episode came to: task, annotation, task_type, success, gc_met,
+// gc_total, steps, expert_steps, failures, end_reason (also the head of a
+// recording's trajectory.json).
+nlohmann::json EpisodeOutcomeJson(const EpisodeRunResult& r);
+
 // The episodes_detail entry of a finished episode, or of one that failed.
 nlohmann::json EpisodeJson(int task_index, const EpisodeRunResult& r);
 nlohmann::json EpisodeErrorJson(int task_index, const std::string& task, int annotation,
