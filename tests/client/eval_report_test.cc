@@ -8,13 +8,15 @@
 #include <utility>
 #include <vector>
 
+#include "absl/strings/str_cat.h"
+
 namespace embert::client {
 namespace {
 
 // task t, annotation a: a made-up outcome that differs from task to task
 EpisodeRunResult Outcome(int t, int a) {
   EpisodeRunResult r;
-  r.task = "valid_seen/task-" + std::to_string(t);
+  r.task = absl::StrCat("valid_seen/task-", t);
   r.annotation = a;
   r.task_type = t % 2 == 0 ? "pick_and_place_simple" : "look_at_obj_in_light";
   r.success = (t + a) % 3 == 0;
@@ -37,7 +39,7 @@ EpisodeRunResult Outcome(int t, int a) {
 }
 
 // the run over tasks 0..tasks-1 (two annotations each) that shard `shard` holds; task 3 failed
-EvalRun Run(EvalShard shard, int tasks = 5) {
+EvalRun ShardRun(EvalShard shard, int tasks = 5) {
   EvalRun run;
   run.settings = {{"split", "valid_seen"},
                   {"agent", "model"},
@@ -86,7 +88,7 @@ TEST(ParseEvalShard, TakesIOverNWithinBounds) {
 }
 
 TEST(EvalJson, SumsTheEpisodes) {
-  const nlohmann::json j = EvalJson(Run({0, 1}));
+  const nlohmann::json j = EvalJson(ShardRun({0, 1}));
   EXPECT_EQ(j["tasks"], 5);
   EXPECT_EQ(j["episodes"], 9);
   EXPECT_EQ(j["errors"], 1);
@@ -99,12 +101,12 @@ TEST(EvalJson, SumsTheEpisodes) {
 }
 
 TEST(MergeEvalRuns, ShardsMergeIntoTheWholeRun) {
-  nlohmann::json whole = EvalJson(Run({0, 1}));
+  nlohmann::json whole = EvalJson(ShardRun({0, 1}));
   std::vector<std::pair<std::string, EvalRun>> shards;
   for (int i : {2, 0, 1}) {
-    auto run = RoundTrip(Run({i, 3}), "s" + std::to_string(i) + ".json");
+    auto run = RoundTrip(ShardRun({i, 3}), absl::StrCat("s", i, ".json"));
     ASSERT_TRUE(run.ok()) << run.status();
-    shards.emplace_back("s" + std::to_string(i) + ".json", *run);
+    shards.emplace_back(absl::StrCat("s", i, ".json"), *run);
   }
   auto merged = MergeEvalRuns(shards);
   ASSERT_TRUE(merged.ok()) << merged.status();
@@ -125,35 +127,36 @@ TEST(MergeEvalRuns, ShardsMergeIntoTheWholeRun) {
 TEST(MergeEvalRuns, RefusesWhatIsNotOneEvaluation) {
   auto merge = [](std::vector<EvalRun> runs) {
     std::vector<std::pair<std::string, EvalRun>> shards;
-    for (size_t i = 0; i < runs.size(); ++i) shards.emplace_back("f" + std::to_string(i), runs[i]);
+    for (size_t i = 0; i < runs.size(); ++i) shards.emplace_back(absl::StrCat("f", i), runs[i]);
     return MergeEvalRuns(shards).status();
   };
-  EXPECT_EQ(merge({Run({0, 2})}).message(), "f0 is shard 0/2: 2 files make the evaluation, 1 given");
-  EXPECT_EQ(merge({Run({0, 2}), Run({0, 2})}).message(), "f1 and f0 are both shard 0/2");
-  EXPECT_EQ(merge({Run({0, 2}), Run({1, 2}, 6)}).message(),
+  EXPECT_EQ(merge({ShardRun({0, 2})}).message(), "f0 is shard 0/2: 2 files make the evaluation, 1 given");
+  EXPECT_EQ(merge({ShardRun({0, 2}), ShardRun({0, 2})}).message(), "f1 and f0 are both shard 0/2");
+  EXPECT_EQ(merge({ShardRun({0, 2}), ShardRun({1, 2}, 6)}).message(),
             "f1 is shard 1/2 of 6 tasks but f0 is of 2 shards of 5 tasks");
-  EvalRun other = Run({1, 2});
+  EvalRun other = ShardRun({1, 2});
   other.settings["policy"] = "guided";
-  EXPECT_EQ(merge({Run({0, 2}), other}).message(),
+  EXPECT_EQ(merge({ShardRun({0, 2}), other}).message(),
             "f1: policy = \"guided\" but f0 has \"embert\"; shards of one evaluation share their settings");
-  EvalRun lacking = Run({1, 2});
+  EvalRun lacking = ShardRun({1, 2});
   lacking.episodes.erase(lacking.episodes.begin());  // task 1, annotation 0; annotation 1 stays
-  EXPECT_TRUE(merge({Run({0, 2}), lacking}).ok());
+  EXPECT_TRUE(merge({ShardRun({0, 2}), lacking}).ok());
   lacking.episodes.erase(lacking.episodes.begin());
-  EXPECT_EQ(merge({Run({0, 2}), lacking}).message(), "f1 (shard 1/2) lacks task_index 1 of the 5 selected");
-  EvalRun foreign = Run({1, 2});
+  EXPECT_EQ(merge({ShardRun({0, 2}), lacking}).message(),
+            "f1 (shard 1/2) lacks task_index 1 of the 5 selected");
+  EvalRun foreign = ShardRun({1, 2});
   foreign.episodes.push_back(EpisodeJson(2, Outcome(2, 0)));
-  EXPECT_EQ(merge({Run({0, 2}), foreign}).message(),
+  EXPECT_EQ(merge({ShardRun({0, 2}), foreign}).message(),
             "f1 (shard 1/2) holds task_index 2, which is not its shard's");
   EXPECT_EQ(merge({}).message(), "no eval JSON to merge");
 }
 
 TEST(EvalRunFromJson, NamesTheFileAndTheField) {
-  nlohmann::json j = EvalJson(Run({0, 1}));
+  nlohmann::json j = EvalJson(ShardRun({0, 1}));
   j.erase("selected_tasks");
   EXPECT_EQ(EvalRunFromJson(j, "a.json").status().message(),
             "a.json: selected_tasks is missing or not an integer");
-  j = EvalJson(Run({0, 1}));
+  j = EvalJson(ShardRun({0, 1}));
   j["episodes_detail"][0].erase("task_index");
   EXPECT_EQ(EvalRunFromJson(j, "a.json").status().message(),
             "a.json: episodes_detail[]: task_index is missing or not an integer");

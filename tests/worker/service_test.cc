@@ -226,6 +226,7 @@ TEST(EpisodeRegistry, CapacityExpiryAndNotFound) {
   EXPECT_NE(gone.status().message().find("expired"), std::string::npos);
   EXPECT_EQ(registry.Acquire("0123", "").status().code(), absl::StatusCode::kNotFound);
   // an id that is open already is refused, and the reservation stays for the caller to give back
+  ASSERT_TRUE(registry.Reserve("").ok());
   auto taken = registry.Add("", make(), absl::Seconds(100), false, b->id);
   EXPECT_EQ(taken.status().code(), absl::StatusCode::kAlreadyExists);
   EXPECT_EQ(registry.Reserve("").code(), absl::StatusCode::kResourceExhausted);
