@@ -14,6 +14,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <fstream>
 #include <map>
 #include <random>
@@ -174,6 +175,8 @@ class ReplicasTest : public ::testing::Test {
     ASSERT_TRUE(model.ok()) << model.status();
     model_ = *model;
     dir_ = server::testing::FreshDir("replicas");
+    ASSERT_EQ(std::system("command -v haproxy > /dev/null"), 0)
+        << "haproxy is not installed (scripts/setup installs it)";
     std::map<std::string, std::string> env = {{"EMBERT_LB_AGENT", absl::StrCat("127.0.0.1:", FreePort())},
                                               {"EMBERT_LB_SIM", absl::StrCat("127.0.0.1:", FreePort())}};
     for (int i = 0; i < kReplicas; ++i) {
