@@ -39,6 +39,7 @@ struct Cleanup {
     if (!episode_id.empty()) {
       grpc::ClientContext ctx;
       SetDeadline(&ctx, absl::Seconds(5));
+      SetSessionKey(&ctx, episode_id);
       v1::CloseEpisodeRequest r;
       r.set_episode_id(episode_id);
       v1::CloseEpisodeResponse out;
@@ -47,6 +48,7 @@ struct Cleanup {
     if (!session_id.empty() && ep.agent != nullptr) {
       grpc::ClientContext ctx;
       SetDeadline(&ctx, absl::Seconds(5));
+      SetSessionKey(&ctx, session_id);
       v1::CloseSessionRequest r;
       r.set_session_id(session_id);
       v1::CloseSessionResponse out;
@@ -135,10 +137,12 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
   v1::CreateEpisodeResponse episode;
   {
     absl::Time t0 = absl::Now();
-    // a duplicate created by a retry is never used and expires
     grpc::Status s = CallWithRetries(
         ep.retry, ep.rpc_timeout,
-        [&](grpc::ClientContext* ctx) { return ep.sim->CreateEpisode(ctx, create, &episode); },
+        [&](grpc::ClientContext* ctx) {
+          ProposeSessionId(ctx, create.mutable_episode_id());
+          return ep.sim->CreateEpisode(ctx, create, &episode);
+        },
         &result.retries);
     result.time.sim_call_ms += absl::ToDoubleMilliseconds(absl::Now() - t0);
     if (!s.ok()) return Named("embert-sim", s);
@@ -162,7 +166,11 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
     absl::Time t0 = absl::Now();
     grpc::Status s = CallWithRetries(
         ep.retry, ep.rpc_timeout,
-        [&](grpc::ClientContext* ctx) { return ep.agent->CreateSession(ctx, r, &session); }, &result.retries);
+        [&](grpc::ClientContext* ctx) {
+          ProposeSessionId(ctx, r.mutable_session_id());
+          return ep.agent->CreateSession(ctx, r, &session);
+        },
+        &result.retries);
     result.time.agent_call_ms += absl::ToDoubleMilliseconds(absl::Now() - t0);
     if (!s.ok()) return Named("embertd", s);
     cleanup.session_id = session.session_id();
@@ -200,7 +208,7 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
       absl::Time t0 = absl::Now();
       grpc::Status s = CallWithRetries(
           ep.retry, ep.rpc_timeout, [&](grpc::ClientContext* ctx) { return ep.agent->Step(ctx, step, &out); },
-          &result.retries);
+          &result.retries, cleanup.session_id);
       result.time.agent_call_ms += absl::ToDoubleMilliseconds(absl::Now() - t0);
       if (!s.ok()) return Named("embertd", s);
       const v1::StepTiming& t = out.timing();
@@ -245,7 +253,8 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
       absl::Time t0 = absl::Now();
       grpc::Status s = CallWithRetries(
           ep.retry, ep.rpc_timeout,
-          [&](grpc::ClientContext* ctx) { return ep.sim->GetExpertAction(ctx, r, &out); }, &result.retries);
+          [&](grpc::ClientContext* ctx) { return ep.sim->GetExpertAction(ctx, r, &out); }, &result.retries,
+          cleanup.episode_id);
       result.time.sim_call_ms += absl::ToDoubleMilliseconds(absl::Now() - t0);
       if (!s.ok()) return Named("embert-sim", s);
       req.set_action(out.action());
@@ -283,7 +292,7 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
             act.Clear();
             return ep.sim->Act(ctx, req, &act);
           },
-          &result.retries);
+          &result.retries, cleanup.episode_id);
       result.time.sim_call_ms += absl::ToDoubleMilliseconds(absl::Now() - t0);
       if (!s.ok()) return Named("embert-sim", s);
     }

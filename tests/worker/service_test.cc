@@ -202,9 +202,9 @@ TEST(EpisodeRegistry, CapacityExpiryAndNotFound) {
     return std::move(*Episode::Create(std::move(*task), {}));
   };
   ASSERT_TRUE(registry.Reserve("").ok());
-  auto a = registry.Add("", make(), absl::Seconds(10), false);
+  auto a = registry.Add("", make(), absl::Seconds(10), false).value();
   ASSERT_TRUE(registry.Reserve("").ok());
-  auto b = registry.Add("", make(), absl::Seconds(100), false);
+  auto b = registry.Add("", make(), absl::Seconds(100), false).value();
   auto full = registry.Reserve("");
   EXPECT_EQ(full.code(), absl::StatusCode::kResourceExhausted);
   EXPECT_NE(full.message().find("max_episodes = 2"), std::string::npos);
@@ -225,6 +225,12 @@ TEST(EpisodeRegistry, CapacityExpiryAndNotFound) {
   EXPECT_EQ(gone.status().code(), absl::StatusCode::kNotFound);
   EXPECT_NE(gone.status().message().find("expired"), std::string::npos);
   EXPECT_EQ(registry.Acquire("0123", "").status().code(), absl::StatusCode::kNotFound);
+  // an id that is open already is refused, and the reservation stays for the caller to give back
+  ASSERT_TRUE(registry.Reserve("").ok());
+  auto taken = registry.Add("", make(), absl::Seconds(100), false, b->id);
+  EXPECT_EQ(taken.status().code(), absl::StatusCode::kAlreadyExists);
+  EXPECT_EQ(registry.Reserve("").code(), absl::StatusCode::kResourceExhausted);
+  registry.Unreserve("");
   EXPECT_TRUE(registry.Remove(b->id, "").ok());
   EXPECT_EQ(registry.size(), 0);
 }
@@ -658,6 +664,49 @@ TEST_F(SimServerTest, GeneratedTasks) {
   grpc::Status bad = stub_->CreateEpisode(&c2, cr, &ep);
   EXPECT_EQ(bad.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_NE(bad.error_message().find("task.generated.split"), std::string::npos);
+}
+
+// x-embert-session against the episode id, and CreateEpisode with the id the client proposes:
+// taken, a retry answered as the first until the first Act, another request refused
+TEST_F(SimServerTest, SessionKeyAndProposedEpisodeIds) {
+  const std::string id = "00112233445566778899aabbccddeeff";
+  auto call = [&](auto method, const auto& request, auto* response, const std::string& key) {
+    grpc::ClientContext ctx;
+    if (!key.empty()) ctx.AddMetadata("x-embert-session", key);
+    return (stub_.get()->*method)(&ctx, request, response);
+  };
+  v1::CreateEpisodeRequest cr;
+  cr.mutable_task()->mutable_generated()->set_split("valid_seen");
+  cr.mutable_task()->mutable_generated()->set_seed(3);
+  cr.set_episode_id(id);
+  v1::CreateEpisodeResponse first, again;
+  ASSERT_TRUE(call(&v1::Simulator::Stub::CreateEpisode, cr, &first, id).ok());
+  EXPECT_EQ(first.episode_id(), id);
+  ASSERT_TRUE(call(&v1::Simulator::Stub::CreateEpisode, cr, &again, id).ok());
+  EXPECT_EQ(again.SerializeAsString(), first.SerializeAsString());
+  v1::CreateEpisodeRequest other = cr;
+  other.set_include_frames(true);
+  grpc::Status s = call(&v1::Simulator::Stub::CreateEpisode, other, &again, id);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::ALREADY_EXISTS) << s.error_message();
+  // the key must be the body's
+  v1::ActRequest act;
+  act.set_episode_id(id);
+  act.set_action(v1::ACTION_ROTATE_LEFT);
+  act.set_step(0);
+  v1::ActResponse acted;
+  s = call(&v1::Simulator::Stub::Act, act, &acted, "ffffffffffffffffffffffffffffffff");
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(s.error_message(),
+            absl::StrCat("x-embert-session = \"ffffffffffffffffffffffffffffffff\" but episode_id = \"", id,
+                         "\"; they must be equal (docs/api.md, \"Session key\")"));
+  ASSERT_TRUE(call(&v1::Simulator::Stub::Act, act, &acted, id).ok());
+  // after an Act the episode has moved on: the same request is no retry any more
+  s = call(&v1::Simulator::Stub::CreateEpisode, cr, &again, id);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::ALREADY_EXISTS);
+  cr.set_episode_id("not-hex");
+  s = call(&v1::Simulator::Stub::CreateEpisode, cr, &again, "");
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(s.error_message(), "episode_id = \"not-hex\" is not 32 lower-case hex digits");
 }
 
 // Turned away from the plan's start and walked off, the agent gets the way back from

@@ -7,6 +7,7 @@
 #include "absl/strings/str_cat.h"
 #include "embert/rpc/quoted_value.h"
 #include "embert/sim/render/render_scene.h"
+#include "google/protobuf/util/message_differencer.h"
 #include "service/observation.h"
 #include "service/validate.h"
 #include "spdlog/spdlog.h"
@@ -199,12 +200,13 @@ absl::Status SimulatorService::DoListTasks(const v1::ListTasksRequest& r, v1::Li
 absl::Status SimulatorService::DoCreateEpisode(const v1::CreateEpisodeRequest& r, const std::string& tenant,
                                                RenderSlot& slot, v1::CreateEpisodeResponse* out) {
   if (absl::Status s = ValidateCreateEpisode(r, config_.idle_timeout_s); !s.ok()) return s;
+  if (AnswerRetriedCreate(r, tenant, out)) return absl::OkStatus();
   // an unknown task is NOT_FOUND even when the server is full
   absl::StatusOr<sim::ReplayEpisode> task = LoadTask(r);
   if (!task.ok()) return task.status();
   if (absl::Status s = registry_.Reserve(tenant); !s.ok()) return s;
   absl::StatusOr<std::shared_ptr<EpisodeEntry>> entry =
-      OpenEpisode(r, *std::move(task), tenant, "", slot, out);
+      OpenEpisode(r, *std::move(task), tenant, r.episode_id(), slot, out);
   if (!entry.ok()) {
     registry_.Unreserve(tenant);
     return entry.status();
@@ -226,6 +228,23 @@ absl::Status SimulatorService::DoCreateEpisode(const v1::CreateEpisodeRequest& r
   spdlog::info("event=episode_created episode={} tenant={} task={} annotation={} max_steps={}", (*entry)->id,
                rpc::QuotedValue(tenant), out->task_type(), r.annotation(), out->max_steps());
   return absl::OkStatus();
+}
+
+bool SimulatorService::AnswerRetriedCreate(const v1::CreateEpisodeRequest& r, const std::string& tenant,
+                                           v1::CreateEpisodeResponse* out) {
+  if (r.episode_id().empty()) return false;
+  absl::StatusOr<std::shared_ptr<EpisodeEntry>> found = registry_.Acquire(r.episode_id(), tenant);
+  if (!found.ok()) return false;
+  EpisodeCall call(registry_, *std::move(found));
+  EpisodeEntry& entry = call.entry();
+  absl::MutexLock l(&entry.mu);
+  if (entry.first_answer == nullptr ||
+      !google::protobuf::util::MessageDifferencer::Equals(*entry.created_by, r)) {
+    return false;  // Add() says ALREADY_EXISTS
+  }
+  *out = *entry.first_answer;
+  spdlog::info("event=episode_create_retried episode={} tenant={}", entry.id, rpc::QuotedValue(tenant));
+  return true;
 }
 
 absl::StatusOr<sim::ReplayEpisode> SimulatorService::LoadTask(const v1::CreateEpisodeRequest& r) {
@@ -266,9 +285,13 @@ absl::StatusOr<std::shared_ptr<EpisodeEntry>> SimulatorService::OpenEpisode(
   out->set_max_steps(static_cast<uint32_t>(limits.max_steps));
   out->set_max_failures(static_cast<uint32_t>(limits.max_failures));
   out->set_idle_timeout_s(static_cast<uint32_t>(idle_s));
-  std::shared_ptr<EpisodeEntry> entry =
+  absl::StatusOr<std::shared_ptr<EpisodeEntry>> entry =
       registry_.Add(tenant, std::move(*episode), absl::Seconds(idle_s), r.options().include_labels(), id);
-  out->set_episode_id(entry->id);
+  if (!entry.ok()) return entry.status();
+  out->set_episode_id((*entry)->id);
+  absl::MutexLock l(&(*entry)->mu);
+  (*entry)->created_by = std::make_unique<v1::CreateEpisodeRequest>(r);
+  (*entry)->first_answer = std::make_unique<v1::CreateEpisodeResponse>(*out);
   return entry;
 }
 
@@ -321,6 +344,9 @@ absl::Status SimulatorService::ApplyAct(EpisodeEntry& entry, const v1::ActReques
   auto checked = ValidateAct(r, slot.renderer->width(), slot.renderer->height());
   if (!checked.ok()) return checked.status();
   Episode& e = *entry.episode;
+  // a CreateEpisode retried from now on would find the episode moved on
+  entry.created_by.reset();
+  entry.first_answer.reset();
   const sim::PixelMask* mask = checked->mask ? &*checked->mask : nullptr;
   const absl::Time t0 = absl::Now();
   auto outcome = e.Act(checked->type, r.object_id(), mask);

@@ -132,6 +132,11 @@ class SimulatorService final : public RawSimulatorService {
                                v1::CreateEpisodeResponse* out);
   absl::Status DoAct(const v1::ActRequest& r, const std::string& tenant, RenderSlot& slot,
                      v1::ActResponse* out);
+  // A retry of a CreateEpisode whose answer was lost: true, with the first
+  // answer in *out, when `r` proposes the id of `tenant`'s open episode, is
+  // the request that created it, and the episode has had no Act.
+  bool AnswerRetriedCreate(const v1::CreateEpisodeRequest& r, const std::string& tenant,
+                           v1::CreateEpisodeResponse* out);
   // Builds and registers an episode (under `id`, or a fresh one when empty)
   // with its first observation; the caller holds a reservation.
   absl::StatusOr<std::shared_ptr<EpisodeEntry>> OpenEpisode(const v1::CreateEpisodeRequest& r,
