@@ -2,6 +2,11 @@ cmake_minimum_required(VERSION 3.25)
 # C is enabled because SUNDIALS' package config asks for OpenMP_C.
 project(embert VERSION 0.2.0 LANGUAGES C CXX)
 
+# the .deb, the systemd units and the configs are laid out for /usr (cmake/EmbertPackaging.cmake)
+if(CMAKE_INSTALL_PREFIX_INITIALIZED_TO_DEFAULT)
+  set(CMAKE_INSTALL_PREFIX /usr CACHE PATH "Install prefix" FORCE)
+endif()
+
 # OFF: binaries run on any x86-64; the GEMM kernel is chosen at run time (gemm_kernel.h)
 option(EMBERT_NATIVE "Compile with -march=native (the binary then needs this CPU)" OFF)
 option(EMBERT_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
@@ -41,6 +46,7 @@ add_subdirectory(policy)
 add_subdirectory(sim)
 add_subdirectory(server)
 add_subdirectory(client)
+include(cmake/EmbertPackaging.cmake)
 
 if(EMBERT_BUILD_TESTS)
   enable_testing()

@@ -39,5 +39,6 @@ add_library(embert_rpc STATIC rpc/src/auth.cc rpc/src/metrics.cc rpc/src/metrics
                               rpc/src/socket_buffers.cc)
 target_include_directories(embert_rpc PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/rpc/include)
 target_link_libraries(embert_rpc PUBLIC gRPC::grpc++ protobuf::libprotobuf absl::status absl::statusor absl::synchronization absl::time
+                                 nlohmann_json::nlohmann_json
   PRIVATE gRPC::grpc++_reflection absl::strings spdlog::spdlog OpenSSL::Crypto ZLIB::ZLIB PkgConfig::CPPHTTPLIB)
 embert_target_defaults(embert_rpc)

@@ -1,22 +1,16 @@
 #include "embert/server/config.h"
 
 #include <algorithm>
-#include <fstream>
-#include <sstream>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "embert/policy/options.h"
 #include "embert/rpc/metrics_endpoint.h"
-#include "nlohmann/json.hpp"
 
 namespace embert::server {
 namespace {
 
-using json = nlohmann::json;
 using C = ServerConfig;
-
-constexpr int64_t kInt32Max = INT32_MAX;
 
 const ServerConfigKey kKeys[] = {
     {"listen", &C::listen, 0, 0, "address to serve on, host:port or unix:/path; repeatable"},
@@ -49,11 +43,13 @@ const ServerConfigKey kKeys[] = {
     {"log_level", &C::log_level, 0, 0, "trace|debug|info|warn|error|critical|off"},
     {"tls_cert", &C::tls_cert, 0, 0, "PEM certificate chain: TLS on every TCP address (with tls_key)"},
     {"tls_key", &C::tls_key, 0, 0, "PEM private key of tls_cert"},
-    {"tls_client_ca", &C::tls_client_ca, 0, 0, "PEM CA: clients must present a certificate it signed (mutual TLS)"},
+    {"tls_client_ca", &C::tls_client_ca, 0, 0,
+     "PEM CA: clients must present a certificate it signed (mutual TLS)"},
     {"unix_socket_group", &C::unix_socket_group, 0, 0, "group of the Unix sockets (created with mode 0660)"},
     {"auth_tokens_file", &C::auth_tokens_file, 0, 0,
      "tenants, one `NAME SHA256HEX` a line: calls need `authorization: Bearer TOKEN`; re-read on SIGHUP"},
-    {"tenant_max_sessions", &C::tenant_max_sessions, 0, 1 << 20, "most open sessions of one tenant (0: max_sessions)"},
+    {"tenant_max_sessions", &C::tenant_max_sessions, 0, 1 << 20,
+     "most open sessions of one tenant (0: max_sessions)"},
     {"tenant_max_session_bytes", &C::tenant_max_session_bytes, 0, int64_t{1} << 42,
      "most session memory of one tenant, in bytes (0: max_session_bytes)"},
     {"state_dir", &C::state_dir, 0, 0,
@@ -66,63 +62,16 @@ const ServerConfigKey kKeys[] = {
      "HOST:PORT serving Prometheus metrics at GET /metrics (port 0 picks one); empty: off"},
 };
 
-absl::Status TypeError(const char* key, const char* what, const json& v) {
-  return absl::InvalidArgumentError(absl::StrCat("config: ", key, " must be ", what, ", got ", v.dump()));
-}
-
-// Sets `key`'s member of *c from JSON value `v`; integers are range-checked by Validate().
-absl::Status Set(const ServerConfigKey& key, const json& v, ServerConfig* c) {
-  return std::visit(
-      [&](auto field) -> absl::Status {
-        using T = std::remove_reference_t<decltype(c->*field)>;
-        if constexpr (std::is_same_v<T, bool>) {
-          if (!v.is_boolean()) return TypeError(key.name, "true or false", v);
-          c->*field = v.get<bool>();
-        } else if constexpr (std::is_integral_v<T>) {
-          if (!v.is_number_integer()) return TypeError(key.name, "an integer", v);
-          const int64_t x = v.get<int64_t>();
-          if (sizeof(T) < sizeof(int64_t) && (x < -kInt32Max - 1 || x > kInt32Max)) {
-            return absl::InvalidArgumentError(
-                absl::StrCat("config: ", key.name, " = ", x, " is outside [", key.lo, ", ", key.hi, "]"));
-          }
-          c->*field = static_cast<T>(x);
-        } else if constexpr (std::is_same_v<T, std::string>) {
-          if (!v.is_string()) return TypeError(key.name, "a string", v);
-          c->*field = v.get<std::string>();
-        } else {
-          if (!v.is_array()) return TypeError(key.name, "an array of strings", v);
-          T out;
-          for (const json& a : v) {
-            if (!a.is_string()) return TypeError(key.name, "an array of strings", v);
-            out.push_back(a.get<std::string>());
-          }
-          c->*field = std::move(out);
-        }
-        return absl::OkStatus();
-      },
-      key.field);
-}
-
-json Get(const ServerConfig& c, const ServerConfigKey& key) {
-  return std::visit([&](auto field) { return json(c.*field); }, key.field);
-}
-
 }  // namespace
 
 std::span<const ServerConfigKey> ServerConfigKeys() { return kKeys; }
 
 std::string ServerConfigValue(const ServerConfig& config, const ServerConfigKey& key) {
-  return Get(config, key).dump();
+  return rpc::ConfigValue(config, key).dump();
 }
 
 absl::Status ServerConfig::Validate() const {
-  for (const ServerConfigKey& k : kKeys) {
-    const json v = Get(*this, k);
-    if (v.is_number_integer() && (v.get<int64_t>() < k.lo || v.get<int64_t>() > k.hi)) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("config: ", k.name, " = ", v.get<int64_t>(), " is outside [", k.lo, ", ", k.hi, "]"));
-    }
-  }
+  if (absl::Status s = rpc::CheckConfigRanges<ServerConfig>(*this, kKeys); !s.ok()) return s;
   if (listen.empty()) return absl::InvalidArgumentError("config: listen needs at least one address");
   for (const std::string& a : listen) {
     bool unix_socket = a.rfind("unix:", 0) == 0;
@@ -154,7 +103,8 @@ absl::Status ServerConfig::Validate() const {
     return absl::InvalidArgumentError(absl::StrCat("config: policy '", policy, "' is not among policies (",
                                                    absl::StrJoin(policies, ", "), ")"));
   }
-  if (absl::Status s = Security().Validate(); !s.ok()) return absl::InvalidArgumentError(absl::StrCat("config: ", s.message()));
+  if (absl::Status s = Security().Validate(); !s.ok())
+    return absl::InvalidArgumentError(absl::StrCat("config: ", s.message()));
   if (durability != "step" && durability != "interval") {
     return absl::InvalidArgumentError(
         absl::StrCat("config: durability '", durability, "' is neither step nor interval"));
@@ -186,37 +136,13 @@ std::map<std::string, std::string> ServerConfig::PolicyOptionMap() const {
 }
 
 absl::StatusOr<ServerConfig> ParseServerConfigJson(const std::string& text, const ServerConfig& base) {
-  json j = json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (j.is_discarded()) return absl::InvalidArgumentError("config: not valid JSON");
-  if (!j.is_object()) return absl::InvalidArgumentError("config: top level must be an object");
-  ServerConfig c = base;
-  for (const auto& [name, value] : j.items()) {
-    const ServerConfigKey* key = nullptr;
-    for (const ServerConfigKey& k : kKeys) {
-      if (name == k.name) key = &k;
-    }
-    if (key == nullptr) return absl::InvalidArgumentError(absl::StrCat("config: unknown key '", name, "'"));
-    if (absl::Status s = Set(*key, value, &c); !s.ok()) return s;
-  }
-  return c;
+  return rpc::ParseConfigJson<ServerConfig>(text, kKeys, base);
 }
 
 absl::StatusOr<ServerConfig> LoadServerConfigFile(const std::string& path, const ServerConfig& base) {
-  std::ifstream in(path);
-  if (!in) return absl::NotFoundError(absl::StrCat("config: cannot open '", path, "'"));
-  std::stringstream ss;
-  ss << in.rdbuf();
-  absl::StatusOr<ServerConfig> c = ParseServerConfigJson(ss.str(), base);
-  if (!c.ok()) {
-    return absl::Status(c.status().code(), absl::StrCat(path, ": ", std::string(c.status().message())));
-  }
-  return c;
+  return rpc::LoadConfigFile<ServerConfig>(path, kKeys, base);
 }
 
-std::string ServerConfigToJson(const ServerConfig& c) {
-  json j = json::object();
-  for (const ServerConfigKey& k : kKeys) j[k.name] = Get(c, k);
-  return j.dump(2);
-}
+std::string ServerConfigToJson(const ServerConfig& c) { return rpc::ConfigToJson<ServerConfig>(c, kKeys); }
 
 }  // namespace embert::server

@@ -11,7 +11,7 @@ if(EMBERT_WITH_RENDERING)
   add_library(embert_sim_service STATIC ${EMBERT_SIM_SERVICE_SOURCES})
   target_include_directories(embert_sim_service PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(embert_sim_service
-    PUBLIC embert_sim embert_proto embert_rpc gRPC::grpc++ gRPC::grpc++_reflection absl::synchronization
+    PUBLIC embert_sim embert_proto embert_rpc gRPC::grpc++ gRPC::grpc++_reflection absl::synchronization CLI11::CLI11
     PRIVATE spdlog::spdlog nlohmann_json::nlohmann_json ${OpenCV_LIBS})
   target_include_directories(embert_sim_service SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
   embert_target_defaults(embert_sim_service)

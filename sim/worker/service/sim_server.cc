@@ -18,24 +18,25 @@ absl::Status SimServerConfig::Validate() const {
           absl::StrCat("listen = \"", a, "\" is neither host:port nor unix:/path"));
     }
   }
-  if (render_threads < 1 || render_threads > 64) {
+  if (render_threads < 1 || render_threads > kMaxRenderThreads) {
     return absl::InvalidArgumentError(
-        absl::StrCat("render_threads = ", render_threads, " is outside [1, 64]"));
+        absl::StrCat("render_threads = ", render_threads, " is outside [1, ", kMaxRenderThreads, "]"));
   }
-  if (service.max_episodes < 1 || service.max_episodes > 100000) {
+  if (service.max_episodes < 1 || service.max_episodes > kMaxEpisodesLimit) {
     return absl::InvalidArgumentError(
-        absl::StrCat("max_episodes = ", service.max_episodes, " is outside [1, 100000]"));
+        absl::StrCat("max_episodes = ", service.max_episodes, " is outside [1, ", kMaxEpisodesLimit, "]"));
   }
-  if (service.idle_timeout_s < 1 || service.idle_timeout_s > 86400) {
+  if (service.idle_timeout_s < 1 || service.idle_timeout_s > kMaxIdleTimeoutS) {
     return absl::InvalidArgumentError(
-        absl::StrCat("idle_timeout_s = ", service.idle_timeout_s, " is outside [1, 86400]"));
+        absl::StrCat("idle_timeout_s = ", service.idle_timeout_s, " is outside [1, ", kMaxIdleTimeoutS, "]"));
   }
-  if (service.tenant_max_episodes < 0 || service.tenant_max_episodes > 100000) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("tenant_max_episodes = ", service.tenant_max_episodes, " is outside [0, 100000]"));
+  if (service.tenant_max_episodes < 0 || service.tenant_max_episodes > kMaxEpisodesLimit) {
+    return absl::InvalidArgumentError(absl::StrCat("tenant_max_episodes = ", service.tenant_max_episodes,
+                                                   " is outside [0, ", kMaxEpisodesLimit, "]"));
   }
   if (durability != "step" && durability != "interval") {
-    return absl::InvalidArgumentError(absl::StrCat("durability = \"", durability, "\" is neither step nor interval"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("durability = \"", durability, "\" is neither step nor interval"));
   }
   if (absl::Status s = security.Validate(); !s.ok()) return s;
   if (!metrics_listen.empty()) {

@@ -20,6 +20,11 @@
 
 namespace embert::sim_worker {
 
+// the largest values SimServerConfig::Validate() takes (embert-sim serve's config keys share them)
+inline constexpr int kMaxRenderThreads = 64;
+inline constexpr int kMaxEpisodesLimit = 100000;
+inline constexpr int kMaxIdleTimeoutS = 86400;
+
 struct SimServerConfig {
   std::vector<std::string> listen;  // "unix:/path", "host:port" (port 0 picks one)
   int render_threads = 1;
@@ -31,7 +36,7 @@ struct SimServerConfig {
   // durable episodes (service.state_dir): "step" fdatasyncs each record before the answer,
   // "interval" leaves the syncing to the kernel
   std::string durability = "step";
-  std::string metrics_listen;    // "HOST:PORT" serving GET /metrics (port 0 picks one); "" = off
+  std::string metrics_listen;  // "HOST:PORT" serving GET /metrics (port 0 picks one); "" = off
 
   // InvalidArgument naming the field.
   absl::Status Validate() const;

@@ -4,24 +4,19 @@
 #ifndef EMBERT_SERVER_FLAGS_H_
 #define EMBERT_SERVER_FLAGS_H_
 
-#include <functional>
 #include <string>
-#include <utility>
-#include <vector>
 
 #include "CLI/CLI.hpp"
 #include "absl/status/statusor.h"
+#include "embert/rpc/config_flags.h"
 #include "embert/server/config.h"
 
 namespace embert::server {
 
 struct ServerFlags {
   std::string config_file;
-  std::string ready_file;  // written with the bound addresses once serving
-  ServerConfig values;     // what the flags parsed into
-  // for each flag: copies its field from `values` when it was given
-  std::vector<std::pair<CLI::Option*, std::function<void(const ServerConfig&, ServerConfig*)>>>
-      overrides;
+  std::string ready_file;                      // written with the bound addresses once serving
+  rpc::ConfigFlagValues<ServerConfig> parsed;  // what the key flags parsed into
 };
 
 // Registers the flags on `app`; `flags` must outlive parsing.
