@@ -39,13 +39,14 @@ set(CPACK_PACKAGE_NAME embert)
 set(CPACK_PACKAGE_VERSION ${PROJECT_VERSION})
 set(CPACK_PACKAGE_CONTACT "EmBERT maintainers <embert@localhost>")
 set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "EmBERT agent service: inference server, simulator worker and client")
-set(CPACK_PACKAGE_DESCRIPTION
-    "embertd serves an EmBERT model over gRPC with sessions and batching; embert-sim serve hosts "
-    "rendered ALFRED and procedural episodes; embert runs, evaluates and inspects them. Ships the "
-    "small bundled model, systemd units for both daemons and their configs in /etc/embert.")
+string(CONCAT CPACK_PACKAGE_DESCRIPTION
+       "embertd serves an EmBERT model over gRPC with sessions and batching; embert-sim serve hosts "
+       "rendered ALFRED and procedural episodes; embert runs, evaluates and inspects them. Ships the "
+       "small bundled model, systemd units for both daemons and their configs in /etc/embert.")
 set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
 set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
 set(CPACK_DEBIAN_PACKAGE_SECTION misc)
+set(CPACK_STRIP_FILES ON)
 # the libraries the programs link, found by dpkg-shlibdeps; libEGL loads Mesa's
 # surfaceless driver (llvmpipe) at run time, which no link names
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)

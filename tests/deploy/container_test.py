@@ -82,7 +82,8 @@ class ContainerTest(unittest.TestCase):
                               "--sim", sim, "--max-steps", "4", "--json", "-"],
                              capture_output=True, text=True, timeout=180)
         self.assertEqual(run.returncode, 0, run.stderr)
-        steps = len(json.loads(run.stdout)["steps"])
+        steps = json.loads(run.stdout)["steps"]
+        self.assertEqual(steps, 4)
         stats = json.loads(subprocess.run([EMBERT, "stats", "--server", server, "--json", "-"],
                                           capture_output=True, text=True, check=True).stdout)
         self.assertEqual(int(stats["sessions_created"]), 1)

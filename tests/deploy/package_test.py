@@ -98,6 +98,7 @@ class PackageTest(unittest.TestCase):
             for _, log in procs:
                 log.seek(0)
                 print(log.read()[-2000:], file=sys.stderr)
+                log.close()
         self.assertEqual(codes, [0, 0])
 
     def check_health_and_an_episode(self, original):
@@ -117,7 +118,9 @@ class PackageTest(unittest.TestCase):
                               "--sim", sim, "--max-steps", "4", "--json", "-"],
                              capture_output=True, text=True, timeout=180)
         self.assertEqual(run.returncode, 0, run.stderr)
-        self.assertGreater(len(json.loads(run.stdout)["steps"]), 0)
+        episode = json.loads(run.stdout)
+        self.assertEqual(episode["steps"], 4)
+        self.assertEqual(len(episode["trajectory"]), 4)
 
 
 if __name__ == "__main__":
