@@ -74,14 +74,18 @@ class ContainerTest(unittest.TestCase):
         self.names.append(agent)
         sim_name, sim = run_container(self.images[1], 50061)
         self.names.append(sim_name)
+        t0 = time.monotonic()
         health = wait_healthy(server, sim)
         self.assertEqual(health.returncode, 0, health.stdout + health.stderr + podman("logs", agent))
+        print(f"both containers serving {time.monotonic() - t0:.1f} s after start", file=sys.stderr)
         for name, daemon in ((agent, "embertd"), (sim_name, "embert-sim")):
             self.check_inside(name, daemon)
+        t0 = time.monotonic()
         run = subprocess.run([EMBERT, "run", "--task", "generated/valid_seen/3", "--server", server,
                               "--sim", sim, "--max-steps", "4", "--json", "-"],
                              capture_output=True, text=True, timeout=180)
         self.assertEqual(run.returncode, 0, run.stderr)
+        print(f"episode of 4 steps through the containers: {time.monotonic() - t0:.1f} s", file=sys.stderr)
         steps = json.loads(run.stdout)["steps"]
         self.assertEqual(steps, 4)
         stats = json.loads(subprocess.run([EMBERT, "stats", "--server", server, "--json", "-"],
