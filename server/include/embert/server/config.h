@@ -6,11 +6,11 @@
 #include <map>
 #include <span>
 #include <string>
-#include <variant>
 #include <vector>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "embert/rpc/config_table.h"
 #include "embert/rpc/server_support.h"
 
 namespace embert::server {
@@ -77,19 +77,11 @@ absl::StatusOr<ServerConfig> LoadServerConfigFile(const std::string& path,
 // The config as a JSON object (what ParseServerConfigJson accepts).
 std::string ServerConfigToJson(const ServerConfig& config);
 
-// One key of ServerConfig: its JSON name (the flag is "--" + name with '-'
-// for '_'), the member, the range of an integer, and the help text. This
-// table is the only list of the keys: the JSON parser, Validate(), the dump
-// and the flags (flags.cc) all read it.
-struct ServerConfigKey {
-  using Field = std::variant<int ServerConfig::*, int64_t ServerConfig::*, bool ServerConfig::*,
-                             std::string ServerConfig::*, std::vector<std::string> ServerConfig::*>;
-  const char* name;
-  Field field;
-  int64_t lo = 0, hi = 0;  // integers: the range Validate() checks
-  const char* help = "";
-  const char* alias = nullptr;  // another flag name, e.g. "--model"
-};
+// One key of ServerConfig (rpc/config_table.h): its JSON name (the flag is
+// "--" + name with '-' for '_'), the member, the range of an integer, and the
+// help text. This table is the only list of the keys: the JSON parser,
+// Validate(), the dump and the flags (flags.cc) all read it.
+using ServerConfigKey = rpc::ConfigKey<ServerConfig>;
 std::span<const ServerConfigKey> ServerConfigKeys();
 
 // A key's value in `config` as JSON text ("8", "true", "\"embert\"", "[...]").
