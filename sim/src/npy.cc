@@ -51,8 +51,8 @@ absl::StatusOr<NpyArray> ParseNpy(absl::string_view bytes) {
     return absl::InvalidArgumentError(absl::StrCat("npy: unsupported format version ", major));
   }
   if (header_len > bytes.size() - offset) {
-    return absl::InvalidArgumentError(absl::StrCat("npy: header length ", header_len,
-                                                   " exceeds file size ", bytes.size()));
+    return absl::InvalidArgumentError(
+        absl::StrCat("npy: header length ", header_len, " exceeds file size ", bytes.size()));
   }
   const absl::string_view header = bytes.substr(offset, header_len);
   const absl::string_view payload = bytes.substr(offset + header_len);
@@ -81,13 +81,16 @@ absl::StatusOr<NpyArray> ParseNpy(absl::string_view bytes) {
   // order
   auto fortran = DictValue(header, "fortran_order");
   if (!fortran.ok()) return fortran.status();
-  if (absl::StartsWith(*fortran, "True")) return absl::InvalidArgumentError("npy: Fortran order not supported");
-  if (!absl::StartsWith(*fortran, "False")) return absl::InvalidArgumentError("npy: malformed 'fortran_order'");
+  if (absl::StartsWith(*fortran, "True"))
+    return absl::InvalidArgumentError("npy: Fortran order not supported");
+  if (!absl::StartsWith(*fortran, "False"))
+    return absl::InvalidArgumentError("npy: malformed 'fortran_order'");
 
   // shape
   auto shape_text = DictValue(header, "shape");
   if (!shape_text.ok()) return shape_text.status();
-  if (shape_text->empty() || (*shape_text)[0] != '(') return absl::InvalidArgumentError("npy: malformed 'shape'");
+  if (shape_text->empty() || (*shape_text)[0] != '(')
+    return absl::InvalidArgumentError("npy: malformed 'shape'");
   const size_t close = shape_text->find(')');
   if (close == absl::string_view::npos) return absl::InvalidArgumentError("npy: malformed 'shape'");
   NpyArray array;
@@ -140,7 +143,8 @@ absl::StatusOr<NpyArray> ReadNpyFile(const std::string& path) {
   std::ostringstream buffer;
   buffer << in.rdbuf();
   auto array = ParseNpy(buffer.str());
-  if (!array.ok()) return absl::Status(array.status().code(), absl::StrCat(path, ": ", array.status().message()));
+  if (!array.ok())
+    return absl::Status(array.status().code(), absl::StrCat(path, ": ", array.status().message()));
   return array;
 }
 

@@ -219,7 +219,7 @@ std::string Duration(double s) {
 // what the threads share
 struct Run {
   const DatagenFlags* flags = nullptr;
-  const model::Model* policy = nullptr;  // --policy
+  const model::Model* policy = nullptr;       // --policy
   const policy::StepPolicy* rules = nullptr;  // --policy-preset
   const sim::TrajectorySource* source = nullptr;
   std::vector<int> selection;  // source indices

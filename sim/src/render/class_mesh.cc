@@ -17,12 +17,18 @@ Vec3 HsvToRgb(float h, float s, float v) {
   const float hp = std::fmod(h, 1.0f) * 6.0f;
   const float x = c * (1.0f - std::fabs(std::fmod(hp, 2.0f) - 1.0f));
   Vec3 rgb = {0, 0, 0};
-  if (hp < 1) rgb = {c, x, 0};
-  else if (hp < 2) rgb = {x, c, 0};
-  else if (hp < 3) rgb = {0, c, x};
-  else if (hp < 4) rgb = {0, x, c};
-  else if (hp < 5) rgb = {x, 0, c};
-  else rgb = {c, 0, x};
+  if (hp < 1)
+    rgb = {c, x, 0};
+  else if (hp < 2)
+    rgb = {x, c, 0};
+  else if (hp < 3)
+    rgb = {0, c, x};
+  else if (hp < 4)
+    rgb = {0, x, c};
+  else if (hp < 5)
+    rgb = {x, 0, c};
+  else
+    rgb = {c, 0, x};
   const float m = v - c;
   return {rgb[0] + m, rgb[1] + m, rgb[2] + m};
 }
@@ -56,9 +62,7 @@ class Maker {
   MeshPart* door() { return Part("door_panel", PartMotion::kHingeLeft, colors_.primary); }
   MeshPart* door_handle() { return Part("door_handle", PartMotion::kHingeLeft, colors_.accent); }
   MeshPart* drawer() { return Part("drawer_front", PartMotion::kSlideFront, colors_.primary); }
-  MeshPart* drawer_handle() {
-    return Part("drawer_handle", PartMotion::kSlideFront, colors_.accent);
-  }
+  MeshPart* drawer_handle() { return Part("drawer_handle", PartMotion::kSlideFront, colors_.accent); }
   MeshPart* lid() { return Part("lid_panel", PartMotion::kHingeBack, colors_.accent); }
   ClassMesh Take() {
     ClassMesh out = std::move(mesh_);
@@ -127,8 +131,7 @@ void Utensil(Maker& m, float handle_frac, float head_w, int head_kind) {
   if (head_kind == 0) {  // flat blade
     AddBox(m.body(), {split, -0.5f, -head_w}, {0.5f, 0.2f, head_w});
   } else if (head_kind == 1) {  // bowl (spoon, ladle)
-    AddEllipsoid(m.body(), {(split + 0.5f) * 0.5f, 0, 0}, {(0.5f - split) * 0.5f, 0.5f, head_w},
-                 4, 10);
+    AddEllipsoid(m.body(), {(split + 0.5f) * 0.5f, 0, 0}, {(0.5f - split) * 0.5f, 0.5f, head_w}, 4, 10);
   } else if (head_kind == 2) {  // tines
     for (int k = 0; k < 4; ++k) {
       const float z = -head_w + (2 * head_w) * static_cast<float>(k) / 3.0f;
@@ -739,9 +742,12 @@ ClassMesh BuildShellMesh(absl::string_view piece) {
   mesh.class_name = std::string(piece);
   MeshPart part;
   part.name = "body";
-  if (piece == "Floor") part.color = {0.5f, 0.38f, 0.27f};
-  else if (piece == "Ceiling") part.color = {0.92f, 0.92f, 0.92f};
-  else part.color = {0.86f, 0.85f, 0.8f};
+  if (piece == "Floor")
+    part.color = {0.5f, 0.38f, 0.27f};
+  else if (piece == "Ceiling")
+    part.color = {0.92f, 0.92f, 0.92f};
+  else
+    part.color = {0.86f, 0.85f, 0.8f};
   AddBox(&part, {-0.5f, -0.5f, -0.5f}, {0.5f, 0.5f, 0.5f});
   mesh.parts.push_back(std::move(part));
   return mesh;

@@ -77,15 +77,13 @@ Mat4 MotionMatrix(const Segment& seg, const RenderInstance& inst) {
   const Vec3f& e = inst.extents;
   if (seg.motion == PartMotion::kHingeLeft) {
     const Vec3f hinge = {seg.lo[0] * e[0], 0, seg.hi[2] * e[2]};
-    return Translation(hinge) * RotationY(-90.0f * f) *
-           Translation({-hinge[0], -hinge[1], -hinge[2]});
+    return Translation(hinge) * RotationY(-90.0f * f) * Translation({-hinge[0], -hinge[1], -hinge[2]});
   }
   if (seg.motion == PartMotion::kSlideFront) {
     return Translation({0, 0, 0.7f * f * (seg.hi[2] - seg.lo[2]) * e[2]});
   }
   const Vec3f hinge = {0, seg.lo[1] * e[1], seg.lo[2] * e[2]};
-  return Translation(hinge) * RotationX(-100.0f * f) *
-         Translation({-hinge[0], -hinge[1], -hinge[2]});
+  return Translation(hinge) * RotationX(-100.0f * f) * Translation({-hinge[0], -hinge[1], -hinge[2]});
 }
 
 // inverse transpose of the upper 3x3, for normals under non-uniform scale
@@ -110,7 +108,7 @@ struct Renderer::Impl {
   GLuint fbo = 0, color_rb = 0, id_rb = 0, depth_rb = 0;
   GLint u_mvp = -1, u_normal = -1, u_id = -1;
   std::unordered_map<std::string, GpuClass> classes;
-  std::vector<uint8_t> rgba;  // readback scratch [h, w, 4]
+  std::vector<uint8_t> rgba;              // readback scratch [h, w, 4]
   std::vector<const GpuClass*> resolved;  // per instance of the current scene
 
   absl::Status Init(const RendererOptions& options);
@@ -143,8 +141,8 @@ absl::Status Renderer::Impl::Upload(const AssetLibrary& library) {
   std::vector<uint32_t> indices;
   for (const auto& [name, mesh] : library.meshes()) {
     GpuClass gpu;
-    for (PartMotion motion : {PartMotion::kFixed, PartMotion::kHingeLeft,
-                              PartMotion::kSlideFront, PartMotion::kHingeBack}) {
+    for (PartMotion motion :
+         {PartMotion::kFixed, PartMotion::kHingeLeft, PartMotion::kSlideFront, PartMotion::kHingeBack}) {
       Segment seg;
       seg.motion = motion;
       seg.first_index = indices.size();
@@ -160,10 +158,8 @@ absl::Status Renderer::Impl::Upload(const AssetLibrary& library) {
             seg.lo[k] = std::min(seg.lo[k], part.positions[3 * v + k]);
             seg.hi[k] = std::max(seg.hi[k], part.positions[3 * v + k]);
           }
-          vertices.insert(vertices.end(), part.positions.begin() + 3 * v,
-                          part.positions.begin() + 3 * v + 3);
-          vertices.insert(vertices.end(), part.normals.begin() + 3 * v,
-                          part.normals.begin() + 3 * v + 3);
+          vertices.insert(vertices.end(), part.positions.begin() + 3 * v, part.positions.begin() + 3 * v + 3);
+          vertices.insert(vertices.end(), part.normals.begin() + 3 * v, part.normals.begin() + 3 * v + 3);
           vertices.insert(vertices.end(), part.color.begin(), part.color.end());
         }
         for (uint32_t i : part.indices) indices.push_back(i + local_base);
@@ -178,12 +174,12 @@ absl::Status Renderer::Impl::Upload(const AssetLibrary& library) {
   glBindVertexArray(vao);
   glGenBuffers(1, &vbo);
   glBindBuffer(GL_ARRAY_BUFFER, vbo);
-  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(vertices.size() * sizeof(float)),
-               vertices.data(), GL_STATIC_DRAW);
+  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(vertices.size() * sizeof(float)), vertices.data(),
+               GL_STATIC_DRAW);
   glGenBuffers(1, &ebo);
   glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, ebo);
-  glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(indices.size() * 4),
-               indices.data(), GL_STATIC_DRAW);
+  glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(indices.size() * 4), indices.data(),
+               GL_STATIC_DRAW);
   const GLsizei stride = 9 * sizeof(float);
   for (GLuint a = 0; a < 3; ++a) {
     glEnableVertexAttribArray(a);
@@ -248,8 +244,7 @@ absl::Status Renderer::Impl::Init(const RendererOptions& options) {
   glDrawBuffers(2, draw_buffers);
   const GLenum fb_status = glCheckFramebufferStatus(GL_FRAMEBUFFER);
   if (fb_status != GL_FRAMEBUFFER_COMPLETE) {
-    return absl::InternalError(
-        absl::StrCat("framebuffer incomplete: 0x", absl::Hex(fb_status)));
+    return absl::InternalError(absl::StrCat("framebuffer incomplete: 0x", absl::Hex(fb_status)));
   }
   glViewport(0, 0, width, height);
   glEnable(GL_DEPTH_TEST);
@@ -277,8 +272,7 @@ int Renderer::width() const { return impl_->width; }
 int Renderer::height() const { return impl_->height; }
 const GlContext& Renderer::context() const { return *impl_->gl; }
 
-absl::Status Renderer::Render(const RenderScene& scene, const CameraPose& camera,
-                              RenderedView* view) {
+absl::Status Renderer::Render(const RenderScene& scene, const CameraPose& camera, RenderedView* view) {
   Impl& r = *impl_;
   // resolve every class first so a bad scene changes nothing
   std::vector<const GpuClass*>& gpu = r.resolved;
@@ -288,8 +282,8 @@ absl::Status Renderer::Render(const RenderScene& scene, const CameraPose& camera
     if (!inst.visible) continue;
     auto it = r.classes.find(inst.class_name);
     if (it == r.classes.end()) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "instance ", inst.handle, ": class '", inst.class_name, "' has no mesh"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("instance ", inst.handle, ": class '", inst.class_name, "' has no mesh"));
     }
     gpu[i] = &it->second;
   }
@@ -315,8 +309,8 @@ absl::Status Renderer::Render(const RenderScene& scene, const CameraPose& camera
       // skip instances whose bounding sphere is outside the view frustum
       const Vec3f c = view_m.TransformPoint(inst.center);
       const float ex = inst.extents[0], ey = inst.extents[1], ez = inst.extents[2];
-      const float radius = 0.5f * std::sqrt(ex * ex + ey * ey + ez * ez) *
-                           (inst.open_fraction > 0 ? 2.0f : 1.15f);
+      const float radius =
+          0.5f * std::sqrt(ex * ex + ey * ey + ez * ez) * (inst.open_fraction > 0 ? 2.0f : 1.15f);
       const float depth = -c[2];
       const float kx = 1.0f / std::sqrt(1.0f + tan_half * tan_half);
       const float ky = 1.0f / std::sqrt(1.0f + tan_half_y * tan_half_y);
@@ -337,10 +331,9 @@ absl::Status Renderer::Render(const RenderScene& scene, const CameraPose& camera
       const std::array<float, 9> nm = NormalMatrix(model);
       glUniformMatrix4fv(r.u_mvp, 1, GL_FALSE, mvp.m.data());
       glUniformMatrix3fv(r.u_normal, 1, GL_FALSE, nm.data());
-      glDrawElementsBaseVertex(
-          GL_TRIANGLES, seg.count, GL_UNSIGNED_INT,
-          reinterpret_cast<const void*>(static_cast<uintptr_t>(seg.first_index * 4)),
-          seg.base_vertex);
+      glDrawElementsBaseVertex(GL_TRIANGLES, seg.count, GL_UNSIGNED_INT,
+                               reinterpret_cast<const void*>(static_cast<uintptr_t>(seg.first_index * 4)),
+                               seg.base_vertex);
     }
   }
   // read both targets back; rows come out top first (see ProjectionMatrix)
@@ -354,8 +347,7 @@ absl::Status Renderer::Render(const RenderScene& scene, const CameraPose& camera
   glReadBuffer(GL_COLOR_ATTACHMENT0);
   glReadPixels(0, 0, r.width, r.height, GL_RGBA, GL_UNSIGNED_BYTE, r.rgba.data());
   glReadBuffer(GL_COLOR_ATTACHMENT1);
-  glReadPixels(0, 0, r.width, r.height, GL_RED_INTEGER, GL_UNSIGNED_INT,
-               view->instances.handles.data());
+  glReadPixels(0, 0, r.width, r.height, GL_RED_INTEGER, GL_UNSIGNED_INT, view->instances.handles.data());
   const uint8_t* src = r.rgba.data();
   uint8_t* dst = view->rgb.data();
   for (size_t p = 0; p < pixels; ++p) {

@@ -82,14 +82,13 @@ RoomGeometry BuildRoomGeometry(const World& world, const std::vector<GridCell>& 
   };
   const double half = kGridSize * 0.5;
   for (const GridCell& c : reachable) {
-    grow(c.gx * kGridSize - half, c.gx * kGridSize + half, c.gz * kGridSize - half,
-         c.gz * kGridSize + half);
+    grow(c.gx * kGridSize - half, c.gx * kGridSize + half, c.gz * kGridSize - half, c.gz * kGridSize + half);
   }
   double floor_y = world.camera_height() - kEyeAboveFloor, top_y = floor_y + 2.6;
   for (const Object& o : world.objects()) {
     if (o.removed) continue;
-    grow(o.center.x - o.extents.x / 2, o.center.x + o.extents.x / 2,
-         o.center.z - o.extents.z / 2, o.center.z + o.extents.z / 2);
+    grow(o.center.x - o.extents.x / 2, o.center.x + o.extents.x / 2, o.center.z - o.extents.z / 2,
+         o.center.z + o.extents.z / 2);
     floor_y = std::min(floor_y, o.center.y - o.extents.y / 2);
     top_y = std::max(top_y, o.center.y + o.extents.y / 2 + 0.05);
   }
@@ -168,11 +167,16 @@ bool IsSolidSurface(ObjectClass c) {
 // the chair and sofa meshes, the mattress of the bed); 1 for tops.
 double SurfaceFraction(ObjectClass c) {
   switch (c) {
-    case ObjectClass::kSofa: return 0.55;  // the top of the seat cushion
-    case ObjectClass::kArmChair: return 0.5;
-    case ObjectClass::kChair: return 0.55;
-    case ObjectClass::kBed: return 0.4;
-    default: return 1.0;
+    case ObjectClass::kSofa:
+      return 0.55;  // the top of the seat cushion
+    case ObjectClass::kArmChair:
+      return 0.5;
+    case ObjectClass::kChair:
+      return 0.55;
+    case ObjectClass::kBed:
+      return 0.4;
+    default:
+      return 1.0;
   }
 }
 
@@ -245,8 +249,8 @@ void FitAroundContents(const World& world, const Object& o, const std::vector<Ob
   for (ObjectHandle c : held) {
     const Object* k = world.Get(c);
     if (k == nullptr || k->removed || k->held) continue;
-    front = std::max(front, fx * k->center.x + fz * k->center.z +
-                                (fx != 0 ? k->extents.x : k->extents.z) / 2);
+    front =
+        std::max(front, fx * k->center.x + fz * k->center.z + (fx != 0 ? k->extents.x : k->extents.z) / 2);
   }
   const double depth = r->extents[2];
   const double box_front = fx * r->center[0] + fz * r->center[2] + depth / 2;
@@ -260,8 +264,7 @@ void FitAroundContents(const World& world, const Object& o, const std::vector<Ob
 bool TypicalFurniture(const Object& o, const RoomGeometry& room) {
   if (!room.facing.contains(o.handle)) return false;
   const ObjectClassInfo& info = ClassInfo(o.cls);
-  return std::fabs(o.extents.x - info.extents[0]) < 1e-6 &&
-         std::fabs(o.extents.y - info.extents[1]) < 1e-6 &&
+  return std::fabs(o.extents.x - info.extents[0]) < 1e-6 && std::fabs(o.extents.y - info.extents[1]) < 1e-6 &&
          std::fabs(o.extents.z - info.extents[2]) < 1e-6;
 }
 
@@ -289,8 +292,8 @@ std::vector<ObjectHandle> ContentsOf(const World& world, const Object& o, const 
   for (const Object& k : world.objects()) {
     if (k.removed || k.held || k.parent != kNoObject || !k.Is(kPickupable)) continue;
     const double kb = k.center.y - k.extents.y / 2;
-    if (std::fabs(k.center.x - o.center.x) < half[0] &&
-        std::fabs(k.center.z - o.center.z) < half[1] && kb < top && kb > bottom - 0.3) {
+    if (std::fabs(k.center.x - o.center.x) < half[0] && std::fabs(k.center.z - o.center.z) < half[1] &&
+        kb < top && kb > bottom - 0.3) {
       out.push_back(k.handle);
     }
   }
@@ -303,19 +306,17 @@ std::vector<ObjectHandle> ContentsOf(const World& world, const Object& o, const 
 // the drawn box minus each such footprint, as up to four boxes per cut, all
 // with the counter's handle. `drawn` are the other instances as drawn.
 void AddCounterAroundSinks(const World& world, const RoomGeometry& room,
-                           const std::vector<RenderInstance>& drawn, size_t first,
-                           const RenderInstance& r, std::vector<RenderInstance>* out) {
+                           const std::vector<RenderInstance>& drawn, size_t first, const RenderInstance& r,
+                           std::vector<RenderInstance>* out) {
   struct Rect {
     float x0, x1, z0, z1;
   };
   const float hx = std::fmod(r.yaw_deg, 180.0f) != 0.0f ? r.extents[2] / 2 : r.extents[0] / 2;
   const float hz = std::fmod(r.yaw_deg, 180.0f) != 0.0f ? r.extents[0] / 2 : r.extents[2] / 2;
-  std::vector<Rect> pieces = {{r.center[0] - hx, r.center[0] + hx, r.center[2] - hz,
-                               r.center[2] + hz}};
+  std::vector<Rect> pieces = {{r.center[0] - hx, r.center[0] + hx, r.center[2] - hz, r.center[2] + hz}};
   const float top = r.center[1] + r.extents[1] / 2;
   const bool depth_along_x = hx < hz;
-  const float floor_top =
-      room.shell.empty() ? -1e9f : room.shell[0].center[1] + room.shell[0].extents[1] / 2;
+  const float floor_top = room.shell.empty() ? -1e9f : room.shell[0].center[1] + room.shell[0].extents[1] / 2;
   for (size_t i = first; i < drawn.size(); ++i) {
     const RenderInstance& d = drawn[i];
     const Object* s = world.Get(d.handle);
@@ -432,8 +433,7 @@ void YieldToFloorContainers(const World& world, float floor_top, std::vector<Ren
 // How far each drawer or cabinet is drawn forward (along its facing) so its
 // front is not tucked under a counter slab above it, as THOR's fronts are
 // flush with the counter's edge; [objects + 1], indexed by handle.
-void FrontShifts(const World& world, const RoomGeometry& room,
-                 std::vector<std::array<float, 2>>* shift) {
+void FrontShifts(const World& world, const RoomGeometry& room, std::vector<std::array<float, 2>>* shift) {
   const auto& objects = world.objects();
   shift->assign(objects.size() + 1, {0.0f, 0.0f});
   for (const Object& o : objects) {
@@ -500,8 +500,8 @@ void BuildRenderScene(const World& world, const RoomGeometry& room, RenderScene*
       for (const Object& k : world.objects()) {
         if (k.handle == o.handle || k.removed || k.held) continue;
         const double kb = k.center.y - k.extents.y / 2;
-        const bool over = std::fabs(k.center.x - o.center.x) < half[0] &&
-                          std::fabs(k.center.z - o.center.z) < half[1];
+        const bool over =
+            std::fabs(k.center.x - o.center.x) < half[0] && std::fabs(k.center.z - o.center.z) < half[1];
         const bool on = k.parent == o.handle && kb >= top - o.extents.y;
         if ((on || (over && kb >= top - band)) && kb < top) lowest = std::min(lowest, kb);
       }
@@ -540,8 +540,8 @@ void BuildRenderScene(const World& world, const RoomGeometry& room, RenderScene*
         for (const Object& k : world.objects()) {
           if (k.removed || k.held || k.parent != kNoObject || !k.Is(kPickupable)) continue;
           const double kb = k.center.y - k.extents.y / 2;
-          if (std::fabs(k.center.x - o.center.x) < half[0] &&
-              std::fabs(k.center.z - o.center.z) < half[1] && kb < top && kb >= top - band) {
+          if (std::fabs(k.center.x - o.center.x) < half[0] && std::fabs(k.center.z - o.center.z) < half[1] &&
+              kb < top && kb >= top - band) {
             lowest = std::min(lowest, kb);
           }
         }
@@ -591,8 +591,7 @@ void BuildRenderScene(const World& world, const RoomGeometry& room, RenderScene*
     }
     out->instances.push_back(std::move(r));
   }
-  const float floor_top =
-      room.shell.empty() ? -1e9f : room.shell[0].center[1] + room.shell[0].extents[1] / 2;
+  const float floor_top = room.shell.empty() ? -1e9f : room.shell[0].center[1] + room.shell[0].extents[1] / 2;
   YieldToFloorContainers(world, floor_top, &out->instances, room.shell.size());
   // counters last: they are cut around the others as drawn
   std::vector<RenderInstance> pieces;
@@ -613,9 +612,8 @@ CameraPose CameraOf(const World& world) {
   return pose;
 }
 
-absl::StatusOr<ActionResult> ActWithMask(World& world, const RoomGeometry& room,
-                                         Renderer& renderer, ActionType type,
-                                         const PixelMask& mask, RenderedView* front) {
+absl::StatusOr<ActionResult> ActWithMask(World& world, const RoomGeometry& room, Renderer& renderer,
+                                         ActionType type, const PixelMask& mask, RenderedView* front) {
   RenderScene scene;
   BuildRenderScene(world, room, &scene);
   absl::Status s = renderer.Render(scene, CameraOf(world), front);
