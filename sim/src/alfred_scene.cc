@@ -134,69 +134,84 @@ absl::StatusOr<TaskSpec> BuildTask(const AlfredTrajectory& t) {
   return task;
 }
 
-}  // namespace
+// the agent's start pose and camera height from THOR's init_action
+void PlaceAgent(const AlfredTrajectory& t, SceneSpec* scene) {
+  scene->name = absl::StrCat("FloorPlan", t.scene_num);
+  scene->camera_height = t.init_y + kCameraAboveAgent;
+  scene->agent.cell = {static_cast<int>(std::lround(t.init_x / kGridSize)),
+                       static_cast<int>(std::lround(t.init_z / kGridSize))};
+  scene->agent.yaw = ((static_cast<int>(std::lround(t.init_rotation / 90.0)) % 4) + 4) % 4 * 90;
+  scene->agent.horizon = static_cast<int>(std::lround(t.init_horizon / kHorizonStep)) * kHorizonStep;
+  scene->agent.horizon = std::clamp(scene->agent.horizon, kHorizonMin, kHorizonMax);
+}
 
-absl::StatusOr<ReplayEpisode> BuildAlfredEpisode(const AlfredTrajectory& t, const AlfredLayout& layout,
-                                                 const std::string& name, AlfredImportStats* stats) {
-  AlfredImportStats local;
-  AlfredImportStats& st = stats ? *stats : local;
-  ReplayEpisode ep;
-  ep.name = name;
-  ep.goal = t.goal;
-  ep.instructions = t.instructions;
-  auto task = BuildTask(t);
-  if (!task.ok()) return task.status();
-  ep.task = *task;
-
-  SceneSpec& scene = ep.scene;
-  scene.name = absl::StrCat("FloorPlan", t.scene_num);
-  const double floor_y = t.init_y - kAgentCenterHeight;
-  scene.camera_height = t.init_y + kCameraAboveAgent;
-  scene.agent.cell = {static_cast<int>(std::lround(t.init_x / kGridSize)),
-                      static_cast<int>(std::lround(t.init_z / kGridSize))};
-  scene.agent.yaw = ((static_cast<int>(std::lround(t.init_rotation / 90.0)) % 4) + 4) % 4 * 90;
-  scene.agent.horizon = static_cast<int>(std::lround(t.init_horizon / kHorizonStep)) * kHorizonStep;
-  scene.agent.horizon = std::clamp(scene.agent.horizon, kHorizonMin, kHorizonMax);
-
-  // free space: the layout grid, plus the cells THOR let the expert stand on
+// free space: the layout grid, plus the cells THOR let the expert stand on
+void AddReachable(const AlfredTrajectory& t, const AlfredLayout& layout, SceneSpec* scene,
+                  AlfredImportStats* st) {
   std::set<std::pair<int, int>> seen;
   for (const GridCell& c : layout.reachable) {
-    if (seen.insert({c.gx, c.gz}).second) scene.reachable.push_back(c);
+    if (seen.insert({c.gx, c.gz}).second) scene->reachable.push_back(c);
   }
-  for (const GridCell& c : ExpertCells(t, scene.agent)) {
+  for (const GridCell& c : ExpertCells(t, scene->agent)) {
     if (seen.insert({c.gx, c.gz}).second) {
-      scene.reachable.push_back(c);
-      ++st.added_cells;
+      scene->reachable.push_back(c);
+      ++st->added_cells;
     }
   }
+}
 
-  // fixed receptacles at their ids' positions; id_pos keeps the raw id positions
-  std::vector<Vec3> id_pos;
-  auto add = [&](ObjectSpec o, const Vec3& pos) {
+// the scene's objects as they are rebuilt, each with the raw position of its
+// ALFRED id (what the expert's ids are matched against)
+class SceneObjects {
+ public:
+  SceneObjects(SceneSpec* scene, double floor_y, AlfredImportStats* st)
+      : scene_(*scene), floor_y_(floor_y), st_(*st) {}
+
+  absl::Status AddReceptacles(const AlfredLayout& layout);
+  void AddPickupables(const AlfredTrajectory& t);
+  // the scene id of the object an expert id names ("" for ""), adding
+  // objects known only from the expert
+  absl::StatusOr<std::string> Resolve(const std::string& raw);
+
+ private:
+  void Add(ObjectSpec o, const Vec3& pos) {
     o.extents = ClassExtents(o.cls);
-    scene.objects.push_back(std::move(o));
-    id_pos.push_back(pos);
-  };
+    scene_.objects.push_back(std::move(o));
+    id_pos_.push_back(pos);
+  }
+
+  SceneSpec& scene_;
+  const double floor_y_;
+  AlfredImportStats& st_;
+  std::vector<Vec3> id_pos_;
+};
+
+// fixed receptacles at their ids' positions
+absl::Status SceneObjects::AddReceptacles(const AlfredLayout& layout) {
   for (const AlfredLayout::Receptacle& r : layout.receptacles) {
     auto id = ParseAlfredId(r.id);
     if (!id.ok()) return id.status();
     auto cls = ClassFromName(id->type);
     if (!cls.ok()) {
-      ++st.skipped_objects;
+      ++st_.skipped_objects;
       continue;
     }
     ObjectSpec o;
     o.cls = *cls;
     o.id = r.id;
-    o.center = FixedCenter(*cls, id->position, floor_y);
-    add(std::move(o), id->position);
+    o.center = FixedCenter(*cls, id->position, floor_y_);
+    Add(std::move(o), id->position);
   }
-  // pickupables where the episode put them
+  return absl::OkStatus();
+}
+
+// pickupables where the episode put them
+void SceneObjects::AddPickupables(const AlfredTrajectory& t) {
   for (const AlfredTrajectory::Pose& p : t.object_poses) {
     const std::string type = p.object_name.substr(0, p.object_name.find('_'));
     auto cls = ClassFromName(type);
     if (!cls.ok()) {
-      ++st.skipped_objects;
+      ++st_.skipped_objects;
       continue;
     }
     ObjectSpec o;
@@ -209,46 +224,51 @@ absl::StatusOr<ReplayEpisode> BuildAlfredEpisode(const AlfredTrajectory& t, cons
     // ALFRED's clean goal always asks for a wash: every cleanable starts soiled
     o.dirty = HasFlags(*cls, kCleanable);
     bool duplicate = false;
-    for (const ObjectSpec& q : scene.objects) duplicate |= q.id == o.id;
-    if (duplicate) o.id = absl::StrCat(o.id, "#", scene.objects.size());
-    add(std::move(o), p.position);
+    for (const ObjectSpec& q : scene_.objects) duplicate |= q.id == o.id;
+    if (duplicate) o.id = absl::StrCat(o.id, "#", scene_.objects.size());
+    Add(std::move(o), p.position);
   }
+}
 
-  // map every id the expert names to a rebuilt object (class and position)
-  auto resolve = [&](const std::string& raw) -> absl::StatusOr<std::string> {
-    if (raw.empty()) return std::string();
-    auto id = ParseAlfredId(raw);
-    if (!id.ok()) return id.status();
-    // a piece ("Apple|..|AppleSliced_1") is found through its whole ("Apple|..")
-    const bool piece = id->part.find('_') != std::string::npos;
-    const std::string lookup_type = piece ? id->base.substr(0, id->base.find('|')) : id->type;
-    auto cls = ClassFromName(lookup_type);
-    if (!cls.ok())
-      return absl::InvalidArgumentError(absl::StrCat("expert id \"", raw, "\": ", cls.status().message()));
-    std::string found;
-    double best = 0.02;
-    for (size_t i = 0; i < scene.objects.size(); ++i) {
-      if (scene.objects[i].cls != *cls) continue;
-      const Vec3& q = id_pos[i];
-      const double d = std::max(
-          {std::abs(q.x - id->position.x), std::abs(q.y - id->position.y), std::abs(q.z - id->position.z)});
-      if (d <= best) found = scene.objects[i].id, best = d;
-    }
-    if (found.empty()) {
-      // known only from the expert (lamps, faucets): the id carries its position
-      ObjectSpec o;
-      o.cls = *cls;
-      o.id = piece ? id->base : raw;
-      o.center = HasFlags(*cls, kPickupable) ? id->position : FixedCenter(*cls, id->position, floor_y);
-      o.dirty = HasFlags(*cls, kCleanable);
-      found = o.id;
-      add(std::move(o), id->position);
-      ++st.added_objects;
-    }
-    // a slice keeps the ALFRED suffix, which World::Slice reproduces
-    if (piece) return absl::StrCat(found, "|", id->part);
-    return found;
-  };
+// map an id the expert names to a rebuilt object (class and position)
+absl::StatusOr<std::string> SceneObjects::Resolve(const std::string& raw) {
+  if (raw.empty()) return std::string();
+  auto id = ParseAlfredId(raw);
+  if (!id.ok()) return id.status();
+  // a piece ("Apple|..|AppleSliced_1") is found through its whole ("Apple|..")
+  const bool piece = id->part.find('_') != std::string::npos;
+  const std::string lookup_type = piece ? id->base.substr(0, id->base.find('|')) : id->type;
+  auto cls = ClassFromName(lookup_type);
+  if (!cls.ok())
+    return absl::InvalidArgumentError(absl::StrCat("expert id \"", raw, "\": ", cls.status().message()));
+  std::string found;
+  double best = 0.02;
+  for (size_t i = 0; i < scene_.objects.size(); ++i) {
+    if (scene_.objects[i].cls != *cls) continue;
+    const Vec3& q = id_pos_[i];
+    const double d = std::max(
+        {std::abs(q.x - id->position.x), std::abs(q.y - id->position.y), std::abs(q.z - id->position.z)});
+    if (d <= best) found = scene_.objects[i].id, best = d;
+  }
+  if (found.empty()) {
+    // known only from the expert (lamps, faucets): the id carries its position
+    ObjectSpec o;
+    o.cls = *cls;
+    o.id = piece ? id->base : raw;
+    o.center = HasFlags(*cls, kPickupable) ? id->position : FixedCenter(*cls, id->position, floor_y_);
+    o.dirty = HasFlags(*cls, kCleanable);
+    found = o.id;
+    Add(std::move(o), id->position);
+    ++st_.added_objects;
+  }
+  // a slice keeps the ALFRED suffix, which World::Slice reproduces
+  if (piece) return absl::StrCat(found, "|", id->part);
+  return found;
+}
+
+// the expert's low actions, their targets resolved to scene ids
+absl::StatusOr<std::vector<ExpertStep>> BuildExpert(const AlfredTrajectory& t, SceneObjects* objects) {
+  std::vector<ExpertStep> expert;
   for (const auto& a : t.low_actions) {
     auto type = ActionFromName(a.action);
     if (!type.ok()) return absl::InvalidArgumentError(std::string(type.status().message()));
@@ -256,25 +276,29 @@ absl::StatusOr<ReplayEpisode> BuildAlfredEpisode(const AlfredTrajectory& t, cons
     s.type = *type;
     s.subgoal = a.high_idx;
     if (IsInteraction(*type)) {
-      auto target = resolve(*type == ActionType::kPutObject ? a.receptacle_id : a.object_id);
+      auto target = objects->Resolve(*type == ActionType::kPutObject ? a.receptacle_id : a.object_id);
       if (!target.ok()) return target.status();
       if (target->empty()) {
         return absl::InvalidArgumentError(absl::StrCat("low action ", a.action, " names no object"));
       }
       s.target_id = *target;
     }
-    ep.expert.push_back(std::move(s));
+    expert.push_back(std::move(s));
   }
+  return expert;
+}
 
-  // ALFRED's planner never moves an object where it already is, so a receptacle the expert puts
-  // an object into, with nothing that could change the object's state (a toggle, a close, a
-  // slice) since the expert first picked it up, is not that object's parent at the start: a cup
-  // beside a sink must not start in the sink's class-sized box, or the task is done before the
-  // first step. (A clean, heat or cool task may put its object back where it started.)
+// ALFRED's planner never moves an object where it already is, so a receptacle the expert puts
+// an object into, with nothing that could change the object's state (a toggle, a close, a
+// slice) since the expert first picked it up, is not that object's parent at the start: a cup
+// beside a sink must not start in the sink's class-sized box, or the task is done before the
+// first step. (A clean, heat or cool task may put its object back where it started.)
+// Returns picked-up object -> those receptacles.
+std::map<std::string, std::set<std::string>> NotStartParents(const std::vector<ExpertStep>& expert) {
   std::map<std::string, std::set<std::string>> put_into;
   std::map<std::string, bool> changed;  // picked-up object -> a state change since its first pickup
   std::string held;
-  for (const ExpertStep& s : ep.expert) {
+  for (const ExpertStep& s : expert) {
     switch (s.type) {
       case ActionType::kPickupObject:
         changed.emplace(s.target_id, false);
@@ -294,19 +318,55 @@ absl::StatusOr<ReplayEpisode> BuildAlfredEpisode(const AlfredTrajectory& t, cons
         break;
     }
   }
+  return put_into;
+}
+
+// receptacle links: every pickupable starts in the receptacle that holds it
+void LinkParents(const std::map<std::string, std::set<std::string>>& not_start_parents, SceneSpec* scene) {
   static const std::set<std::string> kNone;
-  for (size_t i = 0; i < scene.objects.size(); ++i) {
-    if (HasFlags(scene.objects[i].cls, kPickupable)) {
-      auto it = put_into.find(scene.objects[i].id);
-      const std::set<std::string>& not_parents = it == put_into.end() ? kNone : it->second;
-      scene.objects[i].parent_id = InferParent(scene.objects, i, not_parents);
+  for (size_t i = 0; i < scene->objects.size(); ++i) {
+    if (HasFlags(scene->objects[i].cls, kPickupable)) {
+      auto it = not_start_parents.find(scene->objects[i].id);
+      const std::set<std::string>& not_parents = it == not_start_parents.end() ? kNone : it->second;
+      scene->objects[i].parent_id = InferParent(scene->objects, i, not_parents);
     }
   }
+}
+
+// switches the episode starts on (lamps, faucets), by class
+void ApplyToggles(const AlfredTrajectory& t, SceneSpec* scene) {
   for (const auto& [type, on] : t.object_toggles) {
-    for (ObjectSpec& o : scene.objects) {
+    for (ObjectSpec& o : scene->objects) {
       if (ClassName(o.cls) == type && HasFlags(o.cls, kToggleable)) o.toggled = on;
     }
   }
+}
+
+}  // namespace
+
+absl::StatusOr<ReplayEpisode> BuildAlfredEpisode(const AlfredTrajectory& t, const AlfredLayout& layout,
+                                                 const std::string& name, AlfredImportStats* stats) {
+  AlfredImportStats local;
+  AlfredImportStats& st = stats ? *stats : local;
+  ReplayEpisode ep;
+  ep.name = name;
+  ep.goal = t.goal;
+  ep.instructions = t.instructions;
+  auto task = BuildTask(t);
+  if (!task.ok()) return task.status();
+  ep.task = *task;
+
+  SceneSpec& scene = ep.scene;
+  PlaceAgent(t, &scene);
+  AddReachable(t, layout, &scene, &st);
+  SceneObjects objects(&scene, t.init_y - kAgentCenterHeight, &st);
+  if (absl::Status s = objects.AddReceptacles(layout); !s.ok()) return s;
+  objects.AddPickupables(t);
+  auto expert = BuildExpert(t, &objects);
+  if (!expert.ok()) return expert.status();
+  ep.expert = std::move(*expert);
+  LinkParents(NotStartParents(ep.expert), &scene);
+  ApplyToggles(t, &scene);
   if (absl::Status s = scene.Validate(); !s.ok()) return s;
   return ep;
 }
