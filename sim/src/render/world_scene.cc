@@ -68,6 +68,25 @@ void AddStructuralWalls(const World& world, const std::vector<GridCell>& reachab
   });
 }
 
+// furniture and fixtures face the nearest reachable cell
+void FaceNearestReachableCell(const World& world, const std::vector<GridCell>& reachable,
+                              RoomGeometry* room) {
+  for (const Object& o : world.objects()) {
+    if (o.removed || o.Is(kPickupable) || reachable.empty()) continue;
+    double best = std::numeric_limits<double>::max(), dx = 0, dz = 1;
+    for (const GridCell& c : reachable) {
+      const double ex = c.gx * kGridSize - o.center.x, ez = c.gz * kGridSize - o.center.z;
+      const double dist = ex * ex + ez * ez;
+      if (dist < best) {
+        best = dist;
+        dx = ex;
+        dz = ez;
+      }
+    }
+    room->facing[o.handle] = SnapYaw(std::atan2(dx, dz) * 180.0 / 3.14159265358979323846);
+  }
+}
+
 }  // namespace
 
 RoomGeometry BuildRoomGeometry(const World& world, const std::vector<GridCell>& reachable) {
@@ -117,21 +136,7 @@ RoomGeometry BuildRoomGeometry(const World& world, const std::vector<GridCell>& 
   room.shell.push_back(Piece("Wall", cx, cy, hi_z + t / 2, w, h, t));
   AddStructuralWalls(world, reachable, fy, ty, &room);
 
-  // furniture and fixtures face the nearest reachable cell
-  for (const Object& o : world.objects()) {
-    if (o.removed || o.Is(kPickupable) || reachable.empty()) continue;
-    double best = std::numeric_limits<double>::max(), dx = 0, dz = 1;
-    for (const GridCell& c : reachable) {
-      const double ex = c.gx * kGridSize - o.center.x, ez = c.gz * kGridSize - o.center.z;
-      const double dist = ex * ex + ez * ez;
-      if (dist < best) {
-        best = dist;
-        dx = ex;
-        dz = ez;
-      }
-    }
-    room.facing[o.handle] = SnapYaw(std::atan2(dx, dz) * 180.0 / 3.14159265358979323846);
-  }
+  FaceNearestReachableCell(world, reachable, &room);
   return room;
 }
 
@@ -300,6 +305,38 @@ std::vector<ObjectHandle> ContentsOf(const World& world, const Object& o, const 
   return out;
 }
 
+// A piece of a counter slab in the floor plane.
+struct SlabRect {
+  float x0, x1, z0, z1;
+};
+
+// The piece `q` minus `cut`, as up to four strips appended to `next` (`q`
+// itself when they do not overlap); `across_depth` widens the cut over the
+// piece's whole depth, its shorter side (x when `depth_along_x`).
+void CutSlab(const SlabRect& q, const SlabRect& cut, bool across_depth, bool depth_along_x,
+             std::vector<SlabRect>* next) {
+  if (cut.x1 <= q.x0 || cut.x0 >= q.x1 || cut.z1 <= q.z0 || cut.z0 >= q.z1) {
+    next->push_back(q);
+    return;
+  }
+  SlabRect c = cut;
+  if (across_depth) {
+    if (depth_along_x) {
+      c.x0 = std::min(c.x0, q.x0);
+      c.x1 = std::max(c.x1, q.x1);
+    } else {
+      c.z0 = std::min(c.z0, q.z0);
+      c.z1 = std::max(c.z1, q.z1);
+    }
+  }
+  // left and right strips at full depth, front and back strips between them
+  if (c.x0 > q.x0) next->push_back({q.x0, c.x0, q.z0, q.z1});
+  if (c.x1 < q.x1) next->push_back({c.x1, q.x1, q.z0, q.z1});
+  const float mx0 = std::max(q.x0, c.x0), mx1 = std::min(q.x1, c.x1);
+  if (c.z0 > q.z0) next->push_back({mx0, mx1, q.z0, c.z0});
+  if (c.z1 < q.z1) next->push_back({mx0, mx1, c.z1, q.z1});
+}
+
 // A counter slab with holes where sinks sit in it (THOR's counters are cut
 // around their basins) or bins stand under it, and where a container passes through its top (a
 // microwave built in under it, a fridge beside it whose box reaches into it):
@@ -308,12 +345,9 @@ std::vector<ObjectHandle> ContentsOf(const World& world, const Object& o, const 
 void AddCounterAroundSinks(const World& world, const RoomGeometry& room,
                            const std::vector<RenderInstance>& drawn, size_t first, const RenderInstance& r,
                            std::vector<RenderInstance>* out) {
-  struct Rect {
-    float x0, x1, z0, z1;
-  };
   const float hx = std::fmod(r.yaw_deg, 180.0f) != 0.0f ? r.extents[2] / 2 : r.extents[0] / 2;
   const float hz = std::fmod(r.yaw_deg, 180.0f) != 0.0f ? r.extents[0] / 2 : r.extents[2] / 2;
-  std::vector<Rect> pieces = {{r.center[0] - hx, r.center[0] + hx, r.center[2] - hz, r.center[2] + hz}};
+  std::vector<SlabRect> pieces = {{r.center[0] - hx, r.center[0] + hx, r.center[2] - hz, r.center[2] + hz}};
   const float top = r.center[1] + r.extents[1] / 2;
   const bool depth_along_x = hx < hz;
   const float floor_top = room.shell.empty() ? -1e9f : room.shell[0].center[1] + room.shell[0].extents[1] / 2;
@@ -333,39 +367,18 @@ void AddCounterAroundSinks(const World& world, const RoomGeometry& room,
     const float dx = (quarter ? d.extents[2] : d.extents[0]) / 2;
     const float dz = (quarter ? d.extents[0] : d.extents[2]) / 2;
     const auto wh = DrawnHalfXZ(*s, room);
-    const Rect cut = {std::min(d.center[0] - dx, static_cast<float>(s->center.x - wh[0])),
-                      std::max(d.center[0] + dx, static_cast<float>(s->center.x + wh[0])),
-                      std::min(d.center[2] - dz, static_cast<float>(s->center.z - wh[1])),
-                      std::max(d.center[2] + dz, static_cast<float>(s->center.z + wh[1]))};
+    const SlabRect cut = {std::min(d.center[0] - dx, static_cast<float>(s->center.x - wh[0])),
+                          std::max(d.center[0] + dx, static_cast<float>(s->center.x + wh[0])),
+                          std::min(d.center[2] - dz, static_cast<float>(s->center.z - wh[1])),
+                          std::max(d.center[2] + dz, static_cast<float>(s->center.z + wh[1]))};
     // one standing on the floor through the slab (a fridge) ends the counter:
     // it is cut across its whole depth there, not holed
     const bool stands = !sink && d_bottom < floor_top + 0.1f;
-    std::vector<Rect> next;
-    for (const Rect& q : pieces) {
-      if (cut.x1 <= q.x0 || cut.x0 >= q.x1 || cut.z1 <= q.z0 || cut.z0 >= q.z1) {
-        next.push_back(q);
-        continue;
-      }
-      Rect c = cut;
-      if (stands) {  // across the counter's depth, its shorter side
-        if (depth_along_x) {
-          c.x0 = std::min(c.x0, q.x0);
-          c.x1 = std::max(c.x1, q.x1);
-        } else {
-          c.z0 = std::min(c.z0, q.z0);
-          c.z1 = std::max(c.z1, q.z1);
-        }
-      }
-      // left and right strips at full depth, front and back strips between them
-      if (c.x0 > q.x0) next.push_back({q.x0, c.x0, q.z0, q.z1});
-      if (c.x1 < q.x1) next.push_back({c.x1, q.x1, q.z0, q.z1});
-      const float mx0 = std::max(q.x0, c.x0), mx1 = std::min(q.x1, c.x1);
-      if (c.z0 > q.z0) next.push_back({mx0, mx1, q.z0, c.z0});
-      if (c.z1 < q.z1) next.push_back({mx0, mx1, c.z1, q.z1});
-    }
+    std::vector<SlabRect> next;
+    for (const SlabRect& q : pieces) CutSlab(q, cut, stands, depth_along_x, &next);
     pieces = std::move(next);
   }
-  for (const Rect& p : pieces) {
+  for (const SlabRect& p : pieces) {
     if (p.x1 - p.x0 < 0.01f || p.z1 - p.z0 < 0.01f) continue;
     RenderInstance piece = r;
     piece.yaw_deg = 0;
@@ -462,129 +475,168 @@ void FrontShifts(const World& world, const RoomGeometry& room, std::vector<std::
   }
 }
 
+// The object's box as the World has it, turned to face the room: the class's
+// mesh frame for typical furniture, the World's axis-aligned box otherwise.
+RenderInstance FacingBox(const Object& o, const RoomGeometry& room) {
+  RenderInstance r;
+  r.handle = o.handle;
+  r.class_name = ClassName(o.cls);
+  auto facing = room.facing.find(o.handle);
+  r.yaw_deg = facing != room.facing.end() ? facing->second : SnapYaw(o.yaw);
+  // a furniture box with the class's typical extents is width x depth in
+  // its own frame (a counter along a wall); any other box is the World's
+  // axis-aligned one, kept by swapping x and z under a quarter turn
+  const bool swap = std::fmod(r.yaw_deg, 180.0f) != 0.0f && !TypicalFurniture(o, room);
+  const auto ex = static_cast<float>(o.extents.x), ey = static_cast<float>(o.extents.y),
+             ez = static_cast<float>(o.extents.z);
+  r.extents = swap ? std::array<float, 3>{ez, ey, ex} : std::array<float, 3>{ex, ey, ez};
+  r.center = {static_cast<float>(o.center.x), static_cast<float>(o.center.y), static_cast<float>(o.center.z)};
+  return r;
+}
+
+// A surface under what stands on it (its contents, or anything over its
+// footprint whose bottom is near its top): the box moves down until its top
+// is under all of them, keeping its height.
+void LowerSurfaceUnderItsLoad(const World& world, const RoomGeometry& room, const Object& o,
+                              RenderInstance* r) {
+  // seats carry things on the seat, below the top of their backs
+  const double top = o.center.y - o.extents.y / 2 + SurfaceFraction(o.cls) * o.extents.y;
+  const double band = std::max(0.5 * o.extents.y, 0.15);
+  // what it holds rests on it however far below the class-typical top
+  // it is (ALFRED's ids place desks and tables by their top, not centre)
+  double lowest = top;
+  const auto half = DrawnHalfXZ(o, room);
+  for (const Object& k : world.objects()) {
+    if (k.handle == o.handle || k.removed || k.held) continue;
+    const double kb = k.center.y - k.extents.y / 2;
+    const bool over =
+        std::fabs(k.center.x - o.center.x) < half[0] && std::fabs(k.center.z - o.center.z) < half[1];
+    const bool on = k.parent == o.handle && kb >= top - o.extents.y;
+    if ((on || (over && kb >= top - band)) && kb < top) lowest = std::min(lowest, kb);
+  }
+  r->center[1] -= static_cast<float>(top - lowest);
+}
+
+// A container drawn around what it holds: down to contents resting lower
+// than its inner floor, grown around them, and a basin cut off at its rim.
+void FitContainerToContents(const World& world, const Object& o, const std::vector<ObjectHandle>& held,
+                            RenderInstance* r) {
+  // contents resting lower than its inner floor: the box moves down
+  const double floor = o.center.y - o.extents.y / 2 + kContainerFloor * o.extents.y;
+  double lowest = floor;
+  for (ObjectHandle c : held) {
+    const Object* k = world.Get(c);
+    lowest = std::min(lowest, k->center.y - k->extents.y / 2);
+  }
+  r->center[1] -= static_cast<float>(floor - lowest);
+  FitAroundContents(world, o, held, r);
+  if (o.cls == ObjectClass::kSink || o.cls == ObjectClass::kSinkBasin) {
+    // a basin's rim is at its id's height (what it holds rests 5-12 cm
+    // below it in ALFRED), not half a class box above: it keeps its
+    // floor and ends there, at least 8 cm deep
+    const float bottom = r->center[1] - r->extents[1] / 2;
+    const float rim = std::max(static_cast<float>(o.center.y), bottom + 0.08f);
+    if (rim < bottom + r->extents[1]) {
+      r->extents[1] = rim - bottom;
+      r->center[1] = bottom + r->extents[1] / 2;
+    }
+  }
+}
+
+// A closed top carries what the World leaves loose on it (a slice on a
+// microwave): the box moves down until its top is under them.
+void LowerClosedTopUnderLooseObjects(const World& world, const RoomGeometry& room, const Object& o,
+                                     RenderInstance* r) {
+  const double top = r->center[1] + r->extents[1] / 2;
+  const double band = std::min(0.25 * r->extents[1], 0.1);
+  const auto half = DrawnHalfXZ(o, room);
+  double lowest = top;
+  for (const Object& k : world.objects()) {
+    if (k.removed || k.held || k.parent != kNoObject || !k.Is(kPickupable)) continue;
+    const double kb = k.center.y - k.extents.y / 2;
+    if (std::fabs(k.center.x - o.center.x) < half[0] && std::fabs(k.center.z - o.center.z) < half[1] &&
+        kb < top && kb >= top - band) {
+      lowest = std::min(lowest, kb);
+    }
+  }
+  r->center[1] -= static_cast<float>(top - lowest);
+}
+
+// contents: surfaces and containers settle around what they carry
+void SettleAroundContents(const World& world, const RoomGeometry& room, const Object& o, RenderInstance* r) {
+  if (IsSolidSurface(o.cls)) {
+    LowerSurfaceUnderItsLoad(world, room, o, r);
+    return;
+  }
+  if (!IsContainer(o.cls)) return;
+  const std::vector<ObjectHandle> held = ContentsOf(world, o, room);
+  if (!held.empty()) FitContainerToContents(world, o, held, r);
+  if (o.Is(kOpenable) && o.cls != ObjectClass::kDrawer) LowerClosedTopUnderLooseObjects(world, room, o, r);
+}
+
+// drawers pulled out from under a counter take their contents along
+void FollowFrontShift(const World& world, const std::vector<std::array<float, 2>>& shift, const Object& o,
+                      RenderInstance* r) {
+  for (const Object* a = &o; a != nullptr; a = world.Get(a->parent)) {
+    const auto& d = shift[a->handle];
+    if (d[0] != 0.0f || d[1] != 0.0f) {
+      r->center[0] += d[0];
+      r->center[2] += d[1];
+      break;
+    }
+    if (a->parent == kNoObject) break;
+  }
+}
+
+// masks: what the instance buffer shows of the object (open, hidden, in the hand)
+void SetShownState(const World& world, const Object& o, RenderInstance* r) {
+  r->open_fraction = o.open ? 1.0f : 0.0f;
+  // closed receptacles hide what they hold
+  r->visible = !world.IsEnclosed(o.handle);
+  // a class-typical box around the agent's eye is not where THOR has the
+  // piece (the agent stands there): it is not drawn, as the World's
+  // visibility ignores it
+  if (!o.Is(kPickupable) && !o.held) {
+    const Vec3 cam = world.CameraPosition();
+    const bool quarter = std::fmod(r->yaw_deg, 180.0f) != 0.0f;
+    const float hx = (quarter ? r->extents[2] : r->extents[0]) / 2;
+    const float hz = (quarter ? r->extents[0] : r->extents[2]) / 2;
+    if (std::fabs(cam.x - r->center[0]) < hx && std::fabs(cam.z - r->center[2]) < hz &&
+        std::fabs(cam.y - r->center[1]) < r->extents[1] / 2) {
+      r->visible = false;
+    }
+  }
+  if (o.held) {
+    // in the hand: in the lower right of the view at about a fifth of its
+    // width, out of the way of what the agent looks at
+    const auto ex = static_cast<float>(o.extents.x), ey = static_cast<float>(o.extents.y),
+               ez = static_cast<float>(o.extents.z);
+    const float size = std::max({ex, ey, ez});
+    const float dist = std::clamp(2.5f * size, 0.3f, 1.5f);
+    r->camera_attached = true;
+    r->center = {0.5f * dist, -0.55f * dist, dist};
+    r->yaw_deg = 0;
+    r->extents = {ex, ey, ez};
+    r->visible = true;
+  }
+}
+
 }  // namespace
 
 void BuildRenderScene(const World& world, const RoomGeometry& room, RenderScene* out) {
+  // room shell
   out->instances.resize(room.shell.size());
   std::copy(room.shell.begin(), room.shell.end(), out->instances.begin());
   std::vector<std::array<float, 2>> shift;
   FrontShifts(world, room, &shift);
+  // furniture and contents, one instance per object; counters wait for the others
   std::vector<RenderInstance> counters;
   for (const Object& o : world.objects()) {
     if (o.removed) continue;
-    RenderInstance r;
-    r.handle = o.handle;
-    r.class_name = ClassName(o.cls);
-    auto facing = room.facing.find(o.handle);
-    r.yaw_deg = facing != room.facing.end() ? facing->second : SnapYaw(o.yaw);
-    // a furniture box with the class's typical extents is width x depth in
-    // its own frame (a counter along a wall); any other box is the World's
-    // axis-aligned one, kept by swapping x and z under a quarter turn
-    const bool swap = std::fmod(r.yaw_deg, 180.0f) != 0.0f && !TypicalFurniture(o, room);
-    const auto ex = static_cast<float>(o.extents.x), ey = static_cast<float>(o.extents.y),
-               ez = static_cast<float>(o.extents.z);
-    r.extents = swap ? std::array<float, 3>{ez, ey, ex} : std::array<float, 3>{ex, ey, ez};
-    r.center = {static_cast<float>(o.center.x), static_cast<float>(o.center.y),
-                static_cast<float>(o.center.z)};
-    if (IsSolidSurface(o.cls)) {
-      // what stands on it (its contents, or anything over its footprint
-      // whose bottom is near its top): the box moves down until its top is
-      // under all of them, keeping its height
-      // seats carry things on the seat, below the top of their backs
-      const double top = o.center.y - o.extents.y / 2 + SurfaceFraction(o.cls) * o.extents.y;
-      const double band = std::max(0.5 * o.extents.y, 0.15);
-      // what it holds rests on it however far below the class-typical top
-      // it is (ALFRED's ids place desks and tables by their top, not centre)
-      double lowest = top;
-      const auto half = DrawnHalfXZ(o, room);
-      for (const Object& k : world.objects()) {
-        if (k.handle == o.handle || k.removed || k.held) continue;
-        const double kb = k.center.y - k.extents.y / 2;
-        const bool over =
-            std::fabs(k.center.x - o.center.x) < half[0] && std::fabs(k.center.z - o.center.z) < half[1];
-        const bool on = k.parent == o.handle && kb >= top - o.extents.y;
-        if ((on || (over && kb >= top - band)) && kb < top) lowest = std::min(lowest, kb);
-      }
-      r.center[1] -= static_cast<float>(top - lowest);
-    } else if (IsContainer(o.cls)) {
-      const std::vector<ObjectHandle> held = ContentsOf(world, o, room);
-      if (!held.empty()) {
-        // contents resting lower than its inner floor: the box moves down
-        const double floor = o.center.y - o.extents.y / 2 + kContainerFloor * o.extents.y;
-        double lowest = floor;
-        for (ObjectHandle c : held) {
-          const Object* k = world.Get(c);
-          lowest = std::min(lowest, k->center.y - k->extents.y / 2);
-        }
-        r.center[1] -= static_cast<float>(floor - lowest);
-        FitAroundContents(world, o, held, &r);
-        if (o.cls == ObjectClass::kSink || o.cls == ObjectClass::kSinkBasin) {
-          // a basin's rim is at its id's height (what it holds rests 5-12 cm
-          // below it in ALFRED), not half a class box above: it keeps its
-          // floor and ends there, at least 8 cm deep
-          const float bottom = r.center[1] - r.extents[1] / 2;
-          const float rim = std::max(static_cast<float>(o.center.y), bottom + 0.08f);
-          if (rim < bottom + r.extents[1]) {
-            r.extents[1] = rim - bottom;
-            r.center[1] = bottom + r.extents[1] / 2;
-          }
-        }
-      }
-      if (o.Is(kOpenable) && o.cls != ObjectClass::kDrawer) {
-        // a closed top carries what the World leaves loose on it (a slice on
-        // a microwave): the box moves down until its top is under them
-        const double top = r.center[1] + r.extents[1] / 2;
-        const double band = std::min(0.25 * r.extents[1], 0.1);
-        const auto half = DrawnHalfXZ(o, room);
-        double lowest = top;
-        for (const Object& k : world.objects()) {
-          if (k.removed || k.held || k.parent != kNoObject || !k.Is(kPickupable)) continue;
-          const double kb = k.center.y - k.extents.y / 2;
-          if (std::fabs(k.center.x - o.center.x) < half[0] && std::fabs(k.center.z - o.center.z) < half[1] &&
-              kb < top && kb >= top - band) {
-            lowest = std::min(lowest, kb);
-          }
-        }
-        r.center[1] -= static_cast<float>(top - lowest);
-      }
-    }
-    // drawers pulled out from under a counter take their contents along
-    for (const Object* a = &o; a != nullptr; a = world.Get(a->parent)) {
-      const auto& d = shift[a->handle];
-      if (d[0] != 0.0f || d[1] != 0.0f) {
-        r.center[0] += d[0];
-        r.center[2] += d[1];
-        break;
-      }
-      if (a->parent == kNoObject) break;
-    }
-    r.open_fraction = o.open ? 1.0f : 0.0f;
-    // closed receptacles hide what they hold
-    r.visible = !world.IsEnclosed(o.handle);
-    // a class-typical box around the agent's eye is not where THOR has the
-    // piece (the agent stands there): it is not drawn, as the World's
-    // visibility ignores it
-    if (!o.Is(kPickupable) && !o.held) {
-      const Vec3 cam = world.CameraPosition();
-      const bool quarter = std::fmod(r.yaw_deg, 180.0f) != 0.0f;
-      const float hx = (quarter ? r.extents[2] : r.extents[0]) / 2;
-      const float hz = (quarter ? r.extents[0] : r.extents[2]) / 2;
-      if (std::fabs(cam.x - r.center[0]) < hx && std::fabs(cam.z - r.center[2]) < hz &&
-          std::fabs(cam.y - r.center[1]) < r.extents[1] / 2) {
-        r.visible = false;
-      }
-    }
-    if (o.held) {
-      // in the hand: in the lower right of the view at about a fifth of its
-      // width, out of the way of what the agent looks at
-      const float size = std::max({ex, ey, ez});
-      const float dist = std::clamp(2.5f * size, 0.3f, 1.5f);
-      r.camera_attached = true;
-      r.center = {0.5f * dist, -0.55f * dist, dist};
-      r.yaw_deg = 0;
-      r.extents = {ex, ey, ez};
-      r.visible = true;
-    }
+    RenderInstance r = FacingBox(o, room);
+    SettleAroundContents(world, room, o, &r);
+    FollowFrontShift(world, shift, o, &r);
+    SetShownState(world, o, &r);
     if (o.cls == ObjectClass::kCounterTop && !o.held) {
       counters.push_back(std::move(r));
       continue;
