@@ -30,9 +30,11 @@ absl::StatusOr<absl::string_view> DictValue(absl::string_view header, absl::stri
   return rest;
 }
 
-}  // namespace
-
-absl::StatusOr<NpyArray> ParseNpy(absl::string_view bytes) {
+// the header dict and the payload after the magic, version and header length
+struct NpySections {
+  absl::string_view header, payload;
+};
+absl::StatusOr<NpySections> SplitSections(absl::string_view bytes) {
   if (bytes.size() < 10 || bytes.substr(0, 6) != kMagic) {
     return absl::InvalidArgumentError("npy: missing \\x93NUMPY magic");
   }
@@ -54,46 +56,46 @@ absl::StatusOr<NpyArray> ParseNpy(absl::string_view bytes) {
     return absl::InvalidArgumentError(
         absl::StrCat("npy: header length ", header_len, " exceeds file size ", bytes.size()));
   }
-  const absl::string_view header = bytes.substr(offset, header_len);
-  const absl::string_view payload = bytes.substr(offset + header_len);
+  return NpySections{bytes.substr(offset, header_len), bytes.substr(offset + header_len)};
+}
 
-  // dtype
+// the element type: its 'descr' ("<f8") and its size in bytes
+struct NpyDtype {
+  absl::string_view descr;
+  size_t item = 0;
+};
+absl::StatusOr<NpyDtype> ParseDtype(absl::string_view header) {
   auto descr = DictValue(header, "descr");
   if (!descr.ok()) return descr.status();
   if (descr->size() < 5 || (*descr)[0] != '\'') return absl::InvalidArgumentError("npy: malformed 'descr'");
   const size_t descr_end = descr->find('\'', 1);
   if (descr_end == absl::string_view::npos) return absl::InvalidArgumentError("npy: malformed 'descr'");
   const absl::string_view dtype = descr->substr(1, descr_end - 1);
-  size_t item = 0;
-  if (dtype == "<f8") {
-    item = 8;
-  } else if (dtype == "<f4") {
-    item = 4;
-  } else if (dtype == "<i8") {
-    item = 8;
-  } else if (dtype == "<i4") {
-    item = 4;
-  } else {
-    return absl::InvalidArgumentError(
-        absl::StrCat("npy: dtype '", dtype, "' not supported (want <f8, <f4, <i8 or <i4)"));
-  }
+  if (dtype == "<f8" || dtype == "<i8") return NpyDtype{dtype, 8};
+  if (dtype == "<f4" || dtype == "<i4") return NpyDtype{dtype, 4};
+  return absl::InvalidArgumentError(
+      absl::StrCat("npy: dtype '", dtype, "' not supported (want <f8, <f4, <i8 or <i4)"));
+}
 
-  // order
+// only C order is read
+absl::Status CheckCOrder(absl::string_view header) {
   auto fortran = DictValue(header, "fortran_order");
   if (!fortran.ok()) return fortran.status();
   if (absl::StartsWith(*fortran, "True"))
     return absl::InvalidArgumentError("npy: Fortran order not supported");
   if (!absl::StartsWith(*fortran, "False"))
     return absl::InvalidArgumentError("npy: malformed 'fortran_order'");
+  return absl::OkStatus();
+}
 
-  // shape
+// the 'shape' tuple into *shape; returns the element count
+absl::StatusOr<int64_t> ParseShape(absl::string_view header, std::vector<int64_t>* shape) {
   auto shape_text = DictValue(header, "shape");
   if (!shape_text.ok()) return shape_text.status();
   if (shape_text->empty() || (*shape_text)[0] != '(')
     return absl::InvalidArgumentError("npy: malformed 'shape'");
   const size_t close = shape_text->find(')');
   if (close == absl::string_view::npos) return absl::InvalidArgumentError("npy: malformed 'shape'");
-  NpyArray array;
   int64_t count = 1;
   for (absl::string_view dim : absl::StrSplit(shape_text->substr(1, close - 1), ',')) {
     dim = absl::StripAsciiWhitespace(dim);
@@ -106,33 +108,52 @@ absl::StatusOr<NpyArray> ParseNpy(absl::string_view bytes) {
       return absl::InvalidArgumentError(absl::StrCat("npy: array larger than ", kMaxElements, " elements"));
     }
     count *= n;
-    array.shape.push_back(n);
+    shape->push_back(n);
   }
-  if (payload.size() != static_cast<size_t>(count) * item) {
-    return absl::InvalidArgumentError(absl::StrCat("npy: payload is ", payload.size(), " bytes, shape needs ",
-                                                   static_cast<size_t>(count) * item));
-  }
+  return count;
+}
 
-  array.values.resize(static_cast<size_t>(count));
-  for (int64_t i = 0; i < count; ++i) {
-    const char* p = payload.data() + i * item;
-    double v = 0;
-    if (dtype == "<f8") {
-      std::memcpy(&v, p, 8);
-    } else if (dtype == "<f4") {
-      float f;
-      std::memcpy(&f, p, 4);
-      v = f;
-    } else if (dtype == "<i8") {
-      int64_t n;
-      std::memcpy(&n, p, 8);
-      v = static_cast<double>(n);
-    } else {
-      int32_t n;
-      std::memcpy(&n, p, 4);
-      v = n;
-    }
-    array.values[static_cast<size_t>(i)] = v;
+// one little-endian element at p, as a double
+double DecodeElement(const NpyDtype& dtype, const char* p) {
+  double v = 0;
+  if (dtype.descr == "<f8") {
+    std::memcpy(&v, p, 8);
+  } else if (dtype.descr == "<f4") {
+    float f;
+    std::memcpy(&f, p, 4);
+    v = f;
+  } else if (dtype.descr == "<i8") {
+    int64_t n;
+    std::memcpy(&n, p, 8);
+    v = static_cast<double>(n);
+  } else {
+    int32_t n;
+    std::memcpy(&n, p, 4);
+    v = n;
+  }
+  return v;
+}
+
+}  // namespace
+
+absl::StatusOr<NpyArray> ParseNpy(absl::string_view bytes) {
+  auto sections = SplitSections(bytes);
+  if (!sections.ok()) return sections.status();
+  auto dtype = ParseDtype(sections->header);
+  if (!dtype.ok()) return dtype.status();
+  if (absl::Status s = CheckCOrder(sections->header); !s.ok()) return s;
+  NpyArray array;
+  auto count = ParseShape(sections->header, &array.shape);
+  if (!count.ok()) return count.status();
+  const absl::string_view payload = sections->payload;
+  const size_t item = dtype->item;
+  if (payload.size() != static_cast<size_t>(*count) * item) {
+    return absl::InvalidArgumentError(absl::StrCat("npy: payload is ", payload.size(), " bytes, shape needs ",
+                                                   static_cast<size_t>(*count) * item));
+  }
+  array.values.resize(static_cast<size_t>(*count));
+  for (int64_t i = 0; i < *count; ++i) {
+    array.values[static_cast<size_t>(i)] = DecodeElement(*dtype, payload.data() + i * item);
   }
   return array;
 }
