@@ -318,6 +318,119 @@ absl::Status ReadPlan(const Json& root, const Json& pg, GeneratedTask* t) {
   return absl::OkStatus();
 }
 
+// task_id, task_type and pddl_params: the task the file poses
+absl::Status ReadTask(const Json& root, GeneratedTask* t) {
+  EMBERT_ASSIGN(t->task_id, Str(root, "task_id", ""));
+  std::string type;
+  EMBERT_ASSIGN(type, Str(root, "task_type", ""));
+  auto tt = TaskTypeFromName(type);
+  if (!tt.ok()) return Bad("task_type", std::string(tt.status().message()));
+  t->task.type = *tt;
+  const Json* pp;
+  EMBERT_ASSIGN(pp, Field(root, "pddl_params", ""));
+  std::string name;
+  EMBERT_ASSIGN(name, Str(*pp, "object_target", "pddl_params"));
+  EMBERT_ASSIGN(t->task.object, ClassOf(name, "pddl_params.object_target", false));
+  EMBERT_ASSIGN(name, Str(*pp, "parent_target", "pddl_params"));
+  EMBERT_ASSIGN(t->task.parent, ClassOf(name, "pddl_params.parent_target", true));
+  EMBERT_ASSIGN(name, Str(*pp, "toggle_target", "pddl_params"));
+  EMBERT_ASSIGN(t->task.toggle, ClassOf(name, "pddl_params.toggle_target", true));
+  EMBERT_ASSIGN(name, Str(*pp, "mrecep_target", "pddl_params"));
+  EMBERT_ASSIGN(t->task.mrecep, ClassOf(name, "pddl_params.mrecep_target", true));
+  EMBERT_ASSIGN(t->task.sliced, Bool(*pp, "object_sliced", "pddl_params"));
+  if (absl::Status s = t->task.Validate(); !s.ok()) return Bad("pddl_params", std::string(s.message()));
+  return absl::OkStatus();
+}
+
+// procgen: where the task came from (split, layout, seed, index) and its scene
+absl::Status ReadOrigin(const Json& pg, GeneratedTask* t) {
+  std::string name;
+  EMBERT_ASSIGN(name, Str(pg, "split", "procgen"));
+  EMBERT_ASSIGN(t->split, SplitFromName(name));
+  EMBERT_ASSIGN(name, Str(pg, "room_kind", "procgen"));
+  EMBERT_ASSIGN(t->layout.kind, RoomKindFromName(name));
+  const Json* f;
+  EMBERT_ASSIGN(f, Field(pg, "layout_index", "procgen"));
+  EMBERT_ASSIGN(t->layout.index, Int(*f, "procgen.layout_index", 0, kTrainLayouts + kHeldOutLayouts - 1));
+  EMBERT_ASSIGN(name, Str(pg, "seed", "procgen"));
+  try {
+    size_t used = 0;
+    t->seed = std::stoull(name, &used);
+    if (used != name.size()) return Bad("procgen.seed", "is not a decimal number");
+  } catch (...) {
+    return Bad("procgen.seed", "is not a decimal number");
+  }
+  EMBERT_ASSIGN(f, Field(pg, "index", "procgen"));
+  EMBERT_ASSIGN(t->index, Int(*f, "procgen.index", 0, 1 << 30));
+  EMBERT_ASSIGN(f, Field(pg, "scene", "procgen"));
+  EMBERT_ASSIGN(t->scene, ReadScene(*f));
+  return absl::OkStatus();
+}
+
+// procgen.bindings: the scene ids the task's roles are bound to
+absl::Status ReadBindings(const Json& pg, TaskBindings* b) {
+  const Json* bj;
+  EMBERT_ASSIGN(bj, Field(pg, "bindings", "procgen"));
+  const Json* objs;
+  EMBERT_ASSIGN(objs, Array(*bj, "objects", "procgen.bindings", 2));
+  for (const Json& o : *objs) {
+    if (!o.is_string()) return Bad("procgen.bindings.objects", "holds a non-string");
+    b->objects.push_back(o.get<std::string>());
+  }
+  std::string* fields[] = {&b->parent, &b->mrecep, &b->toggle, &b->appliance, &b->faucet, &b->knife};
+  const char* keys[] = {"parent", "mrecep", "toggle", "appliance", "faucet", "knife"};
+  for (int i = 0; i < 6; ++i) EMBERT_ASSIGN(*fields[i], Str(*bj, keys[i], "procgen.bindings"));
+  return absl::OkStatus();
+}
+
+// every expert id must name an object of the scene or a piece slicing makes
+absl::Status CheckPlanIds(const GeneratedTask& t) {
+  auto known = [&](const std::string& id) {
+    if (id.empty()) return true;
+    for (const ObjectSpec& o : t.scene.objects) {
+      if (o.id == id || (id.size() > o.id.size() && id.compare(0, o.id.size() + 1, o.id + "|") == 0))
+        return true;
+    }
+    return false;
+  };
+  for (size_t i = 0; i < t.expert.low.size(); ++i) {
+    const LowAction& a = t.expert.low[i];
+    if (!known(a.object_id) || !known(a.held_id)) {
+      return Bad(absl::StrCat("plan.low_actions[", i, "].api_action.objectId"),
+                 absl::StrCat("\"", known(a.object_id) ? a.held_id : a.object_id, "\" names no object"));
+    }
+  }
+  for (size_t i = 0; i < t.expert.high.size(); ++i) {
+    const Subgoal& g = t.expert.high[i];
+    if (!known(g.object_id) || !known(g.receptacle_id) || !known(g.place_id)) {
+      return Bad(absl::StrCat("plan.high_pddl[", i, "].planner_action.objectId"),
+                 "names no object of the scene");
+    }
+  }
+  return absl::OkStatus();
+}
+
+// turk_annotations: the language, one entry per annotator
+absl::Status ReadAnnotations(const Json& root, GeneratedTask* t) {
+  const Json* ta;
+  EMBERT_ASSIGN(ta, Field(root, "turk_annotations", ""));
+  const Json* anns;
+  EMBERT_ASSIGN(anns, Array(*ta, "anns", "turk_annotations", 64));
+  for (size_t i = 0; i < anns->size(); ++i) {
+    const std::string w = absl::StrCat("turk_annotations.anns[", i, "]");
+    Annotation a;
+    EMBERT_ASSIGN(a.task_desc, Str((*anns)[i], "task_desc", w));
+    const Json* hd;
+    EMBERT_ASSIGN(hd, Array((*anns)[i], "high_descs", w, 1000));
+    for (const Json& d : *hd) {
+      if (!d.is_string()) return Bad(w + ".high_descs", "holds a non-string");
+      a.high_descs.push_back(d.get<std::string>());
+    }
+    t->annotations.push_back(std::move(a));
+  }
+  return absl::OkStatus();
+}
+
 }  // namespace
 
 std::string GeneratedTask::Name() const {
@@ -403,98 +516,14 @@ absl::StatusOr<GeneratedTask> FromTrajJson(absl::string_view text) {
   if (root.is_discarded()) return absl::InvalidArgumentError("traj_data.json is not valid JSON");
   if (!root.is_object()) return Bad("traj_data.json", "is not an object");
   GeneratedTask t;
-  EMBERT_ASSIGN(t.task_id, Str(root, "task_id", ""));
-  std::string type;
-  EMBERT_ASSIGN(type, Str(root, "task_type", ""));
-  auto tt = TaskTypeFromName(type);
-  if (!tt.ok()) return Bad("task_type", std::string(tt.status().message()));
-  t.task.type = *tt;
-  const Json* pp;
-  EMBERT_ASSIGN(pp, Field(root, "pddl_params", ""));
-  std::string name;
-  EMBERT_ASSIGN(name, Str(*pp, "object_target", "pddl_params"));
-  EMBERT_ASSIGN(t.task.object, ClassOf(name, "pddl_params.object_target", false));
-  EMBERT_ASSIGN(name, Str(*pp, "parent_target", "pddl_params"));
-  EMBERT_ASSIGN(t.task.parent, ClassOf(name, "pddl_params.parent_target", true));
-  EMBERT_ASSIGN(name, Str(*pp, "toggle_target", "pddl_params"));
-  EMBERT_ASSIGN(t.task.toggle, ClassOf(name, "pddl_params.toggle_target", true));
-  EMBERT_ASSIGN(name, Str(*pp, "mrecep_target", "pddl_params"));
-  EMBERT_ASSIGN(t.task.mrecep, ClassOf(name, "pddl_params.mrecep_target", true));
-  EMBERT_ASSIGN(t.task.sliced, Bool(*pp, "object_sliced", "pddl_params"));
-  if (absl::Status s = t.task.Validate(); !s.ok()) return Bad("pddl_params", std::string(s.message()));
+  if (absl::Status s = ReadTask(root, &t); !s.ok()) return s;
   const Json* pg;
   EMBERT_ASSIGN(pg, Field(root, "procgen", ""));
-  EMBERT_ASSIGN(name, Str(*pg, "split", "procgen"));
-  EMBERT_ASSIGN(t.split, SplitFromName(name));
-  EMBERT_ASSIGN(name, Str(*pg, "room_kind", "procgen"));
-  EMBERT_ASSIGN(t.layout.kind, RoomKindFromName(name));
-  const Json* f;
-  EMBERT_ASSIGN(f, Field(*pg, "layout_index", "procgen"));
-  EMBERT_ASSIGN(t.layout.index, Int(*f, "procgen.layout_index", 0, kTrainLayouts + kHeldOutLayouts - 1));
-  EMBERT_ASSIGN(name, Str(*pg, "seed", "procgen"));
-  try {
-    size_t used = 0;
-    t.seed = std::stoull(name, &used);
-    if (used != name.size()) return Bad("procgen.seed", "is not a decimal number");
-  } catch (...) {
-    return Bad("procgen.seed", "is not a decimal number");
-  }
-  EMBERT_ASSIGN(f, Field(*pg, "index", "procgen"));
-  EMBERT_ASSIGN(t.index, Int(*f, "procgen.index", 0, 1 << 30));
-  EMBERT_ASSIGN(f, Field(*pg, "scene", "procgen"));
-  EMBERT_ASSIGN(t.scene, ReadScene(*f));
-  const Json* bj;
-  EMBERT_ASSIGN(bj, Field(*pg, "bindings", "procgen"));
-  const Json* objs;
-  EMBERT_ASSIGN(objs, Array(*bj, "objects", "procgen.bindings", 2));
-  for (const Json& o : *objs) {
-    if (!o.is_string()) return Bad("procgen.bindings.objects", "holds a non-string");
-    t.bindings.objects.push_back(o.get<std::string>());
-  }
-  TaskBindings& b = t.bindings;
-  std::string* fields[] = {&b.parent, &b.mrecep, &b.toggle, &b.appliance, &b.faucet, &b.knife};
-  const char* keys[] = {"parent", "mrecep", "toggle", "appliance", "faucet", "knife"};
-  for (int i = 0; i < 6; ++i) EMBERT_ASSIGN(*fields[i], Str(*bj, keys[i], "procgen.bindings"));
+  if (absl::Status s = ReadOrigin(*pg, &t); !s.ok()) return s;
+  if (absl::Status s = ReadBindings(*pg, &t.bindings); !s.ok()) return s;
   if (absl::Status s = ReadPlan(root, *pg, &t); !s.ok()) return s;
-  // every expert id must name an object of the scene or a piece slicing makes
-  auto known = [&](const std::string& id) {
-    if (id.empty()) return true;
-    for (const ObjectSpec& o : t.scene.objects) {
-      if (o.id == id || (id.size() > o.id.size() && id.compare(0, o.id.size() + 1, o.id + "|") == 0))
-        return true;
-    }
-    return false;
-  };
-  for (size_t i = 0; i < t.expert.low.size(); ++i) {
-    const LowAction& a = t.expert.low[i];
-    if (!known(a.object_id) || !known(a.held_id)) {
-      return Bad(absl::StrCat("plan.low_actions[", i, "].api_action.objectId"),
-                 absl::StrCat("\"", known(a.object_id) ? a.held_id : a.object_id, "\" names no object"));
-    }
-  }
-  for (size_t i = 0; i < t.expert.high.size(); ++i) {
-    const Subgoal& g = t.expert.high[i];
-    if (!known(g.object_id) || !known(g.receptacle_id) || !known(g.place_id)) {
-      return Bad(absl::StrCat("plan.high_pddl[", i, "].planner_action.objectId"),
-                 "names no object of the scene");
-    }
-  }
-  const Json* ta;
-  EMBERT_ASSIGN(ta, Field(root, "turk_annotations", ""));
-  const Json* anns;
-  EMBERT_ASSIGN(anns, Array(*ta, "anns", "turk_annotations", 64));
-  for (size_t i = 0; i < anns->size(); ++i) {
-    const std::string w = absl::StrCat("turk_annotations.anns[", i, "]");
-    Annotation a;
-    EMBERT_ASSIGN(a.task_desc, Str((*anns)[i], "task_desc", w));
-    const Json* hd;
-    EMBERT_ASSIGN(hd, Array((*anns)[i], "high_descs", w, 1000));
-    for (const Json& d : *hd) {
-      if (!d.is_string()) return Bad(w + ".high_descs", "holds a non-string");
-      a.high_descs.push_back(d.get<std::string>());
-    }
-    t.annotations.push_back(std::move(a));
-  }
+  if (absl::Status s = CheckPlanIds(t); !s.ok()) return s;
+  if (absl::Status s = ReadAnnotations(root, &t); !s.ok()) return s;
   return t;
 }
 
