@@ -61,7 +61,8 @@ std::string OptStr(const json& j, const char* key) {
   return it != j.end() && it->is_string() ? it->get<std::string>() : "";
 }
 
-void ParseInto(const json& d, AlfredTrajectory* t) {
+// task_id, task_type and pddl_params
+void ParseTask(const json& d, AlfredTrajectory* t) {
   t->task_id = OptStr(d, "task_id");
   t->task_type = Str(d, "task_type", "traj");
   const json& p = Field(d, "pddl_params", "traj");
@@ -72,7 +73,10 @@ void ParseInto(const json& d, AlfredTrajectory* t) {
   const json& sliced = Field(p, "object_sliced", "pddl_params");
   if (!sliced.is_boolean()) throw std::invalid_argument("pddl_params.object_sliced is not a bool");
   t->object_sliced = sliced.get<bool>();
+}
 
+// scene: the floor plan, the agent's start, object poses and switches
+void ParseScene(const json& d, AlfredTrajectory* t) {
   const json& s = Field(d, "scene", "traj");
   const json& sn = Field(s, "scene_num", "scene");
   if (!sn.is_number_integer() || sn.get<int64_t>() < 0 || sn.get<int64_t>() > 100000) {
@@ -108,7 +112,10 @@ void ParseInto(const json& d, AlfredTrajectory* t) {
   if (s.contains("dirty_and_empty") && s.at("dirty_and_empty").is_boolean()) {
     t->dirty_and_empty = s.at("dirty_and_empty").get<bool>();
   }
+}
 
+// plan.low_actions: the expert's actions with their target ids
+void ParseLowActions(const json& d, AlfredTrajectory* t) {
   const json& plan = Field(d, "plan", "traj");
   const json& low = List(plan, "low_actions", "plan");
   for (size_t i = 0; i < low.size(); ++i) {
@@ -125,23 +132,33 @@ void ParseInto(const json& d, AlfredTrajectory* t) {
     a.high_idx = hi.get<int>();
     t->low_actions.push_back(std::move(a));
   }
-  if (d.contains("turk_annotations")) {
-    const json& anns = List(d.at("turk_annotations"), "anns", "turk_annotations");
-    for (const json& ann : anns) {
-      Annotation a;
-      a.goal = OptStr(ann, "task_desc");
-      if (ann.contains("high_descs") && ann.at("high_descs").is_array()) {
-        for (const json& h : ann.at("high_descs")) {
-          if (h.is_string()) a.instructions.push_back(h.get<std::string>());
-        }
+}
+
+// turk_annotations (optional): the language; the first is the goal and instructions
+void ParseAnnotations(const json& d, AlfredTrajectory* t) {
+  if (!d.contains("turk_annotations")) return;
+  const json& anns = List(d.at("turk_annotations"), "anns", "turk_annotations");
+  for (const json& ann : anns) {
+    Annotation a;
+    a.goal = OptStr(ann, "task_desc");
+    if (ann.contains("high_descs") && ann.at("high_descs").is_array()) {
+      for (const json& h : ann.at("high_descs")) {
+        if (h.is_string()) a.instructions.push_back(h.get<std::string>());
       }
-      t->annotations.push_back(std::move(a));
     }
-    if (!t->annotations.empty()) {
-      t->goal = t->annotations[0].goal;
-      t->instructions = t->annotations[0].instructions;
-    }
+    t->annotations.push_back(std::move(a));
   }
+  if (!t->annotations.empty()) {
+    t->goal = t->annotations[0].goal;
+    t->instructions = t->annotations[0].instructions;
+  }
+}
+
+void ParseInto(const json& d, AlfredTrajectory* t) {
+  ParseTask(d, t);
+  ParseScene(d, t);
+  ParseLowActions(d, t);
+  ParseAnnotations(d, t);
 }
 
 }  // namespace
