@@ -148,57 +148,83 @@ absl::Status Dynamics::Advance(double dt, const std::vector<Environment>& env,
     env_ = env;
     needs_reinit_ = true;
   }
-  // at rest: every derivative is exactly zero, so the state does not change
-  bool at_rest = true;
-  for (size_t i = 0; i < bodies_.size() && at_rest; ++i) {
-    at_rest = (env_[i].rate == 0.0 || bodies_[i].temperature == env_[i].temperature) &&
-              (env_[i].wash_rate == 0.0 || bodies_[i].dirt == 0.0);
-  }
-  if (at_rest) {
+  if (AtRest()) {
     t_ = t_end;
     needs_reinit_ = true;
     ++skipped_steps_;
     return absl::OkStatus();
   }
+  if (needs_reinit_) {
+    if (absl::Status s = Restart(); !s.ok()) return s;
+  }
+  if (absl::Status s = IntegrateTo(t_end, events); !s.ok()) return s;
+  needs_reinit_ |= SnapToSetPoints();
+  t_ = t_end;
+  return absl::OkStatus();
+}
+
+bool Dynamics::AtRest() const {
+  // every derivative is exactly zero, so the state does not change
+  bool at_rest = true;
+  for (size_t i = 0; i < bodies_.size() && at_rest; ++i) {
+    at_rest = (env_[i].rate == 0.0 || bodies_[i].temperature == env_[i].temperature) &&
+              (env_[i].wash_rate == 0.0 || bodies_[i].dirt == 0.0);
+  }
+  return at_rest;
+}
+
+absl::Status Dynamics::Restart() {
+  // a switch changed (or time jumped while at rest): restart from the current state
   N_Vector y = static_cast<N_Vector>(y_);
   sunrealtype* v = N_VGetArrayPointer(y);
-  if (needs_reinit_) {
-    // a switch changed (or time jumped while at rest): restart from the current state
-    for (size_t i = 0; i < bodies_.size(); ++i) {
-      v[2 * i] = bodies_[i].temperature;
-      v[2 * i + 1] = bodies_[i].dirt;
-    }
-    if (int f = CVodeReInit(cvode_, t_, y); f != CV_SUCCESS) return CvodeError("CVodeReInit", f);
-    needs_reinit_ = false;
+  for (size_t i = 0; i < bodies_.size(); ++i) {
+    v[2 * i] = bodies_[i].temperature;
+    v[2 * i + 1] = bodies_[i].dirt;
   }
+  if (int f = CVodeReInit(cvode_, t_, y); f != CV_SUCCESS) return CvodeError("CVodeReInit", f);
+  needs_reinit_ = false;
+  return absl::OkStatus();
+}
+
+absl::Status Dynamics::IntegrateTo(double t_end, std::vector<DynamicsEvent>* events) {
   // no stop time: CVODE may step past t_end and interpolate; a switch change re-inits
+  N_Vector y = static_cast<N_Vector>(y_);
   double t = t_;
   root_info_.resize(3 * bodies_.size());  // no allocation after the first step
-  std::vector<int>& info = root_info_;
   while (t < t_end) {
     const int f = CVode(cvode_, t_end, y, &t, CV_NORMAL);
     if (f == CV_ROOT_RETURN) {
-      CVodeGetRootInfo(cvode_, info.data());
-      for (size_t i = 0; i < bodies_.size(); ++i) {
-        ThermalBody& b = bodies_[i];
-        if (info[3 * i] > 0 && !b.heated) {
-          b.heated = true;
-          if (events) events->push_back({static_cast<int>(i), DynamicsEvent::kHeated, t});
-        }
-        if (info[3 * i + 1] < 0 && !b.cooled) {
-          b.cooled = true;
-          if (events) events->push_back({static_cast<int>(i), DynamicsEvent::kCooled, t});
-        }
-        if (info[3 * i + 2] < 0 && !b.clean) {
-          b.clean = true;
-          if (events) events->push_back({static_cast<int>(i), DynamicsEvent::kCleaned, t});
-        }
-      }
+      CVodeGetRootInfo(cvode_, root_info_.data());
+      MarkCrossings(t, events);
       continue;
     }
     if (f < 0) return CvodeError("CVode", f);
   }
+  return absl::OkStatus();
+}
+
+void Dynamics::MarkCrossings(double t, std::vector<DynamicsEvent>* events) {
+  const std::vector<int>& info = root_info_;
+  for (size_t i = 0; i < bodies_.size(); ++i) {
+    ThermalBody& b = bodies_[i];
+    if (info[3 * i] > 0 && !b.heated) {
+      b.heated = true;
+      if (events) events->push_back({static_cast<int>(i), DynamicsEvent::kHeated, t});
+    }
+    if (info[3 * i + 1] < 0 && !b.cooled) {
+      b.cooled = true;
+      if (events) events->push_back({static_cast<int>(i), DynamicsEvent::kCooled, t});
+    }
+    if (info[3 * i + 2] < 0 && !b.clean) {
+      b.clean = true;
+      if (events) events->push_back({static_cast<int>(i), DynamicsEvent::kCleaned, t});
+    }
+  }
+}
+
+bool Dynamics::SnapToSetPoints() {
   // a body within the snap distance of its set point is put on it, so it comes to rest
+  sunrealtype* v = N_VGetArrayPointer(static_cast<N_Vector>(y_));
   bool snapped = false;
   for (size_t i = 0; i < bodies_.size(); ++i) {
     double& temp = v[2 * i];
@@ -214,9 +240,7 @@ absl::Status Dynamics::Advance(double dt, const std::vector<Environment>& env,
     bodies_[i].temperature = temp;
     bodies_[i].dirt = dirt;
   }
-  needs_reinit_ |= snapped;
-  t_ = t_end;
-  return absl::OkStatus();
+  return snapped;
 }
 
 }  // namespace embert::sim

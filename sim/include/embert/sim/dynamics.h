@@ -92,6 +92,16 @@ class Dynamics {
   friend struct DynamicsCallbacks;
   Dynamics() = default;
   absl::Status Init();
+  // true when every body sits on its set point (nothing would change)
+  bool AtRest() const;
+  // re-initialises CVODE from bodies_ at t_
+  absl::Status Restart();
+  // runs CVODE from t_ to t_end, marking crossings as they are found
+  absl::Status IntegrateTo(double t_end, std::vector<DynamicsEvent>* events);
+  // flags the crossings root_info_ reports at time t
+  void MarkCrossings(double t, std::vector<DynamicsEvent>* events);
+  // copies the state to bodies_, snapped onto set points; true if any was
+  bool SnapToSetPoints();
 
   DynamicsParams params_;
   std::vector<ThermalBody> bodies_;
