@@ -99,6 +99,22 @@ std::array<float, 9> NormalMatrix(const Mat4& m) {
           (d * h - e * g) * inv, (b * g - a * h) * inv, (a * e - b * d) * inv};
 }
 
+// true when the instance's bounding sphere lies outside the view frustum;
+// `tan_half` and `tan_half_y` are the tangents of the half fields of view
+bool OutsideFrustum(const RenderInstance& inst, const Mat4& view_m, float tan_half, float tan_half_y) {
+  const Vec3f c = view_m.TransformPoint(inst.center);
+  const float ex = inst.extents[0], ey = inst.extents[1], ez = inst.extents[2];
+  const float radius =
+      0.5f * std::sqrt(ex * ex + ey * ey + ez * ez) * (inst.open_fraction > 0 ? 2.0f : 1.15f);
+  const float depth = -c[2];
+  const float kx = 1.0f / std::sqrt(1.0f + tan_half * tan_half);
+  const float ky = 1.0f / std::sqrt(1.0f + tan_half_y * tan_half_y);
+  if (depth + radius < kNearPlane) return true;
+  if ((std::fabs(c[0]) - tan_half * depth) * kx > radius) return true;
+  if ((std::fabs(c[1]) - tan_half_y * depth) * ky > radius) return true;
+  return false;
+}
+
 }  // namespace
 
 struct Renderer::Impl {
@@ -113,6 +129,14 @@ struct Renderer::Impl {
 
   absl::Status Init(const RendererOptions& options);
   absl::Status Upload(const AssetLibrary& library);
+  // every visible instance's class into `resolved`; an unknown class is an error
+  absl::Status Resolve(const RenderScene& scene);
+  // both targets cleared: sky colour, handle 0, far depth
+  void Clear();
+  // one instance's segments, each moved by its part's motion
+  void Draw(const RenderInstance& inst, const GpuClass& gpu, const CameraPose& camera, const Mat4& vp);
+  // both targets into *view; rows come out top first (see ProjectionMatrix)
+  void ReadBack(RenderedView* view);
   ~Impl() {
     if (gl == nullptr) return;
     glDeleteFramebuffers(1, &fbo);
@@ -272,89 +296,93 @@ int Renderer::width() const { return impl_->width; }
 int Renderer::height() const { return impl_->height; }
 const GlContext& Renderer::context() const { return *impl_->gl; }
 
-absl::Status Renderer::Render(const RenderScene& scene, const CameraPose& camera, RenderedView* view) {
-  Impl& r = *impl_;
-  // resolve every class first so a bad scene changes nothing
-  std::vector<const GpuClass*>& gpu = r.resolved;
-  gpu.assign(scene.instances.size(), nullptr);
+absl::Status Renderer::Impl::Resolve(const RenderScene& scene) {
+  resolved.assign(scene.instances.size(), nullptr);
   for (size_t i = 0; i < scene.instances.size(); ++i) {
     const RenderInstance& inst = scene.instances[i];
     if (!inst.visible) continue;
-    auto it = r.classes.find(inst.class_name);
-    if (it == r.classes.end()) {
+    auto it = classes.find(inst.class_name);
+    if (it == classes.end()) {
       return absl::InvalidArgumentError(
           absl::StrCat("instance ", inst.handle, ": class '", inst.class_name, "' has no mesh"));
     }
-    gpu[i] = &it->second;
+    resolved[i] = &it->second;
   }
-  const Mat4 view_m = ViewMatrix(camera);
-  const Mat4 vp = ProjectionMatrix(r.width, r.height) * view_m;
-  const float tan_half = std::tan(kHorizontalFovDeg * 0.5f * 3.14159265f / 180.0f);
-  const float tan_half_y = tan_half * static_cast<float>(r.height) / static_cast<float>(r.width);
+  return absl::OkStatus();
+}
 
-  glBindFramebuffer(GL_FRAMEBUFFER, r.fbo);
+void Renderer::Impl::Clear() {
+  glBindFramebuffer(GL_FRAMEBUFFER, fbo);
   const GLfloat sky[] = {0.62f, 0.72f, 0.82f, 1.0f};
   const GLuint none[] = {0, 0, 0, 0};
   const GLfloat far_depth = 1.0f;
   glClearBufferfv(GL_COLOR, 0, sky);
   glClearBufferuiv(GL_COLOR, 1, none);
   glClearBufferfv(GL_DEPTH, 0, &far_depth);
-  glUseProgram(r.program);
-  glBindVertexArray(r.vao);
-  for (size_t i = 0; i < scene.instances.size(); ++i) {
-    if (gpu[i] == nullptr) continue;
-    const RenderInstance& inst = scene.instances[i];
-    const Mat4 base = InstanceMatrix(inst, camera);
-    if (!inst.camera_attached) {
-      // skip instances whose bounding sphere is outside the view frustum
-      const Vec3f c = view_m.TransformPoint(inst.center);
-      const float ex = inst.extents[0], ey = inst.extents[1], ez = inst.extents[2];
-      const float radius =
-          0.5f * std::sqrt(ex * ex + ey * ey + ez * ez) * (inst.open_fraction > 0 ? 2.0f : 1.15f);
-      const float depth = -c[2];
-      const float kx = 1.0f / std::sqrt(1.0f + tan_half * tan_half);
-      const float ky = 1.0f / std::sqrt(1.0f + tan_half_y * tan_half_y);
-      if (depth + radius < kNearPlane) continue;
-      if ((std::fabs(c[0]) - tan_half * depth) * kx > radius) continue;
-      if ((std::fabs(c[1]) - tan_half_y * depth) * ky > radius) continue;
+}
+
+void Renderer::Impl::Draw(const RenderInstance& inst, const GpuClass& gpu, const CameraPose& camera,
+                          const Mat4& vp) {
+  const Mat4 base = InstanceMatrix(inst, camera);
+  glUniform1ui(u_id, inst.handle);
+  for (const Segment& seg : gpu.segments) {
+    Mat4 model = base;
+    if (seg.motion != PartMotion::kFixed && inst.open_fraction > 0) {
+      // motions act in metric local space: T R [motion] S
+      Mat4 local = Translation(inst.center) * RotationY(inst.yaw_deg);
+      if (inst.camera_attached) local = CameraToWorld(camera) * local;
+      model = local * MotionMatrix(seg, inst) * Scaling(inst.extents);
     }
-    glUniform1ui(r.u_id, inst.handle);
-    for (const Segment& seg : gpu[i]->segments) {
-      Mat4 model = base;
-      if (seg.motion != PartMotion::kFixed && inst.open_fraction > 0) {
-        // motions act in metric local space: T R [motion] S
-        Mat4 local = Translation(inst.center) * RotationY(inst.yaw_deg);
-        if (inst.camera_attached) local = CameraToWorld(camera) * local;
-        model = local * MotionMatrix(seg, inst) * Scaling(inst.extents);
-      }
-      const Mat4 mvp = vp * model;
-      const std::array<float, 9> nm = NormalMatrix(model);
-      glUniformMatrix4fv(r.u_mvp, 1, GL_FALSE, mvp.m.data());
-      glUniformMatrix3fv(r.u_normal, 1, GL_FALSE, nm.data());
-      glDrawElementsBaseVertex(GL_TRIANGLES, seg.count, GL_UNSIGNED_INT,
-                               reinterpret_cast<const void*>(static_cast<uintptr_t>(seg.first_index * 4)),
-                               seg.base_vertex);
-    }
+    const Mat4 mvp = vp * model;
+    const std::array<float, 9> nm = NormalMatrix(model);
+    glUniformMatrix4fv(u_mvp, 1, GL_FALSE, mvp.m.data());
+    glUniformMatrix3fv(u_normal, 1, GL_FALSE, nm.data());
+    glDrawElementsBaseVertex(GL_TRIANGLES, seg.count, GL_UNSIGNED_INT,
+                             reinterpret_cast<const void*>(static_cast<uintptr_t>(seg.first_index * 4)),
+                             seg.base_vertex);
   }
-  // read both targets back; rows come out top first (see ProjectionMatrix)
-  const size_t pixels = static_cast<size_t>(r.width) * r.height;
-  view->width = r.width;
-  view->height = r.height;
+}
+
+void Renderer::Impl::ReadBack(RenderedView* view) {
+  const size_t pixels = static_cast<size_t>(width) * height;
+  view->width = width;
+  view->height = height;
   view->rgb.resize(pixels * 3);
-  view->instances.width = r.width;
-  view->instances.height = r.height;
+  view->instances.width = width;
+  view->instances.height = height;
   view->instances.handles.resize(pixels);
   glReadBuffer(GL_COLOR_ATTACHMENT0);
-  glReadPixels(0, 0, r.width, r.height, GL_RGBA, GL_UNSIGNED_BYTE, r.rgba.data());
+  glReadPixels(0, 0, width, height, GL_RGBA, GL_UNSIGNED_BYTE, rgba.data());
   glReadBuffer(GL_COLOR_ATTACHMENT1);
-  glReadPixels(0, 0, r.width, r.height, GL_RED_INTEGER, GL_UNSIGNED_INT, view->instances.handles.data());
-  const uint8_t* src = r.rgba.data();
+  glReadPixels(0, 0, width, height, GL_RED_INTEGER, GL_UNSIGNED_INT, view->instances.handles.data());
+  const uint8_t* src = rgba.data();
   uint8_t* dst = view->rgb.data();
   for (size_t p = 0; p < pixels; ++p) {
     dst[3 * p] = src[4 * p];
     dst[3 * p + 1] = src[4 * p + 1];
     dst[3 * p + 2] = src[4 * p + 2];
   }
+}
+
+absl::Status Renderer::Render(const RenderScene& scene, const CameraPose& camera, RenderedView* view) {
+  Impl& r = *impl_;
+  // resolve every class first so a bad scene changes nothing
+  if (absl::Status s = r.Resolve(scene); !s.ok()) return s;
+  const Mat4 view_m = ViewMatrix(camera);
+  const Mat4 vp = ProjectionMatrix(r.width, r.height) * view_m;
+  const float tan_half = std::tan(kHorizontalFovDeg * 0.5f * 3.14159265f / 180.0f);
+  const float tan_half_y = tan_half * static_cast<float>(r.height) / static_cast<float>(r.width);
+  r.Clear();
+  glUseProgram(r.program);
+  glBindVertexArray(r.vao);
+  for (size_t i = 0; i < scene.instances.size(); ++i) {
+    if (r.resolved[i] == nullptr) continue;
+    const RenderInstance& inst = scene.instances[i];
+    // skip instances whose bounding sphere is outside the view frustum
+    if (!inst.camera_attached && OutsideFrustum(inst, view_m, tan_half, tan_half_y)) continue;
+    r.Draw(inst, *r.resolved[i], camera, vp);
+  }
+  r.ReadBack(view);
   if (GLenum err = glGetError(); err != GL_NO_ERROR) {
     return absl::InternalError(absl::StrCat("GL render error 0x", absl::Hex(err)));
   }
