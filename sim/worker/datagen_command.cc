@@ -340,91 +340,140 @@ void Worker(Run& run, const sim::render::RendererOptions& options) {
   }
 }
 
-int RunDatagen(const DatagenFlags& f) {
-  if (absl::Status s = Validate(f); !s.ok()) {
-    std::fprintf(stderr, "datagen: %s\n", std::string(s.message()).c_str());
-    return 2;
-  }
+// what a run reads: the trajectories, the EGL platform, and with --policy the
+// model and the rules over its choices
+struct DatagenInputs {
   std::unique_ptr<sim::TrajectorySource> source;
+  sim::render::EglPlatform platform{};
+  std::unique_ptr<model::Model> policy;
+  std::unique_ptr<policy::StepPolicy> rules;
+};
+
+// the trajectories: --generated tasks of --split, or ALFRED's split
+absl::StatusOr<std::unique_ptr<sim::TrajectorySource>> OpenSource(const DatagenFlags& f) {
   if (f.generated > 0) {
     auto split = sim::procgen::SplitFromName(f.split);
-    if (!split.ok()) {
-      std::fprintf(stderr, "datagen: --split: %s\n", std::string(split.status().message()).c_str());
-      return 2;
-    }
-    source = std::make_unique<sim::procgen::GeneratedSource>(*split, f.generated, f.seed);
-  } else {
-    auto alfred = sim::AlfredSource::Create(f.alfred.empty() ? sim::DefaultAlfredRoot() : f.alfred, f.split);
-    if (!alfred.ok()) {
-      std::fprintf(stderr, "datagen: --alfred: %s\n", std::string(alfred.status().message()).c_str());
-      return 2;
-    }
-    source = std::move(*alfred);
+    if (!split.ok()) return absl::InvalidArgumentError(absl::StrCat("--split: ", split.status().message()));
+    return std::make_unique<sim::procgen::GeneratedSource>(*split, f.generated, f.seed);
   }
+  auto alfred = sim::AlfredSource::Create(f.alfred.empty() ? sim::DefaultAlfredRoot() : f.alfred, f.split);
+  if (!alfred.ok()) return absl::InvalidArgumentError(absl::StrCat("--alfred: ", alfred.status().message()));
+  return std::unique_ptr<sim::TrajectorySource>(std::move(*alfred));
+}
+
+// --policy and --policy-preset: the model that drives DAgger rollouts
+absl::Status LoadPolicy(const DatagenFlags& f, DatagenInputs* in) {
+  auto loaded = model::Model::Load(f.policy);
+  if (!loaded.ok()) return absl::InvalidArgumentError(absl::StrCat("--policy: ", loaded.status().message()));
+  in->policy = std::move(*loaded);
+  if (in->policy->config().visual_feature_dim != sim::render::kVisualFeatureDim) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--policy ", f.policy, ": visual_feature_dim ", in->policy->config().visual_feature_dim,
+                     ", the perception gives ", sim::render::kVisualFeatureDim));
+  }
+  model::SetModelThreads(1);  // each job steps the model on its own thread
+  absl::StatusOr<policy::PolicyOptions> options = policy::Preset(f.policy_preset);
+  absl::StatusOr<std::unique_ptr<policy::StepPolicy>> made =
+      options.ok() ? policy::StepPolicy::Create(in->policy->config(), *options)
+                   : absl::StatusOr<std::unique_ptr<policy::StepPolicy>>(options.status());
+  if (!made.ok())
+    return absl::InvalidArgumentError(absl::StrCat("--policy-preset: ", made.status().message()));
+  in->rules = std::move(*made);
+  return absl::OkStatus();
+}
+
+// everything the flags name, opened before anything is written; the error
+// names the flag
+absl::Status OpenInputs(const DatagenFlags& f, DatagenInputs* in) {
+  auto source = OpenSource(f);
+  if (!source.ok()) return source.status();
+  in->source = std::move(*source);
   auto platform = sim::render::ParseEglPlatform(f.egl);
-  if (!platform.ok()) {
-    std::fprintf(stderr, "datagen: --egl: %s\n", std::string(platform.status().message()).c_str());
+  if (!platform.ok()) return absl::InvalidArgumentError(absl::StrCat("--egl: ", platform.status().message()));
+  in->platform = *platform;
+  if (f.policy.empty()) return absl::OkStatus();
+  return LoadPolicy(f, in);
+}
+
+// --out: the folder, and the finished shards of an earlier run into *manifest
+absl::Status OpenOutput(const DatagenFlags& f, const fs::path& dir, Manifest* manifest) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec || !fs::is_directory(dir)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--out ", f.out, ": cannot create the folder: ", ec.message()));
+  }
+  if (fs::exists(dir / "manifest.json")) {
+    if (absl::Status s = manifest->Resume(dir / "manifest.json"); !s.ok()) {
+      return absl::Status(s.code(), absl::StrCat("--out: ", s.message()));
+    }
+  }
+  return absl::OkStatus();
+}
+
+// the shards not yet in the folder into run->pending; returns their trajectories
+long QueuePending(const DatagenFlags& f, const Manifest& manifest, int selected, int shards, Run* run) {
+  long todo = 0;
+  for (int k = 0; k < shards; ++k) {
+    if (manifest.Done(k, run->dir)) continue;
+    run->pending.push_back(k);
+    todo += std::min(f.shard_size, selected - k * f.shard_size);
+  }
+  return todo;
+}
+
+// renders the pending shards on `jobs` threads; returns the seconds taken
+double RenderPending(Run& run, sim::render::EglPlatform platform, int jobs) {
+  sim::render::RendererOptions options;
+  options.platform = platform;
+  run.start = std::chrono::steady_clock::now();
+  std::vector<std::thread> threads;
+  for (int j = 0; j < jobs; ++j) threads.emplace_back([&run, &options] { Worker(run, options); });
+  for (std::thread& t : threads) t.join();
+  return run.Elapsed();
+}
+
+// the run's one summary line on stdout
+void PrintSummary(const DatagenFlags& f, const Run& run, int skipped, double seconds, int jobs)
+    ABSL_EXCLUSIVE_LOCKS_REQUIRED(run.mu) {
+  std::printf(
+      "datagen: %s %s -> %s: %d shards written, %d already there; %ld trajectories (%ld kept, %ld dropped), "
+      "%ld steps, %ld detections, %.1f MB in %.1f s: %.2f trajectories/s, %.1f steps/s, %.0f bytes/step, %d "
+      "jobs\n",
+      f.generated > 0 ? "generated" : "alfred", f.split.c_str(), f.out.c_str(), run.shards_done, skipped,
+      run.trajectories, run.kept, run.dropped, run.steps, run.detections,
+      static_cast<double>(run.bytes) / 1e6, seconds,
+      seconds > 0 ? static_cast<double>(run.trajectories) / seconds : 0.0,
+      seconds > 0 ? static_cast<double>(run.steps) / seconds : 0.0,
+      run.steps > 0 ? static_cast<double>(run.bytes) / static_cast<double>(run.steps) : 0.0, jobs);
+}
+
+int RunDatagen(const DatagenFlags& f) {
+  DatagenInputs in;
+  absl::Status opened = Validate(f);
+  if (opened.ok()) opened = OpenInputs(f, &in);
+  if (!opened.ok()) {
+    std::fprintf(stderr, "datagen: %s\n", std::string(opened.message()).c_str());
     return 2;
-  }
-  std::unique_ptr<model::Model> policy;
-  if (!f.policy.empty()) {
-    auto loaded = model::Model::Load(f.policy);
-    if (!loaded.ok()) {
-      std::fprintf(stderr, "datagen: --policy: %s\n", std::string(loaded.status().message()).c_str());
-      return 2;
-    }
-    policy = std::move(*loaded);
-    if (policy->config().visual_feature_dim != sim::render::kVisualFeatureDim) {
-      std::fprintf(stderr, "datagen: --policy %s: visual_feature_dim %d, the perception gives %d\n",
-                   f.policy.c_str(), policy->config().visual_feature_dim, sim::render::kVisualFeatureDim);
-      return 2;
-    }
-    model::SetModelThreads(1);  // each job steps the model on its own thread
-  }
-  std::unique_ptr<policy::StepPolicy> rules;
-  if (policy != nullptr) {
-    absl::StatusOr<policy::PolicyOptions> options = policy::Preset(f.policy_preset);
-    absl::StatusOr<std::unique_ptr<policy::StepPolicy>> made =
-        options.ok() ? policy::StepPolicy::Create(policy->config(), *options)
-                     : absl::StatusOr<std::unique_ptr<policy::StepPolicy>>(options.status());
-    if (!made.ok()) {
-      std::fprintf(stderr, "datagen: --policy-preset: %s\n", std::string(made.status().message()).c_str());
-      return 2;
-    }
-    rules = std::move(*made);
   }
   Run run;
   run.flags = &f;
-  run.policy = policy.get();
-  run.rules = rules.get();
-  run.source = source.get();
+  run.policy = in.policy.get();
+  run.rules = in.rules.get();
+  run.source = in.source.get();
   run.dir = f.out;
-  for (int i = 0; i < source->size(); i += f.stride) {
+  for (int i = 0; i < in.source->size(); i += f.stride) {
     if (f.limit > 0 && static_cast<int>(run.selection.size()) >= f.limit) break;
     run.selection.push_back(i);
   }
   const int selected = static_cast<int>(run.selection.size());
   const int shards = (selected + f.shard_size - 1) / f.shard_size;
-  std::error_code ec;
-  fs::create_directories(run.dir, ec);
-  if (ec || !fs::is_directory(run.dir)) {
-    std::fprintf(stderr, "datagen: --out %s: cannot create the folder: %s\n", f.out.c_str(),
-                 ec.message().c_str());
+  Manifest manifest(f, selected);
+  if (absl::Status s = OpenOutput(f, run.dir, &manifest); !s.ok()) {
+    std::fprintf(stderr, "datagen: %s\n", std::string(s.message()).c_str());
     return 2;
   }
-  Manifest manifest(f, selected);
-  if (fs::exists(run.dir / "manifest.json")) {
-    if (absl::Status s = manifest.Resume(run.dir / "manifest.json"); !s.ok()) {
-      std::fprintf(stderr, "datagen: --out: %s\n", std::string(s.message()).c_str());
-      return 2;
-    }
-  }
-  long todo = 0;
-  for (int k = 0; k < shards; ++k) {
-    if (manifest.Done(k, run.dir)) continue;
-    run.pending.push_back(k);
-    todo += std::min(f.shard_size, selected - k * f.shard_size);
-  }
+  const long todo = QueuePending(f, manifest, selected, shards, &run);
   const int skipped = shards - static_cast<int>(run.pending.size());
   if (run.pending.empty()) {
     if (absl::Status s = WriteAtomically(run.dir / "manifest.json", manifest.Text()); !s.ok()) {
@@ -440,14 +489,8 @@ int RunDatagen(const DatagenFlags& f) {
     run.manifest = &manifest;
     run.todo = todo;
   }
-  sim::render::RendererOptions options;
-  options.platform = *platform;
-  run.start = std::chrono::steady_clock::now();
   const int jobs = std::min<int>(f.jobs, static_cast<int>(run.pending.size()));
-  std::vector<std::thread> threads;
-  for (int j = 0; j < jobs; ++j) threads.emplace_back([&run, &options] { Worker(run, options); });
-  for (std::thread& t : threads) t.join();
-  const double seconds = run.Elapsed();
+  const double seconds = RenderPending(run, in.platform, jobs);
   absl::MutexLock l(&run.mu);
   if (!f.quiet) std::fputc('\n', stderr);
   if (!run.error.ok()) {
@@ -455,16 +498,7 @@ int RunDatagen(const DatagenFlags& f) {
                  std::string(run.error.message()).c_str());
     return 1;
   }
-  std::printf(
-      "datagen: %s %s -> %s: %d shards written, %d already there; %ld trajectories (%ld kept, %ld dropped), "
-      "%ld steps, %ld detections, %.1f MB in %.1f s: %.2f trajectories/s, %.1f steps/s, %.0f bytes/step, %d "
-      "jobs\n",
-      f.generated > 0 ? "generated" : "alfred", f.split.c_str(), f.out.c_str(), run.shards_done, skipped,
-      run.trajectories, run.kept, run.dropped, run.steps, run.detections,
-      static_cast<double>(run.bytes) / 1e6, seconds,
-      seconds > 0 ? static_cast<double>(run.trajectories) / seconds : 0.0,
-      seconds > 0 ? static_cast<double>(run.steps) / seconds : 0.0,
-      run.steps > 0 ? static_cast<double>(run.bytes) / static_cast<double>(run.steps) : 0.0, jobs);
+  PrintSummary(f, run, skipped, seconds, jobs);
   return 0;
 }
 #endif  // EMBERT_WITH_RENDERING
