@@ -318,6 +318,19 @@ absl::Status ReadPlan(const Json& root, const Json& pg, GeneratedTask* t) {
   return absl::OkStatus();
 }
 
+// an array of at most `max` strings
+absl::StatusOr<std::vector<std::string>> Strings(const Json& j, const char* key, const std::string& where,
+                                                 size_t max) {
+  const Json* a;
+  EMBERT_ASSIGN(a, Array(j, key, where, max));
+  std::vector<std::string> out;
+  for (const Json& s : *a) {
+    if (!s.is_string()) return Bad(absl::StrCat(where, ".", key), "holds a non-string");
+    out.push_back(s.get<std::string>());
+  }
+  return out;
+}
+
 // task_id, task_type and pddl_params: the task the file poses
 absl::Status ReadTask(const Json& root, GeneratedTask* t) {
   EMBERT_ASSIGN(t->task_id, Str(root, "task_id", ""));
@@ -371,12 +384,7 @@ absl::Status ReadOrigin(const Json& pg, GeneratedTask* t) {
 absl::Status ReadBindings(const Json& pg, TaskBindings* b) {
   const Json* bj;
   EMBERT_ASSIGN(bj, Field(pg, "bindings", "procgen"));
-  const Json* objs;
-  EMBERT_ASSIGN(objs, Array(*bj, "objects", "procgen.bindings", 2));
-  for (const Json& o : *objs) {
-    if (!o.is_string()) return Bad("procgen.bindings.objects", "holds a non-string");
-    b->objects.push_back(o.get<std::string>());
-  }
+  EMBERT_ASSIGN(b->objects, Strings(*bj, "objects", "procgen.bindings", 2));
   std::string* fields[] = {&b->parent, &b->mrecep, &b->toggle, &b->appliance, &b->faucet, &b->knife};
   const char* keys[] = {"parent", "mrecep", "toggle", "appliance", "faucet", "knife"};
   for (int i = 0; i < 6; ++i) EMBERT_ASSIGN(*fields[i], Str(*bj, keys[i], "procgen.bindings"));
@@ -420,12 +428,7 @@ absl::Status ReadAnnotations(const Json& root, GeneratedTask* t) {
     const std::string w = absl::StrCat("turk_annotations.anns[", i, "]");
     Annotation a;
     EMBERT_ASSIGN(a.task_desc, Str((*anns)[i], "task_desc", w));
-    const Json* hd;
-    EMBERT_ASSIGN(hd, Array((*anns)[i], "high_descs", w, 1000));
-    for (const Json& d : *hd) {
-      if (!d.is_string()) return Bad(w + ".high_descs", "holds a non-string");
-      a.high_descs.push_back(d.get<std::string>());
-    }
+    EMBERT_ASSIGN(a.high_descs, Strings((*anns)[i], "high_descs", w, 1000));
     t->annotations.push_back(std::move(a));
   }
   return absl::OkStatus();
