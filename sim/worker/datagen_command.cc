@@ -428,6 +428,7 @@ double RenderPending(Run& run, sim::render::EglPlatform platform, int jobs) {
   options.platform = platform;
   run.start = std::chrono::steady_clock::now();
   std::vector<std::thread> threads;
+  threads.reserve(static_cast<size_t>(jobs));
   for (int j = 0; j < jobs; ++j) threads.emplace_back([&run, &options] { Worker(run, options); });
   for (std::thread& t : threads) t.join();
   return run.Elapsed();
