@@ -11,5 +11,7 @@ embert_add_python_test(embert_deploy_container tests/deploy/container_test.py)
 set_tests_properties(embert_deploy_units embert_deploy_package embert_deploy_container
                      PROPERTIES SKIP_RETURN_CODE 77)
 set_tests_properties(embert_deploy_package PROPERTIES TIMEOUT 300)
-# several minutes on a machine that has no base image yet (mmdebstrap, then apt in the build)
-set_tests_properties(embert_deploy_container PROPERTIES TIMEOUT 1500 LABELS "container;slow" RUN_SERIAL ON)
+set_tests_properties(embert_deploy_units PROPERTIES TIMEOUT 120)
+# 1.5 min with the base image and the dependencies' layer in place, 7 min without them
+# (mmdebstrap, then apt in the build; 2 loaded vCPUs): labelled, but CI runs it
+set_tests_properties(embert_deploy_container PROPERTIES TIMEOUT 1500 LABELS "container;slow")

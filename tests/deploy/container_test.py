@@ -28,9 +28,11 @@ def podman(*args, check=True, timeout=120):
     return r.stdout.strip()
 
 
-def run_container(image, port):
-    """Starts `image` detached with `port` published on a free loopback port; (name, address)."""
+def run_container(image, port, names):
+    """Starts `image` detached with `port` published on a free loopback port (its name appended
+    to `names` first, for the clean-up); (name, address)."""
     name = f"{image.split('/')[1].replace(':', '-')}"
+    names.append(name)
     podman("run", "--detach", "--name", name, "--publish", f"127.0.0.1::{port}", image)
     host_port = podman("port", name, str(port)).rsplit(":", 1)[1]
     return name, f"127.0.0.1:{host_port}"
@@ -54,6 +56,7 @@ class ContainerTest(unittest.TestCase):
         r = subprocess.run([os.path.join(du.ROOT, "scripts", "container-build"), "--tag", TAG],
                            capture_output=True, text=True, env=dict(ENV, EMBERT_BUILD_DIR=du.BUILD))
         cls.build_s = time.monotonic() - t0
+        print(r.stderr, file=sys.stderr)
         print(f"container-build: {cls.build_s:.0f} s (base image {'reused' if had_base else 'made'})",
               file=sys.stderr)
         if r.returncode != 0:
@@ -70,10 +73,8 @@ class ContainerTest(unittest.TestCase):
 
     def test_images_run_both_daemons_for_an_episode_from_the_host(self):
         self.assertEqual(self.images, [f"localhost/embertd:{TAG}", f"localhost/embert-sim:{TAG}"])
-        agent, server = run_container(self.images[0], 50051)
-        self.names.append(agent)
-        sim_name, sim = run_container(self.images[1], 50061)
-        self.names.append(sim_name)
+        agent, server = run_container(self.images[0], 50051, self.names)
+        sim_name, sim = run_container(self.images[1], 50061, self.names)
         t0 = time.monotonic()
         health = wait_healthy(server, sim)
         self.assertEqual(health.returncode, 0, health.stdout + health.stderr + podman("logs", agent))

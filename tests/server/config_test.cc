@@ -12,6 +12,7 @@
 #include "embert/client/channel.h"
 #include "embert/server/flags.h"
 #include "nlohmann/json.hpp"
+#include "rpc/command_line.h"
 
 namespace embert::server {
 namespace {
@@ -167,9 +168,7 @@ absl::StatusOr<ServerConfig> ParseArgs(std::vector<std::string> args) {
   CLI::App app;
   ServerFlags flags;
   AddServerFlags(app, &flags);
-  std::vector<const char*> argv = {"embertd"};
-  for (const std::string& a : args) argv.push_back(a.c_str());
-  app.parse(static_cast<int>(argv.size()), const_cast<char**>(argv.data()));
+  testing::ParseCommandLine(app, "embertd", args);
   return ResolveServerConfig(flags);
 }
 

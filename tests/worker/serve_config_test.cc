@@ -10,6 +10,7 @@
 
 #include "embert/client/channel.h"
 #include "nlohmann/json.hpp"
+#include "rpc/command_line.h"
 
 namespace embert::sim_worker {
 namespace {
@@ -96,9 +97,7 @@ absl::StatusOr<ServeConfig> ParseArgs(std::vector<std::string> args) {
   CLI::App app;
   ServeFlags flags;
   AddServeFlags(app, &flags);
-  std::vector<const char*> argv = {"serve"};
-  for (const std::string& a : args) argv.push_back(a.c_str());
-  app.parse(static_cast<int>(argv.size()), const_cast<char**>(argv.data()));
+  testing::ParseCommandLine(app, "serve", args);
   return ResolveServeConfig(flags);
 }
 
