@@ -15,7 +15,7 @@ namespace embert::server {
 
 struct ServerFlags {
   std::string config_file;
-  std::string ready_file;  // written with the bound addresses once serving
+  std::string ready_file;                      // written with the bound addresses once serving
   rpc::ConfigFlagValues<ServerConfig> parsed;  // what the key flags parsed into
 };
 
