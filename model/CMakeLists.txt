@@ -20,6 +20,10 @@ add_library(embert_model STATIC
   src/model.cc
   src/ops.cc
   src/packed.cc
+  src/qgemm.cc
+  src/qgemm_avx2.cc
+  src/qgemm_avx512.cc
+  src/qgemm_generic.cc
   src/session.cc
   src/sgemm.cc
   src/sgemm_avx2.cc
@@ -46,6 +50,10 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
 endif()
 # unfused multiply-adds in the generic kernel, the same in every tile shape (sgemm.h)
 set_source_files_properties(src/sgemm_generic.cc PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
+# the int8 kernels' dequantisation rounds each multiply and add on its own, in all three (qgemm.h)
+set_source_files_properties(src/qgemm_generic.cc src/qgemm_avx2.cc PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
+set_source_files_properties(src/qgemm_avx512.cc PROPERTIES
+                            COMPILE_OPTIONS "-ffp-contract=off;-Wno-maybe-uninitialized;-Wno-uninitialized")
 
 if(EMBERT_BUILD_BENCHMARKS)
   add_executable(embert_model_bench bench/bench_model.cc)
@@ -55,4 +63,8 @@ if(EMBERT_BUILD_BENCHMARKS)
                         OpenMP::OpenMP_CXX)
   embert_target_defaults(embert_model_bench)
   set_source_files_properties(bench/bench_model.cc PROPERTIES COMPILE_OPTIONS "-Wno-maybe-uninitialized;-Wno-uninitialized")
+  # int8 against fp32 over recorded episodes (datagen shards), in process
+  add_executable(embert_model_agreement bench/agreement.cc)
+  target_link_libraries(embert_model_agreement PRIVATE embert_model nlohmann_json::nlohmann_json)
+  embert_target_defaults(embert_model_agreement)
 endif()

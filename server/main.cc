@@ -57,14 +57,17 @@ int main(int argc, char** argv) {
   if (config->threads > 0) embert::model::SetModelThreads(config->threads);
 
   absl::Time t0 = absl::Now();
-  auto model = embert::model::Model::Load(config->model_dir);
+  embert::model::LoadOptions load;
+  load.weights = *embert::model::ParseWeightMode(config->weights);  // Validate() checked it
+  auto model = embert::model::Model::Load(config->model_dir, load);
   if (!model.ok()) {
     spdlog::error("event=model_load_failed dir={} error=\"{}\"", config->model_dir,
                   std::string(model.status().message()));
     return 1;
   }
-  spdlog::info("event=model_loaded dir={} parameters={} dtype={} hidden={} layers={} gemm_kernel={} ms={:.1f}",
+  spdlog::info("event=model_loaded dir={} parameters={} dtype={} weights={} hidden={} layers={} gemm_kernel={} ms={:.1f}",
                config->model_dir, (*model)->parameter_count(), (*model)->weight_dtype(),
+               embert::model::WeightModeName((*model)->weights()),
                (*model)->config().hidden_size, (*model)->config().num_hidden_layers,
                embert::model::GemmKernelName(embert::model::ActiveGemmKernel()),
                absl::ToDoubleMilliseconds(absl::Now() - t0));

@@ -1,8 +1,10 @@
-// Times the model on a model folder: the step with the language pass cached,
-// the language pass alone, StepBatch at 1/4/8 sessions, a plain sustained Eigen
-// GEMM for this machine beside the same product on the model's own packed-weight
-// kernel (sgemm.h), and both on the step's main product shapes. scripts/bench-model
-// runs it beside the PyTorch reference (train/embert/bench.py), same inputs.
+// Times the model on a model folder: the step with the language pass cached (fp32,
+// and int8: the folder loaded with weights = int8), the language pass alone,
+// StepBatch at 1/4/8 sessions, a plain sustained Eigen GEMM for this machine beside
+// the same product on the model's own packed-weight kernel (sgemm.h) and its int8
+// kernel (qgemm.h), and all three on the step's main product shapes.
+// scripts/bench-model runs it beside the PyTorch reference (train/embert/bench.py),
+// same inputs.
 //   embert_model_bench --model DIR [--threads N] [--steps K] [--json FILE]
 #include <algorithm>
 #include <chrono>
@@ -19,6 +21,7 @@
 #include "embert/model/tokenizer.h"
 #include "gemm.h"
 #include "nlohmann/json.hpp"
+#include "qgemm.h"
 #include "sgemm.h"
 
 namespace embert::model {
@@ -115,7 +118,7 @@ double BestMs(int k, F&& f) {
 // shared): Eigen's own product (operands re-packed per call, as in GemmGflops) and Linear
 // on a weight packed once (the model's kernel), each at `threads` threads.
 struct ShapeRate {
-  double eigen, sgemm;
+  double eigen, sgemm, int8;
 };
 ShapeRate ShapeGflops(int rows, int in, int out, int threads) {
   using RowMajor = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
@@ -132,7 +135,24 @@ ShapeRate ShapeGflops(int rows, int in, int out, int threads) {
   ReserveLinear(rows, p, &ctx);
   Linear(rows, x.data(), in, p, nullptr, y.data(), out, &ctx);
   const double sgemm_ms = BestMs(reps, [&] { Linear(rows, x.data(), in, p, nullptr, y.data(), out, &ctx); });
-  return {gflop / (eigen_ms / 1000.0), gflop / (sgemm_ms / 1000.0)};
+  // the same weight quantised (qgemm.h): GOP/s of the int8 Linear, activations quantised per call
+  std::vector<int8_t> codes(static_cast<size_t>(out) * in);
+  std::vector<float> scales(static_cast<size_t>(out));
+  QuantizeWeightRows(w.data(), out, in, codes.data(), scales.data());
+  const PackedWeight q = PackedWeight::PackInt8Stacked({codes.data()}, {scales.data()}, {out}, in);
+  ReserveLinear(rows, q, &ctx);
+  Linear(rows, x.data(), in, q, nullptr, y.data(), out, &ctx);
+  const double int8_ms = BestMs(reps, [&] { Linear(rows, x.data(), in, q, nullptr, y.data(), out, &ctx); });
+  return {gflop / (eigen_ms / 1000.0), gflop / (sgemm_ms / 1000.0), gflop / (int8_ms / 1000.0)};
+}
+
+// median ms of one step with the language pass cached
+double StepMs(const Model& model, const Inputs& x, int steps) {
+  auto session = model.NewSession(kGoal, {kInstruction});
+  StepOutput out;
+  (void)model.Step(*session, x.in, &out);  // warm-up, language pass
+  (void)model.Step(*session, x.in, &out);
+  return MedianMs(steps, [&] { (void)model.Step(*session, x.in, &out); });
 }
 
 int Main(int argc, char** argv) {
@@ -161,9 +181,17 @@ int Main(int argc, char** argv) {
 
   auto session = model.NewSession(kGoal, {kInstruction});
   StepOutput out;
-  (void)model.Step(*session, x.in, &out);  // warm-up, language pass
   (void)model.Step(*session, x.in, &out);
-  const double step_ms = MedianMs(steps, [&] { (void)model.Step(*session, x.in, &out); });
+  const double step_ms = StepMs(model, x, steps);
+  double int8_ms = 0;
+  {
+    auto int8 = Model::Load(dir, LoadOptions{WeightMode::kInt8});
+    if (!int8.ok()) {
+      std::fprintf(stderr, "%s\n", std::string(int8.status().message()).c_str());
+      return 1;
+    }
+    int8_ms = StepMs(**int8, x, steps);
+  }
   const double language_ms = MedianMs(std::max(3, steps / 4), [&] {
     auto s = model.NewSession(kGoal, {kInstruction});
     (void)model.Prefill(*s);
@@ -196,10 +224,17 @@ int Main(int argc, char** argv) {
   for (const auto& [in, out] : {std::pair{h, h}, std::pair{h, c.intermediate_size}, std::pair{c.intermediate_size, h},
                                 std::pair{h, 3 * h}}) {
     const ShapeRate r = ShapeGflops(rows, in, out, threads);
-    shapes.push_back({{"rows", rows}, {"in", in}, {"out", out}, {"eigen_gflops", r.eigen}, {"sgemm_gflops", r.sgemm}});
+    shapes.push_back({{"rows", rows},
+                      {"in", in},
+                      {"out", out},
+                      {"eigen_gflops", r.eigen},
+                      {"sgemm_gflops", r.sgemm},
+                      {"int8_gops", r.int8}});
   }
   nlohmann::json j = {{"threads", threads},
                       {"cpp_step_ms", step_ms},
+                      {"int8_step_ms", int8_ms},
+                      {"int8_kernel", Int8KernelName(Int8KernelFor(ActiveGemmKernel()))},
                       {"language_pass_ms", language_ms},
                       {"batch_steps_per_s", batch},
                       {"gemm_gflops", gemm},

@@ -45,7 +45,8 @@ void FinishLayer(const EncoderLayerW& e, const ModelConfig& c, int rows, float* 
 
 }  // namespace
 
-void Workspace::Ensure(const ModelConfig& c, const PackedWeight* largest, int want_sessions) {
+void Workspace::Ensure(const ModelConfig& c, const PackedWeight* largest, const PackedWeight* largest_int8,
+                       int want_sessions) {
   const int threads = ModelThreads();
   gemm.EnsureThreads(threads);
   const size_t h = static_cast<size_t>(c.hidden_size);
@@ -110,7 +111,9 @@ void Workspace::Ensure(const ModelConfig& c, const PackedWeight* largest, int wa
       ReserveGemm(keys, keys, dh, &g);
       ReserveGemm(keys, dh, keys, &g);
     }
-    ReserveLinear(static_cast<int>(vr + tt), *largest, &gemm);
+    for (const PackedWeight* p : {largest, largest_int8}) {
+      if (p != nullptr) ReserveLinear(static_cast<int>(vr + tt), *p, &gemm);
+    }
     reserved_threads = threads;
   }
   sessions = static_cast<int>(b);

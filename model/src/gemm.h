@@ -1,6 +1,7 @@
 // Matrix products for the model: activations x activations on Eigen's GEBP kernels
 // with caller-owned packing buffers (so that the step path never allocates once warmed
-// up), activations x pre-packed weights (Linear) on the sgemm kernel.
+// up), activations x pre-packed weights (Linear) on the sgemm kernel, or on the int8
+// kernel (qgemm.h) for a weight packed as int8.
 // All matrices are row-major float with explicit leading dimensions.
 #ifndef EMBERT_MODEL_SRC_GEMM_H_
 #define EMBERT_MODEL_SRC_GEMM_H_
@@ -8,6 +9,7 @@
 #include <cstddef>
 #include <vector>
 
+#include "qgemm.h"
 #include "sgemm.h"
 
 namespace embert::model {
@@ -21,6 +23,8 @@ struct GemmScratch {
 // Per-OpenMP-thread scratch for the threaded products.
 struct GemmContext {
   std::vector<GemmScratch> threads;  // one per thread, sized by EnsureThreads
+  std::vector<uint8_t> qx;           // an int8 Linear's input rows, quantised
+  std::vector<float> qscale;         // and their scales
   void EnsureThreads(int n);
 };
 
@@ -35,31 +39,42 @@ void GemmNN(int m, int n, int k, const float* a, int lda, const float* b, int ld
 void ReserveGemm(int m, int n, int k, GemmScratch* s);
 
 // A weight W[out, in] packed once, at load, into the panels of the sgemm kernel
-// (sgemm.h), so products do not re-pack it.
+// (sgemm.h), or as int8 codes into those of the int8 kernel (qgemm.h), so products do
+// not re-pack it.
 class PackedWeight {
  public:
   PackedWeight() = default;
   // w: row-major [out, in]; several weights may be stacked along out.
   static PackedWeight Pack(const float* w, int out, int in);
   static PackedWeight PackStacked(const std::vector<const float*>& ws, const std::vector<int>& outs, int in);
+  // qs[i]: int8 codes [outs[i], in] with per-row scales[i] (qgemm.h), stacked along out.
+  static PackedWeight PackInt8Stacked(const std::vector<const int8_t*>& qs, const std::vector<const float*>& scales,
+                                      const std::vector<int>& outs, int in);
 
-  int out() const { return w_.out(); }
-  int in() const { return w_.in(); }
-  int kc() const { return w_.in(); }  // depth of the packed panels
+  bool int8() const { return int8_; }
+  int out() const { return int8_ ? q_.out() : w_.out(); }
+  int in() const { return int8_ ? q_.in() : w_.in(); }
+  int kc() const { return in(); }  // depth of the packed panels
   const SgemmWeight& sgemm() const { return w_; }
-  size_t bytes() const { return w_.bytes(); }
+  const QWeight& qgemm() const { return q_; }
+  size_t bytes() const { return int8_ ? q_.bytes() : w_.bytes(); }
 
  private:
+  bool int8_ = false;
   SgemmWeight w_;
+  QWeight q_;
 };
 
 // Y[rows, out] = X[rows, in] * W^T + bias (bias may be null); the weight's column
 // panels are split across the threads of SetModelThreads(). Each row's values depend
-// only on that row of X (not on `rows`, the row's place or the threads): sgemm.h.
+// only on that row of X (not on `rows`, the row's place or the threads): sgemm.h, and
+// for an int8 weight qgemm.h (X's rows quantised at run time, on the int8 kernel that
+// runs beside the active fp32 one: Int8KernelFor(ActiveGemmKernel())).
 void Linear(int rows, const float* x, int ldx, const PackedWeight& w, const float* bias, float* y, int ldy,
             GemmContext* ctx);
 
-// Linear needs no scratch: this only sizes ctx for the model's threads.
+// Sizes ctx for the model's threads and, for an int8 w, for quantising up to `rows`
+// rows of its input (and of any int8 weight with as many inputs or fewer).
 void ReserveLinear(int rows, const PackedWeight& w, GemmContext* ctx);
 
 // Threads used by Linear and the parallel loops (>= 1).

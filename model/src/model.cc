@@ -73,12 +73,14 @@ ObjectChoice Choose(const ModelConfig& c, const float* logits, int begin, int en
   return best;
 }
 
-// the packed weight whose panels are deepest: it sizes the packing scratch
-const PackedWeight* LargestKc(const Weights& w) {
-  const PackedWeight* best = &w.img_projection.p;
+// the packed weight whose panels are deepest (of the int8 ones if `int8`, null if none): it
+// sizes the packing scratch, or the int8 input rows
+const PackedWeight* LargestKc(const Weights& w, bool int8) {
+  const PackedWeight* best = nullptr;
   auto consider = [&](const PackedWeight& p) {
-    if (p.kc() > best->kc()) best = &p;
+    if (p.int8() == int8 && (best == nullptr || p.kc() > best->kc())) best = &p;
   };
+  consider(w.img_projection.p);
   for (const EncoderLayerW& e : w.layers) {
     for (const PackedWeight* p : {&e.q.p, &e.o.p, &e.inter.p, &e.out.p, &e.kv}) consider(*p);
   }
@@ -105,8 +107,18 @@ Model::~Model() = default;
 const ModelConfig& Model::config() const { return impl_->config; }
 int64_t Model::parameter_count() const { return impl_->w.parameter_count; }
 std::string Model::weight_dtype() const { return impl_->w.dtype; }
+WeightMode Model::weights() const { return impl_->w.mode; }
 
-absl::StatusOr<std::unique_ptr<Model>> Model::Load(const std::string& dir) {
+const char* WeightModeName(WeightMode mode) { return mode == WeightMode::kInt8 ? "int8" : "fp32"; }
+
+absl::StatusOr<WeightMode> ParseWeightMode(std::string_view name) {
+  for (WeightMode m : {WeightMode::kFp32, WeightMode::kInt8}) {
+    if (name == WeightModeName(m)) return m;
+  }
+  return absl::InvalidArgumentError(absl::StrCat("weights '", std::string(name), "' is neither fp32 nor int8"));
+}
+
+absl::StatusOr<std::unique_ptr<Model>> Model::Load(const std::string& dir, const LoadOptions& options) {
   // an operator's EMBERT_GEMM_KERNEL that cannot be honoured stops the load
   if (const absl::StatusOr<GemmKernel> kernel = GemmKernelFromEnvironment(); !kernel.ok()) {
     return kernel.status();
@@ -130,11 +142,12 @@ absl::StatusOr<std::unique_ptr<Model>> Model::Load(const std::string& dir) {
   auto file = SafetensorsFile::Open(dir + "/model.safetensors");
   if (!file.ok()) return file.status();
   impl.file = std::move(*file);
-  auto w = BindWeights(*impl.file, c, impl.tokenizer->cls_id());
+  auto w = BindWeights(*impl.file, c, impl.tokenizer->cls_id(), options.weights);
   if (!w.ok()) return absl::InvalidArgumentError(absl::StrCat(dir, "/", w.status().message()));
   impl.w = std::move(*w);
   impl.fingerprint = ConfigFingerprint(c);
-  impl.largest_kc = LargestKc(impl.w);
+  impl.largest_kc = LargestKc(impl.w, false);
+  impl.largest_int8 = LargestKc(impl.w, true);
   return m;
 }
 
@@ -198,7 +211,7 @@ absl::Status Model::Prefill(Session& session) const {
   Session::State& s = *session.state_;
   if (s.cache_instruction == s.instruction) return absl::OkStatus();
   std::unique_ptr<Workspace> ws = impl_->Acquire();
-  ws->Ensure(impl_->config, impl_->largest_kc, 1);
+  ws->Ensure(impl_->config, impl_->largest_kc, impl_->largest_int8, 1);
   impl_->LanguagePass(s, *ws);
   impl_->Release(std::move(ws));
   return absl::OkStatus();
@@ -276,7 +289,7 @@ absl::Status Model::StepBatch(std::span<Session* const> sessions, std::span<cons
   std::span<Session::State* const> batch(states.data(), static_cast<size_t>(b));
 
   std::unique_ptr<Workspace> ws = impl_->Acquire();
-  ws->Ensure(c, impl_->largest_kc, b);
+  ws->Ensure(c, impl_->largest_kc, impl_->largest_int8, b);
   for (Session::State* s : batch) {
     if (s->cache_instruction != s->instruction) impl_->LanguagePass(*s, *ws);
   }

@@ -44,8 +44,9 @@ struct Workspace {
   // language pass (one session at a time)
   std::vector<float> lx, lq, lk, lctx, ltmp, linter, lscores;
 
-  // largest: the packed weight with the largest kc (sizes the packing buffers)
-  void Ensure(const ModelConfig& c, const PackedWeight* largest, int sessions);
+  // largest, largest_int8: the fp32 and int8 packed weights with the largest kc (size
+  // the packing buffers and the quantised rows; either may be null)
+  void Ensure(const ModelConfig& c, const PackedWeight* largest, const PackedWeight* largest_int8, int sessions);
 };
 
 struct Model::Impl {
@@ -54,7 +55,8 @@ struct Model::Impl {
   std::unique_ptr<Tokenizer> tokenizer;
   Weights w;
   uint64_t fingerprint = 0;
-  const PackedWeight* largest_kc = nullptr;
+  const PackedWeight* largest_kc = nullptr;    // of the fp32 weights (null if none)
+  const PackedWeight* largest_int8 = nullptr;  // of the int8 weights (null if none)
 
   absl::Mutex mu;
   std::vector<std::unique_ptr<Workspace>> pool ABSL_GUARDED_BY(mu);

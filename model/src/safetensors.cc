@@ -19,12 +19,15 @@ namespace {
 
 using nlohmann::json;
 
+constexpr DType kAllDTypes[] = {DType::kF32, DType::kF16, DType::kBF16, DType::kI32,
+                                DType::kI16, DType::kU8,  DType::kI8};
+
 absl::StatusOr<DType> ParseDType(const std::string& name, const std::string& s) {
-  if (s == "F32") return DType::kF32;
-  if (s == "F16") return DType::kF16;
-  if (s == "BF16") return DType::kBF16;
-  return absl::InvalidArgumentError(
-      absl::StrCat("tensor '", name, "': dtype '", s, "' is not supported (F32, F16 or BF16)"));
+  for (DType d : kAllDTypes) {
+    if (s == DTypeName(d)) return d;
+  }
+  return absl::InvalidArgumentError(absl::StrCat("tensor '", name, "': dtype '", s,
+                                                 "' is not supported (F32, F16, BF16, I32, I16, U8 or I8)"));
 }
 
 absl::Status ParseEntry(const std::string& name, const json& e, uint64_t data_size, TensorInfo* t) {
@@ -84,6 +87,7 @@ const char* DTypeName(DType d) {
     case DType::kI32: return "I32";
     case DType::kI16: return "I16";
     case DType::kU8: return "U8";
+    case DType::kI8: return "I8";
   }
   return "?";
 }
@@ -95,7 +99,8 @@ int DTypeSize(DType d) {
     case DType::kF16:
     case DType::kBF16:
     case DType::kI16: return 2;
-    case DType::kU8: return 1;
+    case DType::kU8:
+    case DType::kI8: return 1;
   }
   return 0;
 }
@@ -260,6 +265,18 @@ const TensorInfo* SafetensorsFile::Find(std::string_view name) const {
   return &*it;
 }
 
+namespace {
+
+// element i of t's little-endian data as T
+template <typename T>
+T Element(const TensorInfo& t, int64_t i) {
+  T v;
+  std::memcpy(&v, t.data + static_cast<size_t>(i) * sizeof(T), sizeof(T));
+  return v;
+}
+
+}  // namespace
+
 void SafetensorsFile::ToFloat(const TensorInfo& t, std::span<float> out) {
   const int64_t n = t.numel();
   if (t.dtype == DType::kF32) {
@@ -267,9 +284,15 @@ void SafetensorsFile::ToFloat(const TensorInfo& t, std::span<float> out) {
     return;
   }
   for (int64_t i = 0; i < n; ++i) {
-    uint16_t v;
-    std::memcpy(&v, t.data + 2 * i, 2);
-    out[i] = t.dtype == DType::kF16 ? HalfToFloat(v) : BFloat16ToFloat(v);
+    switch (t.dtype) {
+      case DType::kF16: out[i] = HalfToFloat(Element<uint16_t>(t, i)); break;
+      case DType::kBF16: out[i] = BFloat16ToFloat(Element<uint16_t>(t, i)); break;
+      case DType::kI32: out[i] = static_cast<float>(Element<int32_t>(t, i)); break;
+      case DType::kI16: out[i] = static_cast<float>(Element<int16_t>(t, i)); break;
+      case DType::kU8: out[i] = static_cast<float>(Element<uint8_t>(t, i)); break;
+      case DType::kI8: out[i] = static_cast<float>(Element<int8_t>(t, i)); break;
+      case DType::kF32: break;
+    }
   }
 }
 

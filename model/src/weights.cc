@@ -11,11 +11,17 @@
 namespace embert::model {
 namespace {
 
+// Binder::Lin's flags, named
+constexpr bool kBias = true, kNoBias = false;
+constexpr bool kInt8Able = true;  // one of the layers that run int8 under WeightMode::kInt8
+
 class Binder {
  public:
   Binder(const SafetensorsFile& f, Weights* w) : f_(f), w_(w) {}
 
-  const float* Get(const std::string& name, std::vector<int64_t> shape) {
+  // the tensor `name` of that shape (counted as parameters unless a scale), or null and
+  // the error in status_
+  const TensorInfo* Find(const std::string& name, const std::vector<int64_t>& shape) {
     if (!status_.ok()) return nullptr;
     const TensorInfo* t = f_.Find(name);
     if (t == nullptr) {
@@ -30,6 +36,21 @@ class Binder {
       return nullptr;
     }
     used_.insert(name);
+    return t;
+  }
+
+  absl::Status DTypeError(const TensorInfo& t, const char* expected) {
+    return absl::InvalidArgumentError(absl::StrCat("model.safetensors: tensor '", t.name, "' has dtype ",
+                                                   DTypeName(t.dtype), ", expected ", expected));
+  }
+
+  const float* Get(const std::string& name, std::vector<int64_t> shape) {
+    const TensorInfo* t = Find(name, shape);
+    if (t == nullptr) return nullptr;
+    if (t->dtype != DType::kF32 && t->dtype != DType::kF16 && t->dtype != DType::kBF16) {
+      status_ = DTypeError(*t, "F32, F16 or BF16");
+      return nullptr;
+    }
     w_->parameter_count += t->numel();
     dtypes_.insert(DTypeName(t->dtype));
     if (t->dtype == DType::kF32 && reinterpret_cast<uintptr_t>(t->data) % alignof(float) == 0) {
@@ -40,21 +61,65 @@ class Binder {
     return w_->owned.back().data();
   }
 
-  LinearW Lin(const std::string& prefix, int out, int in, bool bias = true) {
+  // the I8 codes `name` [out, in] and the F32 scales `name`_scale [out] of an int8 weight
+  void GetInt8(const std::string& name, LinearW* l) {
+    const TensorInfo* t = Find(name, {l->out, l->in});
+    const TensorInfo* s = Find(name + "_scale", {l->out});
+    if (t == nullptr || s == nullptr) return;
+    if (s->dtype != DType::kF32) {
+      status_ = DTypeError(*s, "F32 (the scales of an I8 weight)");
+      return;
+    }
+    w_->parameter_count += t->numel();
+    l->q = reinterpret_cast<const int8_t*>(t->data);
+    w_->owned.emplace_back(static_cast<size_t>(l->out));
+    SafetensorsFile::ToFloat(*s, w_->owned.back());
+    l->scale = w_->owned.back().data();
+  }
+
+  // A linear layer; `int8`: one of the layers that run int8 under WeightMode::kInt8
+  // (their weight may be stored as I8 with scales, or is quantised here).
+  LinearW Lin(const std::string& prefix, int out, int in, bool bias = kBias, bool int8 = !kInt8Able) {
     LinearW l;
     l.out = out;
     l.in = in;
-    l.w = Get(prefix + ".weight", {out, in});
+    const std::string name = prefix + ".weight";
+    const TensorInfo* t = f_.Find(name);
+    if (t != nullptr && t->dtype == DType::kI8 && status_.ok()) {
+      if (!int8) {
+        status_ = absl::InvalidArgumentError(absl::StrCat("model.safetensors: tensor '", name,
+                                                          "' is I8, but this layer runs in fp32 (docs/model.md lists "
+                                                          "the layers that may be int8)"));
+      } else if (w_->mode != WeightMode::kInt8) {
+        status_ = absl::InvalidArgumentError(absl::StrCat("model.safetensors: tensor '", name,
+                                                          "' is I8: the folder ships int8 weights, load it with "
+                                                          "weights = int8"));
+      }
+      GetInt8(name, &l);
+    } else {
+      l.w = Get(name, {out, in});
+      if (int8 && w_->mode == WeightMode::kInt8 && l.w != nullptr) Quantize(&l);
+    }
     if (bias) l.b = Get(prefix + ".bias", {out});
     return l;
+  }
+
+  // quantises l's float weight at load, as train/embert/quantize.py does (qgemm.h)
+  void Quantize(LinearW* l) {
+    w_->owned_codes.emplace_back(static_cast<size_t>(l->out) * l->in);
+    w_->owned.emplace_back(static_cast<size_t>(l->out));
+    QuantizeWeightRows(l->w, l->out, l->in, w_->owned_codes.back().data(), w_->owned.back().data());
+    l->q = w_->owned_codes.back().data();
+    l->scale = w_->owned.back().data();
   }
 
   NormW Norm(const std::string& prefix, int n) {
     return NormW{Get(prefix + ".weight", {n}), Get(prefix + ".bias", {n})};
   }
 
+  // the hidden layer may run int8; the output layer (the logits) stays fp32
   HeadW Head(const std::string& prefix, int h, int out) {
-    return HeadW{Lin(prefix + "._linear_layers.0", h, h), Lin(prefix + "._linear_layers.1", out, h)};
+    return HeadW{Lin(prefix + "._linear_layers.0", h, h, kBias, kInt8Able), Lin(prefix + "._linear_layers.1", out, h)};
   }
 
   absl::Status Finish() {
@@ -98,7 +163,24 @@ void RelativePositions(const ModelConfig& c, DecoderLayerW* d) {
   GemmNT(m, hd, h, sinusoid.data(), h, d->r.w, h, d->rel.data(), hd, 1.0f, &ctx.threads[0]);
 }
 
-void Pack(LinearW* l) { l->p = PackedWeight::Pack(l->w, l->out, l->in); }
+// l's weight (int8 if l runs int8) packed for the kernels; ls stacked along out, all int8 or all fp32
+PackedWeight PackStack(std::initializer_list<const LinearW*> ls) {
+  std::vector<const float*> ws;
+  std::vector<const int8_t*> qs;
+  std::vector<const float*> scales;
+  std::vector<int> outs;
+  for (const LinearW* l : ls) {
+    ws.push_back(l->w);
+    qs.push_back(l->q);
+    scales.push_back(l->scale);
+    outs.push_back(l->out);
+  }
+  const int in = (*ls.begin())->in;
+  if ((*ls.begin())->q != nullptr) return PackedWeight::PackInt8Stacked(qs, scales, outs, in);
+  return PackedWeight::PackStacked(ws, outs, in);
+}
+
+void Pack(LinearW* l) { l->p = PackStack({l}); }
 
 std::vector<float> Concat(std::initializer_list<const LinearW*> ls) {
   std::vector<float> out;
@@ -110,7 +192,7 @@ std::vector<float> Concat(std::initializer_list<const LinearW*> ls) {
 void PackAll(Weights* w) {
   for (EncoderLayerW& e : w->layers) {
     for (LinearW* l : {&e.q, &e.o, &e.inter, &e.out}) Pack(l);
-    e.kv = PackedWeight::PackStacked({e.k.w, e.v.w}, {e.k.out, e.v.out}, e.k.in);
+    e.kv = PackStack({&e.k, &e.v});
     e.kv_bias = Concat({&e.k, &e.v});
   }
   for (LinearW* l : {&w->img_projection, &w->img_embedding, &w->action_proj}) Pack(l);
@@ -121,15 +203,14 @@ void PackAll(Weights* w) {
     for (LinearW* l : {&d.q, &d.kv, &d.o, &d.ff1, &d.ff2}) Pack(l);
   }
   for (LinearW* l : {&w->actor.l1, &w->next_instruction.l1, &w->object.l1}) Pack(l);
-  const int h = w->condition.in;
-  w->decoder_heads = PackedWeight::PackStacked({w->actor.l0.w, w->next_instruction.l0.w, w->condition.w}, {h, h, h}, h);
+  w->decoder_heads = PackStack({&w->actor.l0, &w->next_instruction.l0, &w->condition});
   w->decoder_heads_bias = Concat({&w->actor.l0, &w->next_instruction.l0, &w->condition});
   if (w->has_receptacle) {
     Pack(&w->receptacle.l1);
-    w->object_heads = PackedWeight::PackStacked({w->object.l0.w, w->receptacle.l0.w}, {h, h}, h);
+    w->object_heads = PackStack({&w->object.l0, &w->receptacle.l0});
     w->object_heads_bias = Concat({&w->object.l0, &w->receptacle.l0});
   } else {
-    w->object_heads = PackedWeight::Pack(w->object.l0.w, h, h);
+    w->object_heads = PackStack({&w->object.l0});
     w->object_heads_bias = Concat({&w->object.l0});
   }
   if (w->has_target_actor) {
@@ -139,8 +220,10 @@ void PackAll(Weights* w) {
 
 }  // namespace
 
-absl::StatusOr<Weights> BindWeights(const SafetensorsFile& file, const ModelConfig& c, int cls_id) {
+absl::StatusOr<Weights> BindWeights(const SafetensorsFile& file, const ModelConfig& c, int cls_id,
+                                    WeightMode mode) {
   Weights w;
+  w.mode = mode;
   Binder b(file, &w);
   const int h = c.hidden_size;
   const std::string bert = "embert.bert.";
@@ -151,18 +234,18 @@ absl::StatusOr<Weights> BindWeights(const SafetensorsFile& file, const ModelConf
   for (int l = 0; l < c.num_hidden_layers; ++l) {
     const std::string p = absl::StrCat(bert, "encoder.layer.", l, ".");
     EncoderLayerW e;
-    e.q = b.Lin(p + "attention.self.query", h, h);
-    e.k = b.Lin(p + "attention.self.key", h, h);
-    e.v = b.Lin(p + "attention.self.value", h, h);
-    e.o = b.Lin(p + "attention.output.dense", h, h);
+    e.q = b.Lin(p + "attention.self.query", h, h, kBias, kInt8Able);
+    e.k = b.Lin(p + "attention.self.key", h, h, kBias, kInt8Able);
+    e.v = b.Lin(p + "attention.self.value", h, h, kBias, kInt8Able);
+    e.o = b.Lin(p + "attention.output.dense", h, h, kBias, kInt8Able);
     e.attn_ln = b.Norm(p + "attention.output.LayerNorm", h);
-    e.inter = b.Lin(p + "intermediate.dense", c.intermediate_size, h);
-    e.out = b.Lin(p + "output.dense", h, c.intermediate_size);
+    e.inter = b.Lin(p + "intermediate.dense", c.intermediate_size, h, kBias, kInt8Able);
+    e.out = b.Lin(p + "output.dense", h, c.intermediate_size, kBias, kInt8Able);
     e.out_ln = b.Norm(p + "output.LayerNorm", h);
     w.layers.push_back(e);
   }
-  w.img_projection = b.Lin(bert + "img_projection", c.img_projection_dim, c.object_feature_dim());
-  w.img_embedding = b.Lin(bert + "img_embedding", h, c.img_projection_dim);
+  w.img_projection = b.Lin(bert + "img_projection", c.img_projection_dim, c.object_feature_dim(), kBias, kInt8Able);
+  w.img_embedding = b.Lin(bert + "img_embedding", h, c.img_projection_dim, kBias, kInt8Able);
   if (c.object_tags > 0) {
     w.tag_classifier = b.Lin(bert + "tag_classifier", c.object_tags, c.object_feature_dim());
     w.tag_embedding = b.Lin(bert + "tag_embedding", h, c.object_tags, false);
@@ -180,19 +263,20 @@ absl::StatusOr<Weights> BindWeights(const SafetensorsFile& file, const ModelConf
   for (int l = 0; l < c.decoder_layers; ++l) {
     const std::string p = absl::StrCat("state_encoder.layers.", l, ".");
     DecoderLayerW d;
-    d.q = b.Lin(p + "dec_attn.q_net", hd, h, false);
-    d.kv = b.Lin(p + "dec_attn.kv_net", 2 * hd, h, false);
-    d.o = b.Lin(p + "dec_attn.o_net", h, hd, false);
+    d.q = b.Lin(p + "dec_attn.q_net", hd, h, kNoBias, kInt8Able);
+    d.kv = b.Lin(p + "dec_attn.kv_net", 2 * hd, h, kNoBias, kInt8Able);
+    d.o = b.Lin(p + "dec_attn.o_net", h, hd, kNoBias, kInt8Able);
+    // fp32: r_net only feeds the relative-position table computed here at load
     d.r = b.Lin(p + "dec_attn.r_net", hd, h, false);
     d.r_w_bias = b.Get(p + "dec_attn.r_w_bias", {c.decoder_heads, c.decoder_head_dim});
     d.r_r_bias = b.Get(p + "dec_attn.r_r_bias", {c.decoder_heads, c.decoder_head_dim});
     d.attn_ln = b.Norm(p + "dec_attn.layer_norm", h);
-    d.ff1 = b.Lin(p + "pos_ff.CoreNet.0", c.decoder_inner_size, h);
-    d.ff2 = b.Lin(p + "pos_ff.CoreNet.3", h, c.decoder_inner_size);
+    d.ff1 = b.Lin(p + "pos_ff.CoreNet.0", c.decoder_inner_size, h, kBias, kInt8Able);
+    d.ff2 = b.Lin(p + "pos_ff.CoreNet.3", h, c.decoder_inner_size, kBias, kInt8Able);
     d.ff_ln = b.Norm(p + "pos_ff.layer_norm", h);
     w.decoder.push_back(std::move(d));
   }
-  w.condition = b.Lin("condition_hidden", h, h);
+  w.condition = b.Lin("condition_hidden", h, h, kBias, kInt8Able);
   w.actor = b.Head("actor", h, c.num_actions());
   w.next_instruction = b.Head("start_instr_predictor", h, 1);
   w.object = b.Head("obj_scorer", h, 1);

@@ -1,6 +1,9 @@
 // The model's tensors, bound by their released names (DESIGN §3) from a
 // safetensors file and checked against the config. F32 tensors point into the
-// mapped file; F16/BF16 ones are converted once into owned buffers.
+// mapped file; F16/BF16 ones are converted once into owned buffers. Under
+// WeightMode::kInt8 the layers that may run int8 (Int8Layers in weights.cc,
+// docs/model.md) get int8 codes and per-row scales: the file's own (an I8
+// `NAME.weight` with an F32 `NAME.weight_scale` [out]) or quantised at load.
 #ifndef EMBERT_MODEL_SRC_WEIGHTS_H_
 #define EMBERT_MODEL_SRC_WEIGHTS_H_
 
@@ -10,16 +13,19 @@
 
 #include "absl/status/statusor.h"
 #include "embert/model/config.h"
+#include "embert/model/model.h"
 #include "embert/model/safetensors.h"
 #include "gemm.h"
 
 namespace embert::model {
 
 struct LinearW {
-  const float* w = nullptr;  // [out, in] row-major, as stored
-  const float* b = nullptr;  // [out] or null
+  const float* w = nullptr;      // [out, in] row-major, as stored (null if stored as int8)
+  const int8_t* q = nullptr;     // int8 codes [out, in] when the layer runs int8 (qgemm.h) ...
+  const float* scale = nullptr;  // ... with their per-row scales [out]
+  const float* b = nullptr;      // [out] or null
   int out = 0, in = 0;
-  PackedWeight p;  // w packed for the kernels
+  PackedWeight p;  // w (or q) packed for the kernels
 };
 
 struct NormW {
@@ -71,13 +77,17 @@ struct Weights {
 
   std::vector<float> cls_embedding;  // [h]: LN(word[CLS] + pos[0] + type[0])
   int64_t parameter_count = 0;
-  std::string dtype;  // "F32", "F16", "BF16" or "mixed"
+  std::string dtype;  // of the float tensors: "F32", "F16", "BF16" or "mixed"
+  WeightMode mode = WeightMode::kFp32;
   std::vector<std::vector<float>> owned;
+  std::vector<std::vector<int8_t>> owned_codes;  // weights quantised at load
 };
 
 // Binds every tensor the config implies; refuses missing, extra or mis-shaped
-// tensors with an error naming the tensor and the expected shape.
-absl::StatusOr<Weights> BindWeights(const SafetensorsFile& file, const ModelConfig& config, int cls_id);
+// tensors with an error naming the tensor and the expected shape, an I8 weight
+// of a layer that runs fp32, and an I8 weight under WeightMode::kFp32.
+absl::StatusOr<Weights> BindWeights(const SafetensorsFile& file, const ModelConfig& config, int cls_id,
+                                    WeightMode mode);
 
 }  // namespace embert::model
 

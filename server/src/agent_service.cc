@@ -403,6 +403,7 @@ void AgentService::DoGetModelInfo(v1::ModelInfo* r) const {
   r->set_server_version(EMBERT_VERSION_STRING);
   r->set_threads(static_cast<uint32_t>(config_.threads));
   r->set_gemm_kernel(model::GemmKernelName(model::ActiveGemmKernel()));
+  r->set_weights(model::WeightModeName(model_.weights()));
   v1::ServerLimits* l = r->mutable_limits();
   l->set_max_sessions(static_cast<uint32_t>(config_.max_sessions));
   l->set_max_session_bytes(static_cast<uint64_t>(config_.max_session_bytes));

@@ -6,6 +6,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "embert/model/model.h"
 #include "embert/policy/options.h"
 #include "embert/rpc/metrics_endpoint.h"
 #include "nlohmann/json.hpp"
@@ -24,6 +25,9 @@ const ServerConfigKey kKeys[] = {
      "model folder (config.json, model.safetensors, vocab.txt); default: $EMBERT_MODEL_DIR, else the shipped "
      "models/embert-small",
      "--model"},
+    {"weights", &C::weights, 0, 0,
+     "fp32 or int8: int8 runs the large linear layers on int8 weights, the folder's own or quantised at load "
+     "(docs/operations.md, Weights)"},
     {"threads", &C::threads, 0, 1024, "matrix-product threads (0: all cores)"},
     {"max_batch", &C::max_batch, 1, 256, "most steps in one batch"},
     {"max_queue_delay_us", &C::max_queue_delay_us, 0, 1000000, "longest wait for a batch to fill, in us"},
@@ -155,6 +159,9 @@ absl::Status ServerConfig::Validate() const {
                                                    absl::StrJoin(policies, ", "), ")"));
   }
   if (absl::Status s = Security().Validate(); !s.ok()) return absl::InvalidArgumentError(absl::StrCat("config: ", s.message()));
+  if (absl::StatusOr<model::WeightMode> w = model::ParseWeightMode(weights); !w.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("config: ", w.status().message()));
+  }
   if (durability != "step" && durability != "interval") {
     return absl::InvalidArgumentError(
         absl::StrCat("config: durability '", durability, "' is neither step nor interval"));

@@ -117,12 +117,14 @@ void EpisodeInputs(const SafetensorsFile& e, const ModelConfig& c, int t, Inputs
   x->in.camera_horizon_deg = pose[1];
 }
 
-void CheckNoAllocation(int threads) {
-  const char* dir = std::getenv("EMBERT_PARITY_DIR");
-  ASSERT_NE(dir, nullptr);
+// the parity episode of $dir_var (int8: the one chosen for the int8 model, whose
+// instruction changes are known under int8)
+void CheckNoAllocation(int threads, const char* dir_var = "EMBERT_PARITY_DIR", WeightMode weights = WeightMode::kFp32) {
+  const char* dir = std::getenv(dir_var);
+  ASSERT_NE(dir, nullptr) << dir_var << " is not set";
   SetModelThreads(threads);
   g_abort = std::getenv("EMBERT_ALLOC_ABORT") != nullptr;
-  auto m = Model::Load(std::string(dir) + "/model");
+  auto m = Model::Load(std::string(dir) + "/model", LoadOptions{weights});
   ASSERT_TRUE(m.ok()) << m.status();
   auto episode = SafetensorsFile::Open(std::string(dir) + "/episode.safetensors");
   ASSERT_TRUE(episode.ok()) << episode.status();
@@ -172,12 +174,18 @@ void CheckNoAllocation(int threads) {
   EXPECT_EQ(g_allocations.load(), 0) << "heap allocations in " << steps - 1 << " warmed-up steps at " << threads
                                      << " threads";
   EXPECT_GE(changes, 2) << "the episode should change instruction (re-running the language pass)";
-  std::printf("[alloc] threads=%d steps=%d instruction changes=%d allocations=%ld\n", threads, steps - 1, changes,
-              g_allocations.load());
+  std::printf("[alloc] weights=%s threads=%d steps=%d instruction changes=%d allocations=%ld\n",
+              WeightModeName(weights), threads, steps - 1, changes, g_allocations.load());
 }
 
 TEST(StepAllocationTest, NoHeapAllocationAfterWarmUpOneThread) { CheckNoAllocation(1); }
 TEST(StepAllocationTest, NoHeapAllocationAfterWarmUpTwoThreads) { CheckNoAllocation(2); }
+TEST(StepAllocationTest, Int8NoHeapAllocationAfterWarmUpOneThread) {
+  CheckNoAllocation(1, "EMBERT_PARITY_INT8_DIR", WeightMode::kInt8);
+}
+TEST(StepAllocationTest, Int8NoHeapAllocationAfterWarmUpTwoThreads) {
+  CheckNoAllocation(2, "EMBERT_PARITY_INT8_DIR", WeightMode::kInt8);
+}
 
 TEST(StepAllocationTest, CounterSeesAllocations) {
   g_allocations = 0;

@@ -118,7 +118,7 @@ TEST_F(ModelFolderTest, RefusesWrongDtype) {
   ASSERT_NE(at, std::string::npos);
   bytes.replace(at, 13, "\"dtype\":\"I32\"");
   WriteAll(dir_ + "/model.safetensors", bytes);
-  EXPECT_THAT(LoadError(), HasSubstr("dtype 'I32' is not supported"));
+  EXPECT_THAT(LoadError(), HasSubstr("has dtype I32, expected F32, F16 or BF16"));
 }
 
 TEST_F(ModelFolderTest, RefusesTruncatedWeights) {

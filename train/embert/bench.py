@@ -1,7 +1,9 @@
 """Times the PyTorch reference the way model/ computes a step: language pass cached, visual pass
 over [CLS; objects] against the cached text keys/values, decoder step with cached memory
 keys/values; fp32 under torch.inference_mode(), vectorised (no Python loops over tokens, heads or
-rows). Inputs follow model/bench/bench_model.cc.
+rows); then the same step on PyTorch's own dynamic int8 quantisation of the model
+(torch.ao.quantization.quantize_dynamic of every nn.Linear, qint8), the int8 anchor. Inputs follow
+model/bench/bench_model.cc.
 
 usage: python -m embert.bench MODEL_DIR [--threads N] [--steps K]   (prints one JSON line)
 """
@@ -12,6 +14,7 @@ import os
 import time
 
 import torch
+from torch import nn
 
 from .agent import ReferenceSession
 from .features import VIEW_YAW_OFFSET_DEG
@@ -79,9 +82,10 @@ def main():
     tok = Tokenizer(os.path.join(a.model, "vocab.txt"), c.max_text_length)
     boxes, vis, view = bench_inputs(c)
     mask = torch.ones(c.total_objects)
-    with torch.inference_mode():
-        s = ReferenceSession(model, tok, GOAL, [INSTRUCTION])
-        r_ks = model.decoder_r_ks()
+
+    def step_ms(m):
+        s = ReferenceSession(m, tok, GOAL, [INSTRUCTION])
+        r_ks = m.decoder_r_ks()
 
         def step():
             feats = features_vectorised(c, boxes, vis, view, 90.0, 30.0)
@@ -89,11 +93,18 @@ def main():
 
         step()
         step()
-        step_ms = median_ms(a.steps, step)
+        return median_ms(a.steps, step), s
+
+    with torch.inference_mode():
+        fp32_ms, s = step_ms(model)
         ids, types = s.tokens[0]
         ids_t, types_t = torch.tensor([ids]), torch.tensor([types])
         language_ms = median_ms(max(3, a.steps // 4), lambda: model.language_pass(ids_t, types_t))
-    print(json.dumps({"threads": a.threads, "torch_step_ms": step_ms, "torch_language_pass_ms": language_ms,
+    int8_model = torch.ao.quantization.quantize_dynamic(model, {nn.Linear}, dtype=torch.qint8)
+    with torch.inference_mode():
+        int8_ms, _ = step_ms(int8_model)
+    print(json.dumps({"threads": a.threads, "torch_step_ms": fp32_ms, "torch_language_pass_ms": language_ms,
+                      "torch_int8_step_ms": int8_ms, "torch_int8_engine": torch.backends.quantized.engine,
                       "text_tokens": len(ids), "torch_version": torch.__version__,
                       "torch_blas": loaded_blas()}))
 

@@ -3,7 +3,7 @@ import os
 
 import torch
 
-from . import safetensors_io
+from . import quantize, safetensors_io
 from .config import ModelConfig
 from .model import EmBERT
 
@@ -43,10 +43,13 @@ def write_folder(model: EmBERT, vocab, out_dir, dtype=torch.float32):
 
 
 def load_folder(path):
+    """The folder's model; one with int8 weights (embert.quantize) gets Int8Linear layers."""
     with open(os.path.join(path, "config.json")) as f:
         c = ModelConfig.from_json(f.read())
     model = EmBERT(c)
     tensors, _ = safetensors_io.load(os.path.join(path, "model.safetensors"))
-    model.load_state_dict({k: v.float() for k, v in tensors.items()}, strict=True)
+    if any(v.dtype == torch.int8 for v in tensors.values()):
+        quantize.int8_skeleton(model)
+    model.load_state_dict({k: v if v.dtype == torch.int8 else v.float() for k, v in tensors.items()}, strict=True)
     model.eval()
     return model

@@ -1,12 +1,14 @@
 """Writes a random model folder, an input episode and the reference outputs for the C++ parity test.
 
 usage: python -m embert.parity OUT_DIR [--size small|full] [--steps 40] [--seed S]
-                                [--object-heading world|agent]
+                                [--object-heading world|agent] [--int8]
 Writes OUT_DIR/model/ (config.json, model.safetensors, vocab.txt) and OUT_DIR/episode.safetensors:
 per step t the inputs step.T.{features [N, d_v], boxes [N, 4], counts [4], pose [2]} and the
 reference outputs step.T.{action_logits, object_logits, receptacle_logits, next_instruction_logit,
 state, decision [action, instruction_index, advanced]} (and object_tags, with tags), and instr.I.ids / instr.I.types; the goal and
-instructions are in the metadata as JSON.
+instructions are in the metadata as JSON. With --int8 the reference outputs are those of the
+int8 simulation (embert.quantize: the model's int8 layers quantised as model/ quantises them), and
+OUT_DIR/model-int8/ holds the same weights as a folder with int8 weights.
 """
 import argparse
 import json
@@ -15,7 +17,7 @@ import os
 
 import torch
 
-from . import safetensors_io
+from . import quantize, safetensors_io
 from .agent import ReferenceSession
 from .features import object_features
 from .make_random_model import make
@@ -65,6 +67,12 @@ def run_episode(model, tok, inputs):
 THRESHOLD_LOGIT = math.log(0.75 / 0.25)
 
 
+def make_model(model_dir, a, seed, **kw):
+    """make() (writes the fp32 folder), then with --int8 the int8 simulation of it."""
+    model = make(model_dir, a.size, seed, **kw)
+    return quantize.quantize_model(model) if a.int8 else model
+
+
 def choose_episode(model_dir, a):
     """Finds a model seed and next-instruction bias whose episode changes instruction
     min_advances (or one more) times, the first change no earlier than step 3, and no step's
@@ -76,7 +84,7 @@ def choose_episode(model_dir, a):
                 actor_reads_target=a.actor_reads_target, object_tags=a.object_tags)
     for seed in range(a.seed, a.seed + 50):
         if a.min_advances == 0:
-            model = make(model_dir, a.size, seed, vocab_size=vs, **keys)
+            model = make_model(model_dir, a, seed, vocab_size=vs, **keys)
             tok = Tokenizer(os.path.join(model_dir, "vocab.txt"), model.c.max_text_length)
             inputs = make_inputs(model.c, a.steps, seed)
             s, outs = run_episode(model, tok, inputs)
@@ -84,7 +92,7 @@ def choose_episode(model_dir, a):
             if margin > 1e-3:
                 return model, tok, inputs, s, outs, None
             continue
-        model = make(model_dir, a.size, seed, next_instr_bias=-100.0, vocab_size=vs, **keys)
+        model = make_model(model_dir, a, seed, next_instr_bias=-100.0, vocab_size=vs, **keys)
         tok = Tokenizer(os.path.join(model_dir, "vocab.txt"), model.c.max_text_length)
         inputs = make_inputs(model.c, a.steps, seed)
         _, outs = run_episode(model, tok, inputs)
@@ -94,7 +102,7 @@ def choose_episode(model_dir, a):
             if base[t1] < before + 0.1:
                 continue
             bias = THRESHOLD_LOGIT - (base[t1] + before) / 2.0
-            model = make(model_dir, a.size, seed, next_instr_bias=bias, vocab_size=vs, **keys)
+            model = make_model(model_dir, a, seed, next_instr_bias=bias, vocab_size=vs, **keys)
             s, outs = run_episode(model, tok, inputs)
             advances = sum(1 for o in outs if o["advanced"])
             margin = min(abs(float(o["next_instruction_logit"]) - THRESHOLD_LOGIT) for o in outs)
@@ -117,11 +125,15 @@ def main():
                    help="config actor_reads_target: the action logits also read the object scorer's choice")
     p.add_argument("--object-tags", type=int, default=0,
                    help="config object_tags: each detection's embedding also reads a class distribution")
+    p.add_argument("--int8", action="store_true",
+                   help="reference outputs of the int8 simulation; also writes OUT/model-int8 (int8 weights)")
     a = p.parse_args()
     torch.set_num_threads(1)
     model_dir = os.path.join(a.out, "model")
     with torch.inference_mode():
         model, tok, inputs, s, outs, chosen = choose_episode(model_dir, a)
+    if a.int8:
+        quantize.quantize_folder(model_dir, os.path.join(a.out, "model-int8"))
     c = model.c
     tensors = {}
     for i, (ids, types) in enumerate(s.tokens):
@@ -157,7 +169,7 @@ def main():
     safetensors_io.save(tensors, os.path.join(a.out, "episode.safetensors"), metadata=meta)
     print(f"wrote {a.out}: size={a.size} object_heading={a.object_heading} "
           f"mask_empty_memory={a.mask_empty_memory} actor_reads_target={a.actor_reads_target} "
-          f"object_tags={a.object_tags} "
+          f"object_tags={a.object_tags} int8={a.int8} "
           f"steps={a.steps} bias={chosen} "
           f"advances={meta['advances']}")
 

@@ -82,6 +82,26 @@ struct StepOutput {
   std::vector<float> state;   // h_t [hidden], for parity checks
 };
 
+// How the model's large linear layers compute (docs/model.md, "int8 inference"):
+// kFp32 on the fp32 kernels; kInt8 on int8 weights (per output row, symmetric)
+// and activations quantised per row at run time, int32 sums dequantised to fp32.
+// Softmax, layer norms, the attention products, the decoder's memory attention
+// and the layers docs/model.md lists as fp32 stay fp32 in both.
+enum class WeightMode { kFp32, kInt8 };
+
+// "fp32" or "int8".
+const char* WeightModeName(WeightMode mode);
+// The mode of that name; INVALID_ARGUMENT naming the value and the names otherwise.
+absl::StatusOr<WeightMode> ParseWeightMode(std::string_view name);
+
+// Options of Model::Load.
+struct LoadOptions {
+  // kInt8 uses a folder's int8 weights (I8 NAME.weight with F32 NAME.weight_scale)
+  // as they are and quantises float ones at load; kFp32 refuses a folder that
+  // ships int8 weights (it has no fp32 weights to run).
+  WeightMode weights = WeightMode::kFp32;
+};
+
 // Per-session state: instructions and their tokens, the instruction pointer,
 // the previous action, the language-pass cache, and the decoder's state memory
 // and its cached keys/values. What a policy keeps between steps (the last
@@ -116,7 +136,7 @@ class Model {
   // Loads config.json, model.safetensors (memory-mapped and validated) and
   // vocab.txt from `dir`. Returns a clear error naming the file, the tensor or
   // the key on any problem.
-  static absl::StatusOr<std::unique_ptr<Model>> Load(const std::string& dir);
+  static absl::StatusOr<std::unique_ptr<Model>> Load(const std::string& dir, const LoadOptions& options = {});
 
   ~Model();
   Model(const Model&) = delete;
@@ -124,7 +144,10 @@ class Model {
 
   const ModelConfig& config() const;
   int64_t parameter_count() const;
-  std::string weight_dtype() const;  // "F32", "F16" or "BF16" as stored on disk
+  // "F32", "F16" or "BF16": the float tensors as stored on disk (int8 weights
+  // and their scales aside); "mixed" for more than one
+  std::string weight_dtype() const;
+  WeightMode weights() const;  // how the linear layers compute (LoadOptions)
 
   // Tokenises `goal` and each instruction; appends the literal "stop." as the
   // last instruction. INVALID_ARGUMENT if there are no instructions, or if

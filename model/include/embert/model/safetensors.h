@@ -2,7 +2,7 @@
 //
 // Format: u64 little-endian header size N, N bytes of JSON header, then the
 // data buffer. The header maps each tensor name to
-// {"dtype": "F32"|"F16"|"BF16", "shape": [...], "data_offsets": [begin, end]}
+// {"dtype": "F32"|"F16"|"BF16"|"I32"|"I16"|"U8"|"I8", "shape": [...], "data_offsets": [begin, end]}
 // (offsets relative to the data buffer) and may hold "__metadata__": {str: str}.
 #ifndef EMBERT_MODEL_SAFETENSORS_H_
 #define EMBERT_MODEL_SAFETENSORS_H_
@@ -20,9 +20,10 @@
 
 namespace embert::model {
 
-// The reader accepts the float dtypes only (model weights); the writer also
-// writes the integer dtypes (training shards of `embert-sim datagen`).
-enum class DType { kF32, kF16, kBF16, kI32, kI16, kU8 };
+// The dtypes the reader and writer know: the float ones (model weights), I8 (int8
+// model weights) and the integer ones of `embert-sim datagen`'s training shards.
+// What a tensor may be is the reader's caller's business (the model's loader).
+enum class DType { kF32, kF16, kBF16, kI32, kI16, kU8, kI8 };
 const char* DTypeName(DType dtype);
 int DTypeSize(DType dtype);
 
@@ -63,7 +64,7 @@ class SafetensorsFile {
   const std::map<std::string, std::string>& metadata() const { return header_.metadata; }
   const TensorInfo* Find(std::string_view name) const;  // nullptr if absent
 
-  // Converts a tensor to float32 into `out` (out.size() == numel()).
+  // Converts a tensor of any dtype to float32 into `out` (out.size() == numel()).
   static void ToFloat(const TensorInfo& t, std::span<float> out);
   // A whole tensor as float32; NOT_FOUND naming the tensor if absent.
   absl::StatusOr<std::vector<float>> ReadFloat(std::string_view name) const;
