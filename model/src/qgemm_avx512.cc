@@ -43,24 +43,38 @@ EMBERT_VNNI void VnniQuantize(const float* x, int in, int padded, uint8_t* q, fl
 }
 
 template <int MR, int NV>
-EMBERT_VNNI void VnniTile(const Tile& t) {
-  __m512i acc[MR][NV];
-  for (int i = 0; i < MR; ++i) {
-    for (int j = 0; j < NV; ++j) acc[i][j] = _mm512_setzero_si512();
-  }
-  const uint8_t* x = t.x;
-  const int8_t* w = t.w;
-  const size_t ldx = t.ldx, step = static_cast<size_t>(t.width) * 4;
-  for (int quad = 0; quad < t.quads; ++quad, x += 4, w += step) {
+struct VnniAcc {
+  __m512i v[MR][NV];
+};
+
+// The k loop: NV panel vectors loaded per 4 k, each row's 4 bytes broadcast. Its own function
+// taking and returning the accumulators by value: written inline in VnniTile, gcc kept them in
+// memory and stored all of them on every step.
+template <int MR, int NV>
+EMBERT_VNNI __attribute__((always_inline)) inline VnniAcc<MR, NV> VnniLoop(VnniAcc<MR, NV> a, const uint8_t* x,
+                                                                          size_t ldx, const int8_t* w, size_t step,
+                                                                          int quads) {
+  for (int quad = 0; quad < quads; ++quad, x += 4, w += step) {
     __m512i wv[NV];
     for (int j = 0; j < NV; ++j) wv[j] = _mm512_load_si512(w + j * 64);
     for (int i = 0; i < MR; ++i) {
       int32_t four;
       std::memcpy(&four, x + static_cast<size_t>(i) * ldx, 4);
       const __m512i xi = _mm512_set1_epi32(four);
-      for (int j = 0; j < NV; ++j) acc[i][j] = _mm512_dpbusd_epi32(acc[i][j], xi, wv[j]);
+      for (int j = 0; j < NV; ++j) a.v[i][j] = _mm512_dpbusd_epi32(a.v[i][j], xi, wv[j]);
     }
   }
+  return a;
+}
+
+template <int MR, int NV>
+EMBERT_VNNI void VnniTile(const Tile& t) {
+  VnniAcc<MR, NV> a;
+  for (int i = 0; i < MR; ++i) {
+    for (int j = 0; j < NV; ++j) a.v[i][j] = _mm512_setzero_si512();
+  }
+  a = VnniLoop<MR, NV>(a, t.x, t.ldx, t.w, static_cast<size_t>(t.width) * 4, t.quads);
+  const auto& acc = a.v;
   for (int j = 0; j < NV; ++j) {
     const __mmask16 m = Mask(Lanes(t.valid, j));
     const __m512 ws = _mm512_loadu_ps(t.wscale + j * kLanes);
