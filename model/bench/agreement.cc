@@ -3,7 +3,10 @@
 // weights = int8, step by step on the same panoramas. After each step the int8 session is told
 // the fp32 session's action and instruction (SetPrevious, SetInstruction), so both read the same
 // history; what differs is only the arithmetic. Counts how often int8 chooses what fp32 chose.
-//   embert_model_agreement --model DIR --shards DIR [--trajectories N] [--threads T] [--json FILE]
+// --second fp32-generic compares fp32 with fp32 on the generic kernel instead: float rounding
+// alone, the floor any change of arithmetic meets on near ties.
+//   embert_model_agreement --model DIR --shards DIR [--second int8|fp32-generic] [--trajectories N]
+//                          [--threads T] [--json FILE]
 // A model whose visual_feature_dim exceeds the shards' feature_dim reads the features
 // zero-padded (the rest of the network at its own size); a smaller one is refused.
 #include <algorithm>
@@ -86,6 +89,9 @@ struct Panorama {
   }
 };
 
+// a lead in logits small enough to call a near tie
+constexpr double kNearTie = 0.01;
+
 struct Counts {
   long steps = 0, same_action = 0;
   long interaction_steps = 0, same_object_on_interaction = 0;  // fp32 chose an interaction
@@ -93,13 +99,32 @@ struct Counts {
   long nav_steps = 0, same_nav = 0;
   long advanced_differs = 0;  // the next-instruction decision
   double max_action_logit_diff = 0;
+  long near_ties = 0;                // steps whose first fp32 action wins by less than kNearTie
+  std::vector<double> flip_margins;  // the first fp32 action's lead where the second chose another
   int trajectories = 0, skipped = 0;
 };
 
 bool Same(const ObjectChoice& a, const ObjectChoice& b) { return a.view == b.view && a.index == b.index; }
 
+// the gap between the two largest logits
+double Margin(const std::vector<float>& logits) {
+  float first = -INFINITY, second = -INFINITY;
+  for (float l : logits) {
+    if (l > first) {
+      second = first;
+      first = l;
+    } else if (l > second) {
+      second = l;
+    }
+  }
+  return static_cast<double>(first) - second;
+}
+
 void Compare(const ModelConfig& c, const StepOutput& a, const StepOutput& b, Counts* n) {
   ++n->steps;
+  const double margin = Margin(a.action_logits);
+  n->near_ties += margin < kNearTie;
+  if (a.action != b.action) n->flip_margins.push_back(margin);
   n->same_action += a.action == b.action;
   if (a.object.view >= 0) {
     ++n->object_steps;
@@ -121,8 +146,24 @@ void Compare(const ModelConfig& c, const StepOutput& a, const StepOutput& b, Cou
   }
 }
 
+// the model that runs beside fp32: int8, or (generic) fp32 again on the generic kernel, whose
+// float rounding alone differs: the floor of what any change of arithmetic gives
+struct Second {
+  const Model* model;
+  bool generic;
+  absl::Status Step(Session& s, const StepInput& in, StepOutput* out) const {
+    if (!generic) return model->Step(s, in, out);
+    const GemmKernel saved = ActiveGemmKernel();
+    (void)SetGemmKernel(GemmKernel::kGeneric);
+    const absl::Status st = model->Step(s, in, out);
+    (void)SetGemmKernel(saved);
+    return st;
+  }
+};
+
 // every trajectory of a shard (up to `limit` in all), its first annotation
-void ReplayShard(const Shard& s, const Model& fp32, const Model& int8, int limit, Counts* n) {
+void ReplayShard(const Shard& s, const Model& fp32, const Second& second, int limit, Counts* n) {
+  const Model& int8 = *second.model;
   const ModelConfig& c = fp32.config();
   Panorama p;
   StepOutput oa, ob;
@@ -138,7 +179,7 @@ void ReplayShard(const Shard& s, const Model& fp32, const Model& int8, int limit
     ++n->trajectories;
     for (int t = static_cast<int>(s.traj_steps[i]); t < static_cast<int>(s.traj_steps[i + 1]); ++t) {
       p.Fill(s, t, c);
-      if (!fp32.Step(*a, p.in, &oa).ok() || !int8.Step(*b, p.in, &ob).ok()) {
+      if (!fp32.Step(*a, p.in, &oa).ok() || !second.Step(*b, p.in, &ob).ok()) {
         std::fprintf(stderr, "step %d of trajectory %zu failed\n", t, i);
         std::exit(1);
       }
@@ -149,9 +190,12 @@ void ReplayShard(const Shard& s, const Model& fp32, const Model& int8, int limit
   }
 }
 
-json Report(const Counts& n, const std::string& model, const std::string& shards) {
+json Report(Counts n, const std::string& model, const std::string& shards, const std::string& second) {
   auto share = [](long a, long b) { return b > 0 ? static_cast<double>(a) / static_cast<double>(b) : 0.0; };
+  std::sort(n.flip_margins.begin(), n.flip_margins.end());
+  const double median = n.flip_margins.empty() ? 0.0 : n.flip_margins[n.flip_margins.size() / 2];
   return {{"model", model},
+          {"second", second},
           {"shards", shards},
           {"trajectories", n.trajectories},
           {"skipped_trajectories", n.skipped},
@@ -164,11 +208,14 @@ json Report(const Counts& n, const std::string& model, const std::string& shards
           {"navigation_target_agreement", share(n.same_nav, n.nav_steps)},
           {"navigation_steps", n.nav_steps},
           {"advanced_differs", n.advanced_differs},
-          {"max_action_logit_diff", n.max_action_logit_diff}};
+          {"max_action_logit_diff", n.max_action_logit_diff},
+          {"near_tie_steps", n.near_ties},
+          {"action_flips", n.flip_margins.size()},
+          {"action_flip_median_margin", median}};
 }
 
 int Main(int argc, char** argv) {
-  std::string model_dir, shard_dir, json_path;
+  std::string model_dir, shard_dir, json_path, second = "int8";
   int limit = 1 << 30, threads = 1;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string k = argv[i];
@@ -177,14 +224,18 @@ int Main(int argc, char** argv) {
     else if (k == "--trajectories") limit = std::atoi(argv[i + 1]);
     else if (k == "--threads") threads = std::atoi(argv[i + 1]);
     else if (k == "--json") json_path = argv[i + 1];
+    else if (k == "--second") second = argv[i + 1];
   }
-  if (model_dir.empty() || shard_dir.empty()) {
-    std::fprintf(stderr, "usage: %s --model DIR --shards DIR [--trajectories N] [--threads T] [--json FILE]\n", argv[0]);
+  if (model_dir.empty() || shard_dir.empty() || (second != "int8" && second != "fp32-generic")) {
+    std::fprintf(stderr,
+                 "usage: %s --model DIR --shards DIR [--second int8|fp32-generic] [--trajectories N] [--threads T] "
+                 "[--json FILE]\n",
+                 argv[0]);
     return 2;
   }
   SetModelThreads(threads);
   auto fp32 = Model::Load(model_dir);
-  auto int8 = Model::Load(model_dir, LoadOptions{WeightMode::kInt8});
+  auto int8 = Model::Load(model_dir, LoadOptions{second == "int8" ? WeightMode::kInt8 : WeightMode::kFp32});
   if (!fp32.ok() || !int8.ok()) {
     std::fprintf(stderr, "%s\n", std::string((fp32.ok() ? int8.status() : fp32.status()).message()).c_str());
     return 1;
@@ -204,9 +255,9 @@ int Main(int argc, char** argv) {
                    s.feature_dim, (*fp32)->config().visual_feature_dim);
       return 1;
     }
-    ReplayShard(s, **fp32, **int8, limit, &n);
+    ReplayShard(s, **fp32, Second{int8->get(), second != "int8"}, limit, &n);
   }
-  const json j = Report(n, model_dir, shard_dir);
+  const json j = Report(n, model_dir, shard_dir, second);
   std::printf("%s\n", j.dump(2).c_str());
   if (!json_path.empty()) std::ofstream(json_path) << j.dump(2) << "\n";
   return 0;

@@ -117,9 +117,10 @@ class Binder {
     return NormW{Get(prefix + ".weight", {n}), Get(prefix + ".bias", {n})};
   }
 
-  // the hidden layer may run int8; the output layer (the logits) stays fp32
-  HeadW Head(const std::string& prefix, int h, int out) {
-    return HeadW{Lin(prefix + "._linear_layers.0", h, h, kBias, kInt8Able), Lin(prefix + "._linear_layers.1", out, h)};
+  // Linear(h, h) -> GELU -> Linear(h, out); `int8`: the hidden layer may run int8 (the output
+  // layer, the logits, stays fp32)
+  HeadW Head(const std::string& prefix, int h, int out, bool int8) {
+    return HeadW{Lin(prefix + "._linear_layers.0", h, h, kBias, int8), Lin(prefix + "._linear_layers.1", out, h)};
   }
 
   absl::Status Finish() {
@@ -244,11 +245,14 @@ absl::StatusOr<Weights> BindWeights(const SafetensorsFile& file, const ModelConf
     e.out_ln = b.Norm(p + "output.LayerNorm", h);
     w.layers.push_back(e);
   }
-  w.img_projection = b.Lin(bert + "img_projection", c.img_projection_dim, c.object_feature_dim(), kBias, kInt8Able);
-  w.img_embedding = b.Lin(bert + "img_embedding", h, c.img_projection_dim, kBias, kInt8Able);
+  // the object embedding stays fp32: its input is perception features beside unit-scale angles
+  // and box terms, and one row scale set by the largest feature leaves the geometry a few codes
+  // (docs/model.md)
+  w.img_projection = b.Lin(bert + "img_projection", c.img_projection_dim, c.object_feature_dim());
+  w.img_embedding = b.Lin(bert + "img_embedding", h, c.img_projection_dim, kBias);
   if (c.object_tags > 0) {
     w.tag_classifier = b.Lin(bert + "tag_classifier", c.object_tags, c.object_feature_dim());
-    w.tag_embedding = b.Lin(bert + "tag_embedding", h, c.object_tags, false);
+    w.tag_embedding = b.Lin(bert + "tag_embedding", h, c.object_tags, kNoBias);
   }
   if (c.num_object_classes > 0) {
     // training-only head: validated, not used at inference
@@ -259,31 +263,35 @@ absl::StatusOr<Weights> BindWeights(const SafetensorsFile& file, const ModelConf
 
   const int hd = c.decoder_heads * c.decoder_head_dim;
   w.action_table = b.Get("state_encoder.word_emb.emb_layers.0.weight", {c.num_actions() + 2, c.action_embedding_dim});
-  w.action_proj = b.Lin("state_encoder.word_emb.emb_layers.1", h, c.action_embedding_dim, false);
+  w.action_proj = b.Lin("state_encoder.word_emb.emb_layers.1", h, c.action_embedding_dim, kNoBias);
   for (int l = 0; l < c.decoder_layers; ++l) {
     const std::string p = absl::StrCat("state_encoder.layers.", l, ".");
     DecoderLayerW d;
-    d.q = b.Lin(p + "dec_attn.q_net", hd, h, kNoBias, kInt8Able);
-    d.kv = b.Lin(p + "dec_attn.kv_net", 2 * hd, h, kNoBias, kInt8Able);
-    d.o = b.Lin(p + "dec_attn.o_net", h, hd, kNoBias, kInt8Able);
-    // fp32: r_net only feeds the relative-position table computed here at load
-    d.r = b.Lin(p + "dec_attn.r_net", hd, h, false);
+    // the decoder stays fp32: one row a session a step, so int8 saves little time, and its
+    // weights' rounding moved the logits most for their cost (docs/model.md); r_net only
+    // feeds the relative-position table computed here at load
+    d.q = b.Lin(p + "dec_attn.q_net", hd, h, kNoBias);
+    d.kv = b.Lin(p + "dec_attn.kv_net", 2 * hd, h, kNoBias);
+    d.o = b.Lin(p + "dec_attn.o_net", h, hd, kNoBias);
+    d.r = b.Lin(p + "dec_attn.r_net", hd, h, kNoBias);
     d.r_w_bias = b.Get(p + "dec_attn.r_w_bias", {c.decoder_heads, c.decoder_head_dim});
     d.r_r_bias = b.Get(p + "dec_attn.r_r_bias", {c.decoder_heads, c.decoder_head_dim});
     d.attn_ln = b.Norm(p + "dec_attn.layer_norm", h);
-    d.ff1 = b.Lin(p + "pos_ff.CoreNet.0", c.decoder_inner_size, h, kBias, kInt8Able);
-    d.ff2 = b.Lin(p + "pos_ff.CoreNet.3", h, c.decoder_inner_size, kBias, kInt8Able);
+    d.ff1 = b.Lin(p + "pos_ff.CoreNet.0", c.decoder_inner_size, h);
+    d.ff2 = b.Lin(p + "pos_ff.CoreNet.3", h, c.decoder_inner_size);
     d.ff_ln = b.Norm(p + "pos_ff.layer_norm", h);
     w.decoder.push_back(std::move(d));
   }
-  w.condition = b.Lin("condition_hidden", h, h, kBias, kInt8Able);
-  w.actor = b.Head("actor", h, c.num_actions());
-  w.next_instruction = b.Head("start_instr_predictor", h, 1);
-  w.object = b.Head("obj_scorer", h, 1);
+  // the heads on the decoder's row (one a session) stay fp32, as the decoder; those on the
+  // object rows run their hidden layer int8
+  w.condition = b.Lin("condition_hidden", h, h);
+  w.actor = b.Head("actor", h, c.num_actions(), !kInt8Able);
+  w.next_instruction = b.Head("start_instr_predictor", h, 1, !kInt8Able);
+  w.object = b.Head("obj_scorer", h, 1, kInt8Able);
   w.has_receptacle = c.has_receptacle_scorer;
-  if (w.has_receptacle) w.receptacle = b.Head("nav_receptacle_scorer", h, 1);
+  if (w.has_receptacle) w.receptacle = b.Head("nav_receptacle_scorer", h, 1, kInt8Able);
   w.has_target_actor = c.actor_reads_target;
-  if (w.has_target_actor) w.target_actor = b.Head("target_actor", h, c.num_actions());
+  if (w.has_target_actor) w.target_actor = b.Head("target_actor", h, c.num_actions(), !kInt8Able);
   if (absl::Status st = b.Finish(); !st.ok()) return st;
 
   // derived constants

@@ -73,7 +73,9 @@ set_tests_properties(model.parity_full.reference model.parity_full PROPERTIES LA
 # int8 (model/src/qgemm.h): the reference outputs are PyTorch's simulation of the int8 model
 # (train/embert/quantize.py), on the small model with every optional head; C++ quantises the
 # fp32 folder at load (parity_small_int8) or loads the folder of int8 weights the converter
-# wrote (parity_small_int8_folder), and both must match the simulation
+# wrote (parity_small_int8_folder), and both must match the simulation: h_t within 1e-5 on
+# 80% of the steps, every value within 0.05 (a step where float noise upstream moves one
+# activation across a rounding boundary moves h_t by up to 0.04)
 set(dir ${CMAKE_BINARY_DIR}/model_parity/small_int8)
 add_test(NAME model.parity_small_int8.reference
          COMMAND ${EMBERT_PYTHON} -m embert.parity ${dir} --size small --steps 40 --min-advances 2
@@ -90,7 +92,7 @@ foreach(folder model model-int8)
   add_test(NAME ${name} COMMAND embert_model_folder_tests --gtest_filter=ParityTest.*
            WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
   set_tests_properties(${name} PROPERTIES
-    ENVIRONMENT "EMBERT_PARITY_DIR=${dir};EMBERT_PARITY_MODEL=${folder};EMBERT_PARITY_WEIGHTS=int8;EMBERT_PARITY_TOL=1e-4;OMP_NUM_THREADS=1"
+    ENVIRONMENT "EMBERT_PARITY_DIR=${dir};EMBERT_PARITY_MODEL=${folder};EMBERT_PARITY_WEIGHTS=int8;EMBERT_PARITY_TOL=0.05;EMBERT_PARITY_MIN_EXACT=0.8;OMP_NUM_THREADS=1"
     FIXTURES_REQUIRED model_parity_small_int8)
 endforeach()
 

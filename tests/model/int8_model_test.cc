@@ -129,16 +129,17 @@ void LoadBoth(const std::string& dir, std::unique_ptr<Model>* fp32, std::unique_
   *int8 = std::move(*b);
 }
 
-// Bounds measured with margin (docs/model.md, "int8 inference"): the shipped small model's
-// logits move by at most 0.1 over 60 steps, the full-size random model's by at most 0.15
+// Bounds about twice what was measured (docs/model.md, "int8 inference"): over these 60 steps
+// the shipped small model's logits moved by at most 0.10 (action), 0.13 (object), 0.05 (next
+// instruction); the full-size random model's over 4 steps by 0.008, 0.05 and 0.002
 TEST(Int8ModelTest, ShippedSmallModelAgreesWithFp32) {
   std::unique_ptr<Model> fp32, int8;
   LoadBoth(Env("EMBERT_SMALL_MODEL_DIR"), &fp32, &int8);
   if (fp32 == nullptr) return;
   const Agreement r = RunBoth(*fp32, *int8, 60, 1);
   EXPECT_EQ(r.steps, 60);
-  EXPECT_LE(r.action, 0.1);
-  EXPECT_LE(r.object, 0.1);
+  EXPECT_LE(r.action, 0.25);
+  EXPECT_LE(r.object, 0.25);
   EXPECT_LE(r.next, 0.1);
   EXPECT_GT(r.action, 0.0) << "int8 gave fp32's logits exactly: is it running int8?";
 }
@@ -149,9 +150,9 @@ TEST(Int8ModelTest, FullSizeRandomModelAgreesWithFp32) {
   if (fp32 == nullptr) return;
   const Agreement r = RunBoth(*fp32, *int8, 4, 2);
   EXPECT_EQ(r.steps, 4);
-  EXPECT_LE(r.action, 0.15);
-  EXPECT_LE(r.object, 0.15);
-  EXPECT_LE(r.next, 0.15);
+  EXPECT_LE(r.action, 0.02);
+  EXPECT_LE(r.object, 0.1);
+  EXPECT_LE(r.next, 0.01);
   EXPECT_GT(r.action, 0.0) << "int8 gave fp32's logits exactly: is it running int8?";
 }
 

@@ -3,6 +3,10 @@
 // into EMBERT_PARITY_DIR before this test runs (a ctest fixture). The model is
 // EMBERT_PARITY_DIR/$EMBERT_PARITY_MODEL (default "model"), loaded with
 // weights = $EMBERT_PARITY_WEIGHTS (default fp32; int8 against `--int8` references).
+// EMBERT_PARITY_TOL bounds every value. With EMBERT_PARITY_MIN_EXACT = f, at least a
+// fraction f of the steps must also give h_t within 1e-5 of the reference: int8 matches
+// PyTorch's simulation exactly but where a float difference of ~1e-7 upstream moves an
+// activation across a rounding boundary (one code, rare), so its TOL is set for such a step.
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -36,6 +40,11 @@ std::string Env(const char* name, const char* fallback) {
   const char* v = std::getenv(name);
   return v != nullptr && *v != '\0' ? v : fallback;
 }
+
+// h_t within this of the reference counts the step as exact (EMBERT_PARITY_MIN_EXACT)
+constexpr double kExactState = 1e-5;
+
+double MinExact() { return std::atof(Env("EMBERT_PARITY_MIN_EXACT", "0").c_str()); }
 
 double Tolerance() {
   const char* t = std::getenv("EMBERT_PARITY_TOL");
@@ -107,9 +116,12 @@ double MaxDiff(const std::vector<float>& a, const std::vector<float>& ref, const
 
 struct Errors {
   double action = 0, object = 0, receptacle = 0, next = 0, state = 0;
+  int steps = 0, exact = 0;  // steps, and those whose h_t is within kExactState
   void Print(const char* label) const {
-    std::printf("[parity %s] max |err|: action_logits %.3g object %.3g receptacle %.3g next_instruction %.3g h_t %.3g\n",
-                label, action, object, receptacle, next, state);
+    std::printf("[parity %s] max |err|: action_logits %.3g object %.3g receptacle %.3g next_instruction %.3g h_t %.3g; "
+                "h_t within %g on %d of %d steps\n",
+                label, action, object, receptacle, next, state, kExactState, exact, steps);
+    EXPECT_GE(exact, MinExact() * steps) << label << ": too few steps match the reference exactly";
   }
 };
 
@@ -121,7 +133,10 @@ void Compare(const Episode& e, int t, const StepOutput& o, Errors* err) {
     err->receptacle = std::max(err->receptacle, MaxDiff(o.receptacle_logits, Get(e, t, "receptacle_logits"), "receptacle", t));
   }
   err->next = std::max(err->next, MaxDiff({o.next_instruction_logit}, Get(e, t, "next_instruction_logit"), "next", t));
-  err->state = std::max(err->state, MaxDiff(o.state, Get(e, t, "state"), "state", t));
+  const double state = MaxDiff(o.state, Get(e, t, "state"), "state", t);
+  err->state = std::max(err->state, state);
+  ++err->steps;
+  err->exact += state <= kExactState;
   // with tags: the likeliest tag class of each detection, -1 in empty slots
   char key[64];
   std::snprintf(key, sizeof(key), "step.%03d.object_tags", t);

@@ -106,6 +106,12 @@ TEST(ServerConfigTest, RefusesUnknownKeysWrongTypesAndRanges) {
   c.log_level = "loud";
   EXPECT_FALSE(c.Validate().ok());
   c = WithModel();
+  c.weights = "int4";
+  EXPECT_NE(c.Validate().message().find("config: weights 'int4' is neither fp32 nor int8"), absl::string_view::npos)
+      << c.Validate();
+  c.weights = "int8";
+  EXPECT_TRUE(c.Validate().ok()) << c.Validate();
+  c = WithModel();
   c.max_session_bytes = 10;
   EXPECT_NE(c.Validate().message().find("max_session_bytes"), absl::string_view::npos);
   c = WithModel();

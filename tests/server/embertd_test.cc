@@ -1261,6 +1261,18 @@ TEST_F(EmbertdTest, ModelInfo) {
   EXPECT_EQ(info.limits().max_batch(), 4u);
   // the daemon inherits this process's environment and CPU
   EXPECT_EQ(info.gemm_kernel(), model::GemmKernelName(model::ActiveGemmKernel()));
+  EXPECT_EQ(info.weights(), "fp32");
+}
+
+TEST_F(EmbertdTest, ModelInfoSaysTheWeightsRunInt8) {
+  EmbertdProcess server = StartServer({"--weights", "int8"});
+  auto stub = Connect(server.addresses()[1]);
+  grpc::ClientContext ctx;
+  v1::ModelInfo info;
+  ASSERT_TRUE(stub->GetModelInfo(&ctx, {}, &info).ok());
+  EXPECT_EQ(info.weights(), "int8");
+  EXPECT_EQ(info.weight_dtype(), "F32");  // quantised at load from the F32 folder
+  EXPECT_EQ(info.parameter_count(), model_->parameter_count());
 }
 
 TEST_F(EmbertdTest, ModelInfoNamesTheGemmKernelTheOperatorChose) {

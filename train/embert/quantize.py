@@ -22,17 +22,17 @@ from torch import nn
 
 from . import safetensors_io
 
-# The Linear layers that run int8 (module names; C++: kInt8Able in model/src/weights.cc). The
-# others stay fp32: the logit layers (`*._linear_layers.1`; tiny, and they set the argmax),
-# r_net (it only feeds a table computed at load), the previous-action projection (one row a
-# step), the object tags' fixed classifier and embedding, and the training-only visual_cls.
+# The Linear layers that run int8 (module names; C++: kInt8Able in model/src/weights.cc): the
+# encoder's (both passes) and the object-row heads' hidden layers. The others stay fp32
+# (docs/model.md, "int8 inference"): the object embedding (perception features beside unit-scale
+# geometry in one row), the decoder and the heads on its row (one row a session: little time to
+# save), the logit layers (`*._linear_layers.1`), r_net (it only feeds
+# a table computed at load), the previous-action projection, the object tags' classifier and
+# embedding, and the training-only visual_cls.
 INT8_LAYERS = re.compile(
     r"embert\.bert\.encoder\.layer\.\d+\.(attention\.self\.(query|key|value)|attention\.output\.dense|"
     r"intermediate\.dense|output\.dense)"
-    r"|embert\.bert\.img_(projection|embedding)"
-    r"|state_encoder\.layers\.\d+\.(dec_attn\.(q_net|kv_net|o_net)|pos_ff\.CoreNet\.[03])"
-    r"|condition_hidden"
-    r"|(actor|start_instr_predictor|obj_scorer|nav_receptacle_scorer|target_actor)\._linear_layers\.0")
+    r"|(obj_scorer|nav_receptacle_scorer)\._linear_layers\.0")
 
 
 def is_int8_layer(name):
