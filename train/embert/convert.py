@@ -1,7 +1,7 @@
 """Converts a released-format EmBERT checkpoint (a state_dict with the released key names) to a
 model folder that model/ loads: config.json, model.safetensors, vocab.txt.
 
-usage: python -m embert.convert CHECKPOINT OUT_DIR --vocab VOCAB.txt [--config CONFIG.json]
+usage: python -m embert.convert CHECKPOINT OUT_DIR --vocab VOCAB.txt [--config CONFIG.json] [--weights int8]
        [--heads 12] [--mem-len 200] [--dtype F32|F16|BF16]
 Without --config the sizes are read off the tensor shapes (attention heads and mem_len, which no
 tensor shows, come from the flags).
@@ -14,6 +14,7 @@ import torch
 from .config import ALFRED_ACTIONS, ModelConfig
 from .model import build_uninitialized
 from .model_folder import write_folder
+from .quantize import quantize_folder
 
 # keys the released training code saves that inference does not use
 IGNORED = (re.compile(r"^embert\.bert\.pooler\."), re.compile(r"^embert\.cls\."),
@@ -61,7 +62,10 @@ def infer_config(sd, heads=12, mem_len=200):
         has_receptacle_scorer="nav_receptacle_scorer._linear_layers.0.weight" in sd)
 
 
-def convert(checkpoint, out_dir, vocab_path, config_path=None, heads=12, mem_len=200, dtype=torch.float32):
+def convert(checkpoint, out_dir, vocab_path, config_path=None, heads=12, mem_len=200, dtype=torch.float32,
+            int8=False):
+    """int8: the int8 layers' weights as I8 codes with F32 scales (embert.quantize), which
+    embertd runs with weights = int8."""
     sd = extract_state_dict(torch.load(checkpoint, map_location="cpu"))
     if config_path:
         with open(config_path) as f:
@@ -83,6 +87,8 @@ def convert(checkpoint, out_dir, vocab_path, config_path=None, heads=12, mem_len
     if len(vocab) > c.vocab_size:
         raise SystemExit(f"{vocab_path}: {len(vocab)} tokens exceed vocab_size {c.vocab_size}")
     write_folder(model, vocab, out_dir, dtype)
+    if int8:
+        quantize_folder(out_dir, out_dir)
     return c
 
 
@@ -95,9 +101,11 @@ def main():
     p.add_argument("--heads", type=int, default=12)
     p.add_argument("--mem-len", type=int, default=200)
     p.add_argument("--dtype", default="F32", choices=["F32", "F16", "BF16"])
+    p.add_argument("--weights", default="fp32", choices=["fp32", "int8"],
+                   help="int8: write the int8 layers' weights quantised (embert.quantize)")
     a = p.parse_args()
     dt = {"F32": torch.float32, "F16": torch.float16, "BF16": torch.bfloat16}[a.dtype]
-    c = convert(a.checkpoint, a.out, a.vocab, a.config, a.heads, a.mem_len, dt)
+    c = convert(a.checkpoint, a.out, a.vocab, a.config, a.heads, a.mem_len, dt, a.weights == "int8")
     print(f"wrote {a.out}: {c.num_hidden_layers}x{c.hidden_size} encoder, {c.decoder_layers} decoder layers")
 
 

@@ -112,27 +112,33 @@ def int8_skeleton(model):
     return model
 
 
-def quantize_folder(src, dst):
-    """Writes dst: src's config.json and vocab.txt, and its weights with the int8 layers as I8 codes
-    plus F32 scales (the other tensors as stored)."""
-    tensors, metadata = safetensors_io.load(os.path.join(src, "model.safetensors"))
+def quantize_tensors(tensors):
+    """A state dict (name -> tensor) with each int8 layer's float `NAME.weight` replaced by its I8
+    codes and a F32 `NAME.weight_scale`; the other tensors as they are."""
     out = {}
-    layers = {name.rsplit(".", 1)[0] for name in tensors if name.endswith(".weight")}
     for name, t in tensors.items():
         layer, _, kind = name.rpartition(".")
-        if kind == "weight" and layer in layers and is_int8_layer(layer):
+        if kind == "weight" and is_int8_layer(layer):
             if t.dtype == torch.int8:
-                raise ValueError(f"{src}: tensor {name!r} is already int8")
+                raise ValueError(f"tensor {name!r} is already int8")
             q, s = quantize_rows(t.float())
             out[name] = q
             out[name + "_scale"] = s[:, 0].contiguous()
         else:
             out[name] = t
+    return out
+
+
+def quantize_folder(src, dst):
+    """Writes dst (may be src): src's config.json and vocab.txt, and its weights through
+    quantize_tensors."""
+    tensors, metadata = safetensors_io.load(os.path.join(src, "model.safetensors"))
+    out = quantize_tensors(tensors)
     os.makedirs(dst, exist_ok=True)
     for f in ("config.json", "vocab.txt"):
-        shutil.copyfile(os.path.join(src, f), os.path.join(dst, f))
-    metadata = dict(metadata, weights="int8")
-    safetensors_io.save(out, os.path.join(dst, "model.safetensors"), metadata=metadata)
+        if not os.path.exists(os.path.join(dst, f)) or not os.path.samefile(os.path.join(src, f), os.path.join(dst, f)):
+            shutil.copyfile(os.path.join(src, f), os.path.join(dst, f))
+    safetensors_io.save(out, os.path.join(dst, "model.safetensors"), metadata=dict(metadata, weights="int8"))
 
 
 def main():
