@@ -100,6 +100,10 @@ struct Counts {
   long advanced_differs = 0;  // the next-instruction decision
   double max_action_logit_diff = 0;
   long near_ties = 0;                // steps whose first fp32 action wins by less than kNearTie
+  long object_near_ties = 0;         // steps whose first front-view object wins by less than kNearTie
+  long decided_steps = 0, same_decided_action = 0;          // fp32's first action leads by kNearTie or more
+  long decided_object_steps = 0, same_decided_object = 0;   // fp32's first front-view object does
+  std::vector<double> object_leads;  // the first front-view object's lead, every step with two
   std::vector<double> flip_margins;  // the first fp32 action's lead where the second chose another
   int trajectories = 0, skipped = 0;
 };
@@ -124,9 +128,24 @@ void Compare(const ModelConfig& c, const StepOutput& a, const StepOutput& b, Cou
   ++n->steps;
   const double margin = Margin(a.action_logits);
   n->near_ties += margin < kNearTie;
+  if (margin >= kNearTie) {
+    ++n->decided_steps;
+    n->same_decided_action += a.action == b.action;
+  }
   if (a.action != b.action) n->flip_margins.push_back(margin);
   n->same_action += a.action == b.action;
   if (a.object.view >= 0) {
+    const int front = c.objects_per_view[0];
+    const std::vector<float> front_logits(a.object_logits.begin(), a.object_logits.begin() + front);
+    const double lead = Margin(front_logits);
+    if (std::isfinite(lead)) {
+      n->object_leads.push_back(lead);
+      n->object_near_ties += lead < kNearTie;
+      if (lead >= kNearTie) {
+        ++n->decided_object_steps;
+        n->same_decided_object += Same(a.object, b.object);
+      }
+    }
     ++n->object_steps;
     n->same_object += Same(a.object, b.object);
     const std::string& name = c.actions[static_cast<size_t>(a.action)];
@@ -190,10 +209,12 @@ void ReplayShard(const Shard& s, const Model& fp32, const Second& second, int li
   }
 }
 
-json Report(Counts n, const std::string& model, const std::string& shards, const std::string& second) {
+json Report(const Counts& n, const std::string& model, const std::string& shards, const std::string& second) {
   auto share = [](long a, long b) { return b > 0 ? static_cast<double>(a) / static_cast<double>(b) : 0.0; };
-  std::sort(n.flip_margins.begin(), n.flip_margins.end());
-  const double median = n.flip_margins.empty() ? 0.0 : n.flip_margins[n.flip_margins.size() / 2];
+  auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v.empty() ? 0.0 : v[v.size() / 2];
+  };
   return {{"model", model},
           {"second", second},
           {"shards", shards},
@@ -211,7 +232,12 @@ json Report(Counts n, const std::string& model, const std::string& shards, const
           {"max_action_logit_diff", n.max_action_logit_diff},
           {"near_tie_steps", n.near_ties},
           {"action_flips", n.flip_margins.size()},
-          {"action_flip_median_margin", median}};
+          {"action_flip_median_margin", median(n.flip_margins)},
+          {"object_near_tie_steps", n.object_near_ties},
+          {"decided_action_agreement", share(n.same_decided_action, n.decided_steps)},
+          {"decided_object_agreement", share(n.same_decided_object, n.decided_object_steps)},
+          {"decided_object_steps", n.decided_object_steps},
+          {"object_median_lead", median(n.object_leads)}};
 }
 
 int Main(int argc, char** argv) {
