@@ -29,6 +29,7 @@ endif()
 
 include(cmake/EmbertWarnings.cmake)
 include(cmake/EmbertDependencies.cmake)
+include(cmake/Fuzz.cmake)
 
 # The interpreter that has Debian's torch, numpy and grpcio (see docs/operations.md).
 set(EMBERT_PYTHON /usr/bin/python3 CACHE FILEPATH "Python with torch, numpy and grpcio")

@@ -25,6 +25,12 @@ function(embert_add_python_test name script)
     "PYTHONPATH=${PROJECT_SOURCE_DIR};EMBERT_BINARY_DIR=${CMAKE_BINARY_DIR};EMBERT_ALFRED_DIR=${EMBERT_ALFRED_DIR};OMP_NUM_THREADS=1")
 endfunction()
 
+# the libFuzzer build (scripts/fuzz, cmake/Fuzz.cmake) holds the fuzz targets only
+if(EMBERT_FUZZ)
+  add_subdirectory(fuzz)
+  return()
+endif()
+
 file(GLOB test_modules LIST_DIRECTORIES true CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*)
 foreach(dir ${test_modules})
   if(IS_DIRECTORY ${dir} AND EXISTS ${dir}/CMakeLists.txt)

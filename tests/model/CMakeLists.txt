@@ -22,12 +22,6 @@ target_link_libraries(embert_model_alloc_test PRIVATE embert_model nlohmann_json
                       GTest::gtest GTest::gtest_main ${CMAKE_DL_LIBS})
 embert_target_defaults(embert_model_alloc_test)
 
-add_executable(embert_model_fuzz fuzz_model_inputs.cc)
-target_link_libraries(embert_model_fuzz PRIVATE embert_model)
-embert_target_defaults(embert_model_fuzz)
-add_test(NAME model.fuzz_safetensors COMMAND embert_model_fuzz safetensors 5000)
-add_test(NAME model.fuzz_config COMMAND embert_model_fuzz config 5000)
-
 # small_agent: the small model with object_heading "agent" (headings relative to the agent's facing);
 # small_masked: with decoder_mask_empty_memory (the decoder skips the empty memory slots);
 # small_target: with actor_reads_target (the actor also reads the object scorer's choice);

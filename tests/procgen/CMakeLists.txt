@@ -2,12 +2,6 @@ embert_add_gtest(embert_procgen_tests
   SOURCES room_test.cc scene_generator_test.cc navigation_test.cc generate_test.cc language_test.cc
   LIBS embert_sim)
 
-# fuzz target for the procedural traj_data.json reader: seed corpus + deterministic mutations
-add_executable(procgen_traj_json_fuzz traj_json_fuzz.cc)
-target_link_libraries(procgen_traj_json_fuzz PRIVATE embert_sim)
-embert_target_defaults(procgen_traj_json_fuzz)
-add_test(NAME procgen.traj_json_fuzz COMMAND procgen_traj_json_fuzz)
-
 # determinism across processes: two runs of `embert-sim generate` write identical files
 if(TARGET embert-sim)
   add_test(NAME procgen.generate_across_processes

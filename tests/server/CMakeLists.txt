@@ -10,9 +10,3 @@ add_dependencies(embert_server_tests embertd)
 
 embert_add_python_test(embert_server_python_client tests/server/python_client_test.py)
 embert_add_python_test(embert_server_metrics tests/server/metrics_test.py)
-
-# fuzz target: mutated requests and config text through parsing and validation
-add_executable(embert_server_fuzz_requests fuzz_requests.cc)
-target_link_libraries(embert_server_fuzz_requests PRIVATE embert_server embert_client)
-embert_target_defaults(embert_server_fuzz_requests)
-add_test(NAME embert_server_fuzz_requests COMMAND embert_server_fuzz_requests)

@@ -24,18 +24,6 @@ embert_add_gtest(embert_sim_alfred_tests
   SOURCES alfred_replay_test.cc corrective_expert_test.cc
   LIBS embert_sim)
 
-# fuzz targets: seed corpus + deterministic mutations, must not crash
-set(EMBERT_SIM_FUZZ_SEED_TRAJ
-    "${EMBERT_ALFRED_DIR}/json_2.1.0/valid_seen/pick_heat_then_place_in_recep-Apple-None-DiningTable-26/trial_T20190907_060234_011675/traj_data.json")
-foreach(fuzz mask_rle_fuzz traj_data_fuzz npy_fuzz)
-  add_executable(${fuzz} ${fuzz}.cc)
-  target_link_libraries(${fuzz} PRIVATE embert_sim)
-  embert_target_defaults(${fuzz})
-endforeach()
-add_test(NAME sim.mask_rle_fuzz COMMAND mask_rle_fuzz)
-add_test(NAME sim.traj_data_fuzz COMMAND traj_data_fuzz ${EMBERT_SIM_FUZZ_SEED_TRAJ})
-add_test(NAME sim.npy_fuzz COMMAND npy_fuzz ${EMBERT_ALFRED_DIR}/layouts/FloorPlan1-layout.npy)
-
 # speed of the core without rendering (a benchmark, not a test)
 if(EMBERT_BUILD_BENCHMARKS)
   add_executable(embert_sim_benchmark sim_benchmark.cc)
