@@ -27,4 +27,12 @@ std::unique_ptr<AgentDaemon> StartAgentDaemon(const std::string& dir) {
   return d;
 }
 
+v1::CreateSessionRequest BaseSessionRequest() {
+  v1::CreateSessionRequest r;
+  r.set_goal("put a washed apple in the fridge.");
+  r.add_instructions("walk to the sink.");
+  r.add_instructions("wash the apple.");
+  return r;
+}
+
 }  // namespace embert::fuzz

@@ -25,6 +25,9 @@ struct AgentDaemon {
 // Starts it; FUZZ_CHECK fails with the reason when it cannot.
 std::unique_ptr<AgentDaemon> StartAgentDaemon(const std::string& dir);
 
+// The session the target opens before each input's calls (the seeds' steps run on it).
+v1::CreateSessionRequest BaseSessionRequest();
+
 }  // namespace embert::fuzz
 
 #endif  // EMBERT_TESTS_FUZZ_AGENT_DAEMON_H_

@@ -33,12 +33,18 @@ embert::fuzz::AgentDaemon* agentd = nullptr;
 
 std::unique_ptr<google::protobuf::Message> ReplyOf(int method) {
   switch (method) {
-    case kCreate: return std::make_unique<v1::CreateSessionResponse>();
-    case kStep: return std::make_unique<v1::StepResponse>();
-    case kClose: return std::make_unique<v1::CloseSessionResponse>();
-    case kGet: return std::make_unique<v1::SessionInfo>();
-    case kModelInfo: return std::make_unique<v1::ModelInfo>();
-    default: return std::make_unique<v1::ServerStats>();
+    case kCreate:
+      return std::make_unique<v1::CreateSessionResponse>();
+    case kStep:
+      return std::make_unique<v1::StepResponse>();
+    case kClose:
+      return std::make_unique<v1::CloseSessionResponse>();
+    case kGet:
+      return std::make_unique<v1::SessionInfo>();
+    case kModelInfo:
+      return std::make_unique<v1::ModelInfo>();
+    default:
+      return std::make_unique<v1::ServerStats>();
   }
 }
 
@@ -51,15 +57,12 @@ void CheckFinite(const v1::StepResponse& r) {
 }
 
 std::string OpenSession(int tenant) {
-  v1::CreateSessionRequest r;
-  r.set_goal("put a washed apple in the fridge.");
-  r.add_instructions("walk to the sink.");
-  r.add_instructions("wash the apple.");
-  auto got = CallRaw(*agentd->channel, "/embert.v1.Agent/CreateSession", r.SerializeAsString(),
-                     embert::fuzz::kTenantTokens[tenant]);
+  auto got =
+      CallRaw(*agentd->channel, "/embert.v1.Agent/CreateSession",
+              embert::fuzz::BaseSessionRequest().SerializeAsString(), embert::fuzz::kTenantTokens[tenant]);
   v1::CreateSessionResponse created;
-  FUZZ_CHECK(got.status.ok() && created.ParseFromString(got.response), "the base session cannot be opened: %s",
-             got.status.error_message().c_str());
+  FUZZ_CHECK(got.status.ok() && created.ParseFromString(got.response),
+             "the base session cannot be opened: %s", got.status.error_message().c_str());
   return created.session_id();
 }
 
@@ -88,8 +91,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     auto got = CallRaw(*agentd->channel, name, call.bytes, embert::fuzz::kTenantTokens[tenant]);
     std::unique_ptr<google::protobuf::Message> reply = ReplyOf(method);
     CheckAnswer(name, got, reply.get());
-    FUZZ_CHECK(!embert::fuzz::ExpectAccepted() || tenant == 1 || got.status.ok(), "a seed's %s is refused: %s",
-               kMethods[method], got.status.error_message().c_str());
+    FUZZ_CHECK(!embert::fuzz::ExpectAccepted() || tenant == 1 || got.status.ok(),
+               "a seed's %s is refused: %s", kMethods[method], got.status.error_message().c_str());
     if (!got.status.ok()) continue;
     FUZZ_CHECK(tenant == 0 || (method != kStep && method != kClose && method != kGet),
                "the second tenant's %s reached a session it does not own", kMethods[method]);

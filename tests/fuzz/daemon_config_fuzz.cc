@@ -13,7 +13,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     (void)config->Validate();
     const std::string dump = embert::server::ServerConfigToJson(*config);
     auto again = embert::server::ParseServerConfigJson(dump);
-    FUZZ_CHECK(again.ok(), "the dump of an accepted config is refused: %s", again.status().ToString().c_str());
+    FUZZ_CHECK(again.ok(), "the dump of an accepted config is refused: %s",
+               again.status().ToString().c_str());
     FUZZ_CHECK(embert::server::ServerConfigToJson(*again) == dump, "the dump does not round-trip");
   }
   auto tokens = embert::rpc::ParseTokensFile(text, "fuzz");

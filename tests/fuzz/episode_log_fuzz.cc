@@ -9,12 +9,13 @@
 #include <filesystem>
 
 #include "absl/synchronization/notification.h"
+#include "embert/rpc/record_log.h"
 #include "embert/sim/alfred.h"
 #include "embert/state/v1/episode_record.pb.h"
-#include "embert/rpc/record_log.h"
 #include "fuzz_target.h"
 #include "service/render_pool.h"
 #include "service/simulator_service.h"
+#include "service/validate.h"
 
 namespace {
 
@@ -44,7 +45,8 @@ void Restore(const std::string& log) {
   std::error_code ec;
   std::filesystem::remove_all(episodes, ec);
   std::filesystem::create_directories(episodes, ec);
-  FUZZ_CHECK(embert::fuzz::WriteFileBytes(episodes + "/" + EpisodeIdOf(log) + ".log", log), "cannot write the log");
+  FUZZ_CHECK(embert::fuzz::WriteFileBytes(episodes + "/" + EpisodeIdOf(log) + ".log", log),
+             "cannot write the log");
   sw::SimulatorService service(fixture->config, fixture->pool.get());
   absl::Status opened = service.OpenStateDir(/*sync=*/false);
   FUZZ_CHECK(opened.ok(), "the state_dir does not open: %s", opened.ToString().c_str());

@@ -20,15 +20,14 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size);
 extern "C" int LLVMFuzzerInitialize(int* argc, char*** argv);
 
 // aborts (a finding) with the message when `cond` is false
-#define FUZZ_CHECK(cond, ...)                                                \
-  do {                                                                       \
-    if (!(cond)) {                                                           \
-      std::fprintf(stderr, "FUZZ_CHECK failed at %s:%d: %s: ", __FILE__,     \
-                   __LINE__, #cond);                                         \
-      std::fprintf(stderr, __VA_ARGS__);                                     \
-      std::fputc('\n', stderr);                                              \
-      std::abort();                                                          \
-    }                                                                        \
+#define FUZZ_CHECK(cond, ...)                                                              \
+  do {                                                                                     \
+    if (!(cond)) {                                                                         \
+      std::fprintf(stderr, "FUZZ_CHECK failed at %s:%d: %s: ", __FILE__, __LINE__, #cond); \
+      std::fprintf(stderr, __VA_ARGS__);                                                   \
+      std::fputc('\n', stderr);                                                            \
+      std::abort();                                                                        \
+    }                                                                                      \
   } while (0)
 
 namespace embert::fuzz {

@@ -14,10 +14,10 @@
 #include "embert/model/safetensors.h"
 #include "embert/policy/options.h"
 #include "embert/rpc/record_log.h"
+#include "embert/server/config.h"
 #include "embert/sim/alfred.h"
 #include "embert/sim/procgen/generate.h"
 #include "embert/sim/procgen/traj_json.h"
-#include "embert/server/config.h"
 #include "fuzz_target.h"
 #include "service_call.h"
 #include "sim_daemon.h"
@@ -42,7 +42,9 @@ struct Corpus {
   }
 };
 
-FramedCall Of(int method, const google::protobuf::Message& m) { return {static_cast<uint8_t>(method), m.SerializeAsString()}; }
+FramedCall Of(int method, const google::protobuf::Message& m) {
+  return {static_cast<uint8_t>(method), m.SerializeAsString()};
+}
 
 // the one log file a state_dir's folder holds
 std::string OnlyLog(const std::string& folder) {
@@ -72,15 +74,33 @@ v1::CreateSessionRequest CreateOf(const std::string& policy) {
   return r;
 }
 
-void AgentRequestSeeds(const Corpus& out, const client::PanoramaShape& shape) {
+// the action the base session takes at its first step on `first`, through the daemon
+v1::Action FirstAction(AgentDaemon& d, v1::StepRequest first) {
+  auto created = CallRaw(*d.channel, "/embert.v1.Agent/CreateSession",
+                         BaseSessionRequest().SerializeAsString(), kTenantTokens[0]);
+  v1::CreateSessionResponse session;
+  FUZZ_CHECK(created.status.ok() && session.ParseFromString(created.response), "CreateSession: %s",
+             created.status.error_message().c_str());
+  first.set_session_id(session.session_id());
+  auto stepped = CallRaw(*d.channel, "/embert.v1.Agent/Step", first.SerializeAsString(), kTenantTokens[0]);
+  v1::StepResponse response;
+  FUZZ_CHECK(stepped.status.ok() && response.ParseFromString(stepped.response), "Step: %s",
+             stepped.status.error_message().c_str());
+  v1::CloseSessionRequest close;
+  close.set_session_id(session.session_id());
+  CallRaw(*d.channel, "/embert.v1.Agent/CloseSession", close.SerializeAsString(), kTenantTokens[0]);
+  return response.action();
+}
+
+void AgentRequestSeeds(const Corpus& out, AgentDaemon& d, const client::PanoramaShape& shape) {
   enum { kCreate, kStep, kClose, kGet, kModelInfo, kStats };
   v1::StepRequest first = StepOf(kIdPlaceholder, shape, 1), second = StepOf(kIdPlaceholder, shape, 2);
   first.set_step(0);
   second.set_step(1);
-  second.mutable_last_action_result()->set_action(v1::ACTION_MOVE_AHEAD);
+  // the second step reports that the first's action failed
+  second.mutable_last_action_result()->set_action(FirstAction(d, first));
   second.mutable_last_action_result()->set_success(false);
-  second.mutable_last_action_result()->set_error_message("blocked by the table");
-  second.mutable_last_action_result()->set_failure_reason(v1::FAILURE_REASON_BLOCKED);
+  second.mutable_last_action_result()->set_error_message("it did not work");
   second.set_include_tensors(true);
   v1::GetSessionRequest get;
   get.set_session_id(kIdPlaceholder);
@@ -88,8 +108,10 @@ void AgentRequestSeeds(const Corpus& out, const client::PanoramaShape& shape) {
   close.set_session_id(kIdPlaceholder);
   out.Write("agent_requests", "steps", JoinCalls({Of(kStep, first), Of(kStep, second), Of(kGet, get)}));
   out.Write("agent_requests", "retried_step", JoinCalls({Of(kStep, first), Of(kStep, first)}));
-  out.Write("agent_requests", "step_then_close", JoinCalls({Of(kStep, StepOf(kIdPlaceholder, shape, 3)), Of(kClose, close)}));
-  out.Write("agent_requests", "info", JoinCalls({Of(kModelInfo, v1::GetModelInfoRequest()), Of(kStats, v1::GetStatsRequest())}));
+  out.Write("agent_requests", "step_then_close",
+            JoinCalls({Of(kStep, StepOf(kIdPlaceholder, shape, 3)), Of(kClose, close)}));
+  out.Write("agent_requests", "info",
+            JoinCalls({Of(kModelInfo, v1::GetModelInfoRequest()), Of(kStats, v1::GetStatsRequest())}));
   v1::CreateSessionRequest custom = CreateOf("embert");
   for (const policy::OptionKey& k : policy::OptionKeys()) {
     (*custom.mutable_options()->mutable_policy_options())[std::string(k.key)] =
@@ -111,22 +133,23 @@ void SessionLogSeeds(const Corpus& out, AgentDaemon& d, const client::PanoramaSh
   FUZZ_CHECK(created.status.ok() && session.ParseFromString(created.response), "CreateSession: %s",
              created.status.error_message().c_str());
   for (uint64_t step = 0; step < 4; ++step) {
-    auto stepped = CallRaw(*d.channel, "/embert.v1.Agent/Step",
-                           StepOf(session.session_id(), shape, 10 + step).SerializeAsString(), kTenantTokens[0]);
+    auto stepped =
+        CallRaw(*d.channel, "/embert.v1.Agent/Step",
+                StepOf(session.session_id(), shape, 10 + step).SerializeAsString(), kTenantTokens[0]);
     FUZZ_CHECK(stepped.status.ok(), "Step: %s", stepped.status.error_message().c_str());
     if (step == 0 || step == 3) {
-      out.Copy("session_log", absl::StrCat("after_", step + 1, "_steps.log"), OnlyLog(d.state_dir + "/sessions"));
+      out.Copy("session_log", absl::StrCat("after_", step + 1, "_steps.log"),
+               OnlyLog(d.state_dir + "/sessions"));
     }
   }
 }
-
 
 enum SimMethod { kList, kCreateEpisode, kAct, kObserve, kCloseEpisode, kExpert };
 
 template <typename Response>
 Response SimCall(SimDaemon& d, SimMethod method, const google::protobuf::Message& request) {
-  static const char* kNames[] = {"ListTasks", "CreateEpisode", "Act", "GetObservation", "CloseEpisode",
-                                 "GetExpertAction"};
+  static const char* kNames[] = {"ListTasks",      "CreateEpisode", "Act",
+                                 "GetObservation", "CloseEpisode",  "GetExpertAction"};
   auto got = CallRaw(*d.channel, std::string("/embert.v1.Simulator/") + kNames[method],
                      request.SerializeAsString(), kTenantTokens[0]);
   Response r;
@@ -135,7 +158,7 @@ Response SimCall(SimDaemon& d, SimMethod method, const google::protobuf::Message
   return r;
 }
 
-// the expert's first `n` actions on a fresh base episode, as the agent sends them (masks, not ids)
+// the expert's first `n` actions on a fresh base episode, as the agent sends them
 std::vector<v1::ActRequest> FollowExpert(const Corpus& out, SimDaemon& d, int n) {
   v1::CreateEpisodeRequest create;
   create.mutable_task()->set_alfred(kBaseTask);
@@ -149,7 +172,12 @@ std::vector<v1::ActRequest> FollowExpert(const Corpus& out, SimDaemon& d, int n)
     v1::ActRequest act;
     act.set_episode_id(id);
     act.set_action(expert.action());
-    if (expert.has_mask()) *act.mutable_mask() = expert.mask();
+    // the mask where the front view shows the target, its id where it does not
+    if (expert.mask().rle_size() > 0) {
+      *act.mutable_mask() = expert.mask();
+    } else {
+      act.set_object_id(expert.object_id());
+    }
     act.set_step(static_cast<uint32_t>(i));
     const auto acted = SimCall<v1::ActResponse>(d, kAct, act);
     FUZZ_CHECK(acted.result().success(), "the expert's step %d failed: %s", i,
@@ -201,7 +229,6 @@ void SimRequestSeeds(const Corpus& out, SimDaemon& d) {
                        Of(0x80 | kCloseEpisode, close)}));
 }
 
-
 std::string Int64s(uint8_t frame, std::initializer_list<int64_t> values) {
   std::string out(1, static_cast<char>(frame));
   if (frame % 2 == 1) out += std::string("\x3f\x1f", 2);  // a 64 x 32 frame
@@ -243,20 +270,27 @@ void FileSeeds(const Corpus& out, const std::string& model_dir) {
   w.SetMetadata("format", "pt");
   out.Write("safetensors", "three_dtypes.safetensors", w.Serialize());
   out.Write("safetensors", "empty.safetensors", model::SafetensorsWriter().Serialize());
-  out.Write("record_log", "three_records", rpc::FrameRecord("a payload") + rpc::FrameRecord("") +
-                                               rpc::FrameRecord(std::string(40, '\x07')));
+  out.Write("record_log", "three_records",
+            rpc::FrameRecord("a payload") + rpc::FrameRecord("") + rpc::FrameRecord(std::string(40, '\x07')));
   out.Write("mask_rle", "runs", Int64s(0, {100, 20, 400, 20, 89990, 10}));
   out.Write("mask_rle", "small_frame", Int64s(1, {0, 64, 100, 28, 2000, 48}));
   out.Write("mask_rle", "empty", Int64s(0, {}));
   out.Copy("npy", "FloorPlan414-layout.npy", alfred + "/layouts/FloorPlan414-layout.npy");
-  out.Write("npy", "int32.npy", Npy("{'descr': '<i4', 'fortran_order': False, 'shape': (3,), }", std::string(12, '\1')));
-  out.Write("npy", "scalar.npy", Npy("{'descr': '<f8', 'fortran_order': False, 'shape': (), }", std::string(8, '\0')));
-  out.Copy("traj_data", "pick_and_place_simple.json", alfred + "/json_2.1.0/" + kBaseTask + "/traj_data.json");
-  for (int i = 0; i < 2; ++i) {
+  out.Write("npy", "int32.npy",
+            Npy("{'descr': '<i4', 'fortran_order': False, 'shape': (3,), }", std::string(12, '\1')));
+  out.Write("npy", "scalar.npy",
+            Npy("{'descr': '<f8', 'fortran_order': False, 'shape': (), }", std::string(8, '\0')));
+  out.Copy("traj_data", "pick_and_place_simple.json",
+           alfred + "/json_2.1.0/" + kBaseTask + "/traj_data.json");
+  // the smallest of a few generated tasks: its file is still ~30 KB
+  std::string smallest;
+  for (int i = 0; i < 6; ++i) {
     auto t = sim::procgen::GenerateTask(sim::procgen::Split::kTrain, 31, i);
     FUZZ_CHECK(t.ok(), "%s", t.status().ToString().c_str());
-    out.Write("traj_json", absl::StrCat("train_31_", i, ".json"), sim::procgen::ToTrajJson(*t));
+    const std::string json = sim::procgen::ToTrajJson(*t);
+    if (smallest.empty() || json.size() < smallest.size()) smallest = json;
   }
+  out.Write("traj_json", "generated_train.json", smallest);
 }
 
 int Main(const std::string& root) {
@@ -266,8 +300,9 @@ int Main(const std::string& root) {
   const model::ModelConfig& mc = agent->model->config();
   client::PanoramaShape shape;
   shape.feature_dim = mc.visual_feature_dim;
-  for (int v = 0; v < 4; ++v) shape.max_per_view[static_cast<size_t>(v)] = mc.objects_per_view[static_cast<size_t>(v)];
-  AgentRequestSeeds(out, shape);
+  for (int v = 0; v < 4; ++v)
+    shape.max_per_view[static_cast<size_t>(v)] = mc.objects_per_view[static_cast<size_t>(v)];
+  AgentRequestSeeds(out, *agent, shape);
   SessionLogSeeds(out, *agent, shape);
   std::unique_ptr<SimDaemon> sim = StartSimDaemon(ScratchDir("corpus_sim"));
   SimRequestSeeds(out, *sim);

@@ -23,8 +23,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   FUZZ_CHECK(mask->Validate().ok(), "decoded mask invalid: %s", mask->Validate().ToString().c_str());
   int64_t inside = 0;
   for (size_t i = 1; i < flat.size(); i += 2) inside += flat[i];
-  FUZZ_CHECK(mask->Count() == inside, "mask has %lld pixels, the runs %lld", static_cast<long long>(mask->Count()),
-             static_cast<long long>(inside));
+  FUZZ_CHECK(mask->Count() == inside, "mask has %lld pixels, the runs %lld",
+             static_cast<long long>(mask->Count()), static_cast<long long>(inside));
   auto again = embert::sim::DecodeMaskRuns(embert::sim::EncodeMaskRuns(*mask), width, height);
   FUZZ_CHECK(again.ok() && again->bits == mask->bits, "re-encoded runs do not decode to the same mask");
   return 0;

@@ -11,12 +11,12 @@ void Check(const std::string& bytes) {
   std::string error;
   const std::vector<std::string> payloads = embert::rpc::ParseFrames(bytes, &good, &error);
   FUZZ_CHECK(good <= bytes.size(), "good_bytes %zu past the end %zu", good, bytes.size());
-  FUZZ_CHECK(error.empty() == (good == bytes.size()), "error \"%s\" with %zu of %zu bytes good", error.c_str(),
-             good, bytes.size());
+  FUZZ_CHECK(error.empty() == (good == bytes.size()), "error \"%s\" with %zu of %zu bytes good",
+             error.c_str(), good, bytes.size());
   std::string framed;
   for (const std::string& p : payloads) framed += embert::rpc::FrameRecord(p);
-  FUZZ_CHECK(framed == bytes.substr(0, good), "%zu records do not frame back to their %zu bytes", payloads.size(),
-             good);
+  FUZZ_CHECK(framed == bytes.substr(0, good), "%zu records do not frame back to their %zu bytes",
+             payloads.size(), good);
 }
 
 }  // namespace

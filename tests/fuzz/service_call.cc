@@ -16,8 +16,9 @@ constexpr size_t kMaxErrorMessage = 2048;
 
 std::string WriteTokensFile(const std::string& dir) {
   const std::string path = dir + "/tokens";
-  const std::string text = absl::StrCat("# the fuzz targets' tenants\nalice ", rpc::Sha256Hex(kTenantTokens[0]),
-                                        "\nbob ", rpc::Sha256Hex(kTenantTokens[1]), "\n");
+  const std::string text =
+      absl::StrCat("# the fuzz targets' tenants\nalice ", rpc::Sha256Hex(kTenantTokens[0]), "\nbob ",
+                   rpc::Sha256Hex(kTenantTokens[1]), "\n");
   FUZZ_CHECK(WriteFileBytes(path, text), "cannot write %s", path.c_str());
   return path;
 }
@@ -38,12 +39,13 @@ CallResult CallRaw(grpc::Channel& channel, const std::string& method, const std:
     done.Notify();
   });
   done.WaitForNotification();
-  FUZZ_CHECK(out.status.error_code() != grpc::StatusCode::DEADLINE_EXCEEDED, "%s took longer than %s (a hang)",
-             method.c_str(), absl::FormatDuration(timeout).c_str());
+  FUZZ_CHECK(out.status.error_code() != grpc::StatusCode::DEADLINE_EXCEEDED,
+             "%s took longer than %s (a hang)", method.c_str(), absl::FormatDuration(timeout).c_str());
   if (out.status.ok()) {
     std::vector<grpc::Slice> slices;
     FUZZ_CHECK(reply.Dump(&slices).ok(), "%s: the reply cannot be read", method.c_str());
-    for (const grpc::Slice& s : slices) out.response.append(reinterpret_cast<const char*>(s.begin()), s.size());
+    for (const grpc::Slice& s : slices)
+      out.response.append(reinterpret_cast<const char*>(s.begin()), s.size());
   }
   return out;
 }
@@ -57,8 +59,8 @@ std::shared_ptr<grpc::Channel> UnixChannel(const std::string& path) {
 
 void CheckAnswer(const std::string& method, const CallResult& r, google::protobuf::Message* reply) {
   const grpc::StatusCode code = r.status.error_code();
-  FUZZ_CHECK(code != grpc::StatusCode::UNKNOWN && code != grpc::StatusCode::UNIMPLEMENTED, "%s answered %d: %s",
-             method.c_str(), static_cast<int>(code), r.status.error_message().c_str());
+  FUZZ_CHECK(code != grpc::StatusCode::UNKNOWN && code != grpc::StatusCode::UNIMPLEMENTED,
+             "%s answered %d: %s", method.c_str(), static_cast<int>(code), r.status.error_message().c_str());
   FUZZ_CHECK(r.status.error_message().size() <= kMaxErrorMessage, "%s answered a %zu-byte message: %.200s...",
              method.c_str(), r.status.error_message().size(), r.status.error_message().c_str());
   if (!r.status.ok()) return;

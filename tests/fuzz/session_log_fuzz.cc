@@ -12,6 +12,7 @@
 #include "embert/server/agent_service.h"
 #include "embert/server/session_store.h"
 #include "embert/server/step_executor.h"
+#include "embert/server/validate.h"
 #include "fuzz_target.h"
 
 namespace {
@@ -37,13 +38,15 @@ void StepRestored(server::AgentService& service, const embert::state::v1::Sessio
   job.session = *entry;
   for (int v = 0; v < embert::model::kNumViews; ++v) {
     const int n = std::min<int>(1, fixture->model->config().objects_per_view[static_cast<size_t>(v)]);
-    job.input.input.views[static_cast<size_t>(v)].detections = {fixture->detections.data(), static_cast<size_t>(n)};
+    job.input.input.views[static_cast<size_t>(v)].detections = {fixture->detections.data(),
+                                                                static_cast<size_t>(n)};
   }
   server::StepJob* jobs[] = {&job};
   server::RunStepJobs(*fixture->model, jobs, fixture->stats.get());
   service.registry().Release(*job.session, job.session_bytes);
   if (!job.status.ok()) return;
-  for (float p : job.output.action_probs) FUZZ_CHECK(std::isfinite(p), "a restored session's step gave %g", p);
+  for (float p : job.output.action_probs)
+    FUZZ_CHECK(std::isfinite(p), "a restored session's step gave %g", p);
 }
 
 void Restore(const std::string& log) {
@@ -52,15 +55,16 @@ void Restore(const std::string& log) {
   std::filesystem::remove_all(sessions, ec);
   std::filesystem::create_directories(sessions, ec);
   const server::ParsedLog parsed = server::ParseLog(log);
-  const std::string id =
-      parsed.last.has_value() && IsSessionId(parsed.last->session_id()) ? parsed.last->session_id()
-                                                                        : std::string(32, '0');
+  const std::string id = parsed.last.has_value() && IsSessionId(parsed.last->session_id())
+                             ? parsed.last->session_id()
+                             : std::string(32, '0');
   FUZZ_CHECK(embert::fuzz::WriteFileBytes(sessions + "/" + id + ".log", log), "cannot write the log");
   server::AgentService service(fixture->config, *fixture->model);
   absl::Status opened = service.OpenStateDir();
   FUZZ_CHECK(opened.ok(), "the state_dir does not open: %s", opened.ToString().c_str());
   FUZZ_CHECK(service.registry().size() <= 1, "one log restored %d sessions", service.registry().size());
-  FUZZ_CHECK(!embert::fuzz::ExpectAccepted() || service.registry().size() == 1, "a seed log restored nothing");
+  FUZZ_CHECK(!embert::fuzz::ExpectAccepted() || service.registry().size() == 1,
+             "a seed log restored nothing");
   if (service.registry().size() == 1) StepRestored(service, *parsed.last);
 }
 

@@ -35,12 +35,18 @@ std::string* base = nullptr;  // the base episode's id; "" when it must be opene
 
 std::unique_ptr<google::protobuf::Message> ReplyOf(int method) {
   switch (method) {
-    case kList: return std::make_unique<v1::ListTasksResponse>();
-    case kCreate: return std::make_unique<v1::CreateEpisodeResponse>();
-    case kAct: return std::make_unique<v1::ActResponse>();
-    case kObserve: return std::make_unique<v1::Observation>();
-    case kClose: return std::make_unique<v1::CloseEpisodeResponse>();
-    default: return std::make_unique<v1::GetExpertActionResponse>();
+    case kList:
+      return std::make_unique<v1::ListTasksResponse>();
+    case kCreate:
+      return std::make_unique<v1::CreateEpisodeResponse>();
+    case kAct:
+      return std::make_unique<v1::ActResponse>();
+    case kObserve:
+      return std::make_unique<v1::Observation>();
+    case kClose:
+      return std::make_unique<v1::CloseEpisodeResponse>();
+    default:
+      return std::make_unique<v1::GetExpertActionResponse>();
   }
 }
 
