@@ -8,9 +8,10 @@
 
 namespace embert::model {
 
-// exp(x) for x <= 0 (0 below -87), a few ulp; plain float arithmetic so loops vectorise
+// exp(x) for x <= 0 (0 below -87), a few ulp; plain float arithmetic so loops vectorise.
+// NaN gives NaN (and no undefined float-to-int conversion on the way).
 inline float FastExpNonPositive(float x) {
-  const float xc = x < -87.0f ? -87.0f : x;
+  const float xc = x >= -87.0f ? x : -87.0f;  // NaN: -87
   // round to nearest (even) by adding and taking away 1.5 * 2^23, not std::nearbyint,
   // which the base x86-64 ISA has no vector instruction for (|xc| * log2(e) < 2^22)
   const float n = (xc * 1.44269504088896341f + 12582912.0f) - 12582912.0f;
@@ -25,7 +26,7 @@ inline float FastExpNonPositive(float x) {
   const int32_t bits = (static_cast<int32_t>(n) + 127) << 23;
   float scale;
   std::memcpy(&scale, &bits, sizeof(scale));
-  return x < -87.0f ? 0.0f : p * scale;
+  return x >= -87.0f ? p * scale : (x < -87.0f ? 0.0f : x);
 }
 
 // x[r] = LN(x[r] + add[r]) * gamma + beta; add may be null.

@@ -3,6 +3,7 @@
 // Layout, little-endian: "EMBS", u32 version, u64 config fingerprint, then the
 // fields of Session::State in declaration order; vectors are u32 count + items,
 // strings u32 length + bytes.
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -25,6 +26,10 @@ size_t VecBytes(const std::vector<T>& v) {
 
 absl::Status Corrupt(const char* what) {
   return absl::InvalidArgumentError(absl::StrCat("session bytes: ", what));
+}
+
+bool AllFinite(const std::vector<float>& v) {
+  return std::all_of(v.begin(), v.end(), [](float x) { return std::isfinite(x); });
 }
 
 }  // namespace
@@ -139,6 +144,10 @@ absl::StatusOr<Session> Model::RestoreSession(const std::string& bytes) const {
       s.prev_action > c.num_actions() || !cache_ok || s.mem_head < 0 || s.mem_head >= c.decoder_mem_len ||
       s.mem_filled < 0 || s.mem_filled > c.decoder_mem_len || s.mem_kv.size() != mem) {
     return Corrupt("inconsistent state for this model");
+  }
+  // no step writes NaN or inf into a session; bytes that hold one would poison every later step
+  if (!AllFinite(s.text_inputs) || !AllFinite(s.sep_state) || !AllFinite(s.mem_kv)) {
+    return Corrupt("a non-finite value in the cached state");
   }
   return session;
 }

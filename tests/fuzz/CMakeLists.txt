@@ -1,5 +1,5 @@
 # The fuzz targets (cmake/Fuzz.cmake): one LLVMFuzzerTestOneInput each, its
-# seed corpus in corpus/<name>. Under EMBERT_FUZZ they are libFuzzer binaries;
+# seed corpus in corpus/<name>, the inputs of its fixed findings in regressions/<name>. Under EMBERT_FUZZ they are libFuzzer binaries;
 # otherwise they link replay_main.cc and ctest replays each corpus plus
 # deterministic mutations (fuzz.<name>.replay), and the service and state-log
 # targets also check that their seeds are taken as meant (fuzz.<name>.seeds).
@@ -32,7 +32,12 @@ function(embert_add_fuzz_target name)
     return()
   endif()
   target_sources(${target} PRIVATE replay_main.cc)
-  add_test(NAME fuzz.${name}.replay COMMAND ${target} --mutations ${ARG_MUTATIONS} ${EMBERT_FUZZ_CORPUS}/${name})
+  # regressions/<name>: the inputs of the target's findings, fixed since (not seeds: they are refused)
+  set(inputs ${EMBERT_FUZZ_CORPUS}/${name})
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${name})
+    list(APPEND inputs ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${name})
+  endif()
+  add_test(NAME fuzz.${name}.replay COMMAND ${target} --mutations ${ARG_MUTATIONS} ${inputs})
   set_tests_properties(fuzz.${name}.replay PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1")
   if(ARG_SEEDS_ACCEPTED)
     add_test(NAME fuzz.${name}.seeds COMMAND ${target} --mutations 0 ${EMBERT_FUZZ_CORPUS}/${name})
@@ -42,7 +47,8 @@ endfunction()
 
 embert_add_fuzz_target(agent_requests SOURCES agent_requests_fuzz.cc agent_daemon.cc LIBS embert_server
                        MUTATIONS 300 SEEDS_ACCEPTED)
-embert_add_fuzz_target(session_log SOURCES session_log_fuzz.cc LIBS embert_server MUTATIONS 300 SEEDS_ACCEPTED)
+embert_add_fuzz_target(session_log SOURCES session_log_fuzz.cc agent_daemon.cc LIBS embert_server MUTATIONS 300
+                       SEEDS_ACCEPTED)
 embert_add_fuzz_target(daemon_config SOURCES daemon_config_fuzz.cc LIBS embert_server MUTATIONS 3000)
 embert_add_fuzz_target(record_log SOURCES record_log_fuzz.cc LIBS embert_rpc MUTATIONS 5000)
 embert_add_fuzz_target(model_config SOURCES model_config_fuzz.cc model_probe.cc LIBS embert_model MUTATIONS 2000)

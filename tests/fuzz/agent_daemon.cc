@@ -1,5 +1,7 @@
 #include "agent_daemon.h"
 
+#include <cmath>
+
 #include "fuzz_target.h"
 #include "service_call.h"
 
@@ -25,6 +27,20 @@ std::unique_ptr<AgentDaemon> StartAgentDaemon(const std::string& dir) {
   d->server = *std::move(server);
   d->channel = UnixChannel(dir + "/agent.sock");
   return d;
+}
+
+void CheckFinite(const v1::StepResponse& r, const char* what) {
+  bool finite = std::isfinite(r.next_instruction_prob()) && std::isfinite(r.next_instruction_logit());
+  for (float v : r.action_probs()) finite = finite && std::isfinite(v);
+  for (float v : r.action_logits()) finite = finite && std::isfinite(v);
+  // padding slots of the object tensors are -inf (agent.proto)
+  for (float v : r.object_logits()) finite = finite && (std::isfinite(v) || v == -INFINITY);
+  for (float v : r.receptacle_logits()) finite = finite && (std::isfinite(v) || v == -INFINITY);
+  for (float v : r.state()) finite = finite && std::isfinite(v);
+  for (const v1::ObjectChoice* c : {&r.object(), &r.navigation_target(), &r.receptacle()}) {
+    finite = finite && std::isfinite(c->prob());
+  }
+  FUZZ_CHECK(finite, "%s carries a non-finite number", what);
 }
 
 v1::CreateSessionRequest BaseSessionRequest() {

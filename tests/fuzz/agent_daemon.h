@@ -25,6 +25,10 @@ struct AgentDaemon {
 // Starts it; FUZZ_CHECK fails with the reason when it cannot.
 std::unique_ptr<AgentDaemon> StartAgentDaemon(const std::string& dir);
 
+// FUZZ_CHECK that every number of `r` is finite, but the -inf of padding slots
+// (`what` names it in the failure).
+void CheckFinite(const v1::StepResponse& r, const char* what);
+
 // The session the target opens before each input's calls (the seeds' steps run on it).
 v1::CreateSessionRequest BaseSessionRequest();
 

@@ -48,14 +48,6 @@ std::unique_ptr<google::protobuf::Message> ReplyOf(int method) {
   }
 }
 
-void CheckFinite(const v1::StepResponse& r) {
-  bool finite = std::isfinite(r.next_instruction_prob()) && std::isfinite(r.next_instruction_logit());
-  for (float v : r.action_probs()) finite = finite && std::isfinite(v);
-  for (float v : r.action_logits()) finite = finite && std::isfinite(v);
-  for (float v : r.state()) finite = finite && std::isfinite(v);
-  FUZZ_CHECK(finite, "an OK Step carries a non-finite number");
-}
-
 std::string OpenSession(int tenant) {
   auto got =
       CallRaw(*agentd->channel, "/embert.v1.Agent/CreateSession",
@@ -99,7 +91,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     if (method == kCreate) {
       opened.emplace_back(static_cast<v1::CreateSessionResponse&>(*reply).session_id(), tenant);
     }
-    if (method == kStep) CheckFinite(static_cast<v1::StepResponse&>(*reply));
+    if (method == kStep) embert::fuzz::CheckFinite(static_cast<v1::StepResponse&>(*reply), "an OK Step");
   }
   for (const auto& [id, tenant] : opened) Close(id, tenant);
   const int left = agentd->server->service().registry().size();

@@ -5,10 +5,12 @@
 // reads it: AgentService::OpenStateDir restores the session (model state,
 // policy state, options) or drops it, and must succeed either way; a session
 // restored then takes a real step (RunStepJobs: policy and model) whose
-// outputs, when it succeeds, are finite.
+// outputs, when it succeeds, are finite, as is the last response it keeps for
+// a retry.
 #include <cmath>
 #include <filesystem>
 
+#include "agent_daemon.h"
 #include "embert/server/agent_service.h"
 #include "embert/server/session_store.h"
 #include "embert/server/step_executor.h"
@@ -34,6 +36,12 @@ bool IsSessionId(const std::string& id) { return server::ValidateSessionId(id).o
 void StepRestored(server::AgentService& service, const embert::state::v1::SessionRecord& record) {
   auto entry = service.registry().Acquire(record.session_id(), record.tenant());
   FUZZ_CHECK(entry.ok(), "the restored session cannot be acquired: %s", entry.status().ToString().c_str());
+  {
+    // a retry of the last step would answer with it
+    absl::MutexLock l(&(*entry)->mu);
+    if ((*entry)->last_response != nullptr)
+      embert::fuzz::CheckFinite(*(*entry)->last_response, "a restored session's last response");
+  }
   server::StepJob job;
   job.session = *entry;
   for (int v = 0; v < embert::model::kNumViews; ++v) {

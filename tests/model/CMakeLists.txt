@@ -4,8 +4,8 @@ embert_add_gtest(embert_model_tests
   LIBS embert_model nlohmann_json::nlohmann_json)
 
 # the packed-weight product (model/src/sgemm.h), a private header of embert_model, and
-# its run-time kernel choice
-embert_add_gtest(embert_sgemm_tests SOURCES sgemm_test.cc gemm_kernel_test.cc LIBS embert_model)
+# its run-time kernel choice; the row kernels (ops.h)
+embert_add_gtest(embert_sgemm_tests SOURCES sgemm_test.cc gemm_kernel_test.cc ops_test.cc LIBS embert_model)
 target_include_directories(embert_sgemm_tests PRIVATE ${PROJECT_SOURCE_DIR}/model/src)
 
 # Tests on a model folder: parity with the PyTorch reference, loader refusals,

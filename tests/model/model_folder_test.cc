@@ -390,6 +390,25 @@ TEST_F(SessionTest, RestoreRefusesBadBytes) {
   }
 }
 
+// Bytes whose cached state holds a NaN (a state_dir record with a good checksum can) are
+// refused: a step on them ran undefined float-to-int conversions in the softmax (the
+// session_log fuzz target's finding) and poisoned every later step.
+TEST_F(SessionTest, RestoreRefusesNonFiniteState) {
+  Session s = NewSession();
+  StepOutput o;
+  ASSERT_TRUE(model_->Step(s, input_, &o).ok());
+  const std::string bytes = s.Serialize();
+  const float nan = std::nanf(""), inf = INFINITY;
+  // the last float of the bytes is the memory's (mem_kv is serialised last)
+  for (float bad : {nan, inf, -inf}) {
+    std::string b = bytes;
+    std::memcpy(b.data() + b.size() - sizeof(float), &bad, sizeof(float));
+    absl::StatusOr<Session> restored = model_->RestoreSession(b);
+    EXPECT_EQ(restored.status().code(), absl::StatusCode::kInvalidArgument) << bad;
+    EXPECT_THAT(std::string(restored.status().message()), HasSubstr("non-finite value")) << bad;
+  }
+}
+
 // A finite but huge feature makes the network overflow. The step is refused, the session
 // keeps exactly its state from before (its memory ring full, so the step overwrote a real
 // entry), and its next steps equal those of a session that never took the bad one, alone

@@ -173,7 +173,8 @@ absl::StatusOr<std::vector<ActionType>> Navigator::Search(const AgentPose& from,
   dist[static_cast<size_t>(s0)] = 0;
   open.push({heur[static_cast<size_t>(s0 / 4)], 0, s0});
   while (!open.empty()) {
-    const auto [f, g, s] = open.top();
+    // plain names, not structured bindings: clang 14 (the fuzz build) cannot capture those
+    const int g = std::get<1>(open.top()), s = std::get<2>(open.top());
     open.pop();
     if (g != dist[static_cast<size_t>(s)]) continue;
     if (s == terminal) break;
