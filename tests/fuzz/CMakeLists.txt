@@ -85,7 +85,8 @@ if(NOT EMBERT_FUZZ AND (EMBERT_FUZZ_CHECK OR EXISTS ${EMBERT_FUZZ_DIR}/build.nin
                        ENVIRONMENT "EMBERT_FUZZ_DIR=${EMBERT_FUZZ_DIR}" TIMEOUT 3600)
   foreach(name ${EMBERT_FUZZ_TARGET_NAMES})
     add_test(NAME fuzz.${name}.libfuzzer
-             COMMAND ${PROJECT_SOURCE_DIR}/scripts/fuzz ${name} --time ${EMBERT_FUZZ_CHECK_SECONDS} --no-build)
+             COMMAND ${PROJECT_SOURCE_DIR}/scripts/fuzz ${name} --time ${EMBERT_FUZZ_CHECK_SECONDS} --no-build
+                     -- -seed=1)
     set_tests_properties(fuzz.${name}.libfuzzer PROPERTIES FIXTURES_REQUIRED embert_libfuzzer
                          ENVIRONMENT "EMBERT_FUZZ_DIR=${EMBERT_FUZZ_DIR}")
   endforeach()
