@@ -110,6 +110,12 @@ bool ExpectAccepted() {
   return expect;
 }
 
+std::vector<std::string> AsWrittenAndChecksummed(const uint8_t* data, size_t size) {
+  std::string bytes(reinterpret_cast<const char*>(data), size);
+  std::string fixed = WithFixedChecksums(bytes);
+  return {std::move(bytes), std::move(fixed)};
+}
+
 void QuietLogs() { spdlog::set_level(spdlog::level::off); }
 
 }  // namespace embert::fuzz

@@ -63,6 +63,8 @@ std::string FuzzModelDir();
 // whose header fits keeps its length), so that a target also explores what
 // lies behind the CRC check.
 std::string WithFixedChecksums(std::string bytes);
+// A log target's two readings of its input: as written, and WithFixedChecksums.
+std::vector<std::string> AsWrittenAndChecksummed(const uint8_t* data, size_t size);
 
 // Whether EMBERT_FUZZ_EXPECT_ACCEPTED is set: the seed-corpus test sets it,
 // and the targets then also check that the seeds are taken as they were

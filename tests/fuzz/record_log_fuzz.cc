@@ -22,8 +22,6 @@ void Check(const std::string& bytes) {
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  const std::string bytes(reinterpret_cast<const char*>(data), size);
-  Check(bytes);
-  Check(embert::fuzz::WithFixedChecksums(bytes));
+  for (const std::string& bytes : embert::fuzz::AsWrittenAndChecksummed(data, size)) Check(bytes);
   return 0;
 }

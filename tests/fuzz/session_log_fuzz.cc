@@ -94,8 +94,6 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
 }
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  const std::string log(reinterpret_cast<const char*>(data), size);
-  Restore(log);
-  Restore(embert::fuzz::WithFixedChecksums(log));
+  for (const std::string& log : embert::fuzz::AsWrittenAndChecksummed(data, size)) Restore(log);
   return 0;
 }
