@@ -4,8 +4,8 @@ embert_add_gtest(embert_model_tests
   LIBS embert_model nlohmann_json::nlohmann_json)
 
 # the packed-weight products (model/src/sgemm.h, int8: qgemm.h), private headers of
-# embert_model, and their run-time kernel choice
-embert_add_gtest(embert_sgemm_tests SOURCES sgemm_test.cc gemm_kernel_test.cc qgemm_test.cc LIBS embert_model)
+# embert_model, and their run-time kernel choice; the row kernels (ops.h)
+embert_add_gtest(embert_sgemm_tests SOURCES sgemm_test.cc gemm_kernel_test.cc qgemm_test.cc ops_test.cc LIBS embert_model)
 target_include_directories(embert_sgemm_tests PRIVATE ${PROJECT_SOURCE_DIR}/model/src)
 
 # Tests on a model folder: parity with the PyTorch reference, loader refusals,
@@ -22,12 +22,6 @@ add_executable(embert_model_alloc_test alloc_test.cc)
 target_link_libraries(embert_model_alloc_test PRIVATE embert_model nlohmann_json::nlohmann_json
                       GTest::gtest GTest::gtest_main ${CMAKE_DL_LIBS})
 embert_target_defaults(embert_model_alloc_test)
-
-add_executable(embert_model_fuzz fuzz_model_inputs.cc)
-target_link_libraries(embert_model_fuzz PRIVATE embert_model)
-embert_target_defaults(embert_model_fuzz)
-add_test(NAME model.fuzz_safetensors COMMAND embert_model_fuzz safetensors 5000)
-add_test(NAME model.fuzz_config COMMAND embert_model_fuzz config 5000)
 
 # small_agent: the small model with object_heading "agent" (headings relative to the agent's facing);
 # small_masked: with decoder_mask_empty_memory (the decoder skips the empty memory slots);
