@@ -43,7 +43,8 @@ struct Inputs {
 void MakeInputs(const ModelConfig& c, Inputs* x) {
   const size_t n = static_cast<size_t>(c.total_objects());
   x->features.resize(n * c.visual_feature_dim);
-  for (size_t i = 0; i < x->features.size(); ++i) x->features[i] = static_cast<float>((i * 7919) % 101) / 50.0f;
+  for (size_t i = 0; i < x->features.size(); ++i)
+    x->features[i] = static_cast<float>((i * 7919) % 101) / 50.0f;
   int slot = 0;
   for (int v = 0; v < kNumViews; ++v) {
     x->dets[v].clear();
@@ -63,7 +64,9 @@ void MakeInputs(const ModelConfig& c, Inputs* x) {
   x->in.camera_horizon_deg = 30;
 }
 
-double Ms(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double, std::milli>(b - a).count(); }
+double Ms(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double, std::milli>(b - a).count();
+}
 
 // median of k timings of f()
 template <typename F>
@@ -87,7 +90,8 @@ double StepGflop(const ModelConfig& c, int text_rows) {
   const double hd = c.decoder_heads * c.decoder_head_dim;
   const double decoder = c.decoder_layers * (2 * h * 3 * hd + 2 * hd * h + 4 * h * c.decoder_inner_size +
                                              4.0 * c.decoder_mem_len * hd);
-  const double heads = 2 * n * h * h * (c.has_receptacle_scorer ? 2 : 1) + 2 * 3 * h * h + 2 * h * c.num_actions();
+  const double heads =
+      2 * n * h * h * (c.has_receptacle_scorer ? 2 : 1) + 2 * 3 * h * h + 2 * h * c.num_actions();
   return (c.num_hidden_layers * layer + objects + decoder + heads) / 1e9;
 }
 
@@ -159,10 +163,14 @@ int Main(int argc, char** argv) {
   std::string dir, json_path;
   int threads = 1, steps = 20;
   for (int i = 1; i + 1 < argc; i += 2) {
-    if (!std::strcmp(argv[i], "--model")) dir = argv[i + 1];
-    else if (!std::strcmp(argv[i], "--threads")) threads = std::atoi(argv[i + 1]);
-    else if (!std::strcmp(argv[i], "--steps")) steps = std::atoi(argv[i + 1]);
-    else if (!std::strcmp(argv[i], "--json")) json_path = argv[i + 1];
+    if (!std::strcmp(argv[i], "--model"))
+      dir = argv[i + 1];
+    else if (!std::strcmp(argv[i], "--threads"))
+      threads = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--steps"))
+      steps = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--json"))
+      json_path = argv[i + 1];
   }
   if (dir.empty()) {
     std::fprintf(stderr, "usage: %s --model DIR [--threads N] [--steps K] [--json FILE]\n", argv[0]);
@@ -213,7 +221,8 @@ int Main(int argc, char** argv) {
     batch[std::to_string(b)] = b * 1000.0 / ms;
   }
   auto tok = Tokenizer::FromVocabFile(dir + "/vocab.txt");
-  const int text_rows = static_cast<int>(tok->EncodePair(kGoal, kInstruction, c.max_text_length).ids.size()) - 1;
+  const int text_rows =
+      static_cast<int>(tok->EncodePair(kGoal, kInstruction, c.max_text_length).ids.size()) - 1;
   const double gflop = StepGflop(c, text_rows);
   const double gemm = GemmGflops(threads);
   const double fraction = gflop / (step_ms / 1000.0) / gemm;
@@ -221,8 +230,8 @@ int Main(int argc, char** argv) {
   const double sgemm = ShapeGflops(1024, 1024, 1024, threads).sgemm;
   nlohmann::json shapes = nlohmann::json::array();
   const int h = c.hidden_size, rows = 1 + c.total_objects();
-  for (const auto& [in, out] : {std::pair{h, h}, std::pair{h, c.intermediate_size}, std::pair{c.intermediate_size, h},
-                                std::pair{h, 3 * h}}) {
+  for (const auto& [in, out] : {std::pair{h, h}, std::pair{h, c.intermediate_size},
+                                std::pair{c.intermediate_size, h}, std::pair{h, 3 * h}}) {
     const ShapeRate r = ShapeGflops(rows, in, out, threads);
     shapes.push_back({{"rows", rows},
                       {"in", in},

@@ -158,7 +158,8 @@ void Model::Impl::LanguagePass(Session::State& s, Workspace& ws) const {
     });
     FinishLayer(e, c, len, ws.lx.data(), ws.lctx.data(), ws.ltmp.data(), ws.linter.data(), &ws.gemm);
   }
-  s.sep_state.assign(ws.lx.data() + static_cast<size_t>(len - 1) * h, ws.lx.data() + static_cast<size_t>(len) * h);
+  s.sep_state.assign(ws.lx.data() + static_cast<size_t>(len - 1) * h,
+                     ws.lx.data() + static_cast<size_t>(len) * h);
   s.cache_instruction = s.instruction;
 }
 
@@ -191,12 +192,14 @@ void Model::Impl::ObjectInput(std::span<const StepInput> inputs, Workspace& ws) 
         constexpr double kDeg = M_PI / 180.0;
         const double yaw = (agent_yaw_deg + kViewYawOffsetDeg[static_cast<size_t>(view)]) * kDeg +
                            std::atan((cx / width - 0.5) * 2.0);
-        const double pitch = -static_cast<double>(in.camera_horizon_deg) * kDeg + std::atan((0.5 - cy / height) * 2.0);
+        const double pitch =
+            -static_cast<double>(in.camera_horizon_deg) * kDeg + std::atan((0.5 - cy / height) * 2.0);
         f[dv + 0] = static_cast<float>(std::sin(yaw));
         f[dv + 1] = static_cast<float>(std::cos(yaw));
         f[dv + 2] = static_cast<float>(std::sin(pitch));
-        double box[5] = {d.x1 / width, d.y1 / height, d.x2 / width, d.y2 / height,
-                         (static_cast<double>(d.x2) - d.x1) * (static_cast<double>(d.y2) - d.y1) / (width * height)};
+        double box[5] = {
+            d.x1 / width, d.y1 / height, d.x2 / width, d.y2 / height,
+            (static_cast<double>(d.x2) - d.x1) * (static_cast<double>(d.y2) - d.y1) / (width * height)};
         double norm = 0;
         for (double& v : box) {
           v -= 0.5;
@@ -211,10 +214,10 @@ void Model::Impl::ObjectInput(std::span<const StepInput> inputs, Workspace& ws) 
   ws.det_offset[static_cast<size_t>(b)] = d_total;
   ws.vis_offset[static_cast<size_t>(b)] = d_total + b;
   // [D, d_f] -> [D, proj] -> [D, h] over the D real detections of all sessions
-  Linear(d_total, ws.feats.data(), df, w.img_projection.p, w.img_projection.b, ws.proj.data(), c.img_projection_dim,
-         &ws.gemm);
-  Linear(d_total, ws.proj.data(), c.img_projection_dim, w.img_embedding.p, w.img_embedding.b, ws.tmp.data(), h,
-         &ws.gemm);
+  Linear(d_total, ws.feats.data(), df, w.img_projection.p, w.img_projection.b, ws.proj.data(),
+         c.img_projection_dim, &ws.gemm);
+  Linear(d_total, ws.proj.data(), c.img_projection_dim, w.img_embedding.p, w.img_embedding.b, ws.tmp.data(),
+         h, &ws.gemm);
   if (c.object_tags > 0 && d_total > 0) {
     // + tag_embedding(softmax(tag_classifier(features)))
     const int k = c.object_tags;
@@ -245,7 +248,8 @@ void Model::Impl::VisualPass(std::span<Session::State* const> states, Workspace&
   const float scale = 1.0f / std::sqrt(static_cast<float>(dh));
   // text rows of all sessions follow the visual rows
   ws.text_offset[0] = 0;
-  for (int s = 0; s < b; ++s) ws.text_offset[s + 1] = ws.text_offset[s] + states[static_cast<size_t>(s)]->text_rows;
+  for (int s = 0; s < b; ++s)
+    ws.text_offset[s + 1] = ws.text_offset[s] + states[static_cast<size_t>(s)]->text_rows;
   const int all = vr + ws.text_offset[b];
   const int lds = VisualRows(c) + c.max_text_length;
   for (int l = 0; l < c.num_hidden_layers; ++l) {
@@ -268,7 +272,8 @@ void Model::Impl::VisualPass(std::span<Session::State* const> states, Workspace&
       const size_t kvis = static_cast<size_t>(row0) * 2 * h + off;
       const size_t ktxt = static_cast<size_t>(vr + ws.text_offset[s]) * 2 * h + off;
       KeyBlock a{ws.k.data() + kvis, ws.k.data() + kvis + h, rows, nullptr};
-      KeyBlock tb{ws.k.data() + ktxt, ws.k.data() + ktxt + h, states[static_cast<size_t>(s)]->text_rows, nullptr};
+      KeyBlock tb{ws.k.data() + ktxt, ws.k.data() + ktxt + h, states[static_cast<size_t>(s)]->text_rows,
+                  nullptr};
       AttendHead(rows, dh, scale, ws.q.data() + vis, h, a, tb, 2 * h,
                  ws.scores.data() + static_cast<size_t>(t) * VisualRows(c) * lds, lds, ws.ctx.data() + vis, h,
                  &ws.gemm.threads[static_cast<size_t>(t)]);

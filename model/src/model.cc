@@ -21,23 +21,24 @@ absl::Status ValidateInput(const ModelConfig& c, const StepInput& in, int which)
     return absl::InvalidArgumentError(absl::StrCat(where(), "agent_yaw_deg must be finite and |.| <= 1e6"));
   }
   if (!std::isfinite(in.camera_horizon_deg) || std::fabs(in.camera_horizon_deg) > 90.0f) {
-    return absl::InvalidArgumentError(absl::StrCat(where(), "camera_horizon_deg is ", in.camera_horizon_deg,
-                                                   ", must be in [-90, 90]"));
+    return absl::InvalidArgumentError(
+        absl::StrCat(where(), "camera_horizon_deg is ", in.camera_horizon_deg, ", must be in [-90, 90]"));
   }
   const float width = static_cast<float>(c.image_width), height = static_cast<float>(c.image_height);
   for (int v = 0; v < kNumViews; ++v) {
     const auto& dets = in.views[static_cast<size_t>(v)].detections;
     if (dets.size() > static_cast<size_t>(c.objects_per_view[static_cast<size_t>(v)])) {
       return absl::InvalidArgumentError(absl::StrCat(where(), "views[", v, "] has ", dets.size(),
-                                                     " detections, the limit is ", c.objects_per_view[static_cast<size_t>(v)]));
+                                                     " detections, the limit is ",
+                                                     c.objects_per_view[static_cast<size_t>(v)]));
     }
     for (size_t i = 0; i < dets.size(); ++i) {
       const DetectionInput& d = dets[i];
       auto det = [&] { return absl::StrCat(where(), "views[", v, "].detections[", i, "]"); };
       if (!(d.x1 >= 0 && d.x1 <= d.x2 && d.x2 <= width && d.y1 >= 0 && d.y1 <= d.y2 && d.y2 <= height)) {
-        return absl::InvalidArgumentError(absl::StrCat(det(), ": box [", d.x1, ", ", d.y1, ", ", d.x2, ", ", d.y2,
-                                                       "] must satisfy 0 <= x1 <= x2 <= ", c.image_width,
-                                                       " and 0 <= y1 <= y2 <= ", c.image_height));
+        return absl::InvalidArgumentError(absl::StrCat(
+            det(), ": box [", d.x1, ", ", d.y1, ", ", d.x2, ", ", d.y2,
+            "] must satisfy 0 <= x1 <= x2 <= ", c.image_width, " and 0 <= y1 <= y2 <= ", c.image_height));
       }
       if (!(d.score >= 0 && d.score <= 1)) {
         return absl::InvalidArgumentError(absl::StrCat(det(), ": score ", d.score, " must be in [0, 1]"));
@@ -68,7 +69,8 @@ ObjectChoice Choose(const ModelConfig& c, const float* logits, int begin, int en
   best.prob = static_cast<float>(1.0 / sum);
   int slot = arg;
   best.view = 0;
-  while (slot >= c.objects_per_view[static_cast<size_t>(best.view)]) slot -= c.objects_per_view[static_cast<size_t>(best.view++)];
+  while (slot >= c.objects_per_view[static_cast<size_t>(best.view)])
+    slot -= c.objects_per_view[static_cast<size_t>(best.view++)];
   best.index = slot;
   return best;
 }
@@ -115,7 +117,8 @@ absl::StatusOr<WeightMode> ParseWeightMode(std::string_view name) {
   for (WeightMode m : {WeightMode::kFp32, WeightMode::kInt8}) {
     if (name == WeightModeName(m)) return m;
   }
-  return absl::InvalidArgumentError(absl::StrCat("weights '", std::string(name), "' is neither fp32 nor int8"));
+  return absl::InvalidArgumentError(
+      absl::StrCat("weights '", std::string(name), "' is neither fp32 nor int8"));
 }
 
 absl::StatusOr<std::unique_ptr<Model>> Model::Load(const std::string& dir, const LoadOptions& options) {
@@ -130,13 +133,14 @@ absl::StatusOr<std::unique_ptr<Model>> Model::Load(const std::string& dir, const
   impl.config = std::move(*config);
   const ModelConfig& c = impl.config;
   if (c.hidden_size % 2 != 0) {
-    return absl::InvalidArgumentError(absl::StrCat(dir, "/config.json: 'hidden_size' (", c.hidden_size, ") must be even"));
+    return absl::InvalidArgumentError(
+        absl::StrCat(dir, "/config.json: 'hidden_size' (", c.hidden_size, ") must be even"));
   }
   auto tok = Tokenizer::FromVocabFile(dir + "/vocab.txt");
   if (!tok.ok()) return tok.status();
   if (tok->size() > c.vocab_size) {
-    return absl::InvalidArgumentError(absl::StrCat(dir, "/vocab.txt: ", tok->size(), " tokens exceed 'vocab_size' (",
-                                                   c.vocab_size, ")"));
+    return absl::InvalidArgumentError(
+        absl::StrCat(dir, "/vocab.txt: ", tok->size(), " tokens exceed 'vocab_size' (", c.vocab_size, ")"));
   }
   impl.tokenizer = std::make_unique<Tokenizer>(std::move(*tok));
   auto file = SafetensorsFile::Open(dir + "/model.safetensors");
@@ -168,8 +172,10 @@ void Model::Impl::Release(std::unique_ptr<Workspace> ws) {
   pool.push_back(std::move(ws));
 }
 
-absl::StatusOr<Session> Model::NewSession(const std::string& goal, const std::vector<std::string>& instructions) const {
-  if (instructions.empty()) return absl::InvalidArgumentError("instructions: at least one instruction is required");
+absl::StatusOr<Session> Model::NewSession(const std::string& goal,
+                                          const std::vector<std::string>& instructions) const {
+  if (instructions.empty())
+    return absl::InvalidArgumentError("instructions: at least one instruction is required");
   const ModelConfig& c = impl_->config;
   Session session;
   Session::State& s = *session.state_;
@@ -268,23 +274,28 @@ absl::Status Model::StepBatch(std::span<Session* const> sessions, std::span<cons
   if (sessions.empty()) return absl::OkStatus();
   constexpr size_t kMaxBatch = 256;
   if (sessions.size() > kMaxBatch) {
-    return absl::InvalidArgumentError(absl::StrCat("StepBatch: ", sessions.size(), " sessions exceed the limit of ", kMaxBatch));
+    return absl::InvalidArgumentError(
+        absl::StrCat("StepBatch: ", sessions.size(), " sessions exceed the limit of ", kMaxBatch));
   }
   std::array<Session::State*, kMaxBatch> states;
   const int b = static_cast<int>(sessions.size());
   for (int i = 0; i < b; ++i) {
     Session* s = sessions[static_cast<size_t>(i)];
-    if (s == nullptr || s->state_ == nullptr) return absl::InvalidArgumentError(absl::StrCat("sessions[", i, "] is empty"));
+    if (s == nullptr || s->state_ == nullptr)
+      return absl::InvalidArgumentError(absl::StrCat("sessions[", i, "] is empty"));
     if (s->state_->config_fingerprint != impl_->fingerprint) {
-      return absl::InvalidArgumentError(absl::StrCat("sessions[", i, "] belongs to a model with another config"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("sessions[", i, "] belongs to a model with another config"));
     }
     for (int j = 0; j < i; ++j) {
       if (states[static_cast<size_t>(j)] == s->state_.get()) {
-        return absl::InvalidArgumentError(absl::StrCat("sessions[", j, "] and sessions[", i, "] are the same session"));
+        return absl::InvalidArgumentError(
+            absl::StrCat("sessions[", j, "] and sessions[", i, "] are the same session"));
       }
     }
     states[static_cast<size_t>(i)] = s->state_.get();
-    if (absl::Status st = ValidateInput(c, inputs[static_cast<size_t>(i)], b > 1 ? i : -1); !st.ok()) return st;
+    if (absl::Status st = ValidateInput(c, inputs[static_cast<size_t>(i)], b > 1 ? i : -1); !st.ok())
+      return st;
   }
   std::span<Session::State* const> batch(states.data(), static_cast<size_t>(b));
 
@@ -323,13 +334,16 @@ absl::Status Model::StepBatch(std::span<Session* const> sessions, std::span<cons
     const float mx = *std::max_element(al, al + na);
     double sum = 0;
     for (int a = 0; a < na; ++a) sum += std::exp(static_cast<double>(al[a]) - mx);
-    for (int a = 0; a < na; ++a) o.action_probs[static_cast<size_t>(a)] = static_cast<float>(std::exp(static_cast<double>(al[a]) - mx) / sum);
+    for (int a = 0; a < na; ++a)
+      o.action_probs[static_cast<size_t>(a)] =
+          static_cast<float>(std::exp(static_cast<double>(al[a]) - mx) / sum);
     o.action = static_cast<int>(std::max_element(al, al + na) - al);
 
     // padded slots get -inf; the real detections' logits go to their slots
     o.object_logits.assign(static_cast<size_t>(n), -INFINITY);
     o.receptacle_logits.assign(impl_->w.has_receptacle ? static_cast<size_t>(n) : 0, -INFINITY);
-    for (int d = ws->det_offset[static_cast<size_t>(i)]; d < ws->det_offset[static_cast<size_t>(i) + 1]; ++d) {
+    for (int d = ws->det_offset[static_cast<size_t>(i)]; d < ws->det_offset[static_cast<size_t>(i) + 1];
+         ++d) {
       const size_t slot = static_cast<size_t>(ws->det_slot[static_cast<size_t>(d)]);
       o.object_logits[slot] = ws->obj_logits[static_cast<size_t>(d)];
       if (impl_->w.has_receptacle) o.receptacle_logits[slot] = ws->recep_logits[static_cast<size_t>(d)];
@@ -339,7 +353,8 @@ absl::Status Model::StepBatch(std::span<Session* const> sessions, std::span<cons
     o.receptacle = impl_->w.has_receptacle ? Choose(c, o.receptacle_logits.data(), 0, n) : ObjectChoice{};
 
     o.next_instruction_logit = ws->next_logit[static_cast<size_t>(i)];
-    o.next_instruction_prob = static_cast<float>(1.0 / (1.0 + std::exp(-static_cast<double>(o.next_instruction_logit))));
+    o.next_instruction_prob =
+        static_cast<float>(1.0 / (1.0 + std::exp(-static_cast<double>(o.next_instruction_logit))));
     const bool last_instruction = s.instruction + 1 >= static_cast<int>(s.instructions.size());
     o.advanced = o.next_instruction_prob > c.next_instruction_threshold && !last_instruction;
     const float* ht = ws->h_t.data() + static_cast<size_t>(i) * h;

@@ -25,9 +25,9 @@ struct Workspace {
   int reserved_threads = 0;
 
   std::vector<float> x, q, k, ctx, tmp, inter;  // encoder rows; k holds keys | values
-  std::vector<float> feats, proj;                  // object input, real detections only
-  std::vector<float> tag_probs, tag_rows;          // object_tags: [D, tags], [D, h]
-  std::vector<float> scores;                       // per thread
+  std::vector<float> feats, proj;               // object input, real detections only
+  std::vector<float> tag_probs, tag_rows;       // object_tags: [D, tags], [D, h]
+  std::vector<float> scores;                    // per thread
   std::vector<float> dec_x, dec_q, dec_kv, dec_vec, dec_tmp, dec_inner, dec_scores, h_t;
   std::vector<float> head_tmp, stateful, obj_hidden, action_logits, next_logit, obj_logits, recep_logits;
   // what DecoderStep overwrote, to undo a session's step whose values were not finite:
@@ -46,7 +46,8 @@ struct Workspace {
 
   // largest, largest_int8: the fp32 and int8 packed weights with the largest kc (size
   // the packing buffers and the quantised rows; either may be null)
-  void Ensure(const ModelConfig& c, const PackedWeight* largest, const PackedWeight* largest_int8, int sessions);
+  void Ensure(const ModelConfig& c, const PackedWeight* largest, const PackedWeight* largest_int8,
+              int sessions);
 };
 
 struct Model::Impl {

@@ -31,7 +31,8 @@ absl::StatusOr<DType> ParseDType(const std::string& name, const std::string& s) 
 }
 
 absl::Status ParseEntry(const std::string& name, const json& e, uint64_t data_size, TensorInfo* t) {
-  if (!e.is_object()) return absl::InvalidArgumentError(absl::StrCat("tensor '", name, "': entry must be an object"));
+  if (!e.is_object())
+    return absl::InvalidArgumentError(absl::StrCat("tensor '", name, "': entry must be an object"));
   auto dt = e.find("dtype");
   auto sh = e.find("shape");
   auto off = e.find("data_offsets");
@@ -44,35 +45,39 @@ absl::Status ParseEntry(const std::string& name, const json& e, uint64_t data_si
   auto dtype = ParseDType(name, dt->get<std::string>());
   if (!dtype.ok()) return dtype.status();
   t->dtype = *dtype;
-  if (sh->size() > 8) return absl::InvalidArgumentError(absl::StrCat("tensor '", name, "': rank ", sh->size(), " > 8"));
+  if (sh->size() > 8)
+    return absl::InvalidArgumentError(absl::StrCat("tensor '", name, "': rank ", sh->size(), " > 8"));
   uint64_t numel = 1;
   for (const json& d : *sh) {
     if (!d.is_number_unsigned()) {
-      return absl::InvalidArgumentError(absl::StrCat("tensor '", name, "': shape entries must be non-negative integers"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("tensor '", name, "': shape entries must be non-negative integers"));
     }
     const uint64_t n = d.get<uint64_t>();
     if (n > data_size || (n != 0 && numel > data_size / n)) {
-      return absl::InvalidArgumentError(absl::StrCat("tensor '", name, "': shape larger than the data buffer (",
-                                                     data_size, " bytes)"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("tensor '", name, "': shape larger than the data buffer (", data_size, " bytes)"));
     }
     numel *= n;
     t->shape.push_back(static_cast<int64_t>(n));
   }
   for (int i = 0; i < 2; ++i) {
     if (!(*off)[i].is_number_unsigned()) {
-      return absl::InvalidArgumentError(absl::StrCat("tensor '", name, "': data_offsets must be non-negative integers"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("tensor '", name, "': data_offsets must be non-negative integers"));
     }
   }
   t->begin = (*off)[0].get<uint64_t>();
   t->end = (*off)[1].get<uint64_t>();
   if (t->begin > t->end || t->end > data_size) {
-    return absl::InvalidArgumentError(absl::StrCat("tensor '", name, "': data_offsets [", t->begin, ", ", t->end,
-                                                   "] outside the data buffer of ", data_size, " bytes"));
+    return absl::InvalidArgumentError(absl::StrCat("tensor '", name, "': data_offsets [", t->begin, ", ",
+                                                   t->end, "] outside the data buffer of ", data_size,
+                                                   " bytes"));
   }
   const uint64_t want = numel * static_cast<uint64_t>(DTypeSize(t->dtype));
   if (t->end - t->begin != want) {
-    return absl::InvalidArgumentError(absl::StrCat("tensor '", name, "': ", t->end - t->begin,
-                                                   " bytes for a shape that needs ", want));
+    return absl::InvalidArgumentError(
+        absl::StrCat("tensor '", name, "': ", t->end - t->begin, " bytes for a shape that needs ", want));
   }
   return absl::OkStatus();
 }
@@ -81,13 +86,20 @@ absl::Status ParseEntry(const std::string& name, const json& e, uint64_t data_si
 
 const char* DTypeName(DType d) {
   switch (d) {
-    case DType::kF32: return "F32";
-    case DType::kF16: return "F16";
-    case DType::kBF16: return "BF16";
-    case DType::kI32: return "I32";
-    case DType::kI16: return "I16";
-    case DType::kU8: return "U8";
-    case DType::kI8: return "I8";
+    case DType::kF32:
+      return "F32";
+    case DType::kF16:
+      return "F16";
+    case DType::kBF16:
+      return "BF16";
+    case DType::kI32:
+      return "I32";
+    case DType::kI16:
+      return "I16";
+    case DType::kU8:
+      return "U8";
+    case DType::kI8:
+      return "I8";
   }
   return "?";
 }
@@ -95,12 +107,15 @@ const char* DTypeName(DType d) {
 int DTypeSize(DType d) {
   switch (d) {
     case DType::kF32:
-    case DType::kI32: return 4;
+    case DType::kI32:
+      return 4;
     case DType::kF16:
     case DType::kBF16:
-    case DType::kI16: return 2;
+    case DType::kI16:
+      return 2;
     case DType::kU8:
-    case DType::kI8: return 1;
+    case DType::kI8:
+      return 1;
   }
   return 0;
 }
@@ -164,7 +179,8 @@ float BFloat16ToFloat(uint16_t b) { return std::bit_cast<float>(static_cast<uint
 
 absl::StatusOr<SafetensorsHeader> ParseSafetensorsHeader(std::span<const uint8_t> file) {
   if (file.size() < 8) {
-    return absl::InvalidArgumentError(absl::StrCat("safetensors: file of ", file.size(), " bytes is shorter than the 8-byte header size"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("safetensors: file of ", file.size(), " bytes is shorter than the 8-byte header size"));
   }
   uint64_t n = 0;
   for (int i = 7; i >= 0; --i) n = (n << 8) | file[i];
@@ -174,29 +190,34 @@ absl::StatusOr<SafetensorsHeader> ParseSafetensorsHeader(std::span<const uint8_t
   }
   if (n > file.size() - 8) {
     return absl::InvalidArgumentError(absl::StrCat("safetensors: header size ", n, " exceeds the file (",
-                                                   file.size() - 8, " bytes after the size field); truncated?"));
+                                                   file.size() - 8,
+                                                   " bytes after the size field); truncated?"));
   }
   if (n < 2 || file[8] != '{') return absl::InvalidArgumentError("safetensors: header must be a JSON object");
   const char* text = reinterpret_cast<const char*>(file.data() + 8);
   json j = json::parse(text, text + n, nullptr, /*allow_exceptions=*/false);
-  if (j.is_discarded() || !j.is_object()) return absl::InvalidArgumentError("safetensors: header is not a valid JSON object");
+  if (j.is_discarded() || !j.is_object())
+    return absl::InvalidArgumentError("safetensors: header is not a valid JSON object");
 
   SafetensorsHeader h;
   h.data_offset = 8 + n;
   const uint64_t data_size = file.size() - h.data_offset;
   for (const auto& [key, value] : j.items()) {
     if (key == "__metadata__") {
-      if (!value.is_object()) return absl::InvalidArgumentError("safetensors: __metadata__ must be an object");
+      if (!value.is_object())
+        return absl::InvalidArgumentError("safetensors: __metadata__ must be an object");
       for (const auto& [mk, mv] : value.items()) {
         if (!mv.is_string()) {
-          return absl::InvalidArgumentError(absl::StrCat("safetensors: __metadata__ value for '", mk, "' must be a string"));
+          return absl::InvalidArgumentError(
+              absl::StrCat("safetensors: __metadata__ value for '", mk, "' must be a string"));
         }
         h.metadata[mk] = mv.get<std::string>();
       }
       continue;
     }
     TensorInfo t;
-    if (absl::Status st = ParseEntry(key, value, data_size, &t); !st.ok()) return absl::InvalidArgumentError(absl::StrCat("safetensors: ", st.message()));
+    if (absl::Status st = ParseEntry(key, value, data_size, &t); !st.ok())
+      return absl::InvalidArgumentError(absl::StrCat("safetensors: ", st.message()));
     h.tensors.push_back(std::move(t));
   }
   // no two tensors share bytes
@@ -208,8 +229,8 @@ absl::StatusOr<SafetensorsHeader> ParseSafetensorsHeader(std::span<const uint8_t
             [](const TensorInfo* a, const TensorInfo* b) { return a->begin < b->begin; });
   for (size_t i = 1; i < by_offset.size(); ++i) {
     if (by_offset[i]->begin < by_offset[i - 1]->end) {
-      return absl::InvalidArgumentError(absl::StrCat("safetensors: tensors '", by_offset[i - 1]->name, "' and '",
-                                                     by_offset[i]->name, "' overlap"));
+      return absl::InvalidArgumentError(absl::StrCat("safetensors: tensors '", by_offset[i - 1]->name,
+                                                     "' and '", by_offset[i]->name, "' overlap"));
     }
   }
   std::sort(h.tensors.begin(), h.tensors.end(),
@@ -237,8 +258,8 @@ absl::StatusOr<std::unique_ptr<SafetensorsFile>> SafetensorsFile::Open(const std
     f->map_ = p;
   }
   ::close(fd);
-  auto h = ParseSafetensorsHeader(
-      std::span<const uint8_t>(static_cast<const uint8_t*>(f->map_), f->map_size_));
+  auto h =
+      ParseSafetensorsHeader(std::span<const uint8_t>(static_cast<const uint8_t*>(f->map_), f->map_size_));
   if (!h.ok()) return absl::InvalidArgumentError(absl::StrCat(path, ": ", h.status().message()));
   f->header_ = std::move(*h);
   return f;
@@ -247,8 +268,8 @@ absl::StatusOr<std::unique_ptr<SafetensorsFile>> SafetensorsFile::Open(const std
 absl::StatusOr<std::unique_ptr<SafetensorsFile>> SafetensorsFile::FromBytes(std::string bytes) {
   std::unique_ptr<SafetensorsFile> f(new SafetensorsFile());
   f->bytes_ = std::move(bytes);
-  auto h = ParseSafetensorsHeader(std::span<const uint8_t>(
-      reinterpret_cast<const uint8_t*>(f->bytes_.data()), f->bytes_.size()));
+  auto h = ParseSafetensorsHeader(
+      std::span<const uint8_t>(reinterpret_cast<const uint8_t*>(f->bytes_.data()), f->bytes_.size()));
   if (!h.ok()) return h.status();
   f->header_ = std::move(*h);
   return f;
@@ -285,13 +306,26 @@ void SafetensorsFile::ToFloat(const TensorInfo& t, std::span<float> out) {
   }
   for (int64_t i = 0; i < n; ++i) {
     switch (t.dtype) {
-      case DType::kF16: out[i] = HalfToFloat(Element<uint16_t>(t, i)); break;
-      case DType::kBF16: out[i] = BFloat16ToFloat(Element<uint16_t>(t, i)); break;
-      case DType::kI32: out[i] = static_cast<float>(Element<int32_t>(t, i)); break;
-      case DType::kI16: out[i] = static_cast<float>(Element<int16_t>(t, i)); break;
-      case DType::kU8: out[i] = static_cast<float>(Element<uint8_t>(t, i)); break;
-      case DType::kI8: out[i] = static_cast<float>(Element<int8_t>(t, i)); break;
-      case DType::kF32: break;
+      case DType::kF16:
+        out[i] = HalfToFloat(Element<uint16_t>(t, i));
+        break;
+      case DType::kBF16:
+        out[i] = BFloat16ToFloat(Element<uint16_t>(t, i));
+        break;
+      case DType::kI32:
+        out[i] = static_cast<float>(Element<int32_t>(t, i));
+        break;
+      case DType::kI16:
+        out[i] = static_cast<float>(Element<int16_t>(t, i));
+        break;
+      case DType::kU8:
+        out[i] = static_cast<float>(Element<uint8_t>(t, i));
+        break;
+      case DType::kI8:
+        out[i] = static_cast<float>(Element<int8_t>(t, i));
+        break;
+      case DType::kF32:
+        break;
     }
   }
 }
@@ -304,13 +338,15 @@ absl::StatusOr<std::vector<float>> SafetensorsFile::ReadFloat(std::string_view n
   return out;
 }
 
-void SafetensorsWriter::Add(const std::string& name, std::vector<int64_t> shape, std::span<const float> values) {
+void SafetensorsWriter::Add(const std::string& name, std::vector<int64_t> shape,
+                            std::span<const float> values) {
   std::string bytes(values.size() * 4, '\0');
   if (!values.empty()) std::memcpy(bytes.data(), values.data(), bytes.size());
   entries_[name] = Entry{DType::kF32, std::move(shape), std::move(bytes)};
 }
 
-void SafetensorsWriter::AddRaw(const std::string& name, DType dtype, std::vector<int64_t> shape, std::string bytes) {
+void SafetensorsWriter::AddRaw(const std::string& name, DType dtype, std::vector<int64_t> shape,
+                               std::string bytes) {
   entries_[name] = Entry{dtype, std::move(shape), std::move(bytes)};
 }
 

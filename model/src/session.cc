@@ -95,7 +95,8 @@ absl::StatusOr<Session> Model::RestoreSession(const std::string& bytes) const {
   char magic[4];
   uint32_t version = 0;
   uint64_t fingerprint = 0;
-  if (!r.Get(&magic) || std::memcmp(magic, "EMBS", 4) != 0) return Corrupt("not a serialized session (bad magic)");
+  if (!r.Get(&magic) || std::memcmp(magic, "EMBS", 4) != 0)
+    return Corrupt("not a serialized session (bad magic)");
   if (!r.Get(&version) || version != kVersion) return Corrupt("unsupported version");
   if (!r.Get(&fingerprint)) return Corrupt("truncated");
   if (fingerprint != impl_->fingerprint) {
@@ -116,7 +117,8 @@ absl::StatusOr<Session> Model::RestoreSession(const std::string& bytes) const {
     }
     if (p.ids.size() < 3 || p.ids.size() != p.type_ids.size()) return Corrupt("bad token sequence");
     for (size_t k = 0; k < p.ids.size(); ++k) {
-      if (p.ids[k] < 0 || p.ids[k] >= c.vocab_size || p.type_ids[k] < 0 || p.type_ids[k] >= c.type_vocab_size) {
+      if (p.ids[k] < 0 || p.ids[k] >= c.vocab_size || p.type_ids[k] < 0 ||
+          p.type_ids[k] >= c.type_vocab_size) {
         return Corrupt("token id out of range");
       }
     }
@@ -125,7 +127,8 @@ absl::StatusOr<Session> Model::RestoreSession(const std::string& bytes) const {
     s.tokens.push_back(std::move(p));
   }
   const size_t h = static_cast<size_t>(c.hidden_size);
-  const size_t mem = static_cast<size_t>(c.decoder_layers) * 2 * c.decoder_mem_len * c.decoder_heads * c.decoder_head_dim;
+  const size_t mem =
+      static_cast<size_t>(c.decoder_layers) * 2 * c.decoder_mem_len * c.decoder_heads * c.decoder_head_dim;
   s.text_inputs.reserve(static_cast<size_t>(c.num_hidden_layers) * (longest - 1) * h);
   const bool ok = r.Get(&s.instruction) && r.Get(&s.step) && r.Get(&s.prev_action) &&
                   r.Get(&s.cache_instruction) && r.Get(&s.text_rows) &&

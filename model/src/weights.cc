@@ -25,8 +25,9 @@ class Binder {
     if (!status_.ok()) return nullptr;
     const TensorInfo* t = f_.Find(name);
     if (t == nullptr) {
-      status_ = absl::InvalidArgumentError(
-          absl::StrCat("model.safetensors: tensor '", name, "' is missing (expected shape [", absl::StrJoin(shape, ", "), "])"));
+      status_ = absl::InvalidArgumentError(absl::StrCat("model.safetensors: tensor '", name,
+                                                        "' is missing (expected shape [",
+                                                        absl::StrJoin(shape, ", "), "])"));
       return nullptr;
     }
     if (t->shape != shape) {
@@ -87,13 +88,15 @@ class Binder {
     const TensorInfo* t = f_.Find(name);
     if (t != nullptr && t->dtype == DType::kI8 && status_.ok()) {
       if (!int8) {
-        status_ = absl::InvalidArgumentError(absl::StrCat("model.safetensors: tensor '", name,
-                                                          "' is I8, but this layer runs in fp32 (docs/model.md lists "
-                                                          "the layers that may be int8)"));
+        status_ = absl::InvalidArgumentError(
+            absl::StrCat("model.safetensors: tensor '", name,
+                         "' is I8, but this layer runs in fp32 (docs/model.md lists "
+                         "the layers that may be int8)"));
       } else if (w_->mode != WeightMode::kInt8) {
-        status_ = absl::InvalidArgumentError(absl::StrCat("model.safetensors: tensor '", name,
-                                                          "' is I8: the folder ships int8 weights, load it with "
-                                                          "weights = int8"));
+        status_ =
+            absl::InvalidArgumentError(absl::StrCat("model.safetensors: tensor '", name,
+                                                    "' is I8: the folder ships int8 weights, load it with "
+                                                    "weights = int8"));
       }
       GetInt8(name, &l);
     } else {
@@ -120,7 +123,8 @@ class Binder {
   // Linear(h, h) -> GELU -> Linear(h, out); `int8`: the hidden layer may run int8 (the output
   // layer, the logits, stays fp32)
   HeadW Head(const std::string& prefix, int h, int out, bool int8) {
-    return HeadW{Lin(prefix + "._linear_layers.0", h, h, kBias, int8), Lin(prefix + "._linear_layers.1", out, h)};
+    return HeadW{Lin(prefix + "._linear_layers.0", h, h, kBias, int8),
+                 Lin(prefix + "._linear_layers.1", out, h)};
   }
 
   absl::Status Finish() {
@@ -262,7 +266,8 @@ absl::StatusOr<Weights> BindWeights(const SafetensorsFile& file, const ModelConf
   }
 
   const int hd = c.decoder_heads * c.decoder_head_dim;
-  w.action_table = b.Get("state_encoder.word_emb.emb_layers.0.weight", {c.num_actions() + 2, c.action_embedding_dim});
+  w.action_table =
+      b.Get("state_encoder.word_emb.emb_layers.0.weight", {c.num_actions() + 2, c.action_embedding_dim});
   w.action_proj = b.Lin("state_encoder.word_emb.emb_layers.1", h, c.action_embedding_dim, kNoBias);
   for (int l = 0; l < c.decoder_layers; ++l) {
     const std::string p = absl::StrCat("state_encoder.layers.", l, ".");

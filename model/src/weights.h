@@ -41,7 +41,7 @@ struct EncoderLayerW {
 };
 
 struct DecoderLayerW {
-  LinearW q, kv, o, r, ff1, ff2;  // q, kv, o, r have no bias
+  LinearW q, kv, o, r, ff1, ff2;    // q, kv, o, r have no bias
   const float* r_w_bias = nullptr;  // [heads, head_dim]
   const float* r_r_bias = nullptr;
   NormW attn_ln, ff_ln;
@@ -72,7 +72,7 @@ struct Weights {
   // first layers of the heads that read the same rows, stacked
   PackedWeight decoder_heads;  // [actor.0; start_instr.0; condition]: [3h, h]
   std::vector<float> decoder_heads_bias;
-  PackedWeight object_heads;   // [obj.0; receptacle.0]: [2h, h] (or [h, h])
+  PackedWeight object_heads;  // [obj.0; receptacle.0]: [2h, h] (or [h, h])
   std::vector<float> object_heads_bias;
 
   std::vector<float> cls_embedding;  // [h]: LN(word[CLS] + pos[0] + type[0])

@@ -4,8 +4,8 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
-#include "embert/rpc/quoted_value.h"
 #include "embert/panorama/panorama.h"
+#include "embert/rpc/quoted_value.h"
 #include "embert/server/convert.h"
 #include "embert/server/step_executor.h"
 #include "embert/server/validate.h"

@@ -47,11 +47,13 @@ const ServerConfigKey kKeys[] = {
     {"log_level", &C::log_level, 0, 0, "trace|debug|info|warn|error|critical|off"},
     {"tls_cert", &C::tls_cert, 0, 0, "PEM certificate chain: TLS on every TCP address (with tls_key)"},
     {"tls_key", &C::tls_key, 0, 0, "PEM private key of tls_cert"},
-    {"tls_client_ca", &C::tls_client_ca, 0, 0, "PEM CA: clients must present a certificate it signed (mutual TLS)"},
+    {"tls_client_ca", &C::tls_client_ca, 0, 0,
+     "PEM CA: clients must present a certificate it signed (mutual TLS)"},
     {"unix_socket_group", &C::unix_socket_group, 0, 0, "group of the Unix sockets (created with mode 0660)"},
     {"auth_tokens_file", &C::auth_tokens_file, 0, 0,
      "tenants, one `NAME SHA256HEX` a line: calls need `authorization: Bearer TOKEN`; re-read on SIGHUP"},
-    {"tenant_max_sessions", &C::tenant_max_sessions, 0, 1 << 20, "most open sessions of one tenant (0: max_sessions)"},
+    {"tenant_max_sessions", &C::tenant_max_sessions, 0, 1 << 20,
+     "most open sessions of one tenant (0: max_sessions)"},
     {"tenant_max_session_bytes", &C::tenant_max_session_bytes, 0, int64_t{1} << 42,
      "most session memory of one tenant, in bytes (0: max_session_bytes)"},
     {"state_dir", &C::state_dir, 0, 0,
@@ -105,7 +107,8 @@ absl::Status ServerConfig::Validate() const {
     return absl::InvalidArgumentError(absl::StrCat("config: policy '", policy, "' is not among policies (",
                                                    absl::StrJoin(policies, ", "), ")"));
   }
-  if (absl::Status s = Security().Validate(); !s.ok()) return absl::InvalidArgumentError(absl::StrCat("config: ", s.message()));
+  if (absl::Status s = Security().Validate(); !s.ok())
+    return absl::InvalidArgumentError(absl::StrCat("config: ", s.message()));
   if (absl::StatusOr<model::WeightMode> w = model::ParseWeightMode(weights); !w.ok()) {
     return absl::InvalidArgumentError(absl::StrCat("config: ", w.status().message()));
   }

@@ -23,8 +23,7 @@ bool IsModelFolder(const std::filesystem::path& dir) {
 
 void AddServerFlags(CLI::App& app, ServerFlags* f) {
   app.add_option("--config", f->config_file, "JSON config file (keys as the flags, with _)");
-  app.add_option("--ready-file", f->ready_file,
-                 "write the bound addresses to this file once serving");
+  app.add_option("--ready-file", f->ready_file, "write the bound addresses to this file once serving");
   rpc::AddConfigFlags(app, ServerConfigKeys(), &f->parsed);
 }
 
@@ -42,9 +41,8 @@ std::string DefaultModelDir() {
   if (bin.empty()) return "";
   // installed (<prefix>/bin/embertd, <prefix>/share/embert/models) or the build tree
   // (<root>/<build>/bin/embertd beside <root>/models)
-  for (const std::filesystem::path& dir :
-       {bin / ".." / "share" / "embert" / "models" / kDefaultModelName,
-        bin / ".." / ".." / "models" / kDefaultModelName}) {
+  for (const std::filesystem::path& dir : {bin / ".." / "share" / "embert" / "models" / kDefaultModelName,
+                                           bin / ".." / ".." / "models" / kDefaultModelName}) {
     if (IsModelFolder(dir)) return dir.lexically_normal().string();
   }
   return "";

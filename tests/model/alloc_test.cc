@@ -119,7 +119,8 @@ void EpisodeInputs(const SafetensorsFile& e, const ModelConfig& c, int t, Inputs
 
 // the parity episode of $dir_var (int8: the one chosen for the int8 model, whose
 // instruction changes are known under int8)
-void CheckNoAllocation(int threads, const char* dir_var = "EMBERT_PARITY_DIR", WeightMode weights = WeightMode::kFp32) {
+void CheckNoAllocation(int threads, const char* dir_var = "EMBERT_PARITY_DIR",
+                       WeightMode weights = WeightMode::kFp32) {
   const char* dir = std::getenv(dir_var);
   ASSERT_NE(dir, nullptr) << dir_var << " is not set";
   SetModelThreads(threads);
@@ -171,8 +172,8 @@ void CheckNoAllocation(int threads, const char* dir_var = "EMBERT_PARITY_DIR", W
   }
   g_counting = false;
   ASSERT_TRUE(ok);
-  EXPECT_EQ(g_allocations.load(), 0) << "heap allocations in " << steps - 1 << " warmed-up steps at " << threads
-                                     << " threads";
+  EXPECT_EQ(g_allocations.load(), 0) << "heap allocations in " << steps - 1 << " warmed-up steps at "
+                                     << threads << " threads";
   EXPECT_GE(changes, 2) << "the episode should change instruction (re-running the language pass)";
   std::printf("[alloc] weights=%s threads=%d steps=%d instruction changes=%d allocations=%ld\n",
               WeightModeName(weights), threads, steps - 1, changes, g_allocations.load());

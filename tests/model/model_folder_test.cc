@@ -176,12 +176,15 @@ void ExpectSameBits(const StepOutput& a, const StepOutput& b, const std::string&
   EXPECT_TRUE(SameBits(a.object_logits, b.object_logits)) << what << ": object_logits";
   EXPECT_TRUE(SameBits(a.receptacle_logits, b.receptacle_logits)) << what << ": receptacle_logits";
   EXPECT_TRUE(SameBits(a.state, b.state)) << what << ": state";
-  EXPECT_TRUE(SameBits(a.next_instruction_logit, b.next_instruction_logit)) << what << ": next_instruction_logit";
-  EXPECT_TRUE(SameBits(a.next_instruction_prob, b.next_instruction_prob)) << what << ": next_instruction_prob";
+  EXPECT_TRUE(SameBits(a.next_instruction_logit, b.next_instruction_logit))
+      << what << ": next_instruction_logit";
+  EXPECT_TRUE(SameBits(a.next_instruction_prob, b.next_instruction_prob))
+      << what << ": next_instruction_prob";
   EXPECT_EQ(a.instruction_index, b.instruction_index) << what;
   EXPECT_EQ(a.advanced, b.advanced) << what;
-  for (const auto& [x, y] : {std::pair(a.object, b.object), std::pair(a.navigation_target, b.navigation_target),
-                             std::pair(a.receptacle, b.receptacle)}) {
+  for (const auto& [x, y] :
+       {std::pair(a.object, b.object), std::pair(a.navigation_target, b.navigation_target),
+        std::pair(a.receptacle, b.receptacle)}) {
     EXPECT_EQ(x.view, y.view) << what;
     EXPECT_EQ(x.index, y.index) << what;
     EXPECT_TRUE(SameBits(x.prob, y.prob)) << what;
@@ -212,7 +215,8 @@ class SessionTest : public ::testing::Test {
   }
 
   Session NewSession() {
-    auto s = model_->NewSession("Put a clean mug in the coffee machine.", {"Go to the sink.", "Wash the mug."});
+    auto s =
+        model_->NewSession("Put a clean mug in the coffee machine.", {"Go to the sink.", "Wash the mug."});
     EXPECT_TRUE(s.ok()) << s.status();
     return std::move(*s);
   }
@@ -288,7 +292,8 @@ TEST_F(SessionTest, BadInputLeavesSessionUntouched) {
   StepInput bad = input_;
   std::vector<DetectionInput> many(9, dets_[0][0]);
   bad.views[0].detections = many;
-  EXPECT_THAT(std::string(model_->Step(s, bad, &o).message()), HasSubstr("views[0] has 9 detections, the limit is 8"));
+  EXPECT_THAT(std::string(model_->Step(s, bad, &o).message()),
+              HasSubstr("views[0] has 9 detections, the limit is 8"));
   std::vector<DetectionInput> box = {dets_[0][0]};
   box[0].x2 = 400;
   bad.views[0].detections = box;
@@ -497,7 +502,8 @@ TEST_F(SessionTest, StepBatchIsBitIdenticalToStep) {
     alone.push_back(std::move(*model_->NewSession(goal, texts[static_cast<size_t>(i)])));
   }
   std::vector<float> features(features_.size());
-  for (size_t i = 0; i < features.size(); ++i) features[i] = static_cast<float>((i * 104729) % 211) / 70.0f - 1.0f;
+  for (size_t i = 0; i < features.size(); ++i)
+    features[i] = static_cast<float>((i * 104729) % 211) / 70.0f - 1.0f;
   std::vector<DetectionInput> dets[kSessions][kNumViews];
   std::vector<StepInput> ins(kSessions);
   std::vector<StepOutput> outs(kSessions);
@@ -522,7 +528,8 @@ TEST_F(SessionTest, StepBatchIsBitIdenticalToStep) {
           x.y1 = static_cast<float>((i * 53 + v * 7) % (c.image_height / 2));
           x.x2 = x.x1 + 1 + (i % 5) * 9, x.y2 = x.y1 + 2 + (i % 3) * 13;
           x.score = 0.25f * (i % 5);
-          x.features = features.data() + static_cast<size_t>((slot + s * 5 + t * 3) % c.total_objects()) * c.visual_feature_dim;
+          x.features = features.data() +
+                       static_cast<size_t>((slot + s * 5 + t * 3) % c.total_objects()) * c.visual_feature_dim;
           d.push_back(x);
         }
         in.views[static_cast<size_t>(v)].detections = d;
@@ -541,12 +548,14 @@ TEST_F(SessionTest, StepBatchIsBitIdenticalToStep) {
       const int s = (k * 5 + t) % kSessions;
       StepOutput single;
       ASSERT_TRUE(model_->Step(alone[static_cast<size_t>(s)], ins[static_cast<size_t>(s)], &single).ok());
-      ExpectSameBits(outs[static_cast<size_t>(k)], single, "step " + std::to_string(t) + " session " + std::to_string(s));
+      ExpectSameBits(outs[static_cast<size_t>(k)], single,
+                     "step " + std::to_string(t) + " session " + std::to_string(s));
       advances += single.advanced;
     }
   }
   for (int s = 0; s < kSessions; ++s) {
-    EXPECT_EQ(batched[static_cast<size_t>(s)].Serialize(), alone[static_cast<size_t>(s)].Serialize()) << "session " << s;
+    EXPECT_EQ(batched[static_cast<size_t>(s)].Serialize(), alone[static_cast<size_t>(s)].Serialize())
+        << "session " << s;
   }
   std::printf("[batch] %d sessions x %d steps bit-identical, %d instruction changes\n", kSessions, kSteps,
               advances);

@@ -58,7 +58,8 @@ Episode LoadEpisode() {
   if (!f.ok()) return e;
   e.file = std::move(*f);
   e.goal = e.file->metadata().at("goal");
-  for (const auto& s : nlohmann::json::parse(e.file->metadata().at("instructions"))) e.instructions.push_back(s);
+  for (const auto& s : nlohmann::json::parse(e.file->metadata().at("instructions")))
+    e.instructions.push_back(s);
   e.steps = std::stoi(e.file->metadata().at("steps"));
   return e;
 }
@@ -118,21 +119,27 @@ struct Errors {
   double action = 0, object = 0, receptacle = 0, next = 0, state = 0;
   int steps = 0, exact = 0;  // steps, and those whose h_t is within kExactState
   void Print(const char* label) const {
-    std::printf("[parity %s] max |err|: action_logits %.3g object %.3g receptacle %.3g next_instruction %.3g h_t %.3g; "
-                "h_t within %g on %d of %d steps\n",
-                label, action, object, receptacle, next, state, kExactState, exact, steps);
+    std::printf(
+        "[parity %s] max |err|: action_logits %.3g object %.3g receptacle %.3g next_instruction %.3g h_t "
+        "%.3g; "
+        "h_t within %g on %d of %d steps\n",
+        label, action, object, receptacle, next, state, kExactState, exact, steps);
     EXPECT_GE(exact, MinExact() * steps) << label << ": too few steps match the reference exactly";
   }
 };
 
 void Compare(const Episode& e, int t, const StepOutput& o, Errors* err) {
   const double tol = Tolerance();
-  err->action = std::max(err->action, MaxDiff(o.action_logits, Get(e, t, "action_logits"), "action_logits", t));
-  err->object = std::max(err->object, MaxDiff(o.object_logits, Get(e, t, "object_logits"), "object_logits", t));
+  err->action =
+      std::max(err->action, MaxDiff(o.action_logits, Get(e, t, "action_logits"), "action_logits", t));
+  err->object =
+      std::max(err->object, MaxDiff(o.object_logits, Get(e, t, "object_logits"), "object_logits", t));
   if (!o.receptacle_logits.empty()) {
-    err->receptacle = std::max(err->receptacle, MaxDiff(o.receptacle_logits, Get(e, t, "receptacle_logits"), "receptacle", t));
+    err->receptacle = std::max(err->receptacle,
+                               MaxDiff(o.receptacle_logits, Get(e, t, "receptacle_logits"), "receptacle", t));
   }
-  err->next = std::max(err->next, MaxDiff({o.next_instruction_logit}, Get(e, t, "next_instruction_logit"), "next", t));
+  err->next = std::max(err->next,
+                       MaxDiff({o.next_instruction_logit}, Get(e, t, "next_instruction_logit"), "next", t));
   const double state = MaxDiff(o.state, Get(e, t, "state"), "state", t);
   err->state = std::max(err->state, state);
   ++err->steps;
@@ -226,8 +233,8 @@ TEST_F(ParityTest, EpisodeMatchesReferenceAcrossSerializeRestore) {
   EXPECT_EQ(changes, std::stoi(episode_.file->metadata().at("advances")));
   err.Print("episode");
   err_restored.Print("restored");
-  std::printf("[parity] steps=%d instruction changes=%d mem_len=%d session bytes=%zu\n", episode_.steps, changes,
-              c.decoder_mem_len, session->bytes());
+  std::printf("[parity] steps=%d instruction changes=%d mem_len=%d session bytes=%zu\n", episode_.steps,
+              changes, c.decoder_mem_len, session->bytes());
 }
 
 TEST_F(ParityTest, StepBatchMatchesReference) {
@@ -266,9 +273,11 @@ TEST_F(ParityTest, StepBatchMatchesReference) {
       Compare(episode_, t, outs[i], &err);
       EXPECT_TRUE(same(outs[i].action_logits, single.action_logits)) << "step " << t << " session " << i;
       EXPECT_TRUE(same(outs[i].object_logits, single.object_logits)) << "step " << t << " session " << i;
-      EXPECT_TRUE(same(outs[i].receptacle_logits, single.receptacle_logits)) << "step " << t << " session " << i;
+      EXPECT_TRUE(same(outs[i].receptacle_logits, single.receptacle_logits))
+          << "step " << t << " session " << i;
       EXPECT_TRUE(same(outs[i].state, single.state)) << "step " << t << " session " << i;
-      EXPECT_EQ(std::memcmp(&outs[i].next_instruction_logit, &single.next_instruction_logit, sizeof(float)), 0)
+      EXPECT_EQ(std::memcmp(&outs[i].next_instruction_logit, &single.next_instruction_logit, sizeof(float)),
+                0)
           << "step " << t << " session " << i;
     }
   }

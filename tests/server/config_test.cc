@@ -108,7 +108,8 @@ TEST(ServerConfigTest, RefusesUnknownKeysWrongTypesAndRanges) {
   EXPECT_FALSE(c.Validate().ok());
   c = WithModel();
   c.weights = "int4";
-  EXPECT_NE(c.Validate().message().find("config: weights 'int4' is neither fp32 nor int8"), absl::string_view::npos)
+  EXPECT_NE(c.Validate().message().find("config: weights 'int4' is neither fp32 nor int8"),
+            absl::string_view::npos)
       << c.Validate();
   c.weights = "int8";
   EXPECT_TRUE(c.Validate().ok()) << c.Validate();
@@ -184,8 +185,8 @@ TEST(ServerFlagsTest, FlagsOverrideTheFileWhichOverridesDefaults) {
     std::ofstream out(path);
     out << R"({"model_dir": "from-file", "max_batch": 3, "idle_timeout_s": 77})";
   }
-  auto c = ParseArgs({"--config", path, "--max-batch", "5", "--listen", "unix:/tmp/x.sock",
-                      "--listen", "127.0.0.1:0"});
+  auto c = ParseArgs(
+      {"--config", path, "--max-batch", "5", "--listen", "unix:/tmp/x.sock", "--listen", "127.0.0.1:0"});
   ASSERT_TRUE(c.ok()) << c.status();
   EXPECT_EQ(c->model_dir, "from-file");
   EXPECT_EQ(c->max_batch, 5);

@@ -27,9 +27,9 @@
 #include "embert/model/model.h"
 #include "embert/model/safetensors.h"
 #include "embert/model/tokenizer.h"
+#include "embert/panorama/panorama.h"
 #include "embert/policy/policy.h"
 #include "embert/server/config.h"
-#include "embert/panorama/panorama.h"
 #include "embert/server/convert.h"
 #include "embert/v1/agent.grpc.pb.h"
 #include "embertd_process.h"
@@ -60,8 +60,7 @@ float MaxDiff(const A& a, const B& b) {
   return d;
 }
 
-void ExpectChoice(const model::ObjectChoice& c, bool present, const v1::ObjectChoice& r,
-                  const char* what) {
+void ExpectChoice(const model::ObjectChoice& c, bool present, const v1::ObjectChoice& r, const char* what) {
   if (c.view < 0) {
     EXPECT_FALSE(present) << what;
     return;
@@ -79,8 +78,7 @@ void ExpectSameOutput(const model::StepOutput& ref, const v1::StepResponse& r,
   EXPECT_EQ(r.action_name(), config.actions[ref.action]);
   EXPECT_EQ(r.action(), ActionFromName(config.actions[ref.action]));
   EXPECT_TRUE(SameBits(r.action_probs(), ref.action_probs))
-      << "action_probs, step " << ref.step << ", max diff "
-      << MaxDiff(r.action_probs(), ref.action_probs);
+      << "action_probs, step " << ref.step << ", max diff " << MaxDiff(r.action_probs(), ref.action_probs);
   EXPECT_TRUE(SameBits(r.action_logits(), ref.action_logits)) << "action_logits";
   EXPECT_TRUE(SameBits(r.object_logits(), ref.object_logits)) << "object_logits";
   EXPECT_TRUE(SameBits(r.receptacle_logits(), ref.receptacle_logits)) << "receptacle_logits";
@@ -179,8 +177,10 @@ class EmbertdTest : public ::testing::Test {
     grpc::ClientContext ctx;
     v1::CreateSessionResponse response;
     grpc::Status s = stub->CreateSession(&ctx, r, &response);
-    if (status != nullptr) *status = s;
-    else EXPECT_TRUE(s.ok()) << s.error_message();
+    if (status != nullptr)
+      *status = s;
+    else
+      EXPECT_TRUE(s.ok()) << s.error_message();
     return response.session_id();
   }
 
@@ -473,8 +473,9 @@ TEST_F(EmbertdTest, ARetriedStepIsAnsweredFromItsStoredResponseAndAppliedOnce) {
     v1::StepResponse r;
     grpc::Status s = Step(stub.get(), step, &r);
     EXPECT_EQ(s.error_code(), grpc::StatusCode::FAILED_PRECONDITION) << wrong;
-    EXPECT_NE(s.error_message().find("step = " + std::to_string(wrong) + ", but the session's next step is 2"),
-              std::string::npos)
+    EXPECT_NE(
+        s.error_message().find("step = " + std::to_string(wrong) + ", but the session's next step is 2"),
+        std::string::npos)
         << s.error_message();
   }
   EXPECT_EQ(steps_taken(), 2u);
@@ -536,7 +537,8 @@ TEST_F(EmbertdTest, SessionsSurviveAKillBitForBit) {
     for (int i = 0; i < kSessions; ++i) {
       const std::string id = Create(stub.get(), CreateRequest(i));
       for (int t = 0; t < kSteps; ++t) {
-        ASSERT_TRUE(Step(stub.get(), request(id, i, t, t > 0 ? &expected[i][t - 1] : nullptr), &expected[i][t]).ok());
+        ASSERT_TRUE(
+            Step(stub.get(), request(id, i, t, t > 0 ? &expected[i][t - 1] : nullptr), &expected[i][t]).ok());
       }
     }
   }
@@ -549,7 +551,8 @@ TEST_F(EmbertdTest, SessionsSurviveAKillBitForBit) {
     for (int i = 0; i < kSessions; ++i) {
       ids.push_back(Create(stub.get(), CreateRequest(i)));
       for (int t = 0; t < kBeforeKill; ++t) {
-        ASSERT_TRUE(Step(stub.get(), request(ids[i], i, t, t > 0 ? &got[i][t - 1] : nullptr), &got[i][t]).ok());
+        ASSERT_TRUE(
+            Step(stub.get(), request(ids[i], i, t, t > 0 ? &got[i][t - 1] : nullptr), &got[i][t]).ok());
       }
     }
     EXPECT_EQ(durable.Stop(SIGKILL), 128 + SIGKILL);
@@ -568,7 +571,8 @@ TEST_F(EmbertdTest, SessionsSurviveAKillBitForBit) {
       ASSERT_TRUE(s.ok()) << s.error_message();
     }
     for (int u = 0; u < kSteps; ++u) {
-      ExpectSameStep(got[i][u], expected[i][u], "session " + std::to_string(i) + " step " + std::to_string(u));
+      ExpectSameStep(got[i][u], expected[i][u],
+                     "session " + std::to_string(i) + " step " + std::to_string(u));
     }
   }
   v1::ServerStats stats;
@@ -629,7 +633,8 @@ TEST_F(EmbertdTest, ATruncatedOrCorruptStateFileIsCutBackOrDroppedAndSaidSo) {
     }
     stub.reset();
     // interval: the records were written before each answer, so a kill loses none
-    EXPECT_EQ(server.Stop(durability == "step" ? SIGTERM : SIGKILL), durability == "step" ? 0 : 128 + SIGKILL);
+    EXPECT_EQ(server.Stop(durability == "step" ? SIGTERM : SIGKILL),
+              durability == "step" ? 0 : 128 + SIGKILL);
   }
   const std::string torn = state + "/sessions/" + ids[0] + ".log";
   const std::string corrupt = state + "/sessions/" + ids[1] + ".log";
@@ -647,13 +652,17 @@ TEST_F(EmbertdTest, ATruncatedOrCorruptStateFileIsCutBackOrDroppedAndSaidSo) {
 
   EmbertdProcess server = StartServer({"--state-dir", state}, "info");
   const std::string log = server.Log();
-  EXPECT_NE(log.find("event=session_log_repaired detail=\"" + ids[0] + ".log: a record at byte "), std::string::npos) << log;
-  EXPECT_NE(log.find("restored to step 2"), std::string::npos) << log;
-  EXPECT_NE(log.find("event=session_dropped detail=\"" + ids[1] + ".log: the record at byte 0 fails its checksum"),
+  EXPECT_NE(log.find("event=session_log_repaired detail=\"" + ids[0] + ".log: a record at byte "),
             std::string::npos)
       << log;
-  EXPECT_NE(log.find("event=session_dropped detail=\"" + std::string(32, 'f') + ".log: no record magic at byte 0"),
-            std::string::npos)
+  EXPECT_NE(log.find("restored to step 2"), std::string::npos) << log;
+  EXPECT_NE(
+      log.find("event=session_dropped detail=\"" + ids[1] + ".log: the record at byte 0 fails its checksum"),
+      std::string::npos)
+      << log;
+  EXPECT_NE(
+      log.find("event=session_dropped detail=\"" + std::string(32, 'f') + ".log: no record magic at byte 0"),
+      std::string::npos)
       << log;
   auto stub = Connect(server.addresses()[0]);
   auto steps_of = [&](const std::string& id, grpc::Status* status) {
@@ -731,13 +740,11 @@ TEST_F(EmbertdTest, InvalidStepsLeaveTheSessionUntouched) {
        },
        "visual_feature_dim is " + std::to_string(fdim)},
       {[](v1::StepRequest* r) {
-         r->mutable_panorama()->mutable_views(0)->mutable_detections(0)->mutable_box()->set_x2(
-             1e9f);
+         r->mutable_panorama()->mutable_views(0)->mutable_detections(0)->mutable_box()->set_x2(1e9f);
        },
        "box.x2 = 1e+09 is outside"},
       {[](v1::StepRequest* r) {
-         r->mutable_panorama()->mutable_views(0)->mutable_detections(0)->mutable_box()->set_y1(
-             std::nanf(""));
+         r->mutable_panorama()->mutable_views(0)->mutable_detections(0)->mutable_box()->set_y1(std::nanf(""));
        },
        "box.y1 = nan is not finite"},
       {[](v1::StepRequest* r) {
@@ -1243,8 +1250,7 @@ TEST_F(EmbertdTest, CapacityLimitsByCountAndBytes) {
   }
   EXPECT_GT(created, 0);
   EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
-  EXPECT_NE(s.error_message().find("max_session_bytes = 1048576"), std::string::npos)
-      << s.error_message();
+  EXPECT_NE(s.error_message().find("max_session_bytes = 1048576"), std::string::npos) << s.error_message();
 }
 
 TEST_F(EmbertdTest, ModelInfo) {
@@ -1294,8 +1300,7 @@ TEST_F(EmbertdTest, GracefulShutdownFinishesStepsInFlight) {
   // always enough for every request to arrive. Their replies must all arrive:
   // closing the connection right after the last one once lost replies the
   // client had not read yet ("Broken pipe"), which rpc::CallGate prevents
-  EmbertdProcess server =
-      StartServer({"--max-batch", "64", "--max-queue-delay-us", "1000000"}, "debug");
+  EmbertdProcess server = StartServer({"--max-batch", "64", "--max-queue-delay-us", "1000000"}, "debug");
   auto stub = Connect(server.addresses()[0]);
   std::mt19937_64 rng(9);
   const int n = 4;
@@ -1463,8 +1468,8 @@ TEST_F(EmbertdTest, BenchClientReportsEveryStep) {
   EXPECT_LE(r->p50_ms, r->p95_ms);
   EXPECT_LE(r->p95_ms, r->p99_ms);
   std::string json = client::BenchServerResultToJson(*r);
-  for (const char* key : {"\"sessions\"", "\"steps\"", "\"errors\"", "\"steps_per_s\"",
-                          "\"p50_ms\"", "\"p95_ms\"", "\"p99_ms\""}) {
+  for (const char* key : {"\"sessions\"", "\"steps\"", "\"errors\"", "\"steps_per_s\"", "\"p50_ms\"",
+                          "\"p95_ms\"", "\"p99_ms\""}) {
     EXPECT_NE(json.find(key), std::string::npos) << key;
   }
 }

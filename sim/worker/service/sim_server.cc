@@ -35,7 +35,8 @@ absl::Status SimServerConfig::Validate() const {
                                                    " is outside [0, ", kMaxEpisodesLimit, "]"));
   }
   if (durability != "step" && durability != "interval") {
-    return absl::InvalidArgumentError(absl::StrCat("durability = \"", durability, "\" is neither step nor interval"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("durability = \"", durability, "\" is neither step nor interval"));
   }
   if (absl::Status s = security.Validate(); !s.ok()) return s;
   if (!metrics_listen.empty()) {

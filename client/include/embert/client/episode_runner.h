@@ -73,10 +73,10 @@ std::string FailureReasonName(v1::FailureReason reason);
 
 // One Act of the episode (the final Stop included).
 struct StepRecord {
-  int step = 0;             // 0-based
-  std::string action;       // "PickupObject"
+  int step = 0;        // 0-based
+  std::string action;  // "PickupObject"
   bool interaction = false;
-  int view = -1, detection = -1;   // the chosen detection (model agent), -1 if none
+  int view = -1, detection = -1;  // the chosen detection (model agent), -1 if none
   std::array<float, 4> box = {0, 0, 0, 0};
   float object_prob = 0;
   float object_logit = 0;  // its logit (EpisodeRunOptions.details only)
@@ -94,19 +94,19 @@ struct StepRecord {
   // what the session's policy changed (StepResponse.revisions), "rule:detail" in order
   std::vector<std::string> revisions;
   bool success = false;
-  std::string failure;      // failure reason and message when not successful
-  std::string target;       // the object the simulator resolved
+  std::string failure;                  // failure reason and message when not successful
+  std::string target;                   // the object the simulator resolved
   std::string front_png, top_down_png;  // the observation the action was chosen on (frames only)
 };
 
 // Milliseconds spent, summed over the episode.
 struct TimeSplit {
-  double sim_call_ms = 0;    // client-observed CreateEpisode + Act + GetExpertAction
-  double sim_world_ms = 0;   // server: world build and action execution
-  double sim_render_ms = 0;  // server: rendering + perception (+ PNG)
-  double sim_queue_ms = 0;   // server: waiting for a render thread
-  double agent_call_ms = 0;  // client-observed CreateSession + Step
-  double model_ms = 0;       // embertd: the model call, shared out over its batch
+  double sim_call_ms = 0;      // client-observed CreateEpisode + Act + GetExpertAction
+  double sim_world_ms = 0;     // server: world build and action execution
+  double sim_render_ms = 0;    // server: rendering + perception (+ PNG)
+  double sim_queue_ms = 0;     // server: waiting for a render thread
+  double agent_call_ms = 0;    // client-observed CreateSession + Step
+  double model_ms = 0;         // embertd: the model call, shared out over its batch
   double agent_server_ms = 0;  // embertd: arrival to response
 };
 
@@ -118,18 +118,18 @@ struct EpisodeRunResult {
   std::vector<std::string> instructions;
   bool success = false;
   int gc_met = 0, gc_total = 0;
-  int steps = 0;          // path length (failed steps included, Stop excluded)
-  int expert_steps = 0;   // L*
+  int steps = 0;         // path length (failed steps included, Stop excluded)
+  int expert_steps = 0;  // L*
   int failures = 0;
-  std::string end_reason;  // "stop", "max_steps", "max_failures"
+  std::string end_reason;              // "stop", "max_steps", "max_failures"
   double plw_success = 0, plw_gc = 0;  // per-episode weights, see EpisodeMetrics
   // steps each policy rule revised, by rule ("obstacle" -> 12), and by
   // "rule:detail" ("object_grounding:search" -> 3)
   std::map<std::string, int> revisions;
   std::map<std::string, int> revision_details;
   std::map<std::string, int> failed_actions;  // "MoveAhead blocked" -> failed steps
-  int acts = 0;           // Act calls, the final Stop included
-  int retries = 0;        // calls repeated after UNAVAILABLE or DEADLINE_EXCEEDED (RetryPolicy)
+  int acts = 0;                               // Act calls, the final Stop included
+  int retries = 0;  // calls repeated after UNAVAILABLE or DEADLINE_EXCEEDED (RetryPolicy)
   TimeSplit time;
   std::vector<StepRecord> trajectory;
 };
@@ -137,16 +137,13 @@ struct EpisodeRunResult {
 // Runs one episode to its end and closes the session and the episode (also
 // on error). `on_step`, if set, is called after each Act. Errors: the RPC's
 // status with the service named ("embert-sim: ...", "embertd: ...").
-absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& endpoints,
-                                            const EpisodeRunOptions& options,
-                                            const std::function<void(const StepRecord&)>& on_step =
-                                                nullptr);
+absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& endpoints, const EpisodeRunOptions& options,
+                                            const std::function<void(const StepRecord&)>& on_step = nullptr);
 
 // A channel to `what` ("embertd", "embert-sim") at `address`, connected
 // within `timeout_s`; UNAVAILABLE saying which daemon is not reachable where.
 absl::StatusOr<std::shared_ptr<grpc::Channel>> ConnectService(const std::string& what,
-                                                              const std::string& address,
-                                                              int timeout_s);
+                                                              const std::string& address, int timeout_s);
 
 // The stubs that `run` and `eval` drive episodes with; `endpoints` points
 // into them (moving a Connection keeps those pointers valid).

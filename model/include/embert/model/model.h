@@ -63,13 +63,13 @@ struct ObjectChoice {
 // What one step produced. Callers may reuse one StepOutput across steps; its
 // vectors keep their capacity so the step path does not allocate.
 struct StepOutput {
-  int step = 0;                      // 0-based index of this step in the session
-  int action = 0;                    // index into config.actions
-  std::vector<float> action_logits;  // [num_actions]
-  std::vector<float> action_probs;   // [num_actions], softmax of action_logits
-  ObjectChoice object;               // interaction target: front-view candidates only
-  ObjectChoice navigation_target;    // argmax over all real detections
-  ObjectChoice receptacle;           // parent receptacle of the target (if the model has the head)
+  int step = 0;                          // 0-based index of this step in the session
+  int action = 0;                        // index into config.actions
+  std::vector<float> action_logits;      // [num_actions]
+  std::vector<float> action_probs;       // [num_actions], softmax of action_logits
+  ObjectChoice object;                   // interaction target: front-view candidates only
+  ObjectChoice navigation_target;        // argmax over all real detections
+  ObjectChoice receptacle;               // parent receptacle of the target (if the model has the head)
   std::vector<float> object_logits;      // [total_objects], slot order front..left, padded slots -inf
   std::vector<float> receptacle_logits;  // [total_objects] or empty
   // [total_objects]: each detection's likeliest tag class (config object_tags),

@@ -33,8 +33,8 @@ struct TensorInfo {
   std::string name;
   DType dtype = DType::kF32;
   std::vector<int64_t> shape;
-  uint64_t begin = 0, end = 0;     // byte offsets in the data buffer
-  const uint8_t* data = nullptr;   // begin of the tensor's bytes (set by the file)
+  uint64_t begin = 0, end = 0;    // byte offsets in the data buffer
+  const uint8_t* data = nullptr;  // begin of the tensor's bytes (set by the file)
   int64_t numel() const;
 };
 
@@ -72,8 +72,8 @@ class SafetensorsFile {
  private:
   SafetensorsFile() = default;
   SafetensorsHeader header_;
-  std::string bytes_;           // owned buffer (FromBytes)
-  void* map_ = nullptr;         // mmap'ed file (Open)
+  std::string bytes_;    // owned buffer (FromBytes)
+  void* map_ = nullptr;  // mmap'ed file (Open)
   size_t map_size_ = 0;
 };
 

@@ -19,7 +19,7 @@ namespace embert::server {
 struct ServerConfig {
   std::vector<std::string> listen = {"127.0.0.1:50051"};  // "host:port" or "unix:/path"
   std::string model_dir;                                  // required
-  std::string weights = "fp32";  // how the linear layers compute: fp32 | int8 (model::WeightMode)
+  std::string weights = "fp32";   // how the linear layers compute: fp32 | int8 (model::WeightMode)
   int threads = 0;                // matrix-product threads; 0 = the machine's cores
   int max_batch = 8;              // network steps gathered into one StepBatch
   int max_queue_delay_us = 2000;  // how long the first queued step waits for others
@@ -27,7 +27,7 @@ struct ServerConfig {
   int max_sessions = 1024;
   int64_t max_session_bytes = int64_t{16} << 30;  // total over all open sessions
   int idle_timeout_s = 600;
-  int64_t max_message_bytes = int64_t{8} << 20;   // largest request accepted
+  int64_t max_message_bytes = int64_t{8} << 20;  // largest request accepted
   int max_goal_chars = 2000;
   int max_instructions = 64;
   int max_instruction_chars = 2000;
@@ -68,12 +68,10 @@ struct ServerConfig {
 
 // Parses a JSON object whose keys are ServerConfig field names, on top of
 // `base`. Unknown keys and wrongly typed or out-of-range values are refused.
-absl::StatusOr<ServerConfig> ParseServerConfigJson(const std::string& text,
-                                                   const ServerConfig& base = {});
+absl::StatusOr<ServerConfig> ParseServerConfigJson(const std::string& text, const ServerConfig& base = {});
 
 // Reads `path` and parses it as above.
-absl::StatusOr<ServerConfig> LoadServerConfigFile(const std::string& path,
-                                                  const ServerConfig& base = {});
+absl::StatusOr<ServerConfig> LoadServerConfigFile(const std::string& path, const ServerConfig& base = {});
 
 // The config as a JSON object (what ParseServerConfigJson accepts).
 std::string ServerConfigToJson(const ServerConfig& config);
