@@ -65,12 +65,13 @@ int main(int argc, char** argv) {
                   std::string(model.status().message()));
     return 1;
   }
-  spdlog::info("event=model_loaded dir={} parameters={} dtype={} weights={} hidden={} layers={} gemm_kernel={} ms={:.1f}",
-               config->model_dir, (*model)->parameter_count(), (*model)->weight_dtype(),
-               embert::model::WeightModeName((*model)->weights()),
-               (*model)->config().hidden_size, (*model)->config().num_hidden_layers,
-               embert::model::GemmKernelName(embert::model::ActiveGemmKernel()),
-               absl::ToDoubleMilliseconds(absl::Now() - t0));
+  spdlog::info(
+      "event=model_loaded dir={} parameters={} dtype={} weights={} hidden={} layers={} gemm_kernel={} "
+      "ms={:.1f}",
+      config->model_dir, (*model)->parameter_count(), (*model)->weight_dtype(),
+      embert::model::WeightModeName((*model)->weights()), (*model)->config().hidden_size,
+      (*model)->config().num_hidden_layers, embert::model::GemmKernelName(embert::model::ActiveGemmKernel()),
+      absl::ToDoubleMilliseconds(absl::Now() - t0));
 
   auto server = embert::server::EmbertServer::Start(*config, **model);
   if (!server.ok()) {

@@ -43,10 +43,13 @@ bool ReadShard(const std::string& path, Shard* s) {
     return false;
   }
   s->file = std::move(*f);
-  const std::pair<const char*, std::vector<float>*> want[] = {
-      {"traj_steps", &s->traj_steps}, {"step_dets", &s->step_dets},         {"step_view_counts", &s->view_counts},
-      {"step_agent_yaw_deg", &s->yaw}, {"step_horizon_deg", &s->horizon}, {"det_features", &s->features},
-      {"det_box", &s->box}};
+  const std::pair<const char*, std::vector<float>*> want[] = {{"traj_steps", &s->traj_steps},
+                                                              {"step_dets", &s->step_dets},
+                                                              {"step_view_counts", &s->view_counts},
+                                                              {"step_agent_yaw_deg", &s->yaw},
+                                                              {"step_horizon_deg", &s->horizon},
+                                                              {"det_features", &s->features},
+                                                              {"det_box", &s->box}};
   for (const auto& [name, out] : want) {
     auto v = s->file->ReadFloat(name);
     if (!v.ok()) {
@@ -71,16 +74,19 @@ struct Panorama {
     const int d0 = static_cast<int>(s.step_dets[static_cast<size_t>(t)]);
     const int dv = c.visual_feature_dim;
     int d = d0, total = 0;
-    for (int v = 0; v < kNumViews; ++v) total += static_cast<int>(s.view_counts[static_cast<size_t>(4 * t + v)]);
+    for (int v = 0; v < kNumViews; ++v)
+      total += static_cast<int>(s.view_counts[static_cast<size_t>(4 * t + v)]);
     features.assign(static_cast<size_t>(total) * dv, 0.0f);
     for (int v = 0; v < kNumViews; ++v) {
       const int count = static_cast<int>(s.view_counts[static_cast<size_t>(4 * t + v)]);
       dets[v].clear();
       for (int i = 0; i < count; ++i, ++d) {
         float* f = features.data() + static_cast<size_t>(d - d0) * dv;
-        std::memcpy(f, s.features.data() + static_cast<size_t>(d) * s.feature_dim, sizeof(float) * s.feature_dim);
+        std::memcpy(f, s.features.data() + static_cast<size_t>(d) * s.feature_dim,
+                    sizeof(float) * s.feature_dim);
         const float* b = s.box.data() + static_cast<size_t>(d) * 4;
-        if (i < c.objects_per_view[static_cast<size_t>(v)]) dets[v].push_back({b[0], b[1], b[2] + 1, b[3] + 1, 1.0f, f});
+        if (i < c.objects_per_view[static_cast<size_t>(v)])
+          dets[v].push_back({b[0], b[1], b[2] + 1, b[3] + 1, 1.0f, f});
       }
       in.views[static_cast<size_t>(v)].detections = dets[v];
     }
@@ -99,10 +105,10 @@ struct Counts {
   long nav_steps = 0, same_nav = 0;
   long advanced_differs = 0;  // the next-instruction decision
   double max_action_logit_diff = 0;
-  long near_ties = 0;                // steps whose first fp32 action wins by less than kNearTie
-  long object_near_ties = 0;         // steps whose first front-view object wins by less than kNearTie
-  long decided_steps = 0, same_decided_action = 0;          // fp32's first action leads by kNearTie or more
-  long decided_object_steps = 0, same_decided_object = 0;   // fp32's first front-view object does
+  long near_ties = 0;         // steps whose first fp32 action wins by less than kNearTie
+  long object_near_ties = 0;  // steps whose first front-view object wins by less than kNearTie
+  long decided_steps = 0, same_decided_action = 0;         // fp32's first action leads by kNearTie or more
+  long decided_object_steps = 0, same_decided_object = 0;  // fp32's first front-view object does
   std::vector<double> object_leads;  // the first front-view object's lead, every step with two
   std::vector<double> flip_margins;  // the first fp32 action's lead where the second chose another
   int trajectories = 0, skipped = 0;
@@ -160,8 +166,8 @@ void Compare(const ModelConfig& c, const StepOutput& a, const StepOutput& b, Cou
   }
   n->advanced_differs += a.advanced != b.advanced;
   for (size_t i = 0; i < a.action_logits.size(); ++i) {
-    n->max_action_logit_diff = std::max(n->max_action_logit_diff,
-                                        std::fabs(static_cast<double>(a.action_logits[i]) - b.action_logits[i]));
+    n->max_action_logit_diff = std::max(
+        n->max_action_logit_diff, std::fabs(static_cast<double>(a.action_logits[i]) - b.action_logits[i]));
   }
 }
 
@@ -245,18 +251,25 @@ int Main(int argc, char** argv) {
   int limit = 1 << 30, threads = 1;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string k = argv[i];
-    if (k == "--model") model_dir = argv[i + 1];
-    else if (k == "--shards") shard_dir = argv[i + 1];
-    else if (k == "--trajectories") limit = std::atoi(argv[i + 1]);
-    else if (k == "--threads") threads = std::atoi(argv[i + 1]);
-    else if (k == "--json") json_path = argv[i + 1];
-    else if (k == "--second") second = argv[i + 1];
+    if (k == "--model")
+      model_dir = argv[i + 1];
+    else if (k == "--shards")
+      shard_dir = argv[i + 1];
+    else if (k == "--trajectories")
+      limit = std::atoi(argv[i + 1]);
+    else if (k == "--threads")
+      threads = std::atoi(argv[i + 1]);
+    else if (k == "--json")
+      json_path = argv[i + 1];
+    else if (k == "--second")
+      second = argv[i + 1];
   }
   if (model_dir.empty() || shard_dir.empty() || (second != "int8" && second != "fp32-generic")) {
-    std::fprintf(stderr,
-                 "usage: %s --model DIR --shards DIR [--second int8|fp32-generic] [--trajectories N] [--threads T] "
-                 "[--json FILE]\n",
-                 argv[0]);
+    std::fprintf(
+        stderr,
+        "usage: %s --model DIR --shards DIR [--second int8|fp32-generic] [--trajectories N] [--threads T] "
+        "[--json FILE]\n",
+        argv[0]);
     return 2;
   }
   SetModelThreads(threads);

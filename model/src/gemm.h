@@ -48,8 +48,9 @@ class PackedWeight {
   static PackedWeight Pack(const float* w, int out, int in);
   static PackedWeight PackStacked(const std::vector<const float*>& ws, const std::vector<int>& outs, int in);
   // qs[i]: int8 codes [outs[i], in] with per-row scales[i] (qgemm.h), stacked along out.
-  static PackedWeight PackInt8Stacked(const std::vector<const int8_t*>& qs, const std::vector<const float*>& scales,
-                                      const std::vector<int>& outs, int in);
+  static PackedWeight PackInt8Stacked(const std::vector<const int8_t*>& qs,
+                                      const std::vector<const float*>& scales, const std::vector<int>& outs,
+                                      int in);
 
   bool int8() const { return int8_; }
   int out() const { return int8_ ? q_.out() : w_.out(); }

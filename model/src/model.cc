@@ -115,7 +115,8 @@ absl::StatusOr<WeightMode> ParseWeightMode(std::string_view name) {
   for (WeightMode m : {WeightMode::kFp32, WeightMode::kInt8}) {
     if (name == WeightModeName(m)) return m;
   }
-  return absl::InvalidArgumentError(absl::StrCat("weights '", std::string(name), "' is neither fp32 nor int8"));
+  return absl::InvalidArgumentError(
+      absl::StrCat("weights '", std::string(name), "' is neither fp32 nor int8"));
 }
 
 absl::StatusOr<std::unique_ptr<Model>> Model::Load(const std::string& dir, const LoadOptions& options) {

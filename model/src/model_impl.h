@@ -46,7 +46,8 @@ struct Workspace {
 
   // largest, largest_int8: the fp32 and int8 packed weights with the largest kc (size
   // the packing buffers and the quantised rows; either may be null)
-  void Ensure(const ModelConfig& c, const PackedWeight* largest, const PackedWeight* largest_int8, int sessions);
+  void Ensure(const ModelConfig& c, const PackedWeight* largest, const PackedWeight* largest_int8,
+              int sessions);
 };
 
 struct Model::Impl {

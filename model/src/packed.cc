@@ -19,8 +19,8 @@ PackedWeight PackedWeight::PackStacked(const std::vector<const float*>& ws, cons
 }
 
 PackedWeight PackedWeight::PackInt8Stacked(const std::vector<const int8_t*>& qs,
-                                           const std::vector<const float*>& scales, const std::vector<int>& outs,
-                                           int in) {
+                                           const std::vector<const float*>& scales,
+                                           const std::vector<int>& outs, int in) {
   PackedWeight p;
   p.int8_ = true;
   p.q_ = QWeight::PackStacked(qs, scales, outs, in);
@@ -58,8 +58,8 @@ void LinearInt8(int rows, const float* x, size_t ldx, const PackedWeight& pw, co
   {
     const int t = omp_get_thread_num(), nt = omp_get_num_threads();
     const int r0 = rows * t / nt, r1 = rows * (t + 1) / nt;
-    QuantizeRows(r1 - r0, x + static_cast<size_t>(r0) * ldx, ldx, w.in(), q + static_cast<size_t>(r0) * ldq, ldq,
-                 scale + r0, kernel);
+    QuantizeRows(r1 - r0, x + static_cast<size_t>(r0) * ldx, ldx, w.in(), q + static_cast<size_t>(r0) * ldq,
+                 ldq, scale + r0, kernel);
 #pragma omp barrier
     QgemmPanels(rows, q, ldq, scale, w, bias, y, ldy, panels * t / nt, panels * (t + 1) / nt, kernel);
   }

@@ -43,7 +43,9 @@ const qgemm::Kernel& KernelOf(Int8Kernel kernel) {
 }
 
 // the layout QuantizeRows and QgemmPanels actually use for `kernel`
-Int8Kernel Effective(Int8Kernel kernel) { return Int8KernelAvailable(kernel) ? kernel : Int8Kernel::kGeneric; }
+Int8Kernel Effective(Int8Kernel kernel) {
+  return Int8KernelAvailable(kernel) ? kernel : Int8Kernel::kGeneric;
+}
 
 }  // namespace
 
@@ -91,8 +93,8 @@ void QuantizeWeightRows(const float* w, int out, int in, int8_t* q, float* scale
   std::vector<uint8_t> row(QuantizedRowBytes(in));
   for (int o = 0; o < out; ++o) {
     // the generic quantiser: the same codes as every kernel's
-    qgemm::GenericKernel().quantize(w + static_cast<size_t>(o) * in, in, static_cast<int>(row.size()), row.data(),
-                                    scale + o);
+    qgemm::GenericKernel().quantize(w + static_cast<size_t>(o) * in, in, static_cast<int>(row.size()),
+                                    row.data(), scale + o);
     for (int k = 0; k < in; ++k) q[static_cast<size_t>(o) * in + k] = static_cast<int8_t>(row[k]);
   }
 }
@@ -122,7 +124,8 @@ QWeight QWeight::PackStacked(const std::vector<const int8_t*>& qs, const std::ve
       const int8_t* src = qs[s] + static_cast<size_t>(r) * p.in_;
       const int panel = o / kQgemmPanel, col = o % kQgemmPanel;
       const size_t width = static_cast<size_t>(p.PanelWidth(panel));
-      int8_t* dst = base + static_cast<size_t>(panel) * kQgemmPanel * 4 * quads + static_cast<size_t>(col) * 4;
+      int8_t* dst =
+          base + static_cast<size_t>(panel) * kQgemmPanel * 4 * quads + static_cast<size_t>(col) * 4;
       int32_t sum = 0;
       for (int k = 0; k < p.in_; ++k) {
         dst[static_cast<size_t>(k / 4) * width * 4 + k % 4] = src[k];

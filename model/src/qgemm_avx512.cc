@@ -51,9 +51,10 @@ struct VnniAcc {
 // taking and returning the accumulators by value: written inline in VnniTile, gcc kept them in
 // memory and stored all of them on every step.
 template <int MR, int NV>
-EMBERT_VNNI __attribute__((always_inline)) inline VnniAcc<MR, NV> VnniLoop(VnniAcc<MR, NV> a, const uint8_t* x,
-                                                                          size_t ldx, const int8_t* w, size_t step,
-                                                                          int quads) {
+EMBERT_VNNI __attribute__((always_inline)) inline VnniAcc<MR, NV> VnniLoop(VnniAcc<MR, NV> a,
+                                                                           const uint8_t* x, size_t ldx,
+                                                                           const int8_t* w, size_t step,
+                                                                           int quads) {
   for (int quad = 0; quad < quads; ++quad, x += 4, w += step) {
     __m512i wv[NV];
     for (int j = 0; j < NV; ++j) wv[j] = _mm512_load_si512(w + j * 64);

@@ -28,10 +28,10 @@ struct Tile {
   int width;            // the panel's packed width (multiple of 16)
   int valid;            // columns of y to write (<= width)
   int quads;
-  const float* wscale;     // at panel column 0, width entries
-  const int32_t* shift;    // 128 * sum_k Wq at panel column 0 (vnni), width entries
-  const float* bias;       // at panel column 0, or null
-  float* y;                // y at (row 0, panel column 0)
+  const float* wscale;   // at panel column 0, width entries
+  const int32_t* shift;  // 128 * sum_k Wq at panel column 0 (vnni), width entries
+  const float* bias;     // at panel column 0, or null
+  float* y;              // y at (row 0, panel column 0)
   size_t ldy;
 };
 

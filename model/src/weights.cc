@@ -87,13 +87,15 @@ class Binder {
     const TensorInfo* t = f_.Find(name);
     if (t != nullptr && t->dtype == DType::kI8 && status_.ok()) {
       if (!int8) {
-        status_ = absl::InvalidArgumentError(absl::StrCat("model.safetensors: tensor '", name,
-                                                          "' is I8, but this layer runs in fp32 (docs/model.md lists "
-                                                          "the layers that may be int8)"));
+        status_ = absl::InvalidArgumentError(
+            absl::StrCat("model.safetensors: tensor '", name,
+                         "' is I8, but this layer runs in fp32 (docs/model.md lists "
+                         "the layers that may be int8)"));
       } else if (w_->mode != WeightMode::kInt8) {
-        status_ = absl::InvalidArgumentError(absl::StrCat("model.safetensors: tensor '", name,
-                                                          "' is I8: the folder ships int8 weights, load it with "
-                                                          "weights = int8"));
+        status_ =
+            absl::InvalidArgumentError(absl::StrCat("model.safetensors: tensor '", name,
+                                                    "' is I8: the folder ships int8 weights, load it with "
+                                                    "weights = int8"));
       }
       GetInt8(name, &l);
     } else {
@@ -120,7 +122,8 @@ class Binder {
   // Linear(h, h) -> GELU -> Linear(h, out); `int8`: the hidden layer may run int8 (the output
   // layer, the logits, stays fp32)
   HeadW Head(const std::string& prefix, int h, int out, bool int8) {
-    return HeadW{Lin(prefix + "._linear_layers.0", h, h, kBias, int8), Lin(prefix + "._linear_layers.1", out, h)};
+    return HeadW{Lin(prefix + "._linear_layers.0", h, h, kBias, int8),
+                 Lin(prefix + "._linear_layers.1", out, h)};
   }
 
   absl::Status Finish() {

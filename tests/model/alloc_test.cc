@@ -119,7 +119,8 @@ void EpisodeInputs(const SafetensorsFile& e, const ModelConfig& c, int t, Inputs
 
 // the parity episode of $dir_var (int8: the one chosen for the int8 model, whose
 // instruction changes are known under int8)
-void CheckNoAllocation(int threads, const char* dir_var = "EMBERT_PARITY_DIR", WeightMode weights = WeightMode::kFp32) {
+void CheckNoAllocation(int threads, const char* dir_var = "EMBERT_PARITY_DIR",
+                       WeightMode weights = WeightMode::kFp32) {
   const char* dir = std::getenv(dir_var);
   ASSERT_NE(dir, nullptr) << dir_var << " is not set";
   SetModelThreads(threads);

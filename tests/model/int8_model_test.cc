@@ -101,7 +101,8 @@ Agreement RunBoth(const Model& fp32, const Model& int8, int steps, unsigned seed
     if (!sa.ok() || !sb.ok()) break;
     r.action = std::max(r.action, MaxDiff(oa.action_logits, ob.action_logits));
     r.object = std::max(r.object, MaxDiff(oa.object_logits, ob.object_logits));
-    r.next = std::max(r.next, std::fabs(static_cast<double>(oa.next_instruction_logit) - ob.next_instruction_logit));
+    r.next = std::max(r.next,
+                      std::fabs(static_cast<double>(oa.next_instruction_logit) - ob.next_instruction_logit));
     const auto [lo, hi] = std::minmax_element(oa.action_logits.begin(), oa.action_logits.end());
     r.action_range = std::max(r.action_range, static_cast<double>(*hi - *lo));
     r.same_action += oa.action == ob.action;
@@ -109,9 +110,10 @@ Agreement RunBoth(const Model& fp32, const Model& int8, int steps, unsigned seed
     EXPECT_TRUE(int8.SetPrevious(*b, oa.action).ok());
     EXPECT_TRUE(int8.SetInstruction(*b, a->instruction_index()).ok());
   }
-  std::printf("[int8] %d steps: max |d logit| action %.4f (fp32 range %.2f) object %.4f next %.4f; "
-              "same action %d/%d\n",
-              r.steps, r.action, r.action_range, r.object, r.next, r.same_action, r.steps);
+  std::printf(
+      "[int8] %d steps: max |d logit| action %.4f (fp32 range %.2f) object %.4f next %.4f; "
+      "same action %d/%d\n",
+      r.steps, r.action, r.action_range, r.object, r.next, r.same_action, r.steps);
   return r;
 }
 
@@ -198,7 +200,8 @@ class Int8FolderTest : public ::testing::Test {
     dir_ = ::testing::TempDir() + "/int8_" + ::testing::UnitTest::GetInstance()->current_test_info()->name();
     fs::remove_all(dir_);
     fs::create_directories(dir_);
-    for (const char* f : {"config.json", "model.safetensors", "vocab.txt"}) fs::copy_file(src + "/" + f, dir_ + "/" + f);
+    for (const char* f : {"config.json", "model.safetensors", "vocab.txt"})
+      fs::copy_file(src + "/" + f, dir_ + "/" + f);
     auto f = SafetensorsFile::Open(dir_ + "/model.safetensors");
     ASSERT_TRUE(f.ok()) << f.status();
     original_ = std::move(*f);
@@ -239,7 +242,8 @@ TEST_F(Int8FolderTest, RefusesAnInt8WeightOnALayerThatRunsFp32) {
   ASSERT_NE(t, nullptr);
   Rewrite(kLogits, [&](SafetensorsWriter& w) {
     w.AddRaw(kLogits, DType::kI8, t->shape, std::string(static_cast<size_t>(t->numel()), '\1'));
-    w.Add(std::string(kLogits) + "_scale", {t->shape[0]}, std::vector<float>(static_cast<size_t>(t->shape[0]), 1.0f));
+    w.Add(std::string(kLogits) + "_scale", {t->shape[0]},
+          std::vector<float>(static_cast<size_t>(t->shape[0]), 1.0f));
   });
   EXPECT_THAT(LoadError(WeightMode::kInt8),
               HasSubstr(std::string("tensor '") + kLogits + "' is I8, but this layer runs in fp32"));

@@ -118,9 +118,11 @@ struct Errors {
   double action = 0, object = 0, receptacle = 0, next = 0, state = 0;
   int steps = 0, exact = 0;  // steps, and those whose h_t is within kExactState
   void Print(const char* label) const {
-    std::printf("[parity %s] max |err|: action_logits %.3g object %.3g receptacle %.3g next_instruction %.3g h_t %.3g; "
-                "h_t within %g on %d of %d steps\n",
-                label, action, object, receptacle, next, state, kExactState, exact, steps);
+    std::printf(
+        "[parity %s] max |err|: action_logits %.3g object %.3g receptacle %.3g next_instruction %.3g h_t "
+        "%.3g; "
+        "h_t within %g on %d of %d steps\n",
+        label, action, object, receptacle, next, state, kExactState, exact, steps);
     EXPECT_GE(exact, MinExact() * steps) << label << ": too few steps match the reference exactly";
   }
 };

@@ -54,9 +54,9 @@ std::vector<Int8Kernel> Available(std::vector<std::string>* skipped) {
   return out;
 }
 
-#define SKIP_LACKING(skipped)                                                                        \
-  if (!(skipped).empty())                                                                           \
-  GTEST_SKIP() << "this CPU lacks the " << ::testing::PrintToString(skipped)                        \
+#define SKIP_LACKING(skipped)                                                \
+  if (!(skipped).empty())                                                    \
+  GTEST_SKIP() << "this CPU lacks the " << ::testing::PrintToString(skipped) \
                << " int8 kernel(s): compiled in, not run; the others passed"
 
 TEST(QgemmTest, KernelChoiceFollowsTheFp32KernelAndTheCpu) {
@@ -154,7 +154,8 @@ Problem Make(int rows, int in, int out, std::mt19937* rng) {
   for (float& v : p.bias) v = u(*rng);
   // one all-zero weight row and one all-zero input row: scale 0
   if (out > 2) std::fill(p.w.begin() + in, p.w.begin() + 2 * in, 0.0f);
-  if (rows > 3) std::fill(p.x.begin() + 3 * static_cast<long>(p.ldx), p.x.begin() + 4 * static_cast<long>(p.ldx), 0.0f);
+  if (rows > 3)
+    std::fill(p.x.begin() + 3 * static_cast<long>(p.ldx), p.x.begin() + 4 * static_cast<long>(p.ldx), 0.0f);
   p.q.resize(p.w.size());
   p.scale.resize(static_cast<size_t>(out));
   QuantizeWeightRows(p.w.data(), out, in, p.q.data(), p.scale.data());
@@ -203,7 +204,8 @@ std::vector<float> Int8Product(const Problem& p, const QWeight& w, Int8Kernel k)
 double Fp32(const Problem& p, int r, int c) {
   double ref = p.bias[static_cast<size_t>(c)];
   for (int k = 0; k < p.in; ++k) {
-    ref += static_cast<double>(p.x[static_cast<size_t>(r) * p.ldx + k]) * p.w[static_cast<size_t>(c) * p.in + k];
+    ref +=
+        static_cast<double>(p.x[static_cast<size_t>(r) * p.ldx + k]) * p.w[static_cast<size_t>(c) * p.in + k];
   }
   return ref;
 }
@@ -218,12 +220,12 @@ void Check(const Problem& p, Int8Kernel k, const std::vector<float>& y, const st
         continue;
       }
       ASSERT_EQ(std::memcmp(&y[at], &ref[at], sizeof(float)), 0)
-          << Int8KernelName(k) << " rows " << p.rows << " in " << p.in << " out " << p.out << ": y[" << r << "]["
-          << c << "] = " << y[at] << ", reference " << ref[at];
+          << Int8KernelName(k) << " rows " << p.rows << " in " << p.in << " out " << p.out << ": y[" << r
+          << "][" << c << "] = " << y[at] << ", reference " << ref[at];
       const double fp32 = Fp32(p, r, static_cast<int>(c));
       ASSERT_LE(std::fabs(y[at] - fp32), bound[at])
-          << Int8KernelName(k) << " rows " << p.rows << " in " << p.in << " out " << p.out << " [" << r << "]["
-          << c << "]: int8 " << y[at] << " fp32 " << fp32;
+          << Int8KernelName(k) << " rows " << p.rows << " in " << p.in << " out " << p.out << " [" << r
+          << "][" << c << "]: int8 " << y[at] << " fp32 " << fp32;
     }
   }
 }
@@ -274,15 +276,19 @@ TEST(QgemmTest, StackedPackingEqualsTheConcatenation) {
   q.insert(q.end(), b.q.begin(), b.q.end());
   std::vector<float> s(a.scale);
   s.insert(s.end(), b.scale.begin(), b.scale.end());
-  const QWeight stacked = QWeight::PackStacked({a.q.data(), b.q.data()}, {a.scale.data(), b.scale.data()}, {70, 33}, 45);
+  const QWeight stacked =
+      QWeight::PackStacked({a.q.data(), b.q.data()}, {a.scale.data(), b.scale.data()}, {70, 33}, 45);
   const QWeight whole = QWeight::PackStacked({q.data()}, {s.data()}, {103}, 45);
   ASSERT_EQ(stacked.panels(), whole.panels());
   for (int p = 0; p < whole.panels(); ++p) {
-    ASSERT_EQ(std::memcmp(stacked.panel(p), whole.panel(p), static_cast<size_t>(whole.PanelWidth(p)) * 4 * whole.quads()),
+    ASSERT_EQ(std::memcmp(stacked.panel(p), whole.panel(p),
+                          static_cast<size_t>(whole.PanelWidth(p)) * 4 * whole.quads()),
               0);
   }
   EXPECT_EQ(std::memcmp(stacked.scales(), whole.scales(), sizeof(float) * whole.panels() * kQgemmPanel), 0);
-  EXPECT_EQ(std::memcmp(stacked.shift_sums(), whole.shift_sums(), sizeof(int32_t) * whole.panels() * kQgemmPanel), 0);
+  EXPECT_EQ(
+      std::memcmp(stacked.shift_sums(), whole.shift_sums(), sizeof(int32_t) * whole.panels() * kQgemmPanel),
+      0);
 }
 
 // Linear on an int8 PackedWeight: the same bits on 1 and 2 threads, and a row's value does not
@@ -297,15 +303,16 @@ TEST(QgemmTest, ThreadedLinearAndSingleRowsGiveTheSameBits) {
     SetModelThreads(threads);
     ReserveLinear(rows, w, &ctx);
     std::vector<float> y(static_cast<size_t>(rows) * p.ldy, -7.0f);
-    Linear(rows, p.x.data() + static_cast<size_t>(row0) * p.ldx, static_cast<int>(p.ldx), w, p.bias.data(), y.data(),
-           static_cast<int>(p.ldy), &ctx);
+    Linear(rows, p.x.data() + static_cast<size_t>(row0) * p.ldx, static_cast<int>(p.ldx), w, p.bias.data(),
+           y.data(), static_cast<int>(p.ldy), &ctx);
     return y;
   };
   const std::vector<float> one = run(1, p.rows, 0), two = run(2, p.rows, 0);
   EXPECT_EQ(std::memcmp(one.data(), two.data(), sizeof(float) * one.size()), 0);
   for (int r : {0, 5, 90}) {
     const std::vector<float> alone = run(2, 1, r);
-    EXPECT_EQ(std::memcmp(alone.data(), one.data() + static_cast<size_t>(r) * p.ldy, sizeof(float) * p.out), 0)
+    EXPECT_EQ(std::memcmp(alone.data(), one.data() + static_cast<size_t>(r) * p.ldy, sizeof(float) * p.out),
+              0)
         << "row " << r;
   }
   SetModelThreads(1);

@@ -107,7 +107,8 @@ TEST(ServerConfigTest, RefusesUnknownKeysWrongTypesAndRanges) {
   EXPECT_FALSE(c.Validate().ok());
   c = WithModel();
   c.weights = "int4";
-  EXPECT_NE(c.Validate().message().find("config: weights 'int4' is neither fp32 nor int8"), absl::string_view::npos)
+  EXPECT_NE(c.Validate().message().find("config: weights 'int4' is neither fp32 nor int8"),
+            absl::string_view::npos)
       << c.Validate();
   c.weights = "int8";
   EXPECT_TRUE(c.Validate().ok()) << c.Validate();

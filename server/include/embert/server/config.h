@@ -19,7 +19,7 @@ namespace embert::server {
 struct ServerConfig {
   std::vector<std::string> listen = {"127.0.0.1:50051"};  // "host:port" or "unix:/path"
   std::string model_dir;                                  // required
-  std::string weights = "fp32";  // how the linear layers compute: fp32 | int8 (model::WeightMode)
+  std::string weights = "fp32";   // how the linear layers compute: fp32 | int8 (model::WeightMode)
   int threads = 0;                // matrix-product threads; 0 = the machine's cores
   int max_batch = 8;              // network steps gathered into one StepBatch
   int max_queue_delay_us = 2000;  // how long the first queued step waits for others
