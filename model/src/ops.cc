@@ -59,24 +59,30 @@ EMBERT_ROW_CLONES void SoftmaxRow(float* xr, int n) {
   for (int i = 0; i < n; ++i) xr[i] *= inv;
 }
 
+// row(r) for r in [0, rows), split across the model threads when rows x n is large enough
+template <typename F>
+void ForRows(int rows, int n, F&& row) {
+  const int threads = static_cast<long>(rows) * n >= 65536 ? ModelThreads() : 1;
+  if (threads <= 1) {
+    for (int r = 0; r < rows; ++r) row(r);
+    return;
+  }
+#pragma omp parallel for num_threads(threads) schedule(static)
+  for (int r = 0; r < rows; ++r) row(r);
+}
+
 }  // namespace
 
 void AddLayerNorm(int rows, int n, float* x, int ldx, const float* add, int ldadd, const float* gamma,
                   const float* beta, float eps) {
-  for (int r = 0; r < rows; ++r) {
+  ForRows(rows, n, [&](int r) {
     AddLayerNormRow(n, x + static_cast<size_t>(r) * ldx,
                     add != nullptr ? add + static_cast<size_t>(r) * ldadd : nullptr, gamma, beta, eps);
-  }
+  });
 }
 
 void GeluInPlace(int rows, int n, float* x, int ldx) {
-  const int threads = static_cast<long>(rows) * n >= 65536 ? ModelThreads() : 1;
-  if (threads <= 1) {
-    for (int r = 0; r < rows; ++r) GeluRow(x + static_cast<size_t>(r) * ldx, n);
-    return;
-  }
-#pragma omp parallel for num_threads(threads) schedule(static)
-  for (int r = 0; r < rows; ++r) GeluRow(x + static_cast<size_t>(r) * ldx, n);
+  ForRows(rows, n, [&](int r) { GeluRow(x + static_cast<size_t>(r) * ldx, n); });
 }
 
 void ReluInPlace(int rows, int n, float* x, int ldx) {
