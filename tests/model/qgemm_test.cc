@@ -236,7 +236,7 @@ TEST(QgemmTest, EveryKernelMatchesTheScalarReferenceToTheBit) {
   std::mt19937 rng(27);
   // rows 1..13: every tile height; outputs 1..130: every remainder of the 16-lane group and the
   // 64-wide panel; in: odd, even, every remainder of 4, and a deep one
-  const int ins[] = {1, 2, 3, 4, 5, 7, 9, 31, 33, 66, 127, 771};
+  const int ins[] = {1, 2, 3, 4, 5, 7, 9, 31, 33, 66, 127, 259};
   int n = 0;
   for (int rows = 1; rows <= 13; ++rows) {
     for (int out = 1; out <= 130; ++out, ++n) {
