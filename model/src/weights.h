@@ -1,7 +1,7 @@
 // The model's tensors, bound by their released names (DESIGN §3) from a
 // safetensors file and checked against the config. F32 tensors point into the
 // mapped file; F16/BF16 ones are converted once into owned buffers. Under
-// WeightMode::kInt8 the layers that may run int8 (Int8Layers in weights.cc,
+// WeightMode::kInt8 the layers that may run int8 (kInt8Able in weights.cc,
 // docs/model.md) get int8 codes and per-row scales: the file's own (an I8
 // `NAME.weight` with an F32 `NAME.weight_scale` [out]) or quantised at load.
 #ifndef EMBERT_MODEL_SRC_WEIGHTS_H_
