@@ -16,7 +16,8 @@ int main(int argc, char** argv) {
   app.add_option("--token", security.token, "Bearer token sent to both daemons")->envname("EMBERT_TOKEN");
   app.add_option("--tls-ca", security.tls_ca, "PEM CA that signed the daemons' certificates: TLS on TCP")
       ->envname("EMBERT_TLS_CA");
-  app.add_option("--tls-cert", security.tls_cert, "PEM client certificate (mutual TLS)")->envname("EMBERT_TLS_CERT");
+  app.add_option("--tls-cert", security.tls_cert, "PEM client certificate (mutual TLS)")
+      ->envname("EMBERT_TLS_CERT");
   app.add_option("--tls-key", security.tls_key, "PEM key of --tls-cert")->envname("EMBERT_TLS_KEY");
   embert::client::CommandRun run;
   embert::client::AddBenchCommand(app, &run);

@@ -34,14 +34,13 @@ struct RunFlags {
 }  // namespace
 
 absl::StatusOr<std::shared_ptr<grpc::Channel>> ConnectService(const std::string& what,
-                                                              const std::string& address,
-                                                              int timeout_s) {
+                                                              const std::string& address, int timeout_s) {
   auto channel = MakeChannel(address);
   if (!channel.ok()) return channel.status();
   absl::Status s = WaitConnected(*channel, address, absl::Seconds(timeout_s));
   if (!s.ok()) {
-    return absl::UnavailableError(absl::StrCat(what, " is not reachable: ", s.message(),
-                                               " (is it running and listening there?)"));
+    return absl::UnavailableError(
+        absl::StrCat(what, " is not reachable: ", s.message(), " (is it running and listening there?)"));
   }
   return *channel;
 }
@@ -150,7 +149,9 @@ int RunRun(const RunFlags& f) {
 void AddRunCommand(CLI::App& app, CommandRun* run) {
   auto f = std::make_shared<RunFlags>();
   CLI::App* cmd = app.add_subcommand("run", "run one episode: embert-sim observations, embertd actions");
-  cmd->add_option("--task", f->task, "ALFRED task <split>/<task>/<trial> or generated/<split>/<seed>[/<task_type>]")->required();
+  cmd->add_option("--task", f->task,
+                  "ALFRED task <split>/<task>/<trial> or generated/<split>/<seed>[/<task_type>]")
+      ->required();
   cmd->add_option("--annotation", f->annotation, "language annotation index")->check(CLI::Range(0, 100));
   cmd->add_option(
          "--server", f->server,

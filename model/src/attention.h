@@ -16,8 +16,8 @@ struct KeyBlock {
 
 // ctx[rows, head_dim] = softmax(q k^T * scale + mask) v over the keys of a then b.
 // scores: [rows, lds] scratch with lds >= a.n + b.n.
-void AttendHead(int rows, int head_dim, float scale, const float* q, int ldq, const KeyBlock& a, const KeyBlock& b,
-                int ldkv, float* scores, int lds, float* ctx, int ldctx, GemmScratch* s);
+void AttendHead(int rows, int head_dim, float scale, const float* q, int ldq, const KeyBlock& a,
+                const KeyBlock& b, int ldkv, float* scores, int lds, float* ctx, int ldctx, GemmScratch* s);
 
 }  // namespace embert::model
 

@@ -40,7 +40,8 @@ void Model::Impl::DecoderStep(std::span<Session::State* const> states, Workspace
     const float* cls = ws.x.data() + static_cast<size_t>(ws.vis_offset[static_cast<size_t>(s)]) * h;
     float* ht = ws.h_t.data() + static_cast<size_t>(s) * h;
     for (int i = 0; i < h; ++i) ht[i] = cls[i] * st.sep_state[static_cast<size_t>(i)];
-    std::memcpy(ws.dec_tmp.data() + static_cast<size_t>(s) * de, w.action_table + static_cast<size_t>(st.prev_action) * de,
+    std::memcpy(ws.dec_tmp.data() + static_cast<size_t>(s) * de,
+                w.action_table + static_cast<size_t>(st.prev_action) * de,
                 sizeof(float) * static_cast<size_t>(de));
   }
   // [B, d_embed] x [h, d_embed]^T -> [B, h]
@@ -70,7 +71,8 @@ void Model::Impl::DecoderStep(std::span<Session::State* const> states, Workspace
       const int s = job / nh;
       const int n = job % nh;
       const Session::State& st = *states[static_cast<size_t>(s)];
-      const float* keys = st.mem_kv.data() + static_cast<size_t>(l) * 2 * m * hd + static_cast<size_t>(n) * dh;
+      const float* keys =
+          st.mem_kv.data() + static_cast<size_t>(l) * 2 * m * hd + static_cast<size_t>(n) * dh;
       const float* vals = keys + static_cast<size_t>(m) * hd;
       const float* rel = d.rel.data() + static_cast<size_t>(n) * dh;
       const float* q = ws.dec_q.data() + static_cast<size_t>(s) * hd + static_cast<size_t>(n) * dh;
@@ -110,11 +112,13 @@ void Model::Impl::DecoderStep(std::span<Session::State* const> states, Workspace
     }
     // [B, hd] x [h, hd]^T -> [B, h], post-LN residuals
     Linear(b, ws.dec_vec.data(), hd, d.o.p, nullptr, ws.dec_tmp.data(), h, &ws.gemm);
-    AddLayerNorm(b, h, ws.dec_x.data(), h, ws.dec_tmp.data(), h, d.attn_ln.g, d.attn_ln.b, c.decoder_layer_norm_eps);
+    AddLayerNorm(b, h, ws.dec_x.data(), h, ws.dec_tmp.data(), h, d.attn_ln.g, d.attn_ln.b,
+                 c.decoder_layer_norm_eps);
     Linear(b, ws.dec_x.data(), h, d.ff1.p, d.ff1.b, ws.dec_inner.data(), c.decoder_inner_size, &ws.gemm);
     ReluInPlace(b, c.decoder_inner_size, ws.dec_inner.data(), c.decoder_inner_size);
     Linear(b, ws.dec_inner.data(), c.decoder_inner_size, d.ff2.p, d.ff2.b, ws.dec_tmp.data(), h, &ws.gemm);
-    AddLayerNorm(b, h, ws.dec_x.data(), h, ws.dec_tmp.data(), h, d.ff_ln.g, d.ff_ln.b, c.decoder_layer_norm_eps);
+    AddLayerNorm(b, h, ws.dec_x.data(), h, ws.dec_tmp.data(), h, d.ff_ln.g, d.ff_ln.b,
+                 c.decoder_layer_norm_eps);
   }
   for (int s = 0; s < b; ++s) {
     Session::State& st = *states[static_cast<size_t>(s)];
@@ -158,11 +162,13 @@ void Model::Impl::Heads(int b, Workspace& ws) const {
   const ModelConfig& c = config;
   const int h = c.hidden_size;
   // [B, h] -> [B, 3h]: actor hidden | next-instruction hidden | conditional scale
-  Linear(b, ws.dec_x.data(), h, w.decoder_heads, w.decoder_heads_bias.data(), ws.head_tmp.data(), 3 * h, &ws.gemm);
-  GeluInPlace(b, 2 * h, ws.head_tmp.data(), 3 * h);
-  Linear(b, ws.head_tmp.data(), 3 * h, w.actor.l1.p, w.actor.l1.b, ws.action_logits.data(), c.num_actions(), &ws.gemm);
-  Linear(b, ws.head_tmp.data() + h, 3 * h, w.next_instruction.l1.p, w.next_instruction.l1.b, ws.next_logit.data(), 1,
+  Linear(b, ws.dec_x.data(), h, w.decoder_heads, w.decoder_heads_bias.data(), ws.head_tmp.data(), 3 * h,
          &ws.gemm);
+  GeluInPlace(b, 2 * h, ws.head_tmp.data(), 3 * h);
+  Linear(b, ws.head_tmp.data(), 3 * h, w.actor.l1.p, w.actor.l1.b, ws.action_logits.data(), c.num_actions(),
+         &ws.gemm);
+  Linear(b, ws.head_tmp.data() + h, 3 * h, w.next_instruction.l1.p, w.next_instruction.l1.b,
+         ws.next_logit.data(), 1, &ws.gemm);
   // stateful object rows of the D real detections: c * H_obj
   for (int s = 0; s < b; ++s) {
     const float* cs = ws.head_tmp.data() + static_cast<size_t>(s) * 3 * h + 2 * h;
@@ -176,12 +182,13 @@ void Model::Impl::Heads(int b, Workspace& ws) const {
   // [D, h] -> [D, 2h] (object | receptacle hidden) -> one logit each
   const int rows = ws.det_offset[static_cast<size_t>(b)];
   const int wide = w.object_heads.out();
-  Linear(rows, ws.stateful.data(), h, w.object_heads, w.object_heads_bias.data(), ws.obj_hidden.data(), wide, &ws.gemm);
+  Linear(rows, ws.stateful.data(), h, w.object_heads, w.object_heads_bias.data(), ws.obj_hidden.data(), wide,
+         &ws.gemm);
   GeluInPlace(rows, wide, ws.obj_hidden.data(), wide);
   Linear(rows, ws.obj_hidden.data(), wide, w.object.l1.p, w.object.l1.b, ws.obj_logits.data(), 1, &ws.gemm);
   if (w.has_receptacle) {
-    Linear(rows, ws.obj_hidden.data() + h, wide, w.receptacle.l1.p, w.receptacle.l1.b, ws.recep_logits.data(), 1,
-           &ws.gemm);
+    Linear(rows, ws.obj_hidden.data() + h, wide, w.receptacle.l1.p, w.receptacle.l1.b, ws.recep_logits.data(),
+           1, &ws.gemm);
   }
   if (w.has_target_actor) TargetActor(b, ws);
 }

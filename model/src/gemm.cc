@@ -58,10 +58,10 @@ void ReserveGemm(int m, int n, int k, GemmScratch* s) {
   // for every kernel this CPU runs, so that a forced change of kernel does not allocate;
   // headroom: a slightly different shape may block a little larger
   size_t a = 0, b = 0;
-  for (const eigen_gemm::Products* p : {&eigen_gemm::GenericProducts(),
-                                        GemmKernelAvailable(GemmKernel::kAvx2) ? eigen_gemm::Avx2Products() : nullptr,
-                                        GemmKernelAvailable(GemmKernel::kAvx512) ? eigen_gemm::Avx512Products()
-                                                                                 : nullptr}) {
+  for (const eigen_gemm::Products* p :
+       {&eigen_gemm::GenericProducts(),
+        GemmKernelAvailable(GemmKernel::kAvx2) ? eigen_gemm::Avx2Products() : nullptr,
+        GemmKernelAvailable(GemmKernel::kAvx512) ? eigen_gemm::Avx512Products() : nullptr}) {
     if (p == nullptr) continue;
     size_t pa = 0, pb = 0;
     p->blocking(m, n, k, &pa, &pb);
@@ -76,14 +76,14 @@ void GemmContext::EnsureThreads(int n) {
   if (static_cast<int>(threads.size()) < n) threads.resize(static_cast<size_t>(n));
 }
 
-void GemmNT(int m, int n, int k, const float* a, int lda, const float* b, int ldb, float* c, int ldc, float alpha,
-            GemmScratch* s) {
+void GemmNT(int m, int n, int k, const float* a, int lda, const float* b, int ldb, float* c, int ldc,
+            float alpha, GemmScratch* s) {
   const eigen_gemm::Products& p = ActiveProducts();
   Product(p.nt, p, m, n, k, a, lda, b, ldb, c, ldc, alpha, s);
 }
 
-void GemmNN(int m, int n, int k, const float* a, int lda, const float* b, int ldb, float* c, int ldc, float alpha,
-            GemmScratch* s) {
+void GemmNN(int m, int n, int k, const float* a, int lda, const float* b, int ldb, float* c, int ldc,
+            float alpha, GemmScratch* s) {
   const eigen_gemm::Products& p = ActiveProducts();
   Product(p.nn, p, m, n, k, a, lda, b, ldb, c, ldc, alpha, s);
 }

@@ -18,8 +18,8 @@
 namespace embert::model {
 namespace {
 
-EMBERT_ROW_CLONES void AddLayerNormRow(int n, float* xr, const float* ar, const float* gamma, const float* beta,
-                                       float eps) {
+EMBERT_ROW_CLONES void AddLayerNormRow(int n, float* xr, const float* ar, const float* gamma,
+                                       const float* beta, float eps) {
   if (ar != nullptr) {
     for (int i = 0; i < n; ++i) xr[i] += ar[i];
   }
@@ -43,7 +43,8 @@ EMBERT_ROW_CLONES void GeluRow(float* x, int n) {
     const float z = std::fabs(v) * 0.70710678118654752f;
     const float t = 1.0f / (1.0f + 0.3275911f * z);
     const float poly =
-        t * (0.254829592f + t * (-0.284496736f + t * (1.421413741f + t * (-1.453152027f + t * 1.061405429f))));
+        t *
+        (0.254829592f + t * (-0.284496736f + t * (1.421413741f + t * (-1.453152027f + t * 1.061405429f))));
     const float e = 1.0f - poly * FastExpNonPositive(-z * z);
     x[i] = 0.5f * v * (1.0f + (v < 0 ? -e : e));
   }

@@ -12,7 +12,7 @@
 namespace embert::model {
 
 struct Session::State {
-  uint64_t config_fingerprint = 0;  // refuses use with another model's config
+  uint64_t config_fingerprint = 0;        // refuses use with another model's config
   std::vector<std::string> instructions;  // the step instructions plus "stop."
   std::vector<EncodedPair> tokens;        // [CLS] goal [SEP] instruction [SEP], per instruction
   int instruction = 0;                    // instruction the next step uses
@@ -23,7 +23,7 @@ struct Session::State {
   // layer (keys/values are recomputed from them, which halves the cache) and
   // the final state of the last [SEP] row
   int cache_instruction = -1;
-  int text_rows = 0;              // L - 1
+  int text_rows = 0;               // L - 1
   std::vector<float> text_inputs;  // [layers, text_rows, hidden]
   std::vector<float> sep_state;    // [hidden]
 

@@ -114,7 +114,8 @@ absl::StatusOr<Tokenizer> Tokenizer::FromVocab(std::vector<std::string> tokens) 
     t.ids_[t.tokens_[i]] = static_cast<int>(i);
   }
   for (const char* special : {"[UNK]", "[CLS]", "[SEP]"}) {
-    if (!t.ids_.contains(special)) return absl::InvalidArgumentError(absl::StrCat("vocab: missing ", special));
+    if (!t.ids_.contains(special))
+      return absl::InvalidArgumentError(absl::StrCat("vocab: missing ", special));
   }
   t.unk_ = t.ids_["[UNK]"];
   t.cls_ = t.ids_["[CLS]"];

@@ -27,7 +27,8 @@ absl::StatusOr<std::unique_ptr<EmbertServer>> EmbertServer::Start(const ServerCo
   if (absl::Status s = config.Validate(); !s.ok()) return s;
   std::unique_ptr<EmbertServer> server(new EmbertServer());
   if (!config.auth_tokens_file.empty()) {
-    absl::StatusOr<std::unique_ptr<rpc::Authenticator>> auth = rpc::Authenticator::Load(config.auth_tokens_file);
+    absl::StatusOr<std::unique_ptr<rpc::Authenticator>> auth =
+        rpc::Authenticator::Load(config.auth_tokens_file);
     if (!auth.ok()) return auth.status();
     server->auth_ = *std::move(auth);
   }
@@ -57,10 +58,11 @@ absl::StatusOr<std::unique_ptr<EmbertServer>> EmbertServer::Start(const ServerCo
 
   // idle sessions are dropped within a quarter of a second of their deadline
   EmbertServer* raw = server.get();
-  server->reaper_ = std::make_unique<rpc::PeriodicThread>(absl::Milliseconds(250), [raw, last_open = 0]() mutable {
-    raw->service_->ExpireIdleSessions();
-    ReturnFreedMemory(raw->service_->registry().size(), &last_open);
-  });
+  server->reaper_ =
+      std::make_unique<rpc::PeriodicThread>(absl::Milliseconds(250), [raw, last_open = 0]() mutable {
+        raw->service_->ExpireIdleSessions();
+        ReturnFreedMemory(raw->service_->registry().size(), &last_open);
+      });
   if (!config.state_dir.empty() && config.durability == "interval") {
     server->syncer_ = std::make_unique<rpc::PeriodicThread>(absl::Milliseconds(config.durability_interval_ms),
                                                             [raw] { raw->service_->SyncStateDir(); });

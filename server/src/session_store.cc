@@ -53,7 +53,8 @@ ParsedLog ParseLog(const std::string& bytes) {
   for (const std::string& payload : payloads) {
     state::v1::SessionRecord record;
     if (!record.ParseFromString(payload) || record.format() != kSessionRecordFormat) {
-      out.error = absl::StrCat("the record at byte ", at, " is not a session record of format ", kSessionRecordFormat);
+      out.error = absl::StrCat("the record at byte ", at, " is not a session record of format ",
+                               kSessionRecordFormat);
       break;
     }
     // a full record holds model_state_size bytes; a patch record none (and no patches at all
@@ -82,7 +83,8 @@ ParsedLog ParseLog(const std::string& bytes) {
   return out;
 }
 
-absl::StatusOr<std::unique_ptr<SessionStore>> SessionStore::Open(const std::string& dir, Durability durability) {
+absl::StatusOr<std::unique_ptr<SessionStore>> SessionStore::Open(const std::string& dir,
+                                                                 Durability durability) {
   const std::string sessions = dir + "/sessions";
   std::error_code ec;
   std::filesystem::create_directories(sessions, ec);
@@ -90,7 +92,8 @@ absl::StatusOr<std::unique_ptr<SessionStore>> SessionStore::Open(const std::stri
     return absl::UnavailableError(absl::StrCat("state_dir: cannot create '", sessions, "': ", ec.message()));
   }
   if (access(sessions.c_str(), W_OK | X_OK) != 0) {
-    return absl::UnavailableError(absl::StrCat("state_dir: cannot write to '", sessions, "': ", std::strerror(errno)));
+    return absl::UnavailableError(
+        absl::StrCat("state_dir: cannot write to '", sessions, "': ", std::strerror(errno)));
   }
   return std::unique_ptr<SessionStore>(new SessionStore(sessions, durability));
 }

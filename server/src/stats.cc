@@ -121,10 +121,18 @@ void ServerStatsRecorder::RecordRevision(std::string_view rule) {
 
 void ServerStatsRecorder::RecordError(absl::StatusCode code, bool is_step) {
   switch (code) {
-    case absl::StatusCode::kInvalidArgument: invalid_requests++; break;
-    case absl::StatusCode::kNotFound: not_found++; break;
-    case absl::StatusCode::kResourceExhausted: capacity_refusals++; break;
-    case absl::StatusCode::kUnauthenticated: unauthenticated++; break;
+    case absl::StatusCode::kInvalidArgument:
+      invalid_requests++;
+      break;
+    case absl::StatusCode::kNotFound:
+      not_found++;
+      break;
+    case absl::StatusCode::kResourceExhausted:
+      capacity_refusals++;
+      break;
+    case absl::StatusCode::kUnauthenticated:
+      unauthenticated++;
+      break;
     default:
       if (is_step) step_errors++;
       break;

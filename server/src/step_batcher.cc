@@ -41,8 +41,10 @@ int StepBatcher::CountRunnable() const {
   int n = 0;
   for (const auto& job : queue_) {
     const SessionEntry* s = job->session.get();
-    if (!running_.contains(s) && seen.insert(s).second) ++n;
-    else seen.insert(s);
+    if (!running_.contains(s) && seen.insert(s).second)
+      ++n;
+    else
+      seen.insert(s);
     if (n >= options_.max_batch) break;
   }
   return n;
@@ -60,8 +62,8 @@ absl::Time StepBatcher::OldestRunnable() const {
 
 void StepBatcher::TakeBatch(std::vector<std::unique_ptr<StepJob>>* batch) {
   absl::flat_hash_set<const SessionEntry*> seen;
-  for (auto it = queue_.begin(); it != queue_.end() &&
-                                 static_cast<int>(batch->size()) < options_.max_batch;) {
+  for (auto it = queue_.begin();
+       it != queue_.end() && static_cast<int>(batch->size()) < options_.max_batch;) {
     const SessionEntry* s = (*it)->session.get();
     bool runnable = !running_.contains(s) && !seen.contains(s);
     seen.insert(s);
@@ -79,9 +81,7 @@ bool StepBatcher::HasRunnableOrStopping() const {
   return (stopping_ && queue_.empty()) || CountRunnable() > 0;
 }
 
-bool StepBatcher::BatchFullOrStopping() const {
-  return stopping_ || CountRunnable() >= options_.max_batch;
-}
+bool StepBatcher::BatchFullOrStopping() const { return stopping_ || CountRunnable() >= options_.max_batch; }
 
 void StepBatcher::WorkerLoop() {
   std::vector<std::unique_ptr<StepJob>> batch;

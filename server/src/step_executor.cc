@@ -36,8 +36,8 @@ absl::Status CheckStepIndex(const SessionEntry& e, StepJob* job) ABSL_EXCLUSIVE_
     job->replay = true;
     return absl::OkStatus();
   }
-  return absl::FailedPreconditionError(absl::StrCat("step = ", *job->expected_step,
-                                                    ", but the session's next step is ", next));
+  return absl::FailedPreconditionError(
+      absl::StrCat("step = ", *job->expected_step, ", but the session's next step is ", next));
 }
 
 }  // namespace

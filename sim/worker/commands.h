@@ -8,9 +8,9 @@
 namespace embert::sim_worker {
 
 // (each command file adds its declaration here)
-void AddReplayCommand(CLI::App& app, int* exit_code);  // replay_command.cc
-void AddRenderCommand(CLI::App& app, int* exit_code);  // render_command.cc
-void AddServeCommand(CLI::App& app, int* exit_code);   // serve_command.cc
+void AddReplayCommand(CLI::App& app, int* exit_code);    // replay_command.cc
+void AddRenderCommand(CLI::App& app, int* exit_code);    // render_command.cc
+void AddServeCommand(CLI::App& app, int* exit_code);     // serve_command.cc
 void AddGenerateCommand(CLI::App& app, int* exit_code);  // generate_command.cc
 void AddDatagenCommand(CLI::App& app, int* exit_code);   // datagen_command.cc
 

@@ -51,13 +51,13 @@ absl::StatusOr<sim::ReplayEpisode> LoadGenerated(const std::string& ref) {
   const std::vector<std::string> parts = absl::StrSplit(ref, '/');
   uint64_t seed = 0;
   if (parts.size() < 3 || parts.size() > 4 || !absl::SimpleAtoi(parts[2], &seed)) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "--task ", ref, ": not generated/<split>/<seed>[/<task_type>] (seed a number >= 0)"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("--task ", ref, ": not generated/<split>/<seed>[/<task_type>] (seed a number >= 0)"));
   }
   absl::StatusOr<sim::procgen::Split> split = sim::procgen::SplitFromName(parts[1]);
   if (!split.ok()) {
-    return absl::InvalidArgumentError(absl::StrCat("--task ", ref, ": split \"", parts[1],
-                                                   "\" is not train, valid_seen or valid_unseen"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("--task ", ref, ": split \"", parts[1], "\" is not train, valid_seen or valid_unseen"));
   }
   std::optional<sim::TaskType> type;
   if (parts.size() == 4) {
@@ -85,8 +85,8 @@ absl::StatusOr<sim::ReplayEpisode> LoadTask(const RenderArgs& args) {
   }
   const std::string root = args.alfred_root.empty() ? RootOf(path) : args.alfred_root;
   if (root.empty()) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "--task ", args.task, ": not under a json_2.1.0 folder; pass --alfred-root"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("--task ", args.task, ": not under a json_2.1.0 folder; pass --alfred-root"));
   }
   absl::StatusOr<std::string> text = sim::ReadTextFile(path.string());
   if (!text.ok()) return text.status();
@@ -94,9 +94,8 @@ absl::StatusOr<sim::ReplayEpisode> LoadTask(const RenderArgs& args) {
   if (!traj.ok()) return traj.status();
   absl::StatusOr<sim::AlfredLayout> layout = sim::ReadAlfredLayout(root, traj->scene_num);
   if (!layout.ok()) return layout.status();
-  const std::string name =
-      absl::StrCat(path.parent_path().parent_path().filename().string(), "/",
-                   path.parent_path().filename().string());
+  const std::string name = absl::StrCat(path.parent_path().parent_path().filename().string(), "/",
+                                        path.parent_path().filename().string());
   return sim::BuildAlfredEpisode(*traj, *layout, name);
 }
 
@@ -114,7 +113,7 @@ int RunRender(const RenderArgs& args) {
     std::fprintf(stderr, "render: %s\n", std::string(episode.status().message()).c_str());
     return 1;
   }
-  absl::StatusOr<std::unique_ptr<sim::World>> world = sim::World::Create(episode->scene);
+  absl::StatusOr<std::unique_ptr<sim::World> > world = sim::World::Create(episode->scene);
   if (!world.ok()) {
     std::fprintf(stderr, "render: world: %s\n", std::string(world.status().message()).c_str());
     return 1;
@@ -141,7 +140,7 @@ int RunRender(const RenderArgs& args) {
     return 2;
   }
   opts.platform = *platform;
-  absl::StatusOr<std::unique_ptr<render::Renderer>> renderer = render::Renderer::Create(opts);
+  absl::StatusOr<std::unique_ptr<render::Renderer> > renderer = render::Renderer::Create(opts);
   if (!renderer.ok()) {
     std::fprintf(stderr, "render: %s\n", std::string(renderer.status().message()).c_str());
     return 1;
@@ -150,8 +149,7 @@ int RunRender(const RenderArgs& args) {
   render::BuildRenderScene(w, room, &scene);
   render::Perception perception;
   render::Panorama pano;
-  if (absl::Status s =
-          render::RenderPanorama(**renderer, perception, scene, render::CameraOf(w), &pano);
+  if (absl::Status s = render::RenderPanorama(**renderer, perception, scene, render::CameraOf(w), &pano);
       !s.ok()) {
     std::fprintf(stderr, "render: %s\n", std::string(s.message()).c_str());
     return 1;
@@ -159,7 +157,7 @@ int RunRender(const RenderArgs& args) {
   std::error_code ec;
   fs::create_directories(args.out, ec);
   const char* names[render::kPanoramaViews] = {"front", "right", "back", "left"};
-  std::vector<std::pair<std::string, render::Image>> files;
+  std::vector<std::pair<std::string, render::Image> > files;
   std::vector<render::Image> strip;
   for (int v = 0; v < render::kPanoramaViews; ++v) {
     render::Image im = render::ViewImage(pano.views[v].frame);
@@ -170,11 +168,9 @@ int RunRender(const RenderArgs& args) {
   files.emplace_back("instances_front.png", render::InstanceFalseColour(pano.views[0].frame));
   files.emplace_back("detections_front.png",
                      render::DetectionOverlay(pano.views[0].frame, pano.views[0].detections));
-  files.emplace_back("topdown.png",
-                     render::TopDownMap(w, room, episode->scene.reachable, path));
+  files.emplace_back("topdown.png", render::TopDownMap(w, room, episode->scene.reachable, path));
   for (const auto& [file, image] : files) {
-    if (absl::Status s = render::WritePng((fs::path(args.out) / file).string(), image);
-        !s.ok()) {
+    if (absl::Status s = render::WritePng((fs::path(args.out) / file).string(), image); !s.ok()) {
       std::fprintf(stderr, "render: %s\n", std::string(s.message()).c_str());
       return 1;
     }

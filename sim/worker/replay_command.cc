@@ -39,15 +39,15 @@ nlohmann::json ToJson(const sim::ReplayReport& r) {
   for (int t = 0; t < sim::kNumTaskTypes; ++t) {
     const sim::AggregateMetrics& m = r.by_type[t];
     if (m.episodes == 0) continue;
-    by[sim::TaskTypeName(static_cast<sim::TaskType>(t))] = {
-        {"episodes", m.episodes}, {"success_rate", m.success_rate}, {"gc_rate", m.gc_rate},
-        {"plw_sr", m.plw_sr}};
+    by[sim::TaskTypeName(static_cast<sim::TaskType>(t))] = {{"episodes", m.episodes},
+                                                            {"success_rate", m.success_rate},
+                                                            {"gc_rate", m.gc_rate},
+                                                            {"plw_sr", m.plw_sr}};
   }
   j["by_task_type"] = by;
   nlohmann::json failures = nlohmann::json::array();
   for (const sim::ReplayFailure& f : r.failures) {
-    failures.push_back({{"task", f.task}, {"step", f.step}, {"action", f.action},
-                        {"reason", f.reason}});
+    failures.push_back({{"task", f.task}, {"step", f.step}, {"action", f.action}, {"reason", f.reason}});
   }
   j["failures"] = failures;
   return j;
@@ -58,14 +58,13 @@ void PrintTable(const sim::ReplayReport& r) {
   for (int t = 0; t < sim::kNumTaskTypes; ++t) {
     const sim::AggregateMetrics& m = r.by_type[t];
     if (m.episodes == 0) continue;
-    std::printf("%-36s %8d %7.1f%% %7.1f%%\n", sim::TaskTypeName(static_cast<sim::TaskType>(t)),
-                m.episodes, 100 * m.success_rate, 100 * m.gc_rate);
+    std::printf("%-36s %8d %7.1f%% %7.1f%%\n", sim::TaskTypeName(static_cast<sim::TaskType>(t)), m.episodes,
+                100 * m.success_rate, 100 * m.gc_rate);
   }
   std::printf("%-36s %8d %7.1f%% %7.1f%%   PLW-SR %.3f  PLW-GC %.3f\n", "all", r.overall.episodes,
-              100 * r.overall.success_rate, 100 * r.overall.gc_rate, r.overall.plw_sr,
-              r.overall.plw_gc);
-  std::printf("%ld actions in %.2f s (%.0f actions/s incl. scene building)\n", r.actions,
-              r.seconds, r.seconds > 0 ? r.actions / r.seconds : 0.0);
+              100 * r.overall.success_rate, 100 * r.overall.gc_rate, r.overall.plw_sr, r.overall.plw_gc);
+  std::printf("%ld actions in %.2f s (%.0f actions/s incl. scene building)\n", r.actions, r.seconds,
+              r.seconds > 0 ? r.actions / r.seconds : 0.0);
 }
 
 int RunReplayCommand(const ReplayFlags& f) {
@@ -117,8 +116,7 @@ int RunReplayCommand(const ReplayFlags& f) {
 void AddReplayCommand(CLI::App& app, int* exit_code) {
   auto flags = std::make_shared<ReplayFlags>();
   CLI::App* cmd = app.add_subcommand("replay", "replay expert trajectories and report SR/GC");
-  cmd->add_option("--split", flags->split, "ALFRED split folder under json_2.1.0")
-      ->capture_default_str();
+  cmd->add_option("--split", flags->split, "ALFRED split folder under json_2.1.0")->capture_default_str();
   cmd->add_option("--alfred", flags->alfred, "ALFRED root (default: $EMBERT_ALFRED_DIR or data/alfred)");
   cmd->add_option("--limit", flags->limit, "replay only the first N trajectories")
       ->check(CLI::NonNegativeNumber);

@@ -35,11 +35,11 @@ RetryPolicy Fast(absl::Duration budget = absl::Seconds(10)) {
 }
 
 TEST(CallWithRetries, RetriesUnavailableAndDeadlineExceededWithGrowingBackoff) {
-  FakeCall call({grpc::StatusCode::UNAVAILABLE, grpc::StatusCode::DEADLINE_EXCEEDED, grpc::StatusCode::UNAVAILABLE,
-                 grpc::StatusCode::UNAVAILABLE});
+  FakeCall call({grpc::StatusCode::UNAVAILABLE, grpc::StatusCode::DEADLINE_EXCEEDED,
+                 grpc::StatusCode::UNAVAILABLE, grpc::StatusCode::UNAVAILABLE});
   int retries = 0;
-  grpc::Status s =
-      CallWithRetries(Fast(), absl::Seconds(1), [&](grpc::ClientContext* c) { return call(c); }, &retries);
+  grpc::Status s = CallWithRetries(
+      Fast(), absl::Seconds(1), [&](grpc::ClientContext* c) { return call(c); }, &retries);
   EXPECT_TRUE(s.ok());
   EXPECT_EQ(retries, 4);
   ASSERT_EQ(call.at.size(), 5u);
@@ -56,8 +56,8 @@ TEST(CallWithRetries, OtherCodesAreNotRetried) {
                                 grpc::StatusCode::RESOURCE_EXHAUSTED}) {
     FakeCall call({code});
     int retries = 0;
-    grpc::Status s =
-        CallWithRetries(Fast(), absl::Seconds(1), [&](grpc::ClientContext* c) { return call(c); }, &retries);
+    grpc::Status s = CallWithRetries(
+        Fast(), absl::Seconds(1), [&](grpc::ClientContext* c) { return call(c); }, &retries);
     EXPECT_EQ(s.error_code(), code);
     EXPECT_EQ(retries, 0);
     EXPECT_EQ(call.at.size(), 1u);
@@ -75,7 +75,8 @@ TEST(CallWithRetries, GivesUpWithTheLastStatusWhenTheBudgetIsSpent) {
   EXPECT_LT(call.at.size(), 20u);
   // a zero budget makes one attempt
   FakeCall once({grpc::StatusCode::UNAVAILABLE});
-  s = CallWithRetries(Fast(absl::ZeroDuration()), absl::Seconds(1), [&](grpc::ClientContext* c) { return once(c); });
+  s = CallWithRetries(Fast(absl::ZeroDuration()), absl::Seconds(1),
+                      [&](grpc::ClientContext* c) { return once(c); });
   EXPECT_EQ(s.error_code(), grpc::StatusCode::UNAVAILABLE);
   EXPECT_EQ(once.at.size(), 1u);
 }

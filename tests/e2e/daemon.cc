@@ -63,9 +63,7 @@ std::string FreshDir(const std::string& name) {
   return dir;
 }
 
-std::string Binary(const std::string& name) {
-  return absl::StrCat(EMBERT_BINARY_DIR, "/bin/", name);
-}
+std::string Binary(const std::string& name) { return absl::StrCat(EMBERT_BINARY_DIR, "/bin/", name); }
 
 std::string ReadFile(const std::string& path) {
   std::ifstream in(path);

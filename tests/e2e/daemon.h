@@ -49,8 +49,7 @@ struct CommandResult {
 };
 
 // Runs `argv` to completion (killed after `timeout`).
-CommandResult RunCommand(const std::vector<std::string>& argv,
-                         absl::Duration timeout = absl::Seconds(120));
+CommandResult RunCommand(const std::vector<std::string>& argv, absl::Duration timeout = absl::Seconds(120));
 
 // Starts `argv` in the background; Wait() collects it.
 class Background {

@@ -19,22 +19,31 @@ namespace {
 
 std::vector<std::string> Embertd(const std::string& sock, const std::string& state) {
   std::vector<std::string> argv = {Binary("embertd"), "--model", EMBERT_SOURCE_DIR "/models/embert-small",
-                                   "--threads", "1", "--listen", "unix:" + sock};
+                                   "--threads",       "1",       "--listen",
+                                   "unix:" + sock};
   if (!state.empty()) argv.insert(argv.end(), {"--state-dir", state});
   return argv;
 }
 
 std::vector<std::string> Sim(const std::string& sock, const std::string& state) {
-  std::vector<std::string> argv = {Binary("embert-sim"), "serve", "--listen", "unix:" + sock, "--render-threads",
-                                   "2", "--alfred", EMBERT_ALFRED_DIR, "--platform", "surfaceless"};
+  std::vector<std::string> argv = {Binary("embert-sim"), "serve",      "--listen", "unix:" + sock,
+                                   "--render-threads",   "2",          "--alfred", EMBERT_ALFRED_DIR,
+                                   "--platform",         "surfaceless"};
   if (!state.empty()) argv.insert(argv.end(), {"--state-dir", state});
   return argv;
 }
 
 std::vector<std::string> Eval(const std::string& dir, const std::string& json) {
-  return {Binary("embert"), "eval", "--split", "valid_seen", "--limit", "6", "--stride", "37", "--annotations",
-          "first", "--max-steps", "60", "--jobs", "2", "--server", "unix:" + dir + "/agent.sock", "--sim",
-          "unix:" + dir + "/sim.sock", "--json", json};
+  return {Binary("embert"), "eval",
+          "--split",        "valid_seen",
+          "--limit",        "6",
+          "--stride",       "37",
+          "--annotations",  "first",
+          "--max-steps",    "60",
+          "--jobs",         "2",
+          "--server",       "unix:" + dir + "/agent.sock",
+          "--sim",          "unix:" + dir + "/sim.sock",
+          "--json",         json};
 }
 
 // What an episode came to, without its timings.
@@ -85,7 +94,8 @@ TEST(Durability, AnEvaluationRidesThroughKillsOfBothDaemons) {
   EXPECT_TRUE(restored.find("event=session_restored") != std::string::npos ||
               restored.find("event=episode_restored") != std::string::npos)
       << restored;
-  const std::vector<nlohmann::json> expected = Outcomes(plain + "/eval.json"), got = Outcomes(durable + "/eval.json");
+  const std::vector<nlohmann::json> expected = Outcomes(plain + "/eval.json"),
+                                    got = Outcomes(durable + "/eval.json");
   ASSERT_EQ(got.size(), expected.size());
   ASSERT_EQ(got.size(), 6u);
   for (size_t i = 0; i < got.size(); ++i) EXPECT_EQ(got[i].dump(), expected[i].dump()) << "episode " << i;

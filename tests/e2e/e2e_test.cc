@@ -12,6 +12,7 @@
 
 #include <gtest/gtest.h>
 
+#include "../render/alfred_checks.h"
 #include "absl/strings/str_cat.h"
 #include "daemon.h"
 #include "embert/sim/alfred.h"
@@ -19,7 +20,6 @@
 #include "json_schema.h"
 #include "nlohmann/json.hpp"
 #include "opencv2/videoio.hpp"
-#include "../render/alfred_checks.h"
 
 namespace embert::e2e {
 namespace {
@@ -32,14 +32,13 @@ class EndToEnd : public ::testing::Test {
   static void SetUpTestSuite() {
     dir_ = new std::string(FreshDir("suite"));
     const std::string model = *dir_ + "/model";
-    const std::string cmd = absl::StrCat("/usr/bin/python3 ", EMBERT_SOURCE_DIR,
-                                         "/tests/e2e/make_model.py ", model,
-                                         " --size small --seed 0 > ", model, ".log 2>&1");
+    const std::string cmd = absl::StrCat("/usr/bin/python3 ", EMBERT_SOURCE_DIR, "/tests/e2e/make_model.py ",
+                                         model, " --size small --seed 0 > ", model, ".log 2>&1");
     ASSERT_EQ(std::system(cmd.c_str()), 0) << ReadFile(model + ".log");
     agent_sock_ = new std::string("unix:" + *dir_ + "/embertd.sock");
     sim_sock_ = new std::string("unix:" + *dir_ + "/sim.sock");
-    auto agent = Daemon::Start({Binary("embertd"), "--model", model, "--listen", *agent_sock_,
-                                "--threads", "1"});
+    auto agent =
+        Daemon::Start({Binary("embertd"), "--model", model, "--listen", *agent_sock_, "--threads", "1"});
     ASSERT_TRUE(agent.ok()) << agent.status();
     agent_ = new Daemon(std::move(*agent));
     auto sim = StartSim(*sim_sock_);
@@ -196,13 +195,10 @@ TEST_F(EndToEnd, RandomModelEpisodesReachTheLimits) {
   std::map<std::string, int> ends;
   int chosen = 0;  // interactions on a chosen detection
   const std::vector<std::vector<std::string>> runs = {
-      {"--task", kLookAt},
-      {"--task", kLookAt, "--annotation", "1"},
-      {"--task", kLookAt, "--max-steps", "4"}};
+      {"--task", kLookAt}, {"--task", kLookAt, "--annotation", "1"}, {"--task", kLookAt, "--max-steps", "4"}};
   for (size_t k = 0; k < runs.size(); ++k) {
     const std::string json = absl::StrCat(*dir_, "/run", k, ".json");
-    std::vector<std::string> args = {"run", "--server", *agent_sock_, "--sim", *sim_sock_, "--json",
-                                     json};
+    std::vector<std::string> args = {"run", "--server", *agent_sock_, "--sim", *sim_sock_, "--json", json};
     args.insert(args.end(), runs[k].begin(), runs[k].end());
     CommandResult r = RunCommand(Client(args));
     ASSERT_EQ(r.exit_code, 0) << r.err << r.out;
@@ -274,16 +270,15 @@ TEST_F(EndToEnd, RecordingHasOneFramePerStep) {
 
   // the expert's recording as PNG frames
   const std::string png = *dir_ + "/rec_png";
-  r = RunCommand(Client({"run", "--task", kLookAt, "--agent", "expert", "--sim", *sim_sock_,
-                         "--record", png, "--record-format", "png", "--quiet"}));
+  r = RunCommand(Client({"run", "--task", kLookAt, "--agent", "expert", "--sim", *sim_sock_, "--record", png,
+                         "--record-format", "png", "--quiet"}));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("SUCCESS"), std::string::npos) << r.out;
 }
 
 TEST_F(EndToEnd, UnreachableDaemonIsAClearError) {
-  CommandResult r = RunCommand(Client({"run", "--task", kLookAt, "--sim",
-                                       "unix:" + *dir_ + "/nobody.sock", "--connect-timeout-s",
-                                       "1"}));
+  CommandResult r = RunCommand(Client(
+      {"run", "--task", kLookAt, "--sim", "unix:" + *dir_ + "/nobody.sock", "--connect-timeout-s", "1"}));
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.err.find("embert-sim is not reachable"), std::string::npos) << r.err;
   r = RunCommand(Client({"run", "--task", kLookAt, "--sim", *sim_sock_, "--server",
@@ -301,8 +296,8 @@ TEST_F(EndToEnd, RestartedDaemonIsReported) {
   const std::string sock = "unix:" + *dir_ + "/restart.sock";
   auto sim = StartSim(sock);
   ASSERT_TRUE(sim.ok()) << sim.status();
-  Background eval(
-      Client({"eval", "--agent", "expert", "--limit", "8", "--jobs", "1", "--sim", sock, "--retry-budget-s", "2"}));
+  Background eval(Client(
+      {"eval", "--agent", "expert", "--limit", "8", "--jobs", "1", "--sim", sock, "--retry-budget-s", "2"}));
   absl::SleepFor(absl::Milliseconds(1500));
   sim->Stop(SIGKILL);
   CommandResult r = eval.Wait();

@@ -12,12 +12,18 @@ enum class T { kString, kInt, kNumber, kBool, kObject, kArray };
 
 bool Is(const nlohmann::json& v, T t) {
   switch (t) {
-    case T::kString: return v.is_string();
-    case T::kInt: return v.is_number_integer();
-    case T::kNumber: return v.is_number();
-    case T::kBool: return v.is_boolean();
-    case T::kObject: return v.is_object();
-    case T::kArray: return v.is_array();
+    case T::kString:
+      return v.is_string();
+    case T::kInt:
+      return v.is_number_integer();
+    case T::kNumber:
+      return v.is_number();
+    case T::kBool:
+      return v.is_boolean();
+    case T::kObject:
+      return v.is_object();
+    case T::kArray:
+      return v.is_array();
   }
   return false;
 }
@@ -52,9 +58,12 @@ std::string SumCounts(const nlohmann::json& counts, const std::string& where, in
 
 std::string Aggregate(const nlohmann::json& j, const std::string& where) {
   std::string e = Require(j, where,
-                          {{"episodes", T::kInt}, {"success_rate", T::kNumber},
-                           {"gc_rate", T::kNumber}, {"plw_sr", T::kNumber},
-                           {"plw_gc", T::kNumber}, {"mean_steps", T::kNumber}});
+                          {{"episodes", T::kInt},
+                           {"success_rate", T::kNumber},
+                           {"gc_rate", T::kNumber},
+                           {"plw_sr", T::kNumber},
+                           {"plw_gc", T::kNumber},
+                           {"mean_steps", T::kNumber}});
   for (const char* k : {"success_rate", "gc_rate", "plw_sr", "plw_gc"}) {
     if (e.empty()) e = Rate(j, where, k);
   }
@@ -91,7 +100,7 @@ std::string ValidateEvalJson(const nlohmann::json& j) {
   }
   if (!e.empty()) return e;
   if (sum != j["episodes"].get<int>()) return "by_task_type episodes do not add up to episodes";
-  int failures = 0, failed = 0;  // over the episodes, and by action and reason
+  int failures = 0, failed = 0;        // over the episodes, and by action and reason
   std::map<std::string, int> revised;  // steps revised by each rule, over the episodes
   int by_rule = 0, by_detail = 0;
   if (e = SumCounts(j["failed_actions"], "failed_actions", &failed); !e.empty()) return e;
@@ -146,12 +155,20 @@ std::string ValidateEvalJson(const nlohmann::json& j) {
 
 std::string ValidateTrajectoryJson(const nlohmann::json& j) {
   std::string e = Require(j, "trajectory.json",
-                          {{"task", T::kString}, {"annotation", T::kInt}, {"agent", T::kString},
-                           {"task_type", T::kString}, {"goal", T::kString},
-                           {"instructions", T::kArray}, {"success", T::kBool},
-                           {"gc_met", T::kInt}, {"gc_total", T::kInt}, {"steps", T::kInt},
-                           {"expert_steps", T::kInt}, {"failures", T::kInt},
-                           {"end_reason", T::kString}, {"trajectory", T::kArray}});
+                          {{"task", T::kString},
+                           {"annotation", T::kInt},
+                           {"agent", T::kString},
+                           {"task_type", T::kString},
+                           {"goal", T::kString},
+                           {"instructions", T::kArray},
+                           {"success", T::kBool},
+                           {"gc_met", T::kInt},
+                           {"gc_total", T::kInt},
+                           {"steps", T::kInt},
+                           {"expert_steps", T::kInt},
+                           {"failures", T::kInt},
+                           {"end_reason", T::kString},
+                           {"trajectory", T::kArray}});
   if (!e.empty()) return e;
   int k = 0;
   for (const auto& s : j["trajectory"]) {

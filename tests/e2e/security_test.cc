@@ -36,10 +36,10 @@ int Shell(const std::string& command) { return std::system(command.c_str()); }
 void MakeCertificates(const std::string& dir) {
   const std::string ec = "-newkey ec -pkeyopt ec_paramgen_curve:prime256v1 -nodes";
   const std::string cmd = absl::StrCat(
-      "set -e; cd ", dir, "; exec >openssl.log 2>&1; ",
-      "openssl req -x509 ", ec, " -keyout ca.key -out ca.pem -days 2 -subj /CN=embert-test-ca; ",
-      "printf 'subjectAltName=IP:127.0.0.1,DNS:localhost\\n' > server.ext; ",
-      "openssl req ", ec, " -keyout server.key -out server.csr -subj /CN=localhost; ",
+      "set -e; cd ", dir, "; exec >openssl.log 2>&1; ", "openssl req -x509 ", ec,
+      " -keyout ca.key -out ca.pem -days 2 -subj /CN=embert-test-ca; ",
+      "printf 'subjectAltName=IP:127.0.0.1,DNS:localhost\\n' > server.ext; ", "openssl req ", ec,
+      " -keyout server.key -out server.csr -subj /CN=localhost; ",
       "openssl x509 -req -in server.csr -CA ca.pem -CAkey ca.key -CAcreateserial -out server.pem -days 2 "
       "-extfile server.ext; ",
       "openssl req ", ec, " -keyout client.key -out client.csr -subj /CN=embert-test-client; ",
@@ -50,11 +50,13 @@ void MakeCertificates(const std::string& dir) {
 }
 
 // The tokens file's digests come from coreutils' sha256sum, not from our own code.
-void WriteTokensFile(const std::string& path, const std::vector<std::pair<std::string, std::string>>& tenants) {
-  std::string cmd = absl::StrCat("set -e; : > ", path, ".tmp; echo '# tenants of the test' >> ", path, ".tmp; ");
+void WriteTokensFile(const std::string& path,
+                     const std::vector<std::pair<std::string, std::string>>& tenants) {
+  std::string cmd =
+      absl::StrCat("set -e; : > ", path, ".tmp; echo '# tenants of the test' >> ", path, ".tmp; ");
   for (const auto& [name, token] : tenants) {
-    absl::StrAppend(&cmd, "printf '%s %s\\n' ", name, " \"$(printf %s '", token, "' | sha256sum | cut -d' ' -f1)\" >> ",
-                    path, ".tmp; ");
+    absl::StrAppend(&cmd, "printf '%s %s\\n' ", name, " \"$(printf %s '", token,
+                    "' | sha256sum | cut -d' ' -f1)\" >> ", path, ".tmp; ");
   }
   absl::StrAppend(&cmd, "mv ", path, ".tmp ", path);
   ASSERT_EQ(Shell(cmd), 0);
@@ -79,8 +81,9 @@ class Security : public ::testing::Test {
   }
   // embertd on loopback TCP with TLS and the tokens file
   static absl::StatusOr<Daemon> SecureEmbertd(std::vector<std::string> extra = {}) {
-    std::vector<std::string> args = {"--listen", "127.0.0.1:0", "--tls-cert", Path("server.pem"), "--tls-key",
-                                     Path("server.key"), "--auth-tokens-file", Path("tokens")};
+    std::vector<std::string> args = {"--listen",           "127.0.0.1:0", "--tls-cert",
+                                     Path("server.pem"),   "--tls-key",   Path("server.key"),
+                                     "--auth-tokens-file", Path("tokens")};
     args.insert(args.end(), extra.begin(), extra.end());
     return Daemon::Start(Embertd(args));
   }
@@ -91,7 +94,8 @@ class Security : public ::testing::Test {
     s.token = token;
     return s;
   }
-  static std::unique_ptr<v1::Agent::Stub> Agent(const std::string& address, const client::ChannelSecurity& security) {
+  static std::unique_ptr<v1::Agent::Stub> Agent(const std::string& address,
+                                                const client::ChannelSecurity& security) {
     client::ChannelOptions options;
     options.security = &security;
     options.own_connection = true;
@@ -159,7 +163,8 @@ TEST_F(Security, CallsWithoutAKnownTokenAreUnauthenticatedAndHealthStaysOpen) {
   EXPECT_NE(s.error_message().find("Bearer"), std::string::npos) << s.error_message();
   s = Create(*Agent(address, Tls("not-a-token")), &created);
   EXPECT_EQ(s.error_code(), grpc::StatusCode::UNAUTHENTICATED);
-  EXPECT_EQ(s.error_message().find("not-a-token"), std::string::npos) << "the token is echoed: " << s.error_message();
+  EXPECT_EQ(s.error_message().find("not-a-token"), std::string::npos)
+      << "the token is echoed: " << s.error_message();
 
   // health needs no token (load balancers and probes)
   const client::ChannelSecurity tls = Tls();
@@ -193,9 +198,9 @@ TEST_F(Security, ATenantCannotGetStepOrCloseAnotherTenantsSession) {
 
   // bob gets exactly the answer he would get for an id that never existed
   v1::StepResponse stepped;
-  for (auto call : {+[](v1::Agent::Stub& a, const std::string& s) { return GetSession(a, s); },
-                    +[](v1::Agent::Stub& a, const std::string& s) { return Close(a, s); },
-                    +[](v1::Agent::Stub& a, const std::string& s) {
+  for (auto call : {+[](v1::Agent::Stub&a, const std::string&s) { return GetSession(a, s); },
+                    +[](v1::Agent::Stub&a, const std::string&s) { return Close(a, s); },
+                    +[](v1::Agent::Stub&a, const std::string&s) {
                       v1::StepResponse r;
                       return Step(a, s, &r);
                     }}) {
@@ -268,8 +273,8 @@ TEST_F(Security, MutualTlsRefusesAClientWithoutACertificate) {
 TEST_F(Security, TheTokensFileIsReReadOnSighupWithoutDroppingSessions) {
   const std::string tokens = Path("tokens-reload");
   WriteTokensFile(tokens, {{"alice", kAlice}});
-  auto embertd = Daemon::Start(Embertd({"--listen", "127.0.0.1:0", "--tls-cert", Path("server.pem"), "--tls-key",
-                                        Path("server.key"), "--auth-tokens-file", tokens}));
+  auto embertd = Daemon::Start(Embertd({"--listen", "127.0.0.1:0", "--tls-cert", Path("server.pem"),
+                                        "--tls-key", Path("server.key"), "--auth-tokens-file", tokens}));
   ASSERT_TRUE(embertd.ok()) << embertd.status();
   const std::string address = embertd->addresses().at(0);
   auto alice = Agent(address, Tls(kAlice));
@@ -308,7 +313,10 @@ TEST_F(Security, TheTokensFileIsReReadOnSighupWithoutDroppingSessions) {
 
 TEST_F(Security, ABadTokensFileOrTlsFileStopsStartUpNamingIt) {
   const std::string tokens = Path("tokens-bad");
-  { std::ofstream(tokens) << "# ok\nalice " << std::string(64, 'a') << "\nbob " << std::string(64, 'a') << "\n"; }
+  {
+    std::ofstream(tokens) << "# ok\nalice " << std::string(64, 'a') << "\nbob " << std::string(64, 'a')
+                          << "\n";
+  }
   auto embertd = Daemon::Start(Embertd({"--listen", "127.0.0.1:0", "--auth-tokens-file", tokens}));
   ASSERT_FALSE(embertd.ok());
   EXPECT_NE(std::string(embertd.status().message()).find(tokens + ":3: tenant 'bob' has the same token"),
@@ -316,7 +324,8 @@ TEST_F(Security, ABadTokensFileOrTlsFileStopsStartUpNamingIt) {
       << embertd.status();
   embertd = Daemon::Start(Embertd({"--listen", "127.0.0.1:0", "--tls-cert", Path("server.pem")}));
   ASSERT_FALSE(embertd.ok());
-  EXPECT_NE(std::string(embertd.status().message()).find("tls_cert is set but tls_key is not"), std::string::npos)
+  EXPECT_NE(std::string(embertd.status().message()).find("tls_cert is set but tls_key is not"),
+            std::string::npos)
       << embertd.status();
 }
 
@@ -330,9 +339,9 @@ TEST_F(Security, UnixSocketsAreCreatedGroupReadableOnly) {
 }
 
 TEST_F(Security, SimEpisodesBelongToTheirTenantAndTheCliRunsOverTls) {
-  auto sim = Daemon::Start({Binary("embert-sim"), "serve", "--listen", "127.0.0.1:0", "--alfred", EMBERT_ALFRED_DIR,
-                            "--platform", "surfaceless", "--tls-cert", Path("server.pem"), "--tls-key",
-                            Path("server.key"), "--auth-tokens-file", Path("tokens")});
+  auto sim = Daemon::Start({Binary("embert-sim"), "serve", "--listen", "127.0.0.1:0", "--alfred",
+                            EMBERT_ALFRED_DIR, "--platform", "surfaceless", "--tls-cert", Path("server.pem"),
+                            "--tls-key", Path("server.key"), "--auth-tokens-file", Path("tokens")});
   ASSERT_TRUE(sim.ok()) << sim.status();
   const std::string sim_address = sim->addresses().at(0);
   auto stub = [&](const client::ChannelSecurity& security) {
@@ -373,9 +382,9 @@ TEST_F(Security, SimEpisodesBelongToTheirTenantAndTheCliRunsOverTls) {
   // the embert binary, with the same flags a user gives it, runs an episode between both daemons
   auto embertd = SecureEmbertd();
   ASSERT_TRUE(embertd.ok()) << embertd.status();
-  CommandResult r = RunCommand({Binary("embert"), "--tls-ca", Path("ca.pem"), "--token", kAlice, "run", "--task",
-                                kLookAt, "--server", embertd->addresses().at(0), "--sim", sim_address,
-                                "--max-steps", "5", "--quiet"});
+  CommandResult r = RunCommand({Binary("embert"), "--tls-ca", Path("ca.pem"), "--token", kAlice, "run",
+                                "--task", kLookAt, "--server", embertd->addresses().at(0), "--sim",
+                                sim_address, "--max-steps", "5", "--quiet"});
   EXPECT_EQ(r.exit_code, 0) << r.err;
   r = RunCommand({Binary("embert"), "run", "--task", kLookAt, "--tls-ca", Path("ca.pem"), "--server",
                   embertd->addresses().at(0), "--sim", sim_address, "--max-steps", "5", "--quiet"});

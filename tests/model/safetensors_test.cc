@@ -66,12 +66,14 @@ TEST(SafetensorsTest, HalfConversionEdgeCases) {
   EXPECT_TRUE(std::isnan(HalfToFloat(0x7E00)));
   EXPECT_EQ(FloatToHalf(1.0f), 0x3C00);
   EXPECT_EQ(FloatToHalf(1e6f), 0x7C00);
-  for (uint16_t h : {0x0001, 0x03FF, 0x0400, 0x3555, 0x7BFF, 0xBC00}) EXPECT_EQ(FloatToHalf(HalfToFloat(h)), h);
+  for (uint16_t h : {0x0001, 0x03FF, 0x0400, 0x3555, 0x7BFF, 0xBC00})
+    EXPECT_EQ(FloatToHalf(HalfToFloat(h)), h);
 }
 
 TEST(SafetensorsTest, RefusesTruncatedFiles) {
   EXPECT_THAT(Error("abc"), HasSubstr("shorter than the 8-byte header size"));
-  const std::string ok = File(R"({"t":{"dtype":"F32","shape":[2],"data_offsets":[0,8]}})", std::string(8, '\0'));
+  const std::string ok =
+      File(R"({"t":{"dtype":"F32","shape":[2],"data_offsets":[0,8]}})", std::string(8, '\0'));
   EXPECT_TRUE(SafetensorsFile::FromBytes(ok).ok());
   EXPECT_THAT(Error(ok.substr(0, ok.size() - 1)), HasSubstr("outside the data buffer"));
   EXPECT_THAT(Error(ok.substr(0, 20)), HasSubstr("exceeds the file"));
@@ -103,8 +105,9 @@ TEST(SafetensorsTest, RefusesShapeByteMismatch) {
   EXPECT_THAT(Error(File(R"({"t":{"dtype":"F32","shape":[3],"data_offsets":[0,8]}})", std::string(8, 0))),
               HasSubstr("tensor 't': 8 bytes for a shape that needs 12"));
   // a shape whose product overflows is refused, not wrapped
-  EXPECT_THAT(Error(File(R"({"t":{"dtype":"F32","shape":[4294967296,4294967296,16],"data_offsets":[0,0]}})", "")),
-              HasSubstr("larger than the data buffer"));
+  EXPECT_THAT(
+      Error(File(R"({"t":{"dtype":"F32","shape":[4294967296,4294967296,16],"data_offsets":[0,0]}})", "")),
+      HasSubstr("larger than the data buffer"));
 }
 
 TEST(SafetensorsTest, RefusesOffsetsOutsideAndOverlapping) {

@@ -204,7 +204,8 @@ INSTANTIATE_TEST_SUITE_P(Kernels, SgemmTest,
                          [](const ::testing::TestParamInfo<GemmKernel>& i) {
                            return std::string(GemmKernelName(i.param));
                          });
-INSTANTIATE_TEST_SUITE_P(VectorKernels, SgemmVectorTest, ::testing::Values(GemmKernel::kAvx512, GemmKernel::kAvx2),
+INSTANTIATE_TEST_SUITE_P(VectorKernels, SgemmVectorTest,
+                         ::testing::Values(GemmKernel::kAvx512, GemmKernel::kAvx2),
                          [](const ::testing::TestParamInfo<GemmKernel>& i) {
                            return std::string(GemmKernelName(i.param));
                          });

@@ -45,7 +45,8 @@ TEST(BasicTokenizerTest, SplitsCjkCharacters) {
 TEST(BasicTokenizerTest, DropsControlCharactersAndInvalidUtf8) {
   EXPECT_THAT(Tokenizer::BasicTokenize("a\u0005b\u00ADc"), ElementsAre("abc"));
   EXPECT_THAT(Tokenizer::BasicTokenize(std::string("ok\xff\xfe go\0x", 10)), ElementsAre("ok", "gox"));
-  EXPECT_THAT(Tokenizer::BasicTokenize("tab\there\u00A0nbsp\u3000ideo"), ElementsAre("tab", "here", "nbsp", "ideo"));
+  EXPECT_THAT(Tokenizer::BasicTokenize("tab\there\u00A0nbsp\u3000ideo"),
+              ElementsAre("tab", "here", "nbsp", "ideo"));
   EXPECT_THAT(Tokenizer::BasicTokenize(" \t\n "), IsEmpty());
 }
 
@@ -103,7 +104,8 @@ std::vector<std::string> AlfredInstructions() {
   std::vector<std::filesystem::path> files;
   for (const auto& task : std::filesystem::directory_iterator(root)) {
     for (const auto& trial : std::filesystem::directory_iterator(task.path())) {
-      if (std::filesystem::exists(trial.path() / "traj_data.json")) files.push_back(trial.path() / "traj_data.json");
+      if (std::filesystem::exists(trial.path() / "traj_data.json"))
+        files.push_back(trial.path() / "traj_data.json");
     }
   }
   std::sort(files.begin(), files.end());
@@ -159,7 +161,8 @@ TEST(AlfredTokenizerTest, TwoHundredInstructionsRoundTripWithoutUnk) {
     const std::vector<std::string> toks = t.Tokenize(text);
     EXPECT_EQ(std::count(toks.begin(), toks.end(), "[UNK]"), 0) << text;
     EXPECT_EQ(Detokenize(toks), Tokenizer::BasicTokenize(text)) << text;
-    split_words += std::count_if(toks.begin(), toks.end(), [](const std::string& p) { return p.rfind("##", 0) == 0; });
+    split_words +=
+        std::count_if(toks.begin(), toks.end(), [](const std::string& p) { return p.rfind("##", 0) == 0; });
   }
   EXPECT_GT(split_words, 500u);  // the pieces path was exercised
 }

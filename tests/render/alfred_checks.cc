@@ -22,17 +22,16 @@ namespace render = sim::render;
 // "Class at (x, y, z) size (...) in Parent at (...) size (...)"
 std::string Where(const sim::World& w, sim::ObjectHandle h) {
   auto one = [](const sim::Object& o) {
-    return absl::StrFormat("%s at (%.2f %.2f %.2f) size (%.2f %.2f %.2f)", sim::ClassName(o.cls),
-                           o.center.x, o.center.y, o.center.z, o.extents.x, o.extents.y,
-                           o.extents.z);
+    return absl::StrFormat("%s at (%.2f %.2f %.2f) size (%.2f %.2f %.2f)", sim::ClassName(o.cls), o.center.x,
+                           o.center.y, o.center.z, o.extents.x, o.extents.y, o.extents.z);
   };
   const sim::Object* o = w.Get(h);
   if (o == nullptr) return "no such object";
   std::string s = one(*o);
   if (const sim::Object* p = w.Get(o->parent)) absl::StrAppend(&s, " in ", one(*p));
   const sim::Vec3 c = w.CameraPosition();
-  absl::StrAppendFormat(&s, "; camera (%.2f %.2f %.2f) yaw %d horizon %d", c.x, c.y, c.z,
-                        w.agent().yaw, w.agent().horizon);
+  absl::StrAppendFormat(&s, "; camera (%.2f %.2f %.2f) yaw %d horizon %d", c.x, c.y, c.z, w.agent().yaw,
+                        w.agent().horizon);
   return s;
 }
 
@@ -46,8 +45,8 @@ std::string WhyNoPixels(const sim::World& w, const render::RenderScene& scene,
     for (const render::RenderInstance& r : scene.instances) {
       if (r.handle != h) continue;
       return absl::StrFormat("drawn %s(%.2f %.2f %.2f) size (%.2f %.2f %.2f) yaw %.0f",
-                             r.visible ? "" : "INVISIBLE ", r.center[0], r.center[1],
-                             r.center[2], r.extents[0], r.extents[1], r.extents[2], r.yaw_deg);
+                             r.visible ? "" : "INVISIBLE ", r.center[0], r.center[1], r.center[2],
+                             r.extents[0], r.extents[1], r.extents[2], r.yaw_deg);
     }
     return "not drawn";
   };
@@ -69,8 +68,8 @@ std::string WhyNoPixels(const sim::World& w, const render::RenderScene& scene,
 
 }  // namespace
 
-void CheckEpisode(const sim::ReplayEpisode& episode, render::Renderer& renderer,
-                  AgreementCounts* agreement, MaskReplayCounts* replay) {
+void CheckEpisode(const sim::ReplayEpisode& episode, render::Renderer& renderer, AgreementCounts* agreement,
+                  MaskReplayCounts* replay) {
   auto by_id = sim::World::Create(episode.scene);
   sim::EpisodeOptions options;
   options.expert_length = static_cast<int>(episode.expert.size());
@@ -105,9 +104,8 @@ void CheckEpisode(const sim::ReplayEpisode& episode, render::Renderer& renderer,
           } else {
             (rendered ? agreement->rendered_only : agreement->geometric_only)++;
             agreement->disagreements.push_back(absl::StrCat(
-                episode.name, " step ", i, " ", sim::ActionName(e.type), " ",
-                sim::ClassName(wi.Get(t)->cls), ": ", pixels, " px, world: ",
-                geometric ? "visible" : why, "; ", Where(wi, t)));
+                episode.name, " step ", i, " ", sim::ActionName(e.type), " ", sim::ClassName(wi.Get(t)->cls),
+                ": ", pixels, " px, world: ", geometric ? "visible" : why, "; ", Where(wi, t)));
           }
         }
       }
@@ -134,16 +132,14 @@ void CheckEpisode(const sim::ReplayEpisode& episode, render::Renderer& renderer,
     if (interaction && mask.Count() == 0) {
       const sim::ObjectHandle t = em.world().FindById(e.target_id);
       const std::string why = em.world().WhyNotVisible(t);
-      no_pixels = absl::StrCat("; world: ", why.empty() ? "visible" : why, "; ",
-                               Where(em.world(), t), "; ",
+      no_pixels = absl::StrCat("; world: ", why.empty() ? "visible" : why, "; ", Where(em.world(), t), "; ",
                                WhyNoPixels(em.world(), scene, front, t));
     }
     const sim::StepOutcome r = em.Step(m);
     if (!r.result.success) {
-      replay->failures.push_back(absl::StrCat(episode.name, " step ", i, " ",
-                                              sim::ActionName(e.type), ": ",
-                                              sim::FailureName(r.result.reason), " ",
-                                              r.result.message, no_pixels));
+      replay->failures.push_back(absl::StrCat(episode.name, " step ", i, " ", sim::ActionName(e.type), ": ",
+                                              sim::FailureName(r.result.reason), " ", r.result.message,
+                                              no_pixels));
     }
   }
   em.Step(sim::Action{sim::ActionType::kStop});
@@ -153,14 +149,13 @@ void CheckEpisode(const sim::ReplayEpisode& episode, render::Renderer& renderer,
     replay->success++;
     if (by_id_ok) replay->success_of_by_id++;
   } else {
-    replay->failures.push_back(absl::StrCat(episode.name, ": goal not met",
-                                            by_id_ok ? " (LOST: met when replayed by id)" : ""));
+    replay->failures.push_back(
+        absl::StrCat(episode.name, ": goal not met", by_id_ok ? " (LOST: met when replayed by id)" : ""));
   }
 }
 
 void CollectFeatures(const sim::ReplayEpisode& episode, render::Renderer& renderer,
-                     render::Perception& perception, int stride, int min_area,
-                     FeatureSet* out) {
+                     render::Perception& perception, int stride, int min_area, FeatureSet* out) {
   auto world = sim::World::Create(episode.scene);
   if (!world.ok()) return;
   sim::World& w = **world;

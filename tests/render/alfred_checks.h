@@ -22,8 +22,8 @@ namespace embert::render_checks {
 struct AgreementCounts {
   int interactions = 0;
   int agree = 0;
-  int rendered_only = 0;   // pixels on screen, the World says not visible
-  int geometric_only = 0;  // the World says visible, no pixels (or out of range)
+  int rendered_only = 0;                   // pixels on screen, the World says not visible
+  int geometric_only = 0;                  // the World says visible, no pixels (or out of range)
   std::vector<std::string> disagreements;  // "episode step Class: why"
   double rate() const { return interactions ? static_cast<double>(agree) / interactions : 0; }
 };
@@ -31,8 +31,8 @@ struct AgreementCounts {
 struct MaskReplayCounts {
   int episodes = 0;
   int success = 0;
-  int by_id_success = 0;  // the same experts replayed by object id (the baseline)
-  int success_of_by_id = 0;  // through masks, among the by-id successes
+  int by_id_success = 0;              // the same experts replayed by object id (the baseline)
+  int success_of_by_id = 0;           // through masks, among the by-id successes
   std::vector<std::string> failures;  // "episode step action: reason"
   double rate() const { return episodes ? static_cast<double>(success) / episodes : 0; }
   // what rendering loses: through masks vs by id, on the episodes the World replays by id
@@ -55,8 +55,7 @@ struct FeatureSet {
 // Adds the detections (area >= min_area) of panoramas rendered along the
 // expert path of `episode` (every `stride`-th step) to *out.
 void CollectFeatures(const sim::ReplayEpisode& episode, sim::render::Renderer& renderer,
-                     sim::render::Perception& perception, int stride, int min_area,
-                     FeatureSet* out);
+                     sim::render::Perception& perception, int stride, int min_area, FeatureSet* out);
 
 struct ClassifierResult {
   int train = 0, test = 0, correct = 0, classes = 0;

@@ -44,18 +44,16 @@ TEST_F(AlfredChecks, AgreementAndReplayThroughMasksOnASubset) {
     CheckEpisode(*ep, *renderer_, &agreement, &replay);
   }
   EXPECT_GT(agreement.interactions, 100);
-  std::printf("subset: agreement %d/%d, through masks %d/%d of the by-id successes\n",
-              agreement.agree, agreement.interactions, replay.success_of_by_id,
-              replay.by_id_success);
+  std::printf("subset: agreement %d/%d, through masks %d/%d of the by-id successes\n", agreement.agree,
+              agreement.interactions, replay.success_of_by_id, replay.by_id_success);
   // the target: rendered and geometric visibility agree in >= 95%
-  EXPECT_GE(agreement.rate(), 0.95)
-      << (agreement.disagreements.empty() ? "" : agreement.disagreements.front());
+  EXPECT_GE(agreement.rate(), 0.95) << (agreement.disagreements.empty() ? ""
+                                                                        : agreement.disagreements.front());
   // masks against replay by object id: held near the measured level (58/63 on
   // this subset, 92%); the 93% of trajectories is measured on all of
   // valid_seen by embert-render-checks (235/251), docs/rendering.md
   EXPECT_GT(replay.by_id_success, 30);
-  EXPECT_GE(replay.rate_of_by_id(), 0.90)
-      << (replay.failures.empty() ? "" : replay.failures.front());
+  EXPECT_GE(replay.rate_of_by_id(), 0.90) << (replay.failures.empty() ? "" : replay.failures.front());
 }
 
 TEST_F(AlfredChecks, NearestCentroidOnFeaturesFromTrainScenes) {

@@ -46,8 +46,8 @@ TEST(ClassMesh, EveryClassHasTrianglesAndDistinctColours) {
     const char* name = ClassName(static_cast<ObjectClass>(c));
     ClassMesh mesh = BuildClassMesh(name, c - 1);
     ASSERT_FALSE(mesh.parts.empty()) << name;
-    std::array<float, 6> pair = {mesh.parts[0].color[0], mesh.parts[0].color[1],
-                                 mesh.parts[0].color[2], 0, 0, 0};
+    std::array<float, 6> pair = {
+        mesh.parts[0].color[0], mesh.parts[0].color[1], mesh.parts[0].color[2], 0, 0, 0};
     for (const MeshPart& p : mesh.parts) {
       EXPECT_EQ(p.positions.size(), p.normals.size()) << name << "/" << p.name;
       EXPECT_EQ(p.indices.size() % 3, 0u);

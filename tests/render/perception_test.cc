@@ -36,9 +36,8 @@ RenderedView Synthetic(const std::vector<Rect>& rects) {
 }
 
 TEST(Perception, BoxesAreasAndLargestFirst) {
-  RenderedView v = Synthetic({{5, 10, 20, 29, 39, 200, 0, 0},
-                              {9, 100, 100, 199, 149, 0, 200, 0},
-                              {2, 250, 0, 299, 9, 0, 0, 200}});
+  RenderedView v = Synthetic(
+      {{5, 10, 20, 29, 39, 200, 0, 0}, {9, 100, 100, 199, 149, 0, 200, 0}, {2, 250, 0, 299, 9, 0, 0, 200}});
   Perception p;
   std::vector<Detection> dets;
   ASSERT_TRUE(p.Detect(v, 36, &dets).ok());
@@ -55,9 +54,8 @@ TEST(Perception, BoxesAreasAndLargestFirst) {
 
 TEST(Perception, MasksAreAlfredRunsEqualToTheFullFrameEncoder) {
   // an L shape touching the right edge, so runs continue across rows
-  RenderedView v = Synthetic({{3, 280, 5, 299, 8, 10, 10, 10},
-                              {3, 0, 6, 4, 9, 10, 10, 10},
-                              {4, 50, 50, 60, 70, 1, 2, 3}});
+  RenderedView v =
+      Synthetic({{3, 280, 5, 299, 8, 10, 10, 10}, {3, 0, 6, 4, 9, 10, 10, 10}, {4, 50, 50, 60, 70, 1, 2, 3}});
   Perception p;
   std::vector<Detection> dets;
   ASSERT_TRUE(p.Detect(v, 36, &dets).ok());
@@ -83,8 +81,8 @@ TEST(Perception, FeaturesIgnoreTheHandleAndFollowThePixels) {
   EXPECT_EQ(a[0].features, b[0].features);
   EXPECT_NE(a[0].features, c[0].features);
   // the colour histogram sums to one; box geometry is filled
-  const float hist = std::accumulate(a[0].features.begin() + kFeatHsv,
-                                     a[0].features.begin() + kFeatHsv + 96, 0.0f);
+  const float hist =
+      std::accumulate(a[0].features.begin() + kFeatHsv, a[0].features.begin() + kFeatHsv + 96, 0.0f);
   EXPECT_NEAR(hist, 1.0f, 1e-5f);
   EXPECT_NEAR(a[0].features[kFeatBox + 2], 1.0f, 1e-6f);  // a full rectangle
   for (float f : a[0].features) EXPECT_TRUE(std::isfinite(f));

@@ -67,8 +67,7 @@ void BM_Panorama(benchmark::State& state) {
   size_t i = 0, detections = 0;
   for (auto _ : state) {
     const size_t k = i++ % f.scenes.size();
-    if (!render::RenderPanorama(*f.renderer, f.perception, f.scenes[k], f.cameras[k], &pano)
-             .ok()) {
+    if (!render::RenderPanorama(*f.renderer, f.perception, f.scenes[k], f.cameras[k], &pano).ok()) {
       state.SkipWithError("render failed");
       return;
     }
@@ -119,8 +118,7 @@ void BM_PerceptionPerView(benchmark::State& state) {
         f.perception.Detect(views[i++ % views.size()], render::kMaxFrontDetections, &dets));
     n += dets.size();
   }
-  state.counters["detections/view"] =
-      static_cast<double>(n) / static_cast<double>(state.iterations());
+  state.counters["detections/view"] = static_cast<double>(n) / static_cast<double>(state.iterations());
 }
 BENCHMARK(BM_PerceptionPerView)->Unit(benchmark::kMicrosecond)->MinTime(2.0)->MeasureProcessCPUTime();
 

@@ -28,8 +28,7 @@ RenderScene Room() {
   return scene;
 }
 
-RenderInstance Make(uint32_t handle, const char* cls, Vec3f center, Vec3f extents,
-                    float yaw = 0) {
+RenderInstance Make(uint32_t handle, const char* cls, Vec3f center, Vec3f extents, float yaw = 0) {
   RenderInstance inst;
   inst.handle = handle;
   inst.class_name = cls;

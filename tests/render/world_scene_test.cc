@@ -50,9 +50,7 @@ SceneSpec Kitchen() {
   return spec;
 }
 
-int64_t Pixels(const RenderedView& v, ObjectHandle h) {
-  return MaskOfObject(v.instances, h).Count();
-}
+int64_t Pixels(const RenderedView& v, ObjectHandle h) { return MaskOfObject(v.instances, h).Count(); }
 
 TEST(WorldScene, ClosedFridgeHidesTheAppleOpeningThroughItsMaskShowsIt) {
   auto world = World::Create(Kitchen());
@@ -219,8 +217,7 @@ TEST(WorldScene, AFridgeThroughACounterEndsItAndABasinEndsAtItsRim) {
   const RenderInstance* basin = Drawn(scene, w.FindById("Container"));
   ASSERT_NE(basin, nullptr);
   EXPECT_NEAR(basin->center[1] + basin->extents[1] / 2, 0.95f, 1e-4f) << "the rim at the id";
-  EXPECT_LE(basin->center[1] - basin->extents[1] / 2 + 0.13f * basin->extents[1],
-            0.88f - 0.01f + 1e-4f)
+  EXPECT_LE(basin->center[1] - basin->extents[1] / 2 + 0.13f * basin->extents[1], 0.88f - 0.01f + 1e-4f)
       << "the floor under the fork";
   const RenderInstance* f = Drawn(scene, w.FindById("Fridge"));
   ASSERT_NE(f, nullptr);

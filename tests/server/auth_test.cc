@@ -23,9 +23,9 @@ TEST(Sha256Hex, MatchesKnownDigests) {
 }
 
 TEST(ParseTokensFile, ReadsNamesAndDigestsSkippingCommentsAndBlankLines) {
-  auto t = ParseTokensFile(absl::StrCat("# tenants\n\n  alice\t", kAliceDigest, "  # the first\nbob ",
-                                        std::string(64, 'B'), "\n"),
-                           "tokens");
+  auto t = ParseTokensFile(
+      absl::StrCat("# tenants\n\n  alice\t", kAliceDigest, "  # the first\nbob ", std::string(64, 'B'), "\n"),
+      "tokens");
   ASSERT_TRUE(t.ok()) << t.status();
   ASSERT_EQ(t->size(), 2u);
   EXPECT_EQ((*t)[0].name, "alice");

@@ -31,9 +31,9 @@ EmbertdProcess StartServer(int max_sessions) {
   EXPECT_TRUE(dir.ok()) << dir.status();
   if (!dir.ok()) std::abort();
   std::string sock = testing::FreshDir("bench_sock") + "/embertd.sock";
-  absl::StatusOr<EmbertdProcess> p = EmbertdProcess::Start(
-      {"--model-dir", *dir, "--threads", "1", "--listen", "unix:" + sock, "--log-level", "warn",
-       "--max-sessions", std::to_string(max_sessions)});
+  absl::StatusOr<EmbertdProcess> p =
+      EmbertdProcess::Start({"--model-dir", *dir, "--threads", "1", "--listen", "unix:" + sock, "--log-level",
+                             "warn", "--max-sessions", std::to_string(max_sessions)});
   EXPECT_TRUE(p.ok()) << p.status();
   if (!p.ok()) std::abort();
   return std::move(*p);
@@ -89,8 +89,7 @@ TEST(BenchServerLoad, OpenLoopOverloadCountsResourceExhausted) {
   absl::StatusOr<client::BenchServerResult> r = client::RunServerBench(o);
   ASSERT_TRUE(r.ok()) << r.status();
   EXPECT_EQ(r->refused_sessions, 3);
-  EXPECT_EQ(r->errors_by_code, (std::map<std::string, int>{{"RESOURCE_EXHAUSTED", 3}}))
-      << r->first_error;
+  EXPECT_EQ(r->errors_by_code, (std::map<std::string, int>{{"RESOURCE_EXHAUSTED", 3}})) << r->first_error;
   EXPECT_EQ(r->errors, 3);
   // the schedule has rate x duration slots and the open sessions take all of them
   EXPECT_EQ(r->issued, 60);

@@ -24,8 +24,8 @@ namespace embert::server::testing {
 
 std::string FreshDir(const std::string& name) {
   static std::atomic<int> counter{0};
-  std::string dir = absl::StrCat(::testing::TempDir(), "/embert_server_", getpid(), "_", name, "_",
-                                 counter++);
+  std::string dir =
+      absl::StrCat(::testing::TempDir(), "/embert_server_", getpid(), "_", name, "_", counter++);
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   return dir;
@@ -36,11 +36,10 @@ absl::StatusOr<std::string> RandomModelDir(const std::string& size, int seed, co
   // shared by every test process of this build tree: written once, then renamed into
   // place; the name changes when the generator's sources change
   int64_t stamp = 0;
-  for (const char* f : {"make_random_model.py", "model_folder.py", "model.py", "config.py",
-                        "safetensors_io.py"}) {
+  for (const char* f :
+       {"make_random_model.py", "model_folder.py", "model.py", "config.py", "safetensors_io.py"}) {
     std::error_code ec;
-    auto t = std::filesystem::last_write_time(
-        std::string(EMBERT_SOURCE_DIR) + "/train/embert/" + f, ec);
+    auto t = std::filesystem::last_write_time(std::string(EMBERT_SOURCE_DIR) + "/train/embert/" + f, ec);
     if (!ec) stamp ^= static_cast<int64_t>(t.time_since_epoch().count());
   }
   std::string bias_name = action_bias.empty() ? "" : "_bias_" + action_bias;
@@ -117,8 +116,8 @@ absl::StatusOr<EmbertdProcess> EmbertdProcess::Start(const std::vector<std::stri
     int status = 0;
     if (waitpid(pid, &status, WNOHANG) == pid) {
       p.pid_ = -1;
-      return absl::InternalError(absl::StrCat("embertd exited (status ", status, ") before serving: ",
-                                              p.Log()));
+      return absl::InternalError(
+          absl::StrCat("embertd exited (status ", status, ") before serving: ", p.Log()));
     }
     absl::SleepFor(absl::Milliseconds(10));
   }

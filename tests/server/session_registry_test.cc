@@ -55,9 +55,9 @@ TEST(SessionRegistryTest, SessionsBelongToTheirTenantWithinItsLimits) {
   EXPECT_EQ((*a)->tenant, "alice");
   // bob is told what he would be told for an id nobody created
   const std::string never(32, '0');
-  for (absl::Status status : std::vector<absl::Status>{r.Find((*a)->id, "bob").status(),
-                                                       r.Acquire((*a)->id, "bob").status(),
-                                                       r.Remove((*a)->id, "bob").status()}) {
+  for (absl::Status status :
+       std::vector<absl::Status>{r.Find((*a)->id, "bob").status(), r.Acquire((*a)->id, "bob").status(),
+                                 r.Remove((*a)->id, "bob").status()}) {
     EXPECT_EQ(status.code(), absl::StatusCode::kNotFound);
     std::string m(status.message());
     m.replace(m.find((*a)->id), (*a)->id.size(), never);

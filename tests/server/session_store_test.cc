@@ -34,7 +34,8 @@ std::string Dir() {
 // a model state whose step t changed one 4 KB slot, as a ring memory does
 std::string State(int t) {
   std::string s(64 * 1024, '\0');
-  for (int k = 0; k <= t; ++k) s.replace(static_cast<size_t>(k % 16) * 4096, 4096, 4096, static_cast<char>('a' + k % 26));
+  for (int k = 0; k <= t; ++k)
+    s.replace(static_cast<size_t>(k % 16) * 4096, 4096, 4096, static_cast<char>('a' + k % 26));
   return s;
 }
 
@@ -104,7 +105,8 @@ TEST(SessionStore, LogsArePatchedCompactedRemovedForGoodAndLoadedBack) {
     // a full record, and patches that together stay within another one
     const auto size = std::filesystem::file_size(dir + "/sessions/a.log");
     EXPECT_LT(size, 2 * State(0).size() + 4096 + 1024);
-    EXPECT_EQ((*store)->bytes(), static_cast<int64_t>(size + std::filesystem::file_size(dir + "/sessions/b.log")));
+    EXPECT_EQ((*store)->bytes(),
+              static_cast<int64_t>(size + std::filesystem::file_size(dir + "/sessions/b.log")));
     // a step that finishes after its session was closed does not bring the log back
     (*store)->Remove("b");
     ASSERT_TRUE((*store)->Append(Record("b", 1)).ok());

@@ -30,8 +30,7 @@ struct Recorder {
   }
 };
 
-std::unique_ptr<StepJob> Job(std::shared_ptr<SessionEntry> s, int tag,
-                             absl::BlockingCounter* done) {
+std::unique_ptr<StepJob> Job(std::shared_ptr<SessionEntry> s, int tag, absl::BlockingCounter* done) {
   auto j = std::make_unique<StepJob>();
   j->session = std::move(s);
   j->output.step = tag;  // the executor sees the tag

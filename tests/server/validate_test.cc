@@ -146,8 +146,7 @@ TEST_F(ValidateTest, ScoresFeaturesAndMasks) {
   ExpectInvalid({"panorama.views[3].detections[1].score = 1.5 is outside [0, 1]"});
   Det(3, 1)->set_score(1.0f);
   Det(1, 0)->add_features(0.5f);
-  ExpectInvalid({"panorama.views[1].detections[0].features has 9 values",
-                 "visual_feature_dim is 8"});
+  ExpectInvalid({"panorama.views[1].detections[0].features has 9 values", "visual_feature_dim is 8"});
   Det(1, 0)->mutable_features()->RemoveLast();
   Det(1, 0)->set_features(3, std::nanf(""));
   ExpectInvalid({"detections[0].features[3] = nan is not finite"});

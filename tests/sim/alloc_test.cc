@@ -41,9 +41,8 @@ TEST(AllocationTest, NavigationStepsDoNotAllocate) {
   }
   // a loop that leaves and returns to the start cell; every step succeeds
   // (failure messages are strings and may allocate)
-  const ActionType script[] = {ActionType::kRotateLeft,  ActionType::kMoveAhead,
-                               ActionType::kRotateRight, ActionType::kRotateRight,
-                               ActionType::kMoveAhead,   ActionType::kRotateLeft,
+  const ActionType script[] = {ActionType::kRotateLeft,  ActionType::kMoveAhead, ActionType::kRotateRight,
+                               ActionType::kRotateRight, ActionType::kMoveAhead, ActionType::kRotateLeft,
                                ActionType::kLookUp,      ActionType::kLookDown};
   for (ActionType t : script) ASSERT_TRUE(world.Act({t}).success);  // warm-up
   const long before = g_allocations.load();

@@ -13,8 +13,8 @@ namespace {
 using ::testing::HasSubstr;
 
 std::string MakeNpy(absl::string_view descr, absl::string_view shape, absl::string_view payload) {
-  std::string header = "{'descr': '" + std::string(descr) + "', 'fortran_order': False, 'shape': " +
-                       std::string(shape) + ", }";
+  std::string header = "{'descr': '" + std::string(descr) +
+                       "', 'fortran_order': False, 'shape': " + std::string(shape) + ", }";
   while ((10 + header.size() + 1) % 64 != 0) header += ' ';
   header += '\n';
   std::string out = "\x93NUMPY";

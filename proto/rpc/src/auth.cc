@@ -129,7 +129,8 @@ absl::StatusOr<std::string> Authenticator::Authenticate(
   const std::string digest = Sha256Hex(std::string(absl::StripAsciiWhitespace(value.substr(kScheme.size()))));
   absl::MutexLock l(&mu_);
   auto found = by_digest_.find(digest);
-  if (found == by_digest_.end()) return absl::UnauthenticatedError("the bearer token is not one this server knows");
+  if (found == by_digest_.end())
+    return absl::UnauthenticatedError("the bearer token is not one this server knows");
   return found->second;
 }
 

@@ -46,7 +46,9 @@ absl::Status WriteAll(int fd, const std::string& bytes, const std::string& path)
   while (done < bytes.size()) {
     const ssize_t n = write(fd, bytes.data() + done, bytes.size() - done);
     if (n < 0 && errno == EINTR) continue;
-    if (n < 0) return absl::InternalError(absl::StrCat("state_dir: cannot write '", path, "': ", std::strerror(errno)));
+    if (n < 0)
+      return absl::InternalError(
+          absl::StrCat("state_dir: cannot write '", path, "': ", std::strerror(errno)));
     done += static_cast<size_t>(n);
   }
   return absl::OkStatus();
@@ -84,8 +86,8 @@ std::vector<std::string> ParseFrames(const std::string& bytes, size_t* good_byte
       break;
     }
     if (length > kMaxRecordBytes || length > bytes.size() - at - kHeaderBytes) {
-      *error = absl::StrCat("a record at byte ", at, " claims ", length, " bytes, ", bytes.size() - at - kHeaderBytes,
-                            " follow");
+      *error = absl::StrCat("a record at byte ", at, " claims ", length, " bytes, ",
+                            bytes.size() - at - kHeaderBytes, " follow");
       break;
     }
     if (Crc32(bytes.data() + at + kHeaderBytes, length) != crc) {
@@ -103,7 +105,8 @@ absl::Status AppendToFile(const std::string& path, const std::string& bytes, boo
   struct stat st;
   const bool is_new = stat(path.c_str(), &st) != 0;
   const int fd = open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0600);
-  if (fd < 0) return absl::InternalError(absl::StrCat("state_dir: cannot open '", path, "': ", std::strerror(errno)));
+  if (fd < 0)
+    return absl::InternalError(absl::StrCat("state_dir: cannot open '", path, "': ", std::strerror(errno)));
   absl::Status s = WriteAll(fd, bytes, path);
   if (s.ok() && sync && fdatasync(fd) != 0) {
     s = absl::InternalError(absl::StrCat("state_dir: cannot sync '", path, "': ", std::strerror(errno)));
@@ -116,7 +119,8 @@ absl::Status AppendToFile(const std::string& path, const std::string& bytes, boo
 absl::Status ReplaceFile(const std::string& path, const std::string& bytes, bool sync) {
   const std::string tmp = path + ".tmp";
   const int fd = open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
-  if (fd < 0) return absl::InternalError(absl::StrCat("state_dir: cannot create '", tmp, "': ", std::strerror(errno)));
+  if (fd < 0)
+    return absl::InternalError(absl::StrCat("state_dir: cannot create '", tmp, "': ", std::strerror(errno)));
   absl::Status s = WriteAll(fd, bytes, tmp);
   // unsynced, the rename still replaces the file whole (ext4 and xfs flush a file renamed over another)
   if (s.ok() && sync && fdatasync(fd) != 0) {

@@ -1,9 +1,9 @@
 #include "embert/rpc/server_support.h"
 
+#include <grp.h>
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/health_check_service_interface.h>
 #include <grpcpp/security/server_credentials.h>
-#include <grp.h>
 #include <sys/random.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
@@ -163,11 +163,12 @@ absl::Status RestrictUnixSockets(const std::vector<std::string>& listen, const L
     const std::string path = UnixSocketPath(address);
     if (path.empty()) continue;
     if (gid != static_cast<gid_t>(-1) && chown(path.c_str(), static_cast<uid_t>(-1), gid) != 0) {
-      return absl::PermissionDeniedError(absl::StrCat("cannot give '", path, "' to group '",
-                                                      security.unix_socket_group, "': ", std::strerror(errno)));
+      return absl::PermissionDeniedError(absl::StrCat(
+          "cannot give '", path, "' to group '", security.unix_socket_group, "': ", std::strerror(errno)));
     }
     if (chmod(path.c_str(), 0660) != 0) {
-      return absl::PermissionDeniedError(absl::StrCat("cannot chmod 0660 '", path, "': ", std::strerror(errno)));
+      return absl::PermissionDeniedError(
+          absl::StrCat("cannot chmod 0660 '", path, "': ", std::strerror(errno)));
     }
   }
   return absl::OkStatus();
@@ -188,13 +189,15 @@ absl::StatusOr<std::vector<std::string>> BoundAddresses(const std::vector<std::s
 
 absl::Status ListenSecurity::Validate() const {
   if (tls_cert.empty() != tls_key.empty()) {
-    return absl::InvalidArgumentError(
-        tls_cert.empty() ? "tls_key is set but tls_cert is not: TLS needs both" : "tls_cert is set but tls_key is not: TLS needs both");
+    return absl::InvalidArgumentError(tls_cert.empty()
+                                          ? "tls_key is set but tls_cert is not: TLS needs both"
+                                          : "tls_cert is set but tls_key is not: TLS needs both");
   }
   if (!tls_client_ca.empty() && tls_cert.empty()) {
     return absl::InvalidArgumentError("tls_client_ca needs tls_cert and tls_key (mutual TLS is TLS first)");
   }
-  for (const auto& [key, path] : {std::pair{"tls_cert", &tls_cert}, {"tls_key", &tls_key}, {"tls_client_ca", &tls_client_ca}}) {
+  for (const auto& [key, path] :
+       {std::pair{"tls_cert", &tls_cert}, {"tls_key", &tls_key}, {"tls_client_ca", &tls_client_ca}}) {
     if (path->empty()) continue;
     if (absl::StatusOr<std::string> pem = ReadPem(key, *path); !pem.ok()) return pem.status();
   }
@@ -209,7 +212,8 @@ void EnableHealthAndReflection() {
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
 }
 
-absl::StatusOr<StartedServer> StartServer(grpc::ServerBuilder& builder, const std::vector<std::string>& listen,
+absl::StatusOr<StartedServer> StartServer(grpc::ServerBuilder& builder,
+                                          const std::vector<std::string>& listen,
                                           const ListenSecurity& security) {
   if (absl::Status s = security.Validate(); !s.ok()) return s;
   for (const std::string& address : listen) {

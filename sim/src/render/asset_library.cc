@@ -1,10 +1,10 @@
 #include "embert/sim/render/asset_library.h"
 
-#include <assimp/Exporter.hpp>
-#include <assimp/Importer.hpp>
 #include <assimp/material.h>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
+#include <assimp/Exporter.hpp>
+#include <assimp/Importer.hpp>
 
 #include <cstdlib>
 #include <filesystem>
@@ -37,17 +37,16 @@ std::unique_ptr<aiScene> ToAssimp(const ClassMesh& mesh) {
     m->mVertices = new aiVector3D[m->mNumVertices];
     m->mNormals = new aiVector3D[m->mNumVertices];
     for (unsigned v = 0; v < m->mNumVertices; ++v) {
-      m->mVertices[v] = aiVector3D(part.positions[3 * v], part.positions[3 * v + 1],
-                                   part.positions[3 * v + 2]);
-      m->mNormals[v] =
-          aiVector3D(part.normals[3 * v], part.normals[3 * v + 1], part.normals[3 * v + 2]);
+      m->mVertices[v] =
+          aiVector3D(part.positions[3 * v], part.positions[3 * v + 1], part.positions[3 * v + 2]);
+      m->mNormals[v] = aiVector3D(part.normals[3 * v], part.normals[3 * v + 1], part.normals[3 * v + 2]);
     }
     m->mNumFaces = static_cast<unsigned>(part.indices.size() / 3);
     m->mFaces = new aiFace[m->mNumFaces];
     for (unsigned f = 0; f < m->mNumFaces; ++f) {
       m->mFaces[f].mNumIndices = 3;
-      m->mFaces[f].mIndices = new unsigned[3]{part.indices[3 * f], part.indices[3 * f + 1],
-                                              part.indices[3 * f + 2]};
+      m->mFaces[f].mIndices =
+          new unsigned[3]{part.indices[3 * f], part.indices[3 * f + 1], part.indices[3 * f + 2]};
     }
     scene->mMeshes[i] = m;
     auto* mat = new aiMaterial();
@@ -66,8 +65,7 @@ std::unique_ptr<aiScene> ToAssimp(const ClassMesh& mesh) {
   return scene;
 }
 
-absl::Status ReadNode(const aiScene* scene, const aiNode* node, const std::string& path,
-                      ClassMesh* out) {
+absl::Status ReadNode(const aiScene* scene, const aiNode* node, const std::string& path, ClassMesh* out) {
   for (unsigned k = 0; k < node->mNumMeshes; ++k) {
     const aiMesh* m = scene->mMeshes[node->mMeshes[k]];
     MeshPart part;
@@ -81,8 +79,7 @@ absl::Status ReadNode(const aiScene* scene, const aiNode* node, const std::strin
     const aiMaterial* mat = scene->mMaterials[m->mMaterialIndex];
     if (mat->Get(AI_MATKEY_BASE_COLOR, color) != AI_SUCCESS &&
         mat->Get(AI_MATKEY_COLOR_DIFFUSE, color) != AI_SUCCESS) {
-      return absl::DataLossError(
-          absl::StrCat(path, ": node '", part.name, "' has no material colour"));
+      return absl::DataLossError(absl::StrCat(path, ": node '", part.name, "' has no material colour"));
     }
     part.color = {color.r, color.g, color.b};
     // the node transform is applied so the part sits where it was exported
@@ -97,8 +94,8 @@ absl::Status ReadNode(const aiScene* scene, const aiNode* node, const std::strin
     }
     for (unsigned f = 0; f < m->mNumFaces; ++f) {
       if (m->mFaces[f].mNumIndices != 3) continue;
-      part.indices.insert(part.indices.end(), {m->mFaces[f].mIndices[0], m->mFaces[f].mIndices[1],
-                                               m->mFaces[f].mIndices[2]});
+      part.indices.insert(part.indices.end(),
+                          {m->mFaces[f].mIndices[0], m->mFaces[f].mIndices[1], m->mFaces[f].mIndices[2]});
     }
     out->parts.push_back(std::move(part));
   }
@@ -118,8 +115,7 @@ absl::Status ExportClassMesh(const ClassMesh& mesh, const std::string& path) {
   std::unique_ptr<aiScene> scene = ToAssimp(mesh);
   Assimp::Exporter exporter;
   if (exporter.Export(scene.get(), "gltf2", path) != AI_SUCCESS) {
-    return absl::InternalError(
-        absl::StrCat("export ", path, " as gltf2: ", exporter.GetErrorString()));
+    return absl::InternalError(absl::StrCat("export ", path, " as gltf2: ", exporter.GetErrorString()));
   }
   return absl::OkStatus();
 }
@@ -128,8 +124,7 @@ absl::StatusOr<ClassMesh> ImportClassMesh(const std::string& path) {
   Assimp::Importer importer;
   // triangulate and validate only: no graph or mesh merging, which would
   // collapse the part nodes whose names carry the door motions
-  const aiScene* scene =
-      importer.ReadFile(path, aiProcess_Triangulate | aiProcess_ValidateDataStructure);
+  const aiScene* scene = importer.ReadFile(path, aiProcess_Triangulate | aiProcess_ValidateDataStructure);
   if (scene == nullptr || scene->mRootNode == nullptr) {
     return absl::NotFoundError(absl::StrCat("import ", path, ": ", importer.GetErrorString()));
   }
@@ -143,8 +138,7 @@ absl::StatusOr<ClassMesh> ImportClassMesh(const std::string& path) {
   return mesh;
 }
 
-absl::Status WriteAssetLibrary(const std::string& dir,
-                               const std::vector<std::string>& class_names) {
+absl::Status WriteAssetLibrary(const std::string& dir, const std::vector<std::string>& class_names) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) return absl::InternalError(absl::StrCat("create ", dir, ": ", ec.message()));
@@ -156,8 +150,7 @@ absl::Status WriteAssetLibrary(const std::string& dir,
     manifest << class_names[i] << "\n";
   }
   for (const char* piece : kShellPieces) {
-    absl::Status s =
-        ExportClassMesh(BuildShellMesh(piece), absl::StrCat(dir, "/", piece, ".gltf"));
+    absl::Status s = ExportClassMesh(BuildShellMesh(piece), absl::StrCat(dir, "/", piece, ".gltf"));
     if (!s.ok()) return s;
     manifest << piece << "\n";
   }
@@ -169,9 +162,10 @@ absl::Status WriteAssetLibrary(const std::string& dir,
 absl::StatusOr<AssetLibrary> AssetLibrary::Load(const std::string& dir) {
   std::ifstream manifest(dir + "/manifest.txt");
   if (!manifest) {
-    return absl::NotFoundError(absl::StrCat(
-        "asset dir ", dir, ": no manifest.txt (build the embert_render_assets target, or set "
-        "EMBERT_ASSET_DIR)"));
+    return absl::NotFoundError(
+        absl::StrCat("asset dir ", dir,
+                     ": no manifest.txt (build the embert_render_assets target, or set "
+                     "EMBERT_ASSET_DIR)"));
   }
   AssetLibrary lib;
   std::string name;

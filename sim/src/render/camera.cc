@@ -71,8 +71,7 @@ Mat4 RotationX(float deg) {
 
 CameraBasis BasisOf(const CameraPose& camera) {
   const float cy = std::cos(Radians(camera.yaw_deg)), sy = std::sin(Radians(camera.yaw_deg));
-  const float ch = std::cos(Radians(camera.horizon_deg)),
-              sh = std::sin(Radians(camera.horizon_deg));
+  const float ch = std::cos(Radians(camera.horizon_deg)), sh = std::sin(Radians(camera.horizon_deg));
   // positive horizon tilts the view down; yaw turns clockwise seen from above
   return {{cy, 0, -sy}, {sy * sh, ch, cy * sh}, {sy * ch, -sh, cy * ch}};
 }
@@ -119,8 +118,8 @@ Mat4 CameraToWorld(const CameraPose& camera) {
   return t;
 }
 
-std::optional<std::array<float, 2>> ProjectToPixel(const CameraPose& camera, const Vec3f& world,
-                                                   int width, int height) {
+std::optional<std::array<float, 2>> ProjectToPixel(const CameraPose& camera, const Vec3f& world, int width,
+                                                   int height) {
   const Vec3f e = ViewMatrix(camera).TransformPoint(world);
   const float depth = -e[2];
   if (depth < kNearPlane) return std::nullopt;

@@ -13,9 +13,7 @@
 namespace embert::sim::render {
 namespace {
 
-cv::Mat AsMat(Image& image) {
-  return cv::Mat(image.height, image.width, CV_8UC3, image.rgb.data());
-}
+cv::Mat AsMat(Image& image) { return cv::Mat(image.height, image.width, CV_8UC3, image.rgb.data()); }
 
 Image FromMat(const cv::Mat& m) {
   Image out;
@@ -43,8 +41,7 @@ cv::Scalar HandleColour(uint32_t h) {
 
 // text with a dark outline so it reads on any background
 void Label(cv::Mat& m, const std::string& text, cv::Point at, double scale, cv::Scalar colour) {
-  cv::putText(m, text, at, cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(0, 0, 0), 3,
-              cv::LINE_AA);
+  cv::putText(m, text, at, cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(0, 0, 0), 3, cv::LINE_AA);
   cv::putText(m, text, at, cv::FONT_HERSHEY_SIMPLEX, scale, colour, 1, cv::LINE_AA);
 }
 
@@ -77,8 +74,7 @@ Image InstanceFalseColour(const RenderedView& view) {
   return out;
 }
 
-Image DetectionOverlay(const RenderedView& view, const std::vector<Detection>& detections,
-                       int scale) {
+Image DetectionOverlay(const RenderedView& view, const std::vector<Detection>& detections, int scale) {
   Image base = ViewImage(view);
   cv::Mat big;
   cv::resize(AsMat(base), big, cv::Size(), scale, scale, cv::INTER_NEAREST);
@@ -87,17 +83,15 @@ Image DetectionOverlay(const RenderedView& view, const std::vector<Detection>& d
     const cv::Scalar colour = HandleColour(d.label_handle);
     cv::rectangle(big, cv::Point(d.box[0] * scale, d.box[1] * scale),
                   cv::Point((d.box[2] + 1) * scale - 1, (d.box[3] + 1) * scale - 1), colour, 2);
-    const std::string text = d.label_class.empty() ? absl::StrCat("#", d.label_handle)
-                                                   : d.label_class;
+    const std::string text = d.label_class.empty() ? absl::StrCat("#", d.label_handle) : d.label_class;
     const int ty = std::max(12, d.box[1] * scale + 14);
     Label(big, text, cv::Point(d.box[0] * scale + 3, ty), 0.42, colour);
   }
   return FromMat(big);
 }
 
-Image TopDownMap(const World& world, const RoomGeometry& room,
-                 const std::vector<GridCell>& reachable, const std::vector<AgentPose>& path,
-                 int ppm) {
+Image TopDownMap(const World& world, const RoomGeometry& room, const std::vector<GridCell>& reachable,
+                 const std::vector<AgentPose>& path, int ppm) {
   const float margin = 0.4f;
   const float x0 = room.min_x - margin, z0 = room.min_z - margin;
   const int w = static_cast<int>((room.max_x - room.min_x + 2 * margin) * ppm);
@@ -105,11 +99,10 @@ Image TopDownMap(const World& world, const RoomGeometry& room,
   cv::Mat m(std::max(h, 16), std::max(w, 16), CV_8UC3, cv::Scalar(40, 40, 40));
   // +x right, +z up (as ALFRED's top view)
   auto px = [&](double x, double z) {
-    return cv::Point(static_cast<int>((x - x0) * ppm),
-                     m.rows - 1 - static_cast<int>((z - z0) * ppm));
+    return cv::Point(static_cast<int>((x - x0) * ppm), m.rows - 1 - static_cast<int>((z - z0) * ppm));
   };
-  cv::rectangle(m, px(room.min_x, room.min_z), px(room.max_x, room.max_z),
-                cv::Scalar(205, 200, 190), cv::FILLED);
+  cv::rectangle(m, px(room.min_x, room.min_z), px(room.max_x, room.max_z), cv::Scalar(205, 200, 190),
+                cv::FILLED);
   const double half = kGridSize / 2;
   for (const GridCell& c : reachable) {
     const double x = c.gx * kGridSize, z = c.gz * kGridSize;
@@ -140,8 +133,8 @@ Image TopDownMap(const World& world, const RoomGeometry& room,
   }
   for (size_t i = 1; i < path.size(); ++i) {
     cv::line(m, px(path[i - 1].cell.gx * kGridSize, path[i - 1].cell.gz * kGridSize),
-             px(path[i].cell.gx * kGridSize, path[i].cell.gz * kGridSize),
-             cv::Scalar(30, 120, 255), 3, cv::LINE_AA);
+             px(path[i].cell.gx * kGridSize, path[i].cell.gz * kGridSize), cv::Scalar(30, 120, 255), 3,
+             cv::LINE_AA);
   }
   // the agent: a disc with its heading
   const AgentPose& a = world.agent();
@@ -151,8 +144,8 @@ Image TopDownMap(const World& world, const RoomGeometry& room,
   cv::arrowedLine(m, px(ax, az), px(ax + 0.35 * std::sin(t), az + 0.35 * std::cos(t)),
                   cv::Scalar(220, 30, 30), 3, cv::LINE_AA, 0, 0.35);
   if (world.held() != kNoObject) {
-    Label(m, absl::StrCat("holding ", ClassName(world.Get(world.held())->cls)),
-          cv::Point(8, 18), 0.5, cv::Scalar(255, 230, 120));
+    Label(m, absl::StrCat("holding ", ClassName(world.Get(world.held())->cls)), cv::Point(8, 18), 0.5,
+          cv::Scalar(255, 230, 120));
   }
   return FromMat(m);
 }

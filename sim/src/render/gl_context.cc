@@ -17,17 +17,28 @@ namespace {
 
 std::string EglErrorName(EGLint code) {
   switch (code) {
-    case EGL_SUCCESS: return "EGL_SUCCESS";
-    case EGL_NOT_INITIALIZED: return "EGL_NOT_INITIALIZED";
-    case EGL_BAD_ACCESS: return "EGL_BAD_ACCESS";
-    case EGL_BAD_ALLOC: return "EGL_BAD_ALLOC";
-    case EGL_BAD_ATTRIBUTE: return "EGL_BAD_ATTRIBUTE";
-    case EGL_BAD_CONFIG: return "EGL_BAD_CONFIG";
-    case EGL_BAD_CONTEXT: return "EGL_BAD_CONTEXT";
-    case EGL_BAD_DISPLAY: return "EGL_BAD_DISPLAY";
-    case EGL_BAD_MATCH: return "EGL_BAD_MATCH";
-    case EGL_BAD_PARAMETER: return "EGL_BAD_PARAMETER";
-    default: return absl::StrCat("0x", absl::Hex(code));
+    case EGL_SUCCESS:
+      return "EGL_SUCCESS";
+    case EGL_NOT_INITIALIZED:
+      return "EGL_NOT_INITIALIZED";
+    case EGL_BAD_ACCESS:
+      return "EGL_BAD_ACCESS";
+    case EGL_BAD_ALLOC:
+      return "EGL_BAD_ALLOC";
+    case EGL_BAD_ATTRIBUTE:
+      return "EGL_BAD_ATTRIBUTE";
+    case EGL_BAD_CONFIG:
+      return "EGL_BAD_CONFIG";
+    case EGL_BAD_CONTEXT:
+      return "EGL_BAD_CONTEXT";
+    case EGL_BAD_DISPLAY:
+      return "EGL_BAD_DISPLAY";
+    case EGL_BAD_MATCH:
+      return "EGL_BAD_MATCH";
+    case EGL_BAD_PARAMETER:
+      return "EGL_BAD_PARAMETER";
+    default:
+      return absl::StrCat("0x", absl::Hex(code));
   }
 }
 
@@ -47,8 +58,8 @@ absl::StatusOr<EGLContext> InitContext(EGLDisplay dpy) {
     return absl::UnavailableError(absl::StrCat("eglInitialize: ", EglErrorName(eglGetError())));
   }
   // we render to FBOs only; surfaceless displays offer pbuffer configs only
-  const EGLint config_attribs[] = {EGL_SURFACE_TYPE, EGL_PBUFFER_BIT, EGL_RENDERABLE_TYPE,
-                                   EGL_OPENGL_BIT, EGL_NONE};
+  const EGLint config_attribs[] = {EGL_SURFACE_TYPE, EGL_PBUFFER_BIT, EGL_RENDERABLE_TYPE, EGL_OPENGL_BIT,
+                                   EGL_NONE};
   EGLConfig config = nullptr;
   EGLint num_configs = 0;
   if (!eglChooseConfig(dpy, config_attribs, &config, 1, &num_configs) || num_configs < 1) {
@@ -63,15 +74,18 @@ absl::StatusOr<EGLContext> InitContext(EGLDisplay dpy) {
     eglTerminate(dpy);
     return absl::UnavailableError("eglBindAPI(EGL_OPENGL_API) failed");
   }
-  const EGLint ctx_attribs[] = {EGL_CONTEXT_MAJOR_VERSION, 3, EGL_CONTEXT_MINOR_VERSION, 3,
+  const EGLint ctx_attribs[] = {EGL_CONTEXT_MAJOR_VERSION,
+                                3,
+                                EGL_CONTEXT_MINOR_VERSION,
+                                3,
                                 EGL_CONTEXT_OPENGL_PROFILE_MASK,
-                                EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT, EGL_NONE};
+                                EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT,
+                                EGL_NONE};
   EGLContext ctx = eglCreateContext(dpy, config, EGL_NO_CONTEXT, ctx_attribs);
   if (ctx == EGL_NO_CONTEXT) {
     const EGLint err = eglGetError();
     eglTerminate(dpy);
-    return absl::UnavailableError(
-        absl::StrCat("eglCreateContext(OpenGL 3.3 core): ", EglErrorName(err)));
+    return absl::UnavailableError(absl::StrCat("eglCreateContext(OpenGL 3.3 core): ", EglErrorName(err)));
   }
   if (!eglMakeCurrent(dpy, EGL_NO_SURFACE, EGL_NO_SURFACE, ctx)) {
     const EGLint err = eglGetError();
@@ -88,8 +102,8 @@ struct Attempt {
 };
 
 absl::StatusOr<Attempt> TrySurfaceless() {
-  auto get_display = reinterpret_cast<PFNEGLGETPLATFORMDISPLAYEXTPROC>(
-      eglGetProcAddress("eglGetPlatformDisplayEXT"));
+  auto get_display =
+      reinterpret_cast<PFNEGLGETPLATFORMDISPLAYEXTPROC>(eglGetProcAddress("eglGetPlatformDisplayEXT"));
   if (get_display == nullptr) return absl::UnavailableError("no eglGetPlatformDisplayEXT");
   const char* client_ext = eglQueryString(EGL_NO_DISPLAY, EGL_EXTENSIONS);
   if (!HasExtension(client_ext, "EGL_MESA_platform_surfaceless")) {
@@ -110,12 +124,11 @@ absl::StatusOr<Attempt> TryDevice() {
   if (!HasExtension(client_ext, "EGL_EXT_platform_device")) {
     return absl::UnavailableError("EGL_EXT_platform_device not offered");
   }
-  auto query_devices =
-      reinterpret_cast<PFNEGLQUERYDEVICESEXTPROC>(eglGetProcAddress("eglQueryDevicesEXT"));
-  auto query_string = reinterpret_cast<PFNEGLQUERYDEVICESTRINGEXTPROC>(
-      eglGetProcAddress("eglQueryDeviceStringEXT"));
-  auto get_display = reinterpret_cast<PFNEGLGETPLATFORMDISPLAYEXTPROC>(
-      eglGetProcAddress("eglGetPlatformDisplayEXT"));
+  auto query_devices = reinterpret_cast<PFNEGLQUERYDEVICESEXTPROC>(eglGetProcAddress("eglQueryDevicesEXT"));
+  auto query_string =
+      reinterpret_cast<PFNEGLQUERYDEVICESTRINGEXTPROC>(eglGetProcAddress("eglQueryDeviceStringEXT"));
+  auto get_display =
+      reinterpret_cast<PFNEGLGETPLATFORMDISPLAYEXTPROC>(eglGetProcAddress("eglGetPlatformDisplayEXT"));
   if (query_devices == nullptr || query_string == nullptr || get_display == nullptr) {
     return absl::UnavailableError("device enumeration entry points missing");
   }
@@ -163,8 +176,7 @@ absl::StatusOr<std::unique_ptr<GlContext>> GlContext::Create(EglPlatform platfor
     name = "device";
     if (!attempt.ok()) failures.push_back(absl::StrCat("device: ", attempt.status().message()));
   }
-  if (!attempt.ok() &&
-      (platform == EglPlatform::kSurfaceless || platform == EglPlatform::kAuto)) {
+  if (!attempt.ok() && (platform == EglPlatform::kSurfaceless || platform == EglPlatform::kAuto)) {
     attempt = TrySurfaceless();
     name = "surfaceless";
     if (!attempt.ok()) {
@@ -172,10 +184,10 @@ absl::StatusOr<std::unique_ptr<GlContext>> GlContext::Create(EglPlatform platfor
     }
   }
   if (!attempt.ok()) {
-    return absl::UnavailableError(absl::StrCat(
-        "no headless OpenGL 3.3 context (install Mesa's libegl-mesa0 for llvmpipe, or the "
-        "NVIDIA EGL driver): ",
-        absl::StrJoin(failures, " | ")));
+    return absl::UnavailableError(
+        absl::StrCat("no headless OpenGL 3.3 context (install Mesa's libegl-mesa0 for llvmpipe, or the "
+                     "NVIDIA EGL driver): ",
+                     absl::StrJoin(failures, " | ")));
   }
   std::unique_ptr<GlContext> gl(new GlContext());
   gl->display_ = attempt->dpy;
@@ -199,8 +211,7 @@ GlContext::~GlContext() {
 absl::Status GlContext::MakeCurrent() {
   if (!eglMakeCurrent(static_cast<EGLDisplay>(display_), EGL_NO_SURFACE, EGL_NO_SURFACE,
                       static_cast<EGLContext>(context_))) {
-    return absl::InternalError(
-        absl::StrCat("eglMakeCurrent: ", EglErrorName(eglGetError())));
+    return absl::InternalError(absl::StrCat("eglMakeCurrent: ", EglErrorName(eglGetError())));
   }
   return absl::OkStatus();
 }

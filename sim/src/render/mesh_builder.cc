@@ -86,14 +86,16 @@ void AddCylinder(MeshPart* part, int axis, Vec3 base, float length, float r_bott
     }
     for (int i = 0; i < segments; ++i) {
       const uint32_t k = center + 1 + static_cast<uint32_t>(i);
-      if (end == 0) AddTriangle(part, center, k + 1, k);
-      else AddTriangle(part, center, k, k + 1);
+      if (end == 0)
+        AddTriangle(part, center, k + 1, k);
+      else
+        AddTriangle(part, center, k, k + 1);
     }
   }
 }
 
-void AddOpenCylinder(MeshPart* part, Vec3 base, float length, float r_bottom, float r_top,
-                     float t, int segments, bool floor) {
+void AddOpenCylinder(MeshPart* part, Vec3 base, float length, float r_bottom, float r_top, float t,
+                     int segments, bool floor) {
   const float two_pi = 2.0f * std::numbers::pi_v<float>;
   const float slope = (r_bottom - r_top) / length;
   auto ring = [&](float c, float s, float r, float y) {
@@ -135,8 +137,7 @@ void AddEllipsoid(MeshPart* part, Vec3 center, Vec3 radii, int stacks, int slice
     const float phi = -0.5f * pi + pi * static_cast<float>(i) / static_cast<float>(stacks);
     for (int j = 0; j <= slices; ++j) {
       const float theta = 2.0f * pi * static_cast<float>(j) / static_cast<float>(slices);
-      const Vec3 unit = {std::cos(phi) * std::cos(theta), std::sin(phi),
-                         std::cos(phi) * std::sin(theta)};
+      const Vec3 unit = {std::cos(phi) * std::cos(theta), std::sin(phi), std::cos(phi) * std::sin(theta)};
       const Vec3 p = {center[0] + radii[0] * unit[0], center[1] + radii[1] * unit[1],
                       center[2] + radii[2] * unit[2]};
       const Vec3 n = {unit[0] / radii[0], unit[1] / radii[1], unit[2] / radii[2]};
@@ -154,10 +155,10 @@ void AddEllipsoid(MeshPart* part, Vec3 center, Vec3 radii, int stacks, int slice
 }
 
 void AddHollowBox(MeshPart* part, Vec3 lo, Vec3 hi, float t, bool open_top) {
-  AddBox(part, lo, {hi[0], lo[1] + t, hi[2]});                      // bottom
-  AddBox(part, {lo[0], lo[1], lo[2]}, {lo[0] + t, hi[1], hi[2]});   // left
-  AddBox(part, {hi[0] - t, lo[1], lo[2]}, {hi[0], hi[1], hi[2]});   // right
-  AddBox(part, {lo[0], lo[1], lo[2]}, {hi[0], hi[1], lo[2] + t});   // back
+  AddBox(part, lo, {hi[0], lo[1] + t, hi[2]});                     // bottom
+  AddBox(part, {lo[0], lo[1], lo[2]}, {lo[0] + t, hi[1], hi[2]});  // left
+  AddBox(part, {hi[0] - t, lo[1], lo[2]}, {hi[0], hi[1], hi[2]});  // right
+  AddBox(part, {lo[0], lo[1], lo[2]}, {hi[0], hi[1], lo[2] + t});  // back
   if (open_top) {
     AddBox(part, {lo[0], lo[1], hi[2] - t}, {hi[0], hi[1], hi[2]});  // front
   } else {

@@ -58,8 +58,8 @@ std::vector<MaskRun> HandleRunsInBox(const InstanceMap& instances, ObjectHandle 
   return runs;
 }
 
-void Perception::ComputeFeatures(const RenderedView& view, ObjectHandle handle,
-                                 const std::array<int, 4>& box, int64_t area, float* f) {
+void Perception::ComputeFeatures(const RenderedView& view, ObjectHandle handle, const std::array<int, 4>& box,
+                                 int64_t area, float* f) {
   Scratch& s = *scratch_;
   std::fill(f, f + kVisualFeatureDim, 0.0f);
   const int bw = box[2] - box[0] + 1, bh = box[3] - box[1] + 1;
@@ -127,16 +127,14 @@ void Perception::ComputeFeatures(const RenderedView& view, ObjectHandle handle,
   f[kFeatBox + 2] = static_cast<float>(area) / static_cast<float>(bw * bh);
 }
 
-absl::Status Perception::Detect(const RenderedView& view, int max_detections,
-                                std::vector<Detection>* out) {
+absl::Status Perception::Detect(const RenderedView& view, int max_detections, std::vector<Detection>* out) {
   const size_t pixels = static_cast<size_t>(view.width) * view.height;
   if (view.width <= 0 || view.height <= 0 || view.rgb.size() != pixels * 3 ||
       view.instances.handles.size() != pixels || view.instances.width != view.width ||
       view.instances.height != view.height) {
     return absl::InvalidArgumentError(absl::StrCat(
-        "view ", view.width, "x", view.height, ": rgb has ", view.rgb.size(),
-        " bytes and instances ", view.instances.handles.size(), " entries, expected ",
-        pixels * 3, " and ", pixels));
+        "view ", view.width, "x", view.height, ": rgb has ", view.rgb.size(), " bytes and instances ",
+        view.instances.handles.size(), " entries, expected ", pixels * 3, " and ", pixels));
   }
   if (max_detections < 0) {
     return absl::InvalidArgumentError(absl::StrCat("max_detections ", max_detections, " < 0"));

@@ -7,14 +7,12 @@
 
 namespace embert::sim_worker {
 
-absl::StatusOr<std::unique_ptr<Episode>> Episode::Create(sim::ReplayEpisode task,
-                                                         EpisodeLimits limits) {
+absl::StatusOr<std::unique_ptr<Episode>> Episode::Create(sim::ReplayEpisode task, EpisodeLimits limits) {
   sim::EpisodeOptions options;
   options.max_steps = limits.max_steps;
   options.max_failures = limits.max_failures;
   options.expert_length = static_cast<int>(task.expert.size());
-  absl::StatusOr<std::unique_ptr<sim::Episode>> ep =
-      sim::Episode::Create(task.scene, task.task, options);
+  absl::StatusOr<std::unique_ptr<sim::Episode>> ep = sim::Episode::Create(task.scene, task.task, options);
   if (!ep.ok()) return ep.status();
   std::unique_ptr<Episode> e(new Episode());
   e->episode_ = std::move(*ep);
@@ -28,8 +26,8 @@ absl::StatusOr<std::unique_ptr<Episode>> Episode::Create(sim::ReplayEpisode task
 absl::StatusOr<StepOutcome> Episode::Act(sim::ActionType type, const std::string& object_id,
                                          const sim::PixelMask* mask) {
   if (done()) {
-    return absl::FailedPreconditionError(absl::StrCat(
-        "episode is done (", EndReasonName(end_), ") after ", steps(), " steps"));
+    return absl::FailedPreconditionError(
+        absl::StrCat("episode is done (", EndReasonName(end_), ") after ", steps(), " steps"));
   }
   const sim::World& world = episode_->world();
   sim::Action action;
@@ -101,10 +99,14 @@ sim::EpisodeMetrics Episode::Metrics() const { return episode_->Metrics(); }
 
 const char* EndReasonName(EndReason r) {
   switch (r) {
-    case EndReason::kStop: return "stop";
-    case EndReason::kMaxSteps: return "max_steps";
-    case EndReason::kMaxFailures: return "max_failures";
-    case EndReason::kNone: break;
+    case EndReason::kStop:
+      return "stop";
+    case EndReason::kMaxSteps:
+      return "max_steps";
+    case EndReason::kMaxFailures:
+      return "max_failures";
+    case EndReason::kNone:
+      break;
   }
   return "";
 }

@@ -41,8 +41,7 @@ struct StepOutcome {
 class Episode {
  public:
   // Builds the world; the error names what in the task was wrong.
-  static absl::StatusOr<std::unique_ptr<Episode>> Create(sim::ReplayEpisode task,
-                                                         EpisodeLimits limits);
+  static absl::StatusOr<std::unique_ptr<Episode>> Create(sim::ReplayEpisode task, EpisodeLimits limits);
 
   // Executes one step. The target is `object_id` when set (oracle/expert),
   // otherwise `mask` resolved against front_instances(). FAILED_PRECONDITION

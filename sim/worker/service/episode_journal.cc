@@ -12,22 +12,28 @@
 namespace embert::sim_worker {
 namespace {
 
-std::string Frame(const state::v1::EpisodeRecord& record) { return rpc::FrameRecord(record.SerializeAsString()); }
+std::string Frame(const state::v1::EpisodeRecord& record) {
+  return rpc::FrameRecord(record.SerializeAsString());
+}
 
 }  // namespace
 
-absl::StatusOr<std::unique_ptr<EpisodeJournal>> EpisodeJournal::Open(const std::string& state_dir, bool sync) {
+absl::StatusOr<std::unique_ptr<EpisodeJournal>> EpisodeJournal::Open(const std::string& state_dir,
+                                                                     bool sync) {
   const std::string dir = state_dir + "/episodes";
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) return absl::UnavailableError(absl::StrCat("state_dir: cannot create '", dir, "': ", ec.message()));
   if (access(dir.c_str(), W_OK | X_OK) != 0) {
-    return absl::UnavailableError(absl::StrCat("state_dir: cannot write to '", dir, "': ", std::strerror(errno)));
+    return absl::UnavailableError(
+        absl::StrCat("state_dir: cannot write to '", dir, "': ", std::strerror(errno)));
   }
   return std::unique_ptr<EpisodeJournal>(new EpisodeJournal(dir, sync));
 }
 
-std::string EpisodeJournal::PathOf(const std::string& id) const { return absl::StrCat(dir_, "/", id, ".log"); }
+std::string EpisodeJournal::PathOf(const std::string& id) const {
+  return absl::StrCat(dir_, "/", id, ".log");
+}
 
 absl::Status EpisodeJournal::Start(const state::v1::EpisodeStart& start) {
   state::v1::EpisodeRecord r;

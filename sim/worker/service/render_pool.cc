@@ -7,11 +7,10 @@
 
 namespace embert::sim_worker {
 
-absl::StatusOr<std::unique_ptr<RenderPool>> RenderPool::Start(
-    int threads, const sim::render::RendererOptions& options) {
+absl::StatusOr<std::unique_ptr<RenderPool>> RenderPool::Start(int threads,
+                                                              const sim::render::RendererOptions& options) {
   if (threads < 1 || threads > 64) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("render_threads = ", threads, " is outside [1, 64]"));
+    return absl::InvalidArgumentError(absl::StrCat("render_threads = ", threads, " is outside [1, 64]"));
   }
   std::unique_ptr<RenderPool> pool(new RenderPool());
   std::vector<absl::Status> started(static_cast<size_t>(threads));
@@ -42,9 +41,9 @@ absl::StatusOr<std::unique_ptr<RenderPool>> RenderPool::Start(
   for (int i = 0; i < threads; ++i) {
     if (!started[static_cast<size_t>(i)].ok()) {
       pool->Stop();
-      return absl::Status(started[static_cast<size_t>(i)].code(),
-                          absl::StrCat("render thread ", i, ": ",
-                                       std::string(started[static_cast<size_t>(i)].message())));
+      return absl::Status(
+          started[static_cast<size_t>(i)].code(),
+          absl::StrCat("render thread ", i, ": ", std::string(started[static_cast<size_t>(i)].message())));
     }
   }
   const auto& ctx = pool->slots_[0]->renderer->context();

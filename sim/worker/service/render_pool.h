@@ -24,8 +24,8 @@ namespace embert::sim_worker {
 struct RenderSlot {
   std::unique_ptr<sim::render::Renderer> renderer;
   std::unique_ptr<sim::render::Perception> perception;
-  sim::render::RenderScene scene;    // reused per observation
-  sim::render::Panorama panorama;    // reused per observation
+  sim::render::RenderScene scene;  // reused per observation
+  sim::render::Panorama panorama;  // reused per observation
   int index = 0;
 };
 
@@ -36,8 +36,8 @@ class RenderPool {
 
   // Starts `threads` threads, each creating its renderer on itself; fails
   // (with the renderer's error: no EGL platform, missing assets) if any does.
-  static absl::StatusOr<std::unique_ptr<RenderPool>> Start(
-      int threads, const sim::render::RendererOptions& options);
+  static absl::StatusOr<std::unique_ptr<RenderPool>> Start(int threads,
+                                                           const sim::render::RendererOptions& options);
   ~RenderPool();  // Stop()
 
   // Queues `job`; it runs on the next free render thread. After Stop() the

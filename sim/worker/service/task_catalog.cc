@@ -20,14 +20,12 @@ struct Annotation {
 };
 
 // turk_annotations.anns[*]: task_desc and high_descs (the importer keeps only the first)
-absl::StatusOr<std::vector<Annotation>> ReadAnnotations(const std::string& text,
-                                                        const std::string& path) {
+absl::StatusOr<std::vector<Annotation>> ReadAnnotations(const std::string& text, const std::string& path) {
   nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
   if (j.is_discarded()) return absl::InvalidArgumentError(absl::StrCat(path, ": not JSON"));
   std::vector<Annotation> out;
   auto anns = j.find("turk_annotations");
-  if (anns == j.end() || !anns->is_object() || !anns->contains("anns") ||
-      !(*anns)["anns"].is_array()) {
+  if (anns == j.end() || !anns->is_object() || !anns->contains("anns") || !(*anns)["anns"].is_array()) {
     return absl::InvalidArgumentError(absl::StrCat(path, ": turk_annotations.anns is missing"));
   }
   for (const auto& a : (*anns)["anns"]) {
@@ -149,9 +147,8 @@ absl::StatusOr<sim::ReplayEpisode> TaskCatalog::Load(const std::string& ref, uin
   auto anns = ReadAnnotations(*text, (*s)->source->path(it->second));
   if (!anns.ok()) return anns.status();
   if (annotation >= anns->size()) {
-    return absl::InvalidArgumentError(absl::StrCat("annotation = ", annotation,
-                                                   " is outside [0, ", anns->size(), ") for ",
-                                                   ref));
+    return absl::InvalidArgumentError(
+        absl::StrCat("annotation = ", annotation, " is outside [0, ", anns->size(), ") for ", ref));
   }
   const Annotation& a = (*anns)[annotation];
   if (!a.goal.empty()) episode->goal = a.goal;
@@ -179,8 +176,8 @@ absl::StatusOr<sim::ReplayEpisode> TaskCatalog::LoadGenerated(const std::string&
   auto task = sim::procgen::GenerateTaskFromSpec(*s, seed, type ? &*type : nullptr);
   if (!task.ok()) return task.status();
   if (annotation >= task->annotations.size()) {
-    return absl::InvalidArgumentError(absl::StrCat("annotation = ", annotation, " is outside [0, ",
-                                                   task->annotations.size(), ")"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("annotation = ", annotation, " is outside [0, ", task->annotations.size(), ")"));
   }
   sim::ReplayEpisode episode = sim::procgen::ToReplayEpisode(*task);
   const auto& a = task->annotations[annotation];

@@ -20,14 +20,14 @@ namespace embert::sim_worker {
 
 // One listed task.
 struct TaskListing {
-  std::string ref;        // "<split>/<task>/<trial>"; "" for generated tasks
+  std::string ref;              // "<split>/<task>/<trial>"; "" for generated tasks
   std::string generated_split;  // generated tasks: split and seed
   uint64_t generated_seed = 0;
   std::string task_type;  // ALFRED name
   std::string scene;      // "FloorPlanN"
   int num_annotations = 0;
   int expert_steps = 0;
-  std::string goal;       // annotation 0
+  std::string goal;  // annotation 0
 };
 
 class TaskCatalog {
@@ -63,7 +63,7 @@ class TaskCatalog {
  private:
   struct Split {
     std::unique_ptr<sim::AlfredSource> source;
-    std::map<std::string, int> index;  // "<task>/<trial>" -> source index
+    std::map<std::string, int> index;   // "<task>/<trial>" -> source index
     std::vector<TaskListing> listings;  // filled on the first List()
   };
   absl::StatusOr<Split*> GetSplit(const std::string& split);

@@ -24,17 +24,17 @@
 namespace embert::client {
 
 struct BenchServerOptions {
-  std::string server;  // unix:/path or host:port
-  int sessions = 8;    // sessions, one client thread and connection each
-  int steps = 20;      // timed steps per session; ignored when duration_s > 0
+  std::string server;     // unix:/path or host:port
+  int sessions = 8;       // sessions, one client thread and connection each
+  int steps = 20;         // timed steps per session; ignored when duration_s > 0
   double duration_s = 0;  // > 0: run the timed steps for this long instead of `steps`
   double rate = 0;        // > 0: open loop, this many timed steps per second in total
   int concurrency = 0;    // > 0: at most this many Step calls in flight; sessions take turns
-  int warmup = 1;      // untimed steps per session first (the language pass runs on step 0)
+  int warmup = 1;         // untimed steps per session first (the language pass runs on step 0)
   uint64_t seed = 1;
-  bool full = false;   // every view full of detections instead of a random count
+  bool full = false;           // every view full of detections instead of a random count
   bool keep_sessions = false;  // leave the sessions open (capacity measurements)
-  pid_t rss_pid = 0;   // > 0: sample this process's VmRSS (the server's, on this machine)
+  pid_t rss_pid = 0;           // > 0: sample this process's VmRSS (the server's, on this machine)
   int connect_timeout_s = 10;
 
   // InvalidArgument naming the field and the value when one is out of range.
@@ -52,8 +52,8 @@ struct RssSample {
 struct BenchServerResult {
   int sessions = 0;
   int refused_sessions = 0;  // CreateSession failed (e.g. RESOURCE_EXHAUSTED at max_sessions)
-  int steps = 0;   // timed steps that succeeded
-  int errors = 0;  // failed calls of any kind (CreateSession, Step, CloseSession)
+  int steps = 0;             // timed steps that succeeded
+  int errors = 0;            // failed calls of any kind (CreateSession, Step, CloseSession)
   std::map<std::string, int> errors_by_code;  // gRPC code name ("RESOURCE_EXHAUSTED") -> calls
   std::string first_error;
   double wall_s = 0;
@@ -69,9 +69,9 @@ struct BenchServerResult {
   double achieved_rate = 0;
   int late = 0;
   // from GetStats after the run (the server's windows include earlier calls)
-  double server_model_p50_ms = 0;  // time inside Model::Step/StepBatch per batch
-  double server_step_p50_ms = 0;   // arrival to response inside the server
-  double mean_batch = 0;           // network steps per model call
+  double server_model_p50_ms = 0;     // time inside Model::Step/StepBatch per batch
+  double server_step_p50_ms = 0;      // arrival to response inside the server
+  double mean_batch = 0;              // network steps per model call
   uint64_t server_session_bytes = 0;  // memory the server's open sessions hold after the run
   std::vector<RssSample> rss;         // empty unless rss_pid was given
 };

@@ -81,7 +81,7 @@ class SessionStore {
     int records ABSL_GUARDED_BY(mu) = 0;
     int64_t bytes ABSL_GUARDED_BY(mu) = 0;
     int64_t patch_bytes ABSL_GUARDED_BY(mu) = 0;  // written as patches since the full record
-    std::string base ABSL_GUARDED_BY(mu);          // the model state the log holds now
+    std::string base ABSL_GUARDED_BY(mu);         // the model state the log holds now
   };
 
   SessionStore(std::string dir, Durability durability) : dir_(std::move(dir)), durability_(durability) {}

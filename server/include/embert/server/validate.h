@@ -27,8 +27,7 @@ absl::Status ValidateSessionId(const std::string& id);
 // Goal and instruction counts and lengths, the options' idle timeout, the
 // policy name and option keys and values (1 to kMaxPolicyOptionBytes
 // printable ASCII bytes), the request size.
-absl::Status ValidateCreateSession(const v1::CreateSessionRequest& request,
-                                   const ServerConfig& config);
+absl::Status ValidateCreateSession(const v1::CreateSessionRequest& request, const ServerConfig& config);
 
 // Four views in order, detections per view, feature length, features finite
 // with |f| <= kMaxFeatureMagnitude, boxes finite, ordered and inside the

@@ -75,7 +75,8 @@ struct ListenSecurity {
 // TCP ports are bound without SO_REUSEPORT, so a port another server holds is
 // refused too. UNAVAILABLE naming the address when one does not bind or is
 // held (nothing keeps serving).
-absl::StatusOr<StartedServer> StartServer(grpc::ServerBuilder& builder, const std::vector<std::string>& listen,
+absl::StatusOr<StartedServer> StartServer(grpc::ServerBuilder& builder,
+                                          const std::vector<std::string>& listen,
                                           const ListenSecurity& security = {});
 
 // Calls `tick` every `period` on a thread of its own until Stop() (the idle

@@ -26,8 +26,7 @@ absl::StatusOr<ClassMesh> ImportClassMesh(const std::string& path);
 
 // Generates the meshes of `class_names` (index = colour index) plus the room
 // shell pieces into `dir`, with its manifest.
-absl::Status WriteAssetLibrary(const std::string& dir,
-                               const std::vector<std::string>& class_names);
+absl::Status WriteAssetLibrary(const std::string& dir, const std::vector<std::string>& class_names);
 
 // Every class mesh of an asset directory, by class name (shell pieces too).
 class AssetLibrary {

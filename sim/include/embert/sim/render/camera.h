@@ -45,8 +45,7 @@ Mat4 CameraToWorld(const CameraPose& camera);
 // Continuous pixel coordinates (column, row) of a world point; nullopt when it
 // is behind the near plane.
 std::optional<std::array<float, 2>> ProjectToPixel(const CameraPose& camera, const Vec3f& world,
-                                                   int width = kFrameWidth,
-                                                   int height = kFrameHeight);
+                                                   int width = kFrameWidth, int height = kFrameHeight);
 
 // The model matrix of an instance's unit cube (without door motion).
 Mat4 InstanceMatrix(const RenderInstance& instance, const CameraPose& camera);

@@ -26,9 +26,9 @@ enum class PartMotion {
 struct MeshPart {
   std::string name;  // node name; its prefix gives the motion
   PartMotion motion = PartMotion::kFixed;
-  std::vector<float> positions;  // [n, 3]
-  std::vector<float> normals;    // [n, 3], unit length
-  std::vector<uint32_t> indices;  // [t, 3] triangles
+  std::vector<float> positions;            // [n, 3]
+  std::vector<float> normals;              // [n, 3], unit length
+  std::vector<uint32_t> indices;           // [t, 3] triangles
   std::array<float, 3> color = {1, 1, 1};  // linear rgb in [0, 1]
 };
 

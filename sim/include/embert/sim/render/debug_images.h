@@ -28,13 +28,11 @@ Image ViewImage(const RenderedView& view);
 Image InstanceFalseColour(const RenderedView& view);
 // The view, scaled by `scale`, with each detection's box and its label class
 // (a debug label, never a model input).
-Image DetectionOverlay(const RenderedView& view, const std::vector<Detection>& detections,
-                       int scale = 2);
+Image DetectionOverlay(const RenderedView& view, const std::vector<Detection>& detections, int scale = 2);
 // The room seen from above: walls, reachable cells, object footprints with
 // class names, the agent and its path (`path` in visiting order).
-Image TopDownMap(const World& world, const RoomGeometry& room,
-                 const std::vector<GridCell>& reachable, const std::vector<AgentPose>& path,
-                 int pixels_per_metre = 120);
+Image TopDownMap(const World& world, const RoomGeometry& room, const std::vector<GridCell>& reachable,
+                 const std::vector<AgentPose>& path, int pixels_per_metre = 120);
 // Images side by side with a gap.
 Image HorizontalStrip(const std::vector<Image>& images, int gap = 4);
 

@@ -16,8 +16,8 @@ namespace embert::sim::render {
 
 inline constexpr int kPanoramaViews = 4;
 inline constexpr float kViewYawOffsetsDeg[kPanoramaViews] = {0, 90, 180, 270};
-inline constexpr int kViewMaxDetections[kPanoramaViews] = {
-    kMaxFrontDetections, kMaxSideDetections, kMaxSideDetections, kMaxSideDetections};
+inline constexpr int kViewMaxDetections[kPanoramaViews] = {kMaxFrontDetections, kMaxSideDetections,
+                                                           kMaxSideDetections, kMaxSideDetections};
 
 struct PanoramaView {
   float yaw_offset_deg = 0;

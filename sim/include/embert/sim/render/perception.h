@@ -35,8 +35,8 @@ inline constexpr int kMaxFrontDetections = 36;
 inline constexpr int kMaxSideDetections = 18;
 
 // Offsets of the feature blocks (see the layout above).
-inline constexpr int kFeatHsv = 0, kFeatHog = 96, kFeatHu = 224, kFeatColorStats = 231,
-                     kFeatOccupancy = 237, kFeatBox = 253;
+inline constexpr int kFeatHsv = 0, kFeatHog = 96, kFeatHu = 224, kFeatColorStats = 231, kFeatOccupancy = 237,
+                     kFeatBox = 253;
 
 struct Detection {
   std::array<int, 4> box = {0, 0, 0, 0};  // x1, y1, x2, y2 in pixels, inclusive
@@ -66,8 +66,8 @@ class Perception {
   absl::Status Detect(const RenderedView& view, int max_detections, std::vector<Detection>* out);
 
   // The feature vector of the pixels of `handle` inside `box` (exposed for tests).
-  void ComputeFeatures(const RenderedView& view, ObjectHandle handle,
-                       const std::array<int, 4>& box, int64_t area, float* features);
+  void ComputeFeatures(const RenderedView& view, ObjectHandle handle, const std::array<int, 4>& box,
+                       int64_t area, float* features);
 
   struct Scratch;
 

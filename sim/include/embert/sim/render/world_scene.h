@@ -20,8 +20,8 @@ namespace embert::sim::render {
 // openable receptacle faces (towards the nearest reachable cell, so its door
 // opens into the room).
 struct RoomGeometry {
-  std::vector<RenderInstance> shell;               // handle 0: never detected
-  std::unordered_map<ObjectHandle, float> facing;  // yaw in degrees, multiples of 90
+  std::vector<RenderInstance> shell;                 // handle 0: never detected
+  std::unordered_map<ObjectHandle, float> facing;    // yaw in degrees, multiples of 90
   float min_x = 0, max_x = 0, min_z = 0, max_z = 0;  // the walls' inner faces
 };
 
@@ -39,9 +39,8 @@ CameraPose CameraOf(const World& world);
 
 // Renders the front view of `world` into *front and executes `type` with
 // `mask` resolved against that view's instance buffer (DESIGN §4 IoU rule).
-absl::StatusOr<ActionResult> ActWithMask(World& world, const RoomGeometry& room,
-                                         Renderer& renderer, ActionType type,
-                                         const PixelMask& mask, RenderedView* front);
+absl::StatusOr<ActionResult> ActWithMask(World& world, const RoomGeometry& room, Renderer& renderer,
+                                         ActionType type, const PixelMask& mask, RenderedView* front);
 
 }  // namespace embert::sim::render
 
