@@ -172,6 +172,20 @@ void Model::Impl::Release(std::unique_ptr<Workspace> ws) {
   pool.push_back(std::move(ws));
 }
 
+void Model::ReleaseScratch() const {
+  std::vector<std::unique_ptr<Workspace>> freed;
+  {
+    absl::MutexLock lock(&impl_->mu);
+    freed.swap(impl_->pool);
+  }
+  // freed here, outside the lock
+}
+
+int Model::scratch_buffers() const {
+  absl::MutexLock lock(&impl_->mu);
+  return static_cast<int>(impl_->pool.size());
+}
+
 absl::StatusOr<Session> Model::NewSession(const std::string& goal,
                                           const std::vector<std::string>& instructions) const {
   if (instructions.empty())

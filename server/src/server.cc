@@ -14,9 +14,13 @@ namespace {
 
 // glibc keeps what closed sessions freed in its arenas (a 256-session soak held
 // 205 MB after every session closed, 46 MB after malloc_trim; docs/benchmarks.md,
-// Soak): hand it back to the system on the tick after the session count fell
-void ReturnFreedMemory(int open_sessions, int* last_open) {
-  if (open_sessions < *last_open) malloc_trim(0);
+// Soak): hand it back to the system on the tick after the session count fell,
+// and with the last session the model's step buffers too
+void ReturnFreedMemory(const model::Model& model, int open_sessions, int* last_open) {
+  if (open_sessions < *last_open) {
+    if (open_sessions == 0) model.ReleaseScratch();
+    malloc_trim(0);
+  }
   *last_open = open_sessions;
 }
 
@@ -59,9 +63,9 @@ absl::StatusOr<std::unique_ptr<EmbertServer>> EmbertServer::Start(const ServerCo
   // idle sessions are dropped within a quarter of a second of their deadline
   EmbertServer* raw = server.get();
   server->reaper_ =
-      std::make_unique<rpc::PeriodicThread>(absl::Milliseconds(250), [raw, last_open = 0]() mutable {
+      std::make_unique<rpc::PeriodicThread>(absl::Milliseconds(250), [raw, &model, last_open = 0]() mutable {
         raw->service_->ExpireIdleSessions();
-        ReturnFreedMemory(raw->service_->registry().size(), &last_open);
+        ReturnFreedMemory(model, raw->service_->registry().size(), &last_open);
       });
   if (!config.state_dir.empty() && config.durability == "interval") {
     server->syncer_ = std::make_unique<rpc::PeriodicThread>(absl::Milliseconds(config.durability_interval_ms),

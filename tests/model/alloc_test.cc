@@ -188,6 +188,46 @@ TEST(StepAllocationTest, Int8NoHeapAllocationAfterWarmUpTwoThreads) {
   CheckNoAllocation(2, "EMBERT_PARITY_INT8_DIR", WeightMode::kInt8);
 }
 
+// the server frees the step buffers when its last session closes: the next step
+// builds them again and computes the same thing
+TEST(StepAllocationTest, ReleaseScratchFreesTheBuffersAndTheNextStepIsTheSame) {
+  const char* dir = std::getenv("EMBERT_PARITY_DIR");
+  ASSERT_NE(dir, nullptr) << "EMBERT_PARITY_DIR is not set";
+  SetModelThreads(1);
+  auto m = Model::Load(std::string(dir) + "/model");
+  ASSERT_TRUE(m.ok()) << m.status();
+  auto episode = SafetensorsFile::Open(std::string(dir) + "/episode.safetensors");
+  ASSERT_TRUE(episode.ok()) << episode.status();
+  const Model& model = **m;
+  const auto& meta = (*episode)->metadata();
+  std::vector<std::string> instructions;
+  for (const auto& s : nlohmann::json::parse(meta.at("instructions"))) instructions.push_back(s);
+  Inputs first, second;
+  EpisodeInputs(**episode, model.config(), 0, &first);
+  EpisodeInputs(**episode, model.config(), 1, &second);
+  auto a = model.NewSession(meta.at("goal"), instructions);
+  auto b = model.NewSession(meta.at("goal"), instructions);
+  ASSERT_TRUE(a.ok() && b.ok());
+  StepOutput out_a, out_b;
+  ASSERT_TRUE(model.Step(*a, first.in, &out_a).ok());
+  ASSERT_TRUE(model.Step(*b, first.in, &out_b).ok());
+  ASSERT_TRUE(model.Step(*a, second.in, &out_a).ok());
+  EXPECT_EQ(model.scratch_buffers(), 1);
+
+  model.ReleaseScratch();
+  EXPECT_EQ(model.scratch_buffers(), 0);
+  g_allocations = 0;
+  g_counting = true;
+  const bool ok = model.Step(*b, second.in, &out_b).ok();
+  g_counting = false;
+  ASSERT_TRUE(ok);
+  EXPECT_GT(g_allocations.load(), 0) << "the step should have built its buffers again";
+  EXPECT_EQ(model.scratch_buffers(), 1);
+  EXPECT_EQ(out_a.action_logits, out_b.action_logits);
+  EXPECT_EQ(out_a.object_logits, out_b.object_logits);
+  EXPECT_EQ(out_a.state, out_b.state);
+}
+
 TEST(StepAllocationTest, CounterSeesAllocations) {
   g_allocations = 0;
   g_counting = true;

@@ -197,6 +197,14 @@ class Model {
   // there by itself. Not a step. INVALID_ARGUMENT if out of range.
   absl::Status SetInstruction(Session& session, int index) const;
 
+  // Frees the step buffers kept for reuse between steps (a few MB per
+  // concurrent batch); the next step allocates them again. For a server with
+  // nothing left to step, so that its memory goes back to the start level.
+  // Safe to call while other threads step.
+  void ReleaseScratch() const;
+  // How many step buffers are kept for reuse (one per batch that ran at once).
+  int scratch_buffers() const;
+
  private:
   Model();
   struct Impl;
