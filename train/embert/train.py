@@ -18,15 +18,16 @@ import json
 import math
 import os
 import random
+import tempfile
 import time
 
 import torch
 from torch.nn import functional as F
 
-from . import tags
+from . import distributed, tags
 from . import vocab as vocab_mod
 from .config import ModelConfig
-from .data import Dataset
+from .data import SEGMENT, Dataset
 from .model import EmBERT, init_weights
 from .model_folder import load_folder, write_folder
 from .tokenizer import Tokenizer
@@ -328,10 +329,15 @@ def drop_previous_actions(seg, p, num_actions):
     return dict(seg, prev_action=torch.where(drop, torch.full_like(prev, num_actions), prev))
 
 
-def _ce(logits, target, weight=None):
+def _ce(logits, target, weight=None, total=None):
+    """Cross-entropy over the targets >= 0: their mean, or with `total` their sum / total (the
+    share of a mean over several ranks' steps; segment_totals)."""
     keep = target >= 0
     if not bool(keep.any()):
         return logits[keep].sum(), 0      # an empty sum: 0, in the graph
+    if total is not None:
+        ce = F.cross_entropy(logits[keep], target[keep], weight=weight, reduction="sum") / total
+        return ce, int(keep.sum())
     return F.cross_entropy(logits[keep], target[keep], weight=weight), int(keep.sum())
 
 
@@ -376,37 +382,82 @@ class NavDirectionHead(torch.nn.Module):
 
 
 def segment_losses(m, seg, out, obj_states, nav=True, action_weight=None, nav_direction=None,
-                   cls_attention=0.0):
+                   cls_attention=0.0, totals=None):
     """The losses of one segment by name. action_weight: per-action weights of L_A
     (action_class_weights), on the logits' device; None for plain cross-entropy. nav_direction:
     (NavDirectionHead, weight, "decoded", "state" or "cls": its input) for the weighted auxiliary term
     "navdir", or None. cls_attention: the weight of "clsatt", the mean over the steps with a
     navigation target of -log(the last layer's CLS attention on its row), which needs the
-    outputs of segment_forward(..., target_attention=True)."""
+    outputs of segment_forward(..., target_attention=True). totals: None (each term a mean over
+    this segment's steps), or per term the divisor of its sum (segment_totals: the term's share
+    of the mean over every rank's segment)."""
     c = m.c
+    t = totals or {}
     vrows = seg["valid"].nonzero().squeeze(1)
     L = {}
     if cls_attention > 0:
         has = nav_target_columns(seg) >= 0
         mass = out["cls_target_attention"][has]
-        L["clsatt"] = cls_attention * (-mass.clamp_min(1e-6).log().mean() if bool(has.any()) else mass.sum())
+        if totals is None or not bool(has.any()):
+            L["clsatt"] = cls_attention * (-mass.clamp_min(1e-6).log().mean() if bool(has.any()) else mass.sum())
+        else:
+            L["clsatt"] = cls_attention * (-mass.clamp_min(1e-6).log().sum() / t["clsatt"])
     if nav_direction is not None:
         head, weight, source = nav_direction
-        ce, _ = _ce(head(out[source]), nav_directions(seg, c))
+        ce, _ = _ce(head(out[source]), nav_directions(seg, c), total=t.get("navdir"))
         L["navdir"] = weight * ce
-    L["action"], _ = _ce(out["action_logits"], seg["action"][vrows], action_weight)
-    L["object"], _ = _ce(out["object_logits"][:, :c.objects_per_view[0]], seg["object"][vrows])
-    L["instr"] = F.binary_cross_entropy_with_logits(out["next_instruction_logit"], seg["instr_end"][vrows])
+    L["action"], _ = _ce(out["action_logits"], seg["action"][vrows], action_weight, t.get("action"))
+    L["object"], _ = _ce(out["object_logits"][:, :c.objects_per_view[0]], seg["object"][vrows],
+                         total=t.get("object"))
+    logit, end = out["next_instruction_logit"], seg["instr_end"][vrows]
+    if totals is None:
+        L["instr"] = F.binary_cross_entropy_with_logits(logit, end)
+    else:
+        L["instr"] = F.binary_cross_entropy_with_logits(logit, end, reduction="sum") / t["instr"]
     if nav:
-        L["nav"], _ = _ce(out["object_logits"], seg["nav"][vrows])
+        L["nav"], _ = _ce(out["object_logits"], seg["nav"][vrows], total=t.get("nav"))
     if c.has_receptacle_scorer:
-        L["recp"], _ = _ce(out["receptacle_logits"], seg["receptacle"][vrows])
+        L["recp"], _ = _ce(out["receptacle_logits"], seg["receptacle"][vrows], total=t.get("recp"))
     if c.num_object_classes > 0:
         cls = seg["cls"]
         real = cls >= 0
         logits = m.embert.visual_cls(obj_states[real])
-        L["vrc"], _ = _ce(logits, cls[real])
+        L["vrc"], _ = _ce(logits, cls[real], total=t.get("vrc"))
     return L
+
+
+def loss_terms(c, nav=True, nav_direction=None, cls_attention=0.0):
+    """The names of segment_losses' terms, in its order."""
+    names = (["clsatt"] if cls_attention > 0 else []) + (["navdir"] if nav_direction is not None else [])
+    names += ["action", "object", "instr"] + (["nav"] if nav else [])
+    return names + (["recp"] if c.has_receptacle_scorer else []) + (["vrc"] if c.num_object_classes > 0 else [])
+
+
+def segment_counts(c, seg, names, action_weight=None):
+    """Per loss term (names: loss_terms), what its mean divides by over this segment: its steps
+    with a target (for a weighted L_A, their weights' sum; for "vrc", the real detections). None
+    (no segment on this rank) counts 0 everywhere."""
+    if seg is None:
+        return [0.0] * len(names)
+    vrows = seg["valid"].nonzero().squeeze(1)
+    action = seg["action"][vrows]
+
+    def targets(key):
+        return seg[key][vrows] >= 0
+
+    n = {"clsatt": lambda: nav_target_columns(seg) >= 0, "navdir": lambda: nav_directions(seg, c) >= 0,
+         "action": lambda: action >= 0 if action_weight is None else action_weight[action[action >= 0]],
+         "object": lambda: targets("object"), "instr": lambda: seg["valid"],
+         "nav": lambda: targets("nav"), "recp": lambda: targets("receptacle"), "vrc": lambda: seg["cls"] >= 0}
+    return [float(n[k]().sum()) for k in names]
+
+
+def segment_totals(world, counts, names):
+    """The divisors that make DistributedDataParallel's mean over the ranks of each rank's
+    sum / divisor equal one process's mean over the whole segment: the count over every rank /
+    the world size (1 where no rank has a target: the term is an empty sum then)."""
+    total = world.sum(counts)
+    return {k: (n if n > 0 else 1.0) / world.size for k, n in zip(names, total)}
 
 
 def zero_memory(m, B):
@@ -559,6 +610,149 @@ def build(args, data):
     return vocab, c
 
 
+class SegmentStep(torch.nn.Module):
+    """One training segment (segment_forward and segment_losses) as a module, so that
+    DistributedDataParallel can wrap it; it holds the model and the auxiliary direction head,
+    whose gradients are then averaged over the ranks."""
+
+    def __init__(self, m, cls_id, args, action_weight, nav_direction):
+        super().__init__()
+        self.m, self.cls_id, self.args, self.action_weight = m, cls_id, args, action_weight
+        self.head = nav_direction[0] if nav_direction else None
+        self.nav_direction = nav_direction
+
+    def forward(self, seg, mem, totals=None):
+        """(losses by name, the next memory, their sum). seg None, a step in which this rank has
+        no segment: no losses and a zero sum over every trained parameter, so that each
+        parameter's gradient reduction still meets the other ranks'."""
+        if seg is None:
+            return {}, mem, sum(p.sum() for p in self.parameters() if p.requires_grad) * 0.0
+        a = self.args
+        out, obj_states, mem = segment_forward(self.m, seg, mem, self.cls_id,
+                                               target_attention=a.cls_target_attention > 0)
+        L = segment_losses(self.m, seg, out, obj_states, nav=not a.no_nav, action_weight=self.action_weight,
+                           nav_direction=self.nav_direction, cls_attention=a.cls_target_attention,
+                           totals=totals)
+        return L, mem, sum(L.values())
+
+
+class Loop:
+    """What an epoch of training needs (run builds it)."""
+
+    def __init__(self, m, step_fn, opt, sched, data, args, world, names, n_batches):
+        self.m, self.step_fn, self.opt, self.sched, self.data = m, step_fn, opt, sched, data
+        self.args, self.world, self.names, self.n_batches = args, world, names, n_batches
+
+
+def rank_segments(data, c, idx, world):
+    """This rank's segments of the global batch idx: batch_tensors of its shard, then None (a
+    step with nothing for this rank) up to the global batch's segment count, as every rank takes
+    the same optimizer steps."""
+    mine = world.shard(idx)
+    segs = data.batch_tensors(c, mine) if mine else []
+    if world.size == 1:
+        return segs
+    n = -(-max(data.examples[i]["len"] for i in idx) // SEGMENT)
+    return segs + [None] * (n - len(segs))
+
+
+def train_segment(loop, seg, mem):
+    """One optimizer step on one segment (None: this rank has none). Returns (losses, the next
+    memory, their sum): on several ranks each is this rank's share of the global mean times the
+    world size (segment_totals)."""
+    a, c, world = loop.args, loop.m.c, loop.world
+    if seg is not None:
+        seg = on_device(drop_previous_actions(seg, a.prev_action_dropout, c.num_actions), world.device)
+    totals = None
+    if world.size > 1:
+        weight = loop.step_fn.module.action_weight
+        totals = segment_totals(world, segment_counts(c, seg, loop.names, weight), loop.names)
+    L, mem, loss = loop.step_fn(seg, mem, totals)
+    loop.opt.zero_grad()
+    loss.backward()
+    torch.nn.utils.clip_grad_norm_(loop.m.parameters(), 1.0)
+    loop.opt.step()
+    return L, mem, loss
+
+
+def train_epoch(loop, epoch, step, log):
+    """One epoch: its record (mean losses over every rank's segments, the loss of each batch,
+    step-examples over every rank) and the step count after it."""
+    a, world, sched = loop.args, loop.world, loop.sched
+    sums, count, n_step_ex, t0 = dict.fromkeys(loop.names + ["loss"], 0.0), 0, 0, time.time()
+    batch_sums, batch_counts = [], []
+    for bi, idx in enumerate(loop.data.batches(a.batch * world.size, a.seed, epoch)[:loop.n_batches]):
+        mem = zero_memory(loop.m, len(world.shard(idx)))
+        batch_sums.append(0.0)
+        batch_counts.append(0)
+        for seg in rank_segments(loop.data, loop.m.c, idx, world):
+            L, mem, loss = train_segment(loop, seg, mem)
+            n_step_ex += int(seg["valid"].sum()) if seg is not None else 0
+            for k, v in L.items():
+                sums[k] += float(v) / world.size
+            sums["loss"] += float(loss) / world.size
+            batch_sums[-1] += float(loss) / world.size
+            batch_counts[-1] += 1
+            count += 1
+        sched.step()
+        step += 1
+        if a.log_every and (bi + 1) % a.log_every == 0:
+            total = world.sum(list(sums.values()) + [n_step_ex])
+            dt = time.time() - t0
+            log(f"epoch {epoch} batch {bi + 1}/{loop.n_batches} " +
+                " ".join(f"{k}={v / count:.4f}" for k, v in sorted(zip(sums, total))) +
+                f" lr={sched.get_last_lr()[0]:.2e} step-examples/s={total[-1] / dt:.1f}")
+    dt = time.time() - t0
+    total = world.sum(list(sums.values()) + batch_sums + [n_step_ex])
+    n_step_ex = int(total[-1])
+    curve = [v / max(n, 1) for v, n in zip(total[len(sums):-1], batch_counts)]
+    rec = {"epoch": epoch, "step": step, "seconds": dt, "step_examples": n_step_ex,
+           "step_examples_per_s": n_step_ex / dt,
+           "loss": {k: v / max(count, 1) for k, v in zip(sums, total)}, "batch_loss": curve}
+    return rec, step
+
+
+def write_epoch(m, rec, vocab, best, args, log):
+    """Rank 0's outputs of an epoch: its line in the log and OUT/log.jsonl, OUT/model-last and,
+    when it is the best so far (or always without --valid), OUT/model-best. Returns the best
+    score so far."""
+    log(json.dumps(rec))
+    with open(os.path.join(args.out, "log.jsonl"), "a") as f:
+        f.write(json.dumps(rec) + "\n")
+    validated = "valid" in rec
+    m.eval()
+    if validated and args.calibrate_threshold:
+        m.c.next_instruction_threshold = rec["valid"]["instr_threshold"]
+    write_folder(m, vocab, os.path.join(args.out, "model-last"))
+    # the best model by the run-time kind of accuracy (own previous actions), ties (a policy
+    # that always walks scores the same in every epoch) broken by the teacher-forced one
+    score = [rec["valid"]["action_acc_own"], rec["valid"]["action_acc"]] if validated else None
+    if isinstance(best, float):       # a checkpoint from before the run-time accuracy
+        best = [float("-inf"), best]
+    if not validated or best is None or score > best:
+        best = score
+        write_folder(m, vocab, os.path.join(args.out, "model-best"))
+    m.train()
+    return best
+
+
+def _quiet(_):
+    pass
+
+
+def _tokenizer(vocab, out, max_len, world):
+    """The Tokenizer of vocab, which rank 0 writes to OUT/vocab.txt (the other ranks read their
+    own copy, so that none reads the file while it is written)."""
+    if world.main:
+        path = os.path.join(out, "vocab.txt")
+        vocab_mod.write(vocab, path)
+        return Tokenizer(path, max_len)
+    with tempfile.TemporaryDirectory() as d:
+        path = os.path.join(d, "vocab.txt")
+        vocab_mod.write(vocab, path)
+        return Tokenizer(path, max_len)
+
+
 def run(args, log=print):
     """Trains as the command line says; returns the list of per-epoch records."""
     if not 0.0 <= args.prev_action_dropout <= 1.0:
@@ -579,6 +773,9 @@ def run(args, log=print):
         raise SystemExit("--mem-len sets a new model's decoder memory; a --init model keeps its own")
     torch.set_num_threads(args.threads)
     set_blas_threads(args.threads)
+    world = distributed.from_environment(resolve_device(args.device))
+    if not world.main:
+        log = _quiet          # rank 0 speaks for the run
     os.makedirs(args.out, exist_ok=True)
     ckpt_path = os.path.join(args.out, "checkpoint.pt")
     data = Dataset(args.data)
@@ -588,6 +785,11 @@ def run(args, log=print):
         if not os.path.exists(ckpt_path):
             raise SystemExit(f"--resume: no {ckpt_path}")
         state = torch.load(ckpt_path, map_location="cpu")
+        ranks = int(state.get("world_size", 1))
+        if ranks != world.size:
+            # each rank resumes its own random draws, and the global batch is --batch x ranks
+            raise SystemExit(f"--resume: the checkpoint was trained by {ranks} processes (world size), "
+                             f"not {world.size}; resume it with as many")
         vocab = state["vocab"]
         c = ModelConfig.from_json(state["config"])
         if args.mem_len and args.mem_len != c.decoder_mem_len:
@@ -618,12 +820,10 @@ def run(args, log=print):
             vocab = f.read().splitlines()
     else:
         vocab, c = build(args, data)
-    vocab_path = os.path.join(args.out, "vocab.txt")
-    vocab_mod.write(vocab, vocab_path)
-    tok = Tokenizer(vocab_path, c.max_text_length)
+    tok = _tokenizer(vocab, args.out, c.max_text_length, world)
     data.tokenize(tok)
     data.check_model(c)
-    valid = Dataset(args.valid, tok) if args.valid else None
+    valid = Dataset(args.valid, tok) if args.valid and world.main else None
     if valid is not None:
         valid.check_model(c)
         valid_bigram = bigram_accuracy(valid, previous_action_bigram(data, c.num_actions), c.num_actions)
@@ -643,7 +843,7 @@ def run(args, log=print):
     if c.object_tags > 0 and state is None and (init is None or added_tags):
         tags.setup(m, data, tok, log=log)
     tags.freeze_classifier(m)
-    device = resolve_device(args.device)
+    device = world.device
     m.to(device)
     m.train()
     if args.freeze_encoder:
@@ -663,7 +863,8 @@ def run(args, log=print):
         nav_direction = (head, args.nav_direction_loss, args.nav_direction_from)
         trained += list(head.parameters())
     opt = torch.optim.AdamW(trained, lr=args.lr, weight_decay=0.01)
-    n_batches = len(data.batches(args.batch, args.seed, 0))
+    batch = args.batch * world.size           # the global batch
+    n_batches = len(data.batches(batch, args.seed, 0))
     if args.max_batches:
         n_batches = min(n_batches, args.max_batches)
     total = max(1, n_batches * args.epochs)
@@ -675,7 +876,7 @@ def run(args, log=print):
         m.load_state_dict(state["model"])     # copies into the parameters, on their device
         opt.load_state_dict(state["optimizer"])
         sched.load_state_dict(state["scheduler"])
-        _set_rng_state(state["rng"])
+        _set_rng_state(state["rng_ranks"][world.rank] if world.size > 1 else state["rng"])
         epoch0, step, best, history = state["epoch"] + 1, state["step"], state["best"], state["history"]
     cls_id = tok.cls
     action_weight = None
@@ -686,65 +887,32 @@ def run(args, log=print):
     log(f"config: {args.size} hidden={c.hidden_size} layers={c.num_hidden_layers} vocab={c.vocab_size} "
         f"objects_per_view={c.objects_per_view} mem_len={c.decoder_mem_len} "
         f"params={sum(p.numel() for p in m.parameters())} examples={len(data.examples)} "
-        f"steps={data.num_steps} batches/epoch={n_batches} threads={args.threads} device={device}")
+        f"steps={data.num_steps} batches/epoch={n_batches} threads={args.threads} device={device}"
+        + (f" processes={world.size} global batch={batch}" if world.size > 1 else ""))
+    if world.size > 1 and state is None:
+        # previous-action dropout draws other steps' coins on each rank
+        torch.manual_seed(args.seed + 1000003 * world.rank)
+    step_fn = distributed.wrap(SegmentStep(m, cls_id, args, action_weight, nav_direction), world)
+    names = loss_terms(c, not args.no_nav, nav_direction, args.cls_target_attention)
     last = args.epochs if not args.stop_after else min(args.epochs, epoch0 + args.stop_after)
+    loop = Loop(m, step_fn, opt, sched, data, args, world, names, n_batches)
     for epoch in range(epoch0, last):
-        sums, count, n_step_ex, t0 = {}, 0, 0, time.time()
-        for bi, idx in enumerate(data.batches(args.batch, args.seed, epoch)[:n_batches]):
-            mem = zero_memory(m, len(idx))
-            for seg in data.batch_tensors(c, idx):
-                seg = on_device(drop_previous_actions(seg, args.prev_action_dropout, c.num_actions), device)
-                out, obj_states, mem = segment_forward(m, seg, mem, cls_id,
-                                                       target_attention=args.cls_target_attention > 0)
-                L = segment_losses(m, seg, out, obj_states, nav=not args.no_nav, action_weight=action_weight,
-                                   nav_direction=nav_direction, cls_attention=args.cls_target_attention)
-                loss = sum(L.values())
-                opt.zero_grad()
-                loss.backward()
-                torch.nn.utils.clip_grad_norm_(m.parameters(), 1.0)
-                opt.step()
-                n_step_ex += int(seg["valid"].sum())
-                for k, v in L.items():
-                    sums[k] = sums.get(k, 0.0) + float(v)
-                sums["loss"] = sums.get("loss", 0.0) + float(loss)
-                count += 1
-            sched.step()
-            step += 1
-            if args.log_every and (bi + 1) % args.log_every == 0:
-                dt = time.time() - t0
-                log(f"epoch {epoch} batch {bi + 1}/{n_batches} " +
-                    " ".join(f"{k}={v / count:.4f}" for k, v in sorted(sums.items())) +
-                    f" lr={sched.get_last_lr()[0]:.2e} step-examples/s={n_step_ex / dt:.1f}")
-        dt = time.time() - t0
-        rec = {"epoch": epoch, "step": step, "seconds": dt, "step_examples": n_step_ex,
-               "step_examples_per_s": n_step_ex / dt,
-               "loss": {k: v / max(count, 1) for k, v in sums.items()}}
+        rec, step = train_epoch(loop, epoch, step, log)
         if valid is not None:
-            rec["valid"] = evaluate(m, valid, args.batch, cls_id)
+            rec["valid"] = evaluate(m, valid, batch, cls_id)
             rec["valid"]["action_acc_bigram"] = valid_bigram   # the previous-action-only baseline
         history.append(rec)
-        log(json.dumps(rec))
-        with open(os.path.join(args.out, "log.jsonl"), "a") as f:
-            f.write(json.dumps(rec) + "\n")
-        m.eval()
-        if valid is not None and args.calibrate_threshold:
-            c.next_instruction_threshold = rec["valid"]["instr_threshold"]
-        write_folder(m, vocab, os.path.join(args.out, "model-last"))
-        # the best model by the run-time kind of accuracy (own previous actions), ties (a policy
-        # that always walks scores the same in every epoch) broken by the teacher-forced one
-        score = [rec["valid"]["action_acc_own"], rec["valid"]["action_acc"]] if valid is not None else None
-        if isinstance(best, float):       # a checkpoint from before the run-time accuracy
-            best = [float("-inf"), best]
-        if valid is None or best is None or score > best:
-            best = score
-            write_folder(m, vocab, os.path.join(args.out, "model-best"))
-        m.train()
-        tmp = ckpt_path + ".tmp"
-        torch.save({"model": m.state_dict(), "optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
-                    "rng": _rng_state(), "epoch": epoch, "step": step, "best": best, "history": history,
-                    "config": c.to_json(), "vocab": vocab, "args": vars(args),
-                    **({"nav_direction_head": nav_direction[0].state_dict()} if nav_direction else {})}, tmp)
-        os.replace(tmp, ckpt_path)
+        rng = world.gather(_rng_state())      # each rank's random draws, to resume them all
+        if world.main:
+            best = write_epoch(m, rec, vocab, best, args, log)
+            tmp = ckpt_path + ".tmp"
+            torch.save({"model": m.state_dict(), "optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
+                        "rng": rng[0], "epoch": epoch, "step": step, "best": best, "history": history,
+                        "config": c.to_json(), "vocab": vocab, "args": vars(args),
+                        **({"world_size": world.size, "rng_ranks": rng} if world.size > 1 else {}),
+                        **({"nav_direction_head": nav_direction[0].state_dict()} if nav_direction else {})}, tmp)
+            os.replace(tmp, ckpt_path)
+        world.barrier()
     return history
 
 
@@ -859,11 +1027,13 @@ def main():
         raise SystemExit(f"--lr is {a.lr}; it must be > 0")
     keep_freed_memory()
     blas = blas_library()
-    print(f"BLAS: {blas}")
-    if "openblas" not in blas.lower() and "mkl" not in blas.lower() and "blis" not in blas.lower():
-        print("warning: PyTorch uses the reference (netlib) BLAS here, ~40x slower than OpenBLAS: "
-              "put a directory with OpenBLAS's libblas.so.3 on LD_LIBRARY_PATH (docs/training.md)")
+    if os.environ.get("RANK", "0") == "0":       # torchrun's other ranks load the same
+        print(f"BLAS: {blas}")
+        if "openblas" not in blas.lower() and "mkl" not in blas.lower() and "blis" not in blas.lower():
+            print("warning: PyTorch uses the reference (netlib) BLAS here, ~40x slower than OpenBLAS: "
+                  "put a directory with OpenBLAS's libblas.so.3 on LD_LIBRARY_PATH (docs/training.md)")
     run(a)
+    distributed.leave()
 
 
 if __name__ == "__main__":
