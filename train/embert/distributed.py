@@ -82,9 +82,9 @@ def wrap(module, world):
     if world.size == 1:
         return module
     ids = [world.device.index] if world.device.type == "cuda" else None
-    # a step may leave parameters out (a loss term without targets on this rank)
-    return torch.nn.parallel.DistributedDataParallel(module, device_ids=ids, broadcast_buffers=False,
-                                                     find_unused_parameters=True)
+    # every step reaches every trained parameter (a term without targets is an empty sum in the
+    # graph, a rank without a segment sums zeros), so no search for unused ones
+    return torch.nn.parallel.DistributedDataParallel(module, device_ids=ids, broadcast_buffers=False)
 
 
 
