@@ -159,53 +159,28 @@ double StepMs(const Model& model, const Inputs& x, int steps) {
   return MedianMs(steps, [&] { (void)model.Step(*session, x.in, &out); });
 }
 
-int Main(int argc, char** argv) {
+struct BenchArgs {
   std::string dir, json_path;
   int threads = 1, steps = 20;
+};
+
+BenchArgs ParseArgs(int argc, char** argv) {
+  BenchArgs a;
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--model"))
-      dir = argv[i + 1];
+      a.dir = argv[i + 1];
     else if (!std::strcmp(argv[i], "--threads"))
-      threads = std::atoi(argv[i + 1]);
+      a.threads = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--steps"))
-      steps = std::atoi(argv[i + 1]);
+      a.steps = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--json"))
-      json_path = argv[i + 1];
+      a.json_path = argv[i + 1];
   }
-  if (dir.empty()) {
-    std::fprintf(stderr, "usage: %s --model DIR [--threads N] [--steps K] [--json FILE]\n", argv[0]);
-    return 2;
-  }
-  SetModelThreads(threads);
-  auto loaded = Model::Load(dir);
-  if (!loaded.ok()) {
-    std::fprintf(stderr, "%s\n", std::string(loaded.status().message()).c_str());
-    return 1;
-  }
-  const Model& model = **loaded;
-  const ModelConfig& c = model.config();
-  Inputs x;
-  MakeInputs(c, &x);
+  return a;
+}
 
-  auto session = model.NewSession(kGoal, {kInstruction});
-  StepOutput out;
-  (void)model.Step(*session, x.in, &out);
-  const double step_ms = StepMs(model, x, steps);
-  double int8_ms = 0;
-  {
-    auto int8 = Model::Load(dir, LoadOptions{WeightMode::kInt8});
-    if (!int8.ok()) {
-      std::fprintf(stderr, "%s\n", std::string(int8.status().message()).c_str());
-      return 1;
-    }
-    int8_ms = StepMs(**int8, x, steps);
-  }
-  const double language_ms = MedianMs(std::max(3, steps / 4), [&] {
-    auto s = model.NewSession(kGoal, {kInstruction});
-    (void)model.Prefill(*s);
-  });
-  const size_t bytes = session->bytes();
-
+// StepBatch's sessions per second at 1, 4 and 8 sessions, by batch size
+nlohmann::json BatchRates(const Model& model, const Inputs& x, int steps) {
   nlohmann::json batch;
   for (int b : {1, 4, 8}) {
     std::vector<Session> ss;
@@ -220,14 +195,11 @@ int Main(int argc, char** argv) {
         MedianMs(std::max(3, steps / b), [&] { (void)model.StepBatch(ptrs, ins, outs, statuses); });
     batch[std::to_string(b)] = b * 1000.0 / ms;
   }
-  auto tok = Tokenizer::FromVocabFile(dir + "/vocab.txt");
-  const int text_rows =
-      static_cast<int>(tok->EncodePair(kGoal, kInstruction, c.max_text_length).ids.size()) - 1;
-  const double gflop = StepGflop(c, text_rows);
-  const double gemm = GemmGflops(threads);
-  const double fraction = gflop / (step_ms / 1000.0) / gemm;
-  // the same 1024^3 product on the model's kernel
-  const double sgemm = ShapeGflops(1024, 1024, 1024, threads).sgemm;
+  return batch;
+}
+
+// the three kernels' rates on the step's main product shapes
+nlohmann::json StepShapeRates(const ModelConfig& c, int threads) {
   nlohmann::json shapes = nlohmann::json::array();
   const int h = c.hidden_size, rows = 1 + c.total_objects();
   for (const auto& [in, out] : {std::pair{h, h}, std::pair{h, c.intermediate_size},
@@ -240,24 +212,76 @@ int Main(int argc, char** argv) {
                       {"sgemm_gflops", r.sgemm},
                       {"int8_gops", r.int8}});
   }
-  nlohmann::json j = {{"threads", threads},
+  return shapes;
+}
+
+// the products' rates against the step's: the machine's GEMM, the model's kernel on the same
+// 1024^3 product and on the step's shapes, and the share of each the step reaches
+nlohmann::json GemmFigures(const Model& model, const std::string& dir, int threads, double step_ms) {
+  const ModelConfig& c = model.config();
+  auto tok = Tokenizer::FromVocabFile(dir + "/vocab.txt");
+  const int text_rows =
+      static_cast<int>(tok->EncodePair(kGoal, kInstruction, c.max_text_length).ids.size()) - 1;
+  const double gflop = StepGflop(c, text_rows);
+  const double gemm = GemmGflops(threads);
+  const double fraction = gflop / (step_ms / 1000.0) / gemm;
+  // the same 1024^3 product on the model's kernel
+  const double sgemm = ShapeGflops(1024, 1024, 1024, threads).sgemm;
+  nlohmann::json shapes = StepShapeRates(c, threads);
+  return {{"gemm_gflops", gemm},
+          {"sgemm_gflops", sgemm},
+          {"sgemm_kernel", GemmKernelName(ActiveGemmKernel())},
+          {"shapes", shapes},
+          {"step_gflop", gflop},
+          {"step_gemm_fraction", fraction},
+          {"step_sgemm_fraction", gflop / (step_ms / 1000.0) / sgemm},
+          {"text_tokens", text_rows + 1}};
+}
+
+int Main(int argc, char** argv) {
+  const BenchArgs a = ParseArgs(argc, argv);
+  if (a.dir.empty()) {
+    std::fprintf(stderr, "usage: %s --model DIR [--threads N] [--steps K] [--json FILE]\n", argv[0]);
+    return 2;
+  }
+  SetModelThreads(a.threads);
+  auto loaded = Model::Load(a.dir);
+  if (!loaded.ok()) {
+    std::fprintf(stderr, "%s\n", std::string(loaded.status().message()).c_str());
+    return 1;
+  }
+  const Model& model = **loaded;
+  Inputs x;
+  MakeInputs(model.config(), &x);
+
+  auto session = model.NewSession(kGoal, {kInstruction});
+  StepOutput out;
+  (void)model.Step(*session, x.in, &out);
+  const double step_ms = StepMs(model, x, a.steps);
+  double int8_ms = 0;
+  {
+    auto int8 = Model::Load(a.dir, LoadOptions{WeightMode::kInt8});
+    if (!int8.ok()) {
+      std::fprintf(stderr, "%s\n", std::string(int8.status().message()).c_str());
+      return 1;
+    }
+    int8_ms = StepMs(**int8, x, a.steps);
+  }
+  const double language_ms = MedianMs(std::max(3, a.steps / 4), [&] {
+    auto s = model.NewSession(kGoal, {kInstruction});
+    (void)model.Prefill(*s);
+  });
+  nlohmann::json j = {{"threads", a.threads},
                       {"cpp_step_ms", step_ms},
                       {"int8_step_ms", int8_ms},
                       {"int8_kernel", Int8KernelName(Int8KernelFor(ActiveGemmKernel()))},
                       {"language_pass_ms", language_ms},
-                      {"batch_steps_per_s", batch},
-                      {"gemm_gflops", gemm},
-                      {"sgemm_gflops", sgemm},
-                      {"sgemm_kernel", GemmKernelName(ActiveGemmKernel())},
-                      {"shapes", shapes},
-                      {"step_gflop", gflop},
-                      {"step_gemm_fraction", fraction},
-                      {"step_sgemm_fraction", gflop / (step_ms / 1000.0) / sgemm},
-                      {"session_state_bytes", bytes},
-                      {"text_tokens", text_rows + 1},
+                      {"batch_steps_per_s", BatchRates(model, x, a.steps)},
+                      {"session_state_bytes", session->bytes()},
                       {"weight_dtype", model.weight_dtype()}};
+  j.update(GemmFigures(model, a.dir, a.threads, step_ms));
   std::printf("%s\n", j.dump().c_str());
-  if (!json_path.empty()) std::ofstream(json_path) << j.dump(2) << "\n";
+  if (!a.json_path.empty()) std::ofstream(a.json_path) << j.dump(2) << "\n";
   return 0;
 }
 

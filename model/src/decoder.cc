@@ -20,21 +20,14 @@ const float* DetectionRow(const Workspace& ws, int s, int d, int h) {
   return ws.x.data() + static_cast<size_t>(ws.vis_offset[static_cast<size_t>(s)] + 1 + d - d0) * h;
 }
 
-}  // namespace
-
-void Model::Impl::DecoderStep(std::span<Session::State* const> states, Workspace& ws) const {
-  const ModelConfig& c = config;
+// h_t = H[CLS] * H[last SEP] of each session, and the decoder's input: its previous action's
+// embedding, projected and scaled by sqrt(h)
+void DecoderInput(const ModelConfig& c, const Weights& w, std::span<Session::State* const> states,
+                  Workspace& ws) {
   const int b = static_cast<int>(states.size());
   const int h = c.hidden_size;
-  const int nh = c.decoder_heads;
-  const int dh = c.decoder_head_dim;
-  const int hd = nh * dh;
-  const int m = c.decoder_mem_len;
   const int de = c.action_embedding_dim;
-  const float scale = static_cast<float>(1.0 / std::sqrt(static_cast<double>(dh)));
   const float emb_scale = static_cast<float>(std::sqrt(static_cast<double>(h)));
-
-  // h_t = H[CLS] * H[last SEP]; the previous action's embedding
   for (int s = 0; s < b; ++s) {
     const Session::State& st = *states[static_cast<size_t>(s)];
     const float* cls = ws.x.data() + static_cast<size_t>(ws.vis_offset[static_cast<size_t>(s)]) * h;
@@ -47,78 +40,111 @@ void Model::Impl::DecoderStep(std::span<Session::State* const> states, Workspace
   // [B, d_embed] x [h, d_embed]^T -> [B, h]
   Linear(b, ws.dec_tmp.data(), de, w.action_proj.p, nullptr, ws.dec_x.data(), h, &ws.gemm);
   for (int i = 0; i < b * h; ++i) ws.dec_x[static_cast<size_t>(i)] *= emb_scale;
+}
 
+// layer l's key/value of each session's h_t into its oldest memory slot, the slot's old
+// entry kept in ws.mem_undo (UndoDecoderStep)
+void StoreMemory(const ModelConfig& c, const DecoderLayerW& d, int l, std::span<Session::State* const> states,
+                 Workspace& ws) {
+  const int b = static_cast<int>(states.size());
+  const int hd = c.decoder_heads * c.decoder_head_dim;
+  const int m = c.decoder_mem_len;
+  // [B, h] x [2hd, h]^T -> [B, 2hd]
+  Linear(b, ws.h_t.data(), c.hidden_size, d.kv.p, nullptr, ws.dec_kv.data(), 2 * hd, &ws.gemm);
+  for (int s = 0; s < b; ++s) {
+    Session::State& st = *states[static_cast<size_t>(s)];
+    float* layer = st.mem_kv.data() + static_cast<size_t>(l) * 2 * m * hd;
+    const float* kv = ws.dec_kv.data() + static_cast<size_t>(s) * 2 * hd;
+    float* key = layer + static_cast<size_t>(st.mem_head) * hd;
+    float* value = layer + static_cast<size_t>(m + st.mem_head) * hd;
+    float* undo = ws.mem_undo.data() + (static_cast<size_t>(s) * c.decoder_layers + l) * 2 * hd;
+    std::memcpy(undo, key, sizeof(float) * static_cast<size_t>(hd));
+    std::memcpy(undo + hd, value, sizeof(float) * static_cast<size_t>(hd));
+    std::memcpy(key, kv, sizeof(float) * static_cast<size_t>(hd));
+    std::memcpy(value, kv + hd, sizeof(float) * static_cast<size_t>(hd));
+  }
+}
+
+// head n of layer l for batch session s: attention of its query (ws.dec_q) over the memory
+// slots, content and relative-position terms, into its columns of ws.dec_vec
+void AttendHead(const ModelConfig& c, const DecoderLayerW& d, int l, const Session::State& st, int s, int n,
+                Workspace& ws) {
+  const int dh = c.decoder_head_dim;
+  const int hd = c.decoder_heads * dh;
+  const int m = c.decoder_mem_len;
+  const float scale = static_cast<float>(1.0 / std::sqrt(static_cast<double>(dh)));
+  const float* keys = st.mem_kv.data() + static_cast<size_t>(l) * 2 * m * hd + static_cast<size_t>(n) * dh;
+  const float* vals = keys + static_cast<size_t>(m) * hd;
+  const float* rel = d.rel.data() + static_cast<size_t>(n) * dh;
+  const float* q = ws.dec_q.data() + static_cast<size_t>(s) * hd + static_cast<size_t>(n) * dh;
+  float* score = ws.dec_scores.data();
+  float* bd = score + m;
+  float qw[1024], qr[1024];
+  for (int i = 0; i < dh; ++i) {
+    qw[i] = q[i] + d.r_w_bias[n * dh + i];
+    qr[i] = q[i] + d.r_r_bias[n * dh + i];
+  }
+  // content term per slot, position term per distance
+  for (int j = 0; j < m; ++j) {
+    float ac = 0, pos = 0;
+    const float* kj = keys + static_cast<size_t>(j) * hd;
+    const float* rj = rel + static_cast<size_t>(j) * hd;
+    for (int i = 0; i < dh; ++i) {
+      ac += qw[i] * kj[i];
+      pos += qr[i] * rj[i];
+    }
+    score[j] = ac;
+    bd[j] = pos;
+  }
+  // slots at distance >= visible are the initial zeros (masked when configured)
+  const int visible = c.decoder_mask_empty_memory ? std::min(st.mem_filled + 1, m) : m;
+  for (int j = 0; j < m; ++j) {
+    const int dist = (st.mem_head - j + m) % m;
+    score[j] = dist < visible ? (score[j] + bd[dist]) * scale : -INFINITY;
+  }
+  SoftmaxRows(1, m, score, m);
+  float* vec = ws.dec_vec.data() + static_cast<size_t>(s) * hd + static_cast<size_t>(n) * dh;
+  std::fill(vec, vec + dh, 0.0f);
+  for (int j = 0; j < m; ++j) {
+    const float p = score[j];
+    const float* vj = vals + static_cast<size_t>(j) * hd;
+    for (int i = 0; i < dh; ++i) vec[i] += p * vj[i];
+  }
+}
+
+// the attention output and the feed-forward block of one layer on ws.dec_x, post-LN residuals
+void OutputAndFeedForward(const ModelConfig& c, const DecoderLayerW& d, int b, Workspace& ws) {
+  const int h = c.hidden_size;
+  const int hd = c.decoder_heads * c.decoder_head_dim;
+  // [B, hd] x [h, hd]^T -> [B, h]
+  Linear(b, ws.dec_vec.data(), hd, d.o.p, nullptr, ws.dec_tmp.data(), h, &ws.gemm);
+  AddLayerNorm(b, h, ws.dec_x.data(), h, ws.dec_tmp.data(), h, d.attn_ln.g, d.attn_ln.b,
+               c.decoder_layer_norm_eps);
+  Linear(b, ws.dec_x.data(), h, d.ff1.p, d.ff1.b, ws.dec_inner.data(), c.decoder_inner_size, &ws.gemm);
+  ReluInPlace(b, c.decoder_inner_size, ws.dec_inner.data(), c.decoder_inner_size);
+  Linear(b, ws.dec_inner.data(), c.decoder_inner_size, d.ff2.p, d.ff2.b, ws.dec_tmp.data(), h, &ws.gemm);
+  AddLayerNorm(b, h, ws.dec_x.data(), h, ws.dec_tmp.data(), h, d.ff_ln.g, d.ff_ln.b,
+               c.decoder_layer_norm_eps);
+}
+
+}  // namespace
+
+void Model::Impl::DecoderStep(std::span<Session::State* const> states, Workspace& ws) const {
+  const ModelConfig& c = config;
+  const int b = static_cast<int>(states.size());
+  const int nh = c.decoder_heads;
+  const int m = c.decoder_mem_len;
+  DecoderInput(c, w, states, ws);
   for (int l = 0; l < c.decoder_layers; ++l) {
     const DecoderLayerW& d = w.decoder[static_cast<size_t>(l)];
-    // [B, h] x [2hd, h]^T -> [B, 2hd]: this step's key/value into the oldest slot
-    Linear(b, ws.h_t.data(), h, d.kv.p, nullptr, ws.dec_kv.data(), 2 * hd, &ws.gemm);
-    for (int s = 0; s < b; ++s) {
-      Session::State& st = *states[static_cast<size_t>(s)];
-      float* layer = st.mem_kv.data() + static_cast<size_t>(l) * 2 * m * hd;
-      const float* kv = ws.dec_kv.data() + static_cast<size_t>(s) * 2 * hd;
-      float* key = layer + static_cast<size_t>(st.mem_head) * hd;
-      float* value = layer + static_cast<size_t>(m + st.mem_head) * hd;
-      // the slot's old entry, in case the step is undone (UndoDecoderStep)
-      float* undo = ws.mem_undo.data() + (static_cast<size_t>(s) * c.decoder_layers + l) * 2 * hd;
-      std::memcpy(undo, key, sizeof(float) * static_cast<size_t>(hd));
-      std::memcpy(undo + hd, value, sizeof(float) * static_cast<size_t>(hd));
-      std::memcpy(key, kv, sizeof(float) * static_cast<size_t>(hd));
-      std::memcpy(value, kv + hd, sizeof(float) * static_cast<size_t>(hd));
-    }
+    StoreMemory(c, d, l, states, ws);
     // [B, h] x [hd, h]^T -> [B, hd]
-    Linear(b, ws.dec_x.data(), h, d.q.p, nullptr, ws.dec_q.data(), hd, &ws.gemm);
+    Linear(b, ws.dec_x.data(), c.hidden_size, d.q.p, nullptr, ws.dec_q.data(), nh * c.decoder_head_dim,
+           &ws.gemm);
     for (int job = 0; job < b * nh; ++job) {
-      const int s = job / nh;
-      const int n = job % nh;
-      const Session::State& st = *states[static_cast<size_t>(s)];
-      const float* keys =
-          st.mem_kv.data() + static_cast<size_t>(l) * 2 * m * hd + static_cast<size_t>(n) * dh;
-      const float* vals = keys + static_cast<size_t>(m) * hd;
-      const float* rel = d.rel.data() + static_cast<size_t>(n) * dh;
-      const float* q = ws.dec_q.data() + static_cast<size_t>(s) * hd + static_cast<size_t>(n) * dh;
-      float* score = ws.dec_scores.data();
-      float* bd = score + m;
-      float qw[1024], qr[1024];
-      for (int i = 0; i < dh; ++i) {
-        qw[i] = q[i] + d.r_w_bias[n * dh + i];
-        qr[i] = q[i] + d.r_r_bias[n * dh + i];
-      }
-      // content term per slot, position term per distance
-      for (int j = 0; j < m; ++j) {
-        float ac = 0, pos = 0;
-        const float* kj = keys + static_cast<size_t>(j) * hd;
-        const float* rj = rel + static_cast<size_t>(j) * hd;
-        for (int i = 0; i < dh; ++i) {
-          ac += qw[i] * kj[i];
-          pos += qr[i] * rj[i];
-        }
-        score[j] = ac;
-        bd[j] = pos;
-      }
-      // slots at distance >= visible are the initial zeros (masked when configured)
-      const int visible = c.decoder_mask_empty_memory ? std::min(st.mem_filled + 1, m) : m;
-      for (int j = 0; j < m; ++j) {
-        const int dist = (st.mem_head - j + m) % m;
-        score[j] = dist < visible ? (score[j] + bd[dist]) * scale : -INFINITY;
-      }
-      SoftmaxRows(1, m, score, m);
-      float* vec = ws.dec_vec.data() + static_cast<size_t>(s) * hd + static_cast<size_t>(n) * dh;
-      std::fill(vec, vec + dh, 0.0f);
-      for (int j = 0; j < m; ++j) {
-        const float p = score[j];
-        const float* vj = vals + static_cast<size_t>(j) * hd;
-        for (int i = 0; i < dh; ++i) vec[i] += p * vj[i];
-      }
+      AttendHead(c, d, l, *states[static_cast<size_t>(job / nh)], job / nh, job % nh, ws);
     }
-    // [B, hd] x [h, hd]^T -> [B, h], post-LN residuals
-    Linear(b, ws.dec_vec.data(), hd, d.o.p, nullptr, ws.dec_tmp.data(), h, &ws.gemm);
-    AddLayerNorm(b, h, ws.dec_x.data(), h, ws.dec_tmp.data(), h, d.attn_ln.g, d.attn_ln.b,
-                 c.decoder_layer_norm_eps);
-    Linear(b, ws.dec_x.data(), h, d.ff1.p, d.ff1.b, ws.dec_inner.data(), c.decoder_inner_size, &ws.gemm);
-    ReluInPlace(b, c.decoder_inner_size, ws.dec_inner.data(), c.decoder_inner_size);
-    Linear(b, ws.dec_inner.data(), c.decoder_inner_size, d.ff2.p, d.ff2.b, ws.dec_tmp.data(), h, &ws.gemm);
-    AddLayerNorm(b, h, ws.dec_x.data(), h, ws.dec_tmp.data(), h, d.ff_ln.g, d.ff_ln.b,
-                 c.decoder_layer_norm_eps);
+    OutputAndFeedForward(c, d, b, ws);
   }
   for (int s = 0; s < b; ++s) {
     Session::State& st = *states[static_cast<size_t>(s)];

@@ -262,115 +262,153 @@ std::pair<const char*, int> FirstNonFinite(const ModelConfig& c, const Workspace
 
 }  // namespace
 
+namespace {
+
+constexpr size_t kMaxBatch = 256;
+
+// INVALID_ARGUMENT unless StepBatch's four spans have one size, at most kMaxBatch.
+absl::Status CheckBatchSizes(size_t sessions, size_t inputs, size_t outputs, size_t statuses) {
+  if (sessions != inputs || sessions != outputs || sessions != statuses) {
+    return absl::InvalidArgumentError(absl::StrCat("StepBatch: ", sessions, " sessions, ", inputs,
+                                                   " inputs, ", outputs, " outputs and ", statuses,
+                                                   " statuses must match"));
+  }
+  if (sessions > kMaxBatch) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("StepBatch: ", sessions, " sessions exceed the limit of ", kMaxBatch));
+  }
+  return absl::OkStatus();
+}
+
+// INVALID_ARGUMENT unless the last of `states` (batch session i of b) was made by the model
+// of `fingerprint`, is none of the earlier ones, and its input is valid.
+absl::Status CheckBatchEntry(const ModelConfig& c, uint64_t fingerprint,
+                             std::span<Session::State* const> states, const StepInput& in, int b) {
+  const int i = static_cast<int>(states.size()) - 1;
+  const Session::State* s = states.back();
+  if (s->config_fingerprint != fingerprint) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("sessions[", i, "] belongs to a model with another config"));
+  }
+  for (int j = 0; j < i; ++j) {
+    if (states[static_cast<size_t>(j)] == s) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("sessions[", j, "] and sessions[", i, "] are the same session"));
+    }
+  }
+  return ValidateInput(c, in, b > 1 ? i : -1);
+}
+
+// o's action logits, their softmax and argmax from batch session i's row
+void WriteActions(const ModelConfig& c, const Workspace& ws, int i, StepOutput& o) {
+  const int na = c.num_actions();
+  const float* al = ws.action_logits.data() + static_cast<size_t>(i) * na;
+  o.action_logits.assign(al, al + na);
+  o.action_probs.resize(static_cast<size_t>(na));
+  const float mx = *std::max_element(al, al + na);
+  double sum = 0;
+  for (int a = 0; a < na; ++a) sum += std::exp(static_cast<double>(al[a]) - mx);
+  for (int a = 0; a < na; ++a)
+    o.action_probs[static_cast<size_t>(a)] =
+        static_cast<float>(std::exp(static_cast<double>(al[a]) - mx) / sum);
+  o.action = static_cast<int>(std::max_element(al, al + na) - al);
+}
+
+// o's object and receptacle logits in slot order, the choices among them and the tags
+void WriteObjects(const ModelConfig& c, const Workspace& ws, int i, bool receptacle, StepOutput& o) {
+  const int n = c.total_objects();
+  const int d0 = ws.det_offset[static_cast<size_t>(i)], d1 = ws.det_offset[static_cast<size_t>(i) + 1];
+  // padded slots get -inf; the real detections' logits go to their slots
+  o.object_logits.assign(static_cast<size_t>(n), -INFINITY);
+  o.receptacle_logits.assign(receptacle ? static_cast<size_t>(n) : 0, -INFINITY);
+  for (int d = d0; d < d1; ++d) {
+    const size_t slot = static_cast<size_t>(ws.det_slot[static_cast<size_t>(d)]);
+    o.object_logits[slot] = ws.obj_logits[static_cast<size_t>(d)];
+    if (receptacle) o.receptacle_logits[slot] = ws.recep_logits[static_cast<size_t>(d)];
+  }
+  o.object = Choose(c, o.object_logits.data(), 0, c.objects_per_view[0]);
+  o.navigation_target = Choose(c, o.object_logits.data(), 0, n);
+  o.receptacle = receptacle ? Choose(c, o.receptacle_logits.data(), 0, n) : ObjectChoice{};
+  o.object_tags.assign(c.object_tags > 0 ? static_cast<size_t>(n) : 0, -1);
+  for (int d = d0; c.object_tags > 0 && d < d1; ++d) {
+    const float* p = ws.tag_probs.data() + static_cast<size_t>(d) * c.object_tags;
+    o.object_tags[static_cast<size_t>(ws.det_slot[static_cast<size_t>(d)])] =
+        static_cast<int>(std::max_element(p, p + c.object_tags) - p);
+  }
+}
+
+// o's step, instruction and state from batch session i, then the session moves on:
+// the next instruction when o advances, o's action as the previous one, one step more
+void WriteStepAndAdvance(const ModelConfig& c, const Workspace& ws, int i, Session::State& s, StepOutput& o) {
+  o.step = s.step;
+  o.instruction_index = s.instruction;
+  o.next_instruction_logit = ws.next_logit[static_cast<size_t>(i)];
+  o.next_instruction_prob =
+      static_cast<float>(1.0 / (1.0 + std::exp(-static_cast<double>(o.next_instruction_logit))));
+  const bool last_instruction = s.instruction + 1 >= static_cast<int>(s.instructions.size());
+  o.advanced = o.next_instruction_prob > c.next_instruction_threshold && !last_instruction;
+  const float* ht = ws.h_t.data() + static_cast<size_t>(i) * c.hidden_size;
+  o.state.assign(ht, ht + c.hidden_size);
+  if (o.advanced) ++s.instruction;
+  s.prev_action = o.action;
+  ++s.step;
+}
+
+}  // namespace
+
+void Model::Impl::Forward(std::span<Session::State* const> batch, std::span<const StepInput> inputs,
+                          Workspace& ws) const {
+  ws.Ensure(config, largest_kc, largest_int8, static_cast<int>(batch.size()));
+  for (Session::State* s : batch) {
+    if (s->cache_instruction != s->instruction) LanguagePass(*s, ws);
+  }
+  ObjectInput(inputs, ws);
+  VisualPass(batch, ws);
+  DecoderStep(batch, ws);
+  Heads(static_cast<int>(batch.size()), ws);
+}
+
+absl::Status Model::Impl::Finish(Session::State& s, int i, const Workspace& ws, StepOutput& o) const {
+  // a value that is not finite never leaves the model nor stays in the session's memory
+  auto [what, index] = FirstNonFinite(config, ws, i, w.has_receptacle);
+  if (what == nullptr && !NewMemoryIsFinite(s)) what = "new memory entry";
+  if (what != nullptr) {
+    UndoDecoderStep(s, i, ws);
+    return absl::InternalError(absl::StrCat("the step's ", what,
+                                            index >= 0 ? absl::StrCat("[", index, "]") : std::string(),
+                                            " is not finite; the session is left as it was before the step"));
+  }
+  WriteActions(config, ws, i, o);
+  WriteObjects(config, ws, i, w.has_receptacle, o);
+  WriteStepAndAdvance(config, ws, i, s, o);
+  return absl::OkStatus();
+}
+
 absl::Status Model::StepBatch(std::span<Session* const> sessions, std::span<const StepInput> inputs,
                               std::span<StepOutput> outputs, std::span<absl::Status> statuses) const {
-  const ModelConfig& c = impl_->config;
-  if (sessions.size() != inputs.size() || sessions.size() != outputs.size() ||
-      sessions.size() != statuses.size()) {
-    return absl::InvalidArgumentError(absl::StrCat("StepBatch: ", sessions.size(), " sessions, ",
-                                                   inputs.size(), " inputs, ", outputs.size(),
-                                                   " outputs and ", statuses.size(), " statuses must match"));
-  }
+  if (absl::Status st = CheckBatchSizes(sessions.size(), inputs.size(), outputs.size(), statuses.size());
+      !st.ok())
+    return st;
   if (sessions.empty()) return absl::OkStatus();
-  constexpr size_t kMaxBatch = 256;
-  if (sessions.size() > kMaxBatch) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("StepBatch: ", sessions.size(), " sessions exceed the limit of ", kMaxBatch));
-  }
   std::array<Session::State*, kMaxBatch> states;
   const int b = static_cast<int>(sessions.size());
   for (int i = 0; i < b; ++i) {
     Session* s = sessions[static_cast<size_t>(i)];
     if (s == nullptr || s->state_ == nullptr)
       return absl::InvalidArgumentError(absl::StrCat("sessions[", i, "] is empty"));
-    if (s->state_->config_fingerprint != impl_->fingerprint) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("sessions[", i, "] belongs to a model with another config"));
-    }
-    for (int j = 0; j < i; ++j) {
-      if (states[static_cast<size_t>(j)] == s->state_.get()) {
-        return absl::InvalidArgumentError(
-            absl::StrCat("sessions[", j, "] and sessions[", i, "] are the same session"));
-      }
-    }
     states[static_cast<size_t>(i)] = s->state_.get();
-    if (absl::Status st = ValidateInput(c, inputs[static_cast<size_t>(i)], b > 1 ? i : -1); !st.ok())
+    std::span<Session::State* const> so_far(states.data(), static_cast<size_t>(i) + 1);
+    if (absl::Status st =
+            CheckBatchEntry(impl_->config, impl_->fingerprint, so_far, inputs[static_cast<size_t>(i)], b);
+        !st.ok())
       return st;
   }
   std::span<Session::State* const> batch(states.data(), static_cast<size_t>(b));
-
   std::unique_ptr<Workspace> ws = impl_->Acquire();
-  ws->Ensure(c, impl_->largest_kc, impl_->largest_int8, b);
-  for (Session::State* s : batch) {
-    if (s->cache_instruction != s->instruction) impl_->LanguagePass(*s, *ws);
-  }
-  impl_->ObjectInput(inputs, *ws);
-  impl_->VisualPass(batch, *ws);
-  impl_->DecoderStep(batch, *ws);
-  impl_->Heads(b, *ws);
-
-  const int n = c.total_objects();
-  const int h = c.hidden_size;
-  const int na = c.num_actions();
+  impl_->Forward(batch, inputs, *ws);
   for (int i = 0; i < b; ++i) {
-    Session::State& s = *states[static_cast<size_t>(i)];
-    StepOutput& o = outputs[static_cast<size_t>(i)];
-    // a value that is not finite never leaves the model nor stays in the session's memory
-    auto [what, index] = FirstNonFinite(c, *ws, i, impl_->w.has_receptacle);
-    if (what == nullptr && !impl_->NewMemoryIsFinite(s)) what = "new memory entry";
-    if (what != nullptr) {
-      impl_->UndoDecoderStep(s, i, *ws);
-      statuses[static_cast<size_t>(i)] = absl::InternalError(
-          absl::StrCat("the step's ", what, index >= 0 ? absl::StrCat("[", index, "]") : std::string(),
-                       " is not finite; the session is left as it was before the step"));
-      continue;
-    }
-    statuses[static_cast<size_t>(i)] = absl::OkStatus();
-    o.step = s.step;
-    o.instruction_index = s.instruction;
-    const float* al = ws->action_logits.data() + static_cast<size_t>(i) * na;
-    o.action_logits.assign(al, al + na);
-    o.action_probs.resize(static_cast<size_t>(na));
-    const float mx = *std::max_element(al, al + na);
-    double sum = 0;
-    for (int a = 0; a < na; ++a) sum += std::exp(static_cast<double>(al[a]) - mx);
-    for (int a = 0; a < na; ++a)
-      o.action_probs[static_cast<size_t>(a)] =
-          static_cast<float>(std::exp(static_cast<double>(al[a]) - mx) / sum);
-    o.action = static_cast<int>(std::max_element(al, al + na) - al);
-
-    // padded slots get -inf; the real detections' logits go to their slots
-    o.object_logits.assign(static_cast<size_t>(n), -INFINITY);
-    o.receptacle_logits.assign(impl_->w.has_receptacle ? static_cast<size_t>(n) : 0, -INFINITY);
-    for (int d = ws->det_offset[static_cast<size_t>(i)]; d < ws->det_offset[static_cast<size_t>(i) + 1];
-         ++d) {
-      const size_t slot = static_cast<size_t>(ws->det_slot[static_cast<size_t>(d)]);
-      o.object_logits[slot] = ws->obj_logits[static_cast<size_t>(d)];
-      if (impl_->w.has_receptacle) o.receptacle_logits[slot] = ws->recep_logits[static_cast<size_t>(d)];
-    }
-    o.object = Choose(c, o.object_logits.data(), 0, c.objects_per_view[0]);
-    o.navigation_target = Choose(c, o.object_logits.data(), 0, n);
-    o.receptacle = impl_->w.has_receptacle ? Choose(c, o.receptacle_logits.data(), 0, n) : ObjectChoice{};
-
-    o.next_instruction_logit = ws->next_logit[static_cast<size_t>(i)];
-    o.next_instruction_prob =
-        static_cast<float>(1.0 / (1.0 + std::exp(-static_cast<double>(o.next_instruction_logit))));
-    const bool last_instruction = s.instruction + 1 >= static_cast<int>(s.instructions.size());
-    o.advanced = o.next_instruction_prob > c.next_instruction_threshold && !last_instruction;
-    const float* ht = ws->h_t.data() + static_cast<size_t>(i) * h;
-    o.state.assign(ht, ht + h);
-
-    // session update
-    if (o.advanced) ++s.instruction;
-    s.prev_action = o.action;
-    ++s.step;
-    o.object_tags.assign(c.object_tags > 0 ? static_cast<size_t>(n) : 0, -1);
-    for (int d = ws->det_offset[static_cast<size_t>(i)];
-         c.object_tags > 0 && d < ws->det_offset[static_cast<size_t>(i) + 1]; ++d) {
-      const float* p = ws->tag_probs.data() + static_cast<size_t>(d) * c.object_tags;
-      o.object_tags[static_cast<size_t>(ws->det_slot[static_cast<size_t>(d)])] =
-          static_cast<int>(std::max_element(p, p + c.object_tags) - p);
-    }
+    statuses[static_cast<size_t>(i)] =
+        impl_->Finish(*states[static_cast<size_t>(i)], i, *ws, outputs[static_cast<size_t>(i)]);
   }
   impl_->Release(std::move(ws));
   return absl::OkStatus();

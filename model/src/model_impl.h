@@ -65,6 +65,14 @@ struct Model::Impl {
   std::unique_ptr<Workspace> Acquire();
   void Release(std::unique_ptr<Workspace> ws);
 
+  // One step of `batch` (inputs[i] for batch[i]) into ws: the language pass where an
+  // instruction is not cached, the object input, the visual pass, the decoder and the heads.
+  void Forward(std::span<Session::State* const> batch, std::span<const StepInput> inputs,
+               Workspace& ws) const;
+  // Batch session i's result after Forward: o written and the session advanced, or, where a
+  // value is not finite, INTERNAL and the session as it was before the step.
+  absl::Status Finish(Session::State& s, int i, const Workspace& ws, StepOutput& o) const;
+
   // passes (encoder.cc, decoder.cc, heads.cc)
   void LanguagePass(Session::State& s, Workspace& ws) const;
   void ObjectInput(std::span<const StepInput> inputs, Workspace& ws) const;

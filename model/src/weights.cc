@@ -223,13 +223,8 @@ void PackAll(Weights* w) {
   }
 }
 
-}  // namespace
-
-absl::StatusOr<Weights> BindWeights(const SafetensorsFile& file, const ModelConfig& c, int cls_id,
-                                    WeightMode mode) {
-  Weights w;
-  w.mode = mode;
-  Binder b(file, &w);
+// the BERT embeddings and encoder layers
+void BindEncoder(Binder& b, const ModelConfig& c, Weights& w) {
   const int h = c.hidden_size;
   const std::string bert = "embert.bert.";
   w.word_emb = b.Get(bert + "embeddings.word_embeddings.weight", {c.vocab_size, h});
@@ -249,6 +244,12 @@ absl::StatusOr<Weights> BindWeights(const SafetensorsFile& file, const ModelConf
     e.out_ln = b.Norm(p + "output.LayerNorm", h);
     w.layers.push_back(e);
   }
+}
+
+// the object embedding, the object tags and the training-only region classifier
+void BindObjects(Binder& b, const ModelConfig& c, Weights& w) {
+  const int h = c.hidden_size;
+  const std::string bert = "embert.bert.";
   // the object embedding stays fp32: its input is perception features beside unit-scale angles
   // and box terms, and one row scale set by the largest feature leaves the geometry a few codes
   // (docs/model.md)
@@ -264,7 +265,11 @@ absl::StatusOr<Weights> BindWeights(const SafetensorsFile& file, const ModelConf
     b.Norm("embert.visual_cls.transform.LayerNorm", h);
     b.Lin("embert.visual_cls.decoder", c.num_object_classes, h);
   }
+}
 
+// the previous action's embedding and the state decoder's layers
+void BindDecoder(Binder& b, const ModelConfig& c, Weights& w) {
+  const int h = c.hidden_size;
   const int hd = c.decoder_heads * c.decoder_head_dim;
   w.action_table =
       b.Get("state_encoder.word_emb.emb_layers.0.weight", {c.num_actions() + 2, c.action_embedding_dim});
@@ -287,8 +292,12 @@ absl::StatusOr<Weights> BindWeights(const SafetensorsFile& file, const ModelConf
     d.ff_ln = b.Norm(p + "pos_ff.layer_norm", h);
     w.decoder.push_back(std::move(d));
   }
-  // the heads on the decoder's row (one a session) stay fp32, as the decoder; those on the
-  // object rows run their hidden layer int8
+}
+
+// the heads: the heads on the decoder's row (one a session) stay fp32, as the decoder; those
+// on the object rows run their hidden layer int8
+void BindHeads(Binder& b, const ModelConfig& c, Weights& w) {
+  const int h = c.hidden_size;
   w.condition = b.Lin("condition_hidden", h, h);
   w.actor = b.Head("actor", h, c.num_actions(), !kInt8Able);
   w.next_instruction = b.Head("start_instr_predictor", h, 1, !kInt8Able);
@@ -297,11 +306,25 @@ absl::StatusOr<Weights> BindWeights(const SafetensorsFile& file, const ModelConf
   if (w.has_receptacle) w.receptacle = b.Head("nav_receptacle_scorer", h, 1, kInt8Able);
   w.has_target_actor = c.actor_reads_target;
   if (w.has_target_actor) w.target_actor = b.Head("target_actor", h, c.num_actions(), !kInt8Able);
+}
+
+}  // namespace
+
+absl::StatusOr<Weights> BindWeights(const SafetensorsFile& file, const ModelConfig& c, int cls_id,
+                                    WeightMode mode) {
+  Weights w;
+  w.mode = mode;
+  Binder b(file, &w);
+  BindEncoder(b, c, w);
+  BindObjects(b, c, w);
+  BindDecoder(b, c, w);
+  BindHeads(b, c, w);
   if (absl::Status st = b.Finish(); !st.ok()) return st;
 
   // derived constants
   for (DecoderLayerW& d : w.decoder) RelativePositions(c, &d);
   PackAll(&w);
+  const int h = c.hidden_size;
   w.cls_embedding.resize(static_cast<size_t>(h));
   for (int i = 0; i < h; ++i) {
     w.cls_embedding[i] = (w.word_emb[static_cast<size_t>(cls_id) * h + i] + w.pos_emb[i]) + w.type_emb[i];

@@ -17,6 +17,7 @@
 
 #include "embert/model/model.h"
 #include "embert/model/safetensors.h"
+#include "folder_copy.h"
 
 namespace embert::model {
 namespace {
@@ -192,32 +193,12 @@ TEST(Int8ModelTest, FolderOfInt8WeightsEqualsQuantisingAtLoad) {
 }
 
 // a copy of EMBERT_PARITY_DIR/model-int8 whose weights the test rewrites
-class Int8FolderTest : public ::testing::Test {
+class Int8FolderTest : public FolderCopyTest {
  protected:
   void SetUp() override {
     const std::string src = Env("EMBERT_PARITY_DIR") + "/model-int8";
     ASSERT_TRUE(fs::exists(src + "/model.safetensors")) << src;
-    dir_ = ::testing::TempDir() + "/int8_" + ::testing::UnitTest::GetInstance()->current_test_info()->name();
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-    for (const char* f : {"config.json", "model.safetensors", "vocab.txt"})
-      fs::copy_file(src + "/" + f, dir_ + "/" + f);
-    auto f = SafetensorsFile::Open(dir_ + "/model.safetensors");
-    ASSERT_TRUE(f.ok()) << f.status();
-    original_ = std::move(*f);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
-  // every tensor but `skip`, then `edit`
-  template <typename F>
-  void Rewrite(const std::string& skip, F&& edit) {
-    SafetensorsWriter w;
-    for (const TensorInfo& t : original_->tensors()) {
-      if (t.name == skip) continue;
-      w.AddRaw(t.name, t.dtype, t.shape, std::string(reinterpret_cast<const char*>(t.data), t.end - t.begin));
-    }
-    edit(w);
-    ASSERT_TRUE(w.Write(dir_ + "/model.safetensors").ok());
+    CopyFolder(src, "int8_");
   }
 
   std::string LoadError(WeightMode weights) {
@@ -225,9 +206,6 @@ class Int8FolderTest : public ::testing::Test {
     EXPECT_FALSE(m.ok());
     return m.ok() ? "" : std::string(m.status().message());
   }
-
-  std::string dir_;
-  std::unique_ptr<SafetensorsFile> original_;
 };
 
 const char kQuery[] = "embert.bert.encoder.layer.0.attention.self.query.weight";

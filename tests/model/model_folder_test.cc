@@ -16,6 +16,7 @@
 
 #include "embert/model/model.h"
 #include "embert/model/safetensors.h"
+#include "folder_copy.h"
 
 namespace embert::model {
 namespace {
@@ -41,32 +42,11 @@ void WriteAll(const std::string& path, const std::string& bytes) {
 }
 
 // a copy of the model folder whose safetensors the test may rewrite
-class ModelFolderTest : public ::testing::Test {
+class ModelFolderTest : public FolderCopyTest {
  protected:
   void SetUp() override {
     ASSERT_FALSE(SourceModel().empty()) << "EMBERT_PARITY_DIR is not set";
-    dir_ = ::testing::TempDir() + "/model_" + ::testing::UnitTest::GetInstance()->current_test_info()->name();
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-    for (const char* f : {"config.json", "model.safetensors", "vocab.txt"}) {
-      fs::copy_file(SourceModel() + "/" + f, dir_ + "/" + f);
-    }
-    auto f = SafetensorsFile::Open(dir_ + "/model.safetensors");
-    ASSERT_TRUE(f.ok()) << f.status();
-    original_ = std::move(*f);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
-  // rewrites the weights with `edit` applied to a writer holding every tensor but `skip`
-  template <typename F>
-  void Rewrite(const std::string& skip, F&& edit) {
-    SafetensorsWriter w;
-    for (const TensorInfo& t : original_->tensors()) {
-      if (t.name == skip) continue;
-      w.AddRaw(t.name, t.dtype, t.shape, std::string(reinterpret_cast<const char*>(t.data), t.end - t.begin));
-    }
-    edit(w);
-    ASSERT_TRUE(w.Write(dir_ + "/model.safetensors").ok());
+    CopyFolder(SourceModel(), "model_");
   }
 
   std::string LoadError() {
@@ -74,9 +54,6 @@ class ModelFolderTest : public ::testing::Test {
     EXPECT_FALSE(m.ok());
     return m.ok() ? "" : std::string(m.status().message());
   }
-
-  std::string dir_;
-  std::unique_ptr<SafetensorsFile> original_;
 };
 
 const char kQuery[] = "embert.bert.encoder.layer.1.attention.self.query.weight";
