@@ -107,6 +107,8 @@ class DistributedTest(unittest.TestCase):
         self.assertEqual(len(curve(one)), 9)
         for a, b in zip(curve(one), curve(two)):
             self.assertAlmostEqual(a, b, delta=TOLERANCE)
+        print(f"largest batch loss difference: {max(abs(a - b) for a, b in zip(curve(one), curve(two))):.1e}",
+              file=sys.stderr)
         for ra, rb in zip(one, two):
             self.assertEqual(set(ra["loss"]), set(rb["loss"]))
             for k, v in ra["loss"].items():

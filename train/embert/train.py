@@ -12,6 +12,10 @@ epoch, step: --resume continues exactly), OUT/log.jsonl (one line per epoch), an
 folders OUT/model-last and OUT/model-best (best valid action accuracy; last when no --valid)
 that embertd loads. With --valid, the exported next_instruction_threshold is the one with the
 best F1 on the validation steps (--no-calibrate-threshold keeps 0.75).
+
+Under torchrun (python3 -m embert.launch --nproc_per_node N -m embert.train ...) each of the N
+processes trains on its share of every global batch of --batch x N examples, as one process with
+that batch would (distributed.py; docs/training.md, "Training across processes").
 """
 import argparse
 import json
