@@ -1,7 +1,7 @@
 """Training across processes (train/embert/distributed.py): 2 local processes under torchrun
-(embert.launch, gloo, 1 thread each) with --batch 2 follow the loss curve of 1 process with
---batch 4 to 1e-3, end at the same weights, and resume exactly; another global batch gives
-another curve, and a checkpoint of 2 processes is refused to 1."""
+(embert.launch, gloo, 1 thread each) with --batch 2 follow the loss curve of 1 process (this
+one) with --batch 4 to 1e-3, end at the same weights, and resume exactly; another global batch
+gives another curve, and a checkpoint of 2 processes is refused to 1."""
 import json
 import os
 import socket
@@ -37,15 +37,17 @@ def trainer_args(data, out, batch, *extra):
             "--threads", "1", "--log-every", "0", "--epochs", "3", "--vocab-size", "200", *extra]
 
 
+def train_here(args):
+    """The trainer as one process (this one: no WORLD_SIZE in the environment)."""
+    train.run(train.parser().parse_args(args), log=lambda s: None)
+
+
 def launch(procs, args):
-    """Runs the trainer: in `procs` processes under torchrun (its own rendezvous port and id, so
-    that runs beside it do not join), or as one plain process."""
-    if procs == 1:
-        cmd = [sys.executable, "-m", "embert.train", *args]
-    else:
-        cmd = [sys.executable, "-m", "embert.launch", "--nnodes", "1", "--nproc_per_node", str(procs),
-               "--rdzv_backend", "c10d", "--rdzv_endpoint", f"127.0.0.1:{free_port()}",
-               "--rdzv_id", uuid.uuid4().hex, "--monitor_interval", "0.2", "-m", "embert.train", *args]
+    """Runs the trainer in `procs` processes under torchrun, with its own rendezvous port and id
+    (so that runs beside it do not join); returns rank 0's output."""
+    cmd = [sys.executable, "-m", "embert.launch", "--nnodes", "1", "--nproc_per_node", str(procs),
+           "--rdzv_backend", "c10d", "--rdzv_endpoint", f"127.0.0.1:{free_port()}",
+           "--rdzv_id", uuid.uuid4().hex, "--monitor_interval", "0.2", "-m", "embert.train", *args]
     r = subprocess.run(cmd, env=ENV, cwd=ROOT, capture_output=True, text=True, timeout=240)
     if r.returncode != 0:
         raise AssertionError(f"{' '.join(cmd)} exited {r.returncode}:\n{r.stdout[-3000:]}\n{r.stderr[-3000:]}")
@@ -97,7 +99,7 @@ class DistributedTest(unittest.TestCase):
         self.assertTrue(any(0 < a < b for a, b in segments))                # fewer than rank 1
 
     def test_two_processes_follow_one_with_the_same_global_batch(self):
-        launch(1, trainer_args(self.data, self.out("one"), 4))
+        train_here(trainer_args(self.data, self.out("one"), 4))
         log = launch(2, trainer_args(self.data, self.out("two"), 2))
         self.assertIn("processes=2 global batch=4", log)
         one, two = history(self.out("one")), history(self.out("two"))
@@ -117,7 +119,7 @@ class DistributedTest(unittest.TestCase):
         self.assertLess(max_weight_difference(os.path.join(self.out("one"), "model-last"),
                                               os.path.join(self.out("two"), "model-last")), 1e-4)
         # the per-rank batch as the global one: another curve, which the comparison tells apart
-        launch(1, trainer_args(self.data, self.out("small"), 2))
+        train_here(trainer_args(self.data, self.out("small"), 2))
         small = curve(history(self.out("small")))
         self.assertGreater(max(abs(a - b) for a, b in zip(small, curve(two))), 10 * TOLERANCE)
 
@@ -133,9 +135,8 @@ class DistributedTest(unittest.TestCase):
         self.assertEqual(max_weight_difference(os.path.join(self.out("full"), "model-last"),
                                                os.path.join(self.out("part"), "model-last"), every=True), 0.0)
         # one process cannot take the checkpoint of two over: its global batch and draws differ
-        a = train.parser().parse_args(trainer_args(self.data, self.out("part"), 4, "--resume"))
         with self.assertRaises(SystemExit) as e:
-            train.run(a, log=lambda s: None)
+            train_here(trainer_args(self.data, self.out("part"), 4, "--resume"))
         self.assertIn("2 processes (world size), not 1", str(e.exception))
 
 
