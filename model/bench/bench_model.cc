@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <exception>
 #include <fstream>
 #include <string>
 #include <vector>
@@ -185,6 +186,8 @@ nlohmann::json BatchRates(const Model& model, const Inputs& x, int steps) {
   for (int b : {1, 4, 8}) {
     std::vector<Session> ss;
     std::vector<Session*> ptrs;
+    ss.reserve(static_cast<size_t>(b));
+    ptrs.reserve(static_cast<size_t>(b));
     for (int i = 0; i < b; ++i) ss.push_back(std::move(*model.NewSession(kGoal, {kInstruction})));
     for (Session& s : ss) ptrs.push_back(&s);
     std::vector<StepInput> ins(b, x.in);
@@ -288,4 +291,11 @@ int Main(int argc, char** argv) {
 }  // namespace
 }  // namespace embert::model
 
-int main(int argc, char** argv) { return embert::model::Main(argc, argv); }
+int main(int argc, char** argv) {
+  try {
+    return embert::model::Main(argc, argv);
+  } catch (const std::exception& e) {  // e.g. a --json file that cannot be written
+    std::fprintf(stderr, "embert_model_bench: %s\n", e.what());
+    return 1;
+  }
+}

@@ -157,7 +157,7 @@ void Model::Impl::DecoderStep(std::span<Session::State* const> states, Workspace
 bool Model::Impl::NewMemoryIsFinite(const Session::State& st) const {
   const ModelConfig& c = config;
   const int m = c.decoder_mem_len;
-  const size_t hd = static_cast<size_t>(c.decoder_heads * c.decoder_head_dim);
+  const size_t hd = static_cast<size_t>(c.decoder_heads) * static_cast<size_t>(c.decoder_head_dim);
   const size_t slot = static_cast<size_t>((st.mem_head - 1 + m) % m);  // the slot DecoderStep wrote
   for (int l = 0; l < c.decoder_layers; ++l) {
     for (size_t kv = 0; kv < 2; ++kv) {
@@ -173,7 +173,7 @@ bool Model::Impl::NewMemoryIsFinite(const Session::State& st) const {
 void Model::Impl::UndoDecoderStep(Session::State& st, int s, const Workspace& ws) const {
   const ModelConfig& c = config;
   const int m = c.decoder_mem_len;
-  const size_t hd = static_cast<size_t>(c.decoder_heads * c.decoder_head_dim);
+  const size_t hd = static_cast<size_t>(c.decoder_heads) * static_cast<size_t>(c.decoder_head_dim);
   st.mem_head = (st.mem_head - 1 + m) % m;
   st.mem_filled = ws.mem_filled_undo[static_cast<size_t>(s)];
   for (int l = 0; l < c.decoder_layers; ++l) {

@@ -45,7 +45,7 @@ class Binder {
                                                    DTypeName(t.dtype), ", expected ", expected));
   }
 
-  const float* Get(const std::string& name, std::vector<int64_t> shape) {
+  const float* Get(const std::string& name, const std::vector<int64_t>& shape) {
     const TensorInfo* t = Find(name, shape);
     if (t == nullptr) return nullptr;
     if (t->dtype != DType::kF32 && t->dtype != DType::kF16 && t->dtype != DType::kBF16) {

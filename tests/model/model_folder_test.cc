@@ -1,7 +1,9 @@
 // Model folder loading and session behaviour on the small random model that
 // the parity fixture writes into EMBERT_PARITY_DIR/model.
 #include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -142,7 +144,7 @@ TEST_F(ModelFolderTest, LoadsHalfPrecisionWeights) {
 bool SameBits(const std::vector<float>& a, const std::vector<float>& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(float)) == 0;
 }
-bool SameBits(float a, float b) { return std::memcmp(&a, &b, sizeof(float)) == 0; }
+bool SameBits(float a, float b) { return std::bit_cast<uint32_t>(a) == std::bit_cast<uint32_t>(b); }
 
 // every field of two step outputs, floats bit for bit
 void ExpectSameBits(const StepOutput& a, const StepOutput& b, const std::string& what) {
