@@ -42,6 +42,7 @@ set(EMBERT_ALFRED_DIR ${PROJECT_SOURCE_DIR}/data/alfred CACHE PATH
     "ALFRED root prepared by scripts/setup")
 
 add_subdirectory(proto)
+add_subdirectory(rpc)
 add_subdirectory(model)
 add_subdirectory(policy)
 add_subdirectory(sim)

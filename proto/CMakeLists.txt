@@ -33,16 +33,6 @@ target_link_libraries(embert_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)
 # generated code is not ours to make warning-clean
 target_compile_options(embert_proto PRIVATE -w)
 
-# embert_rpc: hand-written pieces both daemons share at the gRPC edge.
-add_library(embert_rpc STATIC rpc/src/auth.cc rpc/src/metrics.cc rpc/src/metrics_endpoint.cc rpc/src/parsed_call.cc
-                              rpc/src/quoted_value.cc rpc/src/record_log.cc rpc/src/server_support.cc
-                              rpc/src/socket_buffers.cc)
-target_include_directories(embert_rpc PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/rpc/include)
-target_link_libraries(embert_rpc PUBLIC gRPC::grpc++ protobuf::libprotobuf absl::status absl::statusor absl::synchronization absl::time
-                                 nlohmann_json::nlohmann_json
-  PRIVATE gRPC::grpc++_reflection absl::strings spdlog::spdlog OpenSSL::Crypto ZLIB::ZLIB PkgConfig::CPPHTTPLIB)
-embert_target_defaults(embert_rpc)
-
 # embert_panorama: the wire panorama's box convention and its one conversion to the model's input
 # (embertd, the client and embert-sim's DAgger rollouts all use it).
 add_library(embert_panorama STATIC panorama/src/panorama.cc)

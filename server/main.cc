@@ -1,13 +1,10 @@
 // embertd: serves the EmBERT model over gRPC (DESIGN §1, §6).
-#include <pthread.h>
-#include <signal.h>
-
 #include <cstdio>
-#include <fstream>
 #include <string>
 
 #include "CLI/CLI.hpp"
 #include "embert/model/model.h"
+#include "embert/rpc/daemon_server.h"
 #include "embert/server/config.h"
 #include "embert/server/flags.h"
 #include "embert/server/server.h"
@@ -26,21 +23,11 @@ void SetUpLogging(const std::string& level) {
   spdlog::set_default_logger(logger);
 }
 
-// SIGTERM, SIGINT and SIGHUP are taken by sigwait() only, never by other threads
-sigset_t BlockShutdownSignals() {
-  sigset_t set;
-  sigemptyset(&set);
-  sigaddset(&set, SIGTERM);
-  sigaddset(&set, SIGINT);
-  sigaddset(&set, SIGHUP);
-  pthread_sigmask(SIG_BLOCK, &set, nullptr);
-  return set;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
-  sigset_t signals = BlockShutdownSignals();
+  // SIGTERM, SIGINT and SIGHUP are taken by sigwait() only, never by other threads
+  const sigset_t signals = embert::rpc::BlockDaemonSignals();
 
   CLI::App app{"embertd: EmBERT inference server"};
   app.set_version_flag("--version", std::string("embertd ") + EMBERT_VERSION_STRING);
@@ -51,7 +38,7 @@ int main(int argc, char** argv) {
   absl::StatusOr<embert::server::ServerConfig> config = embert::server::ResolveServerConfig(flags);
   if (!config.ok()) {
     std::fprintf(stderr, "embertd: %s\n", std::string(config.status().message()).c_str());
-    return 2;
+    return embert::rpc::kExitBadConfig;
   }
   SetUpLogging(config->log_level);
   if (config->threads > 0) embert::model::SetModelThreads(config->threads);
@@ -63,7 +50,7 @@ int main(int argc, char** argv) {
   if (!model.ok()) {
     spdlog::error("event=model_load_failed dir={} error=\"{}\"", config->model_dir,
                   std::string(model.status().message()));
-    return 1;
+    return embert::rpc::kExitStartFailed;
   }
   spdlog::info(
       "event=model_loaded dir={} parameters={} dtype={} weights={} hidden={} layers={} gemm_kernel={} "
@@ -76,7 +63,7 @@ int main(int argc, char** argv) {
   auto server = embert::server::EmbertServer::Start(*config, **model);
   if (!server.ok()) {
     spdlog::error("event=listen_failed error=\"{}\"", std::string(server.status().message()));
-    return 1;
+    return embert::rpc::kExitStartFailed;
   }
   for (const std::string& a : (*server)->addresses()) spdlog::info("event=listening address={}", a);
   if (!config->metrics_listen.empty()) {
@@ -85,35 +72,9 @@ int main(int argc, char** argv) {
   spdlog::info("event=serving max_batch={} max_queue_delay_us={} threads={} max_sessions={}",
                config->max_batch, config->max_queue_delay_us, config->threads, config->max_sessions);
   if (!flags.ready_file.empty()) {
-    // written whole, then renamed, so a watcher never reads half a file
-    std::string tmp = flags.ready_file + ".tmp";
-    {
-      std::ofstream out(tmp);
-      for (const std::string& a : (*server)->addresses()) out << a << "\n";
-    }
-    std::rename(tmp.c_str(), flags.ready_file.c_str());
-  }
-
-  int sig = 0;
-  for (;;) {
-    sigwait(&signals, &sig);
-    if (sig != SIGHUP) break;
-    // SIGHUP: the tokens file again, sessions kept
-    int tenants = 0;
-    if (absl::Status s = (*server)->ReloadTokens(&tenants); s.ok()) {
-      spdlog::info("event=tokens_reloaded tenants={}", tenants);
-    } else {
-      spdlog::error("event=tokens_reload_failed error=\"{}\"", std::string(s.message()));
+    if (absl::Status s = embert::rpc::WriteReadyFile(flags.ready_file, (*server)->addresses()); !s.ok()) {
+      spdlog::error("event=ready_file_failed error=\"{}\"", std::string(s.message()));
     }
   }
-  spdlog::info("event=shutdown_started signal={} grace_s={}", sig == SIGTERM ? "SIGTERM" : "SIGINT",
-               config->shutdown_grace_s);
-  const int unanswered = (*server)->Shutdown(absl::Seconds(config->shutdown_grace_s));
-  if (unanswered > 0) {
-    // the grace ran out: their clients got CANCELLED, not an answer
-    spdlog::error("event=shutdown_done unanswered={} grace_s={}", unanswered, config->shutdown_grace_s);
-    return 3;
-  }
-  spdlog::info("event=shutdown_done unanswered=0");
-  return 0;
+  return embert::rpc::ServeUntilSignalled(signals, (*server)->daemon(), config->shutdown_grace_s);
 }

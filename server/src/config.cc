@@ -6,15 +6,14 @@
 #include "absl/strings/str_join.h"
 #include "embert/model/model.h"
 #include "embert/policy/options.h"
-#include "embert/rpc/metrics_endpoint.h"
 
 namespace embert::server {
 namespace {
 
 using C = ServerConfig;
 
-const ServerConfigKey kKeys[] = {
-    {"listen", &C::listen, 0, 0, "address to serve on, host:port or unix:/path; repeatable"},
+const std::vector<ServerConfigKey>& Keys() {
+  static const std::vector<ServerConfigKey> keys = rpc::DaemonConfigKeys<C>({
     {"model_dir", &C::model_dir, 0, 0,
      "model folder (config.json, model.safetensors, vocab.txt); default: $EMBERT_MODEL_DIR, else the shipped "
      "models/embert-small",
@@ -34,7 +33,6 @@ const ServerConfigKey kKeys[] = {
     {"max_goal_chars", &C::max_goal_chars, 1, 1 << 20, "longest goal, in bytes"},
     {"max_instructions", &C::max_instructions, 1, 4096, "most instructions per session"},
     {"max_instruction_chars", &C::max_instruction_chars, 1, 1 << 20, "longest instruction, in bytes"},
-    {"shutdown_grace_s", &C::shutdown_grace_s, 0, 3600, "seconds in-flight calls get on SIGTERM/SIGINT"},
     {"policy", &C::policy, 0, 0,
      "the policy preset of a session that names none: embert (the paper's procedure), guided (every rule) or "
      "network (docs/api.md, Policies)"},
@@ -44,14 +42,6 @@ const ServerConfigKey kKeys[] = {
      "--policy-option"},
     {"policies", &C::policies, 0, 0, "the presets a session may ask for"},
     {"policy_overrides", &C::policy_overrides, 0, 0, "true|false: sessions may override rules and options"},
-    {"log_level", &C::log_level, 0, 0, "trace|debug|info|warn|error|critical|off"},
-    {"tls_cert", &C::tls_cert, 0, 0, "PEM certificate chain: TLS on every TCP address (with tls_key)"},
-    {"tls_key", &C::tls_key, 0, 0, "PEM private key of tls_cert"},
-    {"tls_client_ca", &C::tls_client_ca, 0, 0,
-     "PEM CA: clients must present a certificate it signed (mutual TLS)"},
-    {"unix_socket_group", &C::unix_socket_group, 0, 0, "group of the Unix sockets (created with mode 0660)"},
-    {"auth_tokens_file", &C::auth_tokens_file, 0, 0,
-     "tenants, one `NAME SHA256HEX` a line: calls need `authorization: Bearer TOKEN`; re-read on SIGHUP"},
     {"tenant_max_sessions", &C::tenant_max_sessions, 0, 1 << 20,
      "most open sessions of one tenant (0: max_sessions)"},
     {"tenant_max_session_bytes", &C::tenant_max_session_bytes, 0, int64_t{1} << 42,
@@ -62,20 +52,20 @@ const ServerConfigKey kKeys[] = {
      "step (fsync before each answer) or interval (written before the answer, fsync every "
      "durability_interval_ms)"},
     {"durability_interval_ms", &C::durability_interval_ms, 1, 60000, "fsync period of durability = interval"},
-    {"metrics_listen", &C::metrics_listen, 0, 0,
-     "HOST:PORT serving Prometheus metrics at GET /metrics (port 0 picks one); empty: off"},
-};
+  });
+  return keys;
+}
 
 }  // namespace
 
-std::span<const ServerConfigKey> ServerConfigKeys() { return kKeys; }
+std::span<const ServerConfigKey> ServerConfigKeys() { return Keys(); }
 
 std::string ServerConfigValue(const ServerConfig& config, const ServerConfigKey& key) {
   return rpc::ConfigValue(config, key).dump();
 }
 
 absl::Status ServerConfig::Validate() const {
-  if (absl::Status s = rpc::CheckConfigRanges<ServerConfig>(*this, kKeys); !s.ok()) return s;
+  if (absl::Status s = rpc::CheckConfigRanges<ServerConfig>(*this, Keys()); !s.ok()) return s;
   if (listen.empty()) return absl::InvalidArgumentError("config: listen needs at least one address");
   for (const std::string& a : listen) {
     bool unix_socket = a.rfind("unix:", 0) == 0;
@@ -107,30 +97,10 @@ absl::Status ServerConfig::Validate() const {
     return absl::InvalidArgumentError(absl::StrCat("config: policy '", policy, "' is not among policies (",
                                                    absl::StrJoin(policies, ", "), ")"));
   }
-  if (absl::Status s = Security().Validate(); !s.ok())
-    return absl::InvalidArgumentError(absl::StrCat("config: ", s.message()));
   if (absl::StatusOr<model::WeightMode> w = model::ParseWeightMode(weights); !w.ok()) {
     return absl::InvalidArgumentError(absl::StrCat("config: ", w.status().message()));
   }
-  if (durability != "step" && durability != "interval") {
-    return absl::InvalidArgumentError(
-        absl::StrCat("config: durability '", durability, "' is neither step nor interval"));
-  }
-  if (!metrics_listen.empty()) {
-    if (absl::StatusOr<rpc::HostPort> a = rpc::ParseHostPort("metrics_listen", metrics_listen); !a.ok()) {
-      return absl::InvalidArgumentError(absl::StrCat("config: ", a.status().message()));
-    }
-  }
-  static const char* kLevels[] = {"trace", "debug", "info", "warn", "error", "critical", "off"};
-  if (std::none_of(std::begin(kLevels), std::end(kLevels), [&](const char* l) { return log_level == l; })) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "config: log_level '", log_level, "' is not one of trace|debug|info|warn|error|critical|off"));
-  }
-  return absl::OkStatus();
-}
-
-rpc::ListenSecurity ServerConfig::Security() const {
-  return {tls_cert, tls_key, tls_client_ca, unix_socket_group, !auth_tokens_file.empty()};
+  return DaemonConfig::Validate();
 }
 
 std::map<std::string, std::string> ServerConfig::PolicyOptionMap() const {
@@ -143,13 +113,13 @@ std::map<std::string, std::string> ServerConfig::PolicyOptionMap() const {
 }
 
 absl::StatusOr<ServerConfig> ParseServerConfigJson(const std::string& text, const ServerConfig& base) {
-  return rpc::ParseConfigJson<ServerConfig>(text, kKeys, base);
+  return rpc::ParseConfigJson<ServerConfig>(text, Keys(), base);
 }
 
 absl::StatusOr<ServerConfig> LoadServerConfigFile(const std::string& path, const ServerConfig& base) {
-  return rpc::LoadConfigFile<ServerConfig>(path, kKeys, base);
+  return rpc::LoadConfigFile<ServerConfig>(path, Keys(), base);
 }
 
-std::string ServerConfigToJson(const ServerConfig& c) { return rpc::ConfigToJson<ServerConfig>(c, kKeys); }
+std::string ServerConfigToJson(const ServerConfig& c) { return rpc::ConfigToJson<ServerConfig>(c, Keys()); }
 
 }  // namespace embert::server

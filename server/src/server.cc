@@ -6,9 +6,6 @@
 #include <climits>
 #include <utility>
 
-#include "embert/rpc/parsed_call.h"
-#include "embert/rpc/server_support.h"
-
 namespace embert::server {
 namespace {
 
@@ -20,78 +17,55 @@ void ReturnFreedMemory(int open_sessions, int* last_open) {
   *last_open = open_sessions;
 }
 
-}  // namespace
-
-absl::StatusOr<std::unique_ptr<EmbertServer>> EmbertServer::Start(const ServerConfig& config,
-                                                                  const model::Model& model) {
-  if (absl::Status s = config.Validate(); !s.ok()) return s;
-  std::unique_ptr<EmbertServer> server(new EmbertServer());
-  if (!config.auth_tokens_file.empty()) {
-    absl::StatusOr<std::unique_ptr<rpc::Authenticator>> auth =
-        rpc::Authenticator::Load(config.auth_tokens_file);
-    if (!auth.ok()) return auth.status();
-    server->auth_ = *std::move(auth);
-  }
-  server->service_ = std::make_unique<AgentService>(config, model);
-  server->service_->calls().RequireTokens(server->auth_.get());
-  if (absl::Status s = server->service_->OpenStateDir(); !s.ok()) return s;
-  if (!config.metrics_listen.empty()) {
-    auto metrics = rpc::MetricsEndpoint::Start(config.metrics_listen, server->service_->metrics());
-    if (!metrics.ok()) return metrics.status();
-    server->metrics_ = *std::move(metrics);
-  }
-
-  rpc::EnableHealthAndReflection();
-  rpc::RouteProtobufLogs();
-  grpc::ServerBuilder builder;
+void ConfigureBuilder(const ServerConfig& config, grpc::ServerBuilder& builder) {
   // the transport limit is above max_message_bytes so that the service can
   // refuse oversized requests with INVALID_ARGUMENT and a clear message
   int64_t transport_limit = std::min<int64_t>(2 * config.max_message_bytes + (1 << 16), INT_MAX);
   builder.SetMaxReceiveMessageSize(static_cast<int>(transport_limit));
   // a full-size panorama (~0.75 MB) fits the first flow-control window
   builder.AddChannelArgument(GRPC_ARG_HTTP2_STREAM_LOOKAHEAD_BYTES, 4 << 20);
-  builder.RegisterService(server->service_.get());
-  auto started = rpc::StartServer(builder, config.listen, config.Security());
-  if (!started.ok()) return started.status();
-  server->server_ = std::move(started->server);
-  server->addresses_ = std::move(started->addresses);
-
-  // idle sessions are dropped within a quarter of a second of their deadline
-  EmbertServer* raw = server.get();
-  server->reaper_ =
-      std::make_unique<rpc::PeriodicThread>(absl::Milliseconds(250), [raw, last_open = 0]() mutable {
-        raw->service_->ExpireIdleSessions();
-        ReturnFreedMemory(raw->service_->registry().size(), &last_open);
-      });
-  if (!config.state_dir.empty() && config.durability == "interval") {
-    server->syncer_ = std::make_unique<rpc::PeriodicThread>(absl::Milliseconds(config.durability_interval_ms),
-                                                            [raw] { raw->service_->SyncStateDir(); });
-  }
-  return server;
 }
 
-absl::Status EmbertServer::ReloadTokens(int* tenants) {
-  if (auth_ == nullptr) return absl::FailedPreconditionError("no auth_tokens_file is configured");
-  return auth_->Reload(tenants);
-}
+}  // namespace
+
+EmbertServer::EmbertServer()
+    : daemon_({/*drained=*/[this] {
+                 // queued steps still run in the batcher while the calls drain
+                 if (service_ != nullptr) service_->StopBatching();
+               },
+               /*stopped=*/[this] {
+                 if (service_ != nullptr) service_->SyncStateDir();
+               }}) {}
 
 EmbertServer::~EmbertServer() { Shutdown(absl::ZeroDuration()); }
 
-int EmbertServer::Shutdown(absl::Duration grace) {
-  if (shut_down_) return 0;
-  shut_down_ = true;
-  int unanswered = 0;
-  // a server that never started listening (Start failed) has no calls
-  if (server_ != nullptr) {
-    // queued steps still run in the batcher while the calls drain
-    unanswered = rpc::ShutdownInTwoPhases(*server_, service_->calls(), grace);
+absl::StatusOr<std::unique_ptr<EmbertServer>> EmbertServer::Start(const ServerConfig& config,
+                                                                  const model::Model& model) {
+  if (absl::Status s = config.Validate(); !s.ok()) return s;
+  std::unique_ptr<EmbertServer> server(new EmbertServer());
+  if (absl::Status s = server->daemon_.LoadTokens(config.auth_tokens_file); !s.ok()) return s;
+  server->service_ = std::make_unique<AgentService>(config, model);
+  AgentService& service = *server->service_;
+  if (absl::Status s = service.OpenStateDir(); !s.ok()) return s;
+  auto configure = [&config](grpc::ServerBuilder& builder) { ConfigureBuilder(config, builder); };
+  if (absl::Status s = server->daemon_.Serve(config.Serving(), {&service, &service.calls(), &service.metrics(), configure});
+      !s.ok()) {
+    return s;
   }
-  if (service_ != nullptr) service_->StopBatching();
-  if (reaper_ != nullptr) reaper_->Stop();
-  if (syncer_ != nullptr) syncer_->Stop();
-  if (service_ != nullptr) service_->SyncStateDir();
-  if (metrics_ != nullptr) metrics_->Stop();
-  return unanswered;
+  server->StartPeriodicWork(config);
+  return server;
+}
+
+void EmbertServer::StartPeriodicWork(const ServerConfig& config) {
+  AgentService* service = service_.get();
+  // idle sessions are dropped within a quarter of a second of their deadline
+  daemon_.Every(absl::Milliseconds(250), [service, last_open = 0]() mutable {
+    service->ExpireIdleSessions();
+    ReturnFreedMemory(service->registry().size(), &last_open);
+  });
+  if (!config.state_dir.empty() && config.durability == "interval") {
+    daemon_.Every(absl::Milliseconds(config.durability_interval_ms), [service] { service->SyncStateDir(); });
+  }
 }
 
 }  // namespace embert::server

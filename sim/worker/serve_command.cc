@@ -1,11 +1,7 @@
 // `embert-sim serve`: hosts episodes over gRPC (embert.v1.Simulator) on TCP
 // and Unix sockets until SIGTERM or SIGINT.
-#include <pthread.h>
-#include <signal.h>
-
 #include <cstdio>
 #include <cstdlib>
-#include <fstream>
 #include <memory>
 #include <string>
 #include <vector>
@@ -14,6 +10,7 @@
 #include "commands.h"
 
 #if EMBERT_WITH_RENDERING
+#include "embert/rpc/daemon_server.h"
 #include "service/serve_config.h"
 #include "service/sim_server.h"
 #include "spdlog/sinks/stdout_sinks.h"
@@ -32,23 +29,18 @@ void SetUpLogging(const std::string& level) {
 
 int RunServe(const ServeConfig& f, const std::string& ready_file) {
   // SIGTERM, SIGINT and SIGHUP are taken by sigwait() only; blocked before any thread starts
-  sigset_t signals;
-  sigemptyset(&signals);
-  sigaddset(&signals, SIGTERM);
-  sigaddset(&signals, SIGINT);
-  sigaddset(&signals, SIGHUP);
-  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  const sigset_t signals = rpc::BlockDaemonSignals();
   SetUpLogging(f.log_level);
 
   absl::StatusOr<SimServerConfig> config = f.ToServerConfig();  // validated by ResolveServeConfig
   if (!config.ok()) {
     std::fprintf(stderr, "embert-sim serve: %s\n", std::string(config.status().message()).c_str());
-    return 2;
+    return rpc::kExitBadConfig;
   }
   auto server = SimServer::Start(*config);
   if (!server.ok()) {
     spdlog::error("event=start_failed error=\"{}\"", std::string(server.status().message()));
-    return 1;
+    return rpc::kExitStartFailed;
   }
   for (const std::string& a : (*server)->addresses()) spdlog::info("event=listening address={}", a);
   if (!f.metrics_listen.empty()) {
@@ -57,35 +49,11 @@ int RunServe(const ServeConfig& f, const std::string& ready_file) {
   spdlog::info("event=serving render_threads={} renderer=\"{}\" max_episodes={} alfred={}", f.render_threads,
                (*server)->renderer_description(), f.max_episodes, f.alfred);
   if (!ready_file.empty()) {
-    // written whole, then renamed, so a watcher never reads half a file
-    std::string tmp = ready_file + ".tmp";
-    {
-      std::ofstream out(tmp);
-      for (const std::string& a : (*server)->addresses()) out << a << "\n";
-    }
-    std::rename(tmp.c_str(), ready_file.c_str());
-  }
-  int sig = 0;
-  for (;;) {
-    sigwait(&signals, &sig);
-    if (sig != SIGHUP) break;
-    int tenants = 0;
-    if (absl::Status s = (*server)->ReloadTokens(&tenants); s.ok()) {
-      spdlog::info("event=tokens_reloaded tenants={}", tenants);
-    } else {
-      spdlog::error("event=tokens_reload_failed error=\"{}\"", std::string(s.message()));
+    if (absl::Status s = rpc::WriteReadyFile(ready_file, (*server)->addresses()); !s.ok()) {
+      spdlog::error("event=ready_file_failed error=\"{}\"", std::string(s.message()));
     }
   }
-  spdlog::info("event=shutdown_started signal={} grace_s={}", sig == SIGTERM ? "SIGTERM" : "SIGINT",
-               f.shutdown_grace_s);
-  const int unanswered = (*server)->Shutdown(absl::Seconds(f.shutdown_grace_s));
-  if (unanswered > 0) {
-    // the grace ran out: their clients got CANCELLED, not an answer
-    spdlog::error("event=shutdown_done unanswered={} grace_s={}", unanswered, f.shutdown_grace_s);
-    return 3;
-  }
-  spdlog::info("event=shutdown_done unanswered=0");
-  return 0;
+  return rpc::ServeUntilSignalled(signals, (*server)->daemon(), f.shutdown_grace_s);
 }
 
 }  // namespace
@@ -98,7 +66,7 @@ void AddServeCommand(CLI::App& app, int* exit_code) {
     absl::StatusOr<ServeConfig> config = ResolveServeConfig(*flags);
     if (!config.ok()) {
       std::fprintf(stderr, "embert-sim serve: %s\n", std::string(config.status().message()).c_str());
-      *exit_code = 2;
+      *exit_code = rpc::kExitBadConfig;
       return;
     }
     *exit_code = RunServe(*config, flags->ready_file);

@@ -1,4 +1,5 @@
-# The rpc library both daemons share (proto/rpc): metrics and their HTTP endpoint.
+# The rpc library both daemons share (rpc/): the idle registry, the server runner, metrics and
+# their HTTP endpoint.
 embert_add_gtest(embert_rpc_tests
-  SOURCES metrics_endpoint_test.cc metrics_test.cc
-  LIBS embert_rpc absl::strings PkgConfig::CPPHTTPLIB)
+  SOURCES daemon_server_test.cc idle_registry_test.cc metrics_endpoint_test.cc metrics_test.cc
+  LIBS embert_rpc embert_proto absl::strings PkgConfig::CPPHTTPLIB)

@@ -1,6 +1,5 @@
 #include "service/serve_config.h"
 
-#include <algorithm>
 #include <cstdlib>
 
 #include "absl/strings/str_cat.h"
@@ -11,47 +10,36 @@ namespace {
 
 using C = ServeConfig;
 
-const ServeConfigKey kKeys[] = {
-    {"listen", &C::listen, 0, 0, "address to serve on: unix:/path or host:port; repeatable"},
-    {"render_threads", &C::render_threads, 1, kMaxRenderThreads,
-     "render threads, each with its own EGL context"},
-    {"max_episodes", &C::max_episodes, 1, kMaxEpisodesLimit, "episodes open at once"},
-    {"idle_timeout_s", &C::idle_timeout_s, 1, kMaxIdleTimeoutS,
-     "seconds without a call before an episode is dropped (default and maximum)"},
-    {"alfred", &C::alfred, 0, 0,
-     "ALFRED root (json_2.1.0/, layouts/); default: $EMBERT_ALFRED_DIR, else data/alfred"},
-    {"platform", &C::platform, 0, 0, "EGL platform: auto, surfaceless or device"},
-    {"asset_dir", &C::asset_dir, 0, 0, "class meshes (default: $EMBERT_ASSET_DIR, else the build's assets)"},
-    {"log_level", &C::log_level, 0, 0, "trace|debug|info|warn|error|critical|off"},
-    {"shutdown_grace_s", &C::shutdown_grace_s, 0, 3600, "seconds in-flight calls may take after SIGTERM"},
-    {"tls_cert", &C::tls_cert, 0, 0, "PEM certificate chain: TLS on every TCP address (with tls_key)"},
-    {"tls_key", &C::tls_key, 0, 0, "PEM private key of tls_cert"},
-    {"tls_client_ca", &C::tls_client_ca, 0, 0,
-     "PEM CA: clients must present a certificate it signed (mutual TLS)"},
-    {"unix_socket_group", &C::unix_socket_group, 0, 0, "group of the Unix sockets (created with mode 0660)"},
-    {"auth_tokens_file", &C::auth_tokens_file, 0, 0,
-     "tenants, one `NAME SHA256HEX` a line: calls need `authorization: Bearer TOKEN`; re-read on SIGHUP"},
-    {"state_dir", &C::state_dir, 0, 0,
-     "folder where episodes are kept across restarts and crashes (rebuilt by replay)"},
-    {"durability", &C::durability, 0, 0,
-     "step (fdatasync each action before answering) or interval (the kernel syncs)"},
-    {"tenant_max_episodes", &C::tenant_max_episodes, 0, kMaxEpisodesLimit,
-     "most episodes one tenant holds (0: max_episodes)"},
-    {"metrics_listen", &C::metrics_listen, 0, 0,
-     "HOST:PORT serving Prometheus metrics at GET /metrics (port 0 picks one); empty: off"},
-};
-
-constexpr const char* kLevels[] = {"trace", "debug", "info", "warn", "error", "critical", "off"};
+const std::vector<ServeConfigKey>& Keys() {
+  static const std::vector<ServeConfigKey> keys = rpc::DaemonConfigKeys<C>({
+      {"render_threads", &C::render_threads, 1, kMaxRenderThreads,
+       "render threads, each with its own EGL context"},
+      {"max_episodes", &C::max_episodes, 1, kMaxEpisodesLimit, "episodes open at once"},
+      {"idle_timeout_s", &C::idle_timeout_s, 1, kMaxIdleTimeoutS,
+       "seconds without a call before an episode is dropped (default and maximum)"},
+      {"alfred", &C::alfred, 0, 0,
+       "ALFRED root (json_2.1.0/, layouts/); default: $EMBERT_ALFRED_DIR, else data/alfred"},
+      {"platform", &C::platform, 0, 0, "EGL platform: auto, surfaceless or device"},
+      {"asset_dir", &C::asset_dir, 0, 0, "class meshes (default: $EMBERT_ASSET_DIR, else the build's assets)"},
+      {"state_dir", &C::state_dir, 0, 0,
+       "folder where episodes are kept across restarts and crashes (rebuilt by replay)"},
+      {"durability", &C::durability, 0, 0,
+       "step (fdatasync each action before answering) or interval (the kernel syncs)"},
+      {"tenant_max_episodes", &C::tenant_max_episodes, 0, kMaxEpisodesLimit,
+       "most episodes one tenant holds (0: max_episodes)"},
+  });
+  return keys;
+}
 
 }  // namespace
 
-std::span<const ServeConfigKey> ServeConfigKeys() { return kKeys; }
+std::span<const ServeConfigKey> ServeConfigKeys() { return Keys(); }
 
 absl::StatusOr<SimServerConfig> ServeConfig::ToServerConfig() const {
   absl::StatusOr<sim::render::EglPlatform> p = sim::render::ParseEglPlatform(platform);
   if (!p.ok()) return absl::InvalidArgumentError(absl::StrCat("config: platform: ", p.status().message()));
   SimServerConfig c;
-  c.listen = listen;
+  static_cast<rpc::ServeSettings&>(c) = Serving();
   c.render_threads = render_threads;
   c.service.max_episodes = max_episodes;
   c.service.idle_timeout_s = idle_timeout_s;
@@ -60,19 +48,13 @@ absl::StatusOr<SimServerConfig> ServeConfig::ToServerConfig() const {
   c.service.state_dir = state_dir;
   c.renderer.platform = *p;
   c.renderer.asset_dir = asset_dir;
-  c.security = {tls_cert, tls_key, tls_client_ca, unix_socket_group};
-  c.auth_tokens_file = auth_tokens_file;
   c.durability = durability;
-  c.metrics_listen = metrics_listen;
   return c;
 }
 
 absl::Status ServeConfig::Validate() const {
-  if (absl::Status s = rpc::CheckConfigRanges<ServeConfig>(*this, kKeys); !s.ok()) return s;
-  if (std::none_of(std::begin(kLevels), std::end(kLevels), [&](const char* l) { return log_level == l; })) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "config: log_level '", log_level, "' is not one of trace|debug|info|warn|error|critical|off"));
-  }
+  if (absl::Status s = rpc::CheckConfigRanges<ServeConfig>(*this, Keys()); !s.ok()) return s;
+  if (absl::Status s = DaemonConfig::Validate(); !s.ok()) return s;
   absl::StatusOr<SimServerConfig> c = ToServerConfig();
   if (!c.ok()) return c.status();
   if (absl::Status s = c->Validate(); !s.ok())
@@ -81,11 +63,11 @@ absl::Status ServeConfig::Validate() const {
 }
 
 absl::StatusOr<ServeConfig> ParseServeConfigJson(const std::string& text, const ServeConfig& base) {
-  return rpc::ParseConfigJson<ServeConfig>(text, kKeys, base);
+  return rpc::ParseConfigJson<ServeConfig>(text, Keys(), base);
 }
 
 std::string ServeConfigToJson(const ServeConfig& config) {
-  return rpc::ConfigToJson<ServeConfig>(config, kKeys);
+  return rpc::ConfigToJson<ServeConfig>(config, Keys());
 }
 
 std::string DefaultAlfredDir() {

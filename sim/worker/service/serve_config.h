@@ -14,29 +14,28 @@
 #include "absl/status/statusor.h"
 #include "embert/rpc/config_flags.h"
 #include "embert/rpc/config_table.h"
+#include "embert/rpc/daemon_config.h"
 #include "service/sim_server.h"
 
 namespace embert::sim_worker {
 
 // Every setting of `embert-sim serve`, with its default. JSON keys are the field names.
-struct ServeConfig {
-  std::vector<std::string> listen = {"127.0.0.1:50061"};  // the client's default sim address
+// The keys both daemons have (listen, the security, log_level,
+// shutdown_grace_s, durability, metrics_listen) are rpc::DaemonConfig's.
+struct ServeConfig : rpc::DaemonConfig {
+  ServeConfig() : DaemonConfig("127.0.0.1:50061", 10) {}  // the client's default sim address
+
   int render_threads = 1;
   int max_episodes = 64;
   int idle_timeout_s = 600;
   std::string alfred;  // "": DefaultAlfredDir() (ResolveServeConfig)
   std::string platform = "auto";
   std::string asset_dir;  // "": the build's assets or $EMBERT_ASSET_DIR
-  std::string log_level = "info";
-  int shutdown_grace_s = 10;
-  std::string tls_cert, tls_key, tls_client_ca, unix_socket_group, auth_tokens_file;
   std::string state_dir;
-  std::string durability = "step";
   int tenant_max_episodes = 0;
-  std::string metrics_listen;  // "" = off
 
-  // Checks every key (ranges, log_level, platform, then the server's own
-  // checks); errors start with "config: " and name the key.
+  // Checks every key (ranges, DaemonConfig's, platform, then the server's
+  // own checks); errors start with "config: " and name the key.
   absl::Status Validate() const;
   // The server's configuration; the platform's error for an unknown platform.
   absl::StatusOr<SimServerConfig> ToServerConfig() const;

@@ -4,8 +4,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/synchronization/notification.h"
-#include "embert/rpc/parsed_call.h"
-#include "embert/rpc/server_support.h"
+#include "embert/rpc/metrics_endpoint.h"
 
 namespace embert::sim_worker {
 
@@ -34,88 +33,58 @@ absl::Status SimServerConfig::Validate() const {
     return absl::InvalidArgumentError(absl::StrCat("tenant_max_episodes = ", service.tenant_max_episodes,
                                                    " is outside [0, ", kMaxEpisodesLimit, "]"));
   }
-  if (durability != "step" && durability != "interval") {
-    return absl::InvalidArgumentError(
-        absl::StrCat("durability = \"", durability, "\" is neither step nor interval"));
-  }
-  if (absl::Status s = security.Validate(); !s.ok()) return s;
-  if (!metrics_listen.empty()) {
-    if (auto a = rpc::ParseHostPort("metrics_listen", metrics_listen); !a.ok()) return a.status();
-  }
+  if (absl::Status s = rpc::CheckDurability(durability); !s.ok()) return s;
+  if (absl::Status s = ServeSettings::Validate(); !s.ok()) return s;
   return renderer.Validate();
 }
 
-absl::Status SimServer::ReloadTokens(int* tenants) {
-  if (auth_ == nullptr) return absl::FailedPreconditionError("no auth_tokens_file is configured");
-  return auth_->Reload(tenants);
+SimServer::SimServer()
+    : daemon_({/*drained=*/[this] {
+                 // calls taken still run on the render pool while they drain
+                 if (pool_ != nullptr) pool_->Stop();
+               },
+               /*stopped=*/{}}) {}
+
+SimServer::~SimServer() { Shutdown(absl::ZeroDuration()); }
+
+// episodes are rebuilt by replay, which renders: on a render thread, before serving
+absl::Status SimServer::RestoreEpisodes() {
+  absl::Notification restored;
+  SimulatorService* service = service_.get();
+  if (!pool_->Submit([service, &restored](RenderSlot& slot) {
+        service->RestoreEpisodes(slot);
+        restored.Notify();
+      })) {
+    return absl::UnavailableError("the render pool stopped before the episodes were restored");
+  }
+  restored.WaitForNotification();
+  return absl::OkStatus();
 }
 
 absl::StatusOr<std::unique_ptr<SimServer>> SimServer::Start(const SimServerConfig& config) {
   if (absl::Status s = config.Validate(); !s.ok()) return s;
   std::unique_ptr<SimServer> server(new SimServer());
-  if (!config.auth_tokens_file.empty()) {
-    auto auth = rpc::Authenticator::Load(config.auth_tokens_file);
-    if (!auth.ok()) return auth.status();
-    server->auth_ = std::move(*auth);
-  }
+  if (absl::Status s = server->daemon_.LoadTokens(config.auth_tokens_file); !s.ok()) return s;
   auto pool = RenderPool::Start(config.render_threads, config.renderer);
   if (!pool.ok()) return pool.status();
   server->pool_ = std::move(*pool);
   server->service_ = std::make_unique<SimulatorService>(config.service, server->pool_.get());
-  server->service_->calls().RequireTokens(server->auth_.get());
   if (absl::Status s = server->service_->OpenStateDir(config.durability == "step"); !s.ok()) return s;
   if (!config.service.state_dir.empty()) {
-    // episodes are rebuilt by replay, which renders: on a render thread, before serving
-    absl::Notification restored;
-    SimulatorService* service = server->service_.get();
-    if (!server->pool_->Submit([service, &restored](RenderSlot& slot) {
-          service->RestoreEpisodes(slot);
-          restored.Notify();
-        })) {
-      return absl::UnavailableError("the render pool stopped before the episodes were restored");
-    }
-    restored.WaitForNotification();
+    if (absl::Status s = server->RestoreEpisodes(); !s.ok()) return s;
   }
-  if (!config.metrics_listen.empty()) {
-    auto metrics = rpc::MetricsEndpoint::Start(config.metrics_listen, server->service_->metrics());
-    if (!metrics.ok()) return metrics.status();
-    server->metrics_ = *std::move(metrics);
+  SimulatorService& service = *server->service_;
+  auto configure = [&config](grpc::ServerBuilder& builder) {
+    builder.SetMaxReceiveMessageSize(config.max_message_bytes);
+    builder.SetMaxSendMessageSize(config.max_message_bytes);
+  };
+  if (absl::Status s = server->daemon_.Serve(config, {&service, &service.calls(), &service.metrics(), configure});
+      !s.ok()) {
+    return s;
   }
-
-  rpc::EnableHealthAndReflection();
-  rpc::RouteProtobufLogs();
-  grpc::ServerBuilder builder;
-  builder.SetMaxReceiveMessageSize(config.max_message_bytes);
-  builder.SetMaxSendMessageSize(config.max_message_bytes);
-  builder.RegisterService(server->service_.get());
-  rpc::ListenSecurity security = config.security;
-  security.tokens = server->auth_ != nullptr;
-  auto started = rpc::StartServer(builder, config.listen, security);
-  if (!started.ok()) return started.status();
-  server->server_ = std::move(started->server);
-  server->addresses_ = std::move(started->addresses);
-
   // idle episodes are dropped within a quarter of a second of their deadline
-  SimServer* raw = server.get();
-  server->reaper_ = std::make_unique<rpc::PeriodicThread>(absl::Milliseconds(250),
-                                                          [raw] { raw->service_->ExpireIdleEpisodes(); });
+  server->daemon_.Every(absl::Milliseconds(250), [raw = &service] { raw->ExpireIdleEpisodes(); });
   return server;
-}
-
-SimServer::~SimServer() { Shutdown(absl::ZeroDuration()); }
-
-int SimServer::Shutdown(absl::Duration grace) {
-  if (shut_down_) return 0;
-  shut_down_ = true;
-  int unanswered = 0;
-  if (server_ != nullptr) {
-    // calls taken still run on the render pool while they drain
-    unanswered = rpc::ShutdownInTwoPhases(*server_, service_->calls(), grace);
-  }
-  if (pool_ != nullptr) pool_->Stop();
-  if (reaper_ != nullptr) reaper_->Stop();
-  if (metrics_ != nullptr) metrics_->Stop();
-  return unanswered;
 }
 
 }  // namespace embert::sim_worker

@@ -11,13 +11,17 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "embert/rpc/config_table.h"
+#include "embert/rpc/daemon_config.h"
 #include "embert/rpc/server_support.h"
 
 namespace embert::server {
 
 // Every setting of embertd, with its default. JSON keys are the field names.
-struct ServerConfig {
-  std::vector<std::string> listen = {"127.0.0.1:50051"};  // "host:port" or "unix:/path"
+// The keys both daemons have (listen, the security, log_level,
+// shutdown_grace_s, durability, metrics_listen) are rpc::DaemonConfig's.
+struct ServerConfig : rpc::DaemonConfig {
+  ServerConfig() : DaemonConfig("127.0.0.1:50051", 30) {}
+
   std::string model_dir;                                  // required
   std::string weights = "fp32";   // how the linear layers compute: fp32 | int8 (model::WeightMode)
   int threads = 0;                // matrix-product threads; 0 = the machine's cores
@@ -31,7 +35,6 @@ struct ServerConfig {
   int max_goal_chars = 2000;
   int max_instructions = 64;
   int max_instruction_chars = 2000;
-  int shutdown_grace_s = 30;  // in-flight calls get this long after SIGTERM
   // The policy preset of a session that names none (embert/policy:
   // "embert", "guided", "network"), with `policy_options` ("KEY=VALUE", the
   // keys of policy::OptionKeys) applied to it.
@@ -41,29 +44,19 @@ struct ServerConfig {
   std::vector<std::string> policies = {"embert", "guided", "network"};
   // Whether a session may override rules and options (SessionOptions.policy_options).
   bool policy_overrides = true;
-  std::string log_level = "info";
-  // Security (docs/operations.md, Security): TLS on TCP addresses, the Unix
-  // sockets' group, and tenants with tokens and their own limits.
-  std::string tls_cert, tls_key, tls_client_ca;
-  std::string unix_socket_group;
-  std::string auth_tokens_file;
+  // tenants' own limits (the tokens: auth_tokens_file)
   int tenant_max_sessions = 0;           // 0: max_sessions
   int64_t tenant_max_session_bytes = 0;  // 0: max_session_bytes
   // Durable sessions (docs/operations.md): a log per session under
   // state_dir/sessions ("" keeps sessions in memory only), synced before every
-  // answer ("step") or every durability_interval_ms ("interval").
+  // answer (durability "step") or every durability_interval_ms ("interval").
   std::string state_dir;
-  std::string durability = "step";
   int durability_interval_ms = 100;
-  // "HOST:PORT" serving Prometheus metrics at GET /metrics (port 0 picks one); "" = off
-  std::string metrics_listen;
 
   // Checks every field; the error names the key, the value and the limit.
   absl::Status Validate() const;
   // policy_options as a map (KEY=VALUE split at the first '='); Validate() checks them.
   std::map<std::string, std::string> PolicyOptionMap() const;
-  // The listeners' security (tokens: whether auth_tokens_file is set).
-  rpc::ListenSecurity Security() const;
 };
 
 // Parses a JSON object whose keys are ServerConfig field names, on top of

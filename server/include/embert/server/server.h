@@ -1,5 +1,6 @@
 // embertd's gRPC server: the Agent service, grpc.health.v1.Health and server
-// reflection on every listen address, plus the idle-session reaper.
+// reflection on every listen address (rpc::DaemonServer), plus the
+// idle-session reaper and the state_dir syncer.
 //
 //   auto server = EmbertServer::Start(config, *model);
 //   ...                       // serve
@@ -16,8 +17,7 @@
 #include "absl/status/statusor.h"
 #include "absl/time/time.h"
 #include "embert/model/model.h"
-#include "embert/rpc/metrics_endpoint.h"
-#include "embert/rpc/server_support.h"
+#include "embert/rpc/daemon_server.h"
 #include "embert/server/agent_service.h"
 #include "embert/server/config.h"
 
@@ -27,42 +27,39 @@ class EmbertServer {
  public:
   // Binds every address of config.listen ("host:port", port 0 picks one;
   // "unix:/path") and starts serving with health SERVING, and GET /metrics on
-  // config.metrics_listen when it is set. `model` must outlive the server.
-  // UNAVAILABLE naming the address if one cannot be bound.
+  // config.metrics_listen when it is set (rpc::DaemonServer). `model` must
+  // outlive the server. UNAVAILABLE naming the address if one cannot be bound.
   static absl::StatusOr<std::unique_ptr<EmbertServer>> Start(const ServerConfig& config,
                                                              const model::Model& model);
   ~EmbertServer();  // Shutdown(0) if not done
 
   // The addresses actually bound, in config.listen order (TCP ports resolved).
-  const std::vector<std::string>& addresses() const { return addresses_; }
+  const std::vector<std::string>& addresses() const { return daemon_.addresses(); }
   // The bound metrics address ("host:port", port resolved); "" when metrics are off.
-  std::string metrics_address() const { return metrics_ != nullptr ? metrics_->address() : ""; }
+  std::string metrics_address() const { return daemon_.metrics_address(); }
 
   // Health NOT_SERVING, stop accepting calls, let in-flight calls finish
   // (those still running after `grace` are cancelled), run queued steps,
-  // stop the reaper (rpc::ShutdownInTwoPhases), then the metrics endpoint. Returns how many calls were
-  // still unanswered when `grace` ran out (0: every call was answered; a
-  // second call returns 0). Idempotent.
-  int Shutdown(absl::Duration grace);
+  // stop the reaper (rpc::ShutdownInTwoPhases), sync the state_dir, then the
+  // metrics endpoint. Returns how many calls were still unanswered when
+  // `grace` ran out (0: every call was answered; a second call returns 0).
+  // Idempotent.
+  int Shutdown(absl::Duration grace) { return daemon_.Shutdown(grace); }
 
   AgentService& service() { return *service_; }
+  rpc::DaemonServer& daemon() { return daemon_; }
 
   // Re-reads auth_tokens_file (SIGHUP): open sessions stay with their
   // tenants. The file's error, the old table kept, when it does not parse;
   // FAILED_PRECONDITION when the server takes no tokens.
-  absl::Status ReloadTokens(int* tenants = nullptr);
+  absl::Status ReloadTokens(int* tenants = nullptr) { return daemon_.ReloadTokens(tenants); }
 
  private:
-  EmbertServer() = default;
+  EmbertServer();
+  void StartPeriodicWork(const ServerConfig& config);
 
-  std::unique_ptr<rpc::Authenticator> auth_;  // before service_: its gate points at it
   std::unique_ptr<AgentService> service_;
-  std::unique_ptr<rpc::MetricsEndpoint> metrics_;  // serves service_->metrics(): stops first
-  std::unique_ptr<grpc::Server> server_;
-  std::vector<std::string> addresses_;
-  std::unique_ptr<rpc::PeriodicThread> reaper_;
-  std::unique_ptr<rpc::PeriodicThread> syncer_;  // durability = interval
-  bool shut_down_ = false;
+  rpc::DaemonServer daemon_;  // serves service_: stopped and destroyed first
 };
 
 }  // namespace embert::server

@@ -1,11 +1,9 @@
 // The open sessions of embertd: unguessable ids, idle expiry, and capacity
-// limits by count and by bytes.
+// limits by count and by bytes (rpc::IdleRegistry with sessions in it).
 #ifndef EMBERT_SERVER_SESSION_REGISTRY_H_
 #define EMBERT_SERVER_SESSION_REGISTRY_H_
 
 #include <cstdint>
-#include <deque>
-#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -16,33 +14,26 @@
 #include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
 #include "embert/model/model.h"
+#include "embert/rpc/idle_registry.h"
 #include "embert/policy/policy.h"
 #include "embert/v1/agent.pb.h"
 
 namespace embert::server {
 
-// One open session. The registry owns the bookkeeping; `mu` guards the model
-// state, which the batch worker steps and GetSession reads.
-struct SessionEntry {
-  std::string id;
-  std::string tenant;  // who created it (rpc/auth.h); "" without tokens
+// One open session. The registry (rpc/idle_registry.h) keeps the id, the
+// tenant, the idle clock and the charge; `mu` guards the model state, which
+// the batch worker steps and GetSession reads.
+struct SessionEntry : rpc::IdleEntry {
   std::string goal;
   std::vector<std::string> instructions;             // as the model uses them, "stop." included
   std::shared_ptr<const policy::StepPolicy> policy;  // the session's rules (its preset and overrides)
   v1::SessionOptions options;                        // as created: what rebuilds `policy` at a restore
-  absl::Duration idle_timeout;
-  absl::Time created;
 
   mutable absl::Mutex mu;
   model::Session session ABSL_GUARDED_BY(mu);
   policy::PolicyState policy_state ABSL_GUARDED_BY(mu);  // steps taken: policy_state.steps
   // the response of the session's last step, for a retry of it (StepRequest.step)
   std::shared_ptr<const v1::StepResponse> last_response ABSL_GUARDED_BY(mu);
-
-  // guarded by the registry's mutex
-  absl::Time last_used;
-  int pending = 0;  // steps acquired and not yet released
-  int64_t accounted_bytes = 0;
 };
 
 // What CreateSession hands to the registry.
@@ -64,8 +55,10 @@ struct TenantUsage {
   uint64_t steps = 0;  // steps run since start-up, closed sessions' included
 };
 
-// Thread-safe. Every session belongs to its tenant: another tenant's id is
-// NOT_FOUND, the same answer as for an id that never existed.
+// embertd's rpc::IdleRegistry: the limits are max_sessions and
+// max_session_bytes, the server's and each tenant's; a session is charged its
+// model state's bytes. Thread-safe. Another tenant's id is NOT_FOUND, the
+// same answer as for an id that never existed.
 class SessionRegistry {
  public:
   struct Limits {
@@ -74,7 +67,7 @@ class SessionRegistry {
     int tenant_max_sessions = 0;   // per tenant; 0: max_sessions
     int64_t tenant_max_bytes = 0;  // per tenant; 0: max_bytes
   };
-  using Clock = std::function<absl::Time()>;
+  using Clock = rpc::IdleRegistryCore::Clock;
 
   explicit SessionRegistry(
       Limits limits, Clock clock = [] { return absl::Now(); });
@@ -96,45 +89,35 @@ class SessionRegistry {
   // For a step of `tenant`: the entry, marked busy (never expired while busy)
   // and used now. NOT_FOUND for unknown, closed or expired ids and other
   // tenants'. Pair with Release().
-  absl::StatusOr<std::shared_ptr<SessionEntry>> Acquire(const std::string& id, const std::string& tenant);
+  absl::StatusOr<std::shared_ptr<SessionEntry>> Acquire(const std::string& id, const std::string& tenant) {
+    return sessions_.Acquire(id, tenant);
+  }
   // Ends a step: marks the entry used now and charges `bytes` for it
   // (bytes < 0: the step did not run, the charge stays).
-  void Release(SessionEntry& entry, int64_t bytes);
+  void Release(SessionEntry& entry, int64_t bytes) { sessions_.Release(entry, bytes); }
 
   // For reads: the entry and, in *idle, how long it has gone without a step
   // or creation. Reading does not count as use.
   absl::StatusOr<std::shared_ptr<SessionEntry>> Find(const std::string& id, const std::string& tenant,
-                                                     absl::Duration* idle = nullptr);
+                                                     absl::Duration* idle = nullptr) {
+    return sessions_.Find(id, tenant, idle);
+  }
 
   // Removes the session; steps already acquired still complete.
-  absl::StatusOr<std::shared_ptr<SessionEntry>> Remove(const std::string& id, const std::string& tenant);
+  absl::StatusOr<std::shared_ptr<SessionEntry>> Remove(const std::string& id, const std::string& tenant) {
+    return sessions_.Remove(id, tenant);
+  }
 
-  // Drops sessions idle past their timeout and not busy; returns their ids.
-  std::vector<std::string> ExpireIdle();
+  // Drops sessions idle for their timeout or longer and not busy; returns their ids.
+  std::vector<std::string> ExpireIdle() { return sessions_.ExpireIdle(); }
 
-  int size() const;
-  int64_t bytes() const;
-  const Limits& limits() const { return limits_; }
-  // What each tenant holds; tenants with neither sessions nor steps are absent.
+  int size() const { return sessions_.size(); }
+  int64_t bytes() const { return sessions_.bytes(); }
+  // What each tenant holds; a tenant appears once it has held a session.
   absl::flat_hash_map<std::string, TenantUsage> Usage() const;
 
  private:
-  absl::Status NotFound(const std::string& id, const std::string& tenant) const
-      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
-  void RememberExpired(const SessionEntry& e) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
-  // Takes a removed session's count and bytes off the totals.
-  void Forget(const SessionEntry& e) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
-
-  const Limits limits_;
-  const Clock clock_;
-  mutable absl::Mutex mu_;
-  absl::flat_hash_map<std::string, std::shared_ptr<SessionEntry>> sessions_ ABSL_GUARDED_BY(mu_);
-  int64_t total_bytes_ ABSL_GUARDED_BY(mu_) = 0;
-  int64_t largest_stepped_bytes_ ABSL_GUARDED_BY(mu_) = 0;
-  absl::flat_hash_map<std::string, TenantUsage> tenants_ ABSL_GUARDED_BY(mu_);
-  // recently expired ids and their tenants, so that NOT_FOUND can say why
-  std::deque<std::string> expired_order_ ABSL_GUARDED_BY(mu_);
-  absl::flat_hash_map<std::string, std::string> expired_ ABSL_GUARDED_BY(mu_);
+  rpc::IdleRegistry<SessionEntry> sessions_;
 };
 
 }  // namespace embert::server
