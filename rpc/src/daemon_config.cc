@@ -30,7 +30,8 @@ ListenSecurity DaemonConfig::Security() const {
 ServeSettings DaemonConfig::Serving() const { return {listen, Security(), auth_tokens_file, metrics_listen}; }
 
 absl::Status DaemonConfig::Validate() const {
-  if (std::none_of(std::begin(kLogLevels), std::end(kLogLevels), [&](const char* l) { return log_level == l; })) {
+  if (std::none_of(std::begin(kLogLevels), std::end(kLogLevels),
+                   [&](const char* l) { return log_level == l; })) {
     return absl::InvalidArgumentError(absl::StrCat(
         "config: log_level '", log_level, "' is not one of trace|debug|info|warn|error|critical|off"));
   }

@@ -15,7 +15,8 @@ namespace embert::rpc {
 absl::Status ServeSettings::Validate() const {
   if (absl::Status s = security.Validate(); !s.ok()) return s;
   if (!metrics_listen.empty()) {
-    if (absl::StatusOr<HostPort> a = ParseHostPort("metrics_listen", metrics_listen); !a.ok()) return a.status();
+    if (absl::StatusOr<HostPort> a = ParseHostPort("metrics_listen", metrics_listen); !a.ok())
+      return a.status();
   }
   return absl::OkStatus();
 }

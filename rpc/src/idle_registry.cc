@@ -25,9 +25,9 @@ absl::Status IdleRegistryCore::CheckRoom(const std::string& tenant, int64_t char
                                                      limits_.max_entries));
   }
   if (total_bytes_ + charge > limits_.max_bytes) {
-    return absl::ResourceExhaustedError(absl::StrCat(
-        names_.noun, " memory limit reached: ", total_bytes_, " bytes held + ", charge, " for a new ",
-        names_.noun, " exceeds ", names_.max_bytes, " = ", limits_.max_bytes));
+    return absl::ResourceExhaustedError(
+        absl::StrCat(names_.noun, " memory limit reached: ", total_bytes_, " bytes held + ", charge,
+                     " for a new ", names_.noun, " exceeds ", names_.max_bytes, " = ", limits_.max_bytes));
   }
   // the tenant's own limits, within the server's
   auto it = tenants_.find(tenant);
@@ -39,9 +39,9 @@ absl::Status IdleRegistryCore::CheckRoom(const std::string& tenant, int64_t char
                                                      limits_.tenant_max_entries));
   }
   if (limits_.tenant_max_bytes > 0 && held.bytes + charge > limits_.tenant_max_bytes) {
-    return absl::ResourceExhaustedError(absl::StrCat("tenant ", who, " holds ", held.bytes, " bytes + ", charge,
-                                                     " for a new ", names_.noun, " exceeds ",
-                                                     names_.tenant_max_bytes, " = ", limits_.tenant_max_bytes));
+    return absl::ResourceExhaustedError(
+        absl::StrCat("tenant ", who, " holds ", held.bytes, " bytes + ", charge, " for a new ", names_.noun,
+                     " exceeds ", names_.tenant_max_bytes, " = ", limits_.tenant_max_bytes));
   }
   return absl::OkStatus();
 }
@@ -93,7 +93,8 @@ absl::Status IdleRegistryCore::Add(std::shared_ptr<IdleEntry> entry, const IdleR
   return absl::OkStatus();
 }
 
-absl::Status IdleRegistryCore::Insert(std::shared_ptr<IdleEntry> entry, int64_t bytes, const std::string& id) {
+absl::Status IdleRegistryCore::Insert(std::shared_ptr<IdleEntry> entry, int64_t bytes,
+                                      const std::string& id) {
   absl::MutexLock l(&mu_);
   if (absl::Status s = CheckFree(id, /*proposed=*/true); !s.ok()) return s;
   const int64_t charge = std::max(bytes, largest_charged_);
@@ -121,7 +122,8 @@ absl::Status IdleRegistryCore::NotFound(const std::string& id, const std::string
   if (auto it = expired_.find(id); it != expired_.end() && it->second == tenant) {
     return absl::NotFoundError(absl::StrCat(names_.id_field, " ", shown, " expired after its idle timeout"));
   }
-  return absl::NotFoundError(absl::StrCat(names_.id_field, " ", shown, " not found (never created or closed)"));
+  return absl::NotFoundError(
+      absl::StrCat(names_.id_field, " ", shown, " not found (never created or closed)"));
 }
 
 absl::StatusOr<std::shared_ptr<IdleEntry>> IdleRegistryCore::Lookup(const std::string& id,

@@ -280,9 +280,78 @@ grpc::ServerUnaryReactor* AgentService::CreateSession(grpc::CallbackServerContex
   return reactor;
 }
 
+absl::StatusOr<std::unique_ptr<StepJob>> AgentService::PrepareStep(grpc::CallbackServerContext* context,
+                                                                   StepCall& call) {
+  const v1::StepRequest& request = call.request();
+  spdlog::debug("event=step_received session={}", rpc::QuotedValue(request.session_id()));
+  if (absl::Status s = ValidateStepRequest(request, config_, model_.config()); !s.ok()) return s;
+  absl::StatusOr<std::shared_ptr<SessionEntry>> entry =
+      registry_.Acquire(request.session_id(), call.tenant());
+  if (!entry.ok()) return entry.status();
+  auto job = std::make_unique<StepJob>();
+  job->session = *std::move(entry);
+  // the context lives until the reactor's OnDone, after the job's answer
+  job->deadline = absl::FromChrono(context->deadline());
+  job->cancelled = [context] { return context->IsCancelled(); };
+  bool reason_known = true;
+  if (absl::Status s = OutcomeFromRequest(request, model_.config(), &job->outcome, &reason_known); !s.ok()) {
+    registry_.Release(*job->session, static_cast<int64_t>(-1));
+    return s;
+  }
+  if (!reason_known) stats_.unknown_failure_reasons++;
+  panorama::PanoramaToStepInput(request.panorama(), &job->input);
+  if (request.has_step()) job->expected_step = request.step();
+  return job;
+}
+
+void AgentService::RecordStepAnswer(const StepCall& call, StepJob& j, absl::Time arrived,
+                                    v1::StepResponse* response) {
+  const v1::StepRequest& request = call.request();
+  StepOutputToResponse(j.output, j.decision, request.panorama(), model_.config(), j.session->instructions,
+                       request.include_tensors(), response);
+  for (size_t i = 0; i < j.decision.revisions.size(); ++i) {
+    const std::string_view rule = j.decision.revisions[i].rule;
+    bool first = true;  // a step counts once per rule
+    for (size_t k = 0; k < i; ++k) first = first && j.decision.revisions[k].rule != rule;
+    if (first) stats_.RecordRevision(rule);
+  }
+  double queue_ms = absl::ToDoubleMilliseconds(j.started - j.enqueued);
+  double server_ms = absl::ToDoubleMilliseconds(absl::Now() - arrived);
+  v1::StepTiming* t = response->mutable_timing();
+  t->set_queue_ms(queue_ms);
+  t->set_model_ms(j.model_ms);
+  t->set_server_ms(server_ms);
+  t->set_batch_size(static_cast<uint32_t>(j.batch_size));
+  stats_.RecordStep(server_ms, queue_ms);
+  // kept for a retry of this step; the batcher runs the session's next step after this
+  auto kept = std::make_shared<const v1::StepResponse>(*response);
+  absl::MutexLock l(&j.session->mu);
+  j.session->last_response = std::move(kept);
+  // on disk before the answer (state_dir); a write error is logged and counted
+  Persist(*j.session).IgnoreError();
+}
+
+void AgentService::AnswerStep(grpc::ServerUnaryReactor* reactor, StepCall* call, StepJob& j,
+                              absl::Time arrived) {
+  registry_.Release(*j.session, j.session_bytes);
+  v1::StepResponse* response = &call->response();
+  if (j.status.ok() && j.replay) {
+    absl::MutexLock l(&j.session->mu);
+    *response = *j.session->last_response;
+    stats_.steps_replayed++;
+    spdlog::info("event=step_replayed session={} step={}", j.session->id, response->step());
+  } else if (j.status.ok()) {
+    RecordStepAnswer(*call, j, arrived, response);
+  } else {
+    spdlog::warn("event=step_failed session={} code={} message=\"{}\"", j.session->id,
+                 absl::StatusCodeToString(j.status.code()), std::string(j.status.message()));
+  }
+  Finish(reactor, call, j.status, Method::kStep);
+}
+
 grpc::ServerUnaryReactor* AgentService::Step(grpc::CallbackServerContext* context,
                                              const grpc::ByteBuffer* raw, grpc::ByteBuffer* raw_response) {
-  rpc::ParsedCall<v1::StepRequest, v1::StepResponse>* call;
+  StepCall* call;
   absl::Status admitted;
   grpc::ServerUnaryReactor* reactor =
       rpc::OpenParsedCall(calls_, context, raw, raw_response, &call, &admitted);
@@ -291,71 +360,14 @@ grpc::ServerUnaryReactor* AgentService::Step(grpc::CallbackServerContext* contex
     Finish(reactor, call, admitted, Method::kStep);
     return reactor;
   }
-  const v1::StepRequest* request = &call->request();
-  v1::StepResponse* response = &call->response();
-  spdlog::debug("event=step_received session={}", rpc::QuotedValue(request->session_id()));
-  if (absl::Status s = ValidateStepRequest(*request, config_, model_.config()); !s.ok()) {
-    Finish(reactor, call, s, Method::kStep);
+  absl::StatusOr<std::unique_ptr<StepJob>> job = PrepareStep(context, *call);
+  if (!job.ok()) {
+    Finish(reactor, call, job.status(), Method::kStep);
     return reactor;
   }
-  absl::StatusOr<std::shared_ptr<SessionEntry>> entry =
-      registry_.Acquire(request->session_id(), call->tenant());
-  if (!entry.ok()) {
-    Finish(reactor, call, entry.status(), Method::kStep);
-    return reactor;
-  }
-  auto job = std::make_unique<StepJob>();
-  job->session = *entry;
-  // the context lives until the reactor's OnDone, after the job's answer
-  job->deadline = absl::FromChrono(context->deadline());
-  job->cancelled = [context] { return context->IsCancelled(); };
-  bool reason_known = true;
-  if (absl::Status s = OutcomeFromRequest(*request, model_.config(), &job->outcome, &reason_known); !s.ok()) {
-    registry_.Release(*job->session, static_cast<int64_t>(-1));
-    Finish(reactor, call, s, Method::kStep);
-    return reactor;
-  }
-  if (!reason_known) stats_.unknown_failure_reasons++;
-  panorama::PanoramaToStepInput(request->panorama(), &job->input);
-  if (request->has_step()) job->expected_step = request->step();
-  job->done = [this, reactor, call, request, response, arrived](StepJob& j) {
-    registry_.Release(*j.session, j.session_bytes);
-    if (j.status.ok() && j.replay) {
-      absl::MutexLock l(&j.session->mu);
-      *response = *j.session->last_response;
-      stats_.steps_replayed++;
-      spdlog::info("event=step_replayed session={} step={}", j.session->id, response->step());
-    } else if (j.status.ok()) {
-      StepOutputToResponse(j.output, j.decision, request->panorama(), model_.config(),
-                           j.session->instructions, request->include_tensors(), response);
-      for (size_t i = 0; i < j.decision.revisions.size(); ++i) {
-        const std::string_view rule = j.decision.revisions[i].rule;
-        bool first = true;  // a step counts once per rule
-        for (size_t k = 0; k < i; ++k) first = first && j.decision.revisions[k].rule != rule;
-        if (first) stats_.RecordRevision(rule);
-      }
-      double queue_ms = absl::ToDoubleMilliseconds(j.started - j.enqueued);
-      double server_ms = absl::ToDoubleMilliseconds(absl::Now() - arrived);
-      v1::StepTiming* t = response->mutable_timing();
-      t->set_queue_ms(queue_ms);
-      t->set_model_ms(j.model_ms);
-      t->set_server_ms(server_ms);
-      t->set_batch_size(static_cast<uint32_t>(j.batch_size));
-      stats_.RecordStep(server_ms, queue_ms);
-      // kept for a retry of this step; the batcher runs the session's next step after this
-      auto kept = std::make_shared<const v1::StepResponse>(*response);
-      absl::MutexLock l(&j.session->mu);
-      j.session->last_response = std::move(kept);
-      // on disk before the answer (state_dir); a write error is logged and counted
-      Persist(*j.session).IgnoreError();
-    } else {
-      spdlog::warn("event=step_failed session={} code={} message=\"{}\"", j.session->id,
-                   absl::StatusCodeToString(j.status.code()), std::string(j.status.message()));
-    }
-    Finish(reactor, call, j.status, Method::kStep);
-  };
-  SessionEntry& e = *job->session;
-  if (absl::Status s = batcher_.Submit(std::move(job)); !s.ok()) {
+  (*job)->done = [this, reactor, call, arrived](StepJob& j) { AnswerStep(reactor, call, j, arrived); };
+  SessionEntry& e = *(*job)->session;
+  if (absl::Status s = batcher_.Submit(*std::move(job)); !s.ok()) {
     registry_.Release(e, static_cast<int64_t>(-1));
     Finish(reactor, call, s, Method::kStep);
   }

@@ -14,44 +14,49 @@ using C = ServerConfig;
 
 const std::vector<ServerConfigKey>& Keys() {
   static const std::vector<ServerConfigKey> keys = rpc::DaemonConfigKeys<C>({
-    {"model_dir", &C::model_dir, 0, 0,
-     "model folder (config.json, model.safetensors, vocab.txt); default: $EMBERT_MODEL_DIR, else the shipped "
-     "models/embert-small",
-     "--model"},
-    {"weights", &C::weights, 0, 0,
-     "fp32 or int8: int8 runs the large linear layers on int8 weights, the folder's own or quantised at load "
-     "(docs/operations.md, Weights)"},
-    {"threads", &C::threads, 0, 1024, "matrix-product threads (0: all cores)"},
-    {"max_batch", &C::max_batch, 1, 256, "most steps in one batch"},
-    {"max_queue_delay_us", &C::max_queue_delay_us, 0, 1000000, "longest wait for a batch to fill, in us"},
-    {"batch_workers", &C::batch_workers, 1, 64, "threads running batches"},
-    {"max_sessions", &C::max_sessions, 1, 1 << 20, "most open sessions"},
-    {"max_session_bytes", &C::max_session_bytes, 1 << 20, int64_t{1} << 42,
-     "most memory held by all sessions, in bytes"},
-    {"idle_timeout_s", &C::idle_timeout_s, 1, 7 * 24 * 3600, "idle seconds after which a session is dropped"},
-    {"max_message_bytes", &C::max_message_bytes, 4096, int64_t{1} << 30, "largest request, in bytes"},
-    {"max_goal_chars", &C::max_goal_chars, 1, 1 << 20, "longest goal, in bytes"},
-    {"max_instructions", &C::max_instructions, 1, 4096, "most instructions per session"},
-    {"max_instruction_chars", &C::max_instruction_chars, 1, 1 << 20, "longest instruction, in bytes"},
-    {"policy", &C::policy, 0, 0,
-     "the policy preset of a session that names none: embert (the paper's procedure), guided (every rule) or "
-     "network (docs/api.md, Policies)"},
-    {"policy_options", &C::policy_options, 0, 0,
-     "KEY=VALUE on top of --policy, repeatable: a rule (loop_escape=on) or a rule's option "
-     "(loop_escape.arrivals=3); docs/api.md, Policies",
-     "--policy-option"},
-    {"policies", &C::policies, 0, 0, "the presets a session may ask for"},
-    {"policy_overrides", &C::policy_overrides, 0, 0, "true|false: sessions may override rules and options"},
-    {"tenant_max_sessions", &C::tenant_max_sessions, 0, 1 << 20,
-     "most open sessions of one tenant (0: max_sessions)"},
-    {"tenant_max_session_bytes", &C::tenant_max_session_bytes, 0, int64_t{1} << 42,
-     "most session memory of one tenant, in bytes (0: max_session_bytes)"},
-    {"state_dir", &C::state_dir, 0, 0,
-     "folder where sessions are kept across restarts and crashes (empty: in memory only)"},
-    {"durability", &C::durability, 0, 0,
-     "step (fsync before each answer) or interval (written before the answer, fsync every "
-     "durability_interval_ms)"},
-    {"durability_interval_ms", &C::durability_interval_ms, 1, 60000, "fsync period of durability = interval"},
+      {"model_dir", &C::model_dir, 0, 0,
+       "model folder (config.json, model.safetensors, vocab.txt); default: $EMBERT_MODEL_DIR, else the "
+       "shipped "
+       "models/embert-small",
+       "--model"},
+      {"weights", &C::weights, 0, 0,
+       "fp32 or int8: int8 runs the large linear layers on int8 weights, the folder's own or quantised at "
+       "load "
+       "(docs/operations.md, Weights)"},
+      {"threads", &C::threads, 0, 1024, "matrix-product threads (0: all cores)"},
+      {"max_batch", &C::max_batch, 1, 256, "most steps in one batch"},
+      {"max_queue_delay_us", &C::max_queue_delay_us, 0, 1000000, "longest wait for a batch to fill, in us"},
+      {"batch_workers", &C::batch_workers, 1, 64, "threads running batches"},
+      {"max_sessions", &C::max_sessions, 1, 1 << 20, "most open sessions"},
+      {"max_session_bytes", &C::max_session_bytes, 1 << 20, int64_t{1} << 42,
+       "most memory held by all sessions, in bytes"},
+      {"idle_timeout_s", &C::idle_timeout_s, 1, 7 * 24 * 3600,
+       "idle seconds after which a session is dropped"},
+      {"max_message_bytes", &C::max_message_bytes, 4096, int64_t{1} << 30, "largest request, in bytes"},
+      {"max_goal_chars", &C::max_goal_chars, 1, 1 << 20, "longest goal, in bytes"},
+      {"max_instructions", &C::max_instructions, 1, 4096, "most instructions per session"},
+      {"max_instruction_chars", &C::max_instruction_chars, 1, 1 << 20, "longest instruction, in bytes"},
+      {"policy", &C::policy, 0, 0,
+       "the policy preset of a session that names none: embert (the paper's procedure), guided (every rule) "
+       "or "
+       "network (docs/api.md, Policies)"},
+      {"policy_options", &C::policy_options, 0, 0,
+       "KEY=VALUE on top of --policy, repeatable: a rule (loop_escape=on) or a rule's option "
+       "(loop_escape.arrivals=3); docs/api.md, Policies",
+       "--policy-option"},
+      {"policies", &C::policies, 0, 0, "the presets a session may ask for"},
+      {"policy_overrides", &C::policy_overrides, 0, 0, "true|false: sessions may override rules and options"},
+      {"tenant_max_sessions", &C::tenant_max_sessions, 0, 1 << 20,
+       "most open sessions of one tenant (0: max_sessions)"},
+      {"tenant_max_session_bytes", &C::tenant_max_session_bytes, 0, int64_t{1} << 42,
+       "most session memory of one tenant, in bytes (0: max_session_bytes)"},
+      {"state_dir", &C::state_dir, 0, 0,
+       "folder where sessions are kept across restarts and crashes (empty: in memory only)"},
+      {"durability", &C::durability, 0, 0,
+       "step (fsync before each answer) or interval (written before the answer, fsync every "
+       "durability_interval_ms)"},
+      {"durability_interval_ms", &C::durability_interval_ms, 1, 60000,
+       "fsync period of durability = interval"},
   });
   return keys;
 }

@@ -33,7 +33,8 @@ EmbertServer::EmbertServer()
                  // queued steps still run in the batcher while the calls drain
                  if (service_ != nullptr) service_->StopBatching();
                },
-               /*stopped=*/[this] {
+               /*stopped=*/
+               [this] {
                  if (service_ != nullptr) service_->SyncStateDir();
                }}) {}
 
@@ -48,7 +49,8 @@ absl::StatusOr<std::unique_ptr<EmbertServer>> EmbertServer::Start(const ServerCo
   AgentService& service = *server->service_;
   if (absl::Status s = service.OpenStateDir(); !s.ok()) return s;
   auto configure = [&config](grpc::ServerBuilder& builder) { ConfigureBuilder(config, builder); };
-  if (absl::Status s = server->daemon_.Serve(config.Serving(), {&service, &service.calls(), &service.metrics(), configure});
+  if (absl::Status s = server->daemon_.Serve(config.Serving(),
+                                             {&service, &service.calls(), &service.metrics(), configure});
       !s.ok()) {
     return s;
   }

@@ -40,26 +40,18 @@ absl::Status CheckStepIndex(const SessionEntry& e, StepJob* job) ABSL_EXCLUSIVE_
       absl::StrCat("step = ", *job->expected_step, ", but the session's next step is ", next));
 }
 
-}  // namespace
+// reused across calls on this thread so that the step path does not allocate
+struct StepBuffers {
+  std::vector<model::Session*> sessions;
+  std::vector<model::StepInput> inputs;
+  std::vector<model::StepOutput> outputs;
+  std::vector<absl::Status> statuses;
+  std::vector<StepJob*> network;
+  std::vector<SessionEntry*> locked;
+};
 
-void RunStepJobs(const model::Model& model, std::span<StepJob* const> jobs, ServerStatsRecorder* stats) {
-  // reused across calls on this thread so that the step path does not allocate
-  thread_local std::vector<model::Session*> sessions;
-  thread_local std::vector<model::StepInput> inputs;
-  thread_local std::vector<model::StepOutput> outputs;
-  thread_local std::vector<absl::Status> statuses;
-  thread_local std::vector<StepJob*> network;
-  thread_local std::vector<SessionEntry*> locked;
-  sessions.clear();
-  inputs.clear();
-  network.clear();
-  locked.clear();
-
-  // one global lock order (by address) for the batch's distinct sessions
-  for (StepJob* job : jobs) locked.push_back(job->session.get());
-  std::sort(locked.begin(), locked.end());
-  for (SessionEntry* e : locked) e->mu.Lock();
-  // which steps need the network: the session's policy may decide a reported failure alone
+// which steps need the network: the session's policy may decide a reported failure alone
+void SelectNetworkSteps(std::span<StepJob* const> jobs, StepBuffers& b) {
   const absl::Time now = absl::Now();
   for (StepJob* job : jobs) {
     SessionEntry& e = *job->session;
@@ -76,31 +68,37 @@ void RunStepJobs(const model::Model& model, std::span<StepJob* const> jobs, Serv
     job->status = needs.status();
     job->network = needs.ok() && *needs;
     if (job->status.ok() && job->network) {
-      network.push_back(job);
-      sessions.push_back(&e.session);
-      inputs.push_back(job->input.input);
+      b.network.push_back(job);
+      b.sessions.push_back(&e.session);
+      b.inputs.push_back(job->input.input);
     }
   }
-  if (!network.empty()) {
-    if (outputs.size() < network.size()) outputs.resize(network.size());
-    statuses.assign(network.size(), absl::OkStatus());
-    // hand each job's output buffers to the model, keeping their capacity
-    for (size_t i = 0; i < network.size(); ++i) std::swap(outputs[i], network[i]->output);
-    absl::Time t0 = absl::Now();
-    // a step whose values are not finite fails alone, its session as before the step (the
-    // model undoes it), before the policy decides anything on it
-    absl::Status s = model.StepBatch(sessions, inputs, std::span(outputs.data(), network.size()), statuses);
-    double model_ms = absl::ToDoubleMilliseconds(absl::Now() - t0);
-    stats->RecordBatch(static_cast<int>(network.size()), model_ms);
-    for (size_t i = 0; i < network.size(); ++i) {
-      std::swap(outputs[i], network[i]->output);
-      network[i]->status = s.ok() ? statuses[i] : s;
-      if (s.ok() && !statuses[i].ok()) stats->nonfinite_steps++;
-      network[i]->model_ms = model_ms;
-      network[i]->batch_size = static_cast<int>(network.size());
-    }
+}
+
+// the network steps in one Model::StepBatch
+void RunNetworkSteps(const model::Model& model, StepBuffers& b, ServerStatsRecorder* stats) {
+  const size_t n = b.network.size();
+  if (b.outputs.size() < n) b.outputs.resize(n);
+  b.statuses.assign(n, absl::OkStatus());
+  // hand each job's output buffers to the model, keeping their capacity
+  for (size_t i = 0; i < n; ++i) std::swap(b.outputs[i], b.network[i]->output);
+  absl::Time t0 = absl::Now();
+  // a step whose values are not finite fails alone, its session as before the step (the
+  // model undoes it), before the policy decides anything on it
+  absl::Status s = model.StepBatch(b.sessions, b.inputs, std::span(b.outputs.data(), n), b.statuses);
+  double model_ms = absl::ToDoubleMilliseconds(absl::Now() - t0);
+  stats->RecordBatch(static_cast<int>(n), model_ms);
+  for (size_t i = 0; i < n; ++i) {
+    std::swap(b.outputs[i], b.network[i]->output);
+    b.network[i]->status = s.ok() ? b.statuses[i] : s;
+    if (s.ok() && !b.statuses[i].ok()) stats->nonfinite_steps++;
+    b.network[i]->model_ms = model_ms;
+    b.network[i]->batch_size = static_cast<int>(n);
   }
-  // the policy's decision, applied to the model session once
+}
+
+// the policy's decision, applied to the model session once
+void ApplyDecisions(const model::Model& model, std::span<StepJob* const> jobs) {
   for (StepJob* job : jobs) {
     SessionEntry& e = *job->session;
     e.mu.AssertHeld();
@@ -121,7 +119,25 @@ void RunStepJobs(const model::Model& model, std::span<StepJob* const> jobs, Serv
     if (job->status.ok()) job->status = policy::ApplyDecision(model, e.session, job->decision);
     job->session_bytes = static_cast<int64_t>(e.session.bytes() + e.policy_state.bytes());
   }
-  for (auto it = locked.rbegin(); it != locked.rend(); ++it) (*it)->mu.Unlock();
+}
+
+}  // namespace
+
+void RunStepJobs(const model::Model& model, std::span<StepJob* const> jobs, ServerStatsRecorder* stats) {
+  thread_local StepBuffers buffers;
+  StepBuffers& b = buffers;
+  b.sessions.clear();
+  b.inputs.clear();
+  b.network.clear();
+  b.locked.clear();
+  // one global lock order (by address) for the batch's distinct sessions
+  for (StepJob* job : jobs) b.locked.push_back(job->session.get());
+  std::sort(b.locked.begin(), b.locked.end());
+  for (SessionEntry* e : b.locked) e->mu.Lock();
+  SelectNetworkSteps(jobs, b);
+  if (!b.network.empty()) RunNetworkSteps(model, b, stats);
+  ApplyDecisions(model, jobs);
+  for (auto it = b.locked.rbegin(); it != b.locked.rend(); ++it) (*it)->mu.Unlock();
 }
 
 }  // namespace embert::server

@@ -77,9 +77,10 @@ TEST_F(DaemonServerTest, ServesHealthAndMetricsTicksAndShutsDownInOrder) {
   DaemonServer daemon({[this] { Log("drained"); }, [this] { Log("stopped"); }});
   ASSERT_TRUE(daemon.LoadTokens("").ok());
   bool configured = false;
-  ASSERT_TRUE(daemon.Serve(settings_, {&service_, &calls_, &metrics_, [&](grpc::ServerBuilder&) {
-                                         configured = true;
-                                       }}).ok());
+  ASSERT_TRUE(
+      daemon
+          .Serve(settings_, {&service_, &calls_, &metrics_, [&](grpc::ServerBuilder&) { configured = true; }})
+          .ok());
   EXPECT_TRUE(configured);
   daemon.Every(absl::Milliseconds(10), [&] {
     if (++ticks == 1) Log("tick");

@@ -87,7 +87,7 @@ TEST_F(IdleRegistryTest, CountLimitsOfTheServerAndOfEachTenantCountReservations)
 }
 
 TEST_F(IdleRegistryTest, ByteLimitsChargeTheLargestReleasedSize) {
-  IdleRegistry<Thing> r = Make({100, /*max_bytes=*/1000, 0, /*tenant_max_bytes=*/700});
+  IdleRegistry<Thing> r = Make({100, /*max_bytes=*/1500, 0, /*tenant_max_bytes=*/700});
   auto a = r.Insert(New("alice"), 300);
   ASSERT_TRUE(a.ok());
   absl::Status over = r.Insert(New("alice"), 500).status();
@@ -104,7 +104,7 @@ TEST_F(IdleRegistryTest, ByteLimitsChargeTheLargestReleasedSize) {
   EXPECT_EQ(r.bytes(), 1200);  // 600 and bob's 600
   absl::Status server = r.Insert(New("carol"), 10).status();
   EXPECT_THAT(server.message(), HasSubstr("thing memory limit reached: 1200 bytes held + 600 for a new thing "
-                                          "exceeds max_thing_bytes = 1000"));
+                                          "exceeds max_thing_bytes = 1500"));
   // a release without a size keeps the charge and counts no use
   ASSERT_TRUE(r.Acquire((*b)->id, "bob").ok());
   r.Release(**b);

@@ -78,7 +78,8 @@ absl::StatusOr<std::unique_ptr<SimServer>> SimServer::Start(const SimServerConfi
     builder.SetMaxReceiveMessageSize(config.max_message_bytes);
     builder.SetMaxSendMessageSize(config.max_message_bytes);
   };
-  if (absl::Status s = server->daemon_.Serve(config, {&service, &service.calls(), &service.metrics(), configure});
+  if (absl::Status s =
+          server->daemon_.Serve(config, {&service, &service.calls(), &service.metrics(), configure});
       !s.ok()) {
     return s;
   }

@@ -63,7 +63,8 @@ std::vector<ConfigKey<C>> DaemonConfigKeys(std::initializer_list<ConfigKey<C>> o
       keys.end(),
       {
           {"log_level", &C::log_level, 0, 0, "trace|debug|info|warn|error|critical|off"},
-          {"shutdown_grace_s", &C::shutdown_grace_s, 0, 3600, "seconds in-flight calls get on SIGTERM/SIGINT"},
+          {"shutdown_grace_s", &C::shutdown_grace_s, 0, 3600,
+           "seconds in-flight calls get on SIGTERM/SIGINT"},
           {"tls_cert", &C::tls_cert, 0, 0, "PEM certificate chain: TLS on every TCP address (with tls_key)"},
           {"tls_key", &C::tls_key, 0, 0, "PEM private key of tls_cert"},
           {"tls_client_ca", &C::tls_client_ca, 0, 0,
@@ -71,7 +72,8 @@ std::vector<ConfigKey<C>> DaemonConfigKeys(std::initializer_list<ConfigKey<C>> o
           {"unix_socket_group", &C::unix_socket_group, 0, 0,
            "group of the Unix sockets (created with mode 0660)"},
           {"auth_tokens_file", &C::auth_tokens_file, 0, 0,
-           "tenants, one `NAME SHA256HEX` a line: calls need `authorization: Bearer TOKEN`; re-read on SIGHUP"},
+           "tenants, one `NAME SHA256HEX` a line: calls need `authorization: Bearer TOKEN`; re-read on "
+           "SIGHUP"},
           {"metrics_listen", &C::metrics_listen, 0, 0,
            "HOST:PORT serving Prometheus metrics at GET /metrics (port 0 picks one); empty: off"},
       });

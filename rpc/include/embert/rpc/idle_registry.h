@@ -69,9 +69,9 @@ struct IdleRegistryLimits {
 
 // How the messages name the entries and the limits (the config keys).
 struct IdleRegistryNames {
-  std::string noun = "entry";          // "session limit reached: ..."
-  std::string plural = "entries";      // "... 2 open sessions"
-  std::string id_field = "id";         // "session_id \"...\" not found"
+  std::string noun = "entry";      // "session limit reached: ..."
+  std::string plural = "entries";  // "... 2 open sessions"
+  std::string id_field = "id";     // "session_id \"...\" not found"
   std::string max_entries = "max_entries";
   std::string max_bytes = "max_bytes";
   std::string tenant_max_entries = "tenant_max_entries";
@@ -82,9 +82,9 @@ struct IdleRegistryNames {
 
 // What one tenant holds; its row stays once it has held an entry.
 struct IdleTenantUsage {
-  int entries = 0;      // registered and reserved
-  int64_t bytes = 0;    // charged, reservations included
-  uint64_t uses = 0;    // Releases that charged a size, since start-up
+  int entries = 0;    // registered and reserved
+  int64_t bytes = 0;  // charged, reservations included
+  uint64_t uses = 0;  // Releases that charged a size, since start-up
 };
 
 // A slot taken by Reserve: the tenant and the bytes charged for it.

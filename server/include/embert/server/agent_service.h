@@ -85,6 +85,19 @@ class AgentService final : public RawAgentService {
   // the methods, in the order of calls_by_method_
   enum class Method { kCreateSession, kStep, kCloseSession, kGetSession, kGetModelInfo, kGetStats };
 
+  using StepCall = rpc::ParsedCall<v1::StepRequest, v1::StepResponse>;
+
+  // A Step's job for the batcher: the request validated, its session
+  // acquired (released again on error), its outcome and panorama converted.
+  absl::StatusOr<std::unique_ptr<StepJob>> PrepareStep(grpc::CallbackServerContext* context, StepCall& call);
+  // The batcher's answer to a Step: releases the session, fills the
+  // response (a replay's stored one, a new step's, or the error) and
+  // finishes the call.
+  void AnswerStep(grpc::ServerUnaryReactor* reactor, StepCall* call, StepJob& job, absl::Time arrived);
+  // A new step's response, timing and counters, kept for a retry and
+  // written to the state_dir.
+  void RecordStepAnswer(const StepCall& call, StepJob& job, absl::Time arrived, v1::StepResponse* response);
+
   // Each acts for `tenant` (rpc/auth.h) and sees only its sessions.
   absl::Status DoCloseSession(const v1::CloseSessionRequest& request, const std::string& tenant,
                               v1::CloseSessionResponse* response);

@@ -22,7 +22,7 @@ namespace embert::server {
 struct ServerConfig : rpc::DaemonConfig {
   ServerConfig() : DaemonConfig("127.0.0.1:50051", 30) {}
 
-  std::string model_dir;                                  // required
+  std::string model_dir;          // required
   std::string weights = "fp32";   // how the linear layers compute: fp32 | int8 (model::WeightMode)
   int threads = 0;                // matrix-product threads; 0 = the machine's cores
   int max_batch = 8;              // network steps gathered into one StepBatch

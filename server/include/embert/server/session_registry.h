@@ -14,8 +14,8 @@
 #include "absl/synchronization/mutex.h"
 #include "absl/time/time.h"
 #include "embert/model/model.h"
-#include "embert/rpc/idle_registry.h"
 #include "embert/policy/policy.h"
+#include "embert/rpc/idle_registry.h"
 #include "embert/v1/agent.pb.h"
 
 namespace embert::server {
