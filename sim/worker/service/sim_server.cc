@@ -4,7 +4,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/synchronization/notification.h"
-#include "embert/rpc/metrics_endpoint.h"
+#include "embert/rpc/daemon_config.h"
 
 namespace embert::sim_worker {
 
