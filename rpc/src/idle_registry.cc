@@ -14,6 +14,17 @@ constexpr size_t kRememberExpired = 4096;
 
 }  // namespace
 
+IdleRegistryNames::IdleRegistryNames(const std::string& noun, const std::string& plural,
+                                     std::string retry_hint)
+    : noun(noun),
+      plural(plural),
+      id_field(noun + "_id"),
+      max_entries("max_" + plural),
+      max_bytes("max_" + noun + "_bytes"),
+      tenant_max_entries("tenant_max_" + plural),
+      tenant_max_bytes("tenant_max_" + noun + "_bytes"),
+      retry_hint(std::move(retry_hint)) {}
+
 IdleRegistryCore::IdleRegistryCore(IdleRegistryNames names, IdleRegistryLimits limits, Clock clock)
     : names_(std::move(names)), limits_(limits), clock_(std::move(clock)) {}
 

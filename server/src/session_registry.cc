@@ -6,16 +6,8 @@ namespace embert::server {
 namespace {
 
 rpc::IdleRegistryNames SessionNames() {
-  rpc::IdleRegistryNames n;
-  n.noun = "session";
-  n.plural = "sessions";
-  n.id_field = "session_id";
-  n.max_entries = "max_sessions";
-  n.max_bytes = "max_session_bytes";
-  n.tenant_max_entries = "tenant_max_sessions";
-  n.tenant_max_bytes = "tenant_max_session_bytes";
-  n.retry_hint = "a retry of its CreateSession must repeat the same request before the session's first step";
-  return n;
+  return {"session", "sessions",
+          "a retry of its CreateSession must repeat the same request before the session's first step"};
 }
 
 }  // namespace

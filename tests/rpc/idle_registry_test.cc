@@ -19,20 +19,9 @@ struct Thing : IdleEntry {
 
 class IdleRegistryTest : public ::testing::Test {
  protected:
-  static IdleRegistryNames Names() {
-    IdleRegistryNames n;
-    n.noun = "thing";
-    n.plural = "things";
-    n.id_field = "thing_id";
-    n.max_entries = "max_things";
-    n.max_bytes = "max_thing_bytes";
-    n.tenant_max_entries = "tenant_max_things";
-    n.tenant_max_bytes = "tenant_max_thing_bytes";
-    n.retry_hint = "retry the same request";
-    return n;
-  }
   IdleRegistry<Thing> Make(IdleRegistryLimits limits) {
-    return IdleRegistry<Thing>(Names(), limits, [this] { return now_; });
+    return IdleRegistry<Thing>({"thing", "things", "retry the same request"}, limits,
+                               [this] { return now_; });
   }
   static std::shared_ptr<Thing> New(const std::string& tenant = "", absl::Duration idle = absl::Seconds(10)) {
     auto t = std::make_shared<Thing>();

@@ -6,14 +6,8 @@ namespace embert::sim_worker {
 namespace {
 
 rpc::IdleRegistryNames EpisodeNames() {
-  rpc::IdleRegistryNames n;
-  n.noun = "episode";
-  n.plural = "episodes";
-  n.id_field = "episode_id";
-  n.max_entries = "max_episodes";
-  n.tenant_max_entries = "tenant_max_episodes";
-  n.retry_hint = "a retry of its CreateEpisode must repeat the same request before the episode's first Act";
-  return n;
+  return {"episode", "episodes",
+          "a retry of its CreateEpisode must repeat the same request before the episode's first Act"};
 }
 
 rpc::IdleRegistryLimits EpisodeCapacity(int max_episodes, int tenant_max_episodes) {

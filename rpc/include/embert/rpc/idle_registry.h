@@ -67,16 +67,18 @@ struct IdleRegistryLimits {
   int64_t tenant_max_bytes = 0;
 };
 
-// How the messages name the entries and the limits (the config keys).
+// How the messages name the entries and the limits: the config keys follow
+// the noun, as embertd's and embert-sim's do (max_sessions,
+// max_session_bytes, tenant_max_sessions, tenant_max_session_bytes,
+// session_id).
 struct IdleRegistryNames {
-  std::string noun = "entry";      // "session limit reached: ..."
-  std::string plural = "entries";  // "... 2 open sessions"
-  std::string id_field = "id";     // "session_id \"...\" not found"
-  std::string max_entries = "max_entries";
-  std::string max_bytes = "max_bytes";
-  std::string tenant_max_entries = "tenant_max_entries";
-  std::string tenant_max_bytes = "tenant_max_bytes";
-  // appended to ALREADY_EXISTS for a proposed id, e.g. what a retry must do
+  // `retry_hint` is appended to ALREADY_EXISTS for a proposed id: what a retry must do.
+  IdleRegistryNames(const std::string& noun, const std::string& plural, std::string retry_hint);
+
+  std::string noun;      // "session limit reached: ..."
+  std::string plural;    // "... 2 open sessions"
+  std::string id_field;  // "session_id \"...\" not found"
+  std::string max_entries, max_bytes, tenant_max_entries, tenant_max_bytes;
   std::string retry_hint;
 };
 
