@@ -287,9 +287,9 @@ HistogramFamily& MetricRegistry::AddHistogramFamily(std::string name, std::strin
                                                     std::vector<std::string> label_names,
                                                     std::vector<double> bounds) {
   Histogram check(bounds);  // refuses bad bounds now rather than at first use
-  auto f = std::make_unique<HistogramFamily>(std::move(name), std::move(help), MetricType::kHistogram,
-                                             std::move(label_names),
-                                             [bounds] { return std::make_unique<Histogram>(bounds); });
+  auto f = std::make_unique<HistogramFamily>(
+      std::move(name), std::move(help), MetricType::kHistogram, std::move(label_names),
+      [bounds = std::move(bounds)] { return std::make_unique<Histogram>(bounds); });
   HistogramFamily& ref = *f;
   Add(std::move(f));
   return ref;
