@@ -11,6 +11,9 @@ target_link_libraries(embert_client
 # recordings (recording.cc) draw and encode frames with OpenCV
 target_link_libraries(embert_client PRIVATE ${OpenCV_LIBS})
 target_include_directories(embert_client SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+# and move the MP4's index in front (mp4_faststart.cc) with libavformat
+pkg_check_modules(LIBAVFORMAT REQUIRED IMPORTED_TARGET libavformat libavcodec libavutil)
+target_link_libraries(embert_client PRIVATE PkgConfig::LIBAVFORMAT)
 embert_target_defaults(embert_client)
 
 add_executable(embert main.cc)

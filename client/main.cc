@@ -1,9 +1,13 @@
 // embert: opens sessions, drives episodes, evaluates splits, benchmarks.
 #include <cstdio>
+#include <optional>
+#include <string>
 
 #include "CLI/CLI.hpp"
 #include "embert/client/channel.h"
 #include "embert/client/command.h"
+#include "embert/rpc/exit_codes.h"
+#include "embert/rpc/log_format.h"
 #include "embert/version.h"
 
 int main(int argc, char** argv) {
@@ -25,12 +29,12 @@ int main(int argc, char** argv) {
   embert::client::AddEvalCommand(app, &run);
   embert::client::AddSessionCommand(app, &run);
   embert::client::AddAdminCommands(app, &run);
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    // --help and --version exit 0; every usage error exits 2 (docs/operations.md, exit codes)
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  std::string log_format = "logfmt";
+  app.add_option("--log-format", log_format, "format of what the libraries log on stderr: logfmt or json")
+      ->check(CLI::IsMember({"logfmt", "json"}));
+  // --help and --version exit 0; every usage error exits 2 (docs/operations.md, exit codes)
+  if (std::optional<int> done = embert::rpc::ParseCommandLine(app, argc, argv)) return *done;
+  embert::rpc::SetUpLogging("embert", *embert::rpc::ParseLogFormat("--log-format", log_format), "warn");
   embert::client::SetDefaultChannelSecurity(security);
   if (run) return run();
   std::fputs(app.help().c_str(), stdout);

@@ -35,8 +35,8 @@ target_compile_options(embert_proto PRIVATE -w)
 
 # embert_rpc: hand-written pieces both daemons share at the gRPC edge.
 add_library(embert_rpc STATIC rpc/src/auth.cc rpc/src/metrics.cc rpc/src/metrics_endpoint.cc rpc/src/parsed_call.cc
-                              rpc/src/quoted_value.cc rpc/src/record_log.cc rpc/src/server_support.cc
-                              rpc/src/socket_buffers.cc)
+                              rpc/src/log_format.cc rpc/src/quoted_value.cc rpc/src/record_log.cc rpc/src/server_support.cc
+                              rpc/src/socket_buffers.cc rpc/src/task_name.cc)
 target_include_directories(embert_rpc PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/rpc/include)
 target_link_libraries(embert_rpc PUBLIC gRPC::grpc++ protobuf::libprotobuf absl::status absl::statusor absl::synchronization absl::time
                                  nlohmann_json::nlohmann_json

@@ -4,27 +4,20 @@
 
 #include <cstdio>
 #include <fstream>
+#include <optional>
 #include <string>
 
 #include "CLI/CLI.hpp"
 #include "embert/model/model.h"
+#include "embert/rpc/exit_codes.h"
+#include "embert/rpc/log_format.h"
 #include "embert/server/config.h"
 #include "embert/server/flags.h"
 #include "embert/server/server.h"
 #include "embert/version.h"
-#include "spdlog/sinks/stdout_sinks.h"
 #include "spdlog/spdlog.h"
 
 namespace {
-
-// operator logs: one line per event, key=value, UTC timestamps, on stderr
-void SetUpLogging(const std::string& level) {
-  auto logger = spdlog::stderr_logger_mt("embertd");
-  logger->set_pattern("%Y-%m-%dT%H:%M:%S.%fZ level=%l %v", spdlog::pattern_time_type::utc);
-  logger->set_level(spdlog::level::from_str(level));
-  logger->flush_on(spdlog::level::info);
-  spdlog::set_default_logger(logger);
-}
 
 // SIGTERM, SIGINT and SIGHUP are taken by sigwait() only, never by other threads
 sigset_t BlockShutdownSignals() {
@@ -46,14 +39,16 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string("embertd ") + EMBERT_VERSION_STRING);
   embert::server::ServerFlags flags;
   embert::server::AddServerFlags(app, &flags);
-  CLI11_PARSE(app, argc, argv);
+  if (std::optional<int> done = embert::rpc::ParseCommandLine(app, argc, argv)) return *done;
 
   absl::StatusOr<embert::server::ServerConfig> config = embert::server::ResolveServerConfig(flags);
   if (!config.ok()) {
     std::fprintf(stderr, "embertd: %s\n", std::string(config.status().message()).c_str());
     return 2;
   }
-  SetUpLogging(config->log_level);
+  // operator logs on stderr, logfmt or JSON lines; Validate() checked log_format
+  embert::rpc::SetUpLogging("embertd", *embert::rpc::ParseLogFormat("log_format", config->log_format),
+                            config->log_level);
   if (config->threads > 0) embert::model::SetModelThreads(config->threads);
 
   absl::Time t0 = absl::Now();

@@ -187,7 +187,8 @@ absl::StatusOr<EpisodeRunResult> RunEpisode(const Endpoints& ep, const EpisodeRu
     req.set_episode_id(cleanup.episode_id);
     req.set_include_frames(o.frames);
     if (o.frames && obs.panorama().views_size() > 0) {
-      rec.front_png = obs.panorama().views(0).png();
+      const int keep = o.all_views ? obs.panorama().views_size() : 1;
+      for (int v = 0; v < keep; ++v) rec.view_pngs.push_back(obs.panorama().views(v).png());
       rec.top_down_png = obs.top_down_png();
     }
     if (o.agent == AgentKind::kModel) {

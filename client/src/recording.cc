@@ -8,6 +8,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_replace.h"
 #include "embert/client/eval_report.h"
+#include "embert/client/mp4_faststart.h"
 #include "nlohmann/json.hpp"
 #include "opencv2/imgcodecs.hpp"
 #include "opencv2/imgproc.hpp"
@@ -38,16 +39,33 @@ void PutLine(cv::Mat& img, const std::string& text, int row, const cv::Scalar& c
               cv::LINE_AA);
 }
 
-cv::Mat ComposeFrame(const EpisodeRunResult& r, const StepRecord& s) {
-  cv::Mat frame(kPanel + kTextRows, 2 * kPanel, CV_8UC3, cv::Scalar(20, 20, 20));
-  cv::Mat front = DecodeOr(s.front_png, cv::Scalar(60, 60, 60));
-  if (s.view == 0 && s.box[2] > s.box[0]) {
+constexpr const char* kViewNames[] = {"front", "right", "back", "left"};
+
+// the step's frame of view v (grey when the run kept none), labelled, with the chosen box
+cv::Mat ViewPanel(const StepRecord& s, int v, bool label) {
+  const std::string none;
+  const std::string& png =
+      v < static_cast<int>(s.view_pngs.size()) ? s.view_pngs[static_cast<size_t>(v)] : none;
+  cv::Mat panel = DecodeOr(png, cv::Scalar(60, 60, 60));
+  if (s.view == v && s.box[2] > s.box[0]) {
     const cv::Scalar colour = s.success ? cv::Scalar(60, 220, 60) : cv::Scalar(40, 40, 230);
-    cv::rectangle(front, cv::Point(static_cast<int>(s.box[0]), static_cast<int>(s.box[1])),
+    cv::rectangle(panel, cv::Point(static_cast<int>(s.box[0]), static_cast<int>(s.box[1])),
                   cv::Point(static_cast<int>(s.box[2]) - 1, static_cast<int>(s.box[3]) - 1), colour, 2);
   }
-  front.copyTo(frame(cv::Rect(0, 0, kPanel, kPanel)));
-  DecodeOr(s.top_down_png, cv::Scalar(40, 40, 40)).copyTo(frame(cv::Rect(kPanel, 0, kPanel, kPanel)));
+  if (label) PutLine(panel, kViewNames[v], 16, cv::Scalar(240, 240, 240));
+  return panel;
+}
+
+int PanelCount(RecordViews views) { return views == RecordViews::kAll ? 5 : 2; }
+
+cv::Mat ComposeFrame(const EpisodeRunResult& r, const StepRecord& s, RecordViews views) {
+  const int panels = PanelCount(views);
+  cv::Mat frame(kPanel + kTextRows, panels * kPanel, CV_8UC3, cv::Scalar(20, 20, 20));
+  for (int v = 0; v + 1 < panels; ++v) {
+    ViewPanel(s, v, views == RecordViews::kAll).copyTo(frame(cv::Rect(v * kPanel, 0, kPanel, kPanel)));
+  }
+  DecodeOr(s.top_down_png, cv::Scalar(40, 40, 40))
+      .copyTo(frame(cv::Rect((panels - 1) * kPanel, 0, kPanel, kPanel)));
   std::string action = absl::StrCat("step ", s.step, "  ", s.action);
   if (!s.target.empty()) absl::StrAppend(&action, "  -> ", s.target.substr(0, s.target.find('|')));
   absl::StrAppend(&action, s.success ? "  ok" : "  FAILED");
@@ -61,6 +79,11 @@ cv::Mat ComposeFrame(const EpisodeRunResult& r, const StepRecord& s) {
   PutLine(frame, absl::StrCat("[", s.instruction_index, "] ", instr), kPanel + 56, cv::Scalar(200, 220, 120));
   PutLine(frame, absl::StrCat("goal: ", r.goal), kPanel + 76, cv::Scalar(170, 170, 170));
   return frame;
+}
+
+// H.264 through OpenCV's FFmpeg writer (libx264, yuv420p); false where it has no H.264 encoder
+bool OpenH264(cv::VideoWriter& video, const std::string& path, const cv::Size& size) {
+  return video.open(path, cv::CAP_FFMPEG, cv::VideoWriter::fourcc('a', 'v', 'c', '1'), kFps, size);
 }
 
 }  // namespace
@@ -96,18 +119,26 @@ std::string TrajectoryJson(const EpisodeRunResult& r, const std::string& agent) 
 
 absl::StatusOr<RecordingInfo> WriteRecording(const std::string& root, const EpisodeRunResult& r,
                                              const std::string& agent, RecordFormat format) {
+  RecordOptions options;
+  options.format = format;
+  return WriteRecording(root, r, agent, options);
+}
+
+absl::StatusOr<RecordingInfo> WriteRecording(const std::string& root, const EpisodeRunResult& r,
+                                             const std::string& agent, const RecordOptions& options) {
   namespace fs = std::filesystem;
   RecordingInfo info;
   info.dir = (fs::path(root) / EpisodeFolderName(r.task, r.annotation)).string();
   std::error_code ec;
   fs::create_directories(info.dir, ec);
   if (ec) return absl::InternalError(absl::StrCat("cannot create ", info.dir, ": ", ec.message()));
-  const cv::Size size(2 * kPanel, kPanel + kTextRows);
+  const cv::Size size(PanelCount(options.views) * kPanel, kPanel + kTextRows);
   cv::VideoWriter video;
-  if (format == RecordFormat::kMp4) {
+  // written beside, then remuxed into episode.mp4 with its index first
+  const std::string encoded = (fs::path(info.dir) / "episode.encoding.mp4").string();
+  if (options.format == RecordFormat::kMp4) {
     info.video = (fs::path(info.dir) / "episode.mp4").string();
-    video.open(info.video, cv::VideoWriter::fourcc('m', 'p', '4', 'v'), kFps, size);
-    if (!video.isOpened()) info.video.clear();  // no MP4 encoder here: PNG frames instead
+    if (!OpenH264(video, encoded, size)) info.video.clear();  // no H.264 encoder here: PNG frames instead
   }
   if (info.video.empty()) {
     info.frames_dir = (fs::path(info.dir) / "frames").string();
@@ -115,7 +146,7 @@ absl::StatusOr<RecordingInfo> WriteRecording(const std::string& root, const Epis
     if (ec) return absl::InternalError(absl::StrCat("cannot create ", info.frames_dir));
   }
   for (const StepRecord& s : r.trajectory) {
-    cv::Mat frame = ComposeFrame(r, s);
+    cv::Mat frame = ComposeFrame(r, s, options.views);
     if (video.isOpened()) {
       video.write(frame);
     } else {
@@ -126,7 +157,12 @@ absl::StatusOr<RecordingInfo> WriteRecording(const std::string& root, const Epis
     }
     ++info.frames;
   }
-  video.release();
+  if (video.isOpened()) {
+    video.release();
+    absl::Status moved = RemuxFaststart(encoded, info.video);
+    fs::remove(encoded, ec);
+    if (!moved.ok()) return moved;
+  }
   const std::string traj = (fs::path(info.dir) / "trajectory.json").string();
   std::ofstream out(traj);
   out << TrajectoryJson(r, agent) << "\n";

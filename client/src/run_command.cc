@@ -10,6 +10,7 @@
 #include "embert/client/command.h"
 #include "embert/client/episode_runner.h"
 #include "embert/client/recording.h"
+#include "embert/rpc/task_name.h"
 
 namespace embert::client {
 namespace {
@@ -21,6 +22,7 @@ struct RunFlags {
   std::string agent = "model";
   std::string record;
   std::string record_format = "mp4";
+  std::string record_views = "front";
   std::string json;
   int annotation = 0;
   std::string policy;
@@ -90,6 +92,11 @@ int RunRun(const RunFlags& f) {
     std::fprintf(stderr, "embert run: %s\n", std::string(agent_kind.status().message()).c_str());
     return 2;
   }
+  absl::StatusOr<rpc::TaskName> task = rpc::ParseTaskName("--task", f.task);
+  if (!task.ok()) {
+    std::fprintf(stderr, "embert run: %s\n", std::string(task.status().message()).c_str());
+    return 2;
+  }
   auto connection = ConnectEndpoints(*agent_kind, f.sim, f.server, f.connect_timeout_s);
   if (!connection.ok()) {
     std::fprintf(stderr, "embert run: %s\n", std::string(connection.status().message()).c_str());
@@ -98,16 +105,17 @@ int RunRun(const RunFlags& f) {
   connection->endpoints.retry.budget = absl::Seconds(f.retry_budget_s);
   const Endpoints& ep = connection->endpoints;
   EpisodeRunOptions o;
-  o.task = f.task;
+  o.task = task->ref;
   o.annotation = f.annotation;
   o.policy = f.policy;
   o.agent = *agent_kind;
   o.max_steps = f.max_steps;
   o.max_failures = f.max_failures;
   o.frames = !f.record.empty();
+  o.all_views = f.record_views == "all";
   o.details = o.frames || !f.json.empty();
   if (!f.quiet) {
-    std::fprintf(g_report, "task %s (annotation %d), agent %s\n", f.task.c_str(), f.annotation,
+    std::fprintf(g_report, "task %s (annotation %d), agent %s\n", o.task.c_str(), f.annotation,
                  f.agent.c_str());
   }
   auto result = RunEpisode(ep, o, f.quiet ? nullptr : std::function<void(const StepRecord&)>(PrintStep));
@@ -122,8 +130,10 @@ int RunRun(const RunFlags& f) {
                r.end_reason.c_str());
   std::fprintf(g_report, "path-weighted: SR %.3f  GC %.3f\n", r.plw_success, r.plw_gc);
   if (!f.record.empty()) {
-    auto rec = WriteRecording(f.record, r, f.agent,
-                              f.record_format == "png" ? RecordFormat::kPng : RecordFormat::kMp4);
+    RecordOptions options;
+    options.format = f.record_format == "png" ? RecordFormat::kPng : RecordFormat::kMp4;
+    options.views = o.all_views ? RecordViews::kAll : RecordViews::kFront;
+    auto rec = WriteRecording(f.record, r, f.agent, options);
     if (!rec.ok()) {
       std::fprintf(stderr, "embert run: recording: %s\n", std::string(rec.status().message()).c_str());
       return 1;
@@ -150,7 +160,8 @@ void AddRunCommand(CLI::App& app, CommandRun* run) {
   auto f = std::make_shared<RunFlags>();
   CLI::App* cmd = app.add_subcommand("run", "run one episode: embert-sim observations, embertd actions");
   cmd->add_option("--task", f->task,
-                  "ALFRED task <split>/<task>/<trial> or generated/<split>/<seed>[/<task_type>]")
+                  "ALFRED task <split>/<task>/<trial> (or the path of its folder or traj_data.json), or "
+                  "generated/<split>/<seed>[/<task_type>]")
       ->required();
   cmd->add_option("--annotation", f->annotation, "language annotation index")->check(CLI::Range(0, 100));
   cmd->add_option(
@@ -167,8 +178,12 @@ void AddRunCommand(CLI::App& app, CommandRun* run) {
   cmd->add_option("--max-steps", f->max_steps, "step limit (0: 1000)")->check(CLI::Range(0, 1000));
   cmd->add_option("--max-failures", f->max_failures, "failure limit (0: 10)")->check(CLI::Range(0, 1000));
   cmd->add_option("--record", f->record, "write a recording of the episode under this folder");
-  cmd->add_option("--record-format", f->record_format, "mp4 or png")
+  cmd->add_option("--record-format", f->record_format, "mp4 (H.264) or png")
       ->check(CLI::IsMember({"mp4", "png"}))
+      ->capture_default_str();
+  cmd->add_option("--record-views", f->record_views,
+                  "front (the front view beside the map) or all (front, right, back, left and the map)")
+      ->check(CLI::IsMember({"front", "all"}))
       ->capture_default_str();
   cmd->add_option("--json", f->json, "write the trajectory and result as JSON to this file (- for stdout)");
   cmd->add_option("--retry-budget-s", f->retry_budget_s,

@@ -6,6 +6,7 @@
 #include "absl/strings/str_join.h"
 #include "embert/model/model.h"
 #include "embert/policy/options.h"
+#include "embert/rpc/log_format.h"
 #include "embert/rpc/metrics_endpoint.h"
 
 namespace embert::server {
@@ -45,6 +46,7 @@ const ServerConfigKey kKeys[] = {
     {"policies", &C::policies, 0, 0, "the presets a session may ask for"},
     {"policy_overrides", &C::policy_overrides, 0, 0, "true|false: sessions may override rules and options"},
     {"log_level", &C::log_level, 0, 0, "trace|debug|info|warn|error|critical|off"},
+    {"log_format", &C::log_format, 0, 0, "logfmt (key=value) or json (one object a line)"},
     {"tls_cert", &C::tls_cert, 0, 0, "PEM certificate chain: TLS on every TCP address (with tls_key)"},
     {"tls_key", &C::tls_key, 0, 0, "PEM private key of tls_cert"},
     {"tls_client_ca", &C::tls_client_ca, 0, 0,
@@ -120,6 +122,9 @@ absl::Status ServerConfig::Validate() const {
     if (absl::StatusOr<rpc::HostPort> a = rpc::ParseHostPort("metrics_listen", metrics_listen); !a.ok()) {
       return absl::InvalidArgumentError(absl::StrCat("config: ", a.status().message()));
     }
+  }
+  if (absl::StatusOr<rpc::LogFormat> f = rpc::ParseLogFormat("log_format", log_format); !f.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("config: ", f.status().message()));
   }
   static const char* kLevels[] = {"trace", "debug", "info", "warn", "error", "critical", "off"};
   if (std::none_of(std::begin(kLevels), std::end(kLevels), [&](const char* l) { return log_level == l; })) {

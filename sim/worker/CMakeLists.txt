@@ -3,7 +3,7 @@
 file(GLOB EMBERT_SIM_WORKER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
 add_executable(embert-sim ${EMBERT_SIM_WORKER_SOURCES})
 # embert_safetensors (model/: the reader and writer alone, not the model) writes datagen's shards
-target_link_libraries(embert-sim PRIVATE embert_sim embert_proto embert_version embert_safetensors CLI11::CLI11
+target_link_libraries(embert-sim PRIVATE embert_sim embert_proto embert_rpc embert_version embert_safetensors CLI11::CLI11
                                           spdlog::spdlog nlohmann_json::nlohmann_json)
 # the Simulator gRPC service (service/*.cc), a library so that tests link it; it renders
 if(EMBERT_WITH_RENDERING)

@@ -45,7 +45,7 @@ int RunGenerateCommand(const GenerateFlags& f) {
     out << sim::procgen::ToTrajJson(*task);
     if (ec || !out) {
       std::fprintf(stderr, "generate: cannot write %s\n", (dir / "traj_data.json").c_str());
-      return 2;
+      return 1;
     }
     ++by_type[static_cast<int>(task->task.type)];
     if (!f.quiet && ((i + 1) % 250 == 0 || i + 1 == f.count)) {

@@ -11,10 +11,12 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "commands.h"
+#include "embert/rpc/task_name.h"
 #include "embert/sim/alfred.h"
 #include "embert/sim/procgen/generate.h"
 #include "embert/sim/procgen/traj_json.h"
 #include "embert/sim/world.h"
+#include "named_task.h"
 #ifdef EMBERT_WITH_RENDERING
 #include "embert/sim/render/debug_images.h"
 #include "embert/sim/render/panorama.h"
@@ -37,66 +39,11 @@ struct RenderArgs {
   std::string egl = "auto";
 };
 
-// the ALFRED root is the folder that holds json_2.1.0/
-std::string RootOf(const fs::path& traj) {
-  for (fs::path p = traj; !p.empty() && p != p.root_path(); p = p.parent_path()) {
-    if (p.filename() == "json_2.1.0") return p.parent_path().string();
-  }
-  return "";
-}
-
-// generated/<split>/<seed>[/<task_type>]: the procedural task the Simulator
-// service and `embert run --task` name the same way
-absl::StatusOr<sim::ReplayEpisode> LoadGenerated(const std::string& ref) {
-  const std::vector<std::string> parts = absl::StrSplit(ref, '/');
-  uint64_t seed = 0;
-  if (parts.size() < 3 || parts.size() > 4 || !absl::SimpleAtoi(parts[2], &seed)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("--task ", ref, ": not generated/<split>/<seed>[/<task_type>] (seed a number >= 0)"));
-  }
-  absl::StatusOr<sim::procgen::Split> split = sim::procgen::SplitFromName(parts[1]);
-  if (!split.ok()) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("--task ", ref, ": split \"", parts[1], "\" is not train, valid_seen or valid_unseen"));
-  }
-  std::optional<sim::TaskType> type;
-  if (parts.size() == 4) {
-    absl::StatusOr<sim::TaskType> t = sim::TaskTypeFromName(parts[3]);
-    if (!t.ok()) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("--task ", ref, ": task type \"", parts[3], "\" is not an ALFRED task type"));
-    }
-    type = *t;
-  }
-  absl::StatusOr<sim::procgen::GeneratedTask> task =
-      sim::procgen::GenerateTaskFromSpec(*split, seed, type ? &*type : nullptr);
-  if (!task.ok()) return task.status();
-  sim::ReplayEpisode episode = sim::procgen::ToReplayEpisode(*task);
-  episode.name = absl::StrCat(ref, " (", task->Name(), ")");
-  return episode;
-}
-
+// --task in any of the forms every command takes (embert/rpc/task_name.h)
 absl::StatusOr<sim::ReplayEpisode> LoadTask(const RenderArgs& args) {
-  if (args.task.rfind("generated/", 0) == 0) return LoadGenerated(args.task);
-  fs::path path = args.task;
-  if (fs::is_directory(path)) path /= "traj_data.json";
-  if (!fs::exists(path)) {
-    return absl::NotFoundError(absl::StrCat("--task ", args.task, ": no traj_data.json there"));
-  }
-  const std::string root = args.alfred_root.empty() ? RootOf(path) : args.alfred_root;
-  if (root.empty()) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("--task ", args.task, ": not under a json_2.1.0 folder; pass --alfred-root"));
-  }
-  absl::StatusOr<std::string> text = sim::ReadTextFile(path.string());
-  if (!text.ok()) return text.status();
-  absl::StatusOr<sim::AlfredTrajectory> traj = sim::ParseTrajData(*text);
-  if (!traj.ok()) return traj.status();
-  absl::StatusOr<sim::AlfredLayout> layout = sim::ReadAlfredLayout(root, traj->scene_num);
-  if (!layout.ok()) return layout.status();
-  const std::string name = absl::StrCat(path.parent_path().parent_path().filename().string(), "/",
-                                        path.parent_path().filename().string());
-  return sim::BuildAlfredEpisode(*traj, *layout, name);
+  absl::StatusOr<rpc::TaskName> task = rpc::ParseTaskName("--task", args.task);
+  if (!task.ok()) return task.status();
+  return LoadNamedTask(*task, args.alfred_root);
 }
 
 #ifndef EMBERT_WITH_RENDERING
@@ -111,7 +58,8 @@ int RunRender(const RenderArgs& args) {
   absl::StatusOr<sim::ReplayEpisode> episode = LoadTask(args);
   if (!episode.ok()) {
     std::fprintf(stderr, "render: %s\n", std::string(episode.status().message()).c_str());
-    return 1;
+    // a name in none of the forms is a usage error; a task that cannot be loaded a failure
+    return episode.status().code() == absl::StatusCode::kInvalidArgument ? 2 : 1;
   }
   absl::StatusOr<std::unique_ptr<sim::World> > world = sim::World::Create(episode->scene);
   if (!world.ok()) {
@@ -192,15 +140,18 @@ void AddRenderCommand(CLI::App& app, int* exit_code) {
   auto args = std::make_shared<RenderArgs>();
   CLI::App* cmd = app.add_subcommand(
       "render", "Write PNGs of an episode at a step: four views, instances, detections, map");
-  cmd->add_option("--task", args->task,
-                  "ALFRED trajectory folder or traj_data.json, or a procedural task "
-                  "generated/<split>/<seed>[/<task_type>]")
+  cmd->add_option(
+         "--task", args->task,
+         "<split>/<task>/<trial> under --alfred, the path of a trial folder or its traj_data.json, or "
+         "a procedural task generated/<split>/<seed>[/<task_type>]")
       ->required();
   cmd->add_option("--step", args->step, "expert steps to replay first (0 = start)")
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--out", args->out, "output folder")->required();
-  cmd->add_option("--alfred-root", args->alfred_root,
-                  "ALFRED root (default: the folder above json_2.1.0 in --task)");
+  cmd->add_option(
+      "--alfred,--alfred-root", args->alfred_root,
+      "ALFRED root (default: the folder above json_2.1.0 in a --task path, else $EMBERT_ALFRED_DIR or "
+      "data/alfred)");
   cmd->add_option("--egl", args->egl, "EGL platform: auto, surfaceless or device");
   cmd->callback([args, exit_code] { *exit_code = RunRender(*args); });
 }

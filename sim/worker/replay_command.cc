@@ -3,6 +3,7 @@
 #include <fstream>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -11,6 +12,7 @@
 #include "embert/sim/alfred.h"
 #include "embert/sim/procgen/generate.h"
 #include "embert/sim/replay.h"
+#include "named_task.h"
 
 namespace embert::sim_worker {
 namespace {
@@ -23,6 +25,7 @@ struct ReplayFlags {
   bool quiet = false;
   int generated = 0;  // procgen: replay this many generated tasks of `split` instead
   uint64_t seed = 0;
+  std::vector<std::string> tasks;  // --task: replay these instead of a split
 };
 
 nlohmann::json ToJson(const sim::ReplayReport& r) {
@@ -70,7 +73,14 @@ void PrintTable(const sim::ReplayReport& r) {
 int RunReplayCommand(const ReplayFlags& f) {
   const std::string root = f.alfred.empty() ? sim::DefaultAlfredRoot() : f.alfred;
   std::unique_ptr<sim::TrajectorySource> source;
-  if (f.generated > 0) {
+  if (!f.tasks.empty()) {
+    absl::StatusOr<std::vector<rpc::TaskName>> tasks = ParseTaskNames(f.tasks);
+    if (!tasks.ok()) {
+      std::fprintf(stderr, "replay: %s\n", std::string(tasks.status().message()).c_str());
+      return 2;
+    }
+    source = std::make_unique<NamedTaskSource>(*std::move(tasks), f.alfred);
+  } else if (f.generated > 0) {
     // procgen: tasks generated from (split, seed), no files involved
     auto split = sim::procgen::SplitFromName(f.split);
     if (!split.ok()) {
@@ -105,7 +115,7 @@ int RunReplayCommand(const ReplayFlags& f) {
     out << ToJson(report).dump(2) << "\n";
     if (!out) {
       std::fprintf(stderr, "replay: cannot write %s\n", f.json_path.c_str());
-      return 2;
+      return 1;
     }
   }
   return 0;
@@ -126,6 +136,12 @@ void AddReplayCommand(CLI::App& app, int* exit_code) {
                   "replay N procedural tasks of --split (train, valid_seen, valid_unseen) instead")
       ->check(CLI::Range(0, 1000000));
   cmd->add_option("--seed", flags->seed, "generation seed of --generated")->capture_default_str();
+  cmd->add_option(
+         "--task", flags->tasks,
+         "replay this task instead of a split (repeatable): <split>/<task>/<trial> under --alfred, the "
+         "path of a trial folder or its traj_data.json, or generated/<split>/<seed>[/<task_type>]")
+      ->excludes("--generated")
+      ->excludes("--split");
   cmd->callback([flags, exit_code] { *exit_code = RunReplayCommand(*flags); });
 }
 

@@ -14,21 +14,13 @@
 #include "commands.h"
 
 #if EMBERT_WITH_RENDERING
+#include "embert/rpc/log_format.h"
 #include "service/serve_config.h"
 #include "service/sim_server.h"
-#include "spdlog/sinks/stdout_sinks.h"
 #include "spdlog/spdlog.h"
 
 namespace embert::sim_worker {
 namespace {
-
-void SetUpLogging(const std::string& level) {
-  auto logger = spdlog::stderr_logger_mt("embert-sim");
-  logger->set_pattern("%Y-%m-%dT%H:%M:%S.%fZ level=%l %v", spdlog::pattern_time_type::utc);
-  logger->set_level(spdlog::level::from_str(level));
-  logger->flush_on(spdlog::level::info);
-  spdlog::set_default_logger(logger);
-}
 
 int RunServe(const ServeConfig& f, const std::string& ready_file) {
   // SIGTERM, SIGINT and SIGHUP are taken by sigwait() only; blocked before any thread starts
@@ -38,7 +30,8 @@ int RunServe(const ServeConfig& f, const std::string& ready_file) {
   sigaddset(&signals, SIGINT);
   sigaddset(&signals, SIGHUP);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
-  SetUpLogging(f.log_level);
+  // Validate() checked log_format
+  rpc::SetUpLogging("embert-sim", *rpc::ParseLogFormat("log_format", f.log_format), f.log_level);
 
   absl::StatusOr<SimServerConfig> config = f.ToServerConfig();  // validated by ResolveServeConfig
   if (!config.ok()) {

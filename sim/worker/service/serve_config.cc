@@ -4,6 +4,7 @@
 #include <cstdlib>
 
 #include "absl/strings/str_cat.h"
+#include "embert/rpc/log_format.h"
 #include "embert/sim/render/gl_context.h"
 
 namespace embert::sim_worker {
@@ -23,6 +24,7 @@ const ServeConfigKey kKeys[] = {
     {"platform", &C::platform, 0, 0, "EGL platform: auto, surfaceless or device"},
     {"asset_dir", &C::asset_dir, 0, 0, "class meshes (default: $EMBERT_ASSET_DIR, else the build's assets)"},
     {"log_level", &C::log_level, 0, 0, "trace|debug|info|warn|error|critical|off"},
+    {"log_format", &C::log_format, 0, 0, "logfmt (key=value) or json (one object a line)"},
     {"shutdown_grace_s", &C::shutdown_grace_s, 0, 3600, "seconds in-flight calls may take after SIGTERM"},
     {"tls_cert", &C::tls_cert, 0, 0, "PEM certificate chain: TLS on every TCP address (with tls_key)"},
     {"tls_key", &C::tls_key, 0, 0, "PEM private key of tls_cert"},
@@ -72,6 +74,9 @@ absl::Status ServeConfig::Validate() const {
   if (std::none_of(std::begin(kLevels), std::end(kLevels), [&](const char* l) { return log_level == l; })) {
     return absl::InvalidArgumentError(absl::StrCat(
         "config: log_level '", log_level, "' is not one of trace|debug|info|warn|error|critical|off"));
+  }
+  if (absl::StatusOr<rpc::LogFormat> f = rpc::ParseLogFormat("log_format", log_format); !f.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("config: ", f.status().message()));
   }
   absl::StatusOr<SimServerConfig> c = ToServerConfig();
   if (!c.ok()) return c.status();

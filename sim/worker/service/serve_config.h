@@ -28,6 +28,7 @@ struct ServeConfig {
   std::string platform = "auto";
   std::string asset_dir;  // "": the build's assets or $EMBERT_ASSET_DIR
   std::string log_level = "info";
+  std::string log_format = "logfmt";  // logfmt or json (embert/rpc/log_format.h)
   int shutdown_grace_s = 10;
   std::string tls_cert, tls_key, tls_client_ca, unix_socket_group, auth_tokens_file;
   std::string state_dir;

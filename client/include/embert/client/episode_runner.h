@@ -55,9 +55,10 @@ struct EpisodeRunOptions {
   std::string task;
   int annotation = 0;
   AgentKind agent = AgentKind::kModel;
-  int max_steps = 0;     // 0: the simulator's default (1000)
-  int max_failures = 0;  // 0: the simulator's default (10)
-  bool frames = false;   // ask for PNG frames (recording)
+  int max_steps = 0;       // 0: the simulator's default (1000)
+  int max_failures = 0;    // 0: the simulator's default (10)
+  bool frames = false;     // ask for PNG frames (recording)
+  bool all_views = false;  // with frames: keep every view's frame, not only the front one
   // Ask the simulator for its ground-truth labels and embertd for the step's
   // tensors, for StepRecord's nav_target, candidates and object_logit
   // (recordings, `embert run --json`). embertd never sees the labels.
@@ -94,9 +95,12 @@ struct StepRecord {
   // what the session's policy changed (StepResponse.revisions), "rule:detail" in order
   std::vector<std::string> revisions;
   bool success = false;
-  std::string failure;                  // failure reason and message when not successful
-  std::string target;                   // the object the simulator resolved
-  std::string front_png, top_down_png;  // the observation the action was chosen on (frames only)
+  std::string failure;  // failure reason and message when not successful
+  std::string target;   // the object the simulator resolved
+  // the observation the action was chosen on (frames only): the front view's
+  // PNG, or all four (front, right, back, left) with all_views, and the map
+  std::vector<std::string> view_pngs;
+  std::string top_down_png;
 };
 
 // Milliseconds spent, summed over the episode.

@@ -1,8 +1,9 @@
-// Episode recordings (`--record DIR`): per step one frame with the front view,
-// the chosen box, the action and instruction text and the top-down map,
-// written as an MP4 (OpenCV VideoWriter, mp4v) or, where no MP4 encoder is
-// available or when asked, as numbered PNG frames; plus trajectory.json with
-// every step.
+// Episode recordings (`--record DIR`): per step one frame with the front view
+// (or all four views, front, right, back, left, side by side), the chosen box,
+// the action and instruction text and the top-down map, written as an H.264
+// MP4 that browsers play (OpenCV's FFmpeg writer with libx264, yuv420p, then
+// remuxed with the index first) or, where no H.264 encoder is available or
+// when asked, as numbered PNG frames; plus trajectory.json with every step.
 //
 //   DIR/<episode>/episode.mp4 | frames/000000.png ...
 //   DIR/<episode>/trajectory.json
@@ -17,6 +18,14 @@
 namespace embert::client {
 
 enum class RecordFormat { kMp4, kPng };
+enum class RecordViews { kFront, kAll };
+
+struct RecordOptions {
+  RecordFormat format = RecordFormat::kMp4;
+  // kAll needs the run's frames of all four views (EpisodeRunOptions.all_views);
+  // a view without a frame is drawn grey
+  RecordViews views = RecordViews::kFront;
+};
 
 struct RecordingInfo {
   std::string dir;         // the episode's folder
@@ -30,6 +39,9 @@ std::string EpisodeFolderName(const std::string& task, int annotation);
 
 // Writes the recording of `result` (run with frames) under `root`. The frame
 // of step k shows the observation the action of step k was chosen on.
+absl::StatusOr<RecordingInfo> WriteRecording(const std::string& root, const EpisodeRunResult& result,
+                                             const std::string& agent, const RecordOptions& options);
+// The front view only, in `format`.
 absl::StatusOr<RecordingInfo> WriteRecording(const std::string& root, const EpisodeRunResult& result,
                                              const std::string& agent, RecordFormat format);
 

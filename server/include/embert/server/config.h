@@ -42,6 +42,7 @@ struct ServerConfig {
   // Whether a session may override rules and options (SessionOptions.policy_options).
   bool policy_overrides = true;
   std::string log_level = "info";
+  std::string log_format = "logfmt";  // logfmt or json (embert/rpc/log_format.h)
   // Security (docs/operations.md, Security): TLS on TCP addresses, the Unix
   // sockets' group, and tenants with tokens and their own limits.
   std::string tls_cert, tls_key, tls_client_ca;
