@@ -1,5 +1,6 @@
 #include "embert/client/mp4_faststart.h"
 
+#include <cerrno>
 #include <cstdio>
 
 #include "absl/strings/str_cat.h"

@@ -8,6 +8,7 @@
 #include "embert/sim/alfred.h"
 #include "embert/sim/procgen/generate.h"
 #include "embert/sim/procgen/traj_json.h"
+#include "embert/sim/task.h"
 
 namespace embert::sim_worker {
 namespace {

@@ -4,6 +4,7 @@
 #define EMBERT_SIM_WORKER_NAMED_TASK_H_
 
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "absl/status/statusor.h"

@@ -2,19 +2,14 @@
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
-#include <optional>
 #include <string>
 #include <vector>
 
 #include "CLI/CLI.hpp"
-#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
-#include "absl/strings/str_split.h"
 #include "commands.h"
 #include "embert/rpc/task_name.h"
 #include "embert/sim/alfred.h"
-#include "embert/sim/procgen/generate.h"
-#include "embert/sim/procgen/traj_json.h"
 #include "embert/sim/world.h"
 #include "named_task.h"
 #ifdef EMBERT_WITH_RENDERING

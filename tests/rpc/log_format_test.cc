@@ -20,7 +20,7 @@ TEST(ParseLogFields, BareAndQuotedValuesInOrder) {
   EXPECT_THAT(
       ParseLogFields("event=listening address=unix:/tmp/e.sock ms=1.5"),
       ElementsAre(Pair("event", "listening"), Pair("address", "unix:/tmp/e.sock"), Pair("ms", "1.5")));
-  EXPECT_THAT(ParseLogFields(R"(event=serving renderer="surfaceless llvmpipe (LLVM 15)" n = 2) "),
+  EXPECT_THAT(ParseLogFields(R"x(event=serving renderer="surfaceless llvmpipe (LLVM 15)" n=2)x"),
               ElementsAre(Pair("event", "serving"), Pair("renderer", "surfaceless llvmpipe (LLVM 15)"),
                           Pair("n", "2")));
 }

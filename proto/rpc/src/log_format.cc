@@ -6,6 +6,8 @@
 #include <cstdio>
 #include <memory>
 
+#include <grpc/support/log.h>
+
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
 #include "embert/rpc/quoted_value.h"
@@ -136,6 +138,15 @@ class EventFormatter : public spdlog::formatter {
   LogFormat format_;
 };
 
+// what gRPC itself reports, as one more event instead of gRPC's own format on stderr
+void GrpcLog(gpr_log_func_args* args) {
+  const spdlog::level::level_enum level = args->severity == GPR_LOG_SEVERITY_ERROR  ? spdlog::level::err
+                                          : args->severity == GPR_LOG_SEVERITY_INFO ? spdlog::level::info
+                                                                                    : spdlog::level::debug;
+  spdlog::log(level, "event=grpc_log file={}:{} message={}", args->file != nullptr ? args->file : "",
+              args->line, LogfmtValue(args->message != nullptr ? args->message : ""));
+}
+
 }  // namespace
 
 absl::StatusOr<LogFormat> ParseLogFormat(absl::string_view field, absl::string_view name) {
@@ -232,6 +243,7 @@ void SetUpLogging(const std::string& name, LogFormat format, const std::string& 
   logger->set_level(spdlog::level::from_str(level));
   logger->flush_on(spdlog::level::info);
   spdlog::set_default_logger(logger);
+  gpr_set_log_function(GrpcLog);
 }
 
 }  // namespace embert::rpc

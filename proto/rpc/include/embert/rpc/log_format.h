@@ -53,7 +53,8 @@ std::string FormatLogLine(LogFormat format, absl::string_view ts, absl::string_v
                           const LogFields& fields);
 
 // Makes a logger named `name` on stderr with `format`, `level` (spdlog's
-// names: trace ... off) and a flush on every info line the default logger.
+// names: trace ... off) and a flush on every info line the default logger,
+// and sends what gRPC logs to it (event=grpc_log file=... message=...).
 // Safe to call again (the later call wins).
 void SetUpLogging(const std::string& name, LogFormat format, const std::string& level);
 
