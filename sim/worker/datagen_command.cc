@@ -28,6 +28,7 @@
 #include "embert/sim/procgen/generate.h"
 #ifdef EMBERT_WITH_RENDERING
 #include "datagen_shard.h"
+#include "named_task.h"
 #include "embert/model/model.h"
 #endif
 
@@ -52,6 +53,7 @@ struct DatagenFlags {
   std::string policy;  // a model folder: DAgger rollouts instead of the expert's replay
   double beta = 0.5;
   std::string policy_preset = "embert";  // the rules over the model's choices (embert/policy)
+  std::vector<std::string> tasks;        // --task: these instead of the split's trajectories
 };
 
 // the flags' limits, checked before anything is read or written
@@ -60,7 +62,7 @@ absl::Status Validate(const DatagenFlags& f) {
     return absl::InvalidArgumentError(
         absl::StrCat("--split \"", f.split, "\" is not one of train, valid_seen, valid_unseen"));
   }
-  if (f.generated == 0 && f.split == "valid_unseen") {
+  if (f.generated == 0 && f.tasks.empty() && f.split == "valid_unseen") {
     return absl::InvalidArgumentError(
         "--split valid_unseen: only with --generated (the ALFRED copy has train and valid_seen)");
   }
@@ -111,7 +113,8 @@ class Manifest {
   Manifest(const DatagenFlags& f, int selected) {
     j_ = {{"format", "embert-datagen-1"},
           {"split", f.split},
-          {"source", f.generated > 0 ? "generated" : "alfred"},
+          {"source", !f.tasks.empty() ? "tasks" : f.generated > 0 ? "generated" : "alfred"},
+          {"tasks", f.tasks},
           {"feature_dim", 256},
           {"image_width", 300},
           {"image_height", 300},
@@ -349,8 +352,13 @@ struct DatagenInputs {
   std::unique_ptr<policy::StepPolicy> rules;
 };
 
-// the trajectories: --generated tasks of --split, or ALFRED's split
+// the trajectories: the --task names, --generated tasks of --split, or ALFRED's split
 absl::StatusOr<std::unique_ptr<sim::TrajectorySource>> OpenSource(const DatagenFlags& f) {
+  if (!f.tasks.empty()) {
+    absl::StatusOr<std::vector<rpc::TaskName>> tasks = ParseTaskNames(f.tasks);
+    if (!tasks.ok()) return tasks.status();
+    return std::make_unique<NamedTaskSource>(*std::move(tasks), f.alfred);
+  }
   if (f.generated > 0) {
     auto split = sim::procgen::SplitFromName(f.split);
     if (!split.ok()) return absl::InvalidArgumentError(absl::StrCat("--split: ", split.status().message()));
@@ -513,6 +521,11 @@ void AddDatagenCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--split", f->split, "train or valid_seen (valid_unseen with --generated)")->required();
   cmd->add_option("--alfred", f->alfred, "ALFRED root (default: $EMBERT_ALFRED_DIR or data/alfred)");
   cmd->add_option("--generated", f->generated, "render N procedural tasks of --split instead of ALFRED's");
+  cmd->add_option("--task", f->tasks,
+                  "render this task instead of the split's (repeatable; --split still names the data set): "
+                  "<split>/<task>/<trial> under --alfred, the path of a trial folder or its traj_data.json, or "
+                  "generated/<split>/<seed>[/<task_type>]")
+      ->excludes("--generated");
   cmd->add_option("--seed", f->seed, "generation seed of --generated; with --policy, of the coin flips")
       ->capture_default_str();
   cmd->add_option("--out", f->out, "output folder (manifest.json, shard-KKKKK.safetensors)")->required();

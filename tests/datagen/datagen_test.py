@@ -250,6 +250,19 @@ class DatagenTest(unittest.TestCase):
         self.assertEqual(r.returncode, 2)
         self.assertIn('"shard_size" is 2, this run\'s is 3', r.stderr)
 
+    def test_named_tasks(self):
+        # --task as every command takes it; the split still names the data set
+        out = os.path.join(self.tmp.name, "named")
+        r = datagen(out, "--task", "generated/valid_seen/3")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        with open(os.path.join(out, "manifest.json")) as f:
+            manifest = json.load(f)
+        self.assertEqual((manifest["source"], manifest["tasks"]), ("tasks", ["generated/valid_seen/3"]))
+        self.assertEqual(manifest["total_trajectories_selected"], 1)
+        r = datagen(os.path.join(self.tmp.name, "bad"), "--task", "valid_seen/two-parts")
+        self.assertEqual(r.returncode, 2)
+        self.assertIn('--task = "valid_seen/two-parts" is not <split>/<task>/<trial>', r.stderr)
+
     def test_bad_flags(self):
         for args, message in ((["--jobs", "0"], "--jobs 0 is outside [1, 64]"),
                               (["--stride", "0"], "--stride 0 is outside [1, 1000000]"),
