@@ -226,7 +226,7 @@ TEST_F(Security, ATenantCannotGetStepOrCloseAnotherTenantsSession) {
   alice.reset();  // no idle connection for the graceful GOAWAY to wait on
   bob.reset();
   EXPECT_EQ(embertd->Stop(SIGTERM), 0);
-  EXPECT_NE(embertd->Log().find("tenant=\"alice\""), std::string::npos) << embertd->Log();
+  EXPECT_NE(embertd->Log().find(" tenant=alice "), std::string::npos) << embertd->Log();
 }
 
 TEST_F(Security, PerTenantSessionLimitLeavesOtherTenantsRoom) {

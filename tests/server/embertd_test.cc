@@ -20,6 +20,7 @@
 #include <set>
 #include <thread>
 
+#include "absl/strings/match.h"
 #include "absl/strings/str_split.h"
 #include "embert/client/bench_server.h"
 #include "embert/client/channel.h"
@@ -1168,7 +1169,7 @@ TEST_F(EmbertdTest, RequestsThatDoNotParseAreInvalidArgumentWithAMessage) {
   const std::string log = server.Log();
   EXPECT_NE(log.find("event=protobuf_log"), std::string::npos) << log;
   for (absl::string_view line : absl::StrSplit(log, '\n', absl::SkipEmpty())) {
-    EXPECT_TRUE(line.size() > 30 && line[4] == '-' && line[10] == 'T' &&
+    EXPECT_TRUE(line.size() > 33 && absl::StartsWith(line, "ts=") && line[7] == '-' && line[13] == 'T' &&
                 line.find(" level=") != absl::string_view::npos)
         << "an unformatted log line: " << line;
   }
