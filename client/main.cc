@@ -1,5 +1,6 @@
 // embert: opens sessions, drives episodes, evaluates splits, benchmarks.
 #include <cstdio>
+#include <exception>
 #include <optional>
 #include <string>
 
@@ -10,7 +11,7 @@
 #include "embert/rpc/log_format.h"
 #include "embert/version.h"
 
-int main(int argc, char** argv) {
+static int Main(int argc, char** argv) {
   CLI::App app{"embert: command-line client for embertd and embert-sim"};
   app.set_version_flag("--version", std::string("embert ") + EMBERT_VERSION_STRING);
   app.require_subcommand(0, 1);
@@ -39,4 +40,16 @@ int main(int argc, char** argv) {
   if (run) return run();
   std::fputs(app.help().c_str(), stdout);
   return 0;
+}
+
+int main(int argc, char** argv) {
+  // an exception here is a programming error (e.g. a flag registered twice): said, not aborted on
+  try {
+    return Main(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "embert: %s\n", e.what());
+  } catch (...) {
+    std::fputs("embert: an unknown exception\n", stderr);
+  }
+  return 1;
 }

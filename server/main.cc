@@ -3,6 +3,7 @@
 #include <signal.h>
 
 #include <cstdio>
+#include <exception>
 #include <fstream>
 #include <optional>
 #include <string>
@@ -32,7 +33,7 @@ sigset_t BlockShutdownSignals() {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+static int Main(int argc, char** argv) {
   sigset_t signals = BlockShutdownSignals();
 
   CLI::App app{"embertd: EmBERT inference server"};
@@ -111,4 +112,16 @@ int main(int argc, char** argv) {
   }
   spdlog::info("event=shutdown_done unanswered=0");
   return 0;
+}
+
+int main(int argc, char** argv) {
+  // an exception here is a programming error (e.g. a flag registered twice): said, not aborted on
+  try {
+    return Main(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "embertd: %s\n", e.what());
+  } catch (...) {
+    std::fputs("embertd: an unknown exception\n", stderr);
+  }
+  return 1;
 }

@@ -1,5 +1,6 @@
 // embert-sim: hosts simulator episodes and runs the simulator's offline jobs.
 #include <cstdio>
+#include <exception>
 #include <optional>
 
 #include "CLI/CLI.hpp"
@@ -8,7 +9,7 @@
 #include "embert/rpc/log_format.h"
 #include "embert/version.h"
 
-int main(int argc, char** argv) {
+static int Main(int argc, char** argv) {
   CLI::App app{"embert-sim: headless household simulator with ALFRED task semantics"};
   app.set_version_flag("--version", std::string("embert-sim ") + EMBERT_VERSION_STRING);
   app.require_subcommand(0, 1);
@@ -24,4 +25,16 @@ int main(int argc, char** argv) {
   if (std::optional<int> done = embert::rpc::ParseCommandLine(app, argc, argv)) return *done;
   if (app.get_subcommands().empty()) std::fputs(app.help().c_str(), stdout);
   return exit_code;
+}
+
+int main(int argc, char** argv) {
+  // an exception here is a programming error (e.g. a flag registered twice): said, not aborted on
+  try {
+    return Main(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "embert-sim: %s\n", e.what());
+  } catch (...) {
+    std::fputs("embert-sim: an unknown exception\n", stderr);
+  }
+  return 1;
 }

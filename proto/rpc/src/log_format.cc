@@ -49,13 +49,12 @@ int HexDigit(char c) {
 std::string Unescape(absl::string_view s) {
   std::string out;
   for (size_t i = 0; i < s.size(); ++i) {
-    const char n = i + 1 < s.size() ? s[i + 1] : '\0';
-    if (s[i] != '\\' || n == '\0') {
-      out += s[i];
-    } else if (n == 'n' || n == 'r' || n == 't' || n == '"' || n == '\\') {
+    const char n = i + 1 < s.size() && s[i] == '\\' ? s[i + 1] : '\0';
+    const bool hex = n == 'x' && i + 3 < s.size() && HexDigit(s[i + 2]) >= 0 && HexDigit(s[i + 3]) >= 0;
+    if (n == 'n' || n == 'r' || n == 't' || n == '"' || n == '\\') {
       out += n == 'n' ? '\n' : n == 'r' ? '\r' : n == 't' ? '\t' : n;
       ++i;
-    } else if (n == 'x' && i + 3 < s.size() && HexDigit(s[i + 2]) >= 0 && HexDigit(s[i + 3]) >= 0) {
+    } else if (hex) {
       out += static_cast<char>(HexDigit(s[i + 2]) * 16 + HexDigit(s[i + 3]));
       i += 3;
     } else {
