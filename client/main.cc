@@ -1,12 +1,17 @@
 // embert: opens sessions, drives episodes, evaluates splits, benchmarks.
 #include <cstdio>
+#include <exception>
+#include <optional>
+#include <string>
 
 #include "CLI/CLI.hpp"
 #include "embert/client/channel.h"
 #include "embert/client/command.h"
+#include "embert/rpc/command_line.h"
+#include "embert/rpc/log_format.h"
 #include "embert/version.h"
 
-int main(int argc, char** argv) {
+static int Main(int argc, char** argv) {
   CLI::App app{"embert: command-line client for embertd and embert-sim"};
   app.set_version_flag("--version", std::string("embert ") + EMBERT_VERSION_STRING);
   app.require_subcommand(0, 1);
@@ -25,14 +30,26 @@ int main(int argc, char** argv) {
   embert::client::AddEvalCommand(app, &run);
   embert::client::AddSessionCommand(app, &run);
   embert::client::AddAdminCommands(app, &run);
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    // --help and --version exit 0; every usage error exits 2 (docs/operations.md, exit codes)
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  std::string log_format = "logfmt";
+  app.add_option("--log-format", log_format, "format of what the libraries log on stderr: logfmt or json")
+      ->check(CLI::IsMember({"logfmt", "json"}));
+  // --help and --version exit 0; every usage error exits 2 (docs/operations.md, exit codes)
+  if (std::optional<int> done = embert::rpc::ParseCommandLine(app, argc, argv)) return *done;
+  embert::rpc::SetUpLogging("embert", *embert::rpc::ParseLogFormat("--log-format", log_format), "warn");
   embert::client::SetDefaultChannelSecurity(security);
   if (run) return run();
   std::fputs(app.help().c_str(), stdout);
   return 0;
+}
+
+int main(int argc, char** argv) {
+  // an exception here is a programming error (e.g. a flag registered twice): said, not aborted on
+  try {
+    return Main(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "embert: %s\n", e.what());
+  } catch (...) {
+    std::fputs("embert: an unknown exception\n", stderr);
+  }
+  return 1;
 }

@@ -1,31 +1,21 @@
 // embertd: serves the EmBERT model over gRPC (DESIGN §1, §6).
 #include <cstdio>
+#include <exception>
+#include <optional>
 #include <string>
 
 #include "CLI/CLI.hpp"
 #include "embert/model/model.h"
+#include "embert/rpc/command_line.h"
 #include "embert/rpc/daemon_server.h"
+#include "embert/rpc/log_format.h"
 #include "embert/server/config.h"
 #include "embert/server/flags.h"
 #include "embert/server/server.h"
 #include "embert/version.h"
-#include "spdlog/sinks/stdout_sinks.h"
 #include "spdlog/spdlog.h"
 
-namespace {
-
-// operator logs: one line per event, key=value, UTC timestamps, on stderr
-void SetUpLogging(const std::string& level) {
-  auto logger = spdlog::stderr_logger_mt("embertd");
-  logger->set_pattern("%Y-%m-%dT%H:%M:%S.%fZ level=%l %v", spdlog::pattern_time_type::utc);
-  logger->set_level(spdlog::level::from_str(level));
-  logger->flush_on(spdlog::level::info);
-  spdlog::set_default_logger(logger);
-}
-
-}  // namespace
-
-int main(int argc, char** argv) {
+static int Main(int argc, char** argv) {
   // SIGTERM, SIGINT and SIGHUP are taken by sigwait() only, never by other threads
   const sigset_t signals = embert::rpc::BlockDaemonSignals();
 
@@ -33,14 +23,16 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string("embertd ") + EMBERT_VERSION_STRING);
   embert::server::ServerFlags flags;
   embert::server::AddServerFlags(app, &flags);
-  CLI11_PARSE(app, argc, argv);
+  if (std::optional<int> done = embert::rpc::ParseCommandLine(app, argc, argv)) return *done;
 
   absl::StatusOr<embert::server::ServerConfig> config = embert::server::ResolveServerConfig(flags);
   if (!config.ok()) {
     std::fprintf(stderr, "embertd: %s\n", std::string(config.status().message()).c_str());
-    return embert::rpc::kExitBadConfig;
+    return embert::rpc::kExitUsage;
   }
-  SetUpLogging(config->log_level);
+  // operator logs on stderr, logfmt or JSON lines; Validate() checked log_format
+  embert::rpc::SetUpLogging("embertd", *embert::rpc::ParseLogFormat("log_format", config->log_format),
+                            config->log_level);
   if (config->threads > 0) embert::model::SetModelThreads(config->threads);
 
   absl::Time t0 = absl::Now();
@@ -50,7 +42,7 @@ int main(int argc, char** argv) {
   if (!model.ok()) {
     spdlog::error("event=model_load_failed dir={} error=\"{}\"", config->model_dir,
                   std::string(model.status().message()));
-    return embert::rpc::kExitStartFailed;
+    return embert::rpc::kExitFailed;
   }
   spdlog::info(
       "event=model_loaded dir={} parameters={} dtype={} weights={} hidden={} layers={} gemm_kernel={} "
@@ -63,7 +55,7 @@ int main(int argc, char** argv) {
   auto server = embert::server::EmbertServer::Start(*config, **model);
   if (!server.ok()) {
     spdlog::error("event=listen_failed error=\"{}\"", std::string(server.status().message()));
-    return embert::rpc::kExitStartFailed;
+    return embert::rpc::kExitFailed;
   }
   for (const std::string& a : (*server)->addresses()) spdlog::info("event=listening address={}", a);
   if (!config->metrics_listen.empty()) {
@@ -77,4 +69,16 @@ int main(int argc, char** argv) {
     }
   }
   return embert::rpc::ServeUntilSignalled(signals, (*server)->daemon(), config->shutdown_grace_s);
+}
+
+int main(int argc, char** argv) {
+  // an exception here is a programming error (e.g. a flag registered twice): said, not aborted on
+  try {
+    return Main(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "embertd: %s\n", e.what());
+  } catch (...) {
+    std::fputs("embertd: an unknown exception\n", stderr);
+  }
+  return 1;
 }

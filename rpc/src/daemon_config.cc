@@ -4,6 +4,7 @@
 #include <iterator>
 
 #include "absl/strings/str_cat.h"
+#include "embert/rpc/log_format.h"
 #include "embert/rpc/quoted_value.h"
 
 namespace embert::rpc {
@@ -34,6 +35,9 @@ absl::Status DaemonConfig::Validate() const {
                    [&](const char* l) { return log_level == l; })) {
     return absl::InvalidArgumentError(absl::StrCat(
         "config: log_level '", log_level, "' is not one of trace|debug|info|warn|error|critical|off"));
+  }
+  if (absl::StatusOr<LogFormat> f = ParseLogFormat("log_format", log_format); !f.ok()) {
+    return Prefixed(f.status());
   }
   if (absl::Status s = CheckDurability(durability); !s.ok()) return Prefixed(s);
   return Prefixed(Serving().Validate());

@@ -11,36 +11,29 @@
 
 #if EMBERT_WITH_RENDERING
 #include "embert/rpc/daemon_server.h"
+#include "embert/rpc/log_format.h"
 #include "service/serve_config.h"
 #include "service/sim_server.h"
-#include "spdlog/sinks/stdout_sinks.h"
 #include "spdlog/spdlog.h"
 
 namespace embert::sim_worker {
 namespace {
 
-void SetUpLogging(const std::string& level) {
-  auto logger = spdlog::stderr_logger_mt("embert-sim");
-  logger->set_pattern("%Y-%m-%dT%H:%M:%S.%fZ level=%l %v", spdlog::pattern_time_type::utc);
-  logger->set_level(spdlog::level::from_str(level));
-  logger->flush_on(spdlog::level::info);
-  spdlog::set_default_logger(logger);
-}
-
 int RunServe(const ServeConfig& f, const std::string& ready_file) {
   // SIGTERM, SIGINT and SIGHUP are taken by sigwait() only; blocked before any thread starts
   const sigset_t signals = rpc::BlockDaemonSignals();
-  SetUpLogging(f.log_level);
+  // Validate() checked log_format
+  rpc::SetUpLogging("embert-sim", *rpc::ParseLogFormat("log_format", f.log_format), f.log_level);
 
   absl::StatusOr<SimServerConfig> config = f.ToServerConfig();  // validated by ResolveServeConfig
   if (!config.ok()) {
     std::fprintf(stderr, "embert-sim serve: %s\n", std::string(config.status().message()).c_str());
-    return rpc::kExitBadConfig;
+    return rpc::kExitUsage;
   }
   auto server = SimServer::Start(*config);
   if (!server.ok()) {
     spdlog::error("event=start_failed error=\"{}\"", std::string(server.status().message()));
-    return rpc::kExitStartFailed;
+    return rpc::kExitFailed;
   }
   for (const std::string& a : (*server)->addresses()) spdlog::info("event=listening address={}", a);
   if (!f.metrics_listen.empty()) {
@@ -66,7 +59,7 @@ void AddServeCommand(CLI::App& app, int* exit_code) {
     absl::StatusOr<ServeConfig> config = ResolveServeConfig(*flags);
     if (!config.ok()) {
       std::fprintf(stderr, "embert-sim serve: %s\n", std::string(config.status().message()).c_str());
-      *exit_code = rpc::kExitBadConfig;
+      *exit_code = rpc::kExitUsage;
       return;
     }
     *exit_code = RunServe(*config, flags->ready_file);

@@ -3,6 +3,7 @@
 #include <cstdlib>
 
 #include "absl/strings/str_cat.h"
+#include "embert/rpc/log_format.h"
 #include "embert/sim/render/gl_context.h"
 
 namespace embert::sim_worker {

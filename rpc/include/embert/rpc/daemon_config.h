@@ -1,6 +1,6 @@
 // The settings both daemons' configs have, with the same keys and meaning:
 // where to listen, how the listeners are secured, the tokens, the metrics
-// endpoint, the log level, the shutdown grace and the durability of what
+// endpoint, the log level and format, the shutdown grace and the durability of what
 // they keep. A daemon's config derives from DaemonConfig and builds its key
 // table (config_table.h) with DaemonConfigKeys, so both parse, check, dump
 // and flag these keys alike.
@@ -27,7 +27,8 @@ struct DaemonConfig {
 
   std::vector<std::string> listen;  // "host:port" or "unix:/path"
   std::string log_level = "info";
-  int shutdown_grace_s;  // in-flight calls get this long after SIGTERM
+  std::string log_format = "logfmt";  // logfmt or json (log_format.h)
+  int shutdown_grace_s;               // in-flight calls get this long after SIGTERM
   // Security (docs/operations.md, Security): TLS on TCP addresses, the Unix
   // sockets' group, and tenants with tokens.
   std::string tls_cert, tls_key, tls_client_ca;
@@ -41,7 +42,7 @@ struct DaemonConfig {
   ListenSecurity Security() const;
   // What the daemon's server takes (daemon_server.h).
   ServeSettings Serving() const;
-  // log_level, durability, the security and metrics_listen; INVALID_ARGUMENT
+  // log_level, log_format, durability, the security and metrics_listen; INVALID_ARGUMENT
   // starting "config: " and naming the key. The listen addresses are each
   // daemon's own check.
   absl::Status Validate() const;
@@ -63,6 +64,7 @@ std::vector<ConfigKey<C>> DaemonConfigKeys(std::initializer_list<ConfigKey<C>> o
       keys.end(),
       {
           {"log_level", &C::log_level, 0, 0, "trace|debug|info|warn|error|critical|off"},
+          {"log_format", &C::log_format, 0, 0, "logfmt (key=value) or json (one object a line)"},
           {"shutdown_grace_s", &C::shutdown_grace_s, 0, 3600,
            "seconds in-flight calls get on SIGTERM/SIGINT"},
           {"tls_cert", &C::tls_cert, 0, 0, "PEM certificate chain: TLS on every TCP address (with tls_key)"},

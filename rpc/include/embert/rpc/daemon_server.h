@@ -25,6 +25,7 @@
 #include "absl/status/status.h"
 #include "absl/time/time.h"
 #include "embert/rpc/auth.h"
+#include "embert/rpc/exit_codes.h"
 #include "embert/rpc/metrics.h"
 #include "embert/rpc/metrics_endpoint.h"
 #include "embert/rpc/server_support.h"
@@ -108,12 +109,6 @@ class DaemonServer {
   bool shut_down_ = false;
 };
 
-// A daemon process's exit codes.
-inline constexpr int kExitOk = 0;
-inline constexpr int kExitStartFailed = 1;  // the model, the renderer or a listener did not start
-inline constexpr int kExitBadConfig = 2;    // the flags or the config file were refused
-inline constexpr int kExitUnanswered = 3;   // the shutdown grace ran out with calls unanswered
-
 // Blocks SIGTERM, SIGINT and SIGHUP in the calling thread and every thread
 // it starts afterwards, so that only sigwait() takes them; call it first.
 sigset_t BlockDaemonSignals();
@@ -125,7 +120,7 @@ absl::Status WriteReadyFile(const std::string& path, const std::vector<std::stri
 // Waits for the signals of BlockDaemonSignals: SIGHUP reloads the tokens
 // (event=tokens_reloaded, or tokens_reload_failed), SIGTERM or SIGINT shuts
 // `daemon` down with `grace_s` (event=shutdown_started, shutdown_done).
-// Returns kExitOk when every call was answered, else kExitUnanswered.
+// Returns kExitOk when every call was answered, else kExitUnanswered (exit_codes.h).
 int ServeUntilSignalled(const sigset_t& signals, DaemonServer& daemon, int grace_s);
 
 }  // namespace embert::rpc
