@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
   embert::client::AddRunCommand(app, &run);
   embert::client::AddEvalCommand(app, &run);
   embert::client::AddSessionCommand(app, &run);
+  embert::client::AddDaggerCommand(app, &run);
   embert::client::AddAdminCommands(app, &run);
   try {
     app.parse(argc, argv);

@@ -9,7 +9,6 @@ function(embert_add_gtest name)
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gmock GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     EMBERT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    EMBERT_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data"
     EMBERT_ALFRED_DIR="${EMBERT_ALFRED_DIR}"
     EMBERT_BINARY_DIR="${CMAKE_BINARY_DIR}")
   embert_target_defaults(${name})

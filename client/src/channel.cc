@@ -157,9 +157,7 @@ grpc::Status CallWithRetries(const RetryPolicy& policy, absl::Duration timeout,
     if (attempt > 0) ctx.set_wait_for_ready(true);
     SetSessionKey(&ctx, session_key);
     grpc::Status s = call(&ctx);
-    const bool transient = s.error_code() == grpc::StatusCode::UNAVAILABLE ||
-                           s.error_code() == grpc::StatusCode::DEADLINE_EXCEEDED;
-    if (!transient || absl::Now() + backoff >= give_up) return s;  // given up: the last attempt's status
+    if (!ShouldRetry(s.error_code(), absl::Now(), backoff, give_up)) return s;  // the last attempt's status
     absl::SleepFor(backoff);
     backoff = std::min(2 * backoff, policy.max_backoff);
     if (retries != nullptr) ++*retries;
@@ -169,6 +167,29 @@ grpc::Status CallWithRetries(const RetryPolicy& policy, absl::Duration timeout,
 absl::Status FromGrpcStatus(const grpc::Status& status) {
   if (status.ok()) return absl::OkStatus();
   return absl::Status(static_cast<absl::StatusCode>(status.error_code()), status.error_message());
+}
+
+bool ShouldRetry(grpc::StatusCode code, absl::Time now, absl::Duration backoff, absl::Time give_up) {
+  const bool transient = code == grpc::StatusCode::UNAVAILABLE || code == grpc::StatusCode::DEADLINE_EXCEEDED;
+  return transient && now + backoff < give_up;
+}
+
+absl::Status NamedStatus(absl::string_view service, const grpc::Status& status) {
+  absl::Status a = FromGrpcStatus(status);
+  if (a.ok()) return a;
+  if (a.code() == absl::StatusCode::kUnavailable || a.code() == absl::StatusCode::kDeadlineExceeded) {
+    return absl::Status(a.code(), absl::StrCat(service, " is unreachable or went away: ", a.message()));
+  }
+  return absl::Status(a.code(), absl::StrCat(service, ": ", a.message()));
+}
+
+absl::Status TimedCall(absl::string_view service, const RetryPolicy& policy, absl::Duration timeout,
+                       const std::function<grpc::Status(grpc::ClientContext*)>& call, double* ms,
+                       int* retries, const std::string& session_key) {
+  const absl::Time t0 = absl::Now();
+  grpc::Status s = CallWithRetries(policy, timeout, call, retries, session_key);
+  if (ms != nullptr) *ms += absl::ToDoubleMilliseconds(absl::Now() - t0);
+  return NamedStatus(service, s);
 }
 
 }  // namespace embert::client

@@ -20,6 +20,7 @@
 #include "embert/client/command.h"
 #include "embert/client/episode_runner.h"
 #include "embert/client/eval_report.h"
+#include "embert/client/eval_select.h"
 #include "embert/client/recording.h"
 #include "nlohmann/json.hpp"
 
@@ -48,39 +49,19 @@ struct EvalFlags {
   std::string shard = "0/1";                // I/N: the selected tasks i with i % N == I
 };
 
-// One episode of the evaluation: a task and one of its annotations.
-struct EvalItem {
-  std::string task;
-  int annotation = 0;
-  int task_index = 0;  // the task's place in the selection
-};
-
-// the --task form of a listed task
-std::string TaskRefString(const v1::TaskRef& ref) {
-  if (!ref.has_generated()) return ref.alfred();
-  return absl::StrCat("generated/", ref.generated().split(), "/", ref.generated().seed());
-}
-
 std::string FormatEta(double s) {
   const int t = static_cast<int>(s + 0.5);
   return absl::StrFormat("%d:%02d", t / 60, t % 60);
 }
 
-// every stride-th task from offset, at most limit of them, then the shard's share of them;
-// ALFRED's protocol runs each (trajectory, annotation) pair, --annotations first the first only
-std::vector<EvalItem> SelectItems(const EvalFlags& f, const EvalShard& shard,
-                                  const v1::ListTasksResponse& listed, int* selected_tasks) {
-  std::vector<EvalItem> items;
-  *selected_tasks = 0;
-  for (int i = f.offset; i < listed.tasks_size(); i += f.stride) {
-    if (f.limit > 0 && *selected_tasks >= f.limit) break;
-    const int index = (*selected_tasks)++;
-    if (index % shard.count != shard.index) continue;
-    const v1::TaskInfo& t = listed.tasks(i);
-    const int annotations = f.annotations == "first" ? 1 : std::max(1, static_cast<int>(t.num_annotations()));
-    for (int a = 0; a < annotations; ++a) items.push_back({TaskRefString(t.ref()), a, index});
-  }
-  return items;
+// what --offset, --stride, --limit and --annotations select
+EvalSelection SelectionOf(const EvalFlags& f) {
+  EvalSelection s;
+  s.offset = f.offset;
+  s.stride = f.stride;
+  s.limit = f.limit;
+  s.first_annotation = f.annotations == "first";
+  return s;
 }
 
 // one episode of `item` as the evaluation runs it, its recording written with --record
@@ -148,30 +129,26 @@ std::vector<absl::StatusOr<EpisodeRunResult>> RunItems(
   return results;
 }
 
-// the results as one EvalRun's episodes and times; the first error's message in *first_error
-EvalRun CollectRun(const std::vector<EvalItem>& items,
-                   const std::vector<absl::StatusOr<EpisodeRunResult>>& results, std::string* first_error) {
-  EvalRun run;
+// the results as an EvalRun's episodes, their times summed into *time_ms; the first error's
+// message in *first_error
+nlohmann::json CollectEpisodes(const std::vector<EvalItem>& items,
+                               const std::vector<absl::StatusOr<EpisodeRunResult>>& results,
+                               std::map<std::string, double>* time_ms, std::string* first_error) {
+  nlohmann::json episodes = nlohmann::json::array();
   TimeSplit time;
   for (size_t i = 0; i < items.size(); ++i) {
     const absl::StatusOr<EpisodeRunResult>& r = results[i];
     if (!r.ok()) {
       if (first_error->empty()) *first_error = std::string(r.status().message());
-      run.episodes.push_back(EpisodeErrorJson(items[i].task_index, items[i].task, items[i].annotation,
-                                              std::string(r.status().message())));
+      episodes.push_back(EpisodeErrorJson(items[i].task_index, items[i].task, items[i].annotation,
+                                          std::string(r.status().message())));
       continue;
     }
-    run.episodes.push_back(EpisodeJson(items[i].task_index, *r));
-    time.sim_call_ms += r->time.sim_call_ms;
-    time.sim_world_ms += r->time.sim_world_ms;
-    time.sim_render_ms += r->time.sim_render_ms;
-    time.sim_queue_ms += r->time.sim_queue_ms;
-    time.agent_call_ms += r->time.agent_call_ms;
-    time.model_ms += r->time.model_ms;
-    time.agent_server_ms += r->time.agent_server_ms;
+    episodes.push_back(EpisodeJson(items[i].task_index, *r));
+    time += r->time;
   }
-  run.time_ms = TimeTotals(time);
-  return run;
+  *time_ms = TimeTotals(time);
+  return episodes;
 }
 
 // What the evaluation selects and how it runs episodes: shards of one evaluation share it.
@@ -217,70 +194,81 @@ bool ParsePolicyOptions(const EvalFlags& f, std::map<std::string, std::string>* 
   return true;
 }
 
-// ListTasks of f.split; 1 (the error printed) when it fails
-int ListTasks(const EvalFlags& f, const RetryPolicy& retry, v1::Simulator::Stub* sim,
-              v1::ListTasksResponse* listed) {
-  v1::ListTasksRequest list;
-  list.set_split(f.split);
-  list.set_task_type(f.task_type);
-  // a read, so safe to repeat while embert-sim restarts
-  grpc::Status s = CallWithRetries(retry, absl::Seconds(120), [&](grpc::ClientContext* ctx) {
-    listed->Clear();
-    return sim->ListTasks(ctx, list, listed);
-  });
-  if (s.ok()) return 0;
-  std::fprintf(stderr, "embert eval: embert-sim: ListTasks: %s\n", s.error_message().c_str());
-  return 1;
-}
-
-int RunEval(const EvalFlags& f) {
-  // with --json - the JSON goes to stdout and the table to stderr
-  FILE* report = f.json == "-" ? stderr : stdout;
+// what the flags say beyond the options' own checks; 2 (the error printed) when one is wrong
+struct EvalPlan {
+  AgentKind agent = AgentKind::kModel;
+  EvalShard shard;
+  std::map<std::string, std::string> policy_options;
+};
+int ParseEvalPlan(const EvalFlags& f, EvalPlan* plan) {
   auto agent_kind = ParseAgentKind(f.agent);
   auto shard = ParseEvalShard(f.shard);
-  std::map<std::string, std::string> policy_options;
-  if (!ParsePolicyOptions(f, &policy_options)) return 2;
+  if (!ParsePolicyOptions(f, &plan->policy_options)) return 2;
   for (const absl::Status& s : {agent_kind.status(), shard.status()}) {
     if (s.ok()) continue;
     std::fprintf(stderr, "embert eval: %s\n", std::string(s.message()).c_str());
     return 2;
   }
-  auto connection = ConnectEndpoints(*agent_kind, f.sim, f.server, f.connect_timeout_s);
+  plan->agent = *agent_kind;
+  plan->shard = *shard;
+  return 0;
+}
+
+// the split's tasks on embert-sim, selected; 1 (the error printed) when there are none
+int SelectEpisodes(const EvalFlags& f, const Connection& c, const EvalShard& shard,
+                   std::vector<EvalItem>* items, int* selected_tasks) {
+  v1::ListTasksResponse listed;
+  absl::Status s = ListTasks(c.sim.get(), c.endpoints.retry, f.split, f.task_type, &listed);
+  if (!s.ok()) {
+    std::fprintf(stderr, "embert eval: ListTasks: %s\n", std::string(s.message()).c_str());
+    return 1;
+  }
+  *items = SelectItems(SelectionOf(f), shard, listed, selected_tasks);
+  // a shard may hold no task of a small selection; the selection must hold one
+  if (*selected_tasks > 0) return 0;
+  std::fprintf(stderr, "embert eval: no tasks in split %s%s\n", f.split.c_str(),
+               f.task_type.empty() ? "" : (" of type " + f.task_type).c_str());
+  return 1;
+}
+
+// the table and the JSON of `run`; the exit code: 1 when an episode failed or the JSON cannot be written
+int Report(const EvalFlags& f, const EvalRun& run, const std::string& first_error) {
+  const nlohmann::json j = EvalJson(run);
+  // with --json - the JSON goes to stdout and the table to stderr
+  PrintEvalReport(j, f.json == "-" ? stderr : stdout);
+  const int errors = j["errors"].get<int>();
+  if (errors > 0)
+    std::fprintf(stderr, "embert eval: %d episodes failed; first: %s\n", errors, first_error.c_str());
+  if (!f.json.empty() && WriteJson(j, f.json, "eval") != 0) return 1;
+  return errors == 0 ? 0 : 1;
+}
+
+int RunEval(const EvalFlags& f) {
+  EvalPlan plan;
+  if (int code = ParseEvalPlan(f, &plan); code != 0) return code;
+  auto connection = ConnectEndpoints(plan.agent, f.sim, f.server, f.connect_timeout_s);
   if (!connection.ok()) {
     std::fprintf(stderr, "embert eval: %s\n", std::string(connection.status().message()).c_str());
     return 1;
   }
   connection->endpoints.retry.budget = absl::Seconds(f.retry_budget_s);
   const Endpoints& ep = connection->endpoints;
-  v1::ListTasksResponse listed;
-  if (ListTasks(f, ep.retry, connection->sim.get(), &listed) != 0) return 1;
-  int selected_tasks = 0;
-  const std::vector<EvalItem> items = SelectItems(f, *shard, listed, &selected_tasks);
-  // a shard may hold no task of a small selection; the selection must hold one
-  if (selected_tasks == 0) {
-    std::fprintf(stderr, "embert eval: no tasks in split %s%s\n", f.split.c_str(),
-                 f.task_type.empty() ? "" : (" of type " + f.task_type).c_str());
-    return 1;
-  }
+  std::vector<EvalItem> items;
+  EvalRun run;
+  if (int code = SelectEpisodes(f, *connection, plan.shard, &items, &run.selected_tasks); code != 0)
+    return code;
   const absl::Time t0 = absl::Now();
-  const auto results = RunItems(f, ep, *agent_kind, policy_options, items);
+  const auto results = RunItems(f, ep, plan.agent, plan.policy_options, items);
   std::string first_error;
-  EvalRun run = CollectRun(items, results, &first_error);
+  run.episodes = CollectEpisodes(items, results, &run.time_ms, &first_error);
   run.wall_s = absl::ToDoubleSeconds(absl::Now() - t0);
   run.jobs = f.jobs;
-  run.shard = *shard;
-  run.selected_tasks = selected_tasks;
-  const std::string policy_name = !f.policy.empty()                   ? f.policy
-                                  : *agent_kind == AgentKind::kExpert ? std::string("none")
-                                                                      : ep.model.default_policy;
-  run.settings = Settings(f, policy_name, policy_options);
-  const nlohmann::json j = EvalJson(run);
-  PrintEvalReport(j, report);
-  const int errors = j["errors"].get<int>();
-  if (errors > 0)
-    std::fprintf(stderr, "embert eval: %d episodes failed; first: %s\n", errors, first_error.c_str());
-  if (!f.json.empty() && WriteJson(j, f.json, "eval") != 0) return 1;
-  return errors == 0 ? 0 : 1;
+  run.shard = plan.shard;
+  const std::string policy_name = !f.policy.empty()                  ? f.policy
+                                  : plan.agent == AgentKind::kExpert ? std::string("none")
+                                                                     : ep.model.default_policy;
+  run.settings = Settings(f, policy_name, plan.policy_options);
+  return Report(f, run, first_error);
 }
 
 struct MergeFlags {

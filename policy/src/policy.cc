@@ -155,11 +155,18 @@ absl::Status ApplyDecision(const model::Model& model, model::Session& session, c
   return absl::OkStatus();
 }
 
+absl::Status TakeReportedAction(const model::Model& model, model::Session& session, const PolicyState& state,
+                                const Outcome& outcome) {
+  if (!outcome.reported || outcome.action < 0 || outcome.action == state.last_action) return absl::OkStatus();
+  return model.SetPrevious(session, outcome.action);
+}
+
 absl::Status RunStep(const model::Model& model, const StepPolicy& policy, model::Session& session,
                      PolicyState& state, const model::StepInput& input, const Outcome& outcome,
                      model::StepOutput* out, Decision* decision) {
   absl::StatusOr<bool> network = policy.NeedsNetwork(state, outcome);
   if (!network.ok()) return network.status();
+  if (absl::Status s = TakeReportedAction(model, session, state, outcome); !s.ok()) return s;
   if (*network) {
     if (absl::Status s = model.Step(session, input, out); !s.ok()) return s;
   } else {

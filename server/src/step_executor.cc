@@ -74,6 +74,8 @@ void RunStepJobs(const model::Model& model, std::span<StepJob* const> jobs, Serv
     if (!job->status.ok() || job->replay) continue;
     absl::StatusOr<bool> needs = e.policy->NeedsNetwork(e.policy_state, job->outcome);
     job->status = needs.status();
+    if (job->status.ok())
+      job->status = policy::TakeReportedAction(model, e.session, e.policy_state, job->outcome);
     job->network = needs.ok() && *needs;
     if (job->status.ok() && job->network) {
       network.push_back(job);

@@ -5,6 +5,7 @@
 #include "absl/strings/str_cat.h"
 #include "embert/sim/episode.h"
 #include "embert/sim/procgen/navigation.h"
+#include "embert/sim/world.h"
 
 namespace embert::sim {
 
@@ -100,6 +101,50 @@ void CorrectiveExpert::Observe(const AgentPose& before, ActionType type, const s
     return;
   }
   TakeUp(after);
+}
+
+std::vector<std::string> NavigationTargets(const std::vector<ExpertStep>& expert) {
+  std::vector<std::string> out(expert.size());
+  size_t begin = 0;
+  while (begin < expert.size()) {
+    size_t end = begin;
+    bool interacts = false;
+    while (end < expert.size() && expert[end].subgoal == expert[begin].subgoal) {
+      interacts = interacts || IsInteraction(expert[end].type);
+      ++end;
+    }
+    if (!interacts) {
+      std::string target;
+      for (size_t k = end; k < expert.size(); ++k) {
+        if (IsInteraction(expert[k].type)) {
+          target = expert[k].target_id;  // PutObject names the receptacle
+          break;
+        }
+      }
+      for (size_t i = begin; i < end; ++i) out[i] = target;
+    }
+    begin = end;
+  }
+  return out;
+}
+
+LabelObjects LabelTargets(const World& world, const std::vector<ExpertStep>& plan,
+                          const CorrectiveExpert::Label& label) {
+  LabelObjects out;
+  const size_t i = static_cast<size_t>(label.plan_index);
+  const bool interaction = label.on_plan && IsInteraction(label.step.type);
+  const ObjectHandle target = interaction ? world.FindById(label.step.target_id) : kNoObject;
+  ObjectHandle nav = kNoObject;
+  if (i < plan.size() && !interaction) {
+    const std::vector<std::string> nav_targets = NavigationTargets(plan);
+    const std::string& id = nav_targets[i].empty() ? plan[i].target_id : nav_targets[i];
+    if (!id.empty()) nav = world.FindById(id);
+    if (nav != kNoObject) out.navigation_object_id = id;
+  }
+  const Object* t = world.Get(target != kNoObject ? target : nav);
+  const Object* parent = t != nullptr ? world.Get(t->parent) : nullptr;
+  if (parent != nullptr) out.receptacle_object_id = parent->id;
+  return out;
 }
 
 }  // namespace embert::sim

@@ -2,9 +2,9 @@
 # Each subcommand lives in its own *_command.cc and registers itself from main.cc.
 file(GLOB EMBERT_SIM_WORKER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
 add_executable(embert-sim ${EMBERT_SIM_WORKER_SOURCES})
-# embert_safetensors (model/: the reader and writer alone, not the model) writes datagen's shards
-target_link_libraries(embert-sim PRIVATE embert_sim embert_proto embert_version embert_safetensors CLI11::CLI11
-                                          spdlog::spdlog nlohmann_json::nlohmann_json)
+# embert_datagen writes datagen's shards (embert_safetensors: the half floats of the features)
+target_link_libraries(embert-sim PRIVATE embert_sim embert_proto embert_version embert_datagen embert_safetensors
+                                          CLI11::CLI11 spdlog::spdlog nlohmann_json::nlohmann_json)
 # the Simulator gRPC service (service/*.cc), a library so that tests link it; it renders
 if(EMBERT_WITH_RENDERING)
   file(GLOB EMBERT_SIM_SERVICE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/service/*.cc)
@@ -16,7 +16,6 @@ if(EMBERT_WITH_RENDERING)
     PRIVATE spdlog::spdlog nlohmann_json::nlohmann_json ${OpenCV_LIBS})
   target_include_directories(embert_sim_service SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
   embert_target_defaults(embert_sim_service)
-  # datagen --policy steps the model in-process (DAgger rollouts)
-  target_link_libraries(embert-sim PRIVATE embert_sim_service embert_model embert_policy)
+  target_link_libraries(embert-sim PRIVATE embert_sim_service)
 endif()
 embert_target_defaults(embert-sim)

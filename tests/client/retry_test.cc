@@ -81,5 +81,41 @@ TEST(CallWithRetries, GivesUpWithTheLastStatusWhenTheBudgetIsSpent) {
   EXPECT_EQ(once.at.size(), 1u);
 }
 
+TEST(ShouldRetry, OnlyTransientCodesWhileTheNextAttemptStartsWithinTheBudget) {
+  const absl::Time now = absl::FromUnixSeconds(1000);
+  const absl::Time give_up = now + absl::Seconds(1);
+  for (grpc::StatusCode code : {grpc::StatusCode::UNAVAILABLE, grpc::StatusCode::DEADLINE_EXCEEDED}) {
+    EXPECT_TRUE(ShouldRetry(code, now, absl::Milliseconds(999), give_up)) << code;
+    EXPECT_FALSE(ShouldRetry(code, now, absl::Seconds(1), give_up)) << code;  // would start at give_up
+    EXPECT_FALSE(ShouldRetry(code, give_up, absl::ZeroDuration(), give_up)) << code;
+  }
+  for (grpc::StatusCode code :
+       {grpc::StatusCode::OK, grpc::StatusCode::CANCELLED, grpc::StatusCode::NOT_FOUND,
+        grpc::StatusCode::INVALID_ARGUMENT, grpc::StatusCode::ALREADY_EXISTS,
+        grpc::StatusCode::RESOURCE_EXHAUSTED, grpc::StatusCode::INTERNAL}) {
+    EXPECT_FALSE(ShouldRetry(code, now, absl::ZeroDuration(), give_up)) << code;
+  }
+}
+
+TEST(TimedCall, NamesTheServiceAddsTheTimeAndCountsRetries) {
+  FakeCall call({grpc::StatusCode::UNAVAILABLE, grpc::StatusCode::NOT_FOUND});
+  double ms = 1.0;
+  int retries = 0;
+  absl::Status s = TimedCall(
+      "embert-sim", Fast(), absl::Seconds(1), [&](grpc::ClientContext* c) { return call(c); }, &ms, &retries);
+  EXPECT_EQ(s.code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(s.message(), "embert-sim: fake");
+  EXPECT_EQ(retries, 1);
+  EXPECT_GE(ms, 1.0 + 5.0);  // the backoff of 5 ms is part of the call's time
+  FakeCall gone(std::vector<grpc::StatusCode>(1, grpc::StatusCode::DEADLINE_EXCEEDED));
+  s = TimedCall("embertd", NoRetries(), absl::Seconds(1), [&](grpc::ClientContext* c) { return gone(c); });
+  EXPECT_EQ(s.code(), absl::StatusCode::kDeadlineExceeded);
+  EXPECT_EQ(s.message(), "embertd is unreachable or went away: fake");
+  EXPECT_EQ(gone.at.size(), 1u);
+  FakeCall fine({});
+  EXPECT_TRUE(
+      TimedCall("embertd", Fast(), absl::Seconds(1), [&](grpc::ClientContext* c) { return fine(c); }).ok());
+}
+
 }  // namespace
 }  // namespace embert::client

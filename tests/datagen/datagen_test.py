@@ -1,7 +1,7 @@
 """embert-sim datagen on 3 valid_seen trajectories with the real renderer: the
 shards read back with an independent numpy reader and checked against the
-format (docs/training.md) and the trajectories' traj_data.json; and datagen
---policy, the DAgger rollouts, with the bundled model."""
+format (docs/training.md) and the trajectories' traj_data.json (the DAgger
+rollouts of `embert dagger`: dagger_test.py)."""
 import hashlib
 import json
 import os
@@ -268,119 +268,6 @@ class DatagenTest(unittest.TestCase):
         self.assertEqual(r.returncode, 2)
         self.assertIn("does not exist", r.stderr)
         self.assertFalse(os.path.exists(os.path.join(self.tmp.name, "bad", "manifest.json")))
-
-
-MODEL = os.path.join(ROOT, "models", "embert-small")
-NAVIGATION = {"MoveAhead", "RotateLeft", "RotateRight", "LookUp", "LookDown"}
-
-
-class PolicyTest(unittest.TestCase):
-    """datagen --policy (DAgger rollouts) with the bundled model on 3 valid_seen trajectories."""
-
-    @classmethod
-    def setUpClass(cls):
-        cls.tmp = tempfile.TemporaryDirectory()
-        cls.out = os.path.join(cls.tmp.name, "p")
-        cls.run1 = datagen(cls.out, "--limit", "3", "--shard-size", "2", "--jobs", "1", "--policy", MODEL,
-                           "--beta", "0.5", "--seed", "3")
-        with open(os.path.join(cls.out, "manifest.json")) as f:
-            cls.manifest = json.load(f)
-
-    @classmethod
-    def tearDownClass(cls):
-        cls.tmp.cleanup()
-
-    def shards(self, folder):
-        with open(os.path.join(folder, "manifest.json")) as f:
-            entries = json.load(f)["shards"]
-        for entry in entries:
-            yield read_shard(os.path.join(folder, entry["file"]))
-
-    def test_guided_rollouts_run_and_an_unknown_preset_is_refused(self):
-        out = os.path.join(self.tmp.name, "guided")
-        run = datagen(out, "--limit", "1", "--jobs", "1", "--policy", MODEL, "--policy-preset", "guided",
-                      "--beta", "0.5", "--seed", "3")
-        self.assertEqual(run.returncode, 0, run.stderr)
-        with open(os.path.join(out, "manifest.json")) as f:
-            self.assertEqual(json.load(f)["policy"]["preset"], "guided")
-        bad = datagen(os.path.join(self.tmp.name, "bad"), "--limit", "1", "--policy", MODEL,
-                      "--policy-preset", "clever")
-        self.assertEqual(bad.returncode, 2)
-        self.assertIn("policy 'clever' is not one of embert, guided, network", bad.stderr)
-
-    def test_rollouts_are_labelled_by_the_expert(self):
-        self.assertEqual(self.run1.returncode, 0, self.run1.stderr)
-        m = self.manifest
-        self.assertEqual(m["policy"], {"model": MODEL, "beta": 0.5, "seed": 3, "preset": "embert"})
-        actions = m["actions"]
-        stop = actions.index("Stop")
-        position, deviations = 0, 0
-        for t, meta in self.shards(self.out):
-            trajs = json.loads(meta["trajectories"])
-            ts = t["traj_steps"]
-            for i, tr in enumerate(trajs):
-                with open(os.path.join(ALFRED, "json_2.1.0", "valid_seen", tr["name"], "traj_data.json")) as f:
-                    gold = json.load(f)
-                anns = gold["turk_annotations"]["anns"]
-                # one annotation per trajectory, in turn
-                self.assertEqual(len(tr["annotations"]), 1)
-                self.assertEqual(tr["annotations"][0]["goal"], anns[position % len(anns)]["task_desc"])
-                position += 1
-                b, e = int(ts[i]), int(ts[i + 1])
-                label, done = t["step_action"][b:e], t["step_executed_action"][b:e]
-                self.assertGreaterEqual(e - b, len(gold["plan"]["low_actions"]) + 1)
-                self.assertEqual((int(label[-1]), int(done[-1])), (stop, stop))
-                self.assertFalse(np.any(done[:-1] == stop))
-                # the model is carried out only where it chose to navigate
-                for k in np.nonzero(label != done)[0]:
-                    self.assertIn(actions[int(done[k])], NAVIGATION, f"{tr['name']} step {k}")
-                deviations += int(np.sum(label != done))
-                # interaction labels name a front-view detection; the instruction never goes back
-                for k in range(e - b):
-                    if actions[int(label[k])] in INTERACTIONS:
-                        self.assertGreaterEqual(int(t["step_object"][b + k]), 0)
-                instr = t["step_instr"][b:e].astype(np.int64)
-                self.assertTrue(np.all(np.diff(instr) >= 0))
-                self.assertEqual(instr[-1], len(anns[0]["high_descs"]))
-        self.assertGreater(deviations, 0, "the model never drove")
-
-    def test_beta_one_is_the_expert_replay(self):
-        """With the expert carrying out every step, the rollout is the expert's trajectory: the same
-        steps, labels and detections as plain datagen."""
-        ref = os.path.join(self.tmp.name, "expert")
-        one = os.path.join(self.tmp.name, "beta1")
-        self.assertEqual(datagen(ref, "--limit", "3", "--shard-size", "2").returncode, 0)
-        r = datagen(one, "--limit", "3", "--shard-size", "2", "--policy", MODEL, "--beta", "1")
-        self.assertEqual(r.returncode, 0, r.stderr)
-        for (a, _), (b, _) in zip(self.shards(ref), self.shards(one)):
-            self.assertEqual(sorted(a), sorted(b))
-            for name in a:
-                self.assertTrue(np.array_equal(a[name], b[name]), name)
-
-    def test_deterministic_and_seeded(self):
-        again = os.path.join(self.tmp.name, "again")
-        r = datagen(again, "--limit", "3", "--shard-size", "2", "--jobs", "2", "--policy", MODEL, "--beta", "0.5",
-                    "--seed", "3")
-        self.assertEqual(r.returncode, 0, r.stderr)
-        self.assertEqual(digest(again), digest(self.out))
-        other = os.path.join(self.tmp.name, "seed4")
-        r = datagen(other, "--limit", "3", "--shard-size", "2", "--policy", MODEL, "--beta", "0.5", "--seed", "4")
-        self.assertEqual(r.returncode, 0, r.stderr)
-        self.assertNotEqual(digest(other), digest(self.out))
-        # another policy setting is another run
-        r = datagen(self.out, "--limit", "3", "--shard-size", "2", "--policy", MODEL, "--beta", "0.25", "--seed", "3")
-        self.assertEqual(r.returncode, 2)
-        self.assertIn('"policy" is', r.stderr)
-
-    def test_bad_policy_flags(self):
-        bad = os.path.join(self.tmp.name, "bad")
-        r = datagen(bad, "--policy", MODEL, "--beta", "1.5")
-        self.assertEqual(r.returncode, 2)
-        self.assertIn("--beta 1.5 is outside [0, 1]", r.stderr)
-        r = datagen(bad, "--policy", os.path.join(self.tmp.name, "no-model"))
-        self.assertEqual(r.returncode, 2)
-        self.assertIn("--policy: ", r.stderr)
-        self.assertFalse(os.path.exists(os.path.join(bad, "manifest.json")))
 
 
 if __name__ == "__main__":

@@ -10,6 +10,11 @@ void WireBoxFromPixels(int x1, int y1, int x2, int y2, v1::Box* out) {
   out->set_y2(static_cast<float>(y2 + 1));
 }
 
+std::array<int, 4> PixelsFromWireBox(const v1::Box& box) {
+  return {static_cast<int>(box.x1()), static_cast<int>(box.y1()), static_cast<int>(box.x2()) - 1,
+          static_cast<int>(box.y2()) - 1};
+}
+
 void FitPanorama(const std::array<int, model::kNumViews>& objects_per_view, v1::Panorama* panorama) {
   for (int v = 0; v < panorama->views_size() && v < model::kNumViews; ++v) {
     v1::PanoramaView* view = panorama->mutable_views(v);

@@ -93,6 +93,11 @@ absl::StatusOr<sim::CorrectiveExpert::Label> Episode::ExpertAction() {
   return expert_->Next(world().agent());
 }
 
+const std::string& Episode::plan_failure() const {
+  static const std::string kNone;
+  return expert_ != nullptr ? expert_->first_failure() : kNone;
+}
+
 sim::GoalStatus Episode::Goal() const { return episode_->Goal(); }
 
 sim::EpisodeMetrics Episode::Metrics() const { return episode_->Metrics(); }

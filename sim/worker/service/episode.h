@@ -56,6 +56,9 @@ class Episode {
   // back to the plan; kStop once the plan is done. FAILED_PRECONDITION once an
   // interaction off the plan has changed the world.
   absl::StatusOr<sim::CorrectiveExpert::Label> ExpertAction();
+  // Why the expert's own plan fails in this simulator ("" when it does not,
+  // or before the first ExpertAction).
+  const std::string& plan_failure() const;
 
   // ALFRED's metrics for the episode as it stands.
   sim::EpisodeMetrics Metrics() const;

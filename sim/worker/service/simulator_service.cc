@@ -464,6 +464,10 @@ absl::Status SimulatorService::DoGetExpertAction(const v1::GetExpertActionReques
   out->set_plan_index(static_cast<uint32_t>(label->plan_index));
   out->set_plan_length(static_cast<uint32_t>(e.task().expert.size()));
   out->set_instruction_index(static_cast<uint32_t>(std::max(0, step->subgoal)));
+  const sim::LabelObjects objects = sim::LabelTargets(e.world(), e.task().expert, *label);
+  out->set_navigation_object_id(objects.navigation_object_id);
+  out->set_receptacle_object_id(objects.receptacle_object_id);
+  out->set_plan_failure(e.plan_failure());
   if (sim::IsInteraction(step->type)) {
     out->set_object_id(step->target_id);
     const sim::ObjectHandle h = e.world().FindById(step->target_id);

@@ -10,6 +10,7 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
 #include "absl/time/time.h"
 
 namespace embert::client {
@@ -95,8 +96,32 @@ grpc::Status CallWithRetries(const RetryPolicy& policy, absl::Duration timeout,
                              const std::function<grpc::Status(grpc::ClientContext*)>& call,
                              int* retries = nullptr, const std::string& session_key = "");
 
+// CallWithRetries' decision after an attempt that ended with `code` at
+// `now`: another attempt after `backoff` when the code is UNAVAILABLE or
+// DEADLINE_EXCEEDED and that attempt would start before `give_up`.
+bool ShouldRetry(grpc::StatusCode code, absl::Time now, absl::Duration backoff, absl::Time give_up);
+
+// A policy that makes one attempt.
+inline RetryPolicy NoRetries() {
+  RetryPolicy p;
+  p.budget = absl::ZeroDuration();
+  return p;
+}
+
 // grpc::Status -> absl::Status, code for code.
 absl::Status FromGrpcStatus(const grpc::Status& status);
+
+// An RPC's status with the service that gave it named: "embert-sim: ...", or
+// "embertd is unreachable or went away: ..." for UNAVAILABLE and
+// DEADLINE_EXCEEDED; the code is kept. OK stays OK.
+absl::Status NamedStatus(absl::string_view service, const grpc::Status& status);
+
+// One call of the episode loop and the commands: CallWithRetries, its
+// client-observed milliseconds (retries and backoff included) added to *ms
+// when given, its error as NamedStatus(service, ...).
+absl::Status TimedCall(absl::string_view service, const RetryPolicy& policy, absl::Duration timeout,
+                       const std::function<grpc::Status(grpc::ClientContext*)>& call, double* ms = nullptr,
+                       int* retries = nullptr, const std::string& session_key = "");
 
 }  // namespace embert::client
 

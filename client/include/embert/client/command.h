@@ -26,6 +26,8 @@ void AddBenchCommand(CLI::App& app, CommandRun* run);
 void AddRunCommand(CLI::App& app, CommandRun* run);
 void AddEvalCommand(CLI::App& app, CommandRun* run);
 void AddSessionCommand(CLI::App& app, CommandRun* run);
+// `embert dagger`: DAgger rollouts into training shards (dagger_command.cc).
+void AddDaggerCommand(CLI::App& app, CommandRun* run);
 // `embert health`, `embert info`, `embert stats` (admin_command.cc).
 void AddAdminCommands(CLI::App& app, CommandRun* run);
 

@@ -31,6 +31,7 @@ struct ModelLimits {
   int feature_dim = 0;
   std::array<int, 4> objects_per_view = {36, 18, 18, 18};
   std::string default_policy;  // ModelInfo.default_policy
+  std::string model_dir;       // ModelInfo.model_dir: the folder embertd serves
 };
 
 // The two services; `agent` may be null for AgentKind::kExpert. Stubs are
@@ -109,6 +110,8 @@ struct TimeSplit {
   double model_ms = 0;         // embertd: the model call, shared out over its batch
   double agent_server_ms = 0;  // embertd: arrival to response
 };
+// Adds every part of `b` to `a`.
+TimeSplit& operator+=(TimeSplit& a, const TimeSplit& b);
 
 struct EpisodeRunResult {
   std::string task;

@@ -158,7 +158,14 @@ class StepPolicy {
 // next step reads and the instruction it uses.
 absl::Status ApplyDecision(const model::Model& model, model::Session& session, const Decision& decision);
 
-// One whole step in process: NeedsNetwork, Model::Step when needed, Decide,
+// When the client reports carrying out another action than the session's
+// last decision (a DAgger rollout's expert step; outcome.action), that action
+// becomes the previous action the model's next step reads. The policy's own
+// state keeps its decision.
+absl::Status TakeReportedAction(const model::Model& model, model::Session& session, const PolicyState& state,
+                                const Outcome& outcome);
+
+// One whole step in process: NeedsNetwork, TakeReportedAction, Model::Step when needed, Decide,
 // ApplyDecision. `out` receives the network's output (for a recovery, the
 // last network step's, as the decision reuses it).
 absl::Status RunStep(const model::Model& model, const StepPolicy& policy, model::Session& session,

@@ -27,6 +27,7 @@
 namespace embert::sim {
 
 class Episode;
+class World;
 namespace procgen {
 class Navigator;
 }
@@ -78,6 +79,23 @@ class CorrectiveExpert {
   std::unique_ptr<Episode> replay_;  // the world the navigator mirrors
   std::unique_ptr<procgen::Navigator> nav_;
 };
+
+// The target of the first interaction after each navigation subgoal, per
+// expert step ("" for steps of interaction subgoals); a subgoal is a
+// navigation subgoal (ALFRED GotoLocation) when it has no interaction step.
+std::vector<std::string> NavigationTargets(const std::vector<ExpertStep>& expert);
+
+// The objects a label points at beyond its action, as training labels
+// (docs/training.md; "" where there is none): at a step that is not one of
+// the plan's interactions, the navigation object (the target its navigation
+// subgoal leads to, else the plan step's own target); and the receptacle
+// that the interaction target, else the navigation object, is in or on.
+struct LabelObjects {
+  std::string navigation_object_id;
+  std::string receptacle_object_id;
+};
+LabelObjects LabelTargets(const World& world, const std::vector<ExpertStep>& plan,
+                          const CorrectiveExpert::Label& label);
 
 }  // namespace embert::sim
 

@@ -23,6 +23,8 @@ namespace embert::panorama {
 // The wire box of a detection covering pixel columns x1..x2 and rows y1..y2
 // (inclusive indices, x1 <= x2, y1 <= y2).
 void WireBoxFromPixels(int x1, int y1, int x2, int y2, v1::Box* out);
+// The inverse: a wire box of whole pixel edges as inclusive pixel indices {x1, y1, x2, y2}.
+std::array<int, 4> PixelsFromWireBox(const v1::Box& box);
 
 // Cuts each view to at most objects_per_view[v] detections (the first ones:
 // perception sorts by score) and drops what the model does not read (PNG
