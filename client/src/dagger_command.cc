@@ -21,8 +21,7 @@ namespace {
 
 struct DaggerFlags {
   std::string split = "train";
-  std::string server = DefaultServerAddress();
-  std::string sim = DefaultSimAddress();
+  DaemonFlags daemons;
   std::string out;
   std::string policy = "embert";
   double beta = 0.5;
@@ -31,8 +30,6 @@ struct DaggerFlags {
   int limit = 0;
   int shard_size = 32;
   int jobs = 1;
-  int connect_timeout_s = 10;
-  int retry_budget_s = 60;
   bool quiet = false;
 };
 
@@ -76,10 +73,9 @@ absl::Status MakeRollout(const DaggerRun& run, int i, datagen::TrajectoryRecord*
 
 // the connection, the model's folder and the split's tasks; the error names the flag or daemon
 absl::Status Open(const DaggerFlags& f, DaggerRun* run) {
-  auto connection = ConnectEndpoints(AgentKind::kModel, f.sim, f.server, f.connect_timeout_s);
+  auto connection = ConnectDaemons(AgentKind::kModel, f.daemons);
   if (!connection.ok()) return connection.status();
   run->connection = *std::move(connection);
-  run->connection.endpoints.retry.budget = absl::Seconds(f.retry_budget_s);
   const Endpoints& ep = run->connection.endpoints;
   if (absl::Status s = ListTasks(ep.sim, ep.retry, f.split, "", &run->listed); !s.ok()) return s;
   for (int i = 0; i < run->listed.tasks_size(); i += f.stride) {
@@ -117,9 +113,9 @@ int RunDagger(const DaggerFlags& f) {
   options.quiet = f.quiet;
   options.summary_head = absl::StrCat("alfred ", f.split);
   return datagen::RunShards(options, params, [&run]() -> absl::StatusOr<datagen::TrajectoryMaker> {
-    return [&run](int i, datagen::TrajectoryRecord* out, std::string* name) {
+    return datagen::TrajectoryMaker([&run](int i, datagen::TrajectoryRecord* out, std::string* name) {
       return MakeRollout(run, i, out, name);
-    };
+    });
   });
 }
 
@@ -149,17 +145,7 @@ void AddDaggerCommand(CLI::App& app, CommandRun* run) {
   cmd->add_option("--jobs", f->jobs, "rollouts run in parallel (whole shards each)")
       ->check(CLI::Range(1, 64))
       ->capture_default_str();
-  cmd->add_option("--server", f->server,
-                  "embertd address (default $EMBERT_SERVER, else embertd's own default)")
-      ->capture_default_str();
-  cmd->add_option("--sim", f->sim, "embert-sim address (default $EMBERT_SIM, else embert-sim's own default)")
-      ->capture_default_str();
-  cmd->add_option("--retry-budget-s", f->retry_budget_s,
-                  "seconds a call that fails with UNAVAILABLE or DEADLINE_EXCEEDED is retried (0: never)")
-      ->check(CLI::Range(0, 3600))
-      ->capture_default_str();
-  cmd->add_option("--connect-timeout-s", f->connect_timeout_s, "seconds to wait for each daemon")
-      ->check(CLI::Range(1, 3600));
+  AddDaemonFlags(cmd, &f->daemons);
   cmd->add_flag("--quiet", f->quiet, "no progress line on stderr");
   cmd->callback([run, f] { *run = [f] { return RunDagger(*f); }; });
 }

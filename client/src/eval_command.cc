@@ -29,8 +29,7 @@ namespace {
 
 struct EvalFlags {
   std::string split = "valid_seen";
-  std::string server = DefaultServerAddress();
-  std::string sim = DefaultSimAddress();
+  DaemonFlags daemons;
   std::string agent = "model";
   std::string task_type;
   std::string json;
@@ -41,8 +40,6 @@ struct EvalFlags {
   int jobs = 1;
   int max_steps = 0;
   int max_failures = 0;
-  int connect_timeout_s = 10;
-  int retry_budget_s = 60;
   std::string policy;                       // "" : the server's default
   std::vector<std::string> policy_options;  // KEY=VALUE
   std::string annotations = "all";          // all | first
@@ -246,12 +243,11 @@ int Report(const EvalFlags& f, const EvalRun& run, const std::string& first_erro
 int RunEval(const EvalFlags& f) {
   EvalPlan plan;
   if (int code = ParseEvalPlan(f, &plan); code != 0) return code;
-  auto connection = ConnectEndpoints(plan.agent, f.sim, f.server, f.connect_timeout_s);
+  auto connection = ConnectDaemons(plan.agent, f.daemons);
   if (!connection.ok()) {
     std::fprintf(stderr, "embert eval: %s\n", std::string(connection.status().message()).c_str());
     return 1;
   }
-  connection->endpoints.retry.budget = absl::Seconds(f.retry_budget_s);
   const Endpoints& ep = connection->endpoints;
   std::vector<EvalItem> items;
   EvalRun run;
@@ -324,21 +320,11 @@ void AddEvalCommand(CLI::App& app, CommandRun* run) {
   cmd->add_option("--agent", f->agent, "model (embertd) or expert (the simulator's plan)")
       ->check(CLI::IsMember({"model", "expert"}))
       ->capture_default_str();
-  cmd->add_option("--server", f->server,
-                  "embertd address (default $EMBERT_SERVER, else embertd's own default)")
-      ->capture_default_str();
-  cmd->add_option("--sim", f->sim, "embert-sim address (default $EMBERT_SIM, else embert-sim's own default)")
-      ->capture_default_str();
+  AddDaemonFlags(cmd, &f->daemons);
   cmd->add_option("--max-steps", f->max_steps, "step limit per episode (0: 1000)")
       ->check(CLI::Range(0, 1000));
   cmd->add_option("--max-failures", f->max_failures, "failure limit (0: 10)")->check(CLI::Range(0, 1000));
   cmd->add_option("--record", f->record, "write a recording of every episode under this folder");
-  cmd->add_option("--retry-budget-s", f->retry_budget_s,
-                  "seconds a call that fails with UNAVAILABLE or DEADLINE_EXCEEDED is retried (0: never)")
-      ->check(CLI::Range(0, 3600))
-      ->capture_default_str();
-  cmd->add_option("--connect-timeout-s", f->connect_timeout_s, "seconds to wait for each daemon")
-      ->check(CLI::Range(1, 3600));
   cmd->add_option("--annotations", f->annotations,
                   "all: every (trajectory, annotation) pair, ALFRED's protocol; first: annotation 0 of each")
       ->check(CLI::IsMember({"all", "first"}))

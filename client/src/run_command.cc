@@ -16,8 +16,7 @@ namespace {
 
 struct RunFlags {
   std::string task;
-  std::string server = DefaultServerAddress();
-  std::string sim = DefaultSimAddress();
+  DaemonFlags daemons;
   std::string agent = "model";
   std::string record;
   std::string record_format = "mp4";
@@ -26,8 +25,6 @@ struct RunFlags {
   std::string policy;
   int max_steps = 0;
   int max_failures = 0;
-  int connect_timeout_s = 10;
-  int retry_budget_s = 60;
   bool quiet = false;
 };
 
@@ -90,12 +87,11 @@ int RunRun(const RunFlags& f) {
     std::fprintf(stderr, "embert run: %s\n", std::string(agent_kind.status().message()).c_str());
     return 2;
   }
-  auto connection = ConnectEndpoints(*agent_kind, f.sim, f.server, f.connect_timeout_s);
+  auto connection = ConnectDaemons(*agent_kind, f.daemons);
   if (!connection.ok()) {
     std::fprintf(stderr, "embert run: %s\n", std::string(connection.status().message()).c_str());
     return 1;
   }
-  connection->endpoints.retry.budget = absl::Seconds(f.retry_budget_s);
   const Endpoints& ep = connection->endpoints;
   EpisodeRunOptions o;
   o.task = f.task;
@@ -153,14 +149,7 @@ void AddRunCommand(CLI::App& app, CommandRun* run) {
                   "ALFRED task <split>/<task>/<trial> or generated/<split>/<seed>[/<task_type>]")
       ->required();
   cmd->add_option("--annotation", f->annotation, "language annotation index")->check(CLI::Range(0, 100));
-  cmd->add_option(
-         "--server", f->server,
-         "embertd address, unix:/path or host:port (default $EMBERT_SERVER, else embertd's own default)")
-      ->capture_default_str();
-  cmd->add_option(
-         "--sim", f->sim,
-         "embert-sim address, unix:/path or host:port (default $EMBERT_SIM, else embert-sim's own default)")
-      ->capture_default_str();
+  AddDaemonFlags(cmd, &f->daemons);
   cmd->add_option("--agent", f->agent, "model (embertd) or expert (the simulator's plan)")
       ->check(CLI::IsMember({"model", "expert"}))
       ->capture_default_str();
@@ -171,12 +160,6 @@ void AddRunCommand(CLI::App& app, CommandRun* run) {
       ->check(CLI::IsMember({"mp4", "png"}))
       ->capture_default_str();
   cmd->add_option("--json", f->json, "write the trajectory and result as JSON to this file (- for stdout)");
-  cmd->add_option("--retry-budget-s", f->retry_budget_s,
-                  "seconds a call that fails with UNAVAILABLE or DEADLINE_EXCEEDED is retried (0: never)")
-      ->check(CLI::Range(0, 3600))
-      ->capture_default_str();
-  cmd->add_option("--connect-timeout-s", f->connect_timeout_s, "seconds to wait for each daemon")
-      ->check(CLI::Range(1, 3600));
   cmd->add_flag("--quiet", f->quiet, "print only the result");
   cmd->add_option("--policy", f->policy,
                   "the session's policy preset: embert, guided, network (default: the server's, embert)");

@@ -111,16 +111,17 @@ absl::StatusOr<datagen::TrajectoryMaker> MakeRenderer(const sim::TrajectorySourc
   if (!renderer.ok()) return renderer.status();
   auto r = std::make_shared<DatagenRenderer>();
   r->renderer = std::move(*renderer);
-  return [r, source, selection](int i, datagen::TrajectoryRecord* out, std::string* name) -> absl::Status {
-    const int index = (*selection)[static_cast<size_t>(i)];
-    auto episode = source->Load(index);
-    if (!episode.ok()) {
-      *name = absl::StrCat(source->split(), "#", index);
-      return absl::FailedPreconditionError(absl::StrCat("load: ", episode.status().message()));
-    }
-    *name = episode->name;
-    return RenderTrajectory(*episode, *r, out);
-  };
+  return datagen::TrajectoryMaker(
+      [r, source, selection](int i, datagen::TrajectoryRecord* out, std::string* name) -> absl::Status {
+        const int index = (*selection)[static_cast<size_t>(i)];
+        auto episode = source->Load(index);
+        if (!episode.ok()) {
+          *name = absl::StrCat(source->split(), "#", index);
+          return absl::FailedPreconditionError(absl::StrCat("load: ", episode.status().message()));
+        }
+        *name = episode->name;
+        return RenderTrajectory(*episode, *r, out);
+      });
 }
 
 int RunDatagen(const DatagenFlags& f) {

@@ -11,10 +11,27 @@
 #include <google/protobuf/message.h>
 
 #include "CLI/CLI.hpp"
+#include "absl/status/statusor.h"
+#include "embert/client/channel.h"
+#include "embert/client/episode_runner.h"
 
 namespace embert::client {
 
 using CommandRun = std::function<int()>;
+
+// The flags of every subcommand that drives both daemons (run, eval, dagger).
+struct DaemonFlags {
+  std::string server = DefaultServerAddress();
+  std::string sim = DefaultSimAddress();
+  int connect_timeout_s = 10;
+  int retry_budget_s = 60;
+};
+
+// Adds --server, --sim, --retry-budget-s and --connect-timeout-s (daemon_flags.cc).
+void AddDaemonFlags(CLI::App* cmd, DaemonFlags* f);
+
+// ConnectEndpoints with the flags' addresses and timeout, its retry budget theirs.
+absl::StatusOr<Connection> ConnectDaemons(AgentKind agent, const DaemonFlags& f);
 
 // A message as the subcommands print it: protobuf's JSON mapping with the
 // proto's field names, every field present, indented (admin_command.cc).
