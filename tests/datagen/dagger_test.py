@@ -133,7 +133,7 @@ class DaggerTest(unittest.TestCase):
         bad = os.path.join(self.tmp.name, "bad")
         r = self.dagger(bad, "--limit", "1", "--policy", "clever")
         self.assertEqual(r.returncode, 1)
-        self.assertIn("policy 'clever' is not one of embert, guided, network", r.stderr)
+        self.assertIn('embertd: options.policy = "clever" is not one this server allows', r.stderr)
         r = self.dagger(bad, "--beta", "1.5")
         self.assertEqual(r.returncode, 2)
         self.assertIn("--beta 1.5 is outside [0, 1]", r.stderr)
