@@ -376,6 +376,55 @@ TEST_F(EmbertdTest, EveryPresetDecidesAsThePolicyLibraryInProcess) {
   EXPECT_EQ(server.Stop(SIGTERM), 0) << server.Log();
 }
 
+// A client that carried out another action than the session's decision (a DAgger rollout's
+// expert step) says so in last_action_result; the model's next step reads that action as its
+// previous one, as Model::SetPrevious in process does, and not the decision.
+TEST_F(EmbertdTest, AReportedActionOtherThanTheDecisionIsTheModelsPreviousAction) {
+  EmbertdProcess server = StartServer();
+  auto stub = Connect(server.addresses()[0]);
+  const model::ModelConfig& c = model_->config();
+  std::mt19937_64 rng(77);
+  const v1::Panorama first = client::RandomPanorama(Shape(), rng),
+                     second = client::RandomPanorama(Shape(), rng);
+  v1::CreateSessionRequest create = CreateRequest(1);
+  create.mutable_options()->set_policy("network");
+  // session 0 reports its own decision, session 1 another action
+  v1::StepResponse next[2];
+  int decided = -1;
+  for (int i = 0; i < 2; ++i) {
+    v1::StepRequest step;
+    step.set_session_id(Create(stub.get(), create));
+    step.set_include_tensors(true);
+    *step.mutable_panorama() = first;
+    v1::StepResponse r;
+    ASSERT_TRUE(Step(stub.get(), step, &r).ok());
+    decided = static_cast<int>(r.action());
+    v1::ActionResult* done = step.mutable_last_action_result();
+    done->set_action(i == 0
+                         ? r.action()
+                         : (r.action() == v1::ACTION_LOOK_DOWN ? v1::ACTION_LOOK_UP : v1::ACTION_LOOK_DOWN));
+    done->set_success(true);
+    *step.mutable_panorama() = second;
+    step.set_step(1);
+    ASSERT_TRUE(Step(stub.get(), step, &next[i]).ok());
+  }
+  ASSERT_EQ(next[0].action_probs_size(), next[1].action_probs_size());
+  bool differ = false;
+  for (int k = 0; k < next[0].action_probs_size(); ++k)
+    differ |= next[0].action_probs(k) != next[1].action_probs(k);
+  EXPECT_TRUE(differ) << "the reported action did not reach the model";
+  // in process: the decision applied, then SetPrevious with the reported action
+  Reference ref = NewReference(create);
+  ReferenceStep(&ref, first);
+  const std::string reported = decided == v1::ACTION_LOOK_DOWN ? "LookUp" : "LookDown";
+  const auto at = std::find(c.actions.begin(), c.actions.end(), reported);
+  ASSERT_NE(at, c.actions.end());
+  ASSERT_TRUE(model_->SetPrevious(ref.session, static_cast<int>(at - c.actions.begin())).ok());
+  ExpectSameOutput(ReferenceStep(&ref, second), next[1], c);
+  stub.reset();
+  EXPECT_EQ(server.Stop(SIGTERM), 0) << server.Log();
+}
+
 // A session's policy is checked at CreateSession: an unknown preset or rule,
 // an option out of range, a preset or an override the server does not allow
 // is INVALID_ARGUMENT naming it, and no session is created.
