@@ -1,12 +1,15 @@
 // embert: opens sessions, drives episodes, evaluates splits, benchmarks.
 #include <cstdio>
+#include <exception>
 
 #include "CLI/CLI.hpp"
 #include "embert/client/channel.h"
 #include "embert/client/command.h"
 #include "embert/version.h"
 
-int main(int argc, char** argv) {
+namespace {
+
+int Main(int argc, char** argv) {
   CLI::App app{"embert: command-line client for embertd and embert-sim"};
   app.set_version_flag("--version", std::string("embert ") + EMBERT_VERSION_STRING);
   app.require_subcommand(0, 1);
@@ -36,4 +39,18 @@ int main(int argc, char** argv) {
   if (run) return run();
   std::fputs(app.help().c_str(), stdout);
   return 0;
+}
+
+}  // namespace
+
+// an exception that escapes a subcommand is reported, not an abort
+int main(int argc, char** argv) {
+  try {
+    return Main(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "embert: %s\n", e.what());
+  } catch (...) {
+    std::fprintf(stderr, "embert: unknown exception\n");
+  }
+  return 1;
 }
