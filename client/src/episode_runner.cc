@@ -111,9 +111,10 @@ std::array<float, 4> MaskBox(const v1::Mask& mask, int width) {
   const uint32_t w = static_cast<uint32_t>(width);
   for (int k = 0; k + 1 < mask.rle_size(); k += 2) {
     const uint32_t a = mask.rle(k), b = a + mask.rle(k + 1) - 1;
-    y1 = std::min(y1, static_cast<float>(a / w));
-    y2 = std::max(y2, static_cast<float>(b / w) + 1);
-    const bool one_row = a / w == b / w;
+    const uint32_t row_a = a / w, row_b = b / w;  // the rows of the run's first and last pixel
+    y1 = std::min(y1, static_cast<float>(row_a));
+    y2 = std::max(y2, static_cast<float>(row_b) + 1);
+    const bool one_row = row_a == row_b;
     x1 = std::min(x1, one_row ? static_cast<float>(a % w) : 0.0f);
     x2 = std::max(x2, one_row ? static_cast<float>(b % w) + 1 : static_cast<float>(w));
   }

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <map>
@@ -47,7 +48,7 @@ struct EvalFlags {
 };
 
 std::string FormatEta(double s) {
-  const int t = static_cast<int>(s + 0.5);
+  const int t = static_cast<int>(std::lround(s));
   return absl::StrFormat("%d:%02d", t / 60, t % 60);
 }
 
@@ -120,6 +121,7 @@ std::vector<absl::StatusOr<EpisodeRunResult>> RunItems(
     }
   };
   std::vector<std::thread> threads;
+  threads.reserve(static_cast<size_t>(std::min(f.jobs, n)));
   for (int j = 0; j < std::min(f.jobs, n); ++j) threads.emplace_back(worker);
   for (std::thread& t : threads) t.join();
   if (progress && n > 0) std::fprintf(stderr, "\n");

@@ -51,7 +51,8 @@ void SetInstructionEnds(TrajectoryRecord* t) {
 void ShardBuilder::Add(const TrajectoryRecord& t) {
   int32_t at = step_dets_.back();
   for (int s = 0; s < t.steps(); ++s) {
-    for (int v = 0; v < kViews; ++v) at += t.view_counts[static_cast<size_t>(kViews * s + v)];
+    const size_t first = static_cast<size_t>(kViews) * static_cast<size_t>(s);
+    for (size_t v = 0; v < static_cast<size_t>(kViews); ++v) at += t.view_counts[first + v];
     step_dets_.push_back(at);
   }
   traj_steps_.push_back(traj_steps_.back() + t.steps());

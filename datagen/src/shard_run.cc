@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <thread>
 #include <utility>
@@ -20,7 +21,7 @@ using nlohmann::json;
 
 std::string Duration(double s) {
   if (s < 0 || s > 1e7) return "?";
-  const long t = static_cast<long>(s + 0.5);
+  const long t = std::lround(s);
   return t >= 3600 ? absl::StrFormat("%ldh%02ldm", t / 3600, t / 60 % 60)
                    : absl::StrFormat("%ldm%02lds", t / 60, t % 60);
 }

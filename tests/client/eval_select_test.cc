@@ -26,6 +26,7 @@ v1::ListTasksResponse Listed(int n) {
 // "task:annotation@index" of each item
 std::vector<std::string> Names(const std::vector<EvalItem>& items) {
   std::vector<std::string> out;
+  out.reserve(items.size());
   for (const EvalItem& i : items) out.push_back(absl::StrCat(i.task, ":", i.annotation, "@", i.task_index));
   return out;
 }
