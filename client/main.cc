@@ -11,7 +11,9 @@
 #include "embert/rpc/log_format.h"
 #include "embert/version.h"
 
-static int Main(int argc, char** argv) {
+namespace {
+
+int Main(int argc, char** argv) {
   CLI::App app{"embert: command-line client for embertd and embert-sim"};
   app.set_version_flag("--version", std::string("embert ") + EMBERT_VERSION_STRING);
   app.require_subcommand(0, 1);
@@ -29,6 +31,7 @@ static int Main(int argc, char** argv) {
   embert::client::AddRunCommand(app, &run);
   embert::client::AddEvalCommand(app, &run);
   embert::client::AddSessionCommand(app, &run);
+  embert::client::AddDaggerCommand(app, &run);
   embert::client::AddAdminCommands(app, &run);
   std::string log_format = "logfmt";
   app.add_option("--log-format", log_format, "format of what the libraries log on stderr: logfmt or json")
@@ -42,8 +45,10 @@ static int Main(int argc, char** argv) {
   return 0;
 }
 
+}  // namespace
+
+// an exception that escapes a subcommand is reported, not an abort
 int main(int argc, char** argv) {
-  // an exception here is a programming error (e.g. a flag registered twice): said, not aborted on
   try {
     return Main(argc, argv);
   } catch (const std::exception& e) {

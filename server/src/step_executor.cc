@@ -66,6 +66,8 @@ void SelectNetworkSteps(std::span<StepJob* const> jobs, StepBuffers& b) {
     if (!job->status.ok() || job->replay) continue;
     absl::StatusOr<bool> needs = e.policy->NeedsNetwork(e.policy_state, job->outcome);
     job->status = needs.status();
+    if (job->status.ok())
+      job->status = policy::TakeReportedAction(model, e.session, e.policy_state, job->outcome);
     job->network = needs.ok() && *needs;
     if (job->status.ok() && job->network) {
       b.network.push_back(job);
