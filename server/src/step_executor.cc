@@ -50,8 +50,9 @@ struct StepBuffers {
   std::vector<SessionEntry*> locked;
 };
 
-// which steps need the network: the session's policy may decide a reported failure alone
-void SelectNetworkSteps(std::span<StepJob* const> jobs, StepBuffers& b) {
+// which steps need the network (the session's policy may decide a reported failure alone);
+// an action the client reports other than the decision becomes the model's previous one
+void SelectNetworkSteps(const model::Model& model, std::span<StepJob* const> jobs, StepBuffers& b) {
   const absl::Time now = absl::Now();
   for (StepJob* job : jobs) {
     SessionEntry& e = *job->session;
@@ -136,7 +137,7 @@ void RunStepJobs(const model::Model& model, std::span<StepJob* const> jobs, Serv
   for (StepJob* job : jobs) b.locked.push_back(job->session.get());
   std::sort(b.locked.begin(), b.locked.end());
   for (SessionEntry* e : b.locked) e->mu.Lock();
-  SelectNetworkSteps(jobs, b);
+  SelectNetworkSteps(model, jobs, b);
   if (!b.network.empty()) RunNetworkSteps(model, b, stats);
   ApplyDecisions(model, jobs);
   for (auto it = b.locked.rbegin(); it != b.locked.rend(); ++it) (*it)->mu.Unlock();
