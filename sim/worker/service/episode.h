@@ -1,8 +1,9 @@
 // One hosted episode: the simulator's Episode (world, task, limits) of a
 // ReplayEpisode (scene, task, language, expert plan), the room geometry the
-// renderer draws, the steps carried out (which the corrective expert follows)
-// and the front view's instance map of the last observation (the frame masks
-// refer to).
+// renderer draws, the steps carried out (which the corrective expert follows),
+// the front view's instance map of the last observation (the frame masks
+// refer to) and that observation's panorama (whose unchanged views the next
+// one reuses).
 // Not thread-safe; the registry hands an episode to one call at a time.
 #ifndef EMBERT_SIM_WORKER_SERVICE_EPISODE_H_
 #define EMBERT_SIM_WORKER_SERVICE_EPISODE_H_
@@ -16,6 +17,7 @@
 #include "embert/sim/corrective_expert.h"
 #include "embert/sim/episode.h"
 #include "embert/sim/mask.h"
+#include "embert/sim/render/panorama_cache.h"
 #include "embert/sim/render/world_scene.h"
 #include "embert/sim/replay.h"
 
@@ -76,6 +78,9 @@ class Episode {
   sim::InstanceMap& front_instances() { return front_instances_; }
   const sim::InstanceMap& front_instances() const { return front_instances_; }
 
+  // the panorama of the latest observation, reused by the next
+  sim::render::PanoramaCache& panorama() { return panorama_; }
+
  private:
   Episode() = default;
 
@@ -96,6 +101,7 @@ class Episode {
   EndReason end_ = EndReason::kNone;
   std::vector<sim::GridCell> path_;
   sim::InstanceMap front_instances_;
+  sim::render::PanoramaCache panorama_;
 };
 
 const char* EndReasonName(EndReason r);  // "stop", "max_steps", "max_failures", ""

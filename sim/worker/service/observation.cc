@@ -62,12 +62,12 @@ absl::Status Observe(Episode& episode, RenderSlot& slot, const ObserveOptions& o
   const sim::World& world = episode.world();
   sim::render::BuildRenderScene(world, episode.room(), &slot.scene);
   const sim::render::CameraPose camera = sim::render::CameraOf(world);
-  absl::Status s =
-      sim::render::RenderPanorama(*slot.renderer, *slot.perception, slot.scene, camera, &slot.panorama);
+  absl::Status s = episode.panorama().Update(*slot.renderer, *slot.perception, slot.scene, camera);
   if (!s.ok()) return s;
-  episode.front_instances() = slot.panorama.views[0].frame.instances;
+  const sim::render::Panorama& panorama = episode.panorama().panorama();
+  episode.front_instances() = panorama.views[0].frame.instances;
 
-  PanoramaToWire(slot.panorama, world, options, out->mutable_panorama());
+  PanoramaToWire(panorama, world, options, out->mutable_panorama());
   v1::AgentState* agent = out->mutable_agent();
   agent->set_x(static_cast<float>(world.agent().cell.gx * sim::kGridSize));
   agent->set_z(static_cast<float>(world.agent().cell.gz * sim::kGridSize));

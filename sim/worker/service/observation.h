@@ -18,7 +18,8 @@ struct ObserveOptions {
   bool labels = false;  // ground-truth class and id on each detection
 };
 
-// Renders the panorama at the episode's current state on `slot`, stores the
+// Renders the panorama at the episode's current state on `slot` (reusing the
+// views of the episode's last panorama that cannot have changed), stores the
 // front view's instance map in the episode (for the next mask interaction)
 // and fills *out. Errors are the renderer's.
 absl::Status Observe(Episode& episode, RenderSlot& slot, const ObserveOptions& options, v1::Observation* out);

@@ -25,7 +25,6 @@ struct RenderSlot {
   std::unique_ptr<sim::render::Renderer> renderer;
   std::unique_ptr<sim::render::Perception> perception;
   sim::render::RenderScene scene;  // reused per observation
-  sim::render::Panorama panorama;  // reused per observation
   int index = 0;
 };
 

@@ -141,8 +141,8 @@ absl::Status SimulatorService::ObserveTimed(Episode& episode, RenderSlot& slot, 
                                             v1::Observation* out) {
   absl::Status s = Observe(episode, slot, options, out);
   if (s.ok()) {
-    render_seconds_.Observe(slot.panorama.render_seconds);
-    perception_seconds_.Observe(slot.panorama.perception_seconds);
+    render_seconds_.Observe(episode.panorama().panorama().render_seconds);
+    perception_seconds_.Observe(episode.panorama().panorama().perception_seconds);
   }
   return s;
 }

@@ -39,6 +39,18 @@ struct Panorama {
 absl::Status RenderPanorama(Renderer& renderer, Perception& perception, const RenderScene& scene,
                             const CameraPose& camera, Panorama* out);
 
+// The camera of view `v` (0..3) of the panorama around `camera`.
+CameraPose ViewCamera(const CameraPose& camera, int v);
+
+// Renders and perceives view `v` of the panorama around `camera` into *view
+// (at most kViewMaxDetections[v] detections, labelled from `scene`) and adds
+// the seconds spent to out->render_seconds and out->perception_seconds.
+absl::Status RenderPanoramaView(Renderer& renderer, Perception& perception, const RenderScene& scene,
+                                const CameraPose& camera, int v, Panorama* out);
+
+// Sets each detection's label_class to the class of its instance in `scene`.
+void LabelDetections(const RenderScene& scene, std::vector<Detection>* detections);
+
 }  // namespace embert::sim::render
 
 #endif  // EMBERT_SIM_RENDER_PANORAMA_H_
