@@ -7,7 +7,7 @@ target_link_libraries(embert_render_checks PUBLIC embert_sim)
 embert_target_defaults(embert_render_checks)
 
 embert_add_gtest(embert_render_tests
-  SOURCES asset_library_test.cc renderer_test.cc perception_test.cc world_scene_test.cc
+  SOURCES asset_library_test.cc renderer_test.cc perception_test.cc world_scene_test.cc panorama_cache_test.cc
           alfred_checks_test.cc
   LIBS embert_render_checks embert_sim)
 add_dependencies(embert_render_tests embert_render_assets)

@@ -5,11 +5,13 @@
 //   LP_NUM_THREADS=1 taskset -c 0 build/bin/embert_render_benchmark
 #include <benchmark/benchmark.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <memory>
 
 #include "embert/sim/alfred.h"
 #include "embert/sim/render/panorama.h"
+#include "embert/sim/render/panorama_cache.h"
 #include "embert/sim/render/world_scene.h"
 #include "embert/sim/world.h"
 
@@ -80,6 +82,40 @@ void BM_Panorama(benchmark::State& state) {
   state.SetLabel(f.renderer->context().gl_renderer());
 }
 BENCHMARK(BM_Panorama)->Unit(benchmark::kMillisecond)->MinTime(3.0)->MeasureProcessCPUTime();
+
+// the panorama after a 90 deg turn in an unchanged scene, through an episode's
+// PanoramaCache: the four views are the last four reordered, nothing is drawn
+// (the full render of each scene's first panorama is outside the timing)
+void BM_PanoramaAfterTurn(benchmark::State& state) {
+  Fixture& f = Shared();
+  if (!f.renderer || f.scenes.empty()) {
+    state.SkipWithError("no renderer or no ALFRED scenes");
+    return;
+  }
+  render::PanoramaCache cache;
+  size_t i = 0, reused = 0;
+  render::CameraPose cam;
+  for (auto _ : state) {
+    const size_t k = (i / 4) % f.scenes.size();
+    if (i++ % 4 == 0) {
+      state.PauseTiming();
+      cam = f.cameras[k];
+      if (!cache.Update(*f.renderer, f.perception, f.scenes[k], cam).ok())
+        state.SkipWithError("render failed");
+      state.ResumeTiming();
+    }
+    cam.yaw_deg = std::fmod(cam.yaw_deg + 90.0f, 360.0f);
+    if (!cache.Update(*f.renderer, f.perception, f.scenes[k], cam).ok()) {
+      state.SkipWithError("render failed");
+      return;
+    }
+    reused += static_cast<size_t>(cache.reused_views());
+  }
+  state.counters["panoramas/s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["reused/pano"] = static_cast<double>(reused) / static_cast<double>(state.iterations());
+}
+BENCHMARK(BM_PanoramaAfterTurn)->Unit(benchmark::kMicrosecond)->MinTime(2.0)->MeasureProcessCPUTime();
 
 void BM_RenderAndReadBack(benchmark::State& state) {
   Fixture& f = Shared();
