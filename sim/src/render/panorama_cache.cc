@@ -1,14 +1,15 @@
 #include "embert/sim/render/panorama_cache.h"
 
+#include <bit>
 #include <chrono>
-#include <cstring>
+#include <cstdint>
 #include <utility>
 
 namespace embert::sim::render {
 namespace {
 
 // bit equality: -0 and 0 differ, a NaN equals itself, so "same" means "same pixels"
-bool Same(float a, float b) { return std::memcmp(&a, &b, sizeof(float)) == 0; }
+bool Same(float a, float b) { return std::bit_cast<uint32_t>(a) == std::bit_cast<uint32_t>(b); }
 
 bool Same(const std::array<float, 3>& a, const std::array<float, 3>& b) {
   return Same(a[0], b[0]) && Same(a[1], b[1]) && Same(a[2], b[2]);
