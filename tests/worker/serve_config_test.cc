@@ -127,6 +127,13 @@ TEST(ServeFlagsTest, FlagsOverrideTheFileWhichOverridesDefaults) {
       << unknown.status();
 }
 
+// the EGL platform flag is --egl in every subcommand; serve also takes its key's own --platform
+TEST(ServeFlagsTest, ThePlatformIsEglAsInTheOtherSubcommands) {
+  EXPECT_EQ(ParseArgs({"--egl", "surfaceless"})->platform, "surfaceless");
+  EXPECT_EQ(ParseArgs({"--platform", "device"})->platform, "device");
+  EXPECT_NE(ParseArgs({"--egl", "x11"}).status().message().find("platform"), absl::string_view::npos);
+}
+
 TEST(ServeFlagsTest, NoAlfredFallsBackToTheEnvironmentThenDataAlfred) {
   const char* saved = std::getenv("EMBERT_ALFRED_DIR");
   const std::string restore = saved != nullptr ? saved : "";

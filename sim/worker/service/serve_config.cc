@@ -20,7 +20,8 @@ const std::vector<ServeConfigKey>& Keys() {
        "seconds without a call before an episode is dropped (default and maximum)"},
       {"alfred", &C::alfred, 0, 0,
        "ALFRED root (json_2.1.0/, layouts/); default: $EMBERT_ALFRED_DIR, else data/alfred"},
-      {"platform", &C::platform, 0, 0, "EGL platform: auto, surfaceless or device"},
+      // --egl as render, replay and datagen name it
+      {"platform", &C::platform, 0, 0, "EGL platform: auto, surfaceless or device", "--egl"},
       {"asset_dir", &C::asset_dir, 0, 0,
        "class meshes (default: $EMBERT_ASSET_DIR, else the build's assets)"},
       {"state_dir", &C::state_dir, 0, 0,
