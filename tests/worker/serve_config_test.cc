@@ -93,7 +93,7 @@ TEST(ServeConfigTest, OneTableDrivesTheJsonTheRangesAndTheFlags) {
   EXPECT_EQ(ServeConfig().listen[0], client::kDefaultSimAddress);
 }
 
-absl::StatusOr<ServeConfig> ParseArgs(std::vector<std::string> args) {
+absl::StatusOr<ServeConfig> ParseArgs(const std::vector<std::string>& args) {
   CLI::App app;
   ServeFlags flags;
   AddServeFlags(app, &flags);
