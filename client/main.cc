@@ -1,6 +1,5 @@
 // embert: opens sessions, drives episodes, evaluates splits, benchmarks.
 #include <cstdio>
-#include <exception>
 #include <optional>
 #include <string>
 
@@ -47,14 +46,4 @@ int Main(int argc, char** argv) {
 
 }  // namespace
 
-// an exception that escapes a subcommand is reported, not an abort
-int main(int argc, char** argv) {
-  try {
-    return Main(argc, argv);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "embert: %s\n", e.what());
-  } catch (...) {
-    std::fputs("embert: an unknown exception\n", stderr);
-  }
-  return 1;
-}
+int main(int argc, char** argv) { return embert::rpc::RunMain("embert", Main, argc, argv); }

@@ -1,6 +1,5 @@
 // embertd: serves the EmBERT model over gRPC (DESIGN §1, §6).
 #include <cstdio>
-#include <exception>
 #include <optional>
 #include <string>
 
@@ -71,14 +70,4 @@ static int Main(int argc, char** argv) {
   return embert::rpc::ServeUntilSignalled(signals, (*server)->daemon(), config->shutdown_grace_s);
 }
 
-int main(int argc, char** argv) {
-  // an exception here is a programming error (e.g. a flag registered twice): said, not aborted on
-  try {
-    return Main(argc, argv);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "embertd: %s\n", e.what());
-  } catch (...) {
-    std::fputs("embertd: an unknown exception\n", stderr);
-  }
-  return 1;
-}
+int main(int argc, char** argv) { return embert::rpc::RunMain("embertd", Main, argc, argv); }

@@ -1,6 +1,5 @@
 // embert-sim: hosts simulator episodes and runs the simulator's offline jobs.
 #include <cstdio>
-#include <exception>
 #include <optional>
 
 #include "CLI/CLI.hpp"
@@ -27,14 +26,4 @@ static int Main(int argc, char** argv) {
   return exit_code;
 }
 
-int main(int argc, char** argv) {
-  // an exception here is a programming error (e.g. a flag registered twice): said, not aborted on
-  try {
-    return Main(argc, argv);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "embert-sim: %s\n", e.what());
-  } catch (...) {
-    std::fputs("embert-sim: an unknown exception\n", stderr);
-  }
-  return 1;
-}
+int main(int argc, char** argv) { return embert::rpc::RunMain("embert-sim", Main, argc, argv); }
