@@ -84,13 +84,13 @@ struct Rollout {
   const Endpoints& ep;
   const RolloutOptions& o;
   TrajectoryRecord* out;
-  TimeSplit time;
+  TimeSplit time{};
   int retries = 0;
   EpisodeLoop loop{ep, &time, &retries};
   int expert_steps = 0;
-  std::mt19937_64 rng;
+  std::mt19937_64 rng{};
   std::uniform_real_distribution<double> coin{0.0, 1.0};
-  v1::StepRequest step;  // carries the last action's result to embertd
+  v1::StepRequest step{};  // carries the last action's result to embertd
 };
 
 // CreateEpisode (labels on, the simulator's widest limits) and CreateSession; the record's head
