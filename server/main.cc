@@ -7,7 +7,6 @@
 #include "embert/model/model.h"
 #include "embert/rpc/command_line.h"
 #include "embert/rpc/daemon_server.h"
-#include "embert/rpc/log_format.h"
 #include "embert/server/config.h"
 #include "embert/server/flags.h"
 #include "embert/server/server.h"
@@ -29,9 +28,7 @@ static int Main(int argc, char** argv) {
     std::fprintf(stderr, "embertd: %s\n", std::string(config.status().message()).c_str());
     return embert::rpc::kExitUsage;
   }
-  // operator logs on stderr, logfmt or JSON lines; Validate() checked log_format
-  embert::rpc::SetUpLogging("embertd", *embert::rpc::ParseLogFormat("log_format", config->log_format),
-                            config->log_level);
+  config->SetUpLogging("embertd");  // operator logs on stderr, logfmt or JSON lines
   if (config->threads > 0) embert::model::SetModelThreads(config->threads);
 
   absl::Time t0 = absl::Now();

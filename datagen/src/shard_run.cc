@@ -42,7 +42,7 @@ struct Run {
   int shards_done ABSL_GUARDED_BY(mu) = 0;
   long trajectories ABSL_GUARDED_BY(mu) = 0, kept ABSL_GUARDED_BY(mu) = 0, dropped ABSL_GUARDED_BY(mu) = 0;
   long steps ABSL_GUARDED_BY(mu) = 0, detections ABSL_GUARDED_BY(mu) = 0, bytes ABSL_GUARDED_BY(mu) = 0;
-  long todo ABSL_GUARDED_BY(mu) = 0;  // trajectories in the pending shards
+  long queued ABSL_GUARDED_BY(mu) = 0;  // trajectories in the pending shards
   double last_print ABSL_GUARDED_BY(mu) = -1;
 
   double Elapsed() const {
@@ -59,9 +59,9 @@ struct Run {
     if (!force && t - last_print < 1.0) return;
     last_print = t;
     const double rate = t > 0 ? static_cast<double>(trajectories) / t : 0;
-    const double eta = rate > 0 ? static_cast<double>(todo - trajectories) / rate : -1;
+    const double eta = rate > 0 ? static_cast<double>(queued - trajectories) / rate : -1;
     std::fprintf(stderr, "\r%s: shards %d/%zu, trajectories %ld/%ld (%.2f/s, %ld dropped), ETA %s   ",
-                 options->command.c_str(), shards_done, pending.size(), trajectories, todo, rate, dropped,
+                 options->command.c_str(), shards_done, pending.size(), trajectories, queued, rate, dropped,
                  Duration(eta).c_str());
     std::fflush(stderr);
   }
@@ -151,13 +151,13 @@ absl::Status OpenOutput(const std::string& out, const fs::path& dir, Manifest* m
 
 // the shards not yet in the folder into run->pending; returns their trajectories
 long QueuePending(const Manifest& manifest, int shards, Run* run) {
-  long todo = 0;
+  long queued = 0;
   for (int k = 0; k < shards; ++k) {
     if (manifest.Done(k, run->dir)) continue;
     run->pending.push_back(k);
-    todo += std::min(run->shard_size, run->selected - k * run->shard_size);
+    queued += std::min(run->shard_size, run->selected - k * run->shard_size);
   }
-  return todo;
+  return queued;
 }
 
 // makes the pending shards on `jobs` threads; returns the seconds taken
@@ -202,7 +202,7 @@ int RunShards(const ShardRunOptions& options, const ManifestParams& params, cons
   const int shards = (params.selected + params.shard_size - 1) / params.shard_size;
   Manifest manifest(params);
   if (absl::Status s = OpenOutput(options.out, run.dir, &manifest); !s.ok()) return Report(options, s, 2);
-  const long todo = QueuePending(manifest, shards, &run);
+  const long queued = QueuePending(manifest, shards, &run);
   const int skipped = shards - static_cast<int>(run.pending.size());
   if (run.pending.empty()) {
     absl::Status s = WriteAtomically(run.dir / "manifest.json", manifest.Text());
@@ -214,7 +214,7 @@ int RunShards(const ShardRunOptions& options, const ManifestParams& params, cons
   {
     absl::MutexLock l(&run.mu);
     run.manifest = &manifest;
-    run.todo = todo;
+    run.queued = queued;
   }
   const int jobs = std::min<int>(options.jobs, static_cast<int>(run.pending.size()));
   const double seconds = MakePending(run, factory, jobs);

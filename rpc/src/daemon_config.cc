@@ -30,6 +30,10 @@ ListenSecurity DaemonConfig::Security() const {
 
 ServeSettings DaemonConfig::Serving() const { return {listen, Security(), auth_tokens_file, metrics_listen}; }
 
+void DaemonConfig::SetUpLogging(const std::string& name) const {
+  rpc::SetUpLogging(name, *ParseLogFormat("log_format", log_format), log_level);  // Validate() checked both
+}
+
 absl::Status DaemonConfig::Validate() const {
   if (std::none_of(std::begin(kLogLevels), std::end(kLogLevels),
                    [&](const char* l) { return log_level == l; })) {

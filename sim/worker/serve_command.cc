@@ -11,7 +11,6 @@
 
 #if EMBERT_WITH_RENDERING
 #include "embert/rpc/daemon_server.h"
-#include "embert/rpc/log_format.h"
 #include "service/serve_config.h"
 #include "service/sim_server.h"
 #include "spdlog/spdlog.h"
@@ -22,8 +21,7 @@ namespace {
 int RunServe(const ServeConfig& f, const std::string& ready_file) {
   // SIGTERM, SIGINT and SIGHUP are taken by sigwait() only; blocked before any thread starts
   const sigset_t signals = rpc::BlockDaemonSignals();
-  // Validate() checked log_format
-  rpc::SetUpLogging("embert-sim", *rpc::ParseLogFormat("log_format", f.log_format), f.log_level);
+  f.SetUpLogging("embert-sim");  // operator logs on stderr, logfmt or JSON lines
 
   absl::StatusOr<SimServerConfig> config = f.ToServerConfig();  // validated by ResolveServeConfig
   if (!config.ok()) {

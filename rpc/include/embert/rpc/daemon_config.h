@@ -42,6 +42,9 @@ struct DaemonConfig {
   ListenSecurity Security() const;
   // What the daemon's server takes (daemon_server.h).
   ServeSettings Serving() const;
+  // Installs the operator log on stderr (log_format.h) with log_format and
+  // log_level, for the program `name`; after Validate().
+  void SetUpLogging(const std::string& name) const;
   // log_level, log_format, durability, the security and metrics_listen; INVALID_ARGUMENT
   // starting "config: " and naming the key. The listen addresses are each
   // daemon's own check.
