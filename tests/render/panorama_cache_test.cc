@@ -1,18 +1,10 @@
 #include "embert/sim/render/panorama_cache.h"
 
 #include "gtest/gtest.h"
+#include "shared_renderer.h"
 
 namespace embert::sim::render {
 namespace {
-
-Renderer& SharedRenderer() {
-  static Renderer* renderer = [] {
-    absl::StatusOr<std::unique_ptr<Renderer>> r = Renderer::Create(RendererOptions{});
-    EXPECT_TRUE(r.ok()) << r.status();
-    return r.ok() ? r->release() : nullptr;
-  }();
-  return *renderer;
-}
 
 RenderInstance Make(uint32_t handle, const char* cls, std::array<float, 3> center, float size) {
   RenderInstance inst;

@@ -4,18 +4,10 @@
 
 #include "embert/sim/render/panorama.h"
 #include "gtest/gtest.h"
+#include "shared_renderer.h"
 
 namespace embert::sim::render {
 namespace {
-
-Renderer& SharedRenderer() {
-  static Renderer* renderer = [] {
-    absl::StatusOr<std::unique_ptr<Renderer>> r = Renderer::Create(RendererOptions{});
-    EXPECT_TRUE(r.ok()) << r.status();
-    return r.ok() ? r->release() : nullptr;
-  }();
-  return *renderer;
-}
 
 // a small kitchen: a fridge ahead holding an apple, a counter with a mug to the right
 SceneSpec Kitchen() {
