@@ -14,6 +14,7 @@
 #include "embert/client/dagger_rollout.h"
 #include "embert/client/episode_runner.h"
 #include "embert/client/eval_select.h"
+#include "embert/datagen/selection.h"
 #include "embert/datagen/shard_run.h"
 
 namespace embert::client {
@@ -31,6 +32,7 @@ struct DaggerFlags {
   int shard_size = 32;
   int jobs = 1;
   bool quiet = false;
+  bool include_dev = false;  // --include-dev: train rollouts over dev's trajectories too
 };
 
 // the flags' limits, checked before anything is read or written
@@ -39,6 +41,9 @@ absl::Status Validate(const DaggerFlags& f) {
   if (f.split.rfind("generated/", 0) == 0) {
     return absl::InvalidArgumentError(
         absl::StrCat("--split \"", f.split, "\": rollouts run ALFRED splits only"));
+  }
+  if (f.include_dev && f.split != "train") {
+    return absl::InvalidArgumentError(absl::StrCat("--include-dev: only with --split train, not ", f.split));
   }
   if (!(f.beta >= 0.0 && f.beta <= 1.0)) {
     return absl::InvalidArgumentError(absl::StrCat("--beta ", f.beta, " is outside [0, 1]"));
@@ -78,12 +83,14 @@ absl::Status Open(const DaggerFlags& f, DaggerRun* run) {
   run->connection = *std::move(connection);
   const Endpoints& ep = run->connection.endpoints;
   if (absl::Status s = ListTasks(ep.sim, ep.retry, f.split, "", &run->listed); !s.ok()) return s;
-  for (int i = 0; i < run->listed.tasks_size(); i += f.stride) {
-    if (f.limit > 0 && static_cast<int>(run->selection.size()) >= f.limit) break;
-    run->selection.push_back(i);
+  // ListTasks lists train in sorted order, the order sim::InDevSplit counts in
+  run->selection = datagen::SelectTrajectories(
+      {f.stride, f.limit, datagen::LeavesOutDev(f.split, f.include_dev)}, run->listed.tasks_size());
+  if (run->selection.empty()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--split ", f.split, " --stride ", f.stride, ": no tasks",
+                     run->listed.tasks_size() > 0 ? " but dev's (--include-dev)" : ""));
   }
-  if (run->selection.empty())
-    return absl::InvalidArgumentError(absl::StrCat("--split ", f.split, ": no tasks"));
   return absl::OkStatus();
 }
 
@@ -102,6 +109,7 @@ int RunDagger(const DaggerFlags& f) {
   params.selected = static_cast<int>(run.selection.size());
   params.stride = f.stride;
   params.limit = f.limit;
+  params.leaves_out_dev = datagen::LeavesOutDev(f.split, f.include_dev);
   params.policy = {{"model", run.connection.endpoints.model.model_dir},
                    {"beta", f.beta},
                    {"seed", f.seed},
@@ -126,7 +134,10 @@ void AddDaggerCommand(CLI::App& app, CommandRun* run) {
   CLI::App* cmd = app.add_subcommand(
       "dagger",
       "DAgger rollouts of embertd's model in embert-sim, labelled by its expert, as training shards");
-  cmd->add_option("--split", f->split, "ALFRED split folder of embert-sim's root")->capture_default_str();
+  cmd->add_option("--split", f->split,
+                  "ALFRED split folder of embert-sim's root (train without dev's trajectories), or dev")
+      ->capture_default_str();
+  cmd->add_flag("--include-dev", f->include_dev, "--split train: keep the development split's trajectories");
   cmd->add_option("--out", f->out, "output folder (manifest.json, shard-KKKKK.safetensors)")->required();
   cmd->add_option("--policy", f->policy, "the sessions' policy preset: embert, guided, network")
       ->capture_default_str();

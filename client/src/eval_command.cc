@@ -308,7 +308,8 @@ void AddEvalCommand(CLI::App& app, CommandRun* run) {
   auto f = std::make_shared<EvalFlags>();
   CLI::App* cmd = app.add_subcommand("eval", "evaluate an agent on a split (SR, GC, PLW-SR, PLW-GC)");
   cmd->add_option("--split", f->split,
-                  "ALFRED split folder (valid_seen), or generated/<split> for procedural tasks")
+                  "ALFRED split folder (valid_seen), dev (every 31st of train), or generated/<split> for "
+                  "procedural tasks")
       ->capture_default_str();
   cmd->add_option("--limit", f->limit, "at most this many tasks (0: all)")->check(CLI::Range(0, 10000));
   cmd->add_option("--offset", f->offset, "skip this many tasks first")->check(CLI::Range(0, 1000000));

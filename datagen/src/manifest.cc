@@ -6,6 +6,7 @@
 #include "absl/strings/str_cat.h"
 #include "embert/datagen/shard.h"
 #include "embert/sim/action.h"
+#include "embert/sim/alfred.h"
 #include "embert/sim/object_class.h"
 
 namespace embert::datagen {
@@ -31,6 +32,8 @@ Manifest::Manifest(const ManifestParams& p) {
           {"limit", p.limit},
           {"generated", p.generated},
           {"seed", p.generated_source ? p.seed : 0}}}};
+  // only when set, so that manifests written before the key resume as they were
+  if (p.leaves_out_dev) j_["selection"]["left_out"] = sim::kDevSplit;
   json actions = json::array();
   for (int a = 0; a < sim::kNumActionTypes; ++a)
     actions.push_back(sim::ActionName(static_cast<sim::ActionType>(a)));

@@ -263,7 +263,8 @@ absl::StatusOr<AlfredLayout> ReadAlfredLayout(const std::string& root, int scene
 absl::StatusOr<std::unique_ptr<AlfredSource>> AlfredSource::Create(const std::string& root,
                                                                    const std::string& split) {
   namespace fs = std::filesystem;
-  const fs::path dir = fs::path(root) / "json_2.1.0" / split;
+  const std::string folder = split == kDevSplit ? kDevFolder : split;
+  const fs::path dir = fs::path(root) / "json_2.1.0" / folder;
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) {
     return absl::NotFoundError(
@@ -272,6 +273,7 @@ absl::StatusOr<std::unique_ptr<AlfredSource>> AlfredSource::Create(const std::st
   std::unique_ptr<AlfredSource> s(new AlfredSource());
   s->root_ = root;
   s->split_ = split;
+  s->folder_ = folder;
   for (const auto& task : fs::directory_iterator(dir, ec)) {
     if (!task.is_directory()) continue;
     for (const auto& trial : fs::directory_iterator(task.path(), ec)) {
@@ -280,10 +282,24 @@ absl::StatusOr<std::unique_ptr<AlfredSource>> AlfredSource::Create(const std::st
     }
   }
   std::sort(s->paths_.begin(), s->paths_.end());
+  if (split == kDevSplit) {
+    std::vector<std::string> train = std::move(s->paths_);
+    s->paths_.clear();
+    for (size_t i = 0; i < train.size(); ++i) {
+      if (InDevSplit(static_cast<int>(i))) s->paths_.push_back(std::move(train[i]));
+    }
+  }
   if (s->paths_.empty()) {
     return absl::NotFoundError(absl::StrCat("no traj_data.json under ", dir.string()));
   }
   return s;
+}
+
+absl::Status RefuseDevRef(absl::string_view field, const std::string& ref) {
+  if (ref.substr(0, ref.find('/')) != kDevSplit) return absl::OkStatus();
+  return absl::InvalidArgumentError(absl::StrCat(field, " = \"", ref, "\": ", kDevSplit, " is a cut of ",
+                                                 kDevFolder, ", not a folder; its tasks are ", kDevFolder,
+                                                 "/<task>/<trial>"));
 }
 
 absl::StatusOr<ReplayEpisode> AlfredSource::Load(int i) const {

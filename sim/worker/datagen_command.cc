@@ -9,6 +9,7 @@
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
 #include "commands.h"
+#include "embert/datagen/selection.h"
 #include "embert/datagen/shard_run.h"
 #include "embert/sim/alfred.h"
 #include "embert/sim/procgen/generate.h"
@@ -32,14 +33,27 @@ struct DatagenFlags {
   int shard_size = 32;
   std::string egl = "auto";
   bool quiet = false;
+  bool include_dev = false;        // --include-dev: train with the development split's trajectories
   std::vector<std::string> tasks;  // --task: these instead of the split's trajectories
 };
 
+// a train run over ALFRED's trajectories leaves dev out unless --include-dev
+bool LeavesOutDev(const DatagenFlags& f) {
+  return f.generated == 0 && f.tasks.empty() && datagen::LeavesOutDev(f.split, f.include_dev);
+}
+
 // the flags' limits, checked before anything is read or written
 absl::Status Validate(const DatagenFlags& f) {
-  if (f.split != "train" && f.split != "valid_seen" && f.split != "valid_unseen") {
+  if (f.split != "train" && f.split != "valid_seen" && f.split != "valid_unseen" &&
+      f.split != sim::kDevSplit) {
     return absl::InvalidArgumentError(
-        absl::StrCat("--split \"", f.split, "\" is not one of train, valid_seen, valid_unseen"));
+        absl::StrCat("--split \"", f.split, "\" is not one of train, valid_seen, valid_unseen, dev"));
+  }
+  if (f.split == sim::kDevSplit && f.generated > 0) {
+    return absl::InvalidArgumentError("--split dev: ALFRED's only (a cut of train), not with --generated");
+  }
+  if (f.include_dev && f.split != "train") {
+    return absl::InvalidArgumentError(absl::StrCat("--include-dev: only with --split train, not ", f.split));
   }
   if (f.generated == 0 && f.tasks.empty() && f.split == "valid_unseen") {
     return absl::InvalidArgumentError(
@@ -139,10 +153,12 @@ int RunDatagen(const DatagenFlags& f) {
     std::fprintf(stderr, "datagen: %s\n", std::string(opened.message()).c_str());
     return 2;
   }
-  std::vector<int> selection;  // source indices
-  for (int i = 0; i < in.source->size(); i += f.stride) {
-    if (f.limit > 0 && static_cast<int>(selection.size()) >= f.limit) break;
-    selection.push_back(i);
+  const std::vector<int> selection =  // source indices
+      datagen::SelectTrajectories({f.stride, f.limit, LeavesOutDev(f)}, in.source->size());
+  if (selection.empty()) {
+    std::fprintf(stderr, "datagen: --split %s --stride %d selects only dev's trajectories (--include-dev)\n",
+                 f.split.c_str(), f.stride);
+    return 2;
   }
   datagen::ManifestParams params;
   params.split = f.split;
@@ -152,6 +168,7 @@ int RunDatagen(const DatagenFlags& f) {
   params.selected = static_cast<int>(selection.size());
   params.stride = f.stride;
   params.limit = f.limit;
+  params.leaves_out_dev = LeavesOutDev(f);
   params.generated = f.generated;
   params.seed = f.seed;
   datagen::ShardRunOptions options;
@@ -172,7 +189,11 @@ void AddDatagenCommand(CLI::App& app, int* exit_code) {
   auto f = std::make_shared<DatagenFlags>();
   CLI::App* cmd =
       app.add_subcommand("datagen", "Render expert trajectories into training shards (embert-datagen-1)");
-  cmd->add_option("--split", f->split, "train or valid_seen (valid_unseen with --generated)")->required();
+  cmd->add_option("--split", f->split,
+                  "train (without dev's trajectories), valid_seen, dev (every 31st of train; ALFRED's only), "
+                  "valid_unseen with --generated")
+      ->required();
+  cmd->add_flag("--include-dev", f->include_dev, "--split train: keep the development split's trajectories");
   cmd->add_option("--alfred", f->alfred, "ALFRED root (default: $EMBERT_ALFRED_DIR or data/alfred)");
   cmd->add_option("--generated", f->generated, "render N procedural tasks of --split instead of ALFRED's");
   cmd->add_option(

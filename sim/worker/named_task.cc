@@ -49,6 +49,9 @@ absl::StatusOr<sim::ReplayEpisode> LoadGenerated(const rpc::TaskName& task) {
 }
 
 absl::StatusOr<sim::ReplayEpisode> LoadAlfred(const rpc::TaskName& task, const std::string& alfred_root) {
+  if (task.trial_dir.empty()) {
+    if (absl::Status d = sim::RefuseDevRef("--task", task.ref); !d.ok()) return d;
+  }
   std::string root = alfred_root;
   if (root.empty()) root = task.trial_dir.empty() ? sim::DefaultAlfredRoot() : RootOf(task.trial_dir);
   if (root.empty()) {

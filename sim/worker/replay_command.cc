@@ -126,7 +126,9 @@ int RunReplayCommand(const ReplayFlags& f) {
 void AddReplayCommand(CLI::App& app, int* exit_code) {
   auto flags = std::make_shared<ReplayFlags>();
   CLI::App* cmd = app.add_subcommand("replay", "replay expert trajectories and report SR/GC");
-  cmd->add_option("--split", flags->split, "ALFRED split folder under json_2.1.0")->capture_default_str();
+  cmd->add_option("--split", flags->split,
+                  "ALFRED split folder under json_2.1.0, or dev (every 31st of train)")
+      ->capture_default_str();
   cmd->add_option("--alfred", flags->alfred, "ALFRED root (default: $EMBERT_ALFRED_DIR or data/alfred)");
   cmd->add_option("--limit", flags->limit, "replay only the first N trajectories")
       ->check(CLI::NonNegativeNumber);

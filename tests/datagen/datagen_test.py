@@ -275,12 +275,60 @@ class DatagenTest(unittest.TestCase):
         r = subprocess.run([SIM, "datagen", "--split", "test", "--out", os.path.join(self.tmp.name, "bad")],
                            capture_output=True, text=True, timeout=60)
         self.assertEqual(r.returncode, 2)
-        self.assertIn('--split "test" is not one of train, valid_seen, valid_unseen', r.stderr)
+        self.assertIn('--split "test" is not one of train, valid_seen, valid_unseen, dev', r.stderr)
         r = subprocess.run([SIM, "datagen", "--split", "valid_seen", "--alfred", "/nonexistent", "--out",
                             os.path.join(self.tmp.name, "bad")], capture_output=True, text=True, timeout=60)
         self.assertEqual(r.returncode, 2)
         self.assertIn("does not exist", r.stderr)
         self.assertFalse(os.path.exists(os.path.join(self.tmp.name, "bad", "manifest.json")))
+
+
+def train_names(*indices):
+    """Train's trajectories at `indices` of its sorted list, as shard metadata names them."""
+    root = os.path.join(ALFRED, "json_2.1.0", "train")
+    names = sorted(f"{t}/{r}" for t in os.listdir(root) for r in os.listdir(os.path.join(root, t))
+                   if os.path.isfile(os.path.join(root, t, r, "traj_data.json")))
+    return [names[i] for i in indices]
+
+
+class DevSplitTest(unittest.TestCase):
+    """The development split (every 31st train trajectory) by name, and train runs without it:
+    one rendered trajectory each."""
+
+    def run_datagen(self, out, split, *args):
+        cmd = [SIM, "datagen", "--split", split, "--alfred", ALFRED, "--out", out, "--quiet", *args]
+        return subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+
+    def names(self, out):
+        with open(os.path.join(out, "manifest.json")) as f:
+            m = json.load(f)
+        _, meta = read_shard(os.path.join(out, m["shards"][0]["file"]))
+        return m, [t["name"] for t in json.loads(meta["trajectories"])]
+
+    def test_train_leaves_dev_out_and_dev_is_named(self):
+        with tempfile.TemporaryDirectory() as tmp:
+            # train index 0 is dev's first: stride 3 takes index 3 first
+            r = self.run_datagen(os.path.join(tmp, "t"), "train", "--stride", "3", "--limit", "1")
+            self.assertEqual(r.returncode, 0, r.stderr)
+            m, names = self.names(os.path.join(tmp, "t"))
+            self.assertEqual(names, train_names(3))
+            self.assertEqual(m["selection"]["left_out"], "dev")
+            r = self.run_datagen(os.path.join(tmp, "d"), "dev", "--stride", "2", "--limit", "1", "--shard-size", "1")
+            self.assertEqual(r.returncode, 0, r.stderr)
+            m, names = self.names(os.path.join(tmp, "d"))
+            self.assertEqual(names, train_names(0))
+            self.assertEqual((m["split"], m["selection"]), ("dev", {"stride": 2, "limit": 1, "generated": 0,
+                                                                     "seed": 0}))
+            # a stride of dev's own selects nothing from train
+            r = self.run_datagen(os.path.join(tmp, "x"), "train", "--stride", "31")
+            self.assertEqual(r.returncode, 2)
+            self.assertIn("--split train --stride 31 selects only dev's trajectories (--include-dev)", r.stderr)
+            for split, args, message in (("valid_seen", ["--include-dev"], "--include-dev: only with --split train"),
+                                         ("dev", ["--generated", "2"], "--split dev: ALFRED's only")):
+                r = self.run_datagen(os.path.join(tmp, "x"), split, *args)
+                self.assertEqual(r.returncode, 2, args)
+                self.assertIn(message, r.stderr, args)
+            self.assertFalse(os.path.exists(os.path.join(tmp, "x")))
 
 
 if __name__ == "__main__":

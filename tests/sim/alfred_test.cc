@@ -103,5 +103,34 @@ TEST(AlfredSceneTest, MissingLayoutIsAnError) {
   EXPECT_FALSE(AlfredSource::Create(EMBERT_ALFRED_DIR, "no_such_split").ok());
 }
 
+// the development split is every 31st trajectory of train's sorted list, from the first
+TEST(DevSplitTest, IsAFixedCutOfTrain) {
+  auto train = AlfredSource::Create(EMBERT_ALFRED_DIR, "train");
+  auto dev = AlfredSource::Create(EMBERT_ALFRED_DIR, kDevSplit);
+  ASSERT_TRUE(train.ok() && dev.ok()) << train.status() << dev.status();
+  ASSERT_EQ((*train)->size(), 6574);
+  ASSERT_EQ((*dev)->size(), 213);
+  EXPECT_EQ((*dev)->split(), "dev");
+  EXPECT_EQ((*dev)->folder(), "train");
+  EXPECT_EQ((*train)->folder(), "train");
+  for (int k = 0; k < (*dev)->size(); ++k) ASSERT_EQ((*dev)->path(k), (*train)->path(31 * k)) << k;
+  const std::string under = std::string(EMBERT_ALFRED_DIR) + "/json_2.1.0/train/";
+  EXPECT_EQ((*dev)->path(0), under +
+                                 "look_at_obj_in_light-AlarmClock-None-DeskLamp-301/"
+                                 "trial_T20190907_174127_043461/traj_data.json");
+  EXPECT_EQ((*dev)->path(1), under +
+                                 "look_at_obj_in_light-AlarmClock-None-DeskLamp-320/"
+                                 "trial_T20190908_082405_485362/traj_data.json");
+  EXPECT_EQ((*dev)->path(212), under +
+                                   "pick_two_obj_and_place-WineBottle-None-GarbageCan-1/"
+                                   "trial_T20190906_200307_446636/traj_data.json");
+  EXPECT_TRUE(InDevSplit(0) && InDevSplit(31) && InDevSplit(6572));
+  EXPECT_FALSE(InDevSplit(1) || InDevSplit(30) || InDevSplit(93 + 3));
+  // loaded like any trajectory, named by its train folders
+  auto ep = (*dev)->Load(1);
+  ASSERT_TRUE(ep.ok()) << ep.status();
+  EXPECT_EQ(ep->name, "look_at_obj_in_light-AlarmClock-None-DeskLamp-320/trial_T20190908_082405_485362");
+}
+
 }  // namespace
 }  // namespace embert::sim

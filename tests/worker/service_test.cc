@@ -13,6 +13,7 @@
 #include <gtest/gtest.h>
 
 #include "absl/strings/str_cat.h"
+#include "embert/sim/alfred.h"
 #include "embert/v1/sim.grpc.pb.h"
 #include "rpc/raw_call.h"
 #include "service/episode_registry.h"
@@ -664,6 +665,41 @@ TEST_F(SimServerTest, GeneratedTasks) {
   grpc::Status bad = stub_->CreateEpisode(&c2, cr, &ep);
   EXPECT_EQ(bad.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_NE(bad.error_message().find("task.generated.split"), std::string::npos);
+}
+
+// the development split by name (sim::kDevSplit): every 31st train trajectory, listed under its
+// train ref, which CreateEpisode takes; a "dev/..." ref is refused by name
+TEST_F(SimServerTest, DevelopmentSplitIsListedUnderTrainRefs) {
+  grpc::ClientContext c0;
+  v1::ListTasksRequest lr;
+  lr.set_split("dev");
+  v1::ListTasksResponse listed;
+  grpc::Status ls = stub_->ListTasks(&c0, lr, &listed);
+  ASSERT_TRUE(ls.ok()) << ls.error_message();
+  ASSERT_EQ(listed.total(), 213u);
+  ASSERT_EQ(listed.tasks_size(), 213);
+  auto train = sim::AlfredSource::Create(EMBERT_ALFRED_DIR, "train");
+  ASSERT_TRUE(train.ok()) << train.status();
+  const std::string under = std::string(EMBERT_ALFRED_DIR) + "/json_2.1.0/";
+  for (int k = 0; k < listed.tasks_size(); ++k) {
+    ASSERT_EQ(listed.tasks(k).ref().alfred() + "/traj_data.json",
+              (*train)->path(31 * k).substr(under.size()));
+  }
+  EXPECT_EQ(listed.tasks(0).ref().alfred(),
+            "train/look_at_obj_in_light-AlarmClock-None-DeskLamp-301/trial_T20190907_174127_043461");
+  EXPECT_EQ(listed.tasks(0).task_type(), "look_at_obj_in_light");
+  EXPECT_EQ(listed.tasks(212).task_type(), "pick_two_obj_and_place");
+
+  v1::CreateEpisodeResponse ep;
+  ASSERT_TRUE(Create(&ep, listed.tasks(1).ref().alfred()).ok());
+  EXPECT_EQ(ep.task_type(), "look_at_obj_in_light");
+  const std::string dev_ref = "dev" + listed.tasks(1).ref().alfred().substr(5);
+  grpc::Status bad = Create(&ep, dev_ref);
+  EXPECT_EQ(bad.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(
+      bad.error_message().find("dev is a cut of train, not a folder; its tasks are train/<task>/<trial>"),
+      std::string::npos)
+      << bad.error_message();
 }
 
 // x-embert-session against the episode id, and CreateEpisode with the id the client proposes:

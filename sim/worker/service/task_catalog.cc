@@ -108,7 +108,7 @@ absl::StatusOr<std::vector<TaskListing>> TaskCatalog::List(const std::string& sp
         }
         auto anns = ReadAnnotations(*text, path);
         TaskListing t;
-        t.ref = absl::StrCat(split, "/", name);
+        t.ref = absl::StrCat(sp.source->folder(), "/", name);
         t.task_type = traj->task_type;
         t.scene = absl::StrCat("FloorPlan", traj->scene_num);
         t.num_annotations = anns.ok() ? static_cast<int>(anns->size()) : 1;
@@ -132,6 +132,7 @@ absl::StatusOr<std::vector<TaskListing>> TaskCatalog::List(const std::string& sp
 
 absl::StatusOr<sim::ReplayEpisode> TaskCatalog::Load(const std::string& ref, uint32_t annotation) {
   if (absl::Status v = ValidateTaskRef(ref, "task.alfred"); !v.ok()) return v;
+  if (absl::Status d = sim::RefuseDevRef("task.alfred", ref); !d.ok()) return d;
   const size_t slash = ref.find('/');
   absl::StatusOr<Split*> s = GetSplit(ref.substr(0, slash));
   if (!s.ok()) return s.status();

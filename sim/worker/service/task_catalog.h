@@ -34,7 +34,8 @@ class TaskCatalog {
  public:
   explicit TaskCatalog(std::string alfred_root);
 
-  // The tasks of `split` (a folder under json_2.1.0), sorted by ref, filtered
+  // The tasks of `split` (a folder under json_2.1.0, or sim::kDevSplit, whose
+  // refs are train's), sorted by ref, filtered
   // by task type when `task_type` is not empty, from the `offset`-th on (an
   // offset at or past the end gives none), at most `limit` of them (0: all);
   // `*total` gets the count before paging. NOT_FOUND for a missing split.
@@ -42,8 +43,8 @@ class TaskCatalog {
                                                 uint32_t offset, uint32_t limit, int* total);
 
   // The episode of `ref` with the language of annotation `annotation`.
-  // INVALID_ARGUMENT for a malformed ref ("task.alfred") or an annotation
-  // out of range; NOT_FOUND for a ref that names no trajectory.
+  // INVALID_ARGUMENT for a malformed ref ("task.alfred"), a "dev/..." ref or
+  // an annotation out of range; NOT_FOUND for a ref that names no trajectory.
   absl::StatusOr<sim::ReplayEpisode> Load(const std::string& ref, uint32_t annotation);
 
   // A procedural task (DESIGN §4): the generator's task for (split, seed) of

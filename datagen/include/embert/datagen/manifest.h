@@ -24,7 +24,8 @@ struct ManifestParams {
   int shard_size = 32;
   int selected = 0;  // trajectories selected
   int stride = 1, limit = 0, generated = 0;
-  uint64_t seed = 0;  // of the generated tasks (0 for ALFRED)
+  bool leaves_out_dev = false;  // a train run without dev's trajectories: selection.left_out "dev"
+  uint64_t seed = 0;            // of the generated tasks (0 for ALFRED)
   // DAgger rollouts: {"model", "beta", "seed", "preset"}; null for the expert's replay
   nlohmann::json policy;
 };

@@ -93,7 +93,25 @@ struct AlfredImportStats {
 absl::StatusOr<ReplayEpisode> BuildAlfredEpisode(const AlfredTrajectory& traj, const AlfredLayout& layout,
                                                  const std::string& name, AlfredImportStats* stats = nullptr);
 
-// The trajectories of one split under an ALFRED root, in sorted path order.
+// The development split "dev" (docs/training.md, "Development split"): not a
+// folder but a fixed cut of train, the trajectories at train indices 0, 31,
+// 62, ... in sorted path order (213 of the local copy's 6,574). Settings are
+// chosen on it; datagen and DAgger rollouts of train leave it out. Its
+// trajectories keep their train refs ("train/<task>/<trial>").
+inline constexpr char kDevSplit[] = "dev";
+inline constexpr char kDevFolder[] = "train";
+inline constexpr int kDevStride = 31;
+
+// True if train's `train_index`-th trajectory (sorted path order) is in dev.
+inline bool InDevSplit(int train_index) { return train_index % kDevStride == 0; }
+
+// INVALID_ARGUMENT naming `field` and `ref` when the ref "<split>/<task>/<trial>"
+// (already checked to be printable folder names) names its split dev: one
+// name per trajectory, and dev's are train/...; else OK.
+absl::Status RefuseDevRef(absl::string_view field, const std::string& ref);
+
+// The trajectories of one split under an ALFRED root, in sorted path order:
+// the split's folder under json_2.1.0, or for kDevSplit its cut of train.
 // Load(i) also fills the episode's annotations with all of the file's.
 // Layouts are read once per scene and cached (thread-safe).
 class AlfredSource : public TrajectorySource {
@@ -101,13 +119,15 @@ class AlfredSource : public TrajectorySource {
   static absl::StatusOr<std::unique_ptr<AlfredSource>> Create(const std::string& root,
                                                               const std::string& split);
   std::string split() const override { return split_; }
+  // the folder under json_2.1.0 the paths are in: split(), or "train" for dev
+  const std::string& folder() const { return folder_; }
   int size() const override { return static_cast<int>(paths_.size()); }
   absl::StatusOr<ReplayEpisode> Load(int i) const override;
   const std::string& path(int i) const { return paths_[static_cast<size_t>(i)]; }
 
  private:
   AlfredSource() = default;
-  std::string root_, split_;
+  std::string root_, split_, folder_;
   std::vector<std::string> paths_;
   mutable absl::Mutex mu_;
   mutable std::map<int, AlfredLayout> layouts_ ABSL_GUARDED_BY(mu_);
