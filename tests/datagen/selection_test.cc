@@ -25,8 +25,9 @@ std::vector<int> Dev() {
 }
 
 TEST(Selection, TrainRunsLeaveTheDevelopmentSplitOut) {
-  ASSERT_EQ(Dev().size(), 213u);
-  const std::set<int> dev(Dev().begin(), Dev().end());
+  const std::vector<int> dev_list = Dev();
+  ASSERT_EQ(dev_list.size(), 213u);
+  const std::set<int> dev(dev_list.begin(), dev_list.end());
   // datagen's stride 3 and the DAgger rollouts' stride 12 (the shipped model's recipe)
   for (int stride : {1, 3, 6, 12}) {
     const std::vector<int> all = SelectTrajectories({stride, 0, false}, kTrain);
