@@ -13,7 +13,7 @@ import unittest
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from datagen_test import ALFRED, BUILD, INTERACTIONS, ROOT, datagen, digest, read_shard  # noqa: E402
+from datagen_test import ALFRED, BUILD, INTERACTIONS, ROOT, datagen, digest, read_shard, train_names  # noqa: E402
 
 EMBERT = os.path.join(BUILD, "bin", "embert")
 EMBERTD = os.path.join(BUILD, "bin", "embertd")
@@ -138,6 +138,28 @@ class DaggerTest(unittest.TestCase):
         self.assertEqual(r.returncode, 2)
         self.assertIn("--beta 1.5 is outside [0, 1]", r.stderr)
         self.assertFalse(os.path.exists(os.path.join(bad, "shard-00000.safetensors")))
+
+    def test_train_rollouts_leave_the_development_split_out(self):
+        # train index 0 is dev's first: stride 3 rolls out index 3 first; stride 31 is dev's own
+        def train_run(out, *args):
+            cmd = [EMBERT, "dagger", "--split", "train", "--server", self.agent, "--sim", self.sim, "--out", out,
+                   "--quiet", *args]
+            return subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+        out = os.path.join(self.tmp.name, "train")
+        r = train_run(out, "--stride", "3", "--limit", "1", "--beta", "1")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        with open(os.path.join(out, "manifest.json")) as f:
+            self.assertEqual(json.load(f)["selection"]["left_out"], "dev")
+        (_, meta), = self.shards(out)
+        self.assertEqual([t["name"] for t in json.loads(meta["trajectories"])], train_names(3))
+        bad = os.path.join(self.tmp.name, "bad-dev")
+        r = train_run(bad, "--stride", "31")
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("--split train --stride 31: no tasks but dev's (--include-dev)", r.stderr)
+        r = self.dagger(bad, "--include-dev")
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("--include-dev: only with --split train, not valid_seen", r.stderr)
+        self.assertFalse(os.path.exists(os.path.join(bad, "manifest.json")))
 
 
 if __name__ == "__main__":
