@@ -555,6 +555,7 @@ TEST_F(SimServerTest, AnActWhoseDeadlinePassedInTheQueueIsNotApplied) {
   ASSERT_TRUE(Create(&ep).ok());
   // keep both render threads busy with observations that draw and encode frames
   std::vector<std::thread> busy;
+  busy.reserve(12);
   std::atomic<int> answered{0};
   for (int i = 0; i < 12; ++i) {
     busy.emplace_back([&] {
