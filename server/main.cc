@@ -16,6 +16,8 @@
 static int Main(int argc, char** argv) {
   // SIGTERM, SIGINT and SIGHUP are taken by sigwait() only, never by other threads
   const sigset_t signals = embert::rpc::BlockDaemonSignals();
+  // before the model's buffers: closed sessions' memory goes back to the system
+  embert::server::FixMmapThreshold();
 
   CLI::App app{"embertd: EmBERT inference server"};
   app.set_version_flag("--version", std::string("embertd ") + EMBERT_VERSION_STRING);

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <climits>
+#include <cstdlib>
 #include <utility>
 
 namespace embert::server {
@@ -31,6 +32,12 @@ void ConfigureBuilder(const ServerConfig& config, grpc::ServerBuilder& builder) 
 }
 
 }  // namespace
+
+int FixMmapThreshold() {
+  if (std::getenv("MALLOC_MMAP_THRESHOLD_") != nullptr) return 0;
+  constexpr int kThreshold = 128 << 10;  // glibc's default, as a fixed value
+  return mallopt(M_MMAP_THRESHOLD, kThreshold) == 1 ? kThreshold : 0;
+}
 
 EmbertServer::EmbertServer()
     : daemon_({/*drained=*/[this] {

@@ -23,6 +23,17 @@
 
 namespace embert::server {
 
+// Keeps glibc's mmap threshold fixed at its default, 128 KiB, unless the
+// MALLOC_MMAP_THRESHOLD_ environment variable sets one: every block at least
+// that large (a session's decoder memory) then has its own mapping, given back
+// to the system when it is freed. Left to itself glibc raises the threshold to
+// the size of each such block freed, so after the first session closes the
+// next ones are carved from the thread arenas, where small live blocks keep
+// their pages resident after those sessions close (docs/benchmarks.md, Soak).
+// Returns the threshold in effect, 0 when left to the environment. Call once,
+// at start-up.
+int FixMmapThreshold();
+
 class EmbertServer {
  public:
   // Binds every address of config.listen ("host:port", port 0 picks one;
