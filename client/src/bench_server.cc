@@ -279,6 +279,28 @@ void SampleRss(pid_t pid, const char* at, std::vector<RssSample>* rss) {
   if (auto kb = ReadRssKb(pid); kb.ok()) rss->push_back({at, *kb});
 }
 
+// "cold" before any session, then "start" after one session has stepped and
+// closed (and kRssSettle): its steps fault in the code and build the buffers
+// every later step reuses, which is not growth. An error if that session fails.
+absl::Status SampleBaseline(const BenchServerOptions& o, const PanoramaShape& shape,
+                            std::vector<RssSample>* rss) {
+  SampleRss(o.rss_pid, "cold", rss);
+  RunPlan plan(o, shape);
+  SessionRun run;
+  SessionClient client(&plan, /*index=*/-1, &run);
+  if (client.Open()) {
+    for (int i = 0; i < 2; ++i) client.Step(false);  // the first also runs the language pass
+    client.Close();
+  }
+  if (!run.errors_by_code.empty()) {
+    return absl::UnavailableError(
+        absl::StrCat("the session before the start sample failed: ", run.first_error));
+  }
+  absl::SleepFor(kRssSettle);
+  SampleRss(o.rss_pid, "start", rss);
+  return absl::OkStatus();
+}
+
 void Summarize(const std::vector<SessionRun>& runs, BenchServerResult* r) {
   std::vector<double> all, overhead, transport;
   absl::Time first = absl::InfiniteFuture(), last = absl::InfinitePast();
@@ -387,7 +409,9 @@ absl::StatusOr<BenchServerResult> RunServerBench(const BenchServerOptions& o) {
   }
   PanoramaShape shape = ShapeFromModelInfo(info);
 
-  SampleRss(o.rss_pid, "start", &r.rss);
+  if (o.rss_pid > 0) {
+    if (absl::Status s = SampleBaseline(o, shape, &r.rss); !s.ok()) return s;
+  }
   RunPlan plan(o, shape);
   std::vector<SessionRun> runs(static_cast<size_t>(o.sessions));
   std::vector<std::thread> threads;
@@ -526,8 +550,9 @@ void AddBenchCommand(CLI::App& app, CommandRun* run) {
   server->add_flag("--keep-sessions", o->keep_sessions, "leave the sessions open at the end");
   server
       ->add_option("--rss-pid", o->rss_pid,
-                   "sample this process's resident memory (embertd's, on this machine) at each "
-                   "quarter and after the sessions close")
+                   "sample this process's resident memory (embertd's, on this machine) before any "
+                   "session, after one warm-up session (the start), at each quarter and after the "
+                   "sessions close")
       ->check(CLI::PositiveNumber);
   server->add_option("--json", *json_path, "also write the result as JSON to this file");
   server->callback([run, o, json_path] {

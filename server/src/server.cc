@@ -12,14 +12,14 @@ namespace {
 
 // glibc keeps what closed sessions freed in its arenas (a 256-session soak held
 // 205 MB after every session closed, 46 MB after malloc_trim; docs/benchmarks.md,
-// Soak): hand it back to the system on the tick after the session count fell,
-// and with the last session the model's step buffers too
-void ReturnFreedMemory(const model::Model& model, int open_sessions, int* last_open) {
-  if (open_sessions < *last_open) {
-    if (open_sessions == 0) model.ReleaseScratch();
-    malloc_trim(0);
-  }
-  *last_open = open_sessions;
+// Soak): hand it back to the system on the tick after sessions ended, and with
+// the last one the model's step buffers too. `ended` counts closes and expiries,
+// so a session shorter than a tick, which no tick saw open, counts as well.
+void ReturnFreedMemory(const model::Model& model, uint64_t ended, int open_sessions, uint64_t* last_ended) {
+  if (ended == *last_ended) return;
+  *last_ended = ended;
+  if (open_sessions == 0) model.ReleaseScratch();
+  malloc_trim(0);
 }
 
 void ConfigureBuilder(const ServerConfig& config, grpc::ServerBuilder& builder) {
@@ -72,9 +72,11 @@ absl::StatusOr<std::unique_ptr<EmbertServer>> EmbertServer::Start(const ServerCo
 void EmbertServer::StartPeriodicWork(const ServerConfig& config, const model::Model& model) {
   AgentService* service = service_.get();
   // idle sessions are dropped within a quarter of a second of their deadline
-  daemon_.Every(absl::Milliseconds(250), [service, &model, last_open = 0]() mutable {
+  daemon_.Every(absl::Milliseconds(250), [service, &model, last_ended = uint64_t{0}]() mutable {
     service->ExpireIdleSessions();
-    ReturnFreedMemory(model, service->registry().size(), &last_open);
+    // read before the open count: a session ending in between is seen next tick
+    const uint64_t ended = service->sessions_ended();
+    ReturnFreedMemory(model, ended, service->registry().size(), &last_ended);
   });
   if (!config.state_dir.empty() && config.durability == "interval") {
     daemon_.Every(absl::Milliseconds(config.durability_interval_ms), [service] { service->SyncStateDir(); });

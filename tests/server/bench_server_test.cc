@@ -101,7 +101,7 @@ TEST(BenchServerLoad, OpenLoopOverloadCountsResourceExhausted) {
     at.push_back(s.at);
     EXPECT_GT(s.rss_kb, 0u) << s.at;
   }
-  EXPECT_EQ(at, (std::vector<std::string>{"start", "q1", "q2", "q3", "q4", "closed"}));
+  EXPECT_EQ(at, (std::vector<std::string>{"cold", "start", "q1", "q2", "q3", "q4", "closed"}));
 
   std::string json = client::BenchServerResultToJson(*r);
   for (const char* key : {"\"errors_by_code\"", "\"RESOURCE_EXHAUSTED\": 3", "\"issued\"",

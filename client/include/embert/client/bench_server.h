@@ -43,9 +43,11 @@ struct BenchServerOptions {
 
 // The server's resident memory at one point of the run.
 struct RssSample {
-  std::string at;  // "start" (before any session), "q1".."q4" (quarters of the timed
-                   // steps; q4 with every session still open), "closed" (kRssSettle
-                   // after the last session closed)
+  std::string at;  // "cold" (before any session), "start" (kRssSettle after one
+                   // session of two steps closed: the first steps fault in code and
+                   // build buffers that later steps reuse), "q1".."q4" (quarters of
+                   // the timed steps; q4 with every session still open), "closed"
+                   // (kRssSettle after the last session closed)
   uint64_t rss_kb = 0;
 };
 

@@ -48,6 +48,8 @@ class AgentService final : public RawAgentService {
   void StopBatching();
 
   SessionRegistry& registry() { return registry_; }
+  // Sessions closed or expired since start-up.
+  uint64_t sessions_ended() const { return stats_.sessions_closed.load() + stats_.sessions_expired.load(); }
 
   // Opens config.state_dir and restores the sessions its logs hold (each
   // logged as event=session_restored, or event=session_dropped with the
