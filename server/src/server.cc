@@ -10,11 +10,11 @@
 namespace embert::server {
 namespace {
 
-// glibc keeps what closed sessions freed in its arenas (a 256-session soak held
-// 205 MB after every session closed, 46 MB after malloc_trim; docs/benchmarks.md,
-// Soak): hand it back to the system on the tick after sessions ended, and with
-// the last one the model's step buffers too. `ended` counts closes and expiries,
-// so a session shorter than a tick, which no tick saw open, counts as well.
+// glibc keeps what closed sessions freed in its arenas until malloc_trim
+// (docs/benchmarks.md, Soak): hand it back to the system on the tick after
+// sessions ended, and with the last one the model's step buffers too. `ended`
+// counts closes and expiries, so a session shorter than a tick, which no tick
+// saw open, counts as well.
 void ReturnFreedMemory(const model::Model& model, uint64_t ended, int open_sessions, uint64_t* last_ended) {
   if (ended == *last_ended) return;
   *last_ended = ended;
