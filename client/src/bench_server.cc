@@ -417,6 +417,7 @@ absl::StatusOr<BenchServerResult> RunServerBench(const BenchServerOptions& o) {
   std::vector<std::thread> threads;
   absl::Time t0 = absl::Now();
   plan.start = t0;
+  threads.reserve(static_cast<size_t>(o.sessions));
   for (int i = 0; i < o.sessions; ++i) threads.emplace_back(RunSession, &plan, i, &runs[i]);
   if (plan.open_loop) {
     plan.ready.arrive_and_wait();
