@@ -13,12 +13,16 @@
 #include "embert/model/model.h"
 #include "embert/model/safetensors.h"
 #include "nlohmann/json.hpp"
+#include "parity_episode.h"
 
+// glibc's own allocator entry points, under the counting wrappers below
+// NOLINTBEGIN(bugprone-reserved-identifier)
 extern "C" void* __libc_malloc(size_t);
 extern "C" void* __libc_calloc(size_t, size_t);
 extern "C" void* __libc_realloc(void*, size_t);
 extern "C" void* __libc_memalign(size_t, size_t);
 extern "C" void __libc_free(void*);
+// NOLINTEND(bugprone-reserved-identifier)
 
 namespace {
 std::atomic<bool> g_counting{false};
@@ -84,39 +88,6 @@ void operator delete[](void* p, size_t, std::align_val_t) noexcept { __libc_free
 namespace embert::model {
 namespace {
 
-struct Inputs {
-  std::vector<float> features;
-  std::vector<DetectionInput> dets[kNumViews];
-  StepInput in;
-};
-
-// step t of the parity episode (whose instruction changes are known)
-void EpisodeInputs(const SafetensorsFile& e, const ModelConfig& c, int t, Inputs* x) {
-  char key[64];
-  auto get = [&](const char* name) {
-    std::snprintf(key, sizeof(key), "step.%03d.%s", t, name);
-    return *e.ReadFloat(key);
-  };
-  x->features = get("features");
-  const std::vector<float> boxes = get("boxes"), counts = get("counts"), pose = get("pose");
-  int slot = 0;
-  for (int v = 0; v < kNumViews; ++v) {
-    x->dets[v].clear();
-    for (int i = 0; i < static_cast<int>(counts[v]); ++i) {
-      const int s = slot + i;
-      DetectionInput d;
-      d.x1 = boxes[4 * s], d.y1 = boxes[4 * s + 1], d.x2 = boxes[4 * s + 2], d.y2 = boxes[4 * s + 3];
-      d.score = 0.5f;
-      d.features = x->features.data() + static_cast<size_t>(s) * c.visual_feature_dim;
-      x->dets[v].push_back(d);
-    }
-    x->in.views[v].detections = x->dets[v];
-    slot += c.objects_per_view[v];
-  }
-  x->in.agent_yaw_deg = pose[0];
-  x->in.camera_horizon_deg = pose[1];
-}
-
 // the parity episode of $dir_var (int8: the one chosen for the int8 model, whose
 // instruction changes are known under int8)
 void CheckNoAllocation(int threads, const char* dir_var = "EMBERT_PARITY_DIR",
@@ -135,8 +106,8 @@ void CheckNoAllocation(int threads, const char* dir_var = "EMBERT_PARITY_DIR",
   std::vector<std::string> instructions;
   for (const auto& s : nlohmann::json::parse(meta.at("instructions"))) instructions.push_back(s);
   const int steps = std::stoi(meta.at("steps"));
-  std::vector<Inputs> inputs(static_cast<size_t>(steps));
-  for (int t = 0; t < steps; ++t) EpisodeInputs(**episode, c, t, &inputs[t]);
+  std::vector<ParityStepInput> inputs(static_cast<size_t>(steps));
+  for (int t = 0; t < steps; ++t) ASSERT_TRUE(ReadParityStep(**episode, c, t, &inputs[t]).ok());
 
   // a: the episode (with its instruction changes); b: recoveries; c, d: batched steps
   std::vector<Session> s;
@@ -202,9 +173,9 @@ TEST(StepAllocationTest, ReleaseScratchFreesTheBuffersAndTheNextStepIsTheSame) {
   const auto& meta = (*episode)->metadata();
   std::vector<std::string> instructions;
   for (const auto& s : nlohmann::json::parse(meta.at("instructions"))) instructions.push_back(s);
-  Inputs first, second;
-  EpisodeInputs(**episode, model.config(), 0, &first);
-  EpisodeInputs(**episode, model.config(), 1, &second);
+  ParityStepInput first, second;
+  ASSERT_TRUE(ReadParityStep(**episode, model.config(), 0, &first).ok());
+  ASSERT_TRUE(ReadParityStep(**episode, model.config(), 1, &second).ok());
   auto a = model.NewSession(meta.at("goal"), instructions);
   auto b = model.NewSession(meta.at("goal"), instructions);
   ASSERT_TRUE(a.ok() && b.ok());

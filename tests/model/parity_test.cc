@@ -7,7 +7,9 @@
 // fraction f of the steps must also give h_t within 1e-5 of the reference: int8 matches
 // PyTorch's simulation exactly but where a float difference of ~1e-7 upstream moves an
 // activation across a rounding boundary (one code, rare), so its TOL is set for such a step.
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -20,6 +22,7 @@
 #include "embert/model/safetensors.h"
 #include "embert/model/tokenizer.h"
 #include "nlohmann/json.hpp"
+#include "parity_episode.h"
 
 namespace embert::model {
 namespace {
@@ -70,36 +73,6 @@ std::vector<float> Get(const Episode& e, int t, const std::string& name) {
   auto v = e.file->ReadFloat(key);
   EXPECT_TRUE(v.ok()) << v.status();
   return v.ok() ? *v : std::vector<float>();
-}
-
-// the inputs of step t; storage keeps the feature vectors alive
-struct Input {
-  std::vector<float> features;
-  std::vector<DetectionInput> dets[kNumViews];
-  StepInput in;
-};
-
-void MakeInput(const Episode& e, const ModelConfig& c, int t, Input* x) {
-  x->features = Get(e, t, "features");
-  const std::vector<float> boxes = Get(e, t, "boxes");
-  const std::vector<float> counts = Get(e, t, "counts");
-  const std::vector<float> pose = Get(e, t, "pose");
-  int slot = 0;
-  for (int v = 0; v < kNumViews; ++v) {
-    x->dets[v].clear();
-    for (int i = 0; i < static_cast<int>(counts[v]); ++i) {
-      const int s = slot + i;
-      DetectionInput d;
-      d.x1 = boxes[4 * s], d.y1 = boxes[4 * s + 1], d.x2 = boxes[4 * s + 2], d.y2 = boxes[4 * s + 3];
-      d.score = 0.9f;
-      d.features = x->features.data() + static_cast<size_t>(s) * c.visual_feature_dim;
-      x->dets[v].push_back(d);
-    }
-    x->in.views[v].detections = x->dets[v];
-    slot += c.objects_per_view[v];
-  }
-  x->in.agent_yaw_deg = pose[0];
-  x->in.camera_horizon_deg = pose[1];
 }
 
 double MaxDiff(const std::vector<float>& a, const std::vector<float>& ref, const char* what, int t) {
@@ -206,7 +179,7 @@ TEST_F(ParityTest, EpisodeMatchesReferenceAcrossSerializeRestore) {
   std::unique_ptr<Session> restored;
   const int split = episode_.steps / 2;
   Errors err, err_restored;
-  Input x;
+  ParityStepInput x;
   StepOutput o, o2;
   int changes = 0;
   for (int t = 0; t < episode_.steps; ++t) {
@@ -216,7 +189,7 @@ TEST_F(ParityTest, EpisodeMatchesReferenceAcrossSerializeRestore) {
       restored = std::make_unique<Session>(std::move(*r));
       EXPECT_EQ(restored->Serialize(), session->Serialize());
     }
-    MakeInput(episode_, c, t, &x);
+    ASSERT_TRUE(ReadParityStep(*episode_.file, c, t, &x).ok());
     ASSERT_TRUE(model_->Step(*session, x.in, &o).ok());
     Compare(episode_, t, o, &err);
     changes += o.advanced;
@@ -247,8 +220,9 @@ TEST_F(ParityTest, StepBatchMatchesReference) {
     sessions.push_back(std::move(*s));
   }
   std::vector<Session*> ptrs;
+  ptrs.reserve(sessions.size());
   for (Session& s : sessions) ptrs.push_back(&s);
-  std::vector<Input> x(kSessions);
+  std::vector<ParityStepInput> x(kSessions);
   std::vector<StepInput> ins(kSessions);
   std::vector<StepOutput> outs(kSessions);
   // the same episode through Model::Step alone: every batched session equals it bit for bit
@@ -262,7 +236,7 @@ TEST_F(ParityTest, StepBatchMatchesReference) {
   const int steps = std::min(episode_.steps, 12);
   for (int t = 0; t < steps; ++t) {
     for (int i = 0; i < kSessions; ++i) {
-      MakeInput(episode_, c, t, &x[i]);
+      ASSERT_TRUE(ReadParityStep(*episode_.file, c, t, &x[i]).ok());
       ins[i] = x[i].in;
     }
     std::vector<absl::Status> statuses(ptrs.size());
@@ -276,8 +250,8 @@ TEST_F(ParityTest, StepBatchMatchesReference) {
       EXPECT_TRUE(same(outs[i].receptacle_logits, single.receptacle_logits))
           << "step " << t << " session " << i;
       EXPECT_TRUE(same(outs[i].state, single.state)) << "step " << t << " session " << i;
-      EXPECT_EQ(std::memcmp(&outs[i].next_instruction_logit, &single.next_instruction_logit, sizeof(float)),
-                0)
+      EXPECT_EQ(std::bit_cast<uint32_t>(outs[i].next_instruction_logit),
+                std::bit_cast<uint32_t>(single.next_instruction_logit))
           << "step " << t << " session " << i;
     }
   }
