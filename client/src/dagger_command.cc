@@ -42,9 +42,7 @@ absl::Status Validate(const DaggerFlags& f) {
     return absl::InvalidArgumentError(
         absl::StrCat("--split \"", f.split, "\": rollouts run ALFRED splits only"));
   }
-  if (f.include_dev && f.split != "train") {
-    return absl::InvalidArgumentError(absl::StrCat("--include-dev: only with --split train, not ", f.split));
-  }
+  if (absl::Status s = datagen::CheckIncludeDev(f.split, f.include_dev); !s.ok()) return s;
   if (!(f.beta >= 0.0 && f.beta <= 1.0)) {
     return absl::InvalidArgumentError(absl::StrCat("--beta ", f.beta, " is outside [0, 1]"));
   }

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include "absl/strings/str_cat.h"
+
 #include "embert/sim/alfred.h"
 
 namespace embert::datagen {
@@ -19,6 +21,12 @@ std::vector<int> SelectTrajectories(const Selection& selection, int count) {
 
 bool LeavesOutDev(const std::string& split, bool include_dev) {
   return split == sim::kDevFolder && !include_dev;
+}
+
+absl::Status CheckIncludeDev(const std::string& split, bool include_dev) {
+  if (!include_dev || split == sim::kDevFolder) return absl::OkStatus();
+  return absl::InvalidArgumentError(
+      absl::StrCat("--include-dev: only with --split ", sim::kDevFolder, ", not ", split));
 }
 
 }  // namespace embert::datagen

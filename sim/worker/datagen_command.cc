@@ -52,9 +52,7 @@ absl::Status Validate(const DatagenFlags& f) {
   if (f.split == sim::kDevSplit && f.generated > 0) {
     return absl::InvalidArgumentError("--split dev: ALFRED's only (a cut of train), not with --generated");
   }
-  if (f.include_dev && f.split != "train") {
-    return absl::InvalidArgumentError(absl::StrCat("--include-dev: only with --split train, not ", f.split));
-  }
+  if (absl::Status s = datagen::CheckIncludeDev(f.split, f.include_dev); !s.ok()) return s;
   if (f.generated == 0 && f.tasks.empty() && f.split == "valid_unseen") {
     return absl::InvalidArgumentError(
         "--split valid_unseen: only with --generated (the ALFRED copy has train and valid_seen)");

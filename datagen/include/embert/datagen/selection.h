@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "absl/status/status.h"
+
 namespace embert::datagen {
 
 struct Selection {
@@ -25,6 +27,9 @@ std::vector<int> SelectTrajectories(const Selection& selection, int count);
 // Whether a run over the ALFRED split `split` leaves dev out: train, unless
 // `include_dev` (--include-dev) asks for all of it.
 bool LeavesOutDev(const std::string& split, bool include_dev);
+
+// INVALID_ARGUMENT when --include-dev is given with a split other than train.
+absl::Status CheckIncludeDev(const std::string& split, bool include_dev);
 
 }  // namespace embert::datagen
 
