@@ -10,16 +10,34 @@
 namespace embert::server {
 namespace {
 
-// glibc keeps what closed sessions freed in its arenas until malloc_trim
+// what the reaper saw of the sessions and of malloc at its last trim
+struct TrimWatch {
+  uint64_t ended = 0;      // sessions closed or expired
+  size_t peak_in_use = 0;  // malloc's bytes in use in its arenas, the most since
+};
+
+// a fall in the bytes in use, with no call in flight, that is worth a trim
+constexpr size_t kTrimAfterFreed = 1 << 20;
+
+// glibc keeps what is freed in its arenas resident until malloc_trim
 // (docs/benchmarks.md, Soak): hand it back to the system on the tick after
-// sessions ended, and with the last one the model's step buffers too. `ended`
+// sessions ended, with the last one the model's step buffers too. `ended`
 // counts closes and expiries, so a session shorter than a tick, which no tick
-// saw open, counts as well.
-void ReturnFreedMemory(const model::Model& model, uint64_t ended, int open_sessions, uint64_t* last_ended) {
-  if (ended == *last_ended) return;
-  *last_ended = ended;
+// saw open, counts as well. What a client's closing connection frees comes
+// after its sessions ended, often after that tick: so also trim on a tick
+// with no call in flight once the bytes in use fell kTrimAfterFreed below
+// their peak since the last trim.
+void ReturnFreedMemory(const model::Model& model, uint64_t ended, int open_sessions, int calls_in_flight,
+                       TrimWatch* watch) {
+  const size_t in_use = mallinfo2().uordblks;
+  watch->peak_in_use = std::max(watch->peak_in_use, in_use);
+  const bool sessions_ended = ended != watch->ended;
+  const bool freed_while_idle = calls_in_flight == 0 && watch->peak_in_use - in_use >= kTrimAfterFreed;
+  if (!sessions_ended && !freed_while_idle) return;
+  watch->ended = ended;
   if (open_sessions == 0) model.ReleaseScratch();
   malloc_trim(0);
+  watch->peak_in_use = mallinfo2().uordblks;
 }
 
 void ConfigureBuilder(const ServerConfig& config, grpc::ServerBuilder& builder) {
@@ -72,11 +90,11 @@ absl::StatusOr<std::unique_ptr<EmbertServer>> EmbertServer::Start(const ServerCo
 void EmbertServer::StartPeriodicWork(const ServerConfig& config, const model::Model& model) {
   AgentService* service = service_.get();
   // idle sessions are dropped within a quarter of a second of their deadline
-  daemon_.Every(absl::Milliseconds(250), [service, &model, last_ended = uint64_t{0}]() mutable {
+  daemon_.Every(absl::Milliseconds(250), [service, &model, watch = TrimWatch{}]() mutable {
     service->ExpireIdleSessions();
     // read before the open count: a session ending in between is seen next tick
     const uint64_t ended = service->sessions_ended();
-    ReturnFreedMemory(model, ended, service->registry().size(), &last_ended);
+    ReturnFreedMemory(model, ended, service->registry().size(), service->calls().in_flight(), &watch);
   });
   if (!config.state_dir.empty() && config.durability == "interval") {
     daemon_.Every(absl::Milliseconds(config.durability_interval_ms), [service] { service->SyncStateDir(); });

@@ -1,15 +1,22 @@
 // embertd gives memory back when sessions end: a fixed mmap threshold keeps
-// large blocks (a session's decoder memory) out of the malloc arenas, and the
+// large blocks (a session's decoder memory) out of the malloc arenas, the
 // reaper frees the model's step buffers after the last session, even one that
-// opened and closed between two of its ticks.
+// opened and closed between two of its ticks, and it trims what is freed
+// after the sessions ended once no call is in flight.
 #include <malloc.h>
 #include <stdlib.h>
+#include <sys/mman.h>
+#include <unistd.h>
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdint>
+#include <cstring>
 #include <memory>
 #include <random>
 #include <string>
+#include <vector>
 
 #include "absl/time/clock.h"
 #include "embert/client/channel.h"
@@ -78,20 +85,34 @@ void ShortSession(v1::Agent::Stub& agent, const model::Model& model, const v1::M
   ASSERT_TRUE(agent.CloseSession(&ctx, close, &closed).ok());
 }
 
-TEST(ReturnFreedMemoryTest, ShortSessionsStillFreeTheStepBuffersAfterTheLastCloses) {
+// a tiny model's embertd in this process, on a Unix socket
+struct InProcessServer {
+  std::unique_ptr<model::Model> model;
+  std::unique_ptr<EmbertServer> server;
+  std::string address;  // unix:PATH
+};
+
+void StartInProcessServer(const std::string& name, InProcessServer* out) {
   absl::StatusOr<std::string> dir = testing::RandomModelDir("tiny", 3);
   ASSERT_TRUE(dir.ok()) << dir.status();
   absl::StatusOr<std::unique_ptr<model::Model>> model = model::Model::Load(*dir);
   ASSERT_TRUE(model.ok()) << model.status();
+  out->model = *std::move(model);
   ServerConfig config;
   config.model_dir = *dir;
   config.threads = 1;
   config.max_queue_delay_us = 0;
-  const std::string sock = testing::FreshDir("memory_return") + "/embertd.sock";
-  config.listen = {"unix:" + sock};
-  absl::StatusOr<std::unique_ptr<EmbertServer>> server = EmbertServer::Start(config, **model);
+  out->address = "unix:" + testing::FreshDir(name) + "/embertd.sock";
+  config.listen = {out->address};
+  absl::StatusOr<std::unique_ptr<EmbertServer>> server = EmbertServer::Start(config, *out->model);
   ASSERT_TRUE(server.ok()) << server.status();
-  absl::StatusOr<std::shared_ptr<grpc::Channel>> channel = client::MakeChannel("unix:" + sock);
+  out->server = *std::move(server);
+}
+
+TEST(ReturnFreedMemoryTest, ShortSessionsStillFreeTheStepBuffersAfterTheLastCloses) {
+  InProcessServer s;
+  ASSERT_NO_FATAL_FAILURE(StartInProcessServer("memory_return", &s));
+  absl::StatusOr<std::shared_ptr<grpc::Channel>> channel = client::MakeChannel(s.address);
   ASSERT_TRUE(channel.ok()) << channel.status();
   std::unique_ptr<v1::Agent::Stub> agent = v1::Agent::NewStub(*channel);
   v1::ModelInfo info;
@@ -101,11 +122,59 @@ TEST(ReturnFreedMemoryTest, ShortSessionsStillFreeTheStepBuffersAfterTheLastClos
   }
   // a tick that happened to see one of them open is unlikely for all three
   for (int i = 0; i < 3; ++i) {
-    ShortSession(*agent, **model, info);
+    ShortSession(*agent, *s.model, info);
     absl::Time deadline = absl::Now() + absl::Seconds(2);
-    while ((*model)->scratch_buffers() > 0 && absl::Now() < deadline) absl::SleepFor(absl::Milliseconds(10));
-    EXPECT_EQ((*model)->scratch_buffers(), 0) << "session " << i;
+    while (s.model->scratch_buffers() > 0 && absl::Now() < deadline) absl::SleepFor(absl::Milliseconds(10));
+    EXPECT_EQ(s.model->scratch_buffers(), 0) << "session " << i;
   }
+}
+
+// how many of the whole pages in [from, to) are resident; -1 when a page in
+// it is not mapped
+int64_t ResidentPages(uintptr_t from, uintptr_t to) {
+  const uintptr_t page = static_cast<uintptr_t>(sysconf(_SC_PAGESIZE));
+  from = (from + page - 1) & ~(page - 1);
+  to &= ~(page - 1);
+  if (to <= from) return 0;
+  std::vector<unsigned char> vec((to - from) / page);
+  if (mincore(reinterpret_cast<void*>(from), to - from, vec.data()) != 0) return -1;
+  return std::count_if(vec.begin(), vec.end(), [](unsigned char v) { return (v & 1) != 0; });
+}
+
+// what something other than a session frees (a client's connection, after
+// its sessions closed) stays resident in malloc's arena until a trim
+TEST(ReturnFreedMemoryTest, MemoryFreedWhileNoCallIsInFlightIsGivenBackWithoutASessionEnding) {
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "ASan replaces glibc's malloc, whose arenas this test is about";
+#endif
+  InProcessServer s;
+  ASSERT_NO_FATAL_FAILURE(StartInProcessServer("memory_return_idle", &s));
+  // 4 MiB in blocks below the mmap threshold, one after the other in this
+  // thread's arena, and one more after them that stays, so that the freed
+  // ones do not end at the arena's top (free() gives a large top back itself)
+  constexpr size_t kBlock = 64 << 10, kBlocks = 64;
+  std::vector<char*> blocks;
+  for (size_t i = 0; i <= kBlocks; ++i) {
+    blocks.push_back(static_cast<char*>(std::malloc(kBlock)));
+    ASSERT_NE(blocks.back(), nullptr);
+    std::memset(blocks.back(), 1, kBlock);
+  }
+  const uintptr_t from = reinterpret_cast<uintptr_t>(blocks.front());
+  const uintptr_t to = reinterpret_cast<uintptr_t>(blocks[kBlocks - 1]) + kBlock;
+  ASSERT_LE(to - from, kBlocks * (kBlock + 64)) << "the blocks are not one after the other";
+  absl::SleepFor(absl::Milliseconds(600));  // two reaper ticks see them in use
+  for (size_t i = 0; i < kBlocks; ++i) std::free(blocks[i]);
+  const int64_t freed_resident = ResidentPages(from, to);
+  ASSERT_GT(freed_resident, static_cast<int64_t>(kBlocks * kBlock / 4096 / 2))
+      << "free() gave them back itself";
+  // no session ended; the reaper's next tick, with no call in flight, trims
+  absl::Time deadline = absl::Now() + absl::Seconds(3);
+  while (ResidentPages(from, to) > freed_resident / 10 && absl::Now() < deadline) {
+    absl::SleepFor(absl::Milliseconds(20));
+  }
+  EXPECT_LE(ResidentPages(from, to), freed_resident / 10)
+      << "of " << freed_resident << " resident after free()";
+  std::free(blocks[kBlocks]);
 }
 
 }  // namespace
