@@ -36,8 +36,10 @@ void ReturnFreedMemory(const model::Model& model, uint64_t ended, int open_sessi
   if (!sessions_ended && !freed_while_idle) return;
   watch->ended = ended;
   if (open_sessions == 0) model.ReleaseScratch();
-  malloc_trim(0);
+  // taken before the trim: what other threads free while it runs, after it
+  // passed their arena, is a fall that the next tick trims
   watch->peak_in_use = mallinfo2().uordblks;
+  malloc_trim(0);
 }
 
 void ConfigureBuilder(const ServerConfig& config, grpc::ServerBuilder& builder) {
