@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstddef>
 #include <cstdint>
 #include <cstring>
 #include <memory>
@@ -131,13 +132,13 @@ TEST(ReturnFreedMemoryTest, ShortSessionsStillFreeTheStepBuffersAfterTheLastClos
 
 // how many of the whole pages in [from, to) are resident; -1 when a page in
 // it is not mapped
-int64_t ResidentPages(uintptr_t from, uintptr_t to) {
-  const uintptr_t page = static_cast<uintptr_t>(sysconf(_SC_PAGESIZE));
-  from = (from + page - 1) & ~(page - 1);
-  to &= ~(page - 1);
-  if (to <= from) return 0;
-  std::vector<unsigned char> vec((to - from) / page);
-  if (mincore(reinterpret_cast<void*>(from), to - from, vec.data()) != 0) return -1;
+int64_t ResidentPages(char* from, const char* to) {
+  const auto page = static_cast<size_t>(sysconf(_SC_PAGESIZE));
+  char* first = from + (page - reinterpret_cast<uintptr_t>(from) % page) % page;
+  if (to - first < static_cast<ptrdiff_t>(page)) return 0;
+  const size_t pages = static_cast<size_t>(to - first) / page;
+  std::vector<unsigned char> vec(pages);
+  if (mincore(first, pages * page, vec.data()) != 0) return -1;
   return std::count_if(vec.begin(), vec.end(), [](unsigned char v) { return (v & 1) != 0; });
 }
 
@@ -159,9 +160,10 @@ TEST(ReturnFreedMemoryTest, MemoryFreedWhileNoCallIsInFlightIsGivenBackWithoutAS
     ASSERT_NE(blocks.back(), nullptr);
     std::memset(blocks.back(), 1, kBlock);
   }
-  const uintptr_t from = reinterpret_cast<uintptr_t>(blocks.front());
-  const uintptr_t to = reinterpret_cast<uintptr_t>(blocks[kBlocks - 1]) + kBlock;
-  ASSERT_LE(to - from, kBlocks * (kBlock + 64)) << "the blocks are not one after the other";
+  char* from = blocks.front();
+  const char* to = blocks[kBlocks - 1] + kBlock;
+  ASSERT_LE(to - from, static_cast<ptrdiff_t>(kBlocks * (kBlock + 64)))
+      << "the blocks are not one after the other";
   absl::SleepFor(absl::Milliseconds(600));  // two reaper ticks see them in use
   for (size_t i = 0; i < kBlocks; ++i) std::free(blocks[i]);
   const int64_t freed_resident = ResidentPages(from, to);
