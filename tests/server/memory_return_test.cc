@@ -11,7 +11,6 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <cstddef>
 #include <cstdint>
 #include <cstring>
 #include <memory>
@@ -130,16 +129,19 @@ TEST(ReturnFreedMemoryTest, ShortSessionsStillFreeTheStepBuffersAfterTheLastClos
   }
 }
 
-// how many of the whole pages in [from, to) are resident; -1 when a page in
-// it is not mapped
-int64_t ResidentPages(char* from, const char* to) {
+// how many of the whole pages inside the blocks are resident (a page no
+// longer mapped is not)
+int64_t ResidentPages(const std::vector<char*>& blocks, size_t block_size) {
   const auto page = static_cast<size_t>(sysconf(_SC_PAGESIZE));
-  char* first = from + (page - reinterpret_cast<uintptr_t>(from) % page) % page;
-  if (to - first < static_cast<ptrdiff_t>(page)) return 0;
-  const size_t pages = static_cast<size_t>(to - first) / page;
-  std::vector<unsigned char> vec(pages);
-  if (mincore(first, pages * page, vec.data()) != 0) return -1;
-  return std::count_if(vec.begin(), vec.end(), [](unsigned char v) { return (v & 1) != 0; });
+  int64_t resident = 0;
+  for (char* block : blocks) {
+    char* p = block + (page - reinterpret_cast<uintptr_t>(block) % page) % page;
+    for (; p + page <= block + block_size; p += page) {
+      unsigned char v = 0;
+      if (mincore(p, page, &v) == 0 && (v & 1) != 0) ++resident;
+    }
+  }
+  return resident;
 }
 
 // what something other than a session frees (a client's connection, after
@@ -150,9 +152,9 @@ TEST(ReturnFreedMemoryTest, MemoryFreedWhileNoCallIsInFlightIsGivenBackWithoutAS
 #endif
   InProcessServer s;
   ASSERT_NO_FATAL_FAILURE(StartInProcessServer("memory_return_idle", &s));
-  // 4 MiB in blocks below the mmap threshold, one after the other in this
-  // thread's arena, and one more after them that stays, so that the freed
-  // ones do not end at the arena's top (free() gives a large top back itself)
+  // 4 MiB in blocks below the mmap threshold, in this thread's arena; the
+  // highest of them stays, so that the freed ones cannot join the arena's top
+  // (free() gives a large top back by itself)
   constexpr size_t kBlock = 64 << 10, kBlocks = 64;
   std::vector<char*> blocks;
   for (size_t i = 0; i <= kBlocks; ++i) {
@@ -160,23 +162,22 @@ TEST(ReturnFreedMemoryTest, MemoryFreedWhileNoCallIsInFlightIsGivenBackWithoutAS
     ASSERT_NE(blocks.back(), nullptr);
     std::memset(blocks.back(), 1, kBlock);
   }
-  char* from = blocks.front();
-  const char* to = blocks[kBlocks - 1] + kBlock;
-  ASSERT_LE(to - from, static_cast<ptrdiff_t>(kBlocks * (kBlock + 64)))
-      << "the blocks are not one after the other";
+  std::iter_swap(std::max_element(blocks.begin(), blocks.end()), blocks.end() - 1);
+  char* pin = blocks.back();
+  blocks.pop_back();
   absl::SleepFor(absl::Milliseconds(600));  // two reaper ticks see them in use
-  for (size_t i = 0; i < kBlocks; ++i) std::free(blocks[i]);
-  const int64_t freed_resident = ResidentPages(from, to);
+  for (char* b : blocks) std::free(b);
+  const int64_t freed_resident = ResidentPages(blocks, kBlock);
   ASSERT_GT(freed_resident, static_cast<int64_t>(kBlocks * kBlock / 4096 / 2))
       << "free() gave them back itself";
   // no session ended; the reaper's next tick, with no call in flight, trims
   absl::Time deadline = absl::Now() + absl::Seconds(3);
-  while (ResidentPages(from, to) > freed_resident / 10 && absl::Now() < deadline) {
+  while (ResidentPages(blocks, kBlock) > freed_resident / 10 && absl::Now() < deadline) {
     absl::SleepFor(absl::Milliseconds(20));
   }
-  EXPECT_LE(ResidentPages(from, to), freed_resident / 10)
+  EXPECT_LE(ResidentPages(blocks, kBlock), freed_resident / 10)
       << "of " << freed_resident << " resident after free()";
-  std::free(blocks[kBlocks]);
+  std::free(pin);
 }
 
 }  // namespace
