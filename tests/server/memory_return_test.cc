@@ -1,15 +1,22 @@
 // embertd gives memory back when sessions end: a fixed mmap threshold keeps
-// large blocks (a session's decoder memory) out of the malloc arenas, and the
+// large blocks (a session's decoder memory) out of the malloc arenas, the
 // reaper frees the model's step buffers after the last session, even one that
-// opened and closed between two of its ticks.
+// opened and closed between two of its ticks, and it trims what is freed
+// after the sessions ended once no call is in flight.
 #include <malloc.h>
 #include <stdlib.h>
+#include <sys/mman.h>
+#include <unistd.h>
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdint>
+#include <cstring>
 #include <memory>
 #include <random>
 #include <string>
+#include <vector>
 
 #include "absl/time/clock.h"
 #include "embert/client/channel.h"
@@ -78,20 +85,34 @@ void ShortSession(v1::Agent::Stub& agent, const model::Model& model, const v1::M
   ASSERT_TRUE(agent.CloseSession(&ctx, close, &closed).ok());
 }
 
-TEST(ReturnFreedMemoryTest, ShortSessionsStillFreeTheStepBuffersAfterTheLastCloses) {
+// a tiny model's embertd in this process, on a Unix socket
+struct InProcessServer {
+  std::unique_ptr<model::Model> model;
+  std::unique_ptr<EmbertServer> server;
+  std::string address;  // unix:PATH
+};
+
+void StartInProcessServer(const std::string& name, InProcessServer* out) {
   absl::StatusOr<std::string> dir = testing::RandomModelDir("tiny", 3);
   ASSERT_TRUE(dir.ok()) << dir.status();
   absl::StatusOr<std::unique_ptr<model::Model>> model = model::Model::Load(*dir);
   ASSERT_TRUE(model.ok()) << model.status();
+  out->model = *std::move(model);
   ServerConfig config;
   config.model_dir = *dir;
   config.threads = 1;
   config.max_queue_delay_us = 0;
-  const std::string sock = testing::FreshDir("memory_return") + "/embertd.sock";
-  config.listen = {"unix:" + sock};
-  absl::StatusOr<std::unique_ptr<EmbertServer>> server = EmbertServer::Start(config, **model);
+  out->address = "unix:" + testing::FreshDir(name) + "/embertd.sock";
+  config.listen = {out->address};
+  absl::StatusOr<std::unique_ptr<EmbertServer>> server = EmbertServer::Start(config, *out->model);
   ASSERT_TRUE(server.ok()) << server.status();
-  absl::StatusOr<std::shared_ptr<grpc::Channel>> channel = client::MakeChannel("unix:" + sock);
+  out->server = *std::move(server);
+}
+
+TEST(ReturnFreedMemoryTest, ShortSessionsStillFreeTheStepBuffersAfterTheLastCloses) {
+  InProcessServer s;
+  ASSERT_NO_FATAL_FAILURE(StartInProcessServer("memory_return", &s));
+  absl::StatusOr<std::shared_ptr<grpc::Channel>> channel = client::MakeChannel(s.address);
   ASSERT_TRUE(channel.ok()) << channel.status();
   std::unique_ptr<v1::Agent::Stub> agent = v1::Agent::NewStub(*channel);
   v1::ModelInfo info;
@@ -101,11 +122,62 @@ TEST(ReturnFreedMemoryTest, ShortSessionsStillFreeTheStepBuffersAfterTheLastClos
   }
   // a tick that happened to see one of them open is unlikely for all three
   for (int i = 0; i < 3; ++i) {
-    ShortSession(*agent, **model, info);
+    ShortSession(*agent, *s.model, info);
     absl::Time deadline = absl::Now() + absl::Seconds(2);
-    while ((*model)->scratch_buffers() > 0 && absl::Now() < deadline) absl::SleepFor(absl::Milliseconds(10));
-    EXPECT_EQ((*model)->scratch_buffers(), 0) << "session " << i;
+    while (s.model->scratch_buffers() > 0 && absl::Now() < deadline) absl::SleepFor(absl::Milliseconds(10));
+    EXPECT_EQ(s.model->scratch_buffers(), 0) << "session " << i;
   }
+}
+
+// how many of the whole pages inside the blocks are resident (a page no
+// longer mapped is not)
+int64_t ResidentPages(const std::vector<char*>& blocks, size_t block_size) {
+  const auto page = static_cast<size_t>(sysconf(_SC_PAGESIZE));
+  int64_t resident = 0;
+  for (char* block : blocks) {
+    char* p = block + (page - reinterpret_cast<uintptr_t>(block) % page) % page;
+    for (; p + page <= block + block_size; p += page) {
+      unsigned char v = 0;
+      if (mincore(p, page, &v) == 0 && (v & 1) != 0) ++resident;
+    }
+  }
+  return resident;
+}
+
+// what something other than a session frees (a client's connection, after
+// its sessions closed) stays resident in malloc's arena until a trim
+TEST(ReturnFreedMemoryTest, MemoryFreedWhileNoCallIsInFlightIsGivenBackWithoutASessionEnding) {
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "ASan replaces glibc's malloc, whose arenas this test is about";
+#endif
+  InProcessServer s;
+  ASSERT_NO_FATAL_FAILURE(StartInProcessServer("memory_return_idle", &s));
+  // 4 MiB in blocks below the mmap threshold, in this thread's arena; the
+  // highest of them stays, so that the freed ones cannot join the arena's top
+  // (free() gives a large top back by itself)
+  constexpr size_t kBlock = 64 << 10, kBlocks = 64;
+  std::vector<char*> blocks;
+  for (size_t i = 0; i <= kBlocks; ++i) {
+    blocks.push_back(static_cast<char*>(std::malloc(kBlock)));
+    ASSERT_NE(blocks.back(), nullptr);
+    std::memset(blocks.back(), 1, kBlock);
+  }
+  std::iter_swap(std::max_element(blocks.begin(), blocks.end()), blocks.end() - 1);
+  char* pin = blocks.back();
+  blocks.pop_back();
+  absl::SleepFor(absl::Milliseconds(600));  // two reaper ticks see them in use
+  for (char* b : blocks) std::free(b);
+  const int64_t freed_resident = ResidentPages(blocks, kBlock);
+  ASSERT_GT(freed_resident, static_cast<int64_t>(kBlocks * kBlock / 4096 / 2))
+      << "free() gave them back itself";
+  // no session ended; the reaper's next tick, with no call in flight, trims
+  absl::Time deadline = absl::Now() + absl::Seconds(3);
+  while (ResidentPages(blocks, kBlock) > freed_resident / 10 && absl::Now() < deadline) {
+    absl::SleepFor(absl::Milliseconds(20));
+  }
+  EXPECT_LE(ResidentPages(blocks, kBlock), freed_resident / 10)
+      << "of " << freed_resident << " resident after free()";
+  std::free(pin);
 }
 
 }  // namespace
