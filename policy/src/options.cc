@@ -93,7 +93,8 @@ absl::StatusOr<PolicyOptions> Preset(std::string_view name) {
     return o;
   }
   if (name == "guided") {
-    o.interaction_recovery.max_other_objects = 1;  // the failure budget is ALFRED's 10
+    // no retry on another object, the move at once: best of 0, 1, 2 on dev (docs/results.md)
+    o.interaction_recovery.max_other_objects = 0;
     o.interaction_recovery.by_reason = true;
     o.receptacle.enabled = true;
     o.known_failure.enabled = true;

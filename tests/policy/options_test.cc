@@ -67,7 +67,8 @@ TEST(PresetTest, EmbertRunsTheObstacleRuleAndTheRecoveryOnly) {
 TEST(PresetTest, GuidedRunsEveryRule) {
   const PolicyOptions o = MustPreset("guided");
   EXPECT_EQ(o.preset, "guided");
-  EXPECT_EQ(o.interaction_recovery.max_other_objects, 1);  // one retry: ALFRED's budget is 10 failures
+  // chosen on dev: a failed interaction moves at once
+  EXPECT_EQ(o.interaction_recovery.max_other_objects, 0);
   for (const auto& [rule, on] : Enabled(o)) EXPECT_TRUE(on) << rule;
   EXPECT_TRUE(o.interaction_recovery.by_reason);
   EXPECT_TRUE(o.Validate().ok());
