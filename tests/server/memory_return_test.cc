@@ -155,27 +155,28 @@ TEST(ReturnFreedMemoryTest, MemoryFreedWhileNoCallIsInFlightIsGivenBackWithoutAS
   // 4 MiB in blocks below the mmap threshold, in this thread's arena; the
   // highest of them stays, so that the freed ones cannot join the arena's top
   // (free() gives a large top back by itself)
-  constexpr size_t kBlock = 64 << 10, kBlocks = 64;
+  constexpr size_t kArenaBlock = 64 << 10, kBlocks = 64;
   std::vector<char*> blocks;
   for (size_t i = 0; i <= kBlocks; ++i) {
-    blocks.push_back(static_cast<char*>(std::malloc(kBlock)));
+    blocks.push_back(static_cast<char*>(std::malloc(kArenaBlock)));
     ASSERT_NE(blocks.back(), nullptr);
-    std::memset(blocks.back(), 1, kBlock);
+    std::memset(blocks.back(), 1, kArenaBlock);
   }
   std::iter_swap(std::max_element(blocks.begin(), blocks.end()), blocks.end() - 1);
   char* pin = blocks.back();
   blocks.pop_back();
   absl::SleepFor(absl::Milliseconds(600));  // two reaper ticks see them in use
   for (char* b : blocks) std::free(b);
-  const int64_t freed_resident = ResidentPages(blocks, kBlock);
-  ASSERT_GT(freed_resident, static_cast<int64_t>(kBlocks * kBlock / 4096 / 2))
+  const int64_t freed_resident = ResidentPages(blocks, kArenaBlock);
+  const auto page = static_cast<size_t>(sysconf(_SC_PAGESIZE));
+  ASSERT_GT(freed_resident, static_cast<int64_t>(kBlocks * kArenaBlock / page / 2))
       << "free() gave them back itself";
   // no session ended; the reaper's next tick, with no call in flight, trims
   absl::Time deadline = absl::Now() + absl::Seconds(3);
-  while (ResidentPages(blocks, kBlock) > freed_resident / 10 && absl::Now() < deadline) {
+  while (ResidentPages(blocks, kArenaBlock) > freed_resident / 10 && absl::Now() < deadline) {
     absl::SleepFor(absl::Milliseconds(20));
   }
-  EXPECT_LE(ResidentPages(blocks, kBlock), freed_resident / 10)
+  EXPECT_LE(ResidentPages(blocks, kArenaBlock), freed_resident / 10)
       << "of " << freed_resident << " resident after free()";
   std::free(pin);
 }
