@@ -553,22 +553,28 @@ TEST_F(SimServerTest, ASecondServerOnTheSameSocketRefusesToStart) {
 TEST_F(SimServerTest, AnActWhoseDeadlinePassedInTheQueueIsNotApplied) {
   v1::CreateEpisodeResponse ep;
   ASSERT_TRUE(Create(&ep).ok());
-  // keep both render threads busy with observations that draw and encode frames
+  // keep both render threads busy with observations that draw and encode frames, each observer
+  // asking again until the Act is answered: a one-shot burst can drain before the queue is full
+  // on a loaded machine, and the episode's 1 s idle timeout then ends it (each call renews it)
+  constexpr int kObservers = 12;
   std::vector<std::thread> busy;
-  busy.reserve(12);
-  std::atomic<int> answered{0};
-  for (int i = 0; i < 12; ++i) {
+  busy.reserve(kObservers);
+  std::atomic<bool> act_answered{false};
+  std::atomic<int> failed{0};
+  for (int i = 0; i < kObservers; ++i) {
     busy.emplace_back([&] {
-      grpc::ClientContext ctx;
-      v1::GetObservationRequest r;
-      r.set_episode_id(ep.episode_id());
-      r.set_include_frames(true);
-      v1::Observation o;
-      if (stub_->GetObservation(&ctx, r, &o).ok()) answered++;
+      while (!act_answered.load()) {
+        grpc::ClientContext ctx;
+        v1::GetObservationRequest r;
+        r.set_episode_id(ep.episode_id());
+        r.set_include_frames(true);
+        v1::Observation o;
+        if (!stub_->GetObservation(&ctx, r, &o).ok()) failed++;
+      }
     });
   }
   for (absl::Time until = absl::Now() + absl::Seconds(10);
-       server_->service().calls().in_flight() < 12 && absl::Now() < until;) {
+       server_->service().calls().in_flight() < kObservers - 2 && absl::Now() < until;) {
     absl::SleepFor(absl::Microseconds(200));
   }
   grpc::ClientContext ctx;
@@ -578,12 +584,14 @@ TEST_F(SimServerTest, AnActWhoseDeadlinePassedInTheQueueIsNotApplied) {
   act.set_action(v1::ACTION_ROTATE_LEFT);
   v1::ActResponse out;
   EXPECT_EQ(stub_->Act(&ctx, act, &out).error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
-  for (std::thread& t : busy) t.join();
-  EXPECT_EQ(answered.load(), 12);
+  // the abandoned Act is counted when a render thread reaches it in the queue
   for (absl::Time until = absl::Now() + absl::Seconds(10);
        server_->service().stats().calls_abandoned.load() == 0 && absl::Now() < until;) {
     absl::SleepFor(absl::Milliseconds(1));
   }
+  act_answered = true;
+  for (std::thread& t : busy) t.join();
+  EXPECT_EQ(failed.load(), 0);
   EXPECT_EQ(server_->service().stats().calls_abandoned.load(), 1u);
   grpc::ClientContext oc;
   v1::GetObservationRequest r;
