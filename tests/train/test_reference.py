@@ -1,5 +1,6 @@
 """Checks of the PyTorch reference in train/embert: file format, tokenizer, features, decoder
 caching against a direct TransformerXL computation, make-random-model and the converter."""
+import json
 import math
 import os
 import subprocess
@@ -41,6 +42,34 @@ class SafetensorsTest(unittest.TestCase):
         for k in t:
             self.assertEqual(back[k].dtype, t[k].dtype)
             self.assertTrue(torch.equal(back[k], t[k]))
+
+    def test_mapped_load_reads_what_load_reads_and_refuses_offsets_past_the_file(self):
+        t = {"f32": torch.arange(6, dtype=torch.float32).reshape(2, 3),
+             "f16": torch.tensor([1.5, -2.0], dtype=torch.float16),
+             "bf16": torch.tensor([3.0, 0.25], dtype=torch.bfloat16),
+             "i64": torch.tensor([[7, -8]], dtype=torch.int64),
+             "empty": torch.zeros(0, 4, dtype=torch.float16)}
+        with tempfile.TemporaryDirectory() as d:
+            path = os.path.join(d, "x.safetensors")
+            safetensors_io.save(t, path, metadata={"k": "v"})
+            back, meta = safetensors_io.load_mapped(path)
+            self.assertEqual(meta, {"k": "v"})
+            for k in t:
+                self.assertEqual(back[k].dtype, t[k].dtype, k)
+                self.assertEqual(back[k].shape, t[k].shape, k)
+                self.assertTrue(torch.equal(torch.cat([back[k]]), t[k]), k)
+            # a header whose offsets run past the data is refused with the tensor's name
+            with open(path, "rb") as f:
+                raw = f.read()
+            n = int.from_bytes(raw[:8], "little")
+            header = json.loads(raw[8:8 + n])
+            header["f32"]["data_offsets"][1] += 1 << 20
+            text = json.dumps(header).encode()
+            bad = os.path.join(d, "bad.safetensors")
+            with open(bad, "wb") as f:
+                f.write(len(text).to_bytes(8, "little") + text + raw[8 + n:])
+            with self.assertRaisesRegex(ValueError, "'f32' data_offsets"):
+                safetensors_io.load_mapped(bad)
 
 
 class TokenizerTest(unittest.TestCase):

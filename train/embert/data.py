@@ -87,7 +87,8 @@ class Dataset:
             path = os.path.join(data_dir, sh["file"])
             if not os.path.exists(path):
                 raise SystemExit(f"{path}: listed in manifest.json but missing")
-            t, meta = safetensors_io.load(path)
+            # mapped, not read: the concatenation below is then the only copy in memory
+            t, meta = safetensors_io.load_mapped(path)
             trajs = json.loads(meta["trajectories"])
             ts, sd = t["traj_steps"].long(), t["step_dets"].long()
             n_traj, n_steps, n_dets = ts.numel() - 1, sd.numel() - 1, int(sd[-1])

@@ -5,7 +5,9 @@ Header: {"name": {"dtype": "F32", "shape": [...], "data_offsets": [begin, end]},
 "__metadata__": {str: str}}; offsets are relative to the data buffer.
 """
 import json
+import mmap
 import struct
+import warnings
 
 import torch
 
@@ -61,4 +63,38 @@ def load(path):
         else:
             t = torch.frombuffer(buf, dtype=dt) if buf else torch.empty(0, dtype=dt)
         out[name] = t.reshape(info["shape"])
+    return out, metadata
+
+
+def load_mapped(path):
+    """Like load, but every tensor is a read-only view of the file mapped into memory: a caller
+    that copies them (the training set's torch.cat over shards) holds the data once, not twice.
+    The tensors must not be written: the mapping is read-only and a write faults. ValueError if
+    the header does not fit the file."""
+    with open(path, "rb") as f:
+        mm = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
+    if len(mm) < 8:
+        raise ValueError(f"{path}: {len(mm)} bytes, shorter than the 8-byte header size")
+    (n,) = struct.unpack("<Q", mm[:8])
+    if 8 + n > len(mm):
+        raise ValueError(f"{path}: header of {n} bytes runs past the file's {len(mm)}")
+    header = json.loads(mm[8:8 + n])
+    base = 8 + n
+    metadata = header.pop("__metadata__", {})
+    out = {}
+    with warnings.catch_warnings():
+        # torch warns on every non-writable buffer; these views are only read
+        warnings.filterwarnings("ignore", message="The given buffer is not writable")
+        for name, info in header.items():
+            dt, size = _BY_NAME[info["dtype"]]
+            begin, end = info["data_offsets"]
+            if not 0 <= begin <= end <= len(mm) - base or (end - begin) % size:
+                raise ValueError(f"{path}: tensor {name!r} data_offsets {begin}..{end} do not fit "
+                                 f"the {len(mm) - base}-byte buffer in {size}-byte elements")
+            if end == begin:
+                out[name] = torch.empty(info["shape"], dtype=dt)
+                continue
+            view_dt = torch.int16 if dt == torch.bfloat16 else dt
+            t = torch.frombuffer(mm, dtype=view_dt, count=(end - begin) // size, offset=base + begin)
+            out[name] = (t.view(torch.bfloat16) if dt == torch.bfloat16 else t).reshape(info["shape"])
     return out, metadata
