@@ -554,16 +554,17 @@ TEST_F(SimServerTest, AnActWhoseDeadlinePassedInTheQueueIsNotApplied) {
   v1::CreateEpisodeResponse ep;
   ASSERT_TRUE(Create(&ep).ok());
   // keep both render threads busy with observations that draw and encode frames, each observer
-  // asking again until the Act is answered: a one-shot burst can drain before the queue is full
-  // on a loaded machine, and the episode's 1 s idle timeout then ends it (each call renews it)
+  // asking again until the abandoned Act is counted: a one-shot burst can drain before the queue
+  // is full on a loaded machine, and the episode's 1 s idle timeout then ends it (each call
+  // renews it)
   constexpr int kObservers = 12;
   std::vector<std::thread> busy;
   busy.reserve(kObservers);
-  std::atomic<bool> act_answered{false};
+  std::atomic<bool> act_counted{false};
   std::atomic<int> failed{0};
   for (int i = 0; i < kObservers; ++i) {
     busy.emplace_back([&] {
-      while (!act_answered.load()) {
+      while (!act_counted.load()) {
         grpc::ClientContext ctx;
         v1::GetObservationRequest r;
         r.set_episode_id(ep.episode_id());
@@ -589,7 +590,7 @@ TEST_F(SimServerTest, AnActWhoseDeadlinePassedInTheQueueIsNotApplied) {
        server_->service().stats().calls_abandoned.load() == 0 && absl::Now() < until;) {
     absl::SleepFor(absl::Milliseconds(1));
   }
-  act_answered = true;
+  act_counted = true;
   for (std::thread& t : busy) t.join();
   EXPECT_EQ(failed.load(), 0);
   EXPECT_EQ(server_->service().stats().calls_abandoned.load(), 1u);

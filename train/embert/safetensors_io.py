@@ -46,24 +46,9 @@ def save(tensors, path, metadata=None):
 
 
 def load(path):
-    """Returns (dict name -> tensor, metadata dict)."""
-    with open(path, "rb") as f:
-        data = f.read()
-    (n,) = struct.unpack("<Q", data[:8])
-    header = json.loads(data[8:8 + n])
-    base = 8 + n
-    metadata = header.pop("__metadata__", {})
-    out = {}
-    for name, info in header.items():
-        dt, _ = _BY_NAME[info["dtype"]]
-        begin, end = info["data_offsets"]
-        buf = bytearray(data[base + begin:base + end])
-        if dt == torch.bfloat16:
-            t = torch.frombuffer(buf, dtype=torch.int16).view(torch.bfloat16) if buf else torch.empty(0, dtype=dt)
-        else:
-            t = torch.frombuffer(buf, dtype=dt) if buf else torch.empty(0, dtype=dt)
-        out[name] = t.reshape(info["shape"])
-    return out, metadata
+    """Returns (dict name -> tensor, metadata dict); the tensors are the caller's to write."""
+    tensors, metadata = load_mapped(path)
+    return {name: t.clone() for name, t in tensors.items()}, metadata
 
 
 def load_mapped(path):
