@@ -15,7 +15,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 import torch  # noqa: E402
 
-from embert import safetensors_io, tags, train  # noqa: E402
+from embert import data as data_mod, safetensors_io, tags, train  # noqa: E402
 from embert.agent import ReferenceSession  # noqa: E402
 from embert.data import Dataset  # noqa: E402
 from embert.features import object_features  # noqa: E402
@@ -144,6 +144,23 @@ class DataTest(Fixture):
         self.assertNotIn("tokens", ds.examples[0])
         ds.tokenize(self.tok)
         self.assertEqual([e["tokens"] for e in ds.examples], [e["tokens"] for e in self.ds.examples])
+
+    def test_layout_in_chunks_is_the_layout_in_one(self):
+        """The slot and pose tables are computed a few steps at a time (data._LAYOUT_STEPS); chunks
+        that end inside a trajectory and one chunk for all steps give the same tables, bit for bit."""
+        saved = data_mod._LAYOUT_STEPS
+        try:
+            data_mod._LAYOUT_STEPS = Dataset(self.data).num_steps + 1
+            slot, pose = Dataset(self.data)._layout(self.c)
+            for steps in (1, 7):
+                data_mod._LAYOUT_STEPS = steps
+                s, p = Dataset(self.data)._layout(self.c)
+                self.assertTrue(torch.equal(s, slot), steps)
+                self.assertTrue(torch.equal(p, pose), steps)
+        finally:
+            data_mod._LAYOUT_STEPS = saved
+        self.assertTrue(bool((slot == -1).any()), "the fixture truncates some views")
+        self.assertEqual(tuple(pose.shape), (self.ds.num_dets, 8))
 
     def test_bad_directory_is_refused_by_name(self):
         with self.assertRaises(SystemExit) as e:

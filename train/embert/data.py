@@ -25,6 +25,7 @@ from . import safetensors_io
 FORMAT = "embert-datagen-1"
 SEGMENT = 10
 NUM_VIEWS = 4
+_LAYOUT_STEPS = 2048     # steps per _layout chunk (about 100k detection rows)
 
 
 def read_manifest(data_dir):
@@ -170,36 +171,47 @@ class Dataset:
         """Per detection row, for config c: its model slot (-1 when the view's cap truncates it)
         and its 8 pose features [sin h, cos h, sin v, box5], computed in double as
         model/src/encoder.cc does, stored as float32. The tables of the last configuration asked
-        for (objects_per_view, object_heading, image size) are kept."""
+        for (objects_per_view, object_heading, image size) are kept. Computed _LAYOUT_STEPS steps
+        at a time: whole-split temporaries (about 250 bytes a row) would leave gigabytes of freed
+        but fragmented heap behind the 40 bytes a row that are kept."""
         key = (tuple(c.objects_per_view), c.object_heading, float(c.image_width), float(c.image_height))
         cached = getattr(self, "_layouts", {})
         if key in cached:
             return cached[key]
-        vc = self.steps["step_view_counts"].long()                      # [T, 4]
-        counts = vc.reshape(-1)
-        view = torch.arange(NUM_VIEWS).repeat(self.num_steps)            # view of each (step, view)
-        view = torch.repeat_interleave(view, counts)                     # [D]
-        first = torch.cumsum(counts, 0) - counts                         # first row of each (step, view)
-        rank = torch.arange(self.num_dets) - torch.repeat_interleave(first, counts)
-        step = torch.repeat_interleave(torch.arange(self.num_steps), vc.sum(1))
+        self._layouts = {}                      # one config at a time: drop the last one first
+        slot = torch.empty(self.num_dets, dtype=torch.long)
+        pose = torch.empty(self.num_dets, 8, dtype=torch.float32)
         cap = torch.tensor(c.objects_per_view)
         offset = torch.cumsum(cap, 0) - cap
-        slot = torch.where(rank < cap[view], offset[view] + rank, torch.full_like(rank, -1))
-        box = self.dets["det_box"].double()
-        x1, y1 = box[:, 0], box[:, 1]
-        x2, y2 = box[:, 2] + 1.0, box[:, 3] + 1.0          # the wire box spans the pixels
+        view_yaw = torch.tensor(self.view_yaw, dtype=torch.float64)
         w, h = float(c.image_width), float(c.image_height)
-        cx, cy = (x1 + x2) / 2.0, (y1 + y2) / 2.0
-        yaw_deg = c.heading_base_deg(self.steps["step_agent_yaw_deg"].float()[step].double())  # wire: floats
-        hor_deg = self.steps["step_horizon_deg"].float()[step].double()
-        off = torch.tensor(self.view_yaw, dtype=torch.float64)[view]
         kdeg = math.pi / 180.0
-        yaw = (yaw_deg + off) * kdeg + torch.atan((cx / w - 0.5) * 2.0)
-        pitch = -hor_deg * kdeg + torch.atan((0.5 - cy / h) * 2.0)
-        b5 = torch.stack([x1 / w, y1 / h, x2 / w, y2 / h, (x2 - x1) * (y2 - y1) / (w * h)], 1) - 0.5
-        b5 = b5 / b5.norm(dim=1, keepdim=True).clamp_min(1e-12)
-        pose = torch.cat([torch.stack([torch.sin(yaw), torch.cos(yaw), torch.sin(pitch)], 1), b5], 1).float()
-        self._layouts = {key: (slot, pose)}     # one config at a time: the pose table is 32 B a row
+        vc_all = self.steps["step_view_counts"].long()                  # [T, 4]
+        row0 = 0
+        for s0 in range(0, self.num_steps, _LAYOUT_STEPS):
+            s1 = min(s0 + _LAYOUT_STEPS, self.num_steps)
+            vc = vc_all[s0:s1]
+            counts = vc.reshape(-1)
+            n = int(counts.sum())
+            rows = slice(row0, row0 + n)
+            view = torch.repeat_interleave(torch.arange(NUM_VIEWS).repeat(s1 - s0), counts)  # [n]
+            first = torch.cumsum(counts, 0) - counts                    # first row of each (step, view)
+            rank = torch.arange(n) - torch.repeat_interleave(first, counts)
+            step = torch.repeat_interleave(torch.arange(s0, s1), vc.sum(1))
+            slot[rows] = torch.where(rank < cap[view], offset[view] + rank, torch.full_like(rank, -1))
+            box = self.dets["det_box"][rows].double()
+            x1, y1 = box[:, 0], box[:, 1]
+            x2, y2 = box[:, 2] + 1.0, box[:, 3] + 1.0      # the wire box spans the pixels
+            cx, cy = (x1 + x2) / 2.0, (y1 + y2) / 2.0
+            yaw_deg = c.heading_base_deg(self.steps["step_agent_yaw_deg"][step].float().double())  # wire: floats
+            hor_deg = self.steps["step_horizon_deg"][step].float().double()
+            yaw = (yaw_deg + view_yaw[view]) * kdeg + torch.atan((cx / w - 0.5) * 2.0)
+            pitch = -hor_deg * kdeg + torch.atan((0.5 - cy / h) * 2.0)
+            b5 = torch.stack([x1 / w, y1 / h, x2 / w, y2 / h, (x2 - x1) * (y2 - y1) / (w * h)], 1) - 0.5
+            b5 = b5 / b5.norm(dim=1, keepdim=True).clamp_min(1e-12)
+            pose[rows] = torch.cat([torch.stack([torch.sin(yaw), torch.cos(yaw), torch.sin(pitch)], 1), b5], 1).float()
+            row0 += n
+        self._layouts = {key: (slot, pose)}     # the pose table is 32 B a row
         return slot, pose
 
     def object_inputs(self, c, steps, compact=False):
