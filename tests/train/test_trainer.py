@@ -150,7 +150,7 @@ class DataTest(Fixture):
         that end inside a trajectory and one chunk for all steps give the same tables, bit for bit."""
         saved = data_mod._LAYOUT_STEPS
         try:
-            data_mod._LAYOUT_STEPS = Dataset(self.data).num_steps + 1
+            data_mod._LAYOUT_STEPS = self.ds.num_steps + 1
             slot, pose = Dataset(self.data)._layout(self.c)
             for steps in (1, 7):
                 data_mod._LAYOUT_STEPS = steps
