@@ -162,6 +162,37 @@ class DataTest(Fixture):
         self.assertTrue(bool((slot == -1).any()), "the fixture truncates some views")
         self.assertEqual(tuple(pose.shape), (self.ds.num_dets, 8))
 
+    def test_features_stay_mapped_and_index_as_their_concatenation(self):
+        """The detection features are not copied out of the shards: they index as one tensor
+        (ints, slices, long tensors of any shape, negative rows, rows across shard boundaries)
+        with the same values torch.cat of the shards' tensors gives."""
+        feats = self.ds.dets["det_features"]
+        self.assertIsInstance(feats, data_mod.MappedRows)
+        self.assertGreater(len(feats.parts), 1, "the fixture has several shards")
+        whole = torch.cat(feats.parts)
+        self.assertEqual(feats.shape, whole.shape)
+        self.assertEqual(feats.dtype, whole.dtype)
+        n = whole.shape[0]
+        edge = int(feats.starts[1])                      # first row of the second shard
+        rows = torch.tensor([edge, edge - 1, 0, n - 1, edge, -1, -n])
+        self.assertTrue(torch.equal(feats[rows], whole[rows]))
+        self.assertTrue(torch.equal(feats[rows.reshape(7, 1)], whole[rows.reshape(7, 1)]))
+        self.assertTrue(torch.equal(feats[edge - 2:edge + 3], whole[edge - 2:edge + 3]))
+        self.assertTrue(torch.equal(feats[edge], whole[edge]))
+        self.assertTrue(torch.equal(feats[torch.tensor([], dtype=torch.long)], whole[:0]))
+        for bad in (n, -n - 1):
+            with self.assertRaises(IndexError):
+                feats[torch.tensor([bad])]
+
+    def test_mapped_rows_skip_empty_parts_and_refuse_mismatched_ones(self):
+        parts = [torch.arange(6.).reshape(2, 3), torch.empty(0, 3), torch.arange(6., 15.).reshape(3, 3)]
+        rows = data_mod.MappedRows(parts)
+        self.assertTrue(torch.equal(rows[torch.arange(5)], torch.arange(15.).reshape(5, 3)))
+        with self.assertRaises(ValueError):
+            data_mod.MappedRows([torch.zeros(2, 3), torch.zeros(2, 4)])
+        with self.assertRaises(ValueError):
+            data_mod.MappedRows([])
+
     def test_bad_directory_is_refused_by_name(self):
         with self.assertRaises(SystemExit) as e:
             Dataset(os.path.join(self.tmp.name, "nowhere"))

@@ -59,6 +59,48 @@ _SHARED_MANIFEST_KEYS = ["feature_dim", "image_width", "image_height", "view_yaw
                          "classes"]
 
 
+class MappedRows:
+    """Rows of several [n_i, ...] tensors indexed as their concatenation, without copying them:
+    the training set keeps its detection features (float16, 512 bytes a row, nearly all of its
+    memory) in the shards' read-only file mappings. Those pages are clean and file-backed, so the
+    kernel can drop and re-read them under memory pressure instead of killing the process, and
+    processes that train on the same shards share one copy. Indexing takes an int, a slice or a
+    1-D long tensor of global rows and returns a new tensor."""
+
+    def __init__(self, parts):
+        if not parts:
+            raise ValueError("MappedRows needs at least one part")
+        self.parts = list(parts)
+        self.dtype = self.parts[0].dtype
+        sizes = torch.tensor([p.shape[0] for p in self.parts], dtype=torch.long)
+        self.starts = torch.cumsum(sizes, 0) - sizes     # first global row of each part
+        self.shape = torch.Size([int(sizes.sum())]) + self.parts[0].shape[1:]
+        for p in self.parts[1:]:
+            if p.shape[1:] != self.parts[0].shape[1:] or p.dtype != self.dtype:
+                raise ValueError(f"MappedRows parts differ: {tuple(p.shape)} {p.dtype} against "
+                                 f"{tuple(self.parts[0].shape)} {self.dtype}")
+
+    def __len__(self):
+        return self.shape[0]
+
+    def __getitem__(self, index):
+        if isinstance(index, slice):
+            index = torch.arange(self.shape[0])[index]
+        elif not isinstance(index, torch.Tensor):
+            index = torch.tensor([index], dtype=torch.long)
+            return self[index][0]
+        rows = index.long().reshape(-1)
+        if rows.numel() and (int(rows.min()) < -self.shape[0] or int(rows.max()) >= self.shape[0]):
+            raise IndexError(f"row index out of range for {self.shape[0]} rows")
+        rows = torch.where(rows < 0, rows + self.shape[0], rows)
+        part = torch.searchsorted(self.starts, rows, right=True) - 1
+        out = torch.empty((rows.numel(),) + tuple(self.shape[1:]), dtype=self.dtype)
+        for i in torch.unique(part).tolist():
+            at = (part == i).nonzero().squeeze(1)
+            out[at] = self.parts[i][rows[at] - self.starts[i]]
+        return out.reshape(tuple(index.shape) + tuple(self.shape[1:]))
+
+
 class Dataset:
     """All shards of one or more datagen directories, concatenated. Step tensors are indexed by
     global step, detection tensors by global detection row; features stay float16."""
@@ -88,7 +130,7 @@ class Dataset:
             path = os.path.join(data_dir, sh["file"])
             if not os.path.exists(path):
                 raise SystemExit(f"{path}: listed in manifest.json but missing")
-            # mapped, not read: the concatenation below is then the only copy in memory
+            # mapped, not read: the small tensors are concatenated below, the features stay mapped
             t, meta = safetensors_io.load_mapped(path)
             trajs = json.loads(meta["trajectories"])
             ts, sd = t["traj_steps"].long(), t["step_dets"].long()
@@ -118,7 +160,8 @@ class Dataset:
         if not self.trajectories:
             raise SystemExit(f"{', '.join(dirs)}: no trajectories in their shards")
         self.steps = {k: torch.cat(v) for k, v in steps.items()}
-        self.dets = {k: torch.cat(v) for k, v in dets.items()}
+        self.dets = {k: torch.cat(v) for k, v in dets.items() if k != "det_features"}
+        self.dets["det_features"] = MappedRows(dets["det_features"])
         self.step_det_lo = torch.cat(step_dets)
         self.num_steps, self.num_dets = t_base, d_base
         self.examples = []
