@@ -132,16 +132,20 @@ void LoadBoth(const std::string& dir, std::unique_ptr<Model>* fp32, std::unique_
   *int8 = std::move(*b);
 }
 
-// Bounds about twice what was measured (docs/model.md, "int8 inference"): over these 60 steps
-// the shipped small model's logits moved by at most 0.10 (action), 0.13 (object), 0.05 (next
-// instruction); the full-size random model's over 4 steps by 0.008, 0.05 and 0.002
+// Bounds from what was measured (docs/model.md, "int8 inference"). Over these 60 steps
+// the small models of the recipe's last three stages moved their action logits by at most
+// 0.7-1.2% of the fp32 logits' range (0.14-0.27 of 17-23; int8's error grows with the scale
+// of what it quantises, so the action bound is relative), their object logits by 0.15-0.21
+// and the next-instruction logit by 0.05-0.07, and chose another action on at most 1 step;
+// the full-size random model moved over 4 steps by 0.008, 0.05 and 0.002.
 TEST(Int8ModelTest, ShippedSmallModelAgreesWithFp32) {
   std::unique_ptr<Model> fp32, int8;
   LoadBoth(Env("EMBERT_SMALL_MODEL_DIR"), &fp32, &int8);
   if (fp32 == nullptr) return;
   const Agreement r = RunBoth(*fp32, *int8, 60, 1);
   EXPECT_EQ(r.steps, 60);
-  EXPECT_LE(r.action, 0.25);
+  EXPECT_LE(r.action, 0.025 * r.action_range);
+  EXPECT_GE(r.same_action, r.steps - 2);
   EXPECT_LE(r.object, 0.25);
   EXPECT_LE(r.next, 0.1);
   EXPECT_GT(r.action, 0.0) << "int8 gave fp32's logits exactly: is it running int8?";
