@@ -64,8 +64,10 @@ class MappedRows:
     the training set keeps its detection features (float16, 512 bytes a row, nearly all of its
     memory) in the shards' read-only file mappings. Those pages are clean and file-backed, so the
     kernel can drop and re-read them under memory pressure instead of killing the process, and
-    processes that train on the same shards share one copy. Indexing takes an int, a slice or a
-    1-D long tensor of global rows and returns a new tensor."""
+    processes that train on the same shards share one copy. The mappings stay valid while datagen
+    writes the same directory (it writes a temporary file and renames it over the shard); a shard
+    truncated in place under a running trainer would fault it. Indexing takes an int, a slice or
+    a long tensor of global rows (any shape) and returns a new tensor."""
 
     def __init__(self, parts):
         if not parts:
@@ -103,7 +105,8 @@ class MappedRows:
 
 class Dataset:
     """All shards of one or more datagen directories, concatenated. Step tensors are indexed by
-    global step, detection tensors by global detection row; features stay float16."""
+    global step, detection tensors by global detection row; the features stay float16 and
+    mapped (MappedRows)."""
 
     def __init__(self, data_dirs, tokenizer=None):
         dirs = [data_dirs] if isinstance(data_dirs, str) else list(data_dirs)
