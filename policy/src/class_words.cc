@@ -102,10 +102,17 @@ std::vector<std::string> ClassWords::NameWords(std::string_view name) {
   return out;
 }
 
-void ClassWords::AddTextWords(std::string_view text, WordSet* words) {
+namespace {
+
+// Calls fn(word, stop) for each run of ASCII letters of `text`, lower-cased;
+// `stop` says whether a ',', '.' or ';' came between it and the word before.
+template <typename Fn>
+void ForEachWord(std::string_view text, Fn fn) {
   size_t i = 0;
+  bool stop = false;
   while (i < text.size()) {
     if (!Upper(text[i]) && !Lower(text[i])) {
+      stop |= text[i] == ',' || text[i] == '.' || text[i] == ';';
       ++i;
       continue;
     }
@@ -114,13 +121,40 @@ void ClassWords::AddTextWords(std::string_view text, WordSet* words) {
     std::string w(text.substr(i, end - i));
     std::transform(w.begin(), w.end(), w.begin(), ToLower);
     i = end;
-    const size_t n = w.size();
-    if (n > 3 && w.ends_with("ies")) words->insert(w.substr(0, n - 3) + "y");
-    if (n > 3 && w.ends_with("ves")) words->insert(w.substr(0, n - 3) + "fe");
-    if (n > 2 && w.ends_with("es")) words->insert(w.substr(0, n - 2));
-    if (n > 1 && w.ends_with('s')) words->insert(w.substr(0, n - 1));
-    words->insert(std::move(w));
+    fn(std::move(w), stop);
+    stop = false;
   }
+}
+
+// Adds `w` and the singular forms English plurals drop to.
+void AddWord(std::string w, ClassWords::WordSet* words) {
+  const size_t n = w.size();
+  if (n > 3 && w.ends_with("ies")) words->insert(w.substr(0, n - 3) + "y");
+  if (n > 3 && w.ends_with("ves")) words->insert(w.substr(0, n - 3) + "fe");
+  if (n > 2 && w.ends_with("es")) words->insert(w.substr(0, n - 2));
+  if (n > 1 && w.ends_with('s')) words->insert(w.substr(0, n - 1));
+  words->insert(std::move(w));
+}
+
+}  // namespace
+
+void ClassWords::AddTextWords(std::string_view text, WordSet* words) {
+  ForEachWord(text, [&](std::string w, bool) { AddWord(std::move(w), words); });
+}
+
+void ClassWords::AddDestinationWords(std::string_view text, WordSet* words) {
+  // the words that end a "from" phrase: where the object goes next, or punctuation
+  static const absl::flat_hash_set<std::string_view> kEnds = {"to",  "into", "in",  "on",    "onto", "inside",
+                                                              "and", "then", "put", "place", "back", "under"};
+  bool from = false;
+  ForEachWord(text, [&](std::string w, bool stop) {
+    if (stop || kEnds.contains(w)) from = false;
+    if (w == "from") {
+      from = true;
+      return;
+    }
+    if (!from) AddWord(std::move(w), words);
+  });
 }
 
 bool ClassWords::Names(const std::string& action, int k, const WordSet& words) const {
@@ -145,9 +179,20 @@ bool ClassWords::NamesAny(const std::string& action, const WordSet& words, int e
 bool ClassWords::NamesAnyNotTargetOf(const std::string& action, const std::string& other,
                                      const WordSet& words) const {
   auto it = targets_.find(other);
+  const auto of_other = [&](int k) { return it != targets_.end() && it->second[static_cast<size_t>(k)]; };
+  // the words of the classes `other` targets name none of those left
+  absl::flat_hash_set<std::string_view> other_words;
   for (int k = 0; k < static_cast<int>(words_.size()); ++k) {
-    const bool of_other = it != targets_.end() && it->second[static_cast<size_t>(k)];
-    if (!of_other && Names(action, k, words)) return true;
+    if (of_other(k))
+      other_words.insert(words_[static_cast<size_t>(k)].begin(), words_[static_cast<size_t>(k)].end());
+  }
+  auto a = targets_.find(action);
+  if (a == targets_.end()) return false;
+  for (int k = 0; k < static_cast<int>(words_.size()); ++k) {
+    if (of_other(k) || !a->second[static_cast<size_t>(k)]) continue;
+    for (const std::string& w : words_[static_cast<size_t>(k)]) {
+      if (words.contains(w) && !other_words.contains(w)) return true;
+    }
   }
   return false;
 }

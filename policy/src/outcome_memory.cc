@@ -28,6 +28,8 @@ void OutcomeMemory::Record(std::string_view action, float yaw_deg, float horizon
   if (action == "PickupObject" && succeeded) {
     hand_ = Hand{object_tag};
   } else if (action == "PutObject" && succeeded) {
+    puts_ = {Put{hand_.held, object_tag}, puts_[0]};
+    put_at_ = State{at_, HeadingOf(yaw_deg)};
     hand_ = Hand{-1, hand_.held, object_tag, false};
   } else if (action == "CloseObject" && succeeded && object_tag >= 0 && object_tag == hand_.put_into) {
     hand_.put_into_closed = true;
@@ -35,6 +37,7 @@ void OutcomeMemory::Record(std::string_view action, float yaw_deg, float horizon
              object_tag == hand_.put_into) {
     hand_.put_into_closed = false;
   }
+  if (action == "ToggleObjectOn" && (succeeded || failure_reason == "already_on")) lit_ = true;
   if (action == "MoveAhead") {
     const Cell next = Ahead(yaw_deg);
     if (succeeded) {
@@ -73,6 +76,8 @@ void OutcomeMemory::Arrive(float yaw_deg) {
   ++cell_arrivals_[now.cell];
 }
 
+bool OutcomeMemory::AtLastPut(float yaw_deg) const { return put_at_ == State{at_, HeadingOf(yaw_deg)}; }
+
 int OutcomeMemory::ArrivalsHere(float yaw_deg) const {
   auto it = state_arrivals_.find(State{at_, HeadingOf(yaw_deg)});
   return it == state_arrivals_.end() ? 0 : it->second;
@@ -103,9 +108,11 @@ void OutcomeMemory::Forget() {
   state_arrivals_.clear();
   cell_arrivals_.clear();
   last_state_.reset();
+  put_at_.reset();
   holding_.reset();
   hand_ = Hand{};
-  // the camera's limits do not depend on where the agent is
+  // the camera's limits, what was put where and what was lit do not depend on
+  // where the agent is
 }
 
 size_t OutcomeMemory::bytes() const {
@@ -170,6 +177,14 @@ std::string OutcomeMemory::Serialize() const {
   w.Put(static_cast<uint8_t>(last_state_.has_value()));
   put_cell(last_state_.value_or(State{}).cell);
   w.Put(last_state_.value_or(State{}).heading);
+  for (const Put& p : puts_) {
+    w.Put(p.object);
+    w.Put(p.into);
+  }
+  w.Put(static_cast<uint8_t>(lit_));
+  w.Put(static_cast<uint8_t>(put_at_.has_value()));
+  put_cell(put_at_.value_or(State{}).cell);
+  w.Put(put_at_.value_or(State{}).heading);
   return std::move(w.out());
 }
 
@@ -216,10 +231,22 @@ bool OutcomeMemory::Parse(std::string_view bytes, OutcomeMemory* out) {
   }
   bool has_last = false;
   State last;
-  if (!r.GetBool(&has_last) || !get_cell(&last.cell) || !get_heading(&last.heading) || !r.done()) {
-    return false;
-  }
+  if (!r.GetBool(&has_last) || !get_cell(&last.cell) || !get_heading(&last.heading)) return false;
   if (has_last) m.last_state_ = last;
+  // the puts, the lit flag and where the last put was came later: bytes
+  // without them read as none
+  if (!r.done()) {
+    for (Put& p : m.puts_) {
+      if (!r.Get(&p.object) || !r.Get(&p.into)) return false;
+    }
+    bool has_put_at = false;
+    State put_at;
+    if (!r.GetBool(&m.lit_) || !r.GetBool(&has_put_at) || !get_cell(&put_at.cell) ||
+        !get_heading(&put_at.heading) || !r.done()) {
+      return false;
+    }
+    if (has_put_at) m.put_at_ = put_at;
+  }
   *out = std::move(m);
   return true;
 }

@@ -299,7 +299,27 @@ class ObjectGroundingRule : public Rule {
 //   - with the hand empty since the last put went into a class the goal does
 //     not name (a fridge, on the way to the table), it takes the object back:
 //     OpenObject on that receptacle when the agent closed it after, else
-//     PickupObject on the object's class ("undo_put").
+//     PickupObject on the object's class ("undo_put");
+//   - with `movable`, and the hand empty since the last put went into a named
+//     class that can be carried (PickupObject targets it: a mug) while the
+//     goal names another class to put things in (the table), it picks that
+//     receptacle up ("carry_receptacle"), unless the put before it had put
+//     the receptacle there already. The next Stop puts it down.
+//   - with `second_object`, under a goal that asks for two ("two", "both",
+//     "pair"), and the hand empty since the last put went where the goal says
+//     while the put before it was not the same, it picks up another object of
+//     that class ("fetch_second"); standing where it put the first one down,
+//     facing the same way, it only turns toward one in another view or
+//     searches. The next Stop puts it down where the goal says.
+// With `pick`, a Stop with the hand empty and nothing put this session picks
+// up an object of a class the goal names ("pick_before_stop"), not one it
+// names to put things in when it names another. With `skip_source`, the
+// classes of the goal's "from" phrase (ClassWords::AddDestinationWords) are
+// not named here.
+// With `look_at`, a Stop under a look-at goal is early with the hand empty
+// (PickupObject on a named class, "pick_before_stop") and with something in
+// hand while nothing has been lit this session (ToggleObjectOn on a named
+// class, "light_before_stop").
 // Each goes to the likeliest such front detection, or toward one (GroundTo),
 // max_stops times at most in a session.
 class EarlyStopRule : public Rule {
@@ -307,32 +327,88 @@ class EarlyStopRule : public Rule {
   explicit EarlyStopRule(const EarlyStopOptions& o) : o_(o) {}
   std::string_view name() const override { return "early_stop"; }
   void Revise(const RuleContext& c, PolicyState& s, Decision& d) const override {
-    static const std::string kPut = "PutObject", kToggle = "ToggleObjectOn";
     if (!d.network || c.out.object_tags.empty() || !c.kinds.stop(d.action)) return;
-    const OutcomeMemory::Hand& hand = s.memory.hand();
-    const std::optional<bool> holding = s.memory.holding();
-    if (s.stops_grounded >= o_.max_stops || !holding.has_value()) return;
-    const int object = *holding ? hand.held : hand.put;
-    const bool undo = !*holding && hand.put >= 0 && hand.put_into >= 0;
-    if (!*holding && !undo) return;
+    if (s.stops_grounded >= o_.max_stops || !s.memory.holding().has_value()) return;
     ClassWords::WordSet goal;
     ClassWords::AddTextWords(s.goal, &goal);
-    if (!c.words.NamesAny(kPut, goal, object) || c.words.NamesAnyNotTargetOf(kToggle, kPut, goal)) return;
-    if (undo && c.words.Names(kPut, hand.put_into, goal)) return;  // it went where the goal says
-    const int action = c.config.ActionIndex(!undo                  ? "PutObject"
-                                            : hand.put_into_closed ? "OpenObject"
-                                                                   : "PickupObject");
+    const bool look_at = c.words.NamesAnyNotTargetOf(kToggle, kPut, goal);
+    if (!look_at && o_.skip_source) {
+      goal.clear();
+      ClassWords::AddDestinationWords(s.goal, &goal);
+    }
+    const Fix fix = look_at ? LookAtFix(c, s, goal) : PutFix(c, s, goal);
+    const int action = fix.action.empty() ? -1 : c.config.ActionIndex(fix.action);
     if (action < 0) return;
-    const int wanted = hand.put_into_closed ? hand.put_into : hand.put;  // what an undo acts on
-    const auto named = [&](int slot) {
-      const int k = c.out.object_tags[static_cast<size_t>(slot)];
-      return undo ? k == wanted : k != object && c.words.Names(kPut, k, goal);
-    };
     ++s.stops_grounded;
-    GroundTo(c, s, name(), action, named, undo ? "undo_put" : "put_before_stop", d);
+    const auto named = [&](int slot) {
+      if (fix.not_in_front && slot < c.config.objects_per_view[0]) return false;
+      const int k = c.out.object_tags[static_cast<size_t>(slot)];
+      if (fix.not_put_target && c.words.Names(kPut, k, goal)) return false;
+      return fix.by_class ? k == fix.tag : k != fix.tag && c.words.Names(fix.action, k, goal);
+    };
+    GroundTo(c, s, name(), action, named, fix.detail, d);
   }
 
  private:
+  static inline const std::string kPut = "PutObject", kPickup = "PickupObject", kToggle = "ToggleObjectOn";
+
+  // What an early Stop does instead: `action` on a detection of class `tag`
+  // when `by_class`, else on one of a class other than `tag` that the goal
+  // names as a target of `action`. No action: the Stop stands.
+  struct Fix {
+    std::string action;
+    bool by_class = false;
+    int tag = -1;
+    std::string_view detail;
+    bool not_in_front = false;    // only toward one in another view
+    bool not_put_target = false;  // nor of a class the goal names to put things in
+  };
+
+  static bool AsksForTwo(const ClassWords::WordSet& goal) {
+    return goal.contains("two") || goal.contains("both") || goal.contains("pair");
+  }
+
+  Fix PutFix(const RuleContext& c, const PolicyState& s, const ClassWords::WordSet& goal) const {
+    const OutcomeMemory::Hand& hand = s.memory.hand();
+    const bool holding = *s.memory.holding();
+    const int object = holding ? hand.held : hand.put;
+    const bool undo = !holding && hand.put >= 0 && hand.put_into >= 0;
+    if (!c.words.NamesAny(kPut, goal, object)) return {};
+    if (!holding && !undo) {
+      // nothing in hand and nothing put: the object first, not what it goes into when the goal names both
+      if (!o_.pick || s.memory.puts()[0] != OutcomeMemory::Put{}) return {};
+      return {
+          kPickup, false, -1, "pick_before_stop", false, c.words.NamesAnyNotTargetOf(kPickup, kPut, goal)};
+    }
+    if (holding) return {kPut, false, object, "put_before_stop"};
+    if (!c.words.Names(kPut, hand.put_into, goal)) {
+      return hand.put_into_closed ? Fix{"OpenObject", true, hand.put_into, "undo_put"}
+                                  : Fix{kPickup, true, hand.put, "undo_put"};
+    }
+    // it went where the goal says; one of two?
+    const OutcomeMemory::Put& last = s.memory.puts()[0];
+    if (o_.second_object && last.object >= 0 && last != s.memory.puts()[1] && AsksForTwo(goal)) {
+      // not the one just put down, in front of the agent where it put it
+      return {kPickup, true, last.object, "fetch_second", s.memory.AtLastPut(c.observation.agent_yaw_deg)};
+    }
+    // into a receptacle to carry on?
+    const int carried = hand.put_into;
+    if (!o_.movable || !c.words.Names(kPickup, carried, goal) || !c.words.NamesAny(kPut, goal, carried)) {
+      return {};
+    }
+    const OutcomeMemory::Put& before = s.memory.puts()[1];
+    if (before.object == carried && before.into != carried && c.words.Names(kPut, before.into, goal))
+      return {};
+    return {kPickup, true, carried, "carry_receptacle"};
+  }
+
+  Fix LookAtFix(const RuleContext&, const PolicyState& s, const ClassWords::WordSet&) const {
+    if (!o_.look_at) return {};
+    if (!*s.memory.holding()) return {kPickup, false, -1, "pick_before_stop"};
+    if (!s.memory.lit()) return {kToggle, false, -1, "light_before_stop"};
+    return {};
+  }
+
   EarlyStopOptions o_;
 };
 

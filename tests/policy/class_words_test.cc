@@ -59,22 +59,49 @@ TEST(ClassWordsTest, OnlyTheInteractionsTargetClassesAreNamedForIt) {
 }
 
 TEST(ClassWordsTest, NamesAnyCanLeaveOutAClassOrAnotherActionsTargets) {
-  ClassWords cw(
-      {"", "Mug", "Cabinet", "DeskLamp", "Microwave"},
-      {{"PutObject", {"Mug", "Cabinet", "Microwave"}}, {"ToggleObjectOn", {"DeskLamp", "Microwave"}}});
-  ClassWords::WordSet mug, both, lamp, heat;
+  ClassWords cw({"", "Mug", "Cabinet", "DeskLamp", "Microwave", "Desk"},
+                {{"PutObject", {"Mug", "Cabinet", "Microwave", "Desk"}},
+                 {"ToggleObjectOn", {"DeskLamp", "Microwave"}}});
+  ClassWords::WordSet mug, both, lamp, heat, desk;
   ClassWords::AddTextWords("look at a mug.", &mug);
   ClassWords::AddTextWords("put a mug in the cabinet.", &both);
   ClassWords::AddTextWords("examine a mug under the lamp.", &lamp);
   ClassWords::AddTextWords("put a mug heated in the microwave in the cabinet.", &heat);
+  ClassWords::AddTextWords("put a mug on the desk.", &desk);
   EXPECT_TRUE(cw.NamesAny("PutObject", mug));
   EXPECT_FALSE(cw.NamesAny("PutObject", mug, 1));                             // the mug is the only one
   EXPECT_TRUE(cw.NamesAny("PutObject", both, 1));                             // the cabinet is left
   EXPECT_TRUE(cw.NamesAnyNotTargetOf("ToggleObjectOn", "PutObject", lamp));   // a lamp holds nothing
   EXPECT_FALSE(cw.NamesAnyNotTargetOf("ToggleObjectOn", "PutObject", heat));  // a microwave does
   EXPECT_FALSE(cw.NamesAnyNotTargetOf("ToggleObjectOn", "PutObject", both));
+  EXPECT_FALSE(cw.NamesAnyNotTargetOf("ToggleObjectOn", "PutObject", desk));  // the desk, not its lamp
   EXPECT_TRUE(
       cw.NamesAnyNotTargetOf("ToggleObjectOn", "SliceObject", heat));  // no such action: none left out
+}
+
+TEST(ClassWordsTest, DestinationWordsLeaveOutWhereTheObjectComesFrom) {
+  const auto words = [](std::string_view text) {
+    ClassWords::WordSet w;
+    ClassWords::AddDestinationWords(text, &w);
+    return w;
+  };
+  const ClassWords::WordSet move = words("Move two books from the beds to the desk.");
+  EXPECT_TRUE(move.contains("book"));
+  EXPECT_TRUE(move.contains("desk"));
+  EXPECT_FALSE(move.contains("bed"));
+  EXPECT_FALSE(move.contains("beds"));
+  EXPECT_FALSE(move.contains("from"));
+  // a phrase ends at punctuation or at a word that says where the object goes
+  const ClassWords::WordSet cool = words("Take the apple from the table, cool it and put it in the sink.");
+  EXPECT_FALSE(cool.contains("table"));
+  EXPECT_TRUE(cool.contains("cool"));
+  EXPECT_TRUE(cool.contains("sink"));
+  EXPECT_TRUE(words("Put the knife from the drawer in the sink").contains("sink"));
+  EXPECT_FALSE(words("Put the knife from the drawer in the sink").contains("drawer"));
+  // without "from" they are the text's words
+  ClassWords::WordSet all;
+  ClassWords::AddTextWords("Put two apples in the sink.", &all);
+  EXPECT_EQ(words("Put two apples in the sink."), all);
 }
 
 TEST(ClassWordsTest, TheAnnotatorsOtherWordsNameTheClassToo) {

@@ -130,6 +130,52 @@ TEST(OutcomeMemoryTest, TheHandKnowsWhatItHoldsAndWhereItPutItLast) {
   EXPECT_EQ(m.hand().put, -1);
 }
 
+TEST(OutcomeMemoryTest, ThePutsAndTheLampOutlastPickupsAndForget) {
+  constexpr int kApple = 3, kMug = 5, kTable = 9, kLamp = 11;
+  OutcomeMemory m;
+  EXPECT_EQ(m.puts()[0], OutcomeMemory::Put{});
+  EXPECT_FALSE(m.lit());
+  m.Record("PickupObject", 0, 30, true, "", kApple);
+  m.Record("PutObject", 0, 30, false, "receptacle_full", kMug);  // not put
+  EXPECT_EQ(m.puts()[0], OutcomeMemory::Put{});
+  EXPECT_FALSE(m.AtLastPut(0));
+  m.Record("PutObject", 0, 30, true, "", kMug);
+  EXPECT_TRUE(m.AtLastPut(0));
+  EXPECT_FALSE(m.AtLastPut(90));  // facing elsewhere
+  m.Record("PickupObject", 0, 30, true, "", kMug);
+  EXPECT_EQ(m.hand().put, -1);  // the hand forgets the put, the puts do not
+  EXPECT_EQ(m.puts()[0], (OutcomeMemory::Put{kApple, kMug}));
+  m.Record("MoveAhead", 0, 30, true, "");
+  EXPECT_FALSE(m.AtLastPut(0));  // a cell on
+  m.Record("PutObject", 0, 30, true, "", kTable);
+  EXPECT_TRUE(m.AtLastPut(0));
+  EXPECT_EQ(m.puts()[0], (OutcomeMemory::Put{kMug, kTable}));
+  EXPECT_EQ(m.puts()[1], (OutcomeMemory::Put{kApple, kMug}));
+  m.Record("ToggleObjectOn", 0, 30, false, "not_visible", kLamp);
+  EXPECT_FALSE(m.lit());
+  m.Record("ToggleObjectOn", 0, 30, false, "already_on", kLamp);  // lit before: it is on
+  EXPECT_TRUE(m.lit());
+  OutcomeMemory kept;
+  ASSERT_TRUE(OutcomeMemory::Parse(m.Serialize(), &kept));
+  EXPECT_TRUE(kept.AtLastPut(0));
+  m.Forget();
+  EXPECT_FALSE(m.AtLastPut(0));  // a new origin: the put's cell is not known
+  EXPECT_TRUE(m.lit());
+  EXPECT_EQ(m.puts()[1], (OutcomeMemory::Put{kApple, kMug}));
+
+  // both survive the byte form; bytes written before they existed read as none
+  OutcomeMemory back;
+  ASSERT_TRUE(OutcomeMemory::Parse(m.Serialize(), &back));
+  EXPECT_EQ(back.puts(), m.puts());
+  EXPECT_TRUE(back.lit());
+  const std::string bytes = m.Serialize();
+  constexpr size_t kTrailer = 2 * 2 * sizeof(int32_t) + 1 + 1 + 3 * sizeof(int32_t);
+  ASSERT_TRUE(OutcomeMemory::Parse(std::string_view(bytes).substr(0, bytes.size() - kTrailer), &back));
+  EXPECT_EQ(back.puts()[0], OutcomeMemory::Put{});
+  EXPECT_FALSE(back.lit());
+  EXPECT_FALSE(OutcomeMemory::Parse(std::string_view(bytes).substr(0, bytes.size() - 1), &back));
+}
+
 TEST(OutcomeMemoryTest, TheCameraLimitsHoldFromWhereALookWasRefused) {
   OutcomeMemory m;
   EXPECT_EQ(m.KnownFailure("LookDown", 0, 60), "");

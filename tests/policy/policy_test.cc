@@ -30,7 +30,7 @@ namespace {
 using ::testing::HasSubstr;
 
 // the test config's tag classes, in tag order
-constexpr int kApple = 0, kSink = 1, kFridge = 2, kLamp = 3;
+constexpr int kApple = 0, kSink = 1, kFridge = 2, kLamp = 3, kMug = 4;
 constexpr float kPad = -std::numeric_limits<float>::infinity();
 
 // One detection of a made-up panorama: its tag class and the network's object logit.
@@ -46,10 +46,10 @@ model::ModelConfig TestConfig() {
   c.hidden_size = 8;
   c.actions = model::ModelConfig::AlfredActions();
   c.objects_per_view = {4, 2, 2, 2};
-  c.object_tags = 4;
-  c.object_tag_classes = {"Apple", "Sink", "Fridge", "DeskLamp"};
-  c.object_tag_targets = {{"PickupObject", {"Apple"}},
-                          {"PutObject", {"Sink", "Fridge"}},
+  c.object_tags = 5;
+  c.object_tag_classes = {"Apple", "Sink", "Fridge", "DeskLamp", "Mug"};
+  c.object_tag_targets = {{"PickupObject", {"Apple", "Mug"}},
+                          {"PutObject", {"Sink", "Fridge", "Mug"}},
                           {"OpenObject", {"Fridge"}},
                           {"ToggleObjectOn", {"DeskLamp"}}};
   return c;
@@ -794,6 +794,163 @@ TEST_F(PolicyTest, EarlyStopTakesBackAnObjectPutIntoAReceptacleTheGoalDoesNotNam
   d = Run(*p, s, Succeeded(), Net("Stop", scene), At(0, 3));  // where the goal says: stop
   EXPECT_EQ(Name(d.action), "Stop");
   EXPECT_TRUE(d.revisions.empty());
+}
+
+TEST_F(PolicyTest, EarlyStopLookAtPicksTheObjectUpThenLightsTheLamp) {
+  constexpr const char* kLookAtApple = "Look at the apple under the lamp.";
+  auto p = Policy({{"early_stop", "on"}, {"early_stop.look_at", "true"}});
+  PolicyState s = Started(*p, Net("MoveAhead", FrontOfEach()), kLookAtApple);
+  Decision d = Run(*p, s, Succeeded(), Net("Stop", FrontOfEach()), At(0));  // empty-handed
+  EXPECT_EQ(Name(d.action), "PickupObject");
+  EXPECT_EQ(d.object.index, 0);
+  ExpectRevision(d, 0, "early_stop", "pick_before_stop", A("Stop"), -1);
+  d = Run(*p, s, Succeeded(), Net("Stop", FrontOfEach()), At(0));  // in hand, nothing lit
+  EXPECT_EQ(Name(d.action), "ToggleObjectOn");
+  EXPECT_EQ(d.object.index, 3);
+  ExpectRevision(d, 0, "early_stop", "light_before_stop", A("Stop"), -1);
+  d = Run(*p, s, Succeeded(), Net("Stop", FrontOfEach()), At(0));
+  EXPECT_TRUE(s.memory.lit());
+  EXPECT_EQ(Name(d.action), "Stop");
+  EXPECT_TRUE(d.revisions.empty());
+  EXPECT_EQ(s.stops_grounded, 2);
+
+  // a lamp lit before the object was taken stays lit
+  s = Started(*p, Net("ToggleObjectOn", FrontOfEach(), 3), kLookAtApple);
+  Run(*p, s, Succeeded(), Net("PickupObject", FrontOfEach(), 0), At(0));
+  d = Run(*p, s, Succeeded(), Net("Stop", FrontOfEach()), At(0));
+  EXPECT_EQ(Name(d.action), "Stop");
+  EXPECT_TRUE(d.revisions.empty());
+
+  // without look_at the Stop stands (EarlyStopKeepsTheStopOfALookAtGoal with the object in hand)
+  auto off = Policy({{"early_stop", "on"}});
+  s = Started(*off, Net("MoveAhead", FrontOfEach()), kLookAtApple);
+  d = Run(*off, s, Succeeded(), Net("Stop", FrontOfEach()), At(0));
+  EXPECT_EQ(Name(d.action), "Stop");
+  EXPECT_TRUE(d.revisions.empty());
+}
+
+TEST_F(PolicyTest, EarlyStopMovableCarriesTheReceptacleToWhereTheGoalSays) {
+  constexpr const char* kAppleInMugInSink = "Put an apple in a mug in the sink.";
+  const Scene scene{{{{kApple, 3.0f}, {kMug, 2.0f}, {kFridge, 1.5f}, {kSink, 1.0f}}, {}, {}, {}}};
+  auto p = Policy({{"early_stop", "on"}, {"early_stop.movable", "true"}});
+  PolicyState s = Started(*p, Net("PickupObject", scene, 0), kAppleInMugInSink);
+  Run(*p, s, Succeeded(), Net("PutObject", scene, 1), At(0));  // the apple into the mug
+  Decision d = Run(*p, s, Succeeded(), Net("Stop", scene), At(0));
+  EXPECT_EQ(Name(d.action), "PickupObject");
+  EXPECT_EQ(d.object.index, 1);
+  ExpectRevision(d, 0, "early_stop", "carry_receptacle", A("Stop"), -1);
+  d = Run(*p, s, Succeeded(), Net("Stop", scene), At(0));  // the mug in hand: into the sink
+  EXPECT_EQ(s.memory.hand().held, kMug);
+  EXPECT_EQ(Name(d.action), "PutObject");
+  EXPECT_EQ(d.object.index, 3);  // not the mug itself, nor the fridge
+  ExpectRevision(d, 0, "early_stop", "put_before_stop", A("Stop"), -1);
+  d = Run(*p, s, Succeeded(), Net("Stop", scene), At(0));
+  EXPECT_EQ(Name(d.action), "Stop");
+  EXPECT_TRUE(d.revisions.empty());
+
+  // the mug went into the sink first, then the apple into it: done
+  s = Started(*p, Net("PickupObject", scene, 1), kAppleInMugInSink);
+  Run(*p, s, Succeeded(), Net("PutObject", scene, 3), At(0));
+  Run(*p, s, Succeeded(), Net("PickupObject", scene, 0), At(0));
+  Run(*p, s, Succeeded(), Net("PutObject", scene, 1), At(0));
+  d = Run(*p, s, Succeeded(), Net("Stop", scene), At(0));
+  EXPECT_EQ(Name(d.action), "Stop");
+  EXPECT_TRUE(d.revisions.empty());
+
+  // a goal with nowhere else to put the mug, or movable off: the Stop stands
+  auto off = Policy({{"early_stop", "on"}});
+  for (const auto& [policy, goal] :
+       {std::pair{p.get(), "Put an apple in a mug."}, std::pair{off.get(), kAppleInMugInSink}}) {
+    s = Started(*policy, Net("PickupObject", scene, 0), goal);
+    Run(*policy, s, Succeeded(), Net("PutObject", scene, 1), At(0));
+    d = Run(*policy, s, Succeeded(), Net("Stop", scene), At(0));
+    EXPECT_EQ(Name(d.action), "Stop") << goal;
+    EXPECT_TRUE(d.revisions.empty()) << goal;
+  }
+}
+
+TEST_F(PolicyTest, EarlyStopSecondObjectFetchesAnotherOfTheClassThenPutsItDown) {
+  constexpr const char* kTwoApplesInSink = "Put two apples in the sink.";
+  const Scene scene{{{{kApple, 3.0f}, {kSink, 1.0f}}, {{kApple, 2.0f}}, {}, {}}};
+  auto p = Policy({{"early_stop", "on"}, {"early_stop.second_object", "true"}});
+  PolicyState s = Started(*p, Net("PickupObject", scene, 0), kTwoApplesInSink, At(0, 2));
+  Run(*p, s, Succeeded(), Net("PutObject", scene, 1), At(0, 2));
+  // where it put the first down, facing it: the apple in front is that one
+  Decision d = Run(*p, s, Succeeded(), Net("Stop", scene), At(0, 2));
+  EXPECT_TRUE(s.memory.AtLastPut(0));
+  EXPECT_EQ(Name(d.action), "RotateRight");
+  ExpectRevision(d, 0, "early_stop", "turn_to_object", A("Stop"), -1);
+  // turned: the apple now in front is another
+  d = Run(*p, s, Succeeded(), Net("Stop", scene), At(90, 2));
+  EXPECT_FALSE(s.memory.AtLastPut(90));
+  EXPECT_EQ(Name(d.action), "PickupObject");
+  EXPECT_EQ(d.object.index, 0);
+  ExpectRevision(d, 0, "early_stop", "fetch_second", A("Stop"), -1);
+  d = Run(*p, s, Succeeded(), Net("Stop", scene), At(90, 2));
+  EXPECT_EQ(Name(d.action), "PutObject");
+  EXPECT_EQ(d.object.index, 1);
+  ExpectRevision(d, 0, "early_stop", "put_before_stop", A("Stop"), -1);
+  d = Run(*p, s, Succeeded(), Net("Stop", scene), At(90, 2));  // two in the sink
+  EXPECT_EQ(Name(d.action), "Stop");
+  EXPECT_TRUE(d.revisions.empty());
+
+  // one object asked for, or second_object off: the Stop after one put stands
+  auto off = Policy({{"early_stop", "on"}});
+  for (const auto& [policy, goal] :
+       {std::pair{p.get(), kPutAppleInSink}, std::pair{off.get(), kTwoApplesInSink}}) {
+    s = Started(*policy, Net("PickupObject", scene, 0), goal, At(0, 2));
+    Run(*policy, s, Succeeded(), Net("PutObject", scene, 1), At(0, 2));
+    d = Run(*policy, s, Succeeded(), Net("Stop", scene), At(90, 2));
+    EXPECT_EQ(Name(d.action), "Stop") << goal;
+    EXPECT_TRUE(d.revisions.empty()) << goal;
+  }
+}
+
+TEST_F(PolicyTest, EarlyStopPickTakesTheGoalsObjectBeforeAnythingWasPut) {
+  const Scene scene{{{{kMug, 3.0f}, {kApple, 2.0f}, {kSink, 1.0f}}, {}, {}, {}}};
+  auto p = Policy({{"early_stop", "on"}, {"early_stop.pick", "true"}});
+  PolicyState s = Started(*p, Net("MoveAhead", scene), "Put an apple in a mug.");
+  Decision d = Run(*p, s, Succeeded(), Net("Stop", scene), At(0));
+  EXPECT_EQ(Name(d.action), "PickupObject");
+  EXPECT_EQ(d.object.index, 1);  // the apple: the goal puts things in the likelier mug
+  ExpectRevision(d, 0, "early_stop", "pick_before_stop", A("Stop"), -1);
+  // a mug that is the object itself is taken
+  s = Started(*p, Net("MoveAhead", scene), "Put a mug in the sink.");
+  d = Run(*p, s, Succeeded(), Net("Stop", scene), At(0));
+  EXPECT_EQ(Name(d.action), "PickupObject");
+  EXPECT_EQ(d.object.index, 0);
+  // once something was put, an empty hand stops; so does pick off
+  s = Started(*p, Net("PickupObject", scene, 1), kPutAppleInSink);
+  Run(*p, s, Succeeded(), Net("PutObject", scene, 2), At(0));
+  d = Run(*p, s, Succeeded(), Net("Stop", scene), At(0));
+  EXPECT_EQ(Name(d.action), "Stop");
+  auto off = Policy({{"early_stop", "on"}});
+  s = Started(*off, Net("MoveAhead", scene), kPutAppleInSink);
+  d = Run(*off, s, Succeeded(), Net("Stop", scene), At(0));
+  EXPECT_EQ(Name(d.action), "Stop");
+  EXPECT_TRUE(d.revisions.empty());
+}
+
+TEST_F(PolicyTest, EarlyStopSkipSourceDoesNotPutTheObjectBackWhereItCameFrom) {
+  constexpr const char* kFromFridgeToSink = "Move an apple from the fridge to the sink.";
+  const Scene scene{{{{kApple, 3.0f}, {kFridge, 2.0f}, {kSink, 1.0f}}, {}, {}, {}}};
+  auto p = Policy({{"early_stop", "on"}, {"early_stop.skip_source", "true"}});
+  PolicyState s = Started(*p, Net("PickupObject", scene, 0), kFromFridgeToSink);
+  Decision d = Run(*p, s, Succeeded(), Net("Stop", scene), At(0));
+  EXPECT_EQ(Name(d.action), "PutObject");
+  EXPECT_EQ(d.object.index, 2);  // the sink, though the fridge is likelier
+  // put back into the fridge: taken out again
+  s = Started(*p, Net("PickupObject", scene, 0), kFromFridgeToSink);
+  Run(*p, s, Succeeded(), Net("PutObject", scene, 1), At(0));
+  d = Run(*p, s, Succeeded(), Net("Stop", scene), At(0));
+  EXPECT_EQ(Name(d.action), "PickupObject");
+  ExpectRevision(d, 0, "early_stop", "undo_put", A("Stop"), -1);
+  // without skip_source the fridge is a named place to put it
+  auto off = Policy({{"early_stop", "on"}});
+  s = Started(*off, Net("PickupObject", scene, 0), kFromFridgeToSink);
+  d = Run(*off, s, Succeeded(), Net("Stop", scene), At(0));
+  EXPECT_EQ(Name(d.action), "PutObject");
+  EXPECT_EQ(d.object.index, 1);
 }
 
 // ---------------------------------------------------------------- instruction_stall

@@ -43,11 +43,19 @@ class ClassWords {
   // ("apples" -> "apple", "potatoes" -> "potato", "knives" -> "knife").
   static void AddTextWords(std::string_view text, WordSet* words);
 
+  // AddTextWords, but for the words of a "from" phrase ("move a book from the
+  // bed to the desk": "bed"), up to the word that says where the object goes
+  // ("to", "in", "on", "put", ...) or a ',', '.' or ';': where the object
+  // comes from is not where it goes.
+  static void AddDestinationWords(std::string_view text, WordSet* words);
+
   // Whether tag class `k` is a target of `action` and one of its name's words is in `words`.
   bool Names(const std::string& action, int k, const WordSet& words) const;
   // Whether some target class of `action` other than `except` has a word in `words`.
   bool NamesAny(const std::string& action, const WordSet& words, int except = -1) const;
-  // Whether some target class of `action` that `other` does not target has a word in `words`.
+  // Whether some target class of `action` that `other` does not target has a
+  // word in `words` that no class `other` targets has: "desk" names the desk,
+  // and so not the desk lamp when `other` targets the desk.
   bool NamesAnyNotTargetOf(const std::string& action, const std::string& other, const WordSet& words) const;
 
  private:

@@ -77,6 +77,22 @@ struct EarlyStopOptions {
   static constexpr int kMaxStops = 1000;
   bool enabled = false;
   int max_stops = 30;  // [1, 1000]
+  // under a goal to look at an object by a lamp: a Stop with the hand empty
+  // picks the object up, one with the object in hand and nothing lit turns
+  // the lamp on
+  bool look_at = false;
+  // a Stop after the object went into a receptacle the goal names that can be
+  // carried (a mug), when the goal names another to put it in, picks the
+  // receptacle up
+  bool movable = false;
+  // under a goal that asks for two objects ("two", "both", "pair"), a Stop
+  // after one was put where the goal says fetches another of its class
+  bool second_object = false;
+  // a Stop under a goal to put an object somewhere, with the hand empty and
+  // nothing put yet, picks up an object the goal names
+  bool pick = false;
+  // the goal's "from" phrase names where the object comes from, not where it goes
+  bool skip_source = false;
   absl::Status Validate() const;
 };
 

@@ -32,6 +32,7 @@
 #ifndef EMBERT_POLICY_OUTCOME_MEMORY_H_
 #define EMBERT_POLICY_OUTCOME_MEMORY_H_
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <optional>
@@ -104,6 +105,25 @@ class OutcomeMemory {
   };
   const Hand& hand() const { return hand_; }
 
+  // The last two successful PutObjects by tag class, newest first; unlike
+  // Hand they outlast a PickupObject and Forget, since what was put down
+  // stays where it went.
+  struct Put {
+    int object = -1;  // what was put down
+    int into = -1;    // the receptacle it went into
+    bool operator==(const Put&) const = default;
+  };
+  const std::array<Put, 2>& puts() const { return puts_; }
+
+  // Whether the agent stands at the cell, facing the heading of `yaw_deg`,
+  // where the last successful PutObject was taken facing the same way: what
+  // it put down is then in front of it. False after Forget.
+  bool AtLastPut(float yaw_deg) const;
+
+  // Whether a ToggleObjectOn has lit something this session (it succeeded,
+  // or was refused as already_on); also kept over Forget.
+  bool lit() const { return lit_; }
+
   int blocked_cells() const { return static_cast<int>(blocked_.size()); }
   size_t bytes() const;
 
@@ -140,6 +160,9 @@ class OutcomeMemory {
   absl::flat_hash_set<Cell> blocked_;  // cells a MoveAhead was refused into
   std::optional<bool> holding_ = false;
   Hand hand_;
+  std::array<Put, 2> puts_;
+  std::optional<State> put_at_;  // where the last put was taken
+  bool lit_ = false;
   std::optional<float> down_refused_at_, up_refused_at_;  // horizons of refused looks
   absl::flat_hash_map<State, int> state_arrivals_;
   absl::flat_hash_map<Cell, int> cell_arrivals_;
