@@ -37,6 +37,7 @@ const OptionKey kKeys[] = {
                    "other objects tried for one failed interaction"),
     EMBERT_BOOL_KEY(interaction_recovery, by_reason,
                     "move at once after a failure no other object can fix (hand, knife)"),
+    EMBERT_BOOL_KEY(interaction_recovery, approach, "after a not_visible failure the move is MoveAhead"),
     EMBERT_RULE_KEY(receptacle, "a closed receptacle is opened, an open one is put into"),
     EMBERT_RULE_KEY(known_failure, "an action the session's outcomes show will fail is replaced"),
     EMBERT_RULE_KEY(loop_escape, "a move into a state arrived at too often becomes the least worn move"),

@@ -144,6 +144,15 @@ class InteractionRecoveryRule : public Rule {
         return;
       }
     }
+    if (o_.approach && o.reason == FailureReason::kNotVisible) {
+      const int ahead = c.config.ActionIndex("MoveAhead");
+      if (ahead >= 0 &&
+          s.memory.KnownFailure("MoveAhead", c.observation.agent_yaw_deg, c.observation.camera_horizon_deg)
+              .empty()) {
+        Change(d, name(), "approach", ahead, d.object);
+        return;
+      }
+    }
     const int move = NextMove(c, d.action);
     if (move >= 0) Change(d, name(), "move", move, d.object);
   }

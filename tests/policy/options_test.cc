@@ -108,13 +108,13 @@ TEST(OptionKeysTest, TheTableHasEveryRuleAndOption) {
     const std::string_view rule = k.key.substr(0, k.key.find('.'));
     EXPECT_TRUE(Enabled(PolicyOptions{}).contains(std::string(rule))) << k.key;
   }
-  EXPECT_EQ(keys,
-            (std::vector<std::string>{
-                "obstacle", "interaction_recovery", "interaction_recovery.max_other_objects",
-                "interaction_recovery.by_reason", "receptacle", "known_failure", "loop_escape",
-                "loop_escape.arrivals", "object_grounding", "early_stop", "early_stop.max_stops",
-                "early_stop.look_at", "early_stop.movable", "early_stop.second_object", "early_stop.pick",
-                "early_stop.skip_source", "instruction_stall", "instruction_stall.steps"}));
+  EXPECT_EQ(keys, (std::vector<std::string>{
+                      "obstacle", "interaction_recovery", "interaction_recovery.max_other_objects",
+                      "interaction_recovery.by_reason", "interaction_recovery.approach", "receptacle",
+                      "known_failure", "loop_escape", "loop_escape.arrivals", "object_grounding",
+                      "early_stop", "early_stop.max_stops", "early_stop.look_at", "early_stop.movable",
+                      "early_stop.second_object", "early_stop.pick", "early_stop.skip_source",
+                      "instruction_stall", "instruction_stall.steps"}));
 }
 
 TEST(SetOptionTest, SetsRulesBooleansAndIntegers) {

@@ -426,6 +426,32 @@ TEST_F(PolicyTest, InteractionRecoveryByReasonMovesAtOnceWhenNoObjectCanHelp) {
   ExpectRevision(d, 0, "interaction_recovery", "other_object", A("PickupObject"), 1);
 }
 
+TEST_F(PolicyTest, InteractionRecoveryApproachMovesAheadTowardAnObjectTooFar) {
+  const model::StepOutput net = Net("PickupObject", Ranked(), 1, kTurnLeftMost);
+  auto approach = Policy({{"interaction_recovery", "on"},
+                          {"interaction_recovery.max_other_objects", "0"},
+                          {"interaction_recovery.approach", "true"}});
+  PolicyState s = Started(*approach, net);
+  Decision d = Run(*approach, s, Failed(FailureReason::kNotVisible), net, At(0));
+  EXPECT_FALSE(needed_);
+  EXPECT_EQ(Name(d.action), "MoveAhead");
+  ExpectRevision(d, 0, "interaction_recovery", "approach", A("PickupObject"), 1);
+  // another reason, or a cell ahead known blocked: the likeliest move
+  s = Started(*approach, net);
+  d = Run(*approach, s, Failed(FailureReason::kNotPickupable), net, At(0));
+  EXPECT_EQ(Name(d.action), "RotateLeft");
+  ExpectRevision(d, 0, "interaction_recovery", "move", A("PickupObject"), 1);
+  s = Started(*approach, Net("MoveAhead", Ranked()));
+  Run(*approach, s, Failed(FailureReason::kBlocked), net, At(0));  // no obstacle rule: the network's pickup
+  d = Run(*approach, s, Failed(FailureReason::kNotVisible), net, At(0));
+  EXPECT_EQ(Name(d.action), "RotateLeft");
+  // without approach: the likeliest move
+  auto plain = Policy({{"interaction_recovery", "on"}, {"interaction_recovery.max_other_objects", "0"}});
+  s = Started(*plain, net);
+  d = Run(*plain, s, Failed(FailureReason::kNotVisible), net, At(0));
+  EXPECT_EQ(Name(d.action), "RotateLeft");
+}
+
 // ---------------------------------------------------------------- receptacle
 
 TEST_F(PolicyTest, ReceptacleOpensAClosedReceptacleThenPutsIntoIt) {

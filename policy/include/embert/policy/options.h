@@ -33,6 +33,9 @@ struct InteractionRecoveryOptions {
   // true: after a failure no other object can fix (FailureDependsOnObject:
   // an empty or full hand, no knife) the rule moves at once
   bool by_reason = false;
+  // true: after a `not_visible` failure (the object is too far) the move is
+  // MoveAhead, toward it, unless the outcome memory knows it blocked
+  bool approach = false;
   absl::Status Validate() const;
 };
 
