@@ -105,11 +105,18 @@ absl::StatusOr<PolicyOptions> Preset(std::string_view name) {
     // no retry on another object, the move at once: best of 0, 1, 2 on dev (docs/results.md)
     o.interaction_recovery.max_other_objects = 0;
     o.interaction_recovery.by_reason = true;
+    o.interaction_recovery.approach = true;
     o.receptacle.enabled = true;
     o.known_failure.enabled = true;
     o.loop_escape.enabled = true;
     o.object_grounding.enabled = true;
     o.early_stop.enabled = true;
+    // each of these added SR on dev, alone and together (docs/results.md)
+    o.early_stop.look_at = true;
+    o.early_stop.movable = true;
+    o.early_stop.second_object = true;
+    o.early_stop.pick = true;
+    o.early_stop.skip_source = true;
     o.instruction_stall.enabled = true;
     return o;
   }

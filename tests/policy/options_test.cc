@@ -36,11 +36,7 @@ std::map<std::string, bool> Enabled(const PolicyOptions& o) {
 // Every field of `a` and `b` but the preset's name.
 void ExpectSameOptions(const PolicyOptions& a, const PolicyOptions& b) {
   EXPECT_EQ(Enabled(a), Enabled(b));
-  EXPECT_EQ(a.interaction_recovery.max_other_objects, b.interaction_recovery.max_other_objects);
-  EXPECT_EQ(a.interaction_recovery.by_reason, b.interaction_recovery.by_reason);
-  EXPECT_EQ(a.loop_escape.arrivals, b.loop_escape.arrivals);
-  EXPECT_EQ(a.early_stop.max_stops, b.early_stop.max_stops);
-  EXPECT_EQ(a.instruction_stall.steps, b.instruction_stall.steps);
+  EXPECT_EQ(OptionValues(a), OptionValues(b));  // every key of the table
 }
 
 PolicyOptions MustPreset(std::string_view name) {
@@ -57,6 +53,7 @@ TEST(PresetTest, EmbertRunsTheObstacleRuleAndTheRecoveryOnly) {
   EXPECT_EQ(Enabled(o), want);
   EXPECT_EQ(o.interaction_recovery.max_other_objects, 1024);  // every object, as DESIGN §3
   EXPECT_FALSE(o.interaction_recovery.by_reason);
+  EXPECT_FALSE(o.interaction_recovery.approach);
   EXPECT_TRUE(o.Validate().ok());
   // the default preset
   EXPECT_EQ(kDefaultPreset, "embert");
@@ -71,6 +68,13 @@ TEST(PresetTest, GuidedRunsEveryRule) {
   EXPECT_EQ(o.interaction_recovery.max_other_objects, 0);
   for (const auto& [rule, on] : Enabled(o)) EXPECT_TRUE(on) << rule;
   EXPECT_TRUE(o.interaction_recovery.by_reason);
+  // each added SR on dev
+  EXPECT_TRUE(o.interaction_recovery.approach);
+  EXPECT_TRUE(o.early_stop.look_at);
+  EXPECT_TRUE(o.early_stop.movable);
+  EXPECT_TRUE(o.early_stop.second_object);
+  EXPECT_TRUE(o.early_stop.pick);
+  EXPECT_TRUE(o.early_stop.skip_source);
   EXPECT_TRUE(o.Validate().ok());
 }
 
