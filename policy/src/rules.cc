@@ -345,7 +345,7 @@ class EarlyStopRule : public Rule {
       goal.clear();
       ClassWords::AddDestinationWords(s.goal, &goal);
     }
-    const Fix fix = look_at ? LookAtFix(c, s, goal) : PutFix(c, s, goal);
+    const Fix fix = look_at ? LookAtFix(s) : PutFix(c, s, goal);
     const int action = fix.action.empty() ? -1 : c.config.ActionIndex(fix.action);
     if (action < 0) return;
     ++s.stops_grounded;
@@ -406,12 +406,13 @@ class EarlyStopRule : public Rule {
       return {};
     }
     const OutcomeMemory::Put& before = s.memory.puts()[1];
-    if (before.object == carried && before.into != carried && c.words.Names(kPut, before.into, goal))
-      return {};
+    const bool carried_there =
+        before.object == carried && before.into != carried && c.words.Names(kPut, before.into, goal);
+    if (carried_there) return {};
     return {kPickup, true, carried, "carry_receptacle"};
   }
 
-  Fix LookAtFix(const RuleContext&, const PolicyState& s, const ClassWords::WordSet&) const {
+  Fix LookAtFix(const PolicyState& s) const {
     if (!o_.look_at) return {};
     if (!*s.memory.holding()) return {kPickup, false, -1, "pick_before_stop"};
     if (!s.memory.lit()) return {kToggle, false, -1, "light_before_stop"};
