@@ -111,7 +111,7 @@ absl::StatusOr<PolicyOptions> Preset(std::string_view name) {
     o.loop_escape.enabled = true;
     o.object_grounding.enabled = true;
     o.early_stop.enabled = true;
-    // each of these added SR on dev, alone and together (docs/results.md)
+    // each of these, and approach above, added SR on dev measured one at a time (docs/results.md)
     o.early_stop.look_at = true;
     o.early_stop.movable = true;
     o.early_stop.second_object = true;
